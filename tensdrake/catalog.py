@@ -1,0 +1,235 @@
+"""The thesis structures, built from the reference files read off the thesis and its author's files.
+
+``load(name_or_path)`` accepts a catalog name or a path to a user's YAML file; both give a validated
+:class:`~tensdrake.model.Tensegrity`. Values that the thesis does not state are named *assumed* in
+the builders' docstrings and in each model's ``description``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .model import Cable, Joint, ModelError, Node, Piezo, Platform, Strut, Tensegrity
+
+
+@lru_cache(maxsize=None)
+def reference(name: str) -> dict:
+    """One of the reference JSON files (``manipulator_type1``, ``s3_simplex``, ``tower_type2``)."""
+    path = resources.files("tensdrake") / "data" / "reference" / f"{name}.json"
+    return json.loads(path.read_text())
+
+
+# --------------------------------------------------------------------------------------------------
+# Appendix A: the planar example
+# --------------------------------------------------------------------------------------------------
+
+def planar(a: float = 1.0, cable_contraction: float | None = None, strut_stiffness: float = 1.0e4,
+           cable_stiffness: float = 1.0e3, strut_specific_mass: float = 0.5,
+           cable_specific_mass: float = 0.01, cable_damping: float = 1.0) -> Tensegrity:
+    """Appendix A (Figure 67, Table 21): one strut (element 1, nodes 2-4) and two cables (2: 1-4, 3: 3-4).
+
+    ``a`` is the characteristic length, ``cable_contraction`` the initial cable contraction
+    Delta l_0^c in [0, sqrt(2) a) that prestresses both cables (default 1 % of the cable length).
+    The strut is pinned at node 2 (revolute about z) and is rigid in the multibody model, an elastic
+    bar of specific stiffness k_s^b = ``strut_stiffness`` in the FEM. Masses are specific (kg/m).
+    The thesis leaves the strut unprestressed (eq. 9.7 has no strut geometric term); so does this.
+    """
+    if not a > 0:
+        raise ModelError(f"planar: characteristic length a must be positive (got {a})")
+    lc = math.sqrt(2.0) * a
+    dl = 0.01 * lc if cable_contraction is None else float(cable_contraction)
+    if not 0.0 <= dl < lc:
+        raise ModelError(f"planar: cable contraction must lie in [0, sqrt(2) a) = [0, {lc:.6g}) (got {dl})")
+    nodes = (Node("1", (-a, 0.0, 0.0)), Node("2", (0.0, 0.0, 0.0)), Node("3", (a, 0.0, 0.0)),
+             Node("4", (0.0, a, 0.0)))
+    struts = (Strut("e1", ("2", "4"), diameter=0.01 * a, mass=strut_specific_mass * a,
+                    axial_stiffness=strut_stiffness),)
+    cables = tuple(Cable(f"e{k}", (n, "4"), specific_stiffness=cable_stiffness, specific_damping=cable_damping,
+                         rest_length=lc - dl, specific_mass=cable_specific_mass, group="cable")
+                   for k, n in ((2, "1"), (3, "3")))
+    joints = (Joint("pin2", "revolute", child="e1", parent="world", node="2", axes=((0.0, 0.0, 1.0),)),)
+    return Tensegrity("planar", nodes, struts, cables, joints=joints, gravity=(0.0, 0.0, 0.0), planar=True,
+                      description=f"Appendix A planar tensegrity, a = {a} m, cable contraction {dl:.6g} m")
+
+
+# --------------------------------------------------------------------------------------------------
+# Chapter 6: the S3 simplex
+# --------------------------------------------------------------------------------------------------
+
+S3_STRUT_DIAMETER = 0.01      # assumed (not stated for ch. 6); same as the ch. 8 struts
+S3_DENSITY = 2700.0           # assumed, as ch. 8
+S3_CABLE_DAMPING = 10.0       # assumed, N s (as the ch. 7 tower)
+
+
+def s3_simplex(strut_force: float = 100.0) -> Tensegrity:
+    """Chapter 6 S3 simplex in the thesis base frame (X along node 11 -> 21, z = 0 the base plane).
+
+    Constraints (ch. 6): node 11 spherical at a fixed point, node 21 on the X line, node 31 in the
+    base plane. Cable specific stiffness is the value derived from the author's rest-length table;
+    rest lengths are that table's row for the given strut compression (1, 10, 100 or 1000 N).
+    """
+    ref = reference("s3_simplex")
+    table = ref["rest_lengths_vs_strut_force"]
+    forces = table["strut_force_N"]
+    if strut_force not in forces:
+        raise ModelError(f"s3-simplex: strut_force must be one of {forces} N (the author's table), got {strut_force}")
+    row = forces.index(strut_force)
+    pos = ref["geometry_derived"]["nodes_thesis_base_frame_X_along_11_to_21"]
+    nodes = tuple(Node(k, tuple(float(v) for v in pos[k])) for k in ("11", "12", "21", "22", "31", "32"))
+    length = ref["geometry_derived"]["strut_length_m"]
+    struts = tuple(Strut(f"S{i + 1}", tuple(s), diameter=S3_STRUT_DIAMETER, density=S3_DENSITY, length=length)
+                   for i, s in enumerate(ref["struts"]))
+    ks = ref["cable_specific_stiffness_N_derived"]
+    cables = tuple(Cable(f"C{c['cable']}", tuple(c["nodes"]), specific_stiffness=ks,
+                         specific_damping=S3_CABLE_DAMPING, rest_length=table[f"L{c['cable']:02d}"][row],
+                         actuation="spool", group=c["cls"].split(" (")[0])
+                   for c in ref["cables"])
+    joints = (Joint("J1", "ball", child="S1", node="11"),
+              Joint("J2", "ball_on_line", child="S2", node="21", axes=((1.0, 0.0, 0.0),)),
+              Joint("J3", "ball_on_plane", child="S3", node="31", axes=((0.0, 0.0, 1.0),)))
+    return Tensegrity("s3-simplex", nodes, struts, cables, joints=joints, gravity=(0.0, 0.0, 0.0),
+                      description=f"Chapter 6 S3 simplex, prestress for {strut_force} N strut compression; "
+                                  f"strut diameter, density and cable damping assumed")
+
+
+# --------------------------------------------------------------------------------------------------
+# Chapter 7: the 2-stage type-2 tower
+# --------------------------------------------------------------------------------------------------
+
+def tower() -> Tensegrity:
+    """Chapter 7 tower (Figure 43): 9 nodes, 6 struts B1..B6, 15 cables C1..C15 with the thesis labels.
+
+    Nodes 1-3 are fixed (spherical joints); struts meet pairwise in spherical joints at nodes 4-6.
+    Cable rest lengths are 0.9 x the initial lengths (``contr_ratio`` 0.1). Gravity off, as the
+    author's run. Struts are elastic bars (EA) in the FEM, rigid bodies in the multibody model.
+    """
+    ref = reference("tower_type2")
+    par = ref["parameters"]
+    coords = ref["node_coords_initial"]
+    nodes = tuple(Node(str(i + 1), tuple(float(v) for v in x)) for i, x in enumerate(coords))
+    labels = ref["element_labels"]
+    inc = ref["incidence_1based"]
+    ea = par["strut_E_Pa"] * par["strut_area_m2"]
+    struts, cables = [], []
+    group_of = {k: g for g, ks in ref["cable_groups"].items() for k in ks}
+    for lab, (i, j), length in zip(labels, inc, ref["element_lengths_initial"]):
+        name = lab.split("(")[0]
+        if name.startswith("B"):
+            struts.append(Strut(name, (str(i), str(j)), diameter=par["strut_diameter_m"],
+                                density=par["strut_density"], axial_stiffness=ea))
+        else:
+            k = int(name[1:])
+            cables.append(Cable(name, (str(i), str(j)), specific_stiffness=par["cable_specific_stiffness_N"],
+                                specific_damping=par["cable_specific_damping"],
+                                rest_length=(1.0 - par["contr_ratio"]) * length,
+                                specific_mass=par["cable_specific_mass_kg_per_m"], group=group_of[k]))
+    # Lower struts hang on the fixed nodes; each upper strut on the lower strut that shares its node.
+    joints = []
+    end_of = {}
+    for s in struts:
+        if set(s.nodes) & {"1", "2", "3"}:
+            base = next(n for n in s.nodes if n in ("1", "2", "3"))
+            joints.append(Joint(f"J{s.name}", "ball", child=s.name, node=base))
+            end_of[next(n for n in s.nodes if n != base)] = s.name
+    for s in struts:
+        if not set(s.nodes) & {"1", "2", "3"}:
+            shared = next(n for n in s.nodes if n in end_of)
+            joints.append(Joint(f"J{s.name}", "ball", child=s.name, parent=end_of[shared], node=shared))
+    return Tensegrity("tower", nodes, tuple(struts), tuple(cables), joints=tuple(joints),
+                      gravity=tuple(float(g) for g in par["simscape_sim"]["gravity"]),
+                      description="Chapter 7 2-stage type-2 tower, initial geometry; rest lengths 0.9 x length")
+
+
+# --------------------------------------------------------------------------------------------------
+# Chapter 8: the 2-stage type-1 manipulator
+# --------------------------------------------------------------------------------------------------
+
+PIEZO_STROKE_HALF_RANGE = 60e-6  # assumed: 120 um nominal stroke, biased at mid-range (+-60 um)
+
+
+def manipulator() -> Tensegrity:
+    """Chapter 8 manipulator at its home pose: 6 struts, 2 hexagonal platforms, 6 universal joints,
+    18 cables numbered as the reference file (7-12 piezo, the others spool).
+
+    The lower platform is welded to the world; the upper one is free (6 DOF). Struts 1-3 hang on the
+    lower platform by their G end, struts 4-6 on the upper platform by their H end; joint frames are
+    Rz(Fi_k) in the platform frame, angles +-30 deg at home. Rest lengths are left unset: they are
+    commanded, or found by inverse statics (``tensdrake.statics.rest_lengths_for_pose``).
+    """
+    ref = reference("manipulator_type1")
+    md = ref["model_data"]
+    home = ref["home_nodes_world_m"]
+    names = [f"{c}{k}" for k in range(1, 7) for c in "GH"]
+    nodes = tuple(Node(n, tuple(float(v) for v in home[n])) for n in names)
+    struts = tuple(Strut(f"S{k}", (f"G{k}", f"H{k}"), diameter=md["d_r"], density=md["Ro_r"], length=md["l_r"])
+                   for k in range(1, 7))
+    lower = Platform("lower", "hexagon", width=md["W_lb"], thickness=md["t_lb"], density=md["Ro_lb"],
+                     position=(0.0, 0.0, 0.0), attachments=("G1", "G2", "G3"))
+    z_up = float(np.mean([home[f"H{k}"][2] for k in (4, 5, 6)])) + md["h_ub"]
+    upper = Platform("upper", "hexagon", width=md["W_ub"], thickness=md["t_ub"], density=md["Ro_ub"],
+                     position=(0.0, 0.0, z_up), attachments=("H4", "H5", "H6"))
+    fi = [f * math.pi for f in md["Fi_b_z_over_pi"]]
+    joints = [Joint("base", "weld", child="lower"), Joint("top", "free", child="upper")]
+    for k in range(1, 7):
+        parent, node = ("lower", f"G{k}") if k <= 3 else ("upper", f"H{k}")
+        joints.append(Joint(f"U{k}", "universal", child=f"S{k}", parent=parent, node=node,
+                            frame_rpy=(0.0, 0.0, fi[k - 1])))
+    piezo = Piezo(stiffness=md["ka_N_per_m"], rest_length=md["la00_m"],
+                  stroke_min=-PIEZO_STROKE_HALF_RANGE, stroke_max=PIEZO_STROKE_HALF_RANGE)
+    cables = []
+    for c in ref["cables"]:
+        k = c["cable"]
+        ends = (c["end_K"].split("(")[0], c["end_L"].split("(")[0])
+        is_piezo = 7 <= k <= 12
+        cables.append(Cable(f"C{k}", ends, specific_stiffness=md["ksc_N"], specific_damping=md["bsc_Ns"],
+                            actuation="piezo" if is_piezo else "spool", piezo=piezo if is_piezo else None,
+                            group="mid (IFF)" if is_piezo else "CTC"))
+    return Tensegrity("manipulator", nodes, struts, tuple(cables), platforms=(lower, upper), joints=tuple(joints),
+                      gravity=tuple(float(g) for g in md["g"]),
+                      description="Chapter 8 2-stage type-1 manipulator at home; piezo stroke range assumed +-60 um")
+
+
+# --------------------------------------------------------------------------------------------------
+# Registry
+# --------------------------------------------------------------------------------------------------
+
+BUILDERS: dict[str, Callable[[], Tensegrity]] = {
+    "planar": planar,
+    "s3-simplex": s3_simplex,
+    "tower": tower,
+    "manipulator": manipulator,
+}
+
+# Generated families for scaling studies: "<family>-<n>" (n stages), see tensdrake.generators.
+FAMILY_PATTERN = re.compile(r"^(?P<family>tower|manipulator)-(?P<n>\d+)$")
+
+
+def names() -> list[str]:
+    return list(BUILDERS) + ["tower-N", "manipulator-N"]
+
+
+def load(name_or_path: str | os.PathLike) -> Tensegrity:
+    """A catalog name (``tensdrake list``), ``tower-N`` / ``manipulator-N`` (N = 1..10 stages), or a YAML path."""
+    key = str(name_or_path)
+    if key in BUILDERS:
+        return BUILDERS[key]()
+    m = FAMILY_PATTERN.match(key)
+    if m:
+        from . import generators
+        return generators.family(m["family"], int(m["n"]))
+    p = Path(key)
+    if p.suffix.lower() in (".yaml", ".yml") or p.exists():
+        if not p.exists():
+            raise ModelError(f"{p}: no such file")
+        from .io import load_yaml
+        return load_yaml(p)
+    raise ModelError(f"unknown structure {key!r}: use one of {', '.join(names())} or a YAML file path")

@@ -1,0 +1,75 @@
+"""Files: tensegrity YAML, and atomic writes (a result is written complete or not at all)."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .model import ModelError, Tensegrity
+
+
+def dump_yaml(model: Tensegrity) -> str:
+    return yaml.safe_dump(model.to_dict(), sort_keys=False, default_flow_style=None, width=100)
+
+
+def save_yaml(model: Tensegrity, path: str | os.PathLike) -> None:
+    with atomic_write(path) as f:
+        f.write(dump_yaml(model))
+
+
+def load_yaml(path: str | os.PathLike) -> Tensegrity:
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as e:
+        raise ModelError(f"{p}: cannot read ({e.strerror})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise ModelError(f"{p}: not valid YAML ({str(e).splitlines()[0]})") from None
+    return Tensegrity.from_dict(data, source=str(p))
+
+
+@contextmanager
+def atomic_write(path: str | os.PathLike, mode: str = "w"):
+    """Write to a temporary file beside ``path`` and rename it into place only on success."""
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", dir=p.parent)
+    try:
+        with os.fdopen(fd, mode) as f:
+            yield f
+        os.replace(tmp, p)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def write_json(path: str | os.PathLike, data: Any) -> None:
+    with atomic_write(path) as f:
+        json.dump(data, f, indent=2, default=_json_default)
+        f.write("\n")
+
+
+def _json_default(o):
+    import numpy as np
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.bool_):
+        return bool(o)
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def to_json(data: Any) -> str:
+    return json.dumps(data, indent=2, default=_json_default)

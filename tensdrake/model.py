@@ -1,0 +1,557 @@
+"""Data that describe a tensegrity: nodes, struts, cables, platforms, joints, gravity.
+
+A :class:`Tensegrity` is plain, immutable data. It is validated when it is built (or loaded), and every
+error names the element and the rule it breaks (:class:`ModelError`). Geometry is given at one
+configuration, the *model configuration* (for the thesis structures: the home pose).
+
+Conventions
+-----------
+* SI units. Positions in metres, in the world frame, z up.
+* A strut's body axis points from ``nodes[0]`` to ``nodes[1]``.
+* Cables are numbered in the order given (1-based in files, reports and the command line).
+* Joints form a tree rooted at the world: every strut and platform is the child of exactly one joint.
+  Joint kinds and their coordinates (the same in the numpy kinematics and the Drake plant):
+
+  ``weld``           0 coordinates.
+  ``ball``           3: roll, pitch, yaw of the child relative to the joint frame (R = Rz Ry Rx).
+  ``universal``      2: rotation about the joint frame's x, then about the new y (R = Rx Ry).
+  ``revolute``       1: rotation about ``axes[0]``.
+  ``ball_on_line``   1 + 3: slide of the joint point along ``axes[0]``, then a ball.
+  ``ball_on_plane``  2 + 3: slide in the plane with normal ``axes[0]``, then a ball.
+  ``free``           6: roll, pitch, yaw, x, y, z (Drake's RpyFloatingJoint order).
+
+  The joint point is the node ``node`` (for ``free`` and ``weld`` it may be omitted). The joint frame
+  has orientation ``frame_rpy`` relative to the parent body frame (world for the world).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import MISSING as _MISSING, dataclass, fields, replace
+from typing import Any, Iterable
+
+import numpy as np
+
+Vector3 = tuple[float, float, float]
+
+JOINT_KINDS = ("weld", "ball", "universal", "revolute", "ball_on_line", "ball_on_plane", "free")
+JOINT_DOF = {"weld": 0, "ball": 3, "universal": 2, "revolute": 1, "ball_on_line": 4,
+             "ball_on_plane": 5, "free": 6}
+ACTUATIONS = ("passive", "spool", "piezo")
+PLATFORM_SHAPES = ("hexagon", "triangle", "disk")
+WORLD = "world"
+
+# A declared strut length may differ from the node distance by this much (relative) and still agree.
+LENGTH_TOLERANCE = 1e-6
+
+
+class ModelError(ValueError):
+    """Invalid tensegrity data. The message names the element and the rule it breaks."""
+
+
+# --------------------------------------------------------------------------------------------------
+# Elements
+# --------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Node:
+    name: str
+    position: Vector3
+
+
+@dataclass(frozen=True)
+class Strut:
+    """A rigid bar between two nodes (a solid cylinder for its inertia).
+
+    Mass comes from ``mass`` or else from ``density`` x volume. ``length`` is optional and, when given,
+    must agree with the node distance. ``axial_stiffness`` (EA, N) is used only by the FEM, where
+    struts are elastic bars; ``None`` means rigid there too (a very stiff bar).
+    """
+    name: str
+    nodes: tuple[str, str]
+    diameter: float
+    density: float | None = None
+    mass: float | None = None
+    length: float | None = None
+    axial_stiffness: float | None = None
+
+
+@dataclass(frozen=True)
+class Piezo:
+    """A piezo stack (transducer) in series with a cable (appendix B).
+
+    ``stiffness`` k_a (N/m), ``rest_length`` l_a00 (m, electrodes short-circuited), stroke limits (m).
+    Stroke sign: positive stroke lengthens the transducer's rest length, which slackens the cable.
+    """
+    stiffness: float
+    rest_length: float
+    stroke_min: float
+    stroke_max: float
+
+
+@dataclass(frozen=True)
+class Cable:
+    """A cable between two nodes.
+
+    ``specific_stiffness`` k_s (N, = EA) and ``specific_damping`` b_s (N s): the segment of rest length
+    l0 has stiffness k_s / l0 and damping b_s / l0. ``rest_length`` is the whole active cable's rest
+    length L0 at the model configuration; ``None`` means it is set later (commanded by a spool, or
+    found by inverse statics). ``actuation`` is ``passive``, ``spool`` (commanded L0) or ``piezo``
+    (spool plus a piezo stack in series, see :class:`Piezo`). ``specific_mass`` (kg/m) is used only by
+    the FEM (cables are massless in the multibody model).
+    """
+    name: str
+    nodes: tuple[str, str]
+    specific_stiffness: float
+    specific_damping: float = 0.0
+    rest_length: float | None = None
+    actuation: str = "passive"
+    piezo: Piezo | None = None
+    specific_mass: float = 0.0
+    group: str = ""
+
+
+@dataclass(frozen=True)
+class Platform:
+    """A rigid plate (hexagon: ``width`` across flats; triangle or disk: ``width`` = circumradius x 2).
+
+    Its frame sits at the plate centroid with orientation ``rpy``; ``attachments`` are nodes fixed to
+    the plate (joint points of struts, cable anchors).
+    """
+    name: str
+    shape: str
+    width: float
+    thickness: float
+    density: float
+    position: Vector3
+    rpy: Vector3 = (0.0, 0.0, 0.0)
+    attachments: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Joint:
+    name: str
+    kind: str
+    child: str
+    parent: str = WORLD
+    node: str | None = None
+    frame_rpy: Vector3 = (0.0, 0.0, 0.0)
+    axes: tuple[Vector3, ...] = ()
+    damping: float = 0.0
+
+
+# --------------------------------------------------------------------------------------------------
+# The structure
+# --------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Tensegrity:
+    name: str
+    nodes: tuple[Node, ...]
+    struts: tuple[Strut, ...]
+    cables: tuple[Cable, ...]
+    platforms: tuple[Platform, ...] = ()
+    joints: tuple[Joint, ...] = ()
+    gravity: Vector3 = (0.0, 0.0, -9.80665)
+    planar: bool = False
+    description: str = ""
+
+    def __post_init__(self):
+        validate(self)
+
+    # -- lookups -------------------------------------------------------------------------------
+    @property
+    def node_names(self) -> list[str]:
+        return [n.name for n in self.nodes]
+
+    def node_index(self, name: str) -> int:
+        return self._node_index()[name]
+
+    def _node_index(self) -> dict[str, int]:
+        return {n.name: i for i, n in enumerate(self.nodes)}
+
+    def positions(self) -> np.ndarray:
+        """Node positions at the model configuration, shape (n_nodes, 3)."""
+        return np.array([n.position for n in self.nodes], dtype=float)
+
+    def cable_node_indices(self) -> np.ndarray:
+        """(n_cables, 2) 0-based node indices of the cable ends."""
+        idx = self._node_index()
+        return np.array([[idx[a], idx[b]] for a, b in (c.nodes for c in self.cables)], dtype=int)
+
+    def strut_node_indices(self) -> np.ndarray:
+        idx = self._node_index()
+        return np.array([[idx[a], idx[b]] for a, b in (s.nodes for s in self.struts)], dtype=int)
+
+    def cable_lengths(self, positions: np.ndarray | None = None) -> np.ndarray:
+        x = self.positions() if positions is None else positions
+        ij = self.cable_node_indices()
+        return np.linalg.norm(x[ij[:, 1]] - x[ij[:, 0]], axis=1)
+
+    def strut_length(self, strut: Strut) -> float:
+        x = self.positions()
+        return float(np.linalg.norm(x[self.node_index(strut.nodes[1])] - x[self.node_index(strut.nodes[0])]))
+
+    def strut_mass(self, strut: Strut) -> float:
+        if strut.mass is not None:
+            return strut.mass
+        return strut.density * math.pi * strut.diameter ** 2 / 4.0 * self.strut_length(strut)
+
+    @property
+    def bodies(self) -> list[str]:
+        return [s.name for s in self.struts] + [p.name for p in self.platforms]
+
+    def body(self, name: str) -> Strut | Platform:
+        for b in (*self.struts, *self.platforms):
+            if b.name == name:
+                return b
+        raise KeyError(name)
+
+    def joint_of(self, body: str) -> Joint:
+        for j in self.joints:
+            if j.child == body:
+                return j
+        raise KeyError(body)
+
+    @property
+    def dof(self) -> int:
+        """Degrees of freedom of the rigid-body model (sum of joint coordinates)."""
+        return sum(JOINT_DOF[j.kind] for j in self.joints)
+
+    @property
+    def mechanical_joints(self) -> list[Joint]:
+        """Joints that are hardware: not a ``free`` body's placeholder, not a body welded to the ground."""
+        return [j for j in self.joints if j.kind != "free" and not (j.kind == "weld" and j.parent == WORLD)]
+
+    def counts(self) -> dict[str, int]:
+        """Counts as a person states them (the manipulator has 6 universal joints; its base weld and
+        the free top platform are boundary conditions, not joints)."""
+        return {"nodes": len(self.nodes), "struts": len(self.struts), "cables": len(self.cables),
+                "platforms": len(self.platforms), "joints": len(self.mechanical_joints), "dof": self.dof}
+
+    def node_carriers(self) -> list[str]:
+        """For each node, the body it belongs to (the body that carries a cable force applied there).
+
+        A node may lie on several bodies joined there (a strut end at a platform attachment, two
+        struts sharing a ball joint); the force then passes through the joint, so any of them is
+        right. The rule, for determinism: the first strut with that end, else the first platform
+        listing it, else the world (a ground anchor).
+        """
+        carrier: dict[str, str] = {}
+        for s in self.struts:
+            for n in s.nodes:
+                carrier.setdefault(n, s.name)
+        for p in self.platforms:
+            for n in p.attachments:
+                carrier.setdefault(n, p.name)
+        return [carrier.get(n.name, WORLD) for n in self.nodes]
+
+    def with_rest_lengths(self, rest_lengths: Iterable[float]) -> "Tensegrity":
+        """A copy with the cables' rest lengths replaced (in cable order)."""
+        rl = [float(v) for v in rest_lengths]
+        if len(rl) != len(self.cables):
+            raise ModelError(f"{self.name}: {len(rl)} rest lengths given for {len(self.cables)} cables")
+        return replace(self, cables=tuple(replace(c, rest_length=r) for c, r in zip(self.cables, rl)))
+
+    def with_positions(self, positions: np.ndarray) -> "Tensegrity":
+        """A copy at another configuration (node positions, shape (n_nodes, 3))."""
+        x = np.asarray(positions, dtype=float)
+        return replace(self, nodes=tuple(replace(n, position=_vec3(p)) for n, p in zip(self.nodes, x)))
+
+    # -- (de)serialisation ---------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        return _to_plain(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str = "data") -> "Tensegrity":
+        return _from_plain(data, source)
+
+
+# --------------------------------------------------------------------------------------------------
+# Validation
+# --------------------------------------------------------------------------------------------------
+
+def _finite(value, what: str):
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ModelError(f"{what} must be finite (got {value!r}): NaN and inf are not allowed")
+
+
+def _positive(value, what: str):
+    _finite(value, what)
+    if not value > 0:
+        raise ModelError(f"{what} must be positive (got {value!r})")
+
+
+def _vec3(v) -> Vector3:
+    t = tuple(float(x) for x in v)
+    if len(t) != 3:
+        raise ModelError(f"expected 3 coordinates, got {len(t)}: {v!r}")
+    return t
+
+
+def validate(m: Tensegrity) -> None:
+    """Check every rule; raise :class:`ModelError` naming the first broken one."""
+    name = m.name or "tensegrity"
+    seen: set[str] = set()
+    for n in m.nodes:
+        if n.name in seen:
+            raise ModelError(f"node {n.name!r}: duplicate node name")
+        seen.add(n.name)
+        if len(n.position) != 3:
+            raise ModelError(f"node {n.name!r}: position must have 3 coordinates")
+        _finite(n.position, f"node {n.name!r} position")
+        if m.planar and abs(n.position[2]) > 0.0:
+            raise ModelError(f"node {n.name!r}: a planar structure lies in z = 0 (got z = {n.position[2]})")
+    if not m.nodes:
+        raise ModelError(f"{name}: no nodes")
+    _finite(m.gravity, f"{name} gravity")
+    idx = m._node_index()
+    x = m.positions()
+
+    def check_nodes(kind: str, el_name: str, nodes) -> tuple[int, int]:
+        if len(nodes) != 2:
+            raise ModelError(f"{kind} {el_name!r}: must join exactly 2 nodes")
+        for nd in nodes:
+            if nd not in idx:
+                raise ModelError(f"{kind} {el_name!r}: unknown node {nd!r}")
+        a, b = idx[nodes[0]], idx[nodes[1]]
+        if a == b:
+            raise ModelError(f"{kind} {el_name!r}: joins node {nodes[0]!r} to itself")
+        if np.linalg.norm(x[a] - x[b]) <= 1e-12:
+            raise ModelError(f"{kind} {el_name!r}: zero length (nodes {nodes[0]!r} and {nodes[1]!r} coincide)")
+        return a, b
+
+    names: set[str] = set()
+    pairs: dict[frozenset, str] = {}
+    strut_pairs: set[frozenset] = set()
+    for s in m.struts:
+        if s.name in names:
+            raise ModelError(f"strut {s.name!r}: duplicate element name")
+        names.add(s.name)
+        a, b = check_nodes("strut", s.name, s.nodes)
+        key = frozenset((a, b))
+        if key in pairs:
+            raise ModelError(f"strut {s.name!r}: duplicates {pairs[key]!r} (same two nodes)")
+        pairs[key] = f"strut {s.name}"
+        strut_pairs.add(key)
+        _positive(s.diameter, f"strut {s.name!r} diameter")
+        if s.mass is None and s.density is None:
+            raise ModelError(f"strut {s.name!r}: give a mass or a density")
+        if s.mass is not None:
+            _positive(s.mass, f"strut {s.name!r} mass")
+        if s.density is not None:
+            _positive(s.density, f"strut {s.name!r} density")
+        if s.axial_stiffness is not None:
+            _positive(s.axial_stiffness, f"strut {s.name!r} axial stiffness")
+        if s.length is not None:
+            _positive(s.length, f"strut {s.name!r} length")
+            actual = float(np.linalg.norm(x[b] - x[a]))
+            if abs(actual - s.length) > LENGTH_TOLERANCE * s.length:
+                raise ModelError(f"strut {s.name!r}: declared length {s.length:.9g} m does not match its "
+                                 f"node distance {actual:.9g} m")
+    strut_ends = {}
+    for s in m.struts:
+        strut_ends.setdefault(frozenset((idx[s.nodes[0]], idx[s.nodes[1]])), s.name)
+
+    for c in m.cables:
+        if c.name in names:
+            raise ModelError(f"cable {c.name!r}: duplicate element name")
+        names.add(c.name)
+        a, b = check_nodes("cable", c.name, c.nodes)
+        key = frozenset((a, b))
+        if key in strut_ends:
+            raise ModelError(f"cable {c.name!r}: joins the two ends of strut {strut_ends[key]!r}")
+        if key in pairs:
+            raise ModelError(f"cable {c.name!r}: duplicates {pairs[key]!r} (same two nodes)")
+        pairs[key] = f"cable {c.name}"
+        _positive(c.specific_stiffness, f"cable {c.name!r} specific stiffness")
+        _finite(c.specific_damping, f"cable {c.name!r} specific damping")
+        if c.specific_damping < 0:
+            raise ModelError(f"cable {c.name!r}: specific damping must be >= 0 (got {c.specific_damping})")
+        _finite(c.specific_mass, f"cable {c.name!r} specific mass")
+        if c.specific_mass < 0:
+            raise ModelError(f"cable {c.name!r}: specific mass must be >= 0 (got {c.specific_mass})")
+        if c.rest_length is not None:
+            _positive(c.rest_length, f"cable {c.name!r} rest length")
+        if c.actuation not in ACTUATIONS:
+            raise ModelError(f"cable {c.name!r}: actuation must be one of {ACTUATIONS} (got {c.actuation!r})")
+        if c.actuation == "piezo":
+            p = c.piezo
+            if p is None:
+                raise ModelError(f"cable {c.name!r}: piezo actuation needs piezo data (stiffness, rest length, stroke)")
+            _positive(p.stiffness, f"cable {c.name!r} piezo stiffness")
+            _positive(p.rest_length, f"cable {c.name!r} piezo rest length")
+            _finite([p.stroke_min, p.stroke_max], f"cable {c.name!r} piezo stroke limits")
+            if not p.stroke_min < p.stroke_max:
+                raise ModelError(f"cable {c.name!r}: piezo stroke_min must be below stroke_max")
+            if c.rest_length is not None and c.rest_length <= p.rest_length:
+                raise ModelError(f"cable {c.name!r}: rest length {c.rest_length} m must exceed the piezo's "
+                                 f"{p.rest_length} m (the passive segment would have no length)")
+        elif c.piezo is not None:
+            raise ModelError(f"cable {c.name!r}: has piezo data but actuation is {c.actuation!r}")
+
+    for p in m.platforms:
+        if p.name in names:
+            raise ModelError(f"platform {p.name!r}: duplicate body name")
+        names.add(p.name)
+        if p.shape not in PLATFORM_SHAPES:
+            raise ModelError(f"platform {p.name!r}: shape must be one of {PLATFORM_SHAPES} (got {p.shape!r})")
+        _positive(p.width, f"platform {p.name!r} width")
+        _positive(p.thickness, f"platform {p.name!r} thickness")
+        _positive(p.density, f"platform {p.name!r} density")
+        _finite(p.position, f"platform {p.name!r} position")
+        _finite(p.rpy, f"platform {p.name!r} rpy")
+        for nd in p.attachments:
+            if nd not in idx:
+                raise ModelError(f"platform {p.name!r}: unknown attachment node {nd!r}")
+
+    _validate_joints(m, idx)
+
+
+def _validate_joints(m: Tensegrity, idx: dict[str, int]) -> None:
+    bodies = {s.name: s for s in m.struts} | {p.name: p for p in m.platforms}
+    parent_of: dict[str, str] = {}
+    jnames: set[str] = set()
+    for j in m.joints:
+        if j.name in jnames:
+            raise ModelError(f"joint {j.name!r}: duplicate joint name")
+        jnames.add(j.name)
+        if j.kind not in JOINT_KINDS:
+            raise ModelError(f"joint {j.name!r}: kind must be one of {JOINT_KINDS} (got {j.kind!r})")
+        if j.child not in bodies:
+            raise ModelError(f"joint {j.name!r}: unknown child body {j.child!r}")
+        if j.parent != WORLD and j.parent not in bodies:
+            raise ModelError(f"joint {j.name!r}: unknown parent body {j.parent!r}")
+        if j.parent == j.child:
+            raise ModelError(f"joint {j.name!r}: joins body {j.child!r} to itself")
+        if j.child in parent_of:
+            raise ModelError(f"joint {j.name!r}: body {j.child!r} already has a parent joint "
+                             f"(a body hangs on exactly one joint; close loops with cables)")
+        parent_of[j.child] = j.parent
+        _finite(j.frame_rpy, f"joint {j.name!r} frame_rpy")
+        _finite(j.damping, f"joint {j.name!r} damping")
+        if j.damping < 0:
+            raise ModelError(f"joint {j.name!r}: damping must be >= 0")
+        if j.kind not in ("free", "weld"):
+            if j.node is None:
+                raise ModelError(f"joint {j.name!r}: a {j.kind} joint needs its joint node")
+        if j.node is not None:
+            if j.node not in idx:
+                raise ModelError(f"joint {j.name!r}: unknown node {j.node!r}")
+            child = bodies[j.child]
+            if isinstance(child, Strut) and j.node not in child.nodes:
+                raise ModelError(f"joint {j.name!r}: node {j.node!r} is not an end of strut {j.child!r}")
+            par = bodies.get(j.parent)
+            if isinstance(par, Strut) and j.node not in par.nodes:
+                raise ModelError(f"joint {j.name!r}: node {j.node!r} is not an end of parent strut {j.parent!r}")
+            if isinstance(par, Platform) and j.node not in par.attachments:
+                raise ModelError(f"joint {j.name!r}: node {j.node!r} is not an attachment of platform {j.parent!r}")
+        need_axes = {"revolute": 1, "ball_on_line": 1, "ball_on_plane": 1}.get(j.kind, 0)
+        if len(j.axes) != need_axes:
+            raise ModelError(f"joint {j.name!r}: a {j.kind} joint takes {need_axes} axis vector(s), got {len(j.axes)}")
+        for ax in j.axes:
+            _finite(ax, f"joint {j.name!r} axis")
+            if len(ax) != 3 or np.linalg.norm(ax) < 1e-12:
+                raise ModelError(f"joint {j.name!r}: axis {ax!r} must be a non-zero 3-vector")
+        if m.planar and j.kind not in ("weld", "revolute"):
+            raise ModelError(f"joint {j.name!r}: a planar structure uses revolute or weld joints (got {j.kind})")
+
+    for b in bodies:
+        if b not in parent_of:
+            what = "strut" if isinstance(bodies[b], Strut) else "platform"
+            raise ModelError(f"{what} {b!r}: no support path (it is the child of no joint)")
+    for b in bodies:  # every chain of parents must end at the world, without a cycle
+        chain, cur = [b], b
+        while cur != WORLD:
+            cur = parent_of[cur]
+            if cur in chain:
+                raise ModelError(f"body {b!r}: no support path (joint loop {' -> '.join(chain + [cur])})")
+            chain.append(cur)
+
+
+# --------------------------------------------------------------------------------------------------
+# Plain-data conversion (YAML/JSON)
+# --------------------------------------------------------------------------------------------------
+
+def _plain_value(v):
+    if isinstance(v, tuple):
+        return [_plain_value(x) for x in v]
+    if isinstance(v, (np.floating,)):
+        return float(v)
+    if hasattr(v, "__dataclass_fields__"):
+        return {f.name: _plain_value(getattr(v, f.name)) for f in fields(v)}
+    return v
+
+
+def _to_plain(m: Tensegrity) -> dict[str, Any]:
+    d = _plain_value(m)
+    # Drop empty optional fields so hand-written files stay short; defaults are restored on load.
+    for key in ("struts", "cables", "platforms", "joints"):
+        cls = {"struts": Strut, "cables": Cable, "platforms": Platform, "joints": Joint}[key]
+        defaults = {f.name: f.default for f in fields(cls) if f.default is not _MISSING}
+        for item in d[key]:
+            for k in list(item):
+                if k in defaults and _plain_value(defaults[k]) == item[k]:
+                    del item[k]
+    return d
+
+
+def _build(cls, data: dict, where: str):
+    if not isinstance(data, dict):
+        raise ModelError(f"{where}: expected a mapping, got {type(data).__name__}")
+    known = {f.name: f for f in fields(cls)}
+    unknown = set(data) - set(known)
+    if unknown:
+        raise ModelError(f"{where}: unknown field(s) {sorted(unknown)}; allowed: {sorted(known)}")
+    missing = [f.name for f in known.values() if f.default is _MISSING and f.default_factory is _MISSING
+               and f.name not in data]
+    if missing:
+        raise ModelError(f"{where}: missing field(s) {missing}")
+    kw = {}
+    for k, v in data.items():
+        if k in ("position", "rpy", "frame_rpy"):
+            try:
+                v = _vec3(v)
+            except (TypeError, ValueError) as e:
+                raise ModelError(f"{where}: {k}: {e}") from None
+        elif k == "axes":
+            v = tuple(_vec3(a) for a in v)
+        elif k in ("nodes", "attachments"):
+            v = tuple(str(x) for x in v)
+        elif k == "piezo" and v is not None:
+            v = _build(Piezo, v, f"{where} piezo")
+        elif k == "name":
+            v = str(v)
+        elif isinstance(v, bool) or v is None or isinstance(v, str):
+            pass
+        elif isinstance(v, (int, float)):
+            v = float(v)
+        kw[k] = v
+    return cls(**kw)
+
+
+def _from_plain(data: dict[str, Any], source: str) -> Tensegrity:
+    if not isinstance(data, dict):
+        raise ModelError(f"{source}: a tensegrity file holds a mapping with nodes, struts, cables, ...")
+    allowed = {f.name for f in fields(Tensegrity)}
+    unknown = set(data) - allowed
+    if unknown:
+        raise ModelError(f"{source}: unknown top-level key(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
+    for key in ("name", "nodes", "struts", "cables"):
+        if key not in data:
+            raise ModelError(f"{source}: missing top-level key {key!r}")
+    nodes = []
+    for i, nd in enumerate(data["nodes"] or []):
+        nodes.append(_build(Node, nd, f"{source}: node #{i + 1}"))
+    parts = {}
+    for key, cls, label in (("struts", Strut, "strut"), ("cables", Cable, "cable"),
+                            ("platforms", Platform, "platform"), ("joints", Joint, "joint")):
+        items = data.get(key) or []
+        parts[key] = tuple(_build(cls, it, f"{source}: {label} #{i + 1}"
+                                  + (f" ({it.get('name')})" if isinstance(it, dict) and 'name' in it else ""))
+                           for i, it in enumerate(items))
+    gravity = _vec3(data.get("gravity", (0.0, 0.0, -9.80665)))
+    return Tensegrity(name=str(data["name"]), nodes=tuple(nodes), gravity=gravity,
+                      planar=bool(data.get("planar", False)), description=str(data.get("description", "")),
+                      **parts)
