@@ -1,0 +1,75 @@
+"""The active-cable force law of thesis appendix B (eqs. 9.19-9.39), written once.
+
+An active cable is a passive segment (specific stiffness k_s, specific damping b_s, rest length
+l_c0 = L0 - l_a0) in series with a transducer (piezo stack: stiffness k_a, rest length
+l_a0 = l_a00 + delta). A spool cable has no transducer: k_a = inf and l_a00 = 0, and every formula
+below reduces to the plain cable k_s (L - L0) / L0 + b_s dL/dt / L0.
+
+Sign convention (one, for the whole package): a positive stroke ``delta`` lengthens the transducer's
+rest length (eq. 9.21), so it *slackens* the cable: F = k (L - L0 - delta) (eq. 9.27).
+
+The transducer enters through its compliance ``c_a = 1 / k_a`` (0 for a spool cable), so the same
+arithmetic serves both kinds. Functions use only arithmetic and comparisons, so they work elementwise
+on numpy arrays of float or of Drake AutoDiffXd / Expression.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def series_stiffness(L0, k_s, l_a00=0.0, c_a=0.0):
+    """Composite stiffness k of cable and transducer in series (eq. 9.28), N/m.
+
+    k = k_s k_a / (k_s + k_a (L0 - l_a00)) = k_s / ((L0 - l_a00) + k_s c_a).
+    """
+    return k_s / ((L0 - l_a00) + k_s * c_a)
+
+
+def elastic_force(L, L0, delta, k):
+    """Elastic force (eq. 9.29): k (L - L0 - delta)."""
+    return k * (L - L0 - delta)
+
+
+def damping_force(L_dot, delta_dot, L0, b_s, l_a00=0.0):
+    """Damping of the passive segment only (eq. 9.39): b_s (dL/dt - d delta/dt) / (L0 - l_a00)."""
+    return b_s * (L_dot - delta_dot) / (L0 - l_a00)
+
+
+def tension(L, L_dot, L0, delta, delta_dot, k_s, b_s, l_a00=0.0, c_a=0.0, bilateral=False):
+    """Cable tension (positive pulls the two ends together).
+
+    Bilateral (the thesis's model): elastic + damping force, of either sign. Tension-only (default):
+    a slack cable (L < L0 + delta) carries exactly zero, and a taut one never pushes (damping cannot
+    make the total negative).
+    """
+    k = series_stiffness(L0, k_s, l_a00, c_a)
+    f = elastic_force(L, L0, delta, k) + damping_force(L_dot, delta_dot, L0, b_s, l_a00)
+    if bilateral:
+        return f
+    stretch = L - L0 - delta
+    zero = 0.0 * f
+    return np.where(stretch > 0.0, np.where(f > 0.0, f, zero), zero)
+
+
+def rest_length_for_tension(F, L, k_s, l_a00=0.0, c_a=0.0, delta=0.0):
+    """The rest length L0 that gives elastic tension F at length L and stroke delta (eq. 9.30).
+
+    From F = k (L - L0 - delta) with eq. 9.28:
+    L0 = (k_s (L - delta) + F (l_a00 - k_s c_a)) / (F + k_s). With delta = 0 this is eq. 9.30.
+    """
+    return (k_s * (L - delta) + F * (l_a00 - k_s * c_a)) / (F + k_s)
+
+
+def rest_length_for_tension_simplified(F, L, k_s):
+    """Eq. 9.31: L0 = k_s L / (F + k_s), valid for k_a >> k_s and L >> F l_a00 / k_s (eq. 9.32)."""
+    return k_s * L / (F + k_s)
+
+
+def cable_parameters(model):
+    """Per-cable arrays (k_s, b_s, l_a00, c_a) of a :class:`~tensdrake.model.Tensegrity`, in cable order."""
+    k_s = np.array([c.specific_stiffness for c in model.cables], dtype=float)
+    b_s = np.array([c.specific_damping for c in model.cables], dtype=float)
+    l_a00 = np.array([c.piezo.rest_length if c.piezo else 0.0 for c in model.cables], dtype=float)
+    c_a = np.array([1.0 / c.piezo.stiffness if c.piezo else 0.0 for c in model.cables], dtype=float)
+    return k_s, b_s, l_a00, c_a
