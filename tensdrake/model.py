@@ -477,8 +477,8 @@ def _validate_joints(m: Tensegrity, idx: dict[str, int]) -> None:
 def _plain_value(v):
     if isinstance(v, tuple):
         return [_plain_value(x) for x in v]
-    if isinstance(v, (np.floating,)):
-        return float(v)
+    if isinstance(v, (np.floating, np.integer)) or (isinstance(v, int) and not isinstance(v, bool)):
+        return float(v)  # every number in a model is a real quantity
     if hasattr(v, "__dataclass_fields__"):
         return {f.name: _plain_value(getattr(v, f.name)) for f in fields(v)}
     return v
