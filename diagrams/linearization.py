@@ -1,0 +1,185 @@
+"""Drake linearisation of plant + cables, and the chapter-8 plants P_a1 / P_a2 (thesis Table 15).
+
+One diagram is linearised for every purpose: the continuous plant, the cable system (the one force
+law), a wrench on one body and that body's spatial velocity. It has ONE vector input
+``[wrench (6), strokes (n_a), stroke_rates (n_a)]`` and ONE vector output ``[body velocity (6),
+tensions (n_y)]``, so Drake's ``Linearize`` (at an equilibrium) and ``FirstOrderTaylorApproximation``
+(anywhere) apply directly; the result is reordered to the model's coordinate order [q; v].
+
+Base excitation (w2) is a *prescribed* motion of the base platform. The base's weld is replaced by a
+free joint, the diagram is linearised with the base as a body, and the base rows of the force balance
+are then dropped: with M the mass matrix and A_v the acceleration rows of the linearisation, M A_v
+gives the generalised-force rows, which stay exact when the base motion is imposed (the unknown
+constraint force acts on the base rows only). The base motion reaches the structure through its
+position, velocity and acceleration, produced by the thesis's second-order input filter
+(tau = 1 ms) from the excitation signal. Piezo stroke rates come from the thesis's derivative filter
+c s / (s + c), c = 1e4 rad/s ("linderiv"), since the cable damping acts on dL/dt - d delta/dt.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder, InputPortIndex, OutputPortIndex
+from pydrake.systems.primitives import (ConstantVectorSource, FirstOrderTaylorApproximation, Linearize, MatrixGain,
+                                        Multiplexer, Demultiplexer)
+from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer
+
+from tensdrake.model import WORLD, ModelError, Tensegrity
+
+BASE_FILTER_TAU = 1e-3        # s, thesis: kinematic excitation through a 2nd-order filter, tau = 1 ms
+STROKE_RATE_FILTER_C = 1e4    # rad/s, thesis "derivative_filter_c"
+WRENCH_NAMES = ["Fx", "Fy", "Fz", "Tx", "Ty", "Tz"]
+BASE_NAMES = ["x", "y", "z", "rx", "ry", "rz"]
+
+
+def movable_base(model: Tensegrity) -> tuple[Tensegrity, list[str]]:
+    """A copy where every body welded to the world hangs on a free joint instead (for base excitation).
+
+    Returns the model and the names of the freed joints. A model with no such weld is returned as is.
+    """
+    freed = [j.name for j in model.joints if j.kind == "weld" and j.parent == WORLD]
+    joints = tuple(replace(j, kind="free", node=None) if j.name in freed else j for j in model.joints)
+    return replace(model, joints=joints), freed
+
+
+@dataclass
+class Linearization:
+    """x_dot = A x + B u + f0, y = C x + D u + y0 about (x0, u0); x = [q; v] in model order."""
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    x0: np.ndarray
+    f0: np.ndarray                 # x_dot at the operating point (0 at an equilibrium)
+    mass_matrix: np.ndarray        # M(q0), model velocity order
+    q_names: list[str]
+    v_names: list[str]
+    input_names: list[str]
+    output_names: list[str]
+
+
+class LinearizationDiagram:
+    """Plant + cables + a wrench on ``body`` + ``body``'s velocity, with one input and one output port.
+
+    ``stroke_cables`` / ``sensed_cables`` are 1-based cable numbers (default: the piezo cables) whose
+    strokes are inputs and whose tensions are outputs. ``rest_lengths`` hold the cables at the pose.
+    """
+
+    def __init__(self, model: Tensegrity, rest_lengths, body: str, bilateral: bool = True,
+                 stroke_cables=None, sensed_cables=None):
+        from diagrams.plant import build_plant, _check_rest_lengths
+        from systems.cables import CableForces
+        from systems.platform_io import BodyVelocity, BodyWrench
+
+        n = len(model.cables)
+        piezo = [i + 1 for i, c in enumerate(model.cables) if c.actuation == "piezo"]
+        self.stroke_cables = list(piezo if stroke_cables is None else stroke_cables)
+        self.sensed_cables = list(piezo if sensed_cables is None else sensed_cables)
+        for k in self.stroke_cables + self.sensed_cables:
+            if not 1 <= k <= n:
+                raise ModelError(f"{model.name}: cable number {k} out of range 1..{n}")
+        if body not in model.bodies:
+            raise ModelError(f"{model.name}: no body {body!r} (bodies: {', '.join(model.bodies)})")
+        na, ny = len(self.stroke_cables), len(self.sensed_cables)
+        self.model, self.body = model, body
+
+        b = DiagramBuilder()
+        mp = build_plant(b, model, 0.0, visuals=False)
+        self.model_plant = mp
+        plant = mp.plant
+        cables = b.AddSystem(CableForces(model, mp.attachments, bilateral=bilateral, fast=False))
+        b.Connect(plant.get_body_poses_output_port(), cables.GetInputPort("body_poses"))
+        b.Connect(plant.get_body_spatial_velocities_output_port(), cables.GetInputPort("body_spatial_velocities"))
+        rest = b.AddSystem(ConstantVectorSource(_check_rest_lengths(model, rest_lengths)))
+        b.Connect(rest.get_output_port(), cables.GetInputPort("rest_lengths"))
+        wrench = b.AddSystem(BodyWrench(mp.body_indices[body]))
+        forces = b.AddSystem(ExternallyAppliedSpatialForceMultiplexer(2))
+        b.Connect(cables.GetOutputPort("spatial_forces"), forces.get_input_port(0))
+        b.Connect(wrench.get_output_port(), forces.get_input_port(1))
+        b.Connect(forces.get_output_port(), plant.get_applied_spatial_force_input_port())
+        # one input: [wrench, strokes of stroke_cables, their rates] -> scatter into n-vectors
+        split = b.AddSystem(Demultiplexer([6, na, na]))
+        S = np.zeros((n, na))
+        S[np.array(self.stroke_cables, dtype=int) - 1, np.arange(na)] = 1.0
+        to_strokes, to_rates = b.AddSystem(MatrixGain(S)), b.AddSystem(MatrixGain(S))
+        b.Connect(split.get_output_port(0), wrench.get_input_port())
+        b.Connect(split.get_output_port(1), to_strokes.get_input_port())
+        b.Connect(split.get_output_port(2), to_rates.get_input_port())
+        b.Connect(to_strokes.get_output_port(), cables.GetInputPort("strokes"))
+        b.Connect(to_rates.get_output_port(), cables.GetInputPort("stroke_rates"))
+        b.ExportInput(split.get_input_port(), "inputs")
+        # one output: [body velocity, sensed tensions]
+        vel = b.AddSystem(BodyVelocity(mp.body_indices[body], plant.num_bodies()))
+        b.Connect(plant.get_body_spatial_velocities_output_port(), vel.get_input_port())
+        Sy = np.zeros((ny, n))
+        Sy[np.arange(ny), np.array(self.sensed_cables, dtype=int) - 1] = 1.0
+        pick = b.AddSystem(MatrixGain(Sy))
+        b.Connect(cables.GetOutputPort("tensions"), pick.get_input_port())
+        out = b.AddSystem(Multiplexer([6, ny]))
+        b.Connect(vel.get_output_port(), out.get_input_port(0))
+        b.Connect(pick.get_output_port(), out.get_input_port(1))
+        b.ExportOutput(out.get_output_port(), "outputs")
+        # a constant generalised force, set per operating point to hold a freed base in place
+        self._hold = b.AddSystem(ConstantVectorSource(np.zeros(plant.num_velocities())))
+        b.Connect(self._hold.get_output_port(), plant.get_applied_generalized_force_input_port())
+        self.diagram = b.Build()
+        self.cables = cables
+
+        names = [c.name for c in model.cables]
+        self.input_names = ([f"{body}.{w}" for w in WRENCH_NAMES] + [f"delta_{names[k - 1]}" for k in self.stroke_cables]
+                            + [f"delta_dot_{names[k - 1]}" for k in self.stroke_cables])
+        self.output_names = ([f"{body}.v{a}" for a in "xyz"] + [f"{body}.w{a}" for a in "xyz"]
+                             + [f"F_{names[k - 1]}" for k in self.sensed_cables])
+
+    def context_at(self, q, v=None, hold=None):
+        """A context at (q, v) in model order. ``hold``: model velocity indices (a freed base) on which a
+        constant generalised force cancels the acceleration, so that the operating point is at rest there."""
+        mp = self.model_plant
+        ctx = self.diagram.CreateDefaultContext()
+        pctx = mp.plant.GetMyMutableContextFromRoot(ctx)
+        mp.set_positions(pctx, np.asarray(q, float))
+        if v is not None:
+            mp.plant.SetVelocities(pctx, mp.v_to_plant(np.asarray(v, float)))
+        self.diagram.get_input_port(0).FixValue(ctx, np.zeros(self.diagram.get_input_port(0).size()))
+        if hold is not None and len(hold):
+            pctx = mp.plant.GetMyContextFromRoot(ctx)
+            nq = mp.plant.num_positions()
+            vdot = self.diagram.EvalTimeDerivatives(ctx).CopyToVector()[nq:]   # plant velocity order
+            f = mp.plant.CalcMassMatrix(pctx) @ vdot                           # unbalanced generalised force
+            tau = np.zeros_like(f)
+            idx = mp.v_index[np.asarray(hold, dtype=int)]
+            tau[idx] = -f[idx]
+            self._hold.get_mutable_source_value(self._hold.GetMyMutableContextFromRoot(ctx)).set_value(tau)
+        return ctx
+
+    def linearize(self, q, v=None, hold=None) -> Linearization:
+        """Linearise at positions q (model order) and velocities v (default 0: Linearize at rest;
+        otherwise FirstOrderTaylorApproximation, whose constant terms are kept in ``f0``). ``hold``: see
+        :meth:`context_at`."""
+        mp = self.model_plant
+        ctx = self.context_at(q, v, hold)
+        moving = v is not None and np.any(np.asarray(v) != 0.0)
+        if moving:
+            sys = FirstOrderTaylorApproximation(self.diagram, ctx, InputPortIndex(0), OutputPortIndex(0))
+            f0 = np.asarray(sys.f0())
+        else:
+            sys = Linearize(self.diagram, ctx, InputPortIndex(0), OutputPortIndex(0),
+                            equilibrium_check_tolerance=float("inf"))  # checked by the caller
+            f0 = None
+        nq, nv = mp.plant.num_positions(), mp.plant.num_velocities()
+        perm = np.concatenate([mp.q_index, nq + mp.v_index])   # model order -> diagram state index
+        A = np.asarray(sys.A())[np.ix_(perm, perm)]
+        B = np.asarray(sys.B())[perm]
+        C = np.asarray(sys.C())[:, perm]
+        D = np.asarray(sys.D())
+        xdot = self.diagram.EvalTimeDerivatives(ctx).CopyToVector()[perm]
+        pctx = mp.plant.GetMyContextFromRoot(ctx)
+        M = mp.plant.CalcMassMatrix(pctx)[np.ix_(mp.v_index, mp.v_index)]
+        x0 = np.concatenate([mp.positions(pctx), mp.velocities(pctx)])
+        kin = mp.kinematics
+        # velocities follow the coordinates, except that ball/free joints have angular velocities
+        v_names = [f"v({n})" for n in kin.q_names]
+        return Linearization(A, B, C, D, x0, xdot if f0 is None else f0[perm], M, list(kin.q_names), v_names,
+                             self.input_names, self.output_names)

@@ -1,0 +1,190 @@
+"""The chapter-8 vibration plants P_1 / P_2 at operating points, and their multi-OP assembly (P_a1, P_a2).
+
+Signals (thesis Table 15):
+
+=======  ====  =====================================================================================
+w1       N     6 force/torque components on the top platform frame (world axes): Fx Fy Fz Tx Ty Tz
+w2       m     6 displacement/rotation components of the base platform frame: x y z rx ry rz
+u        m     6 piezo strokes of the mid cables 7-12 (positive lengthens the transducer)
+z1       m/s   velocity of the top platform frame origin
+z2       rad/s angular velocity of the top platform
+y        N     tensions of the active cables 7-12
+=======  ====  =====================================================================================
+
+P_1 has inputs [w1, w2, u] and outputs [z1, z2, y]; P_2 drops w2 (a fixed base). Each operating point
+is a pose of the reference trajectory held by the rest lengths of inverse statics (bilateral cables,
+as the thesis), i.e. the structure is linearised at a static equilibrium at that pose; the motion's
+own velocity is not included (quasi-static operating points).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+import scipy.linalg
+
+from tensdrake.model import ModelError, Tensegrity
+
+from .linearization import (BASE_FILTER_TAU, BASE_NAMES, STROKE_RATE_FILTER_C, WRENCH_NAMES, LinearizationDiagram,
+                            movable_base)
+
+VARIANTS = ("pa1", "pa2")
+
+
+@dataclass
+class OperatingPoint:
+    time_s: float | None     # time along the reference trajectory (None: the model configuration)
+    q: np.ndarray            # model coordinates of the pose (without the base)
+    rest_lengths: np.ndarray
+    tensions: np.ndarray
+    hold: str = "inverse statics, bilateral cables"
+
+
+def operating_point(model: Tensegrity, time_s: float | None = None, trajectory=None) -> OperatingPoint:
+    """The pose at ``time_s`` on the reference trajectory (home when None) and the rest lengths that hold it."""
+    from tensdrake.kinematics import Kinematics
+    from tensdrake.statics import rest_lengths_for_pose
+    if time_s is None:
+        q = Kinematics(model).q0
+    else:
+        from tensdrake.trajectory import ReferenceTrajectory
+        traj = trajectory or ReferenceTrajectory(model)
+        q = traj.state(time_s).q
+    L0, res = rest_lengths_for_pose(model, q, bilateral=True)
+    return OperatingPoint(time_s, np.asarray(q, float), L0, res.tensions)
+
+
+def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1", body: str = "upper",
+                    base: str = "lower", tau: float = BASE_FILTER_TAU,
+                    stroke_rate_c: float = STROKE_RATE_FILTER_C) -> control.StateSpace:
+    """P_1 (``pa1``: w1, w2, u -> z1, z2, y) or P_2 (``pa2``: w1, u -> z1, z2, y) at one operating point."""
+    if variant not in VARIANTS:
+        raise ModelError(f"plant variant must be one of {VARIANTS} (got {variant!r})")
+    free_model, freed = movable_base(model)
+    if base not in model.bodies or model.joint_of(base).name not in freed:
+        raise ModelError(f"{model.name}: base body {base!r} must be a platform welded to the world")
+    ld = LinearizationDiagram(free_model, op.rest_lengths, body=body, bilateral=True)
+    kin = ld.model_plant.kinematics
+    nq = kin.nq
+    base_joint = model.joint_of(base).name
+    bq = np.array([i for i, n in enumerate(kin.q_names) if n.startswith(base_joint + ".")])
+    sq = np.setdiff1d(np.arange(nq), bq)
+    if len(bq) != 6 or len(op.q) != len(sq):
+        raise ModelError(f"{model.name}: operating point has {len(op.q)} coordinates, expected {len(sq)}")
+    q_full = kin.q0.copy()
+    q_full[sq] = op.q
+    lin = ld.linearize(q_full, hold=bq)   # the base held at rest: the fixed-base equilibrium
+    # base coordinates in model order are roll, pitch, yaw, x, y, z; the thesis's w2 is x y z rx ry rz
+    to_w2 = np.array([3, 4, 5, 0, 1, 2])
+    bq, bv = bq[to_w2], bq[to_w2]          # q and v of a free joint line up (rpy rates = w at zero angles)
+    sv = sq
+    A, B, C, D, M = lin.A, lin.B, lin.C, lin.D, lin.mass_matrix
+    if np.abs(lin.f0).max() > 1e-6 * max(1.0, np.linalg.norm(model.gravity)):
+        raise ModelError(f"{model.name}: the operating point is not a static equilibrium "
+                         f"(max |x_dot| = {np.abs(lin.f0).max():.3g}); check its rest lengths")
+    Aq, Av = A[:nq], A[nq:]
+    F = M @ Av                                   # generalised-force rows (nv x (nq + nv))
+    FB = M @ B[nq:]
+    Mss_inv = np.linalg.inv(M[np.ix_(sv, sv)])
+    Msb = M[np.ix_(sv, bv)]
+    cq = lambda idx: idx            # noqa: E731  column index of q block
+    cv = lambda idx: nq + idx       # noqa: E731  column index of v block
+    ns, nb = len(sq), 6
+    na = len(ld.stroke_cables)
+    # state: [q_s, v_s, p_b (6), pdot_b (6), r (na)] ; inputs: [w1 (6), w2 (6), u (na)]
+    nx = 2 * ns + 2 * nb + na
+    Ax = np.zeros((nx, nx))
+    Bx = np.zeros((nx, 6 + nb + na))
+    iqs, ivs = slice(0, ns), slice(ns, 2 * ns)
+    ipb, ivb, ir = slice(2 * ns, 2 * ns + nb), slice(2 * ns + nb, 2 * ns + 2 * nb), slice(2 * ns + 2 * nb, nx)
+    iw1, iw2, iu = slice(0, 6), slice(6, 6 + nb), slice(6 + nb, 6 + nb + na)
+    # base filter: p_ddot = (w2 - p - 2 tau p_dot) / tau^2  (critically damped, time constant tau)
+    Ax[ipb, ivb] = np.eye(nb)
+    Ax[ivb, ipb] = -np.eye(nb) / tau ** 2
+    Ax[ivb, ivb] = -2.0 * np.eye(nb) / tau
+    Bx[ivb, iw2] = np.eye(nb) / tau ** 2
+    # stroke-rate filter: r_dot = c (delta - r), delta_dot ~ c (delta - r)
+    Ax[ir, ir] = -stroke_rate_c * np.eye(na)
+    Bx[ir, iu] = stroke_rate_c * np.eye(na)
+    # kinematics of the structure: q_s_dot = A_qq q_s + A_qv v_s
+    Ax[iqs, iqs] = Aq[np.ix_(sq, cq(sq))]
+    Ax[iqs, ivs] = Aq[np.ix_(sq, cv(sv))]
+    # dynamics: M_ss v_s_dot = F_s [q_s, q_b, v_s, v_b] + FB_s u_diag - M_sb p_ddot_b
+    Fs = F[sv]
+    pdd_x = np.zeros((nb, nx))                  # p_ddot_b as a function of the state ...
+    pdd_x[:, ipb] = Ax[ivb, ipb]
+    pdd_x[:, ivb] = Ax[ivb, ivb]
+    pdd_u = Bx[ivb]                              # ... and of the inputs
+    row = np.zeros((ns, nx))
+    row[:, iqs] = Fs[:, cq(sq)]
+    row[:, ipb] = Fs[:, cq(bq)]
+    row[:, ivs] = Fs[:, cv(sv)]
+    row[:, ivb] = Fs[:, cv(bv)]
+    # diagram inputs: [wrench (6), strokes (na), stroke rates (na)]
+    FBs = FB[sv]
+    row[:, ir] += -stroke_rate_c * FBs[:, 6 + na:6 + 2 * na]
+    row -= Msb @ pdd_x
+    rowu = np.zeros((ns, Bx.shape[1]))
+    rowu[:, iw1] = FBs[:, 0:6]
+    rowu[:, iu] = FBs[:, 6:6 + na] + stroke_rate_c * FBs[:, 6 + na:6 + 2 * na]
+    rowu -= Msb @ pdd_u
+    Ax[ivs] = Mss_inv @ row
+    Bx[ivs] = Mss_inv @ rowu
+    # outputs [z1, z2, y] = C [q; v] + D [wrench, strokes, rates]
+    ny = C.shape[0]
+    Cx = np.zeros((ny, nx))
+    Dx = np.zeros((ny, Bx.shape[1]))
+    Cx[:, iqs], Cx[:, ipb] = C[:, cq(sq)], C[:, cq(bq)]
+    Cx[:, ivs], Cx[:, ivb] = C[:, cv(sv)], C[:, cv(bv)]
+    Cx[:, ir] = -stroke_rate_c * D[:, 6 + na:6 + 2 * na]
+    Dx[:, iw1] = D[:, 0:6]
+    Dx[:, iu] = D[:, 6:6 + na] + stroke_rate_c * D[:, 6 + na:6 + 2 * na]
+
+    names = [c.name for c in model.cables]
+    u_names = [f"u_{names[k - 1]}" for k in ld.stroke_cables]
+    inputs = [f"w1_{w}" for w in WRENCH_NAMES] + [f"w2_{w}" for w in BASE_NAMES] + u_names
+    outputs = ["z1_vx", "z1_vy", "z1_vz", "z2_wx", "z2_wy", "z2_wz"] + [f"y_{names[k - 1]}" for k in ld.sensed_cables]
+    states = ([f"q_{n}" for n in np.array(kin.q_names)[sq]] + [f"v_{n}" for n in np.array(kin.q_names)[sq]]
+              + [f"base_{w}" for w in BASE_NAMES] + [f"base_rate_{w}" for w in BASE_NAMES]
+              + [f"stroke_filter_{names[k - 1]}" for k in ld.stroke_cables])
+    if variant == "pa2":  # fixed base: drop w2 and the base filter states (then unreachable)
+        keep_x = np.r_[0:2 * ns, 2 * ns + 2 * nb:nx]
+        keep_u = np.r_[0:6, 6 + nb:6 + nb + na]
+        Ax, Bx, Cx = Ax[np.ix_(keep_x, keep_x)], Bx[np.ix_(keep_x, keep_u)], Cx[:, keep_x]
+        Dx = Dx[:, keep_u]
+        inputs = [inputs[i] for i in keep_u]
+        states = [states[i] for i in keep_x]
+    return control.ss(Ax, Bx, Cx, Dx, inputs=inputs, outputs=outputs, states=states,
+                      name=f"P_{variant[-1]}" + ("" if op.time_s is None else f"@{op.time_s:g}s"))
+
+
+def assemble(plants: list[control.StateSpace]) -> control.StateSpace:
+    """Multi-OP plant (Figure 58): the operating points side by side (block diagonal), signals suffixed."""
+    A = scipy.linalg.block_diag(*[np.asarray(p.A) for p in plants])
+    B = scipy.linalg.block_diag(*[np.asarray(p.B) for p in plants])
+    C = scipy.linalg.block_diag(*[np.asarray(p.C) for p in plants])
+    D = scipy.linalg.block_diag(*[np.asarray(p.D) for p in plants])
+    tag = lambda names, k: [f"{n}#{k + 1}" for n in names]  # noqa: E731
+    return control.ss(A, B, C, D, inputs=sum((tag(p.input_labels, k) for k, p in enumerate(plants)), []),
+                      outputs=sum((tag(p.output_labels, k) for k, p in enumerate(plants)), []),
+                      states=sum((tag(p.state_labels, k) for k, p in enumerate(plants)), []), name="P_a")
+
+
+def disturbance_channels(sys: control.StateSpace) -> control.StateSpace:
+    """The w -> z part (disturbances to performance outputs) of a P or P_a."""
+    ins = [i for i, n in enumerate(sys.input_labels) if n.startswith("w")]
+    outs = [i for i, n in enumerate(sys.output_labels) if n.startswith("z")]
+    return control.ss(np.asarray(sys.A), np.asarray(sys.B)[:, ins], np.asarray(sys.C)[outs],
+                      np.asarray(sys.D)[np.ix_(outs, ins)],
+                      inputs=[sys.input_labels[i] for i in ins], outputs=[sys.output_labels[i] for i in outs])
+
+
+def hinf(sys: control.StateSpace) -> tuple[float, float]:
+    """H-infinity norm (dB) and the frequency of its peak (Hz) of a stable system."""
+    poles = np.linalg.eigvals(np.asarray(sys.A))
+    if np.any(poles.real >= 0):
+        raise ModelError(f"H-infinity norm of an unstable or marginal system (max Re(pole) = {poles.real.max():.3g})")
+    gpeak, fpeak = control.linfnorm(sys)
+    return float(20.0 * np.log10(gpeak)), float(fpeak / (2.0 * np.pi))
