@@ -42,16 +42,17 @@ class OperatingPoint:
     hold: str = "inverse statics, bilateral cables"
 
 
-def operating_point(model: Tensegrity, time_s: float | None = None, trajectory=None) -> OperatingPoint:
-    """The pose at ``time_s`` on the reference trajectory (home when None) and the rest lengths that hold it."""
+def operating_point(model: Tensegrity, time_s: float | None = None, motion=None) -> OperatingPoint:
+    """The pose at ``time_s`` on the reference trajectory (home when None) and the rest lengths that hold it.
+
+    ``motion``: a :class:`tensdrake.trajectory.ReferenceMotion` to reuse (its poses are cached)."""
     from tensdrake.kinematics import Kinematics
     from tensdrake.statics import rest_lengths_for_pose
     if time_s is None:
         q = Kinematics(model).q0
     else:
-        from tensdrake.trajectory import ReferenceTrajectory
-        traj = trajectory or ReferenceTrajectory(model)
-        q = traj.state(time_s).q
+        from tensdrake.trajectory import ReferenceMotion
+        q = (motion or ReferenceMotion(model)).state(time_s).q
     L0, res = rest_lengths_for_pose(model, q, bilateral=True)
     return OperatingPoint(time_s, np.asarray(q, float), L0, res.tensions)
 
@@ -157,7 +158,7 @@ def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1",
         inputs = [inputs[i] for i in keep_u]
         states = [states[i] for i in keep_x]
     return control.ss(Ax, Bx, Cx, Dx, inputs=inputs, outputs=outputs, states=states,
-                      name=f"P_{variant[-1]}" + ("" if op.time_s is None else f"@{op.time_s:g}s"))
+                      name=f"P_{variant[-1]}" + ("" if op.time_s is None else f"_t{round(op.time_s * 1000)}ms"))
 
 
 def assemble(plants: list[control.StateSpace]) -> control.StateSpace:

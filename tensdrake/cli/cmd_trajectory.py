@@ -1,0 +1,52 @@
+"""tensdrake trajectory STRUCTURE --time T: the chapter-8 reference motion at one time."""
+
+from __future__ import annotations
+
+import math
+
+from .common import CLIError, add_command, emit, load_structure
+
+
+def register(sub):
+    p = add_command(sub, "trajectory", "the chapter-8 reference trajectory at one time: top-platform pose and "
+                    "velocity, cable lengths, coordinates (forward kinematics from the commanded lengths)",
+                    run_trajectory)
+    p.add_argument("--time", type=float, required=True, metavar="T", help="time in s (finite, >= 0)")
+
+
+def run_trajectory(args):
+    from ..trajectory import ReferenceMotion, TrajectoryError
+
+    t = args.time
+    if not (math.isfinite(t) and t >= 0):
+        raise CLIError(f"--time {t}: must be a finite number of seconds >= 0")
+    model = load_structure(args.structure)
+    try:
+        motion = ReferenceMotion(model)
+        s = motion.state(t)
+    except TrajectoryError as e:
+        raise CLIError(str(e)) from None
+    tr = motion.trajectory
+    data = {"structure": model.name, "time_s": t, "t0_s": tr.t0, "t_end_s": tr.t_end,
+            "period_s": tr.period if tr.uniform else None, "platform": motion.platform,
+            "position_m": s.position.tolist(), "euler_zyx_deg": s.euler_zyx_deg.tolist(),
+            "velocity_m_s": s.velocity.tolist(), "angular_velocity_rad_s": s.angular_velocity.tolist(),
+            "cable_lengths_m": s.lengths.tolist(), "cable_length_rates_m_s": s.length_rates.tolist(),
+            "q_names": motion.q_names, "q": s.q.tolist(), "q_dot": s.v.tolist(), "q_ddot": s.a.tolist(),
+            "newton_iterations": int(s.newton_iterations)}
+    emit(args, data, _text)
+
+
+def _text(d) -> str:
+    f3 = lambda xs, k=4: "[" + ", ".join(f"{x:.{k}f}" for x in xs) + "]"
+    lines = [f"{d['structure']} at t = {d['time_s']:g} s (motion from {d['t0_s']:g} s to {d['t_end_s']} s)",
+             f"  {d['platform']} platform position [x, y, z]   {f3(d['position_m'])} m",
+             f"  euler ZYX [yaw, pitch, roll]        {f3(d['euler_zyx_deg'], 3)} deg",
+             f"  velocity                            {f3(d['velocity_m_s'])} m/s",
+             f"  angular velocity (world)            {f3(d['angular_velocity_rad_s'])} rad/s",
+             "  cable   length m   rate m/s"]
+    lines += [f"  {i + 1:5d}   {l:.6f}   {r:+.5f}"
+              for i, (l, r) in enumerate(zip(d["cable_lengths_m"], d["cable_length_rates_m_s"]))]
+    lines.append("  coordinate        q          q_dot")
+    lines += [f"  {n:12s} {q:+.6f}  {v:+.5f}" for n, q, v in zip(d["q_names"], d["q"], d["q_dot"])]
+    return "\n".join(lines)

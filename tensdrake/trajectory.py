@@ -1,0 +1,512 @@
+"""The chapter-8 reference trajectory (thesis ch. 8.1, Figures 52-53), given in cable-length space, and the
+kinematics that turn it into joint coordinates.
+
+* :class:`ReferenceTrajectory` - the commanded cable lengths
+  ``l_i(t) = l_b,i + (amp_i / 2) (1 - cos(om_i (t - t0)))`` for ``t0 < t < t_end`` (``l_b`` before, the
+  value at ``t_end`` after), with exact first and second time derivatives. The second derivative jumps
+  at ``t0`` and ``t_end`` (the thesis's profile starts with a step in acceleration).
+* :class:`ForwardKinematics` - cable lengths -> coordinates q by Newton on ``cable_lengths(q) = l``
+  (square, full-rank cable Jacobian), with a straight-line homotopy in length space from a known pose;
+  rates ``v = J^-1 l_dot`` and ``a = J^-1 (l_ddot - Jdot v)``; the inverse direction q -> lengths; the
+  pose of a platform (position, ZYX Euler angles, linear and angular velocity).
+* :class:`ReferenceMotion` - both together along time, following the solution branch from the home
+  pose (continuation), cached; ``state(t)`` and ``sample(times)``.
+
+Coordinates are those of :class:`tensdrake.kinematics.Kinematics` (for the manipulator: ``top.roll,
+pitch, yaw, x, y, z`` then ``U1.x, U1.y, ..., U6.y``); q_dot are their time derivatives (for the free
+platform: rpy rates, not Drake's angular velocity). With the reference amplitudes the peak of the cycle
+(``t = t0 + T/2``, lengths ``l_b + amp``) lies close to a fold of the length map: the cable Jacobian's
+smallest singular value drops from 0.074 at home to 0.020 there, and ``l_b + s amp`` is unreachable
+beyond s = 1.0051 (measured). Expect quick changes of q near the peak.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from .kinematics import Kinematics, matrix_rpy
+from .model import Platform, Tensegrity
+
+_H = 1e-30                                   # complex-step size (first derivatives, exact)
+_W = np.exp(1j * np.pi / 4)                  # direction of the complex second-derivative step
+_H2 = 1e-3                                   # its size: error ~ h^4 (truncation) + eps / h (rounding)
+
+
+class TrajectoryError(ValueError):
+    """A trajectory or kinematics request that cannot be met; the message says which and why."""
+
+
+# --------------------------------------------------------------------------------------------------
+# Cable lengths in time
+# --------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class ReferenceTrajectory:
+    """Commanded cable lengths of the thesis (one raised-cosine cycle per cable), exact in time.
+
+    ``t_end = None`` repeats the cycle for ever; otherwise the lengths hold their ``t_end`` value after it.
+    """
+    l_b: np.ndarray                       # (n,) lengths before the motion, m
+    amp: np.ndarray                       # (n,) peak-to-peak length change, m
+    om: np.ndarray                        # (n,) angular frequency, rad/s
+    t0: float = 0.5                       # start of the motion, s
+    t_end: float | None = 1.5             # end of the motion, s (None: periodic for ever)
+
+    def __post_init__(self):
+        arrays = {}
+        for name in ("l_b", "amp", "om"):
+            a = np.array(getattr(self, name), dtype=float).reshape(-1)
+            if not np.all(np.isfinite(a)):
+                raise TrajectoryError(f"trajectory {name}: every value must be finite")
+            arrays[name] = a
+        n = arrays["l_b"].size
+        for name in ("amp", "om"):
+            if arrays[name].size == 1:
+                arrays[name] = np.full(n, arrays[name][0])
+            if arrays[name].size != n:
+                raise TrajectoryError(f"trajectory {name}: {arrays[name].size} values for {n} cables")
+        if n == 0 or np.any(arrays["l_b"] <= 0):
+            raise TrajectoryError("trajectory l_b: cable lengths must be positive (and at least one cable)")
+        if np.any(arrays["om"] <= 0):
+            raise TrajectoryError("trajectory om: angular frequencies must be positive")
+        if np.any(arrays["l_b"] + np.minimum(arrays["amp"], 0) <= 0):
+            raise TrajectoryError("trajectory amp: a cable length would become zero or negative")
+        if not (math.isfinite(self.t0) and self.t0 >= 0):
+            raise TrajectoryError(f"trajectory t0 = {self.t0}: must be finite and >= 0")
+        if self.t_end is not None and not (math.isfinite(self.t_end) and self.t_end > self.t0):
+            raise TrajectoryError(f"trajectory t_end = {self.t_end}: must be finite and > t0 = {self.t0}")
+        for name, a in arrays.items():
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+        object.__setattr__(self, "t0", float(self.t0))
+        if self.t_end is not None:
+            object.__setattr__(self, "t_end", float(self.t_end))
+
+    @classmethod
+    def from_reference(cls, **overrides) -> "ReferenceTrajectory":
+        """The thesis trajectory from ``manipulator_type1.json`` (key ``reference_trajectory``).
+
+        Keyword overrides: ``l_b``, ``amp``, ``om``, ``t0``, ``t_end``, or ``period`` (sets every
+        ``om = 2 pi / period``).
+        """
+        from .catalog import reference
+        ref = reference("manipulator_type1")["reference_trajectory"]
+        data = dict(l_b=ref["l_b_m"], amp=ref["amp_m"], om=ref["om_rad_s"], t0=ref["t_0"], t_end=ref["t_k"])
+        period = overrides.pop("period", None)
+        unknown = set(overrides) - set(data)
+        if unknown:
+            raise TrajectoryError(f"unknown trajectory parameter(s) {sorted(unknown)}: use l_b, amp, om, t0, "
+                                  "t_end or period")
+        data.update(overrides)
+        if period is not None:
+            if not (math.isfinite(period) and period > 0):
+                raise TrajectoryError(f"trajectory period = {period}: must be finite and > 0")
+            data["om"] = [2 * math.pi / period]
+        return cls(**data)
+
+    @property
+    def n_cables(self) -> int:
+        return self.l_b.size
+
+    @property
+    def uniform(self) -> bool:
+        """All cables share one frequency: the lengths then move on one straight segment in length space."""
+        return bool(np.all(self.om == self.om[0]))
+
+    @property
+    def period(self) -> float:
+        if not self.uniform:
+            raise TrajectoryError("the cables have different frequencies: there is no common period")
+        return 2 * math.pi / float(self.om[0])
+
+    def _moving_time(self, t: float) -> float | None:
+        """Time since t0 that drives the lengths, or None before the motion."""
+        if not math.isfinite(t):
+            raise TrajectoryError(f"time {t}: must be finite")
+        if t <= self.t0:
+            return None
+        return (min(t, self.t_end) if self.t_end is not None else t) - self.t0
+
+    def lengths(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(l, l_dot, l_ddot) at time t, each (n,). Exact."""
+        tau = self._moving_time(float(t))
+        if tau is None:
+            z = np.zeros(self.n_cables)
+            return self.l_b.copy(), z, z.copy()
+        ph = self.om * tau
+        l = self.l_b + 0.5 * self.amp * (1 - np.cos(ph))
+        if self.t_end is not None and t >= self.t_end:
+            z = np.zeros(self.n_cables)
+            return l, z, z.copy()
+        return l, 0.5 * self.amp * self.om * np.sin(ph), 0.5 * self.amp * self.om ** 2 * np.cos(ph)
+
+    def path_time(self, t: float) -> float:
+        """A time with the same lengths as t, in the shortest stretch that covers them all.
+
+        One frequency: lengths depend only on the cosine of the phase, so every time folds into
+        [t0, t0 + T/2]. Otherwise: clamped to [t0, t_end].
+        """
+        tau = self._moving_time(float(t))
+        if tau is None:
+            return self.t0
+        if self.uniform:
+            ph = math.fmod(float(self.om[0]) * tau, 2 * math.pi)
+            return self.t0 + (math.pi - abs(math.pi - ph)) / float(self.om[0])
+        return self.t0 + tau
+
+    def home_length_mismatch(self, model: Tensegrity) -> np.ndarray:
+        """l_b minus the model's cable lengths at its model configuration (the home pose), (n,) m."""
+        if len(model.cables) != self.n_cables:
+            raise TrajectoryError(f"the trajectory has {self.n_cables} cable lengths but structure "
+                                  f"{model.name!r} has {len(model.cables)} cables")
+        return self.l_b - model.cable_lengths()
+
+
+# --------------------------------------------------------------------------------------------------
+# Kinematics: lengths <-> coordinates
+# --------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class FKSolution:
+    q: np.ndarray
+    iterations: int          # Newton iterations in all homotopy steps
+    jacobians: int           # cable Jacobians evaluated
+    steps: int               # homotopy steps taken
+    residual: float          # max |cable_lengths(q) - l|, m
+
+
+@dataclass(frozen=True)
+class PlatformState:
+    position: np.ndarray             # frame origin in world, m
+    euler_zyx_deg: np.ndarray        # [yaw, pitch, roll], R = Rz(yaw) Ry(pitch) Rx(roll), deg
+    velocity: np.ndarray             # origin velocity in world, m/s
+    angular_velocity: np.ndarray     # in world, rad/s
+    acceleration: np.ndarray         # origin acceleration in world, m/s^2 (zeros without a)
+    angular_acceleration: np.ndarray  # in world, rad/s^2 (zeros without a)
+
+
+class ForwardKinematics:
+    """Cable lengths <-> coordinates for a structure with as many cables as coordinates.
+
+    ``tol`` is the Newton stopping bound on the length residual (m); the coordinate error is that over
+    the cable Jacobian's smallest singular value (about 1.4e-11 at the manipulator's home for 1e-12).
+    ``max_newton_step`` rejects a Newton update larger than this (rad or m), so that a solve never
+    jumps to another solution branch: the homotopy step is halved instead.
+    """
+
+    def __init__(self, model: Tensegrity, tol: float = 1e-12, max_iter: int = 30,
+                 max_newton_step: float = 0.1, min_homotopy_step: float = 1e-4):
+        self.model = model
+        self.kin = Kinematics(model)
+        self.n_cables = len(model.cables)
+        if self.n_cables != self.kin.nq:
+            raise TrajectoryError(f"structure {model.name!r} has {self.n_cables} cables and {self.kin.nq} "
+                                  "coordinates: forward kinematics from cable lengths needs as many cables as "
+                                  "coordinates (the chapter-8 manipulator has 18 of each)")
+        self.tol, self.max_iter = float(tol), int(max_iter)
+        self.max_newton_step, self.min_homotopy_step = float(max_newton_step), float(min_homotopy_step)
+        self.q_names = self.kin.q_names
+
+    # -- inverse kinematics: q -> lengths -------------------------------------------------------
+    def lengths(self, q) -> np.ndarray:
+        return self.kin.cable_lengths(self._q(q))
+
+    def length_rates(self, q, v) -> np.ndarray:
+        """l_dot = J(q) v (complex step, exact)."""
+        return self._directional(self.kin.cable_lengths, self._q(q), np.asarray(v, float))
+
+    def length_accelerations(self, q, v, a) -> np.ndarray:
+        """l_ddot = J(q) a + Jdot v."""
+        q = self._q(q)
+        return self._directional(self.kin.cable_lengths, q, np.asarray(a, float)) + self.jdot_v(q, v)
+
+    def jdot_v(self, q, v) -> np.ndarray:
+        """Jdot(q, v) v = d^2/ds^2 cable_lengths(q + s v) at s = 0.
+
+        Complex step along e^{i pi/4}: Im[f(h w) + f(-h w)] / h^2 = f'' + O(h^4), with no subtraction of
+        the (real) value f(0); the first-order parts cancel, leaving a rounding error ~ eps |f'| / h.
+        """
+        return self._second_directional(self.kin.cable_lengths, self._q(q), np.asarray(v, float))
+
+    @staticmethod
+    def _second_directional(f, q, v) -> np.ndarray:
+        scale = float(np.max(np.abs(v)))
+        if scale == 0.0:
+            return np.zeros(np.shape(f(q)))
+        u = v / scale
+        return np.imag(f(q + _H2 * _W * u) + f(q - _H2 * _W * u)) / _H2 ** 2 * scale ** 2
+
+    # -- forward kinematics: lengths -> q -------------------------------------------------------
+    def solve(self, lengths, q_start=None, J_start=None) -> FKSolution:
+        """Coordinates with ``cable_lengths(q) = lengths``, on the branch reached from ``q_start``
+        (default: the model configuration) along the straight segment in length space.
+
+        Newton with a reused ("chord") Jacobian, refreshed whenever the residual stops shrinking fast:
+        a Jacobian costs 18 kinematics evaluations, a chord step one. ``J_start``: the cable Jacobian at
+        ``q_start`` if known.
+        """
+        return self._solve(lengths, q_start, J_start)[0]
+
+    def _solve(self, lengths, q_start, J) -> tuple[FKSolution, np.ndarray]:
+        """:meth:`solve`, plus the (chord) Jacobian last used, a good start for the next nearby solve."""
+        target = self._lengths(lengths)
+        q = self.kin.q0.copy() if q_start is None else self._q(q_start).copy()
+        l_from = self.kin.cable_lengths(q)
+        lam, step, iters, jacs, steps = 0.0, 1.0, 0, 0, 0
+        while True:
+            lam_to = min(1.0, lam + step)
+            l_to = l_from + lam_to * (target - l_from)
+            ok, q_new, J_new, n, nj = self._newton(q, l_to, J)
+            iters, jacs = iters + n, jacs + nj
+            if ok:
+                q, J, lam, steps = q_new, J_new, lam_to, steps + 1
+                if lam >= 1.0:
+                    res = float(np.max(np.abs(self.kin.cable_lengths(q) - target)))
+                    return FKSolution(q, iters, jacs, steps, res), J
+                step = min(2 * step, 1.0 - lam) if n <= 4 else step
+            else:
+                J = None
+                step /= 2
+                if step < self.min_homotopy_step:
+                    raise self._failure(q, lam, l_from, target)
+
+    def _newton(self, q, l, J=None):
+        """(converged, q, J last used, iterations, Jacobian evaluations)."""
+        q = q.copy()
+        fresh, n_jac = J is None, 0
+        if J is None:
+            J, n_jac = self.kin.cable_jacobian(q), 1
+        r = self.kin.cable_lengths(q) - l
+        rmax = float(np.max(np.abs(r)))
+        it = 0
+        while rmax > self.tol:
+            if it >= self.max_iter or not np.isfinite(rmax):
+                return False, q, J, it, n_jac
+            try:
+                dq = np.linalg.solve(J, r)
+            except np.linalg.LinAlgError:
+                dq = np.full_like(q, np.nan)
+            r_new = None
+            if np.all(np.isfinite(dq)) and np.max(np.abs(dq)) <= self.max_newton_step:
+                r_new = self.kin.cable_lengths(q - dq) - l
+            if r_new is None or not np.max(np.abs(r_new)) < rmax:     # no progress: fresh Jacobian or give up
+                if fresh:
+                    return False, q, J, it, n_jac
+                J, fresh, n_jac = self.kin.cable_jacobian(q), True, n_jac + 1
+                continue
+            q, r, it = q - dq, r_new, it + 1
+            r_prev, rmax = rmax, float(np.max(np.abs(r_new)))
+            fresh = False
+            if rmax > 0.1 * r_prev and rmax > self.tol:                # slow contraction: refresh
+                J, fresh, n_jac = self.kin.cable_jacobian(q), True, n_jac + 1
+        return True, q, J, it, n_jac
+
+    def _failure(self, q, lam, l_from, target) -> TrajectoryError:
+        sv = np.linalg.svd(self.kin.cable_jacobian(q), compute_uv=False)
+        gap = target - (l_from + lam * (target - l_from))
+        worst = int(np.argmax(np.abs(target - l_from)))
+        return TrajectoryError(
+            f"cable lengths not reachable: Newton stopped {lam:.1%} of the way from the start pose "
+            f"(remaining change up to {np.max(np.abs(gap)):.3g} m; largest requested change in cable "
+            f"{worst + 1}); the cable Jacobian's smallest singular value there is {sv[-1]:.2e} "
+            f"(condition {sv[0] / sv[-1]:.3g}): a singular pose or lengths the structure cannot take")
+
+    def rates(self, q, l_dot, l_ddot, J=None) -> tuple[np.ndarray, np.ndarray]:
+        """(v, a) from length rates: v = J^-1 l_dot, a = J^-1 (l_ddot - Jdot v). ``J``: the cable Jacobian
+        at q if already known."""
+        q = self._q(q)
+        J = self.kin.cable_jacobian(q) if J is None else J
+        v = np.linalg.solve(J, self._lengths(l_dot, positive=False))
+        a = np.linalg.solve(J, self._lengths(l_ddot, positive=False) - self.jdot_v(q, v))
+        return v, a
+
+    # -- task space -------------------------------------------------------------------------------
+    def platform_state(self, q, v, a=None, platform: str | None = None) -> PlatformState:
+        """Pose, velocity and (given a) acceleration of a platform frame (default: the platform on a free
+        joint, the top). With R the body rotation: omega = vee(R_dot R^T), alpha = vee(R_ddot R^T)
+        (the R_dot R_dot^T part of d/dt(R_dot R^T) is symmetric)."""
+        b = self.kin.body_names.index(self.platform_name(platform))
+        q, v = self._q(q), np.asarray(v, float)
+        pose = lambda qq: np.concatenate([m.reshape(len(self.kin.body_names), -1)
+                                          for m in self.kin.body_poses(qq)], axis=1)[b]
+        R, p = (x[b] for x in self.kin.body_poses(q))
+        d1 = self._directional(pose, q, v)
+        R_dot, p_dot = d1[:9].reshape(3, 3), d1[9:]
+        if a is None:
+            R_dd, p_dd = np.zeros((3, 3)), np.zeros(3)
+        else:
+            d2 = self._directional(pose, q, np.asarray(a, float)) + self._second_directional(pose, q, v)
+            R_dd, p_dd = d2[:9].reshape(3, 3), d2[9:]
+        return PlatformState(p.copy(), np.degrees(matrix_rpy(R)[::-1]), p_dot, _vee(R_dot @ R.T), p_dd,
+                             _vee(R_dd @ R.T))
+
+    def platform_name(self, platform: str | None = None) -> str:
+        if platform is None:
+            free = [j.child for j in self.model.joints
+                    if j.kind == "free" and isinstance(self.model.body(j.child), Platform)]
+            if len(free) != 1:
+                raise TrajectoryError(f"structure {self.model.name!r}: name the platform (no single free one)")
+            return free[0]
+        if platform not in self.kin.body_names or not isinstance(self.model.body(platform), Platform):
+            raise TrajectoryError(f"structure {self.model.name!r} has no platform {platform!r}")
+        return platform
+
+    # -- checks -----------------------------------------------------------------------------------
+    def _q(self, q) -> np.ndarray:
+        q = np.asarray(q)
+        if q.shape != (self.kin.nq,):
+            raise TrajectoryError(f"coordinates: expected {self.kin.nq} values, got shape {q.shape}")
+        return q
+
+    def _lengths(self, l, positive: bool = True) -> np.ndarray:
+        l = np.asarray(l, dtype=float)
+        if l.shape != (self.n_cables,):
+            raise TrajectoryError(f"cable lengths: expected {self.n_cables} values, got shape {l.shape}")
+        if not np.all(np.isfinite(l)) or (positive and np.any(l <= 0)):
+            raise TrajectoryError("cable lengths: every value must be finite" + (" and positive" if positive else ""))
+        return l
+
+    @staticmethod
+    def _directional(f, q, v) -> np.ndarray:
+        return np.imag(f(q.astype(complex) + 1j * _H * v)) / _H
+
+
+def _vee(W) -> np.ndarray:
+    """The vector of the skew-symmetric part of W."""
+    return 0.5 * np.array([W[2, 1] - W[1, 2], W[0, 2] - W[2, 0], W[1, 0] - W[0, 1]])
+
+
+# --------------------------------------------------------------------------------------------------
+# The motion along time
+# --------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class MotionSamples:
+    """The reference motion at one time (arrays of shape (k,)) or at n times (shape (n, k))."""
+    t: np.ndarray
+    lengths: np.ndarray
+    length_rates: np.ndarray
+    length_accelerations: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    position: np.ndarray            # top platform frame origin, m
+    euler_zyx_deg: np.ndarray       # [yaw, pitch, roll], deg
+    velocity: np.ndarray            # m/s, world
+    angular_velocity: np.ndarray    # rad/s, world
+    acceleration: np.ndarray        # m/s^2, world
+    angular_acceleration: np.ndarray  # rad/s^2, world
+    newton_iterations: np.ndarray   # spent on this time (0 when the pose was cached)
+
+    @classmethod
+    def stack(cls, states: list["MotionSamples"]) -> "MotionSamples":
+        return cls(**{f.name: np.array([getattr(s, f.name) for s in states]) for f in fields(cls)})
+
+
+class ReferenceMotion:
+    """A :class:`ReferenceTrajectory` carried into coordinates and task space for one structure.
+
+    Poses are found by continuation along the path from the home pose (steps of at most ``max_dt``
+    seconds of path time) and cached, so ``state(t)`` at any t is on the branch through home.
+    ``fold=True`` (one frequency only) maps every time to [t0, t0 + T/2] by the symmetry of the cosine;
+    ``fold=False`` follows the path through the whole cycle (a check that it comes back to its start).
+    """
+
+    def __init__(self, model: Tensegrity | None = None, trajectory: ReferenceTrajectory | None = None,
+                 platform: str | None = None, max_dt: float = 0.02, fold: bool = True,
+                 home_tolerance: float = 1e-6, **fk_options):
+        if model is None:
+            from .catalog import load
+            model = load("manipulator")
+        self.model = model
+        self.trajectory = ReferenceTrajectory.from_reference() if trajectory is None else trajectory
+        mismatch = self.trajectory.home_length_mismatch(model)
+        worst = int(np.argmax(np.abs(mismatch)))
+        if abs(mismatch[worst]) > home_tolerance:
+            raise TrajectoryError(
+                f"structure {model.name!r} does not start where the trajectory does: its home length of cable "
+                f"{worst + 1} differs from l_b by {mismatch[worst]:.3g} m (tolerance {home_tolerance:g} m); "
+                "use the chapter-8 manipulator or a structure with the same topology and home pose")
+        self.fk = ForwardKinematics(model, **fk_options)
+        self.platform = self.fk.platform_name(platform)
+        if not (math.isfinite(max_dt) and max_dt > 0):
+            raise TrajectoryError(f"max_dt = {max_dt}: must be finite and > 0")
+        self.max_dt = float(max_dt)
+        self.fold = bool(fold) and self.trajectory.uniform
+        self._keys: list[float] = []
+        self._poses: list[np.ndarray] = []
+        self._jacobians: dict[float, np.ndarray] = {}     # at cached poses, by path time
+        t0 = self.trajectory.t0
+        sol = self.fk.solve(self.trajectory.lengths(t0)[0], self.fk.kin.q0)
+        self.home_iterations = sol.iterations
+        self._remember(t0, sol.q)
+
+    @property
+    def q_names(self) -> list[str]:
+        return self.fk.q_names
+
+    def _key(self, t: float) -> float:
+        """Path time of t, rounded to 1e-12 s so that times with the same lengths share one cache entry."""
+        tr = self.trajectory
+        if self.fold:
+            k = tr.path_time(t)
+        else:
+            k = tr.t0 if t <= tr.t0 else (min(t, tr.t_end) if tr.t_end is not None else t)
+        return round(k, 12)
+
+    def _remember(self, key: float, q: np.ndarray) -> None:
+        i = bisect.bisect_left(self._keys, key)
+        if i < len(self._keys) and self._keys[i] == key:
+            return
+        self._keys.insert(i, key)
+        self._poses.insert(i, q)
+
+    def pose(self, t: float) -> tuple[np.ndarray, int]:
+        """(q, Newton iterations spent) at time t, continuing from the nearest pose already found."""
+        key = self._key(float(t))
+        i = bisect.bisect_left(self._keys, key)
+        if i < len(self._keys) and self._keys[i] == key:
+            return self._poses[i].copy(), 0
+        near = min((j for j in (i - 1, i) if 0 <= j < len(self._keys)), key=lambda j: abs(self._keys[j] - key))
+        k_from, q = self._keys[near], self._poses[near]
+        J = self._jacobians.get(k_from)
+        n = max(1, math.ceil(abs(key - k_from) / self.max_dt - 1e-9))
+        ks = np.linspace(k_from, key, n + 1)[1:]
+        ks[-1] = key
+        iters = 0
+        for k in map(float, ks):
+            sol, J = self.fk._solve(self.trajectory.lengths(k)[0], q, J)
+            q, iters = sol.q, iters + sol.iterations
+            self._remember(k, q)
+        return q.copy(), iters
+
+    def state(self, t: float) -> MotionSamples:
+        t = float(t)
+        l, ld, ldd = self.trajectory.lengths(t)
+        q, iters = self.pose(t)
+        key = self._key(t)
+        J = self._jacobians.get(key)
+        if J is None:
+            J = self._jacobians[key] = self.fk.kin.cable_jacobian(q)
+        v, a = self.fk.rates(q, ld, ldd, J)
+        ps = self.fk.platform_state(q, v, a, self.platform)
+        return MotionSamples(np.array(t), l, ld, ldd, q, v, a, ps.position, ps.euler_zyx_deg, ps.velocity,
+                             ps.angular_velocity, ps.acceleration, ps.angular_acceleration, np.array(iters))
+
+    def sample(self, times) -> MotionSamples:
+        """The motion on a time grid (any order; solved in increasing path time for continuation)."""
+        times = np.asarray(times, dtype=float).reshape(-1)
+        if times.size == 0 or not np.all(np.isfinite(times)):
+            raise TrajectoryError("sample times: need at least one time, all finite")
+        order = np.argsort([self._key(t) for t in times], kind="stable")
+        states: list[MotionSamples | None] = [None] * times.size
+        for i in order:
+            states[i] = self.state(times[i])
+        return MotionSamples.stack(states)
+
+    def node_positions(self, t: float) -> np.ndarray:
+        return self.fk.kin.node_positions(self.pose(t)[0])

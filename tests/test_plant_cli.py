@@ -1,0 +1,36 @@
+"""`tensdrake plant`: the multi-OP plants P_a1 / P_a2 against the thesis's open-loop norms (ch. 8.1)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from tensdrake.cli import main
+
+
+@pytest.mark.parametrize("variant,thesis_db", [("pa1", 91.0), ("pa2", 14.6)])
+def test_plant_norms_match_the_thesis(capsys, tmp_path, variant, thesis_db):
+    out = tmp_path / f"{variant}.npz"
+    code = main(["plant", "manipulator", "--plant", variant, "--out", str(out), "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert code == 0
+    assert d["operating_times_s"] == [0.5, 0.75, 1.0, 1.25, 1.5]
+    assert len(d["states_per_op"]) == 5
+    # Thesis: H-inf(P_a1) = 91 dB, H-inf(P_a2) = 14.6 dB. Our model is rebuilt from the author's data
+    # (derived inertias, filters as in the files); agreement within 1 dB is what we claim.
+    assert d["hinf_dB"] == pytest.approx(thesis_db, abs=1.0)
+    # The resonant band starts near 15 Hz (thesis: 15 Hz to 2 kHz): the P_a2 peak is the soft mode at T/2
+    if variant == "pa2":
+        assert 10.0 < d["peak_Hz"] < 25.0
+    z = np.load(out)
+    assert z["A_0"].shape == (d["states_per_op"][0],) * 2
+    assert list(z["input_names"]) == d["inputs"] and len(d["outputs"]) == 12
+    assert list(z["times_s"]) == d["operating_times_s"]
+
+
+def test_plant_bad_input(capsys):
+    assert main(["plant", "manipulator", "--times", "0.5,-1"]) == 2
+    assert "--times" in capsys.readouterr().err
+    assert main(["plant", "tower"]) == 2
+    assert "lower" in capsys.readouterr().err
+    assert main(["plant", "manipulator", "--out", "x.txt"]) == 2
