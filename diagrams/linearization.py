@@ -52,7 +52,7 @@ class Linearization:
     C: np.ndarray
     D: np.ndarray
     x0: np.ndarray
-    f0: np.ndarray                 # x_dot at the operating point (0 at an equilibrium)
+    f0: np.ndarray                 # x_dot at the operating point (0 at an equilibrium), model order
     mass_matrix: np.ndarray        # M(q0), model velocity order
     q_names: list[str]
     v_names: list[str]
@@ -144,13 +144,18 @@ class LinearizationDiagram:
             mp.plant.SetVelocities(pctx, mp.v_to_plant(np.asarray(v, float)))
         self.diagram.get_input_port(0).FixValue(ctx, np.zeros(self.diagram.get_input_port(0).size()))
         if hold is not None and len(hold):
+            # The generalised force tau_b on the held coordinates b that makes their acceleration zero
+            # while the others (s) move freely: M [a_s; 0] = f + [0; tau_b], with f = M a_free.
             pctx = mp.plant.GetMyContextFromRoot(ctx)
             nq = mp.plant.num_positions()
-            vdot = self.diagram.EvalTimeDerivatives(ctx).CopyToVector()[nq:]   # plant velocity order
-            f = mp.plant.CalcMassMatrix(pctx) @ vdot                           # unbalanced generalised force
+            a_free = self.diagram.EvalTimeDerivatives(ctx).CopyToVector()[nq:]   # plant velocity order
+            M = mp.plant.CalcMassMatrix(pctx)
+            f = M @ a_free
+            b = mp.v_index[np.asarray(hold, dtype=int)]
+            s_ = np.setdiff1d(np.arange(len(f)), b)
+            a_s = np.linalg.solve(M[np.ix_(s_, s_)], f[s_])
             tau = np.zeros_like(f)
-            idx = mp.v_index[np.asarray(hold, dtype=int)]
-            tau[idx] = -f[idx]
+            tau[b] = M[np.ix_(b, s_)] @ a_s - f[b]
             self._hold.get_mutable_source_value(self._hold.GetMyMutableContextFromRoot(ctx)).set_value(tau)
         return ctx
 
@@ -163,11 +168,9 @@ class LinearizationDiagram:
         moving = v is not None and np.any(np.asarray(v) != 0.0)
         if moving:
             sys = FirstOrderTaylorApproximation(self.diagram, ctx, InputPortIndex(0), OutputPortIndex(0))
-            f0 = np.asarray(sys.f0())
         else:
             sys = Linearize(self.diagram, ctx, InputPortIndex(0), OutputPortIndex(0),
                             equilibrium_check_tolerance=float("inf"))  # checked by the caller
-            f0 = None
         nq, nv = mp.plant.num_positions(), mp.plant.num_velocities()
         perm = np.concatenate([mp.q_index, nq + mp.v_index])   # model order -> diagram state index
         A = np.asarray(sys.A())[np.ix_(perm, perm)]
@@ -181,5 +184,5 @@ class LinearizationDiagram:
         kin = mp.kinematics
         # velocities follow the coordinates, except that ball/free joints have angular velocities
         v_names = [f"v({n})" for n in kin.q_names]
-        return Linearization(A, B, C, D, x0, xdot if f0 is None else f0[perm], M, list(kin.q_names), v_names,
+        return Linearization(A, B, C, D, x0, xdot, M, list(kin.q_names), v_names,
                              self.input_names, self.output_names)

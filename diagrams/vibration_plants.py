@@ -11,10 +11,11 @@ z2       rad/s angular velocity of the top platform
 y        N     tensions of the active cables 7-12
 =======  ====  =====================================================================================
 
-P_1 has inputs [w1, w2, u] and outputs [z1, z2, y]; P_2 drops w2 (a fixed base). Each operating point
-is a pose of the reference trajectory held by the rest lengths of inverse statics (bilateral cables,
-as the thesis), i.e. the structure is linearised at a static equilibrium at that pose; the motion's
-own velocity is not included (quasi-static operating points).
+P_1 has inputs [w1, w2, u] and outputs [z1, z2, y]; P_2 drops w2 (a fixed base). An operating point is
+a pose of the reference trajectory held by the rest lengths of inverse statics (bilateral cables, as
+the thesis): the structure is linearised at rest at that pose (``Linearize``). Where the motion
+matters, ``hold="dynamics"`` takes the trajectory's velocity and acceleration too, with the rest
+lengths of inverse dynamics, and linearises with ``FirstOrderTaylorApproximation``.
 """
 
 from __future__ import annotations
@@ -33,28 +34,99 @@ from .linearization import (BASE_FILTER_TAU, BASE_NAMES, STROKE_RATE_FILTER_C, W
 VARIANTS = ("pa1", "pa2")
 
 
+HOLDS = ("statics", "dynamics")
+
+
 @dataclass
 class OperatingPoint:
     time_s: float | None     # time along the reference trajectory (None: the model configuration)
     q: np.ndarray            # model coordinates of the pose (without the base)
     rest_lengths: np.ndarray
     tensions: np.ndarray
-    hold: str = "inverse statics, bilateral cables"
+    hold: str = "statics"    # "statics": at rest, held by inverse statics; "dynamics": moving, inverse dynamics
+    v: np.ndarray | None = None      # model-order (Drake) velocities when moving
+    vdot: np.ndarray | None = None   # and accelerations
+
+    @property
+    def description(self) -> str:
+        if self.hold == "statics":
+            return "pose of the reference trajectory at rest, held by inverse-statics rest lengths (bilateral cables)"
+        return ("state of the reference trajectory (pose, velocity, acceleration), driven by the rest lengths of "
+                "inverse dynamics (bilateral cables); linearised with FirstOrderTaylorApproximation")
 
 
-def operating_point(model: Tensegrity, time_s: float | None = None, motion=None) -> OperatingPoint:
+def operating_point(model: Tensegrity, time_s: float | None = None, motion=None, hold: str = "statics") -> OperatingPoint:
     """The pose at ``time_s`` on the reference trajectory (home when None) and the rest lengths that hold it.
 
-    ``motion``: a :class:`tensdrake.trajectory.ReferenceMotion` to reuse (its poses are cached)."""
+    ``hold="statics"``: the structure at rest in that pose, tensions from inverse statics (quasi-static
+    operating points). ``hold="dynamics"``: the structure moving as the trajectory does at that time;
+    the tensions are those of inverse dynamics (M a + c - tau_g = -J_v^T t, unique for the ch. 8
+    manipulator), and the rest lengths produce them including the cables' damping force.
+    ``motion``: a :class:`tensdrake.trajectory.ReferenceMotion` to reuse (its poses are cached).
+    """
     from tensdrake.kinematics import Kinematics
     from tensdrake.statics import rest_lengths_for_pose
+    if hold not in HOLDS:
+        raise ModelError(f"operating point hold must be one of {HOLDS} (got {hold!r})")
     if time_s is None:
         q = Kinematics(model).q0
+        if hold == "dynamics":
+            raise ModelError("a moving operating point needs a time on the reference trajectory")
     else:
         from tensdrake.trajectory import ReferenceMotion
-        q = (motion or ReferenceMotion(model)).state(time_s).q
-    L0, res = rest_lengths_for_pose(model, q, bilateral=True)
-    return OperatingPoint(time_s, np.asarray(q, float), L0, res.tensions)
+        motion = motion or ReferenceMotion(model)
+        q = motion.state(time_s).q
+    if hold == "statics":
+        L0, res = rest_lengths_for_pose(model, q, bilateral=True)
+        return OperatingPoint(time_s, np.asarray(q, float), L0, res.tensions)
+    return _dynamic_operating_point(model, float(time_s), motion)
+
+
+def _dynamic_operating_point(model: Tensegrity, t: float, motion, h: float = 1e-5) -> OperatingPoint:
+    from pydrake.multibody.tree import MultibodyForces
+    from pydrake.systems.framework import DiagramBuilder
+    from tensdrake import cable_law
+    from .plant import build_plant
+
+    b = DiagramBuilder()
+    mp = build_plant(b, model, 0.0, visuals=False)
+    diagram = b.Build()
+    ctx = diagram.CreateDefaultContext()
+    plant, pctx = mp.plant, mp.plant.GetMyMutableContextFromRoot(ctx)
+
+    st = motion.state(t)            # q, q_dot (st.v), q_ddot (st.a) in model order
+
+    def to_v(q, qdot):              # Drake velocities v = N(q)^-1 q_dot (angular velocity for free joints)
+        mp.set_positions(pctx, q)
+        return mp.v_from_plant(plant.MapQDotToVelocity(pctx, mp.q_to_plant(qdot)))
+
+    # v_dot = N^-1 q_ddot + d(N^-1)/dt q_dot, the last by a central difference along q_dot (O(h^2)); this
+    # uses the one-sided trajectory acceleration at t0, where the cosine profile starts.
+    vdot = to_v(st.q, st.a) + (to_v(st.q + h * st.v, st.v) - to_v(st.q - h * st.v, st.v)) / (2 * h)
+    v = to_v(st.q, st.v)
+    plant.SetVelocities(pctx, mp.v_to_plant(v))
+    forces = MultibodyForces(plant)
+    plant.CalcForceElementsContribution(pctx, forces)          # gravity (and joint damping)
+    tau_id = mp.v_from_plant(plant.CalcInverseDynamics(pctx, mp.v_to_plant(vdot), forces))
+    # cable generalised force -J_v^T t must supply tau_id; J_v = J_q N with q_dot = N v
+    nv = len(v)
+    N = np.array([mp.q_from_plant(plant.MapVelocityToQDot(pctx, mp.v_to_plant(e))) for e in np.eye(nv)]).T
+    kin = mp.kinematics
+    J_v = kin.cable_jacobian(st.q) @ N
+    tensions = np.linalg.solve(J_v.T, -tau_id)
+    L, L_dot = kin.cable_lengths(st.q), J_v @ v
+    k_s, b_s, l_a00, c_a = cable_law.cable_parameters(model)
+    L0 = cable_law.rest_length_for_tension(tensions, L, k_s, l_a00, c_a)
+    for _ in range(50):  # the damping force depends weakly on L0: fixed point
+        damping = cable_law.damping_force(L_dot, 0.0, L0, b_s, l_a00)
+        L0_new = cable_law.rest_length_for_tension(tensions - damping, L, k_s, l_a00, c_a)
+        if np.abs(L0_new - L0).max() < 1e-15:
+            break
+        L0 = L0_new
+    check = cable_law.tension(L, L_dot, L0, 0.0, 0.0, k_s, b_s, l_a00, c_a, bilateral=True)
+    if np.abs(check - tensions).max() > 1e-6 * max(1.0, np.abs(tensions).max()):
+        raise ModelError(f"{model.name}: rest lengths for the inverse-dynamics tensions at t = {t} s did not converge")
+    return OperatingPoint(t, np.asarray(st.q, float), L0, tensions, "dynamics", v, vdot)
 
 
 def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1", body: str = "upper",
@@ -76,15 +148,24 @@ def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1",
         raise ModelError(f"{model.name}: operating point has {len(op.q)} coordinates, expected {len(sq)}")
     q_full = kin.q0.copy()
     q_full[sq] = op.q
-    lin = ld.linearize(q_full, hold=bq)   # the base held at rest: the fixed-base equilibrium
+    v_full = None
+    if op.hold == "dynamics":
+        v_full = np.zeros(nq)
+        v_full[sq] = op.v
+    lin = ld.linearize(q_full, v_full, hold=bq)   # the base held at rest
     # base coordinates in model order are roll, pitch, yaw, x, y, z; the thesis's w2 is x y z rx ry rz
     to_w2 = np.array([3, 4, 5, 0, 1, 2])
     bq, bv = bq[to_w2], bq[to_w2]          # q and v of a free joint line up (rpy rates = w at zero angles)
     sv = sq
     A, B, C, D, M = lin.A, lin.B, lin.C, lin.D, lin.mass_matrix
-    if np.abs(lin.f0).max() > 1e-6 * max(1.0, np.linalg.norm(model.gravity)):
-        raise ModelError(f"{model.name}: the operating point is not a static equilibrium "
-                         f"(max |x_dot| = {np.abs(lin.f0).max():.3g}); check its rest lengths")
+    # the operating point must be what it claims: at rest, or accelerating as the trajectory does
+    expected_vdot = np.zeros(nq)
+    if op.hold == "dynamics":
+        expected_vdot[sq] = op.vdot
+    mismatch = np.abs(lin.f0[nq:] - expected_vdot).max()
+    if mismatch > 1e-6 * max(1.0, np.linalg.norm(model.gravity), np.abs(expected_vdot).max()):
+        raise ModelError(f"{model.name}: the operating point's accelerations are off by {mismatch:.3g} "
+                         f"(hold = {op.hold}); check its rest lengths")
     Aq, Av = A[:nq], A[nq:]
     F = M @ Av                                   # generalised-force rows (nv x (nq + nv))
     FB = M @ B[nq:]

@@ -16,16 +16,25 @@ def test_plant_norms_match_the_thesis(capsys, tmp_path, variant, thesis_db):
     assert code == 0
     assert d["operating_times_s"] == [0.5, 0.75, 1.0, 1.25, 1.5]
     assert len(d["states_per_op"]) == 5
-    # Thesis: H-inf(P_a1) = 91 dB, H-inf(P_a2) = 14.6 dB. Our model is rebuilt from the author's data
-    # (derived inertias, filters as in the files); agreement within 1 dB is what we claim.
-    assert d["hinf_dB"] == pytest.approx(thesis_db, abs=1.0)
-    # The resonant band starts near 15 Hz (thesis: 15 Hz to 2 kHz): the P_a2 peak is the soft mode at T/2
+    # Thesis: H-inf(P_a1) = 91 dB, H-inf(P_a2) = 14.6 dB, linearised during the motion. Rebuilt from the
+    # author's data (derived inertias, the files' filters), moving operating points give 91.08 / 14.60 dB;
+    # the thesis quotes 2-3 digits, so we claim agreement within 0.3 dB.
+    assert d["hold"] == "dynamics"
+    assert d["hinf_dB"] == pytest.approx(thesis_db, abs=0.3)
+    # The resonant band starts at 15 Hz (thesis: 15 Hz to 2 kHz): the P_a2 peak is the soft mode at T/2
     if variant == "pa2":
-        assert 10.0 < d["peak_Hz"] < 25.0
+        assert 14.0 < d["peak_Hz"] < 17.0
     z = np.load(out)
     assert z["A_0"].shape == (d["states_per_op"][0],) * 2
     assert list(z["input_names"]) == d["inputs"] and len(d["outputs"]) == 12
     assert list(z["times_s"]) == d["operating_times_s"]
+
+
+def test_static_operating_points_are_close(capsys):
+    """At rest (inverse statics) the plant differs from the moving one mostly at T/2 (14.06 vs 14.60 dB)."""
+    assert main(["plant", "manipulator", "--plant", "pa2", "--hold", "statics", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["hold"] == "statics" and d["hinf_dB"] == pytest.approx(14.6, abs=1.0)
 
 
 def test_plant_bad_input(capsys):

@@ -20,6 +20,9 @@ def register(sub):
     p.add_argument("--plant", choices=["pa1", "pa2"], default="pa1", help="pa1: with base excitation w2; pa2: without")
     p.add_argument("--times", default=THESIS_TIMES,
                    help=f"operating times along the trajectory, s (default: Table 16, {THESIS_TIMES})")
+    p.add_argument("--hold", choices=["dynamics", "statics"], default="dynamics",
+                   help="operating points moving with the trajectory, driven by inverse-dynamics rest lengths "
+                        "(default, as the thesis linearised during the motion), or at rest held by inverse statics")
     p.add_argument("--out", help="write the plant to this .npz (A, B, C, D per operating point, signal names)")
 
 
@@ -38,7 +41,7 @@ def run(args):
                        f"(the ch. 8 manipulator)")
     start = time.perf_counter()
     motion = ReferenceMotion(model)
-    ops = [operating_point(model, t, motion) for t in times]
+    ops = [operating_point(model, t, motion, args.hold) for t in times]
     plants = [vibration_plant(model, op, args.plant) for op in ops]
     per_op = [hinf(disturbance_channels(p)) for p in plants]
     total_db, peak_hz = hinf(disturbance_channels(assemble(plants)))
@@ -48,7 +51,7 @@ def run(args):
         "hinf_dB_per_op": [d for d, _ in per_op], "peak_Hz_per_op": [f for _, f in per_op],
         "states_per_op": [p.nstates for p in plants],
         "inputs": list(plants[0].input_labels), "outputs": list(plants[0].output_labels),
-        "operating_point": "pose of the reference trajectory held by inverse-statics rest lengths (bilateral cables)",
+        "hold": args.hold, "operating_point": ops[0].description,
         "thesis_hinf_dB": {"pa1": 91.0, "pa2": 14.6}[args.plant],
         "wall_s": time.perf_counter() - start,
     }
@@ -58,7 +61,7 @@ def run(args):
         for k, p in enumerate(plants):
             arrays.update({f"A_{k}": p.A, f"B_{k}": p.B, f"C_{k}": p.C, f"D_{k}": p.D,
                            f"state_names_{k}": np.array(p.state_labels), f"rest_lengths_{k}": ops[k].rest_lengths,
-                           f"q_{k}": ops[k].q})
+                           f"q_{k}": ops[k].q, f"tensions_{k}": ops[k].tensions})
         with atomic_write(args.out, "wb") as f:
             np.savez(f, **arrays)
         data["out"] = args.out
@@ -67,6 +70,7 @@ def run(args):
 
 def _text(d):
     lines = [f"{d['structure']}: plant {d['plant']} over t = {', '.join(f'{t:g}' for t in d['operating_times_s'])} s",
+             f"  operating points: {d['operating_point']}",
              f"  H-inf (w -> z, open loop): {d['hinf_dB']:.2f} dB at {d['peak_Hz']:.1f} Hz   (thesis: {d['thesis_hinf_dB']} dB)"]
     for t, db, f, n in zip(d["operating_times_s"], d["hinf_dB_per_op"], d["peak_Hz_per_op"], d["states_per_op"]):
         lines.append(f"    t = {t:5.3f} s: {db:7.2f} dB at {f:7.1f} Hz ({n} states)")

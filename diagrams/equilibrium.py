@@ -1,0 +1,193 @@
+"""Static equilibrium of the Drake model: coordinates q where gravity and cable forces balance.
+
+The residual is the plant's generalised force at v = 0,
+
+    r(q) = M(q) vdot(q, v = 0) = tau_gravity(q) + tau_cables(q)     (joint damping and Coriolis vanish),
+
+evaluated through the very diagram that simulates (plant + cable system), so the equilibrium found is
+the simulation's. The Jacobian dr/dq comes from the AutoDiffXd copy of the diagram (exact), and the
+solve is Levenberg-Marquardt (MINPACK through scipy): a prestress-only mechanism or a strut spinning
+about its own axis makes dr/dq singular, which a plain Newton step would not survive.
+
+A solve that does not reach the tolerance raises :class:`EquilibriumError`; a non-converged state is
+never returned.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDiff
+from scipy.optimize import least_squares
+
+from tensdrake.kinematics import Kinematics
+from tensdrake.model import ModelError, Tensegrity
+
+from .plant import ModelDiagram, build_diagram
+
+# Converged when max |r| <= RTOL x force scale (largest cable tension or weight, times the structure's
+# size): round-off in r is ~1e-15 of that scale, and a millionth of it is far below anything physical.
+RTOL = 1e-9
+
+
+class EquilibriumError(ModelError):
+    """No static equilibrium was found (the message says how close the solve got)."""
+
+
+@dataclass
+class EquilibriumResult:
+    q: np.ndarray              # model-order coordinates at equilibrium
+    residual: float            # max |generalised force| at q (N or N m)
+    relative_residual: float   # residual / force scale
+    converged: bool
+    tensions: np.ndarray       # N, cable order
+    lengths: np.ndarray        # m, cable order
+    iterations: int
+    force_scale: float
+
+
+class StaticResidual:
+    """r(q) and dr/dq of a plant + cables diagram, in model coordinate order."""
+
+    def __init__(self, md: ModelDiagram):
+        self.md = md
+        self.mp = md.model_plant
+        self.ctx = md.diagram.CreateDefaultContext()
+        self.plant_ctx = md.plant.GetMyContextFromRoot(self.ctx)
+        self.cables_ctx = md.cables.GetMyContextFromRoot(self.ctx)
+        self._ad = None
+
+    def _ad_setup(self):
+        if self._ad is None:
+            diagram = self.md.diagram.ToAutoDiffXd()
+            ctx = diagram.CreateDefaultContext()
+            ctx.SetTimeStateAndParametersFrom(self.ctx)  # same fixed inputs/parameters
+            plant = diagram.GetSubsystemByName(self.md.plant.get_name())
+            self._ad = (diagram, ctx, plant, plant.GetMyContextFromRoot(ctx))
+        return self._ad
+
+    def value(self, q) -> np.ndarray:
+        mp = self.mp
+        mp.plant.SetPositions(self.plant_ctx, mp.q_to_plant(np.asarray(q, float)))
+        mp.plant.SetVelocities(self.plant_ctx, np.zeros(mp.plant.num_velocities()))
+        xdot = self.md.diagram.EvalTimeDerivatives(self.ctx).CopyToVector()
+        nq = mp.plant.num_positions()
+        tau = mp.plant.CalcMassMatrix(self.plant_ctx) @ xdot[nq:nq + mp.plant.num_velocities()]
+        return mp.v_from_plant(tau)
+
+    def jacobian(self, q) -> np.ndarray:
+        diagram, ctx, plant, pctx = self._ad_setup()
+        mp = self.mp
+        nq = plant.num_positions()
+        q_ad = InitializeAutoDiff(np.asarray(q, float)).ravel()   # derivatives w.r.t. model-order q
+        q_plant = np.empty(nq, dtype=object)
+        q_plant[mp.q_index] = q_ad
+        plant.SetPositions(pctx, q_plant)
+        plant.SetVelocities(pctx, np.array([AutoDiffXd(0.0)] * plant.num_velocities()))
+        xdot = diagram.EvalTimeDerivatives(ctx).CopyToVector()
+        M = plant.CalcMassMatrix(pctx)
+        tau = M @ xdot[nq:nq + plant.num_velocities()]
+        J = ExtractGradient(mp.v_from_plant(tau))
+        return np.asarray(J, float).reshape(len(tau), len(q_ad))
+
+    def tensions_lengths(self, q) -> tuple[np.ndarray, np.ndarray]:
+        self.value(q)
+        t = self.md.cables.GetOutputPort("tensions").Eval(self.cables_ctx)
+        L = self.md.cables.GetOutputPort("lengths").Eval(self.cables_ctx)
+        return np.array(t, float), np.array(L, float)
+
+
+def force_scale(model: Tensegrity, tensions) -> float:
+    """Largest tension or weight (N) times the structure's size (m): the size of a generalised force."""
+    x = model.positions()
+    size = float(np.linalg.norm(x.max(axis=0) - x.min(axis=0))) or 1.0
+    kin = Kinematics(model)
+    weight = float(np.sum(kin.body_mass) * np.linalg.norm(model.gravity))
+    return max(float(np.max(np.abs(tensions), initial=0.0)), weight, 1e-12) * size
+
+
+def solve_equilibrium(model: Tensegrity, rest_lengths=None, q_guess=None, bilateral: bool = False,
+                      rtol: float = RTOL, max_evaluations: int = 400, diagram: ModelDiagram | None = None
+                      ) -> EquilibriumResult:
+    """Coordinates q (model order) where gravity and the cables balance, starting from ``q_guess``
+    (default: the model configuration). ``rest_lengths`` (cable order) default to the model's.
+
+    Raises :class:`EquilibriumError` when the residual does not fall below ``rtol`` x the force scale.
+    """
+    md = diagram or build_diagram(model, time_step=0.0, bilateral=bilateral, rest_lengths=rest_lengths,
+                                  visuals=False)
+    res = StaticResidual(md)
+    kin = md.model_plant.kinematics
+    q0 = kin.q0 if q_guess is None else np.asarray(q_guess, float).ravel()
+    if q0.shape != (model.dof,):
+        raise ModelError(f"{model.name}: q_guess has {q0.size} coordinates, the model has {model.dof}")
+    if not np.all(np.isfinite(q0)):
+        raise ModelError(f"{model.name}: q_guess must be finite")
+    t_start, _ = res.tensions_lengths(q0)
+    r0 = res.value(q0)
+
+    if np.max(np.abs(r0), initial=0.0) == 0.0:
+        sol_q, nfev = q0, 0
+    else:
+        sol = least_squares(res.value, q0, jac=res.jacobian, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                            max_nfev=max_evaluations)
+        sol_q, nfev = sol.x, int(sol.nfev)
+    r = res.value(sol_q)
+    t, L = res.tensions_lengths(sol_q)
+    scale = force_scale(model, np.concatenate([t, t_start]))
+    resid = float(np.max(np.abs(r), initial=0.0))
+    rel = resid / scale
+    if not rel <= rtol:
+        raise EquilibriumError(
+            f"{model.name}: no static equilibrium found: the generalised force is still {resid:.3g} "
+            f"(relative {rel:.2g} > {rtol:g}) after {nfev} evaluations"
+            + ("; every cable is slack" if np.all(t == 0) and len(t) else "")
+            + (" (tension-only cables; bilateral=True lets them push)" if not bilateral else ""))
+    return EquilibriumResult(np.array(sol_q), resid, rel, True, t, L, nfev, scale)
+
+
+# --------------------------------------------------------------------------------------------------
+# Which rest lengths hold a model where it starts
+# --------------------------------------------------------------------------------------------------
+
+@dataclass
+class OperatingPoint:
+    rest_lengths: np.ndarray | None   # None: the model's own
+    bilateral: bool
+    source: str                       # "model" or "inverse statics at the model configuration"
+    note: str = ""
+
+
+def operating_point(model: Tensegrity, bilateral: bool = False) -> OperatingPoint:
+    """Rest lengths and cable option for a passive run or a linearisation at the model configuration.
+
+    A model with rest lengths uses them. One without (the chapter-8 manipulator: its rest lengths are
+    commanded) is held at its model configuration (home) by the rest lengths of inverse statics:
+    tension-only if that holds the pose (and ``bilateral`` is False), else bilateral cables as in the
+    thesis (at the manipulator's home the gravity-balancing tensions are unique and some compressive,
+    so tension-only cables cannot hold it). ``note`` says which, for the summaries.
+    """
+    if all(c.rest_length is not None for c in model.cables):
+        return OperatingPoint(None, bool(bilateral), "model")
+    try:
+        from tensdrake.statics import rest_lengths_for_pose
+    except ImportError:
+        raise ModelError(f"{model.name}: cables have no rest lengths in the data and inverse statics "
+                         f"(tensdrake.statics.rest_lengths_for_pose) is not available") from None
+    source = "inverse statics at the model configuration"
+    why = ""
+    if not bilateral:
+        try:
+            L0, _ = rest_lengths_for_pose(model, bilateral=False)
+            return OperatingPoint(np.asarray(L0, float), False, source,
+                                  f"{model.name} has no rest lengths in its data: the model configuration is "
+                                  f"held by tension-only rest lengths from inverse statics")
+        except ModelError:
+            why = "; tension-only cables cannot hold it"
+    L0, res = rest_lengths_for_pose(model, bilateral=True)
+    pushing = res.compressive_cables
+    note = (f"{model.name} has no rest lengths in its data: the model configuration (home) is held by rest "
+            f"lengths from inverse statics with bilateral cables"
+            + (f" (cables {', '.join(map(str, pushing))} push)" if pushing else "") + why)
+    return OperatingPoint(np.asarray(L0, float), True, source, note)

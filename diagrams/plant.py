@@ -1,0 +1,393 @@
+"""A Drake MultibodyPlant built from a :class:`~tensdrake.model.Tensegrity`, and the plant + cables diagram.
+
+The plant reproduces :mod:`tensdrake.kinematics` exactly: the same body frames (struts at their centre,
+z along node0 -> node1; platforms at their centroid), the same joint kinds, coordinates and zero
+conventions, and default positions equal to ``Kinematics(model).q0`` so the plant's default state *is*
+the model configuration. Drake numbers its generalised coordinates by tree topology, not in model
+order; :class:`ModelPlant` maps between the two (``q_index``), and everything this package returns
+(equilibria, simulation logs) is in model order.
+
+Joint kinds become Drake joints as follows (F = joint frame on the parent, M = frame on the child):
+
+==================  ==========================================================================
+``universal``       UniversalJoint, R_FM = Rx(q0) Ry(q1)
+``ball``            BallRpyJoint, R_FM = Rz(yaw) Ry(pitch) Rx(roll)
+``revolute``        RevoluteJoint about ``axes[0]``
+``ball_on_line``    PrismaticJoint to a massless slider body, then BallRpyJoint
+``ball_on_plane``   two PrismaticJoints (plane tangents of :func:`kinematics.plane_axes`), then ball
+``free``            RpyFloatingJoint (6 q = 6 v: linearisation sees no quaternion)
+``weld``            WeldJoint
+==================  ==========================================================================
+
+Note: for ball and free joints Drake's generalised velocities are angular velocities, not rpy rates.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.geometry import Convex, Cylinder, InMemoryMesh, MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.common import MemoryFile
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.tree import (BallRpyJoint, FixedOffsetFrame, PrismaticJoint, RevoluteJoint,
+                                    RotationalInertia, RpyFloatingJoint, SpatialInertia, UniversalJoint,
+                                    WeldJoint)
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from tensdrake.inertia import cylinder_inertia, platform_inertia, platform_mass
+from tensdrake.kinematics import Kinematics, axis_angle, plane_axes, rot_x, rot_y, rpy_matrix
+from tensdrake.model import JOINT_DOF, WORLD, ModelError, Platform, Strut, Tensegrity
+
+STRUT_RGBA = np.array([0.55, 0.35, 0.2, 1.0])
+PLATFORM_RGBA = np.array([0.6, 0.65, 0.7, 0.9])
+
+
+@dataclass
+class ModelPlant:
+    """A finalised plant built from a model, with the maps between model and Drake numbering."""
+    model: Tensegrity
+    plant: MultibodyPlant
+    scene_graph: object
+    kinematics: Kinematics
+    bodies: dict[str, object]            # model body name -> RigidBody
+    body_indices: dict[str, int]         # model body name -> BodyIndex (int)
+    joints: dict[str, list]              # model joint name -> Drake joints (ball_on_line: [slide, ball])
+    attachments: object                  # systems.cables.CableAttachments
+    q_index: np.ndarray                  # plant position index of each model coordinate
+    v_index: np.ndarray                  # plant velocity index of each model joint velocity
+    node_bodies: np.ndarray | None = None   # BodyIndex carrying each node (0 = world)
+    node_local: np.ndarray | None = None    # node in that body's frame
+
+    @property
+    def num_positions(self) -> int:
+        return self.plant.num_positions()
+
+    # -- model order <-> Drake order ------------------------------------------------------------
+    def q_to_plant(self, q_model) -> np.ndarray:
+        q = np.asarray(q_model)
+        out = np.zeros(self.plant.num_positions(), dtype=q.dtype)
+        out[self.q_index] = q
+        return out
+
+    def q_from_plant(self, q_plant) -> np.ndarray:
+        return np.asarray(q_plant)[self.q_index]
+
+    def v_to_plant(self, v_model) -> np.ndarray:
+        v = np.asarray(v_model)
+        out = np.zeros(self.plant.num_velocities(), dtype=v.dtype)
+        out[self.v_index] = v
+        return out
+
+    def v_from_plant(self, v_plant) -> np.ndarray:
+        return np.asarray(v_plant)[self.v_index]
+
+    def set_positions(self, plant_context, q_model) -> None:
+        self.plant.SetPositions(plant_context, self.q_to_plant(q_model))
+
+    def positions(self, plant_context) -> np.ndarray:
+        return self.q_from_plant(self.plant.GetPositions(plant_context))
+
+    def velocities(self, plant_context) -> np.ndarray:
+        return self.v_from_plant(self.plant.GetVelocities(plant_context))
+
+    def node_positions(self, plant_context) -> np.ndarray:
+        """(n_nodes, 3) node positions from the plant's body poses in ``plant_context``."""
+        x = np.empty((len(self.node_bodies), 3))
+        for i, (b, r) in enumerate(zip(self.node_bodies, self.node_local)):
+            X = self.plant.EvalBodyPoseInWorld(plant_context, self.plant.get_body(_body_index(b)))
+            x[i] = X.multiply(r)
+        return x
+
+
+def _body_index(i: int):
+    from pydrake.multibody.tree import BodyIndex
+    return BodyIndex(int(i))
+
+
+# --------------------------------------------------------------------------------------------------
+# Geometry helpers
+# --------------------------------------------------------------------------------------------------
+
+def _polygon_prism_obj(radius: float, sides: int, thickness: float, phase: float) -> str:
+    """A regular prism (``sides`` corners at ``radius``) centred at the origin, as OBJ text."""
+    ang = phase + 2.0 * math.pi * np.arange(sides) / sides
+    lines = []
+    for z in (-thickness / 2.0, thickness / 2.0):
+        lines += [f"v {radius * math.cos(a):.9g} {radius * math.sin(a):.9g} {z:.9g}" for a in ang]
+    n = sides
+    lines.append("f " + " ".join(str(k + 1) for k in reversed(range(n))))       # bottom, normal -z
+    lines.append("f " + " ".join(str(n + k + 1) for k in range(n)))             # top, normal +z
+    for k in range(n):
+        a, b = k + 1, (k + 1) % n + 1
+        lines.append(f"f {a} {b} {n + b} {n + a}")
+    return "\n".join(lines) + "\n"
+
+
+def platform_shape(p: Platform):
+    """Visual shape of a platform: a hexagonal or triangular prism (convex mesh) or a disk."""
+    if p.shape == "hexagon":     # width across flats -> circumradius width / sqrt(3)
+        obj = _polygon_prism_obj(p.width / math.sqrt(3.0), 6, p.thickness, 0.0)
+    elif p.shape == "triangle":  # width = 2 x circumradius
+        obj = _polygon_prism_obj(p.width / 2.0, 3, p.thickness, math.pi / 2.0)
+    else:
+        return Cylinder(p.width / 2.0, p.thickness)
+    return Convex(InMemoryMesh(mesh_file=MemoryFile(obj, ".obj", f"{p.name}_{p.shape}")))
+
+
+def _spatial_inertia(mass: float, moments) -> SpatialInertia:
+    return SpatialInertia.MakeFromCentralInertia(mass, np.zeros(3), RotationalInertia(*map(float, moments)))
+
+
+# --------------------------------------------------------------------------------------------------
+# The plant
+# --------------------------------------------------------------------------------------------------
+
+def _joint_rotation(kind: str, q, axes) -> np.ndarray:
+    """R_FM of a joint at coordinates q (the kinematics conventions)."""
+    if kind == "universal":
+        return rot_x(q[0]) @ rot_y(q[1])
+    if kind in ("ball", "ball_on_line", "ball_on_plane", "free"):
+        rpy = q[0:3] if kind == "free" else q[-3:]
+        return rpy_matrix(rpy)
+    if kind == "revolute":
+        return axis_angle(axes[0], q[0])
+    return np.eye(3)
+
+
+def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0.0,
+                visuals: bool = True, discrete_contact_approximation: str | None = None) -> ModelPlant:
+    """Add a MultibodyPlant (+ SceneGraph) of ``model`` to ``builder`` and finalise it.
+
+    ``time_step`` 0 gives a continuous plant (modal analysis, linearisation); > 0 a discrete one.
+    ``visuals`` registers illustration geometry (struts as cylinders, platforms as plates).
+    """
+    if not (time_step >= 0.0 and math.isfinite(time_step)):
+        raise ModelError(f"time step must be >= 0 and finite (got {time_step})")
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step)
+    if discrete_contact_approximation and time_step > 0:
+        plant.set_discrete_contact_approximation(_approximation(discrete_contact_approximation))
+    kin = Kinematics(model)
+    names = kin.body_names
+    bidx = {b: i for i, b in enumerate(names)}
+    R0, p0 = kin.body_R0, kin.body_p0
+
+    bodies = {}
+    for name in names:
+        b = model.body(name)
+        if isinstance(b, Strut):
+            length = model.strut_length(b)
+            mass = model.strut_mass(b)
+            inertia = cylinder_inertia(mass, b.diameter, length)
+        else:
+            mass, inertia = platform_mass(b), platform_inertia(b)
+        body = plant.AddRigidBody(name, _spatial_inertia(mass, inertia))
+        bodies[name] = body
+        if visuals:
+            shape = Cylinder(b.diameter / 2.0, length) if isinstance(b, Strut) else platform_shape(b)
+            plant.RegisterVisualGeometry(body, RigidTransform(), shape, f"{name}_visual",
+                                         STRUT_RGBA if isinstance(b, Strut) else PLATFORM_RGBA)
+
+    def pose0(body_name: str) -> tuple[np.ndarray, np.ndarray]:
+        if body_name == WORLD:
+            return np.eye(3), np.zeros(3)
+        return R0[bidx[body_name]], p0[bidx[body_name]]
+
+    def frame_of(body_name: str):
+        return plant.world_frame() if body_name == WORLD else bodies[body_name].body_frame()
+
+    x0 = model.positions()
+    q0 = kin.q0
+    starts, k = {}, 0
+    for j in model.joints:
+        starts[j.name] = k
+        k += JOINT_DOF[j.kind]
+
+    drake_joints: dict[str, list] = {}
+    for j in model.joints:
+        R_P, p_P = pose0(j.parent)
+        c = bidx[j.child]
+        R_C, p_C = R0[c], p0[c]
+        if j.kind == "free":
+            if j.parent != WORLD:
+                raise ModelError(f"joint {j.name!r}: a free joint must have the world as parent in the plant "
+                                 f"(its position coordinates are world coordinates)")
+            R_PF, x_joint = np.eye(3), p_C
+        else:
+            R_PF = rpy_matrix(j.frame_rpy)
+            x_joint = x0[model.node_index(j.node)] if j.node is not None else p_C
+        R_WF = R_P @ R_PF
+        # F at the joint point; a free joint's F is the world frame (its q[3:6] are world positions)
+        p_PF = np.zeros(3) if j.kind == "free" else R_P.T @ (x_joint - p_P)
+        X_PF = RigidTransform(RotationMatrix(R_PF), p_PF)
+        axes_F = [R_WF.T @ (np.asarray(a, float) / np.linalg.norm(a)) for a in j.axes]
+        qj = q0[starts[j.name]:starts[j.name] + JOINT_DOF[j.kind]]
+        R_off = (R_WF @ _joint_rotation(j.kind, qj, axes_F)).T @ R_C
+        r_child = R_C.T @ (p_C - x_joint)
+        # M on the child: orientation R_off^T, origin at the joint point (= -r_child in the child frame)
+        X_CM = RigidTransform(RotationMatrix(R_off.T), np.zeros(3) if j.kind == "free" else -r_child)
+        F = plant.AddFrame(FixedOffsetFrame(f"{j.name}_F", frame_of(j.parent), X_PF))
+        M = plant.AddFrame(FixedOffsetFrame(f"{j.name}_M", bodies[j.child].body_frame(), X_CM))
+        d = float(j.damping)
+        made = []
+        if j.kind == "weld":
+            made.append(plant.AddJoint(WeldJoint(j.name, F, M, RigidTransform())))
+        elif j.kind == "universal":
+            made.append(plant.AddJoint(UniversalJoint(j.name, F, M, d)))
+        elif j.kind == "ball":
+            made.append(plant.AddJoint(BallRpyJoint(j.name, F, M, d)))
+        elif j.kind == "revolute":
+            made.append(plant.AddJoint(RevoluteJoint(j.name, F, M, axes_F[0], d)))
+        elif j.kind == "free":
+            made.append(plant.AddJoint(RpyFloatingJoint(j.name, F, M, d, d)))
+        else:  # ball_on_line / ball_on_plane: slide(s) through massless slider bodies, then a ball
+            slides = [axes_F[0]] if j.kind == "ball_on_line" else list(plane_axes(axes_F[0]))
+            prev = F
+            for s, axis in enumerate(slides):
+                slider = plant.AddRigidBody(f"{j.name}_slider{s}", SpatialInertia.Zero())
+                made.append(plant.AddJoint(PrismaticJoint(f"{j.name}_slide{s}", prev, slider.body_frame(), axis,
+                                                          damping=d)))
+                prev = slider.body_frame()
+            made.append(plant.AddJoint(BallRpyJoint(f"{j.name}_ball", prev, M, d)))
+        drake_joints[j.name] = made
+
+    plant.mutable_gravity_field().set_gravity_vector(np.asarray(model.gravity, float))
+    plant.Finalize()
+
+    # model coordinate k <-> plant position index
+    q_index, v_index = [], []
+    for j in model.joints:
+        for dj in drake_joints[j.name]:
+            q_index += range(dj.position_start(), dj.position_start() + dj.num_positions())
+            v_index += range(dj.velocity_start(), dj.velocity_start() + dj.num_velocities())
+    q_index, v_index = np.array(q_index, dtype=int), np.array(v_index, dtype=int)
+    if len(q_index) != model.dof or plant.num_positions() != model.dof:
+        raise AssertionError(f"plant has {plant.num_positions()} positions, model {model.dof}")
+
+    mp = ModelPlant(model, plant, scene_graph, kin, bodies,
+                    {n: int(b.index()) for n, b in bodies.items()}, drake_joints, None, q_index, v_index)
+    plant.SetDefaultPositions(mp.q_to_plant(q0))
+
+    carriers = model.node_carriers()
+    mp.node_bodies = np.array([0 if c == WORLD else int(bodies[c].index()) for c in carriers], dtype=int)
+    mp.node_local = np.array([x0[i] if c == WORLD else R0[bidx[c]].T @ (x0[i] - p0[bidx[c]])
+                              for i, c in enumerate(carriers)])
+    mp.attachments = cable_attachments(mp)
+    return mp
+
+
+def _approximation(name: str):
+    from pydrake.multibody.plant import DiscreteContactApproximation
+    table = {"sap": DiscreteContactApproximation.kSap, "similar": DiscreteContactApproximation.kSimilar,
+             "lagged": DiscreteContactApproximation.kLagged}
+    if name not in table:
+        raise ModelError(f"discrete contact approximation must be one of {sorted(table)} (got {name!r})")
+    return table[name]
+
+
+def cable_attachments(mp: ModelPlant):
+    """The cable ends as (body index, point in body frame) pairs for :class:`systems.cables.CableForces`."""
+    from systems.cables import CableAttachments
+    ij = mp.model.cable_node_indices()
+    return CableAttachments(body_a=mp.node_bodies[ij[:, 0]].copy(), p_a=mp.node_local[ij[:, 0]].copy(),
+                            body_b=mp.node_bodies[ij[:, 1]].copy(), p_b=mp.node_local[ij[:, 1]].copy(),
+                            num_bodies=mp.plant.num_bodies())
+
+
+# --------------------------------------------------------------------------------------------------
+# Plant + cables (+ Meshcat) diagram
+# --------------------------------------------------------------------------------------------------
+
+@dataclass
+class ModelDiagram:
+    diagram: object
+    model_plant: ModelPlant
+    cables: object                     # the CableForces system
+    rest_lengths: np.ndarray | None    # constant rest lengths fed to the cables (None: the model's)
+    bilateral: bool
+    meshcat_visualizer: object = None
+    cable_visuals: object = None
+
+    @property
+    def plant(self) -> MultibodyPlant:
+        return self.model_plant.plant
+
+    @property
+    def model(self) -> Tensegrity:
+        return self.model_plant.model
+
+
+def add_cables(builder: DiagramBuilder, mp: ModelPlant, bilateral: bool = False, rest_lengths=None,
+               fast: bool = True):
+    """Add the cable system, wired to the plant; constant rest lengths when given. Returns the system."""
+    from systems.cables import CableForces
+    model = mp.model
+    if rest_lengths is None and any(c.rest_length is None for c in model.cables):
+        missing = [c.name for c in model.cables if c.rest_length is None]
+        raise ModelError(f"{model.name}: cables {', '.join(missing)} have no rest length; give rest lengths "
+                         f"(e.g. from inverse statics)")
+    cables = builder.AddSystem(CableForces(model, mp.attachments, bilateral=bilateral, fast=fast))
+    cables.set_name("cables")
+    plant = mp.plant
+    builder.Connect(plant.get_body_poses_output_port(), cables.GetInputPort("body_poses"))
+    builder.Connect(plant.get_body_spatial_velocities_output_port(), cables.GetInputPort("body_spatial_velocities"))
+    builder.Connect(cables.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
+    if rest_lengths is not None:
+        rl = _check_rest_lengths(model, rest_lengths)
+        src = builder.AddSystem(ConstantVectorSource(rl))
+        src.set_name("rest_lengths")
+        builder.Connect(src.get_output_port(), cables.GetInputPort("rest_lengths"))
+    return cables
+
+
+def _check_rest_lengths(model: Tensegrity, rest_lengths) -> np.ndarray:
+    rl = np.asarray(rest_lengths, dtype=float).ravel()
+    if rl.shape != (len(model.cables),):
+        raise ModelError(f"{model.name}: {rl.size} rest lengths given for {len(model.cables)} cables")
+    if not np.all(np.isfinite(rl)) or np.any(rl <= 0):
+        raise ModelError(f"{model.name}: rest lengths must be positive and finite")
+    return rl
+
+
+def add_model(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0.0, bilateral: bool = False,
+              rest_lengths=None, meshcat=None, visuals: bool | None = None, fast: bool = True,
+              publish_period: float = 1.0 / 64.0, tension_scale: float | None = None,
+              discrete_contact_approximation: str | None = None) -> ModelDiagram:
+    """Add plant + cables (+ Meshcat) to ``builder`` (see :func:`build_diagram`); ``diagram`` is None
+    until the caller builds."""
+    mp = build_plant(builder, model, time_step, visuals=(meshcat is not None) if visuals is None else visuals,
+                     discrete_contact_approximation=discrete_contact_approximation)
+    rl = None if rest_lengths is None else _check_rest_lengths(model, rest_lengths)
+    cables = add_cables(builder, mp, bilateral=bilateral, rest_lengths=rl, fast=fast)
+    viz = cviz = None
+    if meshcat is not None:
+        from systems.cable_visuals import CableVisuals
+        params = MeshcatVisualizerParams(role=Role.kIllustration, publish_period=publish_period)
+        viz = MeshcatVisualizer.AddToBuilder(builder, mp.scene_graph, meshcat, params)
+        cviz = builder.AddSystem(CableVisuals(meshcat, mp.attachments, [c.name for c in model.cables],
+                                              publish_period=publish_period, tension_scale=tension_scale))
+        cviz.set_name("cable_visuals")
+        builder.Connect(mp.plant.get_body_poses_output_port(), cviz.GetInputPort("body_poses"))
+        builder.Connect(cables.GetOutputPort("tensions"), cviz.GetInputPort("tensions"))
+    return ModelDiagram(None, mp, cables, rl, bilateral, viz, cviz)
+
+
+def build_diagram(model: Tensegrity, time_step: float = 0.0, bilateral: bool = False, rest_lengths=None,
+                  meshcat=None, visuals: bool | None = None, fast: bool = True,
+                  publish_period: float = 1.0 / 64.0, tension_scale: float | None = None,
+                  discrete_contact_approximation: str | None = None) -> ModelDiagram:
+    """Plant + cable forces (+ Meshcat: bodies through MeshcatVisualizer, cables through CableVisuals).
+
+    Poses and velocities go from the plant to the cables, spatial forces back; ``rest_lengths`` (in
+    cable order) are fed as constants, else the cable system uses the model's rest lengths.
+    ``tension_scale`` (N) is the tension drawn red; default: 1.5 x the largest tension at the start.
+    """
+    builder = DiagramBuilder()
+    md = add_model(builder, model, time_step, bilateral, rest_lengths, meshcat, visuals, fast, publish_period,
+                   tension_scale, discrete_contact_approximation)
+    md.diagram = builder.Build()
+    md.diagram.set_name(f"{model.name}_diagram")
+    return md

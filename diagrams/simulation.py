@@ -1,0 +1,243 @@
+"""Passive simulation of a model (plant + cables, no controller) from its initial state, with logs.
+
+``simulate`` runs a discrete plant (``time_step`` > 0; ``None`` picks a stable step from the modes) or a
+continuous one (``time_step`` = 0, Drake's error-controlled integrator), logs q, v (model order),
+tensions and lengths at ``log_period``, optionally drives Meshcat and records a replayable HTML, and
+reports the cost: wall time, steps and the real-time factor. ``write_outputs`` stores a run atomically.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from tensdrake.io import atomic_write, write_json
+from tensdrake.model import ModelError, Tensegrity
+
+from .equilibrium import operating_point
+from .plant import add_model
+
+# The discrete plant applies cable forces explicitly: stable for omega_max dt below ~1.3 (with the
+# cables' damping; 2 without). Take 1.0 / omega_max: a 30 % margin.
+STABLE_OMEGA_DT = 1.0
+
+
+class SimulationError(RuntimeError):
+    """The run left the physical range (non-finite state): usually a time step above the stable one."""
+
+
+@dataclass
+class SimulationSettings:
+    structure: str
+    duration: float
+    time_step: float                # 0: continuous
+    time_step_source: str           # "given", "stable step from the modes"
+    bilateral: bool
+    rest_lengths_source: str
+    integrator: str | None
+    accuracy: float | None
+    max_step: float | None
+    log_period: float
+    note: str = ""
+
+
+@dataclass
+class SimulationResult:
+    t: np.ndarray
+    q: np.ndarray            # (n, dof) model order
+    v: np.ndarray            # (n, dof) Drake generalised velocities, model joint order
+    tensions: np.ndarray     # (n, cables) N
+    lengths: np.ndarray      # (n, cables) m
+    sim_time_s: float
+    wall_s: float
+    build_s: float
+    steps: int               # discrete updates, or integrator steps for a continuous plant
+    settings: SimulationSettings
+    rest_lengths: np.ndarray | None = None
+    html: str | None = None  # the recording, when asked for
+    q_names: list[str] = field(default_factory=list)
+
+    @property
+    def realtime_factor(self) -> float:
+        return self.sim_time_s / self.wall_s if self.wall_s > 0 else math.inf
+
+    def summary(self) -> dict:
+        return {"structure": self.settings.structure, "settings": asdict(self.settings),
+                "sim_time_s": self.sim_time_s, "wall_s": self.wall_s, "build_s": self.build_s,
+                "steps": self.steps, "realtime_factor": self.realtime_factor,
+                "samples": int(len(self.t)), "versions": package_versions(),
+                "final_max_abs_v": float(np.max(np.abs(self.v[-1]), initial=0.0)) if len(self.v) else 0.0,
+                "tension_range_N": [float(np.min(self.tensions)), float(np.max(self.tensions))]
+                if self.tensions.size else [0.0, 0.0],
+                "rest_lengths_m": None if self.rest_lengths is None else self.rest_lengths.tolist()}
+
+
+def package_versions() -> dict:
+    from importlib.metadata import PackageNotFoundError, version
+    out = {}
+    for pkg in ("drake", "numpy", "tensdrake"):
+        try:
+            out[pkg] = version(pkg)
+        except PackageNotFoundError:  # pragma: no cover - all three are installed with tensdrake
+            out[pkg] = None
+    return out
+
+
+def stable_time_step(model: Tensegrity, rest_lengths=None, bilateral: bool = False) -> float:
+    """A discrete step the explicit cable forces survive: STABLE_OMEGA_DT / omega_max of the continuous
+    model's modes at its equilibrium (capped at 1 ms)."""
+    from .modes import multibody_modes
+    modes, _ = multibody_modes(model, rest_lengths=rest_lengths, bilateral=bilateral)
+    if not len(modes.frequencies_Hz):
+        return 1e-3
+    omega_max = 2.0 * math.pi * float(np.max(modes.frequencies_Hz))
+    return min(1e-3, STABLE_OMEGA_DT / omega_max)
+
+
+def _check_positive(value, what: str, allow_zero: bool = False) -> float:
+    v = float(value)
+    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        raise ModelError(f"{what} must be {'>= 0' if allow_zero else 'positive'} and finite (got {value})")
+    return v
+
+
+def simulate(model: Tensegrity, duration: float, time_step: float | None = None, bilateral: bool = False,
+             rest_lengths=None, meshcat=None, record: bool = False, progress: bool = True,
+             log_period: float = 1e-3, integrator: str = "runge_kutta3", accuracy: float = 1e-3,
+             max_step: float = 1e-3, initial_q=None, initial_v=None, fast=True,
+             realtime_rate: float = 0.0) -> SimulationResult:
+    """Passive run from the model's initial state (its configuration at rest, or ``initial_q/v``).
+
+    Rest lengths: given, else the model's, else inverse statics holding the model configuration (see
+    :func:`diagrams.equilibrium.operating_point`; that may switch to bilateral cables, noted in the
+    settings). ``record`` records the run into ``meshcat`` (made if None) and returns its HTML.
+    """
+    duration = _check_positive(duration, "duration")
+    log_period = _check_positive(log_period, "log period")
+    if rest_lengths is None:
+        op = operating_point(model, bilateral)
+        rest_lengths, bilateral, source, note = op.rest_lengths, op.bilateral, op.source, op.note
+    else:
+        source, note = "given", ""
+    if time_step is None:
+        time_step = stable_time_step(model, rest_lengths, bilateral)
+        dt_source = "stable step from the modes"
+    else:
+        time_step = _check_positive(time_step, "time step", allow_zero=True)
+        dt_source = "given"
+    continuous = time_step == 0.0
+    settings = SimulationSettings(model.name, duration, time_step, dt_source, bool(bilateral), source,
+                                  integrator if continuous else None, accuracy if continuous else None,
+                                  max_step if continuous else None, log_period, note)
+
+    t_build = time.perf_counter()
+    if record and meshcat is None:
+        from pydrake.geometry import Meshcat, MeshcatParams
+        meshcat = Meshcat(MeshcatParams(port=0))
+    builder = DiagramBuilder()
+    md = add_model(builder, model, time_step, bilateral=bilateral, rest_lengths=rest_lengths, meshcat=meshcat,
+                   fast=fast)
+    plant = md.plant
+    state_log = LogVectorOutput(plant.get_state_output_port(), builder, log_period)
+    tension_log = LogVectorOutput(md.cables.GetOutputPort("tensions"), builder, log_period)
+    length_log = LogVectorOutput(md.cables.GetOutputPort("lengths"), builder, log_period)
+    diagram = builder.Build()
+    md.diagram = diagram
+
+    simulator = Simulator(diagram)
+    if continuous:
+        ApplySimulatorConfig(SimulatorConfig(integration_scheme=integrator, accuracy=accuracy,
+                                             max_step_size=max_step, use_error_control=True), simulator)
+    simulator.set_target_realtime_rate(realtime_rate)
+    context = simulator.get_mutable_context()
+    pctx = plant.GetMyContextFromRoot(context)
+    if initial_q is not None:
+        q0 = np.asarray(initial_q, float).ravel()
+        if q0.shape != (model.dof,):
+            raise ModelError(f"{model.name}: initial q has {q0.size} coordinates, the model has {model.dof}")
+        md.model_plant.set_positions(pctx, q0)
+    if initial_v is not None:
+        v0 = np.asarray(initial_v, float).ravel()
+        if v0.shape != (plant.num_velocities(),):
+            raise ModelError(f"{model.name}: initial v has {v0.size} entries, the model has {plant.num_velocities()}")
+        plant.SetVelocities(pctx, md.model_plant.v_to_plant(v0))
+    build_s = time.perf_counter() - t_build
+
+    if record:
+        meshcat.StartRecording(frames_per_second=64.0)
+    wall0 = time.perf_counter()
+    hint = f" with time step {time_step:g} s: use a smaller one (or 'auto')" if not continuous else ""
+    try:
+        simulator.Initialize()
+        _advance(simulator, duration, progress)
+    except RuntimeError as e:
+        if "NaN" not in str(e) and "nan" not in str(e):
+            raise
+        raise SimulationError(f"{model.name}: the run diverged at t = {context.get_time():.4g} s{hint} "
+                              f"(drake: {str(e).splitlines()[0]})") from None
+    wall = time.perf_counter() - wall0
+    html = None
+    if record:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+        html = meshcat.StaticHtml()
+
+    # the discrete plant's step is an unrestricted update in drake 1.58
+    steps = simulator.get_num_discrete_updates() + simulator.get_num_unrestricted_updates() if not continuous \
+        else simulator.get_integrator().get_num_steps_taken()
+    mp = md.model_plant
+    nq = plant.num_positions()
+    X = state_log.FindLog(context).data()
+    t = state_log.FindLog(context).sample_times()
+    q = mp.q_from_plant(X[:nq]).T if X.size else np.zeros((0, nq))
+    v = mp.v_from_plant(X[nq:]).T if X.size else np.zeros((0, nq))
+    res = SimulationResult(np.array(t), np.array(q), np.array(v), tension_log.FindLog(context).data().T.copy(),
+                           length_log.FindLog(context).data().T.copy(), float(context.get_time()), wall, build_s,
+                           int(steps), settings, None if rest_lengths is None else np.asarray(rest_lengths, float),
+                           html, mp.kinematics.q_names)
+    if not (np.all(np.isfinite(res.q)) and np.all(np.isfinite(res.v))):
+        raise SimulationError(f"{model.name}: the state became non-finite{hint}")
+    return res
+
+
+def _advance(simulator, duration: float, progress: bool) -> None:
+    """AdvanceTo in chunks so a progress bar (stderr, shown after 2 s of wall time) can follow."""
+    from tqdm import tqdm
+    chunks = 200
+    t0 = simulator.get_context().get_time()
+    with tqdm(total=duration, unit="s", unit_scale=False, desc="simulated", file=sys.stderr, delay=2.0,
+              disable=not progress, bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s sim [{elapsed}<{remaining}]"
+              ) as bar:
+        done = 0.0
+        for k in range(1, chunks + 1):
+            target = t0 + duration * k / chunks
+            simulator.AdvanceTo(target)
+            bar.update(duration * k / chunks - done)
+            done = duration * k / chunks
+
+
+def write_outputs(result: SimulationResult, out_dir: str | Path, html_path: str | Path | None = None) -> dict:
+    """timeseries.npz (t, q, v, tensions, lengths, q_names) then summary.json, each written atomically
+    (temp file + rename), the summary last: a directory with a summary is complete."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    with atomic_write(out / "timeseries.npz", "wb") as f:
+        np.savez(f, t=result.t, q=result.q, v=result.v, tensions=result.tensions, lengths=result.lengths,
+                 q_names=np.array(result.q_names))
+    files = {"timeseries": str(out / "timeseries.npz")}
+    if html_path is not None and result.html is not None:
+        with atomic_write(html_path) as f:
+            f.write(result.html)
+        files["recording"] = str(html_path)
+    summary = result.summary()
+    summary["files"] = files
+    write_json(out / "summary.json", summary)
+    return summary

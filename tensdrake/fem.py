@@ -1,0 +1,597 @@
+"""Nodal FEM of uniaxial elements (thesis ch. 7.1-7.3): mass, stiffness, force Jacobians, modal state space.
+
+Every strut and cable is a two-node bar. Nodes carry the degrees of freedom (x, y, z; x, y for a
+``planar`` model); the model's joints to the world remove them: ``ball``/``revolute``/``universal``
+to the world fix the joint node, ``weld`` to the world fixes every node of the body, ``ball_on_line``
+leaves only the line direction, ``ball_on_plane`` removes the plane normal. Nodes on no body are
+ground anchors (fixed). Joints between bodies are spherical in this model (struts share the node);
+the strut's spin about its own axis is not a degree of freedom (as the thesis: "excluding the strut
+parasitic rotation"). Platforms are rigid bodies, not uniaxial elements: only platforms welded to the
+world (their attachments fixed) are accepted; use the multibody linearisation for the others.
+
+Elements (struts first, then cables, each in model order; thesis element e = 1.. in that order):
+
+* axial stiffness k_s: cables ``Cable.specific_stiffness`` (with a piezo in series through the one
+  force law, :func:`tensdrake.cable_law.series_stiffness`); struts ``Strut.axial_stiffness`` (EA), or,
+  when that is ``None`` (rigid strut), ``RIGID_STRUT_FACTOR`` = 1e4 x the largest cable k_s: stiff
+  enough that the strut modes sit two decades (sqrt 1e4) above the cable modes, not so stiff that
+  the eigenproblem loses the soft prestress modes in round-off.
+* free length l0: cables their ``rest_length``; struts their model length (unprestressed, as
+  appendix A: eq. 9.7 has no strut geometric term) unless ``strut_prestress`` says otherwise.
+* force (eq. 7.10): f_e = k_s (l - l0) / l0, tension positive. Cables are tension-only by default:
+  a slack cable (l < l0 (1 - 1e-6)) contributes neither force nor stiffness; one within that
+  tolerance of its rest length is taut (its force, |f| <= 1e-6 k_s, is kept as the law gives it) (``bilateral=True``: the thesis's model,
+  cables may push).
+
+Stiffness (eq. 7.9) K_e = k_ax h h^T + (f_e / l) [R^T R - h h^T], h = R^T n, R = [-I I]:
+
+* ``stiffness_model="tangent"`` (default): k_ax = k_s / l0, the exact derivative of the force law
+  (7.10) (and the gain of eq. 7.11): K = -d f_internal / dx, what a linearisation of the multibody
+  model with the same law gives.
+* ``stiffness_model="thesis"``: k_ax = k_s / l as eq. (7.9) is printed, and the sensing gain
+  k_s / l as appendix A uses it (eq. 9.6: L0 holds the current lengths). This reproduces eqs. (9.7)
+  and (9.13) for any prestress. The two differ by the strain (l - l0) / l0 in the material term.
+
+The geometric term is the same in both: f_e / l = k_s (Δl + Δl0) / (l0 l) of eq. (7.9).
+
+Mass (``mass_model``):
+
+* ``"consistent"`` (default): the bar's consistent mass m_e / 6 [[2I, I], [I, 2I]]. It reproduces
+  a rigid bar's mass and transverse rotational inertia m l^2 / 12 exactly.
+* ``"thesis"``: eq. (7.8) as printed, m_e [[2I, -I], [-I, 2I]], which appendix A's eq. (9.8) uses.
+  It is 6 x too heavy at a fixed-end node and couples the two ends with the wrong sign (a rigid
+  translation u1 = u2 = u gets kinetic energy m_e u^2 instead of m_e u^2 / 2), so its frequencies are
+  not the bar's; it is offered to reproduce the thesis.
+
+m_e is the element mass: the strut's mass (``Tensegrity.strut_mass``), a cable's specific mass x its
+free length. ``node_masses`` adds lumped masses (kg) at nodes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import numpy as np
+import scipy.linalg
+
+from . import cable_law
+from .kinematics import plane_axes
+from .model import LENGTH_TOLERANCE, ModelError, Tensegrity, WORLD
+
+RIGID_STRUT_FACTOR = 1.0e4
+MASS_MODELS = ("consistent", "thesis")
+STIFFNESS_MODELS = ("tangent", "thesis")
+OUTPUT_SCALINGS = ("force", "appendix-a")
+TAUT_TOLERANCE = LENGTH_TOLERANCE  # relative: a cable this close to its rest length counts as taut
+ZERO_TOL = 1e-10  # |lambda| below this x max |lambda| is a rigid / zero-stiffness mode
+
+
+# --------------------------------------------------------------------------------------------------
+# Element matrices
+# --------------------------------------------------------------------------------------------------
+
+def projection_vector(direction: np.ndarray) -> np.ndarray:
+    """h^e = [-n, n] (eq. 7.9): d(length) = h . [d_i, d_j]."""
+    n = np.asarray(direction, dtype=float)
+    return np.concatenate([-n, n])
+
+
+def element_stiffness(k_axial: float, force: float, length: float, direction: np.ndarray) -> np.ndarray:
+    """K_e = k_axial h h^T + (force / length) [R^T R - h h^T] (eq. 7.9), shape (2d, 2d)."""
+    n = np.asarray(direction, dtype=float)
+    d = n.size
+    h = projection_vector(n)
+    R = np.hstack([-np.eye(d), np.eye(d)])
+    return k_axial * np.outer(h, h) + force / length * (R.T @ R - np.outer(h, h))
+
+
+def element_mass(mass: float, dim: int, mass_model: str = "consistent") -> np.ndarray:
+    """Bar mass matrix: consistent m/6 [[2I, I], [I, 2I]] or the thesis's (7.8) m [[2I, -I], [-I, 2I]]."""
+    I = np.eye(dim)
+    if mass_model == "consistent":
+        return mass / 6.0 * np.block([[2 * I, I], [I, 2 * I]])
+    if mass_model == "thesis":
+        return mass * np.block([[2 * I, -I], [-I, 2 * I]])
+    raise ModelError(f"mass_model must be one of {MASS_MODELS} (got {mass_model!r})")
+
+
+# --------------------------------------------------------------------------------------------------
+# The assembled model
+# --------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class FEM:
+    """The assembled FEM at one configuration. Matrices are in the free DOF q (``dof_names``)."""
+    model: Tensegrity
+    positions: np.ndarray          # (n_nodes, 3) configuration
+    dim: int                       # 2 (planar) or 3
+    names: list[str]               # element names, struts then cables
+    kinds: list[str]               # "strut" / "cable"
+    nodes: np.ndarray              # (n_e, 2) 0-based node indices
+    k_specific: np.ndarray         # k_s (N) per element
+    free_length: np.ndarray        # l0
+    length: np.ndarray             # l at this configuration
+    direction: np.ndarray          # (n_e, dim) unit vectors node 0 -> node 1
+    force: np.ndarray              # f_e (7.10), tension positive (0 for a slack cable)
+    k_axial: np.ndarray            # material stiffness used in K (N/m)
+    gain: np.ndarray               # sensing gain K_s L0^-1 (N/m), eq. 7.12
+    damping_coeff: np.ndarray      # b_s / l0 (N s/m), 0 for struts
+    element_masses: np.ndarray     # m_e (kg)
+    slack: list[str]               # names of slack cables (no force, no stiffness)
+    basis: np.ndarray              # T: (dim n_nodes, n_dof), full nodal displacement = T q
+    dof_names: list[str]
+    M: np.ndarray
+    K: np.ndarray
+    C: np.ndarray                  # damping matrix from the cables' b_s
+    mass_model: str
+    stiffness_model: str
+
+    @property
+    def n_elements(self) -> int:
+        return len(self.names)
+
+    @property
+    def n_dof(self) -> int:
+        return self.basis.shape[1]
+
+    def element_index(self, name: str) -> int:
+        try:
+            return self.names.index(name)
+        except ValueError:
+            raise ModelError(f"{self.model.name}: no element named {name!r} (elements: {', '.join(self.names)})") from None
+
+    @property
+    def cable_names(self) -> list[str]:
+        return [n for n, k in zip(self.names, self.kinds) if k == "cable"]
+
+
+def _free_basis(model: Tensegrity, dim: int) -> tuple[np.ndarray, list[str]]:
+    """T (dim n_nodes x n_dof): columns are the free directions of each node, node by node."""
+    n = len(model.nodes)
+    idx = model._node_index()
+    # Per node: list of constraint normals (rows); "fixed" = all directions.
+    fixed = [False] * n
+    normals: list[list[np.ndarray]] = [[] for _ in range(n)]
+    prefer: list[list[np.ndarray]] = [[] for _ in range(n)]   # free axes to use for sign / exact basis
+    on_body = set()
+    for s in model.struts:
+        on_body.update(idx[x] for x in s.nodes)
+    for p in model.platforms:
+        on_body.update(idx[x] for x in p.attachments)
+    for j in model.joints:
+        body = model.body(j.child)
+        body_nodes = [idx[x] for x in (body.nodes if hasattr(body, "nodes") else body.attachments)]
+        is_platform = not hasattr(body, "nodes")
+        if is_platform and not (j.kind == "weld" and j.parent == WORLD):
+            raise ModelError(f"platform {body.name!r}: the nodal FEM has uniaxial elements only; a platform must be "
+                             f"welded to the world (got a {j.kind} joint to {j.parent!r}); use the multibody "
+                             f"linearisation for this structure")
+        if j.parent != WORLD:
+            continue  # body-to-body joints: the bodies share the joint node (spherical in this model)
+        if j.kind == "weld":
+            for k in body_nodes:
+                fixed[k] = True
+            continue
+        if j.kind == "free":
+            continue
+        k = idx[j.node]
+        if j.kind in ("ball", "revolute", "universal") or dim == 2:
+            fixed[k] = True
+            continue
+        axis = np.asarray(j.axes[0], float) / np.linalg.norm(j.axes[0])   # world frame (as kinematics.py)
+        if j.kind == "ball_on_line":
+            normals[k] += list(plane_axes(axis))
+            prefer[k].append(axis)
+        elif j.kind == "ball_on_plane":
+            normals[k].append(axis)
+            prefer[k] += list(plane_axes(axis))
+    for k in range(n):
+        if k not in on_body:
+            fixed[k] = True  # a ground anchor
+    cols, names = [], []
+    axis_names = "xyz"
+    for k in range(n):
+        if fixed[k]:
+            continue
+        if not normals[k]:
+            free = np.eye(dim)
+            labels = [f"{model.nodes[k].name}.{axis_names[i]}" for i in range(dim)]
+        else:
+            N = np.array(normals[k])
+            free = scipy.linalg.null_space(N)
+            if free.shape[1] == 0:
+                continue
+            if free.shape[1] == len(prefer[k]):   # one joint: use its own axes, exactly
+                free = np.array(prefer[k]).T
+            labels = [f"{model.nodes[k].name}.t{i + 1}" for i in range(free.shape[1])]
+        block = np.zeros((dim * n, free.shape[1]))
+        block[dim * k:dim * k + dim, :] = free
+        cols.append(block)
+        names += labels
+    if not cols:
+        raise ModelError(f"{model.name}: every node is fixed; the FEM has no degree of freedom")
+    return np.hstack(cols), names
+
+
+def _strut_free_lengths(model: Tensegrity, x: np.ndarray, ij: np.ndarray, k_s: np.ndarray,
+                        strut_prestress, dim: int, cable_part: dict) -> np.ndarray:
+    lengths_model = np.array([s.length if s.length is not None else model.strut_length(s) for s in model.struts])
+    if strut_prestress is None:
+        return lengths_model
+    ns = len(model.struts)
+    l = np.linalg.norm(x[ij[:ns, 1]] - x[ij[:ns, 0]], axis=1)
+    if isinstance(strut_prestress, str):
+        if strut_prestress != "balance":
+            raise ModelError(f"strut_prestress must be None, 'balance' or {ns} strut forces (got {strut_prestress!r})")
+        forces = _balancing_strut_forces(model, x, ij, dim, cable_part)
+    else:
+        forces = np.asarray(strut_prestress, dtype=float).ravel()
+        if forces.size != ns or not np.all(np.isfinite(forces)):
+            raise ModelError(f"strut_prestress: need {ns} finite strut forces (N, tension positive), got {forces.size}")
+    if np.any(forces <= -k_s[:ns]):
+        raise ModelError("strut_prestress: a compression at or above the strut's axial stiffness EA has no free length")
+    return k_s[:ns] * l / (forces + k_s[:ns])   # f = k (l - l0) / l0
+
+
+def _balancing_strut_forces(model, x, ij, dim, cable_part) -> np.ndarray:
+    """Strut forces that (in least squares) cancel the cable forces at the free DOF."""
+    T = cable_part["basis"]
+    n = len(model.nodes)
+    ns = len(model.struts)
+
+    def nodal(e_rows):
+        A = np.zeros((dim * n, len(e_rows)))
+        for c, e in enumerate(e_rows):
+            a, b = ij[e]
+            nvec = (x[b] - x[a])[:dim] / np.linalg.norm(x[b] - x[a])
+            A[dim * a:dim * a + dim, c] += nvec    # a tension pulls node a towards b
+            A[dim * b:dim * b + dim, c] -= nvec
+        return T.T @ A
+
+    A_s = nodal(range(ns))
+    A_c = nodal(range(ns, len(ij)))
+    rhs = -A_c @ cable_part["force"]
+    f, *_ = np.linalg.lstsq(A_s, rhs, rcond=None)
+    return f
+
+
+def assemble(model: Tensegrity, positions: np.ndarray | None = None, mass_model: str = "consistent",
+             stiffness_model: str = "tangent", strut_prestress=None, bilateral: bool = False,
+             node_masses: dict[str, float] | None = None) -> FEM:
+    """The FEM of ``model`` at ``positions`` ((n_nodes, 3); default the model configuration).
+
+    ``strut_prestress``: ``None`` (struts unprestressed, free length = model length, as the thesis),
+    ``"balance"`` (strut forces that balance the cable tensions at the free DOF, least squares), or
+    an array of strut forces (N, tension positive).
+    """
+    if mass_model not in MASS_MODELS:
+        raise ModelError(f"mass_model must be one of {MASS_MODELS} (got {mass_model!r})")
+    if stiffness_model not in STIFFNESS_MODELS:
+        raise ModelError(f"stiffness_model must be one of {STIFFNESS_MODELS} (got {stiffness_model!r})")
+    dim = 2 if model.planar else 3
+    x = model.positions() if positions is None else np.asarray(positions, dtype=float)
+    if x.shape != (len(model.nodes), 3) or not np.all(np.isfinite(x)):
+        raise ModelError(f"{model.name}: positions must be a finite ({len(model.nodes)}, 3) array (got shape {x.shape})")
+    for c in model.cables:
+        if c.rest_length is None:
+            raise ModelError(f"cable {c.name!r}: no rest length; set the rest lengths (Tensegrity.with_rest_lengths) "
+                             f"before building the FEM")
+    ij = np.vstack([model.strut_node_indices().reshape(-1, 2), model.cable_node_indices().reshape(-1, 2)])
+    names = [s.name for s in model.struts] + [c.name for c in model.cables]
+    kinds = ["strut"] * len(model.struts) + ["cable"] * len(model.cables)
+    ns = len(model.struts)
+    k_c, b_c, la00, c_a = cable_law.cable_parameters(model)
+    k_cable_max = float(k_c.max()) if k_c.size else 1.0
+    k_strut = np.array([s.axial_stiffness if s.axial_stiffness is not None else RIGID_STRUT_FACTOR * k_cable_max
+                        for s in model.struts])
+    k_s = np.concatenate([k_strut, k_c])
+    d_vec = (x[ij[:, 1]] - x[ij[:, 0]])[:, :dim]
+    l = np.linalg.norm(d_vec, axis=1)
+    if np.any(l <= 1e-12):
+        bad = names[int(np.argmin(l))]
+        raise ModelError(f"element {bad!r}: zero length at this configuration")
+    n_dir = d_vec / l[:, None]
+    L0_c = np.array([c.rest_length for c in model.cables], dtype=float)
+    basis, dof_names = _free_basis(model, dim)
+
+    # Cable forces through the one force law (piezo in series: series stiffness of eq. 9.28).
+    k_ser = cable_law.series_stiffness(L0_c, k_c, la00, c_a)
+    f_c = cable_law.elastic_force(l[ns:], L0_c, 0.0, k_ser)
+    # Taut: stretch >= 0 within TAUT_TOLERANCE (a cable at its rest length is taut with zero force, as
+    # eq. 9.7 at Δl0 = 0; the S3 table's zero-force cables sit 2e-8 above their lengths by rounding).
+    taut = np.ones(len(model.cables), bool) if bilateral else l[ns:] >= L0_c * (1.0 - TAUT_TOLERANCE)
+    f_c = np.where(taut, f_c, 0.0)   # within the tolerance: the law's (tiny, maybe negative) force
+    l0_s = _strut_free_lengths(model, x, ij, k_s, strut_prestress, dim, {"basis": basis, "force": f_c})
+    f_s = k_strut * (l[:ns] - l0_s) / l0_s
+    l0 = np.concatenate([l0_s, L0_c])
+    force = np.concatenate([f_s, f_c])
+
+    if stiffness_model == "tangent":
+        k_ax = np.concatenate([k_strut / l0_s, k_ser])
+    else:   # eq. (7.9) as printed: k_s / l (piezo compliance ignored, as the thesis)
+        k_ax = k_s / l
+    active = np.concatenate([np.ones(ns, bool), taut])
+    k_ax = np.where(active, k_ax, 0.0)
+    gain = k_ax.copy()
+    damp = np.concatenate([np.zeros(ns), np.where(taut, b_c / (L0_c - la00), 0.0)])
+    m_e = np.concatenate([[model.strut_mass(s) for s in model.struts],
+                          [c.specific_mass * c.rest_length for c in model.cables]])
+
+    n = len(model.nodes)
+    Kf = np.zeros((dim * n, dim * n))
+    Mf = np.zeros_like(Kf)
+    Cf = np.zeros_like(Kf)
+    for e in range(len(names)):
+        dofs = np.r_[dim * ij[e, 0]:dim * ij[e, 0] + dim, dim * ij[e, 1]:dim * ij[e, 1] + dim]
+        sl = np.ix_(dofs, dofs)
+        Kf[sl] += element_stiffness(k_ax[e], force[e], l[e], n_dir[e])
+        Mf[sl] += element_mass(m_e[e], dim, mass_model)
+        h = projection_vector(n_dir[e])
+        Cf[sl] += damp[e] * np.outer(h, h)
+    for name, mass in (node_masses or {}).items():
+        if name not in model._node_index():
+            raise ModelError(f"node_masses: unknown node {name!r}")
+        if not (np.isfinite(mass) and mass >= 0):
+            raise ModelError(f"node_masses: mass of node {name!r} must be finite and >= 0 (got {mass})")
+        k = model.node_index(name)
+        Mf[dim * k:dim * k + dim, dim * k:dim * k + dim] += mass * np.eye(dim)
+    T = basis
+    return FEM(model=model, positions=x, dim=dim, names=names, kinds=kinds, nodes=ij, k_specific=k_s,
+               free_length=l0, length=l, direction=n_dir, force=force, k_axial=k_ax, gain=gain,
+               damping_coeff=damp, element_masses=m_e,
+               slack=[c.name for c, t in zip(model.cables, taut) if not t], basis=T, dof_names=dof_names,
+               M=T.T @ Mf @ T, K=T.T @ Kf @ T, C=T.T @ Cf @ T, mass_model=mass_model,
+               stiffness_model=stiffness_model)
+
+
+# --------------------------------------------------------------------------------------------------
+# The thesis's assembly operators, built literally (eqs. 7.3-7.7, 7.16)
+# --------------------------------------------------------------------------------------------------
+
+def incidence_operator(fem: FEM, reduced: bool = True) -> np.ndarray:
+    """Pi (eq. 7.6): maps element-local DOF (element e, local node i) to global node DOF.
+
+    Unreduced: (dim n_nodes, 2 dim n_e) of 0/1 with column sums 1 and row sums n_ej (eq. 7.7).
+    Reduced (the thesis's, e.g. eq. 9.1): T^T Pi, rows the free DOF q.
+    """
+    d, n, ne = fem.dim, len(fem.model.nodes), fem.n_elements
+    Pi = np.zeros((d * n, 2 * d * ne))
+    for e in range(ne):
+        for i in range(2):
+            j = fem.nodes[e, i]
+            Pi[d * j:d * j + d, 2 * d * e + d * i:2 * d * e + d * i + d] = np.eye(d)
+    return fem.basis.T @ Pi if reduced else Pi
+
+
+def element_selector(e: int, n_elements: int, dim: int) -> np.ndarray:
+    """Psi_e (eq. 7.5): places element e's 2 dim local DOF in the stacked element vector."""
+    Psi = np.zeros((2 * dim * n_elements, 2 * dim))
+    Psi[2 * dim * e:2 * dim * (e + 1), :] = np.eye(2 * dim)
+    return Psi
+
+
+def projection_matrix(fem: FEM) -> np.ndarray:
+    """H (eq. 7.16 gives H^T): (2 dim n_e, n_e), column e is Psi_e h_e."""
+    d, ne = fem.dim, fem.n_elements
+    H = np.zeros((2 * d * ne, ne))
+    for e in range(ne):
+        H[2 * d * e:2 * d * (e + 1), e] = projection_vector(fem.direction[e])
+    return H
+
+
+def _element_rows(fem: FEM, elements) -> list[int]:
+    if elements is None:
+        return list(range(fem.n_elements))
+    return [fem.element_index(e) if isinstance(e, str) else int(e) for e in elements]
+
+
+def assemble_literal(fem: FEM, which: str = "K", elements=None) -> np.ndarray:
+    """M or K as eqs. (7.3)/(7.4): Pi (sum_e Psi_e X_e Psi_e^T) Pi^T. A second formulation for tests.
+    ``elements`` (names or indices) restricts the sum (e.g. the cables' part of K)."""
+    Pi = incidence_operator(fem)
+    ne, d = fem.n_elements, fem.dim
+    S = np.zeros((2 * d * ne, 2 * d * ne))
+    for e in _element_rows(fem, elements):
+        if which == "K":
+            Xe = element_stiffness(fem.k_axial[e], fem.force[e], fem.length[e], fem.direction[e])
+        elif which == "M":
+            Xe = element_mass(fem.element_masses[e], d, fem.mass_model)
+        else:
+            raise ModelError(f"assemble_literal: which must be 'K' or 'M' (got {which!r})")
+        Psi = element_selector(e, ne, d)
+        S += Psi @ Xe @ Psi.T
+    return Pi @ S @ Pi.T
+
+
+# --------------------------------------------------------------------------------------------------
+# Internal forces (the independent truth for K) and the equilibrium residual
+# --------------------------------------------------------------------------------------------------
+
+def nodal_internal_forces(fem: FEM, positions: np.ndarray | None = None, elements=None) -> np.ndarray:
+    """Forces of the elements on the nodes, (dim n_nodes,), with each element's free length fixed.
+
+    Uses the element law f = k_s (l - l0) / l0 on the FEM's taut elements (the branch the
+    linearisation is on; slack cables stay out). K (tangent) = -T^T d f / dx T.
+    """
+    x = fem.positions if positions is None else np.asarray(positions, dtype=float)
+    d, n = fem.dim, len(fem.model.nodes)
+    out = np.zeros(d * n)
+    active = np.array([nm not in fem.slack for nm in fem.names])
+    for e in _element_rows(fem, elements):
+        if not active[e]:
+            continue
+        a, b = fem.nodes[e]
+        v = (x[b] - x[a])[:d]
+        l = np.linalg.norm(v)
+        f = _element_force(fem, e, l)
+        out[d * a:d * a + d] += f * v / l
+        out[d * b:d * b + d] -= f * v / l
+    return out
+
+
+def _element_force(fem: FEM, e: int, l):
+    if fem.kinds[e] == "strut":
+        return fem.k_specific[e] * (l - fem.free_length[e]) / fem.free_length[e]
+    c = fem.model.cables[e - len(fem.model.struts)]
+    la00 = c.piezo.rest_length if c.piezo else 0.0
+    c_a = 1.0 / c.piezo.stiffness if c.piezo else 0.0
+    k = cable_law.series_stiffness(c.rest_length, c.specific_stiffness, la00, c_a)
+    return cable_law.elastic_force(l, c.rest_length, 0.0, k)
+
+
+def equilibrium_residual(fem: FEM) -> np.ndarray:
+    """Unbalanced internal force at the free DOF, T^T f_internal (N): zero at an equilibrium."""
+    return fem.basis.T @ nodal_internal_forces(fem)
+
+
+# --------------------------------------------------------------------------------------------------
+# Modes
+# --------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Modes:
+    omega: np.ndarray        # natural angular frequencies (rad/s) of the kept (elastic) modes, ascending
+    Phi: np.ndarray          # (n_dof, n_kept), Phi^T M Phi = I
+    excluded: int            # rigid / zero-stiffness modes dropped (|lambda| <= tol)
+    negative: int            # modes with lambda < -tol (unstable: dropped, counted)
+    eigenvalues: np.ndarray = field(repr=False, default=None)   # all lambda = omega^2, ascending
+
+    @property
+    def frequencies_Hz(self) -> np.ndarray:
+        return self.omega / (2.0 * np.pi)
+
+
+def modes(fem: FEM, zero_tol: float = ZERO_TOL) -> Modes:
+    """Generalised eigenproblem K phi = lambda M phi; zero (|lambda| <= zero_tol max|lambda|) and
+    negative modes are excluded and counted. Each mode's largest-magnitude entry is made positive."""
+    try:
+        scipy.linalg.cholesky(fem.M)
+    except np.linalg.LinAlgError:
+        massless = [fem.dof_names[i] for i in range(fem.n_dof) if fem.M[i, i] <= 0.0]
+        raise ModelError(f"{fem.model.name}: the mass matrix is singular (massless DOF: {', '.join(massless) or '?'}); "
+                         f"give the cables a specific mass or add node_masses") from None
+    lam, Phi = scipy.linalg.eigh(fem.K, fem.M)
+    scale = max(float(np.max(np.abs(lam))), np.finfo(float).tiny)
+    keep = lam > zero_tol * scale
+    negative = int(np.sum(lam < -zero_tol * scale))
+    Phi = Phi[:, keep]
+    sign = np.sign(Phi[np.argmax(np.abs(Phi), axis=0), np.arange(Phi.shape[1])])
+    Phi = Phi * sign
+    return Modes(omega=np.sqrt(lam[keep]), Phi=Phi, excluded=int(np.sum(~keep)) - negative, negative=negative,
+                 eigenvalues=lam)
+
+
+# --------------------------------------------------------------------------------------------------
+# Force Jacobians (eqs. 7.12-7.18)
+# --------------------------------------------------------------------------------------------------
+
+def placement_vector(fem: FEM, placement) -> np.ndarray:
+    """A 0/1 vector over the elements from element names, a 0/1 sequence of length n_e, or None (all cables)."""
+    if placement is None:
+        return np.array([k == "cable" for k in fem.kinds], dtype=float)
+    items = list(placement)
+    if items and all(isinstance(p, str) for p in items):
+        v = np.zeros(fem.n_elements)
+        for p in items:
+            v[fem.element_index(p)] = 1.0
+        return v
+    v = np.asarray(items, dtype=float)
+    if v.shape != (fem.n_elements,) or not np.all((v == 0) | (v == 1)):
+        raise ModelError(f"placement vector must be {fem.n_elements} zeros/ones (elements {', '.join(fem.names)}) "
+                         f"or a list of element names (got {placement!r})")
+    return v
+
+
+def placement_matrix(p: np.ndarray) -> np.ndarray:
+    """R_c(diag(p)): the columns of diag(p) that are not empty (eq. 7.18); S_s = its transpose (7.15)."""
+    return np.diag(p)[:, p > 0]
+
+
+def force_jacobians(fem: FEM, actuators=None, sensors=None) -> tuple[np.ndarray, np.ndarray]:
+    """(J_a, J_s) = (Pi H S_a, S_s H^T Pi^T), eqs. (7.14), (7.17), in the free DOF."""
+    Pi, H = incidence_operator(fem), projection_matrix(fem)
+    Sa = placement_matrix(placement_vector(fem, actuators))
+    Ss = placement_matrix(placement_vector(fem, sensors)).T
+    return Pi @ H @ Sa, Ss @ H.T @ Pi.T
+
+
+def modal_damping(fem: FEM, m: Modes, zeta=None) -> np.ndarray:
+    """Delta = diag(2 zeta_i Omega_i): from given ratio(s), or from the cables' b_s as diag(Phi^T C Phi)."""
+    if zeta is None:
+        return np.diag(np.diag(m.Phi.T @ fem.C @ m.Phi))
+    z = np.broadcast_to(np.asarray(zeta, dtype=float), m.omega.shape)
+    if not np.all(np.isfinite(z)) or np.any(z < 0):
+        raise ModelError(f"damping ratios must be finite and >= 0 (got {zeta!r})")
+    return np.diag(2.0 * z * m.omega)
+
+
+def modal_state_space(fem: FEM, actuators=None, sensors=None, zeta=None, output_scaling: str = "force",
+                      m: Modes | None = None):
+    """Almost-balanced modal state space (eqs. 7.19-7.21) as a python-control StateSpace.
+
+    x = [Omega alpha; alpha_dot] (kept modes), u = actuator forces (N, along the element, a positive
+    force pushes its nodes apart), y = sensed element forces (N, tension positive).
+    ``output_scaling="force"``: C = [G J_s Phi Omega^-1, 0] (eq. 7.21, y is the force);
+    ``"appendix-a"``: C = [G J_s Phi, 0] as eq. (9.13) prints it (y is force x Omega).
+    Inputs and outputs are named by element.
+    """
+    import control
+
+    if output_scaling not in OUTPUT_SCALINGS:
+        raise ModelError(f"output_scaling must be one of {OUTPUT_SCALINGS} (got {output_scaling!r})")
+    m = modes(fem) if m is None else m
+    a, s = placement_vector(fem, actuators), placement_vector(fem, sensors)
+    if a.sum() == 0 or s.sum() == 0:
+        raise ModelError("modal_state_space: need at least one actuator and one sensor")
+    Ja, Js = force_jacobians(fem, a, s)
+    G = np.diag(fem.gain[s > 0])
+    Om = np.diag(m.omega)
+    Delta = modal_damping(fem, m, zeta)
+    nm = m.omega.size
+    A = np.block([[np.zeros((nm, nm)), Om], [-Om, -Delta]])
+    B = np.vstack([np.zeros((nm, Ja.shape[1])), m.Phi.T @ Ja])
+    Cq = G @ Js @ m.Phi
+    if output_scaling == "force":
+        Cq = Cq / m.omega[None, :]
+    C = np.hstack([Cq, np.zeros_like(Cq)])
+    D = np.zeros((C.shape[0], B.shape[1]))
+    states = [f"Omega_alpha{i + 1}" for i in range(nm)] + [f"alpha_dot{i + 1}" for i in range(nm)]
+    return control.ss(A, B, C, D, inputs=[fem.names[i] for i in np.flatnonzero(a)],
+                      outputs=[fem.names[i] for i in np.flatnonzero(s)], states=states,
+                      name=f"{fem.model.name}_fem")
+
+
+def iff_plant(fem: FEM, active, zeta=None, m: Modes | None = None):
+    """Collocated stroke -> force plant of the active elements (eqs. 3.27-3.28): u = strokes delta (m,
+    positive lengthens the actuator), y = element tensions k (h^T x - delta) (N). Its zeros are the
+    frequencies with the active elements' axial stiffness removed (eq. 3.17)."""
+    import control
+
+    sys = modal_state_space(fem, active, active, zeta=zeta, m=m)
+    k = fem.gain[placement_vector(fem, active) > 0]
+    return control.ss(sys.A, sys.B * k[None, :], sys.C, -np.diag(k), inputs=[f"delta_{n}" for n in sys.input_labels],
+                      outputs=sys.output_labels, states=sys.state_labels, name=f"{fem.model.name}_iff")
+
+
+def active_stiffness(fem: FEM, active) -> np.ndarray:
+    """K_a = J_a G J_s: the assembled axial (material) stiffness of the active elements (eq. 3.27 b K_a b^T)."""
+    p = placement_vector(fem, active)
+    Ja, Js = force_jacobians(fem, p, p)
+    return Ja @ np.diag(fem.gain[p > 0]) @ Js
+
+
+# --------------------------------------------------------------------------------------------------
+# The figures a person reads (the CLI's `modes --model fem`)
+# --------------------------------------------------------------------------------------------------
+
+def fem_modes(model: Tensegrity, positions: np.ndarray | None = None, mass_model: str = "consistent",
+              stiffness_model: str = "tangent", strut_prestress=None) -> dict:
+    """Frequencies (Hz, ascending) and cable-damping ratios of the elastic modes, rigid/zero modes excluded."""
+    fem = assemble(model, positions, mass_model=mass_model, stiffness_model=stiffness_model,
+                   strut_prestress=strut_prestress)
+    m = modes(fem)
+    Delta = np.diag(modal_damping(fem, m))
+    return {"frequencies_Hz": [float(v) for v in m.frequencies_Hz],
+            "damping_ratios": [float(v) for v in Delta / (2.0 * m.omega)],
+            "excluded_modes": m.excluded, "negative_modes": m.negative, "dof": fem.n_dof,
+            "mass_model": mass_model, "stiffness_model": stiffness_model, "slack_cables": fem.slack,
+            "equilibrium_residual_N": float(np.linalg.norm(equilibrium_residual(fem)))}
