@@ -17,8 +17,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 # |lambda| below ZERO_RTOL x max |lambda| counts as zero. A double zero eigenvalue (a free coordinate:
-# Jordan block) is perturbed by round-off to ~sqrt(eps ||A||) ~ 1e-8 relative; the softest genuine modes
-# of the structures here sit above 1e-4 relative.
+# Jordan block) is split by round-off and by the residual torques of the static solve acting on a tiny
+# inertia (a strut's spin, I_zz ~ 1e-7 kg m^2): measured 6.6e-7 relative for the S3 simplex. The
+# softest genuine modes sit at 1.9e-2 (S3: 11 Hz / 581 Hz) and 2.8e-2 (manipulator) relative:
+# 1e-4 lies two decades from both.
 ZERO_RTOL = 1e-4
 
 

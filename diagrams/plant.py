@@ -19,7 +19,9 @@ Joint kinds become Drake joints as follows (F = joint frame on the parent, M = f
 ``weld``            WeldJoint
 ==================  ==========================================================================
 
-Note: for ball and free joints Drake's generalised velocities are angular velocities, not rpy rates.
+Joint damping (``Joint.damping``) acts on every coordinate of its joint (N m s/rad on rotations, N s/m
+on slides). For ball and free joints Drake's generalised velocities are angular velocities, not rpy
+rates (``MakeVelocityToQDotMap`` relates them).
 """
 
 from __future__ import annotations
@@ -159,11 +161,14 @@ def _joint_rotation(kind: str, q, axes) -> np.ndarray:
 
 
 def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0.0,
-                visuals: bool = True, discrete_contact_approximation: str | None = None) -> ModelPlant:
+                visuals: bool = True, discrete_contact_approximation: str | None = None,
+                sampled_output_ports: bool | None = None) -> ModelPlant:
     """Add a MultibodyPlant (+ SceneGraph) of ``model`` to ``builder`` and finalise it.
 
     ``time_step`` 0 gives a continuous plant (modal analysis, linearisation); > 0 a discrete one.
     ``visuals`` registers illustration geometry (struts as cylinders, platforms as plates).
+    ``sampled_output_ports`` (discrete only; Drake's default True): False gives live output ports,
+    which ``Linearize`` of a discrete plant needs (DESIGN.md).
     """
     if not (time_step >= 0.0 and math.isfinite(time_step)):
         raise ModelError(f"time step must be >= 0 and finite (got {time_step})")
@@ -255,6 +260,8 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
         drake_joints[j.name] = made
 
     plant.mutable_gravity_field().set_gravity_vector(np.asarray(model.gravity, float))
+    if sampled_output_ports is not None and time_step > 0:
+        plant.SetUseSampledOutputPorts(bool(sampled_output_ports))
     plant.Finalize()
 
     # model coordinate k <-> plant position index

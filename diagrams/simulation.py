@@ -28,6 +28,7 @@ from .plant import add_model
 # The discrete plant applies cable forces explicitly: stable for omega_max dt below ~1.3 (with the
 # cables' damping; 2 without). Take 1.0 / omega_max: a 30 % margin.
 STABLE_OMEGA_DT = 1.0
+RECORDING_FPS = 64.0  # = the visualisers' default publish rate, so every frame is a published state
 
 
 class SimulationError(RuntimeError):
@@ -64,6 +65,7 @@ class SimulationResult:
     rest_lengths: np.ndarray | None = None
     html: str | None = None  # the recording, when asked for
     q_names: list[str] = field(default_factory=list)
+    cpu_s: float = math.nan  # process CPU time of the run (wall time counts other processes' load too)
 
     @property
     def realtime_factor(self) -> float:
@@ -72,7 +74,7 @@ class SimulationResult:
     def summary(self) -> dict:
         return {"structure": self.settings.structure, "settings": asdict(self.settings),
                 "sim_time_s": self.sim_time_s, "wall_s": self.wall_s, "build_s": self.build_s,
-                "steps": self.steps, "realtime_factor": self.realtime_factor,
+                "steps": self.steps, "realtime_factor": self.realtime_factor, "cpu_s": self.cpu_s,
                 "samples": int(len(self.t)), "versions": package_versions(),
                 "final_max_abs_v": float(np.max(np.abs(self.v[-1]), initial=0.0)) if len(self.v) else 0.0,
                 "tension_range_N": [float(np.min(self.tensions)), float(np.max(self.tensions))]
@@ -92,10 +94,20 @@ def package_versions() -> dict:
 
 
 def stable_time_step(model: Tensegrity, rest_lengths=None, bilateral: bool = False) -> float:
-    """A discrete step the explicit cable forces survive: STABLE_OMEGA_DT / omega_max of the continuous
-    model's modes at its equilibrium (capped at 1 ms)."""
-    from .modes import multibody_modes
-    modes, _ = multibody_modes(model, rest_lengths=rest_lengths, bilateral=bilateral)
+    """A discrete step the explicit cable forces survive: STABLE_OMEGA_DT / omega_max, capped at 1 ms.
+
+    omega_max comes from the continuous model's modes with every cable counted taut (bilateral
+    linearisation, whatever ``bilateral`` says: a slack cable may tighten during the run), at the
+    static equilibrium, or at the model configuration when there is none (a structure that falls).
+    """
+    from .equilibrium import EquilibriumError
+    from .modes import linearized_state_matrix, modal_analysis, multibody_modes
+    from .plant import build_diagram
+    try:
+        modes, _ = multibody_modes(model, rest_lengths=rest_lengths, bilateral=True)
+    except EquilibriumError:
+        md = build_diagram(model, 0.0, bilateral=True, rest_lengths=rest_lengths, visuals=False)
+        modes = modal_analysis(linearized_state_matrix(md, md.model_plant.kinematics.q0), model.dof)
     if not len(modes.frequencies_Hz):
         return 1e-3
     omega_max = 2.0 * math.pi * float(np.max(modes.frequencies_Hz))
@@ -144,7 +156,7 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
         meshcat = Meshcat(MeshcatParams(port=0))
     builder = DiagramBuilder()
     md = add_model(builder, model, time_step, bilateral=bilateral, rest_lengths=rest_lengths, meshcat=meshcat,
-                   fast=fast)
+                   fast=fast, publish_period=1.0 / RECORDING_FPS)
     plant = md.plant
     state_log = LogVectorOutput(plant.get_state_output_port(), builder, log_period)
     tension_log = LogVectorOutput(md.cables.GetOutputPort("tensions"), builder, log_period)
@@ -172,8 +184,9 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
     build_s = time.perf_counter() - t_build
 
     if record:
-        meshcat.StartRecording(frames_per_second=64.0)
-    wall0 = time.perf_counter()
+        meshcat.DeleteRecording()  # one run per recording
+        meshcat.StartRecording(frames_per_second=RECORDING_FPS)
+    wall0, cpu0 = time.perf_counter(), time.process_time()
     hint = f" with time step {time_step:g} s: use a smaller one (or 'auto')" if not continuous else ""
     try:
         simulator.Initialize()
@@ -183,7 +196,7 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
             raise
         raise SimulationError(f"{model.name}: the run diverged at t = {context.get_time():.4g} s{hint} "
                               f"(drake: {str(e).splitlines()[0]})") from None
-    wall = time.perf_counter() - wall0
+    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     html = None
     if record:
         meshcat.StopRecording()
@@ -202,7 +215,7 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
     res = SimulationResult(np.array(t), np.array(q), np.array(v), tension_log.FindLog(context).data().T.copy(),
                            length_log.FindLog(context).data().T.copy(), float(context.get_time()), wall, build_s,
                            int(steps), settings, None if rest_lengths is None else np.asarray(rest_lengths, float),
-                           html, mp.kinematics.q_names)
+                           html, mp.kinematics.q_names, cpu)
     if not (np.all(np.isfinite(res.q)) and np.all(np.isfinite(res.v))):
         raise SimulationError(f"{model.name}: the state became non-finite{hint}")
     return res

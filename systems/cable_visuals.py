@@ -1,0 +1,153 @@
+"""Cables drawn in Meshcat so that a recording replays them.
+
+Meshcat does not record ``SetLineSegments``; it records transforms and properties. So each cable is a
+unit object (a thin cylinder of length 1 along z, centred at the origin) at ``/cables/<name>``, placed
+with ``SetTransform`` at the cable's midpoint, z along the cable, and stretched with
+``SetProperty(path, "scale", [1, 1, L])``, both with ``time_in_recording`` = the context time.
+
+Colour shows tension. Meshcat animations cannot change a material's colour, so every cable carries a
+few coloured children and exactly one is visible (the ``visible`` property *is* recorded):
+
+* ``slack``  thin and grey: tension zero (a tension-only cable gone slack),
+* ``push``   purple: negative tension (only bilateral cables can push),
+* ``taut0`` .. ``taut{n-1}``  blue -> red as tension rises to ``tension_scale``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import Value
+from pydrake.geometry import Cylinder, Rgba
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.framework import EventStatus, LeafSystem
+
+SLACK_RGBA = Rgba(0.6, 0.6, 0.6, 0.6)
+PUSH_RGBA = Rgba(0.6, 0.1, 0.8, 1.0)
+ROOT = "/cables"
+
+
+def tension_rgba(fraction: float) -> Rgba:
+    """Blue (0) -> red (1)."""
+    f = float(np.clip(fraction, 0.0, 1.0))
+    return Rgba(f, 0.15, 1.0 - f, 1.0)
+
+
+def _z_along(d: np.ndarray) -> RotationMatrix:
+    """A rotation whose z axis is the unit vector d."""
+    z = np.array([0.0, 0.0, 1.0])
+    v = np.cross(z, d)
+    s, c = np.linalg.norm(v), float(z @ d)
+    if s < 1e-12:
+        return RotationMatrix() if c > 0 else RotationMatrix.MakeXRotation(np.pi)
+    k = v / s
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    ang = np.arctan2(s, c)
+    return RotationMatrix(np.eye(3) + np.sin(ang) * K + (1 - np.cos(ang)) * (K @ K))
+
+
+class CableVisuals(LeafSystem):
+    """Draws every cable in ``meshcat`` from the plant's body poses and the cable tensions.
+
+    Inputs ``body_poses`` (the plant's abstract pose list) and ``tensions`` (n). ``attachments`` is a
+    :class:`systems.cables.CableAttachments`. ``tension_scale`` (N) is drawn fully red; None takes
+    1.5 x the largest |tension| at initialisation. ``radius`` (m) of a taut cable; None: 0.4 % of the
+    structure's size at initialisation.
+    """
+
+    def __init__(self, meshcat, attachments, names, publish_period: float = 1.0 / 64.0,
+                 tension_scale: float | None = None, radius: float | None = None, n_bins: int = 8):
+        super().__init__()
+        self._meshcat = meshcat
+        self._att = attachments
+        self._names = list(names)
+        n = len(self._names)
+        if len(attachments.body_a) != n:
+            raise ValueError(f"{len(names)} cable names for {len(attachments.body_a)} cables")
+        if tension_scale is not None and not tension_scale > 0:
+            raise ValueError(f"tension_scale must be positive (got {tension_scale})")
+        if not publish_period > 0:
+            raise ValueError(f"publish_period must be positive (got {publish_period})")
+        self._tension_scale = tension_scale
+        self._scale_now = tension_scale
+        self._radius = radius
+        self._n_bins = int(n_bins)
+        self._shown = np.full(n, -1)
+        self._poses_port = self.DeclareAbstractInputPort("body_poses", Value([RigidTransform()]))
+        self._tension_port = self.DeclareVectorInputPort("tensions", n)
+        self._ready = False
+        self.DeclarePeriodicPublishEvent(publish_period, 0.0, self._publish)
+        self.DeclareInitializationPublishEvent(self._initialise)
+        self.DeclareForcedPublishEvent(self._publish)  # diagram.ForcedPublish(context): show a pose
+
+    # -- the objects ---------------------------------------------------------------------------
+    def paths(self) -> list[str]:
+        return [f"{ROOT}/{name}" for name in self._names]
+
+    def _children(self) -> list[str]:
+        return ["slack", "push"] + [f"taut{k}" for k in range(self._n_bins)]
+
+    def _ends(self, context) -> tuple[np.ndarray, np.ndarray]:
+        poses = self._poses_port.Eval(context)
+        att = self._att
+        return (np.array([poses[int(i)].multiply(p) for i, p in zip(att.body_a, att.p_a)]),
+                np.array([poses[int(i)].multiply(p) for i, p in zip(att.body_b, att.p_b)]))
+
+    def _initialise(self, context):
+        xa, xb = self._ends(context)
+        if self._radius is None:
+            pts = np.vstack([xa, xb])
+            size = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0))) or 1.0
+            radius = 0.004 * size
+        else:
+            radius = self._radius
+        t = np.asarray(self._tension_port.Eval(context), dtype=float)
+        if self._tension_scale is None:
+            self._scale_now = max(1.5 * float(np.max(np.abs(t), initial=0.0)), 1e-6)
+        for path in self.paths():
+            self._meshcat.Delete(path)
+            self._meshcat.SetObject(f"{path}/slack", Cylinder(0.4 * radius, 1.0), SLACK_RGBA)
+            self._meshcat.SetObject(f"{path}/push", Cylinder(radius, 1.0), PUSH_RGBA)
+            for k in range(self._n_bins):
+                self._meshcat.SetObject(f"{path}/taut{k}", Cylinder(radius, 1.0),
+                                        tension_rgba((k + 0.5) / self._n_bins))
+        self._shown[:] = -1
+        self._ready = True
+        self._draw(context.get_time(), xa, xb, t, all_children=True)
+        return EventStatus.Succeeded()
+
+    def _publish(self, context):
+        if not self._ready:  # a forced publish before any simulation
+            return self._initialise(context)
+        xa, xb = self._ends(context)
+        t = np.asarray(self._tension_port.Eval(context), dtype=float)
+        self._draw(context.get_time(), xa, xb, t)
+        return EventStatus.Succeeded()
+
+    def _bin(self, tension: float) -> int:
+        """Index into _children(): 0 slack, 1 push, 2.. taut bins."""
+        tol = 1e-9 * self._scale_now
+        if abs(tension) <= tol:
+            return 0
+        if tension < 0:
+            return 1
+        return 2 + int(np.clip(tension / self._scale_now * self._n_bins, 0, self._n_bins - 1))
+
+    def _draw(self, time: float, xa: np.ndarray, xb: np.ndarray, tensions: np.ndarray,
+              all_children: bool = False) -> None:
+        mc = self._meshcat
+        children = self._children()
+        for i, path in enumerate(self.paths()):
+            d = xb[i] - xa[i]
+            length = float(np.linalg.norm(d))
+            R = _z_along(d / length) if length > 0 else RotationMatrix()
+            # transform first: a live set_transform resets the scale
+            mc.SetTransform(path, RigidTransform(R, 0.5 * (xa[i] + xb[i])), time_in_recording=time)
+            mc.SetProperty(path, "scale", [1.0, 1.0, max(length, 1e-9)], time_in_recording=time)
+            k = self._bin(tensions[i])
+            if all_children:
+                for c, child in enumerate(children):
+                    mc.SetProperty(f"{path}/{child}", "visible", c == k, time_in_recording=time)
+            elif k != self._shown[i]:
+                mc.SetProperty(f"{path}/{children[self._shown[i]]}", "visible", False, time_in_recording=time)
+                mc.SetProperty(f"{path}/{children[k]}", "visible", True, time_in_recording=time)
+            self._shown[i] = k

@@ -1,0 +1,69 @@
+"""tensdrake modes STRUCTURE [--pose home] [--model multibody|fem] [--bilateral]."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .common import CLIError, add_command, emit, load_structure
+
+POSES = ("home",)
+
+
+def register(sub):
+    p = add_command(sub, "modes", "natural frequencies (Hz) and damping ratios at a pose: Drake linearisation "
+                                  "of plant + cables (multibody) or the nodal FEM", run)
+    p.add_argument("--pose", default="home", help="operating pose: home (the model configuration)")
+    p.add_argument("--model", default="multibody", choices=("multibody", "fem"), help="which model (default multibody)")
+    p.add_argument("--bilateral", action="store_true", help="cables may push (the thesis's model)")
+
+
+def run(args):
+    if args.pose not in POSES:
+        raise CLIError(f"--pose must be one of {', '.join(POSES)} (got {args.pose!r})")
+    model = load_structure(args.structure)
+    if args.model == "fem":
+        data = _fem(model)
+        data.update({"structure": model.name, "model": "fem", "pose": args.pose})
+    else:
+        data = _multibody(model, args.bilateral)
+        data["pose"] = args.pose
+    emit(args, data, _text)
+
+
+def _fem(model) -> dict:
+    try:
+        from ..fem import fem_modes
+    except ImportError:
+        raise CLIError("--model fem: the FEM (tensdrake.fem.fem_modes) is not available in this installation") from None
+    out = dict(fem_modes(model))
+    out.setdefault("excluded_modes", None)
+    return out
+
+
+def _multibody(model, bilateral: bool) -> dict:
+    from diagrams.equilibrium import operating_point
+    from diagrams.modes import multibody_modes
+    op = operating_point(model, bilateral)
+    modes, eq = multibody_modes(model, rest_lengths=op.rest_lengths, bilateral=op.bilateral)
+    data = {"structure": model.name, "model": "multibody",
+            "cables": "bilateral" if op.bilateral else "tension-only", "bilateral": op.bilateral,
+            "rest_lengths": op.source, "note": op.note, **modes.as_dict(),
+            "equilibrium_residual": eq.residual, "equilibrium_relative_residual": eq.relative_residual,
+            "tensions_N": eq.tensions.tolist(),
+            "slack_cables": [i + 1 for i, t in enumerate(eq.tensions) if t == 0.0]}
+    return data
+
+
+def _text(d) -> str:
+    f = np.asarray(d["frequencies_Hz"], float)
+    z = np.asarray(d["damping_ratios"], float)
+    head = f"{d['structure']} ({d['model']}, pose {d['pose']}"
+    if "cables" in d:
+        head += f", {d['cables']} cables"
+    head += f"): {len(f)} modes"
+    if d.get("excluded_modes") is not None:
+        head += f", {d['excluded_modes']} excluded (rigid / zero stiffness)"
+    lines = [head] + [f"  {i + 1:3d}  {fi:10.3f} Hz   zeta {zi:.4f}" for i, (fi, zi) in enumerate(zip(f, z))]
+    if d.get("note"):
+        lines.append(f"  note: {d['note']}")
+    return "\n".join(lines)

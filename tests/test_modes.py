@@ -1,0 +1,120 @@
+"""Modes from Drake's linearisation of plant + cables, and the eigen-analysis helper."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from diagrams.equilibrium import operating_point
+from diagrams.modes import modal_analysis, multibody_modes
+from tensdrake import catalog, statics
+from tensdrake.cli import main
+
+
+def test_modal_analysis_of_a_known_system():
+    # Independent truth: a hand-built 3-dof system. dof 1-2: M = diag(2, 1), K = [[300, -100],
+    # [-100, 100]], C = 0.01 K (proportional, so the modes are K-M modes with zeta = 0.01 omega / 2);
+    # dof 3: a free coordinate with damping (lambda = 0 and -c/m): excluded.
+    M = np.diag([2.0, 1.0, 1.0])
+    K = np.array([[300.0, -100, 0], [-100, 100, 0], [0, 0, 0]])
+    C = 0.01 * K + np.diag([0, 0, 5.0])
+    Mi = np.linalg.inv(M)
+    A = np.block([[np.zeros((3, 3)), np.eye(3)], [-Mi @ K, -Mi @ C]])
+    res = modal_analysis(A, 3)
+    w2 = np.sort(np.linalg.eigvals(np.linalg.solve(M[:2, :2], K[:2, :2])).real)
+    w = np.sqrt(w2)
+    assert res.excluded_modes == 1 and len(res.frequencies_Hz) == 2
+    assert np.allclose(res.frequencies_Hz, w / (2 * np.pi), rtol=1e-12)
+    assert np.allclose(res.damping_ratios, 0.01 * w / 2, rtol=1e-12)
+
+
+def test_modal_analysis_overdamped_and_bad_shape():
+    # x'' + 10 x' + 9 x = 0: lambda = -1, -9, omega = 3, zeta = 10 / 6
+    res = modal_analysis(np.array([[0.0, 1.0], [-9.0, -10.0]]), 1)
+    assert res.frequencies_Hz[0] == pytest.approx(3 / (2 * np.pi), rel=1e-12)
+    assert res.damping_ratios[0] == pytest.approx(10 / 6, rel=1e-12)
+    with pytest.raises(ValueError, match="square"):
+        modal_analysis(np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="degrees of freedom"):
+        modal_analysis(np.zeros((4, 4)), 3)
+
+
+def test_planar_mode_is_the_analytic_pendulum_with_cables():
+    """Appendix-A planar structure: a strut of length a pinned at the origin, tip cables to (+-a, 0).
+    With theta the strut angle, L1 = a sqrt(2 (1 - sin theta)), L2 = a sqrt(2 (1 + sin theta)), so at
+    theta = 0: L' = -+a / sqrt(2), L'' = -a sqrt(2) / 4 for both. Cable stiffness k = k_s / L0, tension
+    T = k (L - L0), damping c = b_s / L0:
+        K = sum k L'^2 + T L'' = k a^2 - T a / sqrt(2),   C = c a^2,
+        I = m (3 r^2 + a^2) / 12 + m a^2 / 4   (solid cylinder about the pin),
+        omega = sqrt(K / I),  zeta = C / (2 sqrt(K I)).
+    Linearisation is exact up to round-off: rtol 1e-9."""
+    m = catalog.load("planar")
+    a = 1.0
+    cab = m.cables[0]
+    L0 = cab.rest_length
+    k = cab.specific_stiffness / L0
+    T = k * (math.sqrt(2) * a - L0)
+    K = k * a ** 2 - T * a / math.sqrt(2)
+    s = m.struts[0]
+    mass = m.strut_mass(s)
+    I = mass * (3 * (s.diameter / 2) ** 2 + a ** 2) / 12 + mass * a ** 2 / 4
+    C = cab.specific_damping / L0 * a ** 2
+    res, eq = multibody_modes(m)
+    assert res.frequencies_Hz.shape == (1,) and res.excluded_modes == 0
+    assert res.frequencies_Hz[0] == pytest.approx(math.sqrt(K / I) / (2 * math.pi), rel=1e-9)
+    assert res.damping_ratios[0] == pytest.approx(C / (2 * math.sqrt(K * I)), rel=1e-9)
+
+
+def test_s3_modes_positive_sorted_and_counted():
+    m = catalog.load("s3-simplex")
+    res, eq = multibody_modes(m)
+    f = res.frequencies_Hz
+    assert np.all(f > 0) and np.all(np.diff(f) >= 0)
+    assert len(f) + res.excluded_modes == m.dof  # 2 dof eigenvalues, two per mode
+    # the excluded ones are the struts spinning about their own axes: statics counts them as trivial
+    assert res.excluded_modes == statics.analyse(m).n_trivial == 3
+    assert np.all((res.damping_ratios >= 0) & (res.damping_ratios < 1))
+    # the softest mode is the prestress-stiffened mechanism: its cables stretch only to second order,
+    # so they cannot damp it (DESIGN.md)
+    assert res.damping_ratios[0] < 1e-6 < res.damping_ratios[1]
+
+
+def test_manipulator_modes_at_home():
+    m = catalog.load("manipulator")
+    op = operating_point(m)
+    res, eq = multibody_modes(m, rest_lengths=op.rest_lengths, bilateral=op.bilateral)
+    assert len(res.frequencies_Hz) == 18 and res.excluded_modes == 0  # no trivial direction (U-joints)
+    assert np.all(res.frequencies_Hz > 0) and np.all(np.diff(res.frequencies_Hz) >= 0)
+    # within the thesis's resonant band "15 Hz to 2 kHz" (ch. 8.2)
+    assert 15 < res.frequencies_Hz[0] and res.frequencies_Hz[-1] < 2000
+
+
+def test_modes_cli(capsys):
+    assert main(["modes", "s3-simplex", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    for key in ("frequencies_Hz", "damping_ratios", "excluded_modes", "pose", "cables", "bilateral"):
+        assert key in d
+    assert d["pose"] == "home" and d["cables"] == "tension-only" and len(d["frequencies_Hz"]) == 9
+    assert main(["modes", "manipulator", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["bilateral"] is True and "inverse statics" in d["note"]
+    assert main(["modes", "planar"]) == 0  # the text form: one line per mode
+    text = capsys.readouterr().out
+    assert "1 modes" in text and "Hz" in text
+
+
+def test_modes_cli_fem(capsys):
+    from tensdrake.fem import fem_modes
+    assert main(["modes", "planar", "--model", "fem", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["model"] == "fem"
+    assert np.allclose(d["frequencies_Hz"], fem_modes(catalog.load("planar"))["frequencies_Hz"])
+
+
+def test_modes_cli_bad_input(capsys):
+    assert main(["modes", "s3-simplex", "--pose", "sideways"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--pose" in err[0]
+    assert main(["modes", "no-such-structure"]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1

@@ -1,0 +1,147 @@
+"""Passive simulation: outputs of `tensdrake simulate`, physics against the linear modes, bad input."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from diagrams.modes import multibody_modes
+from diagrams.simulation import SimulationError, simulate, stable_time_step
+from tensdrake import catalog
+from tensdrake.cli import main
+from tensdrake.kinematics import Kinematics
+
+SUMMARY_KEYS = ("sim_time_s", "wall_s", "steps", "realtime_factor", "settings", "versions")
+
+
+def _run_cli(capsys, *argv):
+    code = main(["simulate", *argv, "--json", "--no-progress"])
+    out = capsys.readouterr()
+    return code, out
+
+
+def _check_outputs(out_dir, model, duration):
+    summary = json.loads((out_dir / "summary.json").read_text())
+    for key in SUMMARY_KEYS:
+        assert key in summary
+    assert set(summary["versions"]) == {"drake", "numpy", "tensdrake"} and all(summary["versions"].values())
+    assert summary["sim_time_s"] == pytest.approx(duration)
+    assert summary["realtime_factor"] == pytest.approx(summary["sim_time_s"] / summary["wall_s"])
+    data = np.load(out_dir / "timeseries.npz")
+    for key in ("t", "q", "v", "tensions", "lengths"):
+        assert key in data.files
+    n = len(data["t"])
+    assert n >= round(duration / 1e-3)  # 1 kHz log
+    assert data["q"].shape == (n, model.dof) == data["v"].shape
+    assert data["tensions"].shape == (n, len(model.cables)) == data["lengths"].shape
+    assert data["t"][-1] == pytest.approx(duration, abs=1e-3)
+    assert not [p.name for p in out_dir.iterdir() if p.name.startswith(".")]  # no temp files left
+    return summary, data
+
+
+def test_simulate_s3_writes_complete_outputs(tmp_path, capsys):
+    m = catalog.load("s3-simplex")
+    code, out = _run_cli(capsys, "s3-simplex", "--duration", "0.05", "--out", str(tmp_path))
+    assert code == 0
+    summary, data = _check_outputs(tmp_path, m, 0.05)
+    assert json.loads(out.out)["steps"] == summary["steps"]
+    dt = summary["settings"]["time_step"]
+    assert summary["settings"]["time_step_source"] == "stable step from the modes"
+    assert summary["steps"] == pytest.approx(0.05 / dt, abs=1)  # one discrete update per step
+    # the model configuration is an equilibrium: a passive run stays there (round-off only)
+    assert np.abs(data["q"] - Kinematics(m).q0).max() < 1e-9
+    assert np.allclose(data["lengths"][0], m.cable_lengths(), atol=1e-12)
+
+
+def test_simulate_manipulator_holds_home_with_inverse_statics(tmp_path, capsys):
+    m = catalog.load("manipulator")
+    code, out = _run_cli(capsys, "manipulator", "--duration", "0.05", "--out", str(tmp_path))
+    assert code == 0
+    summary, data = _check_outputs(tmp_path, m, 0.05)
+    s = summary["settings"]
+    assert s["bilateral"] is True and "inverse statics" in s["note"] and "bilateral" in s["note"]
+    assert np.abs(data["q"] - Kinematics(m).q0).max() < 1e-9
+    assert data["tensions"].min() < 0  # the thesis's cables push at home
+
+
+def test_continuous_run_counts_integrator_steps(tmp_path, capsys):
+    code = main(["simulate", "planar", "--duration", "0.02", "--time-step", "0", "--out", str(tmp_path),
+                 "--no-progress"])
+    assert code == 0
+    assert "real-time factor" in capsys.readouterr().out  # the text summary
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["settings"]["time_step"] == 0 and summary["settings"]["integrator"] == "runge_kutta3"
+    assert summary["steps"] >= 20  # max step 1 ms
+
+
+@pytest.mark.parametrize("time_step", [0.0, 1e-4])
+def test_planar_free_vibration_matches_the_linear_mode(time_step):
+    """Independent truth: the linearised mode (itself checked against the analytic pendulum). A 0.01 rad
+    release must ring at the damped frequency omega sqrt(1 - zeta^2) and decay as exp(-zeta omega t).
+    Tolerances: the amplitude shifts the frequency by O(theta^2) ~ 1e-4 and the integrators (RK3 at
+    accuracy 1e-6, or a 1e-4 s discrete step with omega dt = 0.0065) add < 1e-3: 0.5 % on frequency,
+    3 % on the decay rate."""
+    m = catalog.load("planar")
+    modes, _ = multibody_modes(m)
+    w, z = 2 * math.pi * modes.frequencies_Hz[0], modes.damping_ratios[0]
+    q0 = Kinematics(m).q0
+    res = simulate(m, 0.5, time_step=time_step, initial_q=q0 + 0.01, progress=False, log_period=1e-4,
+                   accuracy=1e-6)
+    x = res.q[:, 0] - q0[0]
+    t = res.t
+    up = np.flatnonzero((x[:-1] < 0) & (x[1:] >= 0))
+    tc = t[up] - x[up] * (t[up + 1] - t[up]) / (x[up + 1] - x[up])  # interpolated upward zero crossings
+    period = np.mean(np.diff(tc))
+    assert 2 * math.pi / period == pytest.approx(w * math.sqrt(1 - z * z), rel=5e-3)
+    peaks = [np.max(np.abs(x[(t >= a) & (t < b)])) for a, b in zip(tc[:-1], tc[1:])]
+    rate = -np.polyfit(tc[:-1], np.log(peaks), 1)[0]
+    assert rate == pytest.approx(z * w, rel=3e-2)
+
+
+def test_stable_time_step_is_below_the_explicit_limit():
+    m = catalog.load("planar")
+    dt = stable_time_step(m)
+    modes, _ = multibody_modes(m)
+    assert dt <= 1.0 / (2 * math.pi * modes.frequencies_Hz[-1]) + 1e-15
+
+
+def test_auto_step_survives_slack_cables_tightening():
+    # Every manipulator cable 1 % too long: all slack, no equilibrium, the structure drops until the
+    # cables catch it. The automatic step counts every cable taut, so the run stays finite and bounded.
+    m = catalog.load("manipulator")
+    res = simulate(m, 0.1, rest_lengths=np.asarray(m.cable_lengths()) * 1.01, progress=False)
+    assert res.tensions[0].max() == 0.0 and res.tensions.max() > 10.0  # slack at first, then caught
+    assert np.all(np.isfinite(res.v)) and np.abs(res.v).max() < 20.0
+
+
+def test_a_too_large_step_diverges_with_a_clear_error():
+    m = catalog.load("manipulator")
+    from diagrams.equilibrium import operating_point
+    op = operating_point(m)
+    v0 = np.zeros(m.dof)
+    v0[-1] = 0.01
+    with pytest.raises(SimulationError, match="diverged.*use a smaller one"):
+        simulate(m, 0.05, time_step=1e-3, rest_lengths=op.rest_lengths, bilateral=True, initial_v=v0,
+                 progress=False)
+
+
+@pytest.mark.parametrize("argv, what", [
+    (["s3-simplex", "--duration", "-1"], "--duration"),
+    (["s3-simplex", "--duration", "nan"], "--duration"),
+    (["no-such-structure", "--duration", "1"], "unknown structure"),
+    (["s3-simplex", "--duration", "1", "--time-step", "fast"], "--time-step"),
+    (["s3-simplex", "--duration", "1", "--time-step=-1e-4"], "--time-step"),
+    (["s3-simplex", "--duration", "soon"], "--duration"),
+    (["s3-simplex", "--duration", "1", "--record", "movie.mp4"], "--record"),
+    (["s3-simplex", "--duration", "1", "--time-step", "0", "--integrator", "magic"], "--integrator"),
+])
+def test_bad_input_exits_2_with_one_line(tmp_path, capsys, argv, what):
+    try:
+        code = main(["simulate", *argv, "--out", str(tmp_path / "o")])
+    except SystemExit as e:  # argparse's own errors (a value that is not a number)
+        code = e.code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1 and what in err[0]
+    assert not (tmp_path / "o").exists()
