@@ -42,6 +42,9 @@ def atomic_write(path: str | os.PathLike, mode: str = "w"):
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", dir=p.parent)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a result file gets the usual permissions
     try:
         with os.fdopen(fd, mode) as f:
             yield f

@@ -1,6 +1,7 @@
 """Modal tools shared by the FEM and the multibody linearisation (thesis ch. 3.4-3.5).
 
-* :func:`modes_from_state_matrix`: natural frequencies and damping ratios from a state matrix A.
+* :func:`modal_analysis`: natural frequencies and damping ratios from a state matrix A (FEM state space
+  or Drake linearisation), rigid/artefact modes excluded and counted.
 * :func:`strain_energy_fractions`: the fraction nu_i of modal strain energy in the active elements
   (eq. 3.29).
 * :func:`transmission_zeros`: frequencies of the structure with the active elements' axial stiffness
@@ -17,32 +18,91 @@ with its own eq. 3.28, y = K_a (b^T x - delta), has the opposite sign: it destab
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 import scipy.linalg
 
 from .model import ModelError
 
 
-def modes_from_state_matrix(A: np.ndarray, tol: float = 1e-8) -> dict:
-    """Natural angular frequencies omega_n (rad/s, ascending) and damping ratios of the complex pairs of
-    eigenvalues of A. Real eigenvalues (zero: rigid modes, integrators; negative real: overdamped
-    modes, filters) are excluded and counted: an eigenvalue is real if |Im| <= tol |lambda|, zero if
-    |lambda| <= tol max |lambda|."""
+# A mechanical system with n degrees of freedom has 2n eigenvalues; an underdamped mode is a complex pair
+# lambda = -zeta omega +- i omega sqrt(1 - zeta^2): omega = |lambda|, zeta = -Re(lambda) / |lambda|.
+# Eigenvalues with |lambda| ~ 0 are rigid or artefact modes (a strut spinning about its own axis, a
+# mechanism with exactly zero stiffness): excluded and counted, never reported as a frequency. An
+# overdamped mode (two real negative eigenvalues l1, l2) has omega = sqrt(l1 l2), zeta = -(l1 + l2) / (2 omega).
+#
+# |lambda| below ZERO_RTOL x max |lambda| counts as zero. A double zero eigenvalue (a free coordinate:
+# Jordan block) is split by round-off and by the residual torques of the static solve acting on a tiny
+# inertia (a strut's spin, I_zz ~ 1e-7 kg m^2): measured 6.6e-7 relative for the S3 simplex. The
+# softest genuine modes sit at 1.9e-2 (S3: 11 Hz / 581 Hz) and 2.8e-2 (manipulator) relative:
+# 1e-4 lies two decades from both.
+ZERO_RTOL = 1e-4
+
+
+@dataclass
+class ModalResult:
+    frequencies_Hz: np.ndarray       # sorted ascending
+    damping_ratios: np.ndarray       # same order
+    eigenvalues: np.ndarray          # one per reported mode (upper half-plane, or -omega for overdamped)
+    excluded_modes: int              # rigid / artefact modes (|lambda| ~ 0)
+    excluded_eigenvalues: np.ndarray
+    n_dof: int
+    notes: list[str] = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        return {"frequencies_Hz": self.frequencies_Hz.tolist(), "damping_ratios": self.damping_ratios.tolist(),
+                "excluded_modes": int(self.excluded_modes), "n_dof": int(self.n_dof),
+                "excluded_eigenvalues_abs_max": float(np.max(np.abs(self.excluded_eigenvalues), initial=0.0)),
+                "notes": list(self.notes)}
+
+
+def modal_analysis(A: np.ndarray, n_dof: int | None = None, zero_rtol: float = ZERO_RTOL) -> ModalResult:
+    """Modes of x' = A x for a second-order system (state 2 n_dof). See the module docstring."""
     A = np.asarray(A, dtype=float)
     if A.ndim != 2 or A.shape[0] != A.shape[1]:
-        raise ModelError(f"modes_from_state_matrix: A must be square (got shape {A.shape})")
-    lam = np.linalg.eigvals(A)
-    scale = max(float(np.max(np.abs(lam))), np.finfo(float).tiny) if lam.size else 1.0
-    mag = np.abs(lam)
-    zero = mag <= tol * scale
-    real = (~zero) & (np.abs(lam.imag) <= tol * mag)
-    upper = (~zero) & (~real) & (lam.imag > 0)
-    wn = mag[upper]
-    zeta = -lam[upper].real / wn
-    order = np.argsort(wn)
-    return {"omega_n": wn[order], "zeta": zeta[order], "frequencies_Hz": wn[order] / (2 * np.pi),
-            "zero_eigenvalues": int(zero.sum()), "real_eigenvalues": int(real.sum()),
-            "excluded": int(zero.sum() + real.sum())}
+        raise ModelError(f"modal analysis: A must be square (got shape {A.shape})")
+    n_dof = A.shape[0] // 2 if n_dof is None else int(n_dof)
+    if A.shape[0] != 2 * n_dof:
+        raise ModelError(f"modal analysis: A is {A.shape[0]} x {A.shape[0]}: not the state matrix of {n_dof} "
+                         f"degrees of freedom")
+    lam = np.linalg.eigvals(A) if A.size else np.zeros(0, complex)
+    scale = float(np.max(np.abs(lam), initial=0.0))
+    zero = np.abs(lam) <= zero_rtol * scale if scale > 0 else np.ones(lam.shape, bool)
+    rest = lam[~zero]
+    im_tol = 1e-9 * max(scale, 1e-300)
+    upper = rest[rest.imag > im_tol]
+    real = np.sort(rest[np.abs(rest.imag) <= im_tol].real)
+    notes = []
+    if np.any(rest.real > 1e-9 * scale):
+        notes.append(f"{int(np.sum(rest.real > 1e-9 * scale))} eigenvalue(s) with positive real part: "
+                     f"the operating point is unstable")
+    omegas = list(np.abs(upper))
+    zetas = list(-upper.real / np.abs(upper))
+    kept = list(upper)
+    # real eigenvalues: pair neighbours as overdamped modes; an odd one out is the damped partner of a
+    # zero-stiffness coordinate (lambda = 0 and lambda = -c/m) and belongs to an excluded mode
+    odd = None
+    if len(real) % 2:
+        odd, real = real[np.argmax(np.abs(real))], np.delete(real, np.argmax(np.abs(real)))
+    if len(real) > 2:
+        notes.append(f"{len(real) // 2} overdamped modes: their real eigenvalues are paired by magnitude, which "
+                     f"may mix modes (a modal damping matrix, as the FEM's, tells them apart)")
+    for l1, l2 in zip(real[0::2], real[1::2]):
+        if l1 * l2 <= 0:
+            notes.append(f"real eigenvalues {l1:.4g}, {l2:.4g} of opposite sign: a divergent (unstable) mode")
+            w = float(np.sqrt(abs(l1 * l2)))
+        else:
+            w = float(np.sqrt(l1 * l2))
+        omegas.append(w)
+        zetas.append(float(-(l1 + l2) / (2.0 * w)) if w > 0 else np.inf)
+        kept.append(complex(-w, 0.0))
+    excluded = n_dof - len(omegas)
+    excl_eigs = lam[zero] if odd is None else np.append(lam[zero], odd)
+    order = np.argsort(omegas)
+    return ModalResult(np.array(omegas)[order] / (2.0 * np.pi), np.array(zetas)[order], np.array(kept)[order],
+                       int(excluded), excl_eigs, n_dof, notes)
+
 
 
 def strain_energy_fractions(K_active: np.ndarray, K: np.ndarray, Phi: np.ndarray) -> np.ndarray:

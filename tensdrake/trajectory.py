@@ -29,14 +29,14 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from .kinematics import Kinematics, matrix_rpy
-from .model import Platform, Tensegrity
+from .model import ModelError, Platform, Tensegrity
 
 _H = 1e-30                                   # complex-step size (first derivatives, exact)
 _W = np.exp(1j * np.pi / 4)                  # direction of the complex second-derivative step
 _H2 = 1e-3                                   # its size: error ~ h^4 (truncation) + eps / h (rounding)
 
 
-class TrajectoryError(ValueError):
+class TrajectoryError(ModelError):
     """A trajectory or kinematics request that cannot be met; the message says which and why."""
 
 

@@ -163,10 +163,11 @@ def test_modes_from_a_known_state_matrix():
     A[6, 6] = 0.0          # a rigid/integrator state
     A[7, 7] = -5.0         # a filter pole
     T = np.random.default_rng(1).normal(size=(8, 8))
-    out = modal.modes_from_state_matrix(T @ A @ np.linalg.inv(T))   # any state basis
-    np.testing.assert_allclose(out["omega_n"], wn, rtol=1e-9)
-    np.testing.assert_allclose(out["zeta"], z, rtol=1e-8)
-    assert out["zero_eigenvalues"] == 1 and out["real_eigenvalues"] == 1 and out["excluded"] == 2
+    out = modal.modal_analysis(T @ A @ np.linalg.inv(T), 4)   # any state basis
+    np.testing.assert_allclose(out.frequencies_Hz * 2 * np.pi, wn, rtol=1e-9)
+    np.testing.assert_allclose(out.damping_ratios, z, rtol=1e-8)
+    # the integrator (0) and the filter pole (-5) make one excluded "mode" of the 4
+    assert out.excluded_modes == 1 and len(out.excluded_eigenvalues) == 2
 
 
 def test_modes_from_the_fem_state_space_match_the_fem(ch):
@@ -178,16 +179,19 @@ def test_modes_from_the_fem_state_space_match_the_fem(ch):
     sys = fem.modal_state_space(F, m=m)
     info = fem.fem_modes(F.model)
     zeta = np.array(info["damping_ratios"])
-    out = modal.modes_from_state_matrix(sys.A)
+    out = modal.modal_analysis(sys.A)
     under = zeta < 1
-    np.testing.assert_allclose(out["omega_n"], m.omega[under], rtol=1e-8)
-    np.testing.assert_allclose(out["zeta"], zeta[under], rtol=1e-8)
-    assert out["real_eigenvalues"] == 2 * int(np.sum(~under)) and out["zero_eigenvalues"] == 0
+    osc = out.eigenvalues.imag > 0
+    np.testing.assert_allclose(np.sort(np.abs(out.eigenvalues[osc])), m.omega[under], rtol=1e-8)
+    np.testing.assert_allclose(out.damping_ratios[osc], zeta[under][np.argsort(m.omega[under])], rtol=1e-8)
+    # overdamped modes are reported from their real eigenvalue pairs (zeta >= 1), none excluded
+    assert out.excluded_modes == 0 and int(np.sum(~osc)) == int(np.sum(~under))
+    assert np.all(out.damping_ratios[~osc] >= 1.0)
 
 
 def test_bad_input():
     with pytest.raises(ModelError, match="square"):
-        modal.modes_from_state_matrix(np.zeros((2, 3)))
+        modal.modal_analysis(np.zeros((2, 3)))
     with pytest.raises(ModelError, match="omega < Omega"):
         modal.single_mode_iff_optimum(1.0, 2.0)
     with pytest.raises(ModelError, match="rigid mode"):

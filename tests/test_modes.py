@@ -9,6 +9,7 @@ import pytest
 from diagrams.equilibrium import operating_point
 from diagrams.modes import modal_analysis, multibody_modes
 from tensdrake import catalog, statics
+from tensdrake.model import ModelError
 from tensdrake.cli import main
 
 
@@ -34,9 +35,9 @@ def test_modal_analysis_overdamped_and_bad_shape():
     res = modal_analysis(np.array([[0.0, 1.0], [-9.0, -10.0]]), 1)
     assert res.frequencies_Hz[0] == pytest.approx(3 / (2 * np.pi), rel=1e-12)
     assert res.damping_ratios[0] == pytest.approx(10 / 6, rel=1e-12)
-    with pytest.raises(ValueError, match="square"):
+    with pytest.raises(ModelError, match="square"):
         modal_analysis(np.zeros((2, 3)))
-    with pytest.raises(ValueError, match="degrees of freedom"):
+    with pytest.raises(ModelError, match="degrees of freedom"):
         modal_analysis(np.zeros((4, 4)), 3)
 
 

@@ -1,4 +1,4 @@
-"""tensdrake modes STRUCTURE [--pose home] [--model multibody|fem] [--bilateral]."""
+"""tensdrake modes STRUCTURE [--pose home] [--model multibody|fem] [--bilateral] [--time T [--hold ...]]."""
 
 from __future__ import annotations
 
@@ -15,12 +15,25 @@ def register(sub):
     p.add_argument("--pose", default="home", help="operating pose: home (the model configuration)")
     p.add_argument("--model", default="multibody", choices=("multibody", "fem"), help="which model (default multibody)")
     p.add_argument("--bilateral", action="store_true", help="cables may push (the thesis's model)")
+    p.add_argument("--time", type=float, help="time along the ch. 8 reference trajectory (s): modes at that "
+                                              "operating point instead of the home pose (multibody only)")
+    p.add_argument("--hold", choices=("dynamics", "statics"), default="dynamics",
+                   help="with --time: moving with the trajectory (inverse dynamics, default) or at rest there "
+                        "(inverse statics); bilateral cables either way, as the thesis")
 
 
 def run(args):
     if args.pose not in POSES:
         raise CLIError(f"--pose must be one of {', '.join(POSES)} (got {args.pose!r})")
     model = load_structure(args.structure)
+    if args.time is not None:
+        if args.model == "fem":
+            raise CLIError("--time: the trajectory's operating points are for the multibody model (the FEM "
+                           "takes no platforms)")
+        if not (np.isfinite(args.time) and args.time >= 0):
+            raise CLIError(f"--time must be finite and >= 0 s (got {args.time})")
+        emit(args, _along_trajectory(model, args.time, args.hold), _text)
+        return
     if args.model == "fem":
         data = _fem(model)
         data.update({"structure": model.name, "model": "fem", "pose": args.pose})
@@ -52,6 +65,21 @@ def _multibody(model, bilateral: bool) -> dict:
             "tensions_N": eq.tensions.tolist(),
             "slack_cables": [i + 1 for i, t in enumerate(eq.tensions) if t == 0.0]}
     return data
+
+
+def _along_trajectory(model, t: float, hold: str) -> dict:
+    from diagrams.linearization import LinearizationDiagram
+    from diagrams.vibration_plants import operating_point
+    from ..modal import modal_analysis
+    op = operating_point(model, t, hold=hold)
+    # (the diagram also has a wrench input and a body-velocity output; for the modes any body will do)
+    ld = LinearizationDiagram(model, op.rest_lengths, body=model.bodies[-1], bilateral=True)
+    lin = ld.linearize(op.q, op.v)
+    modes = modal_analysis(lin.A, model.dof)
+    return {"structure": model.name, "model": "multibody", "pose": f"trajectory t = {t:g} s", "time_s": t,
+            "hold": hold, "operating_point": op.description, "cables": "bilateral", "bilateral": True,
+            **modes.as_dict(), "tensions_N": op.tensions.tolist(),
+            "compressive_cables": [i + 1 for i, x in enumerate(op.tensions) if x < 0]}
 
 
 def _text(d) -> str:

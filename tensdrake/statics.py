@@ -1,0 +1,321 @@
+"""Statics in generalised coordinates of the rigid-body joint tree (struts rigid, cables as forces).
+
+Equilibrium of generalised forces at coordinates q (tension t > 0 pulls a cable's ends together, so
+the generalised cable force is -J^T t with J = dL/dq):
+
+    A t = Q_g + Q_ext,      A = J^T (nq x n_cables),  Q_ext = J_node^T f.
+
+Counting (Pellegrino-Calladine, in generalised coordinates): with r = rank J,
+
+* self-stress states  s = n_cables - r   (null space of A: tensions in equilibrium with no load),
+* mechanisms          m = nq - n_trivial - r, where the *trivial* directions move no node at all
+  (null space of the node Jacobian: e.g. a ball-jointed strut spinning about its own axis).
+
+Rank tolerance: singular values below ``RANK_RTOL`` x the largest count as zero. The Jacobians are
+complex-step exact (round-off ~1e-16 relative), while the smallest genuine singular values of the
+structures here are >= 1e-4 relative; 1e-9 sits far from both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .cable_law import cable_parameters, rest_length_for_tension
+from .kinematics import Kinematics
+from .model import ModelError, Tensegrity
+
+RANK_RTOL = 1e-9
+# Equality residual below this x the load scale counts as "holds the pose".
+RESIDUAL_RTOL = 1e-8
+
+
+# --------------------------------------------------------------------------------------------------
+# Input checks
+# --------------------------------------------------------------------------------------------------
+
+def _kinematics(model: Tensegrity | Kinematics) -> Kinematics:
+    return model if isinstance(model, Kinematics) else Kinematics(model)
+
+
+def _coordinates(kin: Kinematics, q) -> np.ndarray:
+    if q is None:
+        return kin.q0.copy()
+    q = np.asarray(q, dtype=float)
+    if q.ndim != 1 or q.shape[0] != kin.nq:
+        raise ModelError(f"{kin.model.name}: q must be a vector of {kin.nq} coordinates "
+                         f"({', '.join(kin.q_names[:3])}, ...), got shape {q.shape}")
+    if not np.all(np.isfinite(q)):
+        raise ModelError(f"{kin.model.name}: q must be finite")
+    return q
+
+
+def _node_forces(kin: Kinematics, node_forces) -> np.ndarray:
+    n = len(kin.model.nodes)
+    if node_forces is None:
+        return np.zeros((n, 3))
+    if isinstance(node_forces, dict):
+        f = np.zeros((n, 3))
+        for name, v in node_forces.items():
+            if name not in kin.model.node_names:
+                raise ModelError(f"{kin.model.name}: node_forces names unknown node {name!r}")
+            v = np.asarray(v, dtype=float)
+            if v.shape != (3,):
+                raise ModelError(f"node_forces[{name!r}] must be a 3-vector (N), got shape {v.shape}")
+            f[kin.model.node_index(name)] += v
+        return f
+    f = np.asarray(node_forces, dtype=float)
+    if f.shape != (n, 3):
+        raise ModelError(f"{kin.model.name}: node_forces must have shape ({n}, 3) (one world-frame force "
+                         f"per node, N) or be a dict node -> force; got shape {f.shape}")
+    if not np.all(np.isfinite(f)):
+        raise ModelError(f"{kin.model.name}: node_forces must be finite")
+    return f
+
+
+def _rank(s: np.ndarray, rtol: float = RANK_RTOL) -> int:
+    return int(np.sum(s > rtol * s[0])) if s.size and s[0] > 0 else 0
+
+
+def null_space(M: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:
+    """Orthonormal basis (columns) of the null space of M, by SVD with the module's rank tolerance."""
+    M = np.atleast_2d(M)
+    if M.shape[0] == 0:
+        return np.eye(M.shape[1])
+    _, s, vt = np.linalg.svd(M)
+    r = _rank(s, rtol)
+    return vt[r:].T.copy()
+
+
+# --------------------------------------------------------------------------------------------------
+# Equilibrium matrix and counts
+# --------------------------------------------------------------------------------------------------
+
+def equilibrium_matrix(model: Tensegrity | Kinematics, q=None) -> np.ndarray:
+    """A = J^T, shape (nq, n_cables): column i is the generalised force of unit tension in cable i
+    (with the sign of -force: A t balances the applied generalised load)."""
+    kin = _kinematics(model)
+    return kin.cable_jacobian(_coordinates(kin, q)).T
+
+
+@dataclass
+class StaticsResult:
+    nq: int
+    n_cables: int
+    rank: int
+    n_trivial: int
+    self_stress: np.ndarray      # (n_cables, s): orthonormal columns, tension vectors
+    mechanisms: np.ndarray       # (nq, m): orthonormal columns, coordinate rates
+    trivial: np.ndarray          # (nq, n_trivial): coordinate rates that move no node
+    singular_values: np.ndarray  # of J, descending
+
+    @property
+    def self_stress_states(self) -> int:
+        return self.self_stress.shape[1]
+
+    @property
+    def mechanism_count(self) -> int:
+        return self.mechanisms.shape[1]
+
+    @property
+    def dof(self) -> int:
+        """Coordinates that move nodes (nq minus the trivial directions)."""
+        return self.nq - self.n_trivial
+
+
+def analyse(model: Tensegrity | Kinematics, q=None, rtol: float = RANK_RTOL) -> StaticsResult:
+    """Rank, self-stress states and infinitesimal mechanisms at q (default: the model configuration)."""
+    kin = _kinematics(model)
+    q = _coordinates(kin, q)
+    J = kin.cable_jacobian(q)
+    nc, nq = J.shape
+    s = np.linalg.svd(J, compute_uv=False) if J.size else np.zeros(0)
+    r = _rank(s, rtol)
+    self_stress = null_space(J.T, rtol) if nc else np.zeros((0, 0))
+    trivial = null_space(kin.node_jacobian(q), rtol)
+    # mechanisms: cable-length-preserving rates orthogonal to the trivial ones
+    mechanisms = null_space(np.vstack([J, trivial.T]), rtol) if nq else np.zeros((0, 0))
+    res = StaticsResult(nq, nc, r, trivial.shape[1], self_stress, mechanisms, trivial, s)
+    assert res.mechanism_count == nq - res.n_trivial - r, "mechanism count breaks the rank identity"
+    return res
+
+
+# --------------------------------------------------------------------------------------------------
+# Inverse statics
+# --------------------------------------------------------------------------------------------------
+
+@dataclass
+class InverseStaticsResult:
+    tensions: np.ndarray          # (n_cables,) N, cable order
+    residual: float               # ||A t - Q|| (N or N m, generalised)
+    method: str                   # "least-squares" (unique), "qp" (redundant, tension-only), "min-norm"
+    feasible: bool                # the pose is held with every tension >= t_min
+    held: bool                    # the load lies in range(A) (bilateral cables could hold the pose)
+    t_min: float
+    load: np.ndarray              # generalised load Q = Q_g + Q_ext balanced by A t
+    self_stress_states: int
+    cable_names: list[str] = field(default_factory=list)
+    message: str = ""
+    limiting_cables: list[int] = field(default_factory=list)  # 1-based; set when tension-only fails
+
+    @property
+    def min_tension(self) -> float:
+        return float(np.min(self.tensions)) if self.tensions.size else 0.0
+
+    @property
+    def compressive_cables(self) -> list[int]:
+        """1-based numbers of the cables that would have to push (t < 0 beyond round-off)."""
+        tol = 1e-9 * max(1.0, float(np.max(np.abs(self.tensions), initial=0.0)))
+        return [i + 1 for i, t in enumerate(self.tensions) if t < -tol]
+
+
+def generalised_load(model: Tensegrity | Kinematics, q=None, node_forces=None) -> np.ndarray:
+    """Q = Q_g + J_node^T f: gravity plus external world-frame node forces, as generalised forces."""
+    kin = _kinematics(model)
+    q = _coordinates(kin, q)
+    f = _node_forces(kin, node_forces)
+    Q = kin.gravity_force(q)
+    if np.any(f):
+        Q = Q + kin.node_jacobian(q).T @ f.ravel()
+    return Q
+
+
+def inverse_statics(model: Tensegrity | Kinematics, q=None, node_forces=None, t_min: float = 0.0,
+                    bilateral: bool = False, rtol: float = RANK_RTOL) -> InverseStaticsResult:
+    """Cable tensions that hold the structure at q against gravity and node forces.
+
+    * Unique tensions (s = 0): least squares; ``held`` says whether the load lies in range(A).
+    * Redundant (s > 0), tension-only: t = t_p + N a (t_p minimum norm, N the self-stress basis), and a
+      QP (Drake MathematicalProgram) minimises ||t||^2 subject to t >= t_min: the least prestress that
+      holds the pose with every cable at least t_min. If no such a exists, ``feasible`` is False and the
+      minimum-norm tensions are returned (its negative entries name the cables that would push).
+    * ``bilateral=True``: the minimum-norm solution of the equality only (cables may push).
+    """
+    kin = _kinematics(model)
+    q = _coordinates(kin, q)
+    if not np.isfinite(t_min):
+        raise ModelError(f"t_min must be finite (got {t_min})")
+    A = kin.cable_jacobian(q).T
+    Q = generalised_load(kin, q, node_forces)
+    nc = A.shape[1]
+    names = [c.name for c in kin.model.cables]
+    N = null_space(A, rtol) if nc else np.zeros((0, 0))
+    s = N.shape[1]
+    if nc:
+        t_p, *_ = np.linalg.lstsq(A, Q, rcond=None)
+        t_p = t_p - N @ (N.T @ t_p)  # exact minimum norm with our rank tolerance
+    else:
+        t_p = np.zeros(0)
+    residual = float(np.linalg.norm(A @ t_p - Q))
+    scale = max(float(np.linalg.norm(Q)), float(np.linalg.norm(A) * np.linalg.norm(t_p)), 1e-12)
+    held = residual <= RESIDUAL_RTOL * scale
+
+    def result(t, method, message=""):
+        res = float(np.linalg.norm(A @ t - Q))
+        ok = held and (bilateral or bool(np.all(t >= t_min - 1e-9 * max(1.0, np.max(np.abs(t), initial=0)))))
+        if not held:
+            message = (f"the load is outside the range of the equilibrium matrix: no cable tensions hold "
+                       f"this pose (residual {res:.3g})") + (f"; {message}" if message else "")
+        return InverseStaticsResult(t, res, method, ok, held, t_min, Q, s, names, message)
+
+    if bilateral:
+        return result(t_p, "min-norm" if s else "least-squares")
+    if s == 0:
+        r = result(t_p, "least-squares")
+        if r.held and not r.feasible:
+            r.message = (f"the tensions are unique and cables {r.compressive_cables or '(none)'} would have "
+                         f"to push (or lie below t_min = {t_min} N): a tension-only structure cannot hold this pose")
+        return r
+    if not held:
+        return result(t_p, "min-norm")
+    t, ok = _tension_qp(t_p, N, t_min)
+    if not ok:
+        r = result(t_p, "qp")
+        best, limiting = _best_min_tension(t_p, N)
+        r.feasible = False
+        r.limiting_cables = limiting
+        r.message = (f"no tension-only solution with t >= {t_min} N exists: the best minimum tension is "
+                     f"{best:.6g} N, limited by cables {limiting}; in the minimum-norm solution cables "
+                     f"{r.compressive_cables} push")
+        return r
+    return result(t, "qp")
+
+
+def _tension_qp(t_p: np.ndarray, N: np.ndarray, t_min: float) -> tuple[np.ndarray, bool]:
+    """min ||t_p + N a||^2  s.t.  t_p + N a >= t_min, in the self-stress coordinates a."""
+    from pydrake.solvers import ClarabelSolver, MathematicalProgram
+
+    nc, s = N.shape
+    scale = max(float(np.max(np.abs(t_p), initial=0.0)), abs(t_min), 1.0)
+    tp, tm = t_p / scale, t_min / scale  # solve in units of the load's tension scale
+    prog = MathematicalProgram()
+    a = prog.NewContinuousVariables(s, "a")
+    # ||tp + N a||^2 = a' N'N a + 2 tp' N a + const, N'N = I (orthonormal columns)
+    prog.AddQuadraticCost(2.0 * np.eye(s), 2.0 * N.T @ tp, a, is_convex=True)
+    prog.AddLinearConstraint(N, np.full(nc, tm) - tp, np.full(nc, np.inf), a)
+    result = ClarabelSolver().Solve(prog)
+    if not result.is_success():
+        return t_p, False
+    t = (tp + N @ result.GetSolution(a)) * scale
+    return t, bool(np.all(t >= t_min - 1e-7 * scale))
+
+
+def _best_min_tension(t_p: np.ndarray, N: np.ndarray) -> tuple[float, list[int]]:
+    """max tau s.t. t_p + N a >= tau (a boxed, so a homogeneous problem stays bounded): the largest
+    minimum tension reachable, and the 1-based cables that sit at it (the ones that stop it rising)."""
+    from scipy.optimize import linprog
+
+    nc, s = N.shape
+    box = 1e3 * max(float(np.linalg.norm(t_p)), 1.0)
+    c = np.zeros(s + 1)
+    c[-1] = -1.0
+    res = linprog(c, A_ub=np.hstack([-N, np.ones((nc, 1))]), b_ub=t_p,
+                  bounds=[(-box, box)] * s + [(None, None)], method="highs")
+    if not res.success:
+        return float(np.min(t_p)), [int(np.argmin(t_p)) + 1]
+    t = t_p + N @ res.x[:s]
+    tau = float(res.x[-1])
+    tol = 1e-7 * max(float(np.max(np.abs(t))), 1.0)
+    return tau, [i + 1 for i in range(nc) if t[i] <= tau + tol]
+
+
+# --------------------------------------------------------------------------------------------------
+# Rest lengths
+# --------------------------------------------------------------------------------------------------
+
+def rest_lengths_for_pose(model: Tensegrity, q=None, bilateral: bool = True, node_forces=None,
+                          t_min: float = 0.0) -> tuple[np.ndarray, InverseStaticsResult]:
+    """Rest lengths L0 (m, cable order) that make the inverse-statics tensions the cables' elastic
+    tensions at q (eq. 9.30; piezo cables at zero stroke).
+
+    With ``bilateral=False`` the tensions must be tension-only; an infeasible pose raises
+    :class:`ModelError` naming the cables that would push.
+    """
+    kin = _kinematics(model)
+    q = _coordinates(kin, q)
+    res = inverse_statics(kin, q, node_forces=node_forces, t_min=t_min, bilateral=bilateral)
+    if not res.held:
+        raise ModelError(f"{kin.model.name}: {res.message}")
+    if not bilateral and not res.feasible:
+        raise ModelError(f"{kin.model.name}: {res.message}")
+    return rest_lengths_for_tensions(kin.model, res.tensions, kin.cable_lengths(q)), res
+
+
+def rest_lengths_for_tensions(model: Tensegrity, tensions, lengths) -> np.ndarray:
+    """Eq. 9.30 per cable at zero stroke; every rest length must exceed the piezo's rest length."""
+    k_s, _, l_a00, c_a = cable_parameters(model)
+    t = np.asarray(tensions, dtype=float)
+    L0 = rest_length_for_tension(t, np.asarray(lengths, dtype=float), k_s, l_a00, c_a)
+    for c, l0 in zip(model.cables, L0):
+        lim = c.piezo.rest_length if c.piezo else 0.0
+        if not l0 > lim:
+            raise ModelError(f"cable {c.name!r}: the tension asks for rest length {l0:.6g} m, not above {lim} m")
+    return L0
+
+
+def model_at_rest_lengths_for_pose(model: Tensegrity, q=None, bilateral: bool = True, node_forces=None,
+                                   t_min: float = 0.0) -> Tensegrity:
+    """The model with the rest lengths of :func:`rest_lengths_for_pose` (a model in static equilibrium)."""
+    L0, _ = rest_lengths_for_pose(model, q, bilateral=bilateral, node_forces=node_forces, t_min=t_min)
+    return model.with_rest_lengths(L0)
