@@ -69,8 +69,7 @@ class LinearizationDiagram:
 
     def __init__(self, model: Tensegrity, rest_lengths, body: str, bilateral: bool = True,
                  stroke_cables=None, sensed_cables=None):
-        from diagrams.plant import build_plant, _check_rest_lengths
-        from systems.cables import CableForces
+        from diagrams.plant import add_cables, build_plant
         from systems.platform_io import BodyVelocity, BodyWrench
 
         n = len(model.cables)
@@ -89,11 +88,7 @@ class LinearizationDiagram:
         mp = build_plant(b, model, 0.0, visuals=False)
         self.model_plant = mp
         plant = mp.plant
-        cables = b.AddSystem(CableForces(model, mp.attachments, bilateral=bilateral, fast=False))
-        b.Connect(plant.get_body_poses_output_port(), cables.GetInputPort("body_poses"))
-        b.Connect(plant.get_body_spatial_velocities_output_port(), cables.GetInputPort("body_spatial_velocities"))
-        rest = b.AddSystem(ConstantVectorSource(_check_rest_lengths(model, rest_lengths)))
-        b.Connect(rest.get_output_port(), cables.GetInputPort("rest_lengths"))
+        cables = add_cables(b, mp, bilateral=bilateral, rest_lengths=rest_lengths, fast=False, forces_to_plant=False)
         wrench = b.AddSystem(BodyWrench(mp.body_indices[body]))
         forces = b.AddSystem(ExternallyAppliedSpatialForceMultiplexer(2))
         b.Connect(cables.GetOutputPort("spatial_forces"), forces.get_input_port(0))

@@ -328,8 +328,11 @@ class ModelDiagram:
 
 
 def add_cables(builder: DiagramBuilder, mp: ModelPlant, bilateral: bool = False, rest_lengths=None,
-               fast: bool = True):
-    """Add the cable system, wired to the plant; constant rest lengths when given. Returns the system."""
+               fast: bool = True, forces_to_plant: bool = True):
+    """Add the cable system, wired to the plant; constant rest lengths when given. Returns the system.
+
+    ``forces_to_plant=False`` leaves the spatial-force output for the caller to combine with other
+    applied forces (an ExternallyAppliedSpatialForceMultiplexer in front of the plant's one port)."""
     from systems.cables import CableForces
     model = mp.model
     if rest_lengths is None and any(c.rest_length is None for c in model.cables):
@@ -341,7 +344,8 @@ def add_cables(builder: DiagramBuilder, mp: ModelPlant, bilateral: bool = False,
     plant = mp.plant
     builder.Connect(plant.get_body_poses_output_port(), cables.GetInputPort("body_poses"))
     builder.Connect(plant.get_body_spatial_velocities_output_port(), cables.GetInputPort("body_spatial_velocities"))
-    builder.Connect(cables.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
+    if forces_to_plant:
+        builder.Connect(cables.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
     if rest_lengths is not None:
         rl = _check_rest_lengths(model, rest_lengths)
         src = builder.AddSystem(ConstantVectorSource(rl))
