@@ -153,7 +153,7 @@ class PrismEquilibrium:
         return self.twist + 2 * np.pi / self.p
 
 
-def prism_equilibrium(p: int = 3, top_bottom_equal: bool = True) -> PrismEquilibrium:
+def prism_equilibrium(p: int = 3) -> PrismEquilibrium:
     """Force densities of the regular p-prism's self-stress and the shape they give (FDM null space).
 
     With the strut density fixed at -1 and equal top/bottom densities, the vertical density makes the
@@ -217,3 +217,152 @@ def prism_self_stress_twist(p: int = 3, radius: float = 1.0, height: float = 1.0
 def _check_p(p):
     if not isinstance(p, (int, np.integer)) or p < 3:
         raise ModelError(f"a prism needs an integer number of struts p >= 3 (got {p!r})")
+
+
+# --------------------------------------------------------------------------------------------------
+# Stacked class-1 prism towers (fixed base ring)
+# --------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class TowerForm:
+    """A self-stressed tower of ``stages`` p-prisms. Node (ring r, index j) is r * p + j with rings
+    B0, T0, B1, T1, ... (stage bottom and top). The base ring B0 is fixed (it takes reactions)."""
+    stages: int
+    p: int
+    positions: np.ndarray          # (2 stages p, 3)
+    elements: np.ndarray           # (n_elements, 2) node indices
+    groups: list[str]              # per element: "strut", "vertical", "top", "bottom", "saddle", "diagonal"
+    stage_of: list[int]            # per element, 0-based stage (interface elements: the lower stage)
+    force_densities: np.ndarray    # per element, N/m (struts -1 before scaling)
+
+    @property
+    def is_strut(self) -> np.ndarray:
+        return np.array([g == "strut" for g in self.groups])
+
+    def forces(self) -> np.ndarray:
+        return member_forces(self.positions, self.elements, self.force_densities)
+
+    def residual(self) -> float:
+        """Largest nodal force imbalance at the free nodes (N) of the self-stress."""
+        free = np.ones(len(self.positions), bool)
+        free[:self.p] = False
+        A = nodal_equilibrium_matrix(self.positions, self.elements, free)
+        return float(np.max(np.abs(A @ self.forces()), initial=0.0))
+
+
+def _tower_topology(n: int, p: int):
+    node = lambda r, j: r * p + (j % p)  # noqa: E731
+    elems, names, groups, stage = [], [], [], []
+
+    def add(i, j, group, name, k):
+        elems.append((i, j)); groups.append(group); names.append(name); stage.append(k)
+
+    for k in range(n):
+        B, T = 2 * k, 2 * k + 1
+        for j in range(p):
+            add(node(B, j), node(T, j + 1), "strut", f"s{k}", k)
+            add(node(B, j), node(T, j), "vertical", f"v{k}", k)
+            if k > 0:
+                add(node(B, j), node(B, j + 1), "bottom", f"b{k}", k)
+            add(node(T, j), node(T, j + 1), "top", f"t{k}", k)
+        if k < n - 1:
+            for j in range(p):
+                add(node(T, j), node(B + 2, j), "saddle", f"sa{k}", k)
+                add(node(T, j), node(B + 2, j + 1), "saddle", f"sb{k}", k)
+                add(node(B + 2, j), node(B, j), "diagonal", f"d{k}", k)
+    return np.array(elems), groups, names, stage
+
+
+def prism_tower_form(stages: int, p: int = 3, radius: float = 1.0, stage_height: float = 1.0,
+                     overlap: float = 0.3) -> TowerForm:
+    """Form finding of a class-1 tower of stacked p-prisms on a fixed base ring (no two struts touch).
+
+    Topology per stage: struts (bottom j -> top j+1), vertical cables (bottom j -> top j), a top ring,
+    a bottom ring above the base; between stages two saddle cables from each top node to the next
+    stage's bottom nodes j, j+1 and a diagonal cable from each bottom node down to the stage below.
+    Rings have equal radii, stage k's bottom ring sits at k (stage_height - overlap).
+
+    The force densities (one per element family and stage, strut = -1) and the ring angles are found
+    in three exact steps of the force density method, each on a cyclic (mode 0 or mode 1) block:
+    1. vertical equilibrium (mode 0) is linear in the non-ring densities: an LP keeps them in
+       [0.2, 5], as close to 1 as it can;
+    2. tangential equilibrium (mode 1) involves only the ring angles: a square root-finding problem;
+    3. radial equilibrium then gives each ring's own density, which must come out positive.
+    """
+    if not isinstance(stages, (int, np.integer)) or stages < 1:
+        raise ModelError(f"a tower needs an integer number of stages >= 1 (got {stages!r})")
+    _check_p(p)
+    for v, what in ((radius, "radius"), (stage_height, "stage height")):
+        if not (np.isfinite(v) and v > 0):
+            raise ModelError(f"tower {what} must be positive (got {v})")
+    if not 0.0 <= overlap < stage_height:
+        raise ModelError(f"tower overlap must lie in [0, stage height) (got {overlap})")
+    from scipy.optimize import fsolve, linprog
+
+    n = stages
+    elems, groups, names, stage = _tower_topology(n, p)
+    families = list(dict.fromkeys(names))
+    fam = np.array([families.index(s) for s in names])
+    G = np.zeros((len(elems), len(families)))
+    G[np.arange(len(elems)), fam] = 1.0
+    kind = {f: next(g for g, s in zip(groups, names) if s == f) for f in families}
+    is_strut = np.array([kind[f] == "strut" for f in families])
+    is_ring = np.array([kind[f] in ("top", "bottom") for f in families])
+    other = ~is_strut & ~is_ring
+    R = 2 * n
+    z = np.array([k * (stage_height - overlap) + (stage_height if top else 0.0)
+                  for k in range(n) for top in (0, 1)])
+
+    def D_of(g):
+        return force_density_matrix(elems, G @ g, R * p)
+
+    # 1. vertical equilibrium of the free rings: Z g = 0, linear in g
+    E = np.eye(len(families))
+    Z = np.array([(cyclic_block(D_of(E[i]), R, p, 0).real @ z)[1:] for i in range(len(families))]).T
+    idx = np.where(other)[0]
+    no = len(idx)
+    g = np.where(is_strut, -1.0, 0.0)
+    if no:
+        cost = np.r_[np.zeros(no), np.ones(no)]
+        A_ub = np.block([[np.eye(no), -np.eye(no)], [-np.eye(no), -np.eye(no)]])
+        b_ub = np.r_[np.ones(no), -np.ones(no)]
+        lp = linprog(cost, A_ub=A_ub, b_ub=b_ub, A_eq=np.c_[Z[:, idx], np.zeros((Z.shape[0], no))],
+                     b_eq=Z[:, is_strut].sum(axis=1), bounds=[(0.2, 5.0)] * no + [(0, None)] * no,
+                     method="highs")
+        if lp.status != 0:
+            raise ModelError(f"tower {n} x {p}: no positive cable force densities balance the stage heights "
+                             f"(overlap {overlap}, stage height {stage_height})")
+        g[idx] = lp.x[:no]
+    else:  # a single prism: vertical density from its mode-0 condition
+        g[families.index("v0")] = -Z[:, is_strut].sum() / Z[:, families.index("v0")].sum()
+
+    # 2. tangential equilibrium: Im((M1 u)_m / u_m) = 0 for u = radius e^{i theta}, theta_B0 = 0
+    M1 = cyclic_block(D_of(g), R, p, 1)
+
+    def tangential(theta):
+        u = np.exp(1j * np.r_[0.0, theta])
+        return ((M1 @ u) / u)[1:].imag
+
+    best = None
+    phi = np.pi / 2 - np.pi / p
+    for psi in np.radians(np.arange(-150, 181, 30)):
+        th0 = np.array([k * psi + (phi if top else 0.0) for k in range(n) for top in (0, 1)])[1:]
+        th, _, ier, _ = fsolve(tangential, th0, full_output=True, xtol=1e-14)
+        if ier != 1 or np.max(np.abs(tangential(th))) > 1e-10:
+            continue
+        u = np.exp(1j * np.r_[0.0, th])
+        q_ring = -((M1 @ u) / u)[1:].real / (2.0 - 2.0 * np.cos(2 * np.pi / p))
+        if q_ring.min() > 0 and (best is None or q_ring.min() > best[0]):
+            best = (q_ring.min(), th, q_ring)
+    if best is None:
+        raise ModelError(f"tower {n} x {p}: no tangential equilibrium with positive ring cables found")
+    _, th, q_ring = best
+    # 3. ring densities: ring r >= 1 has family "t{k}" (odd r) or "b{k}" (even r)
+    for r in range(1, R):
+        k = r // 2
+        g[families.index(f"t{k}" if r % 2 else f"b{k}")] = q_ring[r - 1]
+    theta = np.r_[0.0, th]
+    a = 2 * np.pi * np.arange(p) / p
+    X = np.vstack([np.c_[radius * np.cos(a + theta[r]), radius * np.sin(a + theta[r]), np.full(p, z[r])]
+                   for r in range(R)])
+    return TowerForm(n, p, X, elems, groups, stage, G @ g)

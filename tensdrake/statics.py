@@ -12,8 +12,9 @@ Counting (Pellegrino-Calladine, in generalised coordinates): with r = rank J,
   (null space of the node Jacobian: e.g. a ball-jointed strut spinning about its own axis).
 
 Rank tolerance: singular values below ``RANK_RTOL`` x the largest count as zero. The Jacobians are
-complex-step exact (round-off ~1e-16 relative), while the smallest genuine singular values of the
-structures here are >= 1e-4 relative; 1e-9 sits far from both.
+complex-step exact: the dropped singular values are <= 3e-16 relative, while the smallest kept ones are
+>= 1.9e-3 relative for every catalog and generated structure (up to a 300-cable 9 x 6 tower);
+1e-9 sits six decades from both.
 """
 
 from __future__ import annotations
@@ -141,6 +142,29 @@ def analyse(model: Tensegrity | Kinematics, q=None, rtol: float = RANK_RTOL) -> 
     return res
 
 
+def prestress_stiffness(model: Tensegrity | Kinematics, tensions, q=None, mechanisms=None) -> np.ndarray:
+    """Geometric (prestress) stiffness on the infinitesimal mechanisms: K_ij = sum_c t_c mu_i' H_c mu_j,
+    H_c the Hessian of cable length c (gravity's own Hessian left out). Positive definite means the
+    self-stress stiffens every first-order mechanism (Pellegrino-Calladine: prestress-stable).
+
+    Second derivatives by central differences of the complex-step Jacobian along each mechanism
+    (step 1e-5: truncation ~1e-10 relative, well below any stiffness that matters).
+    """
+    kin = _kinematics(model)
+    q = _coordinates(kin, q)
+    t = np.asarray(tensions, dtype=float)
+    if t.shape != (len(kin.model.cables),):
+        raise ModelError(f"{kin.model.name}: tensions must have one entry per cable ({len(kin.model.cables)}), "
+                         f"got shape {t.shape}")
+    M = analyse(kin, q).mechanisms if mechanisms is None else np.asarray(mechanisms, dtype=float)
+    h = 1e-5
+    K = np.zeros((M.shape[1], M.shape[1]))
+    for j in range(M.shape[1]):
+        dJ = (kin.cable_jacobian(q + h * M[:, j]) - kin.cable_jacobian(q - h * M[:, j])) / (2 * h)
+        K[:, j] = M.T @ (dJ.T @ t)
+    return 0.5 * (K + K.T)
+
+
 # --------------------------------------------------------------------------------------------------
 # Inverse statics
 # --------------------------------------------------------------------------------------------------
@@ -150,7 +174,7 @@ class InverseStaticsResult:
     tensions: np.ndarray          # (n_cables,) N, cable order
     residual: float               # ||A t - Q|| (N or N m, generalised)
     method: str                   # "least-squares" (unique), "qp" (redundant, tension-only), "min-norm"
-    feasible: bool                # the pose is held with every tension >= t_min
+    feasible: bool                # the pose is held by these tensions, every one >= t_min (tension-only)
     held: bool                    # the load lies in range(A) (bilateral cables could hold the pose)
     t_min: float
     load: np.ndarray              # generalised load Q = Q_g + Q_ext balanced by A t
@@ -190,7 +214,8 @@ def inverse_statics(model: Tensegrity | Kinematics, q=None, node_forces=None, t_
       QP (Drake MathematicalProgram) minimises ||t||^2 subject to t >= t_min: the least prestress that
       holds the pose with every cable at least t_min. If no such a exists, ``feasible`` is False and the
       minimum-norm tensions are returned (its negative entries name the cables that would push).
-    * ``bilateral=True``: the minimum-norm solution of the equality only (cables may push).
+    * ``bilateral=True``: the minimum-norm solution of the equality only (cables may push); ``feasible``
+      still reports whether *these* tensions are all >= t_min.
     """
     kin = _kinematics(model)
     q = _coordinates(kin, q)
@@ -213,7 +238,8 @@ def inverse_statics(model: Tensegrity | Kinematics, q=None, node_forces=None, t_
 
     def result(t, method, message=""):
         res = float(np.linalg.norm(A @ t - Q))
-        ok = held and (bilateral or bool(np.all(t >= t_min - 1e-9 * max(1.0, np.max(np.abs(t), initial=0)))))
+        # feasible always means tension-only: these tensions hold the pose and none is below t_min
+        ok = held and bool(np.all(t >= t_min - 1e-9 * max(1.0, np.max(np.abs(t), initial=0))))
         if not held:
             message = (f"the load is outside the range of the equilibrium matrix: no cable tensions hold "
                        f"this pose (residual {res:.3g})") + (f"; {message}" if message else "")
@@ -244,9 +270,11 @@ def inverse_statics(model: Tensegrity | Kinematics, q=None, node_forces=None, t_
 
 def _tension_qp(t_p: np.ndarray, N: np.ndarray, t_min: float) -> tuple[np.ndarray, bool]:
     """min ||t_p + N a||^2  s.t.  t_p + N a >= t_min, in the self-stress coordinates a."""
-    from pydrake.solvers import ClarabelSolver, MathematicalProgram
+    from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
 
     nc, s = N.shape
+    if np.all(t_p >= t_min):  # the unconstrained minimum-norm solution already satisfies the bounds
+        return t_p, True
     scale = max(float(np.max(np.abs(t_p), initial=0.0)), abs(t_min), 1.0)
     tp, tm = t_p / scale, t_min / scale  # solve in units of the load's tension scale
     prog = MathematicalProgram()
@@ -254,7 +282,10 @@ def _tension_qp(t_p: np.ndarray, N: np.ndarray, t_min: float) -> tuple[np.ndarra
     # ||tp + N a||^2 = a' N'N a + 2 tp' N a + const, N'N = I (orthonormal columns)
     prog.AddQuadraticCost(2.0 * np.eye(s), 2.0 * N.T @ tp, a, is_convex=True)
     prog.AddLinearConstraint(N, np.full(nc, tm) - tp, np.full(nc, np.inf), a)
-    result = ClarabelSolver().Solve(prog)
+    opts = SolverOptions()
+    for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
+        opts.SetOption(ClarabelSolver.id(), name, 1e-10)
+    result = ClarabelSolver().Solve(prog, None, opts)
     if not result.is_success():
         return t_p, False
     t = (tp + N @ result.GetSolution(a)) * scale

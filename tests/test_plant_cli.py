@@ -24,6 +24,9 @@ def test_plant_norms_match_the_thesis(capsys, tmp_path, variant, thesis_db):
     # The resonant band starts at 15 Hz (thesis: 15 Hz to 2 kHz): the P_a2 peak is the soft mode at T/2
     if variant == "pa2":
         assert 14.0 < d["peak_Hz"] < 17.0
+    # no rigid or constraint-artefact modes in the prescribed-base model; T/2 is the softest pose
+    assert d["excluded_modes_per_op"] == [0] * 5
+    assert min(d["first_mode_Hz_per_op"]) == pytest.approx(d["first_mode_Hz_per_op"][2]) == pytest.approx(15.4, abs=0.3)
     z = np.load(out)
     assert z["A_0"].shape == (d["states_per_op"][0],) * 2
     assert list(z["input_names"]) == d["inputs"] and len(d["outputs"]) == 12

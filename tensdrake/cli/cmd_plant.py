@@ -44,12 +44,15 @@ def run(args):
     ops = [operating_point(model, t, motion, args.hold) for t in times]
     plants = [vibration_plant(model, op, args.plant) for op in ops]
     per_op = [hinf(disturbance_channels(p)) for p in plants]
+    modes = [_structural_modes(p) for p in plants]
     total_db, peak_hz = hinf(disturbance_channels(assemble(plants)))
     data = {
         "structure": model.name, "plant": args.plant, "operating_times_s": times,
         "hinf_dB": total_db, "peak_Hz": peak_hz,
         "hinf_dB_per_op": [d for d, _ in per_op], "peak_Hz_per_op": [f for _, f in per_op],
         "states_per_op": [p.nstates for p in plants],
+        "first_mode_Hz_per_op": [float(m.frequencies_Hz[0]) for m in modes],
+        "excluded_modes_per_op": [int(m.excluded_modes) for m in modes],
         "inputs": list(plants[0].input_labels), "outputs": list(plants[0].output_labels),
         "hold": args.hold, "operating_point": ops[0].description,
         "thesis_hinf_dB": {"pa1": 91.0, "pa2": 14.6}[args.plant],
@@ -68,12 +71,22 @@ def run(args):
     emit(args, data, _text)
 
 
+def _structural_modes(p):
+    """Modes of the structure's own states (q_*, v_*), without the input filters: rigid or artefact modes
+    (|lambda| ~ 0) are counted, never kept silently."""
+    from ..modal import modal_analysis
+    idx = [i for i, n in enumerate(p.state_labels) if n.startswith(("q_", "v_"))]
+    return modal_analysis(np.asarray(p.A)[np.ix_(idx, idx)], len(idx) // 2)
+
+
 def _text(d):
     lines = [f"{d['structure']}: plant {d['plant']} over t = {', '.join(f'{t:g}' for t in d['operating_times_s'])} s",
              f"  operating points: {d['operating_point']}",
              f"  H-inf (w -> z, open loop): {d['hinf_dB']:.2f} dB at {d['peak_Hz']:.1f} Hz   (thesis: {d['thesis_hinf_dB']} dB)"]
-    for t, db, f, n in zip(d["operating_times_s"], d["hinf_dB_per_op"], d["peak_Hz_per_op"], d["states_per_op"]):
-        lines.append(f"    t = {t:5.3f} s: {db:7.2f} dB at {f:7.1f} Hz ({n} states)")
+    for t, db, f, n, f1, x in zip(d["operating_times_s"], d["hinf_dB_per_op"], d["peak_Hz_per_op"],
+                                  d["states_per_op"], d["first_mode_Hz_per_op"], d["excluded_modes_per_op"]):
+        lines.append(f"    t = {t:5.3f} s: {db:7.2f} dB at {f:7.1f} Hz ({n} states, first mode {f1:.2f} Hz"
+                     + (f", {x} rigid/artefact modes" if x else "") + ")")
     if d.get("out"):
         lines.append(f"  written to {d['out']}")
     return "\n".join(lines)

@@ -1,0 +1,55 @@
+"""tensdrake statics STRUCTURE: self-stress states, mechanisms and the tensions that hold the pose."""
+
+from __future__ import annotations
+
+from .common import CLIError, add_command, emit, load_structure
+
+POSES = ("home",)
+
+
+def register(sub):
+    p = add_command(sub, "statics", "self-stress states, mechanisms and the cable tensions that hold a pose "
+                                    "against gravity (inverse statics)", run)
+    p.add_argument("--pose", default="home",
+                   help="pose to analyse; 'home' = the model configuration (the only one for now)")
+    p.add_argument("--t-min", type=float, default=0.0, dest="t_min",
+                   help="least tension (N) a tension-only cable must carry (default 0)")
+    p.add_argument("--bilateral", action="store_true",
+                   help="let cables push (the thesis's model): minimum-norm tensions of the equality only")
+
+
+def run(args):
+    from .. import statics
+
+    if args.pose not in POSES:
+        raise CLIError(f"--pose {args.pose!r}: only {', '.join(POSES)} (the model configuration) is supported")
+    m = load_structure(args.structure)
+    a = statics.analyse(m)
+    r = statics.inverse_statics(m, t_min=args.t_min, bilateral=args.bilateral)
+    data = {
+        "structure": m.name, "pose": args.pose,
+        "dof": a.nq, "trivial_directions": a.n_trivial, "rank": a.rank,
+        "self_stress_states": a.self_stress_states, "mechanisms": a.mechanism_count,
+        "cables": [c.name for c in m.cables],
+        "tensions_N": [float(t) for t in r.tensions],
+        "min_tension_N": r.min_tension, "compressive_cables": r.compressive_cables,
+        "method": r.method, "feasible": r.feasible, "held": r.held, "residual": r.residual,
+        "t_min_N": args.t_min, "bilateral": args.bilateral, "message": r.message,
+    }
+    emit(args, data, _text)
+
+
+def _text(d) -> str:
+    lines = [f"{d['structure']} at pose {d['pose']}: {d['dof']} coordinates ({d['trivial_directions']} trivial), "
+             f"rank {d['rank']}, {d['self_stress_states']} self-stress state(s), {d['mechanisms']} mechanism(s)",
+             f"inverse statics ({d['method']}): residual {d['residual']:.3g}, "
+             f"{'feasible' if d['feasible'] else 'NOT feasible'} with tension-only cables"
+             + (" (bilateral)" if d["bilateral"] else ""),
+             f"  {'cable':8s} {'tension [N]':>14s}"]
+    push = set(d["compressive_cables"])
+    for i, (name, t) in enumerate(zip(d["cables"], d["tensions_N"]), start=1):
+        lines.append(f"  {name:8s} {t:14.6g}" + ("   pushes" if i in push else ""))
+    lines.append(f"min tension {d['min_tension_N']:.6g} N; compressive cables {d['compressive_cables'] or 'none'}")
+    if d["message"]:
+        lines.append(d["message"])
+    return "\n".join(lines)

@@ -1,0 +1,169 @@
+"""Generated structure families for scaling studies: ``tower-n`` and ``manipulator-n`` (n stages).
+
+Both come from one form-found geometry (:func:`tensdrake.formfinding.prism_tower_form`): a class-1
+tower of stacked p-prisms (no two struts touch) whose cables carry a self-stress. Materials follow
+chapter 8: struts are 0.01 m aluminium-density bars (2700 kg/m^3), cables k_s = 179e3 N,
+b_s = 17 N s. Rest lengths give the self-stress (scaled so the largest strut force is ``prestress``)
+plus the minimum-norm gravity tensions when the load lies in the range of the equilibrium matrix, so
+the structure is in static equilibrium at its model configuration (eq. 9.30 via cable_law).
+
+* ``prism_tower``: base ring fixed (bottom-stage struts on ball joints to the world at their bottom
+  node), every other strut on a ``free`` joint. Cables: p (6 stages - 4); for scaling studies e.g.
+  (stages, p) = (1, 5): 10 cables, (1, 9): 18, (4, 5): 100, (9, 6): 300 (built in 0.02..1 s).
+* ``prism_manipulator``: the chapter-8 joint pattern over n >= 2 stages: a base platform welded to
+  the world, a free top platform, first-stage struts on universal joints to the base, last-stage
+  struts on universal joints to the top platform, the middle stages free. The top ring cables become
+  the top platform (they would join two points of one rigid body). Cables: p (6 stages - 5).
+  Its cable pattern is the tower's (saddle + diagonal cables), not the 18-cable chapter-8 pattern.
+
+Each generated structure keeps one first-order mechanism in its top stage (as a single prism has);
+the self-stress stiffens it (``statics.prestress_stiffness`` > 0). Gravity does work on it, so the
+gravity tensions are not in the range of the equilibrium matrix: the rest lengths then hold the
+self-stress only, and under gravity the structure settles by a small sag (find it by a static solve).
+The description of each model says which case applies.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from .formfinding import TowerForm, prism_tower_form
+from .model import Cable, Joint, ModelError, Node, Platform, Strut, Tensegrity
+
+STRUT_DIAMETER = 0.01      # m, as ch. 8
+DENSITY = 2700.0           # kg/m^3, as ch. 8
+CABLE_STIFFNESS = 179e3    # N (specific stiffness k_s), ch. 8
+CABLE_DAMPING = 17.0       # N s (specific damping b_s), ch. 8
+GRAVITY = (0.0, 0.0, -9.80665)
+FAMILIES = ("tower", "manipulator")
+MAX_STAGES = 10
+
+
+def family(name: str, n: int) -> Tensegrity:
+    """``family("tower", n)`` or ``family("manipulator", n)``, n = 1..10 stages (manipulator: 2..10)."""
+    if name not in FAMILIES:
+        raise ModelError(f"unknown family {name!r}: use one of {', '.join(FAMILIES)}")
+    lo = 2 if name == "manipulator" else 1
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not lo <= n <= MAX_STAGES:
+        raise ModelError(f"{name}-{n}: the number of stages must be an integer in {lo}..{MAX_STAGES}"
+                         + (" (the first and the last stage hang on different platforms)" if lo == 2 else ""))
+    if name == "tower":
+        return prism_tower(int(n), name=f"tower-{n}")
+    return prism_manipulator(int(n), name=f"manipulator-{n}")
+
+
+# --------------------------------------------------------------------------------------------------
+
+def _names(form: TowerForm):
+    p = form.p
+    nodes = []
+    for r in range(2 * form.stages):
+        ring = ("B" if r % 2 == 0 else "T") + str(r // 2 + 1)
+        nodes += [f"{ring}.{j + 1}" for j in range(p)]
+    return nodes
+
+
+def _build(form: TowerForm, prestress: float, keep) -> tuple[list[Node], list[Strut], list[tuple], np.ndarray]:
+    names = _names(form)
+    nodes = [Node(nm, tuple(float(v) for v in x)) for nm, x in zip(names, form.positions)]
+    struts, cables = [], []
+    forces = form.forces()
+    scale = prestress / float(np.max(-forces[form.is_strut]))
+    counter = {}
+    for e, ((i, j), grp, k) in enumerate(zip(form.elements, form.groups, form.stage_of)):
+        if grp == "strut":
+            counter[k] = counter.get(k, 0) + 1
+            struts.append(Strut(f"S{k + 1}.{counter[k]}", (names[i], names[j]), diameter=STRUT_DIAMETER,
+                                density=DENSITY))
+        elif keep(e):
+            cables.append((names[i], names[j], grp, k, scale * forces[e]))
+    return nodes, struts, cables
+
+
+def _finish(name, nodes, struts, cable_data, platforms, joints, gravity, description) -> Tensegrity:
+    from .statics import inverse_statics, rest_lengths_for_tensions
+
+    cables = tuple(Cable(f"C{c + 1}", (a, b), specific_stiffness=CABLE_STIFFNESS,
+                         specific_damping=CABLE_DAMPING, group=f"{grp} {k + 1}")
+                   for c, (a, b, grp, k, _) in enumerate(cable_data))
+    model = Tensegrity(name, tuple(nodes), tuple(struts), cables, platforms=tuple(platforms),
+                       joints=tuple(joints), gravity=tuple(gravity), description=description)
+    t = np.array([c[4] for c in cable_data])
+    note = "self-stress only (gravity off)"
+    if any(gravity):
+        g = inverse_statics(model, bilateral=True)
+        if g.held and np.all(t + g.tensions > 0):
+            t = t + g.tensions
+            note = "self-stress plus the minimum-norm gravity tensions: in static equilibrium under gravity"
+        else:
+            note = ("self-stress only: gravity " + ("does work on a mechanism" if not g.held else
+                                                     "would slacken a cable") + " (not balanced)")
+    L0 = rest_lengths_for_tensions(model, t, model.cable_lengths())
+    return replace(model.with_rest_lengths(L0), description=f"{description}; rest lengths: {note}")
+
+
+def prism_tower(stages: int, struts_per_stage: int = 3, radius: float = 0.25, stage_height: float = 0.5,
+                overlap: float = 0.15, prestress: float = 100.0, gravity=GRAVITY,
+                name: str | None = None) -> Tensegrity:
+    """A class-1 tower of ``stages`` stacked prisms with ``struts_per_stage`` struts each (see module).
+
+    ``prestress`` is the largest strut compression of the self-stress (N).
+    """
+    if not (np.isfinite(prestress) and prestress > 0):
+        raise ModelError(f"tower prestress must be positive (got {prestress})")
+    form = prism_tower_form(stages, struts_per_stage, radius, stage_height, overlap)
+    nodes, struts, cables = _build(form, prestress, keep=lambda e: True)
+    p = struts_per_stage
+    base = {nd.name for nd in nodes[:p]}
+    joints = []
+    for s in struts:
+        if s.nodes[0] in base:
+            joints.append(Joint(f"J{s.name}", "ball", child=s.name, node=s.nodes[0]))
+        else:
+            joints.append(Joint(f"J{s.name}", "free", child=s.name))
+    nm = name or f"prism-tower-{stages}x{p}"
+    return _finish(nm, nodes, struts, cables, (), joints, gravity,
+                   f"{stages}-stage class-1 tower of {p}-prisms (form-found), base ring fixed")
+
+
+def prism_manipulator(stages: int, struts_per_stage: int = 3, radius: float = 0.25, stage_height: float = 0.5,
+                      overlap: float = 0.15, prestress: float = 100.0, gravity=GRAVITY,
+                      platform_thickness: float = 0.01, name: str | None = None) -> Tensegrity:
+    """The chapter-8 joint pattern on the form-found tower (see module); stages >= 2."""
+    if not isinstance(stages, (int, np.integer)) or stages < 2:
+        raise ModelError(f"a manipulator needs >= 2 stages (got {stages!r}): the first and the last stage "
+                         f"hang on different platforms")
+    if not (np.isfinite(prestress) and prestress > 0):
+        raise ModelError(f"manipulator prestress must be positive (got {prestress})")
+    form = prism_tower_form(stages, struts_per_stage, radius, stage_height, overlap)
+    last = stages - 1
+    keep = lambda e: not (form.groups[e] == "top" and form.stage_of[e] == last)  # noqa: E731
+    nodes, struts, cables = _build(form, prestress, keep)
+    p = struts_per_stage
+    base_nodes = [nd.name for nd in nodes[:p]]
+    top_nodes = [nd.name for nd in nodes[-p:]]
+    z_top = float(form.positions[-1, 2])
+    width = 2.0 * radius  # across flats: the attachment ring lies near the plate's edge
+    lower = Platform("base", "hexagon", width=width, thickness=platform_thickness, density=DENSITY,
+                     position=(0.0, 0.0, -platform_thickness / 2), attachments=tuple(base_nodes))
+    upper = Platform("top", "hexagon", width=width, thickness=platform_thickness, density=DENSITY,
+                     position=(0.0, 0.0, z_top + platform_thickness / 2), attachments=tuple(top_nodes))
+    joints = [Joint("base_weld", "weld", child="base"), Joint("top_free", "free", child="top")]
+    for s in struts:
+        k = int(s.name[1:].split(".")[0]) - 1
+        if k == 0:
+            parent, node = "base", s.nodes[0]
+        elif k == last:
+            parent, node = "top", s.nodes[1]
+        else:
+            joints.append(Joint(f"J{s.name}", "free", child=s.name))
+            continue
+        x = nodes[[nd.name for nd in nodes].index(node)].position
+        joints.append(Joint(f"U{s.name}", "universal", child=s.name, parent=parent, node=node,
+                            frame_rpy=(0.0, 0.0, float(np.arctan2(x[1], x[0])))))
+    nm = name or f"prism-manipulator-{stages}x{p}"
+    return _finish(nm, nodes, struts, cables, (lower, upper), joints, gravity,
+                   f"{stages}-stage class-1 manipulator of {p}-prisms (form-found): base welded, top free, "
+                   f"end stages on universal joints")

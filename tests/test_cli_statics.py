@@ -1,0 +1,64 @@
+"""`tensdrake statics`: JSON figures for the catalog structures, the table, and bad input."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tensdrake import catalog, statics
+from tensdrake.cli import main
+
+KEYS = ("dof", "self_stress_states", "mechanisms", "tensions_N", "min_tension_N", "compressive_cables",
+        "method", "feasible", "residual")
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+@pytest.mark.parametrize("name,dof,s,m", [("planar", 1, 1, 0), ("s3-simplex", 12, 3, 0), ("tower", 18, 3, 0),
+                                          ("manipulator", 18, 0, 0)])
+def test_statics_json(capsys, name, dof, s, m):
+    code, out, _ = run(capsys, "statics", name, "--json")
+    assert code == 0
+    d = json.loads(out)
+    for k in KEYS:
+        assert k in d
+    assert (d["dof"], d["self_stress_states"], d["mechanisms"]) == (dof, s, m)
+    # the numbers are the library's (same computation, through the command line)
+    r = statics.inverse_statics(catalog.load(name))
+    np.testing.assert_allclose(d["tensions_N"], r.tensions, atol=1e-12)
+    assert d["compressive_cables"] == r.compressive_cables and d["feasible"] == r.feasible
+
+
+def test_manipulator_json_names_pushing_cables(capsys):
+    _, out, _ = run(capsys, "statics", "manipulator", "--json")
+    d = json.loads(out)
+    assert d["method"] == "least-squares" and d["feasible"] is False
+    assert d["compressive_cables"] == [1, 2, 3, 4, 5, 6, 13, 14, 15, 16, 17, 18]
+    assert d["min_tension_N"] < 0 and d["residual"] < 1e-10
+
+
+def test_statics_table(capsys):
+    code, out, _ = run(capsys, "statics", "manipulator")
+    assert code == 0
+    assert "C13" in out and "pushes" in out and "least-squares" in out
+
+
+def test_bilateral_and_t_min_flags(capsys):
+    _, out, _ = run(capsys, "statics", "s3-simplex", "--json", "--t-min", "10")
+    d = json.loads(out)
+    assert d["feasible"] is False and "4, 5, 11" in d["message"]
+
+
+@pytest.mark.parametrize("argv,needle", [(["statics", "tower", "--pose", "up"], "--pose"),
+                                         (["statics", "nope.yaml"], "nope.yaml"),
+                                         (["statics", "tower-11"], "1..10")])
+def test_bad_input_is_one_line_exit_2(argv, needle):
+    r = subprocess.run([sys.executable, "-m", "tensdrake.cli", *argv], capture_output=True, text=True)
+    assert r.returncode == 2
+    assert r.stderr.strip().count("\n") == 0 and needle in r.stderr and "Traceback" not in r.stderr
