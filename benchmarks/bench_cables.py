@@ -6,8 +6,9 @@ For n cables it builds a plant with N free bodies (N ~ 4n/9, the manipulator's 1
 1 in 6 cable ends on the world), a random state, random attachments (half the cables piezo, some slack)
 and times one evaluation of "spatial_forces" and of all four outputs after the inputs changed (the
 cache is invalidated through a fixed input value; that invalidation's own cost is subtracted).
-Rows for catalog structures (the chapter-8 manipulator: 18 cables on 8 bodies) use the plant of
-diagrams.plant. Prints a table in microseconds per call.
+Rows for catalog structures (the chapter-8 manipulator: 18 cables on 8 bodies) and for generated
+n-stage prism towers (about 9, 18, 100, 300 cables) use the plant of diagrams.plant. Prints a table in
+microseconds per call.
 """
 
 from __future__ import annotations
@@ -66,13 +67,17 @@ def random_setup(n_cables: int, seed: int = 0):
     return plant, pc, model, att
 
 
-def catalog_setup(name: str):
-    """(plant, context, model, attachments) of a catalog structure at its model configuration, built by
-    diagrams.plant; rest lengths 0.1 % below the cable lengths there (all taut)."""
+# n-stage prism towers of tensdrake.generators (stages, struts per stage)
+TOWERS = ((1, 5), (1, 9), (4, 5), (9, 6))   # 10, 18, 100, 300 cables
+
+
+def catalog_setup(name: str, model=None):
+    """(plant, context, model, attachments) of a catalog structure (or a given model) at its model
+    configuration, built by diagrams.plant; rest lengths 0.1 % below the cable lengths (all taut)."""
     from diagrams.plant import build_diagram
     from tensdrake import catalog
     from tensdrake.kinematics import Kinematics
-    model = catalog.load(name)
+    model = catalog.load(name) if model is None else model
     kin = Kinematics(model)
     model = model.with_rest_lengths(0.999 * kin.cable_lengths(kin.q0))
     md = build_diagram(model)
@@ -132,6 +137,9 @@ def main(argv=None):
     print(head)
     setups = [(str(n), lambda n=n: random_setup(n)) for n in args.sizes]
     setups += [(name, lambda name=name: catalog_setup(name)) for name in args.catalog]
+    from tensdrake.generators import prism_tower
+    setups += [(f"tower{st}x{p}", lambda st=st, p=p: catalog_setup("", prism_tower(st, struts_per_stage=p)))
+               for st, p in TOWERS]
     for label, setup in setups:
         try:
             plant, pc, model, att = setup()
@@ -142,7 +150,8 @@ def main(argv=None):
         for _, fast in paths:
             t_f, t_all = time_outputs(CableForces(model, att, fast=fast), plant, pc, args.repeat)
             row += f"{t_f:>11.1f} {t_all:>11.1f} "
-        print(row + (f"  ({model.name}: {len(model.cables)} cables)" if label in args.catalog else ""))
+        print(row + (f"  ({model.name}: {len(model.cables)} cables)" if label in args.catalog or label.startswith("tower")
+                     else ""))
 
 
 if __name__ == "__main__":
