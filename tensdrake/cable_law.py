@@ -48,7 +48,7 @@ def tension(L, L_dot, L0, delta, delta_dot, k_s, b_s, l_a00=0.0, c_a=0.0, bilate
     if bilateral:
         return f
     stretch = L - L0 - delta
-    zero = 0.0 * f
+    zero = f - f  # a zero of f's type (derivatives 0 for AutoDiffXd); unlike 0.0 * f never -0.0
     return np.where(stretch > 0.0, np.where(f > 0.0, f, zero), zero)
 
 

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .cable_law import cable_parameters, rest_length_for_tension
+from .cable_law import cable_parameters, rest_length_for_tension, tension
 from .kinematics import Kinematics
 from .model import ModelError, Tensegrity
 
@@ -309,6 +309,42 @@ def _best_min_tension(t_p: np.ndarray, N: np.ndarray) -> tuple[float, list[int]]
     tau = float(res.x[-1])
     tol = 1e-7 * max(float(np.max(np.abs(t))), 1.0)
     return tau, [i + 1 for i in range(nc) if t[i] <= tau + tol]
+
+
+def best_prestress(model: Tensegrity | Kinematics, q=None) -> tuple[np.ndarray, float, list[int]]:
+    """The self-stress state whose smallest cable tension is largest (an LP over the self-stress space),
+    scaled to a largest tension of 1; its smallest tension (> 0: every cable can be prestressed) and
+    the 1-based cables that sit at that smallest value. No self-stress: (zeros, 0, all cables)."""
+    a = analyse(model, q)
+    N = a.self_stress
+    if N.shape[1] == 0:
+        return np.zeros(a.n_cables), 0.0, list(range(1, a.n_cables + 1))
+    from scipy.optimize import linprog
+    # max tau s.t. N x >= tau, |x| <= 1 (the box bounds the homogeneous problem)
+    nc, s_ = N.shape
+    res = linprog(np.r_[np.zeros(s_), -1.0], A_ub=np.hstack([-N, np.ones((nc, 1))]), b_ub=np.zeros(nc),
+                  bounds=[(-1.0, 1.0)] * s_ + [(None, None)], method="highs")
+    t = N @ res.x[:s_]
+    if np.max(t) <= 0:   # no state with a positive tension anywhere: take the first basis state
+        t = N[:, 0] * np.sign(N[np.argmax(np.abs(N[:, 0])), 0])
+    t = t / np.max(np.abs(t))
+    tol = 1e-9
+    return t, float(np.min(t)), [i + 1 for i in range(nc) if t[i] <= np.min(t) + tol]
+
+
+def rest_length_tensions(model: Tensegrity, q=None) -> tuple[np.ndarray, float]:
+    """Tensions (N) of the cables at their own rest lengths at q (tension-only law, at rest, zero stroke)
+    and the generalised force they leave unbalanced against gravity, ||A t - Q_g||."""
+    kin = _kinematics(model)
+    q = _coordinates(kin, q)
+    m = kin.model
+    if any(c.rest_length is None for c in m.cables):
+        raise ModelError(f"{m.name}: cables {', '.join(c.name for c in m.cables if c.rest_length is None)} "
+                         f"have no rest length")
+    k_s, b_s, l_a00, c_a = cable_parameters(m)
+    L0 = np.array([c.rest_length for c in m.cables])
+    t = tension(kin.cable_lengths(q), 0.0, L0, 0.0, 0.0, k_s, b_s, l_a00, c_a)
+    return t, float(np.linalg.norm(kin.cable_jacobian(q).T @ t - kin.gravity_force(q)))
 
 
 # --------------------------------------------------------------------------------------------------

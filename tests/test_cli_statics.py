@@ -62,3 +62,29 @@ def test_bad_input_is_one_line_exit_2(argv, needle):
     r = subprocess.run([sys.executable, "-m", "tensdrake.cli", *argv], capture_output=True, text=True)
     assert r.returncode == 2
     assert r.stderr.strip().count("\n") == 0 and needle in r.stderr and "Traceback" not in r.stderr
+
+
+def test_prestress_and_rest_length_figures(capsys):
+    """S3 with cross-diagonals: no self-stress tensions cables 4, 5, 11 (the reference file: 'zero force
+    in symmetric prestress'), and the author's rest lengths are an equilibrium: the diagonals carry
+    (L - L0) k_s / L0 as the table implies, and nothing is left unbalanced."""
+    import json
+    import numpy as np
+    from tensdrake import catalog
+    from tensdrake.cli import main
+    assert main(["statics", "s3-simplex", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["prestressable"] is False and d["prestress_limiting_cables"] == [4, 5, 11]
+    m = catalog.load("s3-simplex")
+    expected = [max(0.0, c.specific_stiffness * (L - c.rest_length) / c.rest_length)
+                for c, L in zip(m.cables, m.cable_lengths())]
+    assert np.allclose(d["rest_length_tensions_N"], expected, rtol=1e-12, atol=1e-9)
+    assert d["rest_length_imbalance"] < 1e-6 * max(expected)
+    # the best prestress state and the rest lengths' tensions are the same pattern
+    state = np.array(d["best_prestress_state"])
+    assert np.allclose(state, np.array(expected) / max(expected), atol=1e-3)
+    # the planar example is prestressable; the manipulator has no self-stress at all
+    assert main(["statics", "planar", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["prestressable"] is True
+    assert main(["statics", "manipulator", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["prestressable"] is False

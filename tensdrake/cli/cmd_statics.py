@@ -36,6 +36,14 @@ def run(args):
         "method": r.method, "feasible": r.feasible, "held": r.held, "residual": r.residual,
         "t_min_N": args.t_min, "bilateral": args.bilateral, "message": r.message,
     }
+    # can every cable carry prestress? (the self-stress state with the largest smallest tension)
+    state, smallest, limiting = statics.best_prestress(m)
+    data.update({"prestressable": bool(smallest > 1e-9), "best_prestress_state": state.tolist(),
+                 "best_prestress_min_ratio": smallest, "prestress_limiting_cables": limiting})
+    # what the model's own rest lengths pull at this pose, and how far from equilibrium that is
+    if all(c.rest_length is not None for c in m.cables):
+        t_rl, imbalance = statics.rest_length_tensions(m)
+        data.update({"rest_length_tensions_N": t_rl.tolist(), "rest_length_imbalance": imbalance})
     emit(args, data, _text)
 
 
@@ -52,4 +60,13 @@ def _text(d) -> str:
     lines.append(f"min tension {d['min_tension_N']:.6g} N; compressive cables {d['compressive_cables'] or 'none'}")
     if d["message"]:
         lines.append(d["message"])
+    if d["self_stress_states"]:
+        lines.append("prestress: " + ("a self-stress state tensions every cable" if d["prestressable"] else
+                                      f"no self-stress state tensions every cable; the best leaves cables "
+                                      f"{d['prestress_limiting_cables']} at {d['best_prestress_min_ratio']:.3g} "
+                                      f"x its largest tension"))
+    if "rest_length_tensions_N" in d:
+        t = d["rest_length_tensions_N"]
+        lines.append(f"the model's rest lengths pull {min(t):.4g} .. {max(t):.4g} N here, leaving "
+                     f"{d['rest_length_imbalance']:.3g} (generalised force) unbalanced")
     return "\n".join(lines)
