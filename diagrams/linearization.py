@@ -46,7 +46,8 @@ def movable_base(model: Tensegrity) -> tuple[Tensegrity, list[str]]:
 
 @dataclass
 class Linearization:
-    """x_dot = A x + B u + f0, y = C x + D u + y0 about (x0, u0); x = [q; v] in model order."""
+    """x_dot = f0 + A (x - x0) + B (u - u0) and y = y0 + C (x - x0) + D (u - u0), x = [q; v] in model order
+    (u0 = 0: no wrench, zero strokes). f0 = 0 at an equilibrium."""
     A: np.ndarray
     B: np.ndarray
     C: np.ndarray
@@ -58,6 +59,14 @@ class Linearization:
     v_names: list[str]
     input_names: list[str]
     output_names: list[str]
+
+    def to_statespace(self, name: str = "linearization"):
+        """The deviation model as a python-control StateSpace with named states, inputs and outputs."""
+        import control
+        states = [f"q_{n}" for n in self.q_names] + self.v_names
+        states = [n.replace(".", "_") for n in states]   # python-control signal names take no dots
+        return control.ss(self.A, self.B, self.C, self.D, states=states,
+                          inputs=self.input_names, outputs=self.output_names, name=name)
 
 
 class LinearizationDiagram:
@@ -123,9 +132,9 @@ class LinearizationDiagram:
         self.cables = cables
 
         names = [c.name for c in model.cables]
-        self.input_names = ([f"{body}.{w}" for w in WRENCH_NAMES] + [f"delta_{names[k - 1]}" for k in self.stroke_cables]
+        self.input_names = ([f"{body}_{w}" for w in WRENCH_NAMES] + [f"delta_{names[k - 1]}" for k in self.stroke_cables]
                             + [f"delta_dot_{names[k - 1]}" for k in self.stroke_cables])
-        self.output_names = ([f"{body}.v{a}" for a in "xyz"] + [f"{body}.w{a}" for a in "xyz"]
+        self.output_names = ([f"{body}_v{a}" for a in "xyz"] + [f"{body}_w{a}" for a in "xyz"]
                              + [f"F_{names[k - 1]}" for k in self.sensed_cables])
 
     def context_at(self, q, v=None, hold=None):
@@ -178,6 +187,6 @@ class LinearizationDiagram:
         x0 = np.concatenate([mp.positions(pctx), mp.velocities(pctx)])
         kin = mp.kinematics
         # velocities follow the coordinates, except that ball/free joints have angular velocities
-        v_names = [f"v({n})" for n in kin.q_names]
+        v_names = [f"v_{n}" for n in kin.q_names]
         return Linearization(A, B, C, D, x0, xdot, M, list(kin.q_names), v_names,
                              self.input_names, self.output_names)

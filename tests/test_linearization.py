@@ -28,6 +28,9 @@ def test_home_is_a_static_equilibrium(manip):
     lin = ld.linearize(Kinematics(m).q0)
     # the inverse-statics rest lengths hold the pose: accelerations ~ 0 (gravity is ~ 10 m/s^2)
     assert np.abs(lin.f0).max() < 1e-6
+    ss = lin.to_statespace()
+    assert ss.nstates == 36 and ss.input_labels[:3] == ["upper_Fx", "upper_Fy", "upper_Fz"]
+    assert ss.output_labels[-1] == "F_C12" and ss.state_labels[0] == "q_top_roll"
 
 
 def test_linearisation_matches_finite_differences(manip):
