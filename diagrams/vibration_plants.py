@@ -82,50 +82,12 @@ def operating_point(model: Tensegrity, time_s: float | None = None, motion=None,
     return _dynamic_operating_point(model, float(time_s), motion)
 
 
-def _dynamic_operating_point(model: Tensegrity, t: float, motion, h: float = 1e-5) -> OperatingPoint:
-    from pydrake.multibody.tree import MultibodyForces
-    from pydrake.systems.framework import DiagramBuilder
-    from tensdrake import cable_law
-    from .plant import build_plant
-
-    b = DiagramBuilder()
-    mp = build_plant(b, model, 0.0, visuals=False)
-    diagram = b.Build()
-    ctx = diagram.CreateDefaultContext()
-    plant, pctx = mp.plant, mp.plant.GetMyMutableContextFromRoot(ctx)
-
-    st = motion.state(t)            # q, q_dot (st.v), q_ddot (st.a) in model order
-
-    def to_v(q, qdot):              # Drake velocities v = N(q)^-1 q_dot (angular velocity for free joints)
-        mp.set_positions(pctx, q)
-        return mp.v_from_plant(plant.MapQDotToVelocity(pctx, mp.q_to_plant(qdot)))
-
-    # v_dot = N^-1 q_ddot + d(N^-1)/dt q_dot, the last by a central difference along q_dot (O(h^2)); this
-    # uses the one-sided trajectory acceleration at t0, where the cosine profile starts.
-    vdot = to_v(st.q, st.a) + (to_v(st.q + h * st.v, st.v) - to_v(st.q - h * st.v, st.v)) / (2 * h)
-    v = to_v(st.q, st.v)
-    plant.SetVelocities(pctx, mp.v_to_plant(v))
-    forces = MultibodyForces(plant)
-    plant.CalcForceElementsContribution(pctx, forces)          # gravity (and joint damping)
-    tau_id = mp.v_from_plant(plant.CalcInverseDynamics(pctx, mp.v_to_plant(vdot), forces))
-    # cable generalised force -J_v^T t must supply tau_id; J_v = J_q N with q_dot = N v
-    nv = len(v)
-    N = np.array([mp.q_from_plant(plant.MapVelocityToQDot(pctx, mp.v_to_plant(e))) for e in np.eye(nv)]).T
-    kin = mp.kinematics
-    J_v = kin.cable_jacobian(st.q) @ N
-    tensions = np.linalg.solve(J_v.T, -tau_id)
-    L, L_dot = kin.cable_lengths(st.q), J_v @ v
-    k_s, b_s, l_a00, c_a = cable_law.cable_parameters(model)
-    L0 = cable_law.rest_length_for_tension(tensions, L, k_s, l_a00, c_a)
-    for _ in range(50):  # the damping force depends weakly on L0: fixed point
-        damping = cable_law.damping_force(L_dot, 0.0, L0, b_s, l_a00)
-        L0_new = cable_law.rest_length_for_tension(tensions - damping, L, k_s, l_a00, c_a)
-        if np.abs(L0_new - L0).max() < 1e-15:
-            break
-        L0 = L0_new
-    check = cable_law.tension(L, L_dot, L0, 0.0, 0.0, k_s, b_s, l_a00, c_a, bilateral=True)
-    if np.abs(check - tensions).max() > 1e-6 * max(1.0, np.abs(tensions).max()):
-        raise ModelError(f"{model.name}: rest lengths for the inverse-dynamics tensions at t = {t} s did not converge")
+def _dynamic_operating_point(model: Tensegrity, t: float, motion) -> OperatingPoint:
+    from .inverse_dynamics import InverseDynamics
+    inv = InverseDynamics(model)
+    st = motion.state(t)            # q, q_dot (st.v), q_ddot (st.a) in model order; one-sided at t0
+    v, vdot = inv.velocities(st.q, st.v, st.a)
+    L0, tensions = inv.rest_lengths(st.q, v, vdot)
     return OperatingPoint(t, np.asarray(st.q, float), L0, tensions, "dynamics", v, vdot)
 
 

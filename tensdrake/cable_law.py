@@ -61,6 +61,23 @@ def rest_length_for_tension(F, L, k_s, l_a00=0.0, c_a=0.0, delta=0.0):
     return (k_s * (L - delta) + F * (l_a00 - k_s * c_a)) / (F + k_s)
 
 
+def rest_length_for_moving_tension(F, L, L_dot, k_s, b_s, l_a00=0.0, c_a=0.0, delta=0.0, delta_dot=0.0,
+                                   tol=1e-15, max_iter=50):
+    """The rest length L0 that gives the total (elastic + damping) tension F of a cable moving at dL/dt.
+
+    The damping force b_s (dL/dt - d delta/dt) / (L0 - l_a00) depends only weakly on L0, so eq. 9.30 is
+    applied to F minus the damping force in a fixed point. Raises ValueError if it does not converge.
+    """
+    L0 = rest_length_for_tension(F, L, k_s, l_a00, c_a, delta)
+    for _ in range(max_iter):
+        new = rest_length_for_tension(F - damping_force(L_dot, delta_dot, L0, b_s, l_a00), L, k_s, l_a00, c_a, delta)
+        if np.all(np.abs(new - L0) <= tol * np.maximum(1.0, np.abs(L0))):
+            return new
+        L0 = new
+    raise ValueError(f"rest_length_for_moving_tension: no convergence in {max_iter} iterations "
+                     f"(largest change {np.max(np.abs(new - L0)):.3g} m)")
+
+
 def rest_length_for_tension_simplified(F, L, k_s):
     """Eq. 9.31: L0 = k_s L / (F + k_s), valid for k_a >> k_s and L >> F l_a00 / k_s (eq. 9.32)."""
     return k_s * L / (F + k_s)

@@ -146,3 +146,19 @@ def test_autodiff_flows_branch_free():
     assert F[0].value() == pytest.approx(1.0, rel=1e-9)
     assert F[0].derivatives()[0] == pytest.approx(1e3, rel=1e-14)
     assert F[1].value() == 0.0 and np.all(F[1].derivatives() == 0.0)
+
+
+def test_rest_length_for_moving_tension_inverts_the_full_law():
+    """Elastic + damping tension of a moving piezo cable: the rest length found gives the tension back."""
+    import numpy as np
+    from tensdrake import cable_law
+    k_s, b_s, l_a00, c_a = 179e3, 17.0, 0.061, 1 / 11.86e6
+    L = np.array([0.22, 0.25, 0.3])
+    L_dot = np.array([0.5, -0.3, 0.0])
+    F = np.array([40.0, -5.0, 120.0])
+    L0 = cable_law.rest_length_for_moving_tension(F, L, L_dot, k_s, b_s, l_a00, c_a)
+    back = cable_law.tension(L, L_dot, L0, 0.0, 0.0, k_s, b_s, l_a00, c_a, bilateral=True)
+    assert np.allclose(back, F, rtol=1e-12, atol=1e-9)
+    # at rest it is eq. 9.30
+    assert np.allclose(cable_law.rest_length_for_moving_tension(F, L, 0.0, k_s, b_s, l_a00, c_a),
+                       cable_law.rest_length_for_tension(F, L, k_s, l_a00, c_a), rtol=1e-15)

@@ -166,3 +166,32 @@ def test_bad_variant(manip):
     with pytest.raises(Exception, match="variant must be one of"):
         vibration_plant(m, op, "pa3")
     assert movable_base(catalog.load("tower"))[1] == []
+
+
+def test_inverse_dynamics_at_rest_is_inverse_statics(manip):
+    """Drake's inverse dynamics (v = 0, v_dot = 0) vs the numpy generalised-coordinate statics."""
+    from diagrams.inverse_dynamics import InverseDynamics
+    m, op = manip
+    inv = InverseDynamics(m)
+    q0 = Kinematics(m).q0
+    t = inv.tensions(q0, np.zeros(18), np.zeros(18))
+    assert np.allclose(t, op.tensions, rtol=1e-9, atol=1e-9)
+    L0, t2 = inv.rest_lengths(q0, np.zeros(18), np.zeros(18))
+    assert np.allclose(L0, op.rest_lengths, rtol=1e-12)
+
+
+def test_moving_operating_point_reproduces_the_trajectory_acceleration(manip):
+    """At T/4 the rest lengths of inverse dynamics make Drake's forward dynamics accelerate exactly as
+    the reference trajectory does (vibration_plant checks this, and would raise otherwise)."""
+    from tensdrake.cable_law import cable_parameters, tension
+    from diagrams.vibration_plants import operating_point
+    m, _ = manip
+    op = operating_point(m, 0.75, hold="dynamics")
+    assert np.linalg.norm(op.v) > 0.1 and np.linalg.norm(op.vdot) > 1.0
+    P = vibration_plant(m, op, "pa2")   # raises if the accelerations disagree
+    assert P.nstates == 42
+    # the rest lengths give the inverse-dynamics tensions including the damping of moving cables
+    ld = LinearizationDiagram(m, op.rest_lengths, "upper")
+    ctx = ld.context_at(op.q, op.v)
+    t = ld.cables.GetOutputPort("tensions").Eval(ld.cables.GetMyContextFromRoot(ctx))
+    assert np.allclose(t, op.tensions, rtol=1e-9, atol=1e-9)

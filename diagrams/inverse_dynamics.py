@@ -1,0 +1,84 @@
+"""Cable tensions and rest lengths that make a model follow a motion: inverse dynamics on the Drake plant.
+
+With Drake's generalised velocities v (angular velocities for free joints) the equations of motion are
+M v_dot + c(q, v) - tau_g = tau_cables = -J_v^T t, J_v = dL/dq N(q), q_dot = N(q) v. Given (q, v, v_dot)
+the tensions t solve J_v^T t = -tau_id, with tau_id = M v_dot + c - tau_g from CalcInverseDynamics.
+For the ch. 8 manipulator J_v is square and full rank (no self-stress): the tensions are unique. A
+redundant structure gets the minimum-norm (bilateral) tensions here; a tension-bounded choice is the
+job of a controller. This is the core of computed-torque control and of moving operating points.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.multibody.tree import MultibodyForces
+from pydrake.systems.framework import DiagramBuilder
+
+from tensdrake import cable_law
+from tensdrake.model import ModelError, Tensegrity
+
+from .plant import build_plant
+
+
+class InverseDynamics:
+    """A continuous plant of ``model`` (no cables, no visuals) and the formulas above, in model order."""
+
+    def __init__(self, model: Tensegrity):
+        b = DiagramBuilder()
+        self.model_plant = mp = build_plant(b, model, 0.0, visuals=False)
+        self._diagram = b.Build()
+        self._ctx = self._diagram.CreateDefaultContext()
+        self.plant, self.context = mp.plant, mp.plant.GetMyMutableContextFromRoot(self._ctx)
+        self.model = model
+
+    def velocities(self, q, q_dot, q_ddot, h: float = 1e-5) -> tuple[np.ndarray, np.ndarray]:
+        """(v, v_dot) from coordinate rates: v = N^-1 q_dot, v_dot = N^-1 q_ddot + d(N^-1)/dt q_dot, the
+        last by a central difference along q_dot (O(h^2) ~ 1e-10 relative)."""
+        q, q_dot, q_ddot = (np.asarray(x, float) for x in (q, q_dot, q_ddot))
+        mp = self.model_plant
+
+        def to_v(qq, rate):
+            mp.set_positions(self.context, qq)
+            return mp.v_from_plant(self.plant.MapQDotToVelocity(self.context, mp.q_to_plant(rate)))
+
+        v_dot = to_v(q, q_ddot) + (to_v(q + h * q_dot, q_dot) - to_v(q - h * q_dot, q_dot)) / (2 * h)
+        return to_v(q, q_dot), v_dot
+
+    def velocity_jacobian(self, q) -> np.ndarray:
+        """J_v = dL/dq N(q): cable length rates per unit generalised velocity (n_cables x nv)."""
+        mp = self.model_plant
+        mp.set_positions(self.context, np.asarray(q, float))
+        nv = self.plant.num_velocities()
+        N = np.array([mp.q_from_plant(self.plant.MapVelocityToQDot(self.context, mp.v_to_plant(e)))
+                      for e in np.eye(nv)]).T
+        return mp.kinematics.cable_jacobian(q) @ N
+
+    def tensions(self, q, v, v_dot) -> np.ndarray:
+        """Cable tensions (N, cable order) that produce the accelerations v_dot at (q, v)."""
+        mp = self.model_plant
+        mp.set_positions(self.context, np.asarray(q, float))
+        self.plant.SetVelocities(self.context, mp.v_to_plant(np.asarray(v, float)))
+        forces = MultibodyForces(self.plant)
+        self.plant.CalcForceElementsContribution(self.context, forces)   # gravity (and joint damping)
+        tau_id = mp.v_from_plant(self.plant.CalcInverseDynamics(self.context, mp.v_to_plant(np.asarray(v_dot, float)),
+                                                                forces))
+        J_v = self.velocity_jacobian(q)
+        t, *_ = np.linalg.lstsq(J_v.T, -tau_id, rcond=None)
+        residual = np.linalg.norm(J_v.T @ t + tau_id)
+        if residual > 1e-8 * max(1.0, np.linalg.norm(tau_id)):
+            raise ModelError(f"{self.model.name}: no cable tensions produce this motion "
+                             f"(generalised force residual {residual:.3g})")
+        return t
+
+    def rest_lengths(self, q, v, v_dot) -> tuple[np.ndarray, np.ndarray]:
+        """(rest lengths, tensions): the rest lengths (zero stroke) whose total tensions, damping included,
+        are the inverse-dynamics tensions at (q, v, v_dot)."""
+        t = self.tensions(q, v, v_dot)
+        kin = self.model_plant.kinematics
+        L, L_dot = kin.cable_lengths(q), self.velocity_jacobian(q) @ np.asarray(v, float)
+        k_s, b_s, l_a00, c_a = cable_law.cable_parameters(self.model)
+        try:
+            L0 = cable_law.rest_length_for_moving_tension(t, L, L_dot, k_s, b_s, l_a00, c_a)
+        except ValueError as e:
+            raise ModelError(f"{self.model.name}: {e}") from None
+        return L0, t
