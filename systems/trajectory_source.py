@@ -29,7 +29,6 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 from pydrake.trajectories import PiecewisePolynomial
 
-from tensdrake.model import JOINT_DOF
 from tensdrake.trajectory import MotionSamples, ReferenceMotion, TrajectoryError
 
 VELOCITY_CONVENTIONS = ("qdot", "drake")
@@ -54,12 +53,12 @@ class _Tables:
 
 
 def _rotation_rows(motion: ReferenceMotion) -> slice | None:
-    """Coordinates of the free joint of the motion's platform that Drake replaces by angular velocity."""
-    start = 0
+    """Coordinates of the free joint of the motion's platform that Drake replaces by angular velocity
+    (its roll, pitch, yaw, located by the kinematics' own coordinate names)."""
     for j in motion.model.joints:
         if j.kind == "free" and j.child == motion.platform:
+            start = motion.q_names.index(f"{j.name}.roll")
             return slice(start, start + 3)
-        start += JOINT_DOF[j.kind]
     return None
 
 
@@ -124,7 +123,7 @@ def build_tables(motion: ReferenceMotion | None = None, dt: float = 0.01, tolera
         if not bad or round_ == max_rounds:
             break
         breaks = sorted(breaks + bad)
-    return _Tables(motion, t0, t1, periodic, *pps, motion.state(t0).q, motion.state(t1).q,
+    return _Tables(motion, t0, t1, periodic, *pps, motion.pose(t0)[0], motion.pose(t1)[0],
                    velocity_convention, len(breaks) - 1, tuple(float(e) for e in errors.max(axis=0)))
 
 

@@ -20,8 +20,8 @@ Elements (struts first, then cables, each in model order; thesis element e = 1..
   appendix A: eq. 9.7 has no strut geometric term) unless ``strut_prestress`` says otherwise.
 * force (eq. 7.10): f_e = k_s (l - l0) / l0, tension positive. Cables are tension-only by default:
   a slack cable (l < l0 (1 - 1e-6)) contributes neither force nor stiffness; one within that
-  tolerance of its rest length is taut (its force, |f| <= 1e-6 k_s, is kept as the law gives it) (``bilateral=True``: the thesis's model,
-  cables may push).
+  tolerance of its rest length is taut (its force, |f| <= 1e-6 k_s, is kept as the law gives it).
+  ``bilateral=True`` is the thesis's model: cables may push.
 
 Stiffness (eq. 7.9) K_e = k_ax h h^T + (f_e / l) [R^T R - h h^T], h = R^T n, R = [-I I]:
 
@@ -54,8 +54,9 @@ import numpy as np
 import scipy.linalg
 
 from . import cable_law
+from .formfinding import nodal_equilibrium_matrix
 from .kinematics import plane_axes
-from .model import LENGTH_TOLERANCE, ModelError, Tensegrity, WORLD
+from .model import LENGTH_TOLERANCE, ModelError, Platform, Tensegrity, WORLD
 
 RIGID_STRUT_FACTOR = 1.0e4
 MASS_MODELS = ("consistent", "thesis")
@@ -159,8 +160,8 @@ def _free_basis(model: Tensegrity, dim: int) -> tuple[np.ndarray, list[str]]:
         on_body.update(idx[x] for x in p.attachments)
     for j in model.joints:
         body = model.body(j.child)
-        body_nodes = [idx[x] for x in (body.nodes if hasattr(body, "nodes") else body.attachments)]
-        is_platform = not hasattr(body, "nodes")
+        is_platform = isinstance(body, Platform)
+        body_nodes = [idx[x] for x in (body.attachments if is_platform else body.nodes)]
         if is_platform and not (j.kind == "weld" and j.parent == WORLD):
             raise ModelError(f"platform {body.name!r}: the nodal FEM has uniaxial elements only; a platform must be "
                              f"welded to the world (got a {j.kind} joint to {j.parent!r}); use the multibody "
@@ -212,46 +213,26 @@ def _free_basis(model: Tensegrity, dim: int) -> tuple[np.ndarray, list[str]]:
     return np.hstack(cols), names
 
 
-def _strut_free_lengths(model: Tensegrity, x: np.ndarray, ij: np.ndarray, k_s: np.ndarray,
-                        strut_prestress, dim: int, cable_part: dict) -> np.ndarray:
+def _strut_free_lengths(model: Tensegrity, l_s: np.ndarray, k_strut: np.ndarray, strut_prestress,
+                        equilibrium: np.ndarray, f_c: np.ndarray) -> np.ndarray:
+    """Free lengths of the struts (current lengths ``l_s``). ``equilibrium``: the pin-jointed
+    equilibrium matrix at the free DOF, struts' columns first (for ``"balance"``); ``f_c`` the cable forces."""
     lengths_model = np.array([s.length if s.length is not None else model.strut_length(s) for s in model.struts])
     if strut_prestress is None:
         return lengths_model
     ns = len(model.struts)
-    l = np.linalg.norm(x[ij[:ns, 1]] - x[ij[:ns, 0]], axis=1)
     if isinstance(strut_prestress, str):
         if strut_prestress != "balance":
             raise ModelError(f"strut_prestress must be None, 'balance' or {ns} strut forces (got {strut_prestress!r})")
-        forces = _balancing_strut_forces(model, x, ij, dim, cable_part)
+        # strut forces that (in least squares) cancel the cable forces at the free DOF
+        forces, *_ = np.linalg.lstsq(equilibrium[:, :ns], -equilibrium[:, ns:] @ f_c, rcond=None)
     else:
         forces = np.asarray(strut_prestress, dtype=float).ravel()
         if forces.size != ns or not np.all(np.isfinite(forces)):
             raise ModelError(f"strut_prestress: need {ns} finite strut forces (N, tension positive), got {forces.size}")
-    if np.any(forces <= -k_s[:ns]):
+    if np.any(forces <= -k_strut):
         raise ModelError("strut_prestress: a compression at or above the strut's axial stiffness EA has no free length")
-    return k_s[:ns] * l / (forces + k_s[:ns])   # f = k (l - l0) / l0
-
-
-def _balancing_strut_forces(model, x, ij, dim, cable_part) -> np.ndarray:
-    """Strut forces that (in least squares) cancel the cable forces at the free DOF."""
-    T = cable_part["basis"]
-    n = len(model.nodes)
-    ns = len(model.struts)
-
-    def nodal(e_rows):
-        A = np.zeros((dim * n, len(e_rows)))
-        for c, e in enumerate(e_rows):
-            a, b = ij[e]
-            nvec = (x[b] - x[a])[:dim] / np.linalg.norm(x[b] - x[a])
-            A[dim * a:dim * a + dim, c] += nvec    # a tension pulls node a towards b
-            A[dim * b:dim * b + dim, c] -= nvec
-        return T.T @ A
-
-    A_s = nodal(range(ns))
-    A_c = nodal(range(ns, len(ij)))
-    rhs = -A_c @ cable_part["force"]
-    f, *_ = np.linalg.lstsq(A_s, rhs, rcond=None)
-    return f
+    return k_strut * l_s / (forces + k_strut)   # f = k (l - l0) / l0
 
 
 def assemble(model: Tensegrity, positions: np.ndarray | None = None, mass_model: str = "consistent",
@@ -300,7 +281,8 @@ def assemble(model: Tensegrity, positions: np.ndarray | None = None, mass_model:
     # eq. 9.7 at Δl0 = 0; the S3 table's zero-force cables sit 2e-8 above their lengths by rounding).
     taut = np.ones(len(model.cables), bool) if bilateral else l[ns:] >= L0_c * (1.0 - TAUT_TOLERANCE)
     f_c = np.where(taut, f_c, 0.0)   # within the tolerance: the law's (tiny, maybe negative) force
-    l0_s = _strut_free_lengths(model, x, ij, k_s, strut_prestress, dim, {"basis": basis, "force": f_c})
+    equilibrium = basis.T @ nodal_equilibrium_matrix(x[:, :dim], ij) if strut_prestress is not None else None
+    l0_s = _strut_free_lengths(model, l[:ns], k_strut, strut_prestress, equilibrium, f_c)
     f_s = k_strut * (l[:ns] - l0_s) / l0_s
     l0 = np.concatenate([l0_s, L0_c])
     force = np.concatenate([f_s, f_c])
@@ -312,7 +294,9 @@ def assemble(model: Tensegrity, positions: np.ndarray | None = None, mass_model:
     active = np.concatenate([np.ones(ns, bool), taut])
     k_ax = np.where(active, k_ax, 0.0)
     gain = k_ax.copy()
-    damp = np.concatenate([np.zeros(ns), np.where(taut, b_c / (L0_c - la00), 0.0)])
+    # the law's damping force per unit length rate (eq. 9.39: b_s / (L0 - l_a00)), N s/m
+    damp_c = cable_law.damping_force(1.0, 0.0, L0_c, b_c, la00)
+    damp = np.concatenate([np.zeros(ns), np.where(taut, damp_c, 0.0)])
     m_e = np.concatenate([[model.strut_mass(s) for s in model.struts],
                           [c.specific_mass * c.rest_length for c in model.cables]])
 
@@ -330,8 +314,8 @@ def assemble(model: Tensegrity, positions: np.ndarray | None = None, mass_model:
     for name, mass in (node_masses or {}).items():
         if name not in model._node_index():
             raise ModelError(f"node_masses: unknown node {name!r}")
-        if not (np.isfinite(mass) and mass >= 0):
-            raise ModelError(f"node_masses: mass of node {name!r} must be finite and >= 0 (got {mass})")
+        if not (isinstance(mass, (int, float, np.number)) and np.isfinite(mass) and mass >= 0):
+            raise ModelError(f"node_masses: mass of node {name!r} must be a finite number >= 0 kg (got {mass!r})")
         k = model.node_index(name)
         Mf[dim * k:dim * k + dim, dim * k:dim * k + dim] += mass * np.eye(dim)
     T = basis
@@ -413,7 +397,12 @@ def nodal_internal_forces(fem: FEM, positions: np.ndarray | None = None, element
     linearisation is on; slack cables stay out). K (tangent) = -T^T d f / dx T.
     """
     x = fem.positions if positions is None else np.asarray(positions, dtype=float)
-    d, n = fem.dim, len(fem.model.nodes)
+    d, n, ns = fem.dim, len(fem.model.nodes), len(fem.model.struts)
+    # per element, the stiffness k of f = k (l - l0): struts k_s / l0 (eq. 7.10), cables the one force
+    # law's series stiffness (eq. 9.28: the same k_s / L0 for a spool cable)
+    k_c, _, la00, c_a = cable_law.cable_parameters(fem.model)
+    k = np.concatenate([fem.k_specific[:ns] / fem.free_length[:ns],
+                        cable_law.series_stiffness(fem.free_length[ns:], k_c, la00, c_a)])
     out = np.zeros(d * n)
     active = np.array([nm not in fem.slack for nm in fem.names])
     for e in _element_rows(fem, elements):
@@ -422,20 +411,10 @@ def nodal_internal_forces(fem: FEM, positions: np.ndarray | None = None, element
         a, b = fem.nodes[e]
         v = (x[b] - x[a])[:d]
         l = np.linalg.norm(v)
-        f = _element_force(fem, e, l)
+        f = cable_law.elastic_force(l, fem.free_length[e], 0.0, k[e])
         out[d * a:d * a + d] += f * v / l
         out[d * b:d * b + d] -= f * v / l
     return out
-
-
-def _element_force(fem: FEM, e: int, l):
-    if fem.kinds[e] == "strut":
-        return fem.k_specific[e] * (l - fem.free_length[e]) / fem.free_length[e]
-    c = fem.model.cables[e - len(fem.model.struts)]
-    la00 = c.piezo.rest_length if c.piezo else 0.0
-    c_a = 1.0 / c.piezo.stiffness if c.piezo else 0.0
-    k = cable_law.series_stiffness(c.rest_length, c.specific_stiffness, la00, c_a)
-    return cable_law.elastic_force(l, c.rest_length, 0.0, k)
 
 
 def equilibrium_residual(fem: FEM) -> np.ndarray:
@@ -494,7 +473,10 @@ def placement_vector(fem: FEM, placement) -> np.ndarray:
         for p in items:
             v[fem.element_index(p)] = 1.0
         return v
-    v = np.asarray(items, dtype=float)
+    try:
+        v = np.asarray(items, dtype=float)
+    except (TypeError, ValueError):
+        v = np.zeros(0)   # e.g. names mixed with numbers: refused below
     if v.shape != (fem.n_elements,) or not np.all((v == 0) | (v == 1)):
         raise ModelError(f"placement vector must be {fem.n_elements} zeros/ones (elements {', '.join(fem.names)}) "
                          f"or a list of element names (got {placement!r})")
@@ -507,18 +489,26 @@ def placement_matrix(p: np.ndarray) -> np.ndarray:
 
 
 def force_jacobians(fem: FEM, actuators=None, sensors=None) -> tuple[np.ndarray, np.ndarray]:
-    """(J_a, J_s) = (Pi H S_a, S_s H^T Pi^T), eqs. (7.14), (7.17), in the free DOF."""
-    Pi, H = incidence_operator(fem), projection_matrix(fem)
+    """(J_a, J_s) = (Pi H S_a, S_s H^T Pi^T), eqs. (7.14), (7.17), in the free DOF.
+
+    Pi H is the pin-jointed nodal equilibrium matrix reduced to the free DOF, T^T A, and is computed as
+    that (:func:`tensdrake.formfinding.nodal_equilibrium_matrix`); the literal operators
+    :func:`incidence_operator` and :func:`projection_matrix` give the same matrix (a test checks it).
+    """
+    PiH = fem.basis.T @ nodal_equilibrium_matrix(fem.positions[:, :fem.dim], fem.nodes)
     Sa = placement_matrix(placement_vector(fem, actuators))
     Ss = placement_matrix(placement_vector(fem, sensors)).T
-    return Pi @ H @ Sa, Ss @ H.T @ Pi.T
+    return PiH @ Sa, Ss @ PiH.T
 
 
 def modal_damping(fem: FEM, m: Modes, zeta=None) -> np.ndarray:
     """Delta = diag(2 zeta_i Omega_i): from given ratio(s), or from the cables' b_s as diag(Phi^T C Phi)."""
     if zeta is None:
         return np.diag(np.diag(m.Phi.T @ fem.C @ m.Phi))
-    z = np.broadcast_to(np.asarray(zeta, dtype=float), m.omega.shape)
+    z = np.asarray(zeta, dtype=float)
+    if z.ndim > 1 or z.size not in (1, m.omega.size):
+        raise ModelError(f"damping ratios: one for all modes or one per kept mode ({m.omega.size}), got {z.size}")
+    z = np.broadcast_to(z, m.omega.shape)
     if not np.all(np.isfinite(z)) or np.any(z < 0):
         raise ModelError(f"damping ratios must be finite and >= 0 (got {zeta!r})")
     return np.diag(2.0 * z * m.omega)

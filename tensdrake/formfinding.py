@@ -21,9 +21,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq, minimize_scalar
 
 from .model import ModelError
+
+# scipy.optimize is imported where it is used: the FEM imports this module for its equilibrium matrix
+# and should not pay for the optimiser (~0.2 s).
 
 
 # --------------------------------------------------------------------------------------------------
@@ -45,7 +47,7 @@ def incidence_matrix(connectivity, n_nodes: int) -> np.ndarray:
 
 
 def force_density_matrix(connectivity, force_densities, n_nodes: int) -> np.ndarray:
-    """D = C^T diag(q) C. ``force_densities`` may be complex-free floats of any sign."""
+    """D = C^T diag(q) C. ``force_densities`` (N/m) are real numbers of any sign (cables > 0, struts < 0)."""
     C = incidence_matrix(connectivity, n_nodes)
     q = np.asarray(force_densities, dtype=float).ravel()
     if q.shape[0] != C.shape[0]:
@@ -58,13 +60,11 @@ def solve_fixed_nodes(connectivity, force_densities, positions, fixed, loads=Non
     equilibrium under ``loads`` (n_nodes x 3, N) with the given force densities."""
     x = np.array(positions, dtype=float)
     n = x.shape[0]
-    fixed = np.zeros(n, bool) if fixed is None else np.asarray(fixed)
-    if fixed.dtype != bool:
-        mask = np.zeros(n, bool)
-        mask[fixed] = True
-        fixed = mask
+    fixed = _node_mask(fixed, n) if fixed is not None else np.zeros(n, bool)
     D = force_density_matrix(connectivity, force_densities, n)
-    p = np.zeros((n, 3)) if loads is None else np.asarray(loads, dtype=float)
+    p = np.zeros_like(x) if loads is None else np.asarray(loads, dtype=float)
+    if p.shape != x.shape:
+        raise ModelError(f"loads: shape {p.shape}, expected {x.shape} (one force per node, N)")
     free = ~fixed
     Dff = D[np.ix_(free, free)]
     if np.linalg.matrix_rank(Dff) < Dff.shape[0]:
@@ -75,19 +75,42 @@ def solve_fixed_nodes(connectivity, force_densities, positions, fixed, loads=Non
 
 
 def nodal_equilibrium_matrix(positions, connectivity, free=None) -> np.ndarray:
-    """Pin-jointed equilibrium matrix (3 n_free x n_elements): A t = f for element tensions t (N) and
-    external node forces f; rows of fixed nodes are dropped."""
+    """Pin-jointed equilibrium matrix (d n_free x n_elements, d = 2 or 3 the columns of ``positions``):
+    A t = f for element tensions t (N) and external node forces f, node by node. Column e is the
+    gradient of element e's length: -u at its first node, +u at its second (u the unit vector from the
+    first to the second). Rows of fixed nodes are dropped (``free``: a boolean mask or node indices).
+
+    The one pin-jointed equilibrium matrix of the package: the FEM's strut balance uses it, and its
+    reduced form T^T A is the FEM's J_a = Pi H (eqs. 7.14, 7.16) over all elements; the joint-tree
+    statics' A = J^T is J_node^T times its cable columns (chain rule).
+    """
     x = np.asarray(positions, dtype=float)
     ij = np.asarray(connectivity, dtype=int).reshape(-1, 2)
-    n = x.shape[0]
-    A = np.zeros((n, 3, len(ij)))
-    d = x[ij[:, 0]] - x[ij[:, 1]]
-    u = d / np.linalg.norm(d, axis=1)[:, None]
-    for e, (i, j) in enumerate(ij):
-        A[i, :, e] += u[e]
-        A[j, :, e] -= u[e]
-    free = np.ones(n, bool) if free is None else np.asarray(free, bool)
-    return A[free].reshape(-1, len(ij))
+    n, d = x.shape
+    incidence_matrix(ij, n)   # checks the node indices
+    v = x[ij[:, 1]] - x[ij[:, 0]]
+    u = v / np.linalg.norm(v, axis=1)[:, None]
+    A = np.zeros((n, d, len(ij)))
+    e = np.arange(len(ij))
+    A[ij[:, 0], :, e] = -u    # an element's two ends are distinct nodes: no entry is written twice
+    A[ij[:, 1], :, e] = u
+    return A[_node_mask(free, n)].reshape(-1, len(ij))
+
+
+def _node_mask(nodes, n: int) -> np.ndarray:
+    """A boolean mask over n nodes from a mask, node indices, or None (all nodes)."""
+    if nodes is None:
+        return np.ones(n, bool)
+    arr = np.asarray(nodes)
+    if arr.dtype == bool:
+        if arr.shape != (n,):
+            raise ModelError(f"node mask: {arr.size} flags for {n} nodes")
+        return arr
+    if arr.size and (arr.min() < 0 or arr.max() >= n):
+        raise ModelError(f"node indices {arr.tolist()}: outside 0..{n - 1}")
+    mask = np.zeros(n, bool)
+    mask[arr.astype(int)] = True
+    return mask
 
 
 def member_forces(positions, connectivity, force_densities) -> np.ndarray:
@@ -158,9 +181,12 @@ def prism_equilibrium(p: int = 3) -> PrismEquilibrium:
 
     With the strut density fixed at -1 and equal top/bottom densities, the vertical density makes the
     mode-0 (axial) block of D singular and the ring density the mode-1 (lateral) block; both are found
-    by root finding on determinants of D's cyclic blocks. The twist and the radius ratio are then read
+    by root finding on D's cyclic blocks (mode 0: its one non-zero eigenvalue, the trace; mode 1: its
+    determinant). The twist and the radius ratio are then read
     off the mode-1 null vector (top amplitude / bottom amplitude).
     """
+    from scipy.optimize import brentq
+
     _check_p(p)
     elems, groups = prism_connectivity(p)
 
@@ -169,11 +195,11 @@ def prism_equilibrium(p: int = 3) -> PrismEquilibrium:
         return force_density_matrix(elems, [dens[g] for g in groups], 2 * p), dens
 
     # Axial mode: the null vectors of the mode-0 block are (1, 1) (translation) and the height.
-    def axial_det(q_vert):
+    def axial_eigenvalue(q_vert):
         # M0 always kills (1, 1); the other eigenvalue is its trace
         return np.trace(cyclic_block(D_of(1.0, q_vert)[0], 2, p, 0).real)
 
-    q_vert = brentq(axial_det, 1e-6, 1e3)
+    q_vert = brentq(axial_eigenvalue, 1e-6, 1e3)
 
     def lateral_det(q_ring):
         return np.linalg.det(cyclic_block(D_of(q_ring, q_vert)[0], 2, p, 1)).real
@@ -196,6 +222,8 @@ def prism_self_stress_twist(p: int = 3, radius: float = 1.0, height: float = 1.0
     """The twist (rad, along the verticals) at which the prism's pin-jointed equilibrium matrix gains a
     cyclically symmetric self-stress: found by minimising the smallest singular value of the
     equilibrium matrix with one column per element group (a second formulation of the prism twist)."""
+    from scipy.optimize import minimize_scalar
+
     elems, groups = prism_connectivity(p)
     G = np.zeros((len(groups), len(PRISM_GROUPS)))
     for e, g in enumerate(groups):
@@ -298,7 +326,6 @@ def prism_tower_form(stages: int, p: int = 3, radius: float = 1.0, stage_height:
     if not 0.0 <= overlap < stage_height:
         raise ModelError(f"tower overlap must lie in [0, stage height) (got {overlap})")
     from scipy.optimize import fsolve, linprog
-
     n = stages
     elems, groups, names, stage = _tower_topology(n, p)
     families = list(dict.fromkeys(names))

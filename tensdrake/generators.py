@@ -65,7 +65,9 @@ def _names(form: TowerForm):
     return nodes
 
 
-def _build(form: TowerForm, prestress: float, keep) -> tuple[list[Node], list[Strut], list[tuple], np.ndarray]:
+def _build(form: TowerForm, prestress: float, keep) -> tuple[list[Node], list[Strut], list[tuple]]:
+    """Nodes, struts (named S<stage>.<i>) and the kept cables as (node, node, group, stage, self-stress
+    force N), the self-stress scaled so that the largest strut compression is ``prestress``."""
     names = _names(form)
     nodes = [Node(nm, tuple(float(v) for v in x)) for nm, x in zip(names, form.positions)]
     struts, cables = [], []
@@ -151,8 +153,9 @@ def prism_manipulator(stages: int, struts_per_stage: int = 3, radius: float = 0.
     upper = Platform("top", "hexagon", width=width, thickness=platform_thickness, density=DENSITY,
                      position=(0.0, 0.0, z_top + platform_thickness / 2), attachments=tuple(top_nodes))
     joints = [Joint("base_weld", "weld", child="base"), Joint("top_free", "free", child="top")]
-    for s in struts:
-        k = int(s.name[1:].split(".")[0]) - 1
+    position = {nd.name: nd.position for nd in nodes}
+    strut_stage = [k for g, k in zip(form.groups, form.stage_of) if g == "strut"]   # struts in element order
+    for s, k in zip(struts, strut_stage):
         if k == 0:
             parent, node = "base", s.nodes[0]
         elif k == last:
@@ -160,7 +163,7 @@ def prism_manipulator(stages: int, struts_per_stage: int = 3, radius: float = 0.
         else:
             joints.append(Joint(f"J{s.name}", "free", child=s.name))
             continue
-        x = nodes[[nd.name for nd in nodes].index(node)].position
+        x = position[node]
         joints.append(Joint(f"U{s.name}", "universal", child=s.name, parent=parent, node=node,
                             frame_rpy=(0.0, 0.0, float(np.arctan2(x[1], x[0])))))
     nm = name or f"prism-manipulator-{stages}x{p}"

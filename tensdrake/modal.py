@@ -62,6 +62,8 @@ def modal_analysis(A: np.ndarray, n_dof: int | None = None, zero_rtol: float = Z
     A = np.asarray(A, dtype=float)
     if A.ndim != 2 or A.shape[0] != A.shape[1]:
         raise ModelError(f"modal analysis: A must be square (got shape {A.shape})")
+    if not np.all(np.isfinite(A)):
+        raise ModelError("modal analysis: A has NaN or infinite entries")
     n_dof = A.shape[0] // 2 if n_dof is None else int(n_dof)
     if A.shape[0] != 2 * n_dof:
         raise ModelError(f"modal analysis: A is {A.shape[0]} x {A.shape[0]}: not the state matrix of {n_dof} "
@@ -102,7 +104,6 @@ def modal_analysis(A: np.ndarray, n_dof: int | None = None, zero_rtol: float = Z
     order = np.argsort(omegas)
     return ModalResult(np.array(omegas)[order] / (2.0 * np.pi), np.array(zetas)[order], np.array(kept)[order],
                        int(excluded), excl_eigs, n_dof, notes)
-
 
 
 def strain_energy_fractions(K_active: np.ndarray, K: np.ndarray, Phi: np.ndarray) -> np.ndarray:

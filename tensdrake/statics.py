@@ -62,8 +62,8 @@ def _node_forces(kin: Kinematics, node_forces) -> np.ndarray:
             if name not in kin.model.node_names:
                 raise ModelError(f"{kin.model.name}: node_forces names unknown node {name!r}")
             v = np.asarray(v, dtype=float)
-            if v.shape != (3,):
-                raise ModelError(f"node_forces[{name!r}] must be a 3-vector (N), got shape {v.shape}")
+            if v.shape != (3,) or not np.all(np.isfinite(v)):
+                raise ModelError(f"node_forces[{name!r}] must be a finite 3-vector (N), got {v.tolist()}")
             f[kin.model.node_index(name)] += v
         return f
     f = np.asarray(node_forces, dtype=float)
@@ -131,9 +131,12 @@ def analyse(model: Tensegrity | Kinematics, q=None, rtol: float = RANK_RTOL) -> 
     q = _coordinates(kin, q)
     J = kin.cable_jacobian(q)
     nc, nq = J.shape
-    s = np.linalg.svd(J, compute_uv=False) if J.size else np.zeros(0)
-    r = _rank(s, rtol)
-    self_stress = null_space(J.T, rtol) if nc else np.zeros((0, 0))
+    if J.size:  # one SVD gives the rank, the singular values and the self-stress (left null space of J)
+        U, s, _ = np.linalg.svd(J)
+        r = _rank(s, rtol)
+        self_stress = U[:, r:].copy()
+    else:
+        s, r, self_stress = np.zeros(0), 0, np.eye(nc)
     trivial = null_space(kin.node_jacobian(q), rtol)
     # mechanisms: cable-length-preserving rates orthogonal to the trivial ones
     mechanisms = null_space(np.vstack([J, trivial.T]), rtol) if nq else np.zeros((0, 0))
@@ -157,6 +160,9 @@ def prestress_stiffness(model: Tensegrity | Kinematics, tensions, q=None, mechan
         raise ModelError(f"{kin.model.name}: tensions must have one entry per cable ({len(kin.model.cables)}), "
                          f"got shape {t.shape}")
     M = analyse(kin, q).mechanisms if mechanisms is None else np.asarray(mechanisms, dtype=float)
+    if M.ndim != 2 or M.shape[0] != kin.nq:
+        raise ModelError(f"{kin.model.name}: mechanisms must be columns of {kin.nq} coordinate rates, "
+                         f"got shape {M.shape}")
     h = 1e-5
     K = np.zeros((M.shape[1], M.shape[1]))
     for j in range(M.shape[1]):
@@ -219,19 +225,21 @@ def inverse_statics(model: Tensegrity | Kinematics, q=None, node_forces=None, t_
     """
     kin = _kinematics(model)
     q = _coordinates(kin, q)
-    if not np.isfinite(t_min):
-        raise ModelError(f"t_min must be finite (got {t_min})")
+    if not (np.isfinite(t_min) and t_min >= 0):
+        raise ModelError(f"t_min = {t_min} N: must be finite and >= 0 (a tension-only cable never pushes; "
+                         f"use bilateral=True to let cables push)")
     A = kin.cable_jacobian(q).T
     Q = generalised_load(kin, q, node_forces)
     nc = A.shape[1]
     names = [c.name for c in kin.model.cables]
-    N = null_space(A, rtol) if nc else np.zeros((0, 0))
-    s = N.shape[1]
-    if nc:
-        t_p, *_ = np.linalg.lstsq(A, Q, rcond=None)
-        t_p = t_p - N @ (N.T @ t_p)  # exact minimum norm with our rank tolerance
+    if A.size:  # one SVD: the self-stress basis N and the minimum-norm least-squares t_p, same rank tolerance
+        U, sv, Vt = np.linalg.svd(A)
+        r = _rank(sv, rtol)
+        N = Vt[r:].T.copy()
+        t_p = Vt[:r].T @ ((U[:, :r].T @ Q) / sv[:r])
     else:
-        t_p = np.zeros(0)
+        N, t_p = np.eye(nc), np.zeros(nc)
+    s = N.shape[1]
     residual = float(np.linalg.norm(A @ t_p - Q))
     scale = max(float(np.linalg.norm(Q)), float(np.linalg.norm(A) * np.linalg.norm(t_p)), 1e-12)
     held = residual <= RESIDUAL_RTOL * scale
@@ -292,47 +300,71 @@ def _tension_qp(t_p: np.ndarray, N: np.ndarray, t_min: float) -> tuple[np.ndarra
     return t, bool(np.all(t >= t_min - 1e-7 * scale))
 
 
-def _best_min_tension(t_p: np.ndarray, N: np.ndarray) -> tuple[float, list[int]]:
-    """max tau s.t. t_p + N a >= tau (a boxed, so a homogeneous problem stays bounded): the largest
-    minimum tension reachable, and the 1-based cables that sit at it (the ones that stop it rising)."""
+def _max_min_tension(t_p: np.ndarray, N: np.ndarray, upper: float = np.inf, box: float | None = None,
+                     top: int | None = None) -> tuple[np.ndarray, float] | None:
+    """The LP max tau s.t. tau <= t = t_p + N a <= upper (and |a_i| <= box if given; either bound keeps
+    a homogeneous problem bounded; ``top``: a cable held at t = upper): (t, tau) at the optimum, or
+    None if the LP has no solution."""
     from scipy.optimize import linprog
 
     nc, s = N.shape
-    box = 1e3 * max(float(np.linalg.norm(t_p)), 1.0)
-    c = np.zeros(s + 1)
-    c[-1] = -1.0
-    res = linprog(c, A_ub=np.hstack([-N, np.ones((nc, 1))]), b_ub=t_p,
-                  bounds=[(-box, box)] * s + [(None, None)], method="highs")
+    A_ub, b_ub = np.hstack([-N, np.ones((nc, 1))]), t_p          # tau - N a <= t_p
+    if np.isfinite(upper):
+        A_ub, b_ub = np.vstack([A_ub, np.hstack([N, np.zeros((nc, 1))])]), np.r_[b_ub, upper - t_p]
+    A_eq = b_eq = None
+    if top is not None:
+        A_eq, b_eq = np.r_[N[top], 0.0][None, :], [upper - t_p[top]]
+    bounds = [(None, None) if box is None else (-box, box)] * s + [(None, None)]
+    res = linprog(np.r_[np.zeros(s), -1.0], A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds,
+                  method="highs")
     if not res.success:
+        return None
+    return t_p + N @ res.x[:s], float(res.x[-1])
+
+
+def _best_min_tension(t_p: np.ndarray, N: np.ndarray) -> tuple[float, list[int]]:
+    """The largest minimum tension reachable from t_p along the self-stress states, and the 1-based
+    cables that sit at it (the ones that stop it rising)."""
+    best = _max_min_tension(t_p, N, box=1e3 * max(float(np.linalg.norm(t_p)), 1.0))
+    if best is None:
         return float(np.min(t_p)), [int(np.argmin(t_p)) + 1]
-    t = t_p + N @ res.x[:s]
-    tau = float(res.x[-1])
+    t, tau = best
     tol = 1e-7 * max(float(np.max(np.abs(t))), 1.0)
-    return tau, [i + 1 for i in range(nc) if t[i] <= tau + tol]
+    return tau, [i + 1 for i in range(len(t)) if t[i] <= tau + tol]
 
 
 def best_prestress(model: Tensegrity | Kinematics, q=None) -> tuple[np.ndarray, float, list[int]]:
-    """The self-stress state whose smallest cable tension is largest (an LP over the self-stress space),
-    scaled to a largest tension of 1; its smallest tension (> 0: every cable can be prestressed) and
-    the 1-based cables that sit at that smallest value. No self-stress: (zeros, 0, all cables)."""
+    """The self-stress state whose smallest cable tension is largest for a largest tension of 1 (an LP
+    over the self-stress space; ties go to the largest total tension); its smallest tension (> 0: every
+    cable can be prestressed) and the 1-based cables that sit at that smallest value. No self-stress:
+    (zeros, 0, all cables)."""
     a = analyse(model, q)
     N = a.self_stress
+    nc = a.n_cables
     if N.shape[1] == 0:
-        return np.zeros(a.n_cables), 0.0, list(range(1, a.n_cables + 1))
-    from scipy.optimize import linprog
-    # max tau s.t. N x >= tau, |x| <= 1 (the box bounds the homogeneous problem)
-    nc, s_ = N.shape
-    res = linprog(np.r_[np.zeros(s_), -1.0], A_ub=np.hstack([-N, np.ones((nc, 1))]), b_ub=np.zeros(nc),
-                  bounds=[(-1.0, 1.0)] * s_ + [(None, None)], method="highs")
-    t = N @ res.x[:s_]
-    if np.max(t) <= 0:   # no state with a positive tension anywhere: take the first basis state
-        t = N[:, 0] * np.sign(N[np.argmax(np.abs(N[:, 0])), 0])
+        return np.zeros(nc), 0.0, list(range(1, nc + 1))
+    # max tau s.t. tau <= t = N x <= 1 (basis-independent; optimal whenever tau >= 0); among the optimal
+    # states the one with the largest total tension (else t = 0 would do whenever tau = 0)
+    zero = np.zeros(nc)
+    best = _max_min_tension(zero, N, upper=1.0)
+    t = zero
+    if best is not None:
+        from scipy.optimize import linprog
+        res = linprog(-N.sum(axis=0), A_ub=np.vstack([-N, N]),
+                      b_ub=np.r_[np.full(nc, -(best[1] - 1e-12)), np.ones(nc)],
+                      bounds=[(None, None)] * N.shape[1], method="highs")
+        t = N @ res.x if res.success else best[0]
+    if np.max(t) <= 1e-6:   # the LPs work to ~1e-9; a real state here reaches a largest tension of 1
+        # no state with t >= 0 but t = 0: every state makes some cable push. A largest tension of 1 means
+        # some cable k sits at 1; one LP per k, keep the largest smallest tension.
+        tops = [b for b in (_max_min_tension(zero, N, upper=1.0, top=k) for k in range(nc)) if b is not None]
+        t = max(tops, key=lambda b: b[1])[0] if tops else N[:, 0] * np.sign(N[np.argmax(np.abs(N[:, 0])), 0])
     t = t / np.max(np.abs(t))
     tol = 1e-9
     return t, float(np.min(t)), [i + 1 for i in range(nc) if t[i] <= np.min(t) + tol]
 
 
-def rest_length_tensions(model: Tensegrity, q=None) -> tuple[np.ndarray, float]:
+def rest_length_tensions(model: Tensegrity | Kinematics, q=None) -> tuple[np.ndarray, float]:
     """Tensions (N) of the cables at their own rest lengths at q (tension-only law, at rest, zero stroke)
     and the generalised force they leave unbalanced against gravity, ||A t - Q_g||."""
     kin = _kinematics(model)
@@ -372,12 +404,17 @@ def rest_lengths_for_pose(model: Tensegrity, q=None, bilateral: bool = True, nod
 def rest_lengths_for_tensions(model: Tensegrity, tensions, lengths) -> np.ndarray:
     """Eq. 9.30 per cable at zero stroke; every rest length must exceed the piezo's rest length."""
     k_s, _, l_a00, c_a = cable_parameters(model)
-    t = np.asarray(tensions, dtype=float)
-    L0 = rest_length_for_tension(t, np.asarray(lengths, dtype=float), k_s, l_a00, c_a)
-    for c, l0 in zip(model.cables, L0):
+    nc = len(model.cables)
+    t, L = np.asarray(tensions, dtype=float), np.asarray(lengths, dtype=float)
+    if t.shape != (nc,) or L.shape != (nc,):
+        raise ModelError(f"{model.name}: need one tension and one length per cable ({nc}), got shapes "
+                         f"{t.shape} and {L.shape}")
+    L0 = rest_length_for_tension(t, L, k_s, l_a00, c_a)
+    for c, l0, f in zip(model.cables, L0, t):
         lim = c.piezo.rest_length if c.piezo else 0.0
         if not l0 > lim:
-            raise ModelError(f"cable {c.name!r}: the tension asks for rest length {l0:.6g} m, not above {lim} m")
+            raise ModelError(f"cable {c.name!r}: tension {f:.6g} N asks for rest length {l0:.6g} m, "
+                             f"not above {lim} m (the piezo's rest length, 0 for a spool cable)")
     return L0
 
 

@@ -360,6 +360,8 @@ class ForwardKinematics:
         q = np.asarray(q)
         if q.shape != (self.kin.nq,):
             raise TrajectoryError(f"coordinates: expected {self.kin.nq} values, got shape {q.shape}")
+        if not np.all(np.isfinite(q)):
+            raise TrajectoryError("coordinates: every value must be finite")
         return q
 
     def _lengths(self, l, positive: bool = True) -> np.ndarray:

@@ -68,10 +68,6 @@ def test_prestress_and_rest_length_figures(capsys):
     """S3 with cross-diagonals: no self-stress tensions cables 4, 5, 11 (the reference file: 'zero force
     in symmetric prestress'), and the author's rest lengths are an equilibrium: the diagonals carry
     (L - L0) k_s / L0 as the table implies, and nothing is left unbalanced."""
-    import json
-    import numpy as np
-    from tensdrake import catalog
-    from tensdrake.cli import main
     assert main(["statics", "s3-simplex", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["prestressable"] is False and d["prestress_limiting_cables"] == [4, 5, 11]
@@ -88,3 +84,13 @@ def test_prestress_and_rest_length_figures(capsys):
     assert json.loads(capsys.readouterr().out)["prestressable"] is True
     assert main(["statics", "manipulator", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["prestressable"] is False
+
+
+def test_negative_t_min_is_refused(capsys):
+    code, out, err = run(capsys, "statics", "manipulator", "--t-min", "-1")
+    assert code == 2 and out == "" and err.count("\n") == 1 and "t_min = -1.0 N" in err and "bilateral" in err
+
+
+def test_statics_text_labels_carry_units(capsys):
+    _, out, _ = run(capsys, "statics", "s3-simplex")
+    assert "tension [N]" in out and "(generalised force, N or N m)" in out

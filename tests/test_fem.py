@@ -161,13 +161,9 @@ def test_string_with_a_point_mass_analytic():
     """Two collinear cables from fixed anchors to a middle mass m: axial omega^2 = 2 k_s / (l0 m),
     transverse omega^2 = 2 T / (l m) (the geometric term alone), T = k_s (l - l0) / l0."""
     l, l0, ks, m = 0.5, 0.45, 800.0, 0.3
-    nodes = (Node("A", (-l, 0, 0)), Node("P", (0, 0, 0)), Node("B", (l, 0, 0)))
-    # The mass node must be on a body to be free; a short stiff massless-free strut would change the
-    # problem, so the mass node is a strut end whose other end is... not available: use a planar
-    # model with the middle node joined to nothing but cables and mark it free by a 'free' platform?
-    # Simpler: a strut P-Q along z with a ball joint at Q to the world, Q far away (its lateral
-    # stiffness is the pendulum's, zero without gravity), mass lumped at P.
-    nodes = nodes + (Node("Q", (0, 0, 1.0)),)
+    # A node is free only on a body: P is the end of a strut P-Q along z on a ball joint at Q (its
+    # lateral stiffness is a pendulum's, zero without gravity; its axial one is stiff), mass lumped at P.
+    nodes = (Node("A", (-l, 0, 0)), Node("P", (0, 0, 0)), Node("B", (l, 0, 0)), Node("Q", (0, 0, 1.0)))
     struts = (Strut("S", ("P", "Q"), diameter=0.01, mass=1e-9, axial_stiffness=1e9),)
     cables = (Cable("C1", ("A", "P"), specific_stiffness=ks, rest_length=l0),
               Cable("C2", ("P", "B"), specific_stiffness=ks, rest_length=l0))
@@ -290,6 +286,8 @@ def test_bad_input_errors(tower):
         fem.assemble(tower, strut_prestress=[1.0, 2.0])
     with pytest.raises(ModelError, match="node_masses"):
         fem.assemble(tower, node_masses={"99": 1.0})
+    with pytest.raises(ModelError, match="mass of node '4' must be a finite number"):
+        fem.assemble(tower, node_masses={"4": "heavy"})
     F = fem.assemble(tower)
     with pytest.raises(ModelError, match="placement vector"):
         fem.force_jacobians(F, [1, 0, 1])
@@ -334,3 +332,28 @@ def test_tilted_line_and_plane_joints_give_their_own_directions(s3):
     P = F.basis[3 * k31:3 * k31 + 3][:, [F.dof_names.index("31.t1"), F.dof_names.index("31.t2")]]
     np.testing.assert_allclose(P.T @ P, np.eye(2), atol=1e-15)
     np.testing.assert_allclose(plane @ P, 0, atol=1e-15)
+
+
+@pytest.mark.parametrize("name", ["tower", "s3-simplex", "planar"])
+def test_force_jacobian_is_the_reduced_pin_jointed_equilibrium_matrix(name):
+    """J_a (computed as the pin-jointed nodal equilibrium matrix of form finding reduced to the free DOF,
+    T^T A) is Pi H of eqs. (7.14), (7.16) built from the thesis's literal operators. Exact 0/1 operators
+    and the same unit vectors: round-off only."""
+    F = fem.assemble(catalog.load(name))
+    Ja, Js = fem.force_jacobians(F, np.ones(F.n_elements), np.ones(F.n_elements))
+    PiH = fem.incidence_operator(F) @ fem.projection_matrix(F)       # the literal operators
+    np.testing.assert_allclose(Ja, PiH, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(Js, Ja.T)
+    # a subset of elements picks the same columns (S_a of eq. 7.18)
+    Ja3, _ = fem.force_jacobians(F, [F.names[1], F.names[-1]])
+    np.testing.assert_allclose(Ja3, PiH[:, [1, F.n_elements - 1]], rtol=0, atol=1e-15)
+
+
+def test_bad_placement_and_damping_are_named(tower):
+    F = fem.assemble(tower)
+    with pytest.raises(ModelError, match="placement vector"):
+        fem.force_jacobians(F, ["C1", 1])
+    m = fem.modes(F)
+    with pytest.raises(ModelError, match=r"one per kept mode \(18\), got 3"):
+        fem.modal_damping(F, m, zeta=[0.01, 0.02, 0.03])
+    np.testing.assert_allclose(np.diag(fem.modal_damping(F, m, zeta=[0.01])), 0.02 * m.omega)

@@ -90,13 +90,12 @@ def test_schek_rejects_self_stressed_densities():
 
 def _node_imbalance(form):
     """Independent nodal balance: sum over elements of force x unit vector at each free node."""
-    x, worst = form.positions, 0.0
+    x = form.positions
     f = np.zeros_like(x)
     for (i, j), q in zip(form.elements, form.force_densities):
         f[i] += q * (x[j] - x[i])      # tension q L pulls i towards j
         f[j] += q * (x[i] - x[j])
-    worst = np.max(np.abs(f[form.p:]))
-    return worst
+    return np.max(np.abs(f[form.p:]))
 
 
 @pytest.mark.parametrize("stages,p", [(1, 3), (2, 3), (4, 3), (10, 3), (3, 5)])
@@ -130,3 +129,26 @@ def test_bad_input():
         ff.force_density_matrix([(0, 1)], [1.0, 2.0], 2)
     with pytest.raises(ModelError, match="outside"):
         ff.incidence_matrix([(0, 5)], 3)
+
+
+def test_tower_residual_method_agrees_with_the_independent_balance():
+    form = ff.prism_tower_form(3, 3, radius=0.25, stage_height=0.5, overlap=0.15)
+    assert form.residual() < 1e-9
+    perturbed = ff.TowerForm(form.stages, form.p, form.positions, form.elements, form.groups, form.stage_of,
+                             form.force_densities * np.where(form.is_strut, 1.1, 1.0))
+    assert perturbed.residual() == pytest.approx(_node_imbalance(perturbed), rel=1e-12)
+    assert perturbed.residual() > 1e-3
+
+
+def test_nodal_equilibrium_matrix_takes_masks_or_indices_and_2d():
+    x = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    elems = [(0, 1), (1, 2), (2, 0)]
+    A = ff.nodal_equilibrium_matrix(x, elems)
+    assert A.shape == (6, 3)
+    np.testing.assert_allclose(A[:, 0], [-1, 0, 1, 0, 0, 0])   # gradient of element 0's length
+    np.testing.assert_array_equal(ff.nodal_equilibrium_matrix(x, elems, free=[1, 2]),
+                                  ff.nodal_equilibrium_matrix(x, elems, free=np.array([False, True, True])))
+    with pytest.raises(ModelError, match="outside"):
+        ff.nodal_equilibrium_matrix(x, elems, free=[3])
+    with pytest.raises(ModelError, match="loads"):
+        ff.solve_fixed_nodes(elems, [1.0, 1.0, 1.0], np.c_[x, np.zeros(3)], fixed=[0, 1], loads=np.zeros((3, 2)))

@@ -192,6 +192,8 @@ def test_modes_from_the_fem_state_space_match_the_fem(ch):
 def test_bad_input():
     with pytest.raises(ModelError, match="square"):
         modal.modal_analysis(np.zeros((2, 3)))
+    with pytest.raises(ModelError, match="NaN or infinite"):
+        modal.modal_analysis(np.full((2, 2), np.nan))
     with pytest.raises(ModelError, match="omega < Omega"):
         modal.single_mode_iff_optimum(1.0, 2.0)
     with pytest.raises(ModelError, match="rigid mode"):

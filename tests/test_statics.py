@@ -321,3 +321,63 @@ def test_bilateral_is_minimum_norm_and_feasible_stays_tension_only(manipulator):
     m, *_ = _prism_model()
     r = statics.inverse_statics(m, bilateral=True)
     assert r.method == "min-norm" and np.allclose(r.tensions, 0.0) and r.feasible
+
+
+def test_best_prestress_is_the_max_min_state_by_sampling():
+    """Brute force: no sampled self-stress state (scaled to a largest tension of 1) has a larger smallest
+    tension than best_prestress's, and its state is a self-stress with that smallest tension. The LP is
+    basis-independent (tau <= t <= 1): a rotated basis gives the same optimum (to the solver's 1e-9)."""
+    m = catalog.load("manipulator-3")
+    a = statics.analyse(m)
+    t, smallest, limiting = statics.best_prestress(m)
+    assert smallest > 0.2 and np.max(t) == pytest.approx(1.0) and np.min(t) == pytest.approx(smallest)
+    assert np.linalg.norm(statics.equilibrium_matrix(m) @ t) < 1e-9
+    assert limiting == [i + 1 for i in range(len(t)) if t[i] <= smallest + 1e-9]
+    rng = np.random.default_rng(0)
+    X = a.self_stress @ rng.normal(size=(a.self_stress_states, 20000))
+    ratios = X.min(axis=0) / X.max(axis=0)
+    ratios[X.max(axis=0) <= 0] = -np.inf
+    assert ratios.max() <= smallest + 1e-12
+    Q, _ = np.linalg.qr(rng.normal(size=(a.self_stress_states,) * 2))
+    _, tau = statics._max_min_tension(np.zeros(len(t)), a.self_stress @ Q, upper=1.0)
+    assert tau == pytest.approx(smallest, abs=1e-9)
+
+
+def test_equilibrium_matrix_is_the_pin_jointed_one_through_the_node_jacobian():
+    """Chain rule, a second formulation of A = J^T: dL/dq = (dL/dx) (dx/dq), with dL/dx the columns of
+    the pin-jointed nodal equilibrium matrix (formfinding) of the cables. Both are complex-step or
+    closed form: round-off only (1e-12)."""
+    for name in ("manipulator", "s3-simplex", "tower-2"):
+        m = catalog.load(name)
+        kin = Kinematics(m)
+        A_nodal = formfinding.nodal_equilibrium_matrix(m.positions(), m.cable_node_indices())
+        np.testing.assert_allclose(statics.equilibrium_matrix(kin), kin.node_jacobian(kin.q0).T @ A_nodal,
+                                   rtol=0, atol=1e-12)
+
+
+def test_more_bad_input_is_named(manipulator):
+    with pytest.raises(ModelError, match="t_min = -1.0 N: must be finite and >= 0"):
+        statics.inverse_statics(manipulator, t_min=-1.0)
+    with pytest.raises(ModelError, match=r"node_forces\['G4'\] must be a finite 3-vector"):
+        statics.inverse_statics(manipulator, node_forces={"G4": (0.0, np.nan, 1.0)})
+    with pytest.raises(ModelError, match="mechanisms must be columns of 18"):
+        statics.prestress_stiffness(manipulator, np.ones(18), mechanisms=np.ones((5, 1)))
+    with pytest.raises(ModelError, match="one tension and one length per cable"):
+        statics.rest_lengths_for_tensions(manipulator, np.ones(3), np.ones(18))
+    with pytest.raises(ModelError, match="C1.*tension -200000 N asks for rest length"):
+        statics.rest_lengths_for_tensions(manipulator, np.full(18, -2e5), manipulator.cable_lengths())
+
+
+def test_best_prestress_when_every_state_makes_a_cable_push():
+    """The ch.-7 tower: no non-zero self-stress state has all tensions >= 0, so the best state has a
+    negative smallest tension (found with one LP per cable held at the largest tension 1). Brute force
+    over 200000 sampled states (max/min ratios) reaches it from below to ~1e-4."""
+    m = catalog.load("tower")
+    a = statics.analyse(m)
+    t, smallest, limiting = statics.best_prestress(m)
+    assert np.max(t) == pytest.approx(1.0) and np.min(t) == pytest.approx(smallest) and smallest < 0
+    assert np.linalg.norm(statics.equilibrium_matrix(m) @ t) < 1e-9
+    X = a.self_stress @ np.random.default_rng(0).normal(size=(a.self_stress_states, 200000))
+    ratios = np.where(X.max(axis=0) > 0, X.min(axis=0) / X.max(axis=0), -np.inf)
+    assert smallest - 1e-4 < ratios.max() <= smallest + 1e-12
+    assert limiting == [i + 1 for i in range(len(t)) if t[i] <= smallest + 1e-9]

@@ -310,3 +310,18 @@ def test_cli_trajectory_bad_input(capsys, argv, words):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0]
+
+
+def test_non_finite_coordinates_are_refused(motion):
+    q = motion.fk.kin.q0.copy()
+    q[3] = np.nan
+    with pytest.raises(TrajectoryError, match="coordinates: every value must be finite"):
+        motion.fk.solve(motion.trajectory.l_b, q_start=q)
+    with pytest.raises(TrajectoryError, match="finite"):
+        motion.fk.lengths(q)
+
+
+def test_cli_trajectory_table_has_units(capsys):
+    assert main(["trajectory", "manipulator", "--time", "0.8"]) == 0
+    out = capsys.readouterr().out
+    assert "q (rad or m)" in out and "q_dot (per s)" in out and "rate m/s" in out and " deg" in out

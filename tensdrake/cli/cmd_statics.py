@@ -20,12 +20,14 @@ def register(sub):
 
 def run(args):
     from .. import statics
+    from ..kinematics import Kinematics
 
     if args.pose not in POSES:
         raise CLIError(f"--pose {args.pose!r}: only {', '.join(POSES)} (the model configuration) is supported")
     m = load_structure(args.structure)
-    a = statics.analyse(m)
-    r = statics.inverse_statics(m, t_min=args.t_min, bilateral=args.bilateral)
+    kin = Kinematics(m)  # built once, shared by every figure below
+    a = statics.analyse(kin)
+    r = statics.inverse_statics(kin, t_min=args.t_min, bilateral=args.bilateral)
     data = {
         "structure": m.name, "pose": args.pose,
         "dof": a.nq, "trivial_directions": a.n_trivial, "rank": a.rank,
@@ -37,12 +39,12 @@ def run(args):
         "t_min_N": args.t_min, "bilateral": args.bilateral, "message": r.message,
     }
     # can every cable carry prestress? (the self-stress state with the largest smallest tension)
-    state, smallest, limiting = statics.best_prestress(m)
+    state, smallest, limiting = statics.best_prestress(kin)
     data.update({"prestressable": bool(smallest > 1e-9), "best_prestress_state": state.tolist(),
                  "best_prestress_min_ratio": smallest, "prestress_limiting_cables": limiting})
     # what the model's own rest lengths pull at this pose, and how far from equilibrium that is
     if all(c.rest_length is not None for c in m.cables):
-        t_rl, imbalance = statics.rest_length_tensions(m)
+        t_rl, imbalance = statics.rest_length_tensions(kin)
         data.update({"rest_length_tensions_N": t_rl.tolist(), "rest_length_imbalance": imbalance})
     emit(args, data, _text)
 
@@ -50,7 +52,7 @@ def run(args):
 def _text(d) -> str:
     lines = [f"{d['structure']} at pose {d['pose']}: {d['dof']} coordinates ({d['trivial_directions']} trivial), "
              f"rank {d['rank']}, {d['self_stress_states']} self-stress state(s), {d['mechanisms']} mechanism(s)",
-             f"inverse statics ({d['method']}): residual {d['residual']:.3g}, "
+             f"inverse statics ({d['method']}): residual {d['residual']:.3g} (generalised force, N or N m), "
              f"{'feasible' if d['feasible'] else 'NOT feasible'} with tension-only cables"
              + (" (bilateral)" if d["bilateral"] else ""),
              f"  {'cable':8s} {'tension [N]':>14s}"]
@@ -68,5 +70,5 @@ def _text(d) -> str:
     if "rest_length_tensions_N" in d:
         t = d["rest_length_tensions_N"]
         lines.append(f"the model's rest lengths pull {min(t):.4g} .. {max(t):.4g} N here, leaving "
-                     f"{d['rest_length_imbalance']:.3g} (generalised force) unbalanced")
+                     f"{d['rest_length_imbalance']:.3g} (generalised force, N or N m) unbalanced")
     return "\n".join(lines)

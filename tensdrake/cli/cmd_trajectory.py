@@ -15,17 +15,14 @@ def register(sub):
 
 
 def run_trajectory(args):
-    from ..trajectory import ReferenceMotion, TrajectoryError
+    from ..trajectory import ReferenceMotion
 
     t = args.time
     if not (math.isfinite(t) and t >= 0):
         raise CLIError(f"--time {t}: must be a finite number of seconds >= 0")
     model = load_structure(args.structure)
-    try:
-        motion = ReferenceMotion(model)
-        s = motion.state(t)
-    except TrajectoryError as e:
-        raise CLIError(str(e)) from None
+    motion = ReferenceMotion(model)   # a TrajectoryError is a ModelError: one line on stderr, exit 2
+    s = motion.state(t)
     tr = motion.trajectory
     data = {"structure": model.name, "time_s": t, "t0_s": tr.t0, "t_end_s": tr.t_end,
             "period_s": tr.period if tr.uniform else None, "platform": motion.platform,
@@ -39,7 +36,8 @@ def run_trajectory(args):
 
 def _text(d) -> str:
     f3 = lambda xs, k=4: "[" + ", ".join(f"{x:.{k}f}" for x in xs) + "]"
-    lines = [f"{d['structure']} at t = {d['time_s']:g} s (motion from {d['t0_s']:g} s to {d['t_end_s']} s)",
+    end = "periodic" if d["t_end_s"] is None else f"to {d['t_end_s']:g} s"
+    lines = [f"{d['structure']} at t = {d['time_s']:g} s (motion from {d['t0_s']:g} s, {end})",
              f"  {d['platform']} platform position [x, y, z]   {f3(d['position_m'])} m",
              f"  euler ZYX [yaw, pitch, roll]        {f3(d['euler_zyx_deg'], 3)} deg",
              f"  velocity                            {f3(d['velocity_m_s'])} m/s",
@@ -47,6 +45,6 @@ def _text(d) -> str:
              "  cable   length m   rate m/s"]
     lines += [f"  {i + 1:5d}   {l:.6f}   {r:+.5f}"
               for i, (l, r) in enumerate(zip(d["cable_lengths_m"], d["cable_length_rates_m_s"]))]
-    lines.append("  coordinate        q          q_dot")
-    lines += [f"  {n:12s} {q:+.6f}  {v:+.5f}" for n, q, v in zip(d["q_names"], d["q"], d["q_dot"])]
+    lines.append("  coordinate   q (rad or m)  q_dot (per s)")
+    lines += [f"  {n:12s} {q:+13.6f}  {v:+13.5f}" for n, q, v in zip(d["q_names"], d["q"], d["q_dot"])]
     return "\n".join(lines)
