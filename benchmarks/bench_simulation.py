@@ -17,7 +17,7 @@ import json
 
 import numpy as np
 
-from diagrams.equilibrium import operating_point
+from diagrams.equilibrium import home_rest_lengths
 from diagrams.simulation import simulate, stable_time_step
 from tensdrake import catalog
 from tensdrake.kinematics import Kinematics
@@ -25,7 +25,7 @@ from tensdrake.kinematics import Kinematics
 
 def run(name: str, duration: float) -> list[dict]:
     m = catalog.load(name)
-    op = operating_point(m)
+    op = home_rest_lengths(m)
     q0 = Kinematics(m).q0 + 1e-3 * np.random.default_rng(0).standard_normal(m.dof)
     dt = stable_time_step(m, op.rest_lengths, op.bilateral)
     cases = [("discrete", dict(time_step=dt)),

@@ -23,6 +23,7 @@ from scipy.optimize import least_squares
 
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError, Tensegrity
+from tensdrake.statics import rest_lengths_for_pose
 
 from .plant import ModelDiagram, build_diagram
 
@@ -67,10 +68,14 @@ class StaticResidual:
             self._ad = (diagram, ctx, plant, plant.GetMyContextFromRoot(ctx))
         return self._ad
 
-    def value(self, q) -> np.ndarray:
+    def _set_state(self, q) -> None:
         mp = self.mp
         mp.plant.SetPositions(self.plant_ctx, mp.q_to_plant(np.asarray(q, float)))
         mp.plant.SetVelocities(self.plant_ctx, np.zeros(mp.plant.num_velocities()))
+
+    def value(self, q) -> np.ndarray:
+        mp = self.mp
+        self._set_state(q)
         xdot = self.md.diagram.EvalTimeDerivatives(self.ctx).CopyToVector()
         nq = mp.plant.num_positions()
         tau = mp.plant.CalcMassMatrix(self.plant_ctx) @ xdot[nq:nq + mp.plant.num_velocities()]
@@ -92,17 +97,18 @@ class StaticResidual:
         return np.asarray(J, float).reshape(len(tau), len(q_ad))
 
     def tensions_lengths(self, q) -> tuple[np.ndarray, np.ndarray]:
-        self.value(q)
+        self._set_state(q)
         t = self.md.cables.GetOutputPort("tensions").Eval(self.cables_ctx)
         L = self.md.cables.GetOutputPort("lengths").Eval(self.cables_ctx)
         return np.array(t, float), np.array(L, float)
 
 
-def force_scale(model: Tensegrity, tensions) -> float:
-    """Largest tension or weight (N) times the structure's size (m): the size of a generalised force."""
+def force_scale(model: Tensegrity, tensions, kinematics: Kinematics | None = None) -> float:
+    """Largest tension or weight (N) times the structure's size (m): the size of a generalised force.
+    ``kinematics``: the model's, if already built."""
     x = model.positions()
     size = float(np.linalg.norm(x.max(axis=0) - x.min(axis=0))) or 1.0
-    kin = Kinematics(model)
+    kin = Kinematics(model) if kinematics is None else kinematics
     weight = float(np.sum(kin.body_mass) * np.linalg.norm(model.gravity))
     return max(float(np.max(np.abs(tensions), initial=0.0)), weight, 1e-12) * size
 
@@ -112,11 +118,14 @@ def solve_equilibrium(model: Tensegrity, rest_lengths=None, q_guess=None, bilate
                       ) -> EquilibriumResult:
     """Coordinates q (model order) where gravity and the cables balance, starting from ``q_guess``
     (default: the model configuration). ``rest_lengths`` (cable order) default to the model's.
+    ``diagram``: a continuous plant + cables diagram of ``model`` to reuse; it carries its own rest lengths
+    and cable option, so ``rest_lengths`` and ``bilateral`` are then not used.
 
     Raises :class:`EquilibriumError` when the residual does not fall below ``rtol`` x the force scale.
     """
     md = diagram or build_diagram(model, time_step=0.0, bilateral=bilateral, rest_lengths=rest_lengths,
                                   visuals=False)
+    bilateral = md.bilateral
     res = StaticResidual(md)
     kin = md.model_plant.kinematics
     q0 = kin.q0 if q_guess is None else np.asarray(q_guess, float).ravel()
@@ -124,8 +133,8 @@ def solve_equilibrium(model: Tensegrity, rest_lengths=None, q_guess=None, bilate
         raise ModelError(f"{model.name}: q_guess has {q0.size} coordinates, the model has {model.dof}")
     if not np.all(np.isfinite(q0)):
         raise ModelError(f"{model.name}: q_guess must be finite")
-    t_start, _ = res.tensions_lengths(q0)
     r0 = res.value(q0)
+    t_start, _ = res.tensions_lengths(q0)
 
     if np.max(np.abs(r0), initial=0.0) == 0.0:
         sol_q, nfev = q0, 0
@@ -135,7 +144,7 @@ def solve_equilibrium(model: Tensegrity, rest_lengths=None, q_guess=None, bilate
         sol_q, nfev = sol.x, int(sol.nfev)
     r = res.value(sol_q)
     t, L = res.tensions_lengths(sol_q)
-    scale = force_scale(model, np.concatenate([t, t_start]))
+    scale = force_scale(model, np.concatenate([t, t_start]), kin)
     resid = float(np.max(np.abs(r), initial=0.0))
     rel = resid / scale
     if not rel <= rtol:
@@ -152,14 +161,19 @@ def solve_equilibrium(model: Tensegrity, rest_lengths=None, q_guess=None, bilate
 # --------------------------------------------------------------------------------------------------
 
 @dataclass
-class OperatingPoint:
+class HomeRestLengths:
+    """The cables that hold a model at its model configuration (its "home"), for a passive run or modes.
+
+    Not to be confused with :class:`diagrams.vibration_plants.OperatingPoint`, a state on the reference
+    trajectory (pose, velocity, rest lengths, tensions) at which the chapter-8 plants are linearised.
+    """
     rest_lengths: np.ndarray | None   # None: the model's own
     bilateral: bool
     source: str                       # "model" or "inverse statics at the model configuration"
     note: str = ""
 
 
-def operating_point(model: Tensegrity, bilateral: bool = False) -> OperatingPoint:
+def home_rest_lengths(model: Tensegrity, bilateral: bool = False) -> HomeRestLengths:
     """Rest lengths and cable option for a passive run or a linearisation at the model configuration.
 
     A model with rest lengths uses them. One without (the chapter-8 manipulator: its rest lengths are
@@ -168,26 +182,29 @@ def operating_point(model: Tensegrity, bilateral: bool = False) -> OperatingPoin
     thesis (at the manipulator's home the gravity-balancing tensions are unique and some compressive,
     so tension-only cables cannot hold it). ``note`` says which, for the summaries.
     """
-    if all(c.rest_length is not None for c in model.cables):
-        return OperatingPoint(None, bool(bilateral), "model")
-    try:
-        from tensdrake.statics import rest_lengths_for_pose
-    except ImportError:
-        raise ModelError(f"{model.name}: cables have no rest lengths in the data and inverse statics "
-                         f"(tensdrake.statics.rest_lengths_for_pose) is not available") from None
+    missing = [c.name for c in model.cables if c.rest_length is None]
+    if not missing:
+        return HomeRestLengths(None, bool(bilateral), "model")
     source = "inverse statics at the model configuration"
+    lacks = (f"{model.name} has no rest lengths in its data" if len(missing) == len(model.cables)
+             else f"{model.name} gives no rest length for cables {', '.join(missing)}")
     why = ""
     if not bilateral:
         try:
             L0, _ = rest_lengths_for_pose(model, bilateral=False)
-            return OperatingPoint(np.asarray(L0, float), False, source,
-                                  f"{model.name} has no rest lengths in its data: the model configuration is "
-                                  f"held by tension-only rest lengths from inverse statics")
+            return HomeRestLengths(np.asarray(L0, float), False, source,
+                                   f"{lacks}: the model configuration is held by tension-only rest lengths "
+                                   f"from inverse statics")
         except ModelError:
             why = "; tension-only cables cannot hold it"
     L0, res = rest_lengths_for_pose(model, bilateral=True)
     pushing = res.compressive_cables
-    note = (f"{model.name} has no rest lengths in its data: the model configuration (home) is held by rest "
-            f"lengths from inverse statics with bilateral cables"
-            + (f" (cables {', '.join(map(str, pushing))} push)" if pushing else "") + why)
-    return OperatingPoint(np.asarray(L0, float), True, source, note)
+    note = (f"{lacks}: the model configuration (home) is held by rest lengths from inverse statics with "
+            f"bilateral cables" + (f" (cables {', '.join(map(str, pushing))} push)" if pushing else "") + why)
+    return HomeRestLengths(np.asarray(L0, float), True, source, note)
+
+
+# The former names (before the trajectory's OperatingPoint of diagrams.vibration_plants existed beside
+# them); kept so that older callers still import. New code: home_rest_lengths / HomeRestLengths.
+operating_point = home_rest_lengths
+OperatingPoint = HomeRestLengths

@@ -7,8 +7,13 @@ The eigen-analysis itself is :func:`tensdrake.modal.modal_analysis`, shared with
 from __future__ import annotations
 
 import numpy as np
+from pydrake.systems.framework import InputPortSelection, OutputPortSelection
+from pydrake.systems.primitives import Linearize
 
 from tensdrake.modal import ZERO_RTOL, ModalResult, modal_analysis  # noqa: F401  (re-exported)
+
+from .equilibrium import solve_equilibrium
+from .plant import build_diagram
 
 
 # --------------------------------------------------------------------------------------------------
@@ -17,9 +22,6 @@ from tensdrake.modal import ZERO_RTOL, ModalResult, modal_analysis  # noqa: F401
 
 def linearized_state_matrix(md, q_model) -> np.ndarray:
     """A of the continuous diagram ``md`` (plant + cables) at q (model order), v = 0; Drake's state order."""
-    from pydrake.systems.framework import InputPortSelection, OutputPortSelection
-    from pydrake.systems.primitives import Linearize
-
     if md.plant.time_step() != 0.0:
         raise ValueError("linearise the continuous plant (time_step 0): a discrete plant warps frequencies")
     ctx = md.diagram.CreateDefaultContext()
@@ -37,9 +39,6 @@ def multibody_modes(model, rest_lengths=None, bilateral: bool = False, q_guess=N
                     zero_rtol: float = ZERO_RTOL):
     """Modes of the Drake model at the static equilibrium nearest ``q_guess`` (default: the model
     configuration). Returns (ModalResult, EquilibriumResult)."""
-    from .equilibrium import solve_equilibrium
-    from .plant import build_diagram
-
     md = build_diagram(model, time_step=0.0, bilateral=bilateral, rest_lengths=rest_lengths, visuals=False)
     eq = solve_equilibrium(model, rest_lengths=rest_lengths, q_guess=q_guess, bilateral=bilateral, diagram=md)
     A = linearized_state_matrix(md, eq.q)

@@ -34,7 +34,7 @@ from pydrake.geometry import Convex, Cylinder, InMemoryMesh, MeshcatVisualizer, 
 from pydrake.common import MemoryFile
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.multibody.tree import (BallRpyJoint, FixedOffsetFrame, PrismaticJoint, RevoluteJoint,
+from pydrake.multibody.tree import (BallRpyJoint, BodyIndex, FixedOffsetFrame, PrismaticJoint, RevoluteJoint,
                                     RotationalInertia, RpyFloatingJoint, SpatialInertia, UniversalJoint,
                                     WeldJoint)
 from pydrake.systems.framework import DiagramBuilder
@@ -100,14 +100,9 @@ class ModelPlant:
         """(n_nodes, 3) node positions from the plant's body poses in ``plant_context``."""
         x = np.empty((len(self.node_bodies), 3))
         for i, (b, r) in enumerate(zip(self.node_bodies, self.node_local)):
-            X = self.plant.EvalBodyPoseInWorld(plant_context, self.plant.get_body(_body_index(b)))
+            X = self.plant.EvalBodyPoseInWorld(plant_context, self.plant.get_body(BodyIndex(int(b))))
             x[i] = X.multiply(r)
         return x
-
-
-def _body_index(i: int):
-    from pydrake.multibody.tree import BodyIndex
-    return BodyIndex(int(i))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -172,9 +167,10 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
     """
     if not (time_step >= 0.0 and math.isfinite(time_step)):
         raise ModelError(f"time step must be >= 0 and finite (got {time_step})")
+    approximation = _approximation(discrete_contact_approximation) if discrete_contact_approximation else None
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step)
-    if discrete_contact_approximation and time_step > 0:
-        plant.set_discrete_contact_approximation(_approximation(discrete_contact_approximation))
+    if approximation is not None and time_step > 0:
+        plant.set_discrete_contact_approximation(approximation)
     kin = Kinematics(model)
     names = kin.body_names
     bidx = {b: i for i, b in enumerate(names)}
@@ -278,10 +274,9 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
                     {n: int(b.index()) for n, b in bodies.items()}, drake_joints, None, q_index, v_index)
     plant.SetDefaultPositions(mp.q_to_plant(q0))
 
-    carriers = model.node_carriers()
-    mp.node_bodies = np.array([0 if c == WORLD else int(bodies[c].index()) for c in carriers], dtype=int)
-    mp.node_local = np.array([x0[i] if c == WORLD else R0[bidx[c]].T @ (x0[i] - p0[bidx[c]])
-                              for i, c in enumerate(carriers)])
+    # nodes on bodies: the kinematics' carriers and body-frame points, as BodyIndex values (0 = world)
+    mp.node_bodies = np.array([0 if b < 0 else int(bodies[names[b]].index()) for b in kin.node_body], dtype=int)
+    mp.node_local = kin.node_local
     mp.attachments = cable_attachments(mp)
     return mp
 
@@ -355,11 +350,20 @@ def add_cables(builder: DiagramBuilder, mp: ModelPlant, bilateral: bool = False,
 
 
 def _check_rest_lengths(model: Tensegrity, rest_lengths) -> np.ndarray:
-    rl = np.asarray(rest_lengths, dtype=float).ravel()
+    """Rest lengths as a float vector in cable order, each finite and positive, and longer than its
+    piezo stack (a passive segment of positive length, eq. 9.20; the cable system checks the same at
+    run time, this names the cable before anything is built)."""
+    try:
+        rl = np.asarray(rest_lengths, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ModelError(f"{model.name}: rest lengths must be numbers (got {rest_lengths!r})") from None
     if rl.shape != (len(model.cables),):
         raise ModelError(f"{model.name}: {rl.size} rest lengths given for {len(model.cables)} cables")
-    if not np.all(np.isfinite(rl)) or np.any(rl <= 0):
-        raise ModelError(f"{model.name}: rest lengths must be positive and finite")
+    for c, L0 in zip(model.cables, rl):
+        floor = c.piezo.rest_length if c.piezo else 0.0
+        if not (math.isfinite(L0) and L0 > floor):
+            raise ModelError(f"{model.name}: rest length {float(L0)!r} m of cable {c.name} must be finite and positive"
+                             + (f", above its piezo stack's rest length {floor} m" if c.piezo else ""))
     return rl
 
 

@@ -15,19 +15,22 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.analysis import ApplySimulatorConfig, GetIntegrationSchemes, Simulator, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from tensdrake.io import atomic_write, write_json
+from tensdrake.modal import modal_analysis
 from tensdrake.model import ModelError, Tensegrity
 
-from .equilibrium import operating_point
-from .plant import add_model
+from .equilibrium import EquilibriumError, home_rest_lengths
+from .modes import linearized_state_matrix, multibody_modes
+from .plant import add_model, build_diagram
 
 # The discrete plant applies cable forces explicitly: stable for omega_max dt below ~1.3 (with the
 # cables' damping; 2 without). Take 1.0 / omega_max: a 30 % margin.
 STABLE_OMEGA_DT = 1.0
+MAX_TIME_STEP = 1e-3  # s: the automatic step never exceeds it (the thesis's solver step)
 RECORDING_FPS = 64.0  # = the visualisers' default publish rate, so every frame is a published state
 
 
@@ -94,28 +97,29 @@ def package_versions() -> dict:
 
 
 def stable_time_step(model: Tensegrity, rest_lengths=None, bilateral: bool = False) -> float:
-    """A discrete step the explicit cable forces survive: STABLE_OMEGA_DT / omega_max, capped at 1 ms.
+    """A discrete step the explicit cable forces survive: STABLE_OMEGA_DT / omega_max, capped at
+    MAX_TIME_STEP.
 
     omega_max comes from the continuous model's modes with every cable counted taut (bilateral
     linearisation, whatever ``bilateral`` says: a slack cable may tighten during the run), at the
     static equilibrium, or at the model configuration when there is none (a structure that falls).
     """
-    from .equilibrium import EquilibriumError
-    from .modes import linearized_state_matrix, modal_analysis, multibody_modes
-    from .plant import build_diagram
     try:
         modes, _ = multibody_modes(model, rest_lengths=rest_lengths, bilateral=True)
     except EquilibriumError:
         md = build_diagram(model, 0.0, bilateral=True, rest_lengths=rest_lengths, visuals=False)
         modes = modal_analysis(linearized_state_matrix(md, md.model_plant.kinematics.q0), model.dof)
     if not len(modes.frequencies_Hz):
-        return 1e-3
+        return MAX_TIME_STEP
     omega_max = 2.0 * math.pi * float(np.max(modes.frequencies_Hz))
-    return min(1e-3, STABLE_OMEGA_DT / omega_max)
+    return min(MAX_TIME_STEP, STABLE_OMEGA_DT / omega_max)
 
 
 def _check_positive(value, what: str, allow_zero: bool = False) -> float:
-    v = float(value)
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ModelError(f"{what} must be a number (got {value!r})") from None
     if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
         raise ModelError(f"{what} must be {'>= 0' if allow_zero else 'positive'} and finite (got {value})")
     return v
@@ -129,13 +133,13 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
     """Passive run from the model's initial state (its configuration at rest, or ``initial_q/v``).
 
     Rest lengths: given, else the model's, else inverse statics holding the model configuration (see
-    :func:`diagrams.equilibrium.operating_point`; that may switch to bilateral cables, noted in the
+    :func:`diagrams.equilibrium.home_rest_lengths`; that may switch to bilateral cables, noted in the
     settings). ``record`` records the run into ``meshcat`` (made if None) and returns its HTML.
     """
     duration = _check_positive(duration, "duration")
     log_period = _check_positive(log_period, "log period")
     if rest_lengths is None:
-        op = operating_point(model, bilateral)
+        op = home_rest_lengths(model, bilateral)
         rest_lengths, bilateral, source, note = op.rest_lengths, op.bilateral, op.source, op.note
     else:
         source, note = "given", ""
@@ -146,6 +150,11 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
         time_step = _check_positive(time_step, "time step", allow_zero=True)
         dt_source = "given"
     continuous = time_step == 0.0
+    if continuous:
+        accuracy = _check_positive(accuracy, "integrator accuracy")
+        max_step = _check_positive(max_step, "integrator max step")
+        if integrator not in GetIntegrationSchemes():
+            raise ModelError(f"integrator must be one of {', '.join(GetIntegrationSchemes())} (got {integrator!r})")
     settings = SimulationSettings(model.name, duration, time_step, dt_source, bool(bilateral), source,
                                   integrator if continuous else None, accuracy if continuous else None,
                                   max_step if continuous else None, log_period, note)
@@ -172,15 +181,9 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
     context = simulator.get_mutable_context()
     pctx = plant.GetMyContextFromRoot(context)
     if initial_q is not None:
-        q0 = np.asarray(initial_q, float).ravel()
-        if q0.shape != (model.dof,):
-            raise ModelError(f"{model.name}: initial q has {q0.size} coordinates, the model has {model.dof}")
-        md.model_plant.set_positions(pctx, q0)
+        md.model_plant.set_positions(pctx, _initial(model, initial_q, "q", model.dof))
     if initial_v is not None:
-        v0 = np.asarray(initial_v, float).ravel()
-        if v0.shape != (plant.num_velocities(),):
-            raise ModelError(f"{model.name}: initial v has {v0.size} entries, the model has {plant.num_velocities()}")
-        plant.SetVelocities(pctx, md.model_plant.v_to_plant(v0))
+        plant.SetVelocities(pctx, md.model_plant.v_to_plant(_initial(model, initial_v, "v", plant.num_velocities())))
     build_s = time.perf_counter() - t_build
 
     if record:
@@ -208,8 +211,8 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
         else simulator.get_integrator().get_num_steps_taken()
     mp = md.model_plant
     nq = plant.num_positions()
-    X = state_log.FindLog(context).data()
-    t = state_log.FindLog(context).sample_times()
+    log = state_log.FindLog(context)
+    X, t = log.data(), log.sample_times()
     q = mp.q_from_plant(X[:nq]).T if X.size else np.zeros((0, nq))
     v = mp.v_from_plant(X[nq:]).T if X.size else np.zeros((0, nq))
     res = SimulationResult(np.array(t), np.array(q), np.array(v), tension_log.FindLog(context).data().T.copy(),
@@ -221,13 +224,29 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
     return res
 
 
+def _initial(model: Tensegrity, values, what: str, size: int) -> np.ndarray:
+    try:
+        x = np.asarray(values, float).ravel()
+    except (TypeError, ValueError):
+        raise ModelError(f"{model.name}: initial {what} must be numbers") from None
+    if x.shape != (size,):
+        raise ModelError(f"{model.name}: initial {what} has {x.size} entries, the model has {size}")
+    if not np.all(np.isfinite(x)):
+        raise ModelError(f"{model.name}: initial {what} must be finite")
+    return x
+
+
 def _advance(simulator, duration: float, progress: bool) -> None:
-    """AdvanceTo in chunks so a progress bar (stderr, shown after 2 s of wall time) can follow."""
+    """AdvanceTo in chunks so a progress bar (stderr, shown after 2 s of wall time) can follow; in one
+    call without it (chunk ends would make a continuous integrator take extra, shorter steps)."""
+    t0 = simulator.get_context().get_time()
+    if not progress:
+        simulator.AdvanceTo(t0 + duration)
+        return
     from tqdm import tqdm
     chunks = 200
-    t0 = simulator.get_context().get_time()
     with tqdm(total=duration, unit="s", unit_scale=False, desc="simulated", file=sys.stderr, delay=2.0,
-              disable=not progress, bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s sim [{elapsed}<{remaining}]"
+              bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s sim [{elapsed}<{remaining}]"
               ) as bar:
         done = 0.0
         for k in range(1, chunks + 1):

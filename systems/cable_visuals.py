@@ -32,26 +32,13 @@ def tension_rgba(fraction: float) -> Rgba:
     return Rgba(f, 0.15, 1.0 - f, 1.0)
 
 
-def _z_along(d: np.ndarray) -> RotationMatrix:
-    """A rotation whose z axis is the unit vector d."""
-    z = np.array([0.0, 0.0, 1.0])
-    v = np.cross(z, d)
-    s, c = np.linalg.norm(v), float(z @ d)
-    if s < 1e-12:
-        return RotationMatrix() if c > 0 else RotationMatrix.MakeXRotation(np.pi)
-    k = v / s
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    ang = np.arctan2(s, c)
-    return RotationMatrix(np.eye(3) + np.sin(ang) * K + (1 - np.cos(ang)) * (K @ K))
-
-
 class CableVisuals(LeafSystem):
     """Draws every cable in ``meshcat`` from the plant's body poses and the cable tensions.
 
     Inputs ``body_poses`` (the plant's abstract pose list) and ``tensions`` (n). ``attachments`` is a
     :class:`systems.cables.CableAttachments`. ``tension_scale`` (N) is drawn fully red; None takes
     1.5 x the largest |tension| at initialisation. ``radius`` (m) of a taut cable; None: 0.4 % of the
-    structure's size at initialisation.
+    structure's size at initialisation. ``n_bins``: how many taut colours.
     """
 
     def __init__(self, meshcat, attachments, names, publish_period: float = 1.0 / 64.0,
@@ -61,12 +48,16 @@ class CableVisuals(LeafSystem):
         self._att = attachments
         self._names = list(names)
         n = len(self._names)
-        if len(attachments.body_a) != n:
-            raise ValueError(f"{len(names)} cable names for {len(attachments.body_a)} cables")
+        if attachments.num_cables != n:
+            raise ValueError(f"CableVisuals: {n} cable names for {attachments.num_cables} cables")
         if tension_scale is not None and not tension_scale > 0:
-            raise ValueError(f"tension_scale must be positive (got {tension_scale})")
+            raise ValueError(f"CableVisuals: tension_scale must be positive (got {tension_scale})")
         if not publish_period > 0:
-            raise ValueError(f"publish_period must be positive (got {publish_period})")
+            raise ValueError(f"CableVisuals: publish_period must be positive (got {publish_period})")
+        if radius is not None and not radius > 0:
+            raise ValueError(f"CableVisuals: radius must be positive (got {radius})")
+        if isinstance(n_bins, bool) or not isinstance(n_bins, (int, np.integer)) or n_bins < 1:
+            raise ValueError(f"CableVisuals: n_bins must be a positive int (got {n_bins!r})")
         self._tension_scale = tension_scale
         self._scale_now = tension_scale
         self._radius = radius
@@ -139,7 +130,8 @@ class CableVisuals(LeafSystem):
         for i, path in enumerate(self.paths()):
             d = xb[i] - xa[i]
             length = float(np.linalg.norm(d))
-            R = _z_along(d / length) if length > 0 else RotationMatrix()
+            # z along the cable (the cylinder is symmetric: its turn about z does not matter)
+            R = RotationMatrix.MakeFromOneVector(d, 2) if length > 1e-10 else RotationMatrix()
             # transform first: a live set_transform resets the scale
             mc.SetTransform(path, RigidTransform(R, 0.5 * (xa[i] + xb[i])), time_in_recording=time)
             mc.SetProperty(path, "scale", [1.0, 1.0, max(length, 1e-9)], time_in_recording=time)

@@ -22,9 +22,13 @@ Two computations, one result:
 * the *fast* path (T = float, ``fast=True``): the same arithmetic written as one numba-compiled loop
   (the Python callback is most of a simulation's cost, DESIGN.md). Without numba it falls back to the
   generic code on float arrays. Both agree with the generic path to 1e-12 (tests/test_cables.py).
+  The loop carries a transcription of ``cable_law.tension`` (a numba-cached kernel cannot call
+  into another module: its cache would not notice that module changing); the tests hold the two
+  equal bit for bit, slack and taut, spool and piezo.
 
 Results are computed once per context change into a cache entry that all output ports read, so a
-controller reading "tensions" and the plant reading "spatial_forces" cost one evaluation.
+controller reading "tensions" and the plant reading "spatial_forces" cost one evaluation. The checked
+rest lengths have their own cache entry, recomputed only when that input changes.
 """
 
 from __future__ import annotations
@@ -193,7 +197,7 @@ def _fast_kernel_py(M, W, slot_a, slot_b, p_a, p_b, carry_a, carry_b, L0, delta,
         Ls = L if L > 0.0 else 1.0  # coincident ends: no direction (as in the generic path)
         ux, uy, uz = dx / Ls, dy / Ls, dz / Ls
         Ld = ux * (vbx - vax) + uy * (vby - vay) + uz * (vbz - vaz)
-        # cable_law.tension, inlined (eqs. 9.28, 9.29, 9.39)
+        # cable_law.tension, transcribed (eqs. 9.28, 9.29, 9.39; see the module docstring)
         k = k_s[i] / ((L0[i] - l_a00[i]) + k_s[i] * c_a[i])
         f = k * (L - L0[i] - delta[i]) + b_s[i] * (Ld - delta_dot[i]) / (L0[i] - l_a00[i])
         if not bilateral:
@@ -257,6 +261,7 @@ class _Geometry:
         # Default rest lengths (NaN where the model leaves them to a command).
         self.rest_lengths = np.array([np.nan if c.rest_length is None else c.rest_length for c in model.cables])
         self.names = [c.name for c in model.cables]
+        self.missing_rest_lengths = [c.name for c in model.cables if c.rest_length is None]
 
 
 class _Result:
@@ -302,9 +307,8 @@ def CableForces_(T):
             g = self._geom = _Geometry(model, attachments)
             n, nb, nc = g.n, attachments.num_bodies, len(g.carried)
 
-            self._kernel = None
-            if T is float and fast is not False:
-                self._kernel = "numba" if (fast is True and numba is not None) or fast == "numba" else "numpy"
+            # fast="numpy" (or True without numba) is the generic code on float arrays
+            self._use_numba = T is float and numba is not None and fast in (True, "numba")
             dtype = float if T is float else object
 
             self._poses = self.DeclareAbstractInputPort("body_poses", Value[list[RigidTransform_[T]]](
@@ -316,6 +320,12 @@ def CableForces_(T):
             self._stroke_rates = self.DeclareVectorInputPort("stroke_rates", n)
             self._zeros = np.zeros(n)
 
+            # The rest lengths, checked, recomputed only when that input changes (a constant source in a
+            # simulation: once), not at every evaluation of the cable state.
+            self._rest_cache = self.DeclareCacheEntry(
+                "rest lengths", ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(n, dtype=dtype)),
+                                              calc=self._calc_rest_lengths),
+                prerequisites_of_calc={self.input_port_ticket(self._rest.get_index())})
             self._cache = self.DeclareCacheEntry(
                 "cable state", ValueProducer(allocate=lambda: AbstractValue.Make(_Result(n, nc, dtype)),
                                              calc=self._calc_state),
@@ -350,14 +360,15 @@ def CableForces_(T):
         def _vector_input(self, port, context, default):
             return port.Eval(context) if port.HasValue(context) else default
 
-        def _rest_lengths(self, context):
+        def _calc_rest_lengths(self, context, abstract_value):
             g = self._geom
             if not self._rest.HasValue(context):
-                if np.isnan(g.rest_lengths).any():
-                    missing = [nm for nm, v in zip(g.names, g.rest_lengths) if np.isnan(v)]
+                if g.missing_rest_lengths:
                     raise ValueError(f"CableForces: the 'rest_lengths' input is not connected and model "
-                                     f"{self.model.name!r} gives no rest length for cable(s) {', '.join(missing)}")
-                return g.rest_lengths
+                                     f"{self.model.name!r} gives no rest length for cable(s) "
+                                     f"{', '.join(g.missing_rest_lengths)}")
+                abstract_value.set_value(g.rest_lengths)
+                return
             L0 = self._rest.Eval(context)
             values = L0 if T is float else np.array([x.value() for x in L0])
             ok = values > g.l_a00  # a passive segment of positive length (eq. 9.20); False for NaN
@@ -365,7 +376,7 @@ def CableForces_(T):
                 i = int(np.flatnonzero(~ok)[0])
                 raise ValueError(f"CableForces: commanded rest length {float(values[i])!r} m of cable {g.names[i]} must "
                                  f"exceed {g.l_a00[i]} m (its piezo stack's rest length; 0 for a spool cable)")
-            return L0
+            abstract_value.set_value(np.array(L0))
 
         def _read_bodies(self, context):
             X = self._poses.Eval(context)
@@ -386,15 +397,14 @@ def CableForces_(T):
         def _calc_state(self, context, abstract_value):
             res = abstract_value.get_mutable_value()
             g = self._geom
-            L0 = self._rest_lengths(context)
+            L0 = self._rest_cache.Eval(context)
             delta = self._vector_input(self._strokes, context, self._zeros)
             delta_dot = self._vector_input(self._stroke_rates, context, self._zeros)
             M, W = self._read_bodies(context)
-            if self._kernel == "numba":
-                _fast_kernel_numba(M, W, g.slot_a, g.slot_b, g.p_a, g.p_b, g.carry_a, g.carry_b,
-                                   np.asarray(L0, dtype=float), np.asarray(delta, dtype=float),
-                                   np.asarray(delta_dot, dtype=float), g.k_s, g.b_s, g.l_a00, g.c_a,
-                                   self.bilateral, res.tension, res.length, res.rate, res.F)
+            if self._use_numba:
+                _fast_kernel_numba(M, W, g.slot_a, g.slot_b, g.p_a, g.p_b, g.carry_a, g.carry_b, L0, delta,
+                                   delta_dot, g.k_s, g.b_s, g.l_a00, g.c_a, self.bilateral,
+                                   res.tension, res.length, res.rate, res.F)
             else:  # generic path; for float with fast="numpy" this is the pure-numpy fallback
                 res.tension, res.length, res.rate, res.F = generic_cable_state(
                     M, W, g, L0, delta, delta_dot, self.bilateral)

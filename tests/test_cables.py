@@ -475,3 +475,20 @@ def test_commanded_rest_length_must_leave_a_passive_segment():
         s.GetInputPort("rest_lengths").FixValue(ctx, np.array([0.05]) * (1.0 if s is system else AutoDiffXd(1.0)))
         with pytest.raises(ValueError, match="cable C1 must exceed 0.061 m"):
             s.GetOutputPort("tensions").Eval(ctx)
+
+
+@pytest.mark.parametrize("bilateral", [False, True])
+@pytest.mark.parametrize("fast", FAST_KERNELS)
+def test_fast_kernel_tensions_are_the_cable_law_bit_for_bit(fast, bilateral):
+    """The numba loop transcribes cable_law.tension: at the lengths and rates it reports, its tensions
+    are the law's exactly (same operations in the same order), in every regime present (taut, slack or
+    pushing; spool and piezo cables; held strokes and stroke rates)."""
+    plant, pc, model, att, strokes, rates = random_cables(seed=6)
+    out = evaluate(CableForces(model, att, bilateral=bilateral, fast=fast), plant, pc, strokes, rates)
+    k_s, b_s, l_a00, c_a = cable_law.cable_parameters(model)
+    L0 = np.array([c.rest_length for c in model.cables])
+    T = cable_law.tension(out["lengths"], out["length_rates"], L0, strokes, rates, k_s, b_s, l_a00, c_a,
+                          bilateral=bilateral)
+    assert np.sum(T > 0) >= 2 and np.sum(T < 0 if bilateral else T == 0) >= 2
+    assert np.any(l_a00 > 0) and np.any(l_a00 == 0)
+    assert np.array_equal(out["tensions"], T)

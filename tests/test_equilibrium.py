@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from diagrams.equilibrium import EquilibriumError, operating_point, solve_equilibrium
+from diagrams.equilibrium import EquilibriumError, home_rest_lengths, operating_point, solve_equilibrium
 from tensdrake import catalog, statics
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError
@@ -75,9 +75,24 @@ def test_bad_input_is_named():
         solve_equilibrium(catalog.load("manipulator"))
 
 
-def test_operating_point():
-    s3 = operating_point(catalog.load("s3-simplex"))
+def test_home_rest_lengths():
+    s3 = home_rest_lengths(catalog.load("s3-simplex"))
     assert s3.rest_lengths is None and not s3.bilateral and s3.source == "model"
-    op = operating_point(catalog.load("manipulator"))
+    op = home_rest_lengths(catalog.load("manipulator"))
     assert op.bilateral and op.rest_lengths.shape == (18,)
     assert "inverse statics" in op.note and "bilateral" in op.note and "cannot hold" in op.note
+
+
+def test_old_operating_point_name_is_the_home_rest_lengths():
+    # kept for older callers; the trajectory's operating point is diagrams.vibration_plants.operating_point
+    assert operating_point is home_rest_lengths
+
+
+def test_a_model_missing_some_rest_lengths_is_named_in_the_note():
+    # Only cable 1 lacks its rest length: inverse statics holds the pose, and the note names the cable.
+    from dataclasses import replace
+    m = catalog.load("s3-simplex")
+    m = replace(m, cables=(replace(m.cables[0], rest_length=None),) + m.cables[1:])
+    op = home_rest_lengths(m, bilateral=True)
+    assert op.bilateral and op.rest_lengths.shape == (12,) and op.source.startswith("inverse statics")
+    assert f"no rest length for cables {m.cables[0].name}" in op.note

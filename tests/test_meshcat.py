@@ -170,10 +170,10 @@ def test_colours_and_bad_arguments():
 
 def test_forced_publish_shows_a_pose_without_simulating():
     # The manipulator at home, drawn once: each cable's live scale is its length at home (1e-12 m).
-    from diagrams.equilibrium import operating_point
+    from diagrams.equilibrium import home_rest_lengths
     from diagrams.plant import build_diagram
     m = catalog.load("manipulator")
-    op = operating_point(m)
+    op = home_rest_lengths(m)
     meshcat = Meshcat(MeshcatParams(port=0))
     md = build_diagram(m, rest_lengths=op.rest_lengths, bilateral=True, meshcat=meshcat)
     md.diagram.ForcedPublish(md.diagram.CreateDefaultContext())
@@ -182,3 +182,14 @@ def test_forced_publish_shows_a_pose_without_simulating():
     for c, L in zip(m.cables, m.cable_lengths()):
         assert scales[f"/cables/{c.name}"][2] == pytest.approx(L, abs=1e-12)
     assert meshcat.HasPath("/drake/visualizer/upper")
+
+
+def test_more_bad_visual_arguments():
+    from diagrams.plant import build_plant
+    from pydrake.systems.framework import DiagramBuilder
+    mp = build_plant(DiagramBuilder(), catalog.load("planar"))
+    meshcat = Meshcat(MeshcatParams(port=0))
+    with pytest.raises(ValueError, match="n_bins must be a positive int"):
+        CableVisuals(meshcat, mp.attachments, ["a", "b"], n_bins=0)
+    with pytest.raises(ValueError, match="radius must be positive"):
+        CableVisuals(meshcat, mp.attachments, ["a", "b"], radius=-0.01)

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from diagrams.equilibrium import operating_point
+from diagrams.equilibrium import home_rest_lengths
 from diagrams.modes import modal_analysis, multibody_modes
 from tensdrake import catalog, statics
 from tensdrake.model import ModelError
@@ -83,7 +83,7 @@ def test_s3_modes_positive_sorted_and_counted():
 
 def test_manipulator_modes_at_home():
     m = catalog.load("manipulator")
-    op = operating_point(m)
+    op = home_rest_lengths(m)
     res, eq = multibody_modes(m, rest_lengths=op.rest_lengths, bilateral=op.bilateral)
     assert len(res.frequencies_Hz) == 18 and res.excluded_modes == 0  # no trivial direction (U-joints)
     assert np.all(res.frequencies_Hz > 0) and np.all(np.diff(res.frequencies_Hz) >= 0)

@@ -172,3 +172,16 @@ def test_missing_rest_lengths_are_a_clear_error():
         build_diagram(catalog.load("manipulator"))
     with pytest.raises(ModelError, match="rest lengths given"):
         build_diagram(catalog.load("manipulator"), rest_lengths=[0.2] * 3)
+
+
+def test_bad_rest_lengths_name_the_cable():
+    m = catalog.load("manipulator")
+    piezo = next(c for c in m.cables if c.piezo)  # a piezo cable needs more than its stack's length
+    rl = np.asarray(m.cable_lengths(), float).copy()
+    rl[m.cables.index(piezo)] = 0.5 * piezo.piezo.rest_length
+    with pytest.raises(ModelError, match=f"cable {piezo.name} must be finite and positive, above its piezo"):
+        build_diagram(m, rest_lengths=rl)
+    with pytest.raises(ModelError, match="rest lengths must be numbers"):
+        build_diagram(m, rest_lengths=["long"] * len(m.cables))
+    with pytest.raises(ModelError, match="discrete contact approximation must be one of"):
+        build_plant(DiagramBuilder(), m, 0.0, discrete_contact_approximation="magic")

@@ -117,8 +117,8 @@ def test_auto_step_survives_slack_cables_tightening():
 
 def test_a_too_large_step_diverges_with_a_clear_error():
     m = catalog.load("manipulator")
-    from diagrams.equilibrium import operating_point
-    op = operating_point(m)
+    from diagrams.equilibrium import home_rest_lengths
+    op = home_rest_lengths(m)
     v0 = np.zeros(m.dof)
     v0[-1] = 0.01
     with pytest.raises(SimulationError, match="diverged.*use a smaller one"):
@@ -144,4 +144,33 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capsys, argv, what):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2
     assert len(err) == 1 and what in err[0]
+    assert not (tmp_path / "o").exists()
+
+
+def test_bad_library_input_is_named():
+    from tensdrake.model import ModelError
+    m = catalog.load("planar")
+    with pytest.raises(ModelError, match="duration must be a number"):
+        simulate(m, "soon", progress=False)
+    with pytest.raises(ModelError, match="initial q must be finite"):
+        simulate(m, 0.01, time_step=1e-4, initial_q=[np.nan] * m.dof, progress=False)
+    with pytest.raises(ModelError, match="initial v has 3 entries"):
+        simulate(m, 0.01, time_step=1e-4, initial_v=[0.0] * 3, progress=False)
+    with pytest.raises(ModelError, match="integrator must be one of"):
+        simulate(m, 0.01, time_step=0.0, integrator="magic", progress=False)
+    with pytest.raises(ModelError, match="integrator accuracy must be positive"):
+        simulate(m, 0.01, time_step=0.0, accuracy=0.0, progress=False)
+
+
+@pytest.mark.parametrize("where, what", [("out", "--out"), ("record", "--record")])
+def test_an_unwritable_output_fails_before_the_run(tmp_path, capsys, where, what):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    out = blocker if where == "out" else tmp_path / "o"
+    argv = ["simulate", "planar", "--duration", "1", "--out", str(out)]
+    if where == "record":
+        argv += ["--record", str(blocker / "replay.html")]
+    code = main(argv + ["--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and what in err[0] and "a_file" in err[0]
     assert not (tmp_path / "o").exists()

@@ -44,19 +44,16 @@ def run(args):
 
 
 def _fem(model) -> dict:
-    try:
-        from ..fem import fem_modes
-    except ImportError:
-        raise CLIError("--model fem: the FEM (tensdrake.fem.fem_modes) is not available in this installation") from None
+    from ..fem import fem_modes
     out = dict(fem_modes(model))
     out.setdefault("excluded_modes", None)
     return out
 
 
 def _multibody(model, bilateral: bool) -> dict:
-    from diagrams.equilibrium import operating_point
+    from diagrams.equilibrium import home_rest_lengths
     from diagrams.modes import multibody_modes
-    op = operating_point(model, bilateral)
+    op = home_rest_lengths(model, bilateral)
     modes, eq = multibody_modes(model, rest_lengths=op.rest_lengths, bilateral=op.bilateral)
     data = {"structure": model.name, "model": "multibody",
             "cables": "bilateral" if op.bilateral else "tension-only", "bilateral": op.bilateral,

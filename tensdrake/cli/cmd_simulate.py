@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import sys
+from pathlib import Path
 
 from .common import CLIError, add_command, emit, load_structure
 
@@ -51,6 +52,9 @@ def run(args):
         raise CLIError(f"--max-step must be positive, got {args.max_step}")
     if args.record and not args.record.lower().endswith((".html", ".htm")):
         raise CLIError(f"--record: the replay is an HTML file (FILE.html), got {args.record!r}")
+    _check_writable(args.out, "--out", directory=True)
+    if args.record:
+        _check_writable(args.record, "--record", directory=False)
     dt = _time_step(args.time_step)
     model = load_structure(args.structure)
 
@@ -72,8 +76,25 @@ def run(args):
                        realtime_rate=1.0 if args.meshcat else 0.0)
     except SimulationError as e:
         raise CLIError(str(e)) from None
-    summary = write_outputs(res, args.out, args.record)
+    try:
+        summary = write_outputs(res, args.out, args.record)
+    except OSError as e:
+        raise CLIError(f"cannot write the results: {e}") from None
     emit(args, summary, _text)
+
+
+def _check_writable(path: str, flag: str, directory: bool) -> None:
+    """Fail before a long run, not after it: no file where a directory must go, and the reverse."""
+    p = Path(path)
+    if directory and p.exists() and not p.is_dir():
+        raise CLIError(f"{flag}: {path!r} exists and is not a directory")
+    if not directory and p.is_dir():
+        raise CLIError(f"{flag}: {path!r} is a directory, not a file")
+    for parent in (p if directory else p.parent, *p.parents):
+        if parent.exists():
+            if not parent.is_dir():
+                raise CLIError(f"{flag}: {str(parent)!r} is a file, so {path!r} cannot be made")
+            break
 
 
 def _text(d) -> str:
