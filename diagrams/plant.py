@@ -379,11 +379,12 @@ def add_model(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0.0
     cables = add_cables(builder, mp, bilateral=bilateral, rest_lengths=rl, fast=fast)
     viz = cviz = None
     if meshcat is not None:
-        from systems.cable_visuals import CableVisuals
+        from systems.cable_visuals import CableVisuals, frame_view
         params = MeshcatVisualizerParams(role=Role.kIllustration, publish_period=publish_period)
         viz = MeshcatVisualizer.AddToBuilder(builder, mp.scene_graph, meshcat, params)
         cviz = builder.AddSystem(CableVisuals(meshcat, mp.attachments, [c.name for c in model.cables],
                                               publish_period=publish_period, tension_scale=tension_scale))
+        frame_view(meshcat, model.positions())
         cviz.set_name("cable_visuals")
         builder.Connect(mp.plant.get_body_poses_output_port(), cviz.GetInputPort("body_poses"))
         builder.Connect(cables.GetOutputPort("tensions"), cviz.GetInputPort("tensions"))

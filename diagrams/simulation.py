@@ -51,6 +51,7 @@ class SimulationSettings:
     max_step: float | None
     log_period: float
     note: str = ""
+    initial_state: str = "model configuration at rest"
 
 
 @dataclass
@@ -125,6 +126,18 @@ def _check_positive(value, what: str, allow_zero: bool = False) -> float:
     return v
 
 
+def _rest_tension_scale(model: Tensegrity, rest_lengths, bilateral: bool) -> float | None:
+    """1.5 x the largest |tension| of the cables at the model configuration at rest (None if all slack)."""
+    from tensdrake.cable_law import cable_parameters, tension
+    from tensdrake.kinematics import Kinematics
+    kin = Kinematics(model)
+    L0 = np.array([c.rest_length for c in model.cables] if rest_lengths is None else rest_lengths, dtype=float)
+    k_s, b_s, l_a00, c_a = cable_parameters(model)
+    t = tension(kin.cable_lengths(kin.q0), 0.0, L0, 0.0, 0.0, k_s, b_s, l_a00, c_a, bilateral=bilateral)
+    peak = float(np.max(np.abs(t), initial=0.0))
+    return 1.5 * peak if peak > 0 else None
+
+
 def simulate(model: Tensegrity, duration: float, time_step: float | None = None, bilateral: bool = False,
              rest_lengths=None, meshcat=None, record: bool = False, progress: bool = True,
              log_period: float = 1e-3, integrator: str = "runge_kutta3", accuracy: float = 1e-3,
@@ -164,8 +177,10 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
         from pydrake.geometry import Meshcat, MeshcatParams
         meshcat = Meshcat(MeshcatParams(port=0))
     builder = DiagramBuilder()
+    # colour scale of the cables: the tensions at rest, not those of a perturbed first instant
+    scale = _rest_tension_scale(model, rest_lengths, bilateral) if meshcat is not None else None
     md = add_model(builder, model, time_step, bilateral=bilateral, rest_lengths=rest_lengths, meshcat=meshcat,
-                   fast=fast, publish_period=1.0 / RECORDING_FPS)
+                   fast=fast, publish_period=1.0 / RECORDING_FPS, tension_scale=scale)
     plant = md.plant
     state_log = LogVectorOutput(plant.get_state_output_port(), builder, log_period)
     tension_log = LogVectorOutput(md.cables.GetOutputPort("tensions"), builder, log_period)
@@ -180,6 +195,8 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
     simulator.set_target_realtime_rate(realtime_rate)
     context = simulator.get_mutable_context()
     pctx = plant.GetMyContextFromRoot(context)
+    if initial_q is not None or initial_v is not None:
+        settings.initial_state = "given" + (" q" if initial_q is not None else "") + (" v" if initial_v is not None else "")
     if initial_q is not None:
         md.model_plant.set_positions(pctx, _initial(model, initial_q, "q", model.dof))
     if initial_v is not None:

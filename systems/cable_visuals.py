@@ -8,8 +8,8 @@ with ``SetTransform`` at the cable's midpoint, z along the cable, and stretched 
 Colour shows tension. Meshcat animations cannot change a material's colour, so every cable carries a
 few coloured children and exactly one is visible (the ``visible`` property *is* recorded):
 
-* ``slack``  thin and grey: tension zero (a tension-only cable gone slack),
-* ``push``   purple: negative tension (only bilateral cables can push),
+* ``slack``  thinner, dark grey: tension zero (a tension-only cable gone slack),
+* ``push``   green: negative tension (only bilateral cables can push; green is off the blue-red scale),
 * ``taut0`` .. ``taut{n-1}``  blue -> red as tension rises to ``tension_scale``.
 """
 
@@ -21,9 +21,21 @@ from pydrake.geometry import Cylinder, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import EventStatus, LeafSystem
 
-SLACK_RGBA = Rgba(0.6, 0.6, 0.6, 0.6)
-PUSH_RGBA = Rgba(0.6, 0.1, 0.8, 1.0)
+SLACK_RGBA = Rgba(0.25, 0.25, 0.25, 1.0)   # opaque: a see-through grey vanished into the background
+PUSH_RGBA = Rgba(0.1, 0.75, 0.2, 1.0)
+SLACK_RADIUS = 0.6                          # x the taut radius
 ROOT = "/cables"
+
+
+def frame_view(meshcat, points, distance: float = 1.1) -> None:
+    """Point Meshcat's camera at the structure (bounding box of ``points``) from a raised oblique view
+    and hide the origin axes (their blue line looks like a cable). Both are kept in recordings."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre, size = 0.5 * (lo + hi), float(np.linalg.norm(hi - lo)) or 1.0
+    view = np.array([1.2, -1.6, 0.8])
+    meshcat.SetCameraPose(centre + distance * size * view / np.linalg.norm(view), centre)
+    meshcat.SetProperty("/Axes", "visible", False)
 
 
 def tension_rgba(fraction: float) -> Rgba:
@@ -96,7 +108,7 @@ class CableVisuals(LeafSystem):
             self._scale_now = max(1.5 * float(np.max(np.abs(t), initial=0.0)), 1e-6)
         for path in self.paths():
             self._meshcat.Delete(path)
-            self._meshcat.SetObject(f"{path}/slack", Cylinder(0.4 * radius, 1.0), SLACK_RGBA)
+            self._meshcat.SetObject(f"{path}/slack", Cylinder(SLACK_RADIUS * radius, 1.0), SLACK_RGBA)
             self._meshcat.SetObject(f"{path}/push", Cylinder(radius, 1.0), PUSH_RGBA)
             for k in range(self._n_bins):
                 self._meshcat.SetObject(f"{path}/taut{k}", Cylinder(radius, 1.0),

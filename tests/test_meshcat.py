@@ -193,3 +193,34 @@ def test_more_bad_visual_arguments():
         CableVisuals(meshcat, mp.attachments, ["a", "b"], n_bins=0)
     with pytest.raises(ValueError, match="radius must be positive"):
         CableVisuals(meshcat, mp.attachments, ["a", "b"], radius=-0.01)
+
+
+def test_view_frames_the_structure_and_hides_the_axes(s3_run):
+    """A person opening the replay sees the structure, not a speck at the origin: the camera is aimed at
+    the node bounding box, and the origin axes (a blue line, easily taken for a cable) are hidden."""
+    m, _, res = s3_run
+    cmds = html_commands(res.html)
+    axes = [c for c in cmds if c.get("type") == "set_property" and c.get("path", "").endswith("/Axes")]
+    assert any(c.get("property") == "visible" and c.get("value") is False for c in axes)
+    camera = [c["value"] for c in cmds if c.get("type") == "set_property" and c.get("property") == "position"
+              and str(c.get("path", "")).startswith("/Cameras/default")]
+    assert camera, "no camera position in the recording"
+    # about one structure size away (meshcat's camera frame is y-up, so compare distances only)
+    x = m.positions()
+    size = np.linalg.norm(x.max(axis=0) - x.min(axis=0))
+    target = 0.5 * (x.max(axis=0) + x.min(axis=0))
+    dist = np.linalg.norm(np.array(camera[-1]) - target[[0, 2, 1]] * [1, 1, -1])
+    assert 0.5 * size < dist < 2.0 * size
+
+
+def test_cli_perturb_starts_displaced(tmp_path, capsys):
+    import json
+    from tensdrake.cli import main
+    out = tmp_path / "run"
+    assert main(["simulate", "s3-simplex", "--duration", "0.02", "--perturb", "1e-3", "--out", str(out),
+                 "--no-progress", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["settings"]["initial_state"] == "given q"
+    z = np.load(out / "timeseries.npz")
+    assert np.abs(np.diff(z["q"], axis=0)).max() > 1e-6   # it moves (at rest it would not)
+    assert main(["simulate", "s3-simplex", "--duration", "0.02", "--perturb", "nan", "--out", str(out)]) == 2

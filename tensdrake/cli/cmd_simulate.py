@@ -26,6 +26,9 @@ def register(sub):
     p.add_argument("--max-step", type=float, default=1e-3,
                    help="continuous plant only: largest integrator step, s (the step of a fixed-step scheme "
                         "such as semi_explicit_euler)")
+    p.add_argument("--perturb", type=float, default=0.0, metavar="DQ",
+                   help="start displaced: add DQ to every coordinate (rad for angles, m for slides and "
+                        "positions); 0 (default) starts at the model configuration at rest")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
 
 
@@ -56,7 +59,13 @@ def run(args):
     if args.record:
         _check_writable(args.record, "--record", directory=False)
     dt = _time_step(args.time_step)
+    if not math.isfinite(args.perturb):
+        raise CLIError(f"--perturb must be a finite offset, got {args.perturb}")
     model = load_structure(args.structure)
+    initial_q = None
+    if args.perturb:
+        from ..kinematics import Kinematics
+        initial_q = Kinematics(model).q0 + args.perturb
 
     from pydrake.systems.analysis import GetIntegrationSchemes
     if args.integrator not in GetIntegrationSchemes():
@@ -73,7 +82,7 @@ def run(args):
         res = simulate(model, args.duration, time_step=dt, bilateral=args.bilateral, meshcat=meshcat,
                        record=bool(args.record), progress=not args.no_progress, log_period=args.log_period,
                        integrator=args.integrator, accuracy=args.accuracy, max_step=args.max_step,
-                       realtime_rate=1.0 if args.meshcat else 0.0)
+                       realtime_rate=1.0 if args.meshcat else 0.0, initial_q=initial_q)
     except SimulationError as e:
         raise CLIError(str(e)) from None
     try:
