@@ -174,3 +174,23 @@ def test_an_unwritable_output_fails_before_the_run(tmp_path, capsys, where, what
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and what in err[0] and "a_file" in err[0]
     assert not (tmp_path / "o").exists()
+
+
+def test_s3_settles_back_to_its_prestressed_equilibrium():
+    """Released 1 mrad/mm away from it, the damped S3 simplex returns to the model configuration.
+
+    Bilateral cables: every mode is damped by the cables, the nodes come back to 2.4e-8 m (the offset of
+    the bilateral equilibrium: the author's cross-diagonals are 15 nm too long). Tension-only: the
+    cross-diagonals are slack at rest, their mode is a prestress-only mechanism with no linear damping,
+    and it decays only while they snap taut: slower, but it does settle."""
+    from tensdrake.kinematics import Kinematics
+    from diagrams.simulation import simulate
+    m = catalog.load("s3-simplex")
+    kin = Kinematics(m)
+    q_init = kin.q0 + 1e-3 * np.random.default_rng(0).standard_normal(m.dof)
+    r = simulate(m, 0.5, bilateral=True, initial_q=q_init, progress=False)
+    assert np.abs(kin.node_positions(r.q[-1]) - m.positions()).max() < 1e-7
+    r = simulate(m, 2.0, bilateral=False, initial_q=q_init, progress=False)
+    half = len(r.t) // 2
+    assert np.abs(kin.node_positions(r.q[-1]) - m.positions()).max() < 2e-5
+    assert np.abs(r.v[-1]).max() < 0.2 * np.abs(r.v[half]).max()
