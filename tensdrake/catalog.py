@@ -213,15 +213,37 @@ BUILDERS: dict[str, Callable[[], Tensegrity]] = {
 FAMILY_PATTERN = re.compile(r"^(?P<family>tower|manipulator)-(?P<n>\d+)$")
 
 
+def _parameters(name: str, text: str) -> dict[str, float]:
+    """Parse ``key=value,...`` for a builder, naming unknown keys and non-numbers."""
+    import inspect
+    allowed = [p for p in inspect.signature(BUILDERS[name]).parameters]
+    out = {}
+    for item in filter(None, (t.strip() for t in text.split(","))):
+        k, eq, v = item.partition("=")
+        if not eq or k.strip() not in allowed:
+            raise ModelError(f"{name}: parameter {item!r} not understood; {name} takes "
+                             f"{', '.join(allowed) or 'no parameters'} (as {name}:key=value,...)")
+        try:
+            out[k.strip()] = float(v)
+        except ValueError:
+            raise ModelError(f"{name}: parameter {k.strip()} must be a number, got {v!r}") from None
+    return out
+
+
 def names() -> list[str]:
     return list(BUILDERS) + ["tower-N", "manipulator-N"]
 
 
 def load(name_or_path: str | os.PathLike) -> Tensegrity:
-    """A catalog name (``tensdrake list``), ``tower-N`` / ``manipulator-N`` (N = 1..10 stages), or a YAML path."""
+    """A catalog name (``tensdrake list``), with parameters as ``name:key=value,...`` (e.g.
+    ``planar:a=0.5,cable_contraction=0.01``, ``s3-simplex:strut_force=1000``), ``tower-N`` /
+    ``manipulator-N`` (N stages), or a YAML path."""
     key = str(name_or_path)
     if key in BUILDERS:
         return BUILDERS[key]()
+    name, sep, params = key.partition(":")
+    if sep and name in BUILDERS and not key.lower().endswith((".yaml", ".yml")):
+        return BUILDERS[name](**_parameters(name, params))
     m = FAMILY_PATTERN.match(key)
     if m:
         from . import generators

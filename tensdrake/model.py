@@ -95,8 +95,10 @@ class Cable:
 
     ``specific_stiffness`` k_s (N, = EA) and ``specific_damping`` b_s (N s): the segment of rest length
     l0 has stiffness k_s / l0 and damping b_s / l0. ``rest_length`` is the whole active cable's rest
-    length L0 at the model configuration; ``None`` means it is set later (commanded by a spool, or
-    found by inverse statics). ``actuation`` is ``passive``, ``spool`` (commanded L0) or ``piezo``
+    length L0; ``None`` means it is set later (commanded by a spool, or found by inverse statics).
+    Instead of it, ``prestress`` (N) may give the cable's tension at the model configuration: the rest
+    length is then derived when the structure is built (eq. 9.30, zero stroke), and if both are given
+    they must agree. ``actuation`` is ``passive``, ``spool`` (commanded L0) or ``piezo``
     (spool plus a piezo stack in series, see :class:`Piezo`). ``specific_mass`` (kg/m) is used only by
     the FEM (cables are massless in the multibody model).
     """
@@ -105,6 +107,7 @@ class Cable:
     specific_stiffness: float
     specific_damping: float = 0.0
     rest_length: float | None = None
+    prestress: float | None = None
     actuation: str = "passive"
     piezo: Piezo | None = None
     specific_mass: float = 0.0
@@ -158,6 +161,7 @@ class Tensegrity:
 
     def __post_init__(self):
         validate(self)
+        _resolve_prestress(self)
 
     # -- lookups -------------------------------------------------------------------------------
     @property
@@ -247,16 +251,18 @@ class Tensegrity:
         return [carrier.get(n.name, WORLD) for n in self.nodes]
 
     def with_rest_lengths(self, rest_lengths: Iterable[float]) -> "Tensegrity":
-        """A copy with the cables' rest lengths replaced (in cable order)."""
+        """A copy with the cables' rest lengths replaced (in cable order); prestress values are dropped."""
         rl = [float(v) for v in rest_lengths]
         if len(rl) != len(self.cables):
             raise ModelError(f"{self.name}: {len(rl)} rest lengths given for {len(self.cables)} cables")
-        return replace(self, cables=tuple(replace(c, rest_length=r) for c, r in zip(self.cables, rl)))
+        return replace(self, cables=tuple(replace(c, rest_length=r, prestress=None) for c, r in zip(self.cables, rl)))
 
     def with_positions(self, positions: np.ndarray) -> "Tensegrity":
-        """A copy at another configuration (node positions, shape (n_nodes, 3))."""
+        """A copy at another configuration (node positions, shape (n_nodes, 3)). Rest lengths stay; a
+        prestress belonged to the old configuration and is dropped."""
         x = np.asarray(positions, dtype=float)
-        return replace(self, nodes=tuple(replace(n, position=_vec3(p)) for n, p in zip(self.nodes, x)))
+        return replace(self, nodes=tuple(replace(n, position=_vec3(p)) for n, p in zip(self.nodes, x)),
+                       cables=tuple(replace(c, prestress=None) for c in self.cables))
 
     # -- (de)serialisation ---------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -374,6 +380,8 @@ def validate(m: Tensegrity) -> None:
             raise ModelError(f"cable {c.name!r}: specific mass must be >= 0 (got {c.specific_mass})")
         if c.rest_length is not None:
             _positive(c.rest_length, f"cable {c.name!r} rest length")
+        if c.prestress is not None:
+            _finite(c.prestress, f"cable {c.name!r} prestress")
         if c.actuation not in ACTUATIONS:
             raise ModelError(f"cable {c.name!r}: actuation must be one of {ACTUATIONS} (got {c.actuation!r})")
         if c.actuation == "piezo":
@@ -407,6 +415,31 @@ def validate(m: Tensegrity) -> None:
                 raise ModelError(f"platform {p.name!r}: unknown attachment node {nd!r}")
 
     _validate_joints(m, idx)
+
+
+def _resolve_prestress(m: Tensegrity) -> None:
+    """Derive rest lengths from prestress (eq. 9.30 at the model configuration), or check they agree."""
+    if all(c.prestress is None for c in m.cables):
+        return
+    from .cable_law import rest_length_for_tension
+    lengths = m.cable_lengths()
+    cables = []
+    for c, L in zip(m.cables, lengths):
+        if c.prestress is not None:
+            l_a00, c_a = (c.piezo.rest_length, 1.0 / c.piezo.stiffness) if c.piezo else (0.0, 0.0)
+            if not c.prestress > -c.specific_stiffness:
+                raise ModelError(f"cable {c.name!r}: prestress {c.prestress} N would need a negative rest length")
+            L0 = float(rest_length_for_tension(c.prestress, L, c.specific_stiffness, l_a00, c_a))
+            if not L0 > l_a00:
+                raise ModelError(f"cable {c.name!r}: prestress {c.prestress} N needs rest length {L0:.6g} m, "
+                                 f"not above the piezo's {l_a00} m")
+            if c.rest_length is None:
+                c = replace(c, rest_length=L0)
+            elif abs(c.rest_length - L0) > 1e-9 * L0:
+                raise ModelError(f"cable {c.name!r}: rest length {c.rest_length:.12g} m and prestress {c.prestress} N "
+                                 f"disagree (that prestress needs {L0:.12g} m); give one of them")
+        cables.append(c)
+    object.__setattr__(m, "cables", tuple(cables))
 
 
 def _validate_joints(m: Tensegrity, idx: dict[str, int]) -> None:

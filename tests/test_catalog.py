@@ -85,3 +85,16 @@ def test_planar_parameters():
         catalog.planar(a=0.5, cable_contraction=1.0)
     with pytest.raises(ModelError, match="characteristic length"):
         catalog.planar(a=-1.0)
+
+
+def test_catalog_parameters_from_a_name():
+    """`planar:a=0.5,cable_contraction=0.01` works wherever a catalog name does (the CLI too)."""
+    m = catalog.load("planar:a=0.5,cable_contraction=0.01")
+    assert m == catalog.planar(a=0.5, cable_contraction=0.01)
+    assert catalog.load("s3-simplex:strut_force=1000") == catalog.s3_simplex(strut_force=1000.0)
+    with pytest.raises(ModelError, match="parameter 'b=1' not understood; planar takes a, cable_contraction"):
+        catalog.load("planar:b=1")
+    with pytest.raises(ModelError, match="strut_force must be a number"):
+        catalog.load("s3-simplex:strut_force=abc")
+    with pytest.raises(ModelError, match="takes no parameters"):
+        catalog.load("tower:x=1")

@@ -142,3 +142,30 @@ def test_with_rest_lengths_checks_count():
         m.with_rest_lengths([1.0, 2.0])
     m2 = m.with_rest_lengths(np.full(15, 0.2))
     assert all(c.rest_length == 0.2 for c in m2.cables)
+
+
+def test_prestress_gives_the_rest_length_and_round_trips(tmp_path):
+    """A cable given by its prestress: the rest length is eq. 9.30 at the model configuration, and the
+    YAML round trip keeps both (they agree); a disagreeing pair is refused."""
+    from tensdrake.cable_law import rest_length_for_tension
+    d = base_dict()
+    del d["cables"][0]["rest_length"]
+    d["cables"][0]["prestress"] = 50.0
+    m = load(d)
+    L = float(np.sqrt(2.0))
+    assert m.cables[0].rest_length == pytest.approx(rest_length_for_tension(50.0, L, 1e3), rel=1e-15)
+    # the law at that rest length pulls the prestress back
+    assert 1e3 * (L - m.cables[0].rest_length) / m.cables[0].rest_length == pytest.approx(50.0, rel=1e-12)
+    p = tmp_path / "p.yaml"
+    save_yaml(m, p)
+    assert load_yaml(p) == m
+    d["cables"][0]["rest_length"] = 1.3
+    with pytest.raises(ModelError, match="cable 'C1': rest length .* and prestress 50.0 N disagree"):
+        load(d)
+    d["cables"][0]["rest_length"] = None
+    d["cables"][0]["prestress"] = float("nan")
+    with pytest.raises(ModelError, match="cable 'C1' prestress must be finite"):
+        load(d)
+    # moving the nodes keeps the rest lengths and drops the (old) prestress
+    m2 = m.with_positions(m.positions() * 1.01)
+    assert m2.cables[0].prestress is None and m2.cables[0].rest_length == m.cables[0].rest_length
