@@ -175,7 +175,7 @@ class LinearizationDiagram:
         else:
             sys = Linearize(self.diagram, ctx, InputPortIndex(0), OutputPortIndex(0),
                             equilibrium_check_tolerance=float("inf"))  # checked by the caller
-        nq, nv = mp.plant.num_positions(), mp.plant.num_velocities()
+        nq = mp.plant.num_positions()
         perm = np.concatenate([mp.q_index, nq + mp.v_index])   # model order -> diagram state index
         A = np.asarray(sys.A())[np.ix_(perm, perm)]
         B = np.asarray(sys.B())[perm]

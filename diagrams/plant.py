@@ -41,8 +41,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from tensdrake.inertia import cylinder_inertia, platform_inertia, platform_mass
-from tensdrake.kinematics import Kinematics, axis_angle, plane_axes, rot_x, rot_y, rpy_matrix
-from tensdrake.model import JOINT_DOF, WORLD, ModelError, Platform, Strut, Tensegrity
+from tensdrake.kinematics import Kinematics
+from tensdrake.model import WORLD, ModelError, Platform, Strut, Tensegrity
 
 STRUT_RGBA = np.array([0.55, 0.35, 0.2, 1.0])
 PLATFORM_RGBA = np.array([0.6, 0.65, 0.7, 0.9])
@@ -143,18 +143,6 @@ def _spatial_inertia(mass: float, moments) -> SpatialInertia:
 # The plant
 # --------------------------------------------------------------------------------------------------
 
-def _joint_rotation(kind: str, q, axes) -> np.ndarray:
-    """R_FM of a joint at coordinates q (the kinematics conventions)."""
-    if kind == "universal":
-        return rot_x(q[0]) @ rot_y(q[1])
-    if kind in ("ball", "ball_on_line", "ball_on_plane", "free"):
-        rpy = q[0:3] if kind == "free" else q[-3:]
-        return rpy_matrix(rpy)
-    if kind == "revolute":
-        return axis_angle(axes[0], q[0])
-    return np.eye(3)
-
-
 def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0.0,
                 visuals: bool = True, discrete_contact_approximation: str | None = None,
                 sampled_output_ports: bool | None = None) -> ModelPlant:
@@ -173,8 +161,6 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
         plant.set_discrete_contact_approximation(approximation)
     kin = Kinematics(model)
     names = kin.body_names
-    bidx = {b: i for i, b in enumerate(names)}
-    R0, p0 = kin.body_R0, kin.body_p0
 
     bodies = {}
     for name in names:
@@ -192,44 +178,21 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
             plant.RegisterVisualGeometry(body, RigidTransform(), shape, f"{name}_visual",
                                          STRUT_RGBA if isinstance(b, Strut) else PLATFORM_RGBA)
 
-    def pose0(body_name: str) -> tuple[np.ndarray, np.ndarray]:
-        if body_name == WORLD:
-            return np.eye(3), np.zeros(3)
-        return R0[bidx[body_name]], p0[bidx[body_name]]
-
     def frame_of(body_name: str):
         return plant.world_frame() if body_name == WORLD else bodies[body_name].body_frame()
 
-    x0 = model.positions()
-    q0 = kin.q0
-    starts, k = {}, 0
-    for j in model.joints:
-        starts[j.name] = k
-        k += JOINT_DOF[j.kind]
-
+    # Joint frames come from tensdrake.kinematics (one computation of where each joint sits): F on the
+    # parent at the joint node, M on the child such that the joint's own rotation at q0 reproduces the
+    # model configuration.
     drake_joints: dict[str, list] = {}
     for j in model.joints:
-        R_P, p_P = pose0(j.parent)
-        c = bidx[j.child]
-        R_C, p_C = R0[c], p0[c]
-        if j.kind == "free":
-            if j.parent != WORLD:
-                raise ModelError(f"joint {j.name!r}: a free joint must have the world as parent in the plant "
-                                 f"(its position coordinates are world coordinates)")
-            R_PF, x_joint = np.eye(3), p_C
-        else:
-            R_PF = rpy_matrix(j.frame_rpy)
-            x_joint = x0[model.node_index(j.node)] if j.node is not None else p_C
-        R_WF = R_P @ R_PF
-        # F at the joint point; a free joint's F is the world frame (its q[3:6] are world positions)
-        p_PF = np.zeros(3) if j.kind == "free" else R_P.T @ (x_joint - p_P)
-        X_PF = RigidTransform(RotationMatrix(R_PF), p_PF)
-        axes_F = [R_WF.T @ (np.asarray(a, float) / np.linalg.norm(a)) for a in j.axes]
-        qj = q0[starts[j.name]:starts[j.name] + JOINT_DOF[j.kind]]
-        R_off = (R_WF @ _joint_rotation(j.kind, qj, axes_F)).T @ R_C
-        r_child = R_C.T @ (p_C - x_joint)
-        # M on the child: orientation R_off^T, origin at the joint point (= -r_child in the child frame)
-        X_CM = RigidTransform(RotationMatrix(R_off.T), np.zeros(3) if j.kind == "free" else -r_child)
+        if j.kind == "free" and j.parent != WORLD:
+            raise ModelError(f"joint {j.name!r}: a free joint must have the world as parent in the plant "
+                             f"(its position coordinates are world coordinates)")
+        jf = kin.joint_frames[j.name]
+        X_PF = RigidTransform(RotationMatrix(jf.R_PF), jf.p_PF)
+        X_CM = RigidTransform(RotationMatrix(jf.R_off.T), -jf.r_child)   # M's origin is the joint point
+        axes_F = list(jf.axes)
         F = plant.AddFrame(FixedOffsetFrame(f"{j.name}_F", frame_of(j.parent), X_PF))
         M = plant.AddFrame(FixedOffsetFrame(f"{j.name}_M", bodies[j.child].body_frame(), X_CM))
         d = float(j.damping)
@@ -245,7 +208,7 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
         elif j.kind == "free":
             made.append(plant.AddJoint(RpyFloatingJoint(j.name, F, M, d, d)))
         else:  # ball_on_line / ball_on_plane: slide(s) through massless slider bodies, then a ball
-            slides = [axes_F[0]] if j.kind == "ball_on_line" else list(plane_axes(axes_F[0]))
+            slides = axes_F   # ball_on_line: the line; ball_on_plane: the plane's two tangents
             prev = F
             for s, axis in enumerate(slides):
                 slider = plant.AddRigidBody(f"{j.name}_slider{s}", SpatialInertia.Zero())
@@ -272,7 +235,7 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
 
     mp = ModelPlant(model, plant, scene_graph, kin, bodies,
                     {n: int(b.index()) for n, b in bodies.items()}, drake_joints, None, q_index, v_index)
-    plant.SetDefaultPositions(mp.q_to_plant(q0))
+    plant.SetDefaultPositions(mp.q_to_plant(kin.q0))
 
     # nodes on bodies: the kinematics' carriers and body-frame points, as BodyIndex values (0 = world)
     mp.node_bodies = np.array([0 if b < 0 else int(bodies[names[b]].index()) for b in kin.node_body], dtype=int)

@@ -98,7 +98,9 @@ def universal_angles(direction_in_frame) -> tuple[float, float]:
 # --------------------------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
-class _JointData:
+class JointFrames:
+    """Where a joint sits, as the Drake plant builds it too: frame F on the parent (R_PF, p_PF), the
+    joint's moving frame M, and the constant offsets from M to the child frame."""
     kind: str
     child: int           # body index
     parent: int          # body index, -1 for the world
@@ -107,7 +109,7 @@ class _JointData:
     p_PF: np.ndarray     # joint point in parent frame
     r_child: np.ndarray  # child origin relative to the joint point, in child frame
     R_off: np.ndarray    # constant rotation from the joint's moving frame to the child frame
-    axes: tuple          # slide / hinge axes expressed in the joint frame
+    axes: tuple          # hinge or slide axes in the joint frame (ball_on_plane: the plane's two tangents)
 
 
 class Kinematics:
@@ -136,7 +138,7 @@ class Kinematics:
             k += JOINT_DOF[j.kind]
         self.nq = k
         q0 = np.zeros(k)
-        self._joints: list[_JointData] = []
+        self._joints: list[JointFrames] = []
         for j in order:
             c = bidx[j.child]
             par = bidx.get(j.parent, -1)
@@ -171,8 +173,9 @@ class Kinematics:
             if j.kind == "ball_on_plane":
                 axes = plane_axes(axes[0])
             r_child = R_C.T @ (self.body_p0[c] - x_joint)
-            self._joints.append(_JointData(j.kind, c, par, sl, R_PF, p_PF, r_child, R_off, axes))
+            self._joints.append(JointFrames(j.kind, c, par, sl, R_PF, p_PF, r_child, R_off, axes))
         self.q0 = q0
+        self.joint_frames: dict[str, JointFrames] = {j.name: jd for j, jd in zip(order, self._joints)}
         # nodes on bodies
         carriers = model.node_carriers()
         self.node_body = np.array([bidx.get(b, -1) for b in carriers])

@@ -2,7 +2,6 @@
 and Drake's linearisation of rigid struts on joints plus the cable system."""
 
 import numpy as np
-import pytest
 
 from tensdrake import catalog
 from tensdrake.fem import fem_modes

@@ -79,10 +79,13 @@ def test_fixed_base_linearisation_equals_base_elimination(manip, plants):
         G_p2 = P2(1j * w)
         assert np.abs(G_p2 - G_direct).max() < 1e-6 * np.abs(G_direct).max()
     # and the structural poles agree
-    ev_d = np.sort_complex(np.linalg.eigvals(lin.A))
+    ev_d = np.linalg.eigvals(lin.A)
     ev_p = np.linalg.eigvals(np.asarray(P2.A))
-    ev_p = np.sort_complex(ev_p[np.abs(ev_p + c) > 1.0])
-    assert np.allclose(ev_p, ev_d, rtol=1e-7, atol=1e-6)
+    ev_p = ev_p[np.abs(ev_p + c) > 1.0]
+    assert len(ev_p) == len(ev_d)
+    # each pole of one has its twin in the other (matching, not sorting: symmetric modes repeat)
+    gap = np.abs(ev_p[:, None] - ev_d[None, :]).min(axis=1)
+    assert np.all(gap <= 1e-7 * np.abs(ev_p) + 1e-6)
 
 
 def test_base_excitation_moves_the_structure_rigidly_at_low_frequency(plants):
@@ -183,7 +186,6 @@ def test_inverse_dynamics_at_rest_is_inverse_statics(manip):
 def test_moving_operating_point_reproduces_the_trajectory_acceleration(manip):
     """At T/4 the rest lengths of inverse dynamics make Drake's forward dynamics accelerate exactly as
     the reference trajectory does (vibration_plant checks this, and would raise otherwise)."""
-    from tensdrake.cable_law import cable_parameters, tension
     from diagrams.vibration_plants import operating_point
     m, _ = manip
     op = operating_point(m, 0.75, hold="dynamics")

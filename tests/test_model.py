@@ -1,14 +1,12 @@
 """Every validation rule of tensdrake.model, each with one bad input, plus YAML round trips."""
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 import yaml
 
 from tensdrake import catalog
 from tensdrake.io import dump_yaml, load_yaml, save_yaml
-from tensdrake.model import Cable, Joint, ModelError, Node, Piezo, Strut, Tensegrity
+from tensdrake.model import ModelError, Tensegrity
 
 
 def base_dict():
