@@ -17,7 +17,7 @@ def register(sub):
     p.add_argument("--bilateral", action="store_true", help="cables may push (the thesis's model)")
     p.add_argument("--time", type=float, help="time along the ch. 8 reference trajectory (s): modes at that "
                                               "operating point instead of the home pose (multibody only)")
-    p.add_argument("--hold", choices=("dynamics", "statics"), default="dynamics",
+    p.add_argument("--hold", choices=("dynamics", "statics"), default=None,
                    help="with --time: moving with the trajectory (inverse dynamics, default) or at rest there "
                         "(inverse statics); bilateral cables either way, as the thesis")
 
@@ -26,7 +26,13 @@ def run(args):
     if args.pose not in POSES:
         raise CLIError(f"--pose must be one of {', '.join(POSES)} (got {args.pose!r})")
     model = load_structure(args.structure)
+    if args.time is None and args.hold is not None:
+        raise CLIError("--hold chooses how a trajectory operating point is held: give --time too")
     if args.time is not None:
+        if args.bilateral or args.pose != "home":
+            raise CLIError("--time: the trajectory's operating points use bilateral cables and the trajectory's "
+                           "pose; drop --bilateral / --pose")
+        args.hold = args.hold or "dynamics"
         if args.model == "fem":
             raise CLIError("--time: the trajectory's operating points are for the multibody model (the FEM "
                            "takes no platforms)")
