@@ -145,13 +145,15 @@ def _spatial_inertia(mass: float, moments) -> SpatialInertia:
 
 def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0.0,
                 visuals: bool = True, discrete_contact_approximation: str | None = None,
-                sampled_output_ports: bool | None = None) -> ModelPlant:
+                sampled_output_ports: bool | None = None, loop_stiffness: float | None = None) -> ModelPlant:
     """Add a MultibodyPlant (+ SceneGraph) of ``model`` to ``builder`` and finalise it.
 
     ``time_step`` 0 gives a continuous plant (modal analysis, linearisation); > 0 a discrete one.
     ``visuals`` registers illustration geometry (struts as cylinders, platforms as plates).
     ``sampled_output_ports`` (discrete only; Drake's default True): False gives live output ports,
     which ``Linearize`` of a discrete plant needs (DESIGN.md).
+    ``loop_stiffness`` (N/m): the bushings that close the model's loops in a continuous plant
+    (default :func:`loop_bushing_stiffness`); a discrete plant closes them with SAP ball constraints.
     """
     if not (time_step >= 0.0 and math.isfinite(time_step)):
         raise ModelError(f"time step must be >= 0 and finite (got {time_step})")
@@ -218,6 +220,7 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
             made.append(plant.AddJoint(BallRpyJoint(f"{j.name}_ball", prev, M, d)))
         drake_joints[j.name] = made
 
+    _close_loops(plant, model, kin, bodies, time_step, loop_stiffness)
     plant.mutable_gravity_field().set_gravity_vector(np.asarray(model.gravity, float))
     if sampled_output_ports is not None and time_step > 0:
         plant.SetUseSampledOutputPorts(bool(sampled_output_ports))
@@ -251,6 +254,52 @@ def _approximation(name: str):
     if name not in table:
         raise ModelError(f"discrete contact approximation must be one of {sorted(table)} (got {name!r})")
     return table[name]
+
+
+LOOP_STIFFNESS_FACTOR = 1e3   # loop bushings: this many times the stiffest cable (k_s / L0)
+LOOP_DAMPING_RATIO = 0.5
+
+
+def loop_bushing_stiffness(model: Tensegrity) -> float:
+    """Translational stiffness (N/m) of the bushings that close loops in a continuous plant: stiff enough
+    that the loop stays closed to ~1e-3 of the cable stretch, soft enough to integrate. Their modes are
+    constraint artefacts far above the structure's own (they grow as sqrt(stiffness))."""
+    L = model.cable_lengths()
+    k = max((c.specific_stiffness / (c.rest_length or l) for c, l in zip(model.cables, L)), default=1e3)
+    return LOOP_STIFFNESS_FACTOR * k
+
+
+def _close_loops(plant, model: Tensegrity, kin, bodies, time_step: float, stiffness: float | None) -> None:
+    """Loop-closing ball joints: SAP ball constraints (discrete) or stiff linear bushings (continuous).
+
+    Both bodies are model bodies, never the world (a constraint on the world body segfaults, DESIGN.md).
+    """
+    if not model.loops:
+        return
+    from pydrake.multibody.plant import DiscreteContactApproximation
+    from pydrake.multibody.tree import LinearBushingRollPitchYaw
+    index = {b: i for i, b in enumerate(kin.body_names)}
+    x0 = model.positions()
+    k = loop_bushing_stiffness(model) if stiffness is None else float(stiffness)
+    if not (math.isfinite(k) and k > 0):
+        raise ModelError(f"loop stiffness must be positive (got {k})")
+    if time_step > 0:
+        plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)  # constraints need SAP
+    for j in model.loops:
+        ends = []
+        for side in (j.child, j.parent):
+            i = index[side]
+            ends.append(kin.body_R0[i].T @ (x0[model.node_index(j.node)] - kin.body_p0[i]))
+        a, b = bodies[j.child], bodies[j.parent]
+        if time_step > 0:
+            plant.AddBallConstraint(a, ends[0], b, ends[1])
+        else:
+            m = min(plant.get_body(a.index()).default_mass(), plant.get_body(b.index()).default_mass())
+            c = 2.0 * LOOP_DAMPING_RATIO * math.sqrt(k * m)
+            fa = plant.AddFrame(FixedOffsetFrame(f"{j.name}_A", a.body_frame(), RigidTransform(ends[0])))
+            fb = plant.AddFrame(FixedOffsetFrame(f"{j.name}_B", b.body_frame(), RigidTransform(ends[1])))
+            plant.AddForceElement(LinearBushingRollPitchYaw(fa, fb, np.zeros(3), np.zeros(3), np.full(3, k),
+                                                            np.full(3, c)))
 
 
 def cable_attachments(mp: ModelPlant):

@@ -105,12 +105,16 @@ def s3_simplex(strut_force: float = 100.0) -> Tensegrity:
 # Chapter 7: the 2-stage type-2 tower
 # --------------------------------------------------------------------------------------------------
 
-def tower() -> Tensegrity:
+def tower(top_plate: bool = False) -> Tensegrity:
     """Chapter 7 tower (Figure 43): 9 nodes, 6 struts B1..B6, 15 cables C1..C15 with the thesis labels.
 
     Nodes 1-3 are fixed (spherical joints); struts meet pairwise in spherical joints at nodes 4-6.
     Cable rest lengths are 0.9 x the initial lengths (``contr_ratio`` 0.1). Gravity off, as the
     author's run. Struts are elastic bars (EA) in the FEM, rigid bodies in the multibody model.
+
+    ``top_plate``: the author's Simscape run also had a triangular top plate (circumradius 0.1 m, 5 mm,
+    2700 kg/m^3) on spherical joints at nodes 7, 8, 9. It hangs on B4's end (node 9) and closes two
+    loops at nodes 7 and 8 (``loops``): the FEM and the numpy statics take the plate-less tower.
     """
     ref = reference("tower_type2")
     par = ref["parameters"]
@@ -144,9 +148,21 @@ def tower() -> Tensegrity:
         if not set(s.nodes) & {"1", "2", "3"}:
             shared = next(n for n in s.nodes if n in end_of)
             joints.append(Joint(f"J{s.name}", "ball", child=s.name, parent=end_of[shared], node=shared))
-    return Tensegrity("tower", nodes, tuple(struts), tuple(cables), joints=tuple(joints),
-                      gravity=tuple(float(g) for g in par["simscape_sim"]["gravity"]),
-                      description="Chapter 7 2-stage type-2 tower, initial geometry; rest lengths 0.9 x length")
+    platforms, loops = (), ()
+    description = "Chapter 7 2-stage type-2 tower, initial geometry; rest lengths 0.9 x length"
+    if top_plate:
+        top = ("7", "8", "9")
+        centre = np.mean([coords[int(n) - 1] for n in top], axis=0)
+        platforms = (Platform("plate", "triangle", width=2.0 * par["r_top"], thickness=par["t_top"],
+                              density=par["strut_density"], position=tuple(float(v) for v in centre),
+                              attachments=top),)
+        carrier = {n: s.name for s in struts for n in s.nodes if n in top}
+        joints.append(Joint("Jplate", "ball", child="plate", parent=carrier["9"], node="9"))
+        loops = tuple(Joint(f"Lplate{n}", "ball", child="plate", parent=carrier[n], node=n) for n in ("7", "8"))
+        description += "; top plate on spherical joints at nodes 7-9 (two closed loops)"
+    return Tensegrity("tower-plate" if top_plate else "tower", nodes, tuple(struts), tuple(cables),
+                      platforms=platforms, joints=tuple(joints), loops=loops,
+                      gravity=tuple(float(g) for g in par["simscape_sim"]["gravity"]), description=description)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -206,6 +222,7 @@ BUILDERS: dict[str, Callable[[], Tensegrity]] = {
     "planar": planar,
     "s3-simplex": s3_simplex,
     "tower": tower,
+    "tower-plate": lambda: tower(top_plate=True),
     "manipulator": manipulator,
 }
 

@@ -22,6 +22,9 @@ Conventions
 
   The joint point is the node ``node`` (for ``free`` and ``weld`` it may be omitted). The joint frame
   has orientation ``frame_rpy`` relative to the parent body frame (world for the world).
+* ``loops`` are ball joints that close a loop between two bodies (a plate on three strut ends). They
+  add constraints, not coordinates. The Drake plant closes them with ball constraints (discrete, SAP)
+  or stiff bushings (continuous); the numpy statics work on trees and refuse them.
 """
 
 from __future__ import annotations
@@ -155,6 +158,7 @@ class Tensegrity:
     cables: tuple[Cable, ...]
     platforms: tuple[Platform, ...] = ()
     joints: tuple[Joint, ...] = ()
+    loops: tuple[Joint, ...] = ()
     gravity: Vector3 = (0.0, 0.0, -9.80665)
     planar: bool = False
     description: str = ""
@@ -219,19 +223,24 @@ class Tensegrity:
 
     @property
     def dof(self) -> int:
-        """Degrees of freedom of the rigid-body model (sum of joint coordinates)."""
+        """Coordinates of the joint tree (sum of the tree joints' coordinates): the plant's positions.
+        With loops the physical degrees of freedom are fewer (see :meth:`counts`)."""
         return sum(JOINT_DOF[j.kind] for j in self.joints)
 
     @property
     def mechanical_joints(self) -> list[Joint]:
-        """Joints that are hardware: not a ``free`` body's placeholder, not a body welded to the ground."""
-        return [j for j in self.joints if j.kind != "free" and not (j.kind == "weld" and j.parent == WORLD)]
+        """Joints that are hardware: not a ``free`` body's placeholder, not a body welded to the ground;
+        loop-closing joints included."""
+        return [j for j in self.joints if j.kind != "free" and not (j.kind == "weld" and j.parent == WORLD)] \
+            + list(self.loops)
 
     def counts(self) -> dict[str, int]:
         """Counts as a person states them (the manipulator has 6 universal joints; its base weld and
-        the free top platform are boundary conditions, not joints)."""
+        the free top platform are boundary conditions, not joints). ``dof`` is physical: the tree's
+        coordinates less 3 per loop-closing ball joint; ``coordinates`` is the tree's."""
         return {"nodes": len(self.nodes), "struts": len(self.struts), "cables": len(self.cables),
-                "platforms": len(self.platforms), "joints": len(self.mechanical_joints), "dof": self.dof}
+                "platforms": len(self.platforms), "joints": len(self.mechanical_joints),
+                "dof": self.dof - 3 * len(self.loops), "coordinates": self.dof}
 
     def node_carriers(self) -> list[str]:
         """For each node, the body it belongs to (the body that carries a cable force applied there).
@@ -494,6 +503,29 @@ def _validate_joints(m: Tensegrity, idx: dict[str, int]) -> None:
         if b not in parent_of:
             what = "strut" if isinstance(bodies[b], Strut) else "platform"
             raise ModelError(f"{what} {b!r}: no support path (it is the child of no joint)")
+    for j in m.loops:
+        if j.name in jnames:
+            raise ModelError(f"loop joint {j.name!r}: duplicate joint name")
+        jnames.add(j.name)
+        if j.kind != "ball":
+            raise ModelError(f"loop joint {j.name!r}: loops close with ball joints only (got {j.kind!r})")
+        for side in (j.child, j.parent):
+            if side == WORLD:
+                raise ModelError(f"loop joint {j.name!r}: a loop on the ground closes with a tree joint to the "
+                                 f"world (a ball joint), not a loop joint")
+            if side not in bodies:
+                raise ModelError(f"loop joint {j.name!r}: unknown body {side!r}")
+        if j.child == j.parent:
+            raise ModelError(f"loop joint {j.name!r}: joins body {j.child!r} to itself")
+        if j.node is None or j.node not in idx:
+            raise ModelError(f"loop joint {j.name!r}: needs a known joint node (got {j.node!r})")
+        for side in (j.child, j.parent):
+            b = bodies[side]
+            on = j.node in (b.nodes if isinstance(b, Strut) else b.attachments)
+            if not on:
+                raise ModelError(f"loop joint {j.name!r}: node {j.node!r} is not on body {side!r}")
+        if j.axes or j.damping < 0:
+            raise ModelError(f"loop joint {j.name!r}: a ball loop takes no axes and damping >= 0")
     for b in bodies:  # every chain of parents must end at the world, without a cycle
         chain, cur = [b], b
         while cur != WORLD:
@@ -520,8 +552,8 @@ def _plain_value(v):
 def _to_plain(m: Tensegrity) -> dict[str, Any]:
     d = _plain_value(m)
     # Drop empty optional fields so hand-written files stay short; defaults are restored on load.
-    for key in ("struts", "cables", "platforms", "joints"):
-        cls = {"struts": Strut, "cables": Cable, "platforms": Platform, "joints": Joint}[key]
+    for key in ("struts", "cables", "platforms", "joints", "loops"):
+        cls = {"struts": Strut, "cables": Cable, "platforms": Platform, "joints": Joint, "loops": Joint}[key]
         defaults = {f.name: f.default for f in fields(cls) if f.default is not _MISSING}
         for item in d[key]:
             for k in list(item):
@@ -579,7 +611,8 @@ def _from_plain(data: dict[str, Any], source: str) -> Tensegrity:
         nodes.append(_build(Node, nd, f"{source}: node #{i + 1}"))
     parts = {}
     for key, cls, label in (("struts", Strut, "strut"), ("cables", Cable, "cable"),
-                            ("platforms", Platform, "platform"), ("joints", Joint, "joint")):
+                            ("platforms", Platform, "platform"), ("joints", Joint, "joint"),
+                            ("loops", Joint, "loop joint")):
         items = data.get(key) or []
         parts[key] = tuple(_build(cls, it, f"{source}: {label} #{i + 1}"
                                   + (f" ({it.get('name')})" if isinstance(it, dict) and 'name' in it else ""))

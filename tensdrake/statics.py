@@ -37,7 +37,12 @@ RESIDUAL_RTOL = 1e-8
 # --------------------------------------------------------------------------------------------------
 
 def _kinematics(model: Tensegrity | Kinematics) -> Kinematics:
-    return model if isinstance(model, Kinematics) else Kinematics(model)
+    kin = model if isinstance(model, Kinematics) else Kinematics(model)
+    if kin.model.loops:
+        raise ModelError(f"{kin.model.name}: statics here work on joint trees; this structure closes "
+                         f"{len(kin.model.loops)} loop(s) ({', '.join(j.name for j in kin.model.loops)}): "
+                         f"use its tree variant, or the Drake equilibrium solve")
+    return kin
 
 
 def _coordinates(kin: Kinematics, q) -> np.ndarray:

@@ -19,7 +19,8 @@ def test_names_and_counts():
         "manipulator": dict(nodes=12, struts=6, cables=18, platforms=2, joints=6, dof=18),
     }
     for name, counts in expected.items():
-        assert catalog.load(name).counts() == counts, name
+        # a tree: the coordinates are the degrees of freedom
+        assert catalog.load(name).counts() == {**counts, "coordinates": counts["dof"]}, name
 
 
 def test_unknown_name_lists_the_catalog():
@@ -96,5 +97,7 @@ def test_catalog_parameters_from_a_name():
         catalog.load("planar:b=1")
     with pytest.raises(ModelError, match="strut_force must be a number"):
         catalog.load("s3-simplex:strut_force=abc")
-    with pytest.raises(ModelError, match="takes no parameters"):
+    with pytest.raises(ModelError, match="tower takes top_plate"):
         catalog.load("tower:x=1")
+    with pytest.raises(ModelError, match="manipulator takes no parameters"):
+        catalog.load("manipulator:x=1")

@@ -29,8 +29,9 @@ def test_tower_counts_and_equilibrium(n):
     m = catalog.load(f"tower-{n}")
     p = 3
     assert m.name == f"tower-{n}"
+    dof = 3 * p + 6 * p * (n - 1)
     assert m.counts() == {"nodes": 2 * p * n, "struts": p * n, "cables": p * (6 * n - 4), "platforms": 0,
-                          "joints": p, "dof": 3 * p + 6 * p * (n - 1)}
+                          "joints": p, "dof": dof, "coordinates": dof}
     assert [j.kind for j in m.joints].count("ball") == p
     # the rest lengths reproduce a self-stress: relative imbalance at round-off level (1e-9 allows for
     # the ~1e-14 relative rest-length round-off amplified by k_s / F ~ 1e3..1e4)

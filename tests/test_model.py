@@ -28,7 +28,7 @@ def load(d):
 
 def test_base_is_valid():
     m = load(base_dict())
-    assert m.counts() == {"nodes": 4, "struts": 1, "cables": 2, "platforms": 0, "joints": 1, "dof": 3}
+    assert m.counts() == {"nodes": 4, "struts": 1, "cables": 2, "platforms": 0, "joints": 1, "dof": 3, "coordinates": 3}
 
 
 def mutate(path, value):
