@@ -31,6 +31,8 @@ def test_plant_norms_match_the_thesis(capsys, tmp_path, variant, thesis_db):
     assert z["A_0"].shape == (d["states_per_op"][0],) * 2
     assert list(z["input_names"]) == d["inputs"] and len(d["outputs"]) == 12
     assert list(z["times_s"]) == d["operating_times_s"]
+    settings = json.loads(str(z["settings_json"]))   # the file says what produced it
+    assert settings["plant"] == variant and settings["hold"] == "dynamics" and "drake" in settings["versions"]
 
 
 def test_static_operating_points_are_close(capsys):

@@ -59,8 +59,15 @@ def run(args):
         "wall_s": time.perf_counter() - start,
     }
     if args.out:
+        import json
+        from importlib.metadata import version
+        from diagrams.linearization import BASE_FILTER_TAU, STROKE_RATE_FILTER_C
+        settings = {"structure": model.name, "plant": args.plant, "hold": args.hold, "times_s": times,
+                    "base_filter_tau_s": BASE_FILTER_TAU, "stroke_rate_filter_c_rad_s": STROKE_RATE_FILTER_C,
+                    "cables": "bilateral", "operating_point": ops[0].description,
+                    "versions": {p: version(p) for p in ("drake", "numpy", "control", "tensdrake")}}
         arrays = {"times_s": np.array(times), "input_names": np.array(data["inputs"]),
-                  "output_names": np.array(data["outputs"])}
+                  "output_names": np.array(data["outputs"]), "settings_json": np.array(json.dumps(settings))}
         for k, p in enumerate(plants):
             arrays.update({f"A_{k}": p.A, f"B_{k}": p.B, f"C_{k}": p.C, f"D_{k}": p.D,
                            f"state_names_{k}": np.array(p.state_labels), f"rest_lengths_{k}": ops[k].rest_lengths,
