@@ -69,6 +69,19 @@ class Linearization:
                           inputs=self.input_names, outputs=self.output_names, name=name)
 
 
+def second_order_model(lin: Linearization) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(M, K, C) of M dv_dot + C dv + K dtheta = 0 from a linearisation at rest, in velocity coordinates
+    (dtheta with dq = N dtheta; for ball/free joints the small rotation vector). K holds the cables'
+    elastic and geometric (prestress) stiffness and gravity's; these are what the FEM's modal tools
+    (tensdrake.modal) take."""
+    nq = len(lin.q_names)
+    M = lin.mass_matrix
+    N = lin.A[:nq, nq:]                  # dq/dt = N v at v = 0
+    K = -M @ lin.A[nq:, :nq] @ N
+    C = -M @ lin.A[nq:, nq:]
+    return M, K, C
+
+
 class LinearizationDiagram:
     """Plant + cables + a wrench on ``body`` + ``body``'s velocity, with one input and one output port.
 

@@ -197,3 +197,39 @@ def test_moving_operating_point_reproduces_the_trajectory_acceleration(manip):
     ctx = ld.context_at(op.q, op.v)
     t = ld.cables.GetOutputPort("tensions").Eval(ld.cables.GetMyContextFromRoot(ctx))
     assert np.allclose(t, op.tensions, rtol=1e-9, atol=1e-9)
+
+
+def test_modal_tools_serve_the_drake_model_too(manip):
+    """tensdrake.modal on Drake's (M, K): the poles are the Drake modes, and the transmission zeros of
+    eq. 3.17 (the structure with cable C7's stiffness removed) are the zeros of Drake's undamped IFF
+    loop stroke_7 -> F_7 (two formulations of the same zeros)."""
+    import scipy.linalg
+    from dataclasses import replace
+    from tensdrake import cable_law, modal
+    from diagrams.inverse_dynamics import InverseDynamics
+    from diagrams.linearization import second_order_model
+    m, op = manip
+    undamped = replace(m, cables=tuple(replace(c, specific_damping=0.0) for c in m.cables))
+    q0 = Kinematics(m).q0
+    ld = LinearizationDiagram(undamped, op.rest_lengths, "upper", stroke_cables=[7], sensed_cables=[7])
+    lin = ld.linearize(q0)
+    M, K, _ = second_order_model(lin)
+    assert np.abs(K - K.T).max() < 1e-9 * np.abs(K).max()      # conservative at rest: symmetric
+    K = 0.5 * (K + K.T)
+    k_s, _, l_a00, c_a = cable_law.cable_parameters(m)
+    k7 = cable_law.series_stiffness(op.rest_lengths[6], k_s[6], l_a00[6], c_a[6])
+    J7 = InverseDynamics(m).velocity_jacobian(q0)[6]
+    K_a = k7 * np.outer(J7, J7)
+    poles = np.sqrt(scipy.linalg.eigh(K, M, eigvals_only=True))
+    drake = np.sort(np.abs(np.linalg.eigvals(lin.A)[np.linalg.eigvals(lin.A).imag > 1.0]))
+    assert np.allclose(poles, drake, rtol=1e-8)
+    zeros_fem_style = modal.transmission_zeros(K, M, K_a)
+    # Drake's loop: inputs [wrench (6), stroke, stroke rate], outputs [velocity (6), F_7]
+    siso = control.ss(lin.A, lin.B[:, [6]], lin.C[[6]], lin.D[[6]][:, [6]])
+    z = control.zeros(siso)
+    z = np.sort(np.abs(z[(z.imag > 1.0)]))
+    for w in zeros_fem_style:
+        assert np.abs(z - w).min() < 1e-6 * w
+    # nu_i: strain-energy fraction of C7 in each mode, between 0 and 1
+    nu = modal.strain_energy_fractions(K_a, K, scipy.linalg.eigh(K, M)[1])
+    assert np.all((nu >= -1e-12) & (nu <= 1.0))
