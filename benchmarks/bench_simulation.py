@@ -5,6 +5,8 @@ the error-controlled integrator (RK3, the thesis's accuracy 1e-3 and max step 1 
 plant with fixed-step semi-explicit Euler at the stable step. Every run starts 1 mrad off the
 equilibrium so the integrators have motion to follow. RTF = simulated / wall time; RTF(cpu) uses the
 process CPU time instead (the same on an idle machine; on a shared one wall time includes others' load).
+A last row runs the manipulator's discrete plant alone (no cables): what the cable path adds is the
+difference.
 Usage:
 
     .venv/bin/python benchmarks/bench_simulation.py [--duration 1.0] [--json]
@@ -48,12 +50,35 @@ def run(name: str, duration: float) -> list[dict]:
     return rows
 
 
+def plant_only(name: str, duration: float) -> dict:
+    """The discrete plant at the same stable step with no cable system: the floor the cables add to."""
+    import time
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from diagrams.plant import build_plant
+    m = catalog.load(name)
+    op = home_rest_lengths(m)
+    dt = stable_time_step(m, op.rest_lengths, op.bilateral)
+    b = DiagramBuilder()
+    build_plant(b, m, dt, visuals=False)
+    sim = Simulator(b.Build())
+    sim.Initialize()
+    t0 = time.perf_counter()
+    sim.AdvanceTo(duration)
+    wall = time.perf_counter() - t0
+    steps = round(duration / dt)
+    return {"structure": name, "plant": "discrete, plant only (no cables)", "step_s": dt, "steps": steps,
+            "us_per_step": wall / steps * 1e6, "wall_per_sim_s": wall / duration,
+            "realtime_factor": duration / wall, "cpu_realtime_factor": float("nan")}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=1.0, help="simulated seconds per run")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    rows = run("s3-simplex", args.duration) + run("manipulator", args.duration)
+    rows = run("s3-simplex", args.duration) + run("manipulator", args.duration) \
+        + [plant_only("manipulator", args.duration)]
     if args.json:
         print(json.dumps(rows, indent=2))
         return
