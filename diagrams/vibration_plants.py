@@ -5,7 +5,8 @@ Signals (thesis Table 15):
 =======  ====  =====================================================================================
 w1       N     6 force/torque components on the top platform frame (world axes): Fx Fy Fz Tx Ty Tz
 w2       m     6 displacement/rotation components of the base platform frame: x y z rx ry rz
-u        m     6 piezo strokes of the mid cables 7-12 (positive lengthens the transducer)
+u        m     6 piezo strokes of the mid cables 7-12 (positive lengthens the transducer; Table 15 calls
+               u a contraction: its sign is the opposite, which no norm of the plant sees)
 z1       m/s   velocity of the top platform frame origin
 z2       rad/s angular velocity of the top platform
 y        N     tensions of the active cables 7-12
