@@ -119,3 +119,14 @@ def test_modes_cli_bad_input(capsys):
     assert len(err) == 1 and "--pose" in err[0]
     assert main(["modes", "no-such-structure"]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_modes_say_when_the_pose_is_not_an_equilibrium(capsys):
+    """The tower's published geometry is not an equilibrium with its 0.9 x length rest lengths: the
+    modes are those of the equilibrium found from it, and the output says how far away that is."""
+    assert main(["modes", "tower", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["equilibrium_node_offset_m"] > 1e-2 and "not an equilibrium" in d["note"]
+    assert main(["modes", "s3-simplex", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["equilibrium_node_offset_m"] < 1e-12 and "not an equilibrium" not in d["note"]

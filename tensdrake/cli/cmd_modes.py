@@ -67,6 +67,15 @@ def _multibody(model, bilateral: bool) -> dict:
             "equilibrium_residual": eq.residual, "equilibrium_relative_residual": eq.relative_residual,
             "tensions_N": eq.tensions.tolist(),
             "slack_cables": [i + 1 for i, t in enumerate(eq.tensions) if t == 0.0]}
+    # the modes belong to the static equilibrium found from the pose: say how far it is from it
+    from ..kinematics import Kinematics
+    kin = Kinematics(model)
+    offset = float(np.abs(kin.node_positions(eq.q) - model.positions()).max())
+    data["equilibrium_node_offset_m"] = offset
+    if offset > 1e-6 * max(1.0, float(np.ptp(model.positions()))):
+        data["note"] = (data["note"] + "; " if data["note"] else "") + (
+            f"the pose is not an equilibrium with these rest lengths: the static equilibrium found from it "
+            f"lies up to {offset:.3g} m away (node positions), and the modes are those of that equilibrium")
     return data
 
 
