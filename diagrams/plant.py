@@ -38,7 +38,6 @@ from pydrake.multibody.tree import (BallRpyJoint, BodyIndex, FixedOffsetFrame, P
                                     RotationalInertia, RpyFloatingJoint, SpatialInertia, UniversalJoint,
                                     WeldJoint)
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
 
 from tensdrake.inertia import cylinder_inertia, platform_inertia, platform_mass
 from tensdrake.kinematics import Kinematics
@@ -338,11 +337,16 @@ def add_cables(builder: DiagramBuilder, mp: ModelPlant, bilateral: bool = False,
                fast: bool = True, forces_to_plant: bool = True):
     """Add the cable system, wired to the plant; constant rest lengths when given. Returns the system.
 
+    Constant rest lengths become the cable system's own (its "rest_lengths" input stays free for a
+    controller): a constant source feeding the port would make Drake recompute the rest-length cache
+    at every unrestricted update of a discrete plant, i.e. every step.
     ``forces_to_plant=False`` leaves the spatial-force output for the caller to combine with other
     applied forces (an ExternallyAppliedSpatialForceMultiplexer in front of the plant's one port)."""
     from systems.cables import CableForces
     model = mp.model
-    if rest_lengths is None and any(c.rest_length is None for c in model.cables):
+    if rest_lengths is not None:
+        model = model.with_rest_lengths(_check_rest_lengths(model, rest_lengths))
+    elif any(c.rest_length is None for c in model.cables):
         missing = [c.name for c in model.cables if c.rest_length is None]
         raise ModelError(f"{model.name}: cables {', '.join(missing)} have no rest length; give rest lengths "
                          f"(e.g. from inverse statics)")
@@ -353,11 +357,6 @@ def add_cables(builder: DiagramBuilder, mp: ModelPlant, bilateral: bool = False,
     builder.Connect(plant.get_body_spatial_velocities_output_port(), cables.GetInputPort("body_spatial_velocities"))
     if forces_to_plant:
         builder.Connect(cables.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
-    if rest_lengths is not None:
-        rl = _check_rest_lengths(model, rest_lengths)
-        src = builder.AddSystem(ConstantVectorSource(rl))
-        src.set_name("rest_lengths")
-        builder.Connect(src.get_output_port(), cables.GetInputPort("rest_lengths"))
     return cables
 
 

@@ -320,8 +320,10 @@ def CableForces_(T):
             self._stroke_rates = self.DeclareVectorInputPort("stroke_rates", n)
             self._zeros = np.zeros(n)
 
-            # The rest lengths, checked, recomputed only when that input changes (a constant source in a
-            # simulation: once), not at every evaluation of the cable state.
+            # The rest lengths, checked, recomputed only when that input's ticket changes: unconnected,
+            # once; connected, whenever the source's output may have changed (for any source, every
+            # unrestricted update of a discrete plant). Constant rest lengths therefore belong in the
+            # model (diagrams.plant.add_cables does so), a commanded input in this port.
             self._rest_cache = self.DeclareCacheEntry(
                 "rest lengths", ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(n, dtype=dtype)),
                                               calc=self._calc_rest_lengths),
