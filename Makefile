@@ -1,10 +1,16 @@
 # Two entry points for a newcomer (see README):  make demo   and   make test
-# Both build a local virtual environment with Python >= 3.12 (drake has no wheel for 3.11).
+# Both build a local virtual environment with Python >= 3.12 (drake has no wheel for 3.11) and install
+# the exact versions of requirements.lock (every package, transitive ones too), then tensdrake itself.
+#   make lock          refresh requirements.lock on purpose (newest versions pyproject.toml allows)
+#   make test-latest   the suite on the newest versions, in .venv-latest: a breaking upstream release
+#                      shows here before a user meets it
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+LATEST := .venv-latest
+PYTEST := MPLBACKEND=Agg
 
-.PHONY: demo test install clean
+.PHONY: demo test install lock test-latest clean
 
 # Find a Python >= 3.12: an explicit PYTHON=..., python3.12/python3.13 on PATH, or a pyenv install.
 find_python = $(shell \
@@ -14,13 +20,18 @@ find_python = $(shell \
     if command -v $$c >/dev/null 2>&1 && $$c -c 'import sys; sys.exit(0 if sys.version_info >= (3, 12) else 1)' 2>/dev/null; then \
       command -v $$c; break; fi; done)
 
-$(STAMP): pyproject.toml
+define make_venv
 	@PYBIN="$(find_python)"; \
 	if [ -z "$$PYBIN" ]; then echo "error: no Python >= 3.12 found (set PYTHON=/path/to/python3.12)" >&2; exit 2; fi; \
-	echo "using $$PYBIN"; \
-	[ -x $(PY) ] || $$PYBIN -m venv $(VENV); \
-	$(PY) -m pip install --quiet --upgrade pip && \
-	$(PY) -m pip install --quiet -e ".[test]" && touch $(STAMP)
+	echo "using $$PYBIN for $(1)"; \
+	[ -x $(1)/bin/python ] || $$PYBIN -m venv $(1)
+	$(1)/bin/python -m pip install --quiet --upgrade pip
+endef
+
+$(STAMP): pyproject.toml requirements.lock
+	$(call make_venv,$(VENV))
+	$(PY) -m pip install --quiet -r requirements.lock
+	$(PY) -m pip install --quiet --no-deps -e . && touch $(STAMP)
 
 install: $(STAMP)
 
@@ -28,7 +39,18 @@ demo: $(STAMP)
 	$(VENV)/bin/tensdrake info manipulator
 
 test: $(STAMP)
-	MPLBACKEND=Agg $(PY) -m pytest -q
+	$(PYTEST) $(PY) -m pytest -q
+
+lock: $(STAMP)
+	$(PY) -m pip install --quiet uv
+	$(VENV)/bin/uv pip compile pyproject.toml --all-extras --upgrade --python-version 3.12 \
+	  --python-platform x86_64-manylinux_2_34 -o requirements.lock
+
+test-latest:
+	$(call make_venv,$(LATEST))
+	$(LATEST)/bin/python -m pip install --quiet --upgrade --upgrade-strategy eager -e ".[test,notebooks,bench]"
+	$(LATEST)/bin/python -m pip freeze --exclude-editable > $(LATEST)/versions.txt
+	$(PYTEST) $(LATEST)/bin/python -m pytest -q
 
 clean:
-	rm -rf $(VENV)
+	rm -rf $(VENV) $(LATEST)

@@ -1,0 +1,1 @@
+"""Scenario presets (YAML) that a user copies and edits: see diagrams.station."""
