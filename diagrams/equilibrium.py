@@ -133,15 +133,33 @@ def solve_equilibrium(model: Tensegrity, rest_lengths=None, q_guess=None, bilate
         raise ModelError(f"{model.name}: q_guess has {q0.size} coordinates, the model has {model.dof}")
     if not np.all(np.isfinite(q0)):
         raise ModelError(f"{model.name}: q_guess must be finite")
-    r0 = res.value(q0)
     t_start, _ = res.tensions_lengths(q0)
+    scale0 = force_scale(model, t_start, kin)
 
-    if np.max(np.abs(r0), initial=0.0) == 0.0:
-        sol_q, nfev = q0, 0
-    else:
-        sol = least_squares(res.value, q0, jac=res.jacobian, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15,
-                            max_nfev=max_evaluations)
-        sol_q, nfev = sol.x, int(sol.nfev)
+    def lm(residual: StaticResidual, q) -> tuple[np.ndarray, int]:
+        if np.max(np.abs(residual.value(q)), initial=0.0) == 0.0:
+            return np.asarray(q, float), 0
+        sol = least_squares(residual.value, q, jac=residual.jacobian, method="lm", xtol=1e-15, ftol=1e-15,
+                            gtol=1e-15, max_nfev=max_evaluations)
+        return sol.x, int(sol.nfev)
+
+    def converged(q) -> bool:
+        return float(np.max(np.abs(res.value(q)), initial=0.0)) <= rtol * scale0
+
+    sol_q, nfev = lm(res, q0)
+    if not bilateral and not converged(sol_q):
+        # Tension-only cables make r(q) kinked where a cable goes slack, and LM can stall on a kink with
+        # cables slack that are taut at the solution (the S3 simplex with cable 5 shortened 20 mm: from
+        # 17 of 40 starts within 1e-6 of home). Which starts stall depends on round-off, i.e. on the
+        # machine and library versions. The bilateral problem is smooth: solve it, then restart the
+        # tension-only solve from its answer (converged from all 40 starts).
+        bl = StaticResidual(build_diagram(model, time_step=0.0, bilateral=True, rest_lengths=md.rest_lengths,
+                                          visuals=False))
+        q_b, n_b = lm(bl, q0)
+        q_t, n_t = lm(res, q_b)
+        nfev += n_b + n_t
+        if converged(q_t) or (np.max(np.abs(res.value(q_t))) < np.max(np.abs(res.value(sol_q)))):
+            sol_q = q_t
     r = res.value(sol_q)
     t, L = res.tensions_lengths(sol_q)
     scale = force_scale(model, np.concatenate([t, t_start]), kin)

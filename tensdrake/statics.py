@@ -275,7 +275,7 @@ def inverse_statics(model: Tensegrity | Kinematics, q=None, node_forces=None, t_
         r.feasible = False
         r.limiting_cables = limiting
         r.message = (f"no tension-only solution with t >= {t_min} N exists: the best minimum tension is "
-                     f"{best:.6g} N, limited by cables {limiting}; in the minimum-norm solution cables "
+                     f"{best + 0.0:.6g} N, limited by cables {limiting}; in the minimum-norm solution cables "
                      f"{r.compressive_cables} push")
         return r
     return result(t, "qp")
@@ -329,12 +329,33 @@ def _max_min_tension(t_p: np.ndarray, N: np.ndarray, upper: float = np.inf, box:
 
 def _best_min_tension(t_p: np.ndarray, N: np.ndarray) -> tuple[float, list[int]]:
     """The largest minimum tension reachable from t_p along the self-stress states, and the 1-based
-    cables that sit at it (the ones that stop it rising)."""
-    best = _max_min_tension(t_p, N, box=1e3 * max(float(np.linalg.norm(t_p)), 1.0))
+    cables that sit at it (the ones that stop it rising).
+
+    The optimal tensions are rarely unique (any self-stress that keeps the minimum at tau* is as
+    good), and an LP solver returns whichever vertex its basis lands on: reading the limiting cables
+    off that vertex depends on the solver version (HiGHS once returned t = 0, "limited by every
+    cable"). So a second LP takes the limiting set from the relative interior of the optimal face:
+    max sum(s) with t_i - tau* >= s_i, 0 <= s_i <= 1. Convexity makes the optimum give s_i > 0 to
+    every cable that *any* optimal state lifts above tau*, so s_i = 0 names exactly the cables that
+    no self-stress can raise: a property of the structure, not of the solver's path.
+    """
+    from scipy.optimize import linprog
+
+    box = 1e3 * max(float(np.linalg.norm(t_p)), 1.0)
+    best = _max_min_tension(t_p, N, box=box)
     if best is None:
         return float(np.min(t_p)), [int(np.argmin(t_p)) + 1]
     t, tau = best
-    tol = 1e-7 * max(float(np.max(np.abs(t))), 1.0)
+    nc, s = N.shape
+    scale = max(float(np.max(np.abs(t))), abs(tau), 1.0)
+    # variables (a, s): -N a + s <= t_p - tau (i.e. s <= t - tau), s in [0, scale]
+    res = linprog(np.r_[np.zeros(s), -np.ones(nc)], A_ub=np.hstack([-N, np.eye(nc)]), b_ub=t_p - tau,
+                  bounds=[(-box, box)] * s + [(0.0, scale)] * nc, method="highs")
+    if res.success:
+        lift = res.x[s:]
+        tol = 1e-7 * scale
+        return tau, [i + 1 for i in range(nc) if lift[i] <= tol]
+    tol = 1e-7 * scale
     return tau, [i + 1 for i in range(len(t)) if t[i] <= tau + tol]
 
 

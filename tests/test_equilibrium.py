@@ -96,3 +96,21 @@ def test_a_model_missing_some_rest_lengths_is_named_in_the_note():
     op = home_rest_lengths(m, bilateral=True)
     assert op.bilateral and op.rest_lengths.shape == (12,) and op.source.startswith("inverse statics")
     assert f"no rest length for cables {m.cables[0].name}" in op.note
+
+
+def test_tension_only_solve_does_not_depend_on_round_off_in_the_start():
+    """A fresh install failed the chapter-6 notebook: LM stalled on a slack kink (cables 3 and 8 slack,
+    residual 38 N) for cable 5 shortened by 20 mm, from the model configuration. Which start stalls
+    depends on round-off (machine, BLAS, versions); here starts within 1e-6 of home stand for that:
+    17 of 40 stalled before the bilateral warm start. Every one must reach the same equilibrium."""
+    model = catalog.load("s3-simplex")
+    q0 = Kinematics(model).q0
+    L = np.array([c.rest_length for c in model.cables])
+    L[4] -= 0.020
+    rng = np.random.default_rng(0)
+    ref = solve_equilibrium(model, rest_lengths=L)
+    for _ in range(12):
+        eq = solve_equilibrium(model, rest_lengths=L, q_guess=q0 + rng.normal(scale=1e-6, size=q0.shape))
+        assert eq.relative_residual <= 1e-9
+        # the same equilibrium: tensions to 1e-6 N (the solve converges to ~1e-11 of the force scale)
+        np.testing.assert_allclose(eq.tensions, ref.tensions, atol=1e-6)

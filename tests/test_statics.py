@@ -255,6 +255,22 @@ def test_s3_cross_diagonals_cannot_carry_prestress():
     assert "4, 5, 11" in r.message
 
 
+@pytest.mark.parametrize("seed", range(8))
+def test_limiting_cables_do_not_depend_on_the_self_stress_basis(seed):
+    """The optimal self-stress of the best-minimum-tension LP is not unique, and the vertex a solver
+    returns depends on its version and on the basis it is given (a fresh install once named all 12
+    cables). The limiting set is a property of the structure: every rotation of the self-stress basis,
+    and a load part t_p in the self-stress space, name the same cables."""
+    st = statics.analyse(catalog.load("s3-simplex"))
+    rng = np.random.default_rng(seed)
+    R, _ = np.linalg.qr(rng.normal(size=(st.self_stress_states,) * 2))
+    N = st.self_stress @ R
+    t_p = N @ rng.normal(size=N.shape[1]) * (0.0 if seed % 2 else 100.0)
+    tau, limiting = statics._best_min_tension(t_p, N)
+    assert limiting == [4, 5, 11]
+    assert abs(tau) < 1e-6 * max(1.0, np.abs(t_p).max())
+
+
 # --------------------------------------------------------------------------------------------------
 # Signs: a hanging strut
 # --------------------------------------------------------------------------------------------------
