@@ -15,6 +15,7 @@ from pydrake.multibody.tree import MultibodyForces
 from pydrake.systems.framework import DiagramBuilder
 
 from tensdrake import cable_law
+from tensdrake.allocation import Allocation, allocate
 from tensdrake.model import ModelError, Tensegrity
 
 from .plant import build_plant
@@ -53,22 +54,39 @@ class InverseDynamics:
                       for e in np.eye(nv)]).T
         return mp.kinematics.cable_jacobian(q) @ N
 
-    def tensions(self, q, v, v_dot) -> np.ndarray:
-        """Cable tensions (N, cable order) that produce the accelerations v_dot at (q, v)."""
+    def generalised_force(self, q, v, v_dot) -> np.ndarray:
+        """tau_id = M v_dot + c(q, v) - tau_g (model order): the generalised force the cables must supply,
+        with the opposite sign (tau_cables = -J_v^T t = tau_id)."""
         mp = self.model_plant
         mp.set_positions(self.context, np.asarray(q, float))
         self.plant.SetVelocities(self.context, mp.v_to_plant(np.asarray(v, float)))
         forces = MultibodyForces(self.plant)
         self.plant.CalcForceElementsContribution(self.context, forces)   # gravity (and joint damping)
-        tau_id = mp.v_from_plant(self.plant.CalcInverseDynamics(self.context, mp.v_to_plant(np.asarray(v_dot, float)),
-                                                                forces))
-        J_v = self.velocity_jacobian(q)
-        t, *_ = np.linalg.lstsq(J_v.T, -tau_id, rcond=None)
-        residual = np.linalg.norm(J_v.T @ t + tau_id)
-        if residual > 1e-8 * max(1.0, np.linalg.norm(tau_id)):
+        return mp.v_from_plant(self.plant.CalcInverseDynamics(self.context, mp.v_to_plant(np.asarray(v_dot, float)),
+                                                              forces))
+
+    def allocation(self, q, v, v_dot, t_min: float = 0.0, t_max: float = np.inf,
+                   bilateral: bool = True) -> Allocation:
+        """The one tension solve (:func:`tensdrake.allocation.allocate`) for J_v^T t = -tau_id:
+        minimum-norm tensions with bilateral cables, else the least tensions within [t_min, t_max]."""
+        return allocate(self.velocity_jacobian(q).T, -self.generalised_force(q, v, v_dot), t_min=t_min,
+                        t_max=t_max, bilateral=bilateral)
+
+    def tensions(self, q, v, v_dot, t_min: float | None = None) -> np.ndarray:
+        """Cable tensions (N, cable order) that produce the accelerations v_dot at (q, v): minimum-norm
+        (cables may push), or with ``t_min`` the least tension-only ones with every cable >= t_min.
+        Raises ModelError when no tensions (or no tensions within the bound) produce the motion."""
+        al = self.allocation(q, v, v_dot, t_min=t_min or 0.0, bilateral=t_min is None)
+        if not al.held:
             raise ModelError(f"{self.model.name}: no cable tensions produce this motion "
-                             f"(generalised force residual {residual:.3g})")
-        return t
+                             f"(generalised force residual {al.residual:.3g})")
+        if t_min is not None and not al.feasible:
+            raise ModelError(f"{self.model.name}: no tension-only cable tensions >= {t_min} N produce this "
+                             f"motion" + (f": the best minimum is {al.best_min_tension:.4g} N, limited by cables "
+                                          f"{al.limiting_cables}" if al.best_min_tension is not None else
+                                          f" (the tensions are unique and cables "
+                                          f"{[i + 1 for i in np.flatnonzero(al.tensions < t_min)]} fall below it)"))
+        return al.tensions
 
     def rest_lengths(self, q, v, v_dot) -> tuple[np.ndarray, np.ndarray]:
         """(rest lengths, tensions): the rest lengths (zero stroke) whose total tensions, damping included,

@@ -23,13 +23,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import allocation
+from .allocation import RANK_RTOL
 from .cable_law import cable_parameters, rest_length_for_tension, tension
 from .kinematics import Kinematics
 from .model import ModelError, Tensegrity
 
-RANK_RTOL = 1e-9
-# Equality residual below this x the load scale counts as "holds the pose".
-RESIDUAL_RTOL = 1e-8
 
 
 # --------------------------------------------------------------------------------------------------
@@ -218,13 +217,14 @@ def generalised_load(model: Tensegrity | Kinematics, q=None, node_forces=None) -
 
 def inverse_statics(model: Tensegrity | Kinematics, q=None, node_forces=None, t_min: float = 0.0,
                     bilateral: bool = False, rtol: float = RANK_RTOL) -> InverseStaticsResult:
-    """Cable tensions that hold the structure at q against gravity and node forces.
+    """Cable tensions that hold the structure at q against gravity and node forces (the one tension
+    solve of :mod:`tensdrake.allocation` with A = J^T).
 
     * Unique tensions (s = 0): least squares; ``held`` says whether the load lies in range(A).
-    * Redundant (s > 0), tension-only: t = t_p + N a (t_p minimum norm, N the self-stress basis), and a
-      QP (Drake MathematicalProgram) minimises ||t||^2 subject to t >= t_min: the least prestress that
-      holds the pose with every cable at least t_min. If no such a exists, ``feasible`` is False and the
-      minimum-norm tensions are returned (its negative entries name the cables that would push).
+    * Redundant (s > 0), tension-only: the least prestress that holds the pose with every cable at
+      least t_min (t = t_p + N a, a QP in the self-stress coordinates). If no such a exists,
+      ``feasible`` is False and the minimum-norm tensions are returned (its negative entries name the
+      cables that would push).
     * ``bilateral=True``: the minimum-norm solution of the equality only (cables may push); ``feasible``
       still reports whether *these* tensions are all >= t_min.
     """
@@ -232,131 +232,28 @@ def inverse_statics(model: Tensegrity | Kinematics, q=None, node_forces=None, t_
     q = _coordinates(kin, q)
     if not (np.isfinite(t_min) and t_min >= 0):
         raise ModelError(f"t_min = {t_min} N: must be finite and >= 0 (a tension-only cable never pushes; "
-                         f"use bilateral=True to let cables push)")
+                         f"use bilateral cables to let cables push)")
     A = kin.cable_jacobian(q).T
     Q = generalised_load(kin, q, node_forces)
-    nc = A.shape[1]
     names = [c.name for c in kin.model.cables]
-    if A.size:  # one SVD: the self-stress basis N and the minimum-norm least-squares t_p, same rank tolerance
-        U, sv, Vt = np.linalg.svd(A)
-        r = _rank(sv, rtol)
-        N = Vt[r:].T.copy()
-        t_p = Vt[:r].T @ ((U[:, :r].T @ Q) / sv[:r])
-    else:
-        N, t_p = np.eye(nc), np.zeros(nc)
-    s = N.shape[1]
-    residual = float(np.linalg.norm(A @ t_p - Q))
-    scale = max(float(np.linalg.norm(Q)), float(np.linalg.norm(A) * np.linalg.norm(t_p)), 1e-12)
-    held = residual <= RESIDUAL_RTOL * scale
-
-    def result(t, method, message=""):
-        res = float(np.linalg.norm(A @ t - Q))
-        # feasible always means tension-only: these tensions hold the pose and none is below t_min
-        ok = held and bool(np.all(t >= t_min - 1e-9 * max(1.0, np.max(np.abs(t), initial=0))))
-        if not held:
-            message = (f"the load is outside the range of the equilibrium matrix: no cable tensions hold "
-                       f"this pose (residual {res:.3g})") + (f"; {message}" if message else "")
-        return InverseStaticsResult(t, res, method, ok, held, t_min, Q, s, names, message)
-
-    if bilateral:
-        return result(t_p, "min-norm" if s else "least-squares")
-    if s == 0:
-        r = result(t_p, "least-squares")
-        if r.held and not r.feasible:
-            r.message = (f"the tensions are unique and cables {r.compressive_cables or '(none)'} would have "
-                         f"to push (or lie below t_min = {t_min} N): a tension-only structure cannot hold this pose")
-        return r
-    if not held:
-        return result(t_p, "min-norm")
-    t, ok = _tension_qp(t_p, N, t_min)
-    if not ok:
-        r = result(t_p, "qp")
-        best, limiting = _best_min_tension(t_p, N)
-        r.feasible = False
-        r.limiting_cables = limiting
+    al = allocation.allocate(A, Q, t_min=t_min, bilateral=bilateral, rtol=rtol)
+    s = al.self_stress_states
+    method = {"interval": "qp"}.get(al.method, al.method)
+    r = InverseStaticsResult(al.tensions, al.residual, method, al.feasible, al.held, t_min, Q, s, names,
+                             limiting_cables=al.limiting_cables)
+    if not al.held:
+        r.message = (f"the load is outside the range of the equilibrium matrix: no cable tensions hold "
+                     f"this pose (residual {al.residual:.3g})")
+    elif bilateral:
+        pass
+    elif s == 0 and not r.feasible:
+        r.message = (f"the tensions are unique and cables {r.compressive_cables or '(none)'} would have "
+                     f"to push (or lie below t_min = {t_min} N): a tension-only structure cannot hold this pose")
+    elif al.best_min_tension is not None:
         r.message = (f"no tension-only solution with t >= {t_min} N exists: the best minimum tension is "
-                     f"{best + 0.0:.6g} N, limited by cables {limiting}; in the minimum-norm solution cables "
-                     f"{r.compressive_cables} push")
-        return r
-    return result(t, "qp")
-
-
-def _tension_qp(t_p: np.ndarray, N: np.ndarray, t_min: float) -> tuple[np.ndarray, bool]:
-    """min ||t_p + N a||^2  s.t.  t_p + N a >= t_min, in the self-stress coordinates a."""
-    from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
-
-    nc, s = N.shape
-    if np.all(t_p >= t_min):  # the unconstrained minimum-norm solution already satisfies the bounds
-        return t_p, True
-    scale = max(float(np.max(np.abs(t_p), initial=0.0)), abs(t_min), 1.0)
-    tp, tm = t_p / scale, t_min / scale  # solve in units of the load's tension scale
-    prog = MathematicalProgram()
-    a = prog.NewContinuousVariables(s, "a")
-    # ||tp + N a||^2 = a' N'N a + 2 tp' N a + const, N'N = I (orthonormal columns)
-    prog.AddQuadraticCost(2.0 * np.eye(s), 2.0 * N.T @ tp, a, is_convex=True)
-    prog.AddLinearConstraint(N, np.full(nc, tm) - tp, np.full(nc, np.inf), a)
-    opts = SolverOptions()
-    for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
-        opts.SetOption(ClarabelSolver.id(), name, 1e-10)
-    result = ClarabelSolver().Solve(prog, None, opts)
-    if not result.is_success():
-        return t_p, False
-    t = (tp + N @ result.GetSolution(a)) * scale
-    return t, bool(np.all(t >= t_min - 1e-7 * scale))
-
-
-def _max_min_tension(t_p: np.ndarray, N: np.ndarray, upper: float = np.inf, box: float | None = None,
-                     top: int | None = None) -> tuple[np.ndarray, float] | None:
-    """The LP max tau s.t. tau <= t = t_p + N a <= upper (and |a_i| <= box if given; either bound keeps
-    a homogeneous problem bounded; ``top``: a cable held at t = upper): (t, tau) at the optimum, or
-    None if the LP has no solution."""
-    from scipy.optimize import linprog
-
-    nc, s = N.shape
-    A_ub, b_ub = np.hstack([-N, np.ones((nc, 1))]), t_p          # tau - N a <= t_p
-    if np.isfinite(upper):
-        A_ub, b_ub = np.vstack([A_ub, np.hstack([N, np.zeros((nc, 1))])]), np.r_[b_ub, upper - t_p]
-    A_eq = b_eq = None
-    if top is not None:
-        A_eq, b_eq = np.r_[N[top], 0.0][None, :], [upper - t_p[top]]
-    bounds = [(None, None) if box is None else (-box, box)] * s + [(None, None)]
-    res = linprog(np.r_[np.zeros(s), -1.0], A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds,
-                  method="highs")
-    if not res.success:
-        return None
-    return t_p + N @ res.x[:s], float(res.x[-1])
-
-
-def _best_min_tension(t_p: np.ndarray, N: np.ndarray) -> tuple[float, list[int]]:
-    """The largest minimum tension reachable from t_p along the self-stress states, and the 1-based
-    cables that sit at it (the ones that stop it rising).
-
-    The optimal tensions are rarely unique (any self-stress that keeps the minimum at tau* is as
-    good), and an LP solver returns whichever vertex its basis lands on: reading the limiting cables
-    off that vertex depends on the solver version (HiGHS once returned t = 0, "limited by every
-    cable"). So a second LP takes the limiting set from the relative interior of the optimal face:
-    max sum(s) with t_i - tau* >= s_i, 0 <= s_i <= 1. Convexity makes the optimum give s_i > 0 to
-    every cable that *any* optimal state lifts above tau*, so s_i = 0 names exactly the cables that
-    no self-stress can raise: a property of the structure, not of the solver's path.
-    """
-    from scipy.optimize import linprog
-
-    box = 1e3 * max(float(np.linalg.norm(t_p)), 1.0)
-    best = _max_min_tension(t_p, N, box=box)
-    if best is None:
-        return float(np.min(t_p)), [int(np.argmin(t_p)) + 1]
-    t, tau = best
-    nc, s = N.shape
-    scale = max(float(np.max(np.abs(t))), abs(tau), 1.0)
-    # variables (a, s): -N a + s <= t_p - tau (i.e. s <= t - tau), s in [0, scale]
-    res = linprog(np.r_[np.zeros(s), -np.ones(nc)], A_ub=np.hstack([-N, np.eye(nc)]), b_ub=t_p - tau,
-                  bounds=[(-box, box)] * s + [(0.0, scale)] * nc, method="highs")
-    if res.success:
-        lift = res.x[s:]
-        tol = 1e-7 * scale
-        return tau, [i + 1 for i in range(nc) if lift[i] <= tol]
-    tol = 1e-7 * scale
-    return tau, [i + 1 for i in range(len(t)) if t[i] <= tau + tol]
+                     f"{al.best_min_tension:.6g} N, limited by cables {al.limiting_cables}; in the "
+                     f"minimum-norm solution cables {r.compressive_cables} push")
+    return r
 
 
 def best_prestress(model: Tensegrity | Kinematics, q=None) -> tuple[np.ndarray, float, list[int]]:
@@ -372,7 +269,7 @@ def best_prestress(model: Tensegrity | Kinematics, q=None) -> tuple[np.ndarray, 
     # max tau s.t. tau <= t = N x <= 1 (basis-independent; optimal whenever tau >= 0); among the optimal
     # states the one with the largest total tension (else t = 0 would do whenever tau = 0)
     zero = np.zeros(nc)
-    best = _max_min_tension(zero, N, upper=1.0)
+    best = allocation.max_min_tension(zero, N, upper=1.0)
     t = zero
     if best is not None:
         from scipy.optimize import linprog
@@ -383,7 +280,7 @@ def best_prestress(model: Tensegrity | Kinematics, q=None) -> tuple[np.ndarray, 
     if np.max(t) <= 1e-6:   # the LPs work to ~1e-9; a real state here reaches a largest tension of 1
         # no state with t >= 0 but t = 0: every state makes some cable push. A largest tension of 1 means
         # some cable k sits at 1; one LP per k, keep the largest smallest tension.
-        tops = [b for b in (_max_min_tension(zero, N, upper=1.0, top=k) for k in range(nc)) if b is not None]
+        tops = [b for b in (allocation.max_min_tension(zero, N, upper=1.0, top=k) for k in range(nc)) if b is not None]
         t = max(tops, key=lambda b: b[1])[0] if tops else N[:, 0] * np.sign(N[np.argmax(np.abs(N[:, 0])), 0])
     t = t / np.max(np.abs(t))
     tol = 1e-9

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from tensdrake import catalog, formfinding, statics
+from tensdrake import allocation, catalog, formfinding, statics
 from tensdrake.cable_law import cable_parameters, tension
 from tensdrake.inertia import platform_mass
 from tensdrake.kinematics import Kinematics, rot_z
@@ -266,7 +266,7 @@ def test_limiting_cables_do_not_depend_on_the_self_stress_basis(seed):
     R, _ = np.linalg.qr(rng.normal(size=(st.self_stress_states,) * 2))
     N = st.self_stress @ R
     t_p = N @ rng.normal(size=N.shape[1]) * (0.0 if seed % 2 else 100.0)
-    tau, limiting = statics._best_min_tension(t_p, N)
+    tau, limiting = allocation.best_min_tension(t_p, N)
     assert limiting == [4, 5, 11]
     assert abs(tau) < 1e-6 * max(1.0, np.abs(t_p).max())
 
@@ -355,7 +355,7 @@ def test_best_prestress_is_the_max_min_state_by_sampling():
     ratios[X.max(axis=0) <= 0] = -np.inf
     assert ratios.max() <= smallest + 1e-12
     Q, _ = np.linalg.qr(rng.normal(size=(a.self_stress_states,) * 2))
-    _, tau = statics._max_min_tension(np.zeros(len(t)), a.self_stress @ Q, upper=1.0)
+    _, tau = allocation.max_min_tension(np.zeros(len(t)), a.self_stress @ Q, upper=1.0)
     assert tau == pytest.approx(smallest, abs=1e-9)
 
 
