@@ -26,10 +26,10 @@ from pydrake.systems.primitives import (ConstantVectorSource, FirstOrderTaylorAp
                                         Multiplexer, Demultiplexer)
 from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer
 
+# the base filter's tau (1 ms) and the stroke-rate derivative's c (1e4 rad/s) are defined once, there
+from tensdrake.control.filters import BASE_FILTER_TAU, STROKE_RATE_C as STROKE_RATE_FILTER_C
 from tensdrake.model import WORLD, ModelError, Tensegrity
 
-BASE_FILTER_TAU = 1e-3        # s, thesis: kinematic excitation through a 2nd-order filter, tau = 1 ms
-STROKE_RATE_FILTER_C = 1e4    # rad/s, thesis "derivative_filter_c"
 WRENCH_NAMES = ["Fx", "Fy", "Fz", "Tx", "Ty", "Tz"]
 BASE_NAMES = ["x", "y", "z", "rx", "ry", "rz"]
 
