@@ -1,7 +1,8 @@
 """Passive simulation of a model (plant + cables, no controller) from its initial state, with logs.
 
 ``simulate`` runs a discrete plant (``time_step`` > 0; ``None`` picks a stable step from the modes) or a
-continuous one (``time_step`` = 0, Drake's error-controlled integrator), logs q, v (model order),
+continuous one (``time_step`` = 0, Drake's error-controlled integrator). A given discrete step above
+the explicit stability limit (:func:`step_limit`) is refused unless forced. It logs q, v (model order),
 tensions and lengths at ``log_period``, optionally drives Meshcat and records a replayable HTML, and
 reports the cost: wall time, steps and the real-time factor. ``write_outputs`` stores a run atomically.
 """
@@ -27,16 +28,44 @@ from .equilibrium import EquilibriumError, home_rest_lengths
 from .modes import linearized_state_matrix, multibody_modes
 from .plant import add_model, build_diagram
 
-# The discrete plant applies cable forces explicitly: stable for omega_max dt below ~1.3 (with the
-# cables' damping; 2 without). Take 1.0 / omega_max: a 30 % margin.
+# The discrete plant applies cable forces (stiffness and damping) explicitly, with the velocity updated
+# before the position (symplectic Euler). For a mode x'' + 2 zeta omega x' + omega^2 x = 0 that map is
+# stable iff (omega dt)^2 + 4 zeta omega dt < 4, i.e. omega dt < 2 (sqrt(1 + zeta^2) - zeta): 2 undamped,
+# ~1.3 for the damped top modes of the thesis structures (the limit is sharp: tests/test_simulation.py
+# runs the planar example at 0.98 and 1.02 of it). The automatic step is 1.0 / omega_max: a margin of
+# ~30 % or more below the limit, for the nonlinearity the linear modes do not see.
 STABLE_OMEGA_DT = 1.0
 MAX_TIME_STEP = 1e-3  # s: the automatic step never exceeds it (the thesis's solver step)
+DEFAULT_INTEGRATOR, DEFAULT_ACCURACY, DEFAULT_MAX_STEP = "runge_kutta3", 1e-3, 1e-3   # continuous plant
 RECORDING_FPS = 64.0  # = the visualisers' default publish rate, so every frame is a published state
 
 
 class SimulationError(RuntimeError):
-    """The run left the physical range (non-finite state): usually a time step above the stable one."""
+    """The run left the physical range (non-finite state). ``cause`` names the likely reason:
+    ``"time_step"`` (a given step above the automatic stable one), ``"initial_state"`` (a stable step,
+    but the start lies far from the equilibrium), or ``None`` (the motion left the linear range)."""
 
+    def __init__(self, message: str, cause: str | None = None):
+        super().__init__(message)
+        self.cause = cause
+
+
+class TimeStepError(ModelError):
+    """A discrete step above the explicit stability limit (run it anyway with ``force=True``)."""
+
+    def __init__(self, message: str, limit: "StepLimit", time_step: float):
+        super().__init__(message)
+        self.limit, self.time_step = limit, time_step
+
+
+@dataclass(frozen=True)
+class StepLimit:
+    """The discrete plant's step bounds from the linear modes (all cables counted taut)."""
+    limit: float           # s: above it the explicit cable forces make the step unstable
+    stable: float          # s: the automatic step (STABLE_OMEGA_DT / omega_max, capped at MAX_TIME_STEP)
+    frequency_Hz: float    # the mode that sets the limit (nan: no elastic mode)
+    damping_ratio: float
+    source: str            # where the modes were taken
 
 @dataclass
 class SimulationSettings:
@@ -52,6 +81,11 @@ class SimulationSettings:
     log_period: float
     note: str = ""
     initial_state: str = "model configuration at rest"
+    perturb: float = 0.0            # added to every start coordinate (rad or m)
+    initial_q: list | None = None   # the start coordinates when they are not the model configuration
+    initial_v: list | None = None
+    step_limit: float | None = None  # s: explicit stability limit of the discrete plant (None: continuous)
+    forced: bool = False             # the step was taken above the limit on purpose
 
 
 @dataclass
@@ -97,23 +131,48 @@ def package_versions() -> dict:
     return out
 
 
-def stable_time_step(model: Tensegrity, rest_lengths=None, bilateral: bool = False) -> float:
-    """A discrete step the explicit cable forces survive: STABLE_OMEGA_DT / omega_max, capped at
-    MAX_TIME_STEP.
+def step_limit(model: Tensegrity, rest_lengths=None) -> StepLimit:
+    """The explicit stability limit min_i 2 (sqrt(1 + zeta_i^2) - zeta_i) / omega_i over the modes, and
+    the automatic step STABLE_OMEGA_DT / omega_max (capped at MAX_TIME_STEP).
 
-    omega_max comes from the continuous model's modes with every cable counted taut (bilateral
-    linearisation, whatever ``bilateral`` says: a slack cable may tighten during the run), at the
-    static equilibrium, or at the model configuration when there is none (a structure that falls).
+    The modes are the continuous model's with every cable counted taut (a slack cable may tighten
+    during the run), at the static equilibrium, or at the model configuration when there is none (a
+    structure that falls). A model with loops is closed there by stiff bushings, which the discrete
+    plant's SAP constraints do not have: both figures are then conservative.
     """
+    source = "modes at the static equilibrium, every cable taut"
     try:
         modes, _ = multibody_modes(model, rest_lengths=rest_lengths, bilateral=True)
     except EquilibriumError:
         md = build_diagram(model, 0.0, bilateral=True, rest_lengths=rest_lengths, visuals=False)
         modes = modal_analysis(linearized_state_matrix(md, md.model_plant.kinematics.q0), model.dof)
+        source = "modes at the model configuration (no static equilibrium), every cable taut"
+    if model.loops:
+        source += "; loops closed by stiff bushings (conservative for the discrete plant)"
     if not len(modes.frequencies_Hz):
-        return MAX_TIME_STEP
-    omega_max = 2.0 * math.pi * float(np.max(modes.frequencies_Hz))
-    return min(MAX_TIME_STEP, STABLE_OMEGA_DT / omega_max)
+        return StepLimit(math.inf, MAX_TIME_STEP, math.nan, math.nan, source)
+    w = 2.0 * math.pi * np.asarray(modes.frequencies_Hz, float)
+    z = np.asarray(modes.damping_ratios, float)
+    limits = 2.0 * (np.sqrt(1.0 + z * z) - z) / w
+    i = int(np.argmin(limits))
+    return StepLimit(float(limits[i]), min(MAX_TIME_STEP, STABLE_OMEGA_DT / float(w.max())),
+                     float(w[i] / (2.0 * math.pi)), float(z[i]), source)
+
+
+def stable_time_step(model: Tensegrity, rest_lengths=None, bilateral: bool = False) -> float:
+    """The automatic discrete step: STABLE_OMEGA_DT / omega_max, capped at MAX_TIME_STEP (see
+    :func:`step_limit`; every cable counts taut whatever ``bilateral`` says)."""
+    return step_limit(model, rest_lengths).stable
+
+
+def _check_finite(value, what: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ModelError(f"{what} must be a number (got {value!r})") from None
+    if not math.isfinite(v):
+        raise ModelError(f"{what} must be finite (got {value})")
+    return v
 
 
 def _check_positive(value, what: str, allow_zero: bool = False) -> float:
@@ -140,37 +199,58 @@ def _rest_tension_scale(model: Tensegrity, rest_lengths, bilateral: bool) -> flo
 
 def simulate(model: Tensegrity, duration: float, time_step: float | None = None, bilateral: bool = False,
              rest_lengths=None, meshcat=None, record: bool = False, progress: bool = True,
-             log_period: float = 1e-3, integrator: str = "runge_kutta3", accuracy: float = 1e-3,
-             max_step: float = 1e-3, initial_q=None, initial_v=None, fast=True,
-             realtime_rate: float = 0.0) -> SimulationResult:
-    """Passive run from the model's initial state (its configuration at rest, or ``initial_q/v``).
+             log_period: float = 1e-3, integrator: str | None = None, accuracy: float | None = None,
+             max_step: float | None = None, initial_q=None, initial_v=None, perturb: float = 0.0,
+             fast=True, realtime_rate: float = 0.0, force: bool = False) -> SimulationResult:
+    """Passive run from the model's initial state (its configuration at rest, or ``initial_q/v``), with
+    ``perturb`` (rad or m) added to every start coordinate.
 
     Rest lengths: given, else the model's, else inverse statics holding the model configuration (see
     :func:`diagrams.equilibrium.home_rest_lengths`; that may switch to bilateral cables, noted in the
     settings). ``record`` records the run into ``meshcat`` (made if None) and returns its HTML.
+    A discrete ``time_step`` above the explicit stability limit raises :class:`TimeStepError` unless
+    ``force``. ``integrator`` (default runge_kutta3), ``accuracy`` (1e-3) and ``max_step`` (1e-3 s)
+    set the continuous plant's integrator; given with a discrete plant they are refused, not ignored.
     """
     duration = _check_positive(duration, "duration")
     log_period = _check_positive(log_period, "log period")
+    perturb = _check_finite(perturb, "perturb")
+    if time_step is not None:
+        time_step = _check_positive(time_step, "time step", allow_zero=True)
+    continuous = time_step == 0.0
+    if continuous:
+        integrator = DEFAULT_INTEGRATOR if integrator is None else integrator
+        accuracy = _check_positive(DEFAULT_ACCURACY if accuracy is None else accuracy, "integrator accuracy")
+        max_step = _check_positive(DEFAULT_MAX_STEP if max_step is None else max_step, "integrator max step")
+        if integrator not in GetIntegrationSchemes():
+            raise ModelError(f"integrator must be one of {', '.join(GetIntegrationSchemes())} (got {integrator!r})")
+    else:
+        given = [k for k, v in (("integrator", integrator), ("accuracy", accuracy), ("max_step", max_step))
+                 if v is not None]
+        if given:
+            raise ModelError(f"{', '.join(given)} set the continuous plant's integrator (time_step 0); the discrete "
+                             f"plant steps at its fixed time step")
     if rest_lengths is None:
         op = home_rest_lengths(model, bilateral)
         rest_lengths, bilateral, source, note = op.rest_lengths, op.bilateral, op.source, op.note
     else:
         source, note = "given", ""
+    limit = None if continuous else step_limit(model, rest_lengths)
     if time_step is None:
-        time_step = stable_time_step(model, rest_lengths, bilateral)
-        dt_source = "stable step from the modes"
+        time_step, dt_source = limit.stable, "stable step from the modes"
     else:
-        time_step = _check_positive(time_step, "time step", allow_zero=True)
         dt_source = "given"
-    continuous = time_step == 0.0
-    if continuous:
-        accuracy = _check_positive(accuracy, "integrator accuracy")
-        max_step = _check_positive(max_step, "integrator max step")
-        if integrator not in GetIntegrationSchemes():
-            raise ModelError(f"integrator must be one of {', '.join(GetIntegrationSchemes())} (got {integrator!r})")
+        if not continuous and time_step > limit.limit and not force:
+            raise TimeStepError(
+                f"{model.name}: time step {time_step:g} s is above the explicit stability limit {limit.limit:.3g} s "
+                f"of the discrete plant (set by the {limit.frequency_Hz:.4g} Hz mode, damping ratio "
+                f"{limit.damping_ratio:.3g}; the automatic step is {limit.stable:.3g} s): take a smaller step, "
+                f"or force=True to run anyway", limit, time_step)
     settings = SimulationSettings(model.name, duration, time_step, dt_source, bool(bilateral), source,
                                   integrator if continuous else None, accuracy if continuous else None,
-                                  max_step if continuous else None, log_period, note)
+                                  max_step if continuous else None, log_period, note, perturb=perturb,
+                                  step_limit=None if limit is None else limit.limit,
+                                  forced=bool(force and limit is not None and time_step > limit.limit))
 
     t_build = time.perf_counter()
     if record and meshcat is None:
@@ -195,27 +275,33 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
     simulator.set_target_realtime_rate(realtime_rate)
     context = simulator.get_mutable_context()
     pctx = plant.GetMyContextFromRoot(context)
-    if initial_q is not None or initial_v is not None:
-        settings.initial_state = "given" + (" q" if initial_q is not None else "") + (" v" if initial_v is not None else "")
-    if initial_q is not None:
-        md.model_plant.set_positions(pctx, _initial(model, initial_q, "q", model.dof))
+    q_start = md.model_plant.kinematics.q0 if initial_q is None else _initial(model, initial_q, "q", model.dof)
+    q_start = q_start + perturb
+    settings.initial_state = _describe_start(initial_q, initial_v, perturb)
+    if initial_q is not None or perturb:
+        settings.initial_q = q_start.tolist()
+        md.model_plant.set_positions(pctx, q_start)
     if initial_v is not None:
-        plant.SetVelocities(pctx, md.model_plant.v_to_plant(_initial(model, initial_v, "v", plant.num_velocities())))
+        v_start = _initial(model, initial_v, "v", plant.num_velocities())
+        settings.initial_v = v_start.tolist()
+        plant.SetVelocities(pctx, md.model_plant.v_to_plant(v_start))
     build_s = time.perf_counter() - t_build
 
     if record:
         meshcat.DeleteRecording()  # one run per recording
         meshcat.StartRecording(frames_per_second=RECORDING_FPS)
     wall0, cpu0 = time.perf_counter(), time.process_time()
-    hint = f" with time step {time_step:g} s: use a smaller one (or 'auto')" if not continuous else ""
+    offset = float(np.max(np.abs(q_start - md.model_plant.kinematics.q0), initial=0.0))
+    speed = 0.0 if initial_v is None else float(np.max(np.abs(settings.initial_v), initial=0.0))
+    cause, hint = _divergence_cause(time_step, limit, offset, speed)
     try:
         simulator.Initialize()
         _advance(simulator, duration, progress)
     except RuntimeError as e:
         if "NaN" not in str(e) and "nan" not in str(e):
             raise
-        raise SimulationError(f"{model.name}: the run diverged at t = {context.get_time():.4g} s{hint} "
-                              f"(drake: {str(e).splitlines()[0]})") from None
+        raise SimulationError(f"{model.name}: the run diverged at t = {context.get_time():.4g} s (drake: "
+                              f"{str(e).splitlines()[0].rstrip('.')}); {hint}", cause) from None
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     html = None
     if record:
@@ -237,8 +323,29 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
                            int(steps), settings, None if rest_lengths is None else np.asarray(rest_lengths, float),
                            html, mp.kinematics.q_names, cpu)
     if not (np.all(np.isfinite(res.q)) and np.all(np.isfinite(res.v))):
-        raise SimulationError(f"{model.name}: the state became non-finite{hint}")
+        raise SimulationError(f"{model.name}: the state became non-finite; {hint}", cause)
     return res
+
+
+def _describe_start(initial_q, initial_v, perturb: float) -> str:
+    where = "given q" if initial_q is not None else "model configuration"
+    if perturb:
+        where += f" + {perturb:g} (rad or m) on every coordinate"
+    return where + (", given v" if initial_v is not None else " at rest")
+
+
+def _divergence_cause(time_step: float, limit: StepLimit | None, offset: float, speed: float):
+    """The likely reason a run diverges, named before it does (so the message can say it)."""
+    if limit is not None and time_step > limit.stable * (1 + 1e-9):
+        return "time_step", (f"the time step {time_step:g} s is above the automatic stable step {limit.stable:.3g} s "
+                             f"(explicit limit {limit.limit:.3g} s): use a smaller one (or 'auto')")
+    step = "a stable step" if limit is None else f"the time step {time_step:.3g} s is a stable one"
+    if offset > 0 or speed > 0:
+        start = f"{offset:.3g} (rad or m) from the model configuration" + (f", moving at {speed:.3g}" if speed else "")
+        return "initial_state", (f"{step}, so the likely cause is the start, {start}, far outside the range of "
+                                 f"the linear modes the step was chosen for: start closer to the equilibrium")
+    return None, (f"{step} for the linear modes, but the motion left their range (cables snapping taut, large "
+                  f"rotations): try the continuous plant (time step 0) or a smaller step")
 
 
 def _initial(model: Tensegrity, values, what: str, size: int) -> np.ndarray:
@@ -273,9 +380,11 @@ def _advance(simulator, duration: float, progress: bool) -> None:
             done = duration * k / chunks
 
 
-def write_outputs(result: SimulationResult, out_dir: str | Path, html_path: str | Path | None = None) -> dict:
+def write_outputs(result: SimulationResult, out_dir: str | Path, html_path: str | Path | None = None,
+                  extra: dict | None = None) -> dict:
     """timeseries.npz (t, q, v, tensions, lengths, q_names) then summary.json, each written atomically
-    (temp file + rename), the summary last: a directory with a summary is complete."""
+    (temp file + rename), the summary last: a directory with a summary is complete. ``extra`` entries
+    (e.g. the command line's settings) go into the summary too."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     with atomic_write(out / "timeseries.npz", "wb") as f:
@@ -287,6 +396,7 @@ def write_outputs(result: SimulationResult, out_dir: str | Path, html_path: str 
             f.write(result.html)
         files["recording"] = str(html_path)
     summary = result.summary()
+    summary.update(extra or {})
     summary["files"] = files
     write_json(out / "summary.json", summary)
     return summary

@@ -220,7 +220,45 @@ def test_cli_perturb_starts_displaced(tmp_path, capsys):
     assert main(["simulate", "s3-simplex", "--duration", "0.02", "--perturb", "1e-3", "--out", str(out),
                  "--no-progress", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert d["settings"]["initial_state"] == "given q"
+    assert d["settings"]["initial_state"] == "model configuration + 0.001 (rad or m) on every coordinate at rest"
+    assert d["settings"]["perturb"] == 1e-3 and d["command_line"]["perturb"] == 1e-3
     z = np.load(out / "timeseries.npz")
     assert np.abs(np.diff(z["q"], axis=0)).max() > 1e-6   # it moves (at rest it would not)
     assert main(["simulate", "s3-simplex", "--duration", "0.02", "--perturb", "nan", "--out", str(out)]) == 2
+
+
+def test_meshcat_wait_replays_the_recording_until_ctrl_c(tmp_path, capsys, monkeypatch):
+    """--meshcat --wait: after the run the server stays up, looping the recording, until Ctrl-C, which
+    ends the command normally (exit 0: the results are written by then)."""
+    from tensdrake.cli import cmd_simulate
+    seen, waits = {}, []
+    replay = cmd_simulate._replay_until_interrupted
+
+    def spy(meshcat, poll_s=0.5):
+        seen["meshcat"] = meshcat
+        replay(meshcat, poll_s)
+
+    def sleep(s):   # the user presses Ctrl-C during the third wait
+        waits.append(s)
+        if len(waits) == 3:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(cmd_simulate, "_replay_until_interrupted", spy)
+    monkeypatch.setattr(cmd_simulate, "_sleep", sleep)
+    out = tmp_path / "run"
+    assert main(["simulate", "planar", "--duration", "0.05", "--meshcat", "--wait", "--out", str(out),
+                 "--no-progress"]) == 0
+    assert len(waits) == 3 and (out / "summary.json").exists()
+    err = capsys.readouterr().err
+    assert "until Ctrl-C" in err and "Traceback" not in err
+    rec = seen["meshcat"].get_mutable_recording()
+    assert rec.loop_mode() == rec.LoopMode.kLoopRepeat and rec.repetitions() >= 1_000_000 and rec.autoplay()
+    # the recording holds the run: the planar strut's track spans the simulated time
+    tracks = animation_tracks(seen["meshcat"].StaticHtml())
+    assert max(f for f, _ in tracks["/cables/e2"][".scale"]) == pytest.approx(0.05 * FPS, abs=1)
+
+
+def test_wait_needs_meshcat(tmp_path, capsys):
+    assert main(["simulate", "planar", "--duration", "0.05", "--wait", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--meshcat" in err and not (tmp_path / "o").exists()

@@ -2,12 +2,13 @@
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from diagrams.modes import multibody_modes
-from diagrams.simulation import SimulationError, simulate, stable_time_step
+from diagrams.simulation import SimulationError, TimeStepError, simulate, stable_time_step, step_limit
 from tensdrake import catalog
 from tensdrake.cli import main
 from tensdrake.kinematics import Kinematics
@@ -87,7 +88,7 @@ def test_planar_free_vibration_matches_the_linear_mode(time_step):
     w, z = 2 * math.pi * modes.frequencies_Hz[0], modes.damping_ratios[0]
     q0 = Kinematics(m).q0
     res = simulate(m, 0.5, time_step=time_step, initial_q=q0 + 0.01, progress=False, log_period=1e-4,
-                   accuracy=1e-6)
+                   accuracy=1e-6 if time_step == 0 else None)
     x = res.q[:, 0] - q0[0]
     t = res.t
     up = np.flatnonzero((x[:-1] < 0) & (x[1:] >= 0))
@@ -121,9 +122,12 @@ def test_a_too_large_step_diverges_with_a_clear_error():
     op = home_rest_lengths(m)
     v0 = np.zeros(m.dof)
     v0[-1] = 0.01
-    with pytest.raises(SimulationError, match="diverged.*use a smaller one"):
+    with pytest.raises(TimeStepError, match="above the explicit stability limit"):
+        simulate(m, 0.05, time_step=1e-3, rest_lengths=op.rest_lengths, bilateral=True, progress=False)
+    with pytest.raises(SimulationError, match="diverged.*use a smaller one") as e:
         simulate(m, 0.05, time_step=1e-3, rest_lengths=op.rest_lengths, bilateral=True, initial_v=v0,
-                 progress=False)
+                 progress=False, force=True)
+    assert e.value.cause == "time_step"
 
 
 @pytest.mark.parametrize("argv, what", [
@@ -132,6 +136,12 @@ def test_a_too_large_step_diverges_with_a_clear_error():
     (["no-such-structure", "--duration", "1"], "unknown structure"),
     (["s3-simplex", "--duration", "1", "--time-step", "fast"], "--time-step"),
     (["s3-simplex", "--duration", "1", "--time-step=-1e-4"], "--time-step"),
+    (["s3-simplex", "--duration", "1", "--time-step", "-1e-4"], "--time-step must be >= 0"),
+    (["s3-simplex", "--duration", "-1e-2"], "--duration must be a positive"),
+    (["s3-simplex", "--duration", "1", "--perturb", "-inf"], "--perturb must be a finite"),
+    (["s3-simplex", "--duration", "1", "--integrator", "runge_kutta2"], "add --time-step 0"),
+    (["s3-simplex", "--duration", "1", "--accuracy", "1e-6"], "--accuracy set the continuous"),
+    (["s3-simplex", "--duration", "1", "--time-step", "0", "--max-step", "-1e-3"], "--max-step must be positive"),
     (["s3-simplex", "--duration", "soon"], "--duration"),
     (["s3-simplex", "--duration", "1", "--record", "movie.mp4"], "--record"),
     (["s3-simplex", "--duration", "1", "--time-step", "0", "--integrator", "magic"], "--integrator"),
@@ -194,3 +204,90 @@ def test_s3_settles_back_to_its_prestressed_equilibrium():
     half = len(r.t) // 2
     assert np.abs(kin.node_positions(r.q[-1]) - m.positions()).max() < 2e-5
     assert np.abs(r.v[-1]).max() < 0.2 * np.abs(r.v[half]).max()
+
+
+def test_explicit_step_limit_is_sharp():
+    """The discrete plant's limit omega dt < 2 (sqrt(1 + zeta^2) - zeta) (symplectic Euler on the explicit
+    cable forces) against Drake itself: the planar example (one mode, exactly linear about its
+    equilibrium at 1e-4 rad) decays at 0.98 of the limit and grows at 1.02 of it."""
+    m = catalog.load("planar")
+    lim = step_limit(m)
+    modes, _ = multibody_modes(m, bilateral=True)
+    w, z = 2 * math.pi * modes.frequencies_Hz[0], modes.damping_ratios[0]
+    assert lim.limit == pytest.approx(2 * (math.sqrt(1 + z * z) - z) / w, rel=1e-12)
+    assert lim.stable == min(1e-3, 1 / w) and lim.stable < lim.limit
+    q0 = Kinematics(m).q0
+    growth = []
+    for f in (0.98, 1.02):
+        dt = f * lim.limit
+        r = simulate(m, 400 * dt, time_step=dt, initial_q=q0 + 1e-4, progress=False, log_period=dt, force=True)
+        x = np.abs(r.q[:, 0] - q0[0])
+        growth.append(x[-40:].max() / 1e-4)   # last 40 steps against the start
+    assert growth[0] < 1e-3 and growth[1] > 1e2
+
+
+def test_a_step_above_the_limit_is_refused_unless_forced(tmp_path, capsys):
+    out = tmp_path / "o"
+    code, res = _run_cli(capsys, "s3-simplex", "--duration", "0.1", "--time-step", "1", "--out", str(out))
+    err = res.err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and not out.exists()
+    limit = step_limit(catalog.load("s3-simplex"))
+    assert f"explicit stability limit {limit.limit:.3g} s" in err[0] and "--force" in err[0]
+    assert f"--time-step auto ({limit.stable:.3g} s)" in err[0]
+    code, res = _run_cli(capsys, "s3-simplex", "--duration", "0.1", "--time-step", "1", "--force", "--out", str(out))
+    s = json.loads(res.out)["settings"]
+    assert code == 0 and s["forced"] is True and s["step_limit"] == pytest.approx(limit.limit)
+
+
+def test_library_refuses_integrator_settings_on_a_discrete_plant():
+    from tensdrake.model import ModelError
+    with pytest.raises(ModelError, match="integrator set the continuous plant"):
+        simulate(catalog.load("planar"), 0.01, integrator="runge_kutta2", progress=False)
+
+
+def test_summary_records_every_setting(tmp_path, capsys):
+    out = tmp_path / "o"
+    code, _ = _run_cli(capsys, "s3-simplex", "--duration", "0.01", "--perturb", "-1e-3", "--out", str(out))
+    assert code == 0
+    d = json.loads((out / "summary.json").read_text())
+    s = d["settings"]
+    assert s["perturb"] == -1e-3 and "-0.001 (rad or m) on every coordinate" in s["initial_state"]
+    q0 = Kinematics(catalog.load("s3-simplex")).q0
+    assert np.allclose(s["initial_q"], q0 - 1e-3, atol=1e-15)
+    assert d["command_line"] == {"command": "simulate", "structure": "s3-simplex", "json": True, "duration": 0.01,
+                                 "time_step": "auto", "force": False, "bilateral": False, "meshcat": False,
+                                 "wait": False, "record": None, "out": str(out), "log_period": 1e-3,
+                                 "integrator": None, "accuracy": None, "max_step": None, "perturb": -1e-3,
+                                 "no_progress": True}
+
+
+def test_divergence_names_the_perturbation_when_the_step_was_automatic(tmp_path, capsys):
+    code, res = _run_cli(capsys, "s3-simplex", "--duration", "0.01", "--perturb", "10", "--out", str(tmp_path / "o"))
+    err = res.err.strip().splitlines()
+    assert code == 2 and len(err) == 1
+    assert "diverged" in err[0] and "likely cause is the start" in err[0] and "smaller --perturb" in err[0]
+    assert "use a smaller one" not in err[0]
+
+
+def test_outputs_are_checked_before_any_work(tmp_path, capsys, monkeypatch):
+    """An output folder that cannot be written (here /proc, where nothing can be made) fails at once, for
+    every command with an output option, and nothing is computed first."""
+    import diagrams.simulation
+    import diagrams.vibration_plants
+    if not Path("/proc").is_dir():
+        pytest.skip("needs /proc")
+
+    def boom(*a, **k):
+        raise AssertionError("the run started before the output was checked")
+
+    monkeypatch.setattr(diagrams.simulation, "simulate", boom)
+    monkeypatch.setattr(diagrams.vibration_plants, "operating_point", boom)
+    for argv, flag in ((["simulate", "s3-simplex", "--duration", "1", "--out", "/proc/nope"], "--out"),
+                       (["simulate", "s3-simplex", "--duration", "1", "--record", "/proc/r.html", "--out",
+                         str(tmp_path / "o")], "--record"),
+                       (["plant", "manipulator", "--out", "/proc/x.npz"], "--out")):
+        code = main(argv)
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == 2 and len(err) == 1 and err[0].startswith(f"tensdrake {argv[0]}: error: {flag}")
+        assert "cannot be written" in err[0]
+    assert not (tmp_path / "o").exists() and not [p for p in tmp_path.iterdir()]

@@ -4,7 +4,8 @@ Commands live in ``tensdrake/cli/cmd_<name>.py``; each defines ``register(subpar
 found here by name, so adding a command touches only its own file. Commands that simulate or
 linearise import ``diagrams`` lazily (the one place where ``tensdrake`` reaches up the layers).
 
-Bad input ends with one line on stderr and exit code 2, never a traceback.
+Bad input ends with one line on stderr and exit code 2, never a traceback. Output paths declared with
+:func:`~tensdrake.cli.common.add_output` are checked for writability before the command runs.
 """
 
 from __future__ import annotations
@@ -13,21 +14,57 @@ import argparse
 import importlib
 import os
 import pkgutil
+import re
 import sys
 
 from ..model import ModelError
-from .common import CLIError
+from .common import CLIError, check_outputs
+
+# A value that starts like a negative number (-1, -1e-4, -.5, -inf, -nan, -1,2) is a value, not a
+# flag: argparse's own pattern misses the exponent form and would say "expected one argument" for
+# `--time-step -1e-4`, hiding the real reason (a negative step), which the command then names.
+NEGATIVE_NUMBER = re.compile(r"^-(\.?\d|inf|nan)", re.IGNORECASE)
 
 
 class OneLineParser(argparse.ArgumentParser):
-    """argparse, but a usage error is one line on stderr (exit 2), like every other bad input."""
+    """argparse, but a usage error is one line on stderr (exit 2), like every other bad input, and
+    negative numbers are accepted in value position."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        drake = version("drake")
+    except PackageNotFoundError:  # pragma: no cover - drake is a dependency
+        drake = "not installed"
+    return f"tensdrake {version('tensdrake')} (drake {drake}, Python {sys.version.split()[0]})"
+
+
+def flag_names(message: str, parser: argparse.ArgumentParser, command: str) -> str:
+    """A library message speaks Python (``bilateral=True``, ``t_min = 10``); on the command line the
+    same setting is a flag (``--bilateral``, ``--t-min 10``): name the command's own options so."""
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices[command]
+    for action in sub._actions:
+        flags = [o for o in action.option_strings if o.startswith("--")]
+        if not flags or action.dest in ("help", "json"):
+            continue
+        d, flag = re.escape(action.dest), flags[0]
+        message = re.sub(rf"(?<![\w-]){d}=True\b", flag, message)
+        message = re.sub(rf"(?<![\w-]){d}=False\b", f"without {flag}", message)
+        message = re.sub(rf"(?<![\w-]){d} ?= ?(?=[-\w.'\"])", f"{flag} ", message)
+    return message
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog="tensdrake", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=_version())
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     sub.required = True
     pkg = sys.modules[__name__]
@@ -41,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        check_outputs(args)   # an unwritable output fails now, not after a long run
         code = int(args.func(args) or 0)
         sys.stdout.flush()
         return code
@@ -48,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except (CLIError, ModelError) as e:
-        print(f"tensdrake {args.command}: error: {e}", file=sys.stderr)
+        print(f"tensdrake {args.command}: error: {flag_names(str(e), parser, args.command)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"tensdrake {args.command}: interrupted", file=sys.stderr)

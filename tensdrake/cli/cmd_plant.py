@@ -8,7 +8,7 @@ import time
 import numpy as np
 
 from ..io import atomic_write
-from .common import CLIError, add_command, emit, load_structure, parse_floats
+from .common import CLIError, add_command, add_output, emit, load_structure, parse_floats
 
 THESIS_TIMES = "0.5,0.75,1.0,1.25,1.5"   # Table 16: 0, T/4, T/2, 3T/4, T of the ch. 8 trajectory
 
@@ -23,7 +23,8 @@ def register(sub):
     p.add_argument("--hold", choices=["dynamics", "statics"], default="dynamics",
                    help="operating points moving with the trajectory, driven by inverse-dynamics rest lengths "
                         "(default, as the thesis linearised during the motion), or at rest held by inverse statics")
-    p.add_argument("--out", help="write the plant to this .npz (A, B, C, D per operating point, signal names)")
+    add_output(p, "--out", directory=False, suffixes=(".npz",),
+               help="write the plant to this .npz (A, B, C, D per operating point, signal names)")
 
 
 def run(args):
@@ -33,8 +34,6 @@ def run(args):
     times = parse_floats(args.times, "--times")
     if not times or any(not math.isfinite(t) or t < 0 for t in times):
         raise CLIError(f"--times: need finite times >= 0 s, got {args.times!r}")
-    if args.out and not args.out.endswith(".npz"):
-        raise CLIError(f"--out: the plant is written as .npz, got {args.out!r}")
     model = load_structure(args.structure)
     if not {"lower", "upper"} <= set(model.bodies):
         raise CLIError(f"{model.name}: the vibration plant needs a welded 'lower' base and a free 'upper' platform "
@@ -72,8 +71,11 @@ def run(args):
             arrays.update({f"A_{k}": p.A, f"B_{k}": p.B, f"C_{k}": p.C, f"D_{k}": p.D,
                            f"state_names_{k}": np.array(p.state_labels), f"rest_lengths_{k}": ops[k].rest_lengths,
                            f"q_{k}": ops[k].q, f"tensions_{k}": ops[k].tensions})
-        with atomic_write(args.out, "wb") as f:
-            np.savez(f, **arrays)
+        try:
+            with atomic_write(args.out, "wb") as f:
+                np.savez(f, **arrays)
+        except OSError as e:
+            raise CLIError(f"--out: cannot write {args.out!r} ({e.strerror or e})") from None
         data["out"] = args.out
     emit(args, data, _text)
 

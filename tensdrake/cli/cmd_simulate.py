@@ -1,12 +1,14 @@
-"""tensdrake simulate STRUCTURE --duration T [--time-step DT] [--meshcat] [--record FILE.html] --out DIR."""
+"""tensdrake simulate STRUCTURE --duration T [--time-step DT] [--meshcat [--wait]] [--record FILE.html] --out DIR."""
 
 from __future__ import annotations
 
 import math
 import sys
-from pathlib import Path
+import time
 
-from .common import CLIError, add_command, emit, load_structure
+from .common import CLIError, add_command, add_output, emit, load_structure
+
+_sleep = time.sleep   # the replay loop's wait (a test replaces it to press Ctrl-C)
 
 
 def register(sub):
@@ -15,17 +17,25 @@ def register(sub):
     p.add_argument("--duration", type=float, required=True, help="simulated time, s (> 0)")
     p.add_argument("--time-step", default="auto",
                    help="discrete plant step in s; 0 = continuous plant with an error-controlled integrator; "
-                        "'auto' (default) = a stable step from the modes (1 / omega_max)")
+                        "'auto' (default) = a stable step from the modes (1 / omega_max). A step above the "
+                        "explicit stability limit is refused unless --force")
+    p.add_argument("--force", action="store_true",
+                   help="run a discrete step above the explicit stability limit anyway (it will likely diverge)")
     p.add_argument("--bilateral", action="store_true", help="cables may push (the thesis's model)")
     p.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat (real-time pace)")
-    p.add_argument("--record", metavar="FILE.html", help="write a self-contained HTML replay of the run")
-    p.add_argument("--out", metavar="DIR", required=True, help="output directory")
+    p.add_argument("--wait", action="store_true",
+                   help="with --meshcat: after the run keep the server up, replaying the recording, until Ctrl-C")
+    add_output(p, "--record", directory=False, suffixes=(".html", ".htm"), metavar="FILE.html",
+               help="write a self-contained HTML replay of the run")
+    add_output(p, "--out", directory=True, required=True, help="output directory")
     p.add_argument("--log-period", type=float, default=1e-3, help="sampling period of the time series, s")
-    p.add_argument("--integrator", default="runge_kutta3", help="continuous plant only (Drake scheme name)")
-    p.add_argument("--accuracy", type=float, default=1e-3, help="continuous plant only: integrator accuracy")
-    p.add_argument("--max-step", type=float, default=1e-3,
-                   help="continuous plant only: largest integrator step, s (the step of a fixed-step scheme "
-                        "such as semi_explicit_euler)")
+    p.add_argument("--integrator", default=None,
+                   help="continuous plant only (--time-step 0): Drake scheme name (default runge_kutta3)")
+    p.add_argument("--accuracy", type=float, default=None,
+                   help="continuous plant only: integrator accuracy (default 1e-3)")
+    p.add_argument("--max-step", type=float, default=None,
+                   help="continuous plant only: largest integrator step, s (default 1e-3; the step of a "
+                        "fixed-step scheme such as semi_explicit_euler)")
     p.add_argument("--perturb", type=float, default=0.0, metavar="DQ",
                    help="start displaced: add DQ to every coordinate (rad for angles, m for slides and "
                         "positions); 0 (default) starts at the model configuration at rest")
@@ -40,38 +50,42 @@ def _time_step(text: str) -> float | None:
     except ValueError:
         raise CLIError(f"--time-step: expected a number of seconds or 'auto', got {text!r}") from None
     if not (math.isfinite(v) and v >= 0):
-        raise CLIError(f"--time-step must be >= 0 s (0 = continuous), got {text}")
+        raise CLIError(f"--time-step must be >= 0 s (0 = continuous, or 'auto'), got {text}")
     return v
 
 
-def run(args):
+def _check_arguments(args) -> float | None:
     if not (math.isfinite(args.duration) and args.duration > 0):
         raise CLIError(f"--duration must be a positive number of seconds, got {args.duration}")
     if not (math.isfinite(args.log_period) and args.log_period > 0):
         raise CLIError(f"--log-period must be positive, got {args.log_period}")
-    if not (math.isfinite(args.accuracy) and args.accuracy > 0):
-        raise CLIError(f"--accuracy must be positive, got {args.accuracy}")
-    if not (math.isfinite(args.max_step) and args.max_step > 0):
-        raise CLIError(f"--max-step must be positive, got {args.max_step}")
-    if args.record and not args.record.lower().endswith((".html", ".htm")):
-        raise CLIError(f"--record: the replay is an HTML file (FILE.html), got {args.record!r}")
-    _check_writable(args.out, "--out", directory=True)
-    if args.record:
-        _check_writable(args.record, "--record", directory=False)
-    dt = _time_step(args.time_step)
+    for flag, v in (("--accuracy", args.accuracy), ("--max-step", args.max_step)):
+        if v is not None and not (math.isfinite(v) and v > 0):
+            raise CLIError(f"{flag} must be positive, got {v}")
     if not math.isfinite(args.perturb):
         raise CLIError(f"--perturb must be a finite offset, got {args.perturb}")
+    if args.wait and not args.meshcat:
+        raise CLIError("--wait keeps the Meshcat server up after the run: give --meshcat too")
+    dt = _time_step(args.time_step)
+    continuous_only = [f for f, v in (("--integrator", args.integrator), ("--accuracy", args.accuracy),
+                                      ("--max-step", args.max_step)) if v is not None]
+    if continuous_only and dt != 0.0:
+        raise CLIError(f"{', '.join(continuous_only)} set the continuous plant's integrator: add --time-step 0 "
+                       f"(the discrete plant, --time-step {args.time_step}, steps at a fixed step with Drake's "
+                       f"SAP solver and has no integrator)")
+    if args.integrator is not None:
+        from pydrake.systems.analysis import GetIntegrationSchemes
+        if args.integrator not in GetIntegrationSchemes():
+            raise CLIError(f"--integrator must be one of {', '.join(GetIntegrationSchemes())} "
+                           f"(got {args.integrator!r})")
+    return dt
+
+
+def run(args):
+    dt = _check_arguments(args)
     model = load_structure(args.structure)
-    initial_q = None
-    if args.perturb:
-        from ..kinematics import Kinematics
-        initial_q = Kinematics(model).q0 + args.perturb
 
-    from pydrake.systems.analysis import GetIntegrationSchemes
-    if args.integrator not in GetIntegrationSchemes():
-        raise CLIError(f"--integrator must be one of {', '.join(GetIntegrationSchemes())} (got {args.integrator!r})")
-
-    from diagrams.simulation import SimulationError, simulate, write_outputs
+    from diagrams.simulation import SimulationError, TimeStepError, simulate, write_outputs
     meshcat = None
     if args.meshcat or args.record:
         from pydrake.geometry import Meshcat, MeshcatParams
@@ -80,37 +94,58 @@ def run(args):
             print(f"tensdrake simulate: Meshcat at {meshcat.web_url()}", file=sys.stderr)
     try:
         res = simulate(model, args.duration, time_step=dt, bilateral=args.bilateral, meshcat=meshcat,
-                       record=bool(args.record), progress=not args.no_progress, log_period=args.log_period,
-                       integrator=args.integrator, accuracy=args.accuracy, max_step=args.max_step,
-                       realtime_rate=1.0 if args.meshcat else 0.0, initial_q=initial_q)
+                       record=bool(args.record or args.wait), progress=not args.no_progress,
+                       log_period=args.log_period, integrator=args.integrator, accuracy=args.accuracy,
+                       max_step=args.max_step, realtime_rate=1.0 if args.meshcat else 0.0,
+                       perturb=args.perturb, force=args.force)
+    except TimeStepError as e:
+        lim = e.limit
+        raise CLIError(f"--time-step {e.time_step:g} s is above the explicit stability limit {lim.limit:.3g} s of "
+                       f"{model.name}'s discrete plant (cable forces are explicit; the {lim.frequency_Hz:.4g} Hz mode, "
+                       f"damping ratio {lim.damping_ratio:.3g}, sets it): use --time-step auto "
+                       f"({lim.stable:.3g} s), a step below the limit, 0 (continuous), or --force") from None
     except SimulationError as e:
-        raise CLIError(str(e)) from None
+        extra = " (a smaller --perturb)" if e.cause == "initial_state" and args.perturb else ""
+        raise CLIError(f"{e}{extra}") from None
     try:
-        summary = write_outputs(res, args.out, args.record)
+        summary = write_outputs(res, args.out, args.record,
+                                extra={"command_line": _arguments(args)})
     except OSError as e:
         raise CLIError(f"cannot write the results: {e}") from None
     emit(args, summary, _text)
+    if args.wait:
+        _replay_until_interrupted(meshcat)
 
 
-def _check_writable(path: str, flag: str, directory: bool) -> None:
-    """Fail before a long run, not after it: no file where a directory must go, and the reverse."""
-    p = Path(path)
-    if directory and p.exists() and not p.is_dir():
-        raise CLIError(f"{flag}: {path!r} exists and is not a directory")
-    if not directory and p.is_dir():
-        raise CLIError(f"{flag}: {path!r} is a directory, not a file")
-    for parent in (p if directory else p.parent, *p.parents):
-        if parent.exists():
-            if not parent.is_dir():
-                raise CLIError(f"{flag}: {str(parent)!r} is a file, so {path!r} cannot be made")
-            break
+def _arguments(args) -> dict:
+    """Every command-line setting, as given (the summary records what produced the run)."""
+    return {k: v for k, v in vars(args).items() if not k.startswith("_") and k != "func"}
+
+
+def _replay_until_interrupted(meshcat, poll_s: float = 0.5) -> None:
+    """Loop the run's recording in the open Meshcat page until Ctrl-C (then return normally: the results
+    are already written, so interrupting the replay is the expected way out, exit code 0)."""
+    rec = meshcat.get_mutable_recording()
+    rec.set_loop_mode(rec.LoopMode.kLoopRepeat)
+    rec.set_repetitions(1_000_000)   # three.js counts repetitions; a million is "until Ctrl-C"
+    rec.set_autoplay(True)
+    meshcat.PublishRecording()
+    print(f"tensdrake simulate: replaying the run at {meshcat.web_url()} until Ctrl-C", file=sys.stderr)
+    try:
+        while True:
+            _sleep(poll_s)
+    except KeyboardInterrupt:
+        print("tensdrake simulate: Meshcat closed", file=sys.stderr)
 
 
 def _text(d) -> str:
     s = d["settings"]
     step = "continuous (" + str(s["integrator"]) + ")" if s["time_step"] == 0 else f"discrete, dt {s['time_step']:.4g} s"
+    if s.get("step_limit") is not None:
+        step += f" (explicit limit {s['step_limit']:.3g} s{', forced above it' if s.get('forced') else ''})"
     lines = [f"{d['structure']}: {d['sim_time_s']:.4g} s simulated in {d['wall_s']:.3g} s wall "
              f"(real-time factor {d['realtime_factor']:.3g}), {d['steps']} steps, {step}",
+             f"  start: {s['initial_state']}",
              f"  cables {'bilateral' if s['bilateral'] else 'tension-only'}; rest lengths: {s['rest_lengths_source']}",
              f"  tensions {d['tension_range_N'][0]:.4g} .. {d['tension_range_N'][1]:.4g} N",
              f"  files: {', '.join(d['files'].values())}"]

@@ -1,8 +1,11 @@
-"""Helpers shared by the commands: the --json switch, structure loading, output."""
+"""Helpers shared by the commands: the --json switch, structure loading, output paths, output."""
 
 from __future__ import annotations
 
 import argparse
+import os
+import tempfile
+from pathlib import Path
 from typing import Any, Callable
 
 from .. import catalog
@@ -22,6 +25,45 @@ def add_command(sub, name: str, help: str, run: Callable, structure: bool = True
     p.add_argument("--json", action="store_true", help="print the figures as JSON on stdout")
     p.set_defaults(func=run)
     return p
+
+
+def add_output(p: argparse.ArgumentParser, flag: str, directory: bool, help: str, suffixes: tuple[str, ...] = (),
+               required: bool = False, metavar: str | None = None) -> None:
+    """An output path option (a directory or a file). ``main`` checks that it can be written before the
+    command runs (:func:`check_outputs`), so a long run never ends in 'cannot write'."""
+    dest = flag.lstrip("-").replace("-", "_")
+    p.add_argument(flag, dest=dest, required=required, help=help,
+                   metavar=metavar or ("DIR" if directory else "FILE" + (suffixes[0] if suffixes else "")))
+    p.set_defaults(_outputs=[*(p.get_default("_outputs") or []), (dest, flag, directory, tuple(suffixes))])
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    for dest, flag, directory, suffixes in getattr(args, "_outputs", None) or ():
+        path = getattr(args, dest, None)
+        if path:
+            check_writable(path, flag, directory, suffixes)
+
+
+def check_writable(path: str, flag: str, directory: bool, suffixes: tuple[str, ...] = ()) -> None:
+    """Fail before a long run, not after it: the right suffix, no file where a directory must go (and the
+    reverse), and a folder that can really be written (a probe directory made and removed at once, so
+    nothing is left behind; permission bits alone say nothing for root or a read-only mount)."""
+    if suffixes and not path.lower().endswith(suffixes):
+        raise CLIError(f"{flag}: expected a {' or '.join(suffixes)} file, got {path!r}")
+    p = Path(path)
+    if directory and p.exists() and not p.is_dir():
+        raise CLIError(f"{flag}: {path!r} exists and is not a directory")
+    if not directory and p.is_dir():
+        raise CLIError(f"{flag}: {path!r} is a directory, not a file")
+    target = p if directory else p.parent
+    existing = next((a for a in (target, *target.parents) if a.exists()), Path("."))
+    if not existing.is_dir():
+        raise CLIError(f"{flag}: {str(existing)!r} is a file, so {path!r} cannot be made")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".tensdrake-probe-", dir=existing))
+    except OSError as e:
+        raise CLIError(f"{flag}: {path!r} cannot be written ({str(existing)!r}: {e.strerror.lower()}); "
+                       f"choose a writable folder") from None
 
 
 def load_structure(name: str) -> Tensegrity:

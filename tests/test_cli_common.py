@@ -1,0 +1,46 @@
+"""What every command shares: --version, `python -m tensdrake`, negative numbers as values, flag names in
+messages, output paths checked before the work."""
+
+import subprocess
+import sys
+
+import pytest
+
+from tensdrake.cli import build_parser, flag_names, main
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith("tensdrake 0.") and "drake 1." in out and "Python 3." in out
+
+
+def test_python_dash_m_tensdrake():
+    r = subprocess.run([sys.executable, "-m", "tensdrake", "--version"], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.startswith("tensdrake ")
+    r = subprocess.run([sys.executable, "-m", "tensdrake", "info", "nope.yaml"], capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "nope.yaml" in r.stderr
+
+
+@pytest.mark.parametrize("value", ["-1", "-1e-4", "-1.5E+3", "-.5", "-inf", "-nan", "-1,2"])
+def test_negative_numbers_are_values_not_flags(value):
+    """argparse's own rule knows -1 and -.5 but not -1e-4: it said 'expected one argument'."""
+    args = build_parser().parse_args(["simulate", "planar", "--duration", "1", "--time-step", value, "--out", "o"])
+    assert args.time_step == value
+
+
+def test_a_negative_value_is_refused_for_its_real_reason(capsys):
+    assert main(["statics", "planar", "--t-min", "-1e-3"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--t-min -0.001 N: must be finite and >= 0" in err
+    assert "expected one argument" not in err
+
+
+def test_library_keywords_become_flags():
+    p = build_parser()
+    msg = "t_min = 3 N is too much; use bilateral=True (bilateral cables), not bilateral=False, time_step=1e-3"
+    assert flag_names(msg, p, "statics") == ("--t-min 3 N is too much; use --bilateral (bilateral cables), "
+                                             "not without --bilateral, time_step=1e-3")
+    assert flag_names("time_step = 1e-3", p, "simulate") == "--time-step 1e-3"
