@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from .common import CLIError, add_command, emit, load_structure
 
 POSES = ("home",)
@@ -22,6 +24,9 @@ def run(args):
     from .. import statics
     from ..kinematics import Kinematics
 
+    if not (math.isfinite(args.t_min) and args.t_min >= 0):
+        raise CLIError(f"--t-min {args.t_min:g} N: must be finite and >= 0 (a tension-only cable never pushes; "
+                       f"--bilateral lets cables push)")
     if args.pose not in POSES:
         raise CLIError(f"--pose {args.pose!r}: only {', '.join(POSES)} (the model configuration) is supported")
     m = load_structure(args.structure)
