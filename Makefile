@@ -2,15 +2,16 @@
 # Both build a local virtual environment with Python >= 3.12 (drake has no wheel for 3.11) and install
 # the exact versions of requirements.lock (every package, transitive ones too), then tensdrake itself.
 #   make lock          refresh requirements.lock on purpose (newest versions pyproject.toml allows)
-#   make test-latest   the suite on the newest versions, in .venv-latest: a breaking upstream release
-#                      shows here before a user meets it
+#   make test-latest   the suite (notebooks in full mode too) on the newest versions, in .venv-latest:
+#                      a breaking upstream release shows here before a user meets it
+#   make notebooks     the notebooks in full mode, on the locked versions
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 LATEST := .venv-latest
 PYTEST := MPLBACKEND=Agg
 
-.PHONY: demo test install lock test-latest clean
+.PHONY: demo test install lock test-latest notebooks clean
 
 # Find a Python >= 3.12: an explicit PYTHON=..., python3.12/python3.13 on PATH, or a pyenv install.
 find_python = $(shell \
@@ -50,7 +51,11 @@ test-latest:
 	$(call make_venv,$(LATEST))
 	$(LATEST)/bin/python -m pip install --quiet --upgrade --upgrade-strategy eager -e ".[test,notebooks,bench]"
 	$(LATEST)/bin/python -m pip freeze --exclude-editable > $(LATEST)/versions.txt
-	$(PYTEST) $(LATEST)/bin/python -m pytest -q
+	TENSDRAKE_FULL_NOTEBOOKS=1 $(PYTEST) $(LATEST)/bin/python -m pytest -q
+
+# every notebook top to bottom as a reader runs it (full grids), besides the suite's shortened mode
+notebooks: $(STAMP)
+	TENSDRAKE_FULL_NOTEBOOKS=1 $(PYTEST) $(PY) -m pytest -q tests/test_notebooks.py
 
 clean:
 	rm -rf $(VENV) $(LATEST)

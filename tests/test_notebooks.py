@@ -36,12 +36,21 @@ def test_committed_notebook_is_clean(name):
     assert nb.cells[0].cell_type == "markdown" and "thesis" in nb.cells[0].source.lower()
 
 
+# Full mode (the grids a reader runs; ~3 min in all on 2 cores): `make notebooks` and `make test-latest`
+# set TENSDRAKE_FULL_NOTEBOOKS=1; the default suite runs the shortened mode only.
+MODES = ["test"] + (["full"] if os.environ.get("TENSDRAKE_FULL_NOTEBOOKS") == "1" else [])
+
+
+@pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("name", EXPECTED)
-def test_notebook_runs(name, monkeypatch):
-    monkeypatch.setenv("TENSDRAKE_TEST", "1")
+def test_notebook_runs(name, mode, monkeypatch):
+    if mode == "test":
+        monkeypatch.setenv("TENSDRAKE_TEST", "1")
+    else:
+        monkeypatch.delenv("TENSDRAKE_TEST", raising=False)
     monkeypatch.setenv("MPLBACKEND", "module://matplotlib_inline.backend_inline")
     nb = nbformat.read(NOTEBOOKS / name, as_version=4)
-    client = NotebookClient(nb, timeout=CELL_TIMEOUT_S, kernel_name="python3", allow_errors=False,
+    client = NotebookClient(nb, timeout=CELL_TIMEOUT_S * (1 if mode == "test" else 10), kernel_name="python3", allow_errors=False,
                             resources={"metadata": {"path": str(NOTEBOOKS)}})
     client.execute()   # raises CellExecutionError naming the cell and the exception
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "error"]
