@@ -33,9 +33,12 @@ def frame_view(meshcat, points, distance: float = 1.1) -> None:
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     centre, size = 0.5 * (lo + hi), float(np.linalg.norm(hi - lo)) or 1.0
-    view = np.array([1.2, -1.6, 0.8])
+    view = np.array([1.2, -1.6, 1.3])   # high enough to see the top platform from above
     meshcat.SetCameraPose(centre + distance * size * view / np.linalg.norm(view), centre)
     meshcat.SetProperty("/Axes", "visible", False)
+    # the ground grid sits at z = 0, where nothing stands: in headless renders of recordings it showed
+    # edge-on across the top platform, as if the structure hung under a floor
+    meshcat.SetProperty("/Grid", "visible", False)
 
 
 def tension_rgba(fraction: float) -> Rgba:
