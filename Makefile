@@ -11,7 +11,7 @@ STAMP  := $(VENV)/.installed
 LATEST := .venv-latest
 PYTEST := MPLBACKEND=Agg
 
-.PHONY: demo test install lock test-latest notebooks clean
+.PHONY: demo test install browser lock test-latest notebooks clean
 
 # Find a Python >= 3.12: an explicit PYTHON=..., python3.12/python3.13 on PATH, or a pyenv install.
 find_python = $(shell \
@@ -30,11 +30,23 @@ define make_venv
 endef
 
 $(STAMP): pyproject.toml requirements.lock
+	@$(MAKE) --no-print-directory browser
 	$(call make_venv,$(VENV))
 	$(PY) -m pip install --quiet -r requirements.lock
 	$(PY) -m pip install --quiet --no-deps -e . && touch $(STAMP)
 
 install: $(STAMP)
+
+# Headless Chromium for the report's browser test (Debian's package); installed when missing and we
+# may (root), else the hint says how. The test skips with the same hint when it cannot run.
+browser:
+	@command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 || \
+	if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	  echo "installing Debian's chromium (headless browser test of the report)"; \
+	  DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >/dev/null 2>&1 || \
+	  (apt-get update -q >/dev/null 2>&1 && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >/dev/null) || \
+	  echo "warning: could not install chromium; the browser test will be skipped" >&2; \
+	else echo "note: no chromium; the browser test will be skipped (sudo apt-get install chromium)" >&2; fi
 
 demo: $(STAMP)
 	$(VENV)/bin/tensdrake info manipulator

@@ -202,6 +202,9 @@ def test_view_frames_the_structure_and_hides_the_axes(s3_run):
     cmds = html_commands(res.html)
     axes = [c for c in cmds if c.get("type") == "set_property" and c.get("path", "").endswith("/Axes")]
     assert any(c.get("property") == "visible" and c.get("value") is False for c in axes)
+    # the ground grid (z = 0, where nothing stands) showed edge-on across the top platform: hidden
+    grid = [c for c in cmds if c.get("type") == "set_property" and c.get("path", "").endswith("/Grid")]
+    assert any(c.get("property") == "visible" and c.get("value") is False for c in grid)
     camera = [c["value"] for c in cmds if c.get("type") == "set_property" and c.get("property") == "position"
               and str(c.get("path", "")).startswith("/Cameras/default")]
     assert camera, "no camera position in the recording"
