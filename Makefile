@@ -49,7 +49,7 @@ browser:
 	else echo "note: no chromium; the browser test will be skipped (sudo apt-get install chromium)" >&2; fi
 
 demo: $(STAMP)
-	$(VENV)/bin/tensdrake info manipulator
+	$(VENV)/bin/tensdrake demo
 
 test: $(STAMP)
 	$(PYTEST) $(PY) -m pytest -q

@@ -1,0 +1,25 @@
+"""tensdrake demo [--out DIR] [--quick]: the chapter-8 story end to end, as a report folder."""
+
+from __future__ import annotations
+
+from .common import add_command, add_output, emit
+
+DEFAULT_OUT = "out/demo"
+
+
+def register(sub):
+    p = add_command(sub, "demo", "the main job: the chapter-8 manipulator end to end (model, plants along the "
+                                 "trajectory, replay), written as a report folder with index.html", run,
+                    structure=False)
+    add_output(p, "--out", True, f"report folder (default {DEFAULT_OUT}); replaced whole when the new one is "
+                                 f"complete")
+    p.add_argument("--quick", action="store_true", help="a short version (under a minute; the tests use it)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args):
+    from diagrams.demo import run_demo
+
+    res = run_demo(args.out or DEFAULT_OUT, quick=args.quick, progress=not args.no_progress)
+    emit(args, {"report": str(res.index), "wall_s": res.wall_s, "figures": res.figures},
+         lambda d: f"report written: {d['report']}  ({d['wall_s']:.0f} s)")

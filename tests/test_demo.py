@@ -1,0 +1,60 @@
+"""The main job: `tensdrake demo --quick` writes the report, and a real browser draws it."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+from tensdrake import browser
+from tensdrake.cli import main
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo") / "report"
+    assert main(["demo", "--quick", "--no-progress", "--json", "--out", str(out)]) == 0
+    return out
+
+
+def test_report_folder_holds_the_figures_and_their_settings(demo):
+    names = set(os.listdir(demo))
+    assert {"index.html", "figures.json", "replay.html", "singular_values_open_loop.png"} <= names
+    fig = json.loads((demo / "figures.json").read_text())
+    # the thesis's open-loop norms (ch. 8.1), also at two operating points (0.5 s, T/2 = 1 s hold the peaks)
+    assert fig["pa1_hinf_dB"] == pytest.approx(91.0, abs=0.5)
+    assert fig["pa2_hinf_dB"] == pytest.approx(14.6, abs=0.2)
+    assert fig["structure"]["compressive_cables_at_home"] == [1, 2, 3, 4, 5, 6, 13, 14, 15, 16, 17, 18]
+    page = (demo / "index.html").read_text()
+    assert "versions" in page and "drake" in page
+
+
+def _need_browser():
+    if browser.chromium() is None:
+        if os.environ.get("TENSDRAKE_REQUIRE_BROWSER") == "1":
+            pytest.fail(browser.INSTALL_HINT)
+        pytest.skip(browser.INSTALL_HINT)
+
+
+def _pixels(png):
+    from PIL import Image
+    return np.asarray(Image.open(png).convert("RGB"), dtype=int)
+
+
+def test_page_and_replay_are_drawn_in_headless_chromium(demo, tmp_path):
+    """Screenshots: the page shows its plots (matplotlib's blue lines), the replay shows the structure
+    (coloured struts and cables, not only Meshcat's grey) in the middle of the view, seen whole."""
+    _need_browser()
+    page = _pixels(browser.screenshot(demo / "index.html", tmp_path / "page.png", 1100, 2400))
+    mpl_blue = (np.abs(page[..., 0] - 31) < 30) & (np.abs(page[..., 1] - 119) < 30) & (page[..., 2] > 150)
+    assert mpl_blue.sum() > 500, "no plot lines on the page"
+
+    replay = _pixels(browser.screenshot(demo / "replay.html", tmp_path / "replay.png", 1000, 800))
+    r, g, b = replay[..., 0], replay[..., 1], replay[..., 2]
+    coloured = ~((np.abs(r - g) < 12) & (np.abs(g - b) < 20))      # grey: background and platforms
+    coloured[:40] = False                                           # Meshcat's "Open Controls" bar
+    assert coloured.sum() > 2000, "no struts or cables drawn in the replay"
+    h, w = coloured.shape
+    ys, xs = np.nonzero(coloured)
+    assert 0.25 * w < xs.mean() < 0.75 * w and 0.2 * h < ys.mean() < 0.8 * h
+    assert np.ptp(xs) > 0.15 * w and np.ptp(ys) > 0.25 * h
