@@ -15,7 +15,8 @@ Joint kinds become Drake joints as follows (F = joint frame on the parent, M = f
 ``revolute``        RevoluteJoint about ``axes[0]``
 ``ball_on_line``    PrismaticJoint to a massless slider body, then BallRpyJoint
 ``ball_on_plane``   two PrismaticJoints (plane tangents of :func:`kinematics.plane_axes`), then ball
-``free``            RpyFloatingJoint (6 q = 6 v: linearisation sees no quaternion)
+``free``            RpyFloatingJoint (6 q = 6 v: linearisation sees no quaternion); a *driven* free
+                    joint (``driven_joints``): slides x, y, z then hinges z, y, x, each PD-actuated
 ``weld``            WeldJoint
 ==================  ==========================================================================
 
@@ -144,7 +145,8 @@ def _spatial_inertia(mass: float, moments) -> SpatialInertia:
 
 def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0.0,
                 visuals: bool = True, discrete_contact_approximation: str | None = None,
-                sampled_output_ports: bool | None = None, loop_stiffness: float | None = None) -> ModelPlant:
+                sampled_output_ports: bool | None = None, loop_stiffness: float | None = None,
+                driven_joints: tuple[str, ...] = ()) -> ModelPlant:
     """Add a MultibodyPlant (+ SceneGraph) of ``model`` to ``builder`` and finalise it.
 
     ``time_step`` 0 gives a continuous plant (modal analysis, linearisation); > 0 a discrete one.
@@ -153,6 +155,10 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
     which ``Linearize`` of a discrete plant needs (DESIGN.md).
     ``loop_stiffness`` (N/m): the bushings that close the model's loops in a continuous plant
     (default :func:`loop_bushing_stiffness`); a discrete plant closes them with SAP ball constraints.
+    ``driven_joints``: free joints (by name) built as a chain of three slides along the parent frame's
+    axes and three hinges about z, y, x (R = Rz(yaw) Ry(pitch) Rx(roll): the free joint's coordinates
+    [roll, pitch, yaw, x, y, z], whose rates are then the velocities), each with a joint actuator, added
+    in that coordinate order, for PD gains set by the caller (``diagrams.disturbances.driven_base_plant``).
     """
     if not (time_step >= 0.0 and math.isfinite(time_step)):
         raise ModelError(f"time step must be >= 0 and finite (got {time_step})")
@@ -206,6 +212,8 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
             made.append(plant.AddJoint(BallRpyJoint(j.name, F, M, d)))
         elif j.kind == "revolute":
             made.append(plant.AddJoint(RevoluteJoint(j.name, F, M, axes_F[0], d)))
+        elif j.kind == "free" and j.name in driven_joints:
+            made += _driven_free_joint(plant, j.name, F, M, d)
         elif j.kind == "free":
             made.append(plant.AddJoint(RpyFloatingJoint(j.name, F, M, d, d)))
         else:  # ball_on_line / ball_on_plane: slide(s) through massless slider bodies, then a ball
@@ -219,6 +227,9 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
             made.append(plant.AddJoint(BallRpyJoint(f"{j.name}_ball", prev, M, d)))
         drake_joints[j.name] = made
 
+    unknown = set(driven_joints) - {j.name for j in model.joints if j.kind == "free"}
+    if unknown:
+        raise ModelError(f"{model.name}: driven joints must be free joints of the model (got {sorted(unknown)})")
     _close_loops(plant, model, kin, bodies, time_step, loop_stiffness)
     plant.mutable_gravity_field().set_gravity_vector(np.asarray(model.gravity, float))
     if sampled_output_ports is not None and time_step > 0:
@@ -244,6 +255,23 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
     mp.node_local = kin.node_local
     mp.attachments = cable_attachments(mp)
     return mp
+
+
+def _driven_free_joint(plant, name: str, F, M, damping: float) -> list:
+    """A free joint F -> M as slides x, y, z and hinges z, y, x through massless links, each actuated;
+    returned (and actuated) in the free joint's coordinate order [roll, pitch, yaw, x, y, z]."""
+    chain = [("x", PrismaticJoint, (1.0, 0.0, 0.0)), ("y", PrismaticJoint, (0.0, 1.0, 0.0)),
+             ("z", PrismaticJoint, (0.0, 0.0, 1.0)), ("yaw", RevoluteJoint, (0.0, 0.0, 1.0)),
+             ("pitch", RevoluteJoint, (0.0, 1.0, 0.0)), ("roll", RevoluteJoint, (1.0, 0.0, 0.0))]
+    joints, prev = {}, F
+    for k, (coord, kind, axis) in enumerate(chain):
+        child = M if k == len(chain) - 1 else plant.AddRigidBody(f"{name}_{coord}_link", SpatialInertia.Zero()).body_frame()
+        joints[coord] = plant.AddJoint(kind(f"{name}_{coord}", prev, child, np.array(axis), damping=damping))
+        prev = child
+    ordered = [joints[c] for c in ("roll", "pitch", "yaw", "x", "y", "z")]
+    for jt in ordered:
+        plant.AddJointActuator(f"{jt.name()}_drive", jt)
+    return ordered
 
 
 def _approximation(name: str):
