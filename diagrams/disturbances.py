@@ -17,7 +17,7 @@
 
 Gains: k_p = m_i (2 pi f)^2, k_d = 2 zeta m_i (2 pi f) per base coordinate, m_i the diagonal of the mass
 matrix at home on that coordinate, f the config's ``drive_frequency`` (default 50 kHz). Measured on the
-manipulator (thesis base noise, h = 1.05e-4 s; tests/test_disturbances.py, benchmarks/disturbances.py):
+manipulator (thesis base noise, h = 1.05e-4 s; tests/test_disturbances.py, benchmarks/bench_disturbances.py):
 RMS tracking error 0.2 % of the RMS base motion at 50 kHz, 0.5 % at 20 kHz, 9-15 % at 2 kHz or when the
 command is not led by one step; the error falls as 1 / f. The PD constraints make the SAP step
 dearer (see the benchmark for the ratio).
