@@ -7,6 +7,7 @@ the builders' docstrings and in each model's ``description``.
 
 from __future__ import annotations
 
+import inspect
 import json
 import math
 import os
@@ -226,29 +227,85 @@ BUILDERS: dict[str, Callable[[], Tensegrity]] = {
     "manipulator": manipulator,
 }
 
+# What `tensdrake list` says about each entry and its parameters (the builders' docstrings say more).
+SUMMARIES = {
+    "planar": "Appendix A planar example: one strut pinned at a node, two prestressed cables (1 DOF)",
+    "s3-simplex": "Chapter 6 S3 simplex: 3 struts, 12 cables, base nodes on a point, a line and a plane "
+                  "(12 coordinates)",
+    "tower": "Chapter 7 2-stage type-2 tower: 6 struts on ball joints, 15 cables, nodes 1-3 fixed (18 DOF)",
+    "tower-plate": "the chapter 7 tower with the author's top plate on nodes 7-9: two closed loops (15 DOF)",
+    "manipulator": "Chapter 8 2-stage type-1 manipulator at home: 6 struts on universal joints, 2 hexagonal "
+                   "platforms (lower welded, upper free), 18 cables, 6 of them with piezo stacks (18 DOF)",
+}
+PARAMETERS = {
+    "planar": {"a": "characteristic length, m (> 0)",
+               "cable_contraction": "initial contraction of both cables, m, in [0, sqrt(2) a) (default: 1 % of "
+                                    "the cable length)",
+               "strut_stiffness": "strut axial stiffness in the FEM, N",
+               "cable_stiffness": "cable specific stiffness k_s, N",
+               "strut_specific_mass": "strut mass per length, kg/m", "cable_specific_mass": "kg/m (FEM only)",
+               "cable_damping": "cable specific damping b_s, N s"},
+    "s3-simplex": {"strut_force": "strut compression of the prestress, N: 1, 10, 100 or 1000 (the author's "
+                                  "rest-length table)"},
+    "tower": {"top_plate": "true adds the author's top plate (the same as tower-plate)"},
+}
+EXAMPLES = {"planar": "planar:a=0.5,cable_contraction=0.01", "s3-simplex": "s3-simplex:strut_force=1000",
+            "tower": "tower"}
+
 # Generated families for scaling studies: "<family>-<n>" (n stages), see tensdrake.generators.
 FAMILY_PATTERN = re.compile(r"^(?P<family>tower|manipulator)-(?P<n>\d+)$")
 
 
-def _parameters(name: str, text: str) -> dict[str, float]:
-    """Parse ``key=value,...`` for a builder, naming unknown keys and non-numbers."""
-    import inspect
-    allowed = [p for p in inspect.signature(BUILDERS[name]).parameters]
+def _builder_parameters(name: str) -> dict[str, inspect.Parameter]:
+    return dict(inspect.signature(BUILDERS[name]).parameters)
+
+
+def _parameters(name: str, text: str) -> dict[str, float | bool]:
+    """Parse ``key=value,...`` for a builder, naming unknown keys and values of the wrong kind."""
+    allowed = _builder_parameters(name)
     out = {}
     for item in filter(None, (t.strip() for t in text.split(","))):
-        k, eq, v = item.partition("=")
-        if not eq or k.strip() not in allowed:
+        k, eq, v = (x.strip() for x in item.partition("="))
+        if not eq or k not in allowed:
             raise ModelError(f"{name}: parameter {item!r} not understood; {name} takes "
-                             f"{', '.join(allowed) or 'no parameters'} (as {name}:key=value,...)")
+                             f"{', '.join(allowed) or 'no parameters'} (as {name}:key=value,...; see tensdrake list)")
+        if isinstance(allowed[k].default, bool):
+            if v.lower() not in ("true", "false", "1", "0"):
+                raise ModelError(f"{name}: parameter {k} is true or false, got {v!r}")
+            out[k] = v.lower() in ("true", "1")
+            continue
         try:
-            out[k.strip()] = float(v)
+            out[k] = float(v)
         except ValueError:
-            raise ModelError(f"{name}: parameter {k.strip()} must be a number, got {v!r}") from None
+            raise ModelError(f"{name}: parameter {k} must be a number, got {v!r}") from None
+    return out
+
+
+def entries() -> list[dict]:
+    """What the catalog holds, for `tensdrake list`: each entry's names (every one works as STRUCTURE), a
+    summary, its parameters (default and meaning) and an example."""
+    from . import generators
+    out = []
+    for name in BUILDERS:
+        params = [{"name": k, "default": p.default, "meaning": PARAMETERS.get(name, {}).get(k, "")}
+                  for k, p in _builder_parameters(name).items()]
+        out.append({"name": name, "names": [name], "description": SUMMARIES[name], "parameters": params,
+                    "example": EXAMPLES.get(name, name)})
+    for fam, (lo, hi) in generators.FAMILY_STAGES.items():
+        out.append({"name": f"{fam}-N", "names": [f"{fam}-{n}" for n in range(lo, hi + 1)], "stages": [lo, hi],
+                    "description": generators.FAMILY_SUMMARIES[fam], "parameters": [],
+                    "example": f"{fam}-{lo + 1}"})
     return out
 
 
 def names() -> list[str]:
-    return list(BUILDERS) + ["tower-N", "manipulator-N"]
+    """Every name that works as a structure (parameters aside)."""
+    return [n for e in entries() for n in e["names"]]
+
+
+def _names_in_short() -> str:
+    from . import generators
+    return ", ".join([*BUILDERS, *(f"{f}-{lo}..{hi}" for f, (lo, hi) in generators.FAMILY_STAGES.items())])
 
 
 def load(name_or_path: str | os.PathLike) -> Tensegrity:
@@ -271,4 +328,5 @@ def load(name_or_path: str | os.PathLike) -> Tensegrity:
             raise ModelError(f"{p}: no such file")
         from .io import load_yaml
         return load_yaml(p)
-    raise ModelError(f"unknown structure {key!r}: use one of {', '.join(names())} or a YAML file path")
+    raise ModelError(f"unknown structure {key!r}: use one of {_names_in_short()} (see tensdrake list) "
+                     f"or a YAML file path")

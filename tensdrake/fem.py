@@ -574,10 +574,10 @@ def active_stiffness(fem: FEM, active) -> np.ndarray:
 # --------------------------------------------------------------------------------------------------
 
 def fem_modes(model: Tensegrity, positions: np.ndarray | None = None, mass_model: str = "consistent",
-              stiffness_model: str = "tangent", strut_prestress=None) -> dict:
+              stiffness_model: str = "tangent", strut_prestress=None, bilateral: bool = False) -> dict:
     """Frequencies (Hz, ascending) and cable-damping ratios of the elastic modes, rigid/zero modes excluded."""
     fem = assemble(model, positions, mass_model=mass_model, stiffness_model=stiffness_model,
-                   strut_prestress=strut_prestress)
+                   strut_prestress=strut_prestress, bilateral=bilateral)
     m = modes(fem)
     Delta = np.diag(modal_damping(fem, m))
     return {"frequencies_Hz": [float(v) for v in m.frequencies_Hz],

@@ -374,8 +374,10 @@ def prism_tower_form(stages: int, p: int = 3, radius: float = 1.0, stage_height:
     phi = np.pi / 2 - np.pi / p
     for psi in np.radians(np.arange(-150, 181, 30)):
         th0 = np.array([k * psi + (phi if top else 0.0) for k in range(n) for top in (0, 1)])[1:]
-        th, _, ier, _ = fsolve(tangential, th0, full_output=True, xtol=1e-14)
-        if ier != 1 or np.max(np.abs(tangential(th))) > 1e-10:
+        th = fsolve(tangential, th0, xtol=1e-14, full_output=True)[0]
+        # judged by the residual, not MINPACK's flag: "xtol too small" (ier 3) is also reported at a
+        # residual of 1e-16, where no step can do better (tower-7 had only such solutions)
+        if np.max(np.abs(tangential(th))) > 1e-10:
             continue
         u = np.exp(1j * np.r_[0.0, th])
         q_ring = -((M1 @ u) / u)[1:].real / (2.0 - 2.0 * np.cos(2 * np.pi / p))

@@ -37,17 +37,24 @@ DENSITY = 2700.0           # kg/m^3, as ch. 8
 CABLE_STIFFNESS = 179e3    # N (specific stiffness k_s), ch. 8
 CABLE_DAMPING = 17.0       # N s (specific damping b_s), ch. 8
 GRAVITY = (0.0, 0.0, -9.80665)
-FAMILIES = ("tower", "manipulator")
-MAX_STAGES = 10
+# The sizes the catalog offers (every one is built by the tests): stages from .. to.
+FAMILY_STAGES = {"tower": (1, 10), "manipulator": (2, 10)}
+FAMILIES = tuple(FAMILY_STAGES)
+FAMILY_SUMMARIES = {
+    "tower": "generated N-stage class-1 tower of 3-prisms (form-found, ch. 8 materials): base ring on ball "
+             "joints, the other struts free, held by a self-stress",
+    "manipulator": "generated N-stage manipulator: the ch. 8 joint pattern on the form-found tower (base "
+                   "platform welded, top platform free, end stages on universal joints)",
+}
 
 
 def family(name: str, n: int) -> Tensegrity:
-    """``family("tower", n)`` or ``family("manipulator", n)``, n = 1..10 stages (manipulator: 2..10)."""
+    """``family("tower", n)`` or ``family("manipulator", n)``, n stages in FAMILY_STAGES (1..10, 2..10)."""
     if name not in FAMILIES:
         raise ModelError(f"unknown family {name!r}: use one of {', '.join(FAMILIES)}")
-    lo = 2 if name == "manipulator" else 1
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not lo <= n <= MAX_STAGES:
-        raise ModelError(f"{name}-{n}: the number of stages must be an integer in {lo}..{MAX_STAGES}"
+    lo, hi = FAMILY_STAGES[name]
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not lo <= n <= hi:
+        raise ModelError(f"{name}-{n}: the number of stages must be an integer in {lo}..{hi}"
                          + (" (the first and the last stage hang on different platforms)" if lo == 2 else ""))
     if name == "tower":
         return prism_tower(int(n), name=f"tower-{n}")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -12,6 +13,23 @@ from typing import Any
 import yaml
 
 from .model import ModelError, Tensegrity
+
+
+class _Loader(yaml.SafeLoader):
+    """PyYAML follows YAML 1.1, where a float needs a dot: ``1e5`` and ``14e-1`` would be strings. Hand-
+    written files use that notation all the time, and YAML 1.2 (and every JSON reader) reads it as the
+    number it is: so do we."""
+
+
+_Loader.add_implicit_resolver(   # (add_implicit_resolver copies SafeLoader's table: SafeLoader is unchanged)
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."))
+
+
+def parse_yaml(text: str):
+    """YAML text to plain data, numbers in exponent notation included (see :class:`_Loader`)."""
+    return yaml.load(text, Loader=_Loader)
 
 
 def dump_yaml(model: Tensegrity) -> str:
@@ -26,11 +44,13 @@ def save_yaml(model: Tensegrity, path: str | os.PathLike) -> None:
 def load_yaml(path: str | os.PathLike) -> Tensegrity:
     p = Path(path)
     try:
-        text = p.read_text()
+        text = p.read_text(encoding="utf-8")
     except OSError as e:
         raise ModelError(f"{p}: cannot read ({e.strerror})") from None
+    except UnicodeDecodeError as e:
+        raise ModelError(f"{p}: not a text file (byte {e.start} is not UTF-8): give a tensegrity YAML file") from None
     try:
-        data = yaml.safe_load(text)
+        data = parse_yaml(text)
     except yaml.YAMLError as e:
         raise ModelError(f"{p}: not valid YAML ({str(e).splitlines()[0]})") from None
     return Tensegrity.from_dict(data, source=str(p))

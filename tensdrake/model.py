@@ -562,9 +562,80 @@ def _to_plain(m: Tensegrity) -> dict[str, Any]:
     return d
 
 
+# Units named in messages about a field of the wrong type (the fix is then obvious).
+UNITS = {"position": "m", "diameter": "m", "density": "kg/m^3", "mass": "kg", "length": "m",
+         "axial_stiffness": "N", "specific_stiffness": "N", "specific_damping": "N s", "rest_length": "m",
+         "prestress": "N", "specific_mass": "kg/m", "width": "m", "thickness": "m", "stiffness": "N/m",
+         "stroke_min": "m", "stroke_max": "m", "rpy": "rad", "frame_rpy": "rad", "gravity": "m/s^2"}
+
+
+def _kind(v) -> str:
+    return {bool: "a boolean", str: "a string", list: "a list", dict: "a mapping", type(None): "empty"}.get(
+        type(v), f"a {type(v).__name__}")
+
+
+def _number(v, what: str, key: str) -> float:
+    """A real number from plain data: int or float, never a boolean (YAML's true would be 1 kg) or a string."""
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+        unit = f" ({UNITS[key]})" if key in UNITS else ""
+        hint = f": write {key}: {v[0]!r}" if isinstance(v, list) and len(v) == 1 and not isinstance(v[0], (list, dict)) \
+            else (": remove the quotes" if isinstance(v, str) and _is_number(v) else "")
+        raise ModelError(f"{what}: {key} must be a number{unit}, got {v!r} ({_kind(v)}){hint}")
+    return float(v)
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+        return True
+    except ValueError:
+        return False
+
+
+def _vector(v, what: str, key: str) -> Vector3:
+    unit = f" ({UNITS[key]})" if key in UNITS else ""
+    if not isinstance(v, (list, tuple)) or len(v) != 3:
+        raise ModelError(f"{what}: {key} must be a list of 3 numbers{unit}, e.g. [0, 0, 1]; got {v!r}")
+    return tuple(_number(x, what, key) for x in v)
+
+
+def _name(v, what: str, key: str) -> str:
+    """A name or a keyword: YAML reads unquoted 7 as a number, which is still the name '7'."""
+    if isinstance(v, bool) or isinstance(v, (list, dict)) or v is None:
+        raise ModelError(f"{what}: {key} must be a name (text), got {v!r} ({_kind(v)})")
+    return str(int(v)) if isinstance(v, float) and v.is_integer() else str(v)
+
+
+def _names(v, what: str, key: str, count: int | None = None) -> tuple[str, ...]:
+    if not isinstance(v, (list, tuple)) or (count is not None and len(v) != count):
+        size = f"{count} " if count is not None else ""
+        raise ModelError(f"{what}: {key} must be a list of {size}node names, got {v!r}")
+    return tuple(_name(x, what, key) for x in v)
+
+
+# How each field of the plain data is read: by the type it is declared with.
+def _reader(annotation: str):
+    optional = "None" in annotation
+    base = annotation.replace("| None", "").strip()
+    read = {"float": _number, "str": _name, "Vector3": _vector,
+            "tuple[str, str]": lambda v, w, k: _names(v, w, k, 2),
+            "tuple[str, ...]": _names,
+            "tuple[Vector3, ...]": lambda v, w, k: tuple(_vector(a, w, k) for a in _list(v, w, k)),
+            "Piezo": lambda v, w, k: _build(Piezo, v, f"{w} piezo")}[base]
+    return (lambda v, w, k: None if v is None else read(v, w, k)) if optional else read
+
+
+def _list(v, what: str, key: str) -> list:
+    if v is None:
+        return []
+    if not isinstance(v, (list, tuple)):
+        raise ModelError(f"{what}: {key} must be a list, got {v!r} ({_kind(v)})")
+    return list(v)
+
+
 def _build(cls, data: dict, where: str):
     if not isinstance(data, dict):
-        raise ModelError(f"{where}: expected a mapping, got {type(data).__name__}")
+        raise ModelError(f"{where}: expected a mapping (key: value lines), got {data!r} ({_kind(data)})")
     known = {f.name: f for f in fields(cls)}
     unknown = set(data) - set(known)
     if unknown:
@@ -573,32 +644,13 @@ def _build(cls, data: dict, where: str):
                and f.name not in data]
     if missing:
         raise ModelError(f"{where}: missing field(s) {missing}")
-    kw = {}
-    for k, v in data.items():
-        if k in ("position", "rpy", "frame_rpy"):
-            try:
-                v = _vec3(v)
-            except (TypeError, ValueError) as e:
-                raise ModelError(f"{where}: {k}: {e}") from None
-        elif k == "axes":
-            v = tuple(_vec3(a) for a in v)
-        elif k in ("nodes", "attachments"):
-            v = tuple(str(x) for x in v)
-        elif k == "piezo" and v is not None:
-            v = _build(Piezo, v, f"{where} piezo")
-        elif k == "name":
-            v = str(v)
-        elif isinstance(v, bool) or v is None or isinstance(v, str):
-            pass
-        elif isinstance(v, (int, float)):
-            v = float(v)
-        kw[k] = v
-    return cls(**kw)
+    return cls(**{k: _reader(known[k].type)(v, where, k) for k, v in data.items()})
 
 
 def _from_plain(data: dict[str, Any], source: str) -> Tensegrity:
     if not isinstance(data, dict):
-        raise ModelError(f"{source}: a tensegrity file holds a mapping with nodes, struts, cables, ...")
+        raise ModelError(f"{source}: a tensegrity file holds a mapping with nodes, struts, cables, ... "
+                         f"(got {_kind(data)})")
     allowed = {f.name for f in fields(Tensegrity)}
     unknown = set(data) - allowed
     if unknown:
@@ -606,18 +658,22 @@ def _from_plain(data: dict[str, Any], source: str) -> Tensegrity:
     for key in ("name", "nodes", "struts", "cables"):
         if key not in data:
             raise ModelError(f"{source}: missing top-level key {key!r}")
-    nodes = []
-    for i, nd in enumerate(data["nodes"] or []):
-        nodes.append(_build(Node, nd, f"{source}: node #{i + 1}"))
+    nodes = tuple(_build(Node, nd, f"{source}: node #{i + 1}")
+                  for i, nd in enumerate(_list(data["nodes"], source, "nodes (one mapping per node)")))
     parts = {}
     for key, cls, label in (("struts", Strut, "strut"), ("cables", Cable, "cable"),
                             ("platforms", Platform, "platform"), ("joints", Joint, "joint"),
                             ("loops", Joint, "loop joint")):
-        items = data.get(key) or []
+        items = _list(data.get(key), source, f"{key} (one mapping per {label})")
         parts[key] = tuple(_build(cls, it, f"{source}: {label} #{i + 1}"
                                   + (f" ({it.get('name')})" if isinstance(it, dict) and 'name' in it else ""))
                            for i, it in enumerate(items))
-    gravity = _vec3(data.get("gravity", (0.0, 0.0, -9.80665)))
-    return Tensegrity(name=str(data["name"]), nodes=tuple(nodes), gravity=gravity,
-                      planar=bool(data.get("planar", False)), description=str(data.get("description", "")),
-                      **parts)
+    gravity = _vector(data.get("gravity", (0.0, 0.0, -9.80665)), source, "gravity")
+    planar = data.get("planar", False)
+    if not isinstance(planar, bool):
+        raise ModelError(f"{source}: planar must be true or false, got {planar!r} ({_kind(planar)})")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise ModelError(f"{source}: description must be text, got {_kind(description)}")
+    return Tensegrity(name=_name(data["name"], source, "name"), nodes=nodes, gravity=gravity, planar=planar,
+                      description=description, **parts)

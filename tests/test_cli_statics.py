@@ -94,3 +94,28 @@ def test_negative_t_min_is_refused(capsys):
 def test_statics_text_labels_carry_units(capsys):
     _, out, _ = run(capsys, "statics", "s3-simplex")
     assert "tension [N]" in out and "(generalised force, N or N m)" in out
+
+
+def test_without_gravity_the_table_is_the_prestress(capsys):
+    """S3 (gravity off): inverse statics needs no tension, so the table shows what holds the structure: the
+    model's rest lengths' tensions and the best self-stress state, not a column of zeros."""
+    code, out, _ = run(capsys, "statics", "s3-simplex")
+    assert code == 0 and "no load at this pose (gravity off)" in out and "prestress tension [N]" in out
+    m = catalog.load("s3-simplex")
+    t_rl, _ = statics.rest_length_tensions(m)
+    row = next(line for line in out.splitlines() if line.strip().startswith("C2 "))
+    assert float(row.split()[1]) == pytest.approx(t_rl[1], rel=1e-5) and t_rl[1] > 70
+    code, out, _ = run(capsys, "statics", "s3-simplex", "--json")
+    assert json.loads(out)["no_load"] is True
+    # with a load (the manipulator under gravity) the table is the inverse-statics tensions
+    code, out, _ = run(capsys, "statics", "manipulator")
+    assert "no load" not in out and "tension [N]" in out
+
+
+def test_bilateral_says_what_was_solved(capsys):
+    code, out, _ = run(capsys, "statics", "manipulator", "--bilateral")
+    line = out.splitlines()[1]
+    assert code == 0 and "with bilateral cables (--bilateral: cables may push)" in line
+    assert "the unique tensions" in line and "the pose is held" in line and "NOT feasible" not in line
+    code, out, _ = run(capsys, "statics", "manipulator")
+    assert "with tension-only cables" in out.splitlines()[1] and "NOT feasible" in out.splitlines()[1]

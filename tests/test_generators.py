@@ -24,7 +24,11 @@ def _self_stress_residual(m: Tensegrity) -> float:
     return float(np.linalg.norm(statics.equilibrium_matrix(m) @ t) / np.linalg.norm(t))
 
 
-@pytest.mark.parametrize("n", [1, 2, 4, 10])
+TOWERS = range(generators.FAMILY_STAGES["tower"][0], generators.FAMILY_STAGES["tower"][1] + 1)
+MANIPULATORS = range(generators.FAMILY_STAGES["manipulator"][0], generators.FAMILY_STAGES["manipulator"][1] + 1)
+
+
+@pytest.mark.parametrize("n", TOWERS)   # every advertised size (tower-7 once failed to form-find)
 def test_tower_counts_and_equilibrium(n):
     m = catalog.load(f"tower-{n}")
     p = 3
@@ -68,7 +72,7 @@ def test_tower_statics_counts_match_pin_jointed():
     assert a.self_stress_states >= 1
 
 
-@pytest.mark.parametrize("n", [2, 3, 5])
+@pytest.mark.parametrize("n", MANIPULATORS)
 def test_manipulator_family(n):
     m = catalog.load(f"manipulator-{n}")
     p = 3

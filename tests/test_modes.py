@@ -130,3 +130,93 @@ def test_modes_say_when_the_pose_is_not_an_equilibrium(capsys):
     assert main(["modes", "s3-simplex", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["equilibrium_node_offset_m"] < 1e-12 and "not an equilibrium" not in d["note"]
+
+
+def _modes(capsys, *argv):
+    assert main(["modes", *argv, "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert main(["modes", *argv]) == 0
+    return d, capsys.readouterr().out
+
+
+def _table_rows(text):
+    """(mode, frequency, zeta) of the frequency column."""
+    rows = []
+    for line in text.splitlines():
+        parts = line.split()
+        if len(parts) == 3 and parts[0].isdigit():
+            rows.append((int(parts[0]), float(parts[1]), float(parts[2])))
+    return rows
+
+
+def test_overdamped_modes_are_not_in_the_frequency_column(capsys):
+    """The tower's multibody modes 4-7 have zeta >= 1: they do not oscillate. They are listed apart with
+    their two decay rates, whose product is omega^2 and whose sum is 2 zeta omega."""
+    d, text = _modes(capsys, "tower")
+    z, f = np.array(d["damping_ratios"]), np.array(d["frequencies_Hz"])
+    assert d["overdamped_modes"] == [i + 1 for i in np.flatnonzero(z >= 1)] and len(d["overdamped_modes"]) >= 3
+    rows = _table_rows(text)
+    assert rows and all(zeta < 1 for _, _, zeta in rows)
+    assert {m for m, _, _ in rows}.isdisjoint(d["overdamped_modes"])
+    for m, (a, b) in zip(d["overdamped_modes"], d["overdamped_decay_rates_1_s"]):
+        w = 2 * np.pi * f[m - 1]
+        assert a * b == pytest.approx(w * w, rel=1e-9) and a + b == pytest.approx(2 * z[m - 1] * w, rel=1e-9)
+        assert f"{m:4d}  decay rates" in text
+    assert "+ 4 overdamped" in text.splitlines()[0]
+
+
+def test_modes_say_which_cables_are_slack_and_which_model(capsys):
+    """S3: 11 Hz (zeta 0) multibody vs 149 Hz FEM. The output says why: the multibody equilibrium has the
+    cross-diagonals 4, 5, 11 slack (the 11 Hz mode is held by prestress alone, undamped), while the FEM
+    counts them taut at zero tension with their full axial stiffness; each says its mass/stiffness model."""
+    mb, text = _modes(capsys, "s3-simplex")
+    assert mb["slack_cables"] == [4, 5, 11] and "slack cables at that equilibrium" in text and ": 4, 5, 11" in text
+    assert "model: multibody: Drake Linearize" in text and "massless cables" in text
+    assert mb["frequencies_Hz"][0] == pytest.approx(10.99, abs=0.05) and mb["damping_ratios"][0] < 1e-6
+    fem, text = _modes(capsys, "s3-simplex", "--model", "fem")
+    assert fem["slack_cables"] == [] and fem["zero_tension_taut_cables"] == [4, 5, 11]
+    assert "taut at zero tension (full axial stiffness): 4, 5, 11" in text
+    assert "model: FEM" in text and "consistent mass" in text and fem["frequencies_Hz"][0] > 100
+    # with every cable taut (--bilateral) the two models agree on the first mode: 148.9 vs 149.0 Hz (they
+    # still differ in mass: rigid cylinders vs consistent bars, and the FEM's elastic struts; 0.2 %)
+    bi, _ = _modes(capsys, "s3-simplex", "--bilateral")
+    assert bi["frequencies_Hz"][0] == pytest.approx(fem["frequencies_Hz"][0], rel=2e-3)
+    # the tower: the multibody modes belong to another equilibrium, with 9 cables slack there
+    tw, text = _modes(capsys, "tower")
+    assert "configuration: another equilibrium" in text and len(tw["slack_cables"]) == 9
+
+
+def test_fem_fills_missing_rest_lengths_as_the_multibody_path(capsys, tmp_path):
+    """A structure without rest lengths (here the S3 simplex under gravity, its rest lengths removed) gets
+    them from inverse statics for the FEM too, as for the multibody modes, and says so."""
+    import yaml
+    from diagrams.equilibrium import home_rest_lengths
+    from tensdrake.fem import fem_modes
+    d = catalog.load("s3-simplex").to_dict()
+    d["gravity"] = [0.0, 0.0, -9.81]
+    for c in d["cables"]:
+        del c["rest_length"]
+    p = tmp_path / "s3_no_rest_lengths.yaml"
+    p.write_text(yaml.safe_dump(d))
+    out, _ = _modes(capsys, str(p), "--model", "fem")
+    assert out["rest_lengths"] == "inverse statics at the model configuration" and "inverse statics" in out["note"]
+    m = catalog.load(str(p))
+    op = home_rest_lengths(m)
+    ref = fem_modes(m.with_rest_lengths(op.rest_lengths), bilateral=op.bilateral)
+    assert np.allclose(out["frequencies_Hz"], ref["frequencies_Hz"], rtol=1e-12)
+    # the manipulator's platforms are rigid bodies the nodal FEM does not have: say what to use instead
+    assert main(["modes", "manipulator", "--model", "fem"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--model multibody" in err and "no rest length" not in err
+
+
+def test_a_time_after_the_trajectory_says_the_pose_is_held(capsys):
+    assert main(["trajectory", "manipulator", "--time", "1e9", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert "after the motion ends (1.5 s): the end pose is held" in d["pose_held"]
+    assert main(["trajectory", "manipulator", "--time", "0.2"]) == 0
+    assert "before the motion starts (0.5 s): the start pose is held" in capsys.readouterr().out
+    assert main(["trajectory", "manipulator", "--time", "1.0", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["pose_held"] is None
+    assert main(["modes", "manipulator", "--time", "100", "--hold", "statics"]) == 0
+    assert "note: t = 100 s is after the motion ends (1.5 s): the end pose is held" in capsys.readouterr().out

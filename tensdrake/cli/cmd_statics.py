@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .common import CLIError, add_command, emit, load_structure
 
 POSES = ("home",)
@@ -42,6 +44,7 @@ def run(args):
         "min_tension_N": r.min_tension, "compressive_cables": r.compressive_cables,
         "method": r.method, "feasible": r.feasible, "held": r.held, "residual": r.residual,
         "t_min_N": args.t_min, "bilateral": args.bilateral, "message": r.message,
+        "load_norm": float(np.linalg.norm(r.load)), "no_load": not bool(np.any(r.load)),
     }
     # can every cable carry prestress? (the self-stress state with the largest smallest tension)
     state, smallest, limiting = statics.best_prestress(kin)
@@ -54,19 +57,18 @@ def run(args):
     emit(args, data, _text)
 
 
+METHODS = {"least-squares": "the unique tensions (least-squares)",
+           "min-norm": "the minimum-norm tensions of the equilibrium equation (min-norm)",
+           "qp": "the least prestress with every tension >= t_min (qp)"}
+
+
 def _text(d) -> str:
     lines = [f"{d['structure']} at pose {d['pose']}: {d['dof']} coordinates ({d['trivial_directions']} trivial), "
-             f"rank {d['rank']}, {d['self_stress_states']} self-stress state(s), {d['mechanisms']} mechanism(s)",
-             f"inverse statics ({d['method']}): residual {d['residual']:.3g} (generalised force, N or N m), "
-             f"{'feasible' if d['feasible'] else 'NOT feasible'} with tension-only cables"
-             + (" (bilateral)" if d["bilateral"] else ""),
-             f"  {'cable':8s} {'tension [N]':>14s}"]
-    push = set(d["compressive_cables"])
-    for i, (name, t) in enumerate(zip(d["cables"], d["tensions_N"]), start=1):
-        lines.append(f"  {name:8s} {t:14.6g}" + ("   pushes" if i in push else ""))
-    lines.append(f"min tension {d['min_tension_N']:.6g} N; compressive cables {d['compressive_cables'] or 'none'}")
-    if d["message"]:
-        lines.append(d["message"])
+             f"rank {d['rank']}, {d['self_stress_states']} self-stress state(s), {d['mechanisms']} mechanism(s)"]
+    if d["no_load"] and not d["t_min_N"]:   # zero tensions would hold it: show what really does
+        lines += _prestress_table(d)
+    else:
+        lines += _tension_table(d)
     if d["self_stress_states"]:
         lines.append("prestress: " + ("a self-stress state tensions every cable" if d["prestressable"] else
                                       f"no self-stress state tensions every cable; the best leaves cables "
@@ -77,3 +79,41 @@ def _text(d) -> str:
         lines.append(f"the model's rest lengths pull {min(t):.4g} .. {max(t):.4g} N here, leaving "
                      f"{d['rest_length_imbalance']:.3g} (generalised force, N or N m) unbalanced")
     return "\n".join(lines)
+
+
+def _tension_table(d) -> list[str]:
+    what = METHODS.get(d["method"], d["method"])
+    if d["bilateral"]:
+        head = (f"inverse statics with bilateral cables (--bilateral: cables may push), {what}: residual "
+                f"{d['residual']:.3g} (generalised force, N or N m); the pose is {'held' if d['held'] else 'NOT held'}")
+    else:
+        floor = f", every tension >= {d['t_min_N']:g} N" if d["t_min_N"] else ""
+        head = (f"inverse statics with tension-only cables{floor}, {what}: residual "
+                f"{d['residual']:.3g} (generalised force, N or N m), "
+                f"{'feasible' if d['feasible'] else 'NOT feasible'}")
+    lines = [head, f"  {'cable':8s} {'tension [N]':>14s}"]
+    push = set(d["compressive_cables"])
+    for i, (name, t) in enumerate(zip(d["cables"], d["tensions_N"]), start=1):
+        lines.append(f"  {name:8s} {t:14.6g}" + ("   pushes" if i in push else ""))
+    lines.append(f"min tension {d['min_tension_N']:.6g} N; "
+                 f"{'pushing' if d['bilateral'] else 'compressive'} cables {d['compressive_cables'] or 'none'}")
+    if d["message"]:
+        lines.append(d["message"])
+    return lines
+
+
+def _prestress_table(d) -> list[str]:
+    """No gravity and no load: inverse statics asks for nothing (zero tensions); what a person wants to
+    see is the prestress: the model's rest lengths' tensions and the best self-stress state."""
+    rl = d.get("rest_length_tensions_N")
+    state = [0.0 if abs(v) < 1e-9 else v for v in d["best_prestress_state"]] if d["self_stress_states"] else None
+    lines = ["no load at this pose (gravity off): inverse statics needs no tension; the structure is held by "
+             "its prestress" + (" (the model's rest lengths)" if rl is not None else "")]
+    cols = [("prestress tension [N]", rl, "14.6g"), ("best self-stress state", state, "8.4f")]
+    cols = [c for c in cols if c[1] is not None]
+    lines.append(f"  {'cable':8s} " + "  ".join(f"{h:>22s}" for h, _, _ in cols))
+    for i, name in enumerate(d["cables"]):
+        lines.append(f"  {name:8s} " + "  ".join(f"{format(v[i], fmt):>22s}" for _, v, fmt in cols))
+    if state is not None:
+        lines.append("  (the self-stress state is scaled to its largest tension 1; any positive multiple balances too)")
+    return lines

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from .common import CLIError, add_command, emit, load_structure
+from .common import CLIError, add_command, emit, load_structure, trajectory_time_note
 
 
 def register(sub):
@@ -30,7 +30,7 @@ def run_trajectory(args):
             "velocity_m_s": s.velocity.tolist(), "angular_velocity_rad_s": s.angular_velocity.tolist(),
             "cable_lengths_m": s.lengths.tolist(), "cable_length_rates_m_s": s.length_rates.tolist(),
             "q_names": motion.q_names, "q": s.q.tolist(), "q_dot": s.v.tolist(), "q_ddot": s.a.tolist(),
-            "newton_iterations": int(s.newton_iterations)}
+            "newton_iterations": int(s.newton_iterations), "pose_held": trajectory_time_note(tr, t)}
     emit(args, data, _text)
 
 
@@ -47,4 +47,6 @@ def _text(d) -> str:
               for i, (l, r) in enumerate(zip(d["cable_lengths_m"], d["cable_length_rates_m_s"]))]
     lines.append("  coordinate   q (rad or m)  q_dot (per s)")
     lines += [f"  {n:12s} {q:+13.6f}  {v:+13.5f}" for n, q, v in zip(d["q_names"], d["q"], d["q_dot"])]
+    if d["pose_held"]:
+        lines.insert(1, f"  note: {d['pose_held']}")
     return "\n".join(lines)
