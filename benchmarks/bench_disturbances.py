@@ -4,12 +4,12 @@
 
 * cost: microseconds per discrete step (h = 1e-4 s, bilateral cables at home) of the plant alone, the
   plant + cables (welded base: today's passive run), + the thesis's top noise (TrajectorySource +
-  BodyWrench + spatial-force multiplexer), + the driven base (SAP PD) at rest, + its noise command;
-  the variants are run in turn ``--repeat`` times and the median is kept, so the ratios come from one
-  invocation (absolute times depend on the machine's load).
+  BodyWrench + spatial-force multiplexer), + the driven base at rest, + its noise command; the
+  variants are run in turn ``--repeat`` times and the median is kept, so the ratios come from one
+  invocation (absolute times depend on the machine's load). The alternative the driven base replaced,
+  SAP's implicit PD actuators on the same joints, is measured by this file at commit e1805bc.
 * tracking: RMS error of the driven base against its filtered command (thesis base noise), relative
-  to the RMS command, per drive frequency, with the command led by one step (the default wiring) and
-  without.
+  to the RMS command, per drive frequency.
 * noise: the step-averaged top noise's variance against its exact expectation and its Welch PSD
   against the alias sum, as the largest relative band error.
 Prints a table and writes all figures as JSON (``--json``).
@@ -32,7 +32,7 @@ from scipy.signal import welch
 from diagrams.disturbances import apply_top_wrench, driven_base_plant
 from diagrams.equilibrium import home_rest_lengths
 from diagrams.plant import add_cables, build_plant
-from systems.disturbances import (BASE_COMMAND_PORT, BASE_STATE_PORT, TOP_WRENCH_PORT, BaseMotion, TopWrench,
+from systems.disturbances import (BASE_COMMAND_PORT, TOP_WRENCH_PORT, BaseMotion, TopWrench,
                                   add_base_motion, add_top_wrench, base_motion_samples, thesis_base_noise,
                                   thesis_top_noise, top_wrench_samples)
 from tensdrake import catalog
@@ -40,15 +40,14 @@ from tensdrake import catalog
 H = 1e-4
 
 
-def _build(m, op, kind: str, duration: float, base: BaseMotion | None = None, lead: bool = True):
+def _build(m, op, kind: str, duration: float, base: BaseMotion | None = None):
     b = DiagramBuilder()
     driven = None
     if kind.startswith("driven"):
         base = base or BaseMotion(noise=thesis_base_noise() if kind == "driven+noise" else None)
         driven = driven_base_plant(b, m, H, base, visuals=False)
         mp = driven.model_plant
-        ports = add_base_motion(b, base, duration, H)
-        b.Connect(ports[BASE_COMMAND_PORT if lead else BASE_STATE_PORT], driven.command)
+        b.Connect(add_base_motion(b, base, duration, H)[BASE_COMMAND_PORT], driven.command)
     else:
         mp = build_plant(b, m, H, visuals=False)
     if kind != "plant":
@@ -76,27 +75,24 @@ def cost(m, op, duration: float, repeat: int) -> dict:
     return {"us_per_step": us, "ratio_to_welded": {k: us[k] / us["welded"] for k in kinds}}
 
 
-def tracking(m, op, duration: float, frequencies=(2e3, 5e3, 2e4, 5e4, 2e5)) -> list[dict]:
+def tracking(m, op, duration: float, frequencies=(2e5, 1e6, 5e6, 5e7)) -> list[dict]:
     rows = []
-    for f in frequencies:
-        for lead in (True, False):
-            if not lead and f != 5e4:
-                continue
-            base = BaseMotion(noise=thesis_base_noise(), drive_frequency=f)
-            d, mp, driven, log = _build(m, op, "driven+noise", duration, base, lead)
-            sim = Simulator(d)
-            sim.AdvanceTo(duration)
-            data = log.FindLog(sim.get_context())
-            t = data.sample_times()
-            q = mp.q_from_plant(data.data()[:mp.plant.num_positions()])[driven.coordinates].T - driven.home
-            S = base_motion_samples(base, duration + H, H)
-            command = S.pose[np.rint(t / H).astype(int)][:, [3, 4, 5, 0, 1, 2]]
-            late = t > 0.15
-            err = np.sqrt(((q - command)[late] ** 2).mean(axis=0)) / command[late].std(axis=0)
-            rows.append({"drive_frequency_Hz": f, "command_led_one_step": lead,
-                         "rms_error_over_rms_motion": {n: float(e) for n, e in
-                                                       zip(["roll", "pitch", "yaw", "x", "y", "z"], err)},
-                         "max_abs_error_m_or_rad": float(np.abs((q - command)[late]).max())})
+    for kind, f in [("driven+noise", f) for f in frequencies]:
+        base = BaseMotion(noise=thesis_base_noise(), drive_frequency=f)
+        d, mp, driven, log = _build(m, op, kind, duration, base)
+        sim = Simulator(d)
+        sim.AdvanceTo(duration)
+        data = log.FindLog(sim.get_context())
+        t = data.sample_times()
+        q = mp.q_from_plant(data.data()[:mp.plant.num_positions()])[driven.coordinates].T - driven.home
+        S = base_motion_samples(base, duration, H)
+        command = S.pose[np.rint(t / H).astype(int)][:, [3, 4, 5, 0, 1, 2]]
+        late = t > 0.15
+        err = np.sqrt(((q - command)[late] ** 2).mean(axis=0)) / command[late].std(axis=0)
+        rows.append({"drive": kind, "drive_frequency_Hz": f,
+                     "rms_error_over_rms_motion": {n: float(e) for n, e in
+                                                   zip(["roll", "pitch", "yaw", "x", "y", "z"], err)},
+                     "max_abs_error_m_or_rad": float(np.abs((q - command)[late]).max())})
     return rows
 
 
@@ -135,7 +131,7 @@ def main(argv=None) -> dict:
     print("base tracking, RMS error / RMS motion (roll pitch yaw x y z):")
     for r in res["tracking"]:
         e = " ".join(f"{v:.4f}" for v in r["rms_error_over_rms_motion"].values())
-        print(f"  {r['drive_frequency_Hz']:8.0f} Hz lead={r['command_led_one_step']!s:5s} {e}")
+        print(f"  {r['drive']:16s} {r['drive_frequency_Hz']:10.0f} Hz  {e}")
     print("noise:", json.dumps(res["noise"], indent=1))
     if args.json:
         with open(args.json, "w") as fh:

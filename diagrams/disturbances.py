@@ -6,21 +6,24 @@
   ``ExternallyAppliedSpatialForceMultiplexer`` in front of the plant's one applied-spatial-force port,
   as in ``diagrams.linearization``.
 * :func:`driven_base_plant`: the plant with the base platform on a *driven* free joint (three slides and
-  three hinges, ``build_plant(driven_joints=...)``) whose actuators are PD-controlled by the discrete
-  plant itself. SAP treats these PD forces implicitly, so the servo can be far stiffer than the step
-  would allow an explicit force: the base follows ``base.command`` (``systems.disturbances``: [pose
-  offset (x, y, z, rx, ry, rz), rate] at t + h, since the implicit PD reaches its target at the step's
-  end) about the home pose. One AffineSystem maps the command to the plant's desired-state port
-  (reorder to the joint's [roll, pitch, yaw, x, y, z], add the home coordinates), and a constant
-  feed-forward on the actuation port carries the whole structure's weight (and its moment about the
-  base origin), which the cables pass down to the base at equilibrium: no Python in the step loop.
+  three hinges, ``build_plant(driven_joints=...)``) moved along ``base.command`` (``systems.
+  disturbances``: [pose offset (x, y, z, rx, ry, rz) at t_k; secant rate (pose(t_k+1) - pose(t_k)) / h]
+  on each step) about its home pose, by a velocity servo that the discrete plant solves implicitly:
+  a very stiff joint damping D on each base coordinate, and the generalised force D v_cmd + K (q_cmd -
+  q) + the weight feed-forward. As D grows the step's end velocity tends to v_cmd (the implicit damper
+  dominates every other force), so q(t_k+1) = q(t_k) + h v_cmd = pose(t_k+1): the prescribed motion,
+  exact in the limit; K only removes the round-off drift (K = D / (10 h): ~10 steps; stable since the
+  damping is implicit: h^2 K / (m + h D) < 2). The feed-forward carries the whole structure's weight
+  and its moment about the base origin, which the cables pass down at equilibrium. The force is one
+  AffineSystem of [plant state; command] into the applied-generalised-force port: no Python in the step
+  loop and no SAP constraint. (SAP's implicit PD actuators on the same joints track too, 0.2 % at
+  50 kHz with the command led by one step, but their constraints made the step 2.1 x the welded one;
+  this servo costs 1.3 x: benchmarks/bench_disturbances.py, the PD variant at commit e1805bc.)
 
-Gains: k_p = m_i (2 pi f)^2, k_d = 2 zeta m_i (2 pi f) per base coordinate, m_i the diagonal of the mass
-matrix at home on that coordinate, f the config's ``drive_frequency`` (default 50 kHz). Measured on the
-manipulator (thesis base noise, h = 1.05e-4 s; tests/test_disturbances.py, benchmarks/bench_disturbances.py):
-RMS tracking error 0.2 % of the RMS base motion at 50 kHz, 0.5 % at 20 kHz, 9-15 % at 2 kHz or when the
-command is not led by one step; the error falls as 1 / f. The PD constraints make the SAP step
-dearer (see the benchmark for the ratio).
+Gains: D_i = 2 m_i (2 pi f), m_i the diagonal of the mass matrix at home on base coordinate i, f the
+config's ``drive_frequency`` (default 5 MHz: h D / m = 6300 at h = 1e-4 s). Measured on the manipulator
+(thesis base noise, h = 1e-4 s; benchmarks/bench_disturbances.py): RMS tracking error 0.02 % of the RMS
+base motion on the rotations (< 0.01 % on the translations) at 5 MHz, 0.1 % at 1 MHz, 0.6 % at 200 kHz.
 
 Without base motion keep the welded base of ``build_plant``: passive and undisturbed runs are unchanged.
 """
@@ -31,8 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer
-from pydrake.multibody.tree import PdControllerGains
-from pydrake.systems.primitives import AffineSystem, ConstantVectorSource
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import AffineSystem, Multiplexer
 
 from systems.disturbances import BaseMotion, validate
 from systems.platform_io import BodyWrench
@@ -65,27 +68,33 @@ def apply_top_wrench(builder, mp: ModelPlant, wrench_port, body: str = "upper", 
 @dataclass
 class DrivenBase:
     model_plant: ModelPlant      # its model has the base on a free joint (``joint``)
-    command: object              # InputPort: base.state (12) = [x, y, z, rx, ry, rz offsets; their rates]
+    command: object              # InputPort: base.command (12) = [x, y, z, rx, ry, rz offsets; secant rates]
     joint: str                   # the driven joint's name
     coordinates: np.ndarray      # model coordinate indices of that joint ([roll, pitch, yaw, x, y, z])
     home: np.ndarray             # its coordinates at home
-    stiffness: np.ndarray        # k_p per coordinate (N/m, N m/rad), model order
-    damping: np.ndarray          # k_d per coordinate
+    damping: np.ndarray          # D per coordinate (N s/m, N m s/rad), the joint's order
+    stiffness: np.ndarray        # K per coordinate (N/m, N m/rad)
+    welded_coordinates: np.ndarray   # the welded model's coordinates (q and v) within this model's, in order
 
 
-# base.state's pose order [x, y, z, rx, ry, rz] -> the free joint's [roll, pitch, yaw, x, y, z]
+# base.command's pose order [x, y, z, rx, ry, rz] -> the free joint's [roll, pitch, yaw, x, y, z]
 _POSE_TO_JOINT = np.array([3, 4, 5, 0, 1, 2])
+DRIFT_STEPS = 10.0   # K = D / (DRIFT_STEPS h)
 
 
 def driven_base_plant(builder, model: Tensegrity, time_step: float, config: BaseMotion | None = None,
                       **build_plant_options) -> DrivenBase:
     """The plant of ``model`` (see ``build_plant``) whose one world-welded body follows ``base.command``.
 
-    Needs a discrete plant (``time_step`` > 0: the PD is SAP's implicit one). ``config`` gives the
-    servo's frequency and damping ratio (default BaseMotion()). Connect ``command`` to the
-    ``base.command`` port of ``systems.disturbances.add_base_motion``, built with the same period.
-    The plant's actuation port carries the weight feed-forward (an Adder in front of it if a controller
-    needs actuators too).
+    Needs a discrete plant (``time_step`` > 0: the damping must be implicit). ``config`` gives the
+    servo's frequency (default BaseMotion()). Connect ``command`` to the ``base.command`` port of
+    ``systems.disturbances.add_base_motion`` built with the same period. The servo drives the plant's
+    applied-generalised-force port (put an Adder in front of it if something else needs that port).
+
+    The model of the returned plant has the base's 6 coordinates too (the base joint keeps its place in
+    the joint list; for the manipulator they come first: 24 instead of 18): a controller written for
+    the welded model reads ``q[welded_coordinates]`` and ``v[welded_coordinates]``. The base's
+    velocities are its coordinates' rates (roll, pitch, yaw rates; x, y, z rates).
     """
     config = BaseMotion() if config is None else config
     validate(config, "base motion")
@@ -96,34 +105,39 @@ def driven_base_plant(builder, model: Tensegrity, time_step: float, config: Base
         raise ModelError(f"{model.name}: base motion needs exactly one body welded to the world "
                          f"(found {len(freed)}: {', '.join(freed) or 'none'})")
     joint = freed[0]
-    mp = build_plant(builder, free_model, time_step, driven_joints=(joint,), **build_plant_options)
-    plant = mp.plant
     coords = _joint_coordinates(free_model, joint)
-    context = plant.CreateDefaultContext()
-    m = np.diag(plant.CalcMassMatrix(context))[mp.v_index[coords]]
-    w = 2.0 * np.pi * float(config.drive_frequency)
-    kp, kd = m * w * w, 2.0 * float(config.drive_damping_ratio) * m * w
-    actuators = [plant.get_joint_actuator(a) for a in plant.GetJointActuatorIndices()]
-    for a, p, d in zip(actuators, kp, kd):   # actuator order = the joint's coordinate order
-        a.set_controller_gains(PdControllerGains(p=float(p), d=float(d)))
+    options = {**build_plant_options, "visuals": False}
+    # joint damping is set before Finalize: the masses come from a first, undamped build
+    probe = build_plant(DiagramBuilder(), free_model, time_step, driven_joints={joint: np.zeros(6)}, **options)
+    m = np.diag(probe.plant.CalcMassMatrix(probe.plant.CreateDefaultContext()))[probe.v_index[coords]]
+    D = 2.0 * m * (2.0 * np.pi * float(config.drive_frequency))
+    K = D / (DRIFT_STEPS * time_step)
+    mp = build_plant(builder, free_model, time_step, driven_joints={joint: D}, **build_plant_options)
+    plant = mp.plant
+    nq, nv = plant.num_positions(), plant.num_velocities()
     home = np.asarray(mp.kinematics.q0, float)[coords]
-    # [q_d; v_d] (actuator order [roll, pitch, yaw, x, y, z]) = D command + [home; 0]
-    D = np.zeros((12, 12))
-    D[np.arange(6), _POSE_TO_JOINT] = 1.0
-    D[6 + np.arange(6), 6 + _POSE_TO_JOINT] = 1.0
-    to_desired = builder.AddSystem(AffineSystem(D=D, y0=np.concatenate([home, np.zeros(6)])))
-    to_desired.set_name("base.desired_state")
-    builder.Connect(to_desired.get_output_port(),
-                    plant.get_desired_state_input_port(plant.GetModelInstanceByName("DefaultModelInstance")))
+    qi, vi = mp.q_index[coords], mp.v_index[coords]
     base_body = next(j.child for j in free_model.joints if j.name == joint)
-    weight = builder.AddSystem(ConstantVectorSource(_weight_feedforward(mp, base_body, context)))
-    weight.set_name("base.weight_feedforward")
-    builder.Connect(weight.get_output_port(), plant.get_actuation_input_port())
-    return DrivenBase(mp, to_desired.get_input_port(), joint, coords, home, kp, kd)
+    # tau = K (home + pose_cmd - q) + D v_cmd + weight, on the base's velocities; input [x; command]
+    gain = np.zeros((nv, nq + nv + 12))
+    gain[vi, qi] = -K
+    gain[vi, nq + nv + _POSE_TO_JOINT] = K
+    gain[vi, nq + nv + 6 + _POSE_TO_JOINT] = D
+    offset = np.zeros(nv)
+    offset[vi] = K * home + _weight_feedforward(mp, base_body, plant.CreateDefaultContext())
+    inputs = builder.AddSystem(Multiplexer([nq + nv, 12]))
+    inputs.set_name("base.servo_inputs")
+    servo = builder.AddSystem(AffineSystem(D=gain, y0=offset))
+    servo.set_name("base.servo")
+    builder.Connect(plant.get_state_output_port(), inputs.get_input_port(0))
+    builder.Connect(inputs.get_output_port(), servo.get_input_port())
+    builder.Connect(servo.get_output_port(), plant.get_applied_generalized_force_input_port())
+    others = np.setdiff1d(np.arange(free_model.dof), coords)
+    return DrivenBase(mp, inputs.get_input_port(1), joint, coords, home, D, K, others)
 
 
 def _weight_feedforward(mp: ModelPlant, base: str, context) -> np.ndarray:
-    """The actuator forces [roll, pitch, yaw, x, y, z] that carry the whole structure's weight at home:
+    """The generalised forces [roll, pitch, yaw, x, y, z] that carry the whole structure's weight at home:
     minus the total gravity force and its moment about the base origin (at home the hinge axes are the
     world axes through it). Exact when the rest of the structure is at equilibrium there, since cable
     and joint forces are internal."""

@@ -16,7 +16,7 @@ Joint kinds become Drake joints as follows (F = joint frame on the parent, M = f
 ``ball_on_line``    PrismaticJoint to a massless slider body, then BallRpyJoint
 ``ball_on_plane``   two PrismaticJoints (plane tangents of :func:`kinematics.plane_axes`), then ball
 ``free``            RpyFloatingJoint (6 q = 6 v: linearisation sees no quaternion); a *driven* free
-                    joint (``driven_joints``): slides x, y, z then hinges z, y, x, each PD-actuated
+                    joint (``driven_joints``): slides x, y, z then hinges z, y, x, each with its damping
 ``weld``            WeldJoint
 ==================  ==========================================================================
 
@@ -146,7 +146,7 @@ def _spatial_inertia(mass: float, moments) -> SpatialInertia:
 def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0.0,
                 visuals: bool = True, discrete_contact_approximation: str | None = None,
                 sampled_output_ports: bool | None = None, loop_stiffness: float | None = None,
-                driven_joints: tuple[str, ...] = ()) -> ModelPlant:
+                driven_joints: dict[str, object] | None = None) -> ModelPlant:
     """Add a MultibodyPlant (+ SceneGraph) of ``model`` to ``builder`` and finalise it.
 
     ``time_step`` 0 gives a continuous plant (modal analysis, linearisation); > 0 a discrete one.
@@ -155,11 +155,13 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
     which ``Linearize`` of a discrete plant needs (DESIGN.md).
     ``loop_stiffness`` (N/m): the bushings that close the model's loops in a continuous plant
     (default :func:`loop_bushing_stiffness`); a discrete plant closes them with SAP ball constraints.
-    ``driven_joints``: free joints (by name) built as a chain of three slides along the parent frame's
-    axes and three hinges about z, y, x (R = Rz(yaw) Ry(pitch) Rx(roll): the free joint's coordinates
-    [roll, pitch, yaw, x, y, z], whose rates are then the velocities), each with a joint actuator, added
-    in that coordinate order, for PD gains set by the caller (``diagrams.disturbances.driven_base_plant``).
+    ``driven_joints``: {free joint name: 6 dampings} for free joints built as a chain of three slides
+    along the parent frame's axes and three hinges about z, y, x (R = Rz(yaw) Ry(pitch) Rx(roll): the
+    free joint's coordinates [roll, pitch, yaw, x, y, z], whose rates are then the velocities), with
+    these joint dampings in that order (N s/m, N m s/rad; the discrete plant treats joint damping
+    implicitly), so that a caller can prescribe their motion (``diagrams.disturbances.driven_base_plant``).
     """
+    driven_joints = dict(driven_joints or {})
     if not (time_step >= 0.0 and math.isfinite(time_step)):
         raise ModelError(f"time step must be >= 0 and finite (got {time_step})")
     approximation = _approximation(discrete_contact_approximation) if discrete_contact_approximation else None
@@ -213,7 +215,7 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
         elif j.kind == "revolute":
             made.append(plant.AddJoint(RevoluteJoint(j.name, F, M, axes_F[0], d)))
         elif j.kind == "free" and j.name in driven_joints:
-            made += _driven_free_joint(plant, j.name, F, M, d)
+            made += _driven_free_joint(plant, j.name, F, M, driven_joints[j.name])
         elif j.kind == "free":
             made.append(plant.AddJoint(RpyFloatingJoint(j.name, F, M, d, d)))
         else:  # ball_on_line / ball_on_plane: slide(s) through massless slider bodies, then a ball
@@ -257,21 +259,21 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
     return mp
 
 
-def _driven_free_joint(plant, name: str, F, M, damping: float) -> list:
-    """A free joint F -> M as slides x, y, z and hinges z, y, x through massless links, each actuated;
-    returned (and actuated) in the free joint's coordinate order [roll, pitch, yaw, x, y, z]."""
-    chain = [("x", PrismaticJoint, (1.0, 0.0, 0.0)), ("y", PrismaticJoint, (0.0, 1.0, 0.0)),
-             ("z", PrismaticJoint, (0.0, 0.0, 1.0)), ("yaw", RevoluteJoint, (0.0, 0.0, 1.0)),
-             ("pitch", RevoluteJoint, (0.0, 1.0, 0.0)), ("roll", RevoluteJoint, (1.0, 0.0, 0.0))]
+def _driven_free_joint(plant, name: str, F, M, damping) -> list:
+    """A free joint F -> M as slides x, y, z and hinges z, y, x through massless links; returned in the
+    free joint's coordinate order [roll, pitch, yaw, x, y, z], with ``damping`` in that order."""
+    damping = np.asarray(damping, float).ravel()
+    if damping.shape != (6,) or not np.all(np.isfinite(damping)) or np.any(damping < 0):
+        raise ModelError(f"driven joint {name!r}: 6 finite non-negative dampings needed (got {damping})")
+    chain = [("x", PrismaticJoint, (1.0, 0.0, 0.0), 3), ("y", PrismaticJoint, (0.0, 1.0, 0.0), 4),
+             ("z", PrismaticJoint, (0.0, 0.0, 1.0), 5), ("yaw", RevoluteJoint, (0.0, 0.0, 1.0), 2),
+             ("pitch", RevoluteJoint, (0.0, 1.0, 0.0), 1), ("roll", RevoluteJoint, (1.0, 0.0, 0.0), 0)]
     joints, prev = {}, F
-    for k, (coord, kind, axis) in enumerate(chain):
+    for k, (coord, kind, axis, i) in enumerate(chain):
         child = M if k == len(chain) - 1 else plant.AddRigidBody(f"{name}_{coord}_link", SpatialInertia.Zero()).body_frame()
-        joints[coord] = plant.AddJoint(kind(f"{name}_{coord}", prev, child, np.array(axis), damping=damping))
+        joints[coord] = plant.AddJoint(kind(f"{name}_{coord}", prev, child, np.array(axis), damping=float(damping[i])))
         prev = child
-    ordered = [joints[c] for c in ("roll", "pitch", "yaw", "x", "y", "z")]
-    for jt in ordered:
-        plant.AddJointActuator(f"{jt.name()}_drive", jt)
-    return ordered
+    return [joints[c] for c in ("roll", "pitch", "yaw", "x", "y", "z")]
 
 
 def _approximation(name: str):

@@ -13,11 +13,11 @@ sets fields one by one, so nothing is checked on construction) and raises :class
   f_start, f_end, sweep, start, duration)``.
 * :class:`TopWrench` ``(noise, pulse, sine, chirp)``: what acts on the top platform, the sum of the
   parts given (``None`` = absent). :class:`BaseMotion` ``(noise, sine, chirp, filter_tau,
-  drive_frequency, drive_damping_ratio)``: the prescribed motion of the base platform.
+  drive_frequency)``: the prescribed motion of the base platform.
 * Presets after Table 19 and the thesis's Simulink files: :func:`thesis_top_noise`,
-  :func:`thesis_base_noise`, :func:`thesis_pulse`; ``TopWrench(noise=thesis_top_noise())`` is the
-  ``noise-top`` disturbance, adding ``BaseMotion(noise=thesis_base_noise())`` gives ``noise``,
-  ``TopWrench(pulse=thesis_pulse())`` gives ``pulse``.
+  :func:`thesis_base_noise`, :func:`thesis_pulse`, and :func:`preset` ``(name)`` -> (TopWrench,
+  BaseMotion or None) for the command line's ``none | noise | noise-top | pulse | base`` (None: keep
+  the welded base).
 
 Diagram functions (each adds TrajectorySources to a DiagramBuilder and returns {port name: OutputPort};
 the station exports them under these names):
@@ -30,8 +30,8 @@ the station exports them under these names):
 * :func:`add_base_motion` ``(builder, config, duration, period)`` -> ``{"base.pose", "base.velocity",
   "base.state", "base.command"}``: the filtered displacement of the base platform from its home pose
   in the order [x, y, z, rx, ry, rz] (m, rad; roll, pitch, yaw about the world axes), its rate, both
-  stacked (12), and that 12-vector one step ahead (t + period), which is what
-  ``diagrams.disturbances.driven_base_plant`` (the plant whose base follows it) takes as its command.
+  stacked (12), and the command of ``diagrams.disturbances.driven_base_plant`` (the plant whose base
+  follows it): [pose at t_k; (pose(t_k+1) - pose(t_k)) / h] held on [t_k, t_k+1).
 * :func:`top_wrench_samples` / :func:`base_motion_samples`: the same numbers without a diagram (for
   the records, the tests and the linear analyses).
 
@@ -95,7 +95,7 @@ TABLE19_BASE_POWER = 1e-12     # Table 19: -240 dB
 NOISE_START = 0.1              # s: the noise is active after 0.1 s
 TOP_STREAM, BASE_STREAM = 0, 1
 DEFAULT_TOP_SEED, DEFAULT_BASE_SEED = 23341, 23342   # 23341: Simulink's default seed (a label only)
-BASE_DRIVE_FREQUENCY = 5e4     # Hz: the base servo's natural frequency (tracking error ~ 1 / f; see BaseMotion)
+BASE_DRIVE_FREQUENCY = 5e6     # Hz: the base's velocity servo (implicit damping 2 m (2 pi f); see BaseMotion)
 
 
 class DisturbanceError(ValueError):
@@ -129,7 +129,11 @@ class WhiteNoise:
 @dataclass
 class ForcePulse:
     """A rectangular force of ``amplitude`` N along ``direction`` (a 3-vector, normalised; world frame)
-    on [start, start + duration)."""
+    on [start, start + duration).
+
+    The thesis (ch. 8.3) sizes it from the top noise: amplitude half its peak-to-peak (296 N / 2), and
+    t_I = 0.236 T so that "its RMS over T equals the noise's". That holds for its mean over T = 1 s,
+    148 x 0.2365 = 35 N; its RMS is 148 sqrt(0.2365) = 72 N. The numbers are kept as the thesis's."""
     amplitude: float = 148.0
     duration: float = 0.2365
     start: float = 0.5
@@ -171,15 +175,31 @@ class TopWrench:
 @dataclass
 class BaseMotion:
     """The prescribed motion of the base platform: the sum of the parts given, through the base filter
-    1 / (filter_tau s + 1)^2. The plant's base follows it by a stiff PD servo of natural frequency
-    ``drive_frequency`` (Hz) and damping ratio ``drive_damping_ratio``, gains scaled by the mass the
-    base carries (see ``diagrams.disturbances.driven_base_plant``)."""
+    1 / (filter_tau s + 1)^2. The plant's base follows it by a velocity servo: an implicit joint damping
+    2 m (2 pi drive_frequency) per base coordinate, m the mass it moves (see
+    ``diagrams.disturbances.driven_base_plant``)."""
     noise: WhiteNoise | None = None
     sine: Sine | None = None
     chirp: Chirp | None = None
     filter_tau: float = BASE_FILTER_TAU
     drive_frequency: float = BASE_DRIVE_FREQUENCY
-    drive_damping_ratio: float = 1.0
+
+
+PRESETS = ("none", "noise", "noise-top", "pulse", "base")
+
+
+def preset(name: str) -> tuple[TopWrench, BaseMotion | None]:
+    """The command line's ``--disturbance`` choices as (top wrench, base motion or None = welded base):
+    ``noise`` Table 19 on the top and the base, ``noise-top`` the top's alone, ``base`` the base's
+    alone, ``pulse`` the ch. 8.3 force pulse, ``none`` nothing."""
+    table = {"none": (TopWrench(), None),
+             "noise": (TopWrench(noise=thesis_top_noise()), BaseMotion(noise=thesis_base_noise())),
+             "noise-top": (TopWrench(noise=thesis_top_noise()), None),
+             "pulse": (TopWrench(pulse=thesis_pulse()), None),
+             "base": (TopWrench(), BaseMotion(noise=thesis_base_noise()))}
+    if name not in table:
+        raise DisturbanceError(f"disturbance must be one of {', '.join(PRESETS)} (got {name!r})")
+    return table[name]
 
 
 def thesis_top_noise(seed: int = DEFAULT_TOP_SEED) -> WhiteNoise:
@@ -281,7 +301,6 @@ def validate(config, what: str | None = None, channels=WRENCH_NAMES) -> None:
                 validate(part, f"{what}.{name}", BASE_NAMES)
         _number(config.filter_tau, f"{what}.filter_tau (s)", 0.0, strict=True)
         _number(config.drive_frequency, f"{what}.drive_frequency (Hz)", 0.0, strict=True)
-        _number(config.drive_damping_ratio, f"{what}.drive_damping_ratio", 0.0)
     else:
         raise DisturbanceError(f"{what}: not a disturbance config (got {type(config).__name__})")
 
@@ -459,30 +478,34 @@ def add_top_wrench(builder, config: TopWrench, duration: float, period: float) -
     return {TOP_WRENCH_PORT: src.get_output_port()}
 
 
-def base_trajectory(samples: BaseSamples, lead: float = 0.0):
-    """The cubic Hermite through the exact (pose, rate) pairs at t_k, evaluated ``lead`` seconds ahead
-    (its value at t is the motion at t + lead); after the grid it settles to the last pose."""
+def base_trajectory(samples: BaseSamples):
+    """The cubic Hermite through the exact (pose, rate) pairs at t_k (after the grid: settling to the
+    last pose)."""
     from pydrake.trajectories import PiecewisePolynomial
-    t = np.append(samples.t, samples.t[-1] + 1.0) - float(lead)
+    t = np.append(samples.t, samples.t[-1] + 1.0)
     p = np.vstack([samples.pose, samples.pose[-1]]).T
     v = np.vstack([samples.velocity, np.zeros((1, 6))]).T
     return PiecewisePolynomial.CubicHermite(t, p, v)
 
 
+def base_command(samples: BaseSamples) -> np.ndarray:
+    """(n, 12): [pose(t_k); (pose(t_k+1) - pose(t_k)) / h] for step k. A discrete plant that moves the
+    base at that (secant) velocity during the step lands on pose(t_k+1) exactly."""
+    return np.hstack([samples.pose[:-1], np.diff(samples.pose, axis=0) / np.diff(samples.t)[:, None]])
+
+
 def add_base_motion(builder, config: BaseMotion, duration: float, period: float) -> dict:
-    """TrajectorySources (with their derivative) playing :func:`base_motion_samples`. Returns
-    {BASE_STATE_PORT: [pose; velocity] (12) at t, BASE_POSE_PORT: pose (6), BASE_VELOCITY_PORT: velocity
-    (6), BASE_COMMAND_PORT: [pose; velocity] at t + period}: the command of the driven base, since the
-    discrete plant's implicit PD acting during [t_k, t_k+1] reaches its target at the step's end."""
+    """TrajectorySources playing :func:`base_motion_samples`. Returns {BASE_STATE_PORT: [pose; velocity]
+    (12) at t (the Hermite and its derivative), BASE_POSE_PORT: pose (6), BASE_VELOCITY_PORT: velocity
+    (6), BASE_COMMAND_PORT: :func:`base_command` held on each step, for the driven base}."""
     from pydrake.systems.primitives import Demultiplexer, TrajectorySource
-    samples = base_motion_samples(config, duration + period, period)
-    ports = {}
-    for name, lead in ((BASE_STATE_PORT, 0.0), (BASE_COMMAND_PORT, float(period))):
-        src = builder.AddSystem(TrajectorySource(base_trajectory(samples, lead), output_derivative_order=1))
-        src.set_name(name)
-        ports[name] = src.get_output_port()
+    samples = base_motion_samples(config, duration, period)
+    state = builder.AddSystem(TrajectorySource(base_trajectory(samples), output_derivative_order=1))
+    state.set_name(BASE_STATE_PORT)
+    command = builder.AddSystem(TrajectorySource(_held(samples.t, base_command(samples))))
+    command.set_name(BASE_COMMAND_PORT)
     split = builder.AddSystem(Demultiplexer([6, 6]))
     split.set_name("base.split")
-    builder.Connect(ports[BASE_STATE_PORT], split.get_input_port())
-    ports[BASE_POSE_PORT], ports[BASE_VELOCITY_PORT] = split.get_output_port(0), split.get_output_port(1)
-    return ports
+    builder.Connect(state.get_output_port(), split.get_input_port())
+    return {BASE_STATE_PORT: state.get_output_port(), BASE_POSE_PORT: split.get_output_port(0),
+            BASE_VELOCITY_PORT: split.get_output_port(1), BASE_COMMAND_PORT: command.get_output_port()}

@@ -251,10 +251,11 @@ def test_base_noise_through_the_filter_moves_16_um_rms():
     assert np.all(S.pose[S.t <= 0.1] == 0.0)
 
 
-def test_base_ports_are_the_samples_and_their_one_step_lead():
+def test_base_ports_are_the_samples_and_the_secant_command():
+    from systems.disturbances import base_command
     cfg = BaseMotion(noise=thesis_base_noise(seed=4))
     duration = 0.2
-    S = base_motion_samples(cfg, duration + H, H)
+    S = base_motion_samples(cfg, duration, H)
     b = DiagramBuilder()
     ports = add_base_motion(b, cfg, duration, H)
     logs = {k: LogVectorOutput(p, b, H) for k, p in ports.items()}
@@ -266,8 +267,10 @@ def test_base_ports_are_the_samples_and_their_one_step_lead():
     state = logs[BASE_STATE_PORT].FindLog(ctx).data().T
     assert np.allclose(state[:, :6], S.pose[k], rtol=0, atol=1e-12 * np.abs(S.pose).max())
     assert np.allclose(state[:, 6:], S.velocity[k], rtol=0, atol=1e-9 * np.abs(S.velocity).max())
-    command = logs[BASE_COMMAND_PORT].FindLog(ctx).data().T
-    assert np.allclose(command[:-1, :6], S.pose[k[:-1] + 1], rtol=0, atol=1e-12 * np.abs(S.pose).max())
+    command = logs[BASE_COMMAND_PORT].FindLog(ctx).data().T[:-1]
+    assert np.array_equal(command, base_command(S)[k[:-1]])
+    # the secant rate carries the pose from one step time to the next
+    assert np.allclose(command[:, :6] + H * command[:, 6:], S.pose[k[:-1] + 1], rtol=0, atol=1e-18)
     assert np.array_equal(logs[BASE_POSE_PORT].FindLog(ctx).data().T, state[:, :6])
     assert np.array_equal(logs[BASE_VELOCITY_PORT].FindLog(ctx).data().T, state[:, 6:])
 
@@ -323,6 +326,18 @@ def test_bad_settings_are_refused_with_one_line_naming_them(config, message):
     with pytest.raises(DisturbanceError, match=message) as info:
         validate(config, "top" if isinstance(config, TopWrench) else "base")
     assert "\n" not in str(info.value)
+
+
+def test_presets_of_the_command_line():
+    from systems.disturbances import PRESETS, preset
+    top, base = preset("noise")
+    assert top == TopWrench(noise=thesis_top_noise()) and base == BaseMotion(noise=thesis_base_noise())
+    assert top.noise.seed != base.noise.seed
+    assert preset("noise-top")[1] is None and preset("base")[0] == TopWrench()
+    assert preset("pulse")[0].pulse == ForcePulse(148.0, 0.2365, 0.5, [1.0, 0.0, 0.0])
+    assert preset("none") == (TopWrench(), None) and set(PRESETS) == {"none", "noise", "noise-top", "pulse", "base"}
+    with pytest.raises(DisturbanceError, match="disturbance must be one of none, noise"):
+        preset("wind")
 
 
 def test_bad_grid_is_refused():
@@ -401,15 +416,15 @@ def test_driven_base_follows_the_filtered_noise_on_the_manipulator(manipulator):
     h, duration = 1e-4, 0.12
     base = BaseMotion(noise=WhiteNoise(power=[1e-12] * 6, start=0.02, seed=9))
     mp, driven, t, q, sim = _driven_run(m, op, base, duration, h)
-    S = base_motion_samples(base, duration + h, h)
+    S = base_motion_samples(base, duration, h)
     k = np.rint(t / h).astype(int)
     command = S.pose[k][:, [3, 4, 5, 0, 1, 2]]              # -> the joint's [roll, pitch, yaw, x, y, z]
     actual = q[driven.coordinates].T - driven.home
     late = t > 0.05
     rms = command[late].std(axis=0)
     error = (actual - command)[late]
-    # measured 0.2 % at the default 50 kHz servo (error ~ 1 / f); 1 % leaves room for other steps
-    assert np.all(np.sqrt((error ** 2).mean(axis=0)) < 0.01 * rms)
+    # measured 0.02 % (rotations) at the default servo over 0.3 s (benchmark); 0.2 % here
+    assert np.all(np.sqrt((error ** 2).mean(axis=0)) < 0.002 * rms)
     assert np.all(actual[t < 0.02] == pytest.approx(0.0, abs=1e-12))   # at rest before the noise
     # the joint's coordinates are the body's world pose: rpy about the world axes and its position
     plant = mp.plant
@@ -426,11 +441,13 @@ def test_driven_base_at_rest_is_the_welded_base(manipulator):
     still = BaseMotion()                                     # no parts: the base is held at home
     mp_w, _, t_w, q_w, _ = _driven_run(m, op, None, duration, h, top)
     mp_d, driven, t_d, q_d, _ = _driven_run(m, op, still, duration, h, top)
-    others = np.setdiff1d(np.arange(len(q_d)), driven.coordinates)
+    others = driven.welded_coordinates
+    assert len(others) == m.dof and np.array_equal(np.sort(np.concatenate([others, driven.coordinates])),
+                                                   np.arange(len(q_d)))
     motion = np.abs(q_w - q_w[:, :1]).max()
     assert motion > 1e-5                                       # the pulse moves the structure
     assert np.abs(q_d[others] - q_w).max() < 1e-4 * motion
-    # the base gives way by reaction / stiffness only (here ~2e-8 rad against ~1e-3 of structure motion)
+    # the base gives way by reaction / (damping / h) only
     assert np.abs(q_d[driven.coordinates] - driven.home[:, None]).max() < 1e-4 * motion
 
 
