@@ -142,6 +142,7 @@ def test_a_too_large_step_diverges_with_a_clear_error():
     (["s3-simplex", "--duration", "1", "--integrator", "runge_kutta2"], "add --time-step 0"),
     (["s3-simplex", "--duration", "1", "--accuracy", "1e-6"], "--accuracy set the continuous"),
     (["s3-simplex", "--duration", "1", "--time-step", "0", "--max-step", "-1e-3"], "--max-step must be positive"),
+    (["s3-simplex", "--duration", "100", "--log-period", "1e-8"], "GB of time series"),
     (["s3-simplex", "--duration", "soon"], "--duration"),
     (["s3-simplex", "--duration", "1", "--record", "movie.mp4"], "--record"),
     (["s3-simplex", "--duration", "1", "--time-step", "0", "--integrator", "magic"], "--integrator"),

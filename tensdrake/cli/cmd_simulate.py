@@ -81,9 +81,18 @@ def _check_arguments(args) -> float | None:
     return dt
 
 
+MAX_LOG_BYTES = 2e9   # the time series are held in memory, then written: refuse what would not fit
+
+
 def run(args):
     dt = _check_arguments(args)
     model = load_structure(args.structure)
+    samples = args.duration / args.log_period + 1
+    size = 8.0 * samples * (1 + 2 * model.dof + 2 * len(model.cables))   # t, q, v, tensions, lengths
+    if size > MAX_LOG_BYTES:
+        raise CLIError(f"--log-period {args.log_period:g} s over --duration {args.duration:g} s logs {samples:.3g} "
+                       f"samples ({size / 1e9:.3g} GB of time series, more than {MAX_LOG_BYTES / 1e9:g} GB): take a "
+                       f"longer --log-period")
 
     from diagrams.simulation import SimulationError, TimeStepError, simulate, write_outputs
     meshcat = None
@@ -115,6 +124,9 @@ def run(args):
     emit(args, summary, _text)
     if args.wait:
         _replay_until_interrupted(meshcat)
+    elif args.meshcat:
+        print("tensdrake simulate: the Meshcat server closes with the command (--wait keeps it up, replaying "
+              "the run, until Ctrl-C)", file=sys.stderr)
 
 
 def _arguments(args) -> dict:
