@@ -265,3 +265,10 @@ def test_wait_needs_meshcat(tmp_path, capsys):
     assert main(["simulate", "planar", "--duration", "0.05", "--wait", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--meshcat" in err and not (tmp_path / "o").exists()
+
+
+def test_meshcat_without_wait_says_the_server_closes(tmp_path, capsys):
+    assert main(["simulate", "planar", "--duration", "0.02", "--meshcat", "--out", str(tmp_path / "o"),
+                 "--no-progress"]) == 0
+    err = capsys.readouterr().err
+    assert "Meshcat at http" in err and "--wait keeps it up" in err
