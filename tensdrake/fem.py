@@ -585,3 +585,179 @@ def fem_modes(model: Tensegrity, positions: np.ndarray | None = None, mass_model
             "excluded_modes": m.excluded, "negative_modes": m.negative, "dof": fem.n_dof,
             "mass_model": mass_model, "stiffness_model": stiffness_model, "slack_cables": fem.slack,
             "equilibrium_residual_N": float(np.linalg.norm(equilibrium_residual(fem)))}
+
+
+# --------------------------------------------------------------------------------------------------
+# Nonlinear statics of the nodal model (the equilibria the FEM is linearised at)
+# --------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Bar:
+    """An element added to a static solve: force k (l - l0) (N) along nodes ``nodes`` (names).
+    E.g. the edges of a rigid plate, or a cable held at a prescribed length (a very stiff bar)."""
+    name: str
+    nodes: tuple[str, str]
+    stiffness: float        # N/m
+    free_length: float      # m
+    tension_only: bool = False
+
+
+@dataclass(frozen=True)
+class StaticSolution:
+    """A static equilibrium of the nodal model: positions (n_nodes, 3), element forces (N, tension
+    positive; struts, cables, then the added bars), the largest unbalanced force at a free DOF (N)."""
+    positions: np.ndarray
+    forces: np.ndarray
+    names: list[str]
+    residual: float
+    iterations: int
+    slack: list[str]
+    reactions: np.ndarray | None = None   # forces (N) the prescribed constraints exert, one per row
+
+
+def _element_arrays(model: Tensegrity, rest_lengths, bilateral: bool, extra):
+    """(ij, k, l0, tension_only, names): the one element law f = k (l - l0) for struts (the FEM's EA or
+    RIGID_STRUT_FACTOR stiffness, free length the model length), cables (eq. 9.28 series stiffness), bars."""
+    idx = model._node_index()
+    ns = len(model.struts)
+    k_c, _, la00, c_a = cable_law.cable_parameters(model)
+    L0 = np.array([c.rest_length if c.rest_length is not None else np.nan for c in model.cables], float)
+    if rest_lengths is not None:
+        L0 = np.asarray(rest_lengths, dtype=float).ravel()
+        if L0.size != len(model.cables):
+            raise ModelError(f"{model.name}: need {len(model.cables)} rest lengths (got {L0.size})")
+    if not np.all(np.isfinite(L0) & (L0 > 0)):
+        bad = [c.name for c, v in zip(model.cables, L0) if not (np.isfinite(v) and v > 0)]
+        raise ModelError(f"{model.name}: cable(s) {', '.join(bad)} have no positive rest length")
+    k_cable_max = float(k_c.max()) if k_c.size else 1.0
+    k_strut = np.array([s.axial_stiffness if s.axial_stiffness is not None else RIGID_STRUT_FACTOR * k_cable_max
+                        for s in model.struts])
+    l0_s = np.array([s.length if s.length is not None else model.strut_length(s) for s in model.struts])
+    for b in extra:
+        for nd in b.nodes:
+            if nd not in idx:
+                raise ModelError(f"bar {b.name!r}: unknown node {nd!r}")
+        if not (b.stiffness > 0 and b.free_length > 0):
+            raise ModelError(f"bar {b.name!r}: stiffness and free length must be positive")
+    ij = np.vstack([model.strut_node_indices().reshape(-1, 2), model.cable_node_indices().reshape(-1, 2),
+                    np.array([[idx[b.nodes[0]], idx[b.nodes[1]]] for b in extra], int).reshape(-1, 2)])
+    k = np.concatenate([k_strut / l0_s, cable_law.series_stiffness(L0, k_c, la00, c_a), [b.stiffness for b in extra]])
+    l0 = np.concatenate([l0_s, L0, [b.free_length for b in extra]])
+    tension_only = np.concatenate([np.zeros(ns, bool), np.full(len(model.cables), not bilateral),
+                                   [b.tension_only for b in extra]]).astype(bool)
+    names = [s.name for s in model.struts] + [c.name for c in model.cables] + [b.name for b in extra]
+    return ij, k, l0, tension_only, names
+
+
+def static_equilibrium(model: Tensegrity, rest_lengths=None, positions=None, bilateral: bool = False,
+                       extra: tuple[Bar, ...] = (), prescribed=None, loads=None, rtol: float = 1e-10,
+                       max_iterations: int = 200) -> StaticSolution:
+    """The static equilibrium of the nodal model near ``positions`` (default the model configuration).
+
+    Elements as the FEM has them (struts elastic bars, cables through the one force law, tension-only
+    unless ``bilateral``), nodes constrained by the model's joints (as the FEM), plus ``extra`` bars,
+    ``prescribed`` = (A, d): linear constraints A x = d on the stacked node coordinates x (3 n_nodes),
+    e.g. a plate centroid held at a point, and nodal ``loads`` (n_nodes, 3) in N.
+
+    Newton's method on the potential energy U = sum_e k_e max(l_e - l0_e, 0)^2 / 2 (tension-only; the
+    square for struts, bars and bilateral cables) - loads . x, which is smooth where a cable goes slack,
+    with a backtracking line search and a Levenberg shift where the tangent stiffness is not positive
+    definite. Converged when the largest unbalanced force is below ``rtol`` x the largest element
+    force (or the round-off floor 1e4 eps k_max size of the stiffest element), or when the steps
+    stagnate at round-off below 1e-5 x that force; otherwise raises ModelError saying how far it got.
+    """
+    dim = 3
+    if model.planar:
+        raise ModelError("static_equilibrium: planar models are not supported")
+    x0 = model.positions() if positions is None else np.asarray(positions, dtype=float)
+    n = len(model.nodes)
+    if x0.shape != (n, 3) or not np.all(np.isfinite(x0)):
+        raise ModelError(f"{model.name}: positions must be a finite ({n}, 3) array")
+    ij, k, l0, tension_only, names = _element_arrays(model, rest_lengths, bilateral, extra)
+    T, _ = _free_basis(model, dim)
+    f_ext = np.zeros(3 * n) if loads is None else np.asarray(loads, dtype=float).reshape(3 * n)
+    base = x0.ravel().copy()
+    if prescribed is not None:
+        A, d = (np.atleast_2d(np.asarray(prescribed[0], float)), np.atleast_1d(np.asarray(prescribed[1], float)))
+        AT = A @ T
+        q_p, *_ = np.linalg.lstsq(AT, d - A @ base, rcond=None)
+        if np.linalg.norm(AT @ q_p - (d - A @ base)) > 1e-9 * max(1.0, np.linalg.norm(d)):
+            raise ModelError(f"{model.name}: the prescribed constraints cannot be met with the joints' free directions")
+        base = base + T @ q_p
+        N = scipy.linalg.null_space(AT)
+        T = T @ N
+    a, b = ij[:, 0], ij[:, 1]
+
+    def state(z):
+        x = (base + T @ z).reshape(n, 3)
+        v = x[b] - x[a]
+        l = np.linalg.norm(v, axis=1)
+        stretch = l - l0
+        active = ~tension_only | (stretch > 0)
+        f = np.where(active, k * stretch, 0.0)
+        return x, v, l, f, active
+
+    def energy(z):
+        x, _, _, f, active = state(z)
+        return 0.5 * float(np.sum(np.where(active, f ** 2 / k, 0.0))) - f_ext @ x.ravel()
+
+    def gradient_hessian(z):
+        x, v, l, f, active = state(z)
+        u = v / l[:, None]
+        g = np.zeros(3 * n)
+        fu = f[:, None] * u
+        np.add.at(g, (3 * a[:, None] + np.arange(3)).ravel(), -fu.ravel())
+        np.add.at(g, (3 * b[:, None] + np.arange(3)).ravel(), fu.ravel())
+        g -= f_ext
+        H = np.zeros((3 * n, 3 * n))
+        kk = np.where(active, k, 0.0)
+        blocks = (kk - f / l)[:, None, None] * np.einsum("ei,ej->eij", u, u) + (f / l)[:, None, None] * np.eye(3)
+        for p, q, sign in ((a, a, 1.0), (b, b, 1.0), (a, b, -1.0), (b, a, -1.0)):
+            rows = (3 * p[:, None, None] + np.arange(3)[None, :, None]) * np.ones(3, int)[None, None, :]
+            cols = (3 * q[:, None, None] + np.arange(3)[None, None, :]) * np.ones(3, int)[None, :, None]
+            np.add.at(H, (rows.ravel(), cols.ravel()), sign * blocks.ravel())
+        return T.T @ g, T.T @ H @ T, f
+
+    z = np.zeros(T.shape[1])
+    scale = 1.0
+    # round-off floor of the residual: a position error of eps x size in the stiffest element
+    size = float(np.linalg.norm(x0.max(axis=0) - x0.min(axis=0))) or 1.0
+    floor = 1e4 * np.finfo(float).eps * float(k.max()) * size
+    for it in range(1, max_iterations + 1):
+        r, Hr, f = gradient_hessian(z)
+        scale = max(float(np.max(np.abs(f), initial=0.0)), float(np.max(np.abs(f_ext), initial=0.0)), 1e-12)
+        if np.max(np.abs(r), initial=0.0) <= max(rtol * scale, floor):
+            break
+        mu = 0.0
+        while True:
+            try:
+                L = scipy.linalg.cho_factor(Hr + mu * np.eye(Hr.shape[0]))
+                break
+            except np.linalg.LinAlgError:
+                mu = max(2.0 * mu, 1e-9 * float(np.max(np.abs(np.diag(Hr)), initial=1.0)))
+        step = -scipy.linalg.cho_solve(L, r)
+        U0, slope = energy(z), float(r @ step)
+        t = 1.0
+        while energy(z + t * step) > U0 + 1e-4 * t * slope and t > 1e-12:
+            t *= 0.5
+        if np.linalg.norm(t * step) <= 1e-13 * size and np.max(np.abs(r)) <= 1e-5 * scale:
+            break   # stagnated at round-off (the energy cannot resolve a smaller step)
+        z = z + t * step
+    else:
+        raise ModelError(f"{model.name}: no static equilibrium within {max_iterations} Newton steps "
+                         f"(largest unbalanced force {np.max(np.abs(r)):.3g} N of {scale:.3g} N)")
+    x, _, l, f, active = state(z)
+    reactions = None
+    if prescribed is not None:
+        # multipliers of A x = d: the constraint forces that balance the elements' residual
+        T0, _ = _free_basis(model, dim)
+        g_full = np.zeros(3 * n)
+        u = (x[b] - x[a]) / l[:, None]
+        np.add.at(g_full, (3 * a[:, None] + np.arange(3)).ravel(), -(f[:, None] * u).ravel())
+        np.add.at(g_full, (3 * b[:, None] + np.arange(3)).ravel(), (f[:, None] * u).ravel())
+        g_full -= f_ext
+        lam, *_ = np.linalg.lstsq((A @ T0).T, T0.T @ g_full, rcond=None)
+        reactions = lam
+    return StaticSolution(positions=x, forces=f, names=names, residual=float(np.max(np.abs(r), initial=0.0)),
+                          iterations=it, slack=[nm for nm, t_o, act in zip(names, tension_only, active) if t_o and not act],
+                          reactions=reactions)

@@ -1,0 +1,108 @@
+"""Placement studies as the thesis presents them: the best placement for every n, with the figures a
+person reads (objective, least controllable / observable mode, per-mode relative values of
+Figs. 44-47 with their spread over operating points), for any solver.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..model import ModelError
+from .ga import GASettings, solve_ga
+from .gramian import CRITERIA, ModalData, build_criterion, mode_energies, op_normalisers
+from .heuristic import enumerate_best
+from .milp import Placement, solve_exact
+from .objectives import Quadratic
+
+SOLVERS = ("exact", "ga", "brute")
+
+
+def solve(obj, n: int, solver: str = "exact", engine: str = "auto", seed: int = 0,
+          ga: GASettings = GASettings(), time_limit: float | None = None) -> Placement:
+    """One placement of n elements by ``solver``: exact (proven), ga (Table 13), brute (enumeration)."""
+    if solver == "exact":
+        return solve_exact(obj, n, engine=engine, time_limit=time_limit)
+    if solver == "ga":
+        return solve_ga(obj, n, ga, seed)
+    if solver == "brute":
+        value, ties, elapsed = enumerate_best(obj, n)
+        c = np.zeros(obj.n_vars)
+        c[np.array(ties[0]) - 1] = 1.0
+        return Placement(c, value, True, value, elapsed, "brute", 0, {"ties": ties})
+    raise ModelError(f"solver must be one of {SOLVERS} (got {solver!r})")
+
+
+def _sizes(n, N: int) -> list[int]:
+    if n == "all":
+        return list(range(1, N + 1))
+    ns = [n] if isinstance(n, (int, np.integer)) else list(n)
+    for k in ns:
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= k <= N:
+            raise ModelError(f"number of placed cables must be 'all' or integers in 1..{N} (got {k!r})")
+    return [int(k) for k in ns]
+
+
+def _record(p: Placement, n: int, names: list[str]) -> dict:
+    return {"n": n, "cables": [names[i - 1] for i in p.cables], "cable_numbers": p.cables,
+            "objective": float(p.objective), "proven_optimal": bool(p.proven),
+            "gap": None if not np.isfinite(p.bound) else float(p.gap), "solve_s": float(p.solve_s),
+            "solver": p.solver}
+
+
+def sensitivity_study(obj: Quadratic, n="all", solver: str = "exact", **kw) -> list[dict]:
+    """Best balanced sensitivity (eq. 6.6) for each n; records as :func:`vibration_study`'s without modes."""
+    names = obj.names or [f"C{j + 1}" for j in range(obj.n_vars)]
+    out = []
+    for k in _sizes(n, obj.n_vars):
+        rec = _record(solve(obj, k, solver, **kw), k, names)
+        rec["least_mode"] = None
+        out.append(rec)
+    return out
+
+
+def vibration_study(ops: list[ModalData], criterion: str = "degc", n="all", solver: str = "exact",
+                    basis_free: bool = True, multi_op: str = "text", modes=None, engine: str = "auto",
+                    progress=None, **kw) -> dict:
+    """DEGC / DEGO / balanced criterion (ch. 7.4) for each n over the operating points ``ops``.
+
+    Returns {"records": [...], "modes": ..., "dropped_modes": ...}. Each record: the chosen cables
+    (thesis labels and 1-based numbers), the objective (the criterion, in [0, 1]), whether it is
+    proven optimal, the solve time, the least controllable/observable mode (1-based index and its
+    frequency at the first operating point), and per mode (Figs. 44-47): ``relative_same`` (its
+    ratio row_i / N_i(n), whose minimum is the objective), ``relative_single`` (row_i / N_i(1)), and the
+    spread of the per-operating-point ratios E_ik / max E_ik (mean and standard deviation over k).
+    """
+    if criterion not in CRITERIA:
+        raise ModelError(f"criterion must be one of {CRITERIA} (got {criterion!r})")
+    energies = mode_energies(ops, criterion, basis_free=basis_free, modes=modes)
+    names = ops[0].candidates
+    sizes = _sizes(n, len(names))
+    crit1 = build_criterion(energies, 1, criterion, multi_op, engine=engine)
+    out = []
+    it = sizes if progress is None else progress(sizes)
+    for k in it:
+        crit = crit1 if k == 1 else build_criterion(energies, k, criterion, multi_op, engine=engine)
+        p = solve(crit.objective, k, solver, engine=engine, **kw)
+        rec = _record(p, k, names)
+        rows = crit.objective.row_values(p.c)[0]
+        E = energies.values(p.c)[0]                                  # (K, m)
+        # relative to the best single element: N_i(1) instead of N_i(n)
+        if multi_op == "text":
+            single = rows * crit.normalisers / crit1.normalisers
+        else:
+            single = (E / crit1.op_normalisers).mean(axis=0)
+        per_op = E / crit.op_normalisers
+        lm = int(np.argmin(rows))
+        mode = int(energies.modes[lm])
+        rec["least_mode"] = {"index": mode + 1, "frequency_Hz": float(ops[0].omega[mode] / (2 * np.pi)),
+                             "relative": float(rows[lm])}
+        rec["relative_same"] = [float(v) for v in rows]
+        rec["relative_single"] = [float(v) for v in single]
+        rec["per_op_mean"] = [float(v) for v in per_op.mean(axis=0)]
+        rec["per_op_std"] = [float(v) for v in per_op.std(axis=0)]
+        out.append(rec)
+    return {"records": out, "modes": [int(i) + 1 for i in energies.modes],
+            "frequencies_Hz": [float(ops[0].omega[i] / (2 * np.pi)) for i in energies.modes],
+            "dropped_modes": [i + 1 for i in energies.dropped], "criterion": criterion, "basis_free": basis_free,
+            "multi_op": multi_op, "operating_points": [op.label for op in ops],
+            "inactive": {op.label: list(op.inactive) for op in ops if op.inactive}}
