@@ -62,6 +62,7 @@ class ModalData:
     label: str = ""
     zeta: np.ndarray | None = None
     inactive: tuple[str, ...] = ()     # candidates that are slack here (their columns are zero)
+    positions: np.ndarray | None = None   # node positions (n_nodes, 3) of this operating point, for drawing
 
     @property
     def n_modes(self) -> int:
@@ -74,11 +75,12 @@ class ModalData:
             if C.size > 1:
                 Qr, _ = np.linalg.qr(rng.normal(size=(C.size, C.size)))
                 b[C] = Qr.T @ b[C]
-        return ModalData(self.omega, b, self.gain, self.candidates, self.label, self.zeta, self.inactive)
+        return ModalData(self.omega, b, self.gain, self.candidates, self.label, self.zeta, self.inactive,
+                         self.positions)
 
 
 def modal_data_from_matrices(M: np.ndarray, K: np.ndarray, J: np.ndarray, gain, candidates, label: str = "",
-                             zeta=0.01, inactive=()) -> ModalData:
+                             zeta=0.01, inactive=(), positions=None) -> ModalData:
     """ModalData from mass and stiffness matrices and the force Jacobian J (DOF x candidates, J = Pi H S_a):
     the generalised eigenproblem, mass-normalised; zero and negative (unstable) modes are refused.
     ``inactive`` candidates (slack cables: they can neither pull nor sense) get zero columns."""
@@ -97,7 +99,7 @@ def modal_data_from_matrices(M: np.ndarray, K: np.ndarray, J: np.ndarray, gain, 
     b[:, off] = 0.0
     gain = np.asarray(gain, float).copy()
     gain[off] = 0.0
-    return ModalData(omega, b, gain, names, label, z, tuple(inactive))
+    return ModalData(omega, b, gain, names, label, z, tuple(inactive), positions)
 
 
 def modal_data(fem: fem_mod.FEM, candidates=None, m: fem_mod.Modes | None = None, label: str = "",
@@ -117,7 +119,7 @@ def modal_data(fem: fem_mod.FEM, candidates=None, m: fem_mod.Modes | None = None
     b[:, off] = 0.0
     gain[off] = 0.0
     z = np.broadcast_to(np.asarray(zeta, float), m.omega.shape).copy()
-    return ModalData(m.omega.copy(), b, gain, names, label or fem.model.name, z, slack)
+    return ModalData(m.omega.copy(), b, gain, names, label or fem.model.name, z, slack, fem.positions.copy())
 
 
 def clusters(omega: np.ndarray, rtol: float = CLUSTER_RTOL) -> list[np.ndarray]:
@@ -253,16 +255,32 @@ def best_row_values(rows: MaxMin, n: int, engine: str = "auto") -> np.ndarray:
 
 @dataclass
 class Criterion:
-    """A normalised max-min criterion at size n, ready for a solver, with what it was built from."""
-    objective: MaxMin            # F(c) = min_i row_i(c) / N_i
+    """A normalised max-min criterion at size n, ready for a solver, with what it was built from.
+
+    ``objective`` is min_i row_i(c) / N_i over the modes that some placement of this size reaches
+    (``reachable``). A mode that none reaches (a cluster of m repeated modes needs at least m elements:
+    one input column cannot control a two-dimensional eigenspace) has criterion 0 for every
+    placement; the solver then still picks the best placement for the reachable modes, and
+    :meth:`value` reports the criterion as defined (0).
+    """
+    objective: MaxMin
     n: int
     energies: ModeEnergies
     weights: np.ndarray          # (K, m) weights of E_ik in row i (before the normaliser)
-    normalisers: np.ndarray      # (m,)
+    normalisers: np.ndarray      # (m,) N_i(n) (0 where unreachable)
     op_normalisers: np.ndarray   # (K, m): max E_ik over placements of size n
+    reachable: np.ndarray        # (m,) bool
     kind: str
     multi_op: str
-    info: dict = field(default_factory=dict)
+
+    def ratios(self, c) -> np.ndarray:
+        """(m,): row_i(c) / N_i for every mode (0 for the unreachable ones)."""
+        out = np.zeros(self.reachable.size)
+        out[self.reachable] = self.objective.row_values(c)[0]
+        return out
+
+    def value(self, c) -> float:
+        return float(self.ratios(c).min())
 
 
 def op_normalisers(energies: ModeEnergies, n: int, engine: str = "auto") -> np.ndarray:
@@ -285,26 +303,27 @@ def build_criterion(energies: ModeEnergies, n: int, kind: str, multi_op: str = "
     if op_norm is None:
         op_norm = op_normalisers(energies, n, engine) if (multi_op == "files" or K == 1) else None
     if multi_op == "files":
-        weights = np.where(op_norm > 0, 1.0 / (K * np.where(op_norm > 0, op_norm, 1.0)), 0.0)
+        # an operating point where no placement of this size reaches the mode contributes ratio 0
+        reached = op_norm > ZERO_RTOL * energies.values(np.ones(energies.linear.shape[2]))[0]
+        weights = np.where(reached, 1.0 / (K * np.where(reached, op_norm, 1.0)), 0.0)
     else:
         weights = np.ones((K, m))
     rows = energies.row(weights)
     if multi_op == "files":
         norm = np.ones(m)
     elif K == 1:
-        norm = op_norm[0]
+        norm = op_norm[0].copy()
     else:
         norm = best_row_values(rows, n, engine)
-    if np.any(norm <= 0):
-        raise ModelError("a mode has zero best energy at this size")
+    full = rows.row_values(np.ones(rows.n_vars))[0]
+    reach = norm > ZERO_RTOL * full
+    if multi_op == "files":   # a mode reached at no operating point
+        reach = np.any(op_norm > ZERO_RTOL * energies.values(np.ones(rows.n_vars))[0], axis=0)
+    if not reach.any():
+        raise ModelError(f"no mode can be reached with {n} element(s)")
+    norm = np.where(reach, norm, 0.0)
+    obj = MaxMin(rows.linear[reach] / norm[reach, None], rows.pieces, rows.weights[reach] / norm[reach, None],
+                 [rows.rows[i] for i in np.flatnonzero(reach)])
     if op_norm is None:
         op_norm = op_normalisers(energies, n, engine)
-    return Criterion(rows.scaled(norm), n, energies, weights, norm, op_norm, kind, multi_op)
-
-
-def relative_values(crit: Criterion, c) -> dict:
-    """Per mode, at placement c: the criterion's ratio (row / N_i), and per operating point E_ik / max E_ik."""
-    E = crit.energies.values(c)[0]                              # (K, m)
-    rows = crit.objective.row_values(c)[0]
-    per_op = E / np.where(crit.op_normalisers > 0, crit.op_normalisers, np.inf)
-    return {"ratio": rows, "per_op": per_op, "energy": E}
+    return Criterion(obj, n, energies, weights, norm, op_norm, reach, kind, multi_op)

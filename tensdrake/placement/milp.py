@@ -9,6 +9,10 @@ Formulations (one each, built as a :class:`LinearMIP` and handed to an engine):
 * max_c min_r row_r(c) (ch. 7.4): the epigraph max tau, tau <= L_r . c + sum_p W_rp t_p, with each
   concave piece t_p bounded by its cuts t_p <= w . c (``objectives.py``).
 
+Drake's B&B sometimes ends with "Cannot obtain the best lower bound for this fathomed leaf node" (a
+node LP whose Clp status it cannot read); the solve is retried at other objective scales and, if it
+fails at all of them, that one MIP goes to HiGHS (counted in ``Placement.info["fallbacks"]``).
+
 The proof. Drake's ``MixedIntegerBranchAndBound`` stops at a 1 % gap (absolute 1e-2, relative 1e-2,
 fixed in its C++ and not settable from Python), and accepts binaries within 1e-5 of 0/1. So the solve
 is a loop around it: start from a local-search incumbent v (``heuristic.py``), ask the MILP for a
@@ -119,8 +123,9 @@ class LinearMIP:
                 except RuntimeError as e:   # a node LP with a status B&B cannot read (see OBJECTIVE_SCALES)
                     error = e
             else:
-                raise RuntimeError(f"MixedIntegerBranchAndBound failed at every objective scale ({error}); "
-                                   f"try engine='highs'")
+                # the same MIP to HiGHS; the caller records it (Placement.info["fallbacks"])
+                status, xs, bound = self.solve("highs", time_limit)
+                return status + "/highs-fallback", xs, bound
             if result == SolutionResult.kInfeasibleConstraints:
                 return "infeasible", None, None
             if result != SolutionResult.kSolutionFound:
@@ -285,6 +290,7 @@ def solve_exact(obj, n: int, engine: str = "auto", tol: float = TOL, time_limit:
     is_maxmin = isinstance(obj, MaxMin)
     cuts = [list(p.initial_cuts()) + [p.cut(c_best)] for p in obj.pieces] if is_maxmin else []
     bound = None
+    fallbacks = 0
     for it in range(1, max_iterations + 1):
         delta = tol * max(1.0, abs(v_best))
         remaining = None if time_limit is None else time_limit - (time.perf_counter() - t0)
@@ -293,9 +299,12 @@ def solve_exact(obj, n: int, engine: str = "auto", tol: float = TOL, time_limit:
         mip = (maxmin_mip(obj, n, v_best + delta, excluded, cuts) if is_maxmin
                else quadratic_mip(obj, n, v_best + delta, excluded))
         status, x, b = mip.solve(engine, remaining)
+        if status.endswith("/highs-fallback"):
+            fallbacks += 1
+            status = status.split("/")[0]
         if status == "infeasible":
             return Placement(c_best, v_best, True, v_best + delta, time.perf_counter() - t0, f"exact/{engine}", it,
-                             {"excluded": len(excluded), "cuts": sum(map(len, cuts))})
+                             {"excluded": len(excluded), "cuts": sum(map(len, cuts)), "fallbacks": fallbacks})
         if status == "limit":
             bound = b
             if x is None:
@@ -317,4 +326,4 @@ def solve_exact(obj, n: int, engine: str = "auto", tol: float = TOL, time_limit:
         mip = (maxmin_mip(obj, n, -np.inf, [], cuts) if is_maxmin else quadratic_mip(obj, n, -np.inf, []))
         bound = mip.lp_bound()
     return Placement(c_best, v_best, False, max(bound, v_best), time.perf_counter() - t0, f"exact/{engine}",
-                     it, {"excluded": len(excluded), "stopped": "time limit"})
+                     it, {"excluded": len(excluded), "stopped": "time limit", "fallbacks": fallbacks})

@@ -43,6 +43,16 @@ def _min_eig(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return lam[:, 0], vec[:, :, 0]
 
 
+def _directions(k: int) -> list[np.ndarray]:
+    if k == 1:
+        return [np.ones(1)]
+    if k == 2:
+        return [np.array([np.cos(t), np.sin(t)]) for t in np.arange(16) * np.pi / 16]
+    e = np.eye(k)
+    return [e[a] for a in range(k)] + [(e[a] + s * e[b]) / np.sqrt(2) for a in range(k) for b in range(a + 1, k)
+                                       for s in (1, -1)]
+
+
 @dataclass
 class MinEig:
     """phi(c) = lambda_min(sum_j c_j G_j), G_j (n, k, k) positive semidefinite (a cluster's Gramian block).
@@ -66,7 +76,7 @@ class MinEig:
         if self.k == 2:   # closed form, for enumeration speed
             M = self.matrix(C)
             p, q, r = M[:, 0, 0], M[:, 1, 1], M[:, 0, 1]
-            return 0.5 * (p + q) - np.hypot(0.5 * (p - q), r)
+            return np.maximum(0.5 * (p + q) - np.hypot(0.5 * (p - q), r), 0.0)
         return _min_eig(self.matrix(C))[0]
 
     def cut(self, c: np.ndarray) -> np.ndarray:
@@ -74,11 +84,10 @@ class MinEig:
         return np.einsum("a,jab,b->j", u[0], self.G, u[0])
 
     def initial_cuts(self) -> list[np.ndarray]:
-        """Cuts along the basis vectors and their +-45 degree combinations (a bounded first model)."""
-        k = self.k
-        dirs = [np.eye(k)[a] for a in range(k)]
-        dirs += [(np.eye(k)[a] + s * np.eye(k)[b]) / np.sqrt(2) for a in range(k) for b in range(a + 1, k) for s in (1, -1)]
-        return [np.einsum("a,jab,b->j", u, self.G, u) for u in dirs]
+        """A first outer model: for a pair, 16 directions spaced 11.25 degrees (over-estimating lambda_min by
+        at most 1 % of the eigenvalue spread); for larger clusters the basis vectors and their +-45 degree
+        combinations."""
+        return [np.einsum("a,jab,b->j", u, self.G, u) for u in _directions(self.k)]
 
 
 @dataclass
@@ -93,7 +102,8 @@ class GeoMean:
     """
     Gc: np.ndarray
     Go: np.ndarray
-    S_MAX: float = field(default=1e8, repr=False)   # caps s where one side is zero (cut exact to 1/S_MAX)
+    S_MAX: float = field(default=1e4, repr=False)   # caps s where one side is zero (cut exact to ~1/S_MAX;
+                                                    # larger caps make the LPs ill-conditioned)
 
     def __post_init__(self):
         self.Gc = np.asarray(self.Gc, dtype=float)
@@ -119,13 +129,9 @@ class GeoMean:
         return self._cut(u[0], v[0], s)
 
     def initial_cuts(self) -> list[np.ndarray]:
-        k = self.Gc.shape[1]
-        out = []
-        for f in (0.25, 0.5, 1.0, 2.0, 4.0):
-            for a in range(k):
-                e = np.eye(k)[a]
-                out.append(self._cut(e, e, f * self._s0))
-        return out
+        dirs = _directions(self.Gc.shape[1])
+        dirs = dirs[::2] if len(dirs) == 16 else dirs
+        return [self._cut(u, u, f * self._s0) for f in (0.5, 1.0, 2.0) for u in dirs]
 
 
 # --------------------------------------------------------------------------------------------------

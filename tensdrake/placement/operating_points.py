@@ -133,5 +133,5 @@ def operating_point_modal_data(ops: SpiralOperatingPoints, model: str = "plate",
             N = scipy.linalg.null_space(_centroid_rows(tower) @ T)   # the drive holds the plate centre
             M, K, J = N.T @ M @ N, N.T @ (K + T.T @ Kp @ T) @ N, N.T @ J
         out.append(modal_data_from_matrices(M, K, J, F.gain[cables], F.cable_names, ops.labels[k], zeta,
-                                            inactive=tuple(F.slack)))
+                                            inactive=tuple(F.slack), positions=x.copy()))
     return out

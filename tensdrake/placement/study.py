@@ -5,6 +5,8 @@ Figs. 44-47 with their spread over operating points), for any solver.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from ..model import ModelError
@@ -77,27 +79,35 @@ def vibration_study(ops: list[ModalData], criterion: str = "degc", n="all", solv
     energies = mode_energies(ops, criterion, basis_free=basis_free, modes=modes)
     names = ops[0].candidates
     sizes = _sizes(n, len(names))
+    t0 = time.perf_counter()
     crit1 = build_criterion(energies, 1, criterion, multi_op, engine=engine)
+    t_crit1 = time.perf_counter() - t0
     out = []
     it = sizes if progress is None else progress(sizes)
     for k in it:
+        t0 = time.perf_counter()
         crit = crit1 if k == 1 else build_criterion(energies, k, criterion, multi_op, engine=engine)
+        t_crit = t_crit1 if k == 1 else time.perf_counter() - t0
         p = solve(crit.objective, k, solver, engine=engine, **kw)
         rec = _record(p, k, names)
-        rows = crit.objective.row_values(p.c)[0]
+        rec["normalisers_s"] = t_crit       # the exact normalisers N_i(n) (solve_s is the placement itself)
+        rows = crit.ratios(p.c)
+        rec["objective"] = float(rows.min())          # 0 when some mode is unreachable at this size
+        rec["unreachable_modes"] = [int(energies.modes[i]) + 1 for i in np.flatnonzero(~crit.reachable)]
         E = energies.values(p.c)[0]                                  # (K, m)
-        # relative to the best single element: N_i(1) instead of N_i(n)
-        if multi_op == "text":
-            single = rows * crit.normalisers / crit1.normalisers
-        else:
-            single = (E / crit1.op_normalisers).mean(axis=0)
-        per_op = E / crit.op_normalisers
+        # relative to the best single element: N_i(1) instead of N_i(n) (NaN where one element reaches nothing)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            if multi_op == "text":
+                single = np.where(crit1.reachable, rows * crit.normalisers / crit1.normalisers, np.nan)
+            else:
+                single = np.where(crit1.op_normalisers > 0, E / crit1.op_normalisers, np.nan).mean(axis=0)
+            per_op = np.where(crit.op_normalisers > 0, E / crit.op_normalisers, 0.0)
         lm = int(np.argmin(rows))
         mode = int(energies.modes[lm])
         rec["least_mode"] = {"index": mode + 1, "frequency_Hz": float(ops[0].omega[mode] / (2 * np.pi)),
                              "relative": float(rows[lm])}
         rec["relative_same"] = [float(v) for v in rows]
-        rec["relative_single"] = [float(v) for v in single]
+        rec["relative_single"] = [None if not np.isfinite(v) else float(v) for v in single]
         rec["per_op_mean"] = [float(v) for v in per_op.mean(axis=0)]
         rec["per_op_std"] = [float(v) for v in per_op.std(axis=0)]
         out.append(rec)

@@ -1,0 +1,135 @@
+"""tensdrake place STRUCTURE --criterion sensitivity|degc|dego|debi --n N|all [--solver exact|ga|brute] ...
+
+Optimal cables for actuators / sensors: the balanced sensitivity of ch. 6 (eq. 6.6) or the Gramian
+criteria of ch. 7.4 (DEGC, DEGO, the balanced criterion), over the operating points. Prints the chosen
+cables (thesis labels, 1-based numbers), the objective, the least controllable/observable mode and the
+solve time; ``--n all`` gives one record per n (a JSON list with --json).
+"""
+
+from __future__ import annotations
+
+from ..model import ModelError
+from .common import CLIError, add_command, emit, load_structure
+
+CRITERIA = ("sensitivity", "degc", "dego", "debi")
+
+
+def register(sub):
+    p = add_command(sub, "place", "optimal actuator / sensor cables: balanced sensitivity (ch. 6) or DEGC / DEGO / "
+                                  "balanced Gramian criterion (ch. 7.4), solved exactly with a proof", run)
+    p.add_argument("--criterion", required=True, choices=CRITERIA, help="objective to maximise")
+    p.add_argument("--n", required=True, help="number of cables to place, or 'all' (every n)")
+    p.add_argument("--solver", default="exact", choices=("exact", "ga", "brute"),
+                   help="exact (MILP with proof, default), ga (thesis Table 13), brute (enumeration)")
+    p.add_argument("--engine", default="auto", choices=("auto", "bnb", "highs", "enumerate"),
+                   help="exact solver: auto (enumeration when small, else Drake's MixedIntegerBranchAndBound), "
+                        "bnb, highs (scipy HiGHS), enumerate")
+    p.add_argument("--ops", type=int, default=None,
+                   help="tower: number of operating points along the spiral (7 = the thesis's snapshots, default; "
+                        "0 = the published geometry); other structures: 1")
+    p.add_argument("--op-model", default="plate", choices=("plate", "thesis"),
+                   help="tower operating points: with the top plate held by the drive (default) or the thesis's "
+                        "plate-less 18-DOF FEM")
+    p.add_argument("--multi-op", default="text", choices=("text", "files"),
+                   help="several operating points: eq. 7.26 as printed (text) or the mean of per-point ratios "
+                        "(the author's files)")
+    p.add_argument("--per-mode", action="store_true",
+                   help="the thesis's per-mode criterion in the eigensolver's basis (default: repeated modes as "
+                        "one subspace, basis-free)")
+    p.add_argument("--bilateral", action="store_true", help="cables may push (the thesis's model)")
+    p.add_argument("--table", default="computed",
+                   help="sensitivity: response table computed (S3 statics, default), thesis, or a CSV FILE")
+    p.add_argument("--seed", type=int, default=0, help="GA seed")
+    p.add_argument("--time-limit", type=float, default=None, help="exact solver: stop after this many seconds "
+                                                                  "(the result then says it is not proven)")
+    p.add_argument("--plot", metavar="FILE", help="save a figure (PNG/PDF): the curves for --n all, else the "
+                                                  "chosen cables on the structure")
+
+
+def _n(text: str):
+    if text == "all":
+        return "all"
+    try:
+        n = int(text)
+    except ValueError:
+        raise CLIError(f"--n must be a positive integer or 'all' (got {text!r})") from None
+    if n < 1:
+        raise CLIError(f"--n must be a positive integer or 'all' (got {text!r})")
+    return n
+
+
+def run(args):
+    from .. import placement
+    from ..placement import sensitivity, study
+
+    n = _n(args.n)
+    if args.time_limit is not None and not args.time_limit > 0:
+        raise CLIError(f"--time-limit must be positive (got {args.time_limit})")
+    if args.criterion == "sensitivity" and (args.ops is not None or args.per_mode or args.multi_op != "text"):
+        raise CLIError("--ops, --per-mode and --multi-op belong to the vibration criteria (degc, dego, debi)")
+    model = load_structure(args.structure)
+    kw = dict(seed=args.seed) if args.solver == "ga" else {}
+    if args.solver == "exact":
+        kw.update(engine=args.engine, time_limit=args.time_limit)
+    settings = {"structure": model.name, "criterion": args.criterion, "solver": args.solver}
+    try:
+        if args.criterion == "sensitivity":
+            table = placement.sensitivity_table(model, args.table)
+            obj = sensitivity.sensitivity_objective(table)
+            if n != "all" and n > obj.n_vars:
+                raise CLIError(f"--n {n}: {model.name} has {obj.n_vars} cables")
+            records = study.sensitivity_study(obj, n, args.solver, **kw)
+            settings.update(table=table.source, table_settings=table.settings, weights="Table 11")
+            positions = None
+            extra = {}
+        else:
+            ops, notes = placement.vibration_operating_points(model, args.ops, args.op_model, args.bilateral)
+            N = len(ops[0].candidates)
+            if n != "all" and n > N:
+                raise CLIError(f"--n {n}: {model.name} has {N} cables")
+            res = study.vibration_study(ops, args.criterion, n, args.solver, basis_free=not args.per_mode,
+                                        multi_op=args.multi_op, **kw)
+            records = res["records"]
+            settings.update(basis_free=not args.per_mode, multi_op=args.multi_op, **notes)
+            extra = {k: res[k] for k in ("modes", "frequencies_Hz", "dropped_modes")}
+            positions = ops[0].positions
+    except ModelError as e:
+        raise CLIError(str(e)) from None
+    for r in records:
+        r.update(settings)
+        r.update(extra)
+    if args.plot:
+        _plot(args, model, records, positions, res if args.criterion != "sensitivity" else None)
+    out = records if n == "all" else records[0]
+    emit(args, out, _text)
+
+
+def _plot(args, model, records, positions, res):
+    import matplotlib
+    matplotlib.use("Agg")
+    from ..placement import plots
+
+    if args.n == "all":
+        fig = (plots.sensitivity_figure(records) if res is None else
+               plots.vibration_figure(res, f"{model.name}: {args.criterion.upper()} over {len(res['operating_points'])} "
+                                           f"operating point(s)"))
+    else:
+        fig = plots.placement_figure(model, records, positions, f"{model.name}: best {args.criterion} placement")
+    try:
+        fig.savefig(args.plot, dpi=120)
+    except (OSError, ValueError) as e:
+        raise CLIError(f"--plot {args.plot}: {e}") from None
+
+
+def _text(out) -> str:
+    records = out if isinstance(out, list) else [out]
+    r0 = records[0]
+    lines = [f"{r0['structure']}: {r0['criterion']} placement, solver {r0['solver']}"]
+    for r in records:
+        proof = "proven optimal" if r["proven_optimal"] else ("not proven" if r["gap"] is None
+                                                              else f"gap <= {r['gap']:.3g}")
+        lm = r.get("least_mode")
+        least = f"; least reached mode {lm['index']} ({lm['frequency_Hz']:.4g} Hz)" if lm else ""
+        lines.append(f"  n = {r['n']:3d}: {', '.join(r['cables'])}  objective {r['objective']:.6g} ({proof}, "
+                     f"{r['solve_s']:.3g} s){least}")
+    return "\n".join(lines)
