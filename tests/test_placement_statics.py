@@ -105,3 +105,12 @@ def test_operating_point_models_are_stable_and_symmetric_at_the_start(spiral):
     for d in plate:                                                     # slack cables can neither act nor sense
         off = [d.candidates.index(c) for c in d.inactive]
         assert np.all(d.b[:, off] == 0) and np.all(d.gain[off] == 0)
+
+
+def test_the_authors_placements_lay_on_a_mislabelled_geometry():
+    """README erratum: node-log rows 4-9 read as nodes 4-9 swap six struts with six cables."""
+    m = opm.mislabelled_elements()
+    assert [m[c] for c in ("C5", "C9", "C15")] == ["C15", "C7", "B4"]
+    assert sum(k.startswith("C") and v.startswith("B") for k, v in m.items()) == 6
+    assert sum(k.startswith("B") and v.startswith("C") for k, v in m.items()) == 6
+    assert sorted(m.values()) == sorted(m)     # a relabelling: every real element once

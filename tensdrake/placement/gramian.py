@@ -242,7 +242,8 @@ def best_row_values(rows: MaxMin, n: int, engine: str = "auto") -> np.ndarray:
     if nonlinear.size == 0:
         return out
     if engine == "enumerate" or (engine == "auto" and math.comb(N, n) <= AUTO_ENUMERATION):
-        sub = MaxMin(rows.linear[nonlinear], rows.pieces, rows.weights[nonlinear])
+        used = np.flatnonzero(rows.weights[nonlinear].sum(axis=0) > 0)      # evaluate only these pieces
+        sub = MaxMin(rows.linear[nonlinear], [rows.pieces[p] for p in used], rows.weights[np.ix_(nonlinear, used)])
         best = np.full(nonlinear.size, -np.inf)
         for C in combinations(N, n):
             best = np.maximum(best, sub.row_values(C).max(axis=0))
@@ -284,9 +285,21 @@ class Criterion:
 
 
 def op_normalisers(energies: ModeEnergies, n: int, engine: str = "auto") -> np.ndarray:
-    """(K, m): each operating point's best value of each mode at size n."""
-    K, m = energies.shape
-    out = np.zeros((K, m))
+    """(K, m): each operating point's best value of each mode at size n (exact: sorting for the
+    linear energies, one enumeration for all the others when it is small, else an exact solve each)."""
+    from .heuristic import combinations
+    from .milp import AUTO_ENUMERATION
+
+    K, m, N = energies.linear.shape
+    out = np.sort(energies.linear, axis=2)[:, :, ::-1][:, :, :n].sum(axis=2)
+    has_piece = energies.piece_of >= 0
+    if not has_piece.any():
+        return out
+    if engine == "enumerate" or (engine == "auto" and math.comb(N, n) <= AUTO_ENUMERATION):
+        best = np.full((K, m), -np.inf)
+        for C in combinations(N, n):
+            best = np.maximum(best, energies.values(C).max(axis=0))
+        return np.where(has_piece, best, out)
     for k in range(K):
         w = np.zeros((K, m))
         w[k] = 1.0

@@ -4,6 +4,7 @@ incumbent), and exhaustive enumeration (the test oracle).
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 
@@ -55,13 +56,28 @@ def local_search(obj, n: int, start: np.ndarray | None = None) -> np.ndarray:
         c, v = C[k], float(vals[k])
 
 
+@functools.lru_cache(maxsize=64)
+def _small_combinations(N: int, n: int) -> np.ndarray:
+    C = next(_combination_chunks(N, n, math.comb(N, n)))
+    C.setflags(write=False)
+    return C
+
+
 def combinations(N: int, n: int):
-    """All placements of n out of N as 0/1 rows, in lexicographic order, in chunks of at most CHUNK."""
+    """All placements of n out of N as 0/1 rows, in lexicographic order, in chunks of at most CHUNK
+    (small sets are built once and cached, read-only)."""
+    if math.comb(N, n) <= CHUNK:
+        yield _small_combinations(N, n)
+        return
+    yield from _combination_chunks(N, n, CHUNK)
+
+
+def _combination_chunks(N: int, n: int, size: int):
     import itertools
 
     it = itertools.combinations(range(N), n)
     while True:
-        idx = np.array(list(itertools.islice(it, CHUNK)), dtype=np.intp).reshape(-1, n)
+        idx = np.array(list(itertools.islice(it, size)), dtype=np.intp).reshape(-1, n)
         if idx.size == 0:
             return
         C = np.zeros((len(idx), N))

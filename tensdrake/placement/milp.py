@@ -30,8 +30,11 @@ the result then says ``proven=False`` and gives the best bound known (the LP rel
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import math
+import os
+import sys
 import time
 from dataclasses import dataclass, field
 
@@ -73,8 +76,23 @@ class Placement:
         return max(0.0, self.bound - self.objective)
 
 
+@contextlib.contextmanager
+def _quiet_stdout():
+    """HiGHS's C++ prints progress lines on file descriptor 1 whatever its options say; they would break
+    `tensdrake place --json`. Point fd 1 at /dev/null for the call."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 # --------------------------------------------------------------------------------------------------
-# The MIP data and the two engines
+# The MIP data and the engines
 # --------------------------------------------------------------------------------------------------
 
 @dataclass
@@ -135,10 +153,11 @@ class LinearMIP:
             options = {"disp": False, "mip_rel_gap": 1e-9}
             if time_limit is not None:
                 options["time_limit"] = max(float(time_limit), 0.01)
-            res = scipy.optimize.milp(-self.cost, integrality=self.binary.astype(int),
-                                      bounds=scipy.optimize.Bounds(self.lb, self.ub),
-                                      constraints=scipy.optimize.LinearConstraint(self.A, self.lo, self.hi),
-                                      options=options)
+            with _quiet_stdout():
+                res = scipy.optimize.milp(-self.cost, integrality=self.binary.astype(int),
+                                          bounds=scipy.optimize.Bounds(self.lb, self.ub),
+                                          constraints=scipy.optimize.LinearConstraint(self.A, self.lo, self.hi),
+                                          options=options)
             bound = -res.mip_dual_bound if getattr(res, "mip_dual_bound", None) is not None else None
             if res.status == 2:
                 return "infeasible", None, None

@@ -73,9 +73,10 @@ class MinEig:
         return np.einsum("pj,jab->pab", C, self.G)
 
     def values(self, C: np.ndarray) -> np.ndarray:
+        if self.k == 1:
+            return C @ self.G[:, 0, 0]
         if self.k == 2:   # closed form, for enumeration speed
-            M = self.matrix(C)
-            p, q, r = M[:, 0, 0], M[:, 1, 1], M[:, 0, 1]
+            p, q, r = (C @ self.G.reshape(-1, 4)[:, [0, 3, 1]]).T
             return np.maximum(0.5 * (p + q) - np.hypot(0.5 * (p - q), r), 0.0)
         return _min_eig(self.matrix(C))[0]
 
@@ -112,9 +113,10 @@ class GeoMean:
         xc = _min_eig(np.einsum("jab->ab", self.Gc)[None])[0][0]
         xo = _min_eig(np.einsum("jab->ab", self.Go)[None])[0][0]
         self._s0 = float(np.sqrt(xo / xc)) if xc > 0 and xo > 0 else 1.0
+        self._c, self._o = MinEig(self.Gc), MinEig(self.Go)
 
     def values(self, C: np.ndarray) -> np.ndarray:
-        x, y = MinEig(self.Gc).values(C), MinEig(self.Go).values(C)
+        x, y = self._c.values(C), self._o.values(C)
         return np.sqrt(np.clip(x, 0, None) * np.clip(y, 0, None))
 
     def _cut(self, u, v, s) -> np.ndarray:

@@ -135,3 +135,22 @@ def operating_point_modal_data(ops: SpiralOperatingPoints, model: str = "plate",
         out.append(modal_data_from_matrices(M, K, J, F.gain[cables], F.cable_names, ops.labels[k], zeta,
                                             inactive=tuple(F.slack), positions=x.copy()))
     return out
+
+
+# --------------------------------------------------------------------------------------------------
+# Thesis erratum: the geometry of the author's stored placements (Figs. 48-49)
+# --------------------------------------------------------------------------------------------------
+
+# The author's FEM read the Simscape node log whose rows 4-9 hold nominal nodes 5, 6, 4, 9, 7, 8 (the
+# sensor order) as if they were nodes 4-9: his "node 4" sat where node 5 is, and so on.
+AUTHOR_LOG_ROWS = {"4": "5", "5": "6", "6": "4", "7": "9", "8": "7", "9": "8"}
+
+
+def mislabelled_elements() -> dict[str, str]:
+    """Each element of the author's FEM (thesis label) -> the element of the real tower it lay on.
+    Six of his cables lay on struts and six of his struts on cables (his {C5, C9, C15} is {C15, C7, B4})."""
+    ref = catalog.reference("tower_type2")
+    labels = [lab.split("(")[0] for lab in ref["element_labels"]]
+    by_pair = {frozenset(map(str, p)): lab for lab, p in zip(labels, ref["incidence_1based"])}
+    return {lab: by_pair[frozenset(AUTHOR_LOG_ROWS.get(str(i), str(i)) for i in p)]
+            for lab, p in zip(labels, ref["incidence_1based"])}

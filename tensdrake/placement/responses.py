@@ -10,8 +10,8 @@ z-extension, mm), each as the change from the unloaded simplex.
 
 What the chapter leaves open is a named option (:data:`READINGS`, defaults first):
 
-* ``contraction``: 20 mm as the chapter says; 40 and 80 mm test whether the table's amplitudes
-  belong to a larger contraction.
+* ``contraction``: 20 mm as the chapter says; 40, 80 and 100 mm test whether the table's amplitudes
+  belong to a larger contraction (they do: see notebooks/ch6_s3_simplex.ipynb and the README).
 * ``actuation``: ``"rest-length"`` shortens the cable's rest length by the contraction (the cable
   stretches, the structure gives); ``"length"`` imposes the cable's length (a bar of the shortened
   length replaces it: the kinematic limit of an infinitely stiff actuator).
@@ -43,7 +43,7 @@ DOF_LABELS = ("x-tilt (deg)", "y-tilt (deg)", "z-rot (deg)", "x-shear (mm)", "y-
 CONTRACTION = 0.020   # m (ch. 6: "single cable contractions of 20 mm")
 BOTTOM, TOP = ("11", "21", "31"), ("12", "22", "32")
 READINGS = {
-    "contraction": (0.020, 0.040, 0.080),
+    "contraction": (0.020, 0.040, 0.080, 0.100),
     "actuation": ("rest-length", "length"),
     "bilateral": (False, True),
     "stiffness_factor": (1.0, 0.1, 10.0),
