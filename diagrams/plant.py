@@ -364,15 +364,21 @@ class ModelDiagram:
 
 
 def add_cables(builder: DiagramBuilder, mp: ModelPlant, bilateral: bool = False, rest_lengths=None,
-               fast: bool = True, forces_to_plant: bool = True):
+               fast: bool = True, forces_to_plant: bool = True, forces: str = "generalized"):
     """Add the cable system, wired to the plant; constant rest lengths when given. Returns the system.
 
+    The cables read the plant's state vector and return generalised forces into the plant's
+    applied-generalised-force port (``forces="generalized"``, the fast way: one Python callback per
+    step) or spatial forces into its applied-spatial-force port (``forces="spatial"``), leaving the
+    other port free for disturbances or controllers.
     Constant rest lengths become the cable system's own (its "rest_lengths" input stays free for a
-    controller): a constant source feeding the port would make Drake recompute the rest-length cache
-    at every unrestricted update of a discrete plant, i.e. every step.
-    ``forces_to_plant=False`` leaves the spatial-force output for the caller to combine with other
-    applied forces (an ExternallyAppliedSpatialForceMultiplexer in front of the plant's one port)."""
-    from systems.cables import CableForces
+    controller): a constant source feeding the port would make Drake copy them in at every step.
+    ``forces_to_plant=False`` leaves both force outputs ("generalized_forces", "spatial_forces") for the
+    caller to combine with other applied forces (an Adder, or an ExternallyAppliedSpatialForceMultiplexer
+    in front of the plant's port)."""
+    from systems.cables import CableForces, joint_tree
+    if forces not in ("generalized", "spatial"):
+        raise ModelError(f"cable forces go to the plant as 'generalized' or 'spatial' forces (got {forces!r})")
     model = mp.model
     if rest_lengths is not None:
         model = model.with_rest_lengths(_check_rest_lengths(model, rest_lengths))
@@ -380,12 +386,13 @@ def add_cables(builder: DiagramBuilder, mp: ModelPlant, bilateral: bool = False,
         missing = [c.name for c in model.cables if c.rest_length is None]
         raise ModelError(f"{model.name}: cables {', '.join(missing)} have no rest length; give rest lengths "
                          f"(e.g. from inverse statics)")
-    cables = builder.AddSystem(CableForces(model, mp.attachments, bilateral=bilateral, fast=fast))
-    cables.set_name("cables")
     plant = mp.plant
-    builder.Connect(plant.get_body_poses_output_port(), cables.GetInputPort("body_poses"))
-    builder.Connect(plant.get_body_spatial_velocities_output_port(), cables.GetInputPort("body_spatial_velocities"))
-    if forces_to_plant:
+    cables = builder.AddSystem(CableForces(model, mp.attachments, joint_tree(plant), bilateral=bilateral, fast=fast))
+    cables.set_name("cables")
+    builder.Connect(plant.get_state_output_port(), cables.GetInputPort("plant_state"))
+    if forces_to_plant and forces == "generalized":
+        builder.Connect(cables.GetOutputPort("generalized_forces"), plant.get_applied_generalized_force_input_port())
+    elif forces_to_plant:
         builder.Connect(cables.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
     return cables
 
@@ -438,7 +445,7 @@ def build_diagram(model: Tensegrity, time_step: float = 0.0, bilateral: bool = F
                   discrete_contact_approximation: str | None = None) -> ModelDiagram:
     """Plant + cable forces (+ Meshcat: bodies through MeshcatVisualizer, cables through CableVisuals).
 
-    Poses and velocities go from the plant to the cables, spatial forces back; ``rest_lengths`` (in
+    The plant's state goes to the cables, generalised forces back; ``rest_lengths`` (in
     cable order) are fed as constants, else the cable system uses the model's rest lengths.
     ``tension_scale`` (N) is the tension drawn red; default: 1.5 x the largest tension at the start.
     """

@@ -8,15 +8,16 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, Ini
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.multibody.tree import BodyIndex, MultibodyForces, PrismaticJoint, SpatialInertia
+from pydrake.multibody.tree import BodyIndex, MultibodyForces, PlanarJoint, PrismaticJoint, SpatialInertia
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import (DiagramBuilder, InputPortIndex, InputPortSelection,
                                        OutputPortSelection)
 from pydrake.systems.primitives import ConstantVectorSource, FirstOrderTaylorApproximation, Linearize
 
-from systems.cables import FAST_KERNELS, CableAttachments, CableForces, CableForces_
+from systems.cables import FAST_KERNELS, CableAttachments, CableEvaluator_, CableForces, joint_tree
 from tensdrake import cable_law
 from tensdrake.model import Cable, Node, Piezo, Tensegrity
+from tensdrake.tree_kernels import JOINT_KINDS, JointTree
 
 K, C, M, L0 = 1e3, 1.0, 1.0, 1.0  # N/m, N s/m, kg, m: the single-cable oscillator
 G = 9.81
@@ -34,13 +35,15 @@ def cable_model(rest_lengths, k_s, b_s, piezo=None, name="cables"):
     return Tensegrity(name, tuple(nodes), (), tuple(cables))
 
 
-def wire(builder, plant, cables):
-    builder.Connect(plant.get_body_poses_output_port(), cables.GetInputPort("body_poses"))
-    builder.Connect(plant.get_body_spatial_velocities_output_port(), cables.GetInputPort("body_spatial_velocities"))
-    builder.Connect(cables.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
+def wire(builder, plant, cables, forces="generalized"):
+    builder.Connect(plant.get_state_output_port(), cables.GetInputPort("plant_state"))
+    if forces == "generalized":
+        builder.Connect(cables.GetOutputPort("generalized_forces"), plant.get_applied_generalized_force_input_port())
+    else:
+        builder.Connect(cables.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
 
 
-def slider(hold="gravity", damping=C, export_strokes=False, bilateral=False, fast=True):
+def slider(hold="gravity", damping=C, export_strokes=False, bilateral=False, fast=True, forces=None):
     """1 kg on a vertical PrismaticJoint (q = z), hanging from the world origin by one cable
     (k_s = k L0, b_s = c L0, so k = 1e3 N/m, c = 1 N s/m). Held taut by gravity or, with gravity
     off, by a constant 20 N downward generalised force. Continuous plant."""
@@ -52,10 +55,11 @@ def slider(hold="gravity", damping=C, export_strokes=False, bilateral=False, fas
     plant.Finalize()
     att = CableAttachments(np.array([0]), np.zeros((1, 3)), np.array([int(body.index())]), np.zeros((1, 3)),
                            plant.num_bodies())
-    cables = builder.AddSystem(CableForces(cable_model([L0], K * L0, damping * L0), att,
+    cables = builder.AddSystem(CableForces(cable_model([L0], K * L0, damping * L0), att, joint_tree(plant),
                                            bilateral=bilateral, fast=fast))
     cables.set_name("cables")
-    wire(builder, plant, cables)
+    # the "force" hold takes the generalised-force port: the cables use the spatial one there
+    wire(builder, plant, cables, forces or ("spatial" if hold == "force" else "generalized"))
     load = M * G
     if hold == "force":
         load = 20.0
@@ -116,7 +120,7 @@ def test_discrete_plant_rings_at_the_damped_frequency():
     plant.Finalize()
     att = CableAttachments(np.array([0]), np.zeros((1, 3)), np.array([int(body.index())]), np.zeros((1, 3)),
                            plant.num_bodies())
-    cables = builder.AddSystem(CableForces(cable_model([L0], K * L0, C * L0), att))
+    cables = builder.AddSystem(CableForces(cable_model([L0], K * L0, C * L0), att, joint_tree(plant)))
     wire(builder, plant, cables)
     diagram = builder.Build()
     sim = Simulator(diagram)
@@ -186,7 +190,7 @@ def tripod(b_s=0.0, piezo=(False, True, False), fast=True):
     n = len(TRIPOD_L0)
     att = CableAttachments(np.zeros(n, int), ANCHORS, np.full(n, int(body.index())), ARMS, plant.num_bodies())
     model = cable_model(TRIPOD_L0, 1e3, b_s, piezo=list(piezo))
-    cables = builder.AddSystem(CableForces(model, att, fast=fast))
+    cables = builder.AddSystem(CableForces(model, att, joint_tree(plant), fast=fast))
     cables.set_name("cables")
     wire(builder, plant, cables)
     return builder.Build(), plant, body, cables, model
@@ -314,11 +318,11 @@ def end_to_end_lengths(plant, pc, att):
 
 def evaluate(system, plant, pc, strokes, rates):
     ctx = system.CreateDefaultContext()
-    system.GetInputPort("body_poses").FixValue(ctx, plant.get_body_poses_output_port().Eval(pc))
-    system.GetInputPort("body_spatial_velocities").FixValue(ctx, plant.get_body_spatial_velocities_output_port().Eval(pc))
+    system.GetInputPort("plant_state").FixValue(ctx, plant.GetPositionsAndVelocities(pc))
     system.GetInputPort("strokes").FixValue(ctx, strokes)
     system.GetInputPort("stroke_rates").FixValue(ctx, rates)
-    out = {nm: system.GetOutputPort(nm).Eval(ctx).copy() for nm in ("tensions", "lengths", "length_rates")}
+    out = {nm: system.GetOutputPort(nm).Eval(ctx).copy()
+           for nm in ("tensions", "lengths", "length_rates", "generalized_forces")}
     forces = system.GetOutputPort("spatial_forces").Eval(ctx)
     out["body_index"] = [int(f.body_index) for f in forces]
     out["F"] = np.array([f.F_Bq_W.get_coeffs() for f in forces])
@@ -330,14 +334,14 @@ def evaluate(system, plant, pc, strokes, rates):
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_fast_paths_agree_with_generic_path(seed, bilateral):
     plant, pc, model, att, strokes, rates = random_cables(seed)
-    ref = evaluate(CableForces(model, att, bilateral=bilateral, fast=False), plant, pc, strokes, rates)
+    ref = evaluate(CableForces(model, att, joint_tree(plant), bilateral=bilateral, fast=False), plant, pc, strokes, rates)
     T = ref["tensions"]
     # both regimes present: taut and slack (tension-only) or pulling and pushing (bilateral)
     assert np.sum(T > 0.0) >= 2 and np.sum(T < 0.0 if bilateral else T == 0.0) >= 2
     for kernel in FAST_KERNELS:
-        got = evaluate(CableForces(model, att, bilateral=bilateral, fast=kernel), plant, pc, strokes, rates)
+        got = evaluate(CableForces(model, att, joint_tree(plant), bilateral=bilateral, fast=kernel), plant, pc, strokes, rates)
         assert got["body_index"] == ref["body_index"]
-        for key in ("tensions", "lengths", "length_rates", "F"):
+        for key in ("tensions", "lengths", "length_rates", "F", "generalized_forces"):
             scale = np.abs(ref[key]).max()
             assert np.abs(got[key] - ref[key]).max() <= 1e-12 * scale, (kernel, key)
 
@@ -347,7 +351,7 @@ def test_lengths_and_rates_match_independent_kinematics(fast):
     """Lengths vs RigidTransform.multiply (1e-14 relative: rounding); rates vs central differences of
     those lengths along the velocity, q(t) = q + t N(q) v (h = 1e-6: truncation ~1e-10 relative)."""
     plant, pc, model, att, strokes, rates = random_cables(seed=5)
-    out = evaluate(CableForces(model, att, fast=fast), plant, pc, strokes, rates)
+    out = evaluate(CableForces(model, att, joint_tree(plant), fast=fast), plant, pc, strokes, rates)
     assert np.allclose(out["lengths"], end_to_end_lengths(plant, pc, att), rtol=1e-14, atol=0)
     q0, qdot = plant.GetPositions(pc), plant.MapVelocityToQDot(pc, plant.GetVelocities(pc))
     h, L = 1e-6, []
@@ -368,7 +372,7 @@ def test_one_aggregated_force_per_carried_body_matches_virtual_work():
     """The generalised force of the output spatial forces equals -J^T T, where J = dL/dv is read off
     the length-rate output with unit velocity vectors (power balance: T dL/dt = -tau . v)."""
     plant, pc, model, att, strokes, rates = random_cables(seed=4)
-    system = CableForces(model, att, bilateral=True)  # every cable loaded: a stronger check
+    system = CableForces(model, att, joint_tree(plant), bilateral=True)  # every cable loaded: a stronger check
     out = evaluate(system, plant, pc, np.zeros(12), np.zeros(12))
     assert out["body_index"] == [1, 2, 3, 4]  # world excluded, one entry per body
     assert all(isinstance(f.body_index, BodyIndex) for f in out["forces"])
@@ -377,6 +381,8 @@ def test_one_aggregated_force_per_carried_body_matches_virtual_work():
         assert np.all(f.p_BoBq_B == 0.0)
         plant.get_body(f.body_index).AddInForceInWorld(pc, f.F_Bq_W, mbf)
     tau = plant.CalcGeneralizedForces(pc, mbf)
+    # the generalised-force output is Drake's own projection of those spatial forces (rounding: 1e-13)
+    assert np.allclose(out["generalized_forces"], tau, rtol=0, atol=1e-13 * np.abs(tau).max())
     v0 = plant.GetVelocities(pc)
     J = np.zeros((12, plant.num_velocities()))
     for j in range(plant.num_velocities()):
@@ -409,13 +415,16 @@ def test_rest_length_input_overrides_the_model_and_defaults_fall_back():
     assert cables.GetOutputPort("lengths").Eval(cc)[0] == pytest.approx(1.02, rel=1e-15)
 
 
-def test_scalar_types_and_template():
+def test_scalar_types_and_ports():
     diagram, plant, cables, _ = slider("gravity")
-    assert CableForces is CableForces_[float]
+    assert isinstance(cables.evaluator, CableEvaluator_[float])
     ad = cables.ToAutoDiffXd()
-    assert isinstance(ad, CableForces_[AutoDiffXd])
-    assert [ad.get_output_port(i).get_name() for i in range(ad.num_output_ports())] == \
-        ["spatial_forces", "tensions", "lengths", "length_rates"]
+    assert isinstance(ad.GetSubsystemByName("evaluator"), CableEvaluator_[AutoDiffXd])
+    for system in (cables, ad):
+        assert [system.get_input_port(i).get_name() for i in range(system.num_input_ports())] == \
+            ["plant_state", "rest_lengths", "strokes", "stroke_rates"]
+        assert [system.get_output_port(i).get_name() for i in range(system.num_output_ports())] == \
+            ["generalized_forces", "tensions", "lengths", "length_rates", "spatial_forces"]
 
 
 # -- bad input ---------------------------------------------------------------------------------------
@@ -440,38 +449,74 @@ def test_bad_attachments_raise_clear_errors():
         CableAttachments(np.zeros(0, int), np.zeros((0, 3)), np.zeros(0, int), np.zeros((0, 3)), 2)
 
 
+def welded_tree(kind="prismatic"):
+    """Body 1 on a vertical slide from the world origin (state [z, dz/dt]): a tree for systems alone."""
+    X = np.hstack([np.eye(3), np.zeros((3, 1))])
+    nq = 1 if kind == "prismatic" else 0
+    return JointTree(kind=[JOINT_KINDS.index(kind)], parent=[0], child=[1], q_start=[0], v_start=[0], X_PF=[X],
+                     X_MC=[X], axis=[[0.0, 0.0, 1.0]], num_bodies=2, num_positions=nq, num_velocities=nq)
+
+
 def test_mismatched_counts_and_options_raise():
     att = CableAttachments(np.array([0, 0]), np.zeros((2, 3)), np.array([1, 1]), np.ones((2, 3)), 2)
     with pytest.raises(ValueError, match="has 1 cables but the attachments describe 2"):
-        CableForces(cable_model([1.0], K, C), att)
+        CableForces(cable_model([1.0], K, C), att, welded_tree())
     with pytest.raises(ValueError, match="fast must be"):
-        CableForces(cable_model([1.0, 1.0], K, C), att, fast="gpu")
+        CableForces(cable_model([1.0, 1.0], K, C), att, welded_tree(), fast="gpu")
+    with pytest.raises(ValueError, match="tree must be a JointTree"):
+        CableForces(cable_model([1.0, 1.0], K, C), att, None)
+    att3 = CableAttachments(np.array([0, 0]), np.zeros((2, 3)), np.array([1, 1]), np.ones((2, 3)), 3)
+    with pytest.raises(ValueError, match="attachments count 3 bodies, the tree 2"):
+        CableForces(cable_model([1.0, 1.0], K, C), att3, welded_tree())
+    with pytest.raises(ValueError, match="the plant has no velocities"):
+        CableForces(cable_model([1.0, 1.0], K, C), att, welded_tree("weld"))
+
+
+def test_joint_tree_names_what_it_cannot_read():
+    plant = MultibodyPlant(0.0)
+    body = plant.AddRigidBody("disk", SpatialInertia.SolidSphereWithMass(1.0, 0.05))
+    plant.AddJoint(PlanarJoint("slide_and_turn", plant.world_frame(), body.body_frame(), np.zeros(3)))
+    with pytest.raises(ValueError, match="must be finalised"):
+        joint_tree(plant)
+    plant.Finalize()
+    with pytest.raises(ValueError, match="joint 'slide_and_turn' is a 'planar' joint"):
+        joint_tree(plant)
+    X = np.hstack([np.eye(3), np.zeros((3, 1))])
+    with pytest.raises(ValueError, match="parent body 2 is not placed by an earlier joint"):
+        JointTree(kind=[0, 0], parent=[2, 0], child=[1, 2], q_start=[0, 0], v_start=[0, 0], X_PF=[X, X],
+                  X_MC=[X, X], axis=np.zeros((2, 3)), num_bodies=3, num_positions=0, num_velocities=0)
+    with pytest.raises(ValueError, match="q coordinates 0..6 lie outside 0..5"):
+        JointTree(kind=[JOINT_KINDS.index("quaternion_floating")], parent=[0], child=[1], q_start=[0], v_start=[0],
+                  X_PF=[X], X_MC=[X], axis=[np.zeros(3)], num_bodies=2, num_positions=6, num_velocities=6)
+    with pytest.raises(ValueError, match=r"bodies \[2\] are placed by no joint"):
+        welded = welded_tree("weld")
+        JointTree(**{k: getattr(welded, k) for k in ("kind", "parent", "child", "q_start", "v_start", "X_PF",
+                                                      "X_MC", "axis")}, num_bodies=3, num_positions=0,
+                  num_velocities=0)
 
 
 def test_missing_rest_lengths_need_the_input():
     att = CableAttachments(np.array([0, 0]), np.zeros((2, 3)), np.array([1, 1]), np.ones((2, 3)), 2)
-    system = CableForces(cable_model([1.0, None], K, C), att)
-    ctx = system.CreateDefaultContext()
-    system.GetInputPort("body_poses").FixValue(ctx, [RigidTransform()] * 2)
-    system.GetInputPort("body_spatial_velocities").FixValue(ctx, [SpatialVelocity.Zero()] * 2)
-    with pytest.raises(ValueError, match="'rest_lengths' input is not connected.*cable\\(s\\) C2"):
-        system.GetOutputPort("tensions").Eval(ctx)
-    system.GetInputPort("rest_lengths").FixValue(ctx, [1.0, 1.5])
-    assert np.allclose(system.GetOutputPort("lengths").Eval(ctx), np.sqrt(3.0))
-    system.GetInputPort("rest_lengths").FixValue(ctx, [1.0, -1.5])
-    with pytest.raises(ValueError, match="rest length -1.5 m of cable C2 must exceed 0.0 m"):
-        system.GetOutputPort("tensions").Eval(ctx)
+    for fast in FAST_KERNELS:
+        system = CableForces(cable_model([1.0, None], K, C), att, welded_tree(), fast=fast)
+        ctx = system.CreateDefaultContext()
+        system.GetInputPort("plant_state").FixValue(ctx, np.zeros(2))
+        with pytest.raises(ValueError, match="'rest_lengths' input is not connected.*cable\\(s\\) C2"):
+            system.GetOutputPort("tensions").Eval(ctx)
+        system.GetInputPort("rest_lengths").FixValue(ctx, [1.0, 1.5])
+        assert np.allclose(system.GetOutputPort("lengths").Eval(ctx), np.sqrt(3.0))
+        system.GetInputPort("rest_lengths").FixValue(ctx, [1.0, -1.5])
+        with pytest.raises(ValueError, match="rest length -1.5 m of cable C2 must exceed 0.0 m"):
+            system.GetOutputPort("tensions").Eval(ctx)
 
 
 def test_commanded_rest_length_must_leave_a_passive_segment():
     att = CableAttachments(np.array([0]), np.zeros((1, 3)), np.array([1]), np.ones((1, 3)), 2)
-    system = CableForces(cable_model([0.5], K, C, piezo=[True]), att)
+    system = CableForces(cable_model([0.5], K, C, piezo=[True]), att, welded_tree())
     ad = system.ToAutoDiffXd()
     for s in (system, ad):
         ctx = s.CreateDefaultContext()
-        s.GetInputPort("body_poses").FixValue(ctx, [s.GetInputPort("body_poses").Allocate().get_value()[0]] * 2)
-        s.GetInputPort("body_spatial_velocities").FixValue(
-            ctx, [s.GetInputPort("body_spatial_velocities").Allocate().get_value()[0]] * 2)
+        s.GetInputPort("plant_state").FixValue(ctx, np.zeros(2) * (1.0 if s is system else AutoDiffXd(1.0)))
         s.GetInputPort("rest_lengths").FixValue(ctx, np.array([0.05]) * (1.0 if s is system else AutoDiffXd(1.0)))
         with pytest.raises(ValueError, match="cable C1 must exceed 0.061 m"):
             s.GetOutputPort("tensions").Eval(ctx)
@@ -484,7 +529,7 @@ def test_fast_kernel_tensions_are_the_cable_law_bit_for_bit(fast, bilateral):
     are the law's exactly (same operations in the same order), in every regime present (taut, slack or
     pushing; spool and piezo cables; held strokes and stroke rates)."""
     plant, pc, model, att, strokes, rates = random_cables(seed=6)
-    out = evaluate(CableForces(model, att, bilateral=bilateral, fast=fast), plant, pc, strokes, rates)
+    out = evaluate(CableForces(model, att, joint_tree(plant), bilateral=bilateral, fast=fast), plant, pc, strokes, rates)
     k_s, b_s, l_a00, c_a = cable_law.cable_parameters(model)
     L0 = np.array([c.rest_length for c in model.cables])
     T = cable_law.tension(out["lengths"], out["length_rates"], L0, strokes, rates, k_s, b_s, l_a00, c_a,
