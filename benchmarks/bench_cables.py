@@ -1,29 +1,38 @@
-"""Time per evaluation of the cable system's outputs: fast path (numba / numpy) vs the generic path.
+"""Cost of one evaluation of the cable system after a state change: compiled (numba) vs generic path.
 
-    .venv/bin/python benchmarks/bench_cables.py [--repeat 2000]
+    .venv/bin/python benchmarks/bench_cables.py [--budget 0.05] [--sizes 9 18 100 300] [--json]
 
-For n cables it builds a plant with N free bodies (N ~ 4n/9, the manipulator's 18 cables on 8 bodies;
-1 in 6 cable ends on the world), a random state, random attachments (half the cables piezo, some slack)
-and times one evaluation of "spatial_forces" and of all four outputs after the inputs changed (the
-cache is invalidated through a fixed input value; that invalidation's own cost is subtracted).
-Rows for catalog structures (the chapter-8 manipulator: 18 cables on 8 bodies) and for generated
-n-stage prism towers (about 9, 18, 100, 300 cables) use the plant of diagrams.plant. Prints a table in
-microseconds per call.
+Each row builds a plant and its cable system (diagrams.plant for catalog structures; random cables on
+N ~ 4n/9 free bodies otherwise: 1 in 6 ends on the world, half piezo, some slack) and times, after the
+plant-state input changed, the evaluation of
+
+* ``gen``: the generalised forces (what the plant reads every step: one Python callback, the inputs
+  read, one compiled call), and
+* ``all``: the generalised forces, tensions, lengths and length rates (one callback too: the outputs
+  share the evaluator's vector),
+
+for the compiled path and the generic numpy path (what AutoDiffXd runs, here on floats). The input
+change itself is timed alone and subtracted. Repeats fill ``--budget`` seconds per measurement; the
+best of 5 is printed, in microseconds. Progress goes to stderr. The in-simulation cost per step is
+measured by bench_simulation.py (plant with and without cables).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import sys
 import time
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import SpatialInertia
 
-from systems.cables import FAST_KERNELS, CableAttachments, CableForces
+from systems.cables import FAST_KERNELS, CableAttachments, CableForces, joint_tree
 from tensdrake.model import Cable, Node, Piezo, Tensegrity
 
 SIZES = (9, 18, 100, 300)
+CATALOG = ("manipulator", "s3-simplex", "tower-6", "manipulator-10")
 
 
 def random_setup(n_cables: int, seed: int = 0):
@@ -67,91 +76,90 @@ def random_setup(n_cables: int, seed: int = 0):
     return plant, pc, model, att
 
 
-# n-stage prism towers of tensdrake.generators (stages, struts per stage)
-TOWERS = ((1, 5), (1, 9), (4, 5), (9, 6))   # 10, 18, 100, 300 cables
-
-
-def catalog_setup(name: str, model=None):
-    """(plant, context, model, attachments) of a catalog structure (or a given model) at its model
-    configuration, built by diagrams.plant; rest lengths 0.1 % below the cable lengths (all taut)."""
+def catalog_setup(name: str):
+    """(plant, context, model, attachments) of a catalog structure at its model configuration, built by
+    diagrams.plant; rest lengths 0.1 % below the cable lengths (all taut)."""
     from diagrams.plant import build_diagram
     from tensdrake import catalog
     from tensdrake.kinematics import Kinematics
-    model = catalog.load(name) if model is None else model
+    model = catalog.load(name)
     kin = Kinematics(model)
     model = model.with_rest_lengths(0.999 * kin.cable_lengths(kin.q0))
     md = build_diagram(model)
-    return md.plant, md.plant.CreateDefaultContext(), model, md.model_plant.attachments
+    plant = md.plant
+    return plant, plant.GetMyContextFromRoot(md.diagram.CreateDefaultContext()), model, md.model_plant.attachments, md
 
 
-def time_outputs(system, plant, pc, repeat: int) -> tuple[float, float]:
-    """Microseconds per evaluation of spatial_forces, and of all outputs, after an input change."""
+def best_us(fn, budget: float) -> float:
+    """Best of 5 of the mean time of fn over enough calls to fill budget / 5 seconds, in us."""
+    fn()  # warm up (numba load, first-call allocations)
+    t0, n = time.perf_counter(), 0
+    while time.perf_counter() - t0 < budget / 25 or n < 3:
+        fn()
+        n += 1
+    reps = max(3, int(n * 5))
+    runs = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            fn()
+        runs.append((time.perf_counter() - t0) / reps * 1e6)
+    return min(runs)
+
+
+def time_outputs(system, x, budget: float) -> dict:
+    """Microseconds per evaluation after a state change: the generalised forces alone, all four vectors."""
     ctx = system.CreateDefaultContext()
-    system.GetInputPort("body_poses").FixValue(ctx, plant.get_body_poses_output_port().Eval(pc))
-    system.GetInputPort("body_spatial_velocities").FixValue(
-        ctx, plant.get_body_spatial_velocities_output_port().Eval(pc))
-    rest = system.GetInputPort("rest_lengths")  # connected, as the plant builder does
-    rest.FixValue(ctx, np.array([c.rest_length for c in system.model.cables]))
-    strokes = system.GetInputPort("strokes")
-    fixed = strokes.FixValue(ctx, np.zeros(strokes.size()))
-    forces = system.GetOutputPort("spatial_forces")
-    outs = [system.GetOutputPort(nm) for nm in ("spatial_forces", "tensions", "lengths", "length_rates")]
+    fixed = system.GetInputPort("plant_state").FixValue(ctx, x)
+    gen = system.GetOutputPort("generalized_forces")
+    outs = [system.GetOutputPort(nm) for nm in ("generalized_forces", "tensions", "lengths", "length_rates")]
 
     def invalidate_only():
         fixed.GetMutableData()
 
-    def one_force():
+    def one():
         fixed.GetMutableData()
-        forces.Eval(ctx)
+        gen.Eval(ctx)
 
-    def all_outputs():
+    def every():
         fixed.GetMutableData()
         for p in outs:
             p.Eval(ctx)
 
-    def best(fn):
-        fn()  # warm up (numba compile, allocations)
-        runs = []
-        for _ in range(5):
-            t0 = time.perf_counter()
-            for _ in range(repeat):
-                fn()
-            runs.append((time.perf_counter() - t0) / repeat * 1e6)
-        return min(runs)
-
-    base = best(invalidate_only)
-    return best(one_force) - base, best(all_outputs) - base
+    base = best_us(invalidate_only, budget)
+    return {"gen": best_us(one, budget) - base, "all": best_us(every, budget) - base}
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=2000)
-    ap.add_argument("--sizes", type=int, nargs="*", default=list(SIZES))
-    ap.add_argument("--catalog", nargs="*", default=["manipulator", "s3-simplex"],
-                    help="catalog structures to time too (plant from diagrams.plant)")
+    ap.add_argument("--budget", type=float, default=0.05, help="seconds of calls per measurement (default 0.05)")
+    ap.add_argument("--sizes", type=int, nargs="*", default=list(SIZES), help="random-cable rows")
+    ap.add_argument("--catalog", nargs="*", default=list(CATALOG), help="catalog structures (diagrams.plant)")
+    ap.add_argument("--json", action="store_true", help="one JSON document instead of the table")
     args = ap.parse_args(argv)
     # The numpy fallback of the fast path *is* the generic code on float arrays: one column.
     paths = ([("numba", "numba")] if "numba" in FAST_KERNELS else []) + [("generic", False)]
-    head = f"{'cables':>11} {'bodies':>6} " + " ".join(f"{p + ' F':>11} {p + ' all':>11}" for p, _ in paths)
-    print("us per call (spatial_forces 'F' / all four outputs 'all'), after an input change")
-    print(head)
-    setups = [(str(n), lambda n=n: random_setup(n)) for n in args.sizes]
+    setups = [(f"random {n}", lambda n=n: random_setup(n) + (None,)) for n in args.sizes]
     setups += [(name, lambda name=name: catalog_setup(name)) for name in args.catalog]
-    from tensdrake.generators import prism_tower
-    setups += [(f"tower{st}x{p}", lambda st=st, p=p: catalog_setup("", prism_tower(st, struts_per_stage=p)))
-               for st, p in TOWERS]
-    for label, setup in setups:
-        try:
-            plant, pc, model, att = setup()
-        except ImportError as e:  # diagrams.plant is another module's; the random rows stand alone
-            print(f"{label}: skipped ({e})")
-            continue
-        row = f"{label:>11} {len(att.carried_bodies()):>6} "
-        for _, fast in paths:
-            t_f, t_all = time_outputs(CableForces(model, att, fast=fast), plant, pc, args.repeat)
-            row += f"{t_f:>11.1f} {t_all:>11.1f} "
-        print(row + (f"  ({model.name}: {len(model.cables)} cables)" if label in args.catalog or label.startswith("tower")
-                     else ""))
+    rows = []
+    if not args.json:
+        print("us per evaluation after a state change ('gen': generalised forces; 'all': + tensions, lengths, rates)")
+        print(f"{'structure':>15} {'cables':>6} {'bodies':>6} " + " ".join(f"{p + ' gen':>11} {p + ' all':>11}"
+                                                                       for p, _ in paths), flush=True)
+    for k, (label, setup) in enumerate(setups, 1):
+        print(f"[{k}/{len(setups)}] {label} ...", file=sys.stderr, flush=True)
+        plant, pc, model, att, _keep = setup()  # _keep: the diagram that owns a catalog plant
+        tree, x = joint_tree(plant), plant.GetPositionsAndVelocities(pc)
+        row = {"structure": label, "cables": len(model.cables), "bodies": int(len(att.carried_bodies()))}
+        for path, fast in paths:
+            t = time_outputs(CableForces(model, att, tree, fast=fast), x, args.budget)
+            row[f"{path}_gen_us"], row[f"{path}_all_us"] = t["gen"], t["all"]
+        rows.append(row)
+        if not args.json:
+            print(f"{label:>15} {row['cables']:>6} {row['bodies']:>6} "
+                  + " ".join(f"{row[p + '_gen_us']:>11.1f} {row[p + '_all_us']:>11.1f}" for p, _ in paths), flush=True)
+    if args.json:
+        print(json.dumps(rows, indent=2))
 
 
 if __name__ == "__main__":

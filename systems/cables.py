@@ -36,11 +36,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
-from pydrake.common.value import Value
+from pydrake.common.value import AbstractValue, Value
 from pydrake.multibody.math import SpatialForce_
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
 from pydrake.multibody.tree import BodyIndex
-from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem_
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem_, ValueProducer
 from pydrake.systems.primitives import Demultiplexer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
@@ -177,8 +177,8 @@ def CableEvaluator_(T):
 
         ``fast``: True uses the fastest float kernel available (numba, else numpy); "numba" or
         "numpy" pick one ("numpy" is the generic code on float arrays); False runs the generic path.
-        AutoDiffXd always runs the generic path. The float path keeps one workspace per system:
-        evaluate one system from one thread at a time (as Python systems are anyway).
+        AutoDiffXd always runs the generic path. The compiled path keeps its buffers in a cache entry
+        of each context (contexts never share numbers).
         """
 
         def _construct(self, model: Tensegrity, attachments: CableAttachments, tree: JointTree,
@@ -212,15 +212,20 @@ def CableEvaluator_(T):
             self._names = [c.name for c in model.cables]
             self._missing = [c.name for c in model.cables if c.rest_length is None]
             self._rest = np.array([np.nan if c.rest_length is None else c.rest_length for c in model.cables])
-            self._ws = CableWorkspace(tree, attachments.body_a, attachments.p_a, attachments.body_b,
-                                      attachments.p_b, self._params, self._rest, self.bilateral)
-            self._defaults = [True, True, True]  # the workspace holds the default L0, delta, delta_dot
             self._zeros = np.zeros(n)
-
             nx, nv = tree.num_positions + tree.num_velocities, tree.num_velocities
             self._x = self.DeclareVectorInputPort("plant_state", nx)
             self._inputs = [self.DeclareVectorInputPort(name, n) for name in INPUTS[1:]]
             self._sizes = (nv, n, n, n)
+            if self._use_numba:
+                # Per-context kernel buffers holding the commands: refreshed only when a command input
+                # changes (never, when none is connected), so a step costs one cache look-up for them.
+                template = CableWorkspace(tree, attachments.body_a, attachments.p_a, attachments.body_b,
+                                          attachments.p_b, self._params, self._rest, self.bilateral)
+                self._buffers = self.DeclareCacheEntry(
+                    "kernel buffers", ValueProducer(allocate=lambda: AbstractValue.Make(template.copy()),
+                                                    calc=self._calc_buffers),
+                    prerequisites_of_calc={self.input_port_ticket(p.get_index()) for p in self._inputs})
             self.DeclareVectorOutputPort("packed", nv + 3 * n, self._calc_packed)
             # Templates for the force output: body_index and p_BoBq_B fixed, F_Bq_W filled per call
             # (set_value copies them into the port's std::vector).
@@ -240,20 +245,27 @@ def CableEvaluator_(T):
             Impl._construct(self, other.model, other.attachments, other.tree, other.bilateral, other.fast,
                             converter=converter)
 
-        # -- the fast path: inputs into the workspace, one compiled call ------------------------
-        def _run_kernel(self, context, out) -> None:
-            ws = self._ws
-            for k, (port, target, default) in enumerate(zip(self._inputs, (ws.L0, ws.delta, ws.delta_dot),
-                                                             (self._rest, self._zeros, self._zeros))):
-                if port.HasValue(context):
-                    target[:] = port.Eval(context)
-                    self._defaults[k] = False
-                elif not self._defaults[k]:
-                    target[:] = default
-                    self._defaults[k] = True
-            bad = cable_kernel(self._x.Eval(context), ws.ints, ws.reals, out)
-            if bad >= 0:
-                self._refuse_rest_length(context, bad, ws.L0[bad])
+        # -- inputs ----------------------------------------------------------------------------
+        def _commands(self, context):
+            """(L0, delta, delta_dot): the inputs where connected (or fixed), else the defaults; the rest
+            lengths checked (a passive segment of positive length, eq. 9.20)."""
+            L0, delta, delta_dot = (port.Eval(context) if port.HasValue(context) else default
+                                    for port, default in zip(self._inputs, (self._rest, self._zeros, self._zeros)))
+            values = np.array([x if isinstance(x, float) else x.value() for x in L0]) if T is AutoDiffXd else L0
+            ok = values > self._params[2]  # False for NaN too
+            if not ok.all():
+                i = int(np.flatnonzero(~ok)[0])
+                self._refuse_rest_length(context, i, values[i])
+            return np.asarray(L0), np.asarray(delta), np.asarray(delta_dot)
+
+        def _calc_buffers(self, context, abstract_value):
+            abstract_value.get_mutable_value().commands[:] = np.stack(self._commands(context), axis=1)
+
+        def _run_kernel(self, context):
+            """The compiled path: one cache look-up, one state read, one compiled call; the buffers."""
+            buffers = self._buffers.Eval(context)
+            cable_kernel(self._x.EvalBasicVector(context).get_value(), buffers.ints, buffers.reals)
+            return buffers
 
         def _refuse_rest_length(self, context, i: int, value: float):
             if not self._inputs[0].HasValue(context) and self._missing:
@@ -263,37 +275,24 @@ def CableEvaluator_(T):
             raise ValueError(f"CableForces: commanded rest length {float(value)!r} m of cable {self._names[i]} must "
                              f"exceed {floor} m (its piezo stack's rest length; 0 for a spool cable)")
 
-        # -- the generic path ------------------------------------------------------------------
         def _generic(self, context):
-            L0, delta, delta_dot = (port.Eval(context) if port.HasValue(context) else default
-                                    for port, default in zip(self._inputs, (self._rest, self._zeros, self._zeros)))
-            values = np.array([x if isinstance(x, float) else x.value() for x in L0]) if T is AutoDiffXd else L0
-            ok = values > self._params[2]  # a passive segment of positive length (eq. 9.20); False for NaN
-            if not ok.all():
-                i = int(np.flatnonzero(~ok)[0])
-                self._refuse_rest_length(context, i, values[i])
             att = self.attachments
             return generic_cable_state(self.tree, att.body_a, att.p_a, att.body_b, att.p_b, self._params,
-                                       self._x.Eval(context), np.asarray(L0), np.asarray(delta),
-                                       np.asarray(delta_dot), self.bilateral)
+                                       self._x.Eval(context), *self._commands(context), self.bilateral)
 
         # -- outputs ---------------------------------------------------------------------------
         def _calc_packed(self, context, output):
             if self._use_numba:
-                self._run_kernel(context, output.get_mutable_value())
+                output.SetFromVector(self._run_kernel(context).out)
             else:
                 tau, tension, length, rate, _ = self._generic(context)
                 output.SetFromVector(np.concatenate([tau, tension, length, rate]))
 
         def _calc_spatial_forces(self, context, output):
-            if self._use_numba:
-                self._run_kernel(context, np.empty(self._ws.num_outputs))
-                F = self._ws.F
-            else:
-                F = self._generic(context)[4]
+            F = self._run_kernel(context).wrenches if self._use_numba else self._generic(context)[4]
             forces = self._force_templates
             for k, b in enumerate(self._carried):
-                forces[k].F_Bq_W = self._SpatialForce(F[b])
+                forces[k].F_Bq_W = self._SpatialForce(F[b, :6])
             output.set_value(forces)
 
     return Impl

@@ -4,8 +4,8 @@ force law, and the generalised forces J^T t, written twice with the same equatio
 * :func:`generic_cable_state`: numpy on float or object (Drake AutoDiffXd) arrays, calling
   :func:`tensdrake.cable_law.tension`; what ``Linearize`` and ``FirstOrderTaylorApproximation`` run.
 * :func:`cable_kernel`: the same arithmetic as one numba-compiled loop over joints and cables, on the
-  flat arrays of a :class:`CableWorkspace` (numba checks the type of every argument on every call,
-  ~0.2 us each: three flat arrays instead of twenty). The loop carries a transcription of
+  state and the two flat arrays of a :class:`CableWorkspace` (numba checks the type of every argument
+  on every call, ~0.2 us each: three arguments instead of twenty). The loop carries a transcription of
   ``cable_law.tension`` (a numba-cached kernel cannot call into another module: its cache would not
   notice that module changing); tests hold it equal to the law bit for bit.
 
@@ -113,6 +113,13 @@ class JointTree:
 
 def _cross(a, b):
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def _cross_rows(a, b):
+    """Row-wise cross product of (n, 3) arrays; plain arithmetic, so object (AutoDiffXd) arrays work."""
+    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+                     a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
 
 
 def _joint_motion(kind, axis, q, v):
@@ -224,11 +231,7 @@ def generic_cable_state(tree: JointTree, body_a, p_a, body_b, p_b, params, x, L0
     for body, pt in ((body_a, p_a), (body_b, p_b)):
         Rb = R[body]
         arm = Rb[:, :, 0] * pt[:, 0:1] + Rb[:, :, 1] * pt[:, 1:2] + Rb[:, :, 2] * pt[:, 2:3]
-        wb = w[body]
-        omega_x_arm = np.stack([wb[:, 1] * arm[:, 2] - wb[:, 2] * arm[:, 1],
-                                wb[:, 2] * arm[:, 0] - wb[:, 0] * arm[:, 2],
-                                wb[:, 0] * arm[:, 1] - wb[:, 1] * arm[:, 0]], axis=1)
-        ends.append((p[body] + arm, vel[body] + omega_x_arm, arm))
+        ends.append((p[body] + arm, vel[body] + _cross_rows(w[body], arm), arm))
     (pa, va, arm_a), (pb, vb, arm_b) = ends
     d = pb - pa
     length = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
@@ -240,12 +243,9 @@ def generic_cable_state(tree: JointTree, body_a, p_a, body_b, p_b, params, x, L0
     k_s, b_s, l_a00, c_a = params
     T = cable_law.tension(length, rate, L0, delta, delta_dot, k_s, b_s, l_a00, c_a, bilateral=bilateral)
     f_a = T[:, None] * u  # tension pulls end a towards b, end b towards a
-    F = np.zeros((tree.num_bodies, 6), dtype=length.dtype)
-    for i in range(len(T)):
-        F[body_a[i], :3] = F[body_a[i], :3] + _cross(arm_a[i], f_a[i])
-        F[body_a[i], 3:] = F[body_a[i], 3:] + f_a[i]
-        F[body_b[i], :3] = F[body_b[i], :3] - _cross(arm_b[i], f_a[i])
-        F[body_b[i], 3:] = F[body_b[i], 3:] - f_a[i]
+    S_a, S_b = (np.eye(tree.num_bodies)[:, np.asarray(b)] for b in (body_a, body_b))  # incidence (nb, n)
+    F = (S_a @ np.concatenate([_cross_rows(arm_a, f_a), f_a], axis=1)
+         - S_b @ np.concatenate([_cross_rows(arm_b, f_a), f_a], axis=1))
     tau = tree_generalized_forces(tree, x, p, RWF, pM, F)
     return tau, T, length, rate, F
 
@@ -254,275 +254,251 @@ def generic_cable_state(tree: JointTree, body_a, p_a, body_b, p_b, params, x, L0
 # The compiled path
 # --------------------------------------------------------------------------------------------------
 
-# Header of the integer array: counts, then the offsets of every block (ints first, then reals). The
-# kernel reads offsets from fixed header slots (_O_<BLOCK>), so the layout is written down once, here.
+# The kernel's data: an int64 array (a header of counts and block offsets, then the joint and cable
+# tables) and a float64 array of blocks, each (rows, width) row-major:
+#   joint_consts  (nj, 27)  X_PF [R | p] row-major 3x4 (0:12), X_MC likewise (12:24), axis (24:27)
+#   joint_scratch (nj, 14)  R_WF row-major (0:9), M origin (9:12), universal cos q0, sin q0 (12:14)
+#   cable_consts  (n, 10)   end a in its body (0:3), end b (3:6), k_s, b_s, l_a00, c_a (6:10)
+#   commands      (n, 3)    L0, delta, delta_dot
+#   bodies        (nb, 18)  R row-major (0:9), origin (9:12), angular velocity (12:15), origin velocity (15:18)
+#   wrenches      (nb, 12)  cable wrench [torque about origin, force] (0:6), subtree accumulator (6:12)
+#   out           (nv + 3n) generalised forces, tensions, lengths, length rates
 _H_NJ, _H_NB, _H_N, _H_NQ, _H_NV, _H_BILATERAL = range(6)
-_INT_BLOCKS = ("joints", "cables")
-_REAL_BLOCKS = ("X_PF", "X_MC", "axis", "p_a", "p_b", "params", "L0", "delta", "delta_dot",
-                "R", "p", "w", "v", "F", "acc", "RWF", "pM")
+_INT_BLOCKS = {"joints": 5, "cables": 2}
+_REAL_BLOCKS = {"joint_consts": 27, "joint_scratch": 14, "cable_consts": 10, "commands": 3, "bodies": 18,
+                "wrenches": 12, "out": 1}
 _HEADER = 6 + len(_INT_BLOCKS) + len(_REAL_BLOCKS)
-_SLOT = {name: 6 + k for k, name in enumerate(_INT_BLOCKS + _REAL_BLOCKS)}  # header slot of each offset
-(_O_JOINTS, _O_CABLES, _O_XPF, _O_XMC, _O_AXIS, _O_PA, _O_PB, _O_PARAMS, _O_L0, _O_DELTA, _O_DDOT,
- _O_R, _O_P, _O_W, _O_V, _O_F, _O_ACC, _O_RWF, _O_PM) = (_SLOT[k] for k in _INT_BLOCKS + _REAL_BLOCKS)
-
-
-def _blk_py(a, I, slot, size):
-    """The block of flat array ``a`` whose offset sits in header slot ``slot``."""
-    return a[I[slot]:I[slot] + size]
-
-
-_blk = numba.njit(inline="always")(_blk_py) if numba is not None else _blk_py
+(_O_JOINTS, _O_CABLES, _O_JC, _O_JS, _O_CC, _O_CMD, _O_BODIES, _O_WRENCH, _O_OUT) = range(6, _HEADER)
 
 
 class CableWorkspace:
-    """The tables and buffers of :func:`cable_kernel` in one int64 and one float64 array.
+    """The tables and buffers of :func:`cable_kernel`: ``ints`` (read-only) and ``reals``.
 
-    Attributes are numpy views into them: write ``L0``, ``delta``, ``delta_dot`` (n) before a call,
-    read ``F`` (nb, 6), ``R``, ``p`` after. One workspace serves one caller at a time.
+    Numpy views into ``reals``: ``commands`` (n, 3) = [L0, delta, delta_dot] to write before a call,
+    ``out`` (nv + 3n), ``wrenches`` (nb, 12; the body spatial forces are columns 0:6) to read after.
+    ``copy()`` (also ``copy.deepcopy``) gives an independent workspace sharing the tables: one per
+    context, so contexts never see each other's numbers.
     """
 
     def __init__(self, tree: JointTree, body_a, p_a, body_b, p_b, params, rest_lengths, bilateral: bool):
-        nj, nb, n = len(tree.kind), tree.num_bodies, len(body_a)
-        ints = {"joints": np.stack([tree.kind, tree.parent, tree.child, tree.q_start, tree.v_start], axis=1),
-                "cables": np.stack([np.asarray(body_a), np.asarray(body_b)], axis=1)}
-        shapes = {"X_PF": (nj, 3, 4), "X_MC": (nj, 3, 4), "axis": (nj, 3), "p_a": (n, 3), "p_b": (n, 3),
-                  "params": (4, n), "L0": (n,), "delta": (n,), "delta_dot": (n,), "R": (nb, 3, 3),
-                  "p": (nb, 3), "w": (nb, 3), "v": (nb, 3), "F": (nb, 6), "acc": (nb, 6),
-                  "RWF": (nj, 3, 3), "pM": (nj, 3)}
+        nj, nb, n, nv = len(tree.kind), tree.num_bodies, len(body_a), tree.num_velocities
+        self.rows = {"joints": nj, "cables": n, "joint_consts": nj, "joint_scratch": nj, "cable_consts": n,
+                     "commands": n, "bodies": nb, "wrenches": nb, "out": nv + 3 * n}
         header = np.zeros(_HEADER, dtype=np.int64)
-        header[[_H_NJ, _H_NB, _H_N, _H_NQ, _H_NV, _H_BILATERAL]] = (nj, nb, n, tree.num_positions,
-                                                                   tree.num_velocities, int(bool(bilateral)))
+        header[[_H_NJ, _H_NB, _H_N, _H_NQ, _H_NV, _H_BILATERAL]] = (nj, nb, n, tree.num_positions, nv,
+                                                                   int(bool(bilateral)))
+        tables = {"joints": np.stack([tree.kind, tree.parent, tree.child, tree.q_start, tree.v_start], axis=1),
+                  "cables": np.stack([np.asarray(body_a), np.asarray(body_b)], axis=1)}
         o = _HEADER
-        for name in _INT_BLOCKS:
-            header[_SLOT[name]] = o
-            o += ints[name].size
-        self.ints = np.concatenate([header] + [ints[name].ravel() for name in _INT_BLOCKS]).astype(np.int64)
-        o, offsets = 0, {}
-        for name in _REAL_BLOCKS:
-            offsets[name] = o
-            self.ints[_SLOT[name]] = o
-            o += int(np.prod(shapes[name]))
+        for k, name in enumerate(_INT_BLOCKS):
+            header[6 + k] = o
+            o += tables[name].size
+        self.ints = np.concatenate([header] + [tables[name].ravel() for name in _INT_BLOCKS]).astype(np.int64)
+        o = 0
+        for k, (name, width) in enumerate(_REAL_BLOCKS.items()):
+            self.ints[6 + len(_INT_BLOCKS) + k] = o
+            o += self.rows[name] * width
+        self.ints.flags.writeable = False
         self.reals = np.zeros(o)
-        for name in _REAL_BLOCKS:
-            view = self.reals[offsets[name]:offsets[name] + int(np.prod(shapes[name]))].reshape(shapes[name])
-            setattr(self, name, view)
-        self.X_PF[:], self.X_MC[:], self.axis[:] = tree.X_PF, tree.X_MC, tree.axis
-        self.p_a[:], self.p_b[:] = p_a, p_b
-        self.params[:] = np.asarray(params, dtype=float)
-        self.rest_lengths = np.array(rest_lengths, dtype=float)  # the defaults (NaN: none)
-        self.L0[:] = self.rest_lengths
-        self.num_outputs = tree.num_velocities + 3 * n
+        self._views()
+        self.joint_consts[:] = np.concatenate([tree.X_PF.reshape(nj, 12), tree.X_MC.reshape(nj, 12), tree.axis],
+                                              axis=1)
+        self.cable_consts[:] = np.concatenate([p_a, p_b, np.asarray(params, dtype=float).T], axis=1)
+        self.commands[:, 0] = rest_lengths
+        self.num_velocities = nv
+
+    def _views(self):
+        for k, (name, width) in enumerate(_REAL_BLOCKS.items()):
+            o = self.ints[6 + len(_INT_BLOCKS) + k]
+            view = self.reals[o:o + self.rows[name] * width]
+            setattr(self, name, view if name == "out" else view.reshape(self.rows[name], width))
+
+    def copy(self) -> "CableWorkspace":
+        new = object.__new__(CableWorkspace)
+        new.rows, new.ints, new.reals, new.num_velocities = self.rows, self.ints, self.reals.copy(), self.num_velocities
+        new._views()
+        return new
+
+    def __deepcopy__(self, memo):
+        return self.copy()
 
 
-def _cable_kernel_py(x, I, Rl, out):
-    """tau, tension, length, rate into ``out`` (nv + 3n) from state x; F, R, p, ... into the workspace.
-
-    Returns -1, or the first cable whose rest length does not exceed its piezo stack's (eq. 9.20; NaN
-    included): then nothing is computed.
-    """
+def _cable_kernel_py(x, I, Rl):
+    """Generalised forces, tensions, lengths, rates into the ``out`` block from the state x = [q, v]
+    (the generic path's equations; the layout above)."""
     nj, nb, n, nq, nv = I[_H_NJ], I[_H_NB], I[_H_N], I[_H_NQ], I[_H_NV]
     bilateral = I[_H_BILATERAL] != 0
-    J = _blk(I, I, _O_JOINTS, 5 * nj).reshape((nj, 5))
-    CB = _blk(I, I, _O_CABLES, 2 * n).reshape((n, 2))
-    X_PF = _blk(Rl, I, _O_XPF, 12 * nj).reshape((nj, 3, 4))
-    X_MC = _blk(Rl, I, _O_XMC, 12 * nj).reshape((nj, 3, 4))
-    AX = _blk(Rl, I, _O_AXIS, 3 * nj).reshape((nj, 3))
-    PA = _blk(Rl, I, _O_PA, 3 * n).reshape((n, 3))
-    PB = _blk(Rl, I, _O_PB, 3 * n).reshape((n, 3))
-    PAR = _blk(Rl, I, _O_PARAMS, 4 * n).reshape((4, n))
-    L0, DL, DD = _blk(Rl, I, _O_L0, n), _blk(Rl, I, _O_DELTA, n), _blk(Rl, I, _O_DDOT, n)
-    R = _blk(Rl, I, _O_R, 9 * nb).reshape((nb, 3, 3))
-    p = _blk(Rl, I, _O_P, 3 * nb).reshape((nb, 3))
-    w = _blk(Rl, I, _O_W, 3 * nb).reshape((nb, 3))
-    v = _blk(Rl, I, _O_V, 3 * nb).reshape((nb, 3))
-    F = _blk(Rl, I, _O_F, 6 * nb).reshape((nb, 6))
-    acc = _blk(Rl, I, _O_ACC, 6 * nb).reshape((nb, 6))
-    RWF = _blk(Rl, I, _O_RWF, 9 * nj).reshape((nj, 3, 3))
-    pM = _blk(Rl, I, _O_PM, 3 * nj).reshape((nj, 3))
-    for i in range(n):
-        if not L0[i] > PAR[2, i]:
-            return i
+    J = I[I[_O_JOINTS]:I[_O_JOINTS] + 5 * nj].reshape((nj, 5))
+    CB = I[I[_O_CABLES]:I[_O_CABLES] + 2 * n].reshape((n, 2))
+    JC = Rl[I[_O_JC]:I[_O_JC] + 27 * nj].reshape((nj, 27))
+    JS = Rl[I[_O_JS]:I[_O_JS] + 14 * nj].reshape((nj, 14))
+    CC = Rl[I[_O_CC]:I[_O_CC] + 10 * n].reshape((n, 10))
+    CMD = Rl[I[_O_CMD]:I[_O_CMD] + 3 * n].reshape((n, 3))
+    B = Rl[I[_O_BODIES]:I[_O_BODIES] + 18 * nb].reshape((nb, 18))
+    W = Rl[I[_O_WRENCH]:I[_O_WRENCH] + 12 * nb].reshape((nb, 12))
+    out = Rl[I[_O_OUT]:I[_O_OUT] + nv + 3 * n]
 
-    RFM = np.empty((3, 3))
-    RWM = np.empty((3, 3))
-    pFM = np.empty(3)
-    wFM = np.empty(3)
-    vFM = np.empty(3)
-    R[0, :, :] = 0.0
-    R[0, 0, 0] = R[0, 1, 1] = R[0, 2, 2] = 1.0
-    p[0, :] = 0.0
-    w[0, :] = 0.0
-    v[0, :] = 0.0
-    # -- forward kinematics, parents first -------------------------------------------------------
+    # -- forward kinematics, parents first (body 0, the world: identity, at rest) -----------------
+    B[0, :] = 0.0
+    B[0, 0] = B[0, 4] = B[0, 8] = 1.0
     for j in range(nj):
         kind, P, C, qs, vs = J[j, 0], J[j, 1], J[j, 2], J[j, 3], nq + J[j, 4]
-        pFM[:] = 0.0
-        wFM[:] = 0.0
-        vFM[:] = 0.0
-        RFM[:, :] = 0.0
-        if kind == 0:  # weld
-            RFM[0, 0] = RFM[1, 1] = RFM[2, 2] = 1.0
-        elif kind == 1:  # revolute: Rodrigues about the unit axis
-            kx, ky, kz = AX[j, 0], AX[j, 1], AX[j, 2]
+        # the joint's own motion, in F: R_FM = f, p_FM = m, w_FM = w, v_FM = u
+        f00, f01, f02, f10, f11, f12, f20, f21, f22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+        mx = my = mz = wx = wy = wz = ux = uy = uz = 0.0
+        kx, ky, kz = JC[j, 24], JC[j, 25], JC[j, 26]
+        if kind == 1:  # revolute: Rodrigues about the unit axis k
             s, c1 = np.sin(x[qs]), 1.0 - np.cos(x[qs])
-            RFM[0, 0] = 1.0 - c1 * (ky * ky + kz * kz)
-            RFM[0, 1] = -s * kz + c1 * kx * ky
-            RFM[0, 2] = s * ky + c1 * kx * kz
-            RFM[1, 0] = s * kz + c1 * kx * ky
-            RFM[1, 1] = 1.0 - c1 * (kx * kx + kz * kz)
-            RFM[1, 2] = -s * kx + c1 * ky * kz
-            RFM[2, 0] = -s * ky + c1 * kx * kz
-            RFM[2, 1] = s * kx + c1 * ky * kz
-            RFM[2, 2] = 1.0 - c1 * (kx * kx + ky * ky)
-            for r in range(3):
-                wFM[r] = AX[j, r] * x[vs]
+            f00, f01, f02 = 1.0 - c1 * (ky * ky + kz * kz), -s * kz + c1 * kx * ky, s * ky + c1 * kx * kz
+            f10, f11, f12 = s * kz + c1 * kx * ky, 1.0 - c1 * (kx * kx + kz * kz), -s * kx + c1 * ky * kz
+            f20, f21, f22 = -s * ky + c1 * kx * kz, s * kx + c1 * ky * kz, 1.0 - c1 * (kx * kx + ky * ky)
+            wx, wy, wz = kx * x[vs], ky * x[vs], kz * x[vs]
         elif kind == 2:  # prismatic
-            RFM[0, 0] = RFM[1, 1] = RFM[2, 2] = 1.0
-            for r in range(3):
-                pFM[r] = AX[j, r] * x[qs]
-                vFM[r] = AX[j, r] * x[vs]
+            mx, my, mz = kx * x[qs], ky * x[qs], kz * x[qs]
+            ux, uy, uz = kx * x[vs], ky * x[vs], kz * x[vs]
         elif kind == 3:  # universal: Rx(q0) Ry(q1); w = qd0 x + qd1 Rx(q0) y
             ca, sa, cb, sb = np.cos(x[qs]), np.sin(x[qs]), np.cos(x[qs + 1]), np.sin(x[qs + 1])
-            RFM[0, 0], RFM[0, 1], RFM[0, 2] = cb, 0.0, sb
-            RFM[1, 0], RFM[1, 1], RFM[1, 2] = sa * sb, ca, -sa * cb
-            RFM[2, 0], RFM[2, 1], RFM[2, 2] = -ca * sb, sa, ca * cb
-            wFM[0], wFM[1], wFM[2] = x[vs], x[vs + 1] * ca, x[vs + 1] * sa
+            JS[j, 12], JS[j, 13] = ca, sa
+            f00, f01, f02 = cb, 0.0, sb
+            f10, f11, f12 = sa * sb, ca, -sa * cb
+            f20, f21, f22 = -ca * sb, sa, ca * cb
+            wx, wy, wz = x[vs], x[vs + 1] * ca, x[vs + 1] * sa
         elif kind == 4 or kind == 5:  # ball_rpy, rpy_floating: Rz(y) Ry(p) Rx(r)
             cr, sr = np.cos(x[qs]), np.sin(x[qs])
             cp, sp = np.cos(x[qs + 1]), np.sin(x[qs + 1])
             cy, sy = np.cos(x[qs + 2]), np.sin(x[qs + 2])
-            RFM[0, 0], RFM[0, 1], RFM[0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
-            RFM[1, 0], RFM[1, 1], RFM[1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
-            RFM[2, 0], RFM[2, 1], RFM[2, 2] = -sp, cp * sr, cp * cr
-            for r in range(3):
-                wFM[r] = x[vs + r]
+            f00, f01, f02 = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
+            f10, f11, f12 = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
+            f20, f21, f22 = -sp, cp * sr, cp * cr
+            wx, wy, wz = x[vs], x[vs + 1], x[vs + 2]
             if kind == 5:
-                for r in range(3):
-                    pFM[r] = x[qs + 3 + r]
-                    vFM[r] = x[vs + 3 + r]
-        else:  # quaternion_floating [w, x, y, z, p]: the rotation of the normalised quaternion
+                mx, my, mz = x[qs + 3], x[qs + 4], x[qs + 5]
+                ux, uy, uz = x[vs + 3], x[vs + 4], x[vs + 5]
+        elif kind == 6:  # quaternion_floating [w, x, y, z, p]: the normalised quaternion's rotation
             qw, qx, qy, qz = x[qs], x[qs + 1], x[qs + 2], x[qs + 3]
             s = 2.0 / (qw * qw + qx * qx + qy * qy + qz * qz)
-            RFM[0, 0], RFM[0, 1], RFM[0, 2] = 1.0 - s * (qy * qy + qz * qz), s * (qx * qy - qw * qz), s * (qx * qz + qw * qy)
-            RFM[1, 0], RFM[1, 1], RFM[1, 2] = s * (qx * qy + qw * qz), 1.0 - s * (qx * qx + qz * qz), s * (qy * qz - qw * qx)
-            RFM[2, 0], RFM[2, 1], RFM[2, 2] = s * (qx * qz - qw * qy), s * (qy * qz + qw * qx), 1.0 - s * (qx * qx + qy * qy)
-            for r in range(3):
-                wFM[r] = x[vs + r]
-                pFM[r] = x[qs + 4 + r]
-                vFM[r] = x[vs + 3 + r]
-        # X_WF = X_WP X_PF, X_WM = X_WF X_FM, X_WC = X_WM X_MC
+            f00, f01, f02 = 1.0 - s * (qy * qy + qz * qz), s * (qx * qy - qw * qz), s * (qx * qz + qw * qy)
+            f10, f11, f12 = s * (qx * qy + qw * qz), 1.0 - s * (qx * qx + qz * qz), s * (qy * qz - qw * qx)
+            f20, f21, f22 = s * (qx * qz - qw * qy), s * (qy * qz + qw * qx), 1.0 - s * (qx * qx + qy * qy)
+            wx, wy, wz = x[vs], x[vs + 1], x[vs + 2]
+            mx, my, mz = x[qs + 4], x[qs + 5], x[qs + 6]
+            ux, uy, uz = x[vs + 3], x[vs + 4], x[vs + 5]
+        # X_WF = X_WP X_PF; M origin = p_F + R_WF p_FM; R_WM = R_WF R_FM; X_WC = X_WM X_MC
         for r in range(3):
             for c in range(3):
-                RWF[j, r, c] = R[P, r, 0] * X_PF[j, 0, c] + R[P, r, 1] * X_PF[j, 1, c] + R[P, r, 2] * X_PF[j, 2, c]
+                JS[j, 3 * r + c] = (B[P, 3 * r] * JC[j, c] + B[P, 3 * r + 1] * JC[j, 4 + c]
+                                    + B[P, 3 * r + 2] * JC[j, 8 + c])
         for r in range(3):
-            pF = p[P, r] + R[P, r, 0] * X_PF[j, 0, 3] + R[P, r, 1] * X_PF[j, 1, 3] + R[P, r, 2] * X_PF[j, 2, 3]
-            pM[j, r] = pF + RWF[j, r, 0] * pFM[0] + RWF[j, r, 1] * pFM[1] + RWF[j, r, 2] * pFM[2]
+            a0, a1, a2 = JS[j, 3 * r], JS[j, 3 * r + 1], JS[j, 3 * r + 2]
+            pF = (B[P, 9 + r] + B[P, 3 * r] * JC[j, 3] + B[P, 3 * r + 1] * JC[j, 7]
+                  + B[P, 3 * r + 2] * JC[j, 11])
+            pM = pF + a0 * mx + a1 * my + a2 * mz
+            JS[j, 9 + r] = pM
+            m0 = a0 * f00 + a1 * f10 + a2 * f20  # row r of R_WM
+            m1 = a0 * f01 + a1 * f11 + a2 * f21
+            m2 = a0 * f02 + a1 * f12 + a2 * f22
             for c in range(3):
-                RWM[r, c] = RWF[j, r, 0] * RFM[0, c] + RWF[j, r, 1] * RFM[1, c] + RWF[j, r, 2] * RFM[2, c]
-        for r in range(3):
-            for c in range(3):
-                R[C, r, c] = RWM[r, 0] * X_MC[j, 0, c] + RWM[r, 1] * X_MC[j, 1, c] + RWM[r, 2] * X_MC[j, 2, c]
-            p[C, r] = pM[j, r] + RWM[r, 0] * X_MC[j, 0, 3] + RWM[r, 1] * X_MC[j, 1, 3] + RWM[r, 2] * X_MC[j, 2, 3]
-        # w_C = w_P + R_WF w_FM; v_C = v_P + w_P x (p_C - p_P) + R_WF v_FM + (R_WF w_FM) x (p_C - p_M)
-        wr0 = RWF[j, 0, 0] * wFM[0] + RWF[j, 0, 1] * wFM[1] + RWF[j, 0, 2] * wFM[2]
-        wr1 = RWF[j, 1, 0] * wFM[0] + RWF[j, 1, 1] * wFM[1] + RWF[j, 1, 2] * wFM[2]
-        wr2 = RWF[j, 2, 0] * wFM[0] + RWF[j, 2, 1] * wFM[1] + RWF[j, 2, 2] * wFM[2]
-        w[C, 0], w[C, 1], w[C, 2] = w[P, 0] + wr0, w[P, 1] + wr1, w[P, 2] + wr2
-        dx, dy, dz = p[C, 0] - p[P, 0], p[C, 1] - p[P, 1], p[C, 2] - p[P, 2]
-        mx, my, mz = p[C, 0] - pM[j, 0], p[C, 1] - pM[j, 1], p[C, 2] - pM[j, 2]
-        v[C, 0] = (v[P, 0] + (w[P, 1] * dz - w[P, 2] * dy) + (wr1 * mz - wr2 * my)
-                   + RWF[j, 0, 0] * vFM[0] + RWF[j, 0, 1] * vFM[1] + RWF[j, 0, 2] * vFM[2])
-        v[C, 1] = (v[P, 1] + (w[P, 2] * dx - w[P, 0] * dz) + (wr2 * mx - wr0 * mz)
-                   + RWF[j, 1, 0] * vFM[0] + RWF[j, 1, 1] * vFM[1] + RWF[j, 1, 2] * vFM[2])
-        v[C, 2] = (v[P, 2] + (w[P, 0] * dy - w[P, 1] * dx) + (wr0 * my - wr1 * mx)
-                   + RWF[j, 2, 0] * vFM[0] + RWF[j, 2, 1] * vFM[1] + RWF[j, 2, 2] * vFM[2])
+                B[C, 3 * r + c] = m0 * JC[j, 12 + c] + m1 * JC[j, 16 + c] + m2 * JC[j, 20 + c]
+            B[C, 9 + r] = pM + m0 * JC[j, 15] + m1 * JC[j, 19] + m2 * JC[j, 23]
+            # angular velocity R_WF w_FM (row r), the slide's velocity R_WF v_FM
+            B[C, 12 + r] = B[P, 12 + r] + (a0 * wx + a1 * wy + a2 * wz)
+            B[C, 15 + r] = B[P, 15 + r] + (a0 * ux + a1 * uy + a2 * uz)
+        # v_C += w_P x (p_C - p_P) + (R_WF w_FM) x (p_C - p_M)
+        gx, gy, gz = B[C, 12] - B[P, 12], B[C, 13] - B[P, 13], B[C, 14] - B[P, 14]
+        dx, dy, dz = B[C, 9] - B[P, 9], B[C, 10] - B[P, 10], B[C, 11] - B[P, 11]
+        ex, ey, ez = B[C, 9] - JS[j, 9], B[C, 10] - JS[j, 10], B[C, 11] - JS[j, 11]
+        B[C, 15] += (B[P, 13] * dz - B[P, 14] * dy) + (gy * ez - gz * ey)
+        B[C, 16] += (B[P, 14] * dx - B[P, 12] * dz) + (gz * ex - gx * ez)
+        B[C, 17] += (B[P, 12] * dy - B[P, 13] * dx) + (gx * ey - gy * ex)
 
     # -- cables: ends, length, rate, the force law, body wrenches ---------------------------------
-    F[:, :] = 0.0
+    W[:, :] = 0.0
     for i in range(n):
         sa, sb = CB[i, 0], CB[i, 1]
-        ax = R[sa, 0, 0] * PA[i, 0] + R[sa, 0, 1] * PA[i, 1] + R[sa, 0, 2] * PA[i, 2]
-        ay = R[sa, 1, 0] * PA[i, 0] + R[sa, 1, 1] * PA[i, 1] + R[sa, 1, 2] * PA[i, 2]
-        az = R[sa, 2, 0] * PA[i, 0] + R[sa, 2, 1] * PA[i, 1] + R[sa, 2, 2] * PA[i, 2]
-        bx = R[sb, 0, 0] * PB[i, 0] + R[sb, 0, 1] * PB[i, 1] + R[sb, 0, 2] * PB[i, 2]
-        by = R[sb, 1, 0] * PB[i, 0] + R[sb, 1, 1] * PB[i, 1] + R[sb, 1, 2] * PB[i, 2]
-        bz = R[sb, 2, 0] * PB[i, 0] + R[sb, 2, 1] * PB[i, 1] + R[sb, 2, 2] * PB[i, 2]
-        dx = (p[sb, 0] + bx) - (p[sa, 0] + ax)
-        dy = (p[sb, 1] + by) - (p[sa, 1] + ay)
-        dz = (p[sb, 2] + bz) - (p[sa, 2] + az)
-        vax = v[sa, 0] + (w[sa, 1] * az - w[sa, 2] * ay)
-        vay = v[sa, 1] + (w[sa, 2] * ax - w[sa, 0] * az)
-        vaz = v[sa, 2] + (w[sa, 0] * ay - w[sa, 1] * ax)
-        vbx = v[sb, 0] + (w[sb, 1] * bz - w[sb, 2] * by)
-        vby = v[sb, 1] + (w[sb, 2] * bx - w[sb, 0] * bz)
-        vbz = v[sb, 2] + (w[sb, 0] * by - w[sb, 1] * bx)
+        ax = B[sa, 0] * CC[i, 0] + B[sa, 1] * CC[i, 1] + B[sa, 2] * CC[i, 2]  # arms R p_B
+        ay = B[sa, 3] * CC[i, 0] + B[sa, 4] * CC[i, 1] + B[sa, 5] * CC[i, 2]
+        az = B[sa, 6] * CC[i, 0] + B[sa, 7] * CC[i, 1] + B[sa, 8] * CC[i, 2]
+        bx = B[sb, 0] * CC[i, 3] + B[sb, 1] * CC[i, 4] + B[sb, 2] * CC[i, 5]
+        by = B[sb, 3] * CC[i, 3] + B[sb, 4] * CC[i, 4] + B[sb, 5] * CC[i, 5]
+        bz = B[sb, 6] * CC[i, 3] + B[sb, 7] * CC[i, 4] + B[sb, 8] * CC[i, 5]
+        dx = (B[sb, 9] + bx) - (B[sa, 9] + ax)
+        dy = (B[sb, 10] + by) - (B[sa, 10] + ay)
+        dz = (B[sb, 11] + bz) - (B[sa, 11] + az)
+        vax = B[sa, 15] + (B[sa, 13] * az - B[sa, 14] * ay)  # v_Bo + w x arm
+        vay = B[sa, 16] + (B[sa, 14] * ax - B[sa, 12] * az)
+        vaz = B[sa, 17] + (B[sa, 12] * ay - B[sa, 13] * ax)
+        vbx = B[sb, 15] + (B[sb, 13] * bz - B[sb, 14] * by)
+        vby = B[sb, 16] + (B[sb, 14] * bx - B[sb, 12] * bz)
+        vbz = B[sb, 17] + (B[sb, 12] * by - B[sb, 13] * bx)
         L = np.sqrt(dx * dx + dy * dy + dz * dz)
         Ls = L if L > 0.0 else 1.0  # coincident ends: no direction (as in the generic path)
         ux, uy, uz = dx / Ls, dy / Ls, dz / Ls
         Ld = ux * (vbx - vax) + uy * (vby - vay) + uz * (vbz - vaz)
-        k_s, b_s, l_a00, c_a = PAR[0, i], PAR[1, i], PAR[2, i], PAR[3, i]
+        k_s, b_s, l_a00, c_a = CC[i, 6], CC[i, 7], CC[i, 8], CC[i, 9]
+        L0, delta, delta_dot = CMD[i, 0], CMD[i, 1], CMD[i, 2]
         # cable_law.tension, transcribed (eqs. 9.28, 9.29, 9.39; see the module docstring)
-        k = k_s / ((L0[i] - l_a00) + k_s * c_a)
-        f = k * (L - L0[i] - DL[i]) + b_s * (Ld - DD[i]) / (L0[i] - l_a00)
+        k = k_s / ((L0 - l_a00) + k_s * c_a)
+        f = k * (L - L0 - delta) + b_s * (Ld - delta_dot) / (L0 - l_a00)
         if not bilateral:
-            stretch = L - L0[i] - DL[i]
+            stretch = L - L0 - delta
             if not (stretch > 0.0 and f > 0.0):
                 f = 0.0
         out[nv + i] = f
         out[nv + n + i] = L
         out[nv + 2 * n + i] = Ld
         fx, fy, fz = f * ux, f * uy, f * uz
-        F[sa, 0] += ay * fz - az * fy
-        F[sa, 1] += az * fx - ax * fz
-        F[sa, 2] += ax * fy - ay * fx
-        F[sa, 3] += fx
-        F[sa, 4] += fy
-        F[sa, 5] += fz
-        F[sb, 0] -= by * fz - bz * fy
-        F[sb, 1] -= bz * fx - bx * fz
-        F[sb, 2] -= bx * fy - by * fx
-        F[sb, 3] -= fx
-        F[sb, 4] -= fy
-        F[sb, 5] -= fz
+        W[sa, 0] += ay * fz - az * fy
+        W[sa, 1] += az * fx - ax * fz
+        W[sa, 2] += ax * fy - ay * fx
+        W[sa, 3] += fx
+        W[sa, 4] += fy
+        W[sa, 5] += fz
+        W[sb, 0] -= by * fz - bz * fy
+        W[sb, 1] -= bz * fx - bx * fz
+        W[sb, 2] -= bx * fy - by * fx
+        W[sb, 3] -= fx
+        W[sb, 4] -= fy
+        W[sb, 5] -= fz
 
     # -- generalised forces: children first, each subtree's wrench carried to its parent -----------
-    acc[:, :] = F
+    for b in range(nb):
+        for r in range(6):
+            W[b, 6 + r] = W[b, r]
     for r in range(nv):
         out[r] = 0.0
     for j in range(nj - 1, -1, -1):
-        kind, P, C, qs, vs = J[j, 0], J[j, 1], J[j, 2], J[j, 3], J[j, 4]
-        fx, fy, fz = acc[C, 3], acc[C, 4], acc[C, 5]
-        mx, my, mz = p[C, 0] - pM[j, 0], p[C, 1] - pM[j, 1], p[C, 2] - pM[j, 2]
-        tx = acc[C, 0] + (my * fz - mz * fy)  # moment about M's origin
-        ty = acc[C, 1] + (mz * fx - mx * fz)
-        tz = acc[C, 2] + (mx * fy - my * fx)
+        kind, P, C, vs = J[j, 0], J[j, 1], J[j, 2], J[j, 4]
+        fx, fy, fz = W[C, 9], W[C, 10], W[C, 11]
+        ex, ey, ez = B[C, 9] - JS[j, 9], B[C, 10] - JS[j, 10], B[C, 11] - JS[j, 11]
+        tx = W[C, 6] + (ey * fz - ez * fy)  # moment about M's origin
+        ty = W[C, 7] + (ez * fx - ex * fz)
+        tz = W[C, 8] + (ex * fy - ey * fx)
         if kind == 1 or kind == 2:  # revolute (torque) / prismatic (force) along R_WF axis
-            a0 = RWF[j, 0, 0] * AX[j, 0] + RWF[j, 0, 1] * AX[j, 1] + RWF[j, 0, 2] * AX[j, 2]
-            a1 = RWF[j, 1, 0] * AX[j, 0] + RWF[j, 1, 1] * AX[j, 1] + RWF[j, 1, 2] * AX[j, 2]
-            a2 = RWF[j, 2, 0] * AX[j, 0] + RWF[j, 2, 1] * AX[j, 1] + RWF[j, 2, 2] * AX[j, 2]
+            a0 = JS[j, 0] * JC[j, 24] + JS[j, 1] * JC[j, 25] + JS[j, 2] * JC[j, 26]
+            a1 = JS[j, 3] * JC[j, 24] + JS[j, 4] * JC[j, 25] + JS[j, 5] * JC[j, 26]
+            a2 = JS[j, 6] * JC[j, 24] + JS[j, 7] * JC[j, 25] + JS[j, 8] * JC[j, 26]
             if kind == 1:
                 out[vs] = a0 * tx + a1 * ty + a2 * tz
             else:
                 out[vs] = a0 * fx + a1 * fy + a2 * fz
-        elif kind == 3:  # universal: about F's x, then about Rx(q0) y
-            ca, sa = np.cos(x[qs]), np.sin(x[qs])
-            out[vs] = RWF[j, 0, 0] * tx + RWF[j, 1, 0] * ty + RWF[j, 2, 0] * tz
-            out[vs + 1] = ((ca * RWF[j, 0, 1] + sa * RWF[j, 0, 2]) * tx + (ca * RWF[j, 1, 1] + sa * RWF[j, 1, 2]) * ty
-                           + (ca * RWF[j, 2, 1] + sa * RWF[j, 2, 2]) * tz)
+        elif kind == 3:  # universal: about F's x, then about Rx(q0) y = cos q0 F_y + sin q0 F_z
+            ca, sa = JS[j, 12], JS[j, 13]
+            out[vs] = JS[j, 0] * tx + JS[j, 3] * ty + JS[j, 6] * tz
+            out[vs + 1] = ((ca * JS[j, 1] + sa * JS[j, 2]) * tx + (ca * JS[j, 4] + sa * JS[j, 5]) * ty
+                           + (ca * JS[j, 7] + sa * JS[j, 8]) * tz)
         elif kind >= 4:  # ball and floating joints: R_WF^T t_M (and R_WF^T f)
             for r in range(3):
-                out[vs + r] = RWF[j, 0, r] * tx + RWF[j, 1, r] * ty + RWF[j, 2, r] * tz
+                out[vs + r] = JS[j, r] * tx + JS[j, 3 + r] * ty + JS[j, 6 + r] * tz
             if kind >= 5:
                 for r in range(3):
-                    out[vs + 3 + r] = RWF[j, 0, r] * fx + RWF[j, 1, r] * fy + RWF[j, 2, r] * fz
-        dx, dy, dz = p[C, 0] - p[P, 0], p[C, 1] - p[P, 1], p[C, 2] - p[P, 2]
-        acc[P, 0] += acc[C, 0] + (dy * fz - dz * fy)
-        acc[P, 1] += acc[C, 1] + (dz * fx - dx * fz)
-        acc[P, 2] += acc[C, 2] + (dx * fy - dy * fx)
-        acc[P, 3] += fx
-        acc[P, 4] += fy
-        acc[P, 5] += fz
-    return -1
+                    out[vs + 3 + r] = JS[j, r] * fx + JS[j, 3 + r] * fy + JS[j, 6 + r] * fz
+        dx, dy, dz = B[C, 9] - B[P, 9], B[C, 10] - B[P, 10], B[C, 11] - B[P, 11]
+        W[P, 6] += W[C, 6] + (dy * fz - dz * fy)
+        W[P, 7] += W[C, 7] + (dz * fx - dx * fz)
+        W[P, 8] += W[C, 8] + (dx * fy - dy * fx)
+        W[P, 9] += fx
+        W[P, 10] += fy
+        W[P, 11] += fz
 
 
 if numba is not None:

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, MultibodyForces, PlanarJoint, PrismaticJoint, SpatialInertia
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
@@ -537,3 +536,26 @@ def test_fast_kernel_tensions_are_the_cable_law_bit_for_bit(fast, bilateral):
     assert np.sum(T > 0) >= 2 and np.sum(T < 0 if bilateral else T == 0) >= 2
     assert np.any(l_a00 > 0) and np.any(l_a00 == 0)
     assert np.array_equal(out["tensions"], T)
+
+
+def test_contexts_keep_their_own_commands_and_results():
+    """The compiled path keeps its buffers per context: two contexts with different strokes, evaluated
+    in turn, each give the law's tension for their own stroke, and a context's result survives the
+    other's evaluation; re-fixing an input in one context refreshes that context only."""
+    diagram, plant, cables, _ = slider("gravity", fast="numba" if "numba" in FAST_KERNELS else True)
+    contexts = [diagram.CreateDefaultContext() for _ in range(2)]
+    for ctx, stroke in zip(contexts, (0.0, 5e-3)):
+        plant.SetPositions(plant.GetMyContextFromRoot(ctx), [-1.02])
+        cables.GetInputPort("strokes").FixValue(cables.GetMyContextFromRoot(ctx), [stroke])
+    tension = lambda ctx: cables.GetOutputPort("tensions").Eval(cables.GetMyContextFromRoot(ctx))[0]  # noqa: E731
+    for _ in range(2):
+        assert tension(contexts[0]) == pytest.approx(K * 0.02, rel=1e-12)
+        assert tension(contexts[1]) == pytest.approx(K * 0.015, rel=1e-12)
+    cables.GetInputPort("strokes").FixValue(cables.GetMyContextFromRoot(contexts[1]), [1e-2])
+    assert tension(contexts[1]) == pytest.approx(K * 0.01, rel=1e-12)
+    assert tension(contexts[0]) == pytest.approx(K * 0.02, rel=1e-12)
+    cloned = contexts[1].Clone()  # a cloned context carries its own copy of the buffers
+    assert tension(cloned) == pytest.approx(K * 0.01, rel=1e-12)
+    plant.SetPositions(plant.GetMyContextFromRoot(cloned), [-1.03])
+    assert tension(cloned) == pytest.approx(K * 0.02, rel=1e-12)
+    assert tension(contexts[1]) == pytest.approx(K * 0.01, rel=1e-12)
