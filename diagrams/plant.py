@@ -39,6 +39,7 @@ from pydrake.multibody.tree import (BallRpyJoint, BodyIndex, FixedOffsetFrame, P
                                     RotationalInertia, RpyFloatingJoint, SpatialInertia, UniversalJoint,
                                     WeldJoint)
 from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Adder
 
 from tensdrake.inertia import cylinder_inertia, platform_inertia, platform_mass
 from tensdrake.kinematics import Kinematics
@@ -363,19 +364,40 @@ class ModelDiagram:
         return self.model_plant.model
 
 
+def add_generalized_forces(builder: DiagramBuilder, plant: MultibodyPlant, port) -> None:
+    """Feed ``port`` (nv generalised forces) into the plant's applied-generalised-force input, summed in C++
+    (an Adder) with whatever already feeds it: the cables, a base servo and a wrench's J^T w can each be
+    added, in any order, without knowing of the others."""
+    target = plant.get_applied_generalized_force_input_port()
+    if not builder.IsConnectedOrExported(target):
+        builder.Connect(port, target)
+        return
+    key = next((k for k in builder.connection_map() if k[0] is plant and int(k[1]) == int(target.get_index())), None)
+    if key is None:
+        raise ModelError("the plant's applied-generalised-force input is exported from the diagram: sum the "
+                         "forces outside it")
+    system, index = builder.connection_map()[key]
+    previous = system.get_output_port(int(index))
+    builder.Disconnect(previous, target)
+    adder = builder.AddSystem(Adder(2, plant.num_velocities()))
+    builder.Connect(previous, adder.get_input_port(0))
+    builder.Connect(port, adder.get_input_port(1))
+    builder.Connect(adder.get_output_port(), target)
+
+
 def add_cables(builder: DiagramBuilder, mp: ModelPlant, bilateral: bool = False, rest_lengths=None,
                fast: bool = True, forces_to_plant: bool = True, forces: str = "generalized"):
     """Add the cable system, wired to the plant; constant rest lengths when given. Returns the system.
 
     The cables read the plant's state vector and return generalised forces into the plant's
     applied-generalised-force port (``forces="generalized"``, the fast way: one Python callback per
-    step) or spatial forces into its applied-spatial-force port (``forces="spatial"``), leaving the
-    other port free for disturbances or controllers.
+    step; summed with other generalised forces by :func:`add_generalized_forces`, so use that function
+    for any other source of them, before or after this one) or spatial forces into its
+    applied-spatial-force port (``forces="spatial"``).
     Constant rest lengths become the cable system's own (its "rest_lengths" input stays free for a
     controller): a constant source feeding the port would make Drake copy them in at every step.
     ``forces_to_plant=False`` leaves both force outputs ("generalized_forces", "spatial_forces") for the
-    caller to combine with other applied forces (an Adder, or an ExternallyAppliedSpatialForceMultiplexer
-    in front of the plant's port)."""
+    caller to combine with other applied forces."""
     from systems.cables import CableForces, joint_tree
     if forces not in ("generalized", "spatial"):
         raise ModelError(f"cable forces go to the plant as 'generalized' or 'spatial' forces (got {forces!r})")
@@ -391,7 +413,7 @@ def add_cables(builder: DiagramBuilder, mp: ModelPlant, bilateral: bool = False,
     cables.set_name("cables")
     builder.Connect(plant.get_state_output_port(), cables.GetInputPort("plant_state"))
     if forces_to_plant and forces == "generalized":
-        builder.Connect(cables.GetOutputPort("generalized_forces"), plant.get_applied_generalized_force_input_port())
+        add_generalized_forces(builder, plant, cables.GetOutputPort("generalized_forces"))
     elif forces_to_plant:
         builder.Connect(cables.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
     return cables

@@ -125,3 +125,32 @@ def test_autodiff_derivatives_match_central_differences_of_the_compiled_path():
     assert np.abs(J_ad).max() > 1e3
     err = np.abs(J_ad - J_fd).max() / np.abs(J_ad).max()
     assert err < 1e-6, f"AutoDiff vs central differences: {err:.1e} of the largest entry"
+
+
+def test_generalised_forces_from_several_sources_add_up_in_any_order():
+    """add_generalized_forces sums a source connected before the cables and one after with the cables'
+    own generalised forces (C++ Adders), exactly; an exported port is refused by name."""
+    from pydrake.systems.primitives import ConstantVectorSource
+    from diagrams.plant import add_cables, add_generalized_forces
+    from tensdrake.model import ModelError
+    model = catalog.load("manipulator")
+    kin = Kinematics(model)
+    rest = 0.99 * kin.cable_lengths(kin.q0)
+    builder = DiagramBuilder()
+    mp = build_plant(builder, model, 0.0, visuals=False)
+    nv = mp.plant.num_velocities()
+    before, after = np.arange(nv, dtype=float), -0.5 * np.ones(nv)
+    add_generalized_forces(builder, mp.plant, builder.AddSystem(ConstantVectorSource(before)).get_output_port())
+    cables = add_cables(builder, mp, rest_lengths=rest)
+    add_generalized_forces(builder, mp.plant, builder.AddSystem(ConstantVectorSource(after)).get_output_port())
+    diagram = builder.Build()
+    ctx = diagram.CreateDefaultContext()
+    applied = mp.plant.get_applied_generalized_force_input_port().Eval(mp.plant.GetMyContextFromRoot(ctx))
+    own = cables.GetOutputPort("generalized_forces").Eval(cables.GetMyContextFromRoot(ctx))
+    assert np.abs(own).max() > 1.0
+    assert np.allclose(applied, before + own + after, rtol=0, atol=1e-12)
+    b2 = DiagramBuilder()
+    mp2 = build_plant(b2, model, 0.0, visuals=False)
+    b2.ExportInput(mp2.plant.get_applied_generalized_force_input_port(), "tau")
+    with pytest.raises(ModelError, match="exported from the diagram"):
+        add_cables(b2, mp2, rest_lengths=rest)

@@ -1,0 +1,273 @@
+"""tensdrake against its MuJoCo peer, in one invocation: wall time per simulated second and the ratio.
+
+    .venv/bin/python benchmarks/bench_peer.py [--repeat 3] [--duration 1.5] [--peer-dir DIR] [--json FILE]
+
+The peer (the same chapter-8 manipulator in MuJoCo: ``shared/peers/mujoco`` beside the repository, or
+``--peer-dir``, or $TENSDRAKE_MUJOCO_PEER; needs ``pip install -e .[bench]``) runs Euler at dt = 1e-4 s,
+undisturbed (mj_step loop in C) and with the ch. 8.3 white-noise wrench (Python loop). Its runs and
+tensdrake's alternate, ``--repeat`` times each, and every figure is the fastest run, so the ratios
+come from the same minutes of a shared machine. CPU time per simulated second is printed too: on a
+loaded machine it moves less than wall time.
+
+Rows (1.5 s from home unless said):
+
+* passive manipulator, discrete plant at its stable step (the default of ``tensdrake simulate``) and
+  the continuous plant with fixed-step semi-explicit Euler at the same step;
+* the full thesis scenario (CTC + IFF + high-pass + stroke saturation + noise on top and base) when
+  ``diagrams.station`` exists;
+* the generated tower-6 (96 cables), passive, discrete at its stable step;
+* peak memory (max RSS) of a 10 s passive manipulator run with the default 1 ms logs, in a subprocess;
+* per-block cost per step of the passive manipulator: the plant alone, the cable system, the loggers;
+* accuracy: the upper platform's pose error over the run against a 1e-5 s discrete reference, for the
+  default step and for the error-controlled integrator at the thesis's settings (RK3, relative
+  tolerance 1e-3, max step 1 ms); the passive run starts 1 mrad off home so there is motion to follow.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from diagrams.equilibrium import home_rest_lengths
+from diagrams.simulation import simulate, stable_time_step
+from tensdrake import catalog
+from tensdrake.kinematics import Kinematics
+
+REPO = Path(__file__).resolve().parents[1]
+PEER_DT = 1e-4
+
+
+# --------------------------------------------------------------------------------------------------
+# The peer
+# --------------------------------------------------------------------------------------------------
+
+def find_peer(explicit: str | None) -> Path | None:
+    """The peer's folder: --peer-dir, $TENSDRAKE_MUJOCO_PEER, or shared/peers/mujoco beside the repository
+    (or beside one of its parents: a worktree sits deeper)."""
+    for candidate in (explicit, os.environ.get("TENSDRAKE_MUJOCO_PEER")):
+        if candidate:
+            return Path(candidate)
+    for parent in REPO.parents:
+        p = parent / "shared" / "peers" / "mujoco"
+        if (p / "peer.py").exists():
+            return p
+    return None
+
+
+def load_peer(folder: Path | None):
+    """(module, None) or (None, why not)."""
+    if folder is None:
+        return None, "peer folder not found (give --peer-dir)"
+    if not (folder / "peer.py").exists():
+        return None, f"no peer.py in {folder}"
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        return None, "mujoco is not installed (pip install -e .[bench])"
+    spec = importlib.util.spec_from_file_location("mujoco_peer", folder / "peer.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module, None
+
+
+def peer_run(peer, disturbed: bool, duration: float) -> tuple[float, float]:
+    """(wall s, cpu s) of one peer run from home."""
+    cpu0 = time.process_time()
+    out = peer.simulate("euler", PEER_DT, duration, disturbed, "python" if disturbed else "nstep", record=False)
+    return out["wall_s"], time.process_time() - cpu0
+
+
+# --------------------------------------------------------------------------------------------------
+# tensdrake runs
+# --------------------------------------------------------------------------------------------------
+
+class Passive:
+    """The passive manipulator (or any catalog structure) from home, 1 mrad off, with simulate()'s logs."""
+
+    def __init__(self, name: str, continuous: bool = False):
+        self.model = catalog.load(name)
+        self.op = home_rest_lengths(self.model)
+        self.dt = stable_time_step(self.model, self.op.rest_lengths, self.op.bilateral)
+        self.q0 = Kinematics(self.model).q0 + 1e-3 * np.random.default_rng(0).standard_normal(self.model.dof)
+        self.kw = (dict(time_step=0.0, integrator="semi_explicit_euler", max_step=self.dt) if continuous
+                   else dict(time_step=self.dt))
+
+    def __call__(self, duration: float, **override):
+        kw = {**self.kw, **override}
+        return simulate(self.model, duration, rest_lengths=self.op.rest_lengths, bilateral=self.op.bilateral,
+                        initial_q=self.q0, progress=False, **kw)
+
+    def timed(self, duration: float) -> tuple[float, float]:
+        res = self(duration)
+        return res.wall_s, res.cpu_s
+
+
+def station_runner():
+    """The full thesis scenario's timed run, or None while diagrams.station does not exist."""
+    try:
+        import diagrams.station as station  # noqa: F401  (another module's; optional here)
+    except ImportError:
+        return None
+    from benchmarks_station import scenario_timed  # pragma: no cover - wired when the station lands
+    return scenario_timed
+
+
+def block_costs(duration: float, repeat: int) -> dict:
+    """us per step of the passive manipulator's discrete plant: alone, + cables, + simulate()'s loggers."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import LogVectorOutput
+    from diagrams.plant import add_cables, build_plant
+    p = Passive("manipulator")
+    variants = {"plant": (False, False), "plant + cables": (True, False), "plant + cables + loggers": (True, True)}
+    best = {}
+    for _ in range(repeat + 1):  # the first round warms up
+        for label, (cables, logs) in variants.items():
+            b = DiagramBuilder()
+            mp = build_plant(b, p.model, p.dt, visuals=False)
+            if cables:
+                c = add_cables(b, mp, bilateral=p.op.bilateral, rest_lengths=p.op.rest_lengths)
+            if logs:
+                LogVectorOutput(mp.plant.get_state_output_port(), b, 1e-3)
+                for port in ("tensions", "lengths"):
+                    LogVectorOutput(c.GetOutputPort(port), b, 1e-3)
+            sim = Simulator(b.Build())
+            mp.set_positions(mp.plant.GetMyMutableContextFromRoot(sim.get_mutable_context()), p.q0)
+            sim.Initialize()
+            w0, c0 = time.perf_counter(), time.process_time()
+            sim.AdvanceTo(duration)
+            steps = sim.get_num_discrete_updates() + sim.get_num_unrestricted_updates()
+            wall, cpu = (time.perf_counter() - w0) / steps * 1e6, (time.process_time() - c0) / steps * 1e6
+            old = best.get(label, (np.inf, np.inf))
+            best[label] = (min(old[0], wall), min(old[1], cpu))
+    labels = list(variants)
+    out = {}
+    for k, label in enumerate(labels):
+        prev = best[labels[k - 1]] if k else (0.0, 0.0)
+        name = {"plant": "MultibodyPlant step (SAP, no contact)", "plant + cables": "cable system",
+                "plant + cables + loggers": "three loggers at 1 ms"}[label]
+        out[name] = {"wall_us": best[label][0] - prev[0], "cpu_us": best[label][1] - prev[1]}
+    return out
+
+
+def peak_memory_mb(duration: float) -> float:
+    """Max RSS (MB) of a fresh process running the passive manipulator for ``duration`` s with the logs."""
+    code = ("import resource, sys; sys.path.insert(0, %r); from bench_peer import Passive; "
+            "Passive('manipulator')(%r); print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+            % (str(Path(__file__).parent), duration))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=REPO)
+    return int(out.stdout.strip().splitlines()[-1]) / 1024.0
+
+
+def pose_errors(duration: float) -> dict:
+    """Upper platform pose error (max over the 1 ms log) against a 1e-5 s discrete reference."""
+    p = Passive("manipulator")
+    names = Kinematics(p.model).q_names
+    idx = [names.index(f"top.{c}") for c in ("x", "y", "z", "roll", "pitch", "yaw")]
+
+    def pose(res):
+        return res.t, res.q[:, idx]
+
+    t_ref, ref = pose(p(duration, time_step=1e-5))
+    cases = {f"discrete, default step {p.dt:.3g} s": dict(time_step=p.dt),
+             "continuous RK3, rtol 1e-3, max step 1 ms": dict(time_step=0.0, integrator="runge_kutta3",
+                                                            accuracy=1e-3, max_step=1e-3)}
+    out = {}
+    for label, kw in cases.items():
+        res = p(duration, **kw)
+        t, x = pose(res)
+        n = min(len(t), len(t_ref))
+        assert np.allclose(t[:n], t_ref[:n]), "logs at different times"
+        err = x[:n] - ref[:n]
+        out[label] = {"position_error_max_m": float(np.max(np.linalg.norm(err[:, :3], axis=1))),
+                      "angle_error_max_rad": float(np.max(np.linalg.norm(err[:, 3:], axis=1))),
+                      "motion_max_m": float(np.max(np.linalg.norm(ref[:n, :3] - ref[0, :3], axis=1))),
+                      "wall_s": res.wall_s, "steps": res.steps}
+    return out
+
+
+# --------------------------------------------------------------------------------------------------
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3, help="timed runs per row (fastest kept)")
+    ap.add_argument("--duration", type=float, default=1.5, help="simulated seconds per timed run")
+    ap.add_argument("--peer-dir", help="folder of the MuJoCo peer (peer.py, manipulator.xml)")
+    ap.add_argument("--skip", nargs="*", default=[], choices=["tower", "memory", "accuracy", "blocks"],
+                    help="leave these parts out")
+    ap.add_argument("--json", help="also write every figure to this JSON file")
+    args = ap.parse_args(argv)
+    say = lambda *a: print(*a, file=sys.stderr, flush=True)  # noqa: E731  progress
+    load0 = os.getloadavg()
+
+    peer, why = load_peer(find_peer(args.peer_dir))
+    rows = {}
+    if peer is not None:
+        rows["peer: passive (MuJoCo Euler 1e-4 s)"] = lambda: peer_run(peer, False, args.duration)
+        rows["peer: white-noise wrench"] = lambda: peer_run(peer, True, args.duration)
+    rows["passive manipulator, discrete (default)"] = Passive("manipulator").timed
+    rows["passive manipulator, continuous semi-explicit Euler"] = Passive("manipulator", continuous=True).timed
+    scenario = station_runner()
+    if scenario is not None:
+        rows["thesis scenario (CTC + IFF + filters + saturation + noise)"] = scenario
+    if "tower" not in args.skip:
+        rows["tower-6 (96 cables), passive, discrete"] = Passive("tower-6").timed
+    best = {k: (np.inf, np.inf) for k in rows}
+    for rep in range(args.repeat + 1):  # round 0 warms up (numba load, first calls)
+        for label, fn in rows.items():
+            say(f"[round {rep}/{args.repeat}] {label}")
+            r = fn(args.duration) if not label.startswith("peer") else fn()
+            if rep:
+                best[label] = (min(best[label][0], r[0]), min(best[label][1], r[1]))
+    results = {"duration_s": args.duration, "peer": None if peer is None else str(peer.__file__), "peer_note": why,
+               "rows": {k: {"wall_per_sim_s": w / args.duration, "cpu_per_sim_s": c / args.duration}
+                        for k, (w, c) in best.items()}}
+    ref = results["rows"].get("peer: passive (MuJoCo Euler 1e-4 s)")
+    for k, r in results["rows"].items():
+        r["ratio_to_peer_wall"] = r["wall_per_sim_s"] / ref["wall_per_sim_s"] if ref else None
+        r["ratio_to_peer_cpu"] = r["cpu_per_sim_s"] / ref["cpu_per_sim_s"] if ref else None
+    if "blocks" not in args.skip:
+        say("per-block costs ...")
+        results["block_us_per_step"] = block_costs(min(args.duration, 0.3), args.repeat)
+    if "memory" not in args.skip:
+        say("peak memory of a 10 s run ...")
+        results["peak_rss_10s_run_MB"] = peak_memory_mb(10.0)
+    if "accuracy" not in args.skip:
+        say("accuracy against a 1e-5 s reference ...")
+        results["accuracy"] = pose_errors(args.duration)
+    results["loadavg"] = {"start": load0, "end": os.getloadavg(), "cores": os.cpu_count()}
+
+    print(f"{'run':58s} {'wall/sim s':>10s} {'x peer':>7s} {'cpu/sim s':>10s} {'x peer':>7s}")
+    for k, r in results["rows"].items():
+        ratio = lambda x: f"{x:7.2f}" if x is not None else f"{'-':>7s}"  # noqa: E731
+        print(f"{k:58s} {r['wall_per_sim_s']:10.4f} {ratio(r['ratio_to_peer_wall'])} {r['cpu_per_sim_s']:10.4f} "
+              f"{ratio(r['ratio_to_peer_cpu'])}")
+    if peer is None:
+        print(f"(peer not run: {why})")
+    if scenario is None:
+        print("(thesis scenario not run: diagrams.station does not exist yet)")
+    if "block_us_per_step" in results:
+        print("passive manipulator, cost per discrete step (us): "
+              + ", ".join(f"{k} {v['wall_us']:.1f} wall / {v['cpu_us']:.1f} cpu"
+                          for k, v in results["block_us_per_step"].items()))
+    if "peak_rss_10s_run_MB" in results:
+        print(f"peak memory of a 10 s passive run (1 ms logs): {results['peak_rss_10s_run_MB']:.0f} MB max RSS")
+    for k, v in results.get("accuracy", {}).items():
+        print(f"accuracy, {k}: platform position error max {v['position_error_max_m']:.2e} m "
+              f"(motion {v['motion_max_m']:.2e} m), angle {v['angle_error_max_rad']:.2e} rad, {v['steps']} steps")
+    la = results["loadavg"]
+    print(f"1-min load average {la['start'][0]:.1f} -> {la['end'][0]:.1f} on {la['cores']} cores")
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=2))
+
+
+if __name__ == "__main__":
+    main()
