@@ -111,13 +111,21 @@ class Passive:
 
 
 def station_runner():
-    """The full thesis scenario's timed run, or None while diagrams.station does not exist."""
+    """The full thesis scenario (preset ``thesis``: CTC + IFF + high-pass + stroke saturation, with the
+    thesis's noise on the top wrench and the base) as a timed run, or None while diagrams.station does not
+    exist (it is another module's; the benchmark runs it as soon as it is there)."""
     try:
-        import diagrams.station as station  # noqa: F401  (another module's; optional here)
+        from dataclasses import replace
+        from diagrams.experiments.run import run
+        from diagrams.station import build_station, load_scenario, with_disturbance
     except ImportError:
         return None
-    from benchmarks_station import scenario_timed  # pragma: no cover - wired when the station lands
-    return scenario_timed
+
+    def timed(duration: float) -> tuple[float, float]:
+        scenario = with_disturbance(replace(load_scenario("thesis"), duration=duration), "noise")
+        summary = run(build_station(scenario), progress=False).summary
+        return summary["wall_s"], summary["cpu_s"]
+    return timed
 
 
 def block_costs(duration: float, repeat: int) -> dict:
