@@ -252,18 +252,15 @@ class FrequencyResponse:
         return np.linalg.svd(self(omega), compute_uv=False)
 
 
-def default_grid(poles, points_per_decade: int = 10) -> np.ndarray:
-    """Frequencies (rad/s) for a peak search: a log grid over the poles' range (a decade either
-    side), every pole's frequency |Im p|, and its half-power points |Im p| +- |Re p| (a lightly damped
-    resonance is bracketed whatever the grid's spacing); 0 (DC) first."""
+def default_grid(poles, points_per_decade: int = 5) -> np.ndarray:
+    """Frequencies (rad/s) for a peak search: 0 (DC), a log grid over the poles' range (a decade either
+    side) and every oscillatory pole's frequency |Im p|, where a lightly damped resonance peaks."""
     p = np.asarray(poles)
     mag = np.abs(p[np.abs(p) > 0])
     lo = max(float(mag.min()) if mag.size else 1.0, 1e-6) / 10.0
     hi = (float(mag.max()) if mag.size else 1.0) * 10.0
     grid = np.logspace(np.log10(lo), np.log10(hi), int(np.ceil(np.log10(hi / lo) * points_per_decade)) + 1)
-    osc = p[p.imag > 0]
-    extra = np.concatenate([osc.imag, np.maximum(osc.imag - np.abs(osc.real), 0.0), osc.imag + np.abs(osc.real)])
-    return np.unique(np.concatenate([[0.0], grid, extra]))
+    return np.unique(np.concatenate([[0.0], grid, p.imag[p.imag > 0]]))
 
 
 def peak_gain(A, B, C, D, refine: int = 3) -> tuple[float, float]:
@@ -289,11 +286,20 @@ def _peak(fr: "FrequencyResponse", refine: int) -> tuple[float, float]:
     best = int(np.argmax(s))
     best_s, best_w = float(s[best]), float(grid[best])
     inner = np.where((s[1:-1] >= s[:-2]) & (s[1:-1] >= s[2:]))[0] + 1
-    # a maximum below half the highest cannot overtake it (refining moves a sampled resonance a few %)
+    # a maximum below 0.8 of the highest cannot overtake it: a resonance is sampled at its pole frequency,
+    # within ~zeta^2 of its peak, and a broad maximum is sampled by the grid within a few %
     inner = inner[np.argsort(-s[inner])][:refine]
-    inner = inner[s[inner] >= 0.5 * best_s]
+    inner = inner[s[inner] >= 0.8 * best_s]
     if len(inner):
+        # brackets: the neighbours on the grid, narrowed to +-3 half-power widths where a pole sits
         lo, hi = grid[inner - 1].astype(float), grid[inner + 1].astype(float)
+        osc = fr.poles[fr.poles.imag > 0]
+        if osc.size:
+            k = np.argmin(np.abs(osc.imag[None, :] - grid[inner][:, None]), axis=1)
+            at_pole = np.isclose(osc.imag[k], grid[inner], rtol=1e-12)
+            width = 3.0 * np.abs(osc.real[k])
+            lo = np.where(at_pole, np.maximum(lo, grid[inner] - width), lo)
+            hi = np.where(at_pole, np.minimum(hi, grid[inner] + width), hi)
         rows = np.arange(len(lo))
         for _ in range(40):
             pts = np.linspace(lo, hi, 9, axis=1)                 # (peaks, 9)

@@ -1,0 +1,298 @@
+"""tensdrake tune STRUCTURE --plant pa1|pa2 --law single|multi|dvf|ppf|central: H-infinity gain synthesis.
+
+The plants are linearised here (``diagrams.vibration_plants``, as ``tensdrake plant``) or read from a
+file written by ``tensdrake plant --out``; the synthesis is ``tensdrake.control.tuning``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+
+import numpy as np
+
+from .common import CLIError, add_command, emit, load_structure, parse_floats
+
+THESIS_TIMES = "0.5,0.75,1.0,1.25,1.5"   # Table 16: 0, T/4, T/2, 3T/4, T of the ch. 8 trajectory
+COMPARED = ("single", "multi", "dvf", "ppf", "central")
+
+
+def register(sub):
+    p = add_command(sub, "tune", "H-infinity-optimal vibration-control gains over the operating points of P_a1/P_a2 "
+                                 "(thesis ch. 8.2, Tables 17 and 18), stability stated at every operating point", run)
+    p.add_argument("--plant", choices=["pa1", "pa2"], default="pa1", help="pa1: with base excitation w2; pa2: without")
+    p.add_argument("--law", choices=list(COMPARED), default="single",
+                   help="single / multi: decentralised IFF, one gain or one per loop (Table 17); dvf: direct velocity "
+                        "feedback; ppf: positive position feedback (eq. 3.31); central: a full IFF gain matrix (LQ, "
+                        "eqs. 3.2-3.7)")
+    p.add_argument("--with-highpass", action="store_true",
+                   help="the force sensor's second-order high-pass in front of the law (ch. 8.3)")
+    p.add_argument("--highpass-hz", type=float, default=5.0, help="its corner frequency (default 5 Hz, zeta = 1)")
+    p.add_argument("--as-thesis", action="store_true",
+                   help="the thesis's search: fminsearch on the sigma-bound peak, stability not required (reported)")
+    p.add_argument("--method", choices=["nelder-mead", "nlopt"], default="nelder-mead",
+                   help="constrained search: Nelder-Mead / scan + Brent (default) or NLopt COBYLA through Drake's "
+                        "MathematicalProgram from several starts")
+    p.add_argument("--starts", type=int, default=4, help="NLopt starts (default 4)")
+    p.add_argument("--gain-margin", type=float, default=2.0,
+                   help="the returned gains must stay stable up to this factor on every gain (default 2 = 6 dB)")
+    p.add_argument("--times", default=THESIS_TIMES,
+                   help=f"operating times along the trajectory, s (default: Table 16, {THESIS_TIMES})")
+    p.add_argument("--hold", choices=["dynamics", "statics"], default="dynamics",
+                   help="operating points moving with the trajectory (default) or at rest (as `tensdrake plant`)")
+    p.add_argument("--plants", metavar="FILE.npz", help="use the plant written by `tensdrake plant --out` instead of "
+                                                         "linearising again")
+    p.add_argument("--plot", metavar="DIR", help="write the singular-value bounds (Figs. 59-62) and damping against gain "
+                                                 "(root locus, Fig. 26) as PNG into DIR")
+
+
+def run(args):
+    from ..control import tuning
+    if args.starts < 1:
+        raise CLIError(f"--starts: need at least 1 start, got {args.starts}")
+    if not (math.isfinite(args.gain_margin) and args.gain_margin >= 1.0):
+        raise CLIError(f"--gain-margin: a factor >= 1, got {args.gain_margin}")
+    if not (math.isfinite(args.highpass_hz) and args.highpass_hz > 0):
+        raise CLIError(f"--highpass-hz: a positive corner frequency in Hz, got {args.highpass_hz}")
+    if args.method == "nlopt" and args.law in ("ppf", "central"):
+        raise CLIError(f"--method nlopt: runs on the gains of single, multi and dvf, not on {args.law}")
+    if args.as_thesis and args.law not in ("single", "multi"):
+        raise CLIError("--as-thesis: the thesis tuned single- and multi-gain IFF only")
+    start = time.perf_counter()
+    model = load_structure(args.structure)
+    problem, plant_info = build_problem(model, args)
+    law = make_law(problem, args.law, args.with_highpass, args.highpass_hz)
+    result = (tuning.central_lq(problem, law, gain_margin=args.gain_margin) if args.law == "central"
+              else tuning.tune(problem, law, as_thesis=args.as_thesis, method=args.method, starts=args.starts,
+                               gain_margin=args.gain_margin))
+    data = report(problem, law, result, args.plant)
+    data.update({"structure": model.name, "plant": args.plant, **plant_info, "wall_s": time.perf_counter() - start})
+    if args.plot:
+        data["plots"] = plots(problem, law, result, args.plant, args.plot)
+    emit(args, data, _text)
+
+
+def build_problem(model, args):
+    """The tuning problem of ``args``: linearised now, or read from ``--plants``."""
+    import control
+    from ..cable_law import cable_parameters, series_stiffness
+    from ..control.tuning import Problem
+    if not {"lower", "upper"} <= set(model.bodies):
+        raise CLIError(f"{model.name}: the vibration plant needs a welded 'lower' base and a free 'upper' platform "
+                       f"(the ch. 8 manipulator)")
+    ks, bs, la, ca = cable_parameters(model)
+    names = [c.name for c in model.cables]
+    if args.plants:
+        plants, times, rest = _read_plants(args.plants, args.plant)
+        hold = "from file"
+    else:
+        from diagrams.vibration_plants import operating_point, vibration_plant
+        from ..trajectory import ReferenceMotion
+        times = parse_floats(args.times, "--times")
+        if not times or any(not math.isfinite(t) or t < 0 for t in times):
+            raise CLIError(f"--times: need finite times >= 0 s, got {args.times!r}")
+        motion = ReferenceMotion(model)
+        ops = [operating_point(model, t, motion, args.hold) for t in times]
+        plants = [vibration_plant(model, op, args.plant) for op in ops]
+        rest = [op.rest_lengths for op in ops]
+        hold = args.hold
+    plants = [control.ss(p.A, p.B, p.C, p.D, inputs=list(p.input_labels), outputs=list(p.output_labels),
+                         name=f"OP{k + 1}") for k, p in enumerate(plants)]
+    active = [names.index(str(n)[2:]) for n in plants[0].input_labels if str(n).startswith("u_")]
+    if not active:
+        raise CLIError("the plant has no piezo strokes u_<cable>")
+    k_s = ks[active]
+    if not np.allclose(k_s, k_s[0]):
+        raise CLIError(f"the active cables have different specific stiffness {k_s.tolist()}: Table 17's normalisation "
+                       f"needs one k_s")
+    axial = np.mean([series_stiffness(r, ks, la, ca)[active] for r in rest], axis=0)
+    problem = Problem.from_statespaces(plants, times, float(k_s[0]), axial, name=args.plant)
+    return problem, {"operating_times_s": list(map(float, times)), "hold": hold,
+                     "normaliser_N": float(k_s[0]), "active_cables": [names[i] for i in active],
+                     "distinct_operating_points": len(problem.unique)}
+
+
+def _read_plants(path, variant):
+    import control
+    try:
+        d = np.load(path)
+        settings = json.loads(str(d["settings_json"]))
+        n = sum(1 for k in d.files if k.startswith("A_"))
+        ins, outs = [str(s) for s in d["input_names"]], [str(s) for s in d["output_names"]]
+        plants = [control.ss(d[f"A_{k}"], d[f"B_{k}"], d[f"C_{k}"], d[f"D_{k}"], inputs=ins, outputs=outs)
+                  for k in range(n)]
+        rest = [d[f"rest_lengths_{k}"] for k in range(n)]
+        times = [float(t) for t in d["times_s"]]
+    except (OSError, KeyError, ValueError) as e:
+        raise CLIError(f"--plants {path}: not a plant file of `tensdrake plant --out` ({e})") from None
+    if settings.get("plant") != variant:
+        raise CLIError(f"--plants {path}: holds plant {settings.get('plant')!r}, not --plant {variant}")
+    return plants, times, rest
+
+
+def make_law(problem, name, highpass, corner_hz):
+    from ..control import tuning
+    return tuning.LAWS[name](problem, highpass=highpass, corner_hz=corner_hz)
+
+
+def report(problem, law, result, variant) -> dict:
+    """The figures of one tuned law, with the thesis's beside them."""
+    from ..control import lti, tuning
+    data = {"law": law.name, "with_highpass": law.highpass, "highpass_Hz": law.corner_hz if law.highpass else None,
+            "as_thesis": result.as_thesis, "method": result.method, "feasible": result.feasible,
+            "gains": None if result.params is None else result.params.tolist(), "gain_units": law.units,
+            "hinf_open_dB": result.hinf_open_dB, "hinf_closed_dB": result.hinf_closed_dB,
+            "stable_at_all_operating_points": bool(result.evaluation is not None and result.evaluation.stable_all),
+            "gain_margin_required": result.gain_margin, "upward_gain_margin": result.upward_gain_margin,
+            "search": {"evaluations": result.evaluations, "wall_s": result.wall_s, "starts": result.starts},
+            "message": result.message, "law_settings": result.describe}
+    if law.name == "central" and result.params is not None:
+        n = len(problem.cables)
+        data["gain_matrix"] = np.reshape(result.params, (n, n)).tolist()
+    K = None if result.params is None else law.matrices(result.params)
+    per_op = []
+    for i, lp in enumerate(problem.plants):
+        row = {"time_s": problem.times_s[i]}
+        if K is not None:
+            A = lp.close(*tuning.prune(K))[0]
+            row.update(lti.stability(A).as_dict())
+            row["hinf_closed_dB"] = lti.db(result.evaluation.peaks[i])
+            row["peak_Hz"] = float(result.evaluation.peak_rad_s[i] / (2 * np.pi))
+        per_op.append(row)
+    data["per_operating_point"] = per_op
+    if K is not None:
+        data["attenuation_dB"] = tuning.attenuation(problem, K, hinf_open=result.hinf_open_dB,
+                                                    hinf_closed=result.hinf_closed_dB)
+        if result.evaluation.stable_all:
+            m = [lti.margins(problem.plants[j], tuning.prune(K)) for j in problem.unique]
+            data["margins"] = {k: _min_or_none([getattr(x, k) for x in m]) for k in m[0].__dict__}
+            try:
+                data["energy"] = tuning.energy(problem, K)
+            except tuning.TuningError as e:
+                data["energy"] = {"note": str(e)}
+    else:
+        data["attenuation_dB"] = None
+    if law.name in ("single", "multi", "central"):
+        data["dc_diagnosis"] = tuning.dc_diagnosis(problem.subset(problem.unique))
+    if law.name in ("single", "multi") and variant in tuning.THESIS_GAINS:
+        data["thesis"] = {"gains": tuning.THESIS_GAINS[variant][law.name],
+                          "attenuation_dB": tuning.THESIS_ATTENUATION_DB[variant][law.name],
+                          "hinf_open_dB": tuning.THESIS_OPEN_DB[variant],
+                          "nonlinear_gain_with_5Hz_highpass": tuning.THESIS_NONLINEAR_GAIN}
+        thesis_law = tuning.LAWS[law.name](problem, highpass=False)
+        ev = tuning.evaluate(problem, thesis_law.matrices(tuning.THESIS_GAINS[variant][law.name]))
+        data["thesis"]["our_model_at_thesis_gains"] = {
+            "hinf_closed_dB": ev.peak_dB, "stable_at_all_operating_points": ev.stable_all,
+            "max_real_part_rad_s": ev.max_real.tolist()}
+    return data
+
+
+def _min_or_none(values):
+    v = [x for x in values if x is not None and np.isfinite(x)]
+    return float(min(v)) if v else None
+
+
+def plots(problem, law, result, variant, out_dir) -> list[str]:
+    """Sigma bounds (open loop, the tuned law, the thesis's gains) and damping against gain per operating
+    point with Preumont's maximum damping of each mode."""
+    import os
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from ..control import iff, tuning
+    from ..io import atomic_write
+    os.makedirs(out_dir, exist_ok=True)
+    written = []
+    w = np.logspace(np.log10(2 * np.pi * 1.0), np.log10(2 * np.pi * 2e4), 1500)
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    ax.semilogx(w / (2 * np.pi), 20 * np.log10(tuning.sigma_bound(problem, None, w)), "k", label="open loop")
+    if result.params is not None:
+        K = law.matrices(result.params)
+        tag = "as thesis" if result.as_thesis else "stable"
+        ax.semilogx(w / (2 * np.pi), 20 * np.log10(tuning.sigma_bound(problem, K, w)),
+                    label=f"{law.name}{' + high-pass' if law.highpass else ''} ({tag}), "
+                          f"g = {', '.join(f'{g:.4g}' for g in result.params[:6])} {law.units}")
+    if law.name in ("single", "multi") and variant in tuning.THESIS_GAINS:
+        th = tuning.LAWS[law.name](problem, highpass=False)
+        ax.semilogx(w / (2 * np.pi), 20 * np.log10(tuning.sigma_bound(
+            problem, th.matrices(tuning.THESIS_GAINS[variant][law.name]), w)), "--", label="thesis's gains (Table 17)")
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("sigma bound, w -> z (dB)")
+    ax.set_title(f"P_{variant[-1]}: singular-value bound over {len(problem.plants)} operating points")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    path = os.path.join(out_dir, f"sigma_bound_{variant}_{law.name}.png")
+    with atomic_write(path, "wb") as f:
+        fig.savefig(f, format="png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    written.append(path)
+    if law.name in ("single", "multi"):
+        gains = np.logspace(0, 6, 97)
+        loc = tuning.damping_vs_gain(problem, lambda p: tuning.SingleIFF(p, law.highpass, corner_hz=law.corner_hz),
+                                     gains, max_hz=120.0)
+        ops = loc["operating_points"]
+        fig, axes = plt.subplots(1, len(ops), figsize=(4 * len(ops), 3.6), squeeze=False, sharey=True)
+        for ax, op in zip(axes[0], ops):
+            for b in op["branches"][:4]:
+                line, = ax.semilogx(gains, b["damping"], label=f"{b['start_Hz']:.1f} Hz")
+                if b["preumont_max_damping"] is not None:
+                    ax.axhline(b["preumont_max_damping"], color=line.get_color(), ls=":", lw=1)
+            if op["first_unstable_gain"] is not None:
+                ax.axvspan(op["first_unstable_gain"], gains[-1], color="red", alpha=0.08, lw=0)
+            ax.set_title(f"t = {op['time_s']:.3g} s")
+            ax.set_xlabel("IFF gain g (m/s)" + (" , with high-pass" if law.highpass else ""))
+            ax.set_ylim(0, 1)
+            ax.grid(True, which="both", alpha=0.3)
+            ax.legend(fontsize=7, title="mode", title_fontsize=7)
+        axes[0][0].set_ylabel("damping ratio\n(dotted: Preumont's maximum; red: unstable)")
+        path = os.path.join(out_dir, f"damping_vs_gain_{variant}{'_highpass' if law.highpass else ''}.png")
+        with atomic_write(path, "wb") as f:
+            fig.savefig(f, format="png", dpi=120, bbox_inches="tight")
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def _fmt(x, spec=".2f"):
+    return "-" if x is None else format(x, spec)
+
+
+def _text(d):
+    lines = [f"{d['structure']}: {d['law']} law{' + force high-pass ' + format(d['highpass_Hz'], 'g') + ' Hz' if d['with_highpass'] else ''} "
+             f"on {d['plant']} over t = {', '.join(f'{t:g}' for t in d['operating_times_s'])} s "
+             f"({'the thesis search, stability not required' if d['as_thesis'] else 'stable loops only, gain margin ' + format(d['gain_margin_required'], 'g')})"]
+    if not d["feasible"]:
+        lines.append(f"  no result: {d['message']}")
+    else:
+        g = d["gains"]
+        lines.append(f"  gains ({d['gain_units']}): {', '.join(f'{x:.5g}' for x in g[:6])}{' ...' if len(g) > 6 else ''}")
+        lines.append(f"  H-inf w -> z: open {d['hinf_open_dB']:.2f} dB, closed {d['hinf_closed_dB']:.2f} dB")
+        a = d["attenuation_dB"]
+        lines.append("  sigma-bound attenuation (dB): " + ", ".join(
+            f"mode {i} ({a['mode_frequencies_Hz'][i - 1]:.1f} Hz) {a[f'mode{i}']:.2f}" for i in (1, 2, 3)
+            if f"mode{i}" in a) + f", H-inf {a['hinf']:.2f}")
+        st = "yes" if d["stable_at_all_operating_points"] else "NO"
+        lines.append(f"  stable at every operating point: {st}"
+                     + (f"; upward gain margin x{d['upward_gain_margin']:.3g}" if d.get("upward_gain_margin") else ""))
+        for r in d["per_operating_point"]:
+            extra = "" if r.get("stable") else (f"  unstable: {r['unstable_poles']} poles, fastest {r['max_real_part_rad_s']:.3g} "
+                                                f"1/s (doubling {r['doubling_time_s']:.3g} s)")
+            lines.append(f"    t = {r['time_s']:5.3f} s: {r['hinf_closed_dB']:7.2f} dB at {r['peak_Hz']:8.1f} Hz{extra}")
+        if d.get("margins"):
+            m = d["margins"]
+            lines.append(f"  margins (worst loop, worst OP): gain {_fmt(m['gain_margin_dB'])} dB, phase "
+                         f"{_fmt(m['phase_margin_deg'], '.1f')} deg; disk {_fmt(m['disk_gain_margin_dB'])} dB / "
+                         f"{_fmt(m['disk_phase_margin_deg'], '.1f')} deg")
+    if d.get("thesis"):
+        t = d["thesis"]
+        ta = t["attenuation_dB"]
+        lines.append(f"  thesis (Table 17/18): gains {', '.join(f'{x:.4g}' for x in t['gains'])}; attenuation "
+                     f"{ta['mode1']}, {ta['mode2']}, {ta['mode3']}, H-inf {ta['hinf']} dB (open {t['hinf_open_dB']} dB)")
+        o = t["our_model_at_thesis_gains"]
+        lines.append(f"  our model at the thesis's gains: {o['hinf_closed_dB']:.2f} dB, stable at every operating point: "
+                     f"{'yes' if o['stable_at_all_operating_points'] else 'no'} (largest real part "
+                     f"{max(o['max_real_part_rad_s']):.3g} 1/s)")
+    if d.get("plots"):
+        lines.append("  plots: " + ", ".join(d["plots"]))
+    return "\n".join(lines)

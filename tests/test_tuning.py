@@ -1,0 +1,184 @@
+"""Gain synthesis (tensdrake.control.tuning) on the real chapter-8 plants and on truth models.
+
+The plants are linearised once per module at two operating points of Table 16: t = 0.5 s (the home
+pose, 0 and T) and t = 1.0 s (T/2, the softest pose, where stability is decided); the full five-point
+figures are the CLI's and the benchmark's.
+"""
+
+import control
+import numpy as np
+import pytest
+
+from diagrams.vibration_plants import operating_point, vibration_plant
+from tensdrake import catalog
+from tensdrake.cable_law import cable_parameters, series_stiffness
+from tensdrake.control import iff, lti, tuning
+from tensdrake.trajectory import ReferenceMotion
+
+TIMES = [0.5, 1.0]
+
+
+def _problem(variant):
+    m = catalog.load("manipulator")
+    motion = ReferenceMotion(m)
+    ops = [operating_point(m, t, motion, "dynamics") for t in TIMES]
+    plants = [vibration_plant(m, op, variant) for op in ops]
+    ks, bs, la, ca = cable_parameters(m)
+    axial = series_stiffness(ops[0].rest_lengths, ks, la, ca)[6:12]
+    return m, plants, tuning.Problem.from_statespaces(plants, TIMES, ks[6], axial, name=variant)
+
+
+@pytest.fixture(scope="module")
+def pa2():
+    return _problem("pa2")
+
+
+@pytest.fixture(scope="module")
+def pa1():
+    return _problem("pa1")
+
+
+def _independent_poles(P, K):
+    """Closed-loop poles by python-control's interconnect of the named plant and controller."""
+    return np.linalg.eigvals(np.asarray(lti.close_loop(P, K).A))
+
+
+def _independent_hinf_dB(plants, K):
+    return max(20 * np.log10(control.linfnorm(lti.close_loop(P, K))[0]) for P in plants)
+
+
+def test_pure_iff_is_unstable_for_every_gain_and_the_search_says_why(pa2):
+    """The integrators' poles leave s = 0 into the right half-plane: G_yu(0) is positive definite at
+    home and the stroke-to-tension plant has real zeros +-sigma (the structure without the active
+    cables' stiffness is a mechanism that gravity destabilises)."""
+    _, plants, pr = pa2
+    diag = tuning.dc_diagnosis(pr)
+    assert diag[0]["dc_gain_positive"] == 6 and len(diag[0]["rhp_zeros_rad_s"]) == 6
+    assert max(diag[1]["rhp_zeros_rad_s"]) > 50.0          # T/2: up to ~101 rad/s
+    law = tuning.SingleIFF(pr)
+    for g in (1.0, 70.0, 4e3):
+        assert np.max(_independent_poles(plants[0], law.controller([g])).real) > 0
+    r = tuning.tune(pr, law)
+    assert not r.feasible and r.params is None and "right half-plane" in r.message
+
+
+def test_dc_gain_is_the_static_solve(pa2):
+    """G_yu(0) at home (statics hold) equals the finite difference of the nonlinear static equilibrium
+    with cable 7's stroke changed (rest length and transducer rest length both + h: exactly the stroke
+    of the force law, the series stiffness unchanged): 1e-3 relative of the column, the central
+    difference's truncation and the solves' tolerance at h = 1e-6 m."""
+    from dataclasses import replace
+    from diagrams.equilibrium import solve_equilibrium
+    m = pa2[0]
+    op = operating_point(m, None)
+    lp = lti.LoopPlant.from_ss(vibration_plant(m, op, "pa2"))
+    G0 = lp.static_gain()
+    h = 1e-6
+    col = []
+    for sgn in (1, -1):
+        cables = list(m.cables)
+        c7 = cables[6]
+        cables[6] = replace(c7, piezo=replace(c7.piezo, rest_length=c7.piezo.rest_length + sgn * h))
+        L0 = op.rest_lengths.copy()
+        L0[6] += sgn * h
+        eq = solve_equilibrium(replace(m, cables=tuple(cables)), L0, q_guess=op.q, bilateral=True)
+        col.append(eq.tensions[6:12])
+    fd = (col[0] - col[1]) / (2 * h)
+    assert np.allclose(fd, G0[:, 0], rtol=0, atol=1e-3 * np.max(np.abs(G0[:, 0])))
+    assert G0[0, 0] > 0           # lengthening cable 7 raises its own static tension: the wrong way for IFF
+
+
+def test_returned_gains_are_stable_at_every_operating_point(pa2):
+    """For every law the default search returns, the loop assembled independently (interconnect by
+    names, the named controller) has all poles in the left half-plane at every operating point, and the
+    reported H-infinity norm is python-control's linfnorm of those loops (1e-5 dB, 1.2e-6 relative: the
+    zoom-and-parabola peak search against ab13dd's bisection, measured within 3e-7)."""
+    _, plants, pr = pa2
+    for name, hp, cap in (("single", True, None), ("multi", True, 60), ("dvf", False, None), ("ppf", False, None)):
+        law = tuning.LAWS[name](pr, highpass=hp)
+        r = tuning.tune(pr, law, max_evaluations=cap)
+        assert r.feasible, name
+        K = law.controller(r.params)
+        for P in plants:
+            assert np.max(_independent_poles(P, K).real) < 0, name
+            assert np.max(_independent_poles(P, law.controller(r.params * tuning.GAIN_MARGIN * 0.999)).real) < 0
+        assert r.hinf_closed_dB == pytest.approx(_independent_hinf_dB(plants, K), abs=1e-5), name
+        assert r.hinf_closed_dB < r.hinf_open_dB
+
+
+def test_single_gain_search_is_global_over_the_stable_interval(pa2):
+    """The scan + Brent optimum is below every gain of a dense brute-force grid of the stable interval,
+    and NLopt's COBYLA through MathematicalProgram (other starts) finds the same optimum (1e-3 dB)."""
+    _, _, pr = pa2
+    law = tuning.SingleIFF(pr, highpass=True)
+    r = tuning.tune(pr, law)
+    # the feasible gains: stable up to twice them, i.e. below the first instability / 2 (bisection 1e-4)
+    top = np.log10(r.params[0] * r.upward_gain_margin / tuning.GAIN_MARGIN) - 1e-4
+    grid = np.linspace(-1, top, 60)
+    brute = [tuning.evaluate(pr, law.matrices([10 ** x])).peak_dB for x in grid]
+    assert r.hinf_closed_dB <= min(brute) + 1e-6
+    n = tuning.tune(pr, law, method="nlopt", starts=2, x0=[10.0])
+    assert n.hinf_closed_dB == pytest.approx(r.hinf_closed_dB, abs=1e-3)
+
+
+def test_as_thesis_search_reproduces_table_17_order_and_reports_instability(pa1):
+    """fminsearch from g = 0 on the sigma-bound peak of P_a1 (two operating points here) lands within a
+    factor 2 of Table 17's g = 25.58e3, with an unstable loop it reports (the thesis did not check)."""
+    _, _, pr = pa1
+    r = tuning.tune(pr, tuning.SingleIFF(pr), as_thesis=True)
+    assert 12e3 < r.params[0] < 52e3
+    assert not r.evaluation.stable_all and r.evaluation.max_real.max() > 1.0
+    assert r.hinf_open_dB - r.hinf_closed_dB > 10.0            # the thesis: 14.15 dB
+
+
+def test_preumont_maximum_damping_on_the_single_mode_plant():
+    """damping_vs_gain on Preumont's truth model: the largest damping over gains is (Omega - omega) /
+    (2 omega), at g = Omega sqrt(Omega/omega) x k_s / k_a (1e-3: a 2001-point grid in g)."""
+    Om, om, k_a, k_s = 2 * np.pi * 15, 2 * np.pi * 15 / 1.1, 1.2e5, 1.79e5
+    P0 = iff.single_mode_force_plant(Om, om, k_a)
+    P = control.ss(P0.A, np.hstack([[[0.0], [1.0]], np.asarray(P0.B)]), np.vstack([[[0.0, 1.0]], np.asarray(P0.C)]),
+                   [[0.0, 0.0], [0.0, float(np.asarray(P0.D)[0, 0])]], inputs=["w_1", "u_1"], outputs=["z_1", "y_1"])
+    pr = tuning.Problem.from_statespaces([P], [0.0], k_s, k_a)
+    g_opt = iff.preumont_optimal_gain(Om, om) * k_s / k_a
+    gains = g_opt * np.logspace(-0.5, 0.5, 2001)
+    loc = tuning.damping_vs_gain(pr, tuning.SingleIFF, gains)
+    (branch,) = loc["operating_points"][0]["branches"]
+    assert branch["start_Hz"] == pytest.approx(15.0) and branch["end_Hz"] == pytest.approx(15.0 / 1.1, rel=1e-6)
+    k = int(np.nanargmax(branch["damping"]))
+    assert branch["max_damping"] == pytest.approx(iff.preumont_max_damping(Om, om), rel=1e-6)
+    assert branch["preumont_max_damping"] == pytest.approx(iff.preumont_max_damping(Om, om), rel=1e-9)
+    assert gains[k] == pytest.approx(g_opt, rel=1e-3)
+
+
+def test_central_lq_gradient_and_result(pa2):
+    """Eq. 3.6's gradient equals central finite differences of eq. 3.5's cost (1e-4 relative), and the
+    LQ's gain matrix lowers the quadratic cost from the decentralised start and stays stable."""
+    _, plants, pr = pa2
+    law = tuning.CentralIFF(pr, highpass=True)
+    g = tuning.tune(pr, tuning.SingleIFF(pr, highpass=True)).params[0]
+    rng = np.random.default_rng(0)
+    G = g * (np.eye(6) + 0.05 * rng.normal(size=(6, 6)))
+    J, grad = tuning.lq_cost(pr, law, G)
+    E = rng.normal(size=(6, 6))
+    h = 1e-4 * g
+    fd = (tuning.lq_cost(pr, law, G + h * E)[0] - tuning.lq_cost(pr, law, G - h * E)[0]) / (2 * h)
+    assert np.sum(grad * E) == pytest.approx(fd, rel=1e-4)
+    r = tuning.central_lq(pr, law, max_iter=15)
+    assert r.starts[0]["lq_cost"] < r.starts[0]["lq_cost_start"]
+    for P in plants:
+        assert np.max(_independent_poles(P, law.controller(r.params)).real) < 0
+
+
+def test_energy_is_dissipated_by_iff(pa2):
+    """Under white noise the collocated IFF loops take energy out of the structure (mean F d(delta)/dt
+    > 0 in this package's sign), and the stroke is the integral of g/k_s times the tension: its RMS
+    follows from the same covariance."""
+    _, _, pr = pa2
+    law = tuning.SingleIFF(pr, highpass=False)
+    e = tuning.energy(pr, law.matrices([50.0]))
+    assert all(x is None for x in e)      # pure IFF: unstable, no stationary response
+    law = tuning.SingleIFF(pr, highpass=True)
+    r = tuning.tune(pr, law)
+    e = tuning.energy(pr, law.matrices(r.params))
+    assert all(x is not None and x["total_power_W"] > 0 for x in e)
+    assert all(min(x["rms_stroke_m"]) > 0 for x in e)

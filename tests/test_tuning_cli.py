@@ -1,0 +1,71 @@
+"""`tensdrake tune`: the JSON a user reads (issue keys), the plant file round trip, bad input."""
+
+import json
+
+import pytest
+
+from tensdrake.cli import main
+
+
+@pytest.fixture(scope="module")
+def plant_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("tune") / "pa2.npz"
+    assert main(["plant", "manipulator", "--plant", "pa2", "--times", "0.5,1.0", "--out", str(path)]) == 0
+    return str(path)
+
+
+def _tune(capsys, *args):
+    code = main(["tune", "manipulator", "--json", *args])
+    out = capsys.readouterr()
+    return code, (json.loads(out.out) if out.out.strip() else None), out.err
+
+
+def test_tune_json_has_the_issue_keys(capsys, plant_file, tmp_path):
+    code, d, _ = _tune(capsys, "--plant", "pa2", "--plants", plant_file, "--law", "single", "--with-highpass",
+                       "--plot", str(tmp_path))
+    assert code == 0
+    for key in ("gains", "hinf_open_dB", "hinf_closed_dB", "attenuation_dB", "stable_at_all_operating_points"):
+        assert key in d
+    assert set(d["attenuation_dB"]) >= {"mode1", "mode2", "mode3", "hinf"}
+    assert d["stable_at_all_operating_points"] is True and d["feasible"] is True
+    assert d["operating_times_s"] == [0.5, 1.0] and d["hold"] == "from file"
+    assert d["hinf_closed_dB"] < d["hinf_open_dB"] == pytest.approx(14.60, abs=0.01)   # T/2 is in the file
+    assert d["attenuation_dB"]["hinf"] == pytest.approx(d["hinf_open_dB"] - d["hinf_closed_dB"])
+    assert d["margins"]["gain_margin_dB"] > 0 and d["upward_gain_margin"] >= 2.0
+    assert d["thesis"]["gains"] == [4.0e3] and d["thesis"]["our_model_at_thesis_gains"]["stable_at_all_operating_points"] is False
+    assert all(e["total_power_W"] > 0 for e in d["energy"])            # IFF dissipates
+    assert len(d["plots"]) == 2 and all(p.endswith(".png") for p in d["plots"])
+    assert all((tmp_path / p.split("/")[-1]).stat().st_size > 10_000 for p in d["plots"])
+
+
+def test_tune_pure_iff_says_it_cannot_be_stable(capsys, plant_file):
+    code, d, _ = _tune(capsys, "--plant", "pa2", "--plants", plant_file, "--law", "single")
+    assert code == 0 and d["feasible"] is False and d["gains"] is None
+    assert d["stable_at_all_operating_points"] is False and "--with-highpass" in d["message"]
+    assert d["dc_diagnosis"][0]["dc_gain_positive"] == 6
+
+
+def test_tune_as_thesis_reports_instability(capsys, plant_file):
+    code, d, _ = _tune(capsys, "--plant", "pa2", "--plants", plant_file, "--law", "single", "--as-thesis")
+    assert code == 0 and d["as_thesis"] is True and d["stable_at_all_operating_points"] is False
+    bad = [r for r in d["per_operating_point"] if not r["stable"]]
+    assert bad and all(r["max_real_part_rad_s"] > 0 and r["doubling_time_s"] > 0 for r in bad)
+
+
+@pytest.mark.parametrize("args, text", [
+    (["--gain-margin", "0.5"], "--gain-margin"),
+    (["--starts", "0"], "--starts"),
+    (["--highpass-hz", "-5"], "--highpass-hz"),
+    (["--law", "dvf", "--as-thesis"], "--as-thesis"),
+    (["--law", "ppf", "--method", "nlopt"], "--method nlopt"),
+    (["--plants", "/nonexistent.npz"], "--plants"),
+    (["--plant", "pa1"], "not --plant pa1"),
+])
+def test_tune_bad_input(capsys, plant_file, args, text):
+    argv = ["--plant", "pa2", "--plants", plant_file] + args
+    if "--plants" in args:
+        argv = ["--plant", "pa2"] + args
+    if "--plant" in args and "pa1" in args:
+        argv = ["--plants", plant_file] + args
+    code, _, err = _tune(capsys, *argv)
+    assert code == 2 and text in err and "Traceback" not in err
