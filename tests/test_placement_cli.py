@@ -64,3 +64,12 @@ def test_text_output_and_ga(capsys):
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, msg):
     code, out, err = run(capsys, "place", *argv)
     assert code == 2 and msg in err and err.count("\n") == 1 and out == ""
+
+
+def test_sizes_through_the_sweep_runner_give_the_same_records(capsys):
+    """--workers sends each n to the sweep runner's process pool: same answers as the serial run."""
+    argv = ["place", "tower", "--criterion", "dego", "--n", "all", "--ops", "0", "--json"]
+    code, out, _ = run(capsys, *argv)
+    code2, out2, _ = run(capsys, *argv, "--workers", "2")
+    strip = lambda recs: [(r["n"], r["cables"], round(r["objective"], 12)) for r in json.loads(recs)]
+    assert code == code2 == 0 and strip(out) == strip(out2)

@@ -42,6 +42,10 @@ def register(sub):
     p.add_argument("--seed", type=int, default=0, help="GA seed")
     p.add_argument("--time-limit", type=float, default=None, help="exact solver: stop after this many seconds "
                                                                   "(the result then says it is not proven)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="vibration criteria: solve the sizes in parallel on this many local processes (sweep runner)")
+    p.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="vibration criteria: solve the sizes on a dask.distributed scheduler (tcp://host:port)")
     p.add_argument("--plot", metavar="FILE", help="save a figure (PNG/PDF): the curves for --n all, else the "
                                                   "chosen cables on the structure")
 
@@ -67,6 +71,14 @@ def run(args):
         raise CLIError(f"--time-limit must be positive (got {args.time_limit})")
     if args.criterion == "sensitivity" and (args.ops is not None or args.per_mode or args.multi_op != "text"):
         raise CLIError("--ops, --per-mode and --multi-op belong to the vibration criteria (degc, dego, debi)")
+    if args.workers is not None and args.workers < 1:
+        raise CLIError(f"--workers must be >= 1 (got {args.workers})")
+    if args.workers is not None and args.scheduler is not None:
+        raise CLIError("give --workers or --scheduler, not both")
+    sweep = ({"max_workers": args.workers} if args.workers else {"scheduler": args.scheduler} if args.scheduler
+             else None)
+    if sweep is not None and args.criterion == "sensitivity":
+        raise CLIError("--workers / --scheduler parallelise the vibration criteria (degc, dego, debi)")
     model = load_structure(args.structure)
     kw = dict(seed=args.seed) if args.solver == "ga" else {}
     if args.solver == "exact":
@@ -88,7 +100,7 @@ def run(args):
             if n != "all" and n > N:
                 raise CLIError(f"--n {n}: {model.name} has {N} cables")
             res = study.vibration_study(ops, args.criterion, n, args.solver, basis_free=not args.per_mode,
-                                        multi_op=args.multi_op, **kw)
+                                        multi_op=args.multi_op, sweep=sweep, **kw)
             records = res["records"]
             settings.update(basis_free=not args.per_mode, multi_op=args.multi_op, **notes)
             extra = {k: res[k] for k in ("modes", "frequencies_Hz", "dropped_modes")}

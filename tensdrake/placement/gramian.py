@@ -148,6 +148,8 @@ class ModeEnergies:
     modes: np.ndarray           # kept mode indices (0-based) into each operating point's modes
     dropped: list[int]          # modes no candidate reaches (0-based)
     labels: list[str]
+    candidates: list[str] = field(default_factory=list)
+    frequencies_Hz: np.ndarray | None = None   # of the kept modes at the first operating point
 
     @property
     def shape(self):
@@ -222,7 +224,8 @@ def mode_energies(ops: list[ModalData], criterion: str = "degc", basis_free: boo
     used = sorted({int(p) for p in piece_of[:, kept].ravel() if p >= 0})
     remap = {p: q for q, p in enumerate(used)}
     po = np.vectorize(lambda p: remap.get(int(p), -1))(piece_of[:, kept]) if used else -np.ones((K, kept.size), int)
-    return ModeEnergies(linear[:, kept], [pieces[p] for p in used], po.astype(int), kept, dropped, full.labels)
+    return ModeEnergies(linear[:, kept], [pieces[p] for p in used], po.astype(int), kept, dropped, full.labels,
+                        list(ops[0].candidates), ops[0].omega[kept] / (2 * np.pi))
 
 
 # --------------------------------------------------------------------------------------------------

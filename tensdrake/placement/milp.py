@@ -11,7 +11,9 @@ Formulations (one each, built as a :class:`LinearMIP` and handed to an engine):
 
 Drake's B&B sometimes ends with "Cannot obtain the best lower bound for this fathomed leaf node" (a
 node LP whose Clp status it cannot read); the solve is retried at other objective scales and, if it
-fails at all of them, that one MIP goes to HiGHS (counted in ``Placement.info["fallbacks"]``).
+fails at all of them, that one MIP goes to HiGHS; HiGHS sometimes reports "Solve error" on small cut
+models (retried without presolve, then given to the B&B). Each such switch is counted in
+``Placement.info["fallbacks"]``.
 
 The proof. Drake's ``MixedIntegerBranchAndBound`` stops at a 1 % gap (absolute 1e-2, relative 1e-2,
 fixed in its C++ and not settable from Python), and accepts binaries within 1e-5 of 0/1. So the solve
@@ -128,29 +130,40 @@ class LinearMIP:
 
     def solve(self, engine: str, time_limit: float | None = None):
         """(status, x, bound): status "optimal" | "infeasible" | "limit"; bound an upper bound of max cost.x
-        (None when the engine gives none)."""
-        if engine == "bnb":
-            from pydrake.solvers import ClpSolver, MixedIntegerBranchAndBound, SolutionResult
+        (None when the engine gives none). When the engine fails on this MIP (Drake's B&B status error at
+        every objective scale, HiGHS's "Solve error" with and without presolve), the other engine solves
+        it and the status gets the suffix "/fallback" (the caller counts it)."""
+        if engine not in ("bnb", "highs"):
+            raise ModelError(f"engine must be one of {ENGINES} (got {engine!r})")
+        first, other = (self._bnb, self._highs) if engine == "bnb" else (self._highs, self._bnb)
+        out = first(time_limit)
+        if out is not None:
+            return out
+        out = other(time_limit)
+        if out is None:
+            raise RuntimeError("both MIP engines (Drake MixedIntegerBranchAndBound, HiGHS) failed on this problem")
+        return (out[0] + "/fallback",) + out[1:]
 
-            for scale in OBJECTIVE_SCALES:
-                prog, x = self.program(scale)
-                bnb = MixedIntegerBranchAndBound(prog, ClpSolver().solver_id())
-                try:
-                    result = bnb.Solve()
-                    break
-                except RuntimeError as e:   # a node LP with a status B&B cannot read (see OBJECTIVE_SCALES)
-                    error = e
-            else:
-                # the same MIP to HiGHS; the caller records it (Placement.info["fallbacks"])
-                status, xs, bound = self.solve("highs", time_limit)
-                return status + "/highs-fallback", xs, bound
+    def _bnb(self, time_limit):
+        from pydrake.solvers import ClpSolver, MixedIntegerBranchAndBound, SolutionResult
+
+        for scale in OBJECTIVE_SCALES:
+            prog, x = self.program(scale)
+            bnb = MixedIntegerBranchAndBound(prog, ClpSolver().solver_id())
+            try:
+                result = bnb.Solve()
+            except RuntimeError:   # a node LP with a status B&B cannot read (see OBJECTIVE_SCALES)
+                continue
             if result == SolutionResult.kInfeasibleConstraints:
                 return "infeasible", None, None
             if result != SolutionResult.kSolutionFound:
                 raise RuntimeError(f"MixedIntegerBranchAndBound: {result}")
             return "optimal", np.array([bnb.GetSolution(v) for v in x]), None
-        if engine == "highs":
-            options = {"disp": False, "mip_rel_gap": 1e-9}
+        return None
+
+    def _highs(self, time_limit):
+        for presolve in (True, False):
+            options = {"disp": False, "mip_rel_gap": 1e-9, "presolve": presolve}
             if time_limit is not None:
                 options["time_limit"] = max(float(time_limit), 0.01)
             with _quiet_stdout():
@@ -165,8 +178,7 @@ class LinearMIP:
                 return "optimal", res.x, bound
             if res.status == 1:   # time limit
                 return "limit", res.x, bound
-            raise RuntimeError(f"HiGHS: {res.message}")
-        raise ModelError(f"engine must be one of {ENGINES} (got {engine!r})")
+        return None   # HiGHS "Solve error" (seen on small cut models, scipy 1.18)
 
     def lp_bound(self) -> float:
         """The LP relaxation's optimum: an upper bound of the MIP's."""
@@ -318,7 +330,7 @@ def solve_exact(obj, n: int, engine: str = "auto", tol: float = TOL, time_limit:
         mip = (maxmin_mip(obj, n, v_best + delta, excluded, cuts) if is_maxmin
                else quadratic_mip(obj, n, v_best + delta, excluded))
         status, x, b = mip.solve(engine, remaining)
-        if status.endswith("/highs-fallback"):
+        if status.endswith("/fallback"):
             fallbacks += 1
             status = status.split("/")[0]
         if status == "infeasible":

@@ -62,9 +62,40 @@ def sensitivity_study(obj: Quadratic, n="all", solver: str = "exact", **kw) -> l
     return out
 
 
+def _size_record(task) -> dict:
+    """One n of a vibration study (a sweep task: picklable in and out)."""
+    energies, k, criterion, multi_op, engine, solver, kw, single_norm, single_reach, single_op_norm, t_crit1 = task
+    t0 = time.perf_counter()
+    crit = build_criterion(energies, k, criterion, multi_op, engine=engine)
+    t_crit = t_crit1 if k == 1 else time.perf_counter() - t0
+    p = solve(crit.objective, k, solver, engine=engine, **kw)
+    rec = _record(p, k, energies.candidates)
+    rec["normalisers_s"] = t_crit       # the exact normalisers N_i(n) (solve_s is the placement itself)
+    rows = crit.ratios(p.c)
+    rec["objective"] = float(rows.min())          # 0 when some mode is unreachable at this size
+    rec["unreachable_modes"] = [int(energies.modes[i]) + 1 for i in np.flatnonzero(~crit.reachable)]
+    E = energies.values(p.c)[0]                                  # (K, m)
+    # relative to the best single element: N_i(1) instead of N_i(n) (NaN where one element reaches nothing)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if multi_op == "text":
+            single = np.where(single_reach, rows * crit.normalisers / single_norm, np.nan)
+        else:
+            single = np.where(single_op_norm > 0, E / single_op_norm, np.nan).mean(axis=0)
+        per_op = np.where(crit.op_normalisers > 0, E / crit.op_normalisers, 0.0)
+    lm = int(np.argmin(rows))
+    mode = int(energies.modes[lm])
+    rec["least_mode"] = {"index": mode + 1, "frequency_Hz": float(energies.frequencies_Hz[lm]),
+                         "relative": float(rows[lm])}
+    rec["relative_same"] = [float(v) for v in rows]
+    rec["relative_single"] = [None if not np.isfinite(v) else float(v) for v in single]
+    rec["per_op_mean"] = [float(v) for v in per_op.mean(axis=0)]
+    rec["per_op_std"] = [float(v) for v in per_op.std(axis=0)]
+    return rec
+
+
 def vibration_study(ops: list[ModalData], criterion: str = "degc", n="all", solver: str = "exact",
                     basis_free: bool = True, multi_op: str = "text", modes=None, engine: str = "auto",
-                    progress=None, **kw) -> dict:
+                    sweep: dict | None = None, **kw) -> dict:
     """DEGC / DEGO / balanced criterion (ch. 7.4) for each n over the operating points ``ops``.
 
     Returns {"records": [...], "modes": ..., "dropped_modes": ...}. Each record: the chosen cables
@@ -73,46 +104,26 @@ def vibration_study(ops: list[ModalData], criterion: str = "degc", n="all", solv
     frequency at the first operating point), and per mode (Figs. 44-47): ``relative_same`` (its
     ratio row_i / N_i(n), whose minimum is the objective), ``relative_single`` (row_i / N_i(1)), and the
     spread of the per-operating-point ratios E_ik / max E_ik (mean and standard deviation over k).
+
+    ``sweep``: run the sizes through :func:`tensdrake.sweep.run_sweep` with these arguments (e.g.
+    ``{"max_workers": 2}`` or ``{"scheduler": "tcp://host:8786"}``); default one after the other here.
     """
     if criterion not in CRITERIA:
         raise ModelError(f"criterion must be one of {CRITERIA} (got {criterion!r})")
     energies = mode_energies(ops, criterion, basis_free=basis_free, modes=modes)
-    names = ops[0].candidates
-    sizes = _sizes(n, len(names))
+    sizes = _sizes(n, len(energies.candidates))
     t0 = time.perf_counter()
     crit1 = build_criterion(energies, 1, criterion, multi_op, engine=engine)
     t_crit1 = time.perf_counter() - t0
-    out = []
-    it = sizes if progress is None else progress(sizes)
-    for k in it:
-        t0 = time.perf_counter()
-        crit = crit1 if k == 1 else build_criterion(energies, k, criterion, multi_op, engine=engine)
-        t_crit = t_crit1 if k == 1 else time.perf_counter() - t0
-        p = solve(crit.objective, k, solver, engine=engine, **kw)
-        rec = _record(p, k, names)
-        rec["normalisers_s"] = t_crit       # the exact normalisers N_i(n) (solve_s is the placement itself)
-        rows = crit.ratios(p.c)
-        rec["objective"] = float(rows.min())          # 0 when some mode is unreachable at this size
-        rec["unreachable_modes"] = [int(energies.modes[i]) + 1 for i in np.flatnonzero(~crit.reachable)]
-        E = energies.values(p.c)[0]                                  # (K, m)
-        # relative to the best single element: N_i(1) instead of N_i(n) (NaN where one element reaches nothing)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            if multi_op == "text":
-                single = np.where(crit1.reachable, rows * crit.normalisers / crit1.normalisers, np.nan)
-            else:
-                single = np.where(crit1.op_normalisers > 0, E / crit1.op_normalisers, np.nan).mean(axis=0)
-            per_op = np.where(crit.op_normalisers > 0, E / crit.op_normalisers, 0.0)
-        lm = int(np.argmin(rows))
-        mode = int(energies.modes[lm])
-        rec["least_mode"] = {"index": mode + 1, "frequency_Hz": float(ops[0].omega[mode] / (2 * np.pi)),
-                             "relative": float(rows[lm])}
-        rec["relative_same"] = [float(v) for v in rows]
-        rec["relative_single"] = [None if not np.isfinite(v) else float(v) for v in single]
-        rec["per_op_mean"] = [float(v) for v in per_op.mean(axis=0)]
-        rec["per_op_std"] = [float(v) for v in per_op.std(axis=0)]
-        out.append(rec)
+    tasks = [(energies, k, criterion, multi_op, engine, solver, kw, crit1.normalisers, crit1.reachable,
+              crit1.op_normalisers, t_crit1) for k in sizes]
+    if sweep is None:
+        out = [_size_record(t) for t in tasks]
+    else:
+        from ..sweep import run_sweep
+        out = run_sweep(_size_record, tasks, **{"desc": f"{criterion} placement", **sweep})
     return {"records": out, "modes": [int(i) + 1 for i in energies.modes],
-            "frequencies_Hz": [float(ops[0].omega[i] / (2 * np.pi)) for i in energies.modes],
+            "frequencies_Hz": [float(f) for f in energies.frequencies_Hz],
             "dropped_modes": [i + 1 for i in energies.dropped], "criterion": criterion, "basis_free": basis_free,
             "multi_op": multi_op, "operating_points": [op.label for op in ops],
             "inactive": {op.label: list(op.inactive) for op in ops if op.inactive}}
