@@ -216,3 +216,13 @@ def test_hankel_singular_values_match_python_control(tower_op):
     ref = np.sort(control.hsvd(control.ss(A, B[:, on], C[on], np.zeros((on.sum(), on.sum())))))[::-1]
     big = ref > 1e-6 * ref[0]
     assert np.allclose(ours[big], ref[big], rtol=1e-6)
+
+
+def test_time_limit_returns_the_incumbent_with_a_valid_bound():
+    """tower-6 (96 cables, 99 modes), n = 6: not provable in a second; the answer says so, with an upper
+    bound that enumeration-free truth cannot contradict (bound >= objective >= the local search's)."""
+    op = gramian.modal_data(fem.assemble(catalog.load("tower-6")))
+    crit = gramian.build_criterion(gramian.mode_energies([op], "degc", basis_free=False), 6, "degc")
+    p = solve_exact(crit.objective, 6, engine="highs", time_limit=1.0)
+    assert not p.proven and p.bound >= p.objective >= crit.objective(local_search(crit.objective, 6))[0] - 1e-12
+    assert p.info["stopped"] == "time limit"

@@ -182,8 +182,10 @@ class LinearMIP:
 
     def lp_bound(self) -> float:
         """The LP relaxation's optimum: an upper bound of the MIP's."""
-        res = scipy.optimize.linprog(-self.cost, A_ub=sp.vstack([self.A, -self.A]),
-                                     b_ub=np.r_[self.hi, -self.lo], bounds=np.c_[self.lb, self.ub], method="highs")
+        up, down = np.isfinite(self.hi), np.isfinite(self.lo)
+        res = scipy.optimize.linprog(-self.cost, A_ub=sp.vstack([self.A[up], -self.A[down]]),
+                                     b_ub=np.r_[self.hi[up], -self.lo[down]], bounds=np.c_[self.lb, self.ub],
+                                     method="highs")
         return -res.fun if res.status == 0 else -np.inf
 
 
