@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/bench_placement.py            # everything (~10-20 min on 2 busy cores)
     .venv/bin/python benchmarks/bench_placement.py --quick    # the tower and the S3 only
+    .venv/bin/python benchmarks/bench_placement.py --only tower-6 [--time-limit 60]
 
 Prints, for each case, wall and CPU time (CPU is the fairer figure on a shared machine: the solvers are
 single-threaded except HiGHS) and the gap to the proven optimum.
@@ -11,8 +12,9 @@ single-threaded except HiGHS) and the gap to the proven optimum.
 * The tower (15 cables), DEGC / DEGO / balanced criterion over the 7 spiral operating points, basis-free,
   every n: the whole curve exact (engine auto = enumeration, and the MILP engines bnb and highs), brute
   force, GA over seeds. Target: the whole curve exact in < 1 s.
-* tower-6 (96 cables), DEGC at its model configuration: every mode (99) and the first 12 modes, exact
-  with a time limit per n, GA and local search. Target: exact in < 60 s with the gap closed.
+* tower-6 (96 cables), DEGC at its model configuration, basis-free (33 repeated pairs): every mode (99)
+  and the first 12 modes, exact with a time limit per n, GA and local search. Target: exact in < 60 s
+  with the gap closed.
 """
 
 from __future__ import annotations
@@ -114,12 +116,15 @@ def bench_tower6(time_limit, sizes, engines):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="S3 and the tower only")
+    ap.add_argument("--only", choices=("s3", "tower", "tower-6"), help="one part only")
     ap.add_argument("--time-limit", type=float, default=60.0, help="tower-6: seconds per exact solve (default 60)")
     args = ap.parse_args()
     seeds = range(5) if args.quick else range(20)
-    bench_s3(seeds)
-    bench_tower(seeds, ("auto", "bnb") if args.quick else ("auto", "bnb", "highs"))
-    if not args.quick:
+    if args.only in (None, "s3"):
+        bench_s3(seeds)
+    if args.only in (None, "tower"):
+        bench_tower(seeds, ("auto", "bnb") if args.quick else ("auto", "bnb", "highs"))
+    if not args.quick and args.only in (None, "tower-6"):
         bench_tower6(args.time_limit, (1, 2, 3, 6, 12, 24, 48, 90, 95), ("bnb", "highs"))
 
 
