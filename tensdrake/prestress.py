@@ -1,0 +1,491 @@
+"""Design study: the smallest change that lets a structure follow a motion with every cable in tension.
+
+The cables of a structure moving along q(t) must balance, at every instant, the generalised load of
+gravity and of the motion itself (d'Alembert: inverse dynamics),
+
+    J(q_k)^T t_k = Q_k,      t_min <= t_k <= t_max      (every cable of the design, every instant k).
+
+Here Q_k is the load at instant k in the coordinates of :class:`~tensdrake.kinematics.Kinematics` (for a
+static pose it is the generalised gravity force of :func:`tensdrake.statics.generalised_load`). It is
+data: :class:`MotionLoads`, computed by ``diagrams.trajectory_loads`` on the Drake plant (cables are
+massless, so the load does not depend on which cables are chosen).
+
+*Why added cables alone cannot help* (a first-order argument, Farkas' lemma): if some motion dq shortens
+every cable of the design, J dq <= 0 with the original cables strictly shortening, then t^T J dq < 0
+for every tension-only t, so J^T t = Q needs Q^T dq < 0. :func:`collapse_motion` finds such a dq for a
+set of cables; when it exists for *all* candidate cables and gravity works on it, no choice of added
+cables holds the pose tension-only.
+
+*Cable selection* (:func:`select_cables`): a mixed-integer linear program over binaries z_j (candidate
+cable j added) and tensions at the sampled instants, big-M = ``t_max``, a cable's working load (a
+physical bound: with a self-stress, tensions are otherwise unbounded),
+
+    t_min z_j <= t_kj <= t_max z_j,
+
+solved lexicographically (:mod:`tensdrake.milp`: HiGHS, or Drake's ``MixedIntegerBranchAndBound``):
+first the fewest added cables, then, with that count fixed, the least added length (= added mass at
+one specific mass).
+
+*Pose* (:class:`StagePose`, :func:`search_pose`): the home pose of a two-platform manipulator in the
+symmetric family of the chapter-8 structure (every strut on one platform at the same universal-joint
+angles, the free platform on the axis, turned by ``yaw`` at ``height``). The search minimises the RMS
+node displacement from the original home subject to a positive tension margin along the motion, with
+every candidate cable available (the relaxation of the selection); the selection then runs at the pose
+found.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from dataclasses import dataclass, field, replace
+from typing import Callable, Sequence
+
+import numpy as np
+
+from .kinematics import Kinematics, matrix_rpy
+from .model import Cable, ModelError, Tensegrity
+
+ADDED_GROUP = "added (prestress)"
+# Assumed: solid steel wire of the chapter-8 cables' EA = 179 kN (E = 200 GPa: 0.895 mm^2, 7850 kg/m^3).
+# The thesis gives no cable mass (its multibody model has massless cables); every added-mass figure is
+# this times the added length, which is reported too.
+CABLE_SPECIFIC_MASS = 7.0e-3   # kg/m
+T_MAX = 1000.0                 # N: default working load of a cable (a 0.9 mm^2 steel wire yields near 1.3 kN)
+# Tension equality residuals of the LPs are ~1e-9 N; a tension this far below t_min counts as below it.
+TENSION_TOL = 1e-6
+
+
+# --------------------------------------------------------------------------------------------------
+# Input checks
+# --------------------------------------------------------------------------------------------------
+
+def check_tension_bounds(t_min: float, t_max: float) -> tuple[float, float]:
+    """(t_min, t_max) as floats, or one ModelError that names the bad value."""
+    for name, v in (("minimum tension", t_min), ("maximum tension", t_max)):
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v):
+            raise ModelError(f"{name} must be a finite number of newtons (got {v!r})")
+    if t_min < 0:
+        raise ModelError(f"minimum tension {t_min} N: must be >= 0 (a tension-only cable never pushes)")
+    if not t_max > t_min:
+        raise ModelError(f"maximum tension {t_max} N must exceed the minimum tension {t_min} N")
+    return float(t_min), float(t_max)
+
+
+# --------------------------------------------------------------------------------------------------
+# Candidates and the design model
+# --------------------------------------------------------------------------------------------------
+
+def candidate_cables(model: Tensegrity) -> list[tuple[str, str]]:
+    """Node pairs that may take an added cable: not a strut, not already a cable, and not two nodes of
+    one platform (their distance never changes, so such a cable carries no load), in node order."""
+    used = {frozenset(s.nodes) for s in model.struts} | {frozenset(c.nodes) for c in model.cables}
+    rigid = [set(p.attachments) for p in model.platforms]
+    return [(a, b) for a, b in itertools.combinations(model.node_names, 2)
+            if frozenset((a, b)) not in used and not any({a, b} <= r for r in rigid)]
+
+
+def spool_template(model: Tensegrity) -> Cable:
+    """The added cables' properties: those of the model's spool cables (they must all agree)."""
+    spools = [c for c in model.cables if c.actuation == "spool"]
+    if not spools:
+        raise ModelError(f"{model.name}: no spool cable to copy the added cables' properties from")
+    keys = {(c.specific_stiffness, c.specific_damping, c.specific_mass) for c in spools}
+    if len(keys) > 1:
+        raise ModelError(f"{model.name}: the spool cables differ in stiffness, damping or mass; "
+                         f"give the added cables' properties explicitly")
+    return spools[0]
+
+
+def with_added_cables(model: Tensegrity, pairs: Sequence[tuple[str, str]], name: str | None = None,
+                      template: Cable | None = None) -> Tensegrity:
+    """The model with spool cables ``A1, A2, ...`` between ``pairs`` (appended: the original cable
+    numbers stay), each a copy of ``template`` (default :func:`spool_template`) without rest length."""
+    tpl = spool_template(model) if template is None else template
+    known = set(model.node_names)
+    for a, b in pairs:
+        if a not in known or b not in known:
+            raise ModelError(f"{model.name}: an added cable names unknown node {a if a not in known else b!r}")
+    added = tuple(replace(tpl, name=f"A{i + 1}", nodes=(a, b), rest_length=None, prestress=None,
+                          actuation="spool", piezo=None, group=ADDED_GROUP)
+                  for i, (a, b) in enumerate(pairs))
+    cables = tuple(replace(c, rest_length=None, prestress=None) for c in model.cables) + added
+    return replace(model, name=name or model.name, cables=cables)
+
+
+def original_cables(model: Tensegrity) -> Tensegrity:
+    """The model without the cables added by this study (the cables the reference trajectory drives)."""
+    return replace(model, cables=tuple(c for c in model.cables if c.group != ADDED_GROUP))
+
+
+def model_at_pose(model: Tensegrity, q, name: str | None = None) -> Tensegrity:
+    """The same bodies, joints and cables at coordinates q: nodes and platforms moved rigidly, so that the
+    new model's configuration is q (its joint frames stay in their parents, as the joints demand).
+    Rest lengths and prestress belong to the old pose and are dropped."""
+    kin = Kinematics(model)
+    q = np.asarray(q, dtype=float)
+    if q.shape != (kin.nq,) or not np.all(np.isfinite(q)):
+        raise ModelError(f"{model.name}: a pose needs {kin.nq} finite coordinates, got shape {q.shape}")
+    R, p = kin.body_poses(q)
+    index = {b: i for i, b in enumerate(kin.body_names)}
+    platforms = tuple(replace(pl, position=tuple(float(v) for v in p[index[pl.name]]),
+                              rpy=tuple(float(v) for v in matrix_rpy(R[index[pl.name]])))
+                      for pl in model.platforms)
+    moved = replace(model.with_positions(kin.node_positions(q)), platforms=platforms, name=name or model.name)
+    moved = replace(moved, cables=tuple(replace(c, rest_length=None, prestress=None) for c in moved.cables))
+    return moved
+
+
+@dataclass(frozen=True)
+class StagePose:
+    """A symmetric home pose of a manipulator with one welded and one free platform: every strut on the
+    welded platform at universal-joint angles ``lower`` (x, y), every strut on the free one at ``upper``,
+    the free platform on the z axis, level, turned by ``yaw`` (rad) with its frame at ``height`` (m)."""
+    lower: tuple[float, float]
+    upper: tuple[float, float]
+    yaw: float
+    height: float
+
+    @classmethod
+    def from_vector(cls, x) -> "StagePose":
+        x = [float(v) for v in x]
+        return cls((x[0], x[1]), (x[2], x[3]), x[4], x[5])
+
+    def vector(self) -> np.ndarray:
+        return np.array([*self.lower, *self.upper, self.yaw, self.height])
+
+    def q(self, model: Tensegrity | Kinematics) -> np.ndarray:
+        kin = model if isinstance(model, Kinematics) else Kinematics(model)
+        m = kin.model
+        free = [j for j in m.joints if j.kind == "free"]
+        fixed = [j for j in m.joints if j.kind == "weld"]
+        if len(free) != 1 or len(fixed) != 1:
+            raise ModelError(f"{m.name}: a stage pose needs one welded and one free platform")
+        q = kin.q0.copy()
+        frames = kin.joint_frames
+        q[frames[free[0].name].q_slice] = (0.0, 0.0, self.yaw, 0.0, 0.0, self.height)
+        for j in m.joints:
+            if j.kind == "universal":
+                if j.parent == fixed[0].child:
+                    q[frames[j.name].q_slice] = self.lower
+                elif j.parent == free[0].child:
+                    q[frames[j.name].q_slice] = self.upper
+        return q
+
+    def as_dict(self) -> dict:
+        return {"lower_deg": [math.degrees(a) for a in self.lower], "upper_deg": [math.degrees(a) for a in self.upper],
+                "yaw_deg": math.degrees(self.yaw), "height_m": self.height}
+
+
+def node_displacement(model: Tensegrity, q) -> float:
+    """RMS distance (m) between the nodes at q and at the model configuration: the size of a pose change."""
+    kin = Kinematics(model)
+    d = kin.node_positions(np.asarray(q, float)) - kin.node_positions(kin.q0)
+    return float(np.sqrt(np.mean(np.sum(d * d, axis=1))))
+
+
+# --------------------------------------------------------------------------------------------------
+# Loads along a motion (data)
+# --------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class MotionLoads:
+    """Generalised loads the cables must balance along a motion: J(q[k])^T t = load[k].
+
+    ``q`` and ``load`` are in :class:`Kinematics` coordinates of the structure they were computed for
+    (same joint tree: the coordinates do not depend on which cables it has)."""
+    times: np.ndarray      # (K,) s
+    q: np.ndarray          # (K, nq)
+    load: np.ndarray       # (K, nq) N or N m
+    source: str = ""
+
+    def __post_init__(self):
+        t, q, f = (np.asarray(a, dtype=float) for a in (self.times, self.q, self.load))
+        if t.ndim != 1 or q.ndim != 2 or q.shape != f.shape or q.shape[0] != t.shape[0] or t.size == 0:
+            raise ModelError(f"motion loads: need times (K,), q and load (K, nq) with K >= 1; got shapes "
+                             f"{t.shape}, {q.shape}, {f.shape}")
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(q)) and np.all(np.isfinite(f))):
+            raise ModelError("motion loads: times, q and load must be finite")
+        for name, a in (("times", t), ("q", q), ("load", f)):
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+
+    def subset(self, index) -> "MotionLoads":
+        return MotionLoads(self.times[index], self.q[index], self.load[index], self.source)
+
+
+def jacobians(kin: Kinematics, loads: MotionLoads) -> np.ndarray:
+    """Cable Jacobians (K, n_cables, nq) at the instants of ``loads``."""
+    if loads.q.shape[1] != kin.nq:
+        raise ModelError(f"{kin.model.name}: the loads have {loads.q.shape[1]} coordinates, the structure {kin.nq}")
+    return np.array([kin.cable_jacobian(q) for q in loads.q])
+
+
+# --------------------------------------------------------------------------------------------------
+# Why cables alone cannot help: a motion that shortens every cable
+# --------------------------------------------------------------------------------------------------
+
+def collapse_motion(model: Tensegrity | Kinematics, q=None, required: Sequence[int] | None = None) -> np.ndarray | None:
+    """A coordinate rate dq (unit norm) with J dq <= 0 for every cable and J_i dq <= -scale for the
+    ``required`` cables (0-based; default all), or None if none exists.
+
+    If it exists, no self-stress has every required cable in tension, and a load holds the pose
+    tension-only only if it does negative work on dq (Farkas' lemma, see the module)."""
+    from scipy.optimize import linprog
+
+    kin = model if isinstance(model, Kinematics) else Kinematics(model)
+    q = kin.q0 if q is None else np.asarray(q, float)
+    J = kin.cable_jacobian(q)
+    nc = J.shape[0]
+    req = np.zeros(nc, bool)
+    req[list(range(nc)) if required is None else list(required)] = True
+    b = np.where(req, -1.0, 0.0) * float(np.max(np.linalg.norm(J, axis=1)))
+    res = linprog(np.zeros(kin.nq), A_ub=J, b_ub=b, bounds=[(None, None)] * kin.nq, method="highs")
+    if res.status != 0:
+        return None
+    return res.x / np.linalg.norm(res.x)
+
+
+def prestress_margin(model: Tensegrity | Kinematics, q=None, required: Sequence[int] | None = None) -> float:
+    """The largest smallest tension of the ``required`` cables (0-based, default all) over self-stress
+    states with every cable >= 0 and <= 1 (an LP): > 0 means those cables can all be prestressed."""
+    from scipy.optimize import linprog
+
+    kin = model if isinstance(model, Kinematics) else Kinematics(model)
+    q = kin.q0 if q is None else np.asarray(q, float)
+    J = kin.cable_jacobian(q)
+    nc, nq = J.shape
+    req = np.zeros(nc, bool)
+    req[list(range(nc)) if required is None else list(required)] = True
+    A_ub = np.hstack([-np.eye(nc)[req], np.ones((int(req.sum()), 1))])      # tau - t_i <= 0
+    res = linprog(np.r_[np.zeros(nc), -1.0], A_ub=A_ub, b_ub=np.zeros(A_ub.shape[0]),
+                  A_eq=np.hstack([J.T, np.zeros((nq, 1))]), b_eq=np.zeros(nq),
+                  bounds=[(0.0, 1.0)] * nc + [(None, None)], method="highs")
+    return float(res.x[-1]) if res.status == 0 else 0.0
+
+
+# --------------------------------------------------------------------------------------------------
+# Tension margin along a motion (the check, independent of the selection)
+# --------------------------------------------------------------------------------------------------
+
+@dataclass
+class TensionMargin:
+    """Per instant: the largest smallest tension any tension distribution with every cable <= t_max can
+    have while balancing the load (an LP); None where no tension-only distribution exists at all."""
+    times: np.ndarray
+    best_min_tension: np.ndarray      # (K,) N, -inf where infeasible
+    tensions: np.ndarray              # (K, n_cables) N, the max-min distribution (nan where infeasible)
+    t_max: float
+
+    @property
+    def worst(self) -> tuple[float, float]:
+        """(smallest best_min_tension along the motion, its time)."""
+        k = int(np.argmin(self.best_min_tension))
+        return float(self.best_min_tension[k]), float(self.times[k])
+
+
+def tension_margin(model: Tensegrity | Kinematics, loads: MotionLoads, t_max: float = T_MAX,
+                   floor: Sequence[int] | None = None) -> TensionMargin:
+    """At each instant, max tau s.t. J^T t = load, tau <= t_i (cables in ``floor``, default all),
+    0 <= t <= t_max. Solved instant by instant (HiGHS): the instants are independent."""
+    from scipy.optimize import linprog
+
+    kin = model if isinstance(model, Kinematics) else Kinematics(model)
+    Js = jacobians(kin, loads)
+    K, nc, nq = Js.shape
+    fl = np.zeros(nc, bool)
+    fl[list(range(nc)) if floor is None else list(floor)] = True
+    A_ub = np.hstack([-np.eye(nc)[fl], np.ones((int(fl.sum()), 1))])
+    best, T = np.full(K, -np.inf), np.full((K, nc), np.nan)
+    for k in range(K):
+        res = linprog(np.r_[np.zeros(nc), -1.0], A_ub=A_ub, b_ub=np.zeros(A_ub.shape[0]),
+                      A_eq=np.hstack([Js[k].T, np.zeros((nq, 1))]), b_eq=loads.load[k],
+                      bounds=[(0.0, t_max)] * nc + [(None, None)], method="highs")
+        if res.status == 0:
+            best[k], T[k] = res.x[-1], res.x[:nc]
+    return TensionMargin(loads.times.copy(), best, T, float(t_max))
+
+
+# --------------------------------------------------------------------------------------------------
+# Cable selection: the MILP
+# --------------------------------------------------------------------------------------------------
+
+@dataclass
+class Selection:
+    """The cables the MILP added, with the tensions it found at the sampled instants."""
+    added: list[tuple[str, str]]          # node pairs, in candidate order
+    added_indices: list[int]              # into the candidate list
+    added_length: float                   # m, at the model configuration
+    tensions: np.ndarray                  # (K, n_cables + len(added)) N at the sampled instants
+    solve_s: float                        # wall time of both branch-and-bound solves
+    feasible: bool
+    message: str = ""
+    candidates: list[tuple[str, str]] = field(default_factory=list)
+
+    @property
+    def added_mass(self) -> float:
+        return self.added_length * CABLE_SPECIFIC_MASS
+
+
+def _selection_program(Js: np.ndarray, loads: np.ndarray, n_orig: int, t_min: float, t_max: float):
+    """MathematicalProgram with binaries z (one per candidate) and tensions t_k per instant."""
+    from pydrake.solvers import MathematicalProgram
+
+    K, nc, _ = Js.shape
+    n = nc - n_orig
+    prog = MathematicalProgram()
+    z = prog.NewBinaryVariables(n, "z")
+    ts = []
+    on = np.hstack([np.eye(n), -t_min * np.eye(n)])      # t_kj - t_min z_j >= 0
+    cap = np.hstack([np.eye(n), -t_max * np.eye(n)])     # t_kj - t_max z_j <= 0
+    for k in range(K):
+        t = prog.NewContinuousVariables(nc, f"t{k}")
+        prog.AddLinearEqualityConstraint(Js[k].T, loads[k], t)
+        prog.AddBoundingBoxConstraint(t_min, t_max, t[:n_orig])
+        prog.AddBoundingBoxConstraint(0.0, t_max, t[n_orig:])
+        if n:
+            prog.AddLinearConstraint(on, np.zeros(n), np.full(n, np.inf), np.r_[t[n_orig:], z])
+            prog.AddLinearConstraint(cap, np.full(n, -np.inf), np.zeros(n), np.r_[t[n_orig:], z])
+        ts.append(t)
+    return prog, z, ts
+
+
+def select_cables(model: Tensegrity, loads: MotionLoads, t_min: float = 10.0, t_max: float = T_MAX,
+                  candidates: Sequence[tuple[str, str]] | None = None, solver: str = "highs",
+                  time_limit: float | None = None) -> Selection:
+    """The fewest candidate cables, then the least added length, with which every cable (original and
+    added) carries t_min..t_max at every instant of ``loads`` (see the module for the MILP).
+
+    ``solver``: ``"highs"`` or Drake's ``"bnb"`` (see :mod:`tensdrake.milp`); both solve the same
+    MathematicalProgram. Both are exact on the count (an integer); the length stage is optimal within
+    the solver's gap (HiGHS 1e-4 relative, Drake's branch and bound 1e-2)."""
+    from . import milp
+
+    t_min, t_max = check_tension_bounds(t_min, t_max)
+    cands = candidate_cables(model) if candidates is None else [tuple(c) for c in candidates]
+    n_orig = len(model.cables)
+    kin = Kinematics(with_added_cables(model, cands))
+    Js = jacobians(kin, loads)
+    lengths = kin.cable_lengths(kin.q0)[n_orig:]
+    start = time.perf_counter()
+    prog, z, ts = _selection_program(Js, loads.load, n_orig, t_min, t_max)
+    count = prog.AddLinearCost(np.ones(len(cands)), 0.0, z) if len(cands) else None
+    first = milp.solve(prog, solver, time_limit)
+    if not first.ok:
+        return Selection([], [], 0.0, np.zeros((len(loads.times), n_orig)), time.perf_counter() - start, False,
+                         f"no set of the {len(cands)} candidate cables keeps every tension in "
+                         f"[{t_min:g}, {t_max:g}] N at all {len(loads.times)} sampled instants ({first.message})",
+                         cands)
+    best = first
+    if len(cands):
+        n_best = int(round(float(first.value(prog, z).sum())))
+        # second stage: that many cables, the shortest in total
+        prog.RemoveCost(count)
+        prog.AddLinearEqualityConstraint(np.ones((1, len(cands))), [float(n_best)], z)
+        prog.AddLinearCost(lengths, 0.0, z)
+        second = milp.solve(prog, solver, time_limit)
+        best = second if second.ok else first
+    zs = best.value(prog, z) if len(cands) else np.zeros(0)
+    chosen = [j for j in range(len(cands)) if zs[j] > 0.5]
+    keep = list(range(n_orig)) + [n_orig + j for j in chosen]
+    T = np.array([best.value(prog, t) for t in ts])[:, keep]
+    return Selection([cands[j] for j in chosen], chosen, float(lengths[chosen].sum()), T,
+                     time.perf_counter() - start, True, best.message, cands)
+
+
+def feasible_with(model: Tensegrity, loads: MotionLoads, added: Sequence[tuple[str, str]], t_min: float,
+                  t_max: float = T_MAX) -> bool:
+    """Whether the model with exactly these added cables can keep every tension in [t_min, t_max] at
+    every instant (one LP per instant, HiGHS): the brute-force reference for :func:`select_cables`."""
+    from scipy.optimize import linprog
+
+    kin = Kinematics(with_added_cables(model, added))
+    for J, f in zip(jacobians(kin, loads), loads.load):
+        nc = J.shape[0]
+        res = linprog(np.zeros(nc), A_eq=J.T, b_eq=f, bounds=[(t_min, t_max)] * nc, method="highs")
+        if res.status != 0:
+            return False
+    return True
+
+
+def brute_force_selection(model: Tensegrity, loads: MotionLoads, candidates: Sequence[tuple[str, str]],
+                          t_min: float, t_max: float = T_MAX) -> list[tuple[tuple[str, str], ...]]:
+    """Every smallest feasible subset of ``candidates`` (all subsets of increasing size, LP each)."""
+    for size in range(len(candidates) + 1):
+        found = [s for s in itertools.combinations(candidates, size) if feasible_with(model, loads, s, t_min, t_max)]
+        if found:
+            return found
+    return []
+
+
+# --------------------------------------------------------------------------------------------------
+# The home pose
+# --------------------------------------------------------------------------------------------------
+
+LoadsFor = Callable[[Tensegrity], MotionLoads]
+"""A model at some home pose -> the loads along its motion from there (``diagrams.trajectory_loads``);
+raises ModelError if the motion cannot be reached from that home."""
+
+
+def pose_margin(model: Tensegrity, pose: StagePose, loads_for: LoadsFor,
+                added: Sequence[tuple[str, str]] | None = None, t_max: float = T_MAX) -> float:
+    """The worst tension margin (N, :func:`tension_margin`) along the motion from ``pose`` with these
+    added cables; ``added=None``: every candidate available (the relaxation: the floor applies to the
+    original cables only). -inf if the motion is unreachable from there."""
+    moved = model_at_pose(model, pose.q(model))
+    try:
+        loads = loads_for(moved)
+    except ModelError:
+        return -math.inf
+    if added is None:
+        big, floor = with_added_cables(moved, candidate_cables(moved)), range(len(model.cables))
+    else:
+        big, floor = with_added_cables(moved, added), None
+    return tension_margin(big, loads, t_max, floor).worst[0]
+
+
+@dataclass
+class PoseSearch:
+    pose: StagePose
+    displacement: float        # m, RMS node displacement from the original home
+    margin: float              # N, worst tension margin along the motion there
+    evaluations: int
+    history: list = field(default_factory=list)   # (displacement, margin) of every evaluation
+
+
+def refine_pose(model: Tensegrity, start: StagePose, loads_for: LoadsFor, target: float,
+                added: Sequence[tuple[str, str]] | None = None, t_max: float = T_MAX, max_evals: int = 300,
+                progress: Callable[[int, float, float], None] | None = None) -> PoseSearch:
+    """The stage pose nearest the original home (RMS node displacement) whose tension margin along the
+    motion is >= ``target`` with these added cables (or with every candidate: ``added=None``).
+
+    Nelder-Mead from ``start`` on the exact penalty  d(p) + w max(0, target - margin(p)), w = 0.05 m/N
+    (a shortfall of 1 N weighs as much as 5 cm of displacement); the result is the nearest evaluated pose
+    that meets the target (``start`` if none does better). The margin is an LP value: continuous,
+    piecewise smooth, so a derivative-free method."""
+    from scipy.optimize import minimize
+
+    if not (math.isfinite(target) and target >= 0):
+        raise ModelError(f"margin target {target} N: must be finite and >= 0")
+    history: list[tuple[float, float]] = []
+    best: list = [None]
+
+    def evaluate(x) -> float:
+        pose = StagePose.from_vector(x)
+        d = node_displacement(model, pose.q(model))
+        mg = pose_margin(model, pose, loads_for, added, t_max)
+        history.append((d, mg))
+        if mg >= target and (best[0] is None or d < best[0][1]):
+            best[0] = (pose, d, mg)
+        if progress is not None:
+            progress(len(history), d, mg)
+        return d + 0.05 * (max(0.0, target - mg) if math.isfinite(mg) else 1e3)
+
+    minimize(evaluate, start.vector(), method="Nelder-Mead",
+             options={"maxfev": int(max_evals), "xatol": 1e-4, "fatol": 1e-5})
+    if best[0] is None:
+        d0, m0 = history[0]
+        return PoseSearch(start, d0, m0, len(history), history)
+    pose, d, mg = best[0]
+    return PoseSearch(pose, d, mg, len(history), history)
