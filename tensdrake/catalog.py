@@ -216,6 +216,38 @@ def manipulator() -> Tensegrity:
 
 
 # --------------------------------------------------------------------------------------------------
+# Chapter 8, prestressable: the design study of tensdrake.prestress
+# --------------------------------------------------------------------------------------------------
+
+# Found by benchmarks/prestress_design.py (README, "A prestressable manipulator"): the stage pose
+# (StagePose vector: base struts' universal-joint angles x, y; top struts' x, y (rad); top yaw (rad);
+# top frame height (m)) and the added spool cables, for every tension >= 10 N along the ch. 8 command.
+PRESTRESSED_POSE = (0.7976126368617436, 0.15933742868359907, -0.8523383353924132, 0.03442966555182937,
+                    -1.5501599618035988, 0.40769826389097796)
+PRESTRESSED_CABLES: tuple[tuple[str, str], ...] = (("G2", "H4"), ("H2", "G6"), ("H2", "H6"), ("G4", "H5"),
+                                                   ("G5", "H6"))
+PRESTRESSED_T_MIN = 10.0   # N: the home prestress keeps every cable at least this taut
+
+
+def manipulator_prestressed() -> Tensegrity:
+    """The chapter-8 manipulator made prestressable: the same bodies and joints at another home pose
+    (:data:`PRESTRESSED_POSE`), the 18 thesis cables plus spool cables A1.. (:data:`PRESTRESSED_CABLES`,
+    the spool cables' k_s and b_s), and every cable's prestress the least that holds home against gravity
+    with every tension >= 10 N (the rest lengths follow). The ch. 8 motion is the thesis's cable-length
+    command from this home (``diagrams.trajectory_loads``)."""
+    from . import prestress as ps
+    base = manipulator()
+    pose = ps.StagePose.from_vector(PRESTRESSED_POSE)
+    moved = ps.model_at_pose(base, pose.q(base), name="manipulator-prestressed")
+    return ps.prestressed_model(
+        moved, PRESTRESSED_CABLES, PRESTRESSED_T_MIN,
+        description=f"Chapter 8 manipulator made prestressable: home pose moved "
+                    f"{ps.node_displacement(base, pose.q(base)) * 1e3:.0f} mm RMS (same bodies and joints), "
+                    f"{len(PRESTRESSED_CABLES)} added spool cables, home prestress >= {PRESTRESSED_T_MIN:g} N; "
+                    f"piezo stroke range assumed +-60 um")
+
+
+# --------------------------------------------------------------------------------------------------
 # Registry
 # --------------------------------------------------------------------------------------------------
 
@@ -225,6 +257,7 @@ BUILDERS: dict[str, Callable[[], Tensegrity]] = {
     "tower": tower,
     "tower-plate": lambda: tower(top_plate=True),
     "manipulator": manipulator,
+    "manipulator-prestressed": manipulator_prestressed,
 }
 
 # What `tensdrake list` says about each entry and its parameters (the builders' docstrings say more).
@@ -236,6 +269,8 @@ SUMMARIES = {
     "tower-plate": "the chapter 7 tower with the author's top plate on nodes 7-9: two closed loops (15 DOF)",
     "manipulator": "Chapter 8 2-stage type-1 manipulator at home: 6 struts on universal joints, 2 hexagonal "
                    "platforms (lower welded, upper free), 18 cables, 6 of them with piezo stacks (18 DOF)",
+    "manipulator-prestressed": "the chapter 8 manipulator at another home pose with added spool cables: "
+                               "prestressable, every cable >= 10 N along the ch. 8 motion (tensdrake prestress)",
 }
 PARAMETERS = {
     "planar": {"a": "characteristic length, m (> 0)",

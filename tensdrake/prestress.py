@@ -61,16 +61,18 @@ TENSION_TOL = 1e-6
 # Input checks
 # --------------------------------------------------------------------------------------------------
 
-def check_tension_bounds(t_min: float, t_max: float) -> tuple[float, float]:
-    """(t_min, t_max) as floats, or one ModelError that names the bad value."""
+def check_tension_bounds(t_min: float, t_max: float | None = None) -> tuple[float, float | None]:
+    """(t_min, t_max) as floats (t_max None: no upper bound), or one ModelError naming the bad value."""
     for name, v in (("minimum tension", t_min), ("maximum tension", t_max)):
+        if v is None and name == "maximum tension":
+            continue
         if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v):
             raise ModelError(f"{name} must be a finite number of newtons (got {v!r})")
     if t_min < 0:
         raise ModelError(f"minimum tension {t_min} N: must be >= 0 (a tension-only cable never pushes)")
-    if not t_max > t_min:
+    if t_max is not None and not t_max > t_min:
         raise ModelError(f"maximum tension {t_max} N must exceed the minimum tension {t_min} N")
-    return float(t_min), float(t_max)
+    return float(t_min), None if t_max is None else float(t_max)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -394,29 +396,108 @@ def select_cables(model: Tensegrity, loads: MotionLoads, t_min: float = 10.0, t_
                      time.perf_counter() - start, True, best.message, cands)
 
 
-def feasible_with(model: Tensegrity, loads: MotionLoads, added: Sequence[tuple[str, str]], t_min: float,
-                  t_max: float = T_MAX) -> bool:
-    """Whether the model with exactly these added cables can keep every tension in [t_min, t_max] at
-    every instant (one LP per instant, HiGHS): the brute-force reference for :func:`select_cables`."""
-    from scipy.optimize import linprog
-
-    kin = Kinematics(with_added_cables(model, added))
-    for J, f in zip(jacobians(kin, loads), loads.load):
-        nc = J.shape[0]
-        res = linprog(np.zeros(nc), A_eq=J.T, b_eq=f, bounds=[(t_min, t_max)] * nc, method="highs")
-        if res.status != 0:
-            return False
-    return True
-
-
 def brute_force_selection(model: Tensegrity, loads: MotionLoads, candidates: Sequence[tuple[str, str]],
                           t_min: float, t_max: float = T_MAX) -> list[tuple[tuple[str, str], ...]]:
-    """Every smallest feasible subset of ``candidates`` (all subsets of increasing size, LP each)."""
+    """Every smallest subset of ``candidates`` with which every tension can stay in [t_min, t_max] at
+    every instant: all subsets of increasing size, one feasibility LP per instant (HiGHS). The reference
+    for :func:`select_cables` on small instances."""
+    from scipy.optimize import linprog
+
+    n_orig = len(model.cables)
+    Js = jacobians(Kinematics(with_added_cables(model, candidates)), loads)
+
+    def feasible(subset) -> bool:
+        cols = list(range(n_orig)) + [n_orig + j for j in subset]
+        return all(linprog(np.zeros(len(cols)), A_eq=J[cols].T, b_eq=f, bounds=[(t_min, t_max)] * len(cols),
+                           method="highs").status == 0 for J, f in zip(Js, loads.load))
+
     for size in range(len(candidates) + 1):
-        found = [s for s in itertools.combinations(candidates, size) if feasible_with(model, loads, s, t_min, t_max)]
+        found = [tuple(candidates[j] for j in s) for s in itertools.combinations(range(len(candidates)), size)
+                 if feasible(s)]
         if found:
             return found
     return []
+
+
+# --------------------------------------------------------------------------------------------------
+# The design and its check
+# --------------------------------------------------------------------------------------------------
+
+def prestressed_model(model: Tensegrity, added: Sequence[tuple[str, str]], t_min: float = 10.0,
+                      name: str | None = None, description: str | None = None) -> Tensegrity:
+    """The model (at its home pose) with the added spool cables and every cable's ``prestress`` set to
+    the least tensions that hold the home pose against gravity with every cable >= t_min (the
+    tension-bounded allocation of inverse statics); the rest lengths follow from them (eq. 9.30)."""
+    from .statics import inverse_statics
+
+    t_min, _ = check_tension_bounds(t_min)
+    m = with_added_cables(model, added, name=name)
+    r = inverse_statics(m, t_min=t_min)
+    if not r.feasible:
+        raise ModelError(f"{m.name}: the home pose cannot be held with every tension >= {t_min} N: {r.message}")
+    cables = tuple(replace(c, prestress=float(t), rest_length=None) for c, t in zip(m.cables, r.tensions))
+    return replace(m, cables=cables, description=description or m.description)
+
+
+@dataclass
+class TrajectoryCheck:
+    """Tensions a tension-bounded controller would command along a motion (the allocation with
+    t_min <= t <= t_max at each instant), and the highest floor reachable at each instant."""
+    times: np.ndarray
+    tensions: np.ndarray          # (K, n_cables) N
+    feasible: np.ndarray          # (K,) bool
+    best_floor: np.ndarray        # (K,) N: the tension margin LP
+    self_stress_states: int       # at the first instant
+    t_min: float
+    t_max: float
+
+    @property
+    def all_feasible(self) -> bool:
+        return bool(np.all(self.feasible))
+
+    def _argmin(self) -> tuple[int, int]:
+        k, i = np.unravel_index(int(np.argmin(self.tensions)), self.tensions.shape)
+        return int(k), int(i)
+
+    @property
+    def min_tension(self) -> float:
+        return float(np.min(self.tensions))
+
+    @property
+    def min_tension_time(self) -> float:
+        return float(self.times[self._argmin()[0]])
+
+    @property
+    def min_tension_cable(self) -> int:
+        """1-based."""
+        return self._argmin()[1] + 1
+
+    @property
+    def max_tension(self) -> float:
+        return float(np.max(self.tensions))
+
+    @property
+    def best_floor_min(self) -> float:
+        return float(np.min(self.best_floor))
+
+    @property
+    def best_floor_time(self) -> float:
+        return float(self.times[int(np.argmin(self.best_floor))])
+
+
+def check_along(model: Tensegrity, loads: MotionLoads, t_min: float = 10.0, t_max: float = T_MAX) -> TrajectoryCheck:
+    """The tension-bounded allocation (:func:`tensdrake.allocation.allocate`) at every instant of
+    ``loads`` for this model's cables, and the tension margin there."""
+    from .allocation import allocate
+
+    t_min, t_max = check_tension_bounds(t_min, t_max)
+    kin = Kinematics(model)
+    Js = jacobians(kin, loads)
+    allocs = [allocate(J.T, f, t_min=t_min, t_max=t_max) for J, f in zip(Js, loads.load)]
+    margin = tension_margin(kin, loads, t_max)
+    return TrajectoryCheck(loads.times.copy(), np.array([a.tensions for a in allocs]),
+                           np.array([a.feasible for a in allocs]), margin.best_min_tension,
+                           allocs[0].self_stress_states, t_min, t_max)
 
 
 # --------------------------------------------------------------------------------------------------

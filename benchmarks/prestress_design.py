@@ -1,0 +1,129 @@
+"""The search behind manipulator-prestressed (tensdrake/catalog.py: PRESTRESSED_POSE, PRESTRESSED_CABLES).
+
+The design problem, lexicographically: fewest added cables (each is a new spool: hardware), then the
+smallest home-pose change (the same bodies and joints, other cable lengths: no hardware), then the
+least added length. The thesis's own home admits no solution at all (a motion shortens every possible
+cable: ``tensdrake prestress manipulator --pose home``), so the pose must move. The pose is continuous,
+the cable set discrete; the search alternates:
+
+  0. explore (``--explore``): seeded random stage poses; keep those where every candidate cable together
+     can prestress home (LP) and the ch. 8 command is reachable; the relaxation margin along the motion
+     (all candidates available, loads by inverse dynamics) ranks them;
+  1. pose for the relaxation: the stage pose nearest the thesis home with relaxation margin >= 15 N
+     (tensdrake.prestress.refine_pose, Nelder-Mead on an exact penalty), from the best explored pose;
+  2. cables: the MILP at each pose the search accepted (fewest, then shortest); keep the best
+     (count, displacement);
+  3. alternate: the pose nearest home with *those* cables and margin >= 12 N, then the MILP there; the
+     previous cables stay feasible, so the count never rises; stop when neither changes.
+
+The loads in the pose searches use 11 instants of the half cycle (the MILP 21, the final check 100):
+the 12 and 15 N targets leave room for what the sparser sampling misses. Expect ~1 h on a loaded
+2-core machine. Prints the design and writes it as JSON (--out).
+
+    .venv/bin/python benchmarks/prestress_design.py [--explore] [--start x1,...,x6] [--out FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+
+import numpy as np
+
+from diagrams.trajectory_loads import design_times, motion_loads, reference_motion
+from tensdrake import catalog, prestress as ps
+from tensdrake.io import write_json
+
+# the best pose of the seeded exploration (step 0, seed 7, 4000 samples): relaxation margin 10.9 N
+EXPLORED_START = (math.radians(41.2), math.radians(8.7), math.radians(-64.7), math.radians(2.4),
+                  math.radians(-93.3), 0.324)
+
+
+def loads_for(samples: int):
+    def f(moved):
+        motion = reference_motion(moved)
+        return motion_loads(moved, design_times(motion, samples), motion=motion)
+    return f
+
+
+def explore(base, n: int = 4000, seed: int = 7, keep: int = 8) -> list[tuple[float, ps.StagePose]]:
+    from tensdrake.trajectory import TrajectoryError
+    rng = np.random.default_rng(seed)
+    found = []
+    for _ in range(n):
+        x = [*rng.uniform(-1.3, 1.3, 4), rng.uniform(-math.pi, math.pi), rng.uniform(0.2, 0.8)]
+        pose = ps.StagePose.from_vector(x)
+        moved = ps.model_at_pose(base, pose.q(base))
+        allc = ps.with_added_cables(moved, ps.candidate_cables(moved))
+        if ps.prestress_margin(allc, required=range(len(base.cables))) < 0.05:
+            continue
+        try:
+            reference_motion(moved).sample([1.0])          # the peak of the command is reachable
+        except TrajectoryError:
+            continue
+        found.append(pose)
+    scored = [(ps.pose_margin(base, p, loads_for(11)), p) for p in found]
+    scored.sort(key=lambda s: -s[0])
+    return scored[:keep]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--explore", action="store_true", help="run step 0 instead of starting from EXPLORED_START")
+    ap.add_argument("--start", help="comma-separated stage pose vector to start step 1 from")
+    ap.add_argument("--t-min", type=float, default=10.0, dest="t_min")
+    ap.add_argument("--max-evals", type=int, default=250, dest="max_evals")
+    ap.add_argument("--out", help="write the design as JSON here")
+    args = ap.parse_args(argv)
+    base = catalog.load("manipulator")
+    started = time.perf_counter()
+    log = lambda *a: print(f"[{time.perf_counter() - started:7.0f} s]", *a, file=sys.stderr, flush=True)  # noqa: E731
+
+    if args.explore:
+        best = explore(base)
+        log("explored:", [(round(m, 2), p.as_dict()) for m, p in best])
+        start = best[0][1]
+    else:
+        start = ps.StagePose.from_vector([float(v) for v in args.start.split(",")] if args.start else EXPLORED_START)
+
+    step1 = ps.refine_pose(base, start, loads_for(11), 1.5 * args.t_min, max_evals=args.max_evals,
+                           progress=lambda i, d, m: log(f"step 1 eval {i}: displacement {d:.4f} m, margin {m:.2f} N"))
+    log("step 1:", step1.pose.as_dict(), step1.displacement, step1.margin)
+
+    def milp_at(pose):
+        moved = ps.model_at_pose(base, pose.q(base))
+        sel = ps.select_cables(moved, loads_for(21)(moved), args.t_min)
+        return sel
+
+    # step 2: the MILP at the start, the end and a few accepted poses of step 1 (those that met the target)
+    tried = [start, step1.pose]
+    rows = []
+    for pose in tried:
+        sel = milp_at(pose)
+        d = ps.node_displacement(base, pose.q(base))
+        rows.append((len(sel.added) if sel.feasible else math.inf, d, pose, sel))
+        log(f"step 2: {len(sel.added) if sel.feasible else 'infeasible'} cables at {d:.4f} m ({sel.solve_s:.1f} s)")
+    count, d, pose, sel = min(rows, key=lambda r: (r[0], r[1]))
+    # step 3: alternate
+    for round_ in range(4):
+        ref = ps.refine_pose(base, pose, loads_for(11), 1.2 * args.t_min, added=sel.added, max_evals=args.max_evals,
+                             progress=lambda i, dd, m: log(f"step 3.{round_} eval {i}: {dd:.4f} m, margin {m:.2f} N"))
+        new = milp_at(ref.pose)
+        log(f"step 3.{round_}: pose {ref.displacement:.4f} m, MILP {len(new.added)} cables")
+        if not new.feasible or (len(new.added), ref.displacement) >= (len(sel.added), d - 1e-4):
+            break
+        pose, sel, d = ref.pose, new, ref.displacement
+    out = {"pose_vector": pose.vector().tolist(), "pose": pose.as_dict(), "displacement_m": d,
+           "added_cables": [list(c) for c in sel.added], "added_length_m": sel.added_length,
+           "added_mass_kg": sel.added_mass, "t_min_N": args.t_min, "wall_s": time.perf_counter() - started}
+    print(json.dumps(out, indent=1))
+    if args.out:
+        write_json(args.out, out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
