@@ -320,10 +320,11 @@ class Selection:
     added_indices: list[int]              # into the candidate list
     added_length: float                   # m, at the model configuration
     tensions: np.ndarray                  # (K, n_cables + len(added)) N at the sampled instants
-    solve_s: float                        # wall time of both branch-and-bound solves
+    solve_s: float                        # wall time of both MILP solves
     feasible: bool
     message: str = ""
     candidates: list[tuple[str, str]] = field(default_factory=list)
+    solve_cpu_s: float = math.nan         # process CPU time of both solves (wall time counts others' load)
 
     @property
     def added_mass(self) -> float:
@@ -370,7 +371,7 @@ def select_cables(model: Tensegrity, loads: MotionLoads, t_min: float = 10.0, t_
     kin = Kinematics(with_added_cables(model, cands))
     Js = jacobians(kin, loads)
     lengths = kin.cable_lengths(kin.q0)[n_orig:]
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     prog, z, ts = _selection_program(Js, loads.load, n_orig, t_min, t_max)
     count = prog.AddLinearCost(np.ones(len(cands)), 0.0, z) if len(cands) else None
     first = milp.solve(prog, solver, time_limit)
@@ -378,7 +379,7 @@ def select_cables(model: Tensegrity, loads: MotionLoads, t_min: float = 10.0, t_
         return Selection([], [], 0.0, np.zeros((len(loads.times), n_orig)), time.perf_counter() - start, False,
                          f"no set of the {len(cands)} candidate cables keeps every tension in "
                          f"[{t_min:g}, {t_max:g}] N at all {len(loads.times)} sampled instants ({first.message})",
-                         cands)
+                         cands, time.process_time() - cpu)
     best = first
     if len(cands):
         n_best = int(round(float(first.value(prog, z).sum())))
@@ -393,7 +394,7 @@ def select_cables(model: Tensegrity, loads: MotionLoads, t_min: float = 10.0, t_
     keep = list(range(n_orig)) + [n_orig + j for j in chosen]
     T = np.array([best.value(prog, t) for t in ts])[:, keep]
     return Selection([cands[j] for j in chosen], chosen, float(lengths[chosen].sum()), T,
-                     time.perf_counter() - start, True, best.message, cands)
+                     time.perf_counter() - start, True, best.message, cands, time.process_time() - cpu)
 
 
 def brute_force_selection(model: Tensegrity, loads: MotionLoads, candidates: Sequence[tuple[str, str]],

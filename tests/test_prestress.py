@@ -258,5 +258,18 @@ def test_cli_study_json(capsys):
     assert all(set(c) == {"name", "nodes", "length_m"} for c in d["added_cables"])
     assert math.isclose(d["added_length_m"], sum(c["length_m"] for c in d["added_cables"]), rel_tol=1e-9)
     assert math.isclose(d["added_mass_kg"], d["added_length_m"] * ps.CABLE_SPECIFIC_MASS, rel_tol=1e-12)
-    assert d["check_feasible"] and d["min_tension_N"] >= 10.0 - 1e-5 and 0.5 <= d["min_tension_time_s"] <= 1.5
-    assert d["solve_s"] > 0 and d["self_stress_states"] == d["added_count"]
+    assert d["check_feasible"] and d["allocated_min_tension_N"] >= 10.0 - 1e-5
+    assert d["min_tension_N"] >= d["allocated_min_tension_N"] - 1e-6 and 0.5 <= d["min_tension_time_s"] <= 1.5
+    assert d["solve_s"] > 0 and d["solve_cpu_s"] > 0 and d["self_stress_states"] == d["added_count"]
+
+
+def test_modes_of_the_design_are_tension_only_at_its_home(capsys):
+    """`tensdrake modes` on the design: its own rest lengths, tension-only cables, none slack, the static
+    equilibrium at the pose itself, 18 oscillating modes."""
+    from tensdrake.cli import main
+    assert main(["modes", "manipulator-prestressed", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["cables"] == "tension-only" and d["rest_lengths"] == "model" and d["slack_cables"] == []
+    assert d["equilibrium_node_offset_m"] < 1e-9
+    assert len(d["frequencies_Hz"]) == 18 and min(d["frequencies_Hz"]) > 10.0 and not any(d["overdamped"])
+    assert min(d["tensions_N"]) >= 10.0 - 1e-6

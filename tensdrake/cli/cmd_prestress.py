@@ -66,7 +66,7 @@ def run(args):
             "collapse_motion_at_original_home": collapse is not None,
             "candidates": len(sel.candidates), "design_samples": int(len(loads.times)),
             "solver": args.solver, "feasible": sel.feasible, "message": sel.message,
-            "solve_s": sel.solve_s, "added_cables": [], "added_count": 0}
+            "solve_s": sel.solve_s, "solve_cpu_s": sel.solve_cpu_s, "added_cables": [], "added_count": 0}
     if sel.feasible:
         design = ps.prestressed_model(moved, sel.added, t_min, name=f"{model.name}-prestressed")
         check = ps.check_along(design, motion_loads(design, check_times(motion, args.check_samples), motion=motion),
@@ -78,10 +78,12 @@ def run(args):
             "cable_specific_mass_kg_per_m": ps.CABLE_SPECIFIC_MASS,
             "self_stress_states": check.self_stress_states,
             "check_samples": int(len(check.times)), "check_feasible": check.all_feasible,
-            "min_tension_N": check.min_tension, "min_tension_time_s": check.min_tension_time,
-            "min_tension_cable": check.min_tension_cable,
-            "max_tension_N": check.max_tension,
-            "best_min_tension_N": check.best_floor_min, "best_min_tension_time_s": check.best_floor_time,
+            # the design's margin: at the worst instant, the highest floor any tension distribution reaches
+            "min_tension_N": check.best_floor_min, "min_tension_time_s": check.best_floor_time,
+            # the tensions a tension-bounded controller commands (least norm, >= t_min: t_min where it binds)
+            "allocated_min_tension_N": check.min_tension, "allocated_max_tension_N": check.max_tension,
+            "allocated_min_tension_time_s": check.min_tension_time,
+            "allocated_min_tension_cable": check.min_tension_cable,
             "home_tensions_N": [float(c.prestress) if c.prestress is not None else None for c in design.cables],
         })
     data["wall_s"] = time.perf_counter() - started
@@ -106,12 +108,12 @@ def _text(d) -> str:
         return "\n".join(lines)
     lines.append(f"  {d['added_count']} added spool cable(s), {d['added_length_m']:.3f} m, "
                  f"{d['added_mass_kg'] * 1e3:.2f} g (at {d['cable_specific_mass_kg_per_m'] * 1e3:g} g/m, assumed); "
-                 f"MILP {d['solve_s']:.2f} s")
+                 f"MILP {d['solve_s']:.2f} s ({d['solve_cpu_s']:.2f} s CPU)")
     lines += [f"    {c['name']:4s} {c['nodes'][0]}-{c['nodes'][1]}  {c['length_m']:.4f} m" for c in d["added_cables"]]
     lines.append(f"  check by inverse dynamics at {d['check_samples']} instants (tension-bounded allocation): "
                  + ("every tension >= the minimum" if d["check_feasible"] else "SOME INSTANT FAILS"))
-    lines.append(f"    smallest tension {d['min_tension_N']:.4g} N at t = {d['min_tension_time_s']:.4f} s "
-                 f"(cable {d['min_tension_cable']}), largest {d['max_tension_N']:.4g} N")
-    lines.append(f"    the floor could be raised to {d['best_min_tension_N']:.4g} N everywhere (worst at "
-                 f"t = {d['best_min_tension_time_s']:.4f} s)")
+    lines.append(f"    allocated tensions {d['allocated_min_tension_N']:.4g} .. {d['allocated_max_tension_N']:.4g} N "
+                 f"(least-norm with every cable >= the minimum)")
+    lines.append(f"    margin: every cable can be kept >= {d['min_tension_N']:.4g} N at every instant (the worst "
+                 f"instant t = {d['min_tension_time_s']:.4f} s)")
     return "\n".join(lines)
