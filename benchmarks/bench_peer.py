@@ -129,18 +129,22 @@ def station_runner():
 
 
 def block_costs(duration: float, repeat: int) -> dict:
-    """us per step of the passive manipulator's discrete plant: alone, + cables, + simulate()'s loggers."""
+    """us per step (wall, cpu) of the passive manipulator's discrete plant, block by block: the plant with
+    live output ports (what simulate builds), what Drake's default sampled ports would add, the cable
+    system, and simulate()'s three loggers at 1 ms. Each increment is the difference of two variants run
+    in turn, the fastest of ``repeat`` kept."""
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import LogVectorOutput
     from diagrams.plant import add_cables, build_plant
     p = Passive("manipulator")
-    variants = {"plant": (False, False), "plant + cables": (True, False), "plant + cables + loggers": (True, True)}
+    variants = {"sampled": (True, False, False), "plant": (False, False, False), "cables": (False, True, False),
+                "loggers": (False, True, True)}
     best = {}
     for _ in range(repeat + 1):  # the first round warms up
-        for label, (cables, logs) in variants.items():
+        for label, (sampled, cables, logs) in variants.items():
             b = DiagramBuilder()
-            mp = build_plant(b, p.model, p.dt, visuals=False)
+            mp = build_plant(b, p.model, p.dt, visuals=False, sampled_output_ports=sampled)
             if cables:
                 c = add_cables(b, mp, bilateral=p.op.bilateral, rest_lengths=p.op.rest_lengths)
             if logs:
@@ -156,14 +160,13 @@ def block_costs(duration: float, repeat: int) -> dict:
             wall, cpu = (time.perf_counter() - w0) / steps * 1e6, (time.process_time() - c0) / steps * 1e6
             old = best.get(label, (np.inf, np.inf))
             best[label] = (min(old[0], wall), min(old[1], cpu))
-    labels = list(variants)
-    out = {}
-    for k, label in enumerate(labels):
-        prev = best[labels[k - 1]] if k else (0.0, 0.0)
-        name = {"plant": "MultibodyPlant step (SAP, no contact)", "plant + cables": "cable system",
-                "plant + cables + loggers": "three loggers at 1 ms"}[label]
-        out[name] = {"wall_us": best[label][0] - prev[0], "cpu_us": best[label][1] - prev[1]}
-    return out
+    diff = lambda a, b: {"wall_us": best[a][0] - (best[b][0] if b else 0.0),  # noqa: E731
+                         "cpu_us": best[a][1] - (best[b][1] if b else 0.0)}
+    return {"MultibodyPlant step (SAP, no contact, live output ports)": diff("plant", None),
+            "(Drake's default sampled output ports would add)": diff("sampled", "plant"),
+            "cable system (18 cables)": diff("cables", "plant"),
+            "three loggers at 1 ms": diff("loggers", "cables"),
+            "total": diff("loggers", None)}
 
 
 def peak_memory_mb(duration: float) -> float:
@@ -173,6 +176,13 @@ def peak_memory_mb(duration: float) -> float:
             % (str(Path(__file__).parent), duration))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=REPO)
     return int(out.stdout.strip().splitlines()[-1]) / 1024.0
+
+
+def peak_memory(duration: float) -> dict:
+    """Max RSS of a ``duration`` s run and of a 0.01 s one (imports, numba, the diagram): the run's own
+    memory is the difference."""
+    run, base = peak_memory_mb(duration), peak_memory_mb(0.01)
+    return {"max_rss_MB": run, "max_rss_0.01s_run_MB": base, "run_MB": run - base}
 
 
 def pose_errors(duration: float) -> dict:
@@ -198,6 +208,7 @@ def pose_errors(duration: float) -> dict:
         out[label] = {"position_error_max_m": float(np.max(np.linalg.norm(err[:, :3], axis=1))),
                       "angle_error_max_rad": float(np.max(np.linalg.norm(err[:, 3:], axis=1))),
                       "motion_max_m": float(np.max(np.linalg.norm(ref[:n, :3] - ref[0, :3], axis=1))),
+                      "angle_motion_max_rad": float(np.max(np.linalg.norm(ref[:n, 3:] - ref[0, 3:], axis=1))),
                       "wall_s": res.wall_s, "steps": res.steps}
     return out
 
@@ -247,7 +258,7 @@ def main(argv=None):
         results["block_us_per_step"] = block_costs(min(args.duration, 0.3), args.repeat)
     if "memory" not in args.skip:
         say("peak memory of a 10 s run ...")
-        results["peak_rss_10s_run_MB"] = peak_memory_mb(10.0)
+        results["peak_memory_10s_passive"] = peak_memory(10.0)
     if "accuracy" not in args.skip:
         say("accuracy against a 1e-5 s reference ...")
         results["accuracy"] = pose_errors(args.duration)
@@ -263,14 +274,17 @@ def main(argv=None):
     if scenario is None:
         print("(thesis scenario not run: diagrams.station does not exist yet)")
     if "block_us_per_step" in results:
-        print("passive manipulator, cost per discrete step (us): "
-              + ", ".join(f"{k} {v['wall_us']:.1f} wall / {v['cpu_us']:.1f} cpu"
-                          for k, v in results["block_us_per_step"].items()))
-    if "peak_rss_10s_run_MB" in results:
-        print(f"peak memory of a 10 s passive run (1 ms logs): {results['peak_rss_10s_run_MB']:.0f} MB max RSS")
+        print("passive manipulator, cost per discrete step (us, wall / cpu):")
+        for k, v in results["block_us_per_step"].items():
+            print(f"  {k:58s} {v['wall_us']:7.1f} {v['cpu_us']:7.1f}")
+    if "peak_memory_10s_passive" in results:
+        pm = results["peak_memory_10s_passive"]
+        print(f"peak memory of a 10 s passive run (1 ms logs): {pm['max_rss_MB']:.0f} MB max RSS, of which "
+              f"{pm['max_rss_0.01s_run_MB']:.0f} MB for a 0.01 s run (imports, numba, the diagram)")
     for k, v in results.get("accuracy", {}).items():
         print(f"accuracy, {k}: platform position error max {v['position_error_max_m']:.2e} m "
-              f"(motion {v['motion_max_m']:.2e} m), angle {v['angle_error_max_rad']:.2e} rad, {v['steps']} steps")
+              f"(motion {v['motion_max_m']:.2e} m), angle {v['angle_error_max_rad']:.2e} rad "
+              f"(motion {v['angle_motion_max_rad']:.2e} rad); {v['steps']} steps, {v['wall_s']:.2f} s wall")
     la = results["loadavg"]
     print(f"1-min load average {la['start'][0]:.1f} -> {la['end'][0]:.1f} on {la['cores']} cores")
     if args.json:

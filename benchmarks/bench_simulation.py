@@ -77,7 +77,7 @@ def discrete_variants(name: str, duration: float, repeat: int) -> list[dict]:
         runs = []
         for _ in range(repeat + 1):  # the first is a warm-up
             b = DiagramBuilder()
-            mp = build_plant(b, m, dt, visuals=False)
+            mp = build_plant(b, m, dt, visuals=False, sampled_output_ports=False)  # as simulate() builds it
             if forces:
                 add_cables(b, mp, bilateral=op.bilateral, rest_lengths=op.rest_lengths, forces=forces)
             sim = Simulator(b.Build())

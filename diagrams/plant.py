@@ -442,9 +442,14 @@ def add_model(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0.0
               publish_period: float = 1.0 / 64.0, tension_scale: float | None = None,
               discrete_contact_approximation: str | None = None) -> ModelDiagram:
     """Add plant + cables (+ Meshcat) to ``builder`` (see :func:`build_diagram`); ``diagram`` is None
-    until the caller builds."""
+    until the caller builds.
+
+    A discrete plant gets live output ports: Drake's default samples every output port (poses,
+    velocities, accelerations, reaction and contact forces) at every step, about a quarter of the
+    manipulator's step, while the state and poses this diagram reads are the same either way."""
     mp = build_plant(builder, model, time_step, visuals=(meshcat is not None) if visuals is None else visuals,
-                     discrete_contact_approximation=discrete_contact_approximation)
+                     discrete_contact_approximation=discrete_contact_approximation,
+                     sampled_output_ports=False if time_step > 0 else None)
     rl = None if rest_lengths is None else _check_rest_lengths(model, rest_lengths)
     cables = add_cables(builder, mp, bilateral=bilateral, rest_lengths=rl, fast=fast)
     viz = cviz = None

@@ -154,3 +154,34 @@ def test_generalised_forces_from_several_sources_add_up_in_any_order():
     b2.ExportInput(mp2.plant.get_applied_generalized_force_input_port(), "tau")
     with pytest.raises(ModelError, match="exported from the diagram"):
         add_cables(b2, mp2, rest_lengths=rest)
+
+
+def test_live_output_ports_change_no_number_of_a_run():
+    """add_model gives a discrete plant live output ports (cheaper steps); the state and tension logs
+    of a run are bit-identical to those with Drake's sampled ports."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.primitives import LogVectorOutput
+    from diagrams.plant import add_cables, add_model
+    model = catalog.load("manipulator")
+    kin = Kinematics(model)
+    rest = 0.999 * kin.cable_lengths(kin.q0)
+    q0 = kin.q0 + 1e-3 * np.random.default_rng(3).standard_normal(model.dof)
+    logs = []
+    for sampled in (True, False):
+        builder = DiagramBuilder()
+        if sampled:
+            mp = build_plant(builder, model, 1e-4, visuals=False)
+            cables = add_cables(builder, mp, bilateral=True, rest_lengths=rest)
+        else:
+            md = add_model(builder, model, 1e-4, bilateral=True, rest_lengths=rest)
+            mp, cables = md.model_plant, md.cables
+        assert mp.plant.has_sampled_output_ports() is sampled
+        state = LogVectorOutput(mp.plant.get_state_output_port(), builder, 1e-3)
+        tension = LogVectorOutput(cables.GetOutputPort("tensions"), builder, 1e-3)
+        sim = Simulator(builder.Build())
+        mp.set_positions(mp.plant.GetMyMutableContextFromRoot(sim.get_mutable_context()), q0)
+        sim.AdvanceTo(0.02)
+        logs.append([log.FindLog(sim.get_context()).data() for log in (state, tension)])
+    assert logs[0][0].shape[1] == 21 and np.abs(logs[0][1]).max() > 1.0
+    for a, b in zip(*logs):
+        assert np.array_equal(a, b)
