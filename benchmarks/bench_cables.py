@@ -12,8 +12,9 @@ plant-state input changed, the evaluation of
   share the evaluator's vector),
 
 for the compiled path and the generic numpy path (what AutoDiffXd runs, here on floats). The input
-change itself is timed alone and subtracted. Repeats fill ``--budget`` seconds per measurement; the
-best of 5 is printed, in microseconds. Progress goes to stderr. The in-simulation cost per step is
+change itself is timed alone and subtracted. Times are this thread's CPU time (on a shared machine
+wall time counts the others' load too); repeats fill ``--budget`` seconds per measurement and the best
+of 5 is printed, in microseconds. Progress goes to stderr. The in-simulation cost per step is
 measured by bench_simulation.py (plant with and without cables).
 """
 
@@ -91,19 +92,20 @@ def catalog_setup(name: str):
 
 
 def best_us(fn, budget: float) -> float:
-    """Best of 5 of the mean time of fn over enough calls to fill budget / 5 seconds, in us."""
+    """Best of 5 of the mean thread CPU time of fn over enough calls to fill budget / 5 seconds, in us."""
+    clock = time.thread_time
     fn()  # warm up (numba load, first-call allocations)
-    t0, n = time.perf_counter(), 0
-    while time.perf_counter() - t0 < budget / 25 or n < 3:
+    t0, n = clock(), 0
+    while clock() - t0 < budget / 25 or n < 3:
         fn()
         n += 1
     reps = max(3, int(n * 5))
     runs = []
     for _ in range(5):
-        t0 = time.perf_counter()
+        t0 = clock()
         for _ in range(reps):
             fn()
-        runs.append((time.perf_counter() - t0) / reps * 1e6)
+        runs.append((clock() - t0) / reps * 1e6)
     return min(runs)
 
 

@@ -35,7 +35,8 @@ from tensdrake.kinematics import Kinematics
 def _row(structure, plant, step, sim_s, wall, cpu, steps, **extra) -> dict:
     return {"structure": structure, "plant": plant, "step_s": step, "sim_s": sim_s, "wall_s": wall,
             "wall_per_sim_s": wall / sim_s, "realtime_factor": sim_s / wall, "cpu_realtime_factor": sim_s / cpu,
-            "steps": steps, "us_per_step": 1e6 * wall / max(steps, 1), **extra}
+            "steps": steps, "us_per_step": 1e6 * wall / max(steps, 1), "cpu_us_per_step": 1e6 * cpu / max(steps, 1),
+            **extra}
 
 
 def run(name: str, duration: float, repeat: int) -> list[dict]:
@@ -102,19 +103,22 @@ def main():
     rows = run("s3-simplex", args.duration, args.repeat) + run("manipulator", args.duration, args.repeat) \
         + discrete_variants("manipulator", args.duration, args.repeat)
     by = {r["plant"]: r for r in rows if r["structure"] == "manipulator"}
-    alone = by["discrete, plant only (no cables)"]["us_per_step"]
-    cost = {k: by[f"discrete, cables -> {k} forces"]["us_per_step"] - alone for k in ("generalised", "spatial")}
+    cost = {k: {unit: by[f"discrete, cables -> {k} forces"][unit] - by["discrete, plant only (no cables)"][unit]
+                for unit in ("us_per_step", "cpu_us_per_step")} for k in ("generalised", "spatial")}
     load = (load0, os.getloadavg()[0])
     if args.json:
         print(json.dumps({"rows": rows, "manipulator_cable_us_per_step": cost, "loadavg_1min": load}, indent=2))
         return
-    print(f"{'structure':12s} {'plant':40s} {'step s':>9s} {'steps':>7s} {'us/step':>8s} {'wall/sim':>9s} {'RTF':>6s} {'RTF(cpu)':>8s}")
+    print(f"{'structure':12s} {'plant':40s} {'step s':>9s} {'steps':>7s} {'us/step':>8s} {'cpu us':>7s} "
+          f"{'wall/sim':>9s} {'RTF':>6s} {'RTF(cpu)':>8s}")
     for r in rows:
         print(f"{r['structure']:12s} {r['plant']:40s} {r['step_s']:9.3g} {r['steps']:7d} {r['us_per_step']:8.1f} "
-              f"{r['wall_per_sim_s']:9.3f} {r['realtime_factor']:6.2f} {r['cpu_realtime_factor']:8.2f}")
-    print(f"manipulator, cables' cost per discrete step (18 cables): generalised forces "
-          f"{cost['generalised']:.1f} us, spatial forces {cost['spatial']:.1f} us "
-          f"(1-min load average {load[0]:.1f} -> {load[1]:.1f} on {os.cpu_count()} cores)")
+              f"{r['cpu_us_per_step']:7.1f} {r['wall_per_sim_s']:9.3f} {r['realtime_factor']:6.2f} "
+              f"{r['cpu_realtime_factor']:8.2f}")
+    g, s = cost["generalised"], cost["spatial"]
+    print(f"manipulator, the cables' cost per discrete step (18 cables, wall / cpu): generalised forces "
+          f"{g['us_per_step']:.1f} / {g['cpu_us_per_step']:.1f} us, spatial forces {s['us_per_step']:.1f} / "
+          f"{s['cpu_us_per_step']:.1f} us (1-min load average {load[0]:.1f} -> {load[1]:.1f} on {os.cpu_count()} cores)")
 
 
 if __name__ == "__main__":
