@@ -26,6 +26,7 @@ Rows (1.5 s from home unless said):
 from __future__ import annotations
 
 import argparse
+import copy
 import importlib.util
 import json
 import os
@@ -110,22 +111,133 @@ class Passive:
         return res.wall_s, res.cpu_s
 
 
-def station_runner():
-    """The full thesis scenario (preset ``thesis``: CTC + IFF + high-pass + stroke saturation, with the
-    thesis's noise on the top wrench and the base) as a timed run, or None while diagrams.station does not
-    exist (it is another module's; the benchmark runs it as soon as it is there)."""
+class CallbackCounter:
+    """Counts the Python methods of Drake systems that Drake calls back during ``Simulator.AdvanceTo``
+    (by file:function): a call whose caller is a frame that calls AdvanceTo, made on a System. Slows
+    Python down: count in a run that is not timed."""
+
+    def __init__(self):
+        from pydrake.systems.framework import SystemBase
+        self.counts, self._system = {}, SystemBase
+
+    def _profile(self, frame, event, arg):
+        if event != "call" or frame.f_back is None or "AdvanceTo" not in frame.f_back.f_code.co_names:
+            return
+        if isinstance(frame.f_locals.get("self"), self._system):
+            key = f"{Path(frame.f_code.co_filename).name}:{frame.f_code.co_qualname.replace('.<locals>', '')}"
+            self.counts[key] = self.counts.get(key, 0) + 1
+
+    def __enter__(self):
+        sys.setprofile(self._profile)
+        return self
+
+    def __exit__(self, *exc):
+        sys.setprofile(None)
+
+
+def _station():
+    """(station module, runner module) or None while diagrams.station does not exist (another module's:
+    the benchmark runs the closed loop as soon as it is there)."""
     try:
-        from dataclasses import replace
-        from diagrams.experiments.run import run
-        from diagrams.station import build_station, load_scenario, with_disturbance
+        from diagrams import station
+        from diagrams.experiments import run as runner
     except ImportError:
         return None
+    return station, runner
+
+
+def thesis_scenario(duration: float, disturbance: str = "noise", **plant):
+    """The full thesis scenario: preset ``thesis`` (CTC on 12 cables at 1 kHz, IFF g = 70 on cables 7-12
+    behind the 5 Hz force high-pass) with the piezo stroke saturation (+-60 um) and the thesis's noise on
+    the top wrench and the base. ``plant``: MultibodyPlantConfig fields to change (time_step)."""
+    from dataclasses import replace
+    station, _ = _station()
+    s = station.load_scenario("thesis")
+    s = replace(s, duration=duration, piezo=replace(s.piezo, half_range=60e-6))
+    if plant:
+        config = copy.copy(s.plant)  # Drake's MultibodyPlantConfig
+        for key, value in plant.items():
+            setattr(config, key, value)
+        s = replace(s, plant=config)
+    return station.with_disturbance(s, disturbance)
+
+
+def station_runner():
+    """The full thesis scenario's timed run (wall s, cpu s), or None without diagrams.station."""
+    if _station() is None:
+        return None
+    station, runner = _station()
 
     def timed(duration: float) -> tuple[float, float]:
-        scenario = with_disturbance(replace(load_scenario("thesis"), duration=duration), "noise")
-        summary = run(build_station(scenario), progress=False).summary
+        summary = runner.run(station.build_station(thesis_scenario(duration)), progress=False).summary
         return summary["wall_s"], summary["cpu_s"]
     return timed
+
+
+def scenario_blocks(duration: float, repeat: int) -> dict:
+    """us per step of the thesis scenario block by block (each increment the difference of two station
+    variants run in turn, the fastest of ``repeat``), and the Python callbacks per step of each."""
+    from dataclasses import replace
+    station, runner = _station()
+    full = thesis_scenario(duration)
+    quiet = station.with_disturbance(full, "none")
+    variants = {"passive (plant + cables, through the station)": replace(quiet, controller="none"),
+                "CTC (12 cables, 1 kHz)": replace(quiet, controller="ctc"),
+                "IFF loop (sensor + high-pass, law, piezo saturation)": quiet,
+                "noise on top and base (driven base)": full}
+    best, callbacks = {}, {}
+    for rep in range(repeat + 1):  # the first round warms up
+        for label, scenario in variants.items():
+            s = runner.run(station.build_station(scenario), progress=False).summary
+            steps = round(s["sim_time_s"] / scenario.plant.time_step)  # plant steps
+            per = (s["wall_s"] / steps * 1e6, s["cpu_s"] / steps * 1e6)
+            old = best.get(label, (np.inf, np.inf))
+            best[label] = (min(old[0], per[0]), min(old[1], per[1]))
+    for label, scenario in variants.items():
+        short = replace(scenario, duration=min(duration, 0.05))
+        with CallbackCounter() as counter:
+            res = runner.run(station.build_station(short), progress=False)
+        steps = round(res.summary["sim_time_s"] / short.plant.time_step)
+        callbacks[label] = {k: v / steps for k, v in counter.counts.items()}
+    labels, out = list(variants), {}
+    for k, label in enumerate(labels):
+        prev = best[labels[k - 1]] if k else (0.0, 0.0)
+        out[label] = {"wall_us": best[label][0] - prev[0], "cpu_us": best[label][1] - prev[1],
+                      "python_callbacks_per_step": callbacks[label]}
+    out["total"] = {"wall_us": best[labels[-1]][0], "cpu_us": best[labels[-1]][1]}
+    return out
+
+
+def scenario_accuracy(duration: float) -> dict:
+    """The top platform's pose error over the thesis scenario against a 1e-5 s discrete reference: the
+    default step (1e-4 s) and the error-controlled RK3 of a continuous plant (rtol 1e-3, max step 1 ms).
+    Without the noise (the station plays disturbances on a discrete plant's step grid): the platform
+    follows the thesis trajectory under CTC + IFF."""
+    from dataclasses import replace
+    from pydrake.systems.analysis import SimulatorConfig
+    station, runner = _station()
+
+    def pose(scenario):
+        res = runner.run(station.build_station(scenario), progress=False)
+        return res.t, res.series["platform_pose"], res.summary
+
+    t_ref, ref, _ = pose(thesis_scenario(duration, "none", time_step=1e-5))
+    cases = {"discrete, default step 1e-4 s": thesis_scenario(duration, "none"),
+             "continuous RK3, rtol 1e-3, max step 1 ms": replace(
+                 thesis_scenario(duration, "none", time_step=0.0),
+                 simulator=SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-3, max_step_size=1e-3,
+                                           use_error_control=True))}
+    out = {}
+    for label, scenario in cases.items():
+        t, x, summary = pose(scenario)
+        n = min(len(t), len(t_ref))
+        err = x[:n] - ref[:n]  # [roll pitch yaw x y z]
+        out[label] = {"position_error_max_m": float(np.max(np.linalg.norm(err[:, 3:], axis=1))),
+                      "angle_error_max_rad": float(np.max(np.linalg.norm(err[:, :3], axis=1))),
+                      "motion_max_m": float(np.max(np.linalg.norm(ref[:n, 3:] - ref[0, 3:], axis=1))),
+                      "angle_motion_max_rad": float(np.max(np.linalg.norm(ref[:n, :3] - ref[0, :3], axis=1))),
+                      "wall_s": summary["wall_s"], "steps": summary["steps"]}
+    return out
 
 
 def block_costs(duration: float, repeat: int) -> dict:
@@ -220,7 +332,7 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=3, help="timed runs per row (fastest kept)")
     ap.add_argument("--duration", type=float, default=1.5, help="simulated seconds per timed run")
     ap.add_argument("--peer-dir", help="folder of the MuJoCo peer (peer.py, manipulator.xml)")
-    ap.add_argument("--skip", nargs="*", default=[], choices=["tower", "memory", "accuracy", "blocks"],
+    ap.add_argument("--skip", nargs="*", default=[], choices=["tower", "memory", "accuracy", "blocks", "scenario"],
                     help="leave these parts out")
     ap.add_argument("--json", help="also write every figure to this JSON file")
     args = ap.parse_args(argv)
@@ -234,7 +346,7 @@ def main(argv=None):
         rows["peer: white-noise wrench"] = lambda: peer_run(peer, True, args.duration)
     rows["passive manipulator, discrete (default)"] = Passive("manipulator").timed
     rows["passive manipulator, continuous semi-explicit Euler"] = Passive("manipulator", continuous=True).timed
-    scenario = station_runner()
+    scenario = station_runner() if "scenario" not in args.skip else None
     if scenario is not None:
         rows["thesis scenario (CTC + IFF + filters + saturation + noise)"] = scenario
     if "tower" not in args.skip:
@@ -256,12 +368,23 @@ def main(argv=None):
     if "blocks" not in args.skip:
         say("per-block costs ...")
         results["block_us_per_step"] = block_costs(min(args.duration, 0.3), args.repeat)
+        passive = Passive("manipulator")
+        with CallbackCounter() as counter:
+            res = passive(0.05)
+        steps = round(res.sim_time_s / passive.dt)
+        results["passive_python_callbacks_per_step"] = {k: v / steps for k, v in counter.counts.items()}
+    if scenario is not None and "blocks" not in args.skip:
+        say("thesis scenario, per-block costs and Python callbacks ...")
+        results["scenario_block_us_per_step"] = scenario_blocks(min(args.duration, 0.5), args.repeat)
     if "memory" not in args.skip:
         say("peak memory of a 10 s run ...")
         results["peak_memory_10s_passive"] = peak_memory(10.0)
     if "accuracy" not in args.skip:
         say("accuracy against a 1e-5 s reference ...")
         results["accuracy"] = pose_errors(args.duration)
+        if scenario is not None:
+            say("thesis scenario accuracy against a 1e-5 s reference ...")
+            results["scenario_accuracy"] = scenario_accuracy(args.duration)
     results["loadavg"] = {"start": load0, "end": os.getloadavg(), "cores": os.cpu_count()}
 
     print(f"{'run':58s} {'wall/sim s':>10s} {'x peer':>7s} {'cpu/sim s':>10s} {'x peer':>7s}")
@@ -277,11 +400,22 @@ def main(argv=None):
         print("passive manipulator, cost per discrete step (us, wall / cpu):")
         for k, v in results["block_us_per_step"].items():
             print(f"  {k:58s} {v['wall_us']:7.1f} {v['cpu_us']:7.1f}")
+    if "passive_python_callbacks_per_step" in results:
+        cb = results["passive_python_callbacks_per_step"]
+        print(f"passive manipulator (simulate, 1 ms logs): {sum(cb.values()):.2f} Python callbacks per step "
+              f"({', '.join(f'{n} {c:.2f}' for n, c in cb.items())})")
+    if "scenario_block_us_per_step" in results:
+        print("thesis scenario, cost per step (us, wall / cpu) and Python callbacks per step:")
+        for k, v in results["scenario_block_us_per_step"].items():
+            cb = v.get("python_callbacks_per_step")
+            cbs = "" if cb is None else f"  {sum(cb.values()):.2f} ({', '.join(f'{n} {c:.2f}' for n, c in cb.items())})"
+            print(f"  {k:58s} {v['wall_us']:7.1f} {v['cpu_us']:7.1f}{cbs}")
     if "peak_memory_10s_passive" in results:
         pm = results["peak_memory_10s_passive"]
         print(f"peak memory of a 10 s passive run (1 ms logs): {pm['max_rss_MB']:.0f} MB max RSS, of which "
               f"{pm['max_rss_0.01s_run_MB']:.0f} MB for a 0.01 s run (imports, numba, the diagram)")
-    for k, v in results.get("accuracy", {}).items():
+    for k, v in [*results.get("accuracy", {}).items(),
+                 *((f"thesis scenario (no noise), {k}", v) for k, v in results.get("scenario_accuracy", {}).items())]:
         print(f"accuracy, {k}: platform position error max {v['position_error_max_m']:.2e} m "
               f"(motion {v['motion_max_m']:.2e} m), angle {v['angle_error_max_rad']:.2e} rad "
               f"(motion {v['angle_motion_max_rad']:.2e} rad); {v['steps']} steps, {v['wall_s']:.2f} s wall")

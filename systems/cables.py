@@ -226,7 +226,10 @@ def CableEvaluator_(T):
                     "kernel buffers", ValueProducer(allocate=lambda: AbstractValue.Make(template.copy()),
                                                     calc=self._calc_buffers),
                     prerequisites_of_calc={self.input_port_ticket(p.get_index()) for p in self._inputs})
-            self.DeclareVectorOutputPort("packed", nv + 3 * n, self._calc_packed)
+            # inputs only (no time, no parameters): what the numbers depend on, so a time advance alone
+            # (a publish after the step) reuses the step's evaluation
+            self.DeclareVectorOutputPort("packed", nv + 3 * n, self._calc_packed,
+                                         prerequisites_of_calc={self.all_input_ports_ticket()})
             # Templates for the force output: body_index and p_BoBq_B fixed, F_Bq_W filled per call
             # (set_value copies them into the port's std::vector).
             self._carried = attachments.carried_bodies()
@@ -239,7 +242,7 @@ def CableEvaluator_(T):
                 self._force_templates.append(f)
             self.DeclareAbstractOutputPort(
                 "spatial_forces", lambda: Value[list[ExternallyAppliedSpatialForce_[T]]](list(self._force_templates)),
-                self._calc_spatial_forces)
+                self._calc_spatial_forces, prerequisites_of_calc={self.all_input_ports_ticket()})
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.model, other.attachments, other.tree, other.bilateral, other.fast,
