@@ -182,3 +182,18 @@ def test_energy_is_dissipated_by_iff(pa2):
     e = tuning.energy(pr, law.matrices(r.params))
     assert all(x is not None and x["total_power_W"] > 0 for x in e)
     assert all(min(x["rms_stroke_m"]) > 0 for x in e)
+
+
+def test_law_matrices_are_the_named_controllers(pa2):
+    """The fast matrices a search uses (series formula, precomputed unit laws) have the frequency response
+    of the named state space the station realises (laws.with_highpass etc.): 1e-9 relative."""
+    _, _, pr = pa2
+    w = np.logspace(0, 4, 9)
+    for name, p in (("single", [70.0]), ("multi", [10.0, 20, 30, 40, 50, 60]), ("dvf", [100.0]), ("ppf", [0.3]),
+                    ("central", (np.eye(6) + 0.1).ravel() * 50)):
+        for hp in (False, True):
+            law = tuning.LAWS[name](pr, highpass=hp)
+            fast = lti.FrequencyResponse(*law.matrices(p))(w)
+            ref = lti.FrequencyResponse(*lti.controller_matrices(law.controller(p), law.cables))(w)
+            # (the reference passes through minreal: round-off ~1e-11 of the peak where the high-pass makes it tiny)
+            assert np.allclose(fast, ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max()), (name, hp)

@@ -32,8 +32,9 @@ def register(sub):
     p.add_argument("--as-thesis", action="store_true",
                    help="the thesis's search: fminsearch on the sigma-bound peak, stability not required (reported)")
     p.add_argument("--method", choices=["nelder-mead", "nlopt"], default="nelder-mead",
-                   help="constrained search: Nelder-Mead / scan + Brent (default) or NLopt COBYLA through Drake's "
-                        "MathematicalProgram from several starts")
+                   help="Nelder-Mead (scan + Brent for one gain; with --as-thesis fminsearch's rules), or NLopt through "
+                        "Drake's MathematicalProgram from --starts starts (COBYLA with the stability constraint; "
+                        "BOBYQA on the thesis's cost with --as-thesis): do the starts agree, is the optimum global?")
     p.add_argument("--starts", type=int, default=4, help="NLopt starts (default 4)")
     p.add_argument("--gain-margin", type=float, default=2.0,
                    help="the returned gains must stay stable up to this factor on every gain (default 2 = 6 dB)")
@@ -45,6 +46,12 @@ def register(sub):
                                                          "linearising again")
     p.add_argument("--plot", metavar="DIR", help="write the singular-value bounds (Figs. 59-62) and damping against gain "
                                                  "(root locus, Fig. 26) as PNG into DIR")
+    p.add_argument("--robustness", action="store_true",
+                   help="also check the tuned loop on plants with the cables' stiffness and the masses +-20 %% "
+                        "(linearises the structure four more times)")
+    p.add_argument("--compare", action="store_true",
+                   help="every law (single, multi, dvf, ppf, central, and the thesis's two searches) side by side: "
+                        "attenuation, stability, margins, energy, complexity (and robustness with --robustness)")
 
 
 def run(args):
@@ -62,15 +69,131 @@ def run(args):
     start = time.perf_counter()
     model = load_structure(args.structure)
     problem, plant_info = build_problem(model, args)
+    variants = _perturbed_problems(model, args, problem) if args.robustness else None
+    if args.compare:
+        data = compare(problem, args, variants)
+        data.update({"structure": model.name, "plant": args.plant, **plant_info, "wall_s": time.perf_counter() - start})
+        emit(args, data, _compare_text)
+        return
     law = make_law(problem, args.law, args.with_highpass, args.highpass_hz)
-    result = (tuning.central_lq(problem, law, gain_margin=args.gain_margin) if args.law == "central"
-              else tuning.tune(problem, law, as_thesis=args.as_thesis, method=args.method, starts=args.starts,
-                               gain_margin=args.gain_margin))
+    result = _tune(problem, law, args, args.as_thesis)
     data = report(problem, law, result, args.plant)
+    if variants is not None:
+        data["robustness"] = robustness(variants, law, result)
     data.update({"structure": model.name, "plant": args.plant, **plant_info, "wall_s": time.perf_counter() - start})
     if args.plot:
         data["plots"] = plots(problem, law, result, args.plant, args.plot)
     emit(args, data, _text)
+
+
+def _tune(problem, law, args, as_thesis):
+    from ..control import tuning
+    if law.name == "central":
+        return tuning.central_lq(problem, law, gain_margin=args.gain_margin)
+    return tuning.tune(problem, law, as_thesis=as_thesis, method=args.method, starts=args.starts,
+                       gain_margin=args.gain_margin)
+
+
+PERTURBATIONS = [("cable stiffness x0.8", 0.8, 1.0), ("cable stiffness x1.2", 1.2, 1.0),
+                 ("masses x0.8", 1.0, 0.8), ("masses x1.2", 1.0, 1.2)]
+
+
+def _perturbed_problems(model, args, nominal):
+    """The plants of the structure with every cable's specific stiffness, or every strut's and platform's
+    mass, scaled (+-20 %), at the same operating times; the laws keep the nominal normalisation."""
+    from dataclasses import replace
+    import argparse
+    from ..control.tuning import Problem
+    out = []
+    for label, fk, fm in PERTURBATIONS:
+        cables = tuple(replace(c, specific_stiffness=c.specific_stiffness * fk) for c in model.cables)
+        struts = tuple(replace(s, mass=None if s.mass is None else s.mass * fm,
+                               density=None if s.density is None else s.density * fm) for s in model.struts)
+        platforms = tuple(replace(p, density=p.density * fm) for p in model.platforms)
+        m = replace(model, cables=cables, struts=struts, platforms=platforms)
+        a = argparse.Namespace(**{**vars(args), "plants": None, "times": ",".join(map(str, nominal.times_s)),
+                                  "hold": args.hold if not args.plants else "dynamics"})
+        p, _ = build_problem(m, a)
+        out.append((label, Problem(p.plants, p.times_s, nominal.normaliser, nominal.axial_stiffness, p.name)))
+    return out
+
+
+def robustness(variants, law, result) -> list[dict] | None:
+    """The tuned controller, unchanged, on each perturbed plant: stable at every operating point?"""
+    from ..control import tuning
+    if result.params is None:
+        return None
+    K = law.matrices(result.params)
+    rows = []
+    for label, pr in variants:
+        ev = tuning.evaluate(pr, K)
+        rows.append({"case": label, "stable_at_all_operating_points": ev.stable_all,
+                     "max_real_part_rad_s": float(ev.max_real.max()), "hinf_closed_dB": ev.peak_dB})
+    return rows
+
+
+def compare(problem, args, variants) -> dict:
+    """Every law tuned on the same plant, one row each (the comparison table of ch. 8.2 widened)."""
+    import sys
+    from tqdm.auto import tqdm
+    from ..control import tuning
+    rows = []
+    cases = [(name, args.with_highpass, False) for name in COMPARED] + [("single", False, True), ("multi", False, True)]
+    for name, hp, thesis in tqdm(cases, desc="laws", unit="law", file=sys.stderr, disable=None):
+        law = make_law(problem, name, hp, args.highpass_hz)
+        result = _tune(problem, law, args, thesis)
+        r = report(problem, law, result, args.plant)
+        K = None if result.params is None else tuning.prune(law.matrices(result.params))
+        energy = r.get("energy") if isinstance(r.get("energy"), list) else None
+        row = {"law": name, "search": "thesis" if thesis else ("lq" if name == "central" else args.method),
+               "with_highpass": hp, "feasible": result.feasible, "gains": r["gains"], "gain_units": law.units,
+               "hinf_closed_dB": r["hinf_closed_dB"], "attenuation_dB": r["attenuation_dB"],
+               "stable_at_all_operating_points": r["stable_at_all_operating_points"],
+               "upward_gain_margin": r["upward_gain_margin"], "margins": r.get("margins"),
+               "energy": None if not energy else {
+                   "mean_power_W": max(e["total_power_W"] for e in energy if e),
+                   "rms_stroke_um": 1e6 * max(max(e["rms_stroke_m"]) for e in energy if e)},
+               "complexity": None if K is None else {
+                   "parameters": int(law.n_params), "controller_states": int(K[0].shape[0]),
+                   "centralised": law.name == "central"},
+               "search_evaluations": result.evaluations, "search_wall_s": result.wall_s, "message": result.message}
+        if variants is not None:
+            row["robustness"] = robustness(variants, law, result)
+        if thesis:
+            row["thesis"] = r.get("thesis")
+        rows.append(row)
+    return {"hinf_open_dB": tuning.open_loop(problem).peak_dB,
+            "laws": rows, "noise_intensity": tuning.THESIS_NOISE_INTENSITY,
+            "thesis_attenuation_dB": tuning.THESIS_ATTENUATION_DB.get(args.plant)}
+
+
+def _compare_text(d):
+    lines = [f"{d['structure']}: laws on {d['plant']} over t = {', '.join(f'{t:g}' for t in d['operating_times_s'])} s; "
+             f"open-loop H-inf {d['hinf_open_dB']:.2f} dB; energy under Table 19's noise",
+             f"  {'law':8s} {'search':11s} {'hp':3s} {'H-inf dB':>8s} {'att m1/m2/m3/Hinf (dB)':>25s} {'stable':>6s} "
+             f"{'GM up':>6s} {'GM/PM (loop)':>13s} {'power W':>9s} {'stroke um':>9s} {'params':>6s} {'states':>6s}"
+             + ("  robust +-20% (k, m)" if any(r.get("robustness") for r in d["laws"]) else "")]
+    for r in d["laws"]:
+        a = r["attenuation_dB"]
+        att = "-" if a is None else f"{a['mode1']:.1f}/{a['mode2']:.1f}/{a['mode3']:.1f}/{a['hinf']:.1f}"
+        m = r.get("margins") or {}
+        gmpm = f"{_fmt(m.get('gain_margin_dB'), '.1f')}/{_fmt(m.get('phase_margin_deg'), '.0f')}" if m else "-"
+        e = r.get("energy") or {}
+        c = r.get("complexity") or {}
+        rob = ""
+        if r.get("robustness"):
+            rob = "  " + " ".join("ok" if x["stable_at_all_operating_points"] else "UNST" for x in r["robustness"])
+        lines.append(f"  {r['law']:8s} {r['search']:11s} {'yes' if r['with_highpass'] else 'no':3s} "
+                     f"{_fmt(r['hinf_closed_dB']):>8s} {att:>25s} {('yes' if r['stable_at_all_operating_points'] else 'NO'):>6s} "
+                     f"{_fmt(r['upward_gain_margin'], '.2f'):>6s} {gmpm:>13s} {_fmt(e.get('mean_power_W'), '.3g'):>9s} "
+                     f"{_fmt(e.get('rms_stroke_um'), '.3g'):>9s} {str(c.get('parameters', '-')):>6s} "
+                     f"{str(c.get('controller_states', '-')):>6s}{rob}")
+        if not r["feasible"]:
+            lines.append(f"      ({r['message'][:150]}...)")
+    t = d.get("thesis_attenuation_dB")
+    if t:
+        lines.append("  thesis (Table 18): " + "; ".join(f"{k}: {v['mode1']}/{v['mode2']}/{v['mode3']}/{v['hinf']}" for k, v in t.items()))
+    return "\n".join(lines)
 
 
 def build_problem(model, args):
@@ -146,7 +269,8 @@ def report(problem, law, result, variant) -> dict:
             "stable_at_all_operating_points": bool(result.evaluation is not None and result.evaluation.stable_all),
             "gain_margin_required": result.gain_margin, "upward_gain_margin": result.upward_gain_margin,
             "search": {"evaluations": result.evaluations, "wall_s": result.wall_s, "starts": result.starts},
-            "message": result.message, "law_settings": result.describe}
+            "message": result.message, "law_settings": result.describe,
+            "sigma_band_Hz": list(tuning.THESIS_BAND_HZ) if result.as_thesis else None}
     if law.name == "central" and result.params is not None:
         n = len(problem.cables)
         data["gain_matrix"] = np.reshape(result.params, (n, n)).tolist()
@@ -181,9 +305,10 @@ def report(problem, law, result, variant) -> dict:
                           "hinf_open_dB": tuning.THESIS_OPEN_DB[variant],
                           "nonlinear_gain_with_5Hz_highpass": tuning.THESIS_NONLINEAR_GAIN}
         thesis_law = tuning.LAWS[law.name](problem, highpass=False)
-        ev = tuning.evaluate(problem, thesis_law.matrices(tuning.THESIS_GAINS[variant][law.name]))
+        ev = tuning.evaluate(problem, thesis_law.matrices(tuning.THESIS_GAINS[variant][law.name]),
+                             band_hz=tuning.THESIS_BAND_HZ)
         data["thesis"]["our_model_at_thesis_gains"] = {
-            "hinf_closed_dB": ev.peak_dB, "stable_at_all_operating_points": ev.stable_all,
+            "sigma_peak_dB_1Hz_100kHz": ev.peak_dB, "stable_at_all_operating_points": ev.stable_all,
             "max_real_part_rad_s": ev.max_real.tolist()}
     return data
 
@@ -290,7 +415,8 @@ def _text(d):
         lines.append(f"  thesis (Table 17/18): gains {', '.join(f'{x:.4g}' for x in t['gains'])}; attenuation "
                      f"{ta['mode1']}, {ta['mode2']}, {ta['mode3']}, H-inf {ta['hinf']} dB (open {t['hinf_open_dB']} dB)")
         o = t["our_model_at_thesis_gains"]
-        lines.append(f"  our model at the thesis's gains: {o['hinf_closed_dB']:.2f} dB, stable at every operating point: "
+        lines.append(f"  our model at the thesis's gains: {o['sigma_peak_dB_1Hz_100kHz']:.2f} dB (sigma peak, 1 Hz - 100 kHz), "
+                     f"stable at every operating point: "
                      f"{'yes' if o['stable_at_all_operating_points'] else 'no'} (largest real part "
                      f"{max(o['max_real_part_rad_s']):.3g} 1/s)")
     if d.get("plots"):

@@ -263,22 +263,26 @@ def default_grid(poles, points_per_decade: int = 5) -> np.ndarray:
     return np.unique(np.concatenate([[0.0], grid, p.imag[p.imag > 0]]))
 
 
-def peak_gain(A, B, C, D, refine: int = 3) -> tuple[float, float]:
+def peak_gain(A, B, C, D, refine: int = 3, band: tuple[float, float] | None = None) -> tuple[float, float]:
     """L-infinity norm of (A, B, C, D): (max over w >= 0 of sigma_max(G(j w)), its frequency in rad/s).
 
     The H-infinity norm when the system is stable (check :func:`stability`). A pole on the imaginary
     axis gives inf. ``refine``: how many of the highest local maxima on the grid are polished, by
     zooming (nine points across each bracket, all maxima in one call) to 1e-4 of the frequency and a
-    parabola's vertex; agrees with ``control.linfnorm`` to ~1e-8 (tests/test_tuning.py)."""
+    parabola's vertex; agrees with ``control.linfnorm`` to ~3e-7 (tests/test_lti.py). ``band``: (lo, hi)
+    in rad/s, the peak over that band only (the peak of a plotted sigma bound)."""
     fr = FrequencyResponse(A, B, C, D)
-    if np.any(fr.poles.real == 0.0):
+    if band is None and np.any(fr.poles.real == 0.0):
         k = int(np.argmax(fr.poles.real == 0.0))
         return float("inf"), float(abs(fr.poles[k].imag))
-    return _peak(fr, refine)
+    return _peak(fr, refine, band)
 
 
-def _peak(fr: "FrequencyResponse", refine: int) -> tuple[float, float]:
+def _peak(fr: "FrequencyResponse", refine: int, band=None) -> tuple[float, float]:
     grid = default_grid(fr.poles)
+    if band is not None:
+        lo, hi = float(band[0]), float(band[1])
+        grid = np.unique(np.concatenate([[lo, hi], grid[(grid > lo) & (grid < hi)]]))
     s = fr.sigma_max(grid)
     if not np.all(np.isfinite(s)):
         k = int(np.argmax(~np.isfinite(s)))

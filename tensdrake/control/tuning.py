@@ -5,8 +5,8 @@ The multi-OP closed loop P_aCL is block diagonal (Figure 58), so its H-infinity 
 the operating points' norms, and it is stable only if every operating point's loop is. A law family
 (:class:`Law`) maps a parameter vector to a controller; :func:`tune` minimises the largest norm.
 
-* ``as_thesis=True``: the thesis's search as it ran: the peak of the singular-value bound (the
-  L-infinity norm, finite for an unstable loop as well) minimised by Nelder-Mead with fminsearch's
+* ``as_thesis=True``: the thesis's search as it ran: the peak of the singular-value bound over the band
+  of its figures (1 Hz - 100 kHz, THESIS_BAND_HZ; finite for an unstable loop) minimised by Nelder-Mead with fminsearch's
   start and tolerances (simplex +5 % of each coordinate, 0.00025 where it is 0; TolX = TolFun = 1e-4;
   200 evaluations per parameter), single gain from g = 0, multi-gain from the single optimum. Stability
   is reported beside the result, not used.
@@ -57,6 +57,12 @@ THESIS_ATTENUATION_DB = {
 }
 THESIS_OPEN_DB = {"pa1": 91.0, "pa2": 14.6}
 THESIS_NONLINEAR_GAIN = 70.0          # ch. 8.3: the gain the nonlinear run could use, with a 5 Hz high-pass
+# The thesis's "H-infinity" of an unstable loop can only have been the peak of its plotted sigma bound:
+# over all frequencies (the L-infinity norm) the slow unstable poles near s = 0 give P_a2 a DC gain of
+# 17.4 dB that no gain changes (pole g a and residue g r: r / a), and fminsearch would not leave g = 0.
+# Over 1 Hz - 100 kHz (the band of its figures) it leaves, and lands where Table 17 does (P_a2: 3.2e3
+# against 4e3 m/s). --as-thesis uses this band.
+THESIS_BAND_HZ = (1.0, 1e5)
 
 GAIN_MARGIN = 2.0                     # default: stable at the gains and at twice them (6 dB)
 STABLE_RTOL = 1e-10                   # as lti.STABLE_RTOL
@@ -144,7 +150,20 @@ class Law:
         return lawlib.with_highpass(K, self.corner_hz, self.zeta) if self.highpass else K
 
     def matrices(self, p) -> tuple:
-        return controller_matrices(self.controller(p), self.cables)
+        """Controller matrices (ordered by the plant's cables). Without an integrator to cancel, the
+        high-pass goes in front by the series formula (no minimal realisation needed)."""
+        K = controller_matrices(self._law(np.asarray(p, float)), self.cables)
+        if not self.highpass:
+            return K
+        if not hasattr(self, "_hp"):
+            from .filters import highpass
+            names = [f"y_{c}" for c in self.cables]
+            H = highpass(len(names), self.corner_hz, self.zeta, inputs=names, outputs=names)
+            self._hp = tuple(np.asarray(m, float) for m in (H.A, H.B, H.C, H.D))
+        Ah, Bh, Ch, Dh = self._hp
+        Ak, Bk, Ck, Dk = K
+        A = np.block([[Ah, np.zeros((Ah.shape[0], Ak.shape[0]))], [Bk @ Ch, Ak]])
+        return A, np.vstack([Bh, Bk @ Dh]), np.hstack([Dk @ Ch, Ck]), Dk @ Dh
 
     def _law(self, p) -> control.StateSpace:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -315,9 +334,11 @@ def prune(K: tuple) -> tuple:
     return A[np.ix_(k, k)], B[k], C[:, k], D
 
 
-def evaluate(problem: Problem, K: tuple, need_peak: bool = True) -> Evaluation:
-    """Peak gain and stability of every operating point's loop with controller matrices K."""
+def evaluate(problem: Problem, K: tuple, need_peak: bool = True, band_hz: tuple | None = None) -> Evaluation:
+    """Peak gain (over ``band_hz`` only if given) and stability of every operating point's loop with
+    controller matrices K."""
     K = prune(K)
+    band = None if band_hz is None else (2 * np.pi * band_hz[0], 2 * np.pi * band_hz[1])
     n = len(problem.plants)
     peaks, freqs, mr, st = np.full(n, np.nan), np.full(n, np.nan), np.zeros(n), np.zeros(n, bool)
     cache = {}
@@ -327,7 +348,7 @@ def evaluate(problem: Problem, K: tuple, need_peak: bool = True) -> Evaluation:
             A, B, C, D = lp.close(*K)
             fr = FrequencyResponse(A, B, C, D)       # its Schur form gives the poles too
             ok, m = _is_stable(fr.poles)
-            pk = _peak(fr, 3) if need_peak else (np.nan, np.nan)
+            pk = _peak(fr, 3, band) if need_peak else (np.nan, np.nan)
             cache[j] = (pk, m, ok)
         (pk, w), m, ok = cache[j]
         peaks[i], freqs[i], mr[i], st[i] = pk, w, m, ok
@@ -483,27 +504,30 @@ def tune(problem: Problem, law: Law, as_thesis: bool = False, method: str = "nel
     t0 = time.perf_counter()
     with threadpool_limits(1, user_api="blas"):   # 60-state loops: BLAS threads only add overhead
         open_ev = open_loop(problem)
-        if as_thesis:
+        if as_thesis and method == "nlopt":      # the thesis's cost, unconstrained, from several starts
+            res = _tune_nlopt(problem, law, x0, 1.0, starts, seed, progress, max_evaluations, constrained=False)
+        elif as_thesis:
             res = _tune_as_thesis(problem, law, x0, progress)
         elif method == "nlopt":
             res = _tune_nlopt(problem, law, x0, gain_margin, starts, seed, progress, max_evaluations)
         else:
             res = _tune_constrained(problem, law, x0, gain_margin, progress, max_evaluations)
         params, n_eval, starts_info, message = res
-        ev = None if params is None else evaluate(problem, law.matrices(params))
+        band = THESIS_BAND_HZ if as_thesis else None
+        ev = None if params is None else evaluate(problem, law.matrices(params), band_hz=band)
         ugm = None
         if params is not None and ev.stable_all:
             ugm = upward_gain_margin(problem, law, params)
     return TuneResult(law.name, params, law.units, open_ev.peak_dB, None if ev is None else ev.peak_dB, ev,
-                      params is not None, "nelder-mead" if as_thesis else method, as_thesis, law.highpass,
+                      params is not None, method, as_thesis, law.highpass,
                       n_eval, time.perf_counter() - t0, None if as_thesis else gain_margin, ugm, starts_info,
                       message, {} if params is None else law.describe(params))
 
 
 def _tune_as_thesis(problem, law, x0, progress):
     """fminsearch on the raw parameters, cost = peak of the sigma bound over all operating points."""
-    def cost(x):
-        v = evaluate(problem, law.matrices(np.abs(x))).peak   # gains are >= 0 in the law; the simplex may step below
+    def cost(x):   # gains are >= 0 in the law; the simplex may step below
+        v = evaluate(problem, law.matrices(np.abs(x)), band_hz=THESIS_BAND_HZ).peak
         if progress:
             progress(1)
         return v
@@ -619,9 +643,10 @@ def _tune_constrained(problem, law, x0, margin, progress, max_evaluations=None):
                                    "message": r.message}], ""
 
 
-def _tune_nlopt(problem, law, x0, margin, n_starts, seed, progress, max_evaluations=None):
+def _tune_nlopt(problem, law, x0, margin, n_starts, seed, progress, max_evaluations=None, constrained=True):
     """COBYLA through Drake's NloptSolver from several starts, over log10 of the gains in the box, with
-    the stability constraint max Re(pole) <= 0 (at the gains and margin x the gains)."""
+    the stability constraint max Re(pole) <= 0 (at the gains and margin x the gains); ``constrained=False``:
+    the thesis's cost alone (BOBYQA, bounds only), to see whether its optimum is global."""
     from pydrake.autodiffutils import AutoDiffXd
     from pydrake.solvers import MathematicalProgram, NloptSolver, SolverOptions
 
@@ -636,11 +661,13 @@ def _tune_nlopt(problem, law, x0, margin, n_starts, seed, progress, max_evaluati
     def wrap(f, v):    # NloptSolver calls with AutoDiffXd; the LN_ algorithms ignore the gradient
         return AutoDiffXd(f, np.zeros(len(v))) if isinstance(v[0], AutoDiffXd) else f
 
+    band = None if constrained else THESIS_BAND_HZ
+
     def cost(v):
         counter["n"] += 1
         if progress:
             progress(1)
-        return wrap(db(evaluate(problem, law.matrices(10.0 ** values(v))).peak), v)
+        return wrap(db(evaluate(problem, law.matrices(10.0 ** values(v)), band_hz=band).peak), v)
 
     def constraint(v):
         ok, worst = _stable_with_margin(problem, law, 10.0 ** values(v), margin)
@@ -648,7 +675,10 @@ def _tune_nlopt(problem, law, x0, margin, n_starts, seed, progress, max_evaluati
 
     if x0 is None:
         single = SingleIFF(problem, law.highpass, corner_hz=law.corner_hz, zeta=law.zeta)
-        sp, n0, _, _ = _tune_constrained(problem, single, None, margin, progress)
+        if constrained:
+            sp, n0, _, _ = _tune_constrained(problem, single, None, margin, progress)
+        else:
+            sp, n0, _, _ = _tune_as_thesis(problem, single, None, progress)
         counter["n"] += n0
         if sp is None:
             return None, counter["n"], [], _infeasible_message(problem, law, margin)
@@ -664,18 +694,19 @@ def _tune_nlopt(problem, law, x0, margin, n_starts, seed, progress, max_evaluati
         x = prog.NewContinuousVariables(n, "log10_gain")
         prog.AddBoundingBoxConstraint(np.full(n, lo_b), np.full(n, hi_b), x)
         prog.AddCost(cost, vars=x)
-        # real parts are in rad/s: feasible below -1e-6 rad/s (well inside round-off of the eigenvalues)
-        prog.AddConstraint(constraint, lb=[-np.inf], ub=[-1e-6], vars=x)
+        if constrained:
+            # real parts are in rad/s: feasible below -1e-6 rad/s (well inside round-off of the eigenvalues)
+            prog.AddConstraint(constraint, lb=[-np.inf], ub=[-1e-6], vars=x)
         opts = SolverOptions()
-        opts.SetOption(solver.id(), NloptSolver.AlgorithmName(), "LN_COBYLA")
+        opts.SetOption(solver.id(), NloptSolver.AlgorithmName(), "LN_COBYLA" if constrained else "LN_BOBYQA")
         opts.SetOption(solver.id(), NloptSolver.MaxEvalName(), int(max_evaluations or 150 * n))
         opts.SetOption(solver.id(), NloptSolver.XRelativeToleranceName(), 1e-5)
         before = counter["n"]
         r = solver.Solve(prog, s, opts)
         xs = np.asarray(r.GetSolution(x), float)
         p = 10.0 ** xs
-        ok, _ = _stable_with_margin(problem, law, p, margin)
-        f = evaluate(problem, law.matrices(p)).peak_dB
+        ok, _ = _stable_with_margin(problem, law, p, margin) if constrained else (True, None)
+        f = evaluate(problem, law.matrices(p), band_hz=band).peak_dB
         info.append({"x0": (10.0 ** s).tolist(), "params": p.tolist(), "peak_dB": f, "stable_with_margin": bool(ok),
                      "evaluations": counter["n"] - before, "result": str(r.get_solution_result())})
         if ok and (best is None or f < best[1]):
