@@ -197,3 +197,30 @@ def test_law_matrices_are_the_named_controllers(pa2):
             ref = lti.FrequencyResponse(*lti.controller_matrices(law.controller(p), law.cables))(w)
             # (the reference passes through minreal: round-off ~1e-11 of the peak where the high-pass makes it tiny)
             assert np.allclose(fast, ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max()), (name, hp)
+
+
+def test_stroke_limit_bounds_the_rms_stroke(pa2):
+    """With a stroke limit the search keeps the RMS stroke under the noise at or below it (the largest gain
+    that does, when the norm falls with the gain), and the stroke is the covariance's, recomputed here
+    by integrating the stroke's power spectrum (1e-3: a 20001-point trapezoid)."""
+    _, _, pr = pa2
+    law = tuning.SingleIFF(pr, highpass=True)
+    free = tuning.tune(pr, law)
+    limit = 0.3 * tuning.rms_stroke(pr, law.matrices(free.params))
+    r = tuning.tune(pr, law, stroke_rms=limit)
+    got = tuning.rms_stroke(pr, law.matrices(r.params))
+    assert got <= limit * (1 + 1e-9) and got > 0.98 * limit and r.params[0] < free.params[0]
+    # the variance as the integral of the two-sided PSD: (1/2pi) int |H_wu(jw)|^2 W dw over all w
+    K = tuning.prune(law.matrices(r.params))
+    W = tuning.noise_intensity(pr)
+    worst = 0.0
+    for j in pr.unique:
+        lp = pr.plants[j]
+        A, B, C, D = lp.close(*K)
+        Cu = np.hstack([np.zeros((6, lp.A.shape[0])), K[2]])
+        w = np.concatenate([[0.0], np.logspace(-2, 6, 20000)])
+        H = lti.FrequencyResponse(A, B, Cu, np.zeros((6, B.shape[1])))(w)
+        psd = np.einsum("kpm,m,kpm->kp", H, W, H.conj()).real
+        var = 2 * np.trapezoid(psd, w, axis=0) / (2 * np.pi)
+        worst = max(worst, float(np.sqrt(var.max())))
+    assert worst == pytest.approx(got, rel=1e-3)

@@ -38,6 +38,9 @@ def register(sub):
     p.add_argument("--starts", type=int, default=4, help="NLopt starts (default 4)")
     p.add_argument("--gain-margin", type=float, default=2.0,
                    help="the returned gains must stay stable up to this factor on every gain (default 2 = 6 dB)")
+    p.add_argument("--stroke-limit", type=float, metavar="UM",
+                   help="keep 3 x the RMS stroke under Table 19's noise within this many micrometres (the piezo's "
+                        "half range, e.g. 60); default: no limit")
     p.add_argument("--times", default=THESIS_TIMES,
                    help=f"operating times along the trajectory, s (default: Table 16, {THESIS_TIMES})")
     p.add_argument("--hold", choices=["dynamics", "statics"], default="dynamics",
@@ -62,6 +65,10 @@ def run(args):
         raise CLIError(f"--gain-margin: a factor >= 1, got {args.gain_margin}")
     if not (math.isfinite(args.highpass_hz) and args.highpass_hz > 0):
         raise CLIError(f"--highpass-hz: a positive corner frequency in Hz, got {args.highpass_hz}")
+    if args.stroke_limit is not None and not (math.isfinite(args.stroke_limit) and args.stroke_limit > 0):
+        raise CLIError(f"--stroke-limit: a positive stroke in micrometres, got {args.stroke_limit}")
+    if args.stroke_limit is not None and (args.as_thesis or args.method == "nlopt" or args.law == "central"):
+        raise CLIError("--stroke-limit: applies to the default search (not --as-thesis, nlopt or the central LQ)")
     if args.method == "nlopt" and args.law in ("ppf", "central"):
         raise CLIError(f"--method nlopt: runs on the gains of single, multi and dvf, not on {args.law}")
     if args.as_thesis and args.law not in ("single", "multi"):
@@ -73,6 +80,8 @@ def run(args):
     if args.compare:
         data = compare(problem, args, variants)
         data.update({"structure": model.name, "plant": args.plant, **plant_info, "wall_s": time.perf_counter() - start})
+        if args.plot:
+            data["plots"] = [compare_plot(problem, args, data, args.plot)]
         emit(args, data, _compare_text)
         return
     law = make_law(problem, args.law, args.with_highpass, args.highpass_hz)
@@ -90,8 +99,10 @@ def _tune(problem, law, args, as_thesis):
     from ..control import tuning
     if law.name == "central":
         return tuning.central_lq(problem, law, gain_margin=args.gain_margin)
+    limit = getattr(args, "stroke_limit", None)
     return tuning.tune(problem, law, as_thesis=as_thesis, method=args.method, starts=args.starts,
-                       gain_margin=args.gain_margin)
+                       gain_margin=args.gain_margin,
+                       stroke_rms=None if (limit is None or as_thesis) else limit * 1e-6 / 3.0)
 
 
 PERTURBATIONS = [("cable stiffness x0.8", 0.8, 1.0), ("cable stiffness x1.2", 1.2, 1.0),
@@ -167,6 +178,38 @@ def compare(problem, args, variants) -> dict:
             "thesis_attenuation_dB": tuning.THESIS_ATTENUATION_DB.get(args.plant)}
 
 
+def compare_plot(problem, args, data, out_dir) -> str:
+    """One sigma-bound plot with every law of the comparison (Figs. 61-62 widened)."""
+    import os
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from ..control import tuning
+    from ..io import atomic_write
+    os.makedirs(out_dir, exist_ok=True)
+    w = np.logspace(np.log10(2 * np.pi * 1.0), np.log10(2 * np.pi * 2e4), 1500)
+    fig, ax = plt.subplots(figsize=(9, 5))
+    ax.semilogx(w / (2 * np.pi), 20 * np.log10(tuning.sigma_bound(problem, None, w)), "k", lw=1.5, label="open loop")
+    for r in data["laws"]:
+        if r["gains"] is None:
+            continue
+        law = make_law(problem, r["law"], r["with_highpass"], args.highpass_hz)
+        s = tuning.sigma_bound(problem, law.matrices(r["gains"]), w)
+        label = (f"{r['law']}{' + HP' if r['with_highpass'] else ''} ({r['search']}"
+                 f"{'' if r['stable_at_all_operating_points'] else ', UNSTABLE'})")
+        ax.semilogx(w / (2 * np.pi), 20 * np.log10(s), "--" if r["search"] == "thesis" else "-", lw=1, label=label)
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("sigma bound, w -> z (dB)")
+    ax.set_title(f"P_{args.plant[-1]}: singular-value bound of each law over {len(problem.plants)} operating points")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    path = os.path.join(out_dir, f"sigma_bound_{args.plant}_laws.png")
+    with atomic_write(path, "wb") as f:
+        fig.savefig(f, format="png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
 def _compare_text(d):
     lines = [f"{d['structure']}: laws on {d['plant']} over t = {', '.join(f'{t:g}' for t in d['operating_times_s'])} s; "
              f"open-loop H-inf {d['hinf_open_dB']:.2f} dB; energy under Table 19's noise",
@@ -190,6 +233,8 @@ def _compare_text(d):
                      f"{str(c.get('controller_states', '-')):>6s}{rob}")
         if not r["feasible"]:
             lines.append(f"      ({r['message'][:150]}...)")
+    if d.get("plots"):
+        lines.append("  plots: " + ", ".join(d["plots"]))
     t = d.get("thesis_attenuation_dB")
     if t:
         lines.append("  thesis (Table 18): " + "; ".join(f"{k}: {v['mode1']}/{v['mode2']}/{v['mode3']}/{v['hinf']}" for k, v in t.items()))
@@ -270,7 +315,9 @@ def report(problem, law, result, variant) -> dict:
             "gain_margin_required": result.gain_margin, "upward_gain_margin": result.upward_gain_margin,
             "search": {"evaluations": result.evaluations, "wall_s": result.wall_s, "starts": result.starts},
             "message": result.message, "law_settings": result.describe,
-            "sigma_band_Hz": list(tuning.THESIS_BAND_HZ) if result.as_thesis else None}
+            "sigma_band_Hz": list(tuning.THESIS_BAND_HZ) if result.as_thesis else None,
+            "rms_stroke_um": None if result.params is None or not result.evaluation.stable_all
+            else 1e6 * tuning.rms_stroke(problem, law.matrices(result.params))}
     if law.name == "central" and result.params is not None:
         n = len(problem.cables)
         data["gain_matrix"] = np.reshape(result.params, (n, n)).tolist()
@@ -404,6 +451,9 @@ def _text(d):
             extra = "" if r.get("stable") else (f"  unstable: {r['unstable_poles']} poles, fastest {r['max_real_part_rad_s']:.3g} "
                                                 f"1/s (doubling {r['doubling_time_s']:.3g} s)")
             lines.append(f"    t = {r['time_s']:5.3f} s: {r['hinf_closed_dB']:7.2f} dB at {r['peak_Hz']:8.1f} Hz{extra}")
+        if d.get("rms_stroke_um") is not None:
+            lines.append(f"  RMS stroke under Table 19's noise: {d['rms_stroke_um']:.3g} um (largest loop and operating point; "
+                         f"the piezo's range is +-60 um)")
         if d.get("margins"):
             m = d["margins"]
             lines.append(f"  margins (worst loop, worst OP): gain {_fmt(m['gain_margin_dB'])} dB, phase "

@@ -490,13 +490,17 @@ def _stable_scaled(problem, law, params, factor) -> bool:
 
 def tune(problem: Problem, law: Law, as_thesis: bool = False, method: str = "nelder-mead", x0=None,
          gain_margin: float = GAIN_MARGIN, starts: int = 4, seed: int = 0, progress=None,
-         max_evaluations: int | None = None) -> TuneResult:
+         max_evaluations: int | None = None, stroke_rms: float | None = None) -> TuneResult:
     """H-infinity-optimal parameters of ``law`` over the operating points of ``problem`` (module docstring).
 
     ``x0``: the start (parameters, not logs; default: 0 as the thesis for one gain, the single-gain
     optimum for multi-gain laws, computed here). ``starts``: NLopt starts (the first is x0).
     ``max_evaluations``: a cap on the cost evaluations of a multi-parameter search (per start).
-    ``progress``: a callable taking the number of evaluations so far (e.g. a tqdm update)."""
+    ``stroke_rms``: the default search also keeps the RMS stroke under Table 19's noise below this (m;
+    the piezo's range / 3 keeps 3 sigma inside it), the linear part of "gains that hold in the
+    nonlinear run". ``progress``: a callable taking the number of evaluations so far (a tqdm update)."""
+    if stroke_rms is not None and not (np.isfinite(stroke_rms) and stroke_rms > 0):
+        raise TuningError(f"stroke limit must be a positive RMS stroke in m (got {stroke_rms!r})")
     if method not in ("nelder-mead", "nlopt"):
         raise TuningError(f"method must be 'nelder-mead' or 'nlopt' (got {method!r})")
     if not (np.isfinite(gain_margin) and gain_margin >= 1.0):
@@ -511,7 +515,7 @@ def tune(problem: Problem, law: Law, as_thesis: bool = False, method: str = "nel
         elif method == "nlopt":
             res = _tune_nlopt(problem, law, x0, gain_margin, starts, seed, progress, max_evaluations)
         else:
-            res = _tune_constrained(problem, law, x0, gain_margin, progress, max_evaluations)
+            res = _tune_constrained(problem, law, x0, gain_margin, progress, max_evaluations, stroke_rms)
         params, n_eval, starts_info, message = res
         band = THESIS_BAND_HZ if as_thesis else None
         ev = None if params is None else evaluate(problem, law.matrices(params), band_hz=band)
@@ -590,8 +594,30 @@ def _infeasible_message(problem, law, margin) -> str:
     return text
 
 
-def _tune_constrained(problem, law, x0, margin, progress, max_evaluations=None):
+def rms_stroke(problem: Problem, K: tuple, intensity: dict | None = None) -> float:
+    """The largest RMS stroke (m) over the operating points and loops under white noise on w (Table 19's
+    intensity by default): sqrt(diag(C_u X C_u^T)), A X + X A^T + B W B^T = 0; inf if a loop is unstable."""
+    import scipy.linalg
+    K = prune(K)
+    Ak, Bk, Ck, Dk = K
+    W = np.diag(noise_intensity(problem, intensity))
+    worst = 0.0
+    for j in problem.unique:
+        lp = problem.plants[j]
+        A, B, _, _ = lp.close(*K)
+        if not _is_stable(np.linalg.eigvals(A))[0]:
+            return np.inf
+        X = scipy.linalg.solve_continuous_lyapunov(A, -B @ W @ B.T)
+        Mu = np.hstack([np.zeros((Ck.shape[0], lp.A.shape[0])), Ck])
+        worst = max(worst, float(np.sqrt(np.max(np.diag(Mu @ X @ Mu.T)))))
+    return worst
+
+
+def _tune_constrained(problem, law, x0, margin, progress, max_evaluations=None, stroke_rms=None):
     counter = {"n": 0}
+
+    def within_stroke(p):
+        return stroke_rms is None or rms_stroke(problem, law.matrices(p)) <= stroke_rms
 
     def cost_log(x, checked=False):
         counter["n"] += 1
@@ -599,12 +625,23 @@ def _tune_constrained(problem, law, x0, margin, progress, max_evaluations=None):
             progress(1)
         p = _to_params(law, x)
         ev = evaluate(problem, law.matrices(p))
-        if not checked and not (ev.stable_all and (margin <= 1 or _stable_scaled(problem, law, p, margin))):
+        if not checked and not (ev.stable_all and (margin <= 1 or _stable_scaled(problem, law, p, margin))
+                                and within_stroke(p)):
             return np.inf
         return ev.peak
 
     if law.n_params == 1:
         lo, hi = _stable_interval_1d(problem, law, margin)
+        if hi is not None and stroke_rms is not None and not within_stroke(_to_params(law, [hi])):
+            # the RMS stroke grows with the gain: bisection for the largest gain within the limit
+            if not within_stroke(_to_params(law, [lo])):
+                return None, counter["n"], [], (f"even the smallest {law.name} gain asks an RMS stroke above "
+                                                f"{1e6 * stroke_rms:.3g} um under the noise")
+            a, b = lo, hi
+            while b - a > 1e-4:
+                m = 0.5 * (a + b)
+                a, b = (m, b) if within_stroke(_to_params(law, [m])) else (a, m)
+            hi = a
         if hi is None:
             return None, counter["n"], [], _infeasible_message(problem, law, margin)
         # brute force over the stable interval, then Brent's method on the best bracket
@@ -623,7 +660,7 @@ def _tune_constrained(problem, law, x0, margin, progress, max_evaluations=None):
     # several parameters: Nelder-Mead in log10 from the single-gain optimum (unstable points rejected)
     if x0 is None:
         single = SingleIFF(problem, law.highpass, corner_hz=law.corner_hz, zeta=law.zeta)
-        sp, n0, _, msg = _tune_constrained(problem, single, None, margin, progress)
+        sp, n0, _, msg = _tune_constrained(problem, single, None, margin, progress, stroke_rms=stroke_rms)
         counter["n"] += n0
         if sp is None:
             return None, counter["n"], [], _infeasible_message(problem, law, margin)
