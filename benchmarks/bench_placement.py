@@ -13,8 +13,8 @@ single-threaded except HiGHS) and the gap to the proven optimum.
   every n: the whole curve exact (engine auto = enumeration, and the MILP engines bnb and highs), brute
   force, GA over seeds. Target: the whole curve exact in < 1 s.
 * tower-6 (96 cables), DEGC at its model configuration, basis-free (33 repeated pairs): every mode (99)
-  and the first 12 modes, exact with a time limit per n, GA and local search. Target: exact in < 60 s
-  with the gap closed.
+  and the first 12 modes, exact (engine auto: enumeration for n <= 3 and n >= 93, HiGHS between) with a
+  time limit per n, GA and local search. Target: exact in < 60 s with the gap closed.
 """
 
 from __future__ import annotations
@@ -125,7 +125,7 @@ def main():
     if args.only in (None, "tower"):
         bench_tower(seeds, ("auto", "bnb") if args.quick else ("auto", "bnb", "highs"))
     if not args.quick and args.only in (None, "tower-6"):
-        bench_tower6(args.time_limit, (1, 2, 3, 6, 12, 24, 48, 90, 95), ("bnb", "highs"))
+        bench_tower6(args.time_limit, (1, 2, 3, 6, 12, 24, 48, 90, 95), ("auto",))
 
 
 if __name__ == "__main__":

@@ -22,8 +22,8 @@ def register(sub):
     p.add_argument("--solver", default="exact", choices=("exact", "ga", "brute"),
                    help="exact (MILP with proof, default), ga (thesis Table 13), brute (enumeration)")
     p.add_argument("--engine", default="auto", choices=("auto", "bnb", "highs", "enumerate"),
-                   help="exact solver: auto (enumeration when small, else Drake's MixedIntegerBranchAndBound), "
-                        "bnb, highs (scipy HiGHS), enumerate")
+                   help="exact solver: auto (enumeration when small, Drake's MixedIntegerBranchAndBound up to 40 "
+                        "cables, HiGHS beyond), bnb, highs (scipy HiGHS), enumerate")
     p.add_argument("--ops", type=int, default=None,
                    help="tower: number of operating points along the spiral (7 = the thesis's snapshots, default; "
                         "0 = the published geometry); other structures: 1")
@@ -40,8 +40,9 @@ def register(sub):
     p.add_argument("--table", default="computed",
                    help="sensitivity: response table computed (S3 statics, default), thesis, or a CSV FILE")
     p.add_argument("--seed", type=int, default=0, help="GA seed")
-    p.add_argument("--time-limit", type=float, default=None, help="exact solver: stop after this many seconds "
-                                                                  "(the result then says it is not proven)")
+    p.add_argument("--time-limit", type=float, default=None,
+                   help="exact solver: stop after this many seconds (the result then says it is not proven; "
+                        "a single Drake B&B run is not interrupted)")
     p.add_argument("--workers", type=int, default=None,
                    help="vibration criteria: solve the sizes in parallel on this many local processes (sweep runner)")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,

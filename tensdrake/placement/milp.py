@@ -26,8 +26,10 @@ beats v by more than ``tol``: that infeasibility is the proof (``proven=True``, 
 Engines: ``"bnb"``: ``MixedIntegerBranchAndBound`` over Clp, as DESIGN.md says; ``"highs"``: the same
 MIP data through scipy's HiGHS (``scipy.optimize.milp``, with presolve and cuts); ``"enumerate"``: every
 placement (exhaustive, also a proof); ``"auto"`` (default): enumeration up to ``AUTO_ENUMERATION``
-placements (milliseconds for the 15-cable tower), Drake's B&B beyond. A ``time_limit`` stops the loop;
-the result then says ``proven=False`` and gives the best bound known (the LP relaxation's, or HiGHS's).
+placements (milliseconds for the 15-cable tower), Drake's B&B up to ``AUTO_BNB_MAX_VARS`` candidates,
+HiGHS beyond. A ``time_limit`` stops the loop; the result then says ``proven=False`` and gives the best
+bound known (the LP relaxation's, or HiGHS's). HiGHS honours the limit inside a solve; a single Drake B&B
+run cannot be interrupted, so with ``"bnb"`` the limit is checked between its runs.
 """
 
 from __future__ import annotations
@@ -49,6 +51,9 @@ from .objectives import MaxMin, Quadratic
 
 ENGINES = ("auto", "bnb", "highs", "enumerate")
 AUTO_ENUMERATION = 200_000   # "auto" enumerates up to this many placements (C(15, 7) = 6435, C(96, 3) = 142880)
+AUTO_BNB_MAX_VARS = 40       # "auto" uses Drake's B&B up to this many candidates, HiGHS beyond (measured on
+                             # tower-6, 96 cables, basis-free DEGC n = 3: one B&B run took 530 s, and it
+                             # cannot be interrupted; HiGHS reached a tighter bound within its 60 s limit)
 TOL = 1e-6          # optimality tolerance, relative to max(1, |objective|)
 # B&B minimises -scale x objective: at 1e4 its fixed 1e-2 absolute gap is 1e-6 on a criterion in [0, 1].
 # Some node LPs end with a Clp status that Drake's B&B cannot read ("Cannot obtain the best lower bound
@@ -307,7 +312,8 @@ def solve_exact(obj, n: int, engine: str = "auto", tol: float = TOL, time_limit:
         raise ModelError(f"engine must be one of {ENGINES} (got {engine!r})")
     t0 = time.perf_counter()
     if engine == "auto":
-        engine = "enumerate" if math.comb(N, n) <= AUTO_ENUMERATION else "bnb"
+        engine = ("enumerate" if math.comb(N, n) <= AUTO_ENUMERATION else "bnb" if N <= AUTO_BNB_MAX_VARS
+                  else "highs")
     if engine == "enumerate":
         from .heuristic import enumerate_best
         value, ties, _ = enumerate_best(obj, n)
