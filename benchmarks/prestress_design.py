@@ -11,8 +11,8 @@ the cable set discrete; the search alternates:
      (all candidates available, loads by inverse dynamics) ranks them;
   1. pose for the relaxation: the stage pose nearest the thesis home with relaxation margin >= 15 N
      (tensdrake.prestress.refine_pose, Nelder-Mead on an exact penalty), from the best explored pose;
-  2. cables: the MILP at each pose the search accepted (fewest, then shortest); keep the best
-     (count, displacement);
+  2. cables: the MILP (fewest, then shortest) at poses step 1 accepted: its end, the four with the largest
+     margins and four spread over the displacement; keep the best (count, displacement);
   3. alternate: the pose nearest home with *those* cables and margin >= 12 N, then the MILP there; the
      previous cables stay feasible, so the count never rises; stop when neither changes.
 
@@ -98,10 +98,16 @@ def main(argv=None) -> int:
         sel = ps.select_cables(moved, loads_for(21)(moved), args.t_min)
         return sel
 
-    # step 2: the MILP at the start, the end and a few accepted poses of step 1 (those that met the target)
-    tried = [start, step1.pose]
+    # step 2: the MILP at poses step 1 accepted (margin >= its target): the most robust ones (largest
+    # margins: the fewer cables they tend to need) and a spread over the displacement, plus the end
+    target = 1.5 * args.t_min
+    accepted = sorted({(round(dd, 6), round(mm, 6)): (p, dd, mm) for p, dd, mm in step1.history
+                       if mm >= target}.values(), key=lambda r: r[1])
+    picks = sorted(accepted, key=lambda r: -r[2])[:4]
+    picks += [accepted[int(i)] for i in np.linspace(0, len(accepted) - 1, min(4, len(accepted)))]
+    tried = [step1.pose] + [p for p, _, _ in picks]
     rows = []
-    for pose in tried:
+    for pose in {tuple(p.vector()): p for p in tried}.values():
         sel = milp_at(pose)
         d = ps.node_displacement(base, pose.q(base))
         rows.append((len(sel.added) if sel.feasible else math.inf, d, pose, sel))

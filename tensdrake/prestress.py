@@ -533,7 +533,7 @@ class PoseSearch:
     displacement: float        # m, RMS node displacement from the original home
     margin: float              # N, worst tension margin along the motion there
     evaluations: int
-    history: list = field(default_factory=list)   # (displacement, margin) of every evaluation
+    history: list = field(default_factory=list)   # (pose, displacement, margin) of every evaluation
 
 
 def refine_pose(model: Tensegrity, start: StagePose, loads_for: LoadsFor, target: float,
@@ -550,14 +550,14 @@ def refine_pose(model: Tensegrity, start: StagePose, loads_for: LoadsFor, target
 
     if not (math.isfinite(target) and target >= 0):
         raise ModelError(f"margin target {target} N: must be finite and >= 0")
-    history: list[tuple[float, float]] = []
+    history: list[tuple[StagePose, float, float]] = []
     best: list = [None]
 
     def evaluate(x) -> float:
         pose = StagePose.from_vector(x)
         d = node_displacement(model, pose.q(model))
         mg = pose_margin(model, pose, loads_for, added, t_max)
-        history.append((d, mg))
+        history.append((pose, d, mg))
         if mg >= target and (best[0] is None or d < best[0][1]):
             best[0] = (pose, d, mg)
         if progress is not None:
@@ -567,7 +567,7 @@ def refine_pose(model: Tensegrity, start: StagePose, loads_for: LoadsFor, target
     minimize(evaluate, start.vector(), method="Nelder-Mead",
              options={"maxfev": int(max_evals), "xatol": 1e-4, "fatol": 1e-5})
     if best[0] is None:
-        d0, m0 = history[0]
+        _, d0, m0 = history[0]
         return PoseSearch(start, d0, m0, len(history), history)
     pose, d, mg = best[0]
     return PoseSearch(pose, d, mg, len(history), history)

@@ -273,3 +273,18 @@ def test_modes_of_the_design_are_tension_only_at_its_home(capsys):
     assert d["equilibrium_node_offset_m"] < 1e-9
     assert len(d["frequencies_Hz"]) == 18 and min(d["frequencies_Hz"]) > 10.0 and not any(d["overdamped"])
     assert min(d["tensions_N"]) >= 10.0 - 1e-6
+
+
+def test_refine_pose_moves_toward_home_keeping_the_margin(thesis):
+    """On the static load alone (cheap): from the design pose the refinement returns a pose at least as
+    near the thesis home, whose margin (recomputed here) meets the target, and it records every evaluation."""
+    def gravity_only(moved):
+        kin = Kinematics(moved)
+        return ps.MotionLoads([0.0], [kin.q0], [statics.generalised_load(kin)])
+    start = ps.StagePose.from_vector(catalog.PRESTRESSED_POSE)
+    res = ps.refine_pose(thesis, start, gravity_only, 10.0, max_evals=30)
+    assert res.evaluations == len(res.history) >= 7
+    assert res.displacement <= ps.node_displacement(thesis, start.q(thesis)) + 1e-12
+    assert ps.pose_margin(thesis, res.pose, gravity_only) >= 10.0 - 1e-9
+    with pytest.raises(ModelError, match="margin target"):
+        ps.refine_pose(thesis, start, gravity_only, -1.0)

@@ -16,7 +16,7 @@ POSES = ("design", "home")
 def register(sub):
     p = add_command(sub, "prestress", "design study: the fewest added cables (and the home pose) with which "
                                       "every cable stays in tension along the ch. 8 motion (MILP), checked "
-                                      "by inverse dynamics", run)
+                                      "by inverse dynamics; exit code 1 when no design exists", run)
     p.add_argument("--min-tension", type=float, default=10.0, dest="t_min",
                    help="least tension every cable must keep, N (default 10)")
     p.add_argument("--max-tension", type=float, default=None, dest="t_max",
