@@ -1,0 +1,256 @@
+"""The runner: advance a station, log its named ports, summarise, write the results complete or not at all.
+
+``run`` wraps the station's diagram with ``VectorLogSink`` loggers on the ports it has (publish period
+``scenario.log_period``, never every step), fixes the inputs nobody drives (the top wrench: zero),
+applies ``scenario.simulator`` (Drake's ``SimulatorConfig``), seeds every random source from
+``scenario.seed``, advances with a tqdm progress bar and returns the time series and a summary:
+
+``sim_time_s``, ``wall_s``, ``cpu_s``, ``steps``, ``realtime_factor``; ``max_tracking_error_m`` (largest
+distance of the top platform frame from the reference) and ``max_tracking_error_deg`` (largest angle of
+R_ref^T R), per axis in ``tracking_error``; ``stroke_saturations`` (logged samples with a commanded
+stroke at or beyond a limit, all loop cables) and per cable; ``min_tension_N``; ``iff_energy_J`` = the
+integral of sum_i F_i d(delta_i)/dt over the run (trapezoid on the logged power; > 0 = dissipated).
+Logged quantities are sampled at the log period: counts and integrals are over those samples.
+
+``write_results`` writes ``timeseries.npz``, ``scenario.yaml`` (the run reproduces from it alone) and
+``summary.json`` last, each atomically; ``check_writable`` fails before a run, not after it.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydrake.common import RandomGenerator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from tensdrake.io import atomic_write, write_json
+from tensdrake.kinematics import rpy_matrix
+from tensdrake.model import ModelError
+
+from ..station import Scenario, Station, save_scenario
+
+# exported port -> name in timeseries.npz
+LOGGED = {"plant.state": "state", "cable.tensions": "tensions", "cable.lengths": "lengths",
+          "platform.pose": "platform_pose", "platform.velocity": "platform_velocity",
+          "reference.q": "q_reference", "ctc.rest_lengths": "rest_lengths", "ctc.status": "ctc_status",
+          "sensor.tensions": "sensed_tensions", "iff.strokes": "commanded_strokes", "piezo.strokes": "strokes",
+          "piezo.stroke_rates": "stroke_rates", "iff.power": "power"}
+RECORDING_FPS = 64.0
+
+
+class RunError(RuntimeError):
+    """The run left the physical range (a non-finite state): usually a time step above the stable one."""
+
+
+@dataclass
+class RunResult:
+    scenario: Scenario
+    t: np.ndarray
+    series: dict[str, np.ndarray]       # name -> (samples, width), model order for q and v
+    q_names: list[str]
+    summary: dict
+    steps: int
+    html: str | None = None
+    notes: list[str] = field(default_factory=list)
+
+
+def package_versions() -> dict:
+    from importlib.metadata import PackageNotFoundError, version
+    out = {}
+    for pkg in ("drake", "numpy", "tensdrake"):
+        try:
+            out[pkg] = version(pkg)
+        except PackageNotFoundError:  # pragma: no cover - all three are installed with tensdrake
+            out[pkg] = None
+    return out
+
+
+def check_writable(path, flag: str = "out", directory: bool = True) -> None:
+    """Raise ValueError (one line) if ``path`` cannot be made: a file where a directory must go, or the
+    reverse, or an unwritable parent. Checked before a run, so a long run never ends unwritable."""
+    import os
+    p = Path(path)
+    if directory and p.exists() and not p.is_dir():
+        raise ValueError(f"{flag}: {str(path)!r} exists and is not a directory")
+    if not directory and p.is_dir():
+        raise ValueError(f"{flag}: {str(path)!r} is a directory, not a file")
+    for parent in (p if directory else p.parent, *p.parents):
+        if parent.exists():
+            if not parent.is_dir():
+                raise ValueError(f"{flag}: {str(parent)!r} is a file, so {str(path)!r} cannot be made")
+            if not os.access(parent, os.W_OK | os.X_OK):
+                raise ValueError(f"{flag}: {str(parent)!r} is not writable")
+            break
+
+
+def _advance(simulator, duration: float, progress: bool) -> None:
+    """AdvanceTo in chunks so a progress bar (stderr, after 2 s of wall time) can follow; one call without
+    it (chunk ends would make a continuous integrator take extra, shorter steps)."""
+    t0 = simulator.get_context().get_time()
+    if not progress:
+        simulator.AdvanceTo(t0 + duration)
+        return
+    from tqdm import tqdm
+    chunks = 200
+    with tqdm(total=duration, unit="s", desc="simulated", file=sys.stderr, delay=2.0,
+              bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s sim [{elapsed}<{remaining}]") as bar:
+        done = 0.0
+        for k in range(1, chunks + 1):
+            simulator.AdvanceTo(t0 + duration * k / chunks)
+            bar.update(duration * k / chunks - done)
+            done = duration * k / chunks
+
+
+def _initial(model, values, what: str, size: int) -> np.ndarray:
+    try:
+        x = np.asarray(values, float).ravel()
+    except (TypeError, ValueError):
+        raise ModelError(f"{model.name}: initial {what} must be numbers") from None
+    if x.shape != (size,):
+        raise ModelError(f"{model.name}: initial {what} has {x.size} entries, the model has {size}")
+    if not np.all(np.isfinite(x)):
+        raise ModelError(f"{model.name}: initial {what} must be finite")
+    return x
+
+
+def run(station: Station, progress: bool = True, meshcat=None, record: bool = False,
+        realtime_rate: float = 0.0, build_s: float = 0.0) -> RunResult:
+    """Advance ``station`` for ``scenario.duration`` from its initial state and return the logs and summary.
+    ``record``: record the run in ``meshcat`` (the station must have been built with it) and return the
+    replay's HTML."""
+    s, model, mp = station.scenario, station.model, station.model_plant
+    t_build = time.perf_counter()
+    builder = DiagramBuilder()
+    inner = builder.AddSystem(station.diagram)
+    loggers = {key: LogVectorOutput(inner.GetOutputPort(port), builder, s.log_period)
+               for port, key in LOGGED.items() if inner.HasOutputPort(port)}
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    if station.plant.time_step() == 0:
+        ApplySimulatorConfig(s.simulator, simulator)
+    simulator.set_target_realtime_rate(realtime_rate)
+    context = simulator.get_mutable_context()
+    diagram.SetRandomContext(context, RandomGenerator(int(s.seed)))
+    ictx = inner.GetMyMutableContextFromRoot(context)
+    for i in range(inner.num_input_ports()):
+        port = inner.get_input_port(i)
+        if not port.HasValue(ictx):
+            port.FixValue(ictx, np.zeros(port.size()))      # no disturbance: zero wrench
+    pctx = station.plant.GetMyMutableContextFromRoot(context)
+    if s.initial_q:
+        mp.set_positions(pctx, _initial(model, s.initial_q, "q", model.dof))
+    if s.initial_v:
+        station.plant.SetVelocities(pctx, mp.v_to_plant(_initial(model, s.initial_v, "v",
+                                                                 station.plant.num_velocities())))
+    build_s += time.perf_counter() - t_build
+
+    if record:
+        meshcat.DeleteRecording()
+        meshcat.StartRecording(frames_per_second=RECORDING_FPS)
+    dt = station.plant.time_step()
+    hint = f" with time step {dt:g} s: use a smaller one" if dt > 0 else ""
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    try:
+        simulator.Initialize()
+        _advance(simulator, s.duration, progress)
+    except RuntimeError as e:
+        if "nan" not in str(e).lower():
+            raise
+        raise RunError(f"{model.name}: the run diverged at t = {context.get_time():.4g} s{hint} "
+                       f"(drake: {str(e).splitlines()[0]})") from None
+    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+    html = None
+    if record:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+        html = meshcat.StaticHtml()
+    steps = (simulator.get_num_discrete_updates() + simulator.get_num_unrestricted_updates() if dt > 0
+             else simulator.get_integrator().get_num_steps_taken())
+
+    series = {}
+    t = np.zeros(0)
+    for key, lg in loggers.items():
+        log = lg.FindLog(context)
+        series[key] = np.array(log.data()).T.copy()
+        t = np.array(log.sample_times())
+    nq = station.plant.num_positions()
+    X = series.pop("state")
+    series["q"], series["v"] = mp.q_from_plant(X[:, :nq].T).T, mp.v_from_plant(X[:, nq:].T).T
+    if not (np.all(np.isfinite(series["q"])) and np.all(np.isfinite(series["v"]))):
+        raise RunError(f"{model.name}: the state became non-finite{hint}")
+    summary = summarise(station, t, series)
+    summary.update({"sim_time_s": float(context.get_time()), "wall_s": wall, "cpu_s": cpu, "build_s": build_s,
+                    "steps": int(steps), "realtime_factor": float(context.get_time()) / wall if wall > 0 else math.inf,
+                    "samples": int(len(t)), "log_period_s": s.log_period, "versions": package_versions()})
+    return RunResult(s, t, series, list(mp.kinematics.q_names), summary, int(steps), html, list(station.notes))
+
+
+def tracking_errors(q, q_ref, q_names: list[str], joint: str) -> dict:
+    """Top-platform errors against the reference (model-order coordinates of its free joint): position
+    distance (m), rotation angle of R_ref^T R (deg), and per axis (m, and rpy differences in deg)."""
+    start = q_names.index(f"{joint}.roll")
+    a, r = q[:, start:start + 6], q_ref[:, start:start + 6]
+    dp = a[:, 3:] - r[:, 3:]
+    ang = np.array([np.arccos(np.clip((np.trace(rpy_matrix(y).T @ rpy_matrix(x)) - 1.0) / 2.0, -1.0, 1.0))
+                    for x, y in zip(a[:, :3], r[:, :3])])
+    drpy = np.degrees(a[:, :3] - r[:, :3])
+    axes = {f"{k}_m": float(np.max(np.abs(dp[:, i]), initial=0.0)) for i, k in enumerate("xyz")}
+    axes.update({f"{k}_deg": float(np.max(np.abs(drpy[:, i]), initial=0.0)) for i, k in enumerate(("roll", "pitch", "yaw"))})
+    return {"max_m": float(np.max(np.linalg.norm(dp, axis=1), initial=0.0)),
+            "max_deg": float(np.degrees(np.max(ang, initial=0.0))), "axes": axes}
+
+
+def summarise(station: Station, t: np.ndarray, series: dict) -> dict:
+    from systems.actuators.piezo import saturated_samples
+    s = station.scenario
+    out = {"structure": station.model.name, "controller": s.controller, "disturbance": s.disturbance,
+           "bilateral": station.bilateral, "rest_lengths_source": station.rest_lengths_source,
+           "notes": list(station.notes), "max_tracking_error_m": None, "max_tracking_error_deg": None,
+           "tracking_error": None, "stroke_saturations": 0, "stroke_saturations_per_cable": {},
+           "iff_energy_J": None}
+    tens = series["tensions"]
+    out["min_tension_N"] = float(np.min(tens)) if tens.size else None
+    out["max_tension_N"] = float(np.max(tens)) if tens.size else None
+    if "q_reference" in series and station.top_platform is not None:
+        joint = station.model.joint_of(station.top_platform).name
+        e = tracking_errors(series["q"], series["q_reference"], station.model_plant.kinematics.q_names, joint)
+        out.update(max_tracking_error_m=e["max_m"], max_tracking_error_deg=e["max_deg"], tracking_error=e["axes"])
+    if "commanded_strokes" in series:
+        sat = saturated_samples(series["commanded_strokes"], s.piezo)
+        out["stroke_saturations"] = int(sat.sum())
+        out["stroke_saturations_per_cable"] = {str(k): int(c) for k, c in zip(station.loop_cables, sat)}
+    if "power" in series and len(t) > 1:
+        out["iff_energy_J"] = float(np.trapezoid(series["power"].sum(axis=1), t))
+    if station.ctc is not None and "ctc_status" in series and len(series["ctc_status"]):
+        misses, residual = series["ctc_status"][-1]
+        out["ctc"] = {"cables": station.ctc_cables, "sample_period_s": s.ctc.sample_period,
+                      "allocation_misses": int(misses), "max_residual": float(residual)}
+    elif station.ctc is not None:
+        out["ctc"] = {"cables": station.ctc_cables, "sample_period_s": s.ctc.sample_period, "replay": s.ctc.replay}
+    return out
+
+
+def write_results(result: RunResult, out_dir, html_path=None) -> dict:
+    """timeseries.npz, scenario.yaml, the replay (if any), then summary.json: a folder with a summary is
+    complete."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    with atomic_write(out / "timeseries.npz", "wb") as f:
+        np.savez(f, t=result.t, q_names=np.array(result.q_names), **result.series)
+    save_scenario(result.scenario, out / "scenario.yaml")
+    files = {"timeseries": str(out / "timeseries.npz"), "scenario": str(out / "scenario.yaml")}
+    if html_path is not None and result.html is not None:
+        with atomic_write(html_path) as f:
+            f.write(result.html)
+        files["recording"] = str(html_path)
+    summary = dict(result.summary)
+    summary["files"] = files
+    write_json(out / "summary.json", summary)
+    return summary

@@ -1,0 +1,482 @@
+"""The chapter-8 station: a Scenario (Drake typed YAML) -> ``build_station`` -> one Diagram with named ports.
+
+Modelled on Drake's manipulation station (``MakeHardwareStation``): everything a run needs is in a
+:class:`Scenario` (structure, cable mode, plant step via Drake's ``MultibodyPlantConfig``, integrator via
+``SimulatorConfig``, controllers, sensor, piezo, disturbances, logging, seeds), saved next to the results,
+so a run is reproduced from its scenario file alone. ``build_station`` wires, with ``controller``:
+
+``none``          plant + cables at constant rest lengths (the passive runs of ``tensdrake simulate``)
+``ctc``           + the reference trajectory and computed-torque control of the CTC cables
+                  (``ctc.replay``: the rest-length history of the law along the reference, open loop)
+``ctc+<law>``     + force sensors -> the loop law (``iff``, ``dvf``, ``ppf``, ``central``) -> piezos on the
+                  loop cables (thesis: IFF on cables 7-12, CTC on the other 12)
+``iff`` / <law>   the loop law alone, rest lengths held (vibration tests at an operating point)
+
+Exported ports (names say what flows; wrenches in Drake's order [torque, force], world frame):
+
+=========================  ======  ===========================================================
+``plant.state``            out     the plant's state (Drake order)
+``cable.tensions``         out     N, every cable            ``cable.lengths``  out  m
+``platform.pose``          out     the top platform's free-joint coordinates [roll pitch yaw x y z]
+``platform.velocity``      out     its generalised velocities [w (3), v (3)] (world)
+``disturbance.top_wrench`` in      [Tx Ty Tz Fx Fy Fz] on the top platform frame (when no source drives it)
+``reference.q``            out     the reference coordinates (model order), with a CTC
+``ctc.rest_lengths``       out     commanded rest lengths (every cable), ``ctc.status`` [misses, residual]
+``sensor.tensions``        out     N, the loop cables' sensed tensions (high-pass, noise, range)
+``iff.strokes``            out/in  commanded strokes (m): an input when the loop is opened (``open_loop``)
+``piezo.strokes``          out     applied strokes (m), ``piezo.stroke_rates`` (m/s)
+``iff.power``              out     F_i d(delta_i)/dt per loop (W; > 0 = taken from the structure)
+=========================  ======  ===========================================================
+
+Linear blocks follow the plant: continuous with a continuous plant (``time_step`` 0, linearisation),
+sampled at the plant's step (ZOH) with a discrete one, so a step costs one discrete update and one call
+of the cable system. The disturbances (band-limited noise, pulse, base motion) are the ``disturb``
+module's; until it is on main the top wrench is an input port of the station and the base stays welded.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.multibody.plant import MultibodyPlantConfig
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.analysis import SimulatorConfig
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import AffineSystem, MatrixGain, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from systems.actuators.piezo import PiezoConfig, add_piezos
+from systems.controllers.computed_torque import (ComputedTorqueController, ControllerSettingError, CtcGains,
+                                                 replay_rest_lengths)
+from systems.controllers.iff import LoopPower, controller_block, iff_law, piezo_cables
+from systems.sensors.force import ForceSensorConfig, add_force_sensor
+from tensdrake import cable_law
+from tensdrake.model import ModelError, Tensegrity
+
+from .plant import add_cables, build_plant, platform_shape
+
+CONTROLLERS = ("none", "ctc", "ctc+iff", "ctc+dvf", "ctc+ppf", "ctc+central", "iff", "dvf", "ppf", "central")
+LOOP_LAWS = ("iff", "dvf", "ppf", "central")
+DISTURBANCES = ("none",)        # the disturb module adds noise, noise-top, pulse, base
+THESIS_IFF_CABLES = [7, 8, 9, 10, 11, 12]
+
+
+class ScenarioError(ModelError):
+    """A scenario that cannot be built; the message names the setting."""
+
+
+@dataclass
+class CtcConfig:
+    kp: float = 300.0                  # Table 14
+    ki: float = 0.0
+    kd: float = 0.0
+    cables: list[int] = field(default_factory=list)   # driven cables (1-based); [] = all but the loop cables
+    sample_period: float = 1e-3        # s; 0 = continuous
+    hold: str = "rate"                 # between samples: "rate" (spool speed held) or "value" (rest lengths)
+    invert_at: str = "reference"       # force law inverted at the reference's cable lengths, or "measured"
+    replay: bool = False               # apply the law's rest-length history along the reference, open loop
+    t_min: float = 0.0                 # N, tension-only allocation bounds (bilateral cables ignore them)
+    t_max: float = 0.0                 # N, 0 = no upper bound
+
+
+@dataclass
+class LoopConfig:
+    gains: list[float] = field(default_factory=lambda: [70.0])   # m/s: one, or one per loop
+    cables: list[int] = field(default_factory=lambda: list(THESIS_IFF_CABLES))
+    normaliser: str = "k_s"            # C0 = g / (s k_s) (Table 17), or "none"
+    convention: str = "dissipative"    # or "thesis" (eq. 3.30 as printed: destabilises)
+
+
+@dataclass
+class Scenario:
+    structure: str = "manipulator"
+    bilateral: bool = True             # cables may push (the thesis's model)
+    duration: float = 1.5
+    controller: str = "none"
+    disturbance: str = "none"
+    plant: MultibodyPlantConfig = field(default_factory=lambda: MultibodyPlantConfig(time_step=1e-4))
+    simulator: SimulatorConfig = field(default_factory=SimulatorConfig)
+    ctc: CtcConfig = field(default_factory=CtcConfig)
+    loop: LoopConfig = field(default_factory=LoopConfig)
+    sensor: ForceSensorConfig = field(default_factory=ForceSensorConfig)
+    piezo: PiezoConfig = field(default_factory=PiezoConfig)
+    rest_lengths: list[float] = field(default_factory=list)     # [] = the model's, else inverse statics
+    initial_q: list[float] = field(default_factory=list)        # [] = the model configuration (model order)
+    initial_v: list[float] = field(default_factory=list)        # [] = at rest
+    log_period: float = 1e-3           # s, the loggers' publish period
+    seed: int = 0                      # of every random source (sensor noise, disturbances)
+    note: str = ""
+
+
+def save_scenario(scenario: Scenario, path) -> str:
+    """The scenario as typed YAML (written by the caller's atomic writer if ``path`` is None)."""
+    text = yaml_dump_typed(scenario)
+    if path is not None:
+        from tensdrake.io import atomic_write
+        with atomic_write(path) as f:
+            f.write(text)
+    return text
+
+
+def load_scenario(path_or_preset: str, defaults: Scenario | None = None) -> Scenario:
+    """A scenario file (YAML, Drake's typed loader: an unknown key is an error) or a preset name
+    (``thesis``, ``physical``: files in tensdrake/data/scenarios)."""
+    from pathlib import Path
+    p = Path(str(path_or_preset))
+    if not p.suffix:
+        p = preset_path(str(path_or_preset))
+    if not p.exists():
+        raise ScenarioError(f"scenario file {str(p)!r} does not exist")
+    try:
+        return yaml_load_typed(schema=Scenario, filename=str(p), defaults=defaults or Scenario())
+    except RuntimeError as e:
+        raise ScenarioError(f"scenario {str(p)!r}: {str(e).splitlines()[0]}") from None
+
+
+def preset_path(name: str):
+    from importlib.resources import files
+    from pathlib import Path
+    names = preset_names()
+    if name not in names:
+        raise ScenarioError(f"unknown preset {name!r}: use one of {', '.join(names)}")
+    return Path(str(files("tensdrake.data.scenarios") / f"{name}.yaml"))
+
+
+def preset_names() -> list[str]:
+    from importlib.resources import files
+    return sorted(p.name[:-5] for p in files("tensdrake.data.scenarios").iterdir() if p.name.endswith(".yaml"))
+
+
+# --------------------------------------------------------------------------------------------------
+# Checks: one clear line per bad setting, before anything is built
+# --------------------------------------------------------------------------------------------------
+
+def _positive(value, what: str, zero_ok: bool = False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ScenarioError(f"{what} must be a number (got {value!r})") from None
+    if not math.isfinite(v) or v < 0 or (v == 0 and not zero_ok):
+        raise ScenarioError(f"{what} must be {'>= 0' if zero_ok else 'positive'} and finite (got {value!r})")
+    return v
+
+
+def check_scenario(s: Scenario) -> None:
+    if s.controller not in CONTROLLERS:
+        raise ScenarioError(f"controller {s.controller!r}: use one of {', '.join(CONTROLLERS)}")
+    if s.disturbance not in DISTURBANCES:
+        raise ScenarioError(f"disturbance {s.disturbance!r}: available here: {', '.join(DISTURBANCES)} "
+                            f"(the disturbance sources are not on this version yet)")
+    _positive(s.duration, "duration")
+    _positive(s.plant.time_step, "plant time step", zero_ok=True)
+    _positive(s.log_period, "log period")
+    _positive(s.ctc.sample_period, "CTC sample period", zero_ok=True)
+    if s.loop.normaliser not in ("k_s", "none"):
+        raise ScenarioError(f"loop normaliser {s.loop.normaliser!r}: use 'k_s' or 'none'")
+    try:
+        CtcGains(s.ctc.kp, s.ctc.ki, s.ctc.kd)
+        s.sensor.check()
+        s.piezo.check()
+    except ControllerSettingError as e:
+        raise ScenarioError(str(e)) from None
+    if s.ctc.ki and s.ctc.sample_period == 0:
+        raise ScenarioError("CTC Ki > 0 needs a sample period > 0 (the integral is a discrete state)")
+
+
+def loop_law_name(controller: str) -> str | None:
+    law = controller.split("+")[-1]
+    return law if law in LOOP_LAWS else None
+
+
+def uses_ctc(controller: str) -> bool:
+    return controller.startswith("ctc")
+
+
+# --------------------------------------------------------------------------------------------------
+# The station
+# --------------------------------------------------------------------------------------------------
+
+@dataclass
+class Station:
+    diagram: object
+    scenario: Scenario
+    model: Tensegrity
+    model_plant: object
+    cables: object
+    rest_lengths: np.ndarray           # the constant rest lengths (the CTC's undriven cables hold them)
+    rest_lengths_source: str
+    bilateral: bool
+    ctc: object = None
+    reference: object = None
+    loop_cables: list[int] = field(default_factory=list)
+    ctc_cables: list[int] = field(default_factory=list)
+    loop_block: object = None
+    notes: list[str] = field(default_factory=list)
+    meshcat_visualizer: object = None
+    top_platform: str | None = None
+
+    @property
+    def plant(self):
+        return self.model_plant.plant
+
+    def port(self, name: str):
+        return self.diagram.GetOutputPort(name)
+
+    def has_output(self, name: str) -> bool:
+        return self.diagram.HasOutputPort(name)
+
+
+def top_platform(model: Tensegrity) -> tuple[str | None, str | None]:
+    """(body, joint) of the platform on a free joint to the world: the 'top platform' of the ports."""
+    for j in model.joints:
+        if j.kind == "free" and j.parent == "world" and j.child in {p.name for p in model.platforms}:
+            return j.child, j.name
+    return None, None
+
+
+def operating_rest_lengths(model: Tensegrity, scenario: Scenario) -> tuple[np.ndarray, bool, str, str]:
+    """(rest lengths, bilateral, source, note): given, the model's, or inverse statics at the model pose."""
+    if scenario.rest_lengths:
+        rl = np.asarray(scenario.rest_lengths, float)
+        if rl.shape != (len(model.cables),):
+            raise ScenarioError(f"rest_lengths: {rl.size} values for {len(model.cables)} cables")
+        return rl, scenario.bilateral, "given", ""
+    from .equilibrium import home_rest_lengths
+    op = home_rest_lengths(model, scenario.bilateral)
+    rl = op.rest_lengths if op.rest_lengths is not None else [c.rest_length for c in model.cables]
+    return np.asarray(rl, float), op.bilateral, op.source, op.note
+
+
+def _wrench_map(mp, body: str) -> np.ndarray:
+    """Generalised forces (plant order) of a wrench [torque, force] at ``body``'s frame origin: J^T, which
+    is constant for a body on a free joint whose frame origin is the joint's (checked at two poses)."""
+    plant = mp.plant
+    frame = mp.bodies[body].body_frame()
+    ctx = plant.CreateDefaultContext()
+    J0 = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, frame, np.zeros(3), plant.world_frame(),
+                                           plant.world_frame())
+    q = plant.GetPositions(ctx) + 0.05
+    plant.SetPositions(ctx, q)
+    J1 = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, frame, np.zeros(3), plant.world_frame(),
+                                           plant.world_frame())
+    if not np.allclose(J0, J1, atol=1e-12):
+        raise ScenarioError(f"the wrench on {body!r} needs its frame at the free joint's origin")
+    return J0.T
+
+
+def _selector(rows: int, cols: int, pick, transpose: bool = False) -> np.ndarray:
+    S = np.zeros((rows, cols))
+    S[np.arange(rows), np.asarray(pick, int)] = 1.0
+    return S.T if transpose else S
+
+
+def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=None, open_loop: bool = False,
+                  tension_scale: float | None = None, visual_publish_period: float = 1.0 / 64.0) -> Station:
+    """The diagram of ``scenario`` (``model`` overrides loading ``scenario.structure``). ``open_loop``:
+    the loop law is left out, its cables' sensed tensions are the output ``sensor.tensions`` and the
+    strokes the input ``iff.strokes`` (what the linearisation of the loop uses)."""
+    check_scenario(scenario)
+    if model is None:
+        from tensdrake import catalog
+        model = catalog.load(scenario.structure)
+    s = scenario
+    n = len(model.cables)
+    dt = float(s.plant.time_step)
+    rl, bilateral, source, note = operating_rest_lengths(model, s)
+    notes = [note] if note else []
+    builder = DiagramBuilder()
+    approx = s.plant.discrete_contact_approximation or None
+    mp = build_plant(builder, model, dt, visuals=meshcat is not None, discrete_contact_approximation=approx,
+                     sampled_output_ports=s.plant.use_sampled_output_ports if dt > 0 else None)
+    plant = mp.plant
+    cables = add_cables(builder, mp, bilateral=bilateral, rest_lengths=rl)
+    builder.ExportOutput(plant.get_state_output_port(), "plant.state")
+    builder.ExportOutput(cables.GetOutputPort("tensions"), "cable.tensions")
+    builder.ExportOutput(cables.GetOutputPort("lengths"), "cable.lengths")
+
+    top, top_joint = top_platform(model)
+    if top is not None:
+        joint = mp.joints[top_joint][0]
+        nq, nv = plant.num_positions(), plant.num_velocities()
+        qs = range(joint.position_start(), joint.position_start() + 6)
+        vs = range(joint.velocity_start(), joint.velocity_start() + 6)
+        pose = builder.AddSystem(MatrixGain(_selector(6, nq + nv, list(qs))))
+        vel = builder.AddSystem(MatrixGain(_selector(6, nq + nv, [nq + i for i in vs])))
+        for sys_, name in ((pose, "platform.pose"), (vel, "platform.velocity")):
+            builder.Connect(plant.get_state_output_port(), sys_.get_input_port())
+            builder.ExportOutput(sys_.get_output_port(), name)
+        # the top wrench as generalised forces (a constant J^T, C++): no Python in the step loop
+        wrench = builder.AddSystem(MatrixGain(_wrench_map(mp, top)))
+        wrench.set_name("top_wrench")
+        builder.Connect(wrench.get_output_port(), plant.get_applied_generalized_force_input_port())
+        builder.ExportInput(wrench.get_input_port(), "disturbance.top_wrench")
+
+    station = Station(None, scenario, model, mp, cables, rl, source, bilateral, notes=notes, top_platform=top)
+    law_name = loop_law_name(s.controller)
+    strokes_full = rates_full = None
+    if law_name is not None:
+        try:
+            loop = piezo_cables(model, s.loop.cables)
+        except ControllerSettingError as e:
+            raise ScenarioError(str(e)) from None
+        station.loop_cables = loop
+        na = len(loop)
+        sensed, volts = add_force_sensor(builder, cables.GetOutputPort("tensions"), np.array(loop) - 1, s.sensor,
+                                         time_period=dt)
+        builder.ExportOutput(sensed, "sensor.tensions")
+        builder.ExportOutput(volts, "sensor.voltage")
+        if open_loop:
+            from pydrake.systems.primitives import PassThrough
+            command = builder.AddSystem(PassThrough(na)).get_output_port()
+            builder.ExportInput(command.get_system().get_input_port(), "iff.strokes")
+        else:
+            law = _loop_law(model, loop, s, law_name)
+            blk = controller_block(law, time_period=dt, name=law_name)
+            station.loop_block = blk
+            builder.AddSystem(blk.system)
+            builder.Connect(sensed, blk.input_port)
+            command = blk.output_port
+            builder.ExportOutput(command, "iff.strokes")
+        applied, rates = add_piezos(builder, command, s.piezo, time_period=dt)
+        builder.ExportOutput(applied, "piezo.strokes")
+        builder.ExportOutput(rates, "piezo.stroke_rates")
+        scatter = _selector(na, n, np.array(loop) - 1, transpose=True)
+        to_strokes, to_rates = builder.AddSystem(MatrixGain(scatter)), builder.AddSystem(MatrixGain(scatter))
+        builder.Connect(applied, to_strokes.get_input_port())
+        builder.Connect(rates, to_rates.get_input_port())
+        builder.Connect(to_strokes.get_output_port(), cables.GetInputPort("strokes"))
+        builder.Connect(to_rates.get_output_port(), cables.GetInputPort("stroke_rates"))
+        strokes_full, rates_full = to_strokes.get_output_port(), to_rates.get_output_port()
+        pick = builder.AddSystem(MatrixGain(_selector(na, n, np.array(loop) - 1)))
+        builder.Connect(cables.GetOutputPort("tensions"), pick.get_input_port())
+        power = builder.AddSystem(LoopPower(na))
+        builder.Connect(pick.get_output_port(), power.GetInputPort("tensions"))
+        builder.Connect(rates, power.GetInputPort("stroke_rates"))
+        builder.ExportOutput(power.get_output_port(), "iff.power")
+
+    if uses_ctc(s.controller):
+        _add_ctc(builder, station, strokes_full, rates_full)
+
+    if meshcat is not None:
+        from systems.cable_visuals import CableVisuals, frame_view
+        params = MeshcatVisualizerParams(role=Role.kIllustration, publish_period=visual_publish_period)
+        station.meshcat_visualizer = MeshcatVisualizer.AddToBuilder(builder, mp.scene_graph, meshcat, params)
+        cviz = builder.AddSystem(CableVisuals(meshcat, mp.attachments, [c.name for c in model.cables],
+                                              publish_period=visual_publish_period, tension_scale=tension_scale))
+        frame_view(meshcat, model.positions())
+        cviz.set_name("cable_visuals")
+        builder.Connect(plant.get_body_poses_output_port(), cviz.GetInputPort("body_poses"))
+        builder.Connect(cables.GetOutputPort("tensions"), cviz.GetInputPort("tensions"))
+        if station.reference is not None and top is not None:
+            from systems.reference_ghost import ReferenceGhost
+            ghost = builder.AddSystem(ReferenceGhost(meshcat, platform_shape(model.body(top)), mp.kinematics.q_names,
+                                                     top_joint, publish_period=visual_publish_period))
+            builder.Connect(station.reference.GetOutputPort("q_desired"), ghost.get_input_port())
+
+    station.diagram = builder.Build()
+    station.diagram.set_name(f"{model.name}_station")
+    return station
+
+
+def _loop_law(model: Tensegrity, loop: list[int], s: Scenario, law_name: str):
+    try:
+        if law_name == "iff":
+            return iff_law(model, loop, s.loop.gains, s.loop.normaliser, s.loop.convention)
+        from tensdrake.control import laws  # the synthesis helper's module (DVF, PPF, centralised)
+    except ControllerSettingError as e:
+        raise ScenarioError(str(e)) from None
+    except ImportError:
+        raise ScenarioError(f"controller law {law_name!r} needs tensdrake.control.laws, which is not on this "
+                            f"version yet (only 'iff' is)") from None
+    return laws.loop_law(law_name, model, loop, s.loop)  # pragma: no cover - wired when laws.py lands
+
+
+def _reference_at(ref):
+    """t -> (q_d, v_d, a_d) of a reference source, from a private context (the CTC's look-ahead)."""
+    ctx = ref.CreateDefaultContext()
+    ports = [ref.GetOutputPort(p) for p in ("q_desired", "v_desired", "a_desired")]
+
+    def at(t: float):
+        ctx.SetTime(float(t))
+        return tuple(p.Eval(ctx) for p in ports)
+    return at
+
+
+_TABLES: dict = {}
+
+
+def reference_tables(model: Tensegrity):
+    """The precomputed reference of ``model`` (Drake velocities), built once per process: the tables
+    take seconds (a Newton solve per grid time), a station is built in many tests and sweeps."""
+    from systems.trajectory_source import build_tables
+    from tensdrake.trajectory import ReferenceMotion
+    from tensdrake.io import dump_yaml
+    key = dump_yaml(model)
+    if key not in _TABLES:
+        _TABLES[key] = build_tables(ReferenceMotion(model), velocity_convention="drake")
+    return _TABLES[key]
+
+
+def _add_ctc(builder, station: Station, strokes_full, rates_full) -> None:
+    from systems.trajectory_source import ReferenceTrajectorySource
+    s, model, mp = station.scenario, station.model, station.model_plant
+    n = len(model.cables)
+    driven = list(s.ctc.cables) or [k for k in range(1, n + 1) if k not in station.loop_cables]
+    overlap = sorted(set(driven) & set(station.loop_cables))
+    if overlap:
+        raise ScenarioError(f"cables {overlap} are driven by both the CTC and the loop law: give disjoint sets")
+    station.ctc_cables = driven
+    try:
+        ref = builder.AddSystem(ReferenceTrajectorySource(tables=reference_tables(model)))
+    except ModelError as e:
+        raise ScenarioError(f"CTC: {e}") from None
+    ref.set_name("reference")
+    station.reference = ref
+    builder.ExportOutput(ref.GetOutputPort("q_desired"), "reference.q")
+    try:
+        ctc = ComputedTorqueController(
+            mp.plant, mp.attachments, cable_law.cable_parameters(model), station.rest_lengths, mp.q_index,
+            mp.v_index, driven, CtcGains(s.ctc.kp, s.ctc.ki, s.ctc.kd), s.ctc.sample_period,
+            bilateral=station.bilateral, t_min=s.ctc.t_min, t_max=s.ctc.t_max if s.ctc.t_max > 0 else math.inf,
+            hold=s.ctc.hold if s.ctc.sample_period > 0 else "value", plant_step=float(s.plant.time_step),
+            reference=_reference_at(ref), invert_at=s.ctc.invert_at)
+    except ControllerSettingError as e:
+        raise ScenarioError(str(e)) from None
+    station.ctc = ctc
+    if s.ctc.replay:
+        step = s.ctc.sample_period or 1e-3
+        times = np.arange(0.0, s.duration + step + 1e-12, step)
+        history = replay_rest_lengths(ctc, ref, times)
+        src = builder.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(times, history.T)))
+        src.set_name("ctc_replay")
+        builder.Connect(src.get_output_port(), station.cables.GetInputPort("rest_lengths"))
+        builder.ExportOutput(src.get_output_port(), "ctc.rest_lengths")
+        station.notes.append(f"CTC replay: the law's rest lengths along the reference, every {step:g} s, "
+                             f"applied open loop")
+        return
+    builder.AddSystem(ctc)
+    ctc.set_name("ctc")
+    builder.Connect(mp.plant.get_state_output_port(), ctc.GetInputPort("state"))
+    for port in ("q_desired", "v_desired", "a_desired"):
+        builder.Connect(ref.GetOutputPort(port), ctc.GetInputPort(port))
+    if strokes_full is not None:
+        builder.Connect(strokes_full, ctc.GetInputPort("strokes"))
+        builder.Connect(rates_full, ctc.GetInputPort("stroke_rates"))
+    if ctc.hold == "rate" and ctc.period > 0:
+        # the held spool speed integrated at the plant's step: rest lengths = rest0 + sum(rate dt)
+        dt, n_c = float(s.plant.time_step), len(model.cables)
+        eye = np.eye(n_c)
+        ramp = AffineSystem(eye if dt > 0 else np.zeros((n_c, n_c)), eye * (dt if dt > 0 else 1.0),
+                            np.zeros(n_c), eye, np.zeros((n_c, n_c)), station.rest_lengths, dt)
+        ramp.set_name("ctc_spools")
+        builder.AddSystem(ramp)
+        builder.Connect(ctc.GetOutputPort("rest_length_rates"), ramp.get_input_port())
+        builder.Connect(ramp.get_output_port(), ctc.GetInputPort("rest_lengths"))
+        commanded = ramp.get_output_port()
+    else:
+        commanded = ctc.GetOutputPort("rest_lengths")
+    builder.Connect(commanded, station.cables.GetInputPort("rest_lengths"))
+    builder.ExportOutput(commanded, "ctc.rest_lengths")
+    builder.ExportOutput(ctc.GetOutputPort("status"), "ctc.status")

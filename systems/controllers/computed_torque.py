@@ -1,0 +1,292 @@
+"""Computed-torque control (CTC) of a cable-driven tensegrity, thesis ch. 8.1 (Table 14 gains).
+
+At each sample the law takes the reference (q_d, v_d, a_d) and the measured state (q, v) and
+
+1. commands the accelerations  v_dot* = a_d + Kp e + Kd (v_d - v) + Ki int(e) dt,  e = N(q)^-1 (q_d - q)
+   (the coordinate error mapped to velocity space: for a free joint's rpy angles N^-1 turns rpy rates
+   into angular velocity; Table 14: Kp = 300, Ki = Kd = 0);
+2. finds the generalised force the cables must supply, tau_id = M v_dot* + c(q, v) - tau_g (Drake's
+   inverse dynamics on the plant, gravity and joint damping included);
+3. allocates the tensions with THE tension solve (:func:`tensdrake.allocation.allocate`): the driven
+   cables d supply what the others (u, at their fixed rest lengths and current strokes, force law at the
+   measured state) do not, J_d^T t_d = -tau_id - J_u^T t_u; least squares / minimum norm with bilateral
+   cables, the least tensions within [t_min, t_max] with tension-only ones;
+4. inverts the force law exactly for the driven cables' rest lengths, damping included
+   (:func:`tensdrake.cable_law.rest_length_for_moving_tension`; not eq. 9.31, 26 % off for a piezo stack),
+   at the cable lengths and rates of the reference (``invert_at="reference"``, default; the undriven
+   cables' tensions of step 3 too, strokes zero) or of the measured state (``"measured"``, with the
+   measured strokes). At the reference, the cables' own stiffness and damping act on the deviation
+   from it (a stiff length servo under the computed tensions); at the measured state the law cancels
+   them and leaves only Kp (undamped with Kd = 0), which a sampled controller cannot do for modes
+   above its Nyquist frequency (measured: unstable at 1 kHz).
+
+J_v (cable length rates per generalised velocity) comes from Drake's point Jacobians of the cable ends,
+one call per body. ``sample_period`` 0: the law is evaluated whenever the rest lengths are (a
+continuous controller, one Python call per plant step). ``sample_period`` > 0, a discrete update at that
+period, with ``hold``:
+
+``value``  the rest lengths are held between samples (zero-order hold). Measured: a stiff cable
+           (k ~ 6e5 N/m) moving at up to 0.5 m/s changes its tension by ~300 N within a 1 ms hold, and
+           the platform leaves the reference by centimetres (README, "Closed loop").
+``rate``   the spool speed is held instead: at each sample the law is evaluated at the state predicted
+           one period ahead (constant commanded acceleration) against the reference there, and the rate
+           that brings the current rest lengths to that value over the period is held; a discrete
+           integrator at the plant's step (a C++ ``AffineSystem`` the station adds, input
+           ``rest_lengths`` here) turns it into a ramp. Samples sit half a plant step after the plant's,
+           so the ramp's ten increments per 1 ms period line up exactly.
+
+Either way the held value is the discrete state, read by a state output port: no Python in the step
+loop between samples.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable, MultibodyForces
+from pydrake.systems.framework import LeafSystem
+
+from tensdrake import cable_law
+from tensdrake.allocation import allocate
+
+
+HOLDS = ("value", "rate")
+INVERT_AT = ("reference", "measured")
+
+
+class ControllerSettingError(ValueError):
+    """A controller, sensor or actuator setting that cannot be used; the message names it."""
+
+
+@dataclass(frozen=True)
+class CtcGains:
+    kp: float = 300.0
+    ki: float = 0.0
+    kd: float = 0.0
+
+    def __post_init__(self):
+        for name in ("kp", "ki", "kd"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ControllerSettingError(f"CTC gain {name} = {v!r}: must be finite and >= 0")
+
+
+class CableJacobian:
+    """Cable lengths, length rates and J_v = dL/dv of a plant at a context (plant velocity order)."""
+
+    def __init__(self, plant, attachments):
+        self.plant, self.att = plant, attachments
+        self.world = plant.world_frame()
+        ends = {}
+        for end in ("a", "b"):
+            for i, (b, p) in enumerate(zip(getattr(attachments, f"body_{end}"), getattr(attachments, f"p_{end}"))):
+                ends.setdefault(int(b), []).append((end, i, np.asarray(p, float)))
+        self.ends = ends
+
+    def __call__(self, context, v) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        n, nv = self.att.num_cables, self.plant.num_velocities()
+        x = {"a": np.zeros((n, 3)), "b": np.zeros((n, 3))}
+        Jp = {"a": np.zeros((n, 3, nv)), "b": np.zeros((n, 3, nv))}
+        for b, items in self.ends.items():
+            P = np.array([p for _, _, p in items]).T           # 3 x k points in the body frame
+            if b == 0:
+                X = P
+                J = None
+            else:
+                frame = self.plant.get_body(BodyIndex(b)).body_frame()
+                X = self.plant.CalcPointsPositions(context, frame, P, self.world)
+                J = self.plant.CalcJacobianTranslationalVelocity(context, JacobianWrtVariable.kV, frame, P,
+                                                                 self.world, self.world).reshape(len(items), 3, nv)
+            for k, (end, i, _) in enumerate(items):
+                x[end][i] = X[:, k]
+                if J is not None:
+                    Jp[end][i] = J[k]
+        d = x["b"] - x["a"]
+        L = np.linalg.norm(d, axis=1)
+        u = d / L[:, None]
+        Jv = np.einsum("ij,ijk->ik", u, Jp["b"] - Jp["a"])
+        return L, Jv @ v, Jv
+
+
+class ComputedTorqueController(LeafSystem):
+    """Inputs ``state`` (the plant's), ``q_desired``, ``v_desired``, ``a_desired`` (model order, Drake
+    velocities), optional ``strokes`` / ``stroke_rates`` (all cables; zero if unconnected). Outputs
+    ``rest_lengths`` (every cable: the driven ones commanded, the others at ``rest_lengths``) and
+    ``status`` = [samples whose allocation missed its bounds or the required force, largest generalised
+    force residual (N or N m)]."""
+
+    def __init__(self, plant, attachments, params, rest_lengths, q_index, v_index, driven, gains=CtcGains(),
+                 sample_period: float = 1e-3, bilateral: bool = True, t_min: float = 0.0,
+                 t_max: float = math.inf, hold: str = "value", plant_step: float = 0.0, reference=None,
+                 invert_at: str = "reference"):
+        LeafSystem.__init__(self)
+        n = attachments.num_cables
+        driven = sorted(set(int(k) for k in driven))
+        if not driven or driven[0] < 1 or driven[-1] > n:
+            raise ControllerSettingError(f"CTC cables {driven}: need at least one cable number in 1..{n}")
+        if not (math.isfinite(sample_period) and sample_period >= 0):
+            raise ControllerSettingError(f"CTC sample period {sample_period!r} s: must be >= 0 (0 = continuous)")
+        if not (math.isfinite(t_min) and t_min >= 0) or not t_max > t_min:
+            raise ControllerSettingError(f"CTC tension bounds [{t_min}, {t_max}] N: need 0 <= t_min < t_max")
+        if invert_at not in INVERT_AT:
+            raise ControllerSettingError(f"CTC invert_at {invert_at!r}: use one of {INVERT_AT}")
+        if hold not in HOLDS:
+            raise ControllerSettingError(f"CTC hold {hold!r}: use one of {HOLDS}")
+        if hold == "rate" and (sample_period <= 0 or reference is None):
+            raise ControllerSettingError("CTC hold 'rate' needs a sample period > 0 and the reference")
+        if hold == "rate" and plant_step > 0 and abs(sample_period / plant_step - round(sample_period / plant_step)) > 1e-9:
+            raise ControllerSettingError(f"CTC hold 'rate': the sample period {sample_period:g} s must be a "
+                                         f"multiple of the plant step {plant_step:g} s")
+        if not isinstance(gains, CtcGains):
+            raise ControllerSettingError("CTC gains: give a CtcGains(kp, ki, kd)")
+        rl = np.asarray(rest_lengths, float)
+        if rl.shape != (n,) or not np.all(np.isfinite(rl) & (rl > 0)):
+            raise ControllerSettingError(f"CTC rest lengths: need {n} finite positive values")
+        self.plant, self.gains, self.period = plant, gains, float(sample_period)
+        self.hold, self.plant_step, self.reference = hold, float(plant_step), reference
+        self.invert_at = invert_at
+        self._ref_ctx = plant.CreateDefaultContext()
+        self.bilateral, self.t_min, self.t_max = bool(bilateral), float(t_min), float(t_max)
+        self.params = tuple(np.asarray(p, float) for p in params)          # k_s, b_s, l_a00, c_a
+        self.rest0 = rl.copy()
+        self.d = np.array(driven, dtype=int) - 1
+        self.u = np.setdiff1d(np.arange(n), self.d)
+        self.q_index, self.v_index = np.asarray(q_index, int), np.asarray(v_index, int)
+        self.jac = CableJacobian(plant, attachments)
+        self._ctx = plant.CreateDefaultContext()
+        self._forces = MultibodyForces(plant)
+        nq, nv = plant.num_positions(), plant.num_velocities()
+        self.nq, self.nv, self.n = nq, nv, n
+
+        self._state = self.DeclareVectorInputPort("state", nq + nv)
+        self._qd = self.DeclareVectorInputPort("q_desired", nq)
+        self._vd = self.DeclareVectorInputPort("v_desired", nv)
+        self._ad = self.DeclareVectorInputPort("a_desired", nv)
+        self._strokes = self.DeclareVectorInputPort("strokes", n)
+        self._rates = self.DeclareVectorInputPort("stroke_rates", n)
+        if self.period > 0 and hold == "rate":
+            self._held = self.DeclareVectorInputPort("rest_lengths", n)
+            self._rl = self.DeclareDiscreteState(n)
+            self._aux = self.DeclareDiscreteState(nv + 2)
+            self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.5 * self.plant_step, self._update_rate)
+            self.DeclareStateOutputPort("rest_length_rates", self._rl)
+            self.DeclareVectorOutputPort("status", 2, self._calc_status, {self.xd_ticket()})
+        elif self.period > 0:
+            self._rl = self.DeclareDiscreteState(rl)
+            self._aux = self.DeclareDiscreteState(nv + 2)           # [integral of e, misses, residual]
+            self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
+            self.DeclareStateOutputPort("rest_lengths", self._rl)
+            self.DeclareVectorOutputPort("status", 2, self._calc_status, {self.xd_ticket()})
+        else:
+            if gains.ki:
+                raise ControllerSettingError("CTC Ki > 0 needs a sample period > 0 (the integral is a "
+                                             "discrete state)")
+            self.DeclareVectorOutputPort("rest_lengths", n, self._calc_rest_lengths)
+            self.DeclareVectorOutputPort("status", 2, lambda c, o: o.SetFromVector([0.0, 0.0]))
+
+    # -- the law ----------------------------------------------------------------------------------
+    def _optional(self, port, context) -> np.ndarray:
+        return port.Eval(context) if port.HasValue(context) else np.zeros(self.n)
+
+    def commanded_acceleration(self, x, q_d, v_d, a_d, integral) -> tuple[np.ndarray, np.ndarray]:
+        """(v_dot*, new integral) at plant state x (plant order), reference in model order; leaves the
+        private plant context at x."""
+        nq = self.nq
+        q, v = x[:nq], x[nq:]
+        self.plant.SetPositionsAndVelocities(self._ctx, x)
+        qd_p, vd_p, ad_p = np.empty(nq), np.empty(self.nv), np.empty(self.nv)
+        qd_p[self.q_index], vd_p[self.v_index], ad_p[self.v_index] = q_d, v_d, a_d
+        g = self.gains
+        e = self.plant.MapQDotToVelocity(self._ctx, qd_p - q)
+        new_integral = integral + e * self.period
+        return ad_p + g.kp * e + g.kd * (vd_p - v) + g.ki * new_integral, new_integral
+
+    def law(self, x, q_d, v_d, a_d, strokes, stroke_rates, integral):
+        """(rest lengths of every cable, new integral, allocation) at plant state x (plant order) and the
+        reference (model order)."""
+        vdot, new_integral = self.commanded_acceleration(x, q_d, v_d, a_d, integral)
+        ctx, v = self._ctx, x[self.nq:]
+        self.plant.CalcForceElementsContribution(ctx, self._forces)
+        tau_id = self.plant.CalcInverseDynamics(ctx, vdot, self._forces)
+        L, L_dot, Jv = self.jac(ctx, v)
+        k_s, b_s, l_a00, c_a = self.params
+        rl = self.rest0.copy()
+        u, d = self.u, self.d
+        if self.invert_at == "reference":
+            # the nominal: cable lengths and rates of the reference, strokes zero
+            xr = np.empty(self.nq + self.nv)
+            xr[self.q_index], xr[self.nq + self.v_index] = q_d, v_d
+            self.plant.SetPositionsAndVelocities(self._ref_ctx, xr)
+            L, L_dot, _ = self.jac(self._ref_ctx, xr[self.nq:])
+            strokes = stroke_rates = np.zeros(self.n)
+        t_u = cable_law.tension(L[u], L_dot[u], rl[u], strokes[u], stroke_rates[u], k_s[u], b_s[u], l_a00[u],
+                                c_a[u], bilateral=self.bilateral)
+        al = allocate(Jv[d].T, -tau_id - Jv[u].T @ t_u, t_min=self.t_min, t_max=self.t_max,
+                      bilateral=self.bilateral)
+        rl[d] = cable_law.rest_length_for_moving_tension(al.tensions, L[d], L_dot[d], k_s[d], b_s[d], l_a00[d],
+                                                         c_a[d], strokes[d], stroke_rates[d])
+        return rl, new_integral, al
+
+    def _evaluate(self, context, integral):
+        return self.law(self._state.Eval(context), self._qd.Eval(context), self._vd.Eval(context),
+                        self._ad.Eval(context), self._optional(self._strokes, context),
+                        self._optional(self._rates, context), integral)
+
+    def _update(self, context, discrete_state):
+        aux = context.get_discrete_state(self._aux).get_value()
+        rl, integral, al = self._evaluate(context, aux[:self.nv])
+        discrete_state.set_value(self._rl, rl)
+        miss = 0.0 if (al.held if self.bilateral else al.feasible) else 1.0
+        discrete_state.set_value(self._aux, np.r_[integral, aux[self.nv] + miss, max(aux[self.nv + 1], al.residual)])
+
+    def _update_rate(self, context, discrete_state):
+        aux = context.get_discrete_state(self._aux).get_value()
+        x = self._state.Eval(context)
+        h = self.period + 0.5 * self.plant_step       # when the plant will first use the ramp's end value
+        # predict the state at t + h under the commanded acceleration, against the reference there
+        vdot, _ = self.commanded_acceleration(x, self._qd.Eval(context), self._vd.Eval(context),
+                                              self._ad.Eval(context), aux[:self.nv])
+        q, v = x[:self.nq], x[self.nq:]
+        x_next = np.r_[q + self.plant.MapVelocityToQDot(self._ctx, v * h + 0.5 * vdot * h * h), v + vdot * h]
+        q_d, v_d, a_d = self.reference(context.get_time() + h)
+        rl, integral, al = self.law(x_next, q_d, v_d, a_d, self._optional(self._strokes, context),
+                                    self._optional(self._rates, context), aux[:self.nv])
+        discrete_state.set_value(self._rl, (rl - self._held.Eval(context)) / self.period)
+        miss = 0.0 if (al.held if self.bilateral else al.feasible) else 1.0
+        discrete_state.set_value(self._aux, np.r_[integral, aux[self.nv] + miss, max(aux[self.nv + 1], al.residual)])
+
+    def _calc_status(self, context, output):
+        aux = context.get_discrete_state(self._aux).get_value()
+        output.SetFromVector(aux[self.nv:])
+
+    def _calc_rest_lengths(self, context, output):
+        output.SetFromVector(self._evaluate(context, np.zeros(self.nv))[0])
+
+    def set_initial_rest_lengths(self, context, rest_lengths) -> None:
+        """Start a sampled controller from these rest lengths (e.g. the law at the initial state)."""
+        if self.period > 0:
+            context.get_mutable_discrete_state(self._rl).SetFromVector(np.asarray(rest_lengths, float))
+
+    def initial_rest_lengths(self, x, q_d, v_d, a_d) -> np.ndarray:
+        """The law at a state and reference, strokes zero (the first sample's hold value)."""
+        z = np.zeros(self.n)
+        return self.law(np.asarray(x, float), q_d, v_d, a_d, z, z, np.zeros(self.nv))[0]
+
+
+def replay_rest_lengths(ctc: ComputedTorqueController, reference, times) -> np.ndarray:
+    """The thesis's replay mode: the CTC law evaluated on the reference itself (q = q_d, v = v_d, so the
+    feedback terms vanish and v_dot* = a_d) at ``times``; (len(times), n_cables) rest lengths to apply open
+    loop. ``reference``: a ReferenceTrajectorySource in Drake's velocity convention."""
+    rctx = reference.CreateDefaultContext()
+    out = []
+    z = np.zeros(ctc.n)
+    for t in np.asarray(times, float):
+        rctx.SetTime(float(t))
+        qd, vd, ad = (reference.GetOutputPort(p).Eval(rctx) for p in ("q_desired", "v_desired", "a_desired"))
+        x = np.empty(ctc.nq + ctc.nv)
+        x[ctc.q_index], x[ctc.nq + ctc.v_index] = qd, vd
+        # Drake's v for a free joint is the angular velocity: the plant maps q_dot <-> v; v_d is already v
+        out.append(ctc.law(x, qd, vd, ad, z, z, np.zeros(ctc.nv))[0])
+    return np.array(out)

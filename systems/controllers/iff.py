@@ -1,0 +1,103 @@
+"""Decentralised IFF (and any linear law with the same signals) as Drake primitives.
+
+The law itself is :func:`tensdrake.control.iff.iff_controller` (u = C y, positive feedback, the
+dissipative sign; ``convention="thesis"`` is eq. 3.30 as printed). Here it becomes a ``LinearSystem``
+(:func:`systems.linear.linear_block`) with input ``tensions`` (N, the sensed tensions of the loop
+cables in the order given) and outputs ``strokes`` (m) and ``stroke_rates`` (m/s, the exact rate of the
+law's output). The same wiring takes DVF, PPF or a centralised law from ``tensdrake.control.laws``:
+any StateSpace with inputs ``y_<cable>`` and outputs ``u_<cable>``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from tensdrake.control.iff import iff_controller
+from tensdrake.model import Tensegrity
+
+from ..linear import LinearBlock, linear_block
+from .computed_torque import ControllerSettingError
+
+NORMALISERS = ("k_s", "none")
+
+
+def piezo_cables(model: Tensegrity, cables) -> list[int]:
+    """1-based cable numbers, each a piezo cable of ``model`` (a stroke needs a transducer), no repeats."""
+    n = len(model.cables)
+    out = []
+    for k in cables:
+        if isinstance(k, bool) or not float(k).is_integer():
+            raise ControllerSettingError(f"cable number {k!r}: must be an integer 1..{n}")
+        k = int(k)
+        if not 1 <= k <= n:
+            raise ControllerSettingError(f"cable number {k}: out of range 1..{n} for {model.name}")
+        if model.cables[k - 1].actuation != "piezo":
+            piezos = [i + 1 for i, c in enumerate(model.cables) if c.actuation == "piezo"]
+            raise ControllerSettingError(f"cable {k} of {model.name} is not a piezo cable (piezo cables: {piezos})")
+        if k in out:
+            raise ControllerSettingError(f"cable {k} appears twice in the loop cables")
+        out.append(k)
+    if not out:
+        raise ControllerSettingError("no loop cables given")
+    return out
+
+
+def iff_law(model: Tensegrity, cables, gains, normaliser: str = "k_s", convention: str = "dissipative"):
+    """The IFF StateSpace for ``cables`` of ``model``: single gain (one value) or one per loop, normalised
+    by each cable's specific stiffness k_s (Table 17: C0 = g / (s k_s)) or not (``normaliser="none"``)."""
+    cables = piezo_cables(model, cables)
+    if normaliser not in NORMALISERS:
+        raise ControllerSettingError(f"IFF normaliser {normaliser!r}: use one of {NORMALISERS}")
+    g = np.atleast_1d(np.asarray(gains, dtype=float))
+    if g.size not in (1, len(cables)) or not np.all(np.isfinite(g)) or np.any(g < 0):
+        raise ControllerSettingError(f"IFF gains {g.tolist()}: give one gain or one per loop ({len(cables)}), "
+                                     f"each finite and >= 0 (m/s)")
+    k = np.array([model.cables[c - 1].specific_stiffness if normaliser == "k_s" else 1.0 for c in cables])
+    try:
+        return iff_controller(g, k, [model.cables[c - 1].name for c in cables], convention)
+    except ValueError as e:
+        raise ControllerSettingError(str(e)) from None
+
+
+def controller_block(law, time_period: float = 0.0, name: str = "iff") -> LinearBlock:
+    """A decentralised or centralised linear law (inputs y_*, outputs u_*, D = 0) as a Drake block."""
+    if not (math.isfinite(time_period) and time_period >= 0):
+        raise ControllerSettingError(f"{name}: time period {time_period!r} must be >= 0")
+    if any(not s.startswith("y_") for s in law.input_labels) or any(not s.startswith("u_") for s in law.output_labels):
+        raise ControllerSettingError(f"{name}: a loop law takes y_<cable> inputs and gives u_<cable> outputs "
+                                     f"(got {law.input_labels} -> {law.output_labels})")
+    if law.ninputs != law.noutputs:
+        raise ControllerSettingError(f"{name}: {law.ninputs} sensed tensions for {law.noutputs} strokes")
+    return linear_block(law, "tensions", "strokes", name=name, time_period=time_period, rate_output="stroke_rates")
+
+
+@TemplateSystem.define("LoopPower_")
+def LoopPower_(T):
+    class Impl(LeafSystem_[T]):
+        """Inputs ``tensions`` F_i (N) and ``stroke_rates`` d(delta_i)/dt (m/s) of the loop cables; output
+        ``power`` F_i d(delta_i)/dt (W) per loop (eq. 8.6, :func:`tensdrake.control.iff.power`): positive
+        when the stroke lengthens a cable under tension, i.e. energy leaves the structure. Evaluated only
+        where something reads it (a logger at its publish period), never in the plant's step loop."""
+
+        def _construct(self, n: int, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self._n = int(n)
+            self._f = self.DeclareVectorInputPort("tensions", n)
+            self._r = self.DeclareVectorInputPort("stroke_rates", n)
+            self.DeclareVectorOutputPort("power", n, self._calc)
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other._n, converter=converter)
+
+        def _calc(self, context, output):
+            # tensdrake.control.iff.power, written for any scalar type (Drake probes it symbolically)
+            output.SetFromVector(self._f.Eval(context) * self._r.Eval(context))
+
+    return Impl
+
+
+LoopPower = LoopPower_[None]

@@ -1,0 +1,85 @@
+"""The piezoelectric force sensor of the active cables, after the ICP 208C02 (thesis Tables 2-5, ch. 8.3).
+
+true tension (N) -> second-order high-pass (no DC: 5 Hz, zeta = 1 in ch. 8.3; both settable, corner 0 =
+off) -> + white noise (optional, N rms; the sensor's broadband resolution is 0.004 N rms) -> clip at
+the measurement range (+-444.8 N: 889.6 N peak to peak; 0 = no clip) -> ``tensions`` (N). ``voltage``
+(V) is the same signal times the sensitivity (11.241 mV/N). High-pass and clip are Drake primitives
+(LinearSystem, Saturation), the noise a RandomSource held over its sample period.
+"""
+
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Adder, Gain, MatrixGain, RandomSource, Saturation
+from pydrake.common import RandomDistribution
+
+from tensdrake.control.filters import highpass
+
+from ..controllers.computed_torque import ControllerSettingError
+from ..linear import linear_block
+
+SENSITIVITY_V_PER_N = 11.241e-3
+RANGE_N = 444.8
+
+
+@dataclass
+class ForceSensorConfig:
+    highpass_hz: float = 5.0          # 0: no high-pass (an ideal DC-coupled sensor)
+    highpass_zeta: float = 1.0
+    range_N: float = RANGE_N          # symmetric clip; 0: no clip
+    noise_rms_N: float = 0.0          # 0: no noise
+    noise_period: float = 1e-4        # s: the noise is held over this period
+    sensitivity_V_per_N: float = SENSITIVITY_V_PER_N
+    seed: int = 1
+
+    def check(self) -> None:
+        for name in ("highpass_hz", "range_N", "noise_rms_N"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ControllerSettingError(f"force sensor {name} = {v!r}: must be finite and >= 0 (0 = off)")
+        for name in ("highpass_zeta", "noise_period", "sensitivity_V_per_N"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ControllerSettingError(f"force sensor {name} = {v!r}: must be finite and positive")
+
+
+def add_force_sensor(builder: DiagramBuilder, tensions_port, pick, config: ForceSensorConfig,
+                     time_period: float = 0.0, name: str = "force_sensor"):
+    """Sensors on the cables ``pick`` (0-based indices into the tension vector). Returns the output ports
+    (tensions N, voltage V) and the systems added."""
+    config.check()
+    pick = np.asarray(pick, dtype=int)
+    n_all, n = tensions_port.size(), len(pick)
+    S = np.zeros((n, n_all))
+    S[np.arange(n), pick] = 1.0
+    sel = builder.AddSystem(MatrixGain(S))
+    sel.set_name(f"{name}_pick")
+    builder.Connect(tensions_port, sel.get_input_port())
+    port = sel.get_output_port()
+    if config.highpass_hz > 0:
+        hp = linear_block(highpass(n, config.highpass_hz, config.highpass_zeta), "force", "filtered",
+                          name=f"{name}_highpass", time_period=time_period)
+        builder.AddSystem(hp.system)
+        builder.Connect(port, hp.input_port)
+        port = hp.output_port
+    if config.noise_rms_N > 0:
+        noise = builder.AddSystem(RandomSource(RandomDistribution.kGaussian, n, config.noise_period))
+        noise.set_name(f"{name}_noise")
+        scale = builder.AddSystem(Gain(config.noise_rms_N, n))
+        add = builder.AddSystem(Adder(2, n))
+        builder.Connect(noise.get_output_port(), scale.get_input_port())
+        builder.Connect(port, add.get_input_port(0))
+        builder.Connect(scale.get_output_port(), add.get_input_port(1))
+        port = add.get_output_port()
+    if config.range_N > 0:
+        clip = builder.AddSystem(Saturation(np.full(n, -config.range_N), np.full(n, config.range_N)))
+        clip.set_name(f"{name}_range")
+        builder.Connect(port, clip.get_input_port())
+        port = clip.get_output_port()
+    volts = builder.AddSystem(Gain(config.sensitivity_V_per_N, n))
+    volts.set_name(f"{name}_voltage")
+    builder.Connect(port, volts.get_input_port())
+    return port, volts.get_output_port()
