@@ -5,28 +5,33 @@ continuous one (``time_step`` = 0, Drake's error-controlled integrator). A given
 the explicit stability limit (:func:`step_limit`) is refused unless forced. It logs q, v (model order),
 tensions and lengths at ``log_period``, optionally drives Meshcat and records a replayable HTML, and
 reports the cost: wall time, steps and the real-time factor. ``write_outputs`` stores a run atomically.
+
+The run is the passive station (``diagrams.station``, controller ``none``) advanced by the one runner
+(``diagrams.experiments.run``), the same code path as the closed-loop runs; this module keeps the
+passive command's checks, step choice and messages.
 """
 
 from __future__ import annotations
 
 import math
-import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, GetIntegrationSchemes, Simulator, SimulatorConfig
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput
+from pydrake.multibody.plant import MultibodyPlantConfig
+from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from tensdrake.io import atomic_write, write_json
+from tensdrake.kinematics import Kinematics
 from tensdrake.modal import modal_analysis
 from tensdrake.model import ModelError, Tensegrity
 
 from .equilibrium import EquilibriumError, home_rest_lengths
+from .experiments.run import RunError, run as run_station
+from .station import Scenario, build_station
 from .modes import linearized_state_matrix, multibody_modes
-from .plant import add_model, build_diagram
+from .plant import build_diagram
 
 # The discrete plant applies cable forces (stiffness and damping) explicitly, with the velocity updated
 # before the position (symplectic Euler). For a mode x'' + 2 zeta omega x' + omega^2 x = 0 that map is
@@ -256,75 +261,46 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
     if record and meshcat is None:
         from pydrake.geometry import Meshcat, MeshcatParams
         meshcat = Meshcat(MeshcatParams(port=0))
-    builder = DiagramBuilder()
-    # colour scale of the cables: the tensions at rest, not those of a perturbed first instant
-    scale = _rest_tension_scale(model, rest_lengths, bilateral) if meshcat is not None else None
-    md = add_model(builder, model, time_step, bilateral=bilateral, rest_lengths=rest_lengths, meshcat=meshcat,
-                   fast=fast, publish_period=1.0 / RECORDING_FPS, tension_scale=scale)
-    plant = md.plant
-    state_log = LogVectorOutput(plant.get_state_output_port(), builder, log_period)
-    tension_log = LogVectorOutput(md.cables.GetOutputPort("tensions"), builder, log_period)
-    length_log = LogVectorOutput(md.cables.GetOutputPort("lengths"), builder, log_period)
-    diagram = builder.Build()
-    md.diagram = diagram
-
-    simulator = Simulator(diagram)
-    if continuous:
-        ApplySimulatorConfig(SimulatorConfig(integration_scheme=integrator, accuracy=accuracy,
-                                             max_step_size=max_step, use_error_control=True), simulator)
-    simulator.set_target_realtime_rate(realtime_rate)
-    context = simulator.get_mutable_context()
-    pctx = plant.GetMyContextFromRoot(context)
-    q_start = md.model_plant.kinematics.q0 if initial_q is None else _initial(model, initial_q, "q", model.dof)
+    kin_q0 = Kinematics(model).q0
+    q_start = kin_q0 if initial_q is None else _initial(model, initial_q, "q", model.dof)
     q_start = q_start + perturb
     settings.initial_state = _describe_start(initial_q, initial_v, perturb)
+    v_start = None
     if initial_q is not None or perturb:
         settings.initial_q = q_start.tolist()
-        md.model_plant.set_positions(pctx, q_start)
     if initial_v is not None:
-        v_start = _initial(model, initial_v, "v", plant.num_velocities())
+        v_start = _initial(model, initial_v, "v", len(kin_q0))
         settings.initial_v = v_start.tolist()
-        plant.SetVelocities(pctx, md.model_plant.v_to_plant(v_start))
+    # the passive station: plant + cables at constant rest lengths, the one runner (diagrams.experiments)
+    scenario = Scenario(structure=model.name, bilateral=bool(bilateral), duration=duration, controller="none",
+                        plant=MultibodyPlantConfig(time_step=time_step),
+                        simulator=SimulatorConfig(integration_scheme=integrator or DEFAULT_INTEGRATOR,
+                                                  accuracy=accuracy or DEFAULT_ACCURACY,
+                                                  max_step_size=max_step or DEFAULT_MAX_STEP, use_error_control=True),
+                        rest_lengths=[] if rest_lengths is None else [float(x) for x in rest_lengths],
+                        initial_q=settings.initial_q or [], initial_v=settings.initial_v or [],
+                        log_period=log_period)
+    # colour scale of the cables: the tensions at rest, not those of a perturbed first instant
+    scale = _rest_tension_scale(model, rest_lengths, bilateral) if meshcat is not None else None
+    station = build_station(scenario, model=model, meshcat=meshcat, tension_scale=scale, fast=fast,
+                            visual_publish_period=1.0 / RECORDING_FPS)
     build_s = time.perf_counter() - t_build
 
-    if record:
-        meshcat.DeleteRecording()  # one run per recording
-        meshcat.StartRecording(frames_per_second=RECORDING_FPS)
-    wall0, cpu0 = time.perf_counter(), time.process_time()
-    offset = float(np.max(np.abs(q_start - md.model_plant.kinematics.q0), initial=0.0))
+    offset = float(np.max(np.abs(q_start - kin_q0), initial=0.0))
     speed = 0.0 if initial_v is None else float(np.max(np.abs(settings.initial_v), initial=0.0))
     cause, hint = _divergence_cause(time_step, limit, offset, speed)
     try:
-        simulator.Initialize()
-        _advance(simulator, duration, progress)
-    except RuntimeError as e:
-        if "NaN" not in str(e) and "nan" not in str(e):
-            raise
-        raise SimulationError(f"{model.name}: the run diverged at t = {context.get_time():.4g} s (drake: "
-                              f"{str(e).splitlines()[0].rstrip('.')}); {hint}", cause) from None
-    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
-    html = None
-    if record:
-        meshcat.StopRecording()
-        meshcat.PublishRecording()
-        html = meshcat.StaticHtml()
-
-    # the discrete plant's step is an unrestricted update in drake 1.58
-    steps = simulator.get_num_discrete_updates() + simulator.get_num_unrestricted_updates() if not continuous \
-        else simulator.get_integrator().get_num_steps_taken()
-    mp = md.model_plant
-    nq = plant.num_positions()
-    log = state_log.FindLog(context)
-    X, t = log.data(), log.sample_times()
-    q = mp.q_from_plant(X[:nq]).T if X.size else np.zeros((0, nq))
-    v = mp.v_from_plant(X[nq:]).T if X.size else np.zeros((0, nq))
-    res = SimulationResult(np.array(t), np.array(q), np.array(v), tension_log.FindLog(context).data().T.copy(),
-                           length_log.FindLog(context).data().T.copy(), float(context.get_time()), wall, build_s,
-                           int(steps), settings, None if rest_lengths is None else np.asarray(rest_lengths, float),
-                           html, mp.kinematics.q_names, cpu)
-    if not (np.all(np.isfinite(res.q)) and np.all(np.isfinite(res.v))):
-        raise SimulationError(f"{model.name}: the state became non-finite; {hint}", cause)
-    return res
+        run = run_station(station, progress=progress, meshcat=meshcat, record=record, realtime_rate=realtime_rate,
+                          build_s=build_s)
+    except RunError as e:
+        where = f"the run diverged at t = {e.time:.4g} s (drake: {e.drake})" if e.time is not None \
+            else "the state became non-finite"
+        raise SimulationError(f"{model.name}: {where}; {hint}", cause) from None
+    sm = run.summary
+    return SimulationResult(run.t, run.series["q"], run.series["v"], run.series["tensions"], run.series["lengths"],
+                            sm["sim_time_s"], sm["wall_s"], sm["build_s"], run.steps, settings,
+                            None if rest_lengths is None else np.asarray(rest_lengths, float), run.html,
+                            run.q_names, sm["cpu_s"])
 
 
 def _describe_start(initial_q, initial_v, perturb: float) -> str:
@@ -358,26 +334,6 @@ def _initial(model: Tensegrity, values, what: str, size: int) -> np.ndarray:
     if not np.all(np.isfinite(x)):
         raise ModelError(f"{model.name}: initial {what} must be finite")
     return x
-
-
-def _advance(simulator, duration: float, progress: bool) -> None:
-    """AdvanceTo in chunks so a progress bar (stderr, shown after 2 s of wall time) can follow; in one
-    call without it (chunk ends would make a continuous integrator take extra, shorter steps)."""
-    t0 = simulator.get_context().get_time()
-    if not progress:
-        simulator.AdvanceTo(t0 + duration)
-        return
-    from tqdm import tqdm
-    chunks = 200
-    with tqdm(total=duration, unit="s", unit_scale=False, desc="simulated", file=sys.stderr, delay=2.0,
-              bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s sim [{elapsed}<{remaining}]"
-              ) as bar:
-        done = 0.0
-        for k in range(1, chunks + 1):
-            target = t0 + duration * k / chunks
-            simulator.AdvanceTo(target)
-            bar.update(duration * k / chunks - done)
-            done = duration * k / chunks
 
 
 def write_outputs(result: SimulationResult, out_dir: str | Path, html_path: str | Path | None = None,

@@ -273,10 +273,12 @@ def _selector(rows: int, cols: int, pick, transpose: bool = False) -> np.ndarray
 
 
 def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=None, open_loop: bool = False,
-                  tension_scale: float | None = None, visual_publish_period: float = 1.0 / 64.0) -> Station:
+                  tension_scale: float | None = None, visual_publish_period: float = 1.0 / 64.0,
+                  fast: bool = True) -> Station:
     """The diagram of ``scenario`` (``model`` overrides loading ``scenario.structure``). ``open_loop``:
     the loop law is left out, its cables' sensed tensions are the output ``sensor.tensions`` and the
-    strokes the input ``iff.strokes`` (what the linearisation of the loop uses)."""
+    strokes the input ``iff.strokes`` (what the linearisation of the loop uses). ``fast``: the cable
+    system's numba path (False: the generic one, e.g. to compare)."""
     check_scenario(scenario)
     if model is None:
         from tensdrake import catalog
@@ -291,7 +293,7 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
     mp = build_plant(builder, model, dt, visuals=meshcat is not None, discrete_contact_approximation=approx,
                      sampled_output_ports=s.plant.use_sampled_output_ports if dt > 0 else None)
     plant = mp.plant
-    cables = add_cables(builder, mp, bilateral=bilateral, rest_lengths=rl)
+    cables = add_cables(builder, mp, bilateral=bilateral, rest_lengths=rl, fast=fast)
     builder.ExportOutput(plant.get_state_output_port(), "plant.state")
     builder.ExportOutput(cables.GetOutputPort("tensions"), "cable.tensions")
     builder.ExportOutput(cables.GetOutputPort("lengths"), "cable.lengths")

@@ -46,7 +46,12 @@ RECORDING_FPS = 64.0
 
 
 class RunError(RuntimeError):
-    """The run left the physical range (a non-finite state): usually a time step above the stable one."""
+    """The run left the physical range (a non-finite state): usually a time step above the stable one.
+    ``time``: when Drake stopped (None: found non-finite in the logs afterwards); ``drake``: its words."""
+
+    def __init__(self, message: str, time: float | None = None, drake: str = ""):
+        super().__init__(message)
+        self.time, self.drake = time, drake
 
 
 @dataclass
@@ -163,8 +168,9 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
     except RuntimeError as e:
         if "nan" not in str(e).lower():
             raise
-        raise RunError(f"{model.name}: the run diverged at t = {context.get_time():.4g} s{hint} "
-                       f"(drake: {str(e).splitlines()[0]})") from None
+        drake = str(e).splitlines()[0].rstrip(".")
+        raise RunError(f"{model.name}: the run diverged at t = {context.get_time():.4g} s{hint} (drake: {drake})",
+                       float(context.get_time()), drake) from None
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     html = None
     if record:

@@ -1,0 +1,113 @@
+"""The chapter-8 station: scenario files, the CTC law against inverse dynamics, tracking, bad settings."""
+
+import math
+
+import numpy as np
+import pytest
+
+from diagrams.experiments.run import run
+from diagrams.station import (CtcConfig, LoopConfig, Scenario, ScenarioError, build_station, load_scenario,
+                              preset_names, save_scenario)
+from systems.actuators.piezo import PiezoConfig
+from systems.sensors.force import ForceSensorConfig
+from tensdrake import catalog
+
+THESIS_CTC_CABLES = [1, 2, 3, 4, 5, 6, 13, 14, 15, 16, 17, 18]
+
+
+def test_scenario_round_trips_through_typed_yaml(tmp_path):
+    s = Scenario(controller="ctc+iff", duration=0.25, ctc=CtcConfig(kp=200.0, cables=[1, 2], sample_period=5e-4),
+                 loop=LoopConfig(gains=[1.0, 2.0]), sensor=ForceSensorConfig(highpass_hz=3.0, noise_rms_N=0.1),
+                 piezo=PiezoConfig(half_range=3e-5), seed=7, note="a test")
+    path = tmp_path / "s.yaml"
+    save_scenario(s, path)
+    assert save_scenario(load_scenario(str(path)), None) == save_scenario(s, None)
+    path.write_text(path.read_text() + "no_such_setting: 1\n")
+    with pytest.raises(ScenarioError, match="no_such_setting"):
+        load_scenario(str(path))
+
+
+def test_presets_load():
+    assert {"thesis", "physical"} <= set(preset_names())
+    thesis = load_scenario("thesis")
+    assert thesis.bilateral and thesis.loop.gains == [70.0] and thesis.sensor.highpass_hz == 5.0
+    assert thesis.piezo.half_range == 0.0 and thesis.controller == "ctc+iff"
+    physical = load_scenario("physical")
+    assert not physical.bilateral and physical.piezo.half_range == 60e-6 and physical.sensor.range_N == 444.8
+
+
+@pytest.fixture(scope="module")
+def ctc_station():
+    return build_station(Scenario(controller="ctc", duration=0.7, ctc=CtcConfig(cables=THESIS_CTC_CABLES)))
+
+
+def test_ctc_law_equals_inverse_dynamics_on_the_reference():
+    """Independent truth: diagrams.inverse_dynamics (complex-step Jacobian, its own plant). With every
+    cable driven, measured inversion and the state on the reference, the law's rest lengths are the
+    inverse-dynamics rest lengths (unique: the Jacobian is square). Tolerance 1e-9 m: two Jacobians that
+    agree to round-off, and a fixed point converged to 1e-15."""
+    from diagrams.inverse_dynamics import InverseDynamics
+    from tensdrake.trajectory import ReferenceMotion
+    m = catalog.load("manipulator")
+    st = build_station(Scenario(controller="ctc", duration=0.1, ctc=CtcConfig(invert_at="measured", sample_period=0.0)),
+                       model=m)
+    ctc, mp = st.ctc, st.model_plant
+    inv, motion = InverseDynamics(m), ReferenceMotion(m)
+    for t in (0.62, 0.93):
+        s_ = motion.state(t)
+        v, vdot = inv.velocities(s_.q, s_.v, s_.a)
+        L0, _ = inv.rest_lengths(s_.q, v, vdot)
+        x = np.r_[mp.q_to_plant(s_.q), mp.v_to_plant(v)]
+        z = np.zeros(len(m.cables))
+        rl, _, al = ctc.law(x, s_.q, v, vdot, z, z, np.zeros(len(v)))
+        assert al.held and np.abs(rl - L0).max() < 1e-9
+
+
+def test_ctc_tracks_the_reference_without_disturbances(ctc_station):
+    """The thesis's CTC (Kp = 300, 12 spool cables, 1 kHz, spool rate held) on 0.2 s of the motion: the
+    platform stays within 0.1 mm and 0.02 deg of the reference (measured 0.03 mm, 0.004 deg; the
+    thesis's Figs. 54-55 are plots without printed values). Without CTC the same rest lengths held
+    constant leave the platform at home: the error is then the motion itself (centimetres)."""
+    r = run(ctc_station, progress=False)
+    s = r.summary
+    assert s["sim_time_s"] == pytest.approx(0.7)
+    assert s["max_tracking_error_m"] < 1e-4 and s["max_tracking_error_deg"] < 0.02
+    assert s["ctc"]["cables"] == THESIS_CTC_CABLES
+    moved = np.abs(r.series["q_reference"][-1] - r.series["q_reference"][0]).max()
+    assert moved > 0.01       # the reference did move (rad): the test is not at rest
+    assert len(r.t) == pytest.approx(0.7 / 1e-3 + 1, abs=1)
+
+
+def test_replay_applies_the_law_along_the_reference_open_loop():
+    st = build_station(Scenario(controller="ctc", duration=0.6, ctc=CtcConfig(replay=True)))
+    r = run(st, progress=False)
+    # every cable driven, no feedback: the open-loop history tracks, less tightly than the loop
+    assert r.summary["max_tracking_error_m"] < 2e-3
+    assert "replay" in " ".join(r.summary["notes"])
+
+
+@pytest.mark.parametrize("change, what", [
+    (dict(controller="pid"), "controller 'pid'"),
+    (dict(duration=-1.0), "duration"),
+    (dict(ctc=CtcConfig(kp=-1.0)), "CTC gain kp"),
+    (dict(ctc=CtcConfig(sample_period=-1e-3)), "CTC sample period"),
+    (dict(ctc=CtcConfig(ki=1.0, sample_period=0.0)), "Ki > 0 needs a sample period"),
+    (dict(controller="ctc", ctc=CtcConfig(cables=[0, 19])), "CTC cables"),
+    (dict(controller="ctc", ctc=CtcConfig(hold="ramp")), "CTC hold"),
+    (dict(controller="ctc+iff", ctc=CtcConfig(cables=[7, 1])), "driven by both"),
+    (dict(controller="iff", loop=LoopConfig(cables=[1, 7])), "cable 1 of manipulator is not a piezo cable"),
+    (dict(controller="iff", loop=LoopConfig(cables=[7, 7])), "twice"),
+    (dict(controller="iff", loop=LoopConfig(gains=[-70.0])), "gains"),
+    (dict(controller="iff", loop=LoopConfig(gains=[1.0, 2.0])), "one gain or one per loop"),
+    (dict(controller="iff", loop=LoopConfig(convention="magic")), "convention"),
+    (dict(sensor=ForceSensorConfig(highpass_hz=-5.0)), "highpass_hz"),
+    (dict(sensor=ForceSensorConfig(range_N=-1.0)), "range_N"),
+    (dict(sensor=ForceSensorConfig(highpass_zeta=0.0)), "highpass_zeta"),
+    (dict(piezo=PiezoConfig(half_range=-6e-5)), "half_range"),
+    (dict(piezo=PiezoConfig(bandwidth_hz=math.nan)), "bandwidth_hz"),
+])
+def test_bad_settings_are_named_in_one_line(change, what):
+    with pytest.raises(ScenarioError) as e:
+        build_station(Scenario(**{"duration": 0.01, **change}))
+    msg = str(e.value)
+    assert what in msg and "\n" not in msg
