@@ -12,14 +12,16 @@ so a run is reproduced from its scenario file alone. ``build_station`` wires, wi
                   loop cables (thesis: IFF on cables 7-12, CTC on the other 12)
 ``iff`` / <law>   the loop law alone, rest lengths held (vibration tests at an operating point)
 
-Exported ports (names say what flows; wrenches in Drake's order [torque, force], world frame):
+Exported ports (names say what flows; the top wrench in the thesis's w1 order [Fx Fy Fz Tx Ty Tz], as
+``systems.disturbances`` gives it and the vibration plants take it; world frame):
 
 =========================  ======  ===========================================================
 ``plant.state``            out     the plant's state (Drake order)
 ``cable.tensions``         out     N, every cable            ``cable.lengths``  out  m
 ``platform.pose``          out     the top platform's free-joint coordinates [roll pitch yaw x y z]
 ``platform.velocity``      out     its generalised velocities [w (3), v (3)] (world)
-``disturbance.top_wrench`` in      [Tx Ty Tz Fx Fy Fz] on the top platform frame (when no source drives it)
+``disturbance.top_wrench`` in/out  [Fx Fy Fz Tx Ty Tz] on the top platform frame origin: an output of the
+                                   disturbance source, or an input when the scenario has none
 ``reference.q``            out     the reference coordinates (model order), with a CTC
 ``ctc.rest_lengths``       out     commanded rest lengths (every cable), ``ctc.status`` [misses, residual]
 ``sensor.tensions``        out     N, the loop cables' sensed tensions (high-pass, noise, range)
@@ -47,6 +49,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import AffineSystem, MatrixGain, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from systems import disturbances as dist
 from systems.actuators.piezo import PiezoConfig, add_piezos
 from systems.controllers.computed_torque import (ComputedTorqueController, ControllerSettingError, CtcGains,
                                                  replay_rest_lengths)
@@ -59,7 +62,7 @@ from .plant import add_cables, build_plant, platform_shape
 
 CONTROLLERS = ("none", "ctc", "ctc+iff", "ctc+dvf", "ctc+ppf", "ctc+central", "iff", "dvf", "ppf", "central")
 LOOP_LAWS = ("iff", "dvf", "ppf", "central")
-DISTURBANCES = ("none",)        # the disturb module adds noise, noise-top, pulse, base
+DISTURBANCES = ("none", "noise", "noise-top", "pulse", "base", "custom")
 THESIS_IFF_CABLES = [7, 8, 9, 10, 11, 12]
 
 
@@ -102,12 +105,37 @@ class Scenario:
     loop: LoopConfig = field(default_factory=LoopConfig)
     sensor: ForceSensorConfig = field(default_factory=ForceSensorConfig)
     piezo: PiezoConfig = field(default_factory=PiezoConfig)
+    top_wrench: dist.TopWrench = field(default_factory=dist.TopWrench)      # what acts on the top platform
+    base_motion: dist.BaseMotion = field(default_factory=dist.BaseMotion)   # moving base if a part is given
     rest_lengths: list[float] = field(default_factory=list)     # [] = the model's, else inverse statics
     initial_q: list[float] = field(default_factory=list)        # [] = the model configuration (model order)
     initial_v: list[float] = field(default_factory=list)        # [] = at rest
     log_period: float = 1e-3           # s, the loggers' publish period
     seed: int = 0                      # of every random source (sensor noise, disturbances)
     note: str = ""
+
+
+def with_disturbance(scenario: Scenario, name: str, direction=(1.0, 0.0, 0.0)) -> Scenario:
+    """The scenario with a named disturbance (thesis ch. 8.3, Table 19; ``systems.disturbances``):
+    ``noise`` = band-limited noise on the top wrench and the base motion, ``noise-top`` the wrench alone,
+    ``base`` the base motion alone, ``pulse`` the 148 N force pulse along ``direction``, ``none``."""
+    from dataclasses import replace
+    if name not in DISTURBANCES or name == "custom":
+        raise ScenarioError(f"disturbance {name!r}: use one of {', '.join(d for d in DISTURBANCES if d != 'custom')}")
+    top = dist.TopWrench(noise=dist.thesis_top_noise() if name in ("noise", "noise-top") else None,
+                         pulse=dist.thesis_pulse(direction) if name == "pulse" else None)
+    base = dist.BaseMotion(noise=dist.thesis_base_noise() if name in ("noise", "base") else None)
+    return replace(scenario, disturbance=name, top_wrench=top, base_motion=base)
+
+
+def has_top_wrench(s: Scenario) -> bool:
+    w = s.top_wrench
+    return any(x is not None for x in (w.noise, w.pulse, w.sine, w.chirp))
+
+
+def has_base_motion(s: Scenario) -> bool:
+    b = s.base_motion
+    return any(x is not None for x in (b.noise, b.sine, b.chirp))
 
 
 def save_scenario(scenario: Scenario, path) -> str:
@@ -167,8 +195,14 @@ def check_scenario(s: Scenario) -> None:
     if s.controller not in CONTROLLERS:
         raise ScenarioError(f"controller {s.controller!r}: use one of {', '.join(CONTROLLERS)}")
     if s.disturbance not in DISTURBANCES:
-        raise ScenarioError(f"disturbance {s.disturbance!r}: available here: {', '.join(DISTURBANCES)} "
-                            f"(the disturbance sources are not on this version yet)")
+        raise ScenarioError(f"disturbance {s.disturbance!r}: use one of {', '.join(DISTURBANCES)}")
+    try:
+        dist.validate(s.top_wrench, "top wrench")
+        dist.validate(s.base_motion, "base motion", channels=dist.BASE_NAMES)
+    except dist.DisturbanceError as e:
+        raise ScenarioError(str(e)) from None
+    if (has_top_wrench(s) or has_base_motion(s)) and s.plant.time_step == 0:
+        raise ScenarioError("disturbances are played on the discrete plant's step grid: give plant.time_step > 0")
     _positive(s.duration, "duration")
     _positive(s.plant.time_step, "plant time step", zero_ok=True)
     _positive(s.log_period, "log period")
@@ -216,6 +250,7 @@ class Station:
     notes: list[str] = field(default_factory=list)
     meshcat_visualizer: object = None
     top_platform: str | None = None
+    driven_base: object = None         # diagrams.disturbances.DrivenBase when the base moves
 
     @property
     def plant(self):
@@ -250,8 +285,11 @@ def operating_rest_lengths(model: Tensegrity, scenario: Scenario) -> tuple[np.nd
 
 
 def _wrench_map(mp, body: str) -> np.ndarray:
-    """Generalised forces (plant order) of a wrench [torque, force] at ``body``'s frame origin: J^T, which
-    is constant for a body on a free joint whose frame origin is the joint's (checked at two poses)."""
+    """Generalised forces (plant order) of a wrench [force, torque] (world frame) at ``body``'s frame
+    origin: J^T with J the body's spatial-velocity Jacobian [w; v], constant for a body on a free joint
+    whose frame origin is the joint's (checked at two poses). A constant matrix (C++ MatrixGain) instead
+    of a spatial-force list built in Python at every step (systems.platform_io.BodyWrench; a test holds
+    the two equal)."""
     plant = mp.plant
     frame = mp.bodies[body].body_frame()
     ctx = plant.CreateDefaultContext()
@@ -263,7 +301,7 @@ def _wrench_map(mp, body: str) -> np.ndarray:
                                            plant.world_frame())
     if not np.allclose(J0, J1, atol=1e-12):
         raise ScenarioError(f"the wrench on {body!r} needs its frame at the free joint's origin")
-    return J0.T
+    return J0.T[:, np.r_[3:6, 0:3]]
 
 
 def _selector(rows: int, cols: int, pick, transpose: bool = False) -> np.ndarray:
@@ -290,8 +328,20 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
     notes = [note] if note else []
     builder = DiagramBuilder()
     approx = s.plant.discrete_contact_approximation or None
-    mp = build_plant(builder, model, dt, visuals=meshcat is not None, discrete_contact_approximation=approx,
-                     sampled_output_ports=s.plant.use_sampled_output_ports if dt > 0 else None)
+    options = dict(visuals=meshcat is not None, discrete_contact_approximation=approx,
+                   sampled_output_ports=s.plant.use_sampled_output_ports if dt > 0 else None)
+    driven = None
+    if has_base_motion(s):
+        from .disturbances import driven_base_plant
+        driven = driven_base_plant(builder, model, dt, s.base_motion, **options)
+        mp = driven.model_plant
+        base_ports = dist.add_base_motion(builder, s.base_motion, s.duration, dt)
+        builder.Connect(base_ports[dist.BASE_COMMAND_PORT], driven.command)
+        for name in (dist.BASE_POSE_PORT, dist.BASE_VELOCITY_PORT):
+            builder.ExportOutput(base_ports[name], name)
+        notes.append(f"base moved by a PD servo at {s.base_motion.drive_frequency:g} Hz (diagrams.disturbances)")
+    else:
+        mp = build_plant(builder, model, dt, **options)
     plant = mp.plant
     cables = add_cables(builder, mp, bilateral=bilateral, rest_lengths=rl, fast=fast)
     builder.ExportOutput(plant.get_state_output_port(), "plant.state")
@@ -313,9 +363,17 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
         wrench = builder.AddSystem(MatrixGain(_wrench_map(mp, top)))
         wrench.set_name("top_wrench")
         builder.Connect(wrench.get_output_port(), plant.get_applied_generalized_force_input_port())
-        builder.ExportInput(wrench.get_input_port(), "disturbance.top_wrench")
+        if has_top_wrench(s):
+            src = dist.add_top_wrench(builder, s.top_wrench, s.duration, dt)[dist.TOP_WRENCH_PORT]
+            builder.Connect(src, wrench.get_input_port())
+            builder.ExportOutput(src, dist.TOP_WRENCH_PORT)
+        else:
+            builder.ExportInput(wrench.get_input_port(), dist.TOP_WRENCH_PORT)
+    elif has_top_wrench(s):
+        raise ScenarioError(f"{model.name}: a top wrench needs a platform on a free joint (the top platform)")
 
-    station = Station(None, scenario, model, mp, cables, rl, source, bilateral, notes=notes, top_platform=top)
+    station = Station(None, scenario, model, mp, cables, rl, source, bilateral, notes=notes, top_platform=top,
+                      driven_base=driven)
     law_name = loop_law_name(s.controller)
     strokes_full = rates_full = None
     if law_name is not None:
@@ -373,7 +431,8 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
         builder.Connect(cables.GetOutputPort("tensions"), cviz.GetInputPort("tensions"))
         if station.reference is not None and top is not None:
             from systems.reference_ghost import ReferenceGhost
-            ghost = builder.AddSystem(ReferenceGhost(meshcat, platform_shape(model.body(top)), mp.kinematics.q_names,
+            from tensdrake.kinematics import Kinematics
+            ghost = builder.AddSystem(ReferenceGhost(meshcat, platform_shape(model.body(top)), Kinematics(model).q_names,
                                                      top_joint, publish_period=visual_publish_period))
             builder.Connect(station.reference.GetOutputPort("q_desired"), ghost.get_input_port())
 
@@ -395,15 +454,32 @@ def _loop_law(model: Tensegrity, loop: list[int], s: Scenario, law_name: str):
     return laws.loop_law(law_name, model, loop, s.loop)  # pragma: no cover - wired when laws.py lands
 
 
-def _reference_at(ref):
-    """t -> (q_d, v_d, a_d) of a reference source, from a private context (the CTC's look-ahead)."""
+def _reference_at(ref, expand=None):
+    """t -> (q_d, v_d, a_d) of a reference source, from a private context (the CTC's look-ahead, the
+    replay), mapped by ``expand`` (D, y0) onto a driven base's coordinates."""
     ctx = ref.CreateDefaultContext()
     ports = [ref.GetOutputPort(p) for p in ("q_desired", "v_desired", "a_desired")]
 
     def at(t: float):
         ctx.SetTime(float(t))
-        return tuple(p.Eval(ctx) for p in ports)
+        q, v, a = (p.Eval(ctx) for p in ports)
+        if expand is not None:
+            D, y0 = expand
+            q, v, a = D @ q + y0, D @ v, D @ a
+        return q, v, a
     return at
+
+
+def _base_expansion(station: Station):
+    """(D, y0): the welded model's coordinates into the driven-base model's (base rows at home, at rest)."""
+    db = station.driven_base
+    n_all = len(station.model_plant.kinematics.q0)
+    others = np.setdiff1d(np.arange(n_all), db.coordinates)
+    D = np.zeros((n_all, len(others)))
+    D[others, np.arange(len(others))] = 1.0
+    y0 = np.zeros(n_all)
+    y0[db.coordinates] = db.home
+    return D, y0
 
 
 _TABLES: dict = {}
@@ -436,21 +512,32 @@ def _add_ctc(builder, station: Station, strokes_full, rates_full) -> None:
         raise ScenarioError(f"CTC: {e}") from None
     ref.set_name("reference")
     station.reference = ref
-    builder.ExportOutput(ref.GetOutputPort("q_desired"), "reference.q")
+    ref_ports = {p: ref.GetOutputPort(p) for p in ("q_desired", "v_desired", "a_desired")}
+    expand, prescribed = None, ()
+    if station.driven_base is not None:
+        # the reference moves the structure; the base rows follow their home (the PD servo moves them)
+        expand = _base_expansion(station)
+        D, y0 = expand
+        for p in ref_ports:
+            aff = builder.AddSystem(AffineSystem(D=D, y0=y0 if p == "q_desired" else np.zeros(len(y0))))
+            builder.Connect(ref_ports[p], aff.get_input_port())
+            ref_ports[p] = aff.get_output_port()
+        prescribed = mp.v_index[station.driven_base.coordinates]
+    builder.ExportOutput(ref_ports["q_desired"], "reference.q")
     try:
         ctc = ComputedTorqueController(
             mp.plant, mp.attachments, cable_law.cable_parameters(model), station.rest_lengths, mp.q_index,
             mp.v_index, driven, CtcGains(s.ctc.kp, s.ctc.ki, s.ctc.kd), s.ctc.sample_period,
             bilateral=station.bilateral, t_min=s.ctc.t_min, t_max=s.ctc.t_max if s.ctc.t_max > 0 else math.inf,
             hold=s.ctc.hold if s.ctc.sample_period > 0 else "value", plant_step=float(s.plant.time_step),
-            reference=_reference_at(ref), invert_at=s.ctc.invert_at)
+            reference=_reference_at(ref, expand), invert_at=s.ctc.invert_at, prescribed_velocities=prescribed)
     except ControllerSettingError as e:
         raise ScenarioError(str(e)) from None
     station.ctc = ctc
     if s.ctc.replay:
         step = s.ctc.sample_period or 1e-3
         times = np.arange(0.0, s.duration + step + 1e-12, step)
-        history = replay_rest_lengths(ctc, ref, times)
+        history = replay_rest_lengths(ctc, _reference_at(ref, expand), times)
         src = builder.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(times, history.T)))
         src.set_name("ctc_replay")
         builder.Connect(src.get_output_port(), station.cables.GetInputPort("rest_lengths"))
@@ -462,7 +549,7 @@ def _add_ctc(builder, station: Station, strokes_full, rates_full) -> None:
     ctc.set_name("ctc")
     builder.Connect(mp.plant.get_state_output_port(), ctc.GetInputPort("state"))
     for port in ("q_desired", "v_desired", "a_desired"):
-        builder.Connect(ref.GetOutputPort(port), ctc.GetInputPort(port))
+        builder.Connect(ref_ports[port], ctc.GetInputPort(port))
     if strokes_full is not None:
         builder.Connect(strokes_full, ctc.GetInputPort("strokes"))
         builder.Connect(rates_full, ctc.GetInputPort("stroke_rates"))

@@ -41,7 +41,8 @@ LOGGED = {"plant.state": "state", "cable.tensions": "tensions", "cable.lengths":
           "platform.pose": "platform_pose", "platform.velocity": "platform_velocity",
           "reference.q": "q_reference", "ctc.rest_lengths": "rest_lengths", "ctc.status": "ctc_status",
           "sensor.tensions": "sensed_tensions", "iff.strokes": "commanded_strokes", "piezo.strokes": "strokes",
-          "piezo.stroke_rates": "stroke_rates", "iff.power": "power"}
+          "piezo.stroke_rates": "stroke_rates", "iff.power": "power", "disturbance.top_wrench": "top_wrench",
+          "base.pose": "base_pose"}
 RECORDING_FPS = 64.0
 
 

@@ -120,7 +120,7 @@ class ComputedTorqueController(LeafSystem):
     def __init__(self, plant, attachments, params, rest_lengths, q_index, v_index, driven, gains=CtcGains(),
                  sample_period: float = 1e-3, bilateral: bool = True, t_min: float = 0.0,
                  t_max: float = math.inf, hold: str = "value", plant_step: float = 0.0, reference=None,
-                 invert_at: str = "reference"):
+                 invert_at: str = "reference", prescribed_velocities=()):
         LeafSystem.__init__(self)
         n = attachments.num_cables
         driven = sorted(set(int(k) for k in driven))
@@ -147,6 +147,8 @@ class ComputedTorqueController(LeafSystem):
         self.plant, self.gains, self.period = plant, gains, float(sample_period)
         self.hold, self.plant_step, self.reference = hold, float(plant_step), reference
         self.invert_at = invert_at
+        # rows of the allocation: every generalised velocity but those moved by other means (a driven base)
+        self.rows = np.setdiff1d(np.arange(plant.num_velocities()), np.asarray(prescribed_velocities, int))
         self._ref_ctx = plant.CreateDefaultContext()
         self.bilateral, self.t_min, self.t_max = bool(bilateral), float(t_min), float(t_max)
         self.params = tuple(np.asarray(p, float) for p in params)          # k_s, b_s, l_a00, c_a
@@ -223,7 +225,8 @@ class ComputedTorqueController(LeafSystem):
             strokes = stroke_rates = np.zeros(self.n)
         t_u = cable_law.tension(L[u], L_dot[u], rl[u], strokes[u], stroke_rates[u], k_s[u], b_s[u], l_a00[u],
                                 c_a[u], bilateral=self.bilateral)
-        al = allocate(Jv[d].T, -tau_id - Jv[u].T @ t_u, t_min=self.t_min, t_max=self.t_max,
+        r = self.rows
+        al = allocate(Jv[d][:, r].T, (-tau_id - Jv[u].T @ t_u)[r], t_min=self.t_min, t_max=self.t_max,
                       bilateral=self.bilateral)
         rl[d] = cable_law.rest_length_for_moving_tension(al.tensions, L[d], L_dot[d], k_s[d], b_s[d], l_a00[d],
                                                          c_a[d], strokes[d], stroke_rates[d])
@@ -275,16 +278,14 @@ class ComputedTorqueController(LeafSystem):
         return self.law(np.asarray(x, float), q_d, v_d, a_d, z, z, np.zeros(self.nv))[0]
 
 
-def replay_rest_lengths(ctc: ComputedTorqueController, reference, times) -> np.ndarray:
+def replay_rest_lengths(ctc: ComputedTorqueController, reference_at, times) -> np.ndarray:
     """The thesis's replay mode: the CTC law evaluated on the reference itself (q = q_d, v = v_d, so the
     feedback terms vanish and v_dot* = a_d) at ``times``; (len(times), n_cables) rest lengths to apply open
-    loop. ``reference``: a ReferenceTrajectorySource in Drake's velocity convention."""
-    rctx = reference.CreateDefaultContext()
+    loop. ``reference_at``: t -> (q_d, v_d, a_d), model order, Drake's velocities."""
     out = []
     z = np.zeros(ctc.n)
     for t in np.asarray(times, float):
-        rctx.SetTime(float(t))
-        qd, vd, ad = (reference.GetOutputPort(p).Eval(rctx) for p in ("q_desired", "v_desired", "a_desired"))
+        qd, vd, ad = reference_at(float(t))
         x = np.empty(ctc.nq + ctc.nv)
         x[ctc.q_index], x[ctc.nq + ctc.v_index] = qd, vd
         # Drake's v for a free joint is the angular velocity: the plant maps q_dot <-> v; v_d is already v

@@ -95,7 +95,8 @@ def LoopPower_(T):
 
         def _calc(self, context, output):
             # tensdrake.control.iff.power, written for any scalar type (Drake probes it symbolically)
-            output.SetFromVector(self._f.Eval(context) * self._r.Eval(context))
+            with np.errstate(invalid="ignore"):     # Drake probes outputs with NaN inputs
+                output.SetFromVector(self._f.Eval(context) * self._r.Eval(context))
 
     return Impl
 

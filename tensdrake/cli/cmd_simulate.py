@@ -1,4 +1,9 @@
-"""tensdrake simulate STRUCTURE --duration T [--time-step DT] [--meshcat [--wait]] [--record FILE.html] --out DIR."""
+"""tensdrake simulate STRUCTURE --duration T [--time-step DT] [--meshcat [--wait]] [--record FILE.html] --out DIR.
+
+With any of --controller, --disturbance, --preset, --scenario or --gain the run is the chapter-8 station
+(diagrams.station: CTC, IFF, force sensor, piezo, disturbances) from a scenario (the default one, a
+preset or a file, then the flags on top); it writes timeseries.npz, scenario.yaml and summary.json.
+Without them it is the passive run of diagrams.simulation (through the same station and runner)."""
 
 from __future__ import annotations
 
@@ -7,6 +12,11 @@ import sys
 import time
 
 from .common import CLIError, add_command, add_output, emit, load_structure
+
+# the station's choices, spelled here so that --help needs no Drake import
+CONTROLLERS = ("none", "ctc", "ctc+iff", "ctc+dvf", "ctc+ppf", "ctc+central", "iff", "dvf", "ppf", "central")
+DISTURBANCES = ("none", "noise", "noise-top", "pulse", "base")
+PRESETS = ("thesis", "physical")
 
 _sleep = time.sleep   # the replay loop's wait (a test replaces it to press Ctrl-C)
 
@@ -40,6 +50,18 @@ def register(sub):
                    help="start displaced: add DQ to every coordinate (rad for angles, m for slides and "
                         "positions); 0 (default) starts at the model configuration at rest")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    g = p.add_argument_group("closed loop (chapter 8 station)")
+    g.add_argument("--controller", choices=CONTROLLERS, default=None,
+                   help="none | ctc | ctc+iff | ctc+dvf | ctc+ppf | ctc+central (or a loop law alone: iff ...)")
+    g.add_argument("--disturbance", choices=DISTURBANCES, default=None,
+                   help="noise (Table 19: top wrench and base motion), noise-top, pulse (148 N, +x), base, none")
+    g.add_argument("--gain", type=float, default=None, metavar="G",
+                   help="loop gain g in m/s, one for every loop (IFF: C0 = g / (s k_s)); thesis g = 70")
+    g.add_argument("--preset", choices=PRESETS, default=None,
+                   help="a scenario shipped with the package: thesis (bilateral, g = 70, 5 Hz high-pass, no "
+                        "saturation) or physical (tension-only, stroke and sensor ranges, bounded CTC)")
+    g.add_argument("--scenario", metavar="FILE.yaml", default=None,
+                   help="a scenario file (Drake typed YAML; a run's scenario.yaml reproduces it)")
 
 
 def _time_step(text: str) -> float | None:
@@ -84,8 +106,14 @@ def _check_arguments(args) -> float | None:
 MAX_LOG_BYTES = 2e9   # the time series are held in memory, then written: refuse what would not fit
 
 
+def _station_wanted(args) -> bool:
+    return any(v is not None for v in (args.controller, args.disturbance, args.preset, args.scenario, args.gain))
+
+
 def run(args):
     dt = _check_arguments(args)
+    if _station_wanted(args):
+        return _run_station(args, dt)
     model = load_structure(args.structure)
     samples = args.duration / args.log_period + 1
     size = 8.0 * samples * (1 + 2 * model.dof + 2 * len(model.cables))   # t, q, v, tensions, lengths
@@ -163,4 +191,89 @@ def _text(d) -> str:
              f"  files: {', '.join(d['files'].values())}"]
     if s["note"]:
         lines.append(f"  note: {s['note']}")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------------
+# The closed-loop station
+# --------------------------------------------------------------------------------------------------
+
+def _scenario(args, dt):
+    from dataclasses import replace
+
+    from diagrams.station import Scenario, ScenarioError, load_scenario, with_disturbance
+    if args.preset and args.scenario:
+        raise CLIError("give --preset or --scenario, not both")
+    if args.perturb:
+        raise CLIError("--perturb is for passive runs; a scenario sets its start with initial_q")
+    if args.scenario and not args.scenario.lower().endswith((".yaml", ".yml")):
+        raise CLIError(f"--scenario: expected a .yaml file, got {args.scenario!r}")
+    try:
+        s = load_scenario(args.scenario or args.preset) if (args.scenario or args.preset) else Scenario()
+        s = replace(s, structure=args.structure, duration=args.duration, log_period=args.log_period)
+        if args.controller is not None:
+            s = replace(s, controller=args.controller)
+        if args.disturbance is not None:
+            s = with_disturbance(s, args.disturbance)
+        if args.gain is not None:
+            if not (math.isfinite(args.gain) and args.gain >= 0):
+                raise CLIError(f"--gain must be a finite gain >= 0 m/s, got {args.gain}")
+            s = replace(s, loop=replace(s.loop, gains=[float(args.gain)]))
+        if args.bilateral:
+            s = replace(s, bilateral=True)
+        if dt is not None:
+            s = replace(s, plant=replace(s.plant, time_step=dt))
+        if args.integrator or args.accuracy or args.max_step:
+            sim = s.simulator
+            s = replace(s, simulator=replace(sim, integration_scheme=args.integrator or sim.integration_scheme,
+                                             accuracy=args.accuracy or sim.accuracy,
+                                             max_step_size=args.max_step or sim.max_step_size))
+    except ScenarioError as e:
+        raise CLIError(str(e)) from None
+    return s
+
+
+def _run_station(args, dt):
+    from diagrams.experiments.run import RunError, run as run_station, write_results
+    from diagrams.station import ScenarioError, build_station
+    scenario = _scenario(args, dt)
+    model = load_structure(args.structure)
+    meshcat = None
+    if args.meshcat or args.record:
+        from pydrake.geometry import Meshcat, MeshcatParams
+        meshcat = Meshcat(MeshcatParams(port=None if args.meshcat else 0))
+        if args.meshcat:
+            print(f"tensdrake simulate: Meshcat at {meshcat.web_url()}", file=sys.stderr)
+    t0 = time.perf_counter()
+    try:
+        station = build_station(scenario, model=model, meshcat=meshcat)
+        res = run_station(station, progress=not args.no_progress, meshcat=meshcat, record=bool(args.record or args.wait),
+                          realtime_rate=1.0 if args.meshcat else 0.0, build_s=time.perf_counter() - t0)
+    except (ScenarioError, RunError) as e:
+        raise CLIError(str(e)) from None
+    res.summary["command_line"] = _arguments(args)
+    try:
+        summary = write_results(res, args.out, args.record)
+    except OSError as e:
+        raise CLIError(f"cannot write the results: {e}") from None
+    emit(args, summary, _station_text)
+    if args.wait:
+        _replay_until_interrupted(meshcat)
+
+
+def _fmt(x, spec: str) -> str:
+    return "-" if x is None else format(x, spec)
+
+
+def _station_text(d) -> str:
+    lines = [f"{d['structure']} ({d['controller']}, disturbance {d['disturbance']}): {d['sim_time_s']:.4g} s "
+             f"simulated in {d['wall_s']:.3g} s wall (real-time factor {d['realtime_factor']:.3g}), {d['steps']} steps",
+             f"  tracking error: {_fmt(d['max_tracking_error_m'] and d['max_tracking_error_m'] * 1e3, '.4g')} mm, "
+             f"{_fmt(d['max_tracking_error_deg'], '.4g')} deg (largest over the run)",
+             f"  tensions {d['min_tension_N']:.4g} .. {d['max_tension_N']:.4g} N; cables "
+             f"{'bilateral' if d['bilateral'] else 'tension-only'}",
+             f"  IFF energy {_fmt(d['iff_energy_J'], '.4g')} J (> 0: dissipated); stroke saturations "
+             f"{d['stroke_saturations']} samples",
+             f"  files: {', '.join(d['files'].values())}"]
+    lines += [f"  note: {n}" for n in d["notes"]]
     return "\n".join(lines)

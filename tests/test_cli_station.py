@@ -1,0 +1,56 @@
+"""tensdrake simulate with the chapter-8 station: complete outputs, a run reproduced from its scenario file,
+bad input named in one line."""
+
+import importlib.util
+import json
+
+import numpy as np
+import pytest
+
+from diagrams import station
+from tensdrake.cli import cmd_simulate, main
+
+REQUIRED = ("sim_time_s", "wall_s", "max_tracking_error_m", "max_tracking_error_deg", "stroke_saturations",
+            "min_tension_N", "iff_energy_J")
+
+
+def test_cli_choices_are_the_stations():
+    assert set(cmd_simulate.CONTROLLERS) == set(station.CONTROLLERS)
+    assert set(cmd_simulate.DISTURBANCES) == set(station.DISTURBANCES) - {"custom"}
+    assert set(cmd_simulate.PRESETS) == set(station.preset_names())
+
+
+def test_thesis_preset_run_writes_everything_and_reproduces_from_its_scenario(tmp_path, capsys):
+    a, b = tmp_path / "a", tmp_path / "b"
+    argv = ["simulate", "manipulator", "--duration", "0.03", "--no-progress", "--json"]
+    assert main(argv + ["--preset", "thesis", "--disturbance", "pulse", "--out", str(a)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    for key in REQUIRED:
+        assert key in summary
+    assert summary["controller"] == "ctc+iff" and summary["disturbance"] == "pulse"
+    assert sorted(p.name for p in a.iterdir()) == ["scenario.yaml", "summary.json", "timeseries.npz"]
+    data = np.load(a / "timeseries.npz")
+    for key in ("t", "q", "v", "q_reference", "tensions", "strokes", "power", "top_wrench"):
+        assert key in data.files
+    assert main(argv + ["--scenario", str(a / "scenario.yaml"), "--out", str(b)]) == 0
+    again = np.load(b / "timeseries.npz")
+    for key in data.files:
+        assert np.array_equal(data[key], again[key]), key
+
+
+@pytest.mark.parametrize("extra, what", [
+    (["--preset", "thesis", "--scenario", "x.yaml"], "not both"),
+    (["--gain", "-1"], "--gain"),
+    (["--scenario", "missing.yaml"], "does not exist"),
+    (["--scenario", "notes.txt"], "--scenario"),
+    (["--controller", "ctc", "--perturb", "0.01"], "--perturb"),
+    (["--controller", "ctc+dvf"], "tensdrake.control.laws"),
+])
+def test_bad_station_input_exits_2_with_one_line(tmp_path, capsys, extra, what):
+    if what == "tensdrake.control.laws" and importlib.util.find_spec("tensdrake.control.laws"):
+        pytest.skip("the comparison laws are on this version")
+    code = main(["simulate", "manipulator", "--duration", "0.01", "--no-progress", "--out", str(tmp_path / "o"),
+                 *extra])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and what in err[0], err
+    assert not (tmp_path / "o").exists()
