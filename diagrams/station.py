@@ -90,6 +90,11 @@ class LoopConfig:
     cables: list[int] = field(default_factory=lambda: list(THESIS_IFF_CABLES))
     normaliser: str = "k_s"            # C0 = g / (s k_s) (Table 17), or "none"
     convention: str = "dissipative"    # or "thesis" (eq. 3.30 as printed: destabilises)
+    # the comparison laws (tensdrake.control.laws); gains mean N s/m for DVF, a number < 1 for PPF
+    dvf_bandwidth_hz: float = 0.0      # 0 = the law's default roll-off
+    ppf_frequency_hz: float = 15.4     # the filter's tuning (the first mode along the trajectory)
+    ppf_damping: float = 0.0           # 0 = the law's default
+    gain_matrix: list[list[float]] = field(default_factory=list)   # central law, m/s; [] = diag(gains)
 
 
 @dataclass
@@ -392,7 +397,7 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
             command = builder.AddSystem(PassThrough(na)).get_output_port()
             builder.ExportInput(command.get_system().get_input_port(), "iff.strokes")
         else:
-            law = _loop_law(model, loop, s, law_name)
+            law = _loop_law(model, loop, s, law_name, rl)
             blk = controller_block(law, time_period=dt, name=law_name)
             station.loop_block = blk
             builder.AddSystem(blk.system)
@@ -441,17 +446,34 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
     return station
 
 
-def _loop_law(model: Tensegrity, loop: list[int], s: Scenario, law_name: str):
+def _loop_law(model: Tensegrity, loop: list[int], s: Scenario, law_name: str, rest_lengths: np.ndarray):
+    """The loop law's StateSpace: IFF here (tensdrake.control.iff), DVF / PPF / the centralised law from
+    tensdrake.control.laws, all with inputs y_<cable> and outputs u_<cable>."""
     try:
         if law_name == "iff":
             return iff_law(model, loop, s.loop.gains, s.loop.normaliser, s.loop.convention)
-        from tensdrake.control import laws  # the synthesis helper's module (DVF, PPF, centralised)
+        from tensdrake.control import laws  # the comparison laws (ch. 3), their maths written once there
     except ControllerSettingError as e:
         raise ScenarioError(str(e)) from None
     except ImportError:
         raise ScenarioError(f"controller law {law_name!r} needs tensdrake.control.laws, which is not on this "
                             f"version yet (only 'iff' is)") from None
-    return laws.loop_law(law_name, model, loop, s.loop)  # pragma: no cover - wired when laws.py lands
+    idx = np.array(loop) - 1
+    names = [model.cables[i].name for i in idx]
+    k_s, _, l_a00, c_a = cable_law.cable_parameters(model)
+    axial = cable_law.series_stiffness(rest_lengths[idx], k_s[idx], l_a00[idx], c_a[idx])   # N/m at rest
+    g = np.atleast_1d(np.asarray(s.loop.gains, float))
+    try:
+        if law_name == "dvf":
+            kw = {"bandwidth_hz": s.loop.dvf_bandwidth_hz} if s.loop.dvf_bandwidth_hz > 0 else {}
+            return laws.dvf_controller(g, axial, names, **kw)
+        if law_name == "ppf":
+            kw = {"damping": s.loop.ppf_damping} if s.loop.ppf_damping > 0 else {}
+            return laws.ppf_controller(g, axial, s.loop.ppf_frequency_hz, names, **kw)
+        G = np.asarray(s.loop.gain_matrix, float) if s.loop.gain_matrix else np.diag(np.broadcast_to(g, len(loop)))
+        return laws.central_controller(G, k_s[idx], names)
+    except ValueError as e:
+        raise ScenarioError(str(e)) from None
 
 
 def _reference_at(ref, expand=None):

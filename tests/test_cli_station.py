@@ -23,12 +23,15 @@ def test_cli_choices_are_the_stations():
 def test_thesis_preset_run_writes_everything_and_reproduces_from_its_scenario(tmp_path, capsys):
     a, b = tmp_path / "a", tmp_path / "b"
     argv = ["simulate", "manipulator", "--duration", "0.03", "--no-progress", "--json"]
-    assert main(argv + ["--preset", "thesis", "--disturbance", "pulse", "--out", str(a)]) == 0
+    html = tmp_path / "replay.html"
+    assert main(argv + ["--preset", "thesis", "--disturbance", "pulse", "--out", str(a), "--record", str(html)]) == 0
     summary = json.loads(capsys.readouterr().out)
+    assert "/reference/platform" in html.read_text()        # the reference pose, drawn as a ghost
     for key in REQUIRED:
         assert key in summary
     assert summary["controller"] == "ctc+iff" and summary["disturbance"] == "pulse"
     assert sorted(p.name for p in a.iterdir()) == ["scenario.yaml", "summary.json", "timeseries.npz"]
+    assert summary["files"]["recording"] == str(html)
     data = np.load(a / "timeseries.npz")
     for key in ("t", "q", "v", "q_reference", "tensions", "strokes", "power", "top_wrench"):
         assert key in data.files

@@ -259,7 +259,8 @@ def test_summary_records_every_setting(tmp_path, capsys):
                                  "time_step": "auto", "force": False, "bilateral": False, "meshcat": False,
                                  "wait": False, "record": None, "out": str(out), "log_period": 1e-3,
                                  "integrator": None, "accuracy": None, "max_step": None, "perturb": -1e-3,
-                                 "no_progress": True}
+                                 "no_progress": True, "controller": None, "disturbance": None, "gain": None,
+                                 "preset": None, "scenario": None}
 
 
 def test_divergence_names_the_perturbation_when_the_step_was_automatic(tmp_path, capsys):

@@ -111,3 +111,14 @@ def test_bad_settings_are_named_in_one_line(change, what):
         build_station(Scenario(**{"duration": 0.01, **change}))
     msg = str(e.value)
     assert what in msg and "\n" not in msg
+
+
+def test_run_to_checks_the_folder_before_running(tmp_path):
+    from diagrams.experiments.run import run_to
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    st = build_station(Scenario(duration=0.01))
+    with pytest.raises(ValueError, match="is a file"):
+        run_to(st, blocker / "out", progress=False)
+    summary = run_to(st, tmp_path / "out", progress=False)
+    assert (tmp_path / "out" / "summary.json").exists() and summary["sim_time_s"] == pytest.approx(0.01)

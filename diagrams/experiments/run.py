@@ -244,6 +244,15 @@ def summarise(station: Station, t: np.ndarray, series: dict) -> dict:
     return out
 
 
+def run_to(station: Station, out_dir, html_path=None, **run_options) -> dict:
+    """Check that ``out_dir`` (and ``html_path``) can be written, run, then write the results; the summary."""
+    check_writable(out_dir, "out", directory=True)
+    if html_path is not None:
+        check_writable(html_path, "record", directory=False)
+    result = run(station, record=html_path is not None, **run_options)
+    return write_results(result, out_dir, html_path)
+
+
 def write_results(result: RunResult, out_dir, html_path=None) -> dict:
     """timeseries.npz, scenario.yaml, the replay (if any), then summary.json: a folder with a summary is
     complete."""
