@@ -159,3 +159,20 @@ def test_top_wrench_as_generalised_forces_equals_the_spatial_force_path():
     mp.set_positions(mp.plant.GetMyMutableContextFromRoot(c2), q)
     a_truth = d.EvalTimeDerivatives(c2).CopyToVector()
     assert np.allclose(a_station, a_truth, rtol=1e-9, atol=1e-9 * np.abs(a_truth).max())
+
+
+def test_comparison_laws_run_in_the_station():
+    """DVF, PPF and the centralised law (tensdrake.control.laws) through the same block: the centralised
+    law with G = g I is decentralised IFF, so it reproduces the IFF run (1e-12); DVF (20 N s/m) and PPF
+    (g = 0.3, 15.4 Hz) take energy from the vibrating structure (without the high-pass)."""
+    pytest.importorskip("tensdrake.control.laws")
+    v0 = np.zeros(18)
+    v0[-3] = 0.05
+    runs = {}
+    for law, g in (("iff", [70.0]), ("central", [70.0]), ("dvf", [20.0]), ("ppf", [0.3])):
+        s = Scenario(controller=law, duration=0.02, initial_v=v0.tolist(), loop=LoopConfig(gains=g),
+                     sensor=ForceSensorConfig(highpass_hz=0.0, range_N=0.0), piezo=PiezoConfig(half_range=0.0))
+        runs[law] = run(build_station(s), progress=False)
+    a, b = runs["iff"].series["q"], runs["central"].series["q"]
+    assert np.abs(a - b).max() <= 1e-12 * np.abs(a).max()
+    assert runs["dvf"].summary["iff_energy_J"] > 0 and runs["ppf"].summary["iff_energy_J"] > 0
