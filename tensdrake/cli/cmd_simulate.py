@@ -112,15 +112,17 @@ def _station_wanted(args) -> bool:
 
 def run(args):
     dt = _check_arguments(args)
-    if _station_wanted(args):
-        return _run_station(args, dt)
     model = load_structure(args.structure)
     samples = args.duration / args.log_period + 1
     size = 8.0 * samples * (1 + 2 * model.dof + 2 * len(model.cables))   # t, q, v, tensions, lengths
+    if _station_wanted(args):
+        size *= 2       # the station logs about as much again (reference, strokes, rates, power, wrench)
     if size > MAX_LOG_BYTES:
         raise CLIError(f"--log-period {args.log_period:g} s over --duration {args.duration:g} s logs {samples:.3g} "
                        f"samples ({size / 1e9:.3g} GB of time series, more than {MAX_LOG_BYTES / 1e9:g} GB): take a "
                        f"longer --log-period")
+    if _station_wanted(args):
+        return _run_station(args, dt, model)
 
     from diagrams.simulation import SimulationError, TimeStepError, simulate, write_outputs
     meshcat = None
@@ -233,11 +235,10 @@ def _scenario(args, dt):
     return s
 
 
-def _run_station(args, dt):
+def _run_station(args, dt, model):
     from diagrams.experiments.run import RunError, run as run_station, write_results
     from diagrams.station import ScenarioError, build_station
     scenario = _scenario(args, dt)
-    model = load_structure(args.structure)
     meshcat = None
     if args.meshcat or args.record:
         from pydrake.geometry import Meshcat, MeshcatParams
