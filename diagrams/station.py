@@ -367,7 +367,18 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
         # the top wrench as generalised forces (a constant J^T, C++): no Python in the step loop
         wrench = builder.AddSystem(MatrixGain(_wrench_map(mp, top)))
         wrench.set_name("top_wrench")
-        builder.Connect(wrench.get_output_port(), plant.get_applied_generalized_force_input_port())
+        generalised = plant.get_applied_generalized_force_input_port()
+        if driven is not None:
+            # the base servo drives the same port (diagrams.disturbances): an Adder in front of it
+            from pydrake.systems.primitives import Adder
+            servo = builder.GetSubsystemByName("base.servo")
+            builder.Disconnect(servo.get_output_port(), generalised)
+            total = builder.AddSystem(Adder(2, plant.num_velocities()))
+            total.set_name("generalised_forces")
+            builder.Connect(servo.get_output_port(), total.get_input_port(0))
+            builder.Connect(total.get_output_port(), generalised)
+            generalised = total.get_input_port(1)
+        builder.Connect(wrench.get_output_port(), generalised)
         if has_top_wrench(s):
             src = dist.add_top_wrench(builder, s.top_wrench, s.duration, dt)[dist.TOP_WRENCH_PORT]
             builder.Connect(src, wrench.get_input_port())

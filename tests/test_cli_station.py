@@ -26,7 +26,10 @@ def test_thesis_preset_run_writes_everything_and_reproduces_from_its_scenario(tm
     html = tmp_path / "replay.html"
     assert main(argv + ["--preset", "thesis", "--disturbance", "pulse", "--out", str(a), "--record", str(html)]) == 0
     summary = json.loads(capsys.readouterr().out)
-    assert "/reference/platform" in html.read_text()        # the reference pose, drawn as a ghost
+    from test_meshcat import animation_tracks          # the recording's decoder (base64 msgpack)
+    ghost = animation_tracks(html.read_text())["/reference/platform"]   # the reference pose, as a ghost
+    home = np.load(a / "timeseries.npz")["platform_pose"][0][3:]
+    assert np.allclose(ghost[".position"][-1][1], home, atol=1e-9)
     for key in REQUIRED:
         assert key in summary
     assert summary["controller"] == "ctc+iff" and summary["disturbance"] == "pulse"

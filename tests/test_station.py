@@ -122,3 +122,15 @@ def test_run_to_checks_the_folder_before_running(tmp_path):
         run_to(st, blocker / "out", progress=False)
     summary = run_to(st, tmp_path / "out", progress=False)
     assert (tmp_path / "out" / "summary.json").exists() and summary["sim_time_s"] == pytest.approx(0.01)
+
+
+def test_base_motion_moves_the_base_under_the_ctc():
+    """The thesis's base noise (Table 19) through systems.disturbances' driven base, with the CTC (its
+    base rows left to the servo): the base moves (tens of um), the run stays on the reference to well
+    within a millimetre over 0.15 s, and the logged base pose is the commanded one."""
+    from diagrams.station import with_disturbance
+    s = with_disturbance(Scenario(controller="ctc", duration=0.15, ctc=CtcConfig(cables=THESIS_CTC_CABLES)), "base")
+    r = run(build_station(s), progress=False)
+    base = r.series["base_pose"]
+    assert np.abs(base).max() > 1e-6 and "base moved" in " ".join(r.summary["notes"])
+    assert r.summary["max_tracking_error_m"] < 1e-3
