@@ -58,7 +58,7 @@ from systems.sensors.force import ForceSensorConfig, add_force_sensor
 from tensdrake import cable_law
 from tensdrake.model import ModelError, Tensegrity
 
-from .plant import add_cables, build_plant, platform_shape
+from .plant import add_cables, add_generalized_forces, build_plant, platform_shape
 
 CONTROLLERS = ("none", "ctc", "ctc+iff", "ctc+dvf", "ctc+ppf", "ctc+central", "iff", "dvf", "ppf", "central")
 LOOP_LAWS = ("iff", "dvf", "ppf", "central")
@@ -367,18 +367,8 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
         # the top wrench as generalised forces (a constant J^T, C++): no Python in the step loop
         wrench = builder.AddSystem(MatrixGain(_wrench_map(mp, top)))
         wrench.set_name("top_wrench")
-        generalised = plant.get_applied_generalized_force_input_port()
-        if driven is not None:
-            # the base servo drives the same port (diagrams.disturbances): an Adder in front of it
-            from pydrake.systems.primitives import Adder
-            servo = builder.GetSubsystemByName("base.servo")
-            builder.Disconnect(servo.get_output_port(), generalised)
-            total = builder.AddSystem(Adder(2, plant.num_velocities()))
-            total.set_name("generalised_forces")
-            builder.Connect(servo.get_output_port(), total.get_input_port(0))
-            builder.Connect(total.get_output_port(), generalised)
-            generalised = total.get_input_port(1)
-        builder.Connect(wrench.get_output_port(), generalised)
+        # summed in C++ with the cables' generalised forces and a driven base's servo
+        add_generalized_forces(builder, plant, wrench.get_output_port())
         if has_top_wrench(s):
             src = dist.add_top_wrench(builder, s.top_wrench, s.duration, dt)[dist.TOP_WRENCH_PORT]
             builder.Connect(src, wrench.get_input_port())
