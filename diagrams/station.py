@@ -512,11 +512,14 @@ def reference_tables(model: Tensegrity):
     """The precomputed reference of ``model`` (Drake velocities), built once per process: the tables
     take seconds (a Newton solve per grid time), a station is built in many tests and sweeps."""
     from systems.trajectory_source import build_tables
-    from tensdrake.trajectory import ReferenceMotion
     from tensdrake.io import dump_yaml
+
+    from .trajectory_loads import reference_motion
     key = dump_yaml(model)
     if key not in _TABLES:
-        _TABLES[key] = build_tables(ReferenceMotion(model), velocity_convention="drake")
+        # the thesis's cable-length command from this model's home, on its original cables (for the
+        # thesis manipulator the ch. 8 trajectory itself; for manipulator-prestressed the same command)
+        _TABLES[key] = build_tables(reference_motion(model), velocity_convention="drake")
     return _TABLES[key]
 
 

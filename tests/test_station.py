@@ -34,6 +34,7 @@ def test_presets_load():
     assert thesis.piezo.half_range == 0.0 and thesis.controller == "ctc+iff"
     physical = load_scenario("physical")
     assert not physical.bilateral and physical.piezo.half_range == 60e-6 and physical.sensor.range_N == 444.8
+    assert physical.structure == "manipulator-prestressed" and physical.ctc.t_min > 0
 
 
 @pytest.fixture(scope="module")

@@ -1,9 +1,10 @@
 # A physically possible version of the chapter-8 closed loop: tension-only cables, the APA120ML's
 # stroke range, the ICP 208C02's measurement range, the CTC through the tension-bounded QP.
-# NOTE: the structure should be 'manipulator-prestressed' (a prestressable variant, being added to
-# the catalog); the thesis geometry has no self-stress, so tension-only cables cannot hold its home
-# pose and the run falls back to bilateral cables there (the summary's notes say so).
-structure: manipulator
+# The structure is 'manipulator-prestressed' (tensegrity catalog): the thesis geometry has no
+# self-stress, so tension-only cables cannot hold its home pose; this variant (another home pose, five
+# added spool cables, every cable >= 10 N at home) can. Its motion is the thesis's cable-length command
+# from its own home; the CTC drives every cable but the loop cables 7-12 (the added ones too).
+structure: manipulator-prestressed
 bilateral: false
 duration: 1.5
 controller: ctc+iff
