@@ -1,7 +1,6 @@
 """tensdrake simulate with the chapter-8 station: complete outputs, a run reproduced from its scenario file,
 bad input named in one line."""
 
-import importlib.util
 import json
 
 import numpy as np
@@ -50,11 +49,8 @@ def test_thesis_preset_run_writes_everything_and_reproduces_from_its_scenario(tm
     (["--scenario", "missing.yaml"], "does not exist"),
     (["--scenario", "notes.txt"], "--scenario"),
     (["--controller", "ctc", "--perturb", "0.01"], "--perturb"),
-    (["--controller", "ctc+dvf"], "tensdrake.control.laws"),
 ])
 def test_bad_station_input_exits_2_with_one_line(tmp_path, capsys, extra, what):
-    if what == "tensdrake.control.laws" and importlib.util.find_spec("tensdrake.control.laws"):
-        pytest.skip("the comparison laws are on this version")
     code = main(["simulate", "manipulator", "--duration", "0.01", "--no-progress", "--out", str(tmp_path / "o"),
                  *extra])
     err = capsys.readouterr().err.strip().splitlines()
