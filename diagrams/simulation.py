@@ -271,9 +271,11 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
     if initial_v is not None:
         v_start = _initial(model, initial_v, "v", len(kin_q0))
         settings.initial_v = v_start.tolist()
-    # the passive station: plant + cables at constant rest lengths, the one runner (diagrams.experiments)
+    # the passive station: plant + cables at constant rest lengths, the one runner (diagrams.experiments);
+    # live output ports: Drake's sampled ones cost a quarter of the step and change no number of a passive
+    # run (tests/test_cable_paths.py)
     scenario = Scenario(structure=model.name, bilateral=bool(bilateral), duration=duration, controller="none",
-                        plant=MultibodyPlantConfig(time_step=time_step),
+                        plant=MultibodyPlantConfig(time_step=time_step, use_sampled_output_ports=False),
                         simulator=SimulatorConfig(integration_scheme=integrator or DEFAULT_INTEGRATOR,
                                                   accuracy=accuracy or DEFAULT_ACCURACY,
                                                   max_step_size=max_step or DEFAULT_MAX_STEP, use_error_control=True),

@@ -185,3 +185,23 @@ def test_live_output_ports_change_no_number_of_a_run():
     assert logs[0][0].shape[1] == 21 and np.abs(logs[0][1]).max() > 1.0
     for a, b in zip(*logs):
         assert np.array_equal(a, b)
+
+
+def test_passive_simulate_matches_the_station_with_sampled_ports():
+    """simulate() runs the passive station with live output ports (the cheaper step, benchmarks/); its logs
+    equal, bit for bit, those of the same station with Drake's sampled ports."""
+    from pydrake.multibody.plant import MultibodyPlantConfig
+    from diagrams.experiments.run import run
+    from diagrams.simulation import simulate
+    from diagrams.station import Scenario, build_station
+    model = catalog.load("manipulator")
+    kin = Kinematics(model)
+    rest = [float(x) for x in 0.999 * kin.cable_lengths(kin.q0)]
+    q0 = kin.q0 + 1e-3 * np.random.default_rng(4).standard_normal(model.dof)
+    res = simulate(model, 0.01, time_step=1e-4, bilateral=True, rest_lengths=rest, initial_q=q0, progress=False)
+    sampled = Scenario(structure="manipulator", bilateral=True, duration=0.01, controller="none",
+                       plant=MultibodyPlantConfig(time_step=1e-4, use_sampled_output_ports=True),
+                       rest_lengths=rest, initial_q=[float(x) for x in q0])
+    ref = run(build_station(sampled, model=model), progress=False)
+    assert res.steps == 100 and np.abs(res.tensions).max() > 1.0
+    assert np.array_equal(res.q, ref.series["q"]) and np.array_equal(res.tensions, ref.series["tensions"])
