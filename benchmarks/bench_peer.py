@@ -13,14 +13,23 @@ Rows (1.5 s from home unless said):
 
 * passive manipulator, discrete plant at its stable step (the default of ``tensdrake simulate``) and
   the continuous plant with fixed-step semi-explicit Euler at the same step;
-* the full thesis scenario (CTC + IFF + high-pass + stroke saturation + noise on top and base) when
-  ``diagrams.station`` exists;
+* the full thesis scenario (preset ``thesis``: CTC + IFF + 5 Hz force high-pass, with the piezo stroke
+  saturation and the thesis's noise on top and base), with the station's default plant and with live
+  output ports (see below);
 * the generated tower-6 (96 cables), passive, discrete at its stable step;
-* peak memory (max RSS) of a 10 s passive manipulator run with the default 1 ms logs, in a subprocess;
-* per-block cost per step of the passive manipulator: the plant alone, the cable system, the loggers;
-* accuracy: the upper platform's pose error over the run against a 1e-5 s discrete reference, for the
-  default step and for the error-controlled integrator at the thesis's settings (RK3, relative
-  tolerance 1e-3, max step 1 ms); the passive run starts 1 mrad off home so there is motion to follow.
+* per-block cost per step: the passive manipulator (plant, Drake's sampled output ports, cables,
+  loggers) and the thesis scenario (passive station, CTC, IFF loop, disturbances), with the Python
+  callbacks Drake makes per plant step (counted by a profiler hook in an untimed run);
+* peak memory (max RSS) of 10 s runs with the 1 ms logs, passive and scenario, each in a subprocess;
+* accuracy: the top platform's pose error against a 1e-5 s discrete reference, for the default step and
+  for the error-controlled integrator at the thesis's settings (RK3, relative tolerance 1e-3, max step
+  1 ms): the passive run 1 mrad off home, and the thesis scenario without noise (CTC + IFF along the
+  trajectory; the station plays disturbances on a discrete plant's step grid only).
+
+Output ports: Drake's discrete plant samples every output port at every step by default (an unrestricted
+update); a plant with live output ports updates as a discrete update, in the same phase as the station's
+sampled filters, so the cable system is evaluated once per step instead of twice (the filters then read
+the tensions at the step's start, as the plant's forces: one step more delay in the loop).
 """
 
 from __future__ import annotations
@@ -162,24 +171,25 @@ def thesis_scenario(duration: float, disturbance: str = "noise", **plant):
     return station.with_disturbance(s, disturbance)
 
 
-def station_runner():
+def station_runner(**plant):
     """The full thesis scenario's timed run (wall s, cpu s), or None without diagrams.station."""
     if _station() is None:
         return None
     station, runner = _station()
 
     def timed(duration: float) -> tuple[float, float]:
-        summary = runner.run(station.build_station(thesis_scenario(duration)), progress=False).summary
+        summary = runner.run(station.build_station(thesis_scenario(duration, **plant)), progress=False).summary
         return summary["wall_s"], summary["cpu_s"]
     return timed
 
 
-def scenario_blocks(duration: float, repeat: int) -> dict:
+def scenario_blocks(duration: float, repeat: int, **plant) -> dict:
     """us per step of the thesis scenario block by block (each increment the difference of two station
-    variants run in turn, the fastest of ``repeat``), and the Python callbacks per step of each."""
+    variants run in turn, the fastest of ``repeat``), and the Python callbacks per step of each.
+    ``plant``: MultibodyPlantConfig fields to change."""
     from dataclasses import replace
     station, runner = _station()
-    full = thesis_scenario(duration)
+    full = thesis_scenario(duration, **plant)
     quiet = station.with_disturbance(full, "none")
     variants = {"passive (plant + cables, through the station)": replace(quiet, controller="none"),
                 "CTC (12 cables, 1 kHz)": replace(quiet, controller="ctc"),
@@ -281,19 +291,27 @@ def block_costs(duration: float, repeat: int) -> dict:
             "total": diff("loggers", None)}
 
 
-def peak_memory_mb(duration: float) -> float:
-    """Max RSS (MB) of a fresh process running the passive manipulator for ``duration`` s with the logs."""
-    code = ("import resource, sys; sys.path.insert(0, %r); from bench_peer import Passive; "
-            "Passive('manipulator')(%r); print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
-            % (str(Path(__file__).parent), duration))
+_MEMORY_RUNS = {
+    "passive": "from bench_peer import Passive; Passive('manipulator')({duration!r})",
+    "scenario": ("from bench_peer import thesis_scenario; from diagrams.station import build_station; "
+                 "from diagrams.experiments.run import run; "
+                 "run(build_station(thesis_scenario({duration!r})), progress=False)"),
+}
+
+
+def peak_memory_mb(what: str, duration: float) -> float:
+    """Max RSS (MB) of a fresh process running ``what`` (passive manipulator or thesis scenario, 1 ms logs)."""
+    code = ("import resource, sys; sys.path.insert(0, %r); " % str(Path(__file__).parent)
+            + _MEMORY_RUNS[what].format(duration=duration)
+            + "; print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=REPO)
     return int(out.stdout.strip().splitlines()[-1]) / 1024.0
 
 
-def peak_memory(duration: float) -> dict:
+def peak_memory(what: str, duration: float) -> dict:
     """Max RSS of a ``duration`` s run and of a 0.01 s one (imports, numba, the diagram): the run's own
     memory is the difference."""
-    run, base = peak_memory_mb(duration), peak_memory_mb(0.01)
+    run, base = peak_memory_mb(what, duration), peak_memory_mb(what, 0.01)
     return {"max_rss_MB": run, "max_rss_0.01s_run_MB": base, "run_MB": run - base}
 
 
@@ -349,6 +367,7 @@ def main(argv=None):
     scenario = station_runner() if "scenario" not in args.skip else None
     if scenario is not None:
         rows["thesis scenario (CTC + IFF + filters + saturation + noise)"] = scenario
+        rows["thesis scenario, plant with live output ports"] = station_runner(use_sampled_output_ports=False)
     if "tower" not in args.skip:
         rows["tower-6 (96 cables), passive, discrete"] = Passive("tower-6").timed
     best = {k: (np.inf, np.inf) for k in rows}
@@ -376,9 +395,13 @@ def main(argv=None):
     if scenario is not None and "blocks" not in args.skip:
         say("thesis scenario, per-block costs and Python callbacks ...")
         results["scenario_block_us_per_step"] = scenario_blocks(min(args.duration, 0.5), args.repeat)
+        results["scenario_live_ports_block_us_per_step"] = scenario_blocks(min(args.duration, 0.5), args.repeat,
+                                                                           use_sampled_output_ports=False)
     if "memory" not in args.skip:
         say("peak memory of a 10 s run ...")
-        results["peak_memory_10s_passive"] = peak_memory(10.0)
+        results["peak_memory_10s"] = {"passive manipulator": peak_memory("passive", 10.0)}
+        if scenario is not None:
+            results["peak_memory_10s"]["thesis scenario"] = peak_memory("scenario", 10.0)
     if "accuracy" not in args.skip:
         say("accuracy against a 1e-5 s reference ...")
         results["accuracy"] = pose_errors(args.duration)
@@ -404,16 +427,18 @@ def main(argv=None):
         cb = results["passive_python_callbacks_per_step"]
         print(f"passive manipulator (simulate, 1 ms logs): {sum(cb.values()):.2f} Python callbacks per step "
               f"({', '.join(f'{n} {c:.2f}' for n, c in cb.items())})")
-    if "scenario_block_us_per_step" in results:
-        print("thesis scenario, cost per step (us, wall / cpu) and Python callbacks per step:")
-        for k, v in results["scenario_block_us_per_step"].items():
+    for key, title in (("scenario_block_us_per_step", "the station's default plant (sampled output ports)"),
+                       ("scenario_live_ports_block_us_per_step", "a plant with live output ports")):
+        if key not in results:
+            continue
+        print(f"thesis scenario, {title}: cost per step (us, wall / cpu) and Python callbacks per step:")
+        for k, v in results[key].items():
             cb = v.get("python_callbacks_per_step")
             cbs = "" if cb is None else f"  {sum(cb.values()):.2f} ({', '.join(f'{n} {c:.2f}' for n, c in cb.items())})"
             print(f"  {k:58s} {v['wall_us']:7.1f} {v['cpu_us']:7.1f}{cbs}")
-    if "peak_memory_10s_passive" in results:
-        pm = results["peak_memory_10s_passive"]
-        print(f"peak memory of a 10 s passive run (1 ms logs): {pm['max_rss_MB']:.0f} MB max RSS, of which "
-              f"{pm['max_rss_0.01s_run_MB']:.0f} MB for a 0.01 s run (imports, numba, the diagram)")
+    for k, pm in results.get("peak_memory_10s", {}).items():
+        print(f"peak memory of a 10 s run, {k} (1 ms logs): {pm['max_rss_MB']:.0f} MB max RSS; a 0.01 s run "
+              f"(imports, numba, the diagram): {pm['max_rss_0.01s_run_MB']:.0f} MB")
     for k, v in [*results.get("accuracy", {}).items(),
                  *((f"thesis scenario (no noise), {k}", v) for k, v in results.get("scenario_accuracy", {}).items())]:
         print(f"accuracy, {k}: platform position error max {v['position_error_max_m']:.2e} m "
