@@ -25,13 +25,18 @@ THESIS = {"pa1_hinf_dB": 91.0, "pa2_hinf_dB": 14.6}
 class DemoSettings:
     quick: bool = False
     structure: str = "manipulator"
+    preset: str = "thesis"                     # the station scenario of the nonlinear runs
     operating_times_s: list[float] = field(default_factory=lambda: [0.5, 0.75, 1.0, 1.25, 1.5])  # Table 16
-    replay_duration_s: float = 0.3
+    tracking_duration_s: float = 1.5           # the CTC run along the whole trajectory (Figs. 54-55)
+    disturbances: list[str] = field(default_factory=lambda: ["noise", "pulse"])   # Table 20's two columns
+    seeds: int = 3                             # noise realisations per Table 20 entry
+    attenuation_duration_s: float | None = None  # None: the preset's (the whole trajectory)
 
     @classmethod
-    def make(cls, quick: bool) -> "DemoSettings":
+    def make(cls, quick: bool) -> DemoSettings:
         if quick:
-            return cls(quick=True, operating_times_s=[0.5, 1.0], replay_duration_s=0.05)
+            return cls(quick=True, operating_times_s=[0.5, 1.0], tracking_duration_s=0.75,
+                       disturbances=["noise"], seeds=1, attenuation_duration_s=0.3)
         return cls()
 
 
@@ -57,7 +62,7 @@ def _versions() -> dict:
 # Steps
 # --------------------------------------------------------------------------------------------------
 
-def step_structure(rep: Report, s: DemoSettings, figures: dict) -> None:
+def step_structure(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
     model = catalog.load(s.structure)
     st = statics.analyse(model)
     inv = statics.inverse_statics(model, bilateral=True)
@@ -79,11 +84,17 @@ def step_structure(rep: Report, s: DemoSettings, figures: dict) -> None:
                  f"model lets cables push (bilateral cables); so do the thesis-reproducing runs below.", note=True)
 
 
-def step_plants(rep: Report, s: DemoSettings, figures: dict) -> None:
+def step_plants(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
     """P_a1 / P_a2 at the operating points (Table 16), their open-loop norms, modes and singular values."""
     import matplotlib.pyplot as plt
 
-    from diagrams.vibration_plants import assemble, disturbance_channels, hinf, operating_point, vibration_plant
+    from diagrams.vibration_plants import (
+        assemble,
+        disturbance_channels,
+        hinf,
+        operating_point,
+        vibration_plant,
+    )
     from tensdrake.modal import modal_analysis
     from tensdrake.trajectory import ReferenceMotion
 
@@ -94,6 +105,7 @@ def step_plants(rep: Report, s: DemoSettings, figures: dict) -> None:
     for variant in ("pa1", "pa2"):
         ps = [vibration_plant(model, op, variant) for op in ops]
         plants[variant] = ps
+        ctx[variant] = (ps, [op.rest_lengths for op in ops])
         db, hz = hinf(disturbance_channels(assemble(ps)))
         figures[f"{variant}_hinf_dB"] = db
         figures[f"{variant}_peak_Hz"] = hz
@@ -145,41 +157,167 @@ def _sigma_max(sys, w) -> np.ndarray:
     return np.asarray(control.singular_values_response(sys, w).magnitude)[0, 0, :]
 
 
-def step_replay(rep: Report, s: DemoSettings, figures: dict) -> None:
+def _errors(station, r) -> tuple[np.ndarray, np.ndarray]:
+    """Top-platform position (mm) and roll-pitch-yaw (deg) errors against the reference, per sample."""
+    joint = station.model.joint_of(station.top_platform).name
+    i0 = station.model_plant.kinematics.q_names.index(f"{joint}.roll")
+    q, qr = r.series["q"], r.series["q_reference"]
+    return 1e3 * (q[:, i0 + 3:i0 + 6] - qr[:, i0 + 3:i0 + 6]), np.degrees(q[:, i0:i0 + 3] - qr[:, i0:i0 + 3])
+
+
+def step_tracking(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
+    """The CTC alone along the trajectory (Table 14, Figs. 54-55), recorded for the Meshcat replay."""
+    from dataclasses import replace
+
+    import matplotlib.pyplot as plt
     from pydrake.geometry import Meshcat, MeshcatParams
 
-    from diagrams.simulation import simulate
-    model = catalog.load(s.structure)
+    from diagrams.experiments.run import run
+    from diagrams.station import (
+        build_station,
+        load_scenario,
+        save_scenario,
+        with_disturbance,
+    )
+
+    scenario = with_disturbance(replace(load_scenario(s.preset), controller="ctc", duration=s.tracking_duration_s),
+                                "none")
     meshcat = Meshcat(MeshcatParams(port=0))
-    res = simulate(model, s.replay_duration_s, meshcat=meshcat, record=True, progress=False)
-    figures["replay"] = {"duration_s": s.replay_duration_s, "wall_s": res.wall_s}
-    sec = rep.section("Meshcat replay",
-                      "The manipulator held at home (passive, bilateral cables); cables blue to red by tension, "
-                      "green while pushing. Drag to rotate; the replay works offline.")
-    sec.embed("replay.html", meshcat.StaticHtml(), f"{s.replay_duration_s:g} s at home")
+    station = build_station(scenario, meshcat=meshcat)
+    r = run(station, progress=False, meshcat=meshcat, record=True)
+    sm = r.summary
+    figures["tracking"] = {k: sm.get(k) for k in ("max_tracking_error_m", "max_tracking_error_deg", "min_tension_N",
+                                                  "max_tension_N", "sim_time_s", "wall_s", "realtime_factor", "ctc")}
+    dp, da = _errors(station, r)
+    sec = rep.section("Tracking with computed-torque control (ch. 8.1, Table 14, Figs. 54-55)",
+                      f"The {s.preset} preset's CTC (Kp = {scenario.ctc.kp:g}, cables "
+                      f"{', '.join(map(str, station.ctc_cables))}, sampled every {scenario.ctc.sample_period * 1e3:g} ms) "
+                      f"along {s.tracking_duration_s:g} s of the reference motion, no disturbance, no vibration loop.")
+    sec.table([{"quantity": "largest position error", "value": 1e3 * sm["max_tracking_error_m"], "unit": "mm"},
+               {"quantity": "largest rotation error", "value": sm["max_tracking_error_deg"], "unit": "deg"},
+               {"quantity": "smallest cable tension", "value": sm["min_tension_N"], "unit": "N"},
+               {"quantity": "largest cable tension", "value": sm["max_tension_N"], "unit": "N"},
+               {"quantity": "simulated / wall time", "value": sm["realtime_factor"], "unit": "x real time"}])
+    sec.text("The thesis's Figs. 54-55 are plots without printed values. With 12 CTC cables the 18 generalised "
+             "forces cannot all be produced while the mid cables are held (a least-squares residual remains): "
+             "that is where the millimetre errors come from.", note=True)
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    for k, a in enumerate("xyz"):
+        axes[0].plot(r.t, dp[:, k], label=a)
+    for k, a in enumerate(("roll", "pitch", "yaw")):
+        axes[1].plot(r.t, da[:, k], label=a)
+    axes[2].plot(r.t, r.series["tensions"], lw=0.7)
+    axes[0].set_ylabel("position error (mm)")
+    axes[1].set_ylabel("angle error (deg)")
+    axes[2].set_ylabel("cable tension (N)")
+    axes[2].set_xlabel("time (s)")
+    for ax in axes[:2]:
+        ax.legend(fontsize=8, ncol=3)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    sec.figure(fig, "tracking.png", "Top-platform task-space errors (Figs. 54-55) and the 18 cable tensions "
+                                    "(negative: the bilateral cable pushes)")
+    sec.embed("replay.html", r.html, "Meshcat replay of the tracking run: cables blue to red by tension, green "
+                                     "while pushing; the reference pose as a ghost. Drag to rotate; works offline")
+    sec.file("scenario_tracking.yaml", save_scenario(scenario, None), "scenario_tracking.yaml (the run's settings)")
+
+
+def step_tuning(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
+    """Single-gain IFF tuned on P_a1 and P_a2 as the thesis did and constrained to stable loops (ch. 8.2)."""
+    import matplotlib.pyplot as plt
+
+    from tensdrake.cli.cmd_tune import make_law, problem_of
+    from tensdrake.cli.cmd_tune import report as tuning_report
+    from tensdrake.control import tuning
+
+    model = catalog.load(s.structure)
+    rows, curves = [], {}
+    w = np.logspace(np.log10(2 * np.pi), np.log10(2 * np.pi * 2e4), 300 if not s.quick else 150)
+    for variant in ("pa1", "pa2"):
+        plants, rest = ctx[variant]
+        problem, _ = problem_of(model, plants, s.operating_times_s, rest, variant)
+        name = variant.upper().replace("PA", "P_a")
+        curves[variant] = [("open loop", 20 * np.log10(tuning.sigma_bound(problem, None, w)))]
+        for label, highpass, as_thesis in (("IFF, the thesis's search", False, True),
+                                           ("IFF + 5 Hz high-pass, stable (6 dB margin)", True, False)):
+            law = make_law(problem, "single", highpass, 5.0)
+            res = tuning.tune(problem, law, as_thesis=as_thesis)
+            d = tuning_report(problem, law, res, variant)
+            att = d.get("attenuation_dB") or {}
+            th = tuning.THESIS_ATTENUATION_DB[variant]["single"]
+            row = {"plant": name, "law": label, "gain": None if d["gains"] is None else d["gains"][0],
+                   "thesis gain": tuning.THESIS_GAINS[variant]["single"][0] if as_thesis else None,
+                   "H-inf closed": d["hinf_closed_dB"],
+                   **{f"{m} (thesis)": f"{att.get(m, float('nan')):.1f} ({th[m]:.1f})" if as_thesis
+                      else f"{att.get(m, float('nan')):.1f}" for m in ("mode1", "mode2", "mode3", "hinf")},
+                   "stable at every operating point": "yes" if d["stable_at_all_operating_points"] else "NO"}
+            rows.append(row)
+            figures.setdefault("tuning", []).append({"plant": variant, "as_thesis": as_thesis, "highpass": highpass,
+                                                     "gains": d["gains"], "hinf_closed_dB": d["hinf_closed_dB"],
+                                                     "attenuation_dB": att,
+                                                     "stable": d["stable_at_all_operating_points"]})
+            if res.params is not None:
+                curves[variant].append((f"{label}, g = {res.params[0]:.3g} m/s",
+                                        20 * np.log10(tuning.sigma_bound(problem, law.matrices(res.params), w))))
+    sec = rep.section("IFF gain synthesis (ch. 8.2, Tables 17 and 18, Figs. 59-62)",
+                      "Decentralised IFF C0 = g / (s k_s) on the mid cables 7-12, tuned to the smallest largest "
+                      "H-infinity norm w -> z over the operating points. The thesis's search (fminsearch from g = 0 "
+                      "on the plotted sigma bound) and the default search, which accepts only gains that keep every "
+                      "operating point stable up to twice the gain, with the force sensor's high-pass.")
+    sec.table(rows, units={"gain": "m/s", "thesis gain": "m/s", "H-inf closed": "dB", "mode1 (thesis)": "dB",
+                           "mode2 (thesis)": "dB", "mode3 (thesis)": "dB", "hinf (thesis)": "dB"},
+              caption="Tuned single gains and the sigma-bound attenuation at the first three modes and at the peak "
+                      "(eq. 8.2), the thesis's Tables 17/18 in brackets")
+    sec.text("Pure IFF cannot be stable on the thesis's manipulator at any gain: removing the six mid cables "
+             "leaves a mechanism held only by gravity, so the stroke-to-tension plant has real zeros in the "
+             "right half-plane and the integrators move there. The thesis's optimum is such an unstable loop "
+             "(its collapse in ch. 8.3); the high-pass removes the integrator at DC.", note=True)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    for ax, variant in zip(axes, ("pa1", "pa2")):
+        for label, c in curves[variant]:
+            ax.semilogx(w / (2 * np.pi), c, label=label, lw=1.2 if label == "open loop" else 1.0)
+        ax.set_xlabel("frequency (Hz)")
+        ax.set_ylabel("sigma bound of w -> z (dB)")
+        ax.set_title(variant.upper().replace("PA", "P_a"))
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    sec.figure(fig, "singular_values_closed_loop.png", "Singular-value bounds, open and closed loop (Figs. 59-62)")
 
 
 STEPS = [("structure and statics", step_structure), ("open-loop plants along the trajectory", step_plants),
-         ("Meshcat replay", step_replay)]
+         ("CTC tracking", step_tracking), ("IFF gain synthesis", step_tuning)]
 
 
 def run_demo(out_dir: str | Path, quick: bool = False, progress: bool = True) -> DemoResult:
     from tqdm import tqdm
 
+    from diagrams.experiments.run import check_writable
+    check_writable(out_dir, "out", directory=True)
     s = DemoSettings.make(quick)
     start = time.perf_counter()
     rep = Report("tensdrake demo: the chapter-8 tensegrity manipulator",
                  "Tensegrity Mechanisms with Active Vibration Suppression, reproduced in Drake"
                  + (" (quick run: shortened settings)" if quick else ""))
     figures: dict = {}
+    ctx: dict = {}
     bar = tqdm(STEPS, desc="demo", unit="step", disable=not progress)
     for name, step in bar:
         bar.set_postfix_str(name)
-        step(rep, s, figures)
+        t0 = time.perf_counter()
+        step(rep, s, figures, ctx)
+        figures.setdefault("step_wall_s", {})[name] = time.perf_counter() - t0
     wall = time.perf_counter() - start
     figures["wall_s"] = wall
     meta = rep.section("Settings and versions", "Everything needed to run this report again.")
     meta.json({"settings": s.__dict__, "versions": _versions()})
-    meta.file("figures.json", json.dumps(figures, indent=2, default=float), "figures.json (every number above)")
+    meta.file("figures.json", json.dumps(figures, indent=2, default=_plain), "figures.json (every number above)")
     index = rep.write(out_dir)
     return DemoResult(index, figures, wall)
+
+
+def _plain(x):
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    return str(x)

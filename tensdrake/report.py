@@ -87,7 +87,13 @@ class Section:
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
         plt.close(fig)
-        self._files[name] = buf.getvalue()
+        return self.image(name, buf.getvalue(), caption)
+
+    def image(self, name: str, png: bytes, caption: str) -> "Section":
+        """A PNG already rendered (e.g. by an experiment's own plots), shipped and shown."""
+        if not name.endswith(".png"):
+            raise ValueError(f"image {name!r}: images are shipped as .png")
+        self._files[name] = png
         self._parts.append(f'<figure><img src="{html.escape(name)}" alt="{html.escape(caption)}">'
                            f"<figcaption>{html.escape(caption)}</figcaption></figure>")
         return self

@@ -19,8 +19,17 @@ def demo(tmp_path_factory):
 
 def test_report_folder_holds_the_figures_and_their_settings(demo):
     names = set(os.listdir(demo))
-    assert {"index.html", "figures.json", "replay.html", "singular_values_open_loop.png"} <= names
+    assert {"index.html", "figures.json", "replay.html", "singular_values_open_loop.png", "tracking.png",
+            "singular_values_closed_loop.png", "scenario_tracking.yaml"} <= names
     fig = json.loads((demo / "figures.json").read_text())
+    # the CTC alone on its 12 cables tracks the first quarter of the motion to well under a millimetre
+    # (the whole trajectory: 2.9 mm, README), and the tracked run moved (the motion starts at 0.5 s)
+    assert fig["tracking"]["ctc"]["cables"] == [1, 2, 3, 4, 5, 6, 13, 14, 15, 16, 17, 18]
+    assert 1e-6 < fig["tracking"]["max_tracking_error_m"] < 1e-3
+    # the thesis's search returns an unstable loop, the default one a stable loop with the high-pass
+    tuned = {(t["plant"], t["as_thesis"]): t for t in fig["tuning"]}
+    assert not tuned[("pa1", True)]["stable"] and tuned[("pa1", False)]["stable"]
+    assert tuned[("pa1", False)]["attenuation_dB"]["mode1"] > 20.0
     # the thesis's open-loop norms (ch. 8.1), also at two operating points (0.5 s, T/2 = 1 s hold the peaks)
     assert fig["pa1_hinf_dB"] == pytest.approx(91.0, abs=0.5)
     assert fig["pa2_hinf_dB"] == pytest.approx(14.6, abs=0.2)

@@ -9,7 +9,8 @@ DEFAULT_OUT = "out/demo"
 
 def register(sub):
     p = add_command(sub, "demo", "the main job: the chapter-8 manipulator end to end (model, plants along the "
-                                 "trajectory, replay), written as a report folder with index.html", run,
+                                 "trajectory, CTC tracking with its Meshcat replay, IFF tuning, open vs closed "
+                                 "loop under noise and the pulse), written as a report folder with index.html", run,
                     structure=False)
     add_output(p, "--out", True, f"report folder (default {DEFAULT_OUT}); replaced whole when the new one is "
                                  f"complete")

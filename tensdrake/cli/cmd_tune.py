@@ -243,14 +243,9 @@ def _compare_text(d):
 
 def build_problem(model, args):
     """The tuning problem of ``args``: linearised now, or read from ``--plants``."""
-    import control
-    from ..cable_law import cable_parameters, series_stiffness
-    from ..control.tuning import Problem
     if not {"lower", "upper"} <= set(model.bodies):
         raise CLIError(f"{model.name}: the vibration plant needs a welded 'lower' base and a free 'upper' platform "
                        f"(the ch. 8 manipulator)")
-    ks, bs, la, ca = cable_parameters(model)
-    names = [c.name for c in model.cables]
     if args.plants:
         plants, times, rest = _read_plants(args.plants, args.plant)
         hold = "from file"
@@ -265,6 +260,18 @@ def build_problem(model, args):
         plants = [vibration_plant(model, op, args.plant) for op in ops]
         rest = [op.rest_lengths for op in ops]
         hold = args.hold
+    return problem_of(model, plants, times, rest, args.plant, hold)
+
+
+def problem_of(model, plants, times, rest, variant: str, hold: str = "dynamics"):
+    """The tuning problem (and its description) of linearised plants (``diagrams.vibration_plants``) at
+    ``times`` with the operating points' rest lengths ``rest``: Table 17's normaliser k_s, the active
+    cables' mean axial stiffness."""
+    import control
+    from ..cable_law import cable_parameters, series_stiffness
+    from ..control.tuning import Problem
+    ks, bs, la, ca = cable_parameters(model)
+    names = [c.name for c in model.cables]
     plants = [control.ss(p.A, p.B, p.C, p.D, inputs=list(p.input_labels), outputs=list(p.output_labels),
                          name=f"OP{k + 1}") for k, p in enumerate(plants)]
     active = [names.index(str(n)[2:]) for n in plants[0].input_labels if str(n).startswith("u_")]
@@ -275,7 +282,7 @@ def build_problem(model, args):
         raise CLIError(f"the active cables have different specific stiffness {k_s.tolist()}: Table 17's normalisation "
                        f"needs one k_s")
     axial = np.mean([series_stiffness(r, ks, la, ca)[active] for r in rest], axis=0)
-    problem = Problem.from_statespaces(plants, times, float(k_s[0]), axial, name=args.plant)
+    problem = Problem.from_statespaces(plants, times, float(k_s[0]), axial, name=variant)
     return problem, {"operating_times_s": list(map(float, times)), "hold": hold,
                      "normaliser_N": float(k_s[0]), "active_cables": [names[i] for i in active],
                      "distinct_operating_points": len(problem.unique)}

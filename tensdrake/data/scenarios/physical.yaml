@@ -15,7 +15,8 @@ ctc:
   kp: 300.0
   ki: 0.0
   kd: 0.0
-  cables: []
+  cables: [1, 2, 3, 4, 5, 6, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23]   # all but the loop's, also
+                           # with --controller ctc alone (the open loop holds the idle piezo cables)
   sample_period: 0.001
   hold: rate
   invert_at: reference

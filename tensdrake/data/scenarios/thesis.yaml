@@ -12,7 +12,8 @@ ctc:
   kp: 300.0                # Table 14
   ki: 0.0
   kd: 0.0
-  cables: []               # [] = every cable not in the loop: 1-6 and 13-18
+  cables: [1, 2, 3, 4, 5, 6, 13, 14, 15, 16, 17, 18]   # the complement of the loop's (ch. 8.1), also with
+                           # --controller ctc alone: the thesis's open loop holds the idle piezo cables
   sample_period: 0.001     # s; 0 = continuous (the thesis's Simulink model was continuous)
   hold: rate               # the spool speed is held between samples (rest lengths held: 'value')
   invert_at: reference
