@@ -1,0 +1,16 @@
+"""The README's Python example runs as written (it would otherwise drift from the API)."""
+
+import re
+from pathlib import Path
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def test_readme_python_example_runs(capsys):
+    text = README.read_text()
+    section = text.split("## From Python", 1)[1]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    exec(compile(code, "README.md (From Python)", "exec"), {})
+    out = capsys.readouterr().out
+    # P_2 at T/2 (ch. 8.1): its w -> z norm is the one `tensdrake plant --plant pa2 --times 1.0` prints
+    assert re.search(r"H-inf w -> z: -?\d+\.\d\d dB at \d+\.\d Hz", out)
