@@ -54,10 +54,12 @@ from systems.actuators.piezo import PiezoConfig, add_piezos
 from systems.controllers.computed_torque import (ComputedTorqueController, ControllerSettingError, CtcGains,
                                                  replay_rest_lengths)
 from systems.controllers.iff import LoopPower, controller_block, iff_law, piezo_cables
+from systems.faults import Faults, add_cable_snaps, add_piezo_faults, add_sensor_faults, check_faults
 from systems.sensors.force import ForceSensorConfig, add_force_sensor
 from tensdrake import cable_law
 from tensdrake.model import ModelError, Tensegrity
 
+from .experiments.monitor import MonitorConfig
 from .plant import add_cables, add_generalized_forces, build_plant, platform_shape
 
 CONTROLLERS = ("none", "ctc", "ctc+iff", "ctc+dvf", "ctc+ppf", "ctc+central", "iff", "dvf", "ppf", "central")
@@ -117,6 +119,8 @@ class Scenario:
     initial_v: list[float] = field(default_factory=list)        # [] = at rest
     log_period: float = 1e-3           # s, the loggers' publish period
     seed: int = 0                      # of every random source (sensor noise, disturbances)
+    faults: Faults = field(default_factory=Faults)                 # systems.faults: snaps, sensor, piezo
+    monitor: MonitorConfig = field(default_factory=MonitorConfig)  # loss of equilibrium stops the run
     note: str = ""
 
 
@@ -219,6 +223,10 @@ def check_scenario(s: Scenario) -> None:
         s.sensor.check()
         s.piezo.check()
     except ControllerSettingError as e:
+        raise ScenarioError(str(e)) from None
+    try:
+        s.monitor.check()
+    except ValueError as e:
         raise ScenarioError(str(e)) from None
     if s.ctc.ki and s.ctc.sample_period == 0:
         raise ScenarioError("CTC Ki > 0 needs a sample period > 0 (the integral is a discrete state)")
@@ -329,8 +337,13 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
     s = scenario
     n = len(model.cables)
     dt = float(s.plant.time_step)
+    try:
+        check_faults(s.faults, n, list(s.loop.cables) if loop_law_name(s.controller) else [], dt)
+    except ControllerSettingError as e:
+        raise ScenarioError(str(e)) from None
     rl, bilateral, source, note = operating_rest_lengths(model, s)
     notes = [note] if note else []
+    notes += [f"fault: {line}" for line in s.faults.describe()]
     builder = DiagramBuilder()
     approx = s.plant.discrete_contact_approximation or None
     options = dict(visuals=meshcat is not None, discrete_contact_approximation=approx,
@@ -349,6 +362,8 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
         mp = build_plant(builder, model, dt, **options)
     plant = mp.plant
     cables = add_cables(builder, mp, bilateral=bilateral, rest_lengths=rl, fast=fast)
+    if s.faults.cable_snaps:
+        add_cable_snaps(builder, cables.GetInputPort("intact"), s.faults.cable_snaps, n)
     builder.ExportOutput(plant.get_state_output_port(), "plant.state")
     builder.ExportOutput(cables.GetOutputPort("tensions"), "cable.tensions")
     builder.ExportOutput(cables.GetOutputPort("lengths"), "cable.lengths")
@@ -391,6 +406,7 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
         na = len(loop)
         sensed, volts = add_force_sensor(builder, cables.GetOutputPort("tensions"), np.array(loop) - 1, s.sensor,
                                          time_period=dt)
+        sensed = add_sensor_faults(builder, sensed, loop, s.faults.sensors, dt)   # what the law reads
         builder.ExportOutput(sensed, "sensor.tensions")
         builder.ExportOutput(volts, "sensor.voltage")
         if open_loop:
@@ -405,7 +421,8 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
             builder.Connect(sensed, blk.input_port)
             command = blk.output_port
             builder.ExportOutput(command, "iff.strokes")
-        applied, rates = add_piezos(builder, command, s.piezo, time_period=dt)
+        applied, rates = add_piezos(builder, add_piezo_faults(builder, command, loop, s.faults.piezos, s.piezo, dt),
+                                    s.piezo, time_period=dt)
         builder.ExportOutput(applied, "piezo.strokes")
         builder.ExportOutput(rates, "piezo.stroke_rates")
         scatter = _selector(na, n, np.array(loop) - 1, transpose=True)

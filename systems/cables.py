@@ -9,7 +9,9 @@ Ports (by name; n = number of cables, nq/nv = the plant's positions/velocities):
 
 * inputs ``plant_state`` (nq + nv, ``plant.get_state_output_port()``) and the optional vectors (n)
   ``rest_lengths`` (commanded L0; unconnected: the model's), ``strokes`` (piezo stroke delta, m;
-  unconnected: 0) and ``stroke_rates`` (d delta/dt; unconnected: 0).
+  unconnected: 0) and ``stroke_rates`` (d delta/dt; unconnected: 0); ``intact`` (n; unconnected: all 1)
+  multiplies each cable's passive stiffness k_s and damping b_s: 0 is a snapped cable, whose force is
+  exactly zero (``systems.faults`` drives it).
 * outputs ``generalized_forces`` (nv, for ``plant.get_applied_generalized_force_input_port()``),
   ``tensions`` (n, N, positive pulls), ``lengths`` (n, m), ``length_rates`` (n, m/s), and
   ``spatial_forces`` (List[ExternallyAppliedSpatialForce], one per body carrying a cable end, world
@@ -51,7 +53,7 @@ from tensdrake.tree_kernels import JOINT_KINDS, CableWorkspace, JointTree, cable
 WORLD_BODY = 0  # BodyIndex of the world in every MultibodyPlant
 FAST_KERNELS = ("numba", "numpy") if cable_kernel is not None else ("numpy",)
 OUTPUTS = ("generalized_forces", "tensions", "lengths", "length_rates")  # the packed vector, in order
-INPUTS = ("plant_state", "rest_lengths", "strokes", "stroke_rates")
+INPUTS = ("plant_state", "rest_lengths", "strokes", "stroke_rates", "intact")
 
 
 # --------------------------------------------------------------------------------------------------
@@ -215,7 +217,8 @@ def CableEvaluator_(T):
             self._zeros = np.zeros(n)
             nx, nv = tree.num_positions + tree.num_velocities, tree.num_velocities
             self._x = self.DeclareVectorInputPort("plant_state", nx)
-            self._inputs = [self.DeclareVectorInputPort(name, n) for name in INPUTS[1:]]
+            self._inputs = [self.DeclareVectorInputPort(name, n) for name in INPUTS[1:4]]
+            self._intact = self.DeclareVectorInputPort("intact", n)
             self._sizes = (nv, n, n, n)
             if self._use_numba:
                 # Per-context kernel buffers holding the commands: refreshed only when a command input
@@ -225,7 +228,7 @@ def CableEvaluator_(T):
                 self._buffers = self.DeclareCacheEntry(
                     "kernel buffers", ValueProducer(allocate=lambda: AbstractValue.Make(template.copy()),
                                                     calc=self._calc_buffers),
-                    prerequisites_of_calc={self.input_port_ticket(p.get_index()) for p in self._inputs})
+                    prerequisites_of_calc={self.input_port_ticket(p.get_index()) for p in self._inputs + [self._intact]})
             # inputs only (no time, no parameters): what the numbers depend on, so a time advance alone
             # (a publish after the step) reuses the step's evaluation
             self.DeclareVectorOutputPort("packed", nv + 3 * n, self._calc_packed,
@@ -261,8 +264,19 @@ def CableEvaluator_(T):
                 self._refuse_rest_length(context, i, values[i])
             return np.asarray(L0), np.asarray(delta), np.asarray(delta_dot)
 
+        def _params_now(self, context):
+            """(k_s, b_s, l_a00, c_a), the passive segment's k_s and b_s times the ``intact`` input if connected."""
+            if not self._intact.HasValue(context):
+                return self._params
+            e = self._intact.Eval(context)
+            return (self._params[0] * e, self._params[1] * e) + tuple(self._params[2:])
+
         def _calc_buffers(self, context, abstract_value):
-            abstract_value.get_mutable_value().commands[:] = np.stack(self._commands(context), axis=1)
+            w = abstract_value.get_mutable_value()
+            w.commands[:] = np.stack(self._commands(context), axis=1)
+            if self._intact.HasValue(context):
+                k_s, b_s = self._params_now(context)[:2]
+                w.cable_consts[:, 6], w.cable_consts[:, 7] = k_s, b_s
 
         def _run_kernel(self, context):
             """The compiled path: one cache look-up, one state read, one compiled call; the buffers."""
@@ -280,7 +294,7 @@ def CableEvaluator_(T):
 
         def _generic(self, context):
             att = self.attachments
-            return generic_cable_state(self.tree, att.body_a, att.p_a, att.body_b, att.p_b, self._params,
+            return generic_cable_state(self.tree, att.body_a, att.p_a, att.body_b, att.p_b, self._params_now(context),
                                        self._x.Eval(context), *self._commands(context), self.bilateral)
 
         # -- outputs ---------------------------------------------------------------------------

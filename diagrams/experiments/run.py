@@ -12,6 +12,12 @@ stroke at or beyond a limit, all loop cables) and per cable; ``min_tension_N``; 
 integral of sum_i F_i d(delta_i)/dt over the run (trapezoid on the logged power; > 0 = dissipated).
 Logged quantities are sampled at the log period: counts and integrals are over those samples.
 
+Loss of equilibrium (``scenario.monitor``, :mod:`diagrams.experiments.monitor`: a non-finite state,
+energy growth, the pose far from the reference, a slack cable) stops the run at the step it is seen:
+the time series up to there are kept, and the summary says ``complete: false``, ``stopped_at_s``,
+``cause`` and the one-line ``diagnostic`` (a run that ends normally: ``complete: true``, the others
+None). Drake's own NaN error becomes the same stop (cause ``non_finite``) when the monitor is on.
+
 ``write_results`` writes ``timeseries.npz``, ``scenario.yaml`` (the run reproduces from it alone) and
 ``summary.json`` last, each atomically; ``check_writable`` fails before a run, not after it.
 """
@@ -26,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.common import RandomGenerator
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorStatus
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
@@ -35,6 +41,7 @@ from tensdrake.kinematics import rpy_matrix
 from tensdrake.model import ModelError
 
 from ..station import Scenario, Station, save_scenario
+from .monitor import EquilibriumMonitor, Trip
 
 # exported port -> name in timeseries.npz
 LOGGED = {"plant.state": "state", "cable.tensions": "tensions", "cable.lengths": "lengths",
@@ -96,9 +103,14 @@ def check_writable(path, flag: str = "out", directory: bool = True) -> None:
             break
 
 
+def _terminated(status) -> bool:
+    return status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition
+
+
 def _advance(simulator, duration: float, progress: bool) -> None:
     """AdvanceTo in chunks so a progress bar (stderr, after 2 s of wall time) can follow; one call without
-    it (chunk ends would make a continuous integrator take extra, shorter steps)."""
+    it (chunk ends would make a continuous integrator take extra, shorter steps). Returns early when the
+    monitor stops the run."""
     t0 = simulator.get_context().get_time()
     if not progress:
         simulator.AdvanceTo(t0 + duration)
@@ -109,9 +121,12 @@ def _advance(simulator, duration: float, progress: bool) -> None:
               bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s sim [{elapsed}<{remaining}]") as bar:
         done = 0.0
         for k in range(1, chunks + 1):
-            simulator.AdvanceTo(t0 + duration * k / chunks)
-            bar.update(duration * k / chunks - done)
-            done = duration * k / chunks
+            status = simulator.AdvanceTo(t0 + duration * k / chunks)
+            now = simulator.get_context().get_time() - t0
+            bar.update(now - done)
+            done = now
+            if _terminated(status):
+                return
 
 
 def _initial(model, values, what: str, size: int) -> np.ndarray:
@@ -149,6 +164,9 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
         port = inner.get_input_port(i)
         if not port.HasValue(ictx):
             port.FixValue(ictx, np.zeros(port.size()))      # no disturbance: zero wrench
+    monitor = EquilibriumMonitor(station, diagram, inner, s.monitor) if s.monitor.enabled else None
+    if monitor is not None:
+        simulator.set_monitor(monitor)
     pctx = station.plant.GetMyMutableContextFromRoot(context)
     if s.initial_q:
         mp.set_positions(pctx, _initial(model, s.initial_q, "q", model.dof))
@@ -170,9 +188,21 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
         if "nan" not in str(e).lower():
             raise
         drake = str(e).splitlines()[0].rstrip(".")
-        raise RunError(f"{model.name}: the run diverged at t = {context.get_time():.4g} s{hint} (drake: {drake})",
-                       float(context.get_time()), drake) from None
+        if monitor is None:
+            raise RunError(f"{model.name}: the run diverged at t = {context.get_time():.4g} s{hint} (drake: {drake})",
+                           float(context.get_time()), drake) from None
+        t_stop = float(context.get_time())
+        monitor.trip = Trip(t_stop, "non_finite", math.nan, math.nan,
+                            f"{model.name}: loss of equilibrium at t = {t_stop:.6g} s (non_finite): the run diverged"
+                            f"{hint} (drake: {drake})")
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+    trip = monitor.trip if monitor is not None else None
+    if trip is not None and trip.cause != "non_finite":
+        for lg in loggers.values():     # the stopping state itself, if the last periodic sample is older
+            lctx = lg.GetMyContextFromRoot(context)
+            times = lg.FindLog(context).sample_times()
+            if not len(times) or times[-1] < context.get_time():
+                lg.ForcedPublish(lctx)
     html = None
     if record:
         meshcat.StopRecording()
@@ -190,9 +220,17 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
     nq = station.plant.num_positions()
     X = series.pop("state")
     series["q"], series["v"] = mp.q_from_plant(X[:, :nq].T).T, mp.v_from_plant(X[:, nq:].T).T
-    if not (np.all(np.isfinite(series["q"])) and np.all(np.isfinite(series["v"]))):
-        raise RunError(f"{model.name}: the state became non-finite{hint}")
+    finite = np.all(np.isfinite(series["q"]), axis=1) & np.all(np.isfinite(series["v"]), axis=1)
+    if not finite.all():
+        if trip is None:
+            raise RunError(f"{model.name}: the state became non-finite{hint}")
+        keep = int(np.argmin(finite))          # the samples before the first non-finite one
+        t = t[:keep]
+        series = {k: v[:keep] for k, v in series.items()}
     summary = summarise(station, t, series)
+    summary.update({"complete": trip is None, "stopped_at_s": trip.time if trip else None,
+                    "cause": trip.cause if trip else None, "diagnostic": trip.message if trip else None,
+                    "monitor_checks": monitor.checks if monitor is not None else 0})
     summary.update({"sim_time_s": float(context.get_time()), "wall_s": wall, "cpu_s": cpu, "build_s": build_s,
                     "steps": int(steps), "realtime_factor": float(context.get_time()) / wall if wall > 0 else math.inf,
                     "samples": int(len(t)), "log_period_s": s.log_period, "versions": package_versions()})

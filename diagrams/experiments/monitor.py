@@ -1,0 +1,178 @@
+"""Loss of equilibrium, detected while simulating: a Simulator monitor that stops the run with one cause.
+
+:class:`EquilibriumMonitor` is given to Drake's ``Simulator.set_monitor``; it is called after every step
+and, every ``check_period`` (the plant's step when 0), checks in this order:
+
+``non_finite``   the plant state has a NaN or an infinity;
+``energy``       the structure's kinetic energy exceeds ``energy_growth`` times the largest kinetic
+                 energy of the reference motion (along the run's whole duration; ``energy_floor_J``
+                 when that is smaller, e.g. without a reference): energy the motion cannot explain,
+                 the signature of an instability;
+``pose``         the top platform is farther from the reference than ``max_pose_error_m`` (distance of
+                 the frame origin) or ``max_pose_error_deg`` (angle of R_ref^T R);
+``slack``        a tension-only cable (not snapped) is slack by more than ``max_slack_m``:
+                 L0 + delta - L, with L0 the commanded rest length and delta the applied stroke.
+
+A threshold of 0 switches its check off. On the first failed check the monitor returns
+``EventStatus.ReachedTermination``: ``AdvanceTo`` returns at that step, and :attr:`trip` holds the time,
+the cause, the measured value and a one-line diagnostic. The runner (``diagrams.experiments.run``)
+then keeps the partial time series and marks the results incomplete. Between checks a call costs one
+time comparison (a Python call per step, no Python system in the diagram).
+"""
+
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import EventStatus
+
+CAUSES = ("non_finite", "energy", "pose", "slack")
+
+
+@dataclass
+class MonitorConfig:
+    enabled: bool = True
+    check_period: float = 0.0          # s between checks; 0 = every plant step
+    max_pose_error_m: float = 0.05     # m, top platform origin from the reference; 0 = off
+    max_pose_error_deg: float = 30.0   # deg, rotation from the reference; 0 = off
+    max_slack_m: float = 2e-3          # m, tension-only cables only; 0 = off
+    energy_growth: float = 10.0        # x the reference motion's peak kinetic energy; 0 = off
+    energy_floor_J: float = 1.0        # J, the energy bound when the reference's is smaller
+
+    def check(self) -> None:
+        for name in ("check_period", "max_pose_error_m", "max_pose_error_deg", "max_slack_m", "energy_growth",
+                     "energy_floor_J"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"monitor {name} = {v!r}: must be finite and >= 0 (0 = off)")
+        if self.energy_growth > 0 and self.energy_floor_J <= 0:
+            raise ValueError("monitor energy_floor_J must be positive when the energy check is on")
+
+
+@dataclass
+class Trip:
+    """Why and when a run was stopped."""
+    time: float
+    cause: str          # one of CAUSES
+    value: float        # the measured quantity (J, m, deg, m; nan for non_finite)
+    limit: float
+    message: str        # one line: time, cause, figures
+
+
+def _rotation_deg(rpy_a, rpy_b) -> float:
+    from tensdrake.kinematics import rpy_matrix
+    c = (np.trace(rpy_matrix(rpy_b).T @ rpy_matrix(rpy_a)) - 1.0) / 2.0
+    return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
+
+
+def reference_kinetic_energy(station, duration: float, samples: int = 301) -> float:
+    """The largest kinetic energy (J) of the station's reference motion over [0, duration] (0 without one),
+    evaluated by the plant at the reference's coordinates and velocities."""
+    ctc = station.ctc
+    if ctc is None or getattr(ctc, "reference", None) is None:
+        return 0.0
+    plant, mp = station.plant, station.model_plant
+    ctx = plant.CreateDefaultContext()
+    peak = 0.0
+    for t in np.linspace(0.0, float(duration), int(samples)):
+        q, v, _ = ctc.reference(t)
+        mp.set_positions(ctx, q)
+        plant.SetVelocities(ctx, mp.v_to_plant(v))
+        peak = max(peak, float(plant.EvalKineticEnergy(ctx)))
+    return peak
+
+
+class EquilibriumMonitor:
+    """``simulator.set_monitor(EquilibriumMonitor(station, root_diagram, station_in_root, config))``."""
+
+    def __init__(self, station, root, inner, config: MonitorConfig):
+        config.check()
+        self.station, self.root, self.inner, self.config = station, root, inner, config
+        self.trip: Trip | None = None
+        self.checks = 0
+        s = station.scenario
+        self._period = float(config.check_period)
+        self._next = -math.inf
+        self._plant = station.plant
+        self._ref_energy = reference_kinetic_energy(station, s.duration) if config.energy_growth > 0 else 0.0
+        self.energy_limit = (config.energy_growth * max(self._ref_energy, config.energy_floor_J)
+                             if config.energy_growth > 0 else 0.0)
+        self._pose = self._ref = None
+        if station.top_platform is not None and inner.HasOutputPort("reference.q") and (
+                config.max_pose_error_m > 0 or config.max_pose_error_deg > 0):
+            names = station.model_plant.kinematics.q_names
+            start = names.index(f"{station.model.joint_of(station.top_platform).name}.roll")
+            self._pose, self._ref = inner.GetOutputPort("platform.pose"), inner.GetOutputPort("reference.q")
+            self._ref_rows = slice(start, start + 6)
+        self._slack = None
+        if not station.bilateral and config.max_slack_m > 0:
+            n = len(station.model.cables)
+            self._lengths = inner.GetOutputPort("cable.lengths")
+            self._rest = inner.GetOutputPort("ctc.rest_lengths") if inner.HasOutputPort("ctc.rest_lengths") else None
+            self._strokes = inner.GetOutputPort("piezo.strokes") if inner.HasOutputPort("piezo.strokes") else None
+            self._loop = np.array(station.loop_cables, int) - 1
+            self._snaps = [(f.cable - 1, float(f.time)) for f in s.faults.cable_snaps]
+            self._slack = n
+
+    # -- the checks ------------------------------------------------------------------------------
+    def _stop(self, t: float, cause: str, value: float, limit: float, what: str):
+        name = self.station.model.name
+        self.trip = Trip(float(t), cause, float(value), float(limit),
+                         f"{name}: loss of equilibrium at t = {t:.6g} s ({cause}): {what}")
+        return EventStatus.ReachedTermination(self.root, self.trip.message)
+
+    def __call__(self, root_context):
+        t = root_context.get_time()
+        if t < self._next or self.trip is not None:
+            return EventStatus.DidNothing()
+        self._next = t + self._period
+        self.checks += 1
+        c = self.config
+        pctx = self._plant.GetMyContextFromRoot(root_context)
+        x = self._plant.GetPositionsAndVelocities(pctx)
+        if not np.all(np.isfinite(x)):
+            bad = int(np.flatnonzero(~np.isfinite(x))[0])
+            return self._stop(t, "non_finite", math.nan, math.nan, f"the plant state is not finite (entry {bad} of "
+                              f"[q, v] is {x[bad]}): usually a time step above the stable one")
+        if self.energy_limit > 0:
+            ke = float(self._plant.EvalKineticEnergy(pctx))
+            if ke > self.energy_limit:
+                return self._stop(t, "energy", ke, self.energy_limit,
+                                  f"kinetic energy {ke:.4g} J > {self.energy_limit:.4g} J ({c.energy_growth:g} x "
+                                  f"{'the reference motion peak' if self._ref_energy >= c.energy_floor_J else 'the floor'} "
+                                  f"{max(self._ref_energy, c.energy_floor_J):.4g} J): the motion is growing")
+        ictx = self.inner.GetMyContextFromRoot(root_context)
+        if self._pose is not None:
+            p, r = self._pose.Eval(ictx), self._ref.Eval(ictx)[self._ref_rows]
+            dist = float(np.linalg.norm(p[3:] - r[3:]))
+            if c.max_pose_error_m > 0 and dist > c.max_pose_error_m:
+                return self._stop(t, "pose", dist, c.max_pose_error_m,
+                                  f"the top platform is {1e3 * dist:.4g} mm from the reference (limit "
+                                  f"{1e3 * c.max_pose_error_m:.4g} mm)")
+            if c.max_pose_error_deg > 0:
+                ang = _rotation_deg(p[:3], r[:3])
+                if ang > c.max_pose_error_deg:
+                    return self._stop(t, "pose", ang, c.max_pose_error_deg,
+                                      f"the top platform is turned {ang:.4g} deg from the reference (limit "
+                                      f"{c.max_pose_error_deg:.4g} deg)")
+        if self._slack is not None:
+            slack = self.slack(ictx, t)
+            k = int(np.argmax(slack))
+            if slack[k] > c.max_slack_m:
+                return self._stop(t, "slack", slack[k], c.max_slack_m,
+                                  f"cable {self.station.model.cables[k].name} is slack by {1e3 * slack[k]:.4g} mm "
+                                  f"(limit {1e3 * c.max_slack_m:.4g} mm; tension-only cables)")
+        return EventStatus.Succeeded()
+
+    def slack(self, ictx, t: float) -> np.ndarray:
+        """L0 + delta - L per cable (m; > 0 slack), snapped cables (from their snap on) at -inf."""
+        L = self._lengths.Eval(ictx)
+        L0 = self._rest.Eval(ictx) if self._rest is not None else self.station.rest_lengths
+        out = np.array(L0, float) - L
+        if self._strokes is not None and self._loop.size:
+            out[self._loop] += self._strokes.Eval(ictx)
+        for i, t_snap in self._snaps:
+            if t >= t_snap:
+                out[i] = -math.inf
+        return out
