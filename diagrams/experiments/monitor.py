@@ -1,31 +1,32 @@
-"""Loss of equilibrium, detected while simulating: a Simulator monitor that stops the run with one cause.
+"""Loss of equilibrium, detected while simulating: a monitor system that stops the run with one cause.
 
-:class:`EquilibriumMonitor` is given to Drake's ``Simulator.set_monitor``; it is called after every step
-and, every ``check_period`` (the plant's step when 0), checks in this order:
+:class:`EquilibriumMonitor` is a LeafSystem added next to the station by the runner
+(:func:`add_monitor`), reading the station's exported ports. Every ``check_period`` (the log period
+when 0) a periodic publish event checks, in this order:
 
 ``non_finite``   the plant state has a NaN or an infinity;
 ``energy``       the structure's kinetic energy exceeds ``energy_growth`` times the largest kinetic
-                 energy of the reference motion (along the run's whole duration; ``energy_floor_J``
-                 when that is smaller, e.g. without a reference): energy the motion cannot explain,
-                 the signature of an instability;
+                 energy of the reference motion over the run (``energy_floor_J`` when that is smaller,
+                 e.g. without a reference): energy the motion cannot explain, the signature of an
+                 instability;
 ``pose``         the top platform is farther from the reference than ``max_pose_error_m`` (distance of
                  the frame origin) or ``max_pose_error_deg`` (angle of R_ref^T R);
 ``slack``        a tension-only cable (not snapped) is slack by more than ``max_slack_m``:
                  L0 + delta - L, with L0 the commanded rest length and delta the applied stroke.
 
-A threshold of 0 switches its check off. On the first failed check the monitor returns
-``EventStatus.ReachedTermination``: ``AdvanceTo`` returns at that step, and :attr:`trip` holds the time,
-the cause, the measured value and a one-line diagnostic. The runner (``diagrams.experiments.run``)
-then keeps the partial time series and marks the results incomplete. Between checks a call costs one
-time comparison (a Python call per step, no Python system in the diagram).
+A threshold of 0 switches its check off. On the first failed check the event returns
+``EventStatus.ReachedTermination``: ``AdvanceTo`` returns at that time, and :attr:`trip` holds the
+time, the cause, the measured value and a one-line diagnostic. The runner (``diagrams.experiments.run``)
+then keeps the partial time series and marks the results incomplete. Cost: one Python call per check
+period (the loggers' publish period by default), nothing per step; ``benchmarks/bench_monitor.py``
+measures it.
 """
-
 
 import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.framework import EventStatus
+from pydrake.systems.framework import EventStatus, LeafSystem
 
 CAUSES = ("non_finite", "energy", "pose", "slack")
 
@@ -33,7 +34,7 @@ CAUSES = ("non_finite", "energy", "pose", "slack")
 @dataclass
 class MonitorConfig:
     enabled: bool = True
-    check_period: float = 0.0          # s between checks; 0 = every plant step
+    check_period: float = 0.0          # s between checks; 0 = the log period
     max_pose_error_m: float = 0.05     # m, top platform origin from the reference; 0 = off
     max_pose_error_deg: float = 30.0   # deg, rotation from the reference; 0 = off
     max_slack_m: float = 2e-3          # m, tension-only cables only; 0 = off
@@ -41,10 +42,12 @@ class MonitorConfig:
     energy_floor_J: float = 1.0        # J, the energy bound when the reference's is smaller
 
     def check(self) -> None:
+        if not isinstance(self.enabled, bool):
+            raise ValueError(f"monitor enabled = {self.enabled!r}: must be true or false")
         for name in ("check_period", "max_pose_error_m", "max_pose_error_deg", "max_slack_m", "energy_growth",
                      "energy_floor_J"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"monitor {name} = {v!r}: must be finite and >= 0 (0 = off)")
         if self.energy_growth > 0 and self.energy_floor_J <= 0:
             raise ValueError("monitor energy_floor_J must be positive when the energy check is on")
@@ -58,6 +61,11 @@ class Trip:
     value: float        # the measured quantity (J, m, deg, m; nan for non_finite)
     limit: float
     message: str        # one line: time, cause, figures
+
+    def as_dict(self) -> dict:
+        num = lambda x: None if not math.isfinite(x) else float(x)
+        return {"time_s": float(self.time), "cause": self.cause, "value": num(self.value),
+                "limit": num(self.limit), "diagnostic": self.message}
 
 
 def _rotation_deg(rpy_a, rpy_b) -> float:
@@ -83,68 +91,71 @@ def reference_kinetic_energy(station, duration: float, samples: int = 301) -> fl
     return peak
 
 
-class EquilibriumMonitor:
-    """``simulator.set_monitor(EquilibriumMonitor(station, root_diagram, station_in_root, config))``."""
+class EquilibriumMonitor(LeafSystem):
+    """Inputs (connected by :func:`add_monitor`): ``state`` (the plant's), and when the checks need them
+    ``pose``/``reference`` (top platform rpy+xyz, the reference q), ``lengths``, ``rest_lengths``,
+    ``strokes``."""
 
-    def __init__(self, station, root, inner, config: MonitorConfig):
+    def __init__(self, station, config: MonitorConfig, period: float, duration: float):
+        super().__init__()
         config.check()
-        self.station, self.root, self.inner, self.config = station, root, inner, config
+        if not period > 0:
+            raise ValueError(f"monitor check period {period!r} must be > 0")
+        self.station, self.config = station, config
         self.trip: Trip | None = None
         self.checks = 0
-        s = station.scenario
-        self._period = float(config.check_period)
-        self._next = -math.inf
-        self._plant = station.plant
-        self._ref_energy = reference_kinetic_energy(station, s.duration) if config.energy_growth > 0 else 0.0
+        plant = station.plant
+        self._plant, self._pctx = plant, plant.CreateDefaultContext()
+        nx = plant.num_positions() + plant.num_velocities()
+        self._state = self.DeclareVectorInputPort("state", nx)
+        self._ref_energy = reference_kinetic_energy(station, duration) if config.energy_growth > 0 else 0.0
         self.energy_limit = (config.energy_growth * max(self._ref_energy, config.energy_floor_J)
                              if config.energy_growth > 0 else 0.0)
-        self._pose = self._ref = None
-        if station.top_platform is not None and inner.HasOutputPort("reference.q") and (
+        self._pose = None
+        if station.top_platform is not None and station.reference is not None and (
                 config.max_pose_error_m > 0 or config.max_pose_error_deg > 0):
             names = station.model_plant.kinematics.q_names
             start = names.index(f"{station.model.joint_of(station.top_platform).name}.roll")
-            self._pose, self._ref = inner.GetOutputPort("platform.pose"), inner.GetOutputPort("reference.q")
             self._ref_rows = slice(start, start + 6)
-        self._slack = None
+            self._pose = self.DeclareVectorInputPort("pose", 6)
+            self._ref = self.DeclareVectorInputPort("reference", len(names))
+        self._lengths = None
         if not station.bilateral and config.max_slack_m > 0:
             n = len(station.model.cables)
-            self._lengths = inner.GetOutputPort("cable.lengths")
-            self._rest = inner.GetOutputPort("ctc.rest_lengths") if inner.HasOutputPort("ctc.rest_lengths") else None
-            self._strokes = inner.GetOutputPort("piezo.strokes") if inner.HasOutputPort("piezo.strokes") else None
+            self._lengths = self.DeclareVectorInputPort("lengths", n)
+            self._rest = self.DeclareVectorInputPort("rest_lengths", n)
             self._loop = np.array(station.loop_cables, int) - 1
-            self._snaps = [(f.cable - 1, float(f.time)) for f in s.faults.cable_snaps]
-            self._slack = n
+            self._strokes = self.DeclareVectorInputPort("strokes", max(len(self._loop), 1))
+            self._snaps = [(f.cable - 1, float(f.time)) for f in station.scenario.faults.cable_snaps]
+        self.DeclarePeriodicPublishEvent(period, 0.0, self._check)
 
     # -- the checks ------------------------------------------------------------------------------
     def _stop(self, t: float, cause: str, value: float, limit: float, what: str):
-        name = self.station.model.name
         self.trip = Trip(float(t), cause, float(value), float(limit),
-                         f"{name}: loss of equilibrium at t = {t:.6g} s ({cause}): {what}")
-        return EventStatus.ReachedTermination(self.root, self.trip.message)
+                         f"{self.station.model.name}: loss of equilibrium at t = {t:.6g} s ({cause}): {what}")
+        return EventStatus.ReachedTermination(self, self.trip.message)
 
-    def __call__(self, root_context):
-        t = root_context.get_time()
-        if t < self._next or self.trip is not None:
+    def _check(self, context):
+        if self.trip is not None:
             return EventStatus.DidNothing()
-        self._next = t + self._period
+        t = context.get_time()
         self.checks += 1
         c = self.config
-        pctx = self._plant.GetMyContextFromRoot(root_context)
-        x = self._plant.GetPositionsAndVelocities(pctx)
+        x = self._state.Eval(context)
         if not np.all(np.isfinite(x)):
             bad = int(np.flatnonzero(~np.isfinite(x))[0])
             return self._stop(t, "non_finite", math.nan, math.nan, f"the plant state is not finite (entry {bad} of "
                               f"[q, v] is {x[bad]}): usually a time step above the stable one")
         if self.energy_limit > 0:
-            ke = float(self._plant.EvalKineticEnergy(pctx))
+            self._plant.SetPositionsAndVelocities(self._pctx, x)
+            ke = float(self._plant.EvalKineticEnergy(self._pctx))
             if ke > self.energy_limit:
+                what = "the reference motion's peak" if self._ref_energy >= c.energy_floor_J else "the floor"
                 return self._stop(t, "energy", ke, self.energy_limit,
                                   f"kinetic energy {ke:.4g} J > {self.energy_limit:.4g} J ({c.energy_growth:g} x "
-                                  f"{'the reference motion peak' if self._ref_energy >= c.energy_floor_J else 'the floor'} "
-                                  f"{max(self._ref_energy, c.energy_floor_J):.4g} J): the motion is growing")
-        ictx = self.inner.GetMyContextFromRoot(root_context)
+                                  f"{what} {max(self._ref_energy, c.energy_floor_J):.4g} J): the motion is growing")
         if self._pose is not None:
-            p, r = self._pose.Eval(ictx), self._ref.Eval(ictx)[self._ref_rows]
+            p, r = self._pose.Eval(context), self._ref.Eval(context)[self._ref_rows]
             dist = float(np.linalg.norm(p[3:] - r[3:]))
             if c.max_pose_error_m > 0 and dist > c.max_pose_error_m:
                 return self._stop(t, "pose", dist, c.max_pose_error_m,
@@ -156,8 +167,8 @@ class EquilibriumMonitor:
                     return self._stop(t, "pose", ang, c.max_pose_error_deg,
                                       f"the top platform is turned {ang:.4g} deg from the reference (limit "
                                       f"{c.max_pose_error_deg:.4g} deg)")
-        if self._slack is not None:
-            slack = self.slack(ictx, t)
+        if self._lengths is not None:
+            slack = self.slack(context, t)
             k = int(np.argmax(slack))
             if slack[k] > c.max_slack_m:
                 return self._stop(t, "slack", slack[k], c.max_slack_m,
@@ -165,14 +176,39 @@ class EquilibriumMonitor:
                                   f"(limit {1e3 * c.max_slack_m:.4g} mm; tension-only cables)")
         return EventStatus.Succeeded()
 
-    def slack(self, ictx, t: float) -> np.ndarray:
+    def slack(self, context, t: float) -> np.ndarray:
         """L0 + delta - L per cable (m; > 0 slack), snapped cables (from their snap on) at -inf."""
-        L = self._lengths.Eval(ictx)
-        L0 = self._rest.Eval(ictx) if self._rest is not None else self.station.rest_lengths
-        out = np.array(L0, float) - L
-        if self._strokes is not None and self._loop.size:
-            out[self._loop] += self._strokes.Eval(ictx)
+        out = np.array(self._rest.Eval(context), float) - self._lengths.Eval(context)
+        if self._loop.size:
+            out[self._loop] += self._strokes.Eval(context)
         for i, t_snap in self._snaps:
             if t >= t_snap:
                 out[i] = -math.inf
         return out
+
+
+def add_monitor(builder, inner, station, config: MonitorConfig, log_period: float, duration: float):
+    """The monitor, wired to the station ``inner`` (its diagram added to ``builder``); None when off."""
+    if not config.enabled:
+        return None
+    from pydrake.systems.primitives import ConstantVectorSource
+    mon = builder.AddSystem(EquilibriumMonitor(station, config, config.check_period or log_period, duration))
+    mon.set_name("equilibrium_monitor")
+    builder.Connect(inner.GetOutputPort("plant.state"), mon.GetInputPort("state"))
+    if mon.HasInputPort("pose"):
+        builder.Connect(inner.GetOutputPort("platform.pose"), mon.GetInputPort("pose"))
+        builder.Connect(inner.GetOutputPort("reference.q"), mon.GetInputPort("reference"))
+    if mon.HasInputPort("lengths"):
+        n = len(station.model.cables)
+        builder.Connect(inner.GetOutputPort("cable.lengths"), mon.GetInputPort("lengths"))
+        if inner.HasOutputPort("ctc.rest_lengths"):
+            builder.Connect(inner.GetOutputPort("ctc.rest_lengths"), mon.GetInputPort("rest_lengths"))
+        else:
+            rest = builder.AddSystem(ConstantVectorSource(np.asarray(station.rest_lengths, float).reshape(n)))
+            builder.Connect(rest.get_output_port(), mon.GetInputPort("rest_lengths"))
+        if inner.HasOutputPort("piezo.strokes") and len(station.loop_cables):
+            builder.Connect(inner.GetOutputPort("piezo.strokes"), mon.GetInputPort("strokes"))
+        else:
+            zero = builder.AddSystem(ConstantVectorSource(np.zeros(mon.GetInputPort("strokes").size())))
+            builder.Connect(zero.get_output_port(), mon.GetInputPort("strokes"))
+    return mon

@@ -13,10 +13,10 @@ integral of sum_i F_i d(delta_i)/dt over the run (trapezoid on the logged power;
 Logged quantities are sampled at the log period: counts and integrals are over those samples.
 
 Loss of equilibrium (``scenario.monitor``, :mod:`diagrams.experiments.monitor`: a non-finite state,
-energy growth, the pose far from the reference, a slack cable) stops the run at the step it is seen:
-the time series up to there are kept, and the summary says ``complete: false``, ``stopped_at_s``,
-``cause`` and the one-line ``diagnostic`` (a run that ends normally: ``complete: true``, the others
-None). Drake's own NaN error becomes the same stop (cause ``non_finite``) when the monitor is on.
+energy growth, the pose far from the reference, a slack cable; checked every log period) stops the
+run at the check that sees it: the time series up to there are kept, and the summary says
+``complete: false`` and ``stopped: {time_s, cause, value, limit, diagnostic}`` (a run that ends
+normally: ``complete: true``, ``stopped: null``). Drake's own NaN error becomes the same stop (cause ``non_finite``) when the monitor is on.
 
 ``write_results`` writes ``timeseries.npz``, ``scenario.yaml`` (the run reproduces from it alone) and
 ``summary.json`` last, each atomically; ``check_writable`` fails before a run, not after it.
@@ -41,7 +41,7 @@ from tensdrake.kinematics import rpy_matrix
 from tensdrake.model import ModelError
 
 from ..station import Scenario, Station, save_scenario
-from .monitor import EquilibriumMonitor, Trip
+from .monitor import Trip, add_monitor
 
 # exported port -> name in timeseries.npz
 LOGGED = {"plant.state": "state", "cable.tensions": "tensions", "cable.lengths": "lengths",
@@ -152,6 +152,7 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
     inner = builder.AddSystem(station.diagram)
     loggers = {key: LogVectorOutput(inner.GetOutputPort(port), builder, s.log_period)
                for port, key in LOGGED.items() if inner.HasOutputPort(port)}
+    monitor = add_monitor(builder, inner, station, s.monitor, s.log_period, s.duration)
     diagram = builder.Build()
     simulator = Simulator(diagram)
     if station.plant.time_step() == 0:
@@ -164,9 +165,6 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
         port = inner.get_input_port(i)
         if not port.HasValue(ictx):
             port.FixValue(ictx, np.zeros(port.size()))      # no disturbance: zero wrench
-    monitor = EquilibriumMonitor(station, diagram, inner, s.monitor) if s.monitor.enabled else None
-    if monitor is not None:
-        simulator.set_monitor(monitor)
     pctx = station.plant.GetMyMutableContextFromRoot(context)
     if s.initial_q:
         mp.set_positions(pctx, _initial(model, s.initial_q, "q", model.dof))
@@ -228,8 +226,7 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
         t = t[:keep]
         series = {k: v[:keep] for k, v in series.items()}
     summary = summarise(station, t, series)
-    summary.update({"complete": trip is None, "stopped_at_s": trip.time if trip else None,
-                    "cause": trip.cause if trip else None, "diagnostic": trip.message if trip else None,
+    summary.update({"complete": trip is None, "stopped": trip.as_dict() if trip else None,
                     "monitor_checks": monitor.checks if monitor is not None else 0})
     summary.update({"sim_time_s": float(context.get_time()), "wall_s": wall, "cpu_s": cpu, "build_s": build_s,
                     "steps": int(steps), "realtime_factor": float(context.get_time()) / wall if wall > 0 else math.inf,

@@ -7,6 +7,7 @@ Without them it is the passive run of diagrams.simulation (through the same stat
 
 from __future__ import annotations
 
+import copy
 import math
 import sys
 import time
@@ -224,7 +225,9 @@ def _scenario(args, dt):
         if args.bilateral:
             s = replace(s, bilateral=True)
         if dt is not None:
-            s = replace(s, plant=replace(s.plant, time_step=dt))
+            plant = copy.deepcopy(s.plant)          # a pybind struct, not a dataclass
+            plant.time_step = dt
+            s = replace(s, plant=plant)
         if args.integrator or args.accuracy or args.max_step:
             sim = s.simulator
             s = replace(s, simulator=replace(sim, integration_scheme=args.integrator or sim.integration_scheme,
@@ -258,6 +261,11 @@ def _run_station(args, dt, model):
     except OSError as e:
         raise CLIError(f"cannot write the results: {e}") from None
     emit(args, summary, _station_text)
+    if not summary.get("complete", True):
+        # the partial results are written; the run's failure is one line and a non-zero exit
+        print(f"tensdrake simulate: {summary['stopped']['diagnostic']} (partial results in {args.out})",
+              file=sys.stderr)
+        raise SystemExit(1)
     if args.wait:
         _replay_until_interrupted(meshcat)
 

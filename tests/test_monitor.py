@@ -1,0 +1,89 @@
+"""Loss of equilibrium: each cause stops the run at the check that sees it, names time and cause, keeps
+the partial results marked incomplete; the thesis's H-inf gain is the test case (short runs)."""
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from diagrams.experiments.monitor import MonitorConfig
+from diagrams.experiments.run import run, write_results
+from diagrams.station import Scenario, ScenarioError, build_station, load_scenario
+from tensdrake.cli import main
+
+
+def test_the_thesis_hinf_gain_is_stopped_and_named(tmp_path, capsys):
+    # g = 25.58e3 (Table 17's H-inf optimum, which the thesis reports collapsing the structure)
+    argv = ["simulate", "manipulator", "--preset", "thesis", "--gain", "25580", "--duration", "0.05",
+            "--no-progress", "--json", "--out", str(tmp_path)]
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    assert e.value.code == 1
+    out, err = capsys.readouterr()
+    summary = json.loads(out)
+    assert summary["complete"] is False
+    stop = summary["stopped"]
+    assert stop["cause"] in ("energy", "non_finite") and 0 < stop["time_s"] < 0.05
+    line = err.strip().splitlines()
+    assert len(line) == 1 and "loss of equilibrium at t = " in line[0] and stop["cause"] in line[0]
+    on_disk = json.loads((tmp_path / "summary.json").read_text())
+    assert on_disk["complete"] is False and on_disk["stopped"] == stop
+    data = np.load(tmp_path / "timeseries.npz")
+    assert 1 <= len(data["t"]) and data["t"][-1] <= stop["time_s"] + 1e-12     # the partial series kept
+    assert np.all(np.isfinite(data["q"]))
+
+
+def test_the_pose_check_names_the_distance():
+    # the CTC tracks to 1e-16 m from rest: start the top platform moving along x at 0.2 m/s
+    st = build_station(Scenario(controller="ctc", duration=0.05))
+    names = st.model_plant.kinematics.q_names
+    start = names.index(f"{st.model.joint_of(st.top_platform).name}.roll")
+    v0 = np.zeros(len(names))
+    v0[start + 3] = 0.2
+    s = replace(st.scenario, initial_v=list(v0), monitor=MonitorConfig(max_pose_error_m=1e-4, energy_growth=0.0))
+    r = run(build_station(s), progress=False)
+    stop = r.summary["stopped"]
+    assert r.summary["complete"] is False and stop["cause"] == "pose"
+    assert stop["value"] > 1e-4 == stop["limit"] and "from the reference" in stop["diagnostic"]
+    assert 0 < stop["time_s"] < 0.05 and r.summary["sim_time_s"] == pytest.approx(stop["time_s"])
+    # the last logged sample is the stopping state: its distance is what the monitor measured
+    ref, pose = r.series["q_reference"][-1], r.series["platform_pose"][-1]
+    assert r.t[-1] == pytest.approx(stop["time_s"])
+    assert np.linalg.norm(pose[3:] - ref[start + 3:start + 6]) == pytest.approx(stop["value"], rel=1e-9)
+    # one check earlier it was still within the limit
+    ref, pose = r.series["q_reference"][-2], r.series["platform_pose"][-2]
+    assert np.linalg.norm(pose[3:] - ref[start + 3:start + 6]) <= 1e-4
+
+
+def test_the_energy_check_fires_on_motion_the_reference_cannot_explain():
+    s = Scenario(duration=0.02, initial_v=[0.0] * 17 + [1.0], monitor=MonitorConfig(energy_floor_J=1e-4))
+    r = run(build_station(s), progress=False)
+    stop = r.summary["stopped"]
+    assert stop["cause"] == "energy" and stop["time_s"] == 0.0 and stop["value"] > stop["limit"] == pytest.approx(1e-3)
+
+
+def test_a_slack_tension_only_cable_is_named():
+    base = Scenario(structure="manipulator-prestressed", bilateral=False, duration=0.02)
+    rl = build_station(base).rest_lengths.copy()
+    rl[2] += 0.01                           # cable 3 one centimetre too long: slack at once
+    r = run(build_station(replace(base, rest_lengths=list(rl))), progress=False)
+    stop = r.summary["stopped"]
+    assert stop["cause"] == "slack" and stop["time_s"] == 0.0 and stop["value"] == pytest.approx(0.01, abs=1e-3)
+    name = build_station(base).model.cables[2].name
+    assert f"cable {name} is slack" in stop["diagnostic"]
+
+
+def test_off_or_healthy_runs_are_complete():
+    for on in (False, True):
+        r = run(build_station(Scenario(duration=0.01, monitor=MonitorConfig(enabled=on))), progress=False)
+        assert r.summary["complete"] is True and r.summary["stopped"] is None
+        assert r.summary["monitor_checks"] == (11 if on else 0)       # t = 0, 1 ms, ..., 10 ms
+
+
+@pytest.mark.parametrize("change, what", [(dict(max_slack_m=-1.0), "max_slack_m"),
+                                          (dict(check_period=float("nan")), "check_period"),
+                                          (dict(enabled="yes"), "enabled")])
+def test_bad_monitor_settings_are_named(change, what):
+    with pytest.raises(ScenarioError, match=what):
+        build_station(Scenario(duration=0.01, monitor=MonitorConfig(**change)))
