@@ -28,6 +28,7 @@ from tensdrake.modal import modal_analysis
 from tensdrake.model import ModelError, Tensegrity
 
 from .equilibrium import EquilibriumError, home_rest_lengths
+from .experiments.monitor import MonitorConfig
 from .experiments.run import RunError, run as run_station
 from .station import Scenario, build_station
 from .modes import linearized_state_matrix, multibody_modes
@@ -281,7 +282,8 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
                                                   max_step_size=max_step or DEFAULT_MAX_STEP, use_error_control=True),
                         rest_lengths=[] if rest_lengths is None else [float(x) for x in rest_lengths],
                         initial_q=settings.initial_q or [], initial_v=settings.initial_v or [],
-                        log_period=log_period)
+                        log_period=log_period, monitor=MonitorConfig(enabled=False))
+    # (no equilibrium monitor: a passive run has no reference, and its divergence is the error below)
     # colour scale of the cables: the tensions at rest, not those of a perturbed first instant
     scale = _rest_tension_scale(model, rest_lengths, bilateral) if meshcat is not None else None
     station = build_station(scenario, model=model, meshcat=meshcat, tension_scale=scale, fast=fast,

@@ -195,7 +195,7 @@ def _channel_block(builder: DiagramBuilder, port, events: list[tuple[int, float,
         b = np.zeros((n, m))
         b[:, :n] = np.diag(1.0 - a)
         A.append(np.diag(a)), B.append(b), C.append(np.diag(c)), D.append(d), y0.append(y)
-    sys_ = builder.AddSystem(TrajectoryAffineSystem(_zoh(times, A), _zoh(times, B), _zoh(times, [np.zeros((n, 1))]),
+    sys_ = builder.AddSystem(TrajectoryAffineSystem(_zoh(times, A), _zoh(times, B), _zoh(times, [np.zeros((n, 1))] * len(times)),
                                                     _zoh(times, C), _zoh(times, D), _zoh(times, y0), period))
     sys_.set_name(name)
     if noise is None:

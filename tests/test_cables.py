@@ -421,7 +421,7 @@ def test_scalar_types_and_ports():
     assert isinstance(ad.GetSubsystemByName("evaluator"), CableEvaluator_[AutoDiffXd])
     for system in (cables, ad):
         assert [system.get_input_port(i).get_name() for i in range(system.num_input_ports())] == \
-            ["plant_state", "rest_lengths", "strokes", "stroke_rates"]
+            ["plant_state", "rest_lengths", "strokes", "stroke_rates", "intact"]
         assert [system.get_output_port(i).get_name() for i in range(system.num_output_ports())] == \
             ["generalized_forces", "tensions", "lengths", "length_rates", "spatial_forces"]
 
