@@ -1,0 +1,345 @@
+"""Table 20 (thesis ch. 8.3): open loop against closed loop along the chapter-8 motion, under white noise on
+the top platform and the base or under the force pulse on the top platform.
+
+For a disturbance d and a loop (``ctc``: the motion control alone, the thesis's "open loop"; ``ctc+iff``:
+with the vibration loop), the deviation of the top platform from the same run without the disturbance is
+
+    Delta w_i = w_i - w_i0                                                       (8.4)
+
+for w in {u (position, m), u_dot (velocity, m/s), phi (roll-pitch-yaw angles, rad), phi_dot (angular
+velocity, rad/s)} and i in {x, y, z} (world axes). The relative average power attenuation is
+
+    Delta S_ii = (S_ii,open - S_ii,closed) / S_ii,open                           (8.5)
+
+with S the mean of Delta w_i^2 over the evaluation window: from the noise's onset for the noise, from the
+pulse's falling edge for the pulse (as the thesis says). A noise realisation is one seed (the top and
+the base streams both follow it); every entry of the table is given as the mean and the spread (sample
+standard deviation) over the seeds, the pulse being deterministic.
+
+Each run is a task of ``tensdrake.sweep.run_sweep`` (a local process pool, or a dask.distributed
+cluster); the undisturbed runs do not depend on the seed and run once. Besides Table 20 the experiment
+reports the IFF power flow F_i d(delta_i)/dt (eq. 8.6, Fig. 66) and the mid-cable force fluctuations
+(Fig. 65), plots Figs. 63-66, and writes the scenario file of every run.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+AXES = ("x", "y", "z")
+SIGNALS = ("u", "u_dot", "phi", "phi_dot")
+DISTURBANCES = ("noise", "pulse")
+PRESETS = ("thesis", "physical")
+
+# Table 20 as printed (%): white noise on the top platform and the base; the force pulse after its edge.
+THESIS_TABLE20 = {
+    "noise": {"x": {"u": 88.6, "u_dot": 86.7, "phi": 48.3, "phi_dot": 9.8},
+              "y": {"u": 83.4, "u_dot": 82.6, "phi": 73.4, "phi_dot": 11.3},
+              "z": {"u": 87.1, "u_dot": 64.8, "phi": 47.0, "phi_dot": 27.4}},
+    "pulse": {"x": {"u": 68.5, "u_dot": 73.2, "phi": 94.8, "phi_dot": 66.4},
+              "y": {"u": 91.3, "u_dot": 87.8, "phi": 65.3, "phi_dot": 46.3},
+              "z": {"u": 94.7, "u_dot": 91.0, "phi": 77.3, "phi_dot": 59.7}},
+}
+
+
+# A run has left the reference (the structure fell to another configuration) when its top platform is
+# farther than this from the reference: the CTC alone tracks to ~3 mm on the thesis preset (the station's
+# README), a collapse is tens of mm. Deviations of a collapsed run measure nothing; Table 20 says so.
+COLLAPSE_M = 0.02
+
+
+class ExperimentError(ValueError):
+    """Bad experiment settings (the message names them)."""
+
+
+# --------------------------------------------------------------------------------------------------
+# The metric (pure arithmetic: tests feed it signals of known power)
+# --------------------------------------------------------------------------------------------------
+
+def average_power(x, t, t_from: float | None = None) -> np.ndarray:
+    """Mean square of each column of x over [t_from, t_end] (trapezoid rule over time / duration)."""
+    x, t = np.asarray(x, float), np.asarray(t, float)
+    if x.ndim == 1:
+        x = x[:, None]
+    keep = np.ones(len(t), bool) if t_from is None else t >= t_from
+    if keep.sum() < 2:
+        raise ExperimentError(f"average power: fewer than two samples after t = {t_from} s")
+    tt, xx = t[keep], x[keep]
+    return np.trapezoid(xx ** 2, tt, axis=0) / (tt[-1] - tt[0])
+
+
+def relative_power_attenuation(open_dev, closed_dev, t, t_from: float | None = None) -> np.ndarray:
+    """Eq. 8.5 per column, in percent: 100 (S_open - S_closed) / S_open."""
+    s_open = average_power(open_dev, t, t_from)
+    s_closed = average_power(closed_dev, t, t_from)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return 100.0 * (s_open - s_closed) / s_open
+
+
+def task_signals(series: dict) -> dict:
+    """u, u_dot, phi, phi_dot (samples x 3) of the top platform from a station run's logged series
+    (``platform.pose`` = [roll pitch yaw x y z], ``platform.velocity`` = [w (3), v (3)], world)."""
+    pose, vel = np.asarray(series["platform_pose"]), np.asarray(series["platform_velocity"])
+    return {"u": pose[:, 3:6], "u_dot": vel[:, 3:6], "phi": pose[:, 0:3], "phi_dot": vel[:, 0:3]}
+
+
+def table20(open_run: dict, closed_run: dict, open_ref: dict, closed_ref: dict, t, t_from) -> dict:
+    """{axis: {signal: %}} from four runs' task signals: deviations (8.4) of the disturbed runs from the
+    undisturbed ones of the same loop, then eq. 8.5."""
+    out = {a: {} for a in AXES}
+    for w in SIGNALS:
+        att = relative_power_attenuation(open_run[w] - open_ref[w], closed_run[w] - closed_ref[w], t, t_from)
+        for i, a in enumerate(AXES):
+            out[a][w] = float(att[i])
+    return out
+
+
+# --------------------------------------------------------------------------------------------------
+# The runs
+# --------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Case:
+    """One run: a preset, the loop (``ctc`` or ``ctc+iff``), a disturbance (``none``, ``noise``,
+    ``pulse``), the seed of the noise, the IFF gain (None: the preset's) and the duration (None: the
+    preset's)."""
+    preset: str
+    controller: str
+    disturbance: str
+    seed: int = 0
+    gain: float | None = None
+    duration: float | None = None
+    log_period: float | None = None
+
+
+def scenario_of(case: Case):
+    """The station scenario of a case: the preset, its loop and disturbance, the noise seeded by ``seed``
+    (top stream Simulink's 23341 + seed, base 23342 + seed: PCG64 streams 0 and 1, independent)."""
+    from diagrams.station import load_scenario, with_disturbance
+    s = load_scenario(case.preset)
+    s = replace(s, controller=case.controller)
+    if case.duration is not None:
+        s = replace(s, duration=float(case.duration))
+    if case.log_period is not None:
+        s = replace(s, log_period=float(case.log_period))
+    if case.gain is not None:
+        s = replace(s, loop=replace(s.loop, gains=[float(case.gain)]))
+    if case.disturbance != "none":
+        s = with_disturbance(s, case.disturbance)
+        top, base = s.top_wrench, s.base_motion
+        if top.noise is not None:
+            top = replace(top, noise=replace(top.noise, seed=top.noise.seed + int(case.seed)))
+        if base is not None and base.noise is not None:
+            base = replace(base, noise=replace(base.noise, seed=base.noise.seed + int(case.seed)))
+        s = replace(s, top_wrench=top, base_motion=base, seed=int(case.seed))
+    return s
+
+
+def run_case(case: Case) -> dict:
+    """Build and run one case (a sweep task: module level, plain values in and out). Returns the logged
+    time, the task signals, the loop cables' tensions and power, the summary and the scenario as YAML."""
+    from pydrake.common.yaml import yaml_dump_typed
+    from diagrams.experiments.run import run
+    from diagrams.station import build_station
+    s = scenario_of(case)
+    station = build_station(s)
+    r = run(station, progress=False)
+    loop = [c - 1 for c in s.loop.cables]        # the IFF cables, also in the open loop (held there)
+    out = {"case": case, "t": r.t, "signals": task_signals(r.series),
+           "loop_tensions": np.asarray(r.series["tensions"])[:, loop], "loop_cables": [i + 1 for i in loop],
+           "power": np.asarray(r.series["power"]) if "power" in r.series else None,
+           "strokes": np.asarray(r.series["strokes"]) if "strokes" in r.series else None,
+           "summary": r.summary, "scenario_yaml": yaml_dump_typed(s)}
+    return out
+
+
+def window_start(case: Case) -> float:
+    """Where the metric's window opens: the noise's onset, the pulse's falling edge."""
+    s = scenario_of(case)
+    if case.disturbance == "pulse":
+        p = s.top_wrench.pulse
+        return float(p.start + p.duration)
+    noise = s.top_wrench.noise
+    return float(noise.start) if noise is not None else 0.0
+
+
+def cases(disturbance: str, preset: str, gain: float | None, seeds: int, duration: float | None = None,
+          log_period: float | None = None) -> list[Case]:
+    """The runs of one experiment: the two undisturbed references, then per seed the open and the closed
+    loop (one seed for the deterministic pulse)."""
+    if disturbance not in DISTURBANCES:
+        raise ExperimentError(f"disturbance must be one of {DISTURBANCES} (got {disturbance!r})")
+    if preset not in PRESETS:
+        raise ExperimentError(f"preset must be one of {PRESETS} (got {preset!r})")
+    if not (isinstance(seeds, int) and seeds >= 1):
+        raise ExperimentError(f"seeds must be a positive integer (got {seeds!r})")
+    if gain is not None and not (np.isfinite(gain) and gain >= 0):
+        raise ExperimentError(f"gain must be finite and >= 0 m/s (got {gain!r})")
+    n = 1 if disturbance == "pulse" else seeds
+    kw = dict(gain=gain, duration=duration, log_period=log_period)
+    out = [Case(preset, "ctc", "none", 0, **kw), Case(preset, "ctc+iff", "none", 0, **kw)]
+    for k in range(n):
+        out += [Case(preset, "ctc", disturbance, k, **kw), Case(preset, "ctc+iff", disturbance, k, **kw)]
+    return out
+
+
+def experiment(disturbance: str, preset: str = "thesis", gain: float | None = None, seeds: int = 3,
+               duration: float | None = None, log_period: float | None = None, scheduler: str | None = None,
+               executor=None, max_workers: int | None = None, progress: bool = True) -> dict:
+    """Run every case through ``tensdrake.sweep.run_sweep`` and assemble Table 20 (mean and spread over the
+    seeds), the IFF power flow and the mid-cable force fluctuations. Returns a dict with the runs kept
+    under ``"runs"`` (arrays) for plotting and writing."""
+    from tensdrake.sweep import run_sweep
+    todo = cases(disturbance, preset, gain, seeds, duration, log_period)
+    runs = run_sweep(run_case, todo, scheduler=scheduler, executor=executor, max_workers=max_workers,
+                     progress=progress, desc=f"attenuation {disturbance} {preset}")
+    ref_open, ref_closed = runs[0], runs[1]
+    t = ref_open["t"]
+    for r in runs:
+        if len(r["t"]) != len(t) or not np.allclose(r["t"], t):
+            raise ExperimentError("the runs were logged at different times; they cannot be subtracted")
+    t_from = window_start(todo[2])
+    per_seed = []
+    for k in range(2, len(runs), 2):
+        o, c = runs[k], runs[k + 1]
+        per_seed.append(table20(o["signals"], c["signals"], ref_open["signals"], ref_closed["signals"], t, t_from))
+    table = {a: {w: float(np.mean([p[a][w] for p in per_seed])) for w in SIGNALS} for a in AXES}
+    spread = {a: {w: (float(np.std([p[a][w] for p in per_seed], ddof=1)) if len(per_seed) > 1 else 0.0)
+                  for w in SIGNALS} for a in AXES}
+    # the mid cables' force fluctuations (Fig. 65) and the IFF power (eq. 8.6, Fig. 66)
+    fluct = []
+    for k in range(2, len(runs), 2):
+        o, c = runs[k], runs[k + 1]
+        fluct.append({"open_rms_N": np.sqrt(average_power(o["loop_tensions"] - ref_open["loop_tensions"], t, t_from)).tolist(),
+                      "closed_rms_N": np.sqrt(average_power(c["loop_tensions"] - ref_closed["loop_tensions"], t, t_from)).tolist()})
+    power = [runs[k + 1]["power"] for k in range(2, len(runs), 2)]
+    energy = [float(np.trapezoid(p.sum(axis=1), t)) for p in power if p is not None]
+    inward = [float(np.mean(p.sum(axis=1) < 0)) for p in power if p is not None]
+    closed_summaries = [runs[k + 1]["summary"] for k in range(2, len(runs), 2)]
+    collapsed = [f"{r['case'].controller} {r['case'].disturbance} seed {r['case'].seed}" for r in runs
+                 if (r["summary"].get("max_tracking_error_m") or 0.0) > COLLAPSE_M]
+    return {
+        "valid": not collapsed, "collapsed_runs": collapsed, "collapse_threshold_m": COLLAPSE_M,
+        "disturbance": disturbance, "preset": preset, "seeds": len(per_seed),
+        "gain_m_per_s": gain, "window_from_s": t_from, "duration_s": float(t[-1]),
+        "attenuation_percent": {a: {**table[a], "spread": spread[a]} for a in AXES},
+        "per_seed_percent": per_seed,
+        "thesis_percent": THESIS_TABLE20[disturbance],
+        "mid_cable_force_fluctuation": {"cables": ref_open["loop_cables"], "per_seed": fluct},
+        "iff_energy_J": energy, "iff_inward_power_fraction": inward,
+        "closed_loop": {"max_tracking_error_m": [s.get("max_tracking_error_m") for s in closed_summaries],
+                        "stroke_saturations": [s.get("stroke_saturations") for s in closed_summaries],
+                        "min_tension_N": [s.get("min_tension_N") for s in closed_summaries]},
+        "open_loop": {"max_tracking_error_m": [runs[k]["summary"].get("max_tracking_error_m")
+                                               for k in range(2, len(runs), 2)]},
+        "runs": runs,
+    }
+
+
+# --------------------------------------------------------------------------------------------------
+# Output
+# --------------------------------------------------------------------------------------------------
+
+def plots(result: dict, out_dir) -> list[str]:
+    """Figs. 63/64 (task-space deviations, open vs closed loop, first seed), Fig. 65 (mid-cable force
+    deviations) and Fig. 66 (IFF power), as PNG."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from tensdrake.io import atomic_write
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    runs = result["runs"]
+    ref_o, ref_c, o, c = runs[0], runs[1], runs[2], runs[3]
+    t = ref_o["t"]
+    tag = f"{result['disturbance']}_{result['preset']}"
+    written = []
+
+    def save(fig, name):
+        path = out / name
+        with atomic_write(path, "wb") as f:
+            fig.savefig(f, format="png", dpi=110, bbox_inches="tight")
+        plt.close(fig)
+        written.append(str(path))
+
+    units = {"u": ("\u0394u", "mm", 1e3), "u_dot": ("\u0394u'", "mm/s", 1e3),
+             "phi": ("\u0394\u03c6", "mrad", 1e3), "phi_dot": ("\u0394\u03c6'", "mrad/s", 1e3)}
+    fig, axes = plt.subplots(4, 3, figsize=(13, 11), sharex=True)
+    for r, w in enumerate(SIGNALS):
+        name, unit, scale = units[w]
+        for i, a in enumerate(AXES):
+            ax = axes[r, i]
+            ax.plot(t, scale * (o["signals"][w][:, i] - ref_o["signals"][w][:, i]), lw=0.7, label="open loop (CTC)")
+            ax.plot(t, scale * (c["signals"][w][:, i] - ref_c["signals"][w][:, i]), lw=0.7, label="closed loop (CTC + IFF)")
+            ax.axvline(result["window_from_s"], color="k", ls=":", lw=0.8)
+            ax.set_ylabel(f"{name}_{a} ({unit})")
+            ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(f"Disturbance rejection error of the top platform (eq. 8.4; u position, \u03c6 roll-pitch-yaw, ' = "
+                 f"rate), {result['disturbance']}, preset {result['preset']}; dotted: the metric's window opens", fontsize=10)
+    save(fig, f"deviation_{tag}.png")
+    fig, axes = plt.subplots(2, 3, figsize=(13, 5.5), sharex=True, sharey=True)
+    for k, ax in enumerate(axes.ravel()):
+        ax.plot(t, o["loop_tensions"][:, k] - ref_o["loop_tensions"][:, k], lw=0.6, label="open loop")
+        ax.plot(t, c["loop_tensions"][:, k] - ref_c["loop_tensions"][:, k], lw=0.6, label="closed loop")
+        ax.set_title(f"cable {ref_o['loop_cables'][k]}")
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("tension deviation (N)")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle("Mid-cable force fluctuations: disturbed minus undisturbed tension (Fig. 65)")
+    save(fig, f"cable_forces_{tag}.png")
+    if c["power"] is not None:
+        fig, ax = plt.subplots(figsize=(9, 3.8))
+        ax.plot(t, c["power"].sum(axis=1), lw=0.6, label="sum over the IFF cables")
+        ax.axhline(0, color="k", lw=0.6)
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("F d(delta)/dt (W), > 0 dissipates")
+        ax.set_title(f"IFF power flow (eq. 8.6, Fig. 66), {result['disturbance']}, preset {result['preset']}")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        save(fig, f"iff_power_{tag}.png")
+    return written
+
+
+def write(result: dict, out_dir, plots_too: bool = True) -> dict:
+    """The scenario file of every run, the time series, the plots, then ``attenuation.json`` (last: a
+    folder with it is complete). Returns the JSON-able summary."""
+    from tensdrake.io import atomic_write, write_json
+    out = Path(out_dir)
+    (out / "scenarios").mkdir(parents=True, exist_ok=True)
+    names = []
+    arrays = {}
+    for k, r in enumerate(result["runs"]):
+        case = r["case"]
+        name = f"{k:02d}_{case.controller.replace('+', '_')}_{case.disturbance}_seed{case.seed}"
+        with atomic_write(out / "scenarios" / f"{name}.yaml", "w") as f:
+            f.write(r["scenario_yaml"])
+        names.append(name)
+        arrays[f"{name}.t"] = r["t"]
+        for w, v in r["signals"].items():
+            arrays[f"{name}.{w}"] = v
+        arrays[f"{name}.loop_tensions"] = r["loop_tensions"]
+        if r["power"] is not None:
+            arrays[f"{name}.power"] = r["power"]
+    with atomic_write(out / "timeseries.npz", "wb") as f:
+        np.savez_compressed(f, **arrays)
+    summary = {k: v for k, v in result.items() if k != "runs"}
+    summary["runs"] = names
+    summary["run_summaries"] = [_jsonable(r["summary"]) for r in result["runs"]]
+    if plots_too:
+        summary["plots"] = plots(result, out)
+    write_json(out / "attenuation.json", summary)
+    return summary
+
+
+def _jsonable(d):
+    return json.loads(json.dumps(d, default=lambda o: o.tolist() if hasattr(o, "tolist") else str(o)))

@@ -1,0 +1,100 @@
+"""tensdrake experiment SUBCOMMAND: the chapter-8 experiments that run the station many times.
+
+Subcommands register in SUBCOMMANDS (one function each, ``register_<name>(sub)``), so another experiment
+(``faults``) adds one function here and nothing else.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .common import CLIError, emit
+
+PRESETS = ("thesis", "physical", "both")
+
+
+def register(sub):
+    p = sub.add_parser("experiment", help="the chapter-8 experiments over many station runs (attenuation, ...)",
+                       description="the chapter-8 experiments over many station runs")
+    inner = p.add_subparsers(dest="experiment", metavar="EXPERIMENT", parser_class=type(p))
+    inner.required = True
+    for reg in SUBCOMMANDS:
+        reg(inner)
+
+
+def register_attenuation(sub):
+    p = sub.add_parser("attenuation", help="Table 20: open vs closed loop along the ch. 8 motion under noise or the "
+                                           "force pulse, over noise seeds, both presets",
+                       description="Table 20 (thesis ch. 8.3): the relative average power attenuation (eq. 8.5) of the "
+                                   "top platform's deviations (eq. 8.4), CTC alone against CTC + IFF")
+    p.add_argument("--disturbance", choices=["noise", "pulse"], required=True,
+                   help="noise: Table 19's white noise on the top platform and the base; pulse: the 148 N force pulse")
+    p.add_argument("--preset", choices=list(PRESETS), default="thesis",
+                   help="the station preset (thesis: bilateral cables, no saturation; physical: tension-only "
+                        "prestressed manipulator, stroke and sensor ranges), or both side by side")
+    p.add_argument("--gain", type=float, help="IFF gain g (m/s; default: the preset's, 70 as the thesis ran)")
+    p.add_argument("--seeds", type=int, default=3, help="noise realisations (default 3; the pulse needs one)")
+    p.add_argument("--duration", type=float, help="simulated time per run, s (default: the preset's 1.5 s)")
+    p.add_argument("--workers", type=int, help="local processes (default: the CPU count)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="a dask.distributed scheduler (tcp://host:8786) to run on")
+    p.add_argument("--out", required=True, metavar="DIR", help="results: attenuation.json, plots, scenario files, "
+                                                                "time series")
+    p.add_argument("--json", action="store_true", help="print the figures as JSON on stdout")
+    p.set_defaults(func=run_attenuation)
+
+
+SUBCOMMANDS = [register_attenuation]
+
+
+def run_attenuation(args):
+    from pathlib import Path
+    from diagrams.experiments import attenuation as at
+    from diagrams.experiments.run import check_writable
+    if args.seeds < 1:
+        raise CLIError(f"--seeds: need at least 1, got {args.seeds}")
+    if args.workers is not None and args.workers < 1:
+        raise CLIError(f"--workers: need at least 1, got {args.workers}")
+    if args.gain is not None and not (math.isfinite(args.gain) and args.gain >= 0):
+        raise CLIError(f"--gain: a finite gain >= 0 m/s, got {args.gain}")
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise CLIError(f"--duration: a positive time in s, got {args.duration}")
+    check_writable(args.out, "out", directory=True)
+    presets = ["thesis", "physical"] if args.preset == "both" else [args.preset]
+    results = {}
+    for preset in presets:
+        try:
+            r = at.experiment(args.disturbance, preset, args.gain, args.seeds, args.duration,
+                              scheduler=args.scheduler, max_workers=args.workers)
+        except at.ExperimentError as e:
+            raise CLIError(str(e)) from None
+        out = Path(args.out) / preset if len(presets) > 1 else Path(args.out)
+        results[preset] = at.write(r, out)
+    data = results[presets[0]] if len(presets) == 1 else {
+        "disturbance": args.disturbance, "presets": results,
+        "attenuation_percent": {p: results[p]["attenuation_percent"] for p in presets}}
+    data["out"] = str(args.out)
+    emit(args, data, lambda d: _text(results, args.disturbance))
+
+
+def _text(results, disturbance):
+    from diagrams.experiments.attenuation import AXES, SIGNALS, THESIS_TABLE20
+    heads = {"u": "du", "u_dot": "du/dt", "phi": "dphi", "phi_dot": "dphi/dt"}
+    lines = [f"Table 20, {disturbance}: relative average power attenuation (%), mean +- spread over seeds (thesis)"]
+    for preset, r in results.items():
+        lines.append(f"  preset {preset}: {r['seeds']} seed(s), window from {r['window_from_s']:g} s, "
+                     f"gain {r['gain_m_per_s'] if r['gain_m_per_s'] is not None else 'the preset'}")
+        if not r["valid"]:
+            lines.append(f"    NOT VALID: these runs left the reference by more than {1e3 * r['collapse_threshold_m']:g} mm "
+                         f"(collapsed): {', '.join(r['collapsed_runs'])}; their deviations measure nothing")
+        lines.append("    " + "".join(f"{heads[w]:>22s}" for w in SIGNALS))
+        for a in AXES:
+            row = r["attenuation_percent"][a]
+            cells = "".join(f"{row[w]:9.1f} +-{row['spread'][w]:4.1f} ({THESIS_TABLE20[disturbance][a][w]:5.1f})"
+                            for w in SIGNALS)
+            lines.append(f"  {a} {cells}")
+        cl = r["closed_loop"]
+        lines.append(f"    IFF energy {', '.join(f'{e:.3g}' for e in r['iff_energy_J'])} J (> 0 dissipated), inward power "
+                     f"{', '.join(f'{100 * x:.0f} %' for x in r['iff_inward_power_fraction'])} of the time; stroke "
+                     f"saturations {cl['stroke_saturations']}")
+        lines.append(f"    plots: {', '.join(r.get('plots', []))}")
+    return "\n".join(lines)

@@ -1,0 +1,82 @@
+"""The Table 20 metric (eqs. 8.4, 8.5) on synthetic signals of known power, and the experiment's command line."""
+
+import numpy as np
+import pytest
+
+from diagrams.experiments import attenuation as at
+from tensdrake.cli import main
+
+
+def test_average_power_of_a_sine_and_of_white_noise():
+    """A sin(w t) over whole periods has power A^2/2 (trapezoid on 20001 samples: 1e-8); white noise of
+    variance s^2 has power s^2 within 4 standard errors (2 s^2 sqrt(2/N) for N samples)."""
+    t = np.linspace(0.0, 2.0, 20001)
+    x = np.column_stack([3.0 * np.sin(2 * np.pi * 5 * t), 0.5 * np.cos(2 * np.pi * 7 * t)])
+    assert at.average_power(x, t) == pytest.approx([4.5, 0.125], rel=1e-8)
+    rng = np.random.default_rng(1)
+    n = 200_000
+    w = 2.0 * rng.standard_normal(n)
+    tn = np.arange(n) * 1e-4
+    assert at.average_power(w, tn)[0] == pytest.approx(4.0, abs=4 * 4.0 * np.sqrt(2 / n))
+
+
+def test_the_window_counts_only_what_follows_it():
+    """The pulse metric starts at the falling edge: what happens before does not count."""
+    t = np.linspace(0.0, 1.0, 10001)
+    x = np.where(t < 0.5, 100.0, np.sin(2 * np.pi * 10 * (t - 0.5)))
+    assert at.average_power(x, t, t_from=0.5)[0] == pytest.approx(0.5, rel=1e-6)
+    with pytest.raises(at.ExperimentError, match="fewer than two samples"):
+        at.average_power(x, t, t_from=2.0)
+
+
+def test_relative_attenuation_of_known_deviations():
+    """Deviations (8.4) from each loop's own undisturbed run: open 2 sin, closed 1 sin, whatever the
+    undisturbed motions are, give (4 - 1) / 4 = 75 % (eq. 8.5); a closed loop twice as large, -300 %."""
+    t = np.linspace(0.0, 1.0, 5001)
+    s = np.sin(2 * np.pi * 8 * t)[:, None] * np.ones(3)
+    base_o = {w: np.outer(t, [1.0, 2.0, 3.0]) for w in at.SIGNALS}
+    base_c = {w: np.cos(t)[:, None] * np.ones(3) for w in at.SIGNALS}
+    open_run = {w: base_o[w] + 2 * s for w in at.SIGNALS}
+    closed_run = {w: base_c[w] + s for w in at.SIGNALS}
+    table = at.table20(open_run, closed_run, base_o, base_c, t, 0.0)
+    assert all(table[a][w] == pytest.approx(75.0, rel=1e-9) for a in at.AXES for w in at.SIGNALS)
+    worse = at.relative_power_attenuation(s, 2 * s, t)
+    assert worse == pytest.approx([-300.0] * 3)
+
+
+def test_task_signals_from_station_series():
+    pose = np.arange(12.0).reshape(2, 6)        # roll pitch yaw x y z
+    vel = 10 + np.arange(12.0).reshape(2, 6)    # w (3), v (3)
+    s = at.task_signals({"platform_pose": pose, "platform_velocity": vel})
+    assert s["u"].tolist() == [[3, 4, 5], [9, 10, 11]] and s["phi"].tolist() == [[0, 1, 2], [6, 7, 8]]
+    assert s["u_dot"][0].tolist() == [13, 14, 15] and s["phi_dot"][0].tolist() == [10, 11, 12]
+
+
+def test_cases_and_bad_settings():
+    c = at.cases("noise", "thesis", 70.0, 3)
+    assert len(c) == 8 and [x.controller for x in c[:2]] == ["ctc", "ctc+iff"] and c[-1].seed == 2
+    assert len(at.cases("pulse", "physical", None, 5)) == 4          # the pulse is deterministic: one seed
+    for args, text in ((("wind", "thesis", None, 1), "disturbance"), (("noise", "x", None, 1), "preset"),
+                       (("noise", "thesis", None, 0), "seeds"), (("noise", "thesis", -1.0, 1), "gain")):
+        with pytest.raises(at.ExperimentError, match=text):
+            at.cases(*args)
+
+
+def test_seeds_change_the_noise_and_only_the_noise():
+    a = at.scenario_of(at.Case("thesis", "ctc+iff", "noise", 0, 70.0, 0.2))
+    b = at.scenario_of(at.Case("thesis", "ctc+iff", "noise", 1, 70.0, 0.2))
+    assert a.top_wrench.noise.seed + 1 == b.top_wrench.noise.seed
+    assert a.base_motion.noise.seed + 1 == b.base_motion.noise.seed
+    assert a.loop.gains == [70.0] and a.duration == 0.2 and a.controller == "ctc+iff"
+
+
+@pytest.mark.parametrize("args, text", [
+    (["--seeds", "0"], "--seeds"),
+    (["--gain", "-3"], "--gain"),
+    (["--duration", "0"], "--duration"),
+    (["--workers", "0"], "--workers"),
+])
+def test_experiment_bad_input(capsys, tmp_path, args, text):
+    code = main(["experiment", "attenuation", "--disturbance", "noise", "--out", str(tmp_path / "o")] + args)
+    err = capsys.readouterr().err
+    assert code == 2 and text in err and "Traceback" not in err
