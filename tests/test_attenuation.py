@@ -80,3 +80,48 @@ def test_experiment_bad_input(capsys, tmp_path, args, text):
     code = main(["experiment", "attenuation", "--disturbance", "noise", "--out", str(tmp_path / "o")] + args)
     err = capsys.readouterr().err
     assert code == 2 and text in err and "Traceback" not in err
+
+
+def test_seeds_leave_the_sensor_noise_alone():
+    """The physical preset's sensor noise follows the scenario seed: the same in every run, so the
+    deviation from the undisturbed run is the disturbance's alone."""
+    runs = [at.scenario_of(c) for c in at.cases("noise", "physical", None, 3, 0.2)]
+    assert {s.seed for s in runs} == {runs[0].seed}
+    assert len({s.top_wrench.noise.seed for s in runs[2:]}) == 3
+
+
+def test_a_window_must_fit_in_the_run():
+    with pytest.raises(at.ExperimentError, match="falling edge"):
+        at.cases("pulse", "thesis", None, 1, 0.7)
+    assert at.window_start(at.cases("pulse", "thesis", None, 1, 0.8)[2]) == pytest.approx(0.5 + 0.2365)
+    with pytest.raises(at.ExperimentError, match="onset"):
+        at.cases("noise", "thesis", None, 1, 0.1)
+
+
+def test_left_reference_at_is_the_first_sample_beyond_the_limit():
+    t = np.linspace(0, 1, 11)
+    q_ref = np.zeros((11, 8))
+    q = q_ref.copy()
+    q[:, 2 + 4] = np.where(t >= 0.7, 0.03, 0.01)          # y of the joint starting at column 2
+    assert at.left_reference_at(t, q, q_ref, 2) == pytest.approx(0.7)
+    assert at.left_reference_at(t, q, q_ref, 2, limit=0.05) is None
+
+
+def test_results_are_written_complete_or_not_at_all(tmp_path, monkeypatch):
+    """A failure while writing (here: the plots) leaves neither the folder nor a staging folder."""
+    t = np.linspace(0.0, 0.3, 31)
+    sig = {w: np.zeros((31, 3)) for w in at.SIGNALS}
+    run = {"case": at.Case("thesis", "ctc", "none"), "t": t, "signals": sig, "loop_tensions": np.zeros((31, 6)),
+           "loop_cables": [7, 8, 9, 10, 11, 12], "power": None, "summary": {}, "scenario_yaml": "x: 1\n"}
+    result = {"disturbance": "noise", "preset": "thesis", "window_from_s": 0.1, "runs": [run] * 4}
+
+    def broken(*a, **k):
+        raise RuntimeError("disk full")
+    monkeypatch.setattr(at, "plots", broken)
+    with pytest.raises(RuntimeError, match="disk full"):
+        at.write(result, tmp_path / "out")
+    assert list(tmp_path.iterdir()) == []
+    monkeypatch.undo()
+    s = at.write(result, tmp_path / "out", plots_too=False)
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["attenuation.json", "scenarios", "timeseries.npz"]
+    assert s["scenarios"][0] == "scenarios/00_ctc_none_seed0.yaml" and list(tmp_path.iterdir()) == [tmp_path / "out"]

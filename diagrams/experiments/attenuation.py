@@ -118,7 +118,9 @@ class Case:
 
 def scenario_of(case: Case):
     """The station scenario of a case: the preset, its loop and disturbance, the noise seeded by ``seed``
-    (top stream Simulink's 23341 + seed, base 23342 + seed: PCG64 streams 0 and 1, independent)."""
+    (top stream Simulink's 23341 + seed, base 23342 + seed: PCG64 streams 0 and 1, independent). The
+    scenario's own seed (the sensor noise of the physical preset) stays the preset's in every run, so the
+    deviation from the undisturbed run (8.4) is the disturbance's alone."""
     from diagrams.station import load_scenario, with_disturbance
     s = load_scenario(case.preset)
     s = replace(s, controller=case.controller)
@@ -135,13 +137,21 @@ def scenario_of(case: Case):
             top = replace(top, noise=replace(top.noise, seed=top.noise.seed + int(case.seed)))
         if base is not None and base.noise is not None:
             base = replace(base, noise=replace(base.noise, seed=base.noise.seed + int(case.seed)))
-        s = replace(s, top_wrench=top, base_motion=base, seed=int(case.seed))
+        s = replace(s, top_wrench=top, base_motion=base)
     return s
+
+
+def left_reference_at(t, q, q_ref, start: int, limit: float = COLLAPSE_M) -> float | None:
+    """The first time (s) the top platform's position (model coordinates ``start + 3 .. start + 6`` of its
+    free joint) is farther than ``limit`` (m) from the reference, None if never."""
+    far = np.linalg.norm(q[:, start + 3:start + 6] - q_ref[:, start + 3:start + 6], axis=1) > limit
+    return float(t[np.argmax(far)]) if far.any() else None
 
 
 def run_case(case: Case) -> dict:
     """Build and run one case (a sweep task: module level, plain values in and out). Returns the logged
-    time, the task signals, the loop cables' tensions and power, the summary and the scenario as YAML."""
+    time, the task signals, the loop cables' tensions and power, the summary (with the time the run left
+    the reference, if it did) and the scenario as YAML."""
     from pydrake.common.yaml import yaml_dump_typed
     from diagrams.experiments.run import run
     from diagrams.station import build_station
@@ -149,12 +159,17 @@ def run_case(case: Case) -> dict:
     station = build_station(s)
     r = run(station, progress=False)
     loop = [c - 1 for c in s.loop.cables]        # the IFF cables, also in the open loop (held there)
-    out = {"case": case, "t": r.t, "signals": task_signals(r.series),
-           "loop_tensions": np.asarray(r.series["tensions"])[:, loop], "loop_cables": [i + 1 for i in loop],
-           "power": np.asarray(r.series["power"]) if "power" in r.series else None,
-           "strokes": np.asarray(r.series["strokes"]) if "strokes" in r.series else None,
-           "summary": r.summary, "scenario_yaml": yaml_dump_typed(s)}
-    return out
+    summary = dict(r.summary)
+    summary["left_reference_at_s"] = None
+    if "q_reference" in r.series and station.top_platform is not None:
+        joint = station.model.joint_of(station.top_platform).name
+        summary["left_reference_at_s"] = left_reference_at(r.t, r.series["q"], r.series["q_reference"],
+                                                           r.q_names.index(f"{joint}.roll"))
+    return {"case": case, "t": r.t, "signals": task_signals(r.series),
+            "loop_tensions": np.asarray(r.series["tensions"])[:, loop], "loop_cables": [i + 1 for i in loop],
+            "power": np.asarray(r.series["power"]) if "power" in r.series else None,
+            "summary": summary, "scenario_yaml": yaml_dump_typed(s),
+            "gains": [float(g) for g in s.loop.gains]}
 
 
 def window_start(case: Case) -> float:
@@ -163,8 +178,7 @@ def window_start(case: Case) -> float:
     if case.disturbance == "pulse":
         p = s.top_wrench.pulse
         return float(p.start + p.duration)
-    noise = s.top_wrench.noise
-    return float(noise.start) if noise is not None else 0.0
+    return float(s.top_wrench.noise.start)
 
 
 def cases(disturbance: str, preset: str, gain: float | None, seeds: int, duration: float | None = None,
@@ -175,16 +189,27 @@ def cases(disturbance: str, preset: str, gain: float | None, seeds: int, duratio
         raise ExperimentError(f"disturbance must be one of {DISTURBANCES} (got {disturbance!r})")
     if preset not in PRESETS:
         raise ExperimentError(f"preset must be one of {PRESETS} (got {preset!r})")
-    if not (isinstance(seeds, int) and seeds >= 1):
+    if isinstance(seeds, bool) or not (isinstance(seeds, (int, np.integer)) and seeds >= 1):
         raise ExperimentError(f"seeds must be a positive integer (got {seeds!r})")
     if gain is not None and not (np.isfinite(gain) and gain >= 0):
         raise ExperimentError(f"gain must be finite and >= 0 m/s (got {gain!r})")
-    n = 1 if disturbance == "pulse" else seeds
+    if duration is not None and not (np.isfinite(duration) and duration > 0):
+        raise ExperimentError(f"duration must be a positive time in s (got {duration!r})")
+    n = 1 if disturbance == "pulse" else int(seeds)
     kw = dict(gain=gain, duration=duration, log_period=log_period)
     out = [Case(preset, "ctc", "none", 0, **kw), Case(preset, "ctc+iff", "none", 0, **kw)]
     for k in range(n):
         out += [Case(preset, "ctc", disturbance, k, **kw), Case(preset, "ctc+iff", disturbance, k, **kw)]
+    t_from, length = window_start(out[2]), scenario_of(out[2]).duration
+    if length <= t_from + 0.01:
+        raise ExperimentError(f"duration {length:g} s leaves no window: the {disturbance} metric starts at "
+                              f"{t_from:g} s ({'the falling edge' if disturbance == 'pulse' else 'the onset'}); "
+                              f"give more than {t_from + 0.01:g} s")
     return out
+
+
+def _spread(values) -> float:
+    return float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
 
 
 def experiment(disturbance: str, preset: str = "thesis", gain: float | None = None, seeds: int = 3,
@@ -203,39 +228,34 @@ def experiment(disturbance: str, preset: str = "thesis", gain: float | None = No
         if len(r["t"]) != len(t) or not np.allclose(r["t"], t):
             raise ExperimentError("the runs were logged at different times; they cannot be subtracted")
     t_from = window_start(todo[2])
-    per_seed = []
-    for k in range(2, len(runs), 2):
-        o, c = runs[k], runs[k + 1]
-        per_seed.append(table20(o["signals"], c["signals"], ref_open["signals"], ref_closed["signals"], t, t_from))
+    pairs = [(runs[k], runs[k + 1]) for k in range(2, len(runs), 2)]
+    per_seed = [table20(o["signals"], c["signals"], ref_open["signals"], ref_closed["signals"], t, t_from)
+                for o, c in pairs]
     table = {a: {w: float(np.mean([p[a][w] for p in per_seed])) for w in SIGNALS} for a in AXES}
-    spread = {a: {w: (float(np.std([p[a][w] for p in per_seed], ddof=1)) if len(per_seed) > 1 else 0.0)
-                  for w in SIGNALS} for a in AXES}
-    # the mid cables' force fluctuations (Fig. 65) and the IFF power (eq. 8.6, Fig. 66)
-    fluct = []
-    for k in range(2, len(runs), 2):
-        o, c = runs[k], runs[k + 1]
-        fluct.append({"open_rms_N": np.sqrt(average_power(o["loop_tensions"] - ref_open["loop_tensions"], t, t_from)).tolist(),
-                      "closed_rms_N": np.sqrt(average_power(c["loop_tensions"] - ref_closed["loop_tensions"], t, t_from)).tolist()})
-    power = [runs[k + 1]["power"] for k in range(2, len(runs), 2)]
-    energy = [float(np.trapezoid(p.sum(axis=1), t)) for p in power if p is not None]
-    inward = [float(np.mean(p.sum(axis=1) < 0)) for p in power if p is not None]
-    closed_summaries = [runs[k + 1]["summary"] for k in range(2, len(runs), 2)]
-    collapsed = [f"{r['case'].controller} {r['case'].disturbance} seed {r['case'].seed}" for r in runs
-                 if (r["summary"].get("max_tracking_error_m") or 0.0) > COLLAPSE_M]
+    spread = {a: {w: _spread([p[a][w] for p in per_seed]) for w in SIGNALS} for a in AXES}
+    # the mid cables' force fluctuations (Fig. 65): RMS of disturbed minus undisturbed tension in the window
+    fluct = [{"open_rms_N": np.sqrt(average_power(o["loop_tensions"] - ref_open["loop_tensions"], t, t_from)).tolist(),
+              "closed_rms_N": np.sqrt(average_power(c["loop_tensions"] - ref_closed["loop_tensions"], t, t_from)).tolist()}
+             for o, c in pairs]
+    # the IFF power (eq. 8.6, Fig. 66; the station's iff.power, > 0 taken out of the structure)
+    power = [c["power"].sum(axis=1) for _, c in pairs if c["power"] is not None]
+    energy = [float(np.trapezoid(p, t)) for p in power]
+    inward = [float(np.mean(p[t >= t_from] < 0)) for p in power]
+    collapsed = {f"{r['case'].controller} {r['case'].disturbance} seed {r['case'].seed}": r["summary"]["left_reference_at_s"]
+                 for r in runs if r["summary"]["left_reference_at_s"] is not None}
     return {
         "valid": not collapsed, "collapsed_runs": collapsed, "collapse_threshold_m": COLLAPSE_M,
         "disturbance": disturbance, "preset": preset, "seeds": len(per_seed),
-        "gain_m_per_s": gain, "window_from_s": t_from, "duration_s": float(t[-1]),
+        "gain_m_per_s": gain, "gains_m_per_s": ref_closed["gains"], "window_from_s": t_from, "duration_s": float(t[-1]),
         "attenuation_percent": {a: {**table[a], "spread": spread[a]} for a in AXES},
         "per_seed_percent": per_seed,
         "thesis_percent": THESIS_TABLE20[disturbance],
         "mid_cable_force_fluctuation": {"cables": ref_open["loop_cables"], "per_seed": fluct},
         "iff_energy_J": energy, "iff_inward_power_fraction": inward,
-        "closed_loop": {"max_tracking_error_m": [s.get("max_tracking_error_m") for s in closed_summaries],
-                        "stroke_saturations": [s.get("stroke_saturations") for s in closed_summaries],
-                        "min_tension_N": [s.get("min_tension_N") for s in closed_summaries]},
-        "open_loop": {"max_tracking_error_m": [runs[k]["summary"].get("max_tracking_error_m")
-                                               for k in range(2, len(runs), 2)]},
+        "max_tracking_error_m": {f"{r['case'].controller} {r['case'].disturbance} seed {r['case'].seed}":
+                                 r["summary"].get("max_tracking_error_m") for r in runs},
+        "closed_loop": {"stroke_saturations": [c["summary"].get("stroke_saturations") for _, c in pairs],
+                        "min_tension_N": [c["summary"].get("min_tension_N") for _, c in pairs]},
         "runs": runs,
     }
 
@@ -250,7 +270,6 @@ def plots(result: dict, out_dir) -> list[str]:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from tensdrake.io import atomic_write
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     runs = result["runs"]
@@ -261,8 +280,7 @@ def plots(result: dict, out_dir) -> list[str]:
 
     def save(fig, name):
         path = out / name
-        with atomic_write(path, "wb") as f:
-            fig.savefig(f, format="png", dpi=110, bbox_inches="tight")
+        fig.savefig(path, format="png", dpi=110, bbox_inches="tight")
         plt.close(fig)
         written.append(str(path))
 
@@ -310,19 +328,15 @@ def plots(result: dict, out_dir) -> list[str]:
     return written
 
 
-def write(result: dict, out_dir, plots_too: bool = True) -> dict:
-    """The scenario file of every run, the time series, the plots, then ``attenuation.json`` (last: a
-    folder with it is complete). Returns the JSON-able summary."""
-    from tensdrake.io import atomic_write, write_json
-    out = Path(out_dir)
-    (out / "scenarios").mkdir(parents=True, exist_ok=True)
-    names = []
-    arrays = {}
+def _write_into(result: dict, folder: Path, plots_too: bool) -> dict:
+    """The scenario file of every run, the time series, the plots and ``attenuation.json`` into ``folder``."""
+    from tensdrake.io import write_json
+    (folder / "scenarios").mkdir(parents=True, exist_ok=True)
+    names, arrays = [], {}
     for k, r in enumerate(result["runs"]):
         case = r["case"]
         name = f"{k:02d}_{case.controller.replace('+', '_')}_{case.disturbance}_seed{case.seed}"
-        with atomic_write(out / "scenarios" / f"{name}.yaml", "w") as f:
-            f.write(r["scenario_yaml"])
+        (folder / "scenarios" / f"{name}.yaml").write_text(r["scenario_yaml"])
         names.append(name)
         arrays[f"{name}.t"] = r["t"]
         for w, v in r["signals"].items():
@@ -330,15 +344,71 @@ def write(result: dict, out_dir, plots_too: bool = True) -> dict:
         arrays[f"{name}.loop_tensions"] = r["loop_tensions"]
         if r["power"] is not None:
             arrays[f"{name}.power"] = r["power"]
-    with atomic_write(out / "timeseries.npz", "wb") as f:
+    with open(folder / "timeseries.npz", "wb") as f:
         np.savez_compressed(f, **arrays)
     summary = {k: v for k, v in result.items() if k != "runs"}
     summary["runs"] = names
+    summary["scenarios"] = [f"scenarios/{n}.yaml" for n in names]
     summary["run_summaries"] = [_jsonable(r["summary"]) for r in result["runs"]]
-    if plots_too:
-        summary["plots"] = plots(result, out)
-    write_json(out / "attenuation.json", summary)
+    summary["plots"] = [Path(p).name for p in plots(result, folder)] if plots_too else []
+    write_json(folder / "attenuation.json", summary)
     return summary
+
+
+def write(result: dict, out_dir, plots_too: bool = True) -> dict:
+    """Write an experiment's results to ``out_dir``, complete or not at all: everything goes to a staging
+    folder beside it first and is moved in only when all of it is written (``attenuation.json`` last, so a
+    folder holding it is complete). Returns the JSON-able summary (file names relative to ``out_dir``)."""
+    return write_many({Path(out_dir): result}, plots_too)[Path(out_dir)]
+
+
+def write_many(results: dict, plots_too: bool = True) -> dict:
+    """``{out_dir: result}`` written as by :func:`write`, all staged before any is moved into place (the
+    CLI's ``--preset both``: both presets' folders or neither)."""
+    import shutil
+    import tempfile
+    staged, summaries = [], {}
+    try:
+        for out, result in results.items():
+            out = Path(out)
+            out.parent.mkdir(parents=True, exist_ok=True)
+            tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.staging-", dir=out.parent))
+            staged.append((tmp, out))
+            summaries[out] = _write_into(result, tmp, plots_too)
+        for tmp, out in staged:
+            _move_in(tmp, out)
+    finally:
+        for tmp, _ in staged:
+            shutil.rmtree(tmp, ignore_errors=True)
+    return summaries
+
+
+def _move_in(tmp: Path, out: Path) -> None:
+    """Move a staged folder's content into ``out`` (made if missing; other files there are kept, this
+    experiment's ``scenarios/`` replaced whole), ``attenuation.json`` last."""
+    import os
+    import shutil
+    out.mkdir(parents=True, exist_ok=True)
+    if (out / "scenarios").exists():
+        shutil.rmtree(out / "scenarios")
+    os.replace(tmp / "scenarios", out / "scenarios")
+    for f in sorted(tmp.iterdir(), key=lambda f: f.name == "attenuation.json"):
+        os.replace(f, out / f.name)
+
+
+def run_attenuation(preset: str = "thesis", disturbance: str = "noise", gain: float | None = None, seeds: int = 3,
+                    duration: float | None = None, out_dir=None, executor=None, scheduler: str | None = None,
+                    max_workers: int | None = None, progress: bool = True, plots_too: bool = True) -> dict:
+    """Table 20 for one preset and disturbance, as a JSON-able dict (the CLI's ``attenuation.json``);
+    written to ``out_dir`` (complete or not at all) if given. ``duration`` (s) shortens every run (a quick
+    look: 0.3 s of noise runs in ~20 s on two cores; the pulse needs more than its falling edge, 0.74 s);
+    ``executor``/``scheduler``/``max_workers`` as in ``tensdrake.sweep.run_sweep``; ``progress``: a tqdm
+    bar over the runs."""
+    result = experiment(disturbance, preset, gain, seeds, duration, scheduler=scheduler, executor=executor,
+                        max_workers=max_workers, progress=progress)
+    if out_dir is not None:
+        return write(result, out_dir, plots_too)
+    return _jsonable({k: v for k, v in result.items() if k != "runs"})
 
 
 def _jsonable(d):

@@ -1,14 +1,15 @@
 """tensdrake experiment SUBCOMMAND: the chapter-8 experiments that run the station many times.
 
-Subcommands register in SUBCOMMANDS (one function each, ``register_<name>(sub)``), so another experiment
-(``faults``) adds one function here and nothing else.
+Each experiment is one function ``register_<name>(sub)`` that adds its parser to ``sub`` (and sets
+``func``), listed in ``SUBCOMMANDS``: another experiment (``faults``) adds its function and one entry
+there, nothing else. The experiments' code lives in ``diagrams/experiments/`` (imported lazily).
 """
 
 from __future__ import annotations
 
 import math
 
-from .common import CLIError, emit
+from .common import CLIError, add_output, emit
 
 PRESETS = ("thesis", "physical", "both")
 
@@ -37,8 +38,8 @@ def register_attenuation(sub):
     p.add_argument("--duration", type=float, help="simulated time per run, s (default: the preset's 1.5 s)")
     p.add_argument("--workers", type=int, help="local processes (default: the CPU count)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="a dask.distributed scheduler (tcp://host:8786) to run on")
-    p.add_argument("--out", required=True, metavar="DIR", help="results: attenuation.json, plots, scenario files, "
-                                                                "time series")
+    add_output(p, "--out", directory=True, required=True,
+               help="results (written complete or not at all): attenuation.json, plots, scenario files, time series")
     p.add_argument("--json", action="store_true", help="print the figures as JSON on stdout")
     p.set_defaults(func=run_attenuation)
 
@@ -49,7 +50,7 @@ SUBCOMMANDS = [register_attenuation]
 def run_attenuation(args):
     from pathlib import Path
     from diagrams.experiments import attenuation as at
-    from diagrams.experiments.run import check_writable
+    from tensdrake.sweep import SweepError
     if args.seeds < 1:
         raise CLIError(f"--seeds: need at least 1, got {args.seeds}")
     if args.workers is not None and args.workers < 1:
@@ -58,18 +59,25 @@ def run_attenuation(args):
         raise CLIError(f"--gain: a finite gain >= 0 m/s, got {args.gain}")
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise CLIError(f"--duration: a positive time in s, got {args.duration}")
-    check_writable(args.out, "out", directory=True)
     presets = ["thesis", "physical"] if args.preset == "both" else [args.preset]
-    results = {}
-    for preset in presets:
+    out = {p: (Path(args.out) / p if len(presets) > 1 else Path(args.out)) for p in presets}
+    computed = {}
+    for preset in presets:          # every preset computed before anything is written
         try:
-            r = at.experiment(args.disturbance, preset, args.gain, args.seeds, args.duration,
-                              scheduler=args.scheduler, max_workers=args.workers)
+            computed[out[preset]] = at.experiment(args.disturbance, preset, args.gain, args.seeds, args.duration,
+                                                  scheduler=args.scheduler, max_workers=args.workers,
+                                                  progress=not args.json)
         except at.ExperimentError as e:
             raise CLIError(str(e)) from None
-        out = Path(args.out) / preset if len(presets) > 1 else Path(args.out)
-        results[preset] = at.write(r, out)
-    data = results[presets[0]] if len(presets) == 1 else {
+        except ImportError as e:
+            raise CLIError(f"--scheduler: {e}") from None
+        except (OSError, TimeoutError) as e:
+            raise CLIError(f"--scheduler {args.scheduler}: cannot reach it ({e})") from None
+        except SweepError as e:
+            raise CLIError(f"a run of the experiment failed: {e}") from None
+    written = at.write_many(computed)
+    results = {p: written[out[p]] for p in presets}
+    data = dict(results[presets[0]]) if len(presets) == 1 else {
         "disturbance": args.disturbance, "presets": results,
         "attenuation_percent": {p: results[p]["attenuation_percent"] for p in presets}}
     data["out"] = str(args.out)
@@ -82,10 +90,11 @@ def _text(results, disturbance):
     lines = [f"Table 20, {disturbance}: relative average power attenuation (%), mean +- spread over seeds (thesis)"]
     for preset, r in results.items():
         lines.append(f"  preset {preset}: {r['seeds']} seed(s), window from {r['window_from_s']:g} s, "
-                     f"gain {r['gain_m_per_s'] if r['gain_m_per_s'] is not None else 'the preset'}")
+                     f"{r['duration_s']:g} s runs, IFF gain {', '.join(f'{g:g}' for g in r['gains_m_per_s'])} m/s")
         if not r["valid"]:
-            lines.append(f"    NOT VALID: these runs left the reference by more than {1e3 * r['collapse_threshold_m']:g} mm "
-                         f"(collapsed): {', '.join(r['collapsed_runs'])}; their deviations measure nothing")
+            left = ", ".join(f"{name} at {t:.3g} s" for name, t in r["collapsed_runs"].items())
+            lines.append(f"    NOT VALID: runs left the reference by more than {1e3 * r['collapse_threshold_m']:g} mm "
+                         f"({left}); what follows measures a collapsed structure")
         lines.append("    " + "".join(f"{heads[w]:>22s}" for w in SIGNALS))
         for a in AXES:
             row = r["attenuation_percent"][a]
