@@ -286,7 +286,7 @@ def plots(result: dict, out_dir) -> list[str]:
 
     units = {"u": ("\u0394u", "mm", 1e3), "u_dot": ("\u0394u'", "mm/s", 1e3),
              "phi": ("\u0394\u03c6", "mrad", 1e3), "phi_dot": ("\u0394\u03c6'", "mrad/s", 1e3)}
-    fig, axes = plt.subplots(4, 3, figsize=(13, 11), sharex=True)
+    fig, axes = plt.subplots(4, 3, figsize=(13, 11), sharex=True, layout="constrained")
     for r, w in enumerate(SIGNALS):
         name, unit, scale = units[w]
         for i, a in enumerate(AXES):
@@ -302,7 +302,7 @@ def plots(result: dict, out_dir) -> list[str]:
     fig.suptitle(f"Disturbance rejection error of the top platform (eq. 8.4; u position, \u03c6 roll-pitch-yaw, ' = "
                  f"rate), {result['disturbance']}, preset {result['preset']}; dotted: the metric's window opens", fontsize=10)
     save(fig, f"deviation_{tag}.png")
-    fig, axes = plt.subplots(2, 3, figsize=(13, 5.5), sharex=True, sharey=True)
+    fig, axes = plt.subplots(2, 3, figsize=(13, 5.5), sharex=True, sharey=True, layout="constrained")
     for k, ax in enumerate(axes.ravel()):
         ax.plot(t, o["loop_tensions"][:, k] - ref_o["loop_tensions"][:, k], lw=0.6, label="open loop")
         ax.plot(t, c["loop_tensions"][:, k] - ref_c["loop_tensions"][:, k], lw=0.6, label="closed loop")

@@ -95,7 +95,7 @@ def _text(results, disturbance):
             left = ", ".join(f"{name} at {t:.3g} s" for name, t in r["collapsed_runs"].items())
             lines.append(f"    NOT VALID: runs left the reference by more than {1e3 * r['collapse_threshold_m']:g} mm "
                          f"({left}); what follows measures a collapsed structure")
-        lines.append("    " + "".join(f"{heads[w]:>22s}" for w in SIGNALS))
+        lines.append("    " + "".join(f"{heads[w] + ' (thesis)':>24s}" for w in SIGNALS))
         for a in AXES:
             row = r["attenuation_percent"][a]
             cells = "".join(f"{row[w]:9.1f} +-{row['spread'][w]:4.1f} ({THESIS_TABLE20[disturbance][a][w]:5.1f})"
