@@ -284,8 +284,54 @@ def step_tuning(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
     sec.figure(fig, "singular_values_closed_loop.png", "Singular-value bounds, open and closed loop (Figs. 59-62)")
 
 
+def _table20_rows(result: dict) -> list[dict]:
+    rows = []
+    for axis in ("x", "y", "z"):
+        ours, spread, theirs = result["attenuation_percent"][axis], result["attenuation_percent"][axis]["spread"], \
+            result["thesis_percent"][axis]
+        row = {"axis": axis}
+        for w in ("u", "u_dot", "phi", "phi_dot"):
+            row[w] = f"{ours[w]:.1f} +- {spread[w]:.1f} ({theirs[w]:.1f})"
+        rows.append(row)
+    return rows
+
+
+def step_attenuation(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
+    """Open (CTC) against closed loop (CTC + IFF) under the thesis's disturbances (ch. 8.3, Table 20)."""
+    import tempfile
+
+    from diagrams.experiments import attenuation
+    from tensdrake.sweep import SerialExecutor
+
+    executor = SerialExecutor() if s.quick else None       # the quick run is shorter than a pool's start-up
+    for dist in s.disturbances:
+        res = attenuation.experiment(dist, preset=s.preset, seeds=s.seeds, duration=s.attenuation_duration_s,
+                                     executor=executor, progress=False)
+        fig = {k: v for k, v in res.items() if k != "runs"}
+        figures[f"attenuation_{dist}"] = fig
+        what = ("band-limited white noise on the top platform and the base (Table 19)" if dist == "noise"
+                else "the 148 N force pulse on the top platform, measured after its falling edge")
+        sec = rep.section(f"Vibration suppression in the nonlinear run: {dist} (ch. 8.3, Table 20, Figs. 63-66)",
+                          f"{what}; relative average power attenuation (eq. 8.5) of the top platform's deviation "
+                          f"from the undisturbed run (eq. 8.4), {res['seeds']} seed(s), the {s.preset} preset's IFF gain.")
+        sec.table(_table20_rows(res), caption="Attenuation in % (mean +- spread over seeds; the thesis's Table 20 "
+                                              "in brackets)")
+        if not res["valid"]:
+            left = ", ".join(f"{name} at {t:.3g} s" for name, t in res["collapsed_runs"].items())
+            sec.text(f"Runs left the reference by more than {1e3 * res['collapse_threshold_m']:g} mm ({left}): their "
+                     f"deviations measure the collapse, not the vibration.", note=True)
+        with tempfile.TemporaryDirectory() as tmp:
+            for path in attenuation.plots(res, tmp):
+                p = Path(path)
+                sec.image(p.name, p.read_bytes(), p.stem.replace("_", " "))
+        sec.json({k: fig[k] for k in ("gains_m_per_s", "iff_energy_J", "iff_inward_power_fraction",
+                                      "max_tracking_error_m", "closed_loop") if k in fig},
+                 "IFF gains (m/s), energy (J, > 0 dissipated), tracking error (m) and tensions of the runs")
+
+
 STEPS = [("structure and statics", step_structure), ("open-loop plants along the trajectory", step_plants),
-         ("CTC tracking", step_tracking), ("IFF gain synthesis", step_tuning)]
+         ("CTC tracking", step_tracking), ("IFF gain synthesis", step_tuning),
+         ("open vs closed loop", step_attenuation)]
 
 
 def run_demo(out_dir: str | Path, quick: bool = False, progress: bool = True) -> DemoResult:

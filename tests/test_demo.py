@@ -30,6 +30,12 @@ def test_report_folder_holds_the_figures_and_their_settings(demo):
     tuned = {(t["plant"], t["as_thesis"]): t for t in fig["tuning"]}
     assert not tuned[("pa1", True)]["stable"] and tuned[("pa1", False)]["stable"]
     assert tuned[("pa1", False)]["attenuation_dB"]["mode1"] > 20.0
+    # open against closed loop under the Table 19 noise: Table 20's layout, the thesis's numbers beside
+    att = fig["attenuation_noise"]
+    assert set(att["attenuation_percent"]) == {"x", "y", "z"}
+    assert att["thesis_percent"]["x"]["u"] == 88.6
+    assert all(np.isfinite(att["attenuation_percent"][a][w]) for a in "xyz" for w in ("u", "u_dot", "phi", "phi_dot"))
+    assert any(n.startswith("deviation_") for n in names) and any(n.startswith("iff_power_") for n in names)
     # the thesis's open-loop norms (ch. 8.1), also at two operating points (0.5 s, T/2 = 1 s hold the peaks)
     assert fig["pa1_hinf_dB"] == pytest.approx(91.0, abs=0.5)
     assert fig["pa2_hinf_dB"] == pytest.approx(14.6, abs=0.2)
