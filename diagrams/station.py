@@ -81,6 +81,7 @@ class CtcConfig:
     sample_period: float = 1e-3        # s; 0 = continuous
     hold: str = "rate"                 # between samples: "rate" (spool speed held) or "value" (rest lengths)
     invert_at: str = "reference"       # force law inverted at the reference's cable lengths, or "measured"
+    loop_strokes: str = "ignored"      # at the reference: the loop's strokes ignored or "compensated"
     replay: bool = False               # apply the law's rest-length history along the reference, open loop
     t_min: float = 0.0                 # N, tension-only allocation bounds (bilateral cables ignore them)
     t_max: float = 0.0                 # N, 0 = no upper bound
@@ -573,7 +574,8 @@ def _add_ctc(builder, station: Station, strokes_full, rates_full) -> None:
             mp.v_index, driven, CtcGains(s.ctc.kp, s.ctc.ki, s.ctc.kd), s.ctc.sample_period,
             bilateral=station.bilateral, t_min=s.ctc.t_min, t_max=s.ctc.t_max if s.ctc.t_max > 0 else math.inf,
             hold=s.ctc.hold if s.ctc.sample_period > 0 else "value", plant_step=float(s.plant.time_step),
-            reference=_reference_at(ref, expand), invert_at=s.ctc.invert_at, prescribed_velocities=prescribed)
+            reference=_reference_at(ref, expand), invert_at=s.ctc.invert_at, prescribed_velocities=prescribed,
+            loop_strokes=s.ctc.loop_strokes)
     except ControllerSettingError as e:
         raise ScenarioError(str(e)) from None
     station.ctc = ctc

@@ -135,3 +135,55 @@ def test_base_motion_moves_the_base_under_the_ctc():
     base = r.series["base_pose"]
     assert np.abs(base).max() > 1e-6 and "base moved" in " ".join(r.summary["notes"])
     assert r.summary["max_tracking_error_m"] < 1e-3
+
+
+def test_ctc_compensating_the_loop_strokes_takes_over_what_twelve_cables_can():
+    """``loop_strokes: compensated``: the CTC (inverting at the reference) counts the loop cables' strokes
+    in their tensions, so the driven cables take over what the strokes change. Truth: the generalised
+    force all 18 cables deliver at the reference state, J^T t, with the force law evaluated outside the
+    controller. Without strokes both settings give the same rest lengths (exactly). With strokes on
+    cables 7-12 the ignoring law's force is off by the strokes' whole J_u^T dt_u; the compensating one
+    by the part of it outside the span of the 12 driven cables' directions, (I - P) J_u^T dt_u with P
+    the projector onto range(J_d^T) (least squares), to 1e-6 relative (round-off of the solves). That
+    part is most of it here (measured: 69 -> 47 N): the mid cables act on the motions the spool cables
+    cannot reach, which is why compensating the strokes does not prevent the thesis preset's collapse."""
+    from tensdrake import cable_law
+    from tensdrake.trajectory import ReferenceMotion
+    from diagrams.inverse_dynamics import InverseDynamics
+    m = catalog.load("manipulator")
+    laws = {k: build_station(Scenario(controller="ctc+iff", duration=0.1,
+                                      ctc=CtcConfig(sample_period=0.0, loop_strokes=k)), model=m).ctc
+            for k in ("ignored", "compensated")}
+    inv, motion = InverseDynamics(m), ReferenceMotion(m)
+    s_ = motion.state(0.93)
+    v, vdot = inv.velocities(s_.q, s_.v, s_.a)
+    mp = build_station(Scenario(controller="ctc", duration=0.1), model=m).model_plant
+    x = np.r_[mp.q_to_plant(s_.q), mp.v_to_plant(v)]
+    n = len(m.cables)
+    strokes, rates = np.zeros(n), np.zeros(n)
+    strokes[6:12] = 50e-6 * np.array([1, -1, 1, -1, 1, -1])
+    k_s, b_s, l_a00, c_a = cable_law.cable_parameters(m)
+
+    def delivered(ctc, d):
+        rl = ctc.law(x, s_.q, v, vdot, d, rates, np.zeros(len(v)))[0]
+        L, L_dot, Jv = ctc.jac(ctc._ctx, x[len(s_.q):])
+        t = cable_law.tension(L, L_dot, rl, d, rates, k_s, b_s, l_a00, c_a, bilateral=True)
+        return rl, Jv.T @ t, Jv, L, L_dot
+
+    z = np.zeros(n)
+    rl_i0, f0, Jv, L, L_dot = delivered(laws["ignored"], z)
+    assert np.array_equal(rl_i0, delivered(laws["compensated"], z)[0])
+    u, d = np.arange(6, 12), np.r_[0:6, 12:18]
+    args = (L[u], L_dot[u], rl_i0[u])
+    dt_u = (cable_law.tension(*args, strokes[u], rates[u], k_s[u], b_s[u], l_a00[u], c_a[u], bilateral=True)
+            - cable_law.tension(*args, z[u], rates[u], k_s[u], b_s[u], l_a00[u], c_a[u], bilateral=True))
+    push = Jv[u].T @ dt_u
+    Jd = Jv[d].T
+    outside = push - Jd @ np.linalg.lstsq(Jd, push, rcond=None)[0]
+    f_ign = delivered(laws["ignored"], strokes)[1]
+    f_comp = delivered(laws["compensated"], strokes)[1]
+    assert np.linalg.norm(f_ign - f0 - push) < 1e-6 * np.linalg.norm(push)
+    assert np.linalg.norm(f_comp - f0 - outside) < 1e-6 * np.linalg.norm(push)
+    assert 0.1 * np.linalg.norm(push) < np.linalg.norm(outside) < np.linalg.norm(push)
+    with pytest.raises(ScenarioError, match="loop_strokes"):
+        build_station(Scenario(controller="ctc+iff", duration=0.1, ctc=CtcConfig(loop_strokes="sometimes")), model=m)

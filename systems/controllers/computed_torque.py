@@ -54,6 +54,7 @@ from tensdrake.allocation import allocate
 
 HOLDS = ("value", "rate")
 INVERT_AT = ("reference", "measured")
+LOOP_STROKES = ("ignored", "compensated")
 
 
 class ControllerSettingError(ValueError):
@@ -120,7 +121,7 @@ class ComputedTorqueController(LeafSystem):
     def __init__(self, plant, attachments, params, rest_lengths, q_index, v_index, driven, gains=CtcGains(),
                  sample_period: float = 1e-3, bilateral: bool = True, t_min: float = 0.0,
                  t_max: float = math.inf, hold: str = "value", plant_step: float = 0.0, reference=None,
-                 invert_at: str = "reference", prescribed_velocities=()):
+                 invert_at: str = "reference", prescribed_velocities=(), loop_strokes: str = "ignored"):
         LeafSystem.__init__(self)
         n = attachments.num_cables
         driven = sorted(set(int(k) for k in driven))
@@ -132,6 +133,8 @@ class ComputedTorqueController(LeafSystem):
             raise ControllerSettingError(f"CTC tension bounds [{t_min}, {t_max}] N: need 0 <= t_min < t_max")
         if invert_at not in INVERT_AT:
             raise ControllerSettingError(f"CTC invert_at {invert_at!r}: use one of {INVERT_AT}")
+        if loop_strokes not in LOOP_STROKES:
+            raise ControllerSettingError(f"CTC loop_strokes {loop_strokes!r}: use one of {LOOP_STROKES}")
         if hold not in HOLDS:
             raise ControllerSettingError(f"CTC hold {hold!r}: use one of {HOLDS}")
         if hold == "rate" and (sample_period <= 0 or reference is None):
@@ -147,6 +150,7 @@ class ComputedTorqueController(LeafSystem):
         self.plant, self.gains, self.period = plant, gains, float(sample_period)
         self.hold, self.plant_step, self.reference = hold, float(plant_step), reference
         self.invert_at = invert_at
+        self.loop_strokes = loop_strokes
         # rows of the allocation: every generalised velocity but those moved by other means (a driven base)
         self.rows = np.setdiff1d(np.arange(plant.num_velocities()), np.asarray(prescribed_velocities, int))
         self._ref_ctx = plant.CreateDefaultContext()
@@ -222,7 +226,8 @@ class ComputedTorqueController(LeafSystem):
             xr[self.q_index], xr[self.nq + self.v_index] = q_d, v_d
             self.plant.SetPositionsAndVelocities(self._ref_ctx, xr)
             L, L_dot, _ = self.jac(self._ref_ctx, xr[self.nq:])
-            strokes = stroke_rates = np.zeros(self.n)
+            if self.loop_strokes == "ignored":
+                strokes = stroke_rates = np.zeros(self.n)
         t_u = cable_law.tension(L[u], L_dot[u], rl[u], strokes[u], stroke_rates[u], k_s[u], b_s[u], l_a00[u],
                                 c_a[u], bilateral=self.bilateral)
         r = self.rows
