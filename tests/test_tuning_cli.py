@@ -69,3 +69,26 @@ def test_tune_bad_input(capsys, plant_file, args, text):
         argv = ["--plants", plant_file] + args
     code, _, err = _tune(capsys, *argv)
     assert code == 2 and text in err and "Traceback" not in err
+
+
+def test_tune_keeps_the_stroke_along_the_motion_within_its_limit(capsys, plant_file, tmp_path):
+    """--trajectory-stroke with the tensions of a run (--loop-tensions: a timeseries.npz with t and all
+    18 tensions). A 40 N pulse on cable 9 like the one at the cycle's peak: the gain returned puts the
+    stroke's peak at the limit (it grows with the gain; the unconstrained optimum is far above)."""
+    import numpy as np
+    t = np.arange(0.0, 1.5, 0.002)
+    T = np.full((len(t), 18), 2.0)
+    T[:, 8] += 40.0 * np.exp(-((t - 1.0) / 0.05) ** 2)
+    path = tmp_path / "timeseries.npz"
+    np.savez(path, t=t, tensions=T)
+    code, d, _ = _tune(capsys, "--plant", "pa2", "--plants", plant_file, "--law", "single", "--with-highpass",
+                       "--trajectory-stroke", "60", "--loop-tensions", str(path))
+    assert code == 0 and d["feasible"] and d["stable_at_all_operating_points"]
+    ts = d["trajectory_stroke"]
+    assert ts["limit_um"] == 60.0 and ts["peak_um"] == pytest.approx(60.0, rel=3e-4)
+    assert np.argmax(ts["peak_per_loop_um"]) == 2 and 0.95 < ts["peak_time_s"] < 1.1     # cable 9, the pulse
+    code, _, err = _tune(capsys, "--plant", "pa2", "--plants", plant_file, "--loop-tensions", str(path))
+    assert code == 2 and "--trajectory-stroke" in err
+    code, _, err = _tune(capsys, "--plant", "pa2", "--plants", plant_file, "--with-highpass", "--trajectory-stroke",
+                         "60", "--loop-tensions", str(tmp_path / "missing.npz"))
+    assert code == 2 and "--loop-tensions" in err

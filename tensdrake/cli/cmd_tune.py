@@ -41,6 +41,13 @@ def register(sub):
     p.add_argument("--stroke-limit", type=float, metavar="UM",
                    help="keep 3 x the RMS stroke under Table 19's noise within this many micrometres (the piezo's "
                         "half range, e.g. 60); default: no limit")
+    p.add_argument("--trajectory-stroke", type=float, metavar="UM",
+                   help="keep the strokes the law commands in answer to the loop cables' own tensions along the "
+                        "motion within +-UM micrometres (the piezo's half range, 60): what makes the thesis preset "
+                        "collapse at g = 70 (README); tensions by inverse dynamics along the reference, or --loop-tensions")
+    p.add_argument("--loop-tensions", metavar="FILE.npz",
+                   help="with --trajectory-stroke: the tensions of a run instead (the timeseries.npz of `tensdrake "
+                        "simulate ... --controller ctc`: the CTC loop's own tracking included)")
     p.add_argument("--times", default=THESIS_TIMES,
                    help=f"operating times along the trajectory, s (default: Table 16, {THESIS_TIMES})")
     p.add_argument("--hold", choices=["dynamics", "statics"], default="dynamics",
@@ -69,6 +76,14 @@ def run(args):
         raise CLIError(f"--stroke-limit: a positive stroke in micrometres, got {args.stroke_limit}")
     if args.stroke_limit is not None and (args.as_thesis or args.method == "nlopt" or args.law == "central"):
         raise CLIError("--stroke-limit: applies to the default search (not --as-thesis, nlopt or the central LQ)")
+    if args.trajectory_stroke is not None and not (math.isfinite(args.trajectory_stroke) and args.trajectory_stroke > 0):
+        raise CLIError(f"--trajectory-stroke: a positive stroke in micrometres, got {args.trajectory_stroke}")
+    if args.trajectory_stroke is not None and (args.as_thesis or args.method == "nlopt" or args.law == "central"
+                                               or args.compare):
+        raise CLIError("--trajectory-stroke: applies to the default search of one law (not --as-thesis, nlopt, "
+                       "the central LQ or --compare)")
+    if args.loop_tensions and args.trajectory_stroke is None:
+        raise CLIError("--loop-tensions: give the limit too (--trajectory-stroke UM)")
     if args.method == "nlopt" and args.law in ("ppf", "central"):
         raise CLIError(f"--method nlopt: runs on the gains of single, multi and dvf, not on {args.law}")
     if args.as_thesis and args.law not in ("single", "multi"):
@@ -85,8 +100,14 @@ def run(args):
         emit(args, data, _compare_text)
         return
     law = make_law(problem, args.law, args.with_highpass, args.highpass_hz)
-    result = _tune(problem, law, args, args.as_thesis)
+    history = None
+    if args.trajectory_stroke is not None:
+        history = (_run_loop_tensions(args.loop_tensions, model, problem.cables) if args.loop_tensions
+                   else reference_loop_tensions(model, problem.cables))
+    result = _tune(problem, law, args, args.as_thesis, history)
     data = report(problem, law, result, args.plant)
+    if history is not None:
+        data["trajectory_stroke"] = trajectory_stroke_report(law, result, history, args.trajectory_stroke)
     if variants is not None:
         data["robustness"] = robustness(variants, law, result)
     data.update({"structure": model.name, "plant": args.plant, **plant_info, "wall_s": time.perf_counter() - start})
@@ -95,14 +116,73 @@ def run(args):
     emit(args, data, _text)
 
 
-def _tune(problem, law, args, as_thesis):
+def _tune(problem, law, args, as_thesis, history=None):
     from ..control import tuning
     if law.name == "central":
         return tuning.central_lq(problem, law, gain_margin=args.gain_margin)
     limit = getattr(args, "stroke_limit", None)
+    peak = getattr(args, "trajectory_stroke", None)
     return tuning.tune(problem, law, as_thesis=as_thesis, method=args.method, starts=args.starts,
                        gain_margin=args.gain_margin,
-                       stroke_rms=None if (limit is None or as_thesis) else limit * 1e-6 / 3.0)
+                       stroke_rms=None if (limit is None or as_thesis) else limit * 1e-6 / 3.0,
+                       trajectory=history, stroke_peak=None if history is None else peak * 1e-6)
+
+
+TRAJECTORY_STEP_S = 0.004    # the tension history's sample period (the stroke peak moves 0.6 % from 2 ms)
+
+
+def reference_loop_tensions(model, cables, step: float = TRAJECTORY_STEP_S):
+    """The loop cables' tensions along the reference the station's CTC follows (its tables), by inverse
+    dynamics (minimum-norm tensions; unique for the thesis manipulator): what perfect tracking asks."""
+    import sys
+    from tqdm.auto import tqdm
+    from diagrams.inverse_dynamics import InverseDynamics
+    from diagrams.station import _reference_at, reference_tables
+    from diagrams.trajectory_loads import reference_motion
+    from systems.trajectory_source import ReferenceTrajectorySource
+    from ..control.tuning import LoopTensions
+    from ..model import ModelError
+    names = [c.name for c in model.cables]
+    idx = [names.index(c) for c in cables]
+    try:
+        at = _reference_at(ReferenceTrajectorySource(tables=reference_tables(model)))
+        inv = InverseDynamics(model)
+        tr = reference_motion(model).trajectory
+        end = tr.t_end if tr.t_end is not None else tr.t0 + tr.period
+        times = np.arange(0.0, end + 0.5 * step, step)
+        F = np.array([inv.tensions(*at(t))[idx] for t in tqdm(times, desc="loop tensions along the reference",
+                                                               unit="t", file=sys.stderr, disable=None)])
+    except ModelError as e:
+        raise CLIError(f"--trajectory-stroke: {e}") from None
+    return LoopTensions(times, F, list(cables), "inverse dynamics along the reference")
+
+
+def _run_loop_tensions(path, model, cables):
+    from ..control.tuning import LoopTensions, TuningError
+    names = [c.name for c in model.cables]
+    try:
+        d = np.load(path)
+        t, T = np.asarray(d["t"], float), np.asarray(d["tensions"], float)
+    except (OSError, KeyError, ValueError) as e:
+        raise CLIError(f"--loop-tensions {path}: not the timeseries.npz of `tensdrake simulate` ({e})") from None
+    if T.ndim != 2 or T.shape[1] != len(names):
+        raise CLIError(f"--loop-tensions {path}: {T.shape[1] if T.ndim == 2 else '?'} cables, {model.name} has {len(names)}")
+    try:
+        return LoopTensions(t, T[:, [names.index(c) for c in cables]], list(cables), f"run {path}")
+    except TuningError as e:
+        raise CLIError(f"--loop-tensions {path}: {e}") from None
+
+
+def trajectory_stroke_report(law, result, history, limit_um) -> dict:
+    from ..control import tuning
+    out = {"limit_um": float(limit_um), "source": history.source, "sample_period_s": float(history.times_s[1] - history.times_s[0]),
+           "peak_um": None, "peak_time_s": None}
+    if result.params is not None:
+        s = tuning.trajectory_strokes(law, result.params, history)
+        k = int(np.argmax(np.max(np.abs(s), axis=1)))
+        out.update(peak_um=1e6 * float(np.max(np.abs(s))), peak_time_s=float(history.times_s[k]),
+                   peak_per_loop_um=(1e6 * np.max(np.abs(s), axis=0)).tolist())
+    return out
 
 
 PERTURBATIONS = [("cable stiffness x0.8", 0.8, 1.0), ("cable stiffness x1.2", 1.2, 1.0),
@@ -461,6 +541,10 @@ def _text(d):
         if d.get("rms_stroke_um") is not None:
             lines.append(f"  RMS stroke under Table 19's noise: {d['rms_stroke_um']:.3g} um (largest loop and operating point; "
                          f"the piezo's range is +-60 um)")
+        if d.get("trajectory_stroke") and d["trajectory_stroke"]["peak_um"] is not None:
+            ts = d["trajectory_stroke"]
+            lines.append(f"  stroke along the motion: peak {ts['peak_um']:.3g} um at t = {ts['peak_time_s']:.3f} s "
+                         f"(limit {ts['limit_um']:g} um; tensions: {ts['source']})")
         if d.get("margins"):
             m = d["margins"]
             lines.append(f"  margins (worst loop, worst OP): gain {_fmt(m['gain_margin_dB'])} dB, phase "

@@ -490,7 +490,8 @@ def _stable_scaled(problem, law, params, factor) -> bool:
 
 def tune(problem: Problem, law: Law, as_thesis: bool = False, method: str = "nelder-mead", x0=None,
          gain_margin: float = GAIN_MARGIN, starts: int = 4, seed: int = 0, progress=None,
-         max_evaluations: int | None = None, stroke_rms: float | None = None) -> TuneResult:
+         max_evaluations: int | None = None, stroke_rms: float | None = None,
+         trajectory: "LoopTensions | None" = None, stroke_peak: float | None = None) -> TuneResult:
     """H-infinity-optimal parameters of ``law`` over the operating points of ``problem`` (module docstring).
 
     ``x0``: the start (parameters, not logs; default: 0 as the thesis for one gain, the single-gain
@@ -498,9 +499,21 @@ def tune(problem: Problem, law: Law, as_thesis: bool = False, method: str = "nel
     ``max_evaluations``: a cap on the cost evaluations of a multi-parameter search (per start).
     ``stroke_rms``: the default search also keeps the RMS stroke under Table 19's noise below this (m;
     the piezo's range / 3 keeps 3 sigma inside it), the linear part of "gains that hold in the
-    nonlinear run". ``progress``: a callable taking the number of evaluations so far (a tqdm update)."""
+    nonlinear run". ``trajectory`` and ``stroke_peak``: also keep the strokes the law commands in answer
+    to the loop cables' own tension history along the motion (:func:`trajectory_strokes`) within
+    +-``stroke_peak`` (m), the part that makes the thesis preset collapse (README). ``progress``: a
+    callable taking the number of evaluations so far (a tqdm update)."""
     if stroke_rms is not None and not (np.isfinite(stroke_rms) and stroke_rms > 0):
         raise TuningError(f"stroke limit must be a positive RMS stroke in m (got {stroke_rms!r})")
+    if (trajectory is None) != (stroke_peak is None):
+        raise TuningError("a trajectory stroke limit needs both the loop tensions and the peak stroke")
+    if stroke_peak is not None and not (np.isfinite(stroke_peak) and stroke_peak > 0):
+        raise TuningError(f"trajectory stroke limit must be a positive stroke in m (got {stroke_peak!r})")
+    if trajectory is not None and list(trajectory.cables) != list(problem.cables):
+        raise TuningError(f"loop tensions of cables {list(trajectory.cables)}, the plant's loops are {problem.cables}")
+    if trajectory is not None and (as_thesis or method != "nelder-mead"):
+        raise TuningError("the trajectory stroke limit applies to the default search (not --as-thesis or nlopt)")
+    peak = None if trajectory is None else (trajectory, stroke_peak)
     if method not in ("nelder-mead", "nlopt"):
         raise TuningError(f"method must be 'nelder-mead' or 'nlopt' (got {method!r})")
     if not (np.isfinite(gain_margin) and gain_margin >= 1.0):
@@ -515,7 +528,7 @@ def tune(problem: Problem, law: Law, as_thesis: bool = False, method: str = "nel
         elif method == "nlopt":
             res = _tune_nlopt(problem, law, x0, gain_margin, starts, seed, progress, max_evaluations)
         else:
-            res = _tune_constrained(problem, law, x0, gain_margin, progress, max_evaluations, stroke_rms)
+            res = _tune_constrained(problem, law, x0, gain_margin, progress, max_evaluations, stroke_rms, peak)
         params, n_eval, starts_info, message = res
         band = THESIS_BAND_HZ if as_thesis else None
         ev = None if params is None else evaluate(problem, law.matrices(params), band_hz=band)
@@ -594,6 +607,47 @@ def _infeasible_message(problem, law, margin) -> str:
     return text
 
 
+@dataclass
+class LoopTensions:
+    """The loop cables' tensions along the motion (N, one column per cable, in ``cables`` order) at
+    ``times_s``: what the trajectory control makes them carry, e.g. inverse dynamics along the reference
+    or the log of a run of the CTC alone."""
+    times_s: np.ndarray
+    tensions: np.ndarray
+    cables: list[str]
+    source: str = ""
+
+    def __post_init__(self):
+        self.times_s = np.asarray(self.times_s, float)
+        self.tensions = np.atleast_2d(np.asarray(self.tensions, float))
+        t, F = self.times_s, self.tensions
+        if t.ndim != 1 or len(t) < 3 or F.shape != (len(t), len(self.cables)):
+            raise TuningError(f"loop tensions: need a time vector (>= 3 samples) and a {len(t)} x {len(self.cables)} "
+                              f"tension table (got {F.shape})")
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(F))):
+            raise TuningError("loop tensions: times and tensions must be finite")
+        dt = np.diff(t)
+        if np.any(dt <= 0) or np.ptp(dt) > 1e-6 * dt.mean():
+            raise TuningError("loop tensions: the times must be evenly spaced and increasing")
+
+
+def trajectory_strokes(law: Law, params, history: LoopTensions) -> np.ndarray:
+    """The strokes (m; samples x loops) the law commands in answer to the loop cables' own tensions along
+    the motion: the controller (high-pass included) simulated on F(t), from rest (zero states) at the
+    first sample, as the station starts. With the high-pass and the integrator, IFF turns the slow
+    tension changes of the motion into strokes, (g / k_s) dF/dt / omega_c^2 for a ramp; near the fold at
+    the cycle's peak the tensions change fast and the strokes reach hundreds of um at g = 70 (README)."""
+    Ak, Bk, Ck, Dk = law.matrices(params)
+    sys = control.ss(Ak, Bk, Ck, Dk) if Ak.shape[0] else control.ss([], [], [], Dk)
+    r = control.forced_response(sys, history.times_s, history.tensions.T)
+    return np.atleast_2d(r.outputs).reshape(len(law.cables), -1).T
+
+
+def trajectory_stroke_peak(law: Law, params, history: LoopTensions) -> float:
+    """max over time and loops of |trajectory stroke| (m)."""
+    return float(np.max(np.abs(trajectory_strokes(law, params, history))))
+
+
 def rms_stroke(problem: Problem, K: tuple, intensity: dict | None = None) -> float:
     """The largest RMS stroke (m) over the operating points and loops under white noise on w (Table 19's
     intensity by default): sqrt(diag(C_u X C_u^T)), A X + X A^T + B W B^T = 0; inf if a loop is unstable."""
@@ -613,10 +667,12 @@ def rms_stroke(problem: Problem, K: tuple, intensity: dict | None = None) -> flo
     return worst
 
 
-def _tune_constrained(problem, law, x0, margin, progress, max_evaluations=None, stroke_rms=None):
+def _tune_constrained(problem, law, x0, margin, progress, max_evaluations=None, stroke_rms=None, peak=None):
     counter = {"n": 0}
 
     def within_stroke(p):
+        if peak is not None and trajectory_stroke_peak(law, p, peak[0]) > peak[1]:
+            return False
         return stroke_rms is None or rms_stroke(problem, law.matrices(p)) <= stroke_rms
 
     def cost_log(x, checked=False):
@@ -632,11 +688,11 @@ def _tune_constrained(problem, law, x0, margin, progress, max_evaluations=None, 
 
     if law.n_params == 1:
         lo, hi = _stable_interval_1d(problem, law, margin)
-        if hi is not None and stroke_rms is not None and not within_stroke(_to_params(law, [hi])):
+        if hi is not None and (stroke_rms is not None or peak is not None) and not within_stroke(_to_params(law, [hi])):
             # the RMS stroke grows with the gain: bisection for the largest gain within the limit
             if not within_stroke(_to_params(law, [lo])):
-                return None, counter["n"], [], (f"even the smallest {law.name} gain asks an RMS stroke above "
-                                                f"{1e6 * stroke_rms:.3g} um under the noise")
+                return None, counter["n"], [], (f"even the smallest {law.name} gain asks more stroke than allowed "
+                                                f"(RMS under the noise / peak along the trajectory)")
             a, b = lo, hi
             while b - a > 1e-4:
                 m = 0.5 * (a + b)
@@ -660,7 +716,7 @@ def _tune_constrained(problem, law, x0, margin, progress, max_evaluations=None, 
     # several parameters: Nelder-Mead in log10 from the single-gain optimum (unstable points rejected)
     if x0 is None:
         single = SingleIFF(problem, law.highpass, corner_hz=law.corner_hz, zeta=law.zeta)
-        sp, n0, _, msg = _tune_constrained(problem, single, None, margin, progress, stroke_rms=stroke_rms)
+        sp, n0, _, msg = _tune_constrained(problem, single, None, margin, progress, stroke_rms=stroke_rms, peak=peak)
         counter["n"] += n0
         if sp is None:
             return None, counter["n"], [], _infeasible_message(problem, law, margin)
