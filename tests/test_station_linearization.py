@@ -89,3 +89,45 @@ def test_closed_station_is_the_positive_feedback_of_plant_and_iff(setting, gain)
     # IFF keeps the loop stable; the integrators behind the high-pass's double zero at DC stay at s = 0
     poles = np.linalg.eigvals(np.asarray(G.A))
     assert np.max(poles.real) < 1e-9 * np.max(np.abs(poles))
+
+
+def test_numeric_linearization_equals_drakes_where_both_apply(setting):
+    """diagrams.station.numeric_linearization (central differences; what passes through the CTC, a
+    Python system Drake cannot differentiate) against Drake's autodiff Linearize on the open station at
+    home (strokes -> sensed tensions, high-pass included): the frequency responses agree to 1e-6 relative
+    (measured ~1e-9: steps of 1e-7 relative, truncation O(h^2), round-off ~1e-16 / h of the stiff cables'
+    forces)."""
+    from diagrams.station import numeric_linearization
+    m, op, _ = setting
+    st = _station(m, op, 70.0, open_loop=True)
+    truth = _linearize(st, "iff.strokes", "sensor.tensions", fixed=["disturbance.top_wrench"])
+    A, B, C, D = numeric_linearization(st, 0.0, ["iff.strokes"], ["sensor.tensions"])
+    assert _relative_gap(_response(control.ss(A, B, C, D)), _response(truth)) < 1e-6
+
+
+def test_the_ctc_closed_plant_closed_by_the_tuner_is_the_closed_station():
+    """One model through the CTC: the plant of ``ctc_loop_plants`` (thesis station, CTC closed, loop open)
+    closed by the tuner's law (IFF g = 70 behind the 5 Hz high-pass, tensdrake.control.tuning) has the
+    poles of the whole station closed (CTC + sensor high-pass + IFF, linearised numerically on its own),
+    at the cycle's peak t = 1 s; and both are stable there (the first mode, 16 Hz at the peak, damped
+    from 0.5 to 12 1/s). Poles compared up to 1e-6 of the largest (finite differences on both sides)."""
+    from dataclasses import replace
+    from diagrams.station import ctc_loop_plants, ctc_loop_scenario, load_scenario, numeric_linearization
+    from tensdrake.control.tuning import Problem, SingleIFF
+    plants, st_open = ctc_loop_plants([1.0])
+    law = SingleIFF(Problem.from_statespaces(plants, [1.0], 179e3, 1e6), highpass=True)
+    lp = law.problem.plants[0]
+    A_tuner = lp.close(*law.matrices([70.0]))[0]
+    s = ctc_loop_scenario(load_scenario("thesis"))
+    s = replace(s, sensor=replace(s.sensor, highpass_hz=5.0), loop=replace(s.loop, gains=[70.0]))
+    A_station = numeric_linearization(build_station(s, fast=False), 1.0, [], [])[0]
+    p1, p2 = (np.sort_complex(np.linalg.eigvals(A)) for A in (A_tuner, A_station))
+    scale = np.abs(p2).max()
+    # the station keeps the six integrators the high-pass's double zero cancels (poles at s = 0, the
+    # strokes' constant offsets); the tuner's law is realised without them
+    zero = np.abs(p2) < 1e-9 * scale
+    assert zero.sum() == 6 and len(p1) == len(p2) - 6
+    p2 = p2[~zero]
+    assert max(np.abs(p1 - p2[np.argmin(np.abs(p2[None, :] - p1[:, None]), axis=1)])) < 1e-6 * scale
+    slow = p1[(np.abs(p1) > 1e-6) & (p1.real > -50.0)]
+    assert np.all(slow.real < 0)

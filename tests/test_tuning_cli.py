@@ -60,6 +60,9 @@ def test_tune_as_thesis_reports_instability(capsys, plant_file):
     (["--law", "ppf", "--method", "nlopt"], "--method nlopt"),
     (["--plants", "/nonexistent.npz"], "--plants"),
     (["--plant", "pa1"], "not --plant pa1"),
+    (["--with-ctc"], "--with-ctc"),
+    (["--trajectory-stroke", "-3"], "--trajectory-stroke"),
+    (["--trajectory-stroke", "60", "--as-thesis"], "--trajectory-stroke"),
 ])
 def test_tune_bad_input(capsys, plant_file, args, text):
     argv = ["--plant", "pa2", "--plants", plant_file] + args

@@ -48,6 +48,10 @@ def register(sub):
     p.add_argument("--loop-tensions", metavar="FILE.npz",
                    help="with --trajectory-stroke: the tensions of a run instead (the timeseries.npz of `tensdrake "
                         "simulate ... --controller ctc`: the CTC loop's own tracking included)")
+    p.add_argument("--with-ctc", action="store_true",
+                   help="linearise the vibration loop inside the trajectory control: the thesis station with its "
+                        "CTC closed (continuous) at the reference state at each --times (needs --plant pa2: the "
+                        "station's base is not an input)")
     p.add_argument("--times", default=THESIS_TIMES,
                    help=f"operating times along the trajectory, s (default: Table 16, {THESIS_TIMES})")
     p.add_argument("--hold", choices=["dynamics", "statics"], default="dynamics",
@@ -326,7 +330,21 @@ def build_problem(model, args):
     if not {"lower", "upper"} <= set(model.bodies):
         raise CLIError(f"{model.name}: the vibration plant needs a welded 'lower' base and a free 'upper' platform "
                        f"(the ch. 8 manipulator)")
-    if args.plants:
+    if getattr(args, "with_ctc", False):
+        if args.plant != "pa2" or args.plants:
+            raise CLIError("--with-ctc: the CTC-closed plant has the top wrench as disturbance, not the base: use "
+                           "--plant pa2, without --plants")
+        from diagrams.station import ScenarioError, ctc_loop_plants
+        times = parse_floats(args.times, "--times")
+        if not times or any(not math.isfinite(t) or t < 0 for t in times):
+            raise CLIError(f"--times: need finite times >= 0 s, got {args.times!r}")
+        try:
+            plants, st = ctc_loop_plants(times, model=model)
+        except ScenarioError as e:
+            raise CLIError(f"--with-ctc: {e}") from None
+        rest = [st.rest_lengths] * len(times)
+        hold = "CTC closed (thesis station, continuous), at the reference state"
+    elif args.plants:
         plants, times, rest = _read_plants(args.plants, args.plant)
         hold = "from file"
     else:
