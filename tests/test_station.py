@@ -28,10 +28,15 @@ def test_scenario_round_trips_through_typed_yaml(tmp_path):
 
 
 def test_presets_load():
-    assert {"thesis", "physical"} <= set(preset_names())
+    assert {"thesis", "thesis-unlimited", "physical"} <= set(preset_names())
     thesis = load_scenario("thesis")
     assert thesis.bilateral and thesis.loop.gains == [70.0] and thesis.sensor.highpass_hz == 5.0
-    assert thesis.piezo.half_range == 0.0 and thesis.controller == "ctc+iff"
+    assert thesis.piezo.half_range == 60e-6 and thesis.controller == "ctc+iff"
+    # the thesis's model as it was: the same but for the stroke limit (collapses here, README)
+    from dataclasses import replace
+    unlimited = load_scenario("thesis-unlimited")
+    assert unlimited.piezo.half_range == 0.0
+    assert save_scenario(replace(unlimited, piezo=thesis.piezo, note=thesis.note), None) == save_scenario(thesis, None)
     physical = load_scenario("physical")
     assert not physical.bilateral and physical.piezo.half_range == 60e-6 and physical.sensor.range_N == 444.8
     assert physical.structure == "manipulator-prestressed" and physical.ctc.t_min > 0

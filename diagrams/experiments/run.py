@@ -40,7 +40,7 @@ from tensdrake.io import atomic_write, write_json
 from tensdrake.kinematics import rpy_matrix
 from tensdrake.model import ModelError
 
-from ..station import Scenario, Station, save_scenario
+from ..station import Scenario, Station, loop_law_name, save_scenario
 from .monitor import Trip, add_monitor
 
 # exported port -> name in timeseries.npz
@@ -182,10 +182,17 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
     try:
         simulator.Initialize()
         _advance(simulator, s.duration, progress)
-    except RuntimeError as e:
-        if "nan" not in str(e).lower():
+    except (RuntimeError, ValueError) as e:
+        # a NaN in Drake, or a controller commanding an impossible rest length: both mean divergence
+        if "nan" not in str(e).lower() and "commanded rest length" not in str(e):
             raise
         drake = str(e).splitlines()[0].rstrip(".")
+        law = loop_law_name(s.controller)
+        if law is not None:
+            # measured: ctc+dvf at 2000 N s/m diverges at 1e-4 and 2e-5 s alike (README, station section)
+            hint += (f"{';' if hint else ''} or a {law} gain outside its stable range, which diverges at any step "
+                     f"(`tensdrake tune manipulator --plant pa2 --law {'single' if law == 'iff' else law} "
+                     f"--with-highpass --with-ctc`)")
         if monitor is None:
             raise RunError(f"{model.name}: the run diverged at t = {context.get_time():.4g} s{hint} (drake: {drake})",
                            float(context.get_time()), drake) from None

@@ -17,7 +17,7 @@ from .common import CLIError, add_command, add_output, emit, load_structure
 # the station's choices, spelled here so that --help needs no Drake import
 CONTROLLERS = ("none", "ctc", "ctc+iff", "ctc+dvf", "ctc+ppf", "ctc+central", "iff", "dvf", "ppf", "central")
 DISTURBANCES = ("none", "noise", "noise-top", "pulse", "base")
-PRESETS = ("thesis", "physical")
+PRESETS = ("thesis", "thesis-unlimited", "physical")   # files in tensdrake/data/scenarios
 
 _sleep = time.sleep   # the replay loop's wait (a test replaces it to press Ctrl-C)
 

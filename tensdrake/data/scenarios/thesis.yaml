@@ -1,11 +1,16 @@
 # The thesis's chapter-8 closed loop (sections 8.1, 8.3): copy this file, edit, run with
 #   tensdrake simulate manipulator --scenario FILE.yaml --out DIR
+# One departure from the thesis's model: the piezo stroke is limited to the APA120ML's +-60 um. Without
+# the limit (preset 'thesis-unlimited', the thesis's model as it was) the structure collapses here at the
+# cycle's peak: the IFF behind the high-pass answers the mid cables' tension swing there with strokes of
+# 130-320 um and pushes the structure over the fold (README, "Why the thesis preset collapsed").
 # Every key is checked when loaded (an unknown key is an error); units SI.
 structure: manipulator
 bilateral: true            # the thesis's cables push (no slack logic); needed at the manipulator's home
 duration: 1.5
 controller: ctc+iff        # CTC on the 12 spool cables, decentralised IFF on the mid cables 7-12
-disturbance: none          # the thesis: 'noise' (Table 19), once the disturbance sources are on main
+disturbance: none          # the thesis ran 'noise' (Table 19); here the CTC alone already collapses under it
+                           # at the fold (73-75 mm, two realisations): README. '--disturbance noise' runs it
 plant:
   time_step: 0.0001        # s: below the explicit stability limit of the stiff cables (~1.5e-4 s)
 ctc:
@@ -17,9 +22,12 @@ ctc:
   sample_period: 0.001     # s; 0 = continuous (the thesis's Simulink model was continuous)
   hold: rate               # the spool speed is held between samples (rest lengths held: 'value')
   invert_at: reference
+  loop_strokes: ignored    # 'compensated': the CTC counts the IFF strokes (does not prevent the collapse)
   replay: false
 loop:
-  gains: [70.0]            # m/s, g_mod of ch. 8.3 (the H-inf optimum 25.58e3 collapsed the structure)
+  gains: [70.0]            # m/s, g_mod of ch. 8.3 (the H-inf optimum 25.58e3 collapsed the structure);
+                           # without the stroke limit the largest gain whose strokes along the motion stay
+                           # within 60 um is 31.8 (tensdrake tune ... --trajectory-stroke 60)
   cables: [7, 8, 9, 10, 11, 12]
   normaliser: k_s          # C0 = g / (s k_s), Table 17
   convention: dissipative  # 'thesis' = eq. 3.30 as printed, which destabilises (README, errata)
@@ -29,8 +37,8 @@ sensor:
   range_N: 0.0             # no clip in the thesis's model
   noise_rms_N: 0.0
 piezo:
-  half_range: 0.0          # no stroke saturation in the thesis's model
+  half_range: 6.0e-5       # m: +-60 um about mid-stroke (Table 7); the thesis's model had none (0 = off)
   bandwidth_hz: 0.0
 log_period: 0.001
 seed: 0
-note: "thesis preset: bilateral cables, CTC Kp = 300, IFF g = 70 with the 5 Hz high-pass, no saturation"
+note: "thesis preset: bilateral cables, CTC Kp = 300, IFF g = 70 with the 5 Hz high-pass, strokes within +-60 um"
