@@ -125,3 +125,12 @@ def test_results_are_written_complete_or_not_at_all(tmp_path, monkeypatch):
     s = at.write(result, tmp_path / "out", plots_too=False)
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["attenuation.json", "scenarios", "timeseries.npz"]
     assert s["scenarios"][0] == "scenarios/00_ctc_none_seed0.yaml" and list(tmp_path.iterdir()) == [tmp_path / "out"]
+
+
+def test_runs_the_monitor_stopped_are_measured_over_the_samples_all_share():
+    t = np.arange(10) * 0.1
+    assert at._common_samples([t, t[:7], t]) == 7
+    stopped = np.append(t[:7], 0.63)             # the runner's sample at the stopping time, off the grid
+    assert at._common_samples([t, stopped]) == 7
+    with pytest.raises(at.ExperimentError, match="different times"):
+        at._common_samples([t, t + 0.05])

@@ -208,6 +208,20 @@ def cases(disturbance: str, preset: str, gain: float | None, seeds: int, duratio
     return out
 
 
+def _name(case: Case) -> str:
+    return f"{case.controller} {case.disturbance} seed {case.seed}"
+
+
+def _common_samples(times) -> int:
+    """How many leading samples these logs share (the same times): the shortest, less a last sample the
+    runner added off the grid when the monitor stopped a run."""
+    n = min(len(t) for t in times)
+    for k in (n, n - 1):
+        if k >= 0 and all(np.allclose(t[:k], times[0][:k], rtol=0, atol=1e-9) for t in times):
+            return k
+    raise ExperimentError("the runs were logged at different times; they cannot be subtracted")
+
+
 def _spread(values) -> float:
     return float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
 
@@ -223,37 +237,52 @@ def experiment(disturbance: str, preset: str = "thesis", gain: float | None = No
     runs = run_sweep(run_case, todo, scheduler=scheduler, executor=executor, max_workers=max_workers,
                      progress=progress, desc=f"attenuation {disturbance} {preset}")
     ref_open, ref_closed = runs[0], runs[1]
-    t = ref_open["t"]
-    for r in runs:
-        if len(r["t"]) != len(t) or not np.allclose(r["t"], t):
-            raise ExperimentError("the runs were logged at different times; they cannot be subtracted")
     t_from = window_start(todo[2])
     pairs = [(runs[k], runs[k + 1]) for k in range(2, len(runs), 2)]
-    per_seed = [table20(o["signals"], c["signals"], ref_open["signals"], ref_closed["signals"], t, t_from)
-                for o, c in pairs]
+    per_seed, fluct, energy, inward, window_to = [], [], [], [], []
+    for o, c in pairs:
+        # a run the monitor stopped (loss of equilibrium) is shorter: each seed is measured over the
+        # samples all four of its runs share
+        four = (ref_open, ref_closed, o, c)
+        n = _common_samples([r["t"] for r in four])
+        t = o["t"][:n]
+        cut = [{w: v[:n] for w, v in r["signals"].items()} for r in four]
+        if n < 2 or t[-1] <= t_from:
+            raise ExperimentError(f"seed {o['case'].seed}: a run stopped at {t[-1] if n else 0:.3g} s, before the "
+                                  f"window opens at {t_from:g} s (see its summary's 'stopped')")
+        window_to.append(float(t[-1]))
+        per_seed.append(table20(cut[2], cut[3], cut[0], cut[1], t, t_from))
+        # the mid cables' force fluctuations (Fig. 65): RMS of disturbed minus undisturbed tension
+        fluct.append({"open_rms_N": np.sqrt(average_power(o["loop_tensions"][:n] - ref_open["loop_tensions"][:n],
+                                                          t, t_from)).tolist(),
+                      "closed_rms_N": np.sqrt(average_power(c["loop_tensions"][:n] - ref_closed["loop_tensions"][:n],
+                                                            t, t_from)).tolist()})
+        # the IFF power (eq. 8.6, Fig. 66; the station's iff.power, > 0 taken out of the structure)
+        if c["power"] is not None:
+            p = c["power"][:n].sum(axis=1)
+            energy.append(float(np.trapezoid(p, t)))
+            inward.append(float(np.mean(p[t >= t_from] < 0)))
     table = {a: {w: float(np.mean([p[a][w] for p in per_seed])) for w in SIGNALS} for a in AXES}
     spread = {a: {w: _spread([p[a][w] for p in per_seed]) for w in SIGNALS} for a in AXES}
-    # the mid cables' force fluctuations (Fig. 65): RMS of disturbed minus undisturbed tension in the window
-    fluct = [{"open_rms_N": np.sqrt(average_power(o["loop_tensions"] - ref_open["loop_tensions"], t, t_from)).tolist(),
-              "closed_rms_N": np.sqrt(average_power(c["loop_tensions"] - ref_closed["loop_tensions"], t, t_from)).tolist()}
-             for o, c in pairs]
-    # the IFF power (eq. 8.6, Fig. 66; the station's iff.power, > 0 taken out of the structure)
-    power = [c["power"].sum(axis=1) for _, c in pairs if c["power"] is not None]
-    energy = [float(np.trapezoid(p, t)) for p in power]
-    inward = [float(np.mean(p[t >= t_from] < 0)) for p in power]
-    collapsed = {f"{r['case'].controller} {r['case'].disturbance} seed {r['case'].seed}": r["summary"]["left_reference_at_s"]
-                 for r in runs if r["summary"]["left_reference_at_s"] is not None}
+    collapsed = {}
+    for r in runs:
+        stop = (r["summary"].get("stopped") or {}).get("time_s")
+        left = r["summary"]["left_reference_at_s"]
+        if stop is not None or left is not None:
+            collapsed[_name(r["case"])] = min(x for x in (stop, left) if x is not None)
+    t = ref_open["t"]
     return {
         "valid": not collapsed, "collapsed_runs": collapsed, "collapse_threshold_m": COLLAPSE_M,
         "disturbance": disturbance, "preset": preset, "seeds": len(per_seed),
-        "gain_m_per_s": gain, "gains_m_per_s": ref_closed["gains"], "window_from_s": t_from, "duration_s": float(t[-1]),
+        "gain_m_per_s": gain, "gains_m_per_s": ref_closed["gains"], "window_from_s": t_from,
+        "window_to_s": window_to, "duration_s": float(t[-1]),
         "attenuation_percent": {a: {**table[a], "spread": spread[a]} for a in AXES},
         "per_seed_percent": per_seed,
         "thesis_percent": THESIS_TABLE20[disturbance],
         "mid_cable_force_fluctuation": {"cables": ref_open["loop_cables"], "per_seed": fluct},
         "iff_energy_J": energy, "iff_inward_power_fraction": inward,
-        "max_tracking_error_m": {f"{r['case'].controller} {r['case'].disturbance} seed {r['case'].seed}":
-                                 r["summary"].get("max_tracking_error_m") for r in runs},
+        "max_tracking_error_m": {_name(r["case"]): r["summary"].get("max_tracking_error_m") for r in runs},
+        "stopped": {_name(r["case"]): r["summary"].get("stopped") for r in runs if r["summary"].get("stopped")},
         "closed_loop": {"stroke_saturations": [c["summary"].get("stroke_saturations") for _, c in pairs],
                         "min_tension_N": [c["summary"].get("min_tension_N") for _, c in pairs]},
         "runs": runs,
@@ -273,8 +302,11 @@ def plots(result: dict, out_dir) -> list[str]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     runs = result["runs"]
-    ref_o, ref_c, o, c = runs[0], runs[1], runs[2], runs[3]
-    t = ref_o["t"]
+    n = _common_samples([r["t"] for r in runs[:4]])       # a stopped run is shorter: plot what all four share
+    ref_o, ref_c, o, c = ({**r, "signals": {w: v[:n] for w, v in r["signals"].items()},
+                           "loop_tensions": r["loop_tensions"][:n],
+                           "power": None if r["power"] is None else r["power"][:n]} for r in runs[:4])
+    t = ref_o["t"][:n]
     tag = f"{result['disturbance']}_{result['preset']}"
     written = []
 
