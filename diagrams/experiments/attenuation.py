@@ -17,7 +17,11 @@ the base streams both follow it); every entry of the table is given as the mean 
 standard deviation) over the seeds, the pulse being deterministic.
 
 Each run is a task of ``tensdrake.sweep.run_sweep`` (a local process pool, or a dask.distributed
-cluster); the undisturbed runs do not depend on the seed and run once. Besides Table 20 the experiment
+cluster); the undisturbed runs do not depend on the seed and run once. A run that leaves the reference
+(farther than ``COLLAPSE_M``; or stopped by the runner's loss-of-equilibrium monitor) makes the result
+``valid: false`` with the time each such run left it (``collapsed_runs``): its deviations measure a
+structure fallen to another configuration, not a disturbance. A stopped run is shorter: each seed is then
+measured over the samples its four runs share (``window_to_s``). Besides Table 20 the experiment
 reports the IFF power flow F_i d(delta_i)/dt (eq. 8.6, Fig. 66) and the mid-cable force fluctuations
 (Fig. 65), plots Figs. 63-66, and writes the scenario file of every run.
 """
