@@ -229,10 +229,11 @@ def _scenario(args, dt):
             plant.time_step = dt
             s = replace(s, plant=plant)
         if args.integrator or args.accuracy or args.max_step:
-            sim = s.simulator
-            s = replace(s, simulator=replace(sim, integration_scheme=args.integrator or sim.integration_scheme,
-                                             accuracy=args.accuracy or sim.accuracy,
-                                             max_step_size=args.max_step or sim.max_step_size))
+            sim = copy.deepcopy(s.simulator)        # a pybind struct too
+            sim.integration_scheme = args.integrator or sim.integration_scheme
+            sim.accuracy = args.accuracy or sim.accuracy
+            sim.max_step_size = args.max_step or sim.max_step_size
+            s = replace(s, simulator=sim)
     except ScenarioError as e:
         raise CLIError(str(e)) from None
     return s
