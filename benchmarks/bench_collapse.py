@@ -33,7 +33,9 @@ def _case(label, s):
         return {"case": label, "error": str(e)}
     return {"case": label, "max_error_mm": 1e3 * r["max_tracking_error_m"], "max_error_deg": r["max_tracking_error_deg"],
             "min_tension_N": r["min_tension_N"], "iff_energy_J": r["iff_energy_J"],
-            "saturated_samples": r["stroke_saturations"], "wall_s": r["wall_s"]}
+            "saturated_samples": r["stroke_saturations"], "wall_s": r["wall_s"],
+            # the runner's loss-of-equilibrium monitor stops a collapsing run: its time and cause
+            "stopped": r.get("stopped")}
 
 
 def nonlinear(tuned: float, quick: bool) -> list[dict]:
@@ -86,13 +88,16 @@ def main(argv=None):
     print("closed loop with the CTC at t = 1 s (linear): gain m/s -> largest real part 1/s")
     for r in out["linear_at_peak"]:
         print(f"  {r['gain_m_s']:7.1f}  {r['max_real_part_1_s']:+8.3f}  ({r['at_Hz']:.1f} Hz)")
-    print("nonlinear runs, 1.5 s: max error mm / deg, min tension N, IFF energy J, saturated samples")
+    print("nonlinear runs, 1.5 s: max error mm / deg, min tension N, IFF energy J, saturated samples "
+          "(a collapsing run is stopped by the loss-of-equilibrium monitor: its figures are up to the stop)")
     for r in out["nonlinear"]:
         if "error" in r:
             print(f"  {r['case']:48s} {r['error']}")
             continue
         print(f"  {r['case']:48s} {r['max_error_mm']:7.2f} {r['max_error_deg']:6.2f} {r['min_tension_N']:9.0f} "
-              f"{r['iff_energy_J'] if r['iff_energy_J'] is not None else float('nan'):8.3f} {r['saturated_samples']:5d}")
+              f"{r['iff_energy_J'] if r['iff_energy_J'] is not None else float('nan'):8.3f} {r['saturated_samples']:5d}"
+              + (f"  stopped at {r['stopped'].get('time_s', float('nan')):.3f} s ({r['stopped'].get('cause')})"
+                 if r.get("stopped") else ""))
 
 
 if __name__ == "__main__":
