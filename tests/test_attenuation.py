@@ -75,6 +75,7 @@ def test_seeds_change_the_noise_and_only_the_noise():
     (["--gain", "-3"], "--gain"),
     (["--duration", "0"], "--duration"),
     (["--workers", "0"], "--workers"),
+    (["--preset", "nope"], "preset"),
 ])
 def test_experiment_bad_input(capsys, tmp_path, args, text):
     code = main(["experiment", "attenuation", "--disturbance", "noise", "--out", str(tmp_path / "o")] + args)

@@ -37,7 +37,6 @@ import numpy as np
 AXES = ("x", "y", "z")
 SIGNALS = ("u", "u_dot", "phi", "phi_dot")
 DISTURBANCES = ("noise", "pulse")
-PRESETS = ("thesis", "physical")
 
 # Table 20 as printed (%): white noise on the top platform and the base; the force pulse after its edge.
 THESIS_TABLE20 = {
@@ -191,8 +190,9 @@ def cases(disturbance: str, preset: str, gain: float | None, seeds: int, duratio
     loop (one seed for the deterministic pulse)."""
     if disturbance not in DISTURBANCES:
         raise ExperimentError(f"disturbance must be one of {DISTURBANCES} (got {disturbance!r})")
-    if preset not in PRESETS:
-        raise ExperimentError(f"preset must be one of {PRESETS} (got {preset!r})")
+    from diagrams.station import preset_names
+    if preset not in preset_names():
+        raise ExperimentError(f"preset must be one of {', '.join(preset_names())} (got {preset!r})")
     if isinstance(seeds, bool) or not (isinstance(seeds, (int, np.integer)) and seeds >= 1):
         raise ExperimentError(f"seeds must be a positive integer (got {seeds!r})")
     if gain is not None and not (np.isfinite(gain) and gain >= 0):
@@ -252,8 +252,10 @@ def experiment(disturbance: str, preset: str = "thesis", gain: float | None = No
         t = o["t"][:n]
         cut = [{w: v[:n] for w, v in r["signals"].items()} for r in four]
         if n < 2 or t[-1] <= t_from:
-            raise ExperimentError(f"seed {o['case'].seed}: a run stopped at {t[-1] if n else 0:.3g} s, before the "
-                                  f"window opens at {t_from:g} s (see its summary's 'stopped')")
+            why = "; ".join(f"{_name(r['case'])} at {r['summary']['stopped']['time_s']:.3g} s "
+                            f"({r['summary']['stopped']['cause']})" for r in four if r["summary"].get("stopped"))
+            raise ExperimentError(f"the loss-of-equilibrium monitor stopped runs before the {disturbance} window "
+                                  f"opens at {t_from:g} s: {why}; nothing to measure")
         window_to.append(float(t[-1]))
         per_seed.append(table20(cut[2], cut[3], cut[0], cut[1], t, t_from))
         # the mid cables' force fluctuations (Fig. 65): RMS of disturbed minus undisturbed tension

@@ -11,7 +11,6 @@ import math
 
 from .common import CLIError, add_output, emit
 
-PRESETS = ("thesis", "physical", "both")
 
 
 def register(sub):
@@ -30,9 +29,10 @@ def register_attenuation(sub):
                                    "top platform's deviations (eq. 8.4), CTC alone against CTC + IFF")
     p.add_argument("--disturbance", choices=["noise", "pulse"], required=True,
                    help="noise: Table 19's white noise on the top platform and the base; pulse: the 148 N force pulse")
-    p.add_argument("--preset", choices=list(PRESETS), default="thesis",
-                   help="the station preset (thesis: bilateral cables, no saturation; physical: tension-only "
-                        "prestressed manipulator, stroke and sensor ranges), or both side by side")
+    p.add_argument("--preset", default="thesis",
+                   help="the station preset (thesis: bilateral cables, the piezo's stroke limit; thesis-unlimited: "
+                        "the thesis's model, no limit; physical: tension-only prestressed manipulator, stroke and "
+                        "sensor ranges), or 'both' (thesis and physical side by side)")
     p.add_argument("--gain", type=float, help="IFF gain g (m/s; default: the preset's, 70 as the thesis ran)")
     p.add_argument("--seeds", type=int, default=3, help="noise realisations (default 3; the pulse needs one)")
     p.add_argument("--duration", type=float, help="simulated time per run, s (default: the preset's 1.5 s)")
