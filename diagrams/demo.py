@@ -30,13 +30,16 @@ class DemoSettings:
     tracking_duration_s: float = 1.5           # the CTC run along the whole trajectory (Figs. 54-55)
     disturbances: list[str] = field(default_factory=lambda: ["noise", "pulse"])   # Table 20's two columns
     seeds: int = 3                             # noise realisations per Table 20 entry
-    attenuation_duration_s: float | None = None  # None: the preset's (the whole trajectory)
+    # s per disturbance (None: the preset's whole trajectory). The noise runs end at 0.95 s, before the fold
+    # at the cycle's peak: there the CTC alone leaves the trajectory under Table 19's noise in our model
+    # (README, "Nonlinear experiments"), and the deviations would measure that collapse, not the vibration.
+    attenuation_duration_s: dict = field(default_factory=lambda: {"noise": 0.95, "pulse": None})
 
     @classmethod
     def make(cls, quick: bool) -> DemoSettings:
         if quick:
             return cls(quick=True, operating_times_s=[0.5, 1.0], tracking_duration_s=0.75,
-                       disturbances=["noise"], seeds=1, attenuation_duration_s=0.3)
+                       disturbances=["noise"], seeds=1, attenuation_duration_s={"noise": 0.3})
         return cls()
 
 
@@ -305,7 +308,7 @@ def step_attenuation(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> 
 
     executor = SerialExecutor() if s.quick else None       # the quick run is shorter than a pool's start-up
     for dist in s.disturbances:
-        res = attenuation.experiment(dist, preset=s.preset, seeds=s.seeds, duration=s.attenuation_duration_s,
+        res = attenuation.experiment(dist, preset=s.preset, seeds=s.seeds, duration=s.attenuation_duration_s.get(dist),
                                      executor=executor, progress=False)
         fig = {k: v for k, v in res.items() if k != "runs"}
         figures[f"attenuation_{dist}"] = fig
@@ -313,7 +316,11 @@ def step_attenuation(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> 
                 else "the 148 N force pulse on the top platform, measured after its falling edge")
         sec = rep.section(f"Vibration suppression in the nonlinear run: {dist} (ch. 8.3, Table 20, Figs. 63-66)",
                           f"{what}; relative average power attenuation (eq. 8.5) of the top platform's deviation "
-                          f"from the undisturbed run (eq. 8.4), {res['seeds']} seed(s), the {s.preset} preset's IFF gain.")
+                          f"from the undisturbed run (eq. 8.4), {res['seeds']} seed(s), the {s.preset} preset's IFF gain "
+                          f"({', '.join(f'{g:g}' for g in res['gains_m_per_s'])} m/s), runs of {res['duration_s']:g} s"
+                          + (" (the noise runs stop before the fold at the cycle's peak, where the CTC alone leaves "
+                             "the trajectory under this noise in our model)" if dist == "noise" and not s.quick else "")
+                          + ".")
         sec.table(_table20_rows(res), caption="Attenuation in % (mean +- spread over seeds; the thesis's Table 20 "
                                               "in brackets)")
         if not res["valid"]:

@@ -23,8 +23,9 @@ _sleep = time.sleep   # the replay loop's wait (a test replaces it to press Ctrl
 
 
 def register(sub):
-    p = add_command(sub, "simulate", "passive Drake simulation from the model's initial state; writes time "
-                                     "series (npz) and summary.json", run)
+    p = add_command(sub, "simulate", "Drake simulation: passive from the model's initial state, or the ch. 8 "
+                                     "closed loop (--controller, --disturbance, --preset, --scenario); writes the "
+                                     "time series (npz), the scenario and summary.json", run)
     p.add_argument("--duration", type=float, required=True, help="simulated time, s (> 0)")
     p.add_argument("--time-step", default="auto",
                    help="discrete plant step in s; 0 = continuous plant with an error-controlled integrator; "

@@ -23,24 +23,34 @@ def _usage(parser: argparse.ArgumentParser) -> str:
     return " ".join(fmt.format_help().split())
 
 
+def _subcommands(parser: argparse.ArgumentParser):
+    """(name, help, parser) of each subcommand, nested ones as "group name" (e.g. ``experiment faults``)."""
+    sub = next((a for a in parser._actions if isinstance(a, argparse._SubParsersAction)), None)
+    if sub is None:
+        return
+    helps = {c.dest: c.help for c in sub._choices_actions}
+    for name, p in sorted(sub.choices.items()):
+        yield name, helps.get(name, ""), p
+        for child, text, q in _subcommands(p):
+            yield f"{name} {child}", text, q
+
+
 def markdown() -> str:
     from . import build_parser
 
-    parser = build_parser()
-    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    helps = {c.dest: c.help for c in sub._choices_actions}
+    commands = list(_subcommands(build_parser()))
     out = ["| command | what it does |", "|---|---|"]
-    for name, p in sorted(sub.choices.items()):
-        out.append(f"| `{name}` | {helps.get(name, '').replace('|', '/')} |")
+    for name, text, _ in commands:
+        out.append(f"| `{name}` | {(text or '').replace('|', '/')} |")
     out.append("")
-    for name, p in sorted(sub.choices.items()):
+    for name, _, p in commands:
         out.append(f"**`{name}`**: `{_usage(p)}`")
         out.append("")
         for a in p._actions:
-            if isinstance(a, argparse._HelpAction) or not a.help:
+            if isinstance(a, (argparse._HelpAction, argparse._SubParsersAction)) or not a.help:
                 continue
             flag = ", ".join(a.option_strings) if a.option_strings else a.metavar or a.dest
-            out.append(f"- `{flag}`: {a.help}".replace("%(default)s", str(a.default)))
+            out.append(f"- `{flag}`: {a.help}".replace("%(default)s", str(a.default)).replace("%%", "%"))
         out.append("")
     return "\n".join(out).rstrip() + "\n"
 
