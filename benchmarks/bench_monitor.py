@@ -2,7 +2,7 @@
 
 The passive thesis manipulator (no controller, bilateral cables, the preset's 1e-4 s step) is run
 ``--repeats`` times each way, alternating, in one invocation so that the ratio is measured under the
-same machine load; the figures are the best wall and CPU time of each. The monitor checks at the log
+same machine load; the figures are the best wall and CPU time of each (the advance only, not the build). The monitor checks at the log
 period (1 ms, every 10th step) by default; ``--check-period`` changes it.
 
     .venv/bin/python benchmarks/bench_monitor.py [--duration 1.0] [--repeats 3] [--json]
@@ -25,12 +25,12 @@ def main(argv=None):
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
     base = replace(load_scenario("thesis"), controller="none", duration=a.duration)
-    stations = {on: build_station(replace(base, monitor=MonitorConfig(enabled=on, check_period=a.check_period)))
-                for on in (False, True)}
-    best = {on: {"wall_s": float("inf"), "cpu_s": float("inf")} for on in stations}
+    scenarios = {on: replace(base, monitor=MonitorConfig(enabled=on, check_period=a.check_period))
+                 for on in (False, True)}
+    best = {on: {"wall_s": float("inf"), "cpu_s": float("inf")} for on in scenarios}
     for _ in range(a.repeats):
-        for on, st in stations.items():
-            s = run(st, progress=False).summary
+        for on, sc in scenarios.items():
+            s = run(build_station(sc), progress=False).summary      # a station diagram runs once
             assert s["complete"], s["stopped"]
             b = best[on]
             b.update(wall_s=min(b["wall_s"], s["wall_s"]), cpu_s=min(b["cpu_s"], s["cpu_s"]), steps=s["steps"],

@@ -16,7 +16,7 @@ from nbclient import NotebookClient
 
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 EXPECTED = ["appendix_a_planar.ipynb", "ch6_s3_simplex.ipynb", "ch7_tower_fem.ipynb", "ch8_2_gain_tuning.ipynb",
-            "ch8_3_nonlinear_runs.ipynb", "ch8_manipulator.ipynb"]
+            "ch8_3_nonlinear_runs.ipynb", "ch8_manipulator.ipynb", "faults_and_prestress.ipynb"]
 # Per-cell limit: the slowest cell (ch. 8 plants + singular values) takes ~3 s in test mode on 2 cores;
 # 120 s leaves room for a cold start (Drake import, numba cache) without hiding a hang.
 CELL_TIMEOUT_S = 120

@@ -10,11 +10,12 @@ from __future__ import annotations
 import math
 
 from .common import CLIError, add_output, emit
+from .experiment_faults import register_faults
 
 
 
 def register(sub):
-    p = sub.add_parser("experiment", help="the chapter-8 experiments over many station runs (attenuation, ...)",
+    p = sub.add_parser("experiment", help="the chapter-8 experiments over many station runs (attenuation, faults)",
                        description="the chapter-8 experiments over many station runs")
     inner = p.add_subparsers(dest="experiment", metavar="EXPERIMENT", parser_class=type(p))
     inner.required = True
@@ -44,7 +45,7 @@ def register_attenuation(sub):
     p.set_defaults(func=run_attenuation)
 
 
-SUBCOMMANDS = [register_attenuation]
+SUBCOMMANDS = [register_attenuation, register_faults]
 
 
 def run_attenuation(args):

@@ -1,0 +1,209 @@
+"""The fault campaign (issue 13): every single-cable snap and the six sensor/piezo faults, per preset.
+
+One station run per case, through :func:`tensdrake.sweep.run_sweep` (a process pool or a dask
+cluster): ``baseline`` (no fault), ``snap-<k>`` (cable k snaps, for every cable of the preset's
+structure), and on one loop cable (7 by default) ``sensor-stuck``, ``sensor-zero``, ``sensor-noisy``
+(``NOISE_RMS_N`` rms), ``piezo-dead``, ``piezo-upper``, ``piezo-lower`` (stuck at a stroke limit). Every
+fault acts from ``fault_time`` on; the run goes on until ``duration`` unless the equilibrium monitor
+stops it.
+
+The campaign's monitor (:data:`CAMPAIGN_MONITOR`) defines the verdicts:
+
+``kept_pose``     the run reached its end: the top platform stayed within ``POSE_M`` and ``POSE_DEG`` of
+                  the reference and nothing else stopped it (slack is not a stop here: a snapped or
+                  unloaded tension-only cable is a consequence, reported as ``min_tension_N``);
+``iff_stable``    the monitor's verdict, not a linearisation: no energy growth beyond 10 x the
+                  reference motion's peak kinetic energy (1 J floor) and no non-finite state. A run
+                  that lost its pose without energy growth fell to another configuration: it is
+                  ``kept_pose: false, iff_stable: true``.
+
+Each record also has the tracking error (largest over the run, and rms after the fault, with its ratio
+to the baseline's: the effect on tracking), ``iff_energy_J`` (energy the loops took out over the run,
+and its ratio to the baseline's: the effect on attenuation), ``min_tension_N`` and where the run
+stopped. Records hold no timing, so the same settings give bit-identical records (tests).
+"""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+
+from systems.faults import CableSnap, Faults, PiezoFault, SensorFault
+
+from .monitor import MonitorConfig
+
+PRESETS = ("thesis", "physical")
+DURATION, FAULT_TIME, LOOP_CABLE = 0.5, 0.1, 7
+NOISE_RMS_N = 5.0           # the noisy sensor: 5 N rms (1 % of the ICP 208C02's 444.8 N range), 1 kHz
+POSE_M, POSE_DEG = 0.02, 10.0
+CAMPAIGN_MONITOR = MonitorConfig(max_pose_error_m=POSE_M, max_pose_error_deg=POSE_DEG, max_slack_m=0.0)
+DEVICE_FAULTS = ("sensor-stuck", "sensor-zero", "sensor-noisy", "piezo-dead", "piezo-upper", "piezo-lower")
+
+
+class ExperimentError(ValueError):
+    """A bad campaign setting (one line)."""
+
+
+def _faults(case: str, cable: int, t: float) -> tuple[str, Faults]:
+    """(label, Faults) of a case id."""
+    if case == "baseline":
+        return "none", Faults()
+    if case.startswith("snap-"):
+        k = int(case[5:])
+        return f"cable {k} snaps", Faults(cable_snaps=[CableSnap(k, t)])
+    device, mode = case.split("-")
+    if device == "sensor":
+        f = SensorFault(cable, t, mode, noise_rms_N=NOISE_RMS_N, noise_period=1e-3)
+        return f"sensor {cable} {mode}", Faults(sensors=[f])
+    if mode == "dead":
+        return f"piezo {cable} dead", Faults(piezos=[PiezoFault(cable, t, "dead")])
+    return f"piezo {cable} saturated ({mode})", Faults(piezos=[PiezoFault(cable, t, "saturated", mode)])
+
+
+def case_ids(n_cables: int) -> list[str]:
+    return ["baseline"] + [f"snap-{k}" for k in range(1, n_cables + 1)] + list(DEVICE_FAULTS)
+
+
+def tasks(preset: str, duration: float = DURATION, fault_time: float = FAULT_TIME, cable: int = LOOP_CABLE,
+          only: list[str] | None = None, gain: float | None = None) -> list[dict]:
+    """One task per case (a dict of plain values: the scenario as typed YAML text, so it pickles)."""
+    from diagrams.station import ScenarioError, load_scenario
+    from tensdrake import catalog
+    if not (math.isfinite(duration) and duration > 0):
+        raise ExperimentError(f"duration {duration!r} s: must be positive")
+    if not (math.isfinite(fault_time) and 0 <= fault_time < duration):
+        raise ExperimentError(f"fault time {fault_time!r} s: must be in [0, duration = {duration:g} s)")
+    try:
+        base = load_scenario(preset)
+    except ScenarioError as e:
+        raise ExperimentError(str(e)) from None
+    if cable not in base.loop.cables:
+        raise ExperimentError(f"cable {cable}: the sensor/piezo faults need a loop cable of the {preset} preset "
+                              f"({base.loop.cables})")
+    base = replace(base, duration=float(duration), monitor=replace(CAMPAIGN_MONITOR))
+    if gain is not None:
+        base = replace(base, loop=replace(base.loop, gains=[float(gain)]))
+    ids = case_ids(len(catalog.load(base.structure).cables))
+    if only:
+        bad = [c for c in only if c not in ids]
+        if bad:
+            raise ExperimentError(f"unknown case {bad[0]!r} for {preset}: the cases are baseline, snap-1 .. "
+                                  f"snap-{len(ids) - 1 - len(DEVICE_FAULTS)}, {', '.join(DEVICE_FAULTS)}")
+        ids = [c for c in ids if c in only]
+    out = []
+    for case in ids:
+        label, faults = _faults(case, cable, float(fault_time))
+        s = replace(base, faults=faults, note=f"fault campaign ({preset}): {label} at {fault_time:g} s")
+        out.append({"preset": preset, "id": case, "fault": label, "fault_time_s": float(fault_time),
+                    "scenario": yaml_dump_typed(s)})
+    return out
+
+
+def run_case(task: dict) -> dict:
+    """Run one case (module level: a spawned worker or a dask task calls it) and return its record."""
+    from diagrams.station import Scenario, build_station
+
+    from .run import run
+    s = yaml_load_typed(schema=Scenario, data=task["scenario"], defaults=Scenario())
+    st = build_station(s)
+    r = run(st, progress=False)
+    sm = r.summary
+    stop = sm["stopped"]
+    rms = None
+    if "q_reference" in r.series and st.top_platform is not None and len(r.t):
+        start = r.q_names.index(f"{st.model.joint_of(st.top_platform).name}.roll")
+        dp = r.series["platform_pose"][:, 3:] - r.series["q_reference"][:, start + 3:start + 6]
+        after = r.t >= task["fault_time_s"] - 1e-12
+        if after.any():
+            rms = float(np.sqrt(np.mean(np.sum(dp[after] ** 2, axis=1))))
+    return {"preset": task["preset"], "id": task["id"], "fault": task["fault"], "fault_time_s": task["fault_time_s"],
+            "structure": sm["structure"], "bilateral": sm["bilateral"],
+            "kept_pose": bool(sm["complete"]),
+            "iff_stable": not (stop and stop["cause"] in ("energy", "non_finite")),
+            "stopped": stop, "sim_time_s": sm["sim_time_s"],
+            "max_tracking_error_m": sm["max_tracking_error_m"], "max_tracking_error_deg": sm["max_tracking_error_deg"],
+            "rms_tracking_error_after_fault_m": rms, "iff_energy_J": sm["iff_energy_J"],
+            "min_tension_N": sm["min_tension_N"], "stroke_saturations": sm["stroke_saturations"]}
+
+
+def _ratio(a, b):
+    return None if a is None or b is None or b == 0 else float(a / b)
+
+
+def experiment(presets=PRESETS, duration: float = DURATION, fault_time: float = FAULT_TIME, cable: int = LOOP_CABLE,
+               only: list[str] | None = None, gain: float | None = None, executor=None, scheduler=None,
+               max_workers=None, progress: bool = True) -> dict:
+    """The campaign over ``presets``: ``{"settings": ..., "faults": [record, ...]}`` (records in case
+    order, presets one after the other), each with its ratios to its preset's baseline when it ran."""
+    from tensdrake.sweep import run_sweep
+    all_tasks = [t for p in presets for t in tasks(p, duration, fault_time, cable, only, gain)]
+    records = run_sweep(run_case, all_tasks, executor=executor, scheduler=scheduler, max_workers=max_workers,
+                        progress=progress, desc="fault campaign")
+    base = {r["preset"]: r for r in records if r["id"] == "baseline"}
+    for r in records:
+        b = base.get(r["preset"])
+        r["rms_tracking_vs_baseline"] = _ratio(r["rms_tracking_error_after_fault_m"],
+                                               b and b["rms_tracking_error_after_fault_m"])
+        r["iff_energy_vs_baseline"] = _ratio(r["iff_energy_J"], b and b["iff_energy_J"])
+    settings = {"presets": list(presets), "duration_s": float(duration), "fault_time_s": float(fault_time),
+                "loop_cable": int(cable), "gain": gain, "only": list(only) if only else None,
+                "noise_rms_N": NOISE_RMS_N, "pose_limit_m": POSE_M, "pose_limit_deg": POSE_DEG,
+                "kept_pose": "the run reached its end: the monitor saw no pose loss, energy growth or non-finite state",
+                "iff_stable": "the monitor's verdict: no energy growth (10 x the reference peak, 1 J floor), no "
+                              "non-finite state (not a linearisation)"}
+    scenarios = {}
+    for t in all_tasks:             # per preset, its first case's (the baseline's when it ran)
+        scenarios.setdefault(t["preset"], t["scenario"])
+    return {"settings": settings, "faults": records, "scenarios": scenarios}
+
+
+def _fmt(x, scale=1.0, spec=".3g"):
+    return "-" if x is None else format(x * scale, spec)
+
+
+def table(records: list[dict]) -> str:
+    """Markdown: one row per fault, the presets side by side."""
+    presets = list(dict.fromkeys(r["preset"] for r in records))
+    by = {(r["preset"], r["id"]): r for r in records}
+    ids = list(dict.fromkeys(r["id"] for r in records))
+    head = "| fault | " + " | ".join(f"{p}: kept pose | {p}: max error (mm) | {p}: IFF stable | {p}: stopped"
+                                       for p in presets) + " |"
+    lines = [head, "|" + "---|" * (1 + 4 * len(presets))]
+    for i in ids:
+        row = [next(r["fault"] for r in records if r["id"] == i)]
+        for p in presets:
+            r = by.get((p, i))
+            if r is None:
+                row += ["-"] * 4
+                continue
+            stop = r["stopped"]
+            row += ["yes" if r["kept_pose"] else "no", _fmt(r["max_tracking_error_m"], 1e3),
+                    "yes" if r["iff_stable"] else "no",
+                    "-" if not stop else f"{stop['cause']} at {stop['time_s']:.3g} s"]
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write(result: dict, out_dir) -> dict:
+    """faults.md (the table), one scenario file per preset (its first case's: the baseline, when it ran;
+    each case adds its fault to it), then
+    faults.json last, each atomically: a folder with faults.json is complete."""
+    from pathlib import Path
+
+    from tensdrake.io import atomic_write, write_json
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    files = {"table": str(out / "faults.md")}
+    with atomic_write(out / "faults.md") as f:
+        f.write(table(result["faults"]))
+    for preset, text in result["scenarios"].items():
+        path = out / f"scenario_{preset}.yaml"
+        with atomic_write(path) as f:
+            f.write(text)
+        files[f"scenario_{preset}"] = str(path)
+    data = {k: v for k, v in result.items() if k != "scenarios"}
+    data["files"] = files
+    write_json(out / "faults.json", data)
+    files["summary"] = str(out / "faults.json")
+    return data

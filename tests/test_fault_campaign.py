@@ -1,0 +1,61 @@
+"""The fault campaign: through the sweep runner, bit-identical twice (in this process and in a spawned
+worker), the CLI's JSON and files, bad settings named. Short runs (0.03 s, faults at 0.01 s)."""
+
+import json
+
+import pytest
+
+from diagrams.experiments import faults as fx
+from tensdrake.cli import main
+from tensdrake.sweep import SerialExecutor
+
+CASES = ["baseline", "snap-2", "sensor-noisy", "piezo-dead"]
+SHORT = dict(duration=0.03, fault_time=0.01)
+
+
+@pytest.fixture(scope="module")
+def serial():
+    return fx.experiment(["thesis"], only=CASES, executor=SerialExecutor(), progress=False, **SHORT)
+
+
+def test_the_campaign_is_bit_identical_twice(serial):
+    again = fx.experiment(["thesis"], only=CASES, executor=SerialExecutor(), progress=False, **SHORT)
+    assert again["faults"] == serial["faults"]
+    rec = {r["id"]: r for r in serial["faults"]}
+    assert list(rec) == CASES and rec["baseline"]["rms_tracking_vs_baseline"] == 1.0
+    assert all(r["kept_pose"] and r["iff_stable"] and r["stopped"] is None for r in serial["faults"])
+    assert rec["snap-2"]["fault"] == "cable 2 snaps" and rec["snap-2"]["rms_tracking_vs_baseline"] > 1.0
+
+
+def test_cli_writes_the_table_and_json_and_a_spawned_worker_agrees(serial, tmp_path, capsys):
+    out = tmp_path / "o"
+    argv = ["experiment", "faults", "--preset", "thesis", "--duration", "0.03", "--fault-time", "0.01",
+            "--only", ",".join(CASES), "--workers", "1", "--no-progress", "--json", "--out", str(out)]
+    assert main(argv) == 0                           # the process pool of run_sweep (one spawned worker)
+    data = json.loads(capsys.readouterr().out)
+    for r in data["faults"]:
+        assert {"fault", "kept_pose", "max_tracking_error_m", "iff_stable"} <= set(r)
+    assert data["faults"] == json.loads(json.dumps(serial["faults"]))
+    assert sorted(p.name for p in out.iterdir()) == ["faults.json", "faults.md", "scenario_thesis.yaml"]
+    assert json.loads((out / "faults.json").read_text())["faults"] == data["faults"]
+    assert (out / "faults.md").read_text().count("\n") == 2 + len(CASES)
+
+
+def test_every_snap_and_device_fault_is_a_case():
+    ids = [t["id"] for t in fx.tasks("thesis", **SHORT)]
+    assert ids == ["baseline"] + [f"snap-{k}" for k in range(1, 19)] + list(fx.DEVICE_FAULTS)
+    assert len(fx.tasks("physical", **SHORT)) == 1 + 23 + 6           # manipulator-prestressed: 23 cables
+
+
+@pytest.mark.parametrize("extra, what", [
+    (["--only", "snap-19"], "unknown case 'snap-19'"),
+    (["--fault-time", "0.5"], "fault time 0.5 s: must be in"),
+    (["--cable", "3"], "cable 3: the sensor/piezo faults need a loop cable"),
+    (["--workers", "0"], "--workers"),
+])
+def test_bad_campaign_settings_are_one_line(extra, what, tmp_path, capsys):
+    argv = ["experiment", "faults", "--preset", "thesis", "--duration", "0.3", "--out", str(tmp_path / "x")] + extra
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and what in err[0]
+    assert not (tmp_path / "x" / "faults.json").exists()
