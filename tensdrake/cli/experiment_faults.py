@@ -14,9 +14,9 @@ def register_faults(sub):
                                    "cable's force sensor stuck/zero/noisy, its piezo dead or saturated at either "
                                    "limit), each acting from --fault-time on; the verdicts are the equilibrium "
                                    "monitor's (see diagrams/experiments/faults.py)")
-    p.add_argument("--preset", choices=["thesis", "physical", "both"], default="both",
-                   help="thesis (bilateral cables), physical (tension-only prestressed manipulator), or both side "
-                        "by side (default)")
+    p.add_argument("--preset", default="both",
+                   help="a station preset (thesis: bilateral cables; physical: tension-only prestressed manipulator; "
+                        "thesis-unlimited, ...) or both = thesis and physical side by side (default)")
     p.add_argument("--duration", type=float, default=0.5, help="simulated time per run, s (default 0.5)")
     p.add_argument("--fault-time", type=float, default=0.1, help="when every fault starts, s (default 0.1)")
     p.add_argument("--cable", type=int, default=7, help="the loop cable whose sensor/piezo fails (default 7)")
@@ -40,7 +40,7 @@ def run_faults(args):
         raise CLIError(f"--workers: need at least 1, got {args.workers}")
     if args.gain is not None and not (math.isfinite(args.gain) and args.gain >= 0):
         raise CLIError(f"--gain: a finite gain >= 0 m/s, got {args.gain}")
-    presets = ["thesis", "physical"] if args.preset == "both" else [args.preset]
+    presets = list(fx.PRESETS) if args.preset == "both" else [args.preset]
     only = [c.strip() for c in args.only.split(",") if c.strip()] if args.only else None
     try:
         result = fx.experiment(presets, args.duration, args.fault_time, args.cable, only, args.gain,
