@@ -272,8 +272,16 @@ def CableEvaluator_(T):
             return (self._params[0] * e, self._params[1] * e) + tuple(self._params[2:])
 
         def _calc_buffers(self, context, abstract_value):
+            # what _commands does, written column by column into the kernel's buffer (a command input
+            # that changes every step, e.g. the CTC's ramp, runs this every step)
             w = abstract_value.get_mutable_value()
-            w.commands[:] = np.stack(self._commands(context), axis=1)
+            commands = w.commands
+            for k, (port, default) in enumerate(zip(self._inputs, (self._rest, self._zeros, self._zeros))):
+                commands[:, k] = port.Eval(context) if port.HasValue(context) else default
+            ok = commands[:, 0] > self._params[2]  # False for NaN too
+            if not ok.all():
+                i = int(np.flatnonzero(~ok)[0])
+                self._refuse_rest_length(context, i, commands[i, 0])
             if self._intact.HasValue(context):
                 k_s, b_s = self._params_now(context)[:2]
                 w.cable_consts[:, 6], w.cable_consts[:, 7] = k_s, b_s

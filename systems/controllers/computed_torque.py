@@ -85,29 +85,34 @@ class CableJacobian:
             for i, (b, p) in enumerate(zip(getattr(attachments, f"body_{end}"), getattr(attachments, f"p_{end}"))):
                 ends.setdefault(int(b), []).append((end, i, np.asarray(p, float)))
         self.ends = ends
+        # per body: its frame (None: the world) and its points (3 x k); every end point in that order,
+        # and where cable i's ends a and b sit in it: one concatenation and one pick per end per call
+        self._bodies, order = [], []
+        for b, items in ends.items():
+            frame = None if b == 0 else plant.get_body(BodyIndex(b)).body_frame()
+            self._bodies.append((frame, np.array([p for _, _, p in items]).T))
+            order += [(end, i) for end, i, _ in items]
+        self._pick = {end: np.array([order.index((end, i)) for i in range(attachments.num_cables)])
+                      for end in ("a", "b")}
 
     def __call__(self, context, v) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        n, nv = self.att.num_cables, self.plant.num_velocities()
-        x = {"a": np.zeros((n, 3)), "b": np.zeros((n, 3))}
-        Jp = {"a": np.zeros((n, 3, nv)), "b": np.zeros((n, 3, nv))}
-        for b, items in self.ends.items():
-            P = np.array([p for _, _, p in items]).T           # 3 x k points in the body frame
-            if b == 0:
-                X = P
-                J = None
+        nv = self.plant.num_velocities()
+        X, J = [], []
+        for frame, P in self._bodies:
+            if frame is None:
+                X.append(P.T)
+                J.append(np.zeros((P.shape[1], 3, nv)))
             else:
-                frame = self.plant.get_body(BodyIndex(b)).body_frame()
-                X = self.plant.CalcPointsPositions(context, frame, P, self.world)
-                J = self.plant.CalcJacobianTranslationalVelocity(context, JacobianWrtVariable.kV, frame, P,
-                                                                 self.world, self.world).reshape(len(items), 3, nv)
-            for k, (end, i, _) in enumerate(items):
-                x[end][i] = X[:, k]
-                if J is not None:
-                    Jp[end][i] = J[k]
-        d = x["b"] - x["a"]
+                X.append(self.plant.CalcPointsPositions(context, frame, P, self.world).T)
+                J.append(self.plant.CalcJacobianTranslationalVelocity(
+                    context, JacobianWrtVariable.kV, frame, P, self.world, self.world).reshape(P.shape[1], 3, nv))
+        X, J = np.concatenate(X), np.concatenate(J)
+        a, b = self._pick["a"], self._pick["b"]
+        d = X[b] - X[a]
         L = np.linalg.norm(d, axis=1)
         u = d / L[:, None]
-        Jv = np.einsum("ij,ijk->ik", u, Jp["b"] - Jp["a"])
+        # C order, as einsum's sums run in the layout's order (Drake's Jacobians are column-major)
+        Jv = np.einsum("ij,ijk->ik", u, np.ascontiguousarray(J[b] - J[a]))
         return L, Jv @ v, Jv
 
 
