@@ -155,14 +155,20 @@ def _station():
     return station, runner
 
 
+IFF_GAIN: float | None = None  # --gain: the IFF gain of the thesis scenario (None: the preset's)
+
+
 def thesis_scenario(duration: float, disturbance: str = "noise", **plant):
-    """The full thesis scenario: preset ``thesis`` (CTC on 12 cables at 1 kHz, IFF g = 70 on cables 7-12
-    behind the 5 Hz force high-pass) with the piezo stroke saturation (+-60 um) and the thesis's noise on
-    the top wrench and the base. ``plant``: MultibodyPlantConfig fields to change (time_step)."""
+    """The full thesis scenario: preset ``thesis`` (CTC on 12 cables at 1 kHz, IFF on cables 7-12 behind
+    the 5 Hz force high-pass; gain ``IFF_GAIN`` or the preset's) with the piezo stroke saturation
+    (+-60 um) and the thesis's noise (Table 19) on the top wrench and the base. ``plant``:
+    MultibodyPlantConfig fields to change (time_step)."""
     from dataclasses import replace
     station, _ = _station()
     s = station.load_scenario("thesis")
     s = replace(s, duration=duration, piezo=replace(s.piezo, half_range=60e-6))
+    if IFF_GAIN is not None:
+        s = replace(s, loop=replace(s.loop, gains=[IFF_GAIN]))
     if plant:
         config = copy.copy(s.plant)  # Drake's MultibodyPlantConfig
         for key, value in plant.items():
@@ -293,17 +299,31 @@ def block_costs(duration: float, repeat: int) -> dict:
 
 _MEMORY_RUNS = {
     "passive": "from bench_peer import Passive; Passive('manipulator')({duration!r})",
-    "scenario": ("from bench_peer import thesis_scenario; from diagrams.station import build_station; "
+    "scenario": ("import bench_peer; bench_peer.IFF_GAIN = {gain!r}; from bench_peer import thesis_scenario; "
+                 "from diagrams.station import build_station; "
                  "from diagrams.experiments.run import run; "
                  "run(build_station(thesis_scenario({duration!r})), progress=False)"),
 }
 
 
+def _peak_rss_kb() -> int:
+    """This process's peak resident set (kB): VmHWM of /proc/self/status where there is one (Linux's
+    ru_maxrss of a child also counts its parent's pages from before the exec, ~1 GB here), else ru_maxrss."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1])
+    except OSError:
+        pass
+    import resource
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+
+
 def peak_memory_mb(what: str, duration: float) -> float:
-    """Max RSS (MB) of a fresh process running ``what`` (passive manipulator or thesis scenario, 1 ms logs)."""
-    code = ("import resource, sys; sys.path.insert(0, %r); " % str(Path(__file__).parent)
-            + _MEMORY_RUNS[what].format(duration=duration)
-            + "; print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+    """Peak RSS (MB) of a fresh process running ``what`` (passive manipulator or thesis scenario, 1 ms logs)."""
+    code = ("import sys; sys.path.insert(0, %r); " % str(Path(__file__).parent)
+            + _MEMORY_RUNS[what].format(duration=duration, gain=IFF_GAIN)
+            + "; from bench_peer import _peak_rss_kb; print(_peak_rss_kb())")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=REPO)
     return int(out.stdout.strip().splitlines()[-1]) / 1024.0
 
@@ -352,8 +372,11 @@ def main(argv=None):
     ap.add_argument("--peer-dir", help="folder of the MuJoCo peer (peer.py, manipulator.xml)")
     ap.add_argument("--skip", nargs="*", default=[], choices=["tower", "memory", "accuracy", "blocks", "scenario"],
                     help="leave these parts out")
+    ap.add_argument("--gain", type=float, help="IFF gain (m/s) of the thesis scenario (default: the preset's)")
     ap.add_argument("--json", help="also write every figure to this JSON file")
     args = ap.parse_args(argv)
+    global IFF_GAIN
+    IFF_GAIN = args.gain
     say = lambda *a: print(*a, file=sys.stderr, flush=True)  # noqa: E731  progress
     load0 = os.getloadavg()
 
