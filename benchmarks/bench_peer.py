@@ -155,6 +155,7 @@ def _station():
     return station, runner
 
 
+SCENARIO_ROW = "thesis scenario (CTC + IFF + filters + saturation + noise)"
 IFF_GAIN: float | None = None  # --gain: the IFF gain of the thesis scenario (None: the preset's)
 
 
@@ -370,17 +371,23 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=3, help="timed runs per row (fastest kept)")
     ap.add_argument("--duration", type=float, default=1.5, help="simulated seconds per timed run")
     ap.add_argument("--peer-dir", help="folder of the MuJoCo peer (peer.py, manipulator.xml)")
-    ap.add_argument("--skip", nargs="*", default=[], choices=["tower", "memory", "accuracy", "blocks", "scenario"],
+    ap.add_argument("--skip", nargs="*", default=[], choices=["timing", "tower", "memory", "accuracy", "blocks", "scenario"],
                     help="leave these parts out")
+    ap.add_argument("--accuracy-only", action="store_true",
+                    help="only the accuracy table (passive and thesis scenario against a 1e-5 s reference)")
     ap.add_argument("--gain", type=float, help="IFF gain (m/s) of the thesis scenario (default: the preset's)")
     ap.add_argument("--json", help="also write every figure to this JSON file")
     args = ap.parse_args(argv)
     global IFF_GAIN
     IFF_GAIN = args.gain
+    if args.accuracy_only:
+        args.skip = sorted({*args.skip, "timing", "tower", "memory", "blocks"})
     say = lambda *a: print(*a, file=sys.stderr, flush=True)  # noqa: E731  progress
     load0 = os.getloadavg()
 
     peer, why = load_peer(find_peer(args.peer_dir))
+    if "timing" in args.skip:
+        peer, why = None, "timed rows skipped"
     rows = {}
     if peer is not None:
         rows["peer: passive (MuJoCo Euler 1e-4 s)"] = lambda: peer_run(peer, False, args.duration)
@@ -389,10 +396,12 @@ def main(argv=None):
     rows["passive manipulator, continuous semi-explicit Euler"] = Passive("manipulator", continuous=True).timed
     scenario = station_runner() if "scenario" not in args.skip else None
     if scenario is not None:
-        rows["thesis scenario (CTC + IFF + filters + saturation + noise)"] = scenario
+        rows[SCENARIO_ROW] = scenario
         rows["thesis scenario, plant with live output ports"] = station_runner(use_sampled_output_ports=False)
     if "tower" not in args.skip:
         rows["tower-6 (96 cables), passive, discrete"] = Passive("tower-6").timed
+    if "timing" in args.skip:
+        rows = {}
     best = {k: (np.inf, np.inf) for k in rows}
     for rep in range(args.repeat + 1):  # round 0 warms up (numba load, first calls)
         for label, fn in rows.items():
@@ -433,7 +442,8 @@ def main(argv=None):
             results["scenario_accuracy"] = scenario_accuracy(args.duration)
     results["loadavg"] = {"start": load0, "end": os.getloadavg(), "cores": os.cpu_count()}
 
-    print(f"{'run':58s} {'wall/sim s':>10s} {'x peer':>7s} {'cpu/sim s':>10s} {'x peer':>7s}")
+    if results["rows"]:
+        print(f"{'run':58s} {'wall/sim s':>10s} {'x peer':>7s} {'cpu/sim s':>10s} {'x peer':>7s}")
     for k, r in results["rows"].items():
         ratio = lambda x: f"{x:7.2f}" if x is not None else f"{'-':>7s}"  # noqa: E731
         print(f"{k:58s} {r['wall_per_sim_s']:10.4f} {ratio(r['ratio_to_peer_wall'])} {r['cpu_per_sim_s']:10.4f} "
@@ -462,11 +472,30 @@ def main(argv=None):
     for k, pm in results.get("peak_memory_10s", {}).items():
         print(f"peak memory of a 10 s run, {k} (1 ms logs): {pm['max_rss_MB']:.0f} MB max RSS; a 0.01 s run "
               f"(imports, numba, the diagram): {pm['max_rss_0.01s_run_MB']:.0f} MB")
-    for k, v in [*results.get("accuracy", {}).items(),
-                 *((f"thesis scenario (no noise), {k}", v) for k, v in results.get("scenario_accuracy", {}).items())]:
-        print(f"accuracy, {k}: platform position error max {v['position_error_max_m']:.2e} m "
-              f"(motion {v['motion_max_m']:.2e} m), angle {v['angle_error_max_rad']:.2e} rad "
-              f"(motion {v['angle_motion_max_rad']:.2e} rad); {v['steps']} steps, {v['wall_s']:.2f} s wall")
+    accuracy = [*(("passive, 1 mrad off", k, v) for k, v in results.get("accuracy", {}).items()),
+                *(("thesis scenario, no noise", k, v) for k, v in results.get("scenario_accuracy", {}).items())]
+    if accuracy:
+        print("accuracy: top platform pose error against a 1e-5 s discrete reference (max over the 1 ms log)")
+        print(f"  {'run':26s} {'integrator':42s} {'pos err m':>9s} {'motion m':>9s} {'ang err rad':>11s} "
+              f"{'motion rad':>10s} {'steps':>6s} {'wall s':>7s}")
+        for run_, k, v in accuracy:
+            print(f"  {run_:26s} {k:42s} {v['position_error_max_m']:9.2e} {v['motion_max_m']:9.2e} "
+                  f"{v['angle_error_max_rad']:11.2e} {v['angle_motion_max_rad']:10.2e} {v['steps']:6d} "
+                  f"{v['wall_s']:7.2f}")
+    rows_ = results["rows"]
+    if ref:
+        print("targets (issue 9), ratios to the peer's passive run of this invocation (wall / cpu):")
+        for label, key, target in (("passive manipulator", "passive manipulator, discrete (default)", 4.0),
+                                   ("full thesis scenario", SCENARIO_ROW, 6.0)):
+            if key in rows_:
+                r = rows_[key]
+                met = "met" if min(r["ratio_to_peer_wall"], r["ratio_to_peer_cpu"]) <= target else "missed"
+                print(f"  {label:22s} {r['ratio_to_peer_wall']:6.2f} / {r['ratio_to_peer_cpu']:6.2f}  "
+                      f"(target <= {target:g}x: {met})")
+    if "block_us_per_step" in results:
+        c = results["block_us_per_step"]["cable system (18 cables)"]
+        print(f"  cable system per step   {c['wall_us']:6.1f} / {c['cpu_us']:6.1f} us  (target < 5 us: "
+              f"{'met' if min(c['wall_us'], c['cpu_us']) < 5 else 'missed'})")
     la = results["loadavg"]
     print(f"1-min load average {la['start'][0]:.1f} -> {la['end'][0]:.1f} on {la['cores']} cores")
     if args.json:
