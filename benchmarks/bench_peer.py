@@ -156,7 +156,8 @@ def _station():
 
 
 SCENARIO_ROW = "thesis scenario (CTC + IFF + filters + saturation + noise)"
-IFF_GAIN: float | None = None  # --gain: the IFF gain of the thesis scenario (None: the preset's)
+IFF_GAIN: float | None = None
+STOPPED: dict = {}  # plant settings of a thesis-scenario run the monitor stopped -> simulated seconds run  # --gain: the IFF gain of the thesis scenario (None: the preset's)
 
 
 def thesis_scenario(duration: float, disturbance: str = "noise", **plant):
@@ -185,8 +186,13 @@ def station_runner(**plant):
     station, runner = _station()
 
     def timed(duration: float) -> tuple[float, float]:
+        """(wall, cpu) scaled to ``duration`` simulated seconds: the loss-of-equilibrium monitor stops a
+        run that leaves the trajectory (the time then is per simulated second of what ran)."""
         summary = runner.run(station.build_station(thesis_scenario(duration, **plant)), progress=False).summary
-        return summary["wall_s"], summary["cpu_s"]
+        scale = duration / summary["sim_time_s"]
+        if not summary.get("complete", True):
+            STOPPED[tuple(sorted(plant.items()))] = summary["sim_time_s"]
+        return summary["wall_s"] * scale, summary["cpu_s"] * scale
     return timed
 
 
@@ -450,8 +456,12 @@ def main(argv=None):
               f"{ratio(r['ratio_to_peer_cpu'])}")
     if peer is None:
         print(f"(peer not run: {why})")
-    if scenario is None:
+    if scenario is None and "scenario" not in args.skip:
         print("(thesis scenario not run: diagrams.station does not exist yet)")
+    for plant, t in STOPPED.items():
+        print(f"(thesis scenario{' ' + str(dict(plant)) if plant else ''}: the monitor stopped the run at {t:.3f} s "
+              "(it left the trajectory); its row is per simulated second of what ran)")
+    results["scenario_stopped_at_s"] = {str(dict(k)): v for k, v in STOPPED.items()}
     if "block_us_per_step" in results:
         print("passive manipulator, cost per discrete step (us, wall / cpu):")
         for k, v in results["block_us_per_step"].items():
@@ -484,18 +494,19 @@ def main(argv=None):
                   f"{v['wall_s']:7.2f}")
     rows_ = results["rows"]
     if ref:
-        print("targets (issue 9), ratios to the peer's passive run of this invocation (wall / cpu):")
+        print("targets (issue 9), ratios to the peer's passive run of this invocation (wall / cpu; judged on cpu):")
         for label, key, target in (("passive manipulator", "passive manipulator, discrete (default)", 4.0),
                                    ("full thesis scenario", SCENARIO_ROW, 6.0)):
             if key in rows_:
                 r = rows_[key]
-                met = "met" if min(r["ratio_to_peer_wall"], r["ratio_to_peer_cpu"]) <= target else "missed"
+                # judged on CPU: the wall time of a short C loop (the peer) moves most with the load
+                met = "met" if r["ratio_to_peer_cpu"] <= target else "missed"
                 print(f"  {label:22s} {r['ratio_to_peer_wall']:6.2f} / {r['ratio_to_peer_cpu']:6.2f}  "
                       f"(target <= {target:g}x: {met})")
     if "block_us_per_step" in results:
         c = results["block_us_per_step"]["cable system (18 cables)"]
         print(f"  cable system per step   {c['wall_us']:6.1f} / {c['cpu_us']:6.1f} us  (target < 5 us: "
-              f"{'met' if min(c['wall_us'], c['cpu_us']) < 5 else 'missed'})")
+              f"{'met' if c['cpu_us'] < 5 else 'missed'})")
     la = results["loadavg"]
     print(f"1-min load average {la['start'][0]:.1f} -> {la['end'][0]:.1f} on {la['cores']} cores")
     if args.json:
