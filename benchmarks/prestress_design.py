@@ -13,8 +13,11 @@ the cable set discrete; the search alternates:
      (tensdrake.prestress.refine_pose, Nelder-Mead on an exact penalty), from the best explored pose;
   2. cables: the MILP (fewest, then shortest) at poses step 1 accepted: its end, the four with the largest
      margins and four spread over the displacement; keep the best (count, displacement);
-  3. alternate: the pose nearest home with *those* cables and margin >= 12 N, then the MILP there; the
-     previous cables stay feasible, so the count never rises; stop when neither changes.
+  3. alternate, from each pose tied at the fewest cables in step 2: the pose nearest home with *those*
+     cables and margin >= 12 N, then the MILP there; the previous cables stay feasible, so the count
+     never rises; stop when neither improves; keep the best branch.
+
+``--from-pose`` skips steps 0-2 and alternates from that pose (the MILP there gives its cables).
 
 The loads in the pose searches use 11 instants of the half cycle (the MILP 21, the final check 100):
 the 12 and 15 N targets leave room for what the sparser sampling misses. Expect ~1 h on a loaded
@@ -70,17 +73,42 @@ def explore(base, n: int = 4000, seed: int = 7, keep: int = 8) -> list[tuple[flo
     return scored[:keep]
 
 
+def alternate(base, args, milp_at, pose, sel, d, log, tag=""):
+    """Step 3 from (pose, its MILP cables): the pose nearest home with those cables, the MILP there, until
+    neither the count nor the displacement (by > 0.1 mm) improves."""
+    for round_ in range(4):
+        ref = ps.refine_pose(base, pose, loads_for(11), 1.2 * args.t_min, added=sel.added, max_evals=args.max_evals,
+                             progress=lambda i, dd, m: log(f"step 3.{tag}.{round_} eval {i}: {dd:.4f} m, margin {m:.2f} N"))
+        new = milp_at(ref.pose)
+        log(f"step 3.{tag}.{round_}: pose {ref.displacement:.4f} m, MILP {len(new.added)} cables")
+        if not new.feasible or (len(new.added), ref.displacement) >= (len(sel.added), d - 1e-4):
+            break
+        pose, sel, d = ref.pose, new, ref.displacement
+    return len(sel.added), d, pose, sel
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--explore", action="store_true", help="run step 0 instead of starting from EXPLORED_START")
     ap.add_argument("--start", help="comma-separated stage pose vector to start step 1 from")
     ap.add_argument("--t-min", type=float, default=10.0, dest="t_min")
     ap.add_argument("--max-evals", type=int, default=250, dest="max_evals")
+    ap.add_argument("--from-pose", dest="from_pose", help="comma-separated stage pose vector: step 3 only, from there")
     ap.add_argument("--out", help="write the design as JSON here")
     args = ap.parse_args(argv)
     base = catalog.load("manipulator")
     started = time.perf_counter()
     log = lambda *a: print(f"[{time.perf_counter() - started:7.0f} s]", *a, file=sys.stderr, flush=True)  # noqa: E731
+
+    def milp_at(pose):
+        moved = ps.model_at_pose(base, pose.q(base))
+        return ps.select_cables(moved, loads_for(21)(moved), args.t_min)
+
+    if args.from_pose:
+        pose = ps.StagePose.from_vector([float(v) for v in args.from_pose.split(",")])
+        sel = milp_at(pose)
+        count, d, pose, sel = alternate(base, args, milp_at, pose, sel, ps.node_displacement(base, pose.q(base)), log)
+        return finish(args, pose, d, sel, started)
 
     if args.explore:
         best = explore(base)
@@ -92,11 +120,6 @@ def main(argv=None) -> int:
     step1 = ps.refine_pose(base, start, loads_for(11), 1.5 * args.t_min, max_evals=args.max_evals,
                            progress=lambda i, d, m: log(f"step 1 eval {i}: displacement {d:.4f} m, margin {m:.2f} N"))
     log("step 1:", step1.pose.as_dict(), step1.displacement, step1.margin)
-
-    def milp_at(pose):
-        moved = ps.model_at_pose(base, pose.q(base))
-        sel = ps.select_cables(moved, loads_for(21)(moved), args.t_min)
-        return sel
 
     # step 2: the MILP at poses step 1 accepted (margin >= its target): the most robust ones (largest
     # margins: the fewer cables they tend to need) and a spread over the displacement, plus the end
@@ -112,16 +135,16 @@ def main(argv=None) -> int:
         d = ps.node_displacement(base, pose.q(base))
         rows.append((len(sel.added) if sel.feasible else math.inf, d, pose, sel))
         log(f"step 2: {len(sel.added) if sel.feasible else 'infeasible'} cables at {d:.4f} m ({sel.solve_s:.1f} s)")
-    count, d, pose, sel = min(rows, key=lambda r: (r[0], r[1]))
-    # step 3: alternate
-    for round_ in range(4):
-        ref = ps.refine_pose(base, pose, loads_for(11), 1.2 * args.t_min, added=sel.added, max_evals=args.max_evals,
-                             progress=lambda i, dd, m: log(f"step 3.{round_} eval {i}: {dd:.4f} m, margin {m:.2f} N"))
-        new = milp_at(ref.pose)
-        log(f"step 3.{round_}: pose {ref.displacement:.4f} m, MILP {len(new.added)} cables")
-        if not new.feasible or (len(new.added), ref.displacement) >= (len(sel.added), d - 1e-4):
-            break
-        pose, sel, d = ref.pose, new, ref.displacement
+    # step 3: alternate from every pose tied at the fewest cables (the count is discrete: ties are common,
+    # and which one leads nearest home is not known in advance); keep the best (count, displacement)
+    fewest = min(r[0] for r in rows)
+    branches = sorted((r for r in rows if r[0] == fewest), key=lambda r: r[1])[:3]
+    finals = [alternate(base, args, milp_at, b[2], b[3], b[1], log, tag=f"{i}") for i, b in enumerate(branches)]
+    count, d, pose, sel = min(finals, key=lambda r: (r[0], r[1]))
+    return finish(args, pose, d, sel, started)
+
+
+def finish(args, pose, d, sel, started) -> int:
     out = {"pose_vector": pose.vector().tolist(), "pose": pose.as_dict(), "displacement_m": d,
            "added_cables": [list(c) for c in sel.added], "added_length_m": sel.added_length,
            "added_mass_kg": sel.added_mass, "t_min_N": args.t_min, "wall_s": time.perf_counter() - started}
@@ -129,7 +152,6 @@ def main(argv=None) -> int:
     if args.out:
         write_json(args.out, out)
     return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())
