@@ -85,6 +85,8 @@ class CtcConfig:
     replay: bool = False               # apply the law's rest-length history along the reference, open loop
     t_min: float = 0.0                 # N, tension-only allocation bounds (bilateral cables ignore them)
     t_max: float = 0.0                 # N, 0 = no upper bound
+    amplitude: float = 1.0             # x the thesis's cable-length excursions (the reference's size)
+    drive_loop_cables: bool = False    # the loop cables' rest lengths commanded too (strokes act on top)
 
 
 @dataclass
@@ -217,6 +219,7 @@ def check_scenario(s: Scenario) -> None:
     _positive(s.plant.time_step, "plant time step", zero_ok=True)
     _positive(s.log_period, "log period")
     _positive(s.ctc.sample_period, "CTC sample period", zero_ok=True)
+    _positive(s.ctc.amplitude, "CTC reference amplitude", zero_ok=True)
     if s.loop.normaliser not in ("k_s", "none"):
         raise ScenarioError(f"loop normaliser {s.loop.normaliser!r}: use 'k_s' or 'none'")
     try:
@@ -526,18 +529,18 @@ def _base_expansion(station: Station):
 _TABLES: dict = {}
 
 
-def reference_tables(model: Tensegrity):
+def reference_tables(model: Tensegrity, amplitude: float = 1.0):
     """The precomputed reference of ``model`` (Drake velocities), built once per process: the tables
     take seconds (a Newton solve per grid time), a station is built in many tests and sweeps."""
     from systems.trajectory_source import build_tables
     from tensdrake.io import dump_yaml
 
     from .trajectory_loads import reference_motion
-    key = dump_yaml(model)
+    key = (dump_yaml(model), float(amplitude))
     if key not in _TABLES:
         # the thesis's cable-length command from this model's home, on its original cables (for the
         # thesis manipulator the ch. 8 trajectory itself; for manipulator-prestressed the same command)
-        _TABLES[key] = build_tables(reference_motion(model), velocity_convention="drake")
+        _TABLES[key] = build_tables(reference_motion(model, amplitude), velocity_convention="drake")
     return _TABLES[key]
 
 
@@ -545,13 +548,14 @@ def _add_ctc(builder, station: Station, strokes_full, rates_full) -> None:
     from systems.trajectory_source import ReferenceTrajectorySource
     s, model, mp = station.scenario, station.model, station.model_plant
     n = len(model.cables)
-    driven = list(s.ctc.cables) or [k for k in range(1, n + 1) if k not in station.loop_cables]
+    both = s.ctc.drive_loop_cables
+    driven = list(s.ctc.cables) or [k for k in range(1, n + 1) if both or k not in station.loop_cables]
     overlap = sorted(set(driven) & set(station.loop_cables))
-    if overlap:
-        raise ScenarioError(f"cables {overlap} are driven by both the CTC and the loop law: give disjoint sets")
+    if overlap and not both:
+        raise ScenarioError(f"cables {overlap} are driven by both the CTC and the loop law: give disjoint sets, or ctc.drive_loop_cables: true to command their rest lengths too")
     station.ctc_cables = driven
     try:
-        ref = builder.AddSystem(ReferenceTrajectorySource(tables=reference_tables(model)))
+        ref = builder.AddSystem(ReferenceTrajectorySource(tables=reference_tables(model, s.ctc.amplitude)))
     except ModelError as e:
         raise ScenarioError(f"CTC: {e}") from None
     ref.set_name("reference")

@@ -571,3 +571,23 @@ def refine_pose(model: Tensegrity, start: StagePose, loads_for: LoadsFor, target
         return PoseSearch(start, d0, m0, len(history), history)
     pose, d, mg = best[0]
     return PoseSearch(pose, d, mg, len(history), history)
+
+
+# --------------------------------------------------------------------------------------------------
+# Conditioning of the command along the motion
+# --------------------------------------------------------------------------------------------------
+
+def length_map_conditioning(motion, times) -> tuple[float, float]:
+    """(smallest sigma_min / sigma_max of the commanded cables' length Jacobian dl/dq at ``times`` of a
+    :class:`~tensdrake.trajectory.ReferenceMotion`, the time where it occurs).
+
+    The motion is a cable-length command: q_dot = J^-1 l_dot, so where J nears singular (a fold of the
+    length map) a smooth command asks for a fast swing of the structure and huge accelerations, and the
+    loads of a few milliseconds there are out of reach of any tension-only set of cables. Sampled instants
+    spaced wider than that swing miss it; this is the check that does not (sample it densely)."""
+    times = np.asarray(times, dtype=float)
+    s = motion.sample(times)
+    ratios = np.array([(lambda sv: sv[-1] / sv[0])(np.linalg.svd(motion.fk.kin.cable_jacobian(q), compute_uv=False))
+                       for q in s.q])
+    k = int(np.argmin(ratios))
+    return float(ratios[k]), float(times[k])

@@ -251,7 +251,7 @@ def test_cli_study_json(capsys):
     issue asks for are there and consistent."""
     from tensdrake.cli import main
     assert main(["prestress", "manipulator", "--min-tension", "10", "--samples", "3", "--check-samples", "5",
-                 "--json"]) == 0
+                 "--fold-samples", "101", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["feasible"] and d["collapse_motion_at_original_home"] and d["pose_displacement_m"] > 0.1
     assert d["added_count"] == len(d["added_cables"]) >= 1
@@ -261,6 +261,11 @@ def test_cli_study_json(capsys):
     assert d["check_feasible"] and d["allocated_min_tension_N"] >= 10.0 - 1e-5
     assert d["min_tension_N"] >= d["allocated_min_tension_N"] - 1e-6 and 0.5 <= d["min_tension_time_s"] <= 1.5
     assert d["solve_s"] > 0 and d["solve_cpu_s"] > 0 and d["self_stress_states"] == d["added_count"]
+    # the full command passes a fold at t ~ 0.566 s that the check's instants step over (see
+    # tests/test_prestress_tracking.py): the fold check says so
+    assert d["amplitude"] == 1.0 and d["command_conditioning"] < 1e-3
+    assert abs(d["command_conditioning_time_s"] - 0.566) < 3e-3
+    assert d["fold_margin_N"] is None and not d["fold_feasible"] and not d["holds_motion"]
 
 
 def test_modes_of_the_design_are_tension_only_at_its_home(capsys):

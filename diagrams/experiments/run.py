@@ -171,6 +171,10 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
     if s.initial_v:
         station.plant.SetVelocities(pctx, mp.v_to_plant(_initial(model, s.initial_v, "v",
                                                                  station.plant.num_velocities())))
+    if station.loop_cables and s.sensor.start == "settled":
+        from systems.sensors.force import settle_force_sensor
+        settle_force_sensor(station.diagram, context, inner.GetOutputPort("cable.tensions").Eval(ictx),
+                            np.array(station.loop_cables) - 1, s.sensor)
     build_s += time.perf_counter() - t_build
 
     if record:

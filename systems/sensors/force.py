@@ -23,6 +23,7 @@ from ..linear import linear_block
 
 SENSITIVITY_V_PER_N = 11.241e-3
 RANGE_N = 444.8
+SENSOR_STARTS = ("zero", "settled")
 
 
 @dataclass
@@ -34,8 +35,13 @@ class ForceSensorConfig:
     noise_period: float = 1e-4        # s: the noise is held over this period
     sensitivity_V_per_N: float = SENSITIVITY_V_PER_N
     seed: int = 1
+    # the high-pass at t = 0: "zero" (empty: the static tension enters as a step, which the IFF integrates
+    # into a stroke) or "settled" (at steady state for the initial tensions: a sensor powered long before)
+    start: str = "zero"
 
     def check(self) -> None:
+        if self.start not in SENSOR_STARTS:
+            raise ControllerSettingError(f"force sensor start {self.start!r}: use one of {SENSOR_STARTS}")
         for name in ("highpass_hz", "range_N", "noise_rms_N"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
@@ -83,3 +89,20 @@ def add_force_sensor(builder: DiagramBuilder, tensions_port, pick, config: Force
     volts.set_name(f"{name}_voltage")
     builder.Connect(port, volts.get_input_port())
     return port, volts.get_output_port()
+
+
+def settle_force_sensor(diagram, root_context, tensions, pick, config: ForceSensorConfig,
+                        name: str = "force_sensor") -> None:
+    """Put the high-pass of the sensors added by :func:`add_force_sensor` (a subsystem of ``diagram``) at
+    its steady state for constant ``tensions`` (all cables; ``pick`` as given there): its output is then
+    zero at t = 0 (H(0) = 0) instead of the whole static tension. Nothing to do without a high-pass."""
+    if config.highpass_hz <= 0:
+        return
+    lti = diagram.GetSubsystemByName(f"{name}_highpass").GetSubsystemByName(f"{name}_highpass_lti")
+    A, B = lti.A(), lti.B()
+    Bu = B @ np.asarray(tensions, float)[np.asarray(pick, dtype=int)]
+    ctx = lti.GetMyMutableContextFromRoot(root_context)
+    if lti.time_period() > 0:
+        ctx.SetDiscreteState(np.linalg.solve(np.eye(A.shape[0]) - A, Bu))    # x = A x + B u
+    else:
+        ctx.SetContinuousState(np.linalg.solve(A, -Bu))                       # 0 = A x + B u

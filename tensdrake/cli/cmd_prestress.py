@@ -28,6 +28,10 @@ def register(sub):
                    help="instants of the first half cycle the MILP holds (plus rest; default 21)")
     p.add_argument("--check-samples", type=int, default=100, dest="check_samples",
                    help="evenly spaced instants of the whole motion for the check by inverse dynamics (default 100)")
+    p.add_argument("--amplitude", type=float, default=1.0,
+                   help="size of the motion: x the thesis's cable-length excursions (default 1)")
+    p.add_argument("--fold-samples", type=int, default=501, dest="fold_samples",
+                   help="instants of the half cycle where the command's conditioning is checked (default 501: 1 ms)")
     p.add_argument("--solver", default="highs", choices=("highs", "bnb"),
                    help="MILP solver: HiGHS (default) or Drake's MixedIntegerBranchAndBound (slow on the full problem)")
 
@@ -38,7 +42,10 @@ def run(args):
     from ..model import ModelError
 
     t_min, t_max = ps.check_tension_bounds(args.t_min, ps.T_MAX if args.t_max is None else args.t_max)
-    for name, n, lo in (("--samples", args.samples, 2), ("--check-samples", args.check_samples, 2)):
+    if not (math.isfinite(args.amplitude) and args.amplitude > 0):
+        raise CLIError(f"--amplitude {args.amplitude}: must be finite and > 0")
+    for name, n, lo in (("--samples", args.samples, 2), ("--check-samples", args.check_samples, 2),
+                        ("--fold-samples", args.fold_samples, 2)):
         if n < lo:
             raise CLIError(f"{name} {n}: need at least {lo}")
     model = load_structure(args.structure)
@@ -57,10 +64,11 @@ def run(args):
     # why the structure's own home needs more than cables: a motion that shortens every possible cable
     everything = ps.with_added_cables(model, ps.candidate_cables(model))
     collapse = ps.collapse_motion(everything, required=range(len(model.cables)))
-    motion = reference_motion(moved)
+    motion = reference_motion(moved, args.amplitude)
     loads = motion_loads(moved, design_times(motion, args.samples), motion=motion)
     sel = ps.select_cables(moved, loads, t_min, t_max, solver=args.solver)
     data = {"structure": model.name, "t_min_N": t_min, "t_max_N": t_max, "pose": args.pose,
+            "amplitude": args.amplitude,
             "home_pose": pose.as_dict() if pose is not None else None,
             "pose_displacement_m": ps.node_displacement(model, q) if q is not None else 0.0,
             "collapse_motion_at_original_home": collapse is not None,
@@ -86,9 +94,31 @@ def run(args):
             "allocated_min_tension_cable": check.min_tension_cable,
             "home_tensions_N": [float(c.prestress) if c.prestress is not None else None for c in design.cables],
         })
+        data.update(_fold_check(design, motion, args.fold_samples, t_min, t_max))
+        # the 100 instants and the fold's: the design holds the whole motion only if both do
+        data["holds_motion"] = bool(data["check_feasible"] and data["fold_feasible"])
     data["wall_s"] = time.perf_counter() - started
     emit(args, data, _text)
     return 0 if sel.feasible else 1
+
+
+def _fold_check(design, motion, samples: int, t_min: float, t_max: float) -> dict:
+    """The command's conditioning every (T/2)/samples s, and the tension margin where it is worst: near a
+    fold of the length map the motion swings fast between the check's instants (see
+    tensdrake.prestress.length_map_conditioning)."""
+    from tensdrake import prestress as ps
+    from diagrams.trajectory_loads import motion_loads
+
+    tr = motion.trajectory
+    times = np.linspace(tr.t0 + 1e-9, tr.t0 + tr.period / 2, samples)
+    cond, at = ps.length_map_conditioning(motion, times)
+    step = times[1] - times[0]
+    near = np.clip(at + step * np.arange(-2, 3), times[0], times[-1])
+    margin = ps.tension_margin(design, motion_loads(design, near, motion=motion), t_max)
+    worst = float(np.min(margin.best_min_tension))
+    return {"command_conditioning": cond, "command_conditioning_time_s": at, "fold_samples": int(samples),
+            "fold_margin_N": worst if math.isfinite(worst) else None,
+            "fold_feasible": bool(math.isfinite(worst) and worst >= t_min)}
 
 
 def _text(d) -> str:
@@ -116,4 +146,10 @@ def _text(d) -> str:
                  f"(least-norm with every cable >= the minimum)")
     lines.append(f"    margin: every cable can be kept >= {d['min_tension_N']:.4g} N at every instant (the worst "
                  f"instant t = {d['min_tension_time_s']:.4f} s)")
+    fm = d["fold_margin_N"]
+    lines.append(f"  command: length-map conditioning sigma_min/sigma_max >= {d['command_conditioning']:.3g} over "
+                 f"{d['fold_samples']} instants of the half cycle, worst at t = {d['command_conditioning_time_s']:.4f} s; "
+                 + (f"there every cable can be kept >= {fm:.4g} N" if fm is not None else
+                    "there NO tension-only distribution balances the loads (a fold: the motion swings between "
+                    "the check's instants)"))
     return "\n".join(lines)

@@ -3,7 +3,11 @@
 # The structure is 'manipulator-prestressed' (tensegrity catalog): the thesis geometry has no
 # self-stress, so tension-only cables cannot hold its home pose; this variant (another home pose, five
 # added spool cables, every cable >= 10 N at home) can. Its motion is the thesis's cable-length command
-# from its own home; the CTC drives every cable but the loop cables 7-12 (the added ones too).
+# from its own home at 3 % of the thesis's amplitude: at 4.2 % it passes a fold of the length map
+# (t = 0.566 s at full amplitude), where the command swings the structure faster than any tension-only
+# cable set holds (README, "A prestressable manipulator"). The CTC drives all 23 cables: without the six
+# loop cables 17 tensions cannot produce 18 generalised forces; the loop cables' rest lengths are
+# commanded too (a spool or mount offset), their piezo strokes act on top.
 structure: manipulator-prestressed
 bilateral: false
 duration: 1.5
@@ -15,14 +19,15 @@ ctc:
   kp: 300.0
   ki: 0.0
   kd: 0.0
-  cables: [1, 2, 3, 4, 5, 6, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23]   # all but the loop's, also
-                           # with --controller ctc alone (the open loop holds the idle piezo cables)
+  cables: []               # every cable (drive_loop_cables), also with --controller ctc alone
   sample_period: 0.001
   hold: rate
   invert_at: reference
   replay: false
-  t_min: 5.0               # N: every driven cable kept taut by the allocation (QP over self-stress)
+  t_min: 10.0              # N: every cable kept taut by the allocation (QP over self-stress), the design's floor
   t_max: 0.0               # 0 = no upper bound
+  amplitude: 0.03          # x the thesis's cable-length excursions (top: 7.2 mm, 2.5 deg)
+  drive_loop_cables: true
 loop:
   gains: [70.0]
   cables: [7, 8, 9, 10, 11, 12]
@@ -31,6 +36,7 @@ loop:
 sensor:
   highpass_hz: 5.0
   highpass_zeta: 1.0
+  start: settled           # at steady state for the home tensions (else the IFF integrates them: 60 um)
   range_N: 444.8           # +-444.8 N (889.6 N peak to peak, Table 2)
   noise_rms_N: 0.004       # broadband resolution, Table 2
 piezo:
