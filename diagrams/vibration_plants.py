@@ -56,6 +56,20 @@ class OperatingPoint:
                 "inverse dynamics (bilateral cables); linearised with FirstOrderTaylorApproximation")
 
 
+def model_operating_point(model: Tensegrity) -> OperatingPoint:
+    """The model configuration at rest, held by the model's own rest lengths: a prestressed structure's
+    home (e.g. manipulator-prestressed, whose cables outnumber its coordinates: inverse statics would pick
+    the least-norm tensions, not its prestress). ``vibration_plant`` checks that they hold it."""
+    from tensdrake.kinematics import Kinematics
+    missing = [c.name for c in model.cables if c.rest_length is None]
+    if missing:
+        raise ModelError(f"{model.name}: cables {missing} have no rest length in the model; its home is held by "
+                         f"inverse statics instead (hold 'statics')")
+    tensions = np.array([np.nan if c.prestress is None else float(c.prestress) for c in model.cables])
+    return OperatingPoint(None, Kinematics(model).q0.copy(), np.array([c.rest_length for c in model.cables], float),
+                          tensions)
+
+
 def operating_point(model: Tensegrity, time_s: float | None = None, motion=None, hold: str = "statics") -> OperatingPoint:
     """The pose at ``time_s`` on the reference trajectory (home when None) and the rest lengths that hold it.
 

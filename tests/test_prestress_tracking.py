@@ -78,3 +78,18 @@ def test_cli_fold_check_passes_the_preset_amplitude(capsys):
     assert d["fold_feasible"] and d["holds_motion"] and d["fold_margin_N"] >= 10.0
     assert main(["prestress", "manipulator", "--amplitude", "0"]) == 2
     assert "--amplitude" in capsys.readouterr().err
+
+
+def test_tune_at_the_model_prestress(capsys):
+    """`tensdrake tune --hold model`: the IFF gain of manipulator-prestressed at its home held by its own
+    rest lengths (tension-only prestress; the linearisation checks they hold it); stable with margin. The
+    thesis model has no rest lengths of its own: one line, exit 2."""
+    from tensdrake.cli import main
+    assert main(["tune", "manipulator-prestressed", "--plant", "pa2", "--hold", "model", "--with-highpass",
+                 "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["hold"] == "model" and d["feasible"] and d["stable_at_all_operating_points"]
+    assert d["gains"][0] > 0 and d["upward_gain_margin"] >= 2.0 and d["hinf_closed_dB"] < d["hinf_open_dB"]
+    assert main(["tune", "manipulator", "--hold", "model"]) == 2
+    err = capsys.readouterr().err
+    assert "no rest length" in err and len(err.strip().splitlines()) == 1

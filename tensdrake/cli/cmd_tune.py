@@ -54,8 +54,10 @@ def register(sub):
                         "station's base is not an input)")
     p.add_argument("--times", default=THESIS_TIMES,
                    help=f"operating times along the trajectory, s (default: Table 16, {THESIS_TIMES})")
-    p.add_argument("--hold", choices=["dynamics", "statics"], default="dynamics",
-                   help="operating points moving with the trajectory (default) or at rest (as `tensdrake plant`)")
+    p.add_argument("--hold", choices=["dynamics", "statics", "model"], default="dynamics",
+                   help="operating points moving with the trajectory (default) or at rest (as `tensdrake plant`); "
+                        "model: the model's home held by its own rest lengths (a prestressed structure such as "
+                        "manipulator-prestressed; --times ignored)")
     p.add_argument("--plants", metavar="FILE.npz", help="use the plant written by `tensdrake plant --out` instead of "
                                                          "linearising again")
     p.add_argument("--plot", metavar="DIR", help="write the singular-value bounds (Figs. 59-62) and damping against gain "
@@ -347,6 +349,14 @@ def build_problem(model, args):
     elif args.plants:
         plants, times, rest = _read_plants(args.plants, args.plant)
         hold = "from file"
+    elif args.hold == "model":
+        from diagrams.vibration_plants import model_operating_point, vibration_plant
+        from ..model import ModelError
+        try:
+            op = model_operating_point(model)
+        except ModelError as e:
+            raise CLIError(str(e)) from None
+        plants, times, rest, hold = [vibration_plant(model, op, args.plant)], [0.0], [op.rest_lengths], "model"
     else:
         from diagrams.vibration_plants import operating_point, vibration_plant
         from ..trajectory import ReferenceMotion
