@@ -288,14 +288,12 @@ def step_tuning(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
 
 
 def _table20_rows(result: dict) -> list[dict]:
+    """Table 20's layout: one row per axis, 'mean +- spread (thesis)' in % per signal."""
     rows = []
     for axis in ("x", "y", "z"):
-        ours, spread, theirs = result["attenuation_percent"][axis], result["attenuation_percent"][axis]["spread"], \
-            result["thesis_percent"][axis]
-        row = {"axis": axis}
-        for w in ("u", "u_dot", "phi", "phi_dot"):
-            row[w] = f"{ours[w]:.1f} +- {spread[w]:.1f} ({theirs[w]:.1f})"
-        rows.append(row)
+        ours, theirs = result["attenuation_percent"][axis], result["thesis_percent"][axis]
+        rows.append({"axis": axis, **{w: f"{ours[w]:.1f} +- {ours['spread'][w]:.1f} ({theirs[w]:.1f})"
+                                      for w in ("u", "u_dot", "phi", "phi_dot")}})
     return rows
 
 
