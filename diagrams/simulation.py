@@ -29,7 +29,7 @@ from tensdrake.model import ModelError, Tensegrity
 
 from .equilibrium import EquilibriumError, home_rest_lengths
 from .experiments.monitor import MonitorConfig
-from .experiments.run import RunError, run as run_station
+from .experiments.run import RunError, package_versions, run as run_station
 from .station import Scenario, build_station
 from .modes import linearized_state_matrix, multibody_modes
 from .plant import build_diagram
@@ -124,17 +124,6 @@ class SimulationResult:
                 "tension_range_N": [float(np.min(self.tensions)), float(np.max(self.tensions))]
                 if self.tensions.size else [0.0, 0.0],
                 "rest_lengths_m": None if self.rest_lengths is None else self.rest_lengths.tolist()}
-
-
-def package_versions() -> dict:
-    from importlib.metadata import PackageNotFoundError, version
-    out = {}
-    for pkg in ("drake", "numpy", "tensdrake"):
-        try:
-            out[pkg] = version(pkg)
-        except PackageNotFoundError:  # pragma: no cover - all three are installed with tensdrake
-            out[pkg] = None
-    return out
 
 
 def step_limit(model: Tensegrity, rest_lengths=None) -> StepLimit:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from .common import CLIError, add_output, emit
+from .common import CLIError, add_output, emit, sweep_errors
 from .experiment_faults import register_faults
 
 
@@ -51,7 +51,6 @@ SUBCOMMANDS = [register_attenuation, register_faults]
 def run_attenuation(args):
     from pathlib import Path
     from diagrams.experiments import attenuation as at
-    from tensdrake.sweep import SweepError
     if args.seeds < 1:
         raise CLIError(f"--seeds: need at least 1, got {args.seeds}")
     if args.workers is not None and args.workers < 1:
@@ -64,18 +63,10 @@ def run_attenuation(args):
     out = {p: (Path(args.out) / p if len(presets) > 1 else Path(args.out)) for p in presets}
     computed = {}
     for preset in presets:          # every preset computed before anything is written
-        try:
+        with sweep_errors(at.ExperimentError, args.scheduler, "experiment"):
             computed[out[preset]] = at.experiment(args.disturbance, preset, args.gain, args.seeds, args.duration,
                                                   scheduler=args.scheduler, max_workers=args.workers,
                                                   progress=not args.json)
-        except at.ExperimentError as e:
-            raise CLIError(str(e)) from None
-        except ImportError as e:
-            raise CLIError(f"--scheduler: {e}") from None
-        except (OSError, TimeoutError) as e:
-            raise CLIError(f"--scheduler {args.scheduler}: cannot reach it ({e})") from None
-        except SweepError as e:
-            raise CLIError(f"a run of the experiment failed: {e}") from None
     written = at.write_many(computed)
     results = {p: written[out[p]] for p in presets}
     data = dict(results[presets[0]]) if len(presets) == 1 else {

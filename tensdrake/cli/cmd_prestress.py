@@ -39,7 +39,6 @@ def register(sub):
 def run(args):
     from .. import prestress as ps
     from ..catalog import PRESTRESSED_POSE
-    from ..model import ModelError
 
     t_min, t_max = ps.check_tension_bounds(args.t_min, ps.T_MAX if args.t_max is None else args.t_max)
     if not (math.isfinite(args.amplitude) and args.amplitude > 0):

@@ -71,7 +71,6 @@ def register(sub):
 
 
 def run(args):
-    from ..control import tuning
     if args.starts < 1:
         raise CLIError(f"--starts: need at least 1 start, got {args.starts}")
     if not (math.isfinite(args.gain_margin) and args.gain_margin >= 1.0):
@@ -271,7 +270,6 @@ def compare_plot(problem, args, data, out_dir) -> str:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from ..control import tuning
-    from ..io import atomic_write
     os.makedirs(out_dir, exist_ok=True)
     w = np.logspace(np.log10(2 * np.pi * 1.0), np.log10(2 * np.pi * 2e4), 1500)
     fig, ax = plt.subplots(figsize=(9, 5))
@@ -290,9 +288,7 @@ def compare_plot(problem, args, data, out_dir) -> str:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
     path = os.path.join(out_dir, f"sigma_bound_{args.plant}_laws.png")
-    with atomic_write(path, "wb") as f:
-        fig.savefig(f, format="png", dpi=120, bbox_inches="tight")
-    plt.close(fig)
+    _save_png(fig, path)
     return path
 
 
@@ -487,8 +483,7 @@ def plots(problem, law, result, variant, out_dir) -> list[str]:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from ..control import iff, tuning
-    from ..io import atomic_write
+    from ..control import tuning
     os.makedirs(out_dir, exist_ok=True)
     written = []
     w = np.logspace(np.log10(2 * np.pi * 1.0), np.log10(2 * np.pi * 2e4), 1500)
@@ -510,9 +505,7 @@ def plots(problem, law, result, variant, out_dir) -> list[str]:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     path = os.path.join(out_dir, f"sigma_bound_{variant}_{law.name}.png")
-    with atomic_write(path, "wb") as f:
-        fig.savefig(f, format="png", dpi=120, bbox_inches="tight")
-    plt.close(fig)
+    _save_png(fig, path)
     written.append(path)
     if law.name in ("single", "multi"):
         gains = np.logspace(0, 6, 97)
@@ -534,9 +527,7 @@ def plots(problem, law, result, variant, out_dir) -> list[str]:
             ax.legend(fontsize=7, title="mode", title_fontsize=7)
         axes[0][0].set_ylabel("damping ratio\n(dotted: Preumont's maximum; red: unstable)")
         path = os.path.join(out_dir, f"damping_vs_gain_{variant}{'_highpass' if law.highpass else ''}.png")
-        with atomic_write(path, "wb") as f:
-            fig.savefig(f, format="png", dpi=120, bbox_inches="tight")
-        plt.close(fig)
+        _save_png(fig, path)
         written.append(path)
     return written
 
@@ -591,3 +582,13 @@ def _text(d):
     if d.get("plots"):
         lines.append("  plots: " + ", ".join(d["plots"]))
     return "\n".join(lines)
+
+
+def _save_png(fig, path: str) -> None:
+    """Write a figure as PNG atomically (complete or not at all) and close it."""
+    import matplotlib.pyplot as plt
+    from ..io import atomic_write
+    with atomic_write(path, "wb") as f:
+        fig.savefig(f, format="png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+

@@ -92,3 +92,29 @@ def parse_floats(text: str, what: str) -> list[float]:
         return [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
         raise CLIError(f"{what}: expected comma-separated numbers, got {text!r}") from None
+
+
+class sweep_errors:
+    """Context manager: a sweep's failures as one-line CLI errors (``known``: the experiment's own
+    settings error, passed through; the rest name the scheduler or the failed run)."""
+
+    def __init__(self, known: type[Exception], scheduler: str | None, what: str):
+        self.known, self.scheduler, self.what = known, scheduler, what
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, e, tb):
+        from ..sweep import SweepError
+        if e is None:
+            return False
+        if isinstance(e, self.known):
+            raise CLIError(str(e)) from None
+        if isinstance(e, ImportError):
+            raise CLIError(f"--scheduler: {e}") from None
+        if isinstance(e, (OSError, TimeoutError)):
+            raise CLIError(f"--scheduler {self.scheduler}: cannot reach it ({e})") from None
+        if isinstance(e, SweepError):
+            raise CLIError(f"a run of the {self.what} failed: {e}") from None
+        return False
+

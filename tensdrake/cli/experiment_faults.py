@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from .common import CLIError, add_output, emit
+from .common import CLIError, add_output, emit, sweep_errors
 
 
 def register_faults(sub):
@@ -35,24 +35,15 @@ def register_faults(sub):
 
 def run_faults(args):
     from diagrams.experiments import faults as fx
-    from tensdrake.sweep import SweepError
     if args.workers is not None and args.workers < 1:
         raise CLIError(f"--workers: need at least 1, got {args.workers}")
     if args.gain is not None and not (math.isfinite(args.gain) and args.gain >= 0):
         raise CLIError(f"--gain: a finite gain >= 0 m/s, got {args.gain}")
     presets = list(fx.PRESETS) if args.preset == "both" else [args.preset]
     only = [c.strip() for c in args.only.split(",") if c.strip()] if args.only else None
-    try:
+    with sweep_errors(fx.ExperimentError, args.scheduler, "campaign"):
         result = fx.experiment(presets, args.duration, args.fault_time, args.cable, only, args.gain,
                                scheduler=args.scheduler, max_workers=args.workers, progress=not args.no_progress)
-    except fx.ExperimentError as e:
-        raise CLIError(str(e)) from None
-    except ImportError as e:
-        raise CLIError(f"--scheduler: {e}") from None
-    except (OSError, TimeoutError) as e:
-        raise CLIError(f"--scheduler {args.scheduler}: cannot reach it ({e})") from None
-    except SweepError as e:
-        raise CLIError(f"a run of the campaign failed: {e}") from None
     try:
         data = fx.write(result, args.out)
     except OSError as e:
