@@ -160,14 +160,6 @@ def _sigma_max(sys, w) -> np.ndarray:
     return np.asarray(control.singular_values_response(sys, w).magnitude)[0, 0, :]
 
 
-def _errors(station, r) -> tuple[np.ndarray, np.ndarray]:
-    """Top-platform position (mm) and roll-pitch-yaw (deg) errors against the reference, per sample."""
-    joint = station.model.joint_of(station.top_platform).name
-    i0 = station.model_plant.kinematics.q_names.index(f"{joint}.roll")
-    q, qr = r.series["q"], r.series["q_reference"]
-    return 1e3 * (q[:, i0 + 3:i0 + 6] - qr[:, i0 + 3:i0 + 6]), np.degrees(q[:, i0:i0 + 3] - qr[:, i0:i0 + 3])
-
-
 def step_tracking(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
     """The CTC alone along the trajectory (Table 14, Figs. 54-55), recorded for the Meshcat replay."""
     from dataclasses import replace
@@ -175,7 +167,7 @@ def step_tracking(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> Non
     import matplotlib.pyplot as plt
     from pydrake.geometry import Meshcat, MeshcatParams
 
-    from diagrams.experiments.run import run
+    from diagrams.experiments.run import error_series, run
     from diagrams.station import (
         build_station,
         load_scenario,
@@ -191,7 +183,9 @@ def step_tracking(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> Non
     sm = r.summary
     figures["tracking"] = {k: sm.get(k) for k in ("max_tracking_error_m", "max_tracking_error_deg", "min_tension_N",
                                                   "max_tension_N", "sim_time_s", "wall_s", "realtime_factor", "ctc")}
-    dp, da = _errors(station, r)
+    joint = station.model.joint_of(station.top_platform).name
+    dp, da = error_series(r.series["q"], r.series["q_reference"], station.model_plant.kinematics.q_names, joint)
+    dp = 1e3 * dp                                   # mm
     sec = rep.section("Tracking with computed-torque control (ch. 8.1, Table 14, Figs. 54-55)",
                       f"The {s.preset} preset's CTC (Kp = {scenario.ctc.kp:g}, cables "
                       f"{', '.join(map(str, station.ctc_cables))}, sampled every {scenario.ctc.sample_period * 1e3:g} ms) "

@@ -245,15 +245,22 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
     return RunResult(s, t, series, list(mp.kinematics.q_names), summary, int(steps), html, list(station.notes))
 
 
+def error_series(q, q_ref, q_names: list[str], joint: str) -> tuple[np.ndarray, np.ndarray]:
+    """Per sample: the top platform's position error (m) and roll-pitch-yaw differences (deg) against
+    the reference, from the model-order coordinates of its free joint."""
+    start = q_names.index(f"{joint}.roll")
+    a, r = q[:, start:start + 6], q_ref[:, start:start + 6]
+    return a[:, 3:] - r[:, 3:], np.degrees(a[:, :3] - r[:, :3])
+
+
 def tracking_errors(q, q_ref, q_names: list[str], joint: str) -> dict:
     """Top-platform errors against the reference (model-order coordinates of its free joint): position
     distance (m), rotation angle of R_ref^T R (deg), and per axis (m, and rpy differences in deg)."""
     start = q_names.index(f"{joint}.roll")
     a, r = q[:, start:start + 6], q_ref[:, start:start + 6]
-    dp = a[:, 3:] - r[:, 3:]
+    dp, drpy = error_series(q, q_ref, q_names, joint)
     ang = np.array([np.arccos(np.clip((np.trace(rpy_matrix(y).T @ rpy_matrix(x)) - 1.0) / 2.0, -1.0, 1.0))
                     for x, y in zip(a[:, :3], r[:, :3])])
-    drpy = np.degrees(a[:, :3] - r[:, :3])
     axes = {f"{k}_m": float(np.max(np.abs(dp[:, i]), initial=0.0)) for i, k in enumerate("xyz")}
     axes.update({f"{k}_deg": float(np.max(np.abs(drpy[:, i]), initial=0.0)) for i, k in enumerate(("roll", "pitch", "yaw"))})
     return {"max_m": float(np.max(np.linalg.norm(dp, axis=1), initial=0.0)),
