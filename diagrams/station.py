@@ -121,7 +121,8 @@ class Scenario:
     initial_q: list[float] = field(default_factory=list)        # [] = the model configuration (model order)
     initial_v: list[float] = field(default_factory=list)        # [] = at rest
     log_period: float = 1e-3           # s, the loggers' publish period
-    seed: int = 0                      # of every random source (sensor noise, disturbances)
+    seed: int = 0                      # of Drake's random sources (sensor noise, a noisy-sensor fault); the
+                                       # disturbance noises have their own seeds (top_wrench.noise.seed, base_motion.noise.seed)
     faults: Faults = field(default_factory=Faults)                 # systems.faults: snaps, sensor, piezo
     monitor: MonitorConfig = field(default_factory=MonitorConfig)  # loss of equilibrium stops the run
     note: str = ""

@@ -49,6 +49,7 @@ def test_thesis_preset_run_writes_everything_and_reproduces_from_its_scenario(tm
     (["--scenario", "missing.yaml"], "does not exist"),
     (["--scenario", "notes.txt"], "--scenario"),
     (["--controller", "ctc", "--perturb", "0.01"], "--perturb"),
+    (["--preset", "physical"], "runs structure 'manipulator-prestressed'"),
 ])
 def test_bad_station_input_exits_2_with_one_line(tmp_path, capsys, extra, what):
     code = main(["simulate", "manipulator", "--duration", "0.01", "--no-progress", "--out", str(tmp_path / "o"),

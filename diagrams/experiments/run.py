@@ -2,8 +2,8 @@
 
 ``run`` wraps the station's diagram with ``VectorLogSink`` loggers on the ports it has (publish period
 ``scenario.log_period``, never every step), fixes the inputs nobody drives (the top wrench: zero),
-applies ``scenario.simulator`` (Drake's ``SimulatorConfig``), seeds every random source from
-``scenario.seed``, advances with a tqdm progress bar and returns the time series and a summary:
+applies ``scenario.simulator`` (Drake's ``SimulatorConfig``), seeds Drake's random sources (sensor
+noise, a noisy-sensor fault) from ``scenario.seed`` (the disturbance noises keep their own seeds), advances with a tqdm progress bar and returns the time series and a summary:
 
 ``sim_time_s``, ``wall_s``, ``cpu_s``, ``steps``, ``realtime_factor``; ``max_tracking_error_m`` (largest
 distance of the top platform frame from the reference) and ``max_tracking_error_deg`` (largest angle of

@@ -60,8 +60,9 @@ def register(sub):
     g.add_argument("--gain", type=float, default=None, metavar="G",
                    help="loop gain g in m/s, one for every loop (IFF: C0 = g / (s k_s)); thesis g = 70")
     g.add_argument("--preset", choices=PRESETS, default=None,
-                   help="a scenario shipped with the package: thesis (bilateral, g = 70, 5 Hz high-pass, no "
-                        "saturation) or physical (tension-only, stroke and sensor ranges, bounded CTC)")
+                   help="a scenario shipped with the package: thesis (bilateral, g = 70, 5 Hz high-pass, +-60 um "
+                        "stroke limit), thesis-unlimited (the same without the limit: the thesis's model) or "
+                        "physical (manipulator-prestressed, tension-only, stroke and sensor ranges, bounded CTC)")
     g.add_argument("--scenario", metavar="FILE.yaml", default=None,
                    help="a scenario file (Drake typed YAML; a run's scenario.yaml reproduces it)")
 
@@ -214,6 +215,11 @@ def _scenario(args, dt):
         raise CLIError(f"--scenario: expected a .yaml file, got {args.scenario!r}")
     try:
         s = load_scenario(args.scenario or args.preset) if (args.scenario or args.preset) else Scenario()
+        if (args.scenario or args.preset) and s.structure != args.structure:
+            # a preset's structure is part of it (physical's cables only hold manipulator-prestressed)
+            what = f"--preset {args.preset}" if args.preset else f"--scenario {args.scenario}"
+            raise CLIError(f"{what} runs structure {s.structure!r}, not {args.structure!r}: name that structure, "
+                           "or copy the scenario and change its 'structure'")
         s = replace(s, structure=args.structure, duration=args.duration, log_period=args.log_period)
         if args.controller is not None:
             s = replace(s, controller=args.controller)
