@@ -8,9 +8,10 @@ Inverse statics (A = J^T, Q = gravity + loads), inverse dynamics and computed-to
 * unique tensions (no self-stress): t = t_p (least squares); ``held`` says whether Q lies in range(A);
 * bilateral cables: t = t_p, the minimum-norm tensions (cables may push);
 * tension-only with self-stress: the least tensions that keep every cable >= t_min (and <= t_max when
-  given), min ||t_p + N a||^2 subject to the bounds, a QP in the s self-stress coordinates a (Drake
-  MathematicalProgram, Clarabel). One self-stress state (s = 1) is an interval in a, solved in closed
-  form (a CTC sample must not pay for building a program); a test holds it equal to the QP.
+  given), min ||t_p + N a||^2 subject to the bounds, a QP in the s self-stress coordinates a, solved
+  exactly as a least-distance problem (non-negative least squares, no solver tolerance; a CTC sample
+  must not pay for building a program). One self-stress state (s = 1) is an interval in a, solved in
+  closed form; tests hold both equal to a Clarabel program.
 
 When the bounds cannot be met, ``feasible`` is False, the minimum-norm tensions are returned and
 ``limiting_cables`` names the cables that no self-stress lifts above the best reachable minimum.
@@ -117,24 +118,35 @@ def _bounded_interval(t_p: np.ndarray, n: np.ndarray, t_min: float, t_max: float
 
 
 def _bounded_qp(t_p: np.ndarray, N: np.ndarray, t_min: float, t_max: float) -> np.ndarray | None:
-    """min ||t_p + N a||^2  s.t.  t_min <= t_p + N a <= t_max, in the self-stress coordinates a."""
-    from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
+    """min ||t_p + N a||^2  s.t.  t_min <= t_p + N a <= t_max, in the self-stress coordinates a.
+
+    N has orthonormal columns, so with c = N^T t_p (round-off: t_p is the minimum-norm solution) the
+    cost is ||a + c||^2 + const: a least-distance problem min ||b|| s.t. G b >= h for b = a + c, solved
+    exactly (a finite active set, no tolerance) by Lawson and Hanson's reduction to non-negative least
+    squares (Solving Least Squares Problems, ch. 23): u = argmin_{u >= 0} ||[G^T; h^T] u - e_{s+1}||,
+    r = [G^T; h^T] u - e_{s+1}, b = -r[:s] / r[s]; r = 0 means no feasible b. ~40 us for 23 cables, what
+    a CTC sample can pay (a Clarabel program took ~450 us; tests hold the two equal)."""
+    from scipy.optimize import nnls
 
     nc, s = N.shape
     scale = max(float(np.max(np.abs(t_p), initial=0.0)), abs(t_min), 1.0)
-    tp, lo, hi = t_p / scale, t_min / scale, t_max / scale   # solve in units of the load's tension scale
-    prog = MathematicalProgram()
-    a = prog.NewContinuousVariables(s, "a")
-    # ||tp + N a||^2 = a' N'N a + 2 tp' N a + const, N'N = I (orthonormal columns)
-    prog.AddQuadraticCost(2.0 * np.eye(s), 2.0 * N.T @ tp, a, is_convex=True)
-    prog.AddLinearConstraint(N, np.full(nc, lo) - tp, np.full(nc, hi) - tp, a)
-    opts = SolverOptions()
-    for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
-        opts.SetOption(ClarabelSolver.id(), name, 1e-10)
-    result = ClarabelSolver().Solve(prog, None, opts)
-    if not result.is_success():
+    tp = t_p / scale                           # solve in units of the load's tension scale
+    c = N.T @ tp
+    base = tp - N @ c                          # t = base + N b
+    G, h = N, t_min / scale - base             # N b >= t_min - base
+    if np.isfinite(t_max):
+        G, h = np.vstack([N, -N]), np.r_[h, base - t_max / scale]
+    E = np.vstack([G.T, h[None, :]])
+    f = np.zeros(s + 1)
+    f[s] = 1.0
+    try:
+        w, _ = nnls(E, f, maxiter=50 * E.shape[1])
+    except RuntimeError:                       # no convergence: report no solution, as for infeasible
         return None
-    t = (tp + N @ result.GetSolution(a)) * scale
+    r = E @ w - f
+    if not r[s] < -1e-12:                      # r = 0 (to round-off): the bounds exclude every b
+        return None
+    t = (base + N @ (-r[:s] / r[s])) * scale
     tol = 1e-7 * scale
     return t if bool(np.all(t >= t_min - tol) and np.all(t <= t_max + tol)) else None
 

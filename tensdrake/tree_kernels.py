@@ -8,6 +8,9 @@ force law, and the generalised forces J^T t, written twice with the same equatio
   on every call, ~0.2 us each: three arguments instead of twenty). The loop carries a transcription of
   ``cable_law.tension`` (a numba-cached kernel cannot call into another module: its cache would not
   notice that module changing); tests hold it equal to the law bit for bit.
+* :func:`cable_jacobian`: after a :func:`cable_kernel` call, the cable length Jacobian dL/dv from the
+  same workspace (the computed-torque controller's J_v; a test holds it equal to Drake's point
+  Jacobians).
 
 The tree (:class:`JointTree`) is a list of joints, parents before children, each joining frame F, fixed
 on the parent body, to frame M, fixed on the child body, with the coordinates of Drake's joints of the
@@ -505,3 +508,74 @@ if numba is not None:
     cable_kernel = numba.njit(cache=True, nogil=True, error_model="numpy")(_cable_kernel_py)
 else:  # pragma: no cover
     cable_kernel = None
+
+
+def _cable_jacobian_py(I, Rl, Jout):
+    """The cable length Jacobian dL/dv (n x nv, plant velocity order) into ``Jout``, at the state of the
+    last :func:`cable_kernel` call on the same workspace (its body poses, joint frames R_WF and M
+    origins): row i is u_i . (dp_b/dv - dp_a/dv) with u_i the unit vector from end a to end b, so
+    J v = the length rates and -J^T t the cables' generalised forces.
+
+    An end point p on body B moves with every joint on the path from B to the world: per unit v_k of a
+    rotation about axis a (through the joint's M origin p_M) by a x (p - p_M), per unit v_k of a slide
+    along a by a; so u . dp/dv_k = a . ((p - p_M) x u) or a . u (the axes of the generalised-force pass
+    above)."""
+    nj, nb, n, nv = I[_H_NJ], I[_H_NB], I[_H_N], I[_H_NV]
+    J = I[I[_O_JOINTS]:I[_O_JOINTS] + 5 * nj].reshape((nj, 5))
+    CB = I[I[_O_CABLES]:I[_O_CABLES] + 2 * n].reshape((n, 2))
+    JC = Rl[I[_O_JC]:I[_O_JC] + 27 * nj].reshape((nj, 27))
+    JS = Rl[I[_O_JS]:I[_O_JS] + 14 * nj].reshape((nj, 14))
+    CC = Rl[I[_O_CC]:I[_O_CC] + 10 * n].reshape((n, 10))
+    B = Rl[I[_O_BODIES]:I[_O_BODIES] + 18 * nb].reshape((nb, 18))
+    placing = np.full(nb, -1, dtype=np.int64)  # the joint whose child a body is (-1: the world)
+    for j in range(nj):
+        placing[J[j, 2]] = j
+    Jout[:, :] = 0.0
+    for i in range(n):
+        # both ends in world, the unit vector a -> b
+        pts = np.empty((2, 3))
+        for e in range(2):
+            s, o = CB[i, e], 3 * e
+            for r in range(3):
+                pts[e, r] = B[s, 9 + r] + (B[s, 3 * r] * CC[i, o] + B[s, 3 * r + 1] * CC[i, o + 1]
+                                           + B[s, 3 * r + 2] * CC[i, o + 2])
+        dx, dy, dz = pts[1, 0] - pts[0, 0], pts[1, 1] - pts[0, 1], pts[1, 2] - pts[0, 2]
+        L = np.sqrt(dx * dx + dy * dy + dz * dz)
+        Ls = L if L > 0.0 else 1.0  # coincident ends: no direction (as in the kernel)
+        ux, uy, uz = dx / Ls, dy / Ls, dz / Ls
+        for e in range(2):
+            sign = 1.0 if e == 1 else -1.0
+            px, py, pz = pts[e, 0], pts[e, 1], pts[e, 2]
+            j = placing[CB[i, e]]
+            while j >= 0:
+                kind, vs = J[j, 0], J[j, 4]
+                ex, ey, ez = px - JS[j, 9], py - JS[j, 10], pz - JS[j, 11]
+                # (p - p_M) x u: what an angular axis is dotted with
+                cx, cy, cz = ey * uz - ez * uy, ez * ux - ex * uz, ex * uy - ey * ux
+                if kind == 1 or kind == 2:  # revolute / prismatic about / along R_WF axis
+                    a0 = JS[j, 0] * JC[j, 24] + JS[j, 1] * JC[j, 25] + JS[j, 2] * JC[j, 26]
+                    a1 = JS[j, 3] * JC[j, 24] + JS[j, 4] * JC[j, 25] + JS[j, 5] * JC[j, 26]
+                    a2 = JS[j, 6] * JC[j, 24] + JS[j, 7] * JC[j, 25] + JS[j, 8] * JC[j, 26]
+                    if kind == 1:
+                        Jout[i, vs] += sign * (a0 * cx + a1 * cy + a2 * cz)
+                    else:
+                        Jout[i, vs] += sign * (a0 * ux + a1 * uy + a2 * uz)
+                elif kind == 3:  # universal: F's x, then Rx(q0) y = cos q0 F_y + sin q0 F_z
+                    ca, sa = JS[j, 12], JS[j, 13]
+                    Jout[i, vs] += sign * (JS[j, 0] * cx + JS[j, 3] * cy + JS[j, 6] * cz)
+                    Jout[i, vs + 1] += sign * ((ca * JS[j, 1] + sa * JS[j, 2]) * cx
+                                               + (ca * JS[j, 4] + sa * JS[j, 5]) * cy
+                                               + (ca * JS[j, 7] + sa * JS[j, 8]) * cz)
+                elif kind >= 4:  # ball and floating joints: the columns of R_WF (angular, then linear)
+                    for r in range(3):
+                        Jout[i, vs + r] += sign * (JS[j, r] * cx + JS[j, 3 + r] * cy + JS[j, 6 + r] * cz)
+                    if kind >= 5:
+                        for r in range(3):
+                            Jout[i, vs + 3 + r] += sign * (JS[j, r] * ux + JS[j, 3 + r] * uy + JS[j, 6 + r] * uz)
+                j = placing[J[j, 1]]
+
+
+if numba is not None:
+    cable_jacobian = numba.njit(cache=True, nogil=True, error_model="numpy")(_cable_jacobian_py)
+else:  # pragma: no cover
+    cable_jacobian = _cable_jacobian_py

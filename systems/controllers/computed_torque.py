@@ -20,8 +20,9 @@ At each sample the law takes the reference (q_d, v_d, a_d) and the measured stat
    them and leaves only Kp (undamped with Kd = 0), which a sampled controller cannot do for modes
    above its Nyquist frequency (measured: unstable at 1 kHz).
 
-J_v (cable length rates per generalised velocity) comes from Drake's point Jacobians of the cable ends,
-one call per body. ``sample_period`` 0: the law is evaluated whenever the rest lengths are (a
+J_v (cable length rates per generalised velocity) and the cable lengths and rates come from the joint-tree
+kinematics the cable system compiles (:mod:`tensdrake.tree_kernels`: ~6 us for 18 cables where Drake's
+point Jacobians took ~150 us; a test holds them equal to 1e-13). ``sample_period`` 0: the law is evaluated whenever the rest lengths are (a
 continuous controller, one Python call per plant step). ``sample_period`` > 0, a discrete update at that
 period, with ``hold``:
 
@@ -45,11 +46,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable, MultibodyForces
+from pydrake.multibody.tree import MultibodyForces
 from pydrake.systems.framework import LeafSystem
 
+from systems.cables import joint_tree
 from tensdrake import cable_law
 from tensdrake.allocation import allocate
+from tensdrake.tree_kernels import CableWorkspace, _cable_kernel_py, cable_jacobian, cable_kernel
 
 
 HOLDS = ("value", "rate")
@@ -75,45 +78,30 @@ class CtcGains:
 
 
 class CableJacobian:
-    """Cable lengths, length rates and J_v = dL/dv of a plant at a context (plant velocity order)."""
+    """Cable lengths, length rates and J_v = dL/dv of a plant (plant velocity order) from its state
+    vector: the joint-tree kinematics the cable system runs (:func:`tensdrake.tree_kernels.cable_kernel`
+    and :func:`~tensdrake.tree_kernels.cable_jacobian`, compiled), one call each. The arrays returned are
+    this object's buffers, overwritten by its next call."""
 
-    def __init__(self, plant, attachments):
+    def __init__(self, plant, attachments, params):
         self.plant, self.att = plant, attachments
-        self.world = plant.world_frame()
-        ends = {}
-        for end in ("a", "b"):
-            for i, (b, p) in enumerate(zip(getattr(attachments, f"body_{end}"), getattr(attachments, f"p_{end}"))):
-                ends.setdefault(int(b), []).append((end, i, np.asarray(p, float)))
-        self.ends = ends
-        # per body: its frame (None: the world) and its points (3 x k); every end point in that order,
-        # and where cable i's ends a and b sit in it: one concatenation and one pick per end per call
-        self._bodies, order = [], []
-        for b, items in ends.items():
-            frame = None if b == 0 else plant.get_body(BodyIndex(b)).body_frame()
-            self._bodies.append((frame, np.array([p for _, _, p in items]).T))
-            order += [(end, i) for end, i, _ in items]
-        self._pick = {end: np.array([order.index((end, i)) for i in range(attachments.num_cables)])
-                      for end in ("a", "b")}
+        n, self.nq, nv = attachments.num_cables, plant.num_positions(), plant.num_velocities()
+        # rest lengths 1 (the kernel's tensions are not read; any positive segment keeps them finite)
+        self.ws = CableWorkspace(joint_tree(plant), attachments.body_a, attachments.p_a, attachments.body_b,
+                                 attachments.p_b, params, np.ones(n), True)
+        self.J = np.zeros((n, nv))
+        self.L, self.L_dot = self.ws.out[nv + n:nv + 2 * n], self.ws.out[nv + 2 * n:]
+        self._kernel = cable_kernel if cable_kernel is not None else _cable_kernel_py
+
+    def at(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(L, L_dot, J_v) at plant state x = [q, v]."""
+        self._kernel(np.ascontiguousarray(x, dtype=float), self.ws.ints, self.ws.reals)
+        cable_jacobian(self.ws.ints, self.ws.reals, self.J)
+        return self.L, self.L_dot, self.J
 
     def __call__(self, context, v) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        nv = self.plant.num_velocities()
-        X, J = [], []
-        for frame, P in self._bodies:
-            if frame is None:
-                X.append(P.T)
-                J.append(np.zeros((P.shape[1], 3, nv)))
-            else:
-                X.append(self.plant.CalcPointsPositions(context, frame, P, self.world).T)
-                J.append(self.plant.CalcJacobianTranslationalVelocity(
-                    context, JacobianWrtVariable.kV, frame, P, self.world, self.world).reshape(P.shape[1], 3, nv))
-        X, J = np.concatenate(X), np.concatenate(J)
-        a, b = self._pick["a"], self._pick["b"]
-        d = X[b] - X[a]
-        L = np.linalg.norm(d, axis=1)
-        u = d / L[:, None]
-        # C order, as einsum's sums run in the layout's order (Drake's Jacobians are column-major)
-        Jv = np.einsum("ij,ijk->ik", u, np.ascontiguousarray(J[b] - J[a]))
-        return L, Jv @ v, Jv
+        """(L, L_dot, J_v) at a plant context's positions and the velocities v."""
+        return self.at(np.concatenate([self.plant.GetPositions(context), v]))
 
 
 class ComputedTorqueController(LeafSystem):
@@ -158,18 +146,19 @@ class ComputedTorqueController(LeafSystem):
         self.loop_strokes = loop_strokes
         # rows of the allocation: every generalised velocity but those moved by other means (a driven base)
         self.rows = np.setdiff1d(np.arange(plant.num_velocities()), np.asarray(prescribed_velocities, int))
-        self._ref_ctx = plant.CreateDefaultContext()
         self.bilateral, self.t_min, self.t_max = bool(bilateral), float(t_min), float(t_max)
         self.params = tuple(np.asarray(p, float) for p in params)          # k_s, b_s, l_a00, c_a
         self.rest0 = rl.copy()
         self.d = np.array(driven, dtype=int) - 1
         self.u = np.setdiff1d(np.arange(n), self.d)
         self.q_index, self.v_index = np.asarray(q_index, int), np.asarray(v_index, int)
-        self.jac = CableJacobian(plant, attachments)
+        self.jac = CableJacobian(plant, attachments, self.params)       # at the measured state
+        self._ref_jac = CableJacobian(plant, attachments, self.params)  # at the reference (own buffers)
         self._ctx = plant.CreateDefaultContext()
         self._forces = MultibodyForces(plant)
         nq, nv = plant.num_positions(), plant.num_velocities()
         self.nq, self.nv, self.n = nq, nv, n
+        self._xr, self._zeros = np.zeros(nq + nv), np.zeros(n)
 
         self._state = self.DeclareVectorInputPort("state", nq + nv)
         self._qd = self.DeclareVectorInputPort("q_desired", nq)
@@ -218,21 +207,20 @@ class ComputedTorqueController(LeafSystem):
         """(rest lengths of every cable, new integral, allocation) at plant state x (plant order) and the
         reference (model order)."""
         vdot, new_integral = self.commanded_acceleration(x, q_d, v_d, a_d, integral)
-        ctx, v = self._ctx, x[self.nq:]
+        ctx = self._ctx
         self.plant.CalcForceElementsContribution(ctx, self._forces)
         tau_id = self.plant.CalcInverseDynamics(ctx, vdot, self._forces)
-        L, L_dot, Jv = self.jac(ctx, v)
+        L, L_dot, Jv = self.jac.at(x)
         k_s, b_s, l_a00, c_a = self.params
         rl = self.rest0.copy()
         u, d = self.u, self.d
         if self.invert_at == "reference":
             # the nominal: cable lengths and rates of the reference, strokes zero
-            xr = np.empty(self.nq + self.nv)
+            xr = self._xr
             xr[self.q_index], xr[self.nq + self.v_index] = q_d, v_d
-            self.plant.SetPositionsAndVelocities(self._ref_ctx, xr)
-            L, L_dot, _ = self.jac(self._ref_ctx, xr[self.nq:])
+            L, L_dot, _ = self._ref_jac.at(xr)
             if self.loop_strokes == "ignored":
-                strokes = stroke_rates = np.zeros(self.n)
+                strokes = stroke_rates = self._zeros
         t_u = cable_law.tension(L[u], L_dot[u], rl[u], strokes[u], stroke_rates[u], k_s[u], b_s[u], l_a00[u],
                                 c_a[u], bilateral=self.bilateral)
         r = self.rows
