@@ -19,6 +19,7 @@ When the bounds cannot be met, ``feasible`` is False, the minimum-norm tensions 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -47,6 +48,13 @@ class Allocation:
         return int(self.self_stress.shape[1])
 
 
+def _norm(x: np.ndarray) -> float:
+    """np.linalg.norm(x) (2-norm of a vector, Frobenius of a matrix), the same arithmetic without its
+    argument handling."""
+    x = x.ravel(order="K")
+    return math.sqrt(x.dot(x))
+
+
 def decompose(A: np.ndarray, Q: np.ndarray, rtol: float = RANK_RTOL) -> tuple[np.ndarray, np.ndarray]:
     """(t_p, N): the minimum-norm least-squares solution of A t = Q and the null-space basis of A, from
     one SVD with one rank tolerance."""
@@ -72,21 +80,23 @@ def allocate(A, Q, t_min: float = 0.0, t_max: float = np.inf, bilateral: bool = 
         raise ValueError(f"t_max = {t_max} N must be above t_min = {t_min} N")
     t_p, N = decompose(A, Q, rtol)
     s = N.shape[1]
-    residual = float(np.linalg.norm(A @ t_p - Q))
-    scale = max(float(np.linalg.norm(Q)), float(np.linalg.norm(A) * np.linalg.norm(t_p)), 1e-12)
+    residual = _norm(A @ t_p - Q)
+    scale = max(_norm(Q), _norm(A) * _norm(t_p), 1e-12)
     held = residual <= RESIDUAL_RTOL * scale
 
     def result(t, method, best=None, limiting=()):
-        tol = 1e-9 * max(1.0, float(np.max(np.abs(t), initial=0.0)))
-        ok = held and bool(np.all(t >= t_min - tol) and np.all(t <= t_max + tol))
-        return Allocation(t, float(np.linalg.norm(A @ t - Q)), method, ok and best is None, held, N,
+        # (scalar reductions, not np.all/np.linalg.norm: a CTC sample pays the Python overhead)
+        lo, hi = (float(t.min()), float(t.max())) if t.size else (0.0, 0.0)
+        tol = 1e-9 * max(1.0, abs(lo), abs(hi))
+        ok = held and lo >= t_min - tol and hi <= t_max + tol
+        return Allocation(t, residual if t is t_p else _norm(A @ t - Q), method, ok and best is None, held, N,
                           t_min, t_max, best, list(limiting))
 
     if bilateral or not held:
         return result(t_p, "min-norm" if s else "least-squares")
     if s == 0:
         return result(t_p, "least-squares")
-    if np.all(t_p >= t_min) and np.all(t_p <= t_max):
+    if t_p.min() >= t_min and t_p.max() <= t_max:
         return result(t_p, "qp" if s > 1 else "interval")
     t = _bounded_interval(t_p, N[:, 0], t_min, t_max) if s == 1 else _bounded_qp(t_p, N, t_min, t_max)
     if t is not None:

@@ -159,6 +159,7 @@ class ComputedTorqueController(LeafSystem):
         nq, nv = plant.num_positions(), plant.num_velocities()
         self.nq, self.nv, self.n = nq, nv, n
         self._xr, self._zeros = np.zeros(nq + nv), np.zeros(n)
+        self._qd_p, self._vd_p, self._ad_p = np.zeros(nq), np.zeros(nv), np.zeros(nv)
 
         self._state = self.DeclareVectorInputPort("state", nq + nv)
         self._qd = self.DeclareVectorInputPort("q_desired", nq)
@@ -196,12 +197,20 @@ class ComputedTorqueController(LeafSystem):
         nq = self.nq
         q, v = x[:nq], x[nq:]
         self.plant.SetPositionsAndVelocities(self._ctx, x)
-        qd_p, vd_p, ad_p = np.empty(nq), np.empty(self.nv), np.empty(self.nv)
-        qd_p[self.q_index], vd_p[self.v_index], ad_p[self.v_index] = q_d, v_d, a_d
+        qd_p, ad_p = self._qd_p, self._ad_p               # buffers: consumed below, never returned
+        qd_p[self.q_index], ad_p[self.v_index] = q_d, a_d
         g = self.gains
         e = self.plant.MapQDotToVelocity(self._ctx, qd_p - q)
         new_integral = integral + e * self.period
-        return ad_p + g.kp * e + g.kd * (vd_p - v) + g.ki * new_integral, new_integral
+        vdot = ad_p + g.kp * e
+        # a zero gain's term adds +-0: skipped (the same numbers)
+        if g.kd:
+            vd_p = self._vd_p
+            vd_p[self.v_index] = v_d
+            vdot += g.kd * (vd_p - v)
+        if g.ki:
+            vdot += g.ki * new_integral
+        return vdot, new_integral
 
     def law(self, x, q_d, v_d, a_d, strokes, stroke_rates, integral):
         """(rest lengths of every cable, new integral, allocation) at plant state x (plant order) and the
@@ -240,7 +249,8 @@ class ComputedTorqueController(LeafSystem):
         rl, integral, al = self._evaluate(context, aux[:self.nv])
         discrete_state.set_value(self._rl, rl)
         miss = 0.0 if (al.held if self.bilateral else al.feasible) else 1.0
-        discrete_state.set_value(self._aux, np.r_[integral, aux[self.nv] + miss, max(aux[self.nv + 1], al.residual)])
+        discrete_state.set_value(self._aux, np.concatenate([integral, [aux[self.nv] + miss,
+                                                                       max(aux[self.nv + 1], al.residual)]]))
 
     def _update_rate(self, context, discrete_state):
         aux = context.get_discrete_state(self._aux).get_value()
@@ -250,13 +260,15 @@ class ComputedTorqueController(LeafSystem):
         vdot, _ = self.commanded_acceleration(x, self._qd.Eval(context), self._vd.Eval(context),
                                               self._ad.Eval(context), aux[:self.nv])
         q, v = x[:self.nq], x[self.nq:]
-        x_next = np.r_[q + self.plant.MapVelocityToQDot(self._ctx, v * h + 0.5 * vdot * h * h), v + vdot * h]
+        x_next = np.concatenate([q + self.plant.MapVelocityToQDot(self._ctx, v * h + 0.5 * vdot * h * h),
+                                 v + vdot * h])
         q_d, v_d, a_d = self.reference(context.get_time() + h)
         rl, integral, al = self.law(x_next, q_d, v_d, a_d, self._optional(self._strokes, context),
                                     self._optional(self._rates, context), aux[:self.nv])
         discrete_state.set_value(self._rl, (rl - self._held.Eval(context)) / self.period)
         miss = 0.0 if (al.held if self.bilateral else al.feasible) else 1.0
-        discrete_state.set_value(self._aux, np.r_[integral, aux[self.nv] + miss, max(aux[self.nv + 1], al.residual)])
+        discrete_state.set_value(self._aux, np.concatenate([integral, [aux[self.nv] + miss,
+                                                                       max(aux[self.nv + 1], al.residual)]]))
 
     def _calc_status(self, context, output):
         aux = context.get_discrete_state(self._aux).get_value()
