@@ -83,8 +83,8 @@ def sample_costs(preset: str, at: float, number: int, repeat: int) -> dict:
     al = allocate(A, Q, t_min=c.t_min, t_max=c.t_max, bilateral=c.bilateral)
     out["allocation"] = {"method": al.method, "self_stress_states": al.self_stress_states,
                          "rows_x_cables": list(A.shape)}
-    pieces["rest lengths from tensions (cable_law)"] = lambda: cable_law.rest_length_for_moving_tension(
-        al.tensions, L[d], L_dot[d], k_s[d], b_s[d], l_a00[d], c_a[d], z[d], z[d])
+    pieces["rest lengths from tensions (compiled law)"] = lambda: c._rest_lengths(al.tensions, L[d], L_dot[d],
+                                                                                   z[d], z[d])
     out["pieces_us"] = {k: _best(f, number, repeat) for k, f in pieces.items()}
     out["per_plant_step_us"] = out["sample_us"] / out["plant_steps_per_sample"]
     return out

@@ -11,6 +11,8 @@ force law, and the generalised forces J^T t, written twice with the same equatio
 * :func:`cable_jacobian`: after a :func:`cable_kernel` call, the cable length Jacobian dL/dv from the
   same workspace (the computed-torque controller's J_v; a test holds it equal to Drake's point
   Jacobians).
+* :func:`rest_lengths_for_moving_tension`: :func:`tensdrake.cable_law.rest_length_for_moving_tension`
+  compiled (the controller inverts the law at every sample; a test holds it equal bit for bit).
 
 The tree (:class:`JointTree`) is a list of joints, parents before children, each joining frame F, fixed
 on the parent body, to frame M, fixed on the child body, with the coordinates of Drake's joints of the
@@ -579,3 +581,34 @@ if numba is not None:
     cable_jacobian = numba.njit(cache=True, nogil=True, error_model="numpy")(_cable_jacobian_py)
 else:  # pragma: no cover
     cable_jacobian = _cable_jacobian_py
+
+
+def _rest_lengths_for_moving_tension_py(F, L, L_dot, k_s, b_s, l_a00, c_a, delta, delta_dot, tol, max_iter,
+                                        out, scratch):
+    """:func:`tensdrake.cable_law.rest_length_for_moving_tension` transcribed (the same operations in
+    the same order, every cable iterated until all have converged, so the same numbers bit for bit; a
+    test holds them so): the rest lengths into ``out``; returns the iterations used, or -1 without
+    convergence in ``max_iter``."""
+    n = F.shape[0]
+    for i in range(n):  # eq. 9.30 for the whole tension: the start
+        out[i] = (k_s[i] * (L[i] - delta[i]) + F[i] * (l_a00[i] - k_s[i] * c_a[i])) / (F[i] + k_s[i])
+    for it in range(max_iter):
+        done = True
+        for i in range(n):
+            G = F[i] - b_s[i] * (L_dot[i] - delta_dot[i]) / (out[i] - l_a00[i])  # minus the damping force
+            new = (k_s[i] * (L[i] - delta[i]) + G * (l_a00[i] - k_s[i] * c_a[i])) / (G + k_s[i])
+            if not (abs(new - out[i]) <= tol * max(1.0, abs(out[i]))):
+                done = False
+            scratch[i] = new
+        for i in range(n):
+            out[i] = scratch[i]
+        if done:
+            return it + 1
+    return -1
+
+
+if numba is not None:
+    rest_lengths_for_moving_tension = numba.njit(cache=True, nogil=True, error_model="numpy")(
+        _rest_lengths_for_moving_tension_py)
+else:  # pragma: no cover
+    rest_lengths_for_moving_tension = _rest_lengths_for_moving_tension_py

@@ -113,3 +113,26 @@ def test_exact_tension_qp_reports_bounds_no_self_stress_meets():
     t_p, N = allocation.decompose(A, Q)
     assert allocation._bounded_qp(t_p, N, 10.0, 11.0) is None and clarabel_qp(t_p, N, 10.0, 11.0) is None
     assert not allocation.allocate(A, Q, t_min=10.0, t_max=11.0).feasible
+
+
+def test_compiled_rest_length_inversion_is_the_cable_law_bit_for_bit():
+    """The compiled transcription of cable_law.rest_length_for_moving_tension (what a CTC sample calls)
+    returns the law's numbers exactly, for spool and piezo cables, tensions of both signs, moving cables
+    and strokes; and reports non-convergence instead of returning."""
+    from tensdrake import catalog
+    from tensdrake.tree_kernels import _rest_lengths_for_moving_tension_py, rest_lengths_for_moving_tension
+    k_s, b_s, l_a00, c_a = cable_law.cable_parameters(catalog.load("manipulator"))
+    rng = np.random.default_rng(4)
+    n = len(k_s)
+    out, scratch = np.empty(n), np.empty(n)
+    for _ in range(200):
+        F, L, L_dot = rng.uniform(-300, 300, n), rng.uniform(0.3, 0.5, n), rng.uniform(-0.5, 0.5, n)
+        piezo = l_a00 > 0
+        delta = np.where(piezo, rng.uniform(-6e-5, 6e-5, n), 0.0)
+        delta_dot = np.where(piezo, rng.uniform(-1e-2, 1e-2, n), 0.0)
+        ref = cable_law.rest_length_for_moving_tension(F, L, L_dot, k_s, b_s, l_a00, c_a, delta, delta_dot)
+        for kernel in (rest_lengths_for_moving_tension, _rest_lengths_for_moving_tension_py):
+            assert kernel(F, L, L_dot, k_s, b_s, l_a00, c_a, delta, delta_dot, 1e-15, 50, out, scratch) > 0
+            assert np.array_equal(out, ref)
+    assert rest_lengths_for_moving_tension(F, L, L_dot, k_s, b_s, l_a00, c_a, delta, delta_dot, 1e-15, 1,
+                                           out, scratch) == -1

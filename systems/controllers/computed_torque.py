@@ -22,7 +22,8 @@ At each sample the law takes the reference (q_d, v_d, a_d) and the measured stat
 
 J_v (cable length rates per generalised velocity) and the cable lengths and rates come from the joint-tree
 kinematics the cable system compiles (:mod:`tensdrake.tree_kernels`: ~6 us for 18 cables where Drake's
-point Jacobians took ~150 us; a test holds them equal to 1e-13). ``sample_period`` 0: the law is evaluated whenever the rest lengths are (a
+point Jacobians took ~150 us; a test holds them equal to 1e-13), with the undriven cables' force law; the
+rest-length inversion is cable_law's, compiled (bit for bit). ``benchmarks/bench_ctc.py`` times a sample. ``sample_period`` 0: the law is evaluated whenever the rest lengths are (a
 continuous controller, one Python call per plant step). ``sample_period`` > 0, a discrete update at that
 period, with ``hold``:
 
@@ -52,7 +53,8 @@ from pydrake.systems.framework import LeafSystem
 from systems.cables import joint_tree
 from tensdrake import cable_law
 from tensdrake.allocation import allocate
-from tensdrake.tree_kernels import CableWorkspace, _cable_kernel_py, cable_jacobian, cable_kernel
+from tensdrake.tree_kernels import (CableWorkspace, _cable_kernel_py, cable_jacobian, cable_kernel,
+                                    rest_lengths_for_moving_tension)
 
 
 HOLDS = ("value", "rate")
@@ -83,18 +85,23 @@ class CableJacobian:
     and :func:`~tensdrake.tree_kernels.cable_jacobian`, compiled), one call each. The arrays returned are
     this object's buffers, overwritten by its next call."""
 
-    def __init__(self, plant, attachments, params):
+    def __init__(self, plant, attachments, params, rest_lengths=None, bilateral: bool = True):
         self.plant, self.att = plant, attachments
         n, self.nq, nv = attachments.num_cables, plant.num_positions(), plant.num_velocities()
-        # rest lengths 1 (the kernel's tensions are not read; any positive segment keeps them finite)
+        # the kernel's tensions (``tensions``): the force law at these rest lengths and the strokes given
+        rest = np.ones(n) if rest_lengths is None else np.asarray(rest_lengths, float)
         self.ws = CableWorkspace(joint_tree(plant), attachments.body_a, attachments.p_a, attachments.body_b,
-                                 attachments.p_b, params, np.ones(n), True)
+                                 attachments.p_b, params, rest, bilateral)
         self.J = np.zeros((n, nv))
+        self.tensions = self.ws.out[nv:nv + n]
         self.L, self.L_dot = self.ws.out[nv + n:nv + 2 * n], self.ws.out[nv + 2 * n:]
         self._kernel = cable_kernel if cable_kernel is not None else _cable_kernel_py
 
-    def at(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(L, L_dot, J_v) at plant state x = [q, v]."""
+    def at(self, x, strokes=None, stroke_rates=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(L, L_dot, J_v) at plant state x = [q, v]; ``tensions`` then holds the force law there, with
+        these strokes and stroke rates (if given; else the last ones, initially zero)."""
+        if strokes is not None:
+            self.ws.commands[:, 1], self.ws.commands[:, 2] = strokes, stroke_rates
         self._kernel(np.ascontiguousarray(x, dtype=float), self.ws.ints, self.ws.reals)
         cable_jacobian(self.ws.ints, self.ws.reals, self.J)
         return self.L, self.L_dot, self.J
@@ -152,8 +159,11 @@ class ComputedTorqueController(LeafSystem):
         self.d = np.array(driven, dtype=int) - 1
         self.u = np.setdiff1d(np.arange(n), self.d)
         self.q_index, self.v_index = np.asarray(q_index, int), np.asarray(v_index, int)
-        self.jac = CableJacobian(plant, attachments, self.params)       # at the measured state
-        self._ref_jac = CableJacobian(plant, attachments, self.params)  # at the reference (own buffers)
+        # kinematics and the undriven cables' law at the measured state and at the reference (own buffers)
+        self.jac = CableJacobian(plant, attachments, self.params, rl, bilateral)
+        self._ref_jac = CableJacobian(plant, attachments, self.params, rl, bilateral)
+        self._params_d = tuple(np.ascontiguousarray(p[self.d]) for p in self.params)
+        self._scratch = np.empty(len(self.d))
         self._ctx = plant.CreateDefaultContext()
         self._forces = MultibodyForces(plant)
         nq, nv = plant.num_positions(), plant.num_velocities()
@@ -219,25 +229,38 @@ class ComputedTorqueController(LeafSystem):
         ctx = self._ctx
         self.plant.CalcForceElementsContribution(ctx, self._forces)
         tau_id = self.plant.CalcInverseDynamics(ctx, vdot, self._forces)
-        L, L_dot, Jv = self.jac.at(x)
-        k_s, b_s, l_a00, c_a = self.params
-        rl = self.rest0.copy()
         u, d = self.u, self.d
         if self.invert_at == "reference":
             # the nominal: cable lengths and rates of the reference, strokes zero
+            Jv = self.jac.at(x)[2]
             xr = self._xr
             xr[self.q_index], xr[self.nq + self.v_index] = q_d, v_d
-            L, L_dot, _ = self._ref_jac.at(xr)
             if self.loop_strokes == "ignored":
                 strokes = stroke_rates = self._zeros
-        t_u = cable_law.tension(L[u], L_dot[u], rl[u], strokes[u], stroke_rates[u], k_s[u], b_s[u], l_a00[u],
-                                c_a[u], bilateral=self.bilateral)
+            L, L_dot, _ = self._ref_jac.at(xr, strokes, stroke_rates)
+            t_u = self._ref_jac.tensions[u]
+        else:
+            L, L_dot, Jv = self.jac.at(x, strokes, stroke_rates)
+            t_u = self.jac.tensions[u]
+        # t_u: the undriven cables' force law (rest lengths rest0) from the kernel, cable_law.tension's
+        # numbers bit for bit (tests/test_cables.py)
         r = self.rows
         al = allocate(Jv[d][:, r].T, (-tau_id - Jv[u].T @ t_u)[r], t_min=self.t_min, t_max=self.t_max,
                       bilateral=self.bilateral)
-        rl[d] = cable_law.rest_length_for_moving_tension(al.tensions, L[d], L_dot[d], k_s[d], b_s[d], l_a00[d],
-                                                         c_a[d], strokes[d], stroke_rates[d])
+        rl = self.rest0.copy()
+        rl[d] = self._rest_lengths(al.tensions, L[d], L_dot[d], strokes[d], stroke_rates[d])
         return rl, new_integral, al
+
+    def _rest_lengths(self, F, L, L_dot, delta, delta_dot) -> np.ndarray:
+        """The driven cables' rest lengths for tensions F: cable_law.rest_length_for_moving_tension,
+        compiled (the same numbers bit for bit; the law itself raises if it does not converge)."""
+        out = np.empty(len(F))
+        k_s, b_s, l_a00, c_a = self._params_d
+        delta, delta_dot = np.ascontiguousarray(delta, dtype=float), np.ascontiguousarray(delta_dot, dtype=float)
+        if rest_lengths_for_moving_tension(F, L, L_dot, k_s, b_s, l_a00, c_a, delta, delta_dot, 1e-15, 50, out,
+                                           self._scratch) < 0:
+            return cable_law.rest_length_for_moving_tension(F, L, L_dot, k_s, b_s, l_a00, c_a, delta, delta_dot)
+        return out
 
     def _evaluate(self, context, integral):
         return self.law(self._state.Eval(context), self._qd.Eval(context), self._vd.Eval(context),
