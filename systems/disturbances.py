@@ -462,11 +462,16 @@ def base_motion_samples(config: BaseMotion, duration: float, period: float) -> B
 # --------------------------------------------------------------------------------------------------
 
 def _held(breaks: np.ndarray, values: np.ndarray):
-    """Zero-order hold of values (n, c) on [t_k, t_k+1), then zero (a last zero segment of length 1 s)."""
-    from pydrake.trajectories import PiecewisePolynomial
+    """Zero-order hold of values (n, c) on [t_k, t_k+1), then zero (a last zero segment of length 1 s), as
+    an order-1 B-spline on the breaks: the same numbers as ``PiecewisePolynomial.ZeroOrderHold`` at every
+    time (the same right-continuous segment search; its constant returned as stored; a test holds the two
+    equal) in 8 bytes per value instead of a Polynomial object each (~300 B: 225 MB for the base command
+    of a 10 s run at 1e-4 s, 2 MB here)."""
+    from pydrake.math import BsplineBasis
+    from pydrake.trajectories import BsplineTrajectory
     t = np.append(breaks, breaks[-1] + 1.0)
-    y = np.vstack([values, np.zeros((2, values.shape[1]))]).T
-    return PiecewisePolynomial.ZeroOrderHold(t, y)
+    y = np.vstack([values, np.zeros((1, values.shape[1]))])   # the last control point holds after the end
+    return BsplineTrajectory(BsplineBasis(1, t), [row.reshape(-1, 1) for row in y])
 
 
 def add_top_wrench(builder, config: TopWrench, duration: float, period: float) -> dict:
@@ -478,14 +483,53 @@ def add_top_wrench(builder, config: TopWrench, duration: float, period: float) -
     return {TOP_WRENCH_PORT: src.get_output_port()}
 
 
+def _hermite_knots(samples: BaseSamples) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(breaks, poses, rates) of :func:`base_trajectory`: the grid plus one second settling to the last pose."""
+    t = np.append(samples.t, samples.t[-1] + 1.0)
+    return t, np.vstack([samples.pose, samples.pose[-1]]).T, np.vstack([samples.velocity, np.zeros((1, 6))]).T
+
+
 def base_trajectory(samples: BaseSamples):
     """The cubic Hermite through the exact (pose, rate) pairs at t_k (after the grid: settling to the
     last pose)."""
     from pydrake.trajectories import PiecewisePolynomial
-    t = np.append(samples.t, samples.t[-1] + 1.0)
-    p = np.vstack([samples.pose, samples.pose[-1]]).T
-    v = np.vstack([samples.velocity, np.zeros((1, 6))]).T
-    return PiecewisePolynomial.CubicHermite(t, p, v)
+    return PiecewisePolynomial.CubicHermite(*_hermite_knots(samples))
+
+
+def _base_state_source(samples: BaseSamples):
+    """A source of [pose; rate] (12) of :func:`base_trajectory` at the context's time, what
+    ``TrajectorySource(base_trajectory(samples), output_derivative_order=1)`` gives (bit for bit: a test
+    holds them equal), without the whole trajectory: a Drake PiecewisePolynomial keeps ~600 B per
+    channel and segment (420 MB with its derivative for a 10 s run at 1e-4 s). Drake's CubicHermite
+    computes each segment from its two end knots alone, so the segment the time falls in (Drake's
+    segment search: right-continuous, clamped to the ends) is built when it is asked for, the last one
+    kept; read at the loggers' period, not per step (~40 us per evaluation)."""
+    import bisect
+
+    from pydrake.systems.framework import LeafSystem
+    from pydrake.trajectories import PiecewisePolynomial
+    t, pose, rate = _hermite_knots(samples)
+    breaks = t.tolist()
+
+    class BaseState(LeafSystem):
+        def __init__(self):
+            super().__init__()
+            self._segment = (-1, None)
+            self.DeclareVectorOutputPort("state", 12, self._calc, prerequisites_of_calc={self.time_ticket()})
+
+        def _calc(self, context, output):
+            time = context.get_time()
+            k = min(max(bisect.bisect_right(breaks, min(max(time, breaks[0]), breaks[-1])) - 1, 0), len(breaks) - 2)
+            if self._segment[0] != k:
+                self._segment = (k, PiecewisePolynomial.CubicHermite(breaks[k:k + 2], pose[:, k:k + 2],
+                                                                     rate[:, k:k + 2]))
+            seg = self._segment[1]
+            # TrajectorySource's zero_derivatives_beyond_limits
+            inside = breaks[0] <= time <= breaks[-1]
+            output.SetFromVector(np.concatenate([seg.value(time)[:, 0],
+                                                 seg.EvalDerivative(time, 1)[:, 0] if inside else np.zeros(6)]))
+
+    return BaseState()
 
 
 def base_command(samples: BaseSamples) -> np.ndarray:
@@ -495,12 +539,13 @@ def base_command(samples: BaseSamples) -> np.ndarray:
 
 
 def add_base_motion(builder, config: BaseMotion, duration: float, period: float) -> dict:
-    """TrajectorySources playing :func:`base_motion_samples`. Returns {BASE_STATE_PORT: [pose; velocity]
-    (12) at t (the Hermite and its derivative), BASE_POSE_PORT: pose (6), BASE_VELOCITY_PORT: velocity
-    (6), BASE_COMMAND_PORT: :func:`base_command` held on each step, for the driven base}."""
+    """Sources playing :func:`base_motion_samples`. Returns {BASE_STATE_PORT: [pose; velocity] (12) at t
+    (the Hermite of :func:`base_trajectory` and its derivative), BASE_POSE_PORT: pose (6),
+    BASE_VELOCITY_PORT: velocity (6), BASE_COMMAND_PORT: :func:`base_command` held on each step (a
+    TrajectorySource), for the driven base}."""
     from pydrake.systems.primitives import Demultiplexer, TrajectorySource
     samples = base_motion_samples(config, duration, period)
-    state = builder.AddSystem(TrajectorySource(base_trajectory(samples), output_derivative_order=1))
+    state = builder.AddSystem(_base_state_source(samples))
     state.set_name(BASE_STATE_PORT)
     command = builder.AddSystem(TrajectorySource(_held(samples.t, base_command(samples))))
     command.set_name(BASE_COMMAND_PORT)

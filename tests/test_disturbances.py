@@ -462,3 +462,29 @@ def test_driven_base_settings_are_checked(manipulator):
         driven_base_plant(DiagramBuilder(), catalog.load("s3-simplex"), 1e-4)
     with pytest.raises(DisturbanceError, match="drive_frequency"):
         driven_base_plant(DiagramBuilder(), m, 1e-4, BaseMotion(drive_frequency=0.0))
+
+
+def test_the_lean_sources_play_the_piecewise_polynomials_bit_for_bit():
+    # the held signals (an order-1 B-spline) and the base state (its Hermite built a segment at a time)
+    # against the PiecewisePolynomial and TrajectorySource they replace, on and beside every break
+    from pydrake.trajectories import PiecewisePolynomial
+    from pydrake.systems.primitives import TrajectorySource
+    from systems.disturbances import _base_state_source, _held, base_command, base_trajectory
+    duration = 0.05
+    S = base_motion_samples(BaseMotion(noise=thesis_base_noise(seed=2), sine=Sine([1e-4] * 6, 30.0, start=0.0)),
+                            duration, H)
+    grid = np.arange(len(S.t)) * H
+    times = np.concatenate([grid, np.nextafter(grid, -1.0), np.nextafter(grid, 1.0), 1e-3 * np.arange(60),
+                            np.random.default_rng(0).uniform(-0.01, duration + 1.2, 2000), [duration + 1.0, 5.0]])
+    cmd = base_command(S)
+    t = np.append(S.t, S.t[-1] + 1.0)
+    zoh = PiecewisePolynomial.ZeroOrderHold(t, np.vstack([cmd, np.zeros((2, 12))]).T)   # what _held was
+    held = _held(S.t, cmd)
+    lean, full = _base_state_source(S), TrajectorySource(base_trajectory(S), output_derivative_order=1)
+    contexts = [(lean, lean.CreateDefaultContext()), (full, full.CreateDefaultContext())]
+    for time in times:
+        assert np.array_equal(held.value(time), zoh.value(time)), time
+        for sys_, ctx in contexts:
+            ctx.SetTime(time)
+        a, b = (sys_.get_output_port().Eval(ctx) for sys_, ctx in contexts)
+        assert np.array_equal(a, b), time

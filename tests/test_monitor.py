@@ -88,3 +88,34 @@ def test_off_or_healthy_runs_are_complete():
 def test_bad_monitor_settings_are_named(change, what):
     with pytest.raises(ScenarioError, match=what):
         build_station(Scenario(duration=0.01, monitor=MonitorConfig(**change)))
+
+
+def test_the_fast_rotation_angle_is_the_exact_one_within_round_off():
+    # every check computes the scalar form; the exact numpy form decides within the screen's margin
+    from diagrams.experiments.monitor import SCREEN, SCREEN_DEG, _rotation_deg, _rotation_deg_fast
+    rng = np.random.default_rng(3)
+    a = rng.uniform(-np.pi, np.pi, (500, 3))
+    b = np.vstack([rng.uniform(-np.pi, np.pi, (250, 3)), a[250:] + rng.normal(0, 1e-7, (250, 3))])  # near-equal too
+    err = max(abs(_rotation_deg_fast(x, y) - _rotation_deg(x, y)) for x, y in zip(a, b))
+    # arccos near 1 turns the 1e-16 round-off of the trace into ~1e-6 deg: far inside the screen's margin
+    assert err < 1e-5 and 1e-5 < (1 - SCREEN) * 1.0 + SCREEN_DEG
+
+
+@pytest.mark.parametrize("excess", [-1e-9, 1e-9])
+def test_the_screened_pose_check_decides_as_the_exact_one_at_its_limit(excess):
+    # the platform turned about x by the limit +- 1e-9 deg at t = 0 (the reference at home): stopped
+    # exactly when the exact angle exceeds the limit
+    st = build_station(Scenario(controller="ctc", duration=0.001))
+    names = st.model_plant.kinematics.q_names
+    roll = names.index(f"{st.model.joint_of(st.top_platform).name}.roll")
+    q0 = st.model_plant.kinematics.q0.copy()
+    limit = 0.5
+    q0[roll] += np.radians(limit + excess)
+    s = replace(st.scenario, initial_q=list(q0), monitor=MonitorConfig(max_pose_error_deg=limit, max_pose_error_m=0.0,
+                                                                       energy_growth=0.0))
+    r = run(build_station(s), progress=False)
+    stop = r.summary["stopped"]
+    if excess > 0:
+        assert stop["cause"] == "pose" and stop["time_s"] == 0.0 and stop["value"] > limit
+    else:
+        assert stop is None or stop["time_s"] > 0.0

@@ -74,6 +74,29 @@ def _rotation_deg(rpy_a, rpy_b) -> float:
     return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
 
 
+def _rpy_rows(r: float, p: float, y: float) -> tuple:
+    """Rz(y) Ry(p) Rx(r) row by row, in scalar floats (no arrays: the check's fast path)."""
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
+            sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
+            -sp, cp * sr, cp * cr)
+
+
+def _rotation_deg_fast(rpy_a, rpy_b) -> float:
+    """The angle of :func:`_rotation_deg` in scalar arithmetic, ~20x faster and equal to it within
+    round-off (trace(B^T A) = sum of the entrywise products): what every check computes; the exact
+    function decides and reports only when this one comes near the limit."""
+    a0, a1, a2, a3, a4, a5, a6, a7, a8 = _rpy_rows(*rpy_a.tolist())
+    b0, b1, b2, b3, b4, b5, b6, b7, b8 = _rpy_rows(*rpy_b.tolist())
+    c = (a0 * b0 + a1 * b1 + a2 * b2 + a3 * b3 + a4 * b4 + a5 * b5 + a6 * b6 + a7 * b7 + a8 * b8 - 1.0) / 2.0
+    return math.degrees(math.acos(min(1.0, max(-1.0, c))))
+
+
+# the fast paths of the checks differ from the exact figures by round-off only (1e-6 deg near a zero
+# angle, where arccos amplifies it): within this margin of a limit the exact figure decides
+SCREEN, SCREEN_DEG = 0.99, 1e-4
+
+
 def reference_kinetic_energy(station, duration: float, samples: int = 301) -> float:
     """The largest kinetic energy (J) of the station's reference motion over [0, duration] (0 without one),
     evaluated by the plant at the reference's coordinates and velocities."""
@@ -142,7 +165,7 @@ class EquilibriumMonitor(LeafSystem):
         self.checks += 1
         c = self.config
         x = self._state.Eval(context)
-        if not np.all(np.isfinite(x)):
+        if not np.isfinite(x).all():
             bad = int(np.flatnonzero(~np.isfinite(x))[0])
             return self._stop(t, "non_finite", math.nan, math.nan, f"the plant state is not finite (entry {bad} of "
                               f"[q, v] is {x[bad]}): usually a time step above the stable one")
@@ -156,14 +179,17 @@ class EquilibriumMonitor(LeafSystem):
                                   f"{what} {max(self._ref_energy, c.energy_floor_J):.4g} J): the motion is growing")
         if self._pose is not None:
             p, r = self._pose.Eval(context), self._ref.Eval(context)[self._ref_rows]
-            dist = float(np.linalg.norm(p[3:] - r[3:]))
-            if c.max_pose_error_m > 0 and dist > c.max_pose_error_m:
-                return self._stop(t, "pose", dist, c.max_pose_error_m,
-                                  f"the top platform is {1e3 * dist:.4g} mm from the reference (limit "
-                                  f"{1e3 * c.max_pose_error_m:.4g} mm)")
-            if c.max_pose_error_deg > 0:
+            d = p[3:] - r[3:]
+            if c.max_pose_error_m > 0 and float(d @ d) > (SCREEN * c.max_pose_error_m) ** 2:
+                dist = float(np.linalg.norm(d))
+                if dist > c.max_pose_error_m:
+                    return self._stop(t, "pose", dist, c.max_pose_error_m,
+                                      f"the top platform is {1e3 * dist:.4g} mm from the reference (limit "
+                                      f"{1e3 * c.max_pose_error_m:.4g} mm)")
+            lim = c.max_pose_error_deg
+            if lim > 0 and _rotation_deg_fast(p[:3], r[:3]) > SCREEN * lim - SCREEN_DEG:
                 ang = _rotation_deg(p[:3], r[:3])
-                if ang > c.max_pose_error_deg:
+                if ang > lim:
                     return self._stop(t, "pose", ang, c.max_pose_error_deg,
                                       f"the top platform is turned {ang:.4g} deg from the reference (limit "
                                       f"{c.max_pose_error_deg:.4g} deg)")
