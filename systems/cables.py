@@ -231,7 +231,9 @@ def CableEvaluator_(T):
                     prerequisites_of_calc={self.input_port_ticket(p.get_index()) for p in self._inputs + [self._intact]})
             # inputs only (no time, no parameters): what the numbers depend on, so a time advance alone
             # (a publish after the step) reuses the step's evaluation
-            self.DeclareVectorOutputPort("packed", nv + 3 * n, self._calc_packed,
+            self._kernel = None    # cable_kernel's compiled overload for the step loop's argument types
+            self.DeclareVectorOutputPort("packed", nv + 3 * n,
+                                         self._calc_packed_compiled if self._use_numba else self._calc_packed,
                                          prerequisites_of_calc={self.all_input_ports_ticket()})
             # Templates for the force output: body_index and p_BoBq_B fixed, F_Bq_W filled per call
             # (set_value copies them into the port's std::vector).
@@ -306,6 +308,17 @@ def CableEvaluator_(T):
                                        self._x.Eval(context), *self._commands(context), self.bilateral)
 
         # -- outputs ---------------------------------------------------------------------------
+        def _calc_packed_compiled(self, context, output):
+            # the step loop's one Python call, kept to three Drake calls and the compiled kernel: after the
+            # plant's step every Python operation runs on cold caches (benchmarks/bench_cable_floor.py)
+            buffers = self._buffers.Eval(context)
+            x = self._x.EvalBasicVector(context).get_value()
+            if self._kernel is not None:
+                self._kernel(x, buffers.ints, buffers.reals)
+            else:
+                self._kernel = _compiled_overload(x, buffers.ints, buffers.reals)
+            output.SetFromVector(buffers.out)
+
         def _calc_packed(self, context, output):
             if self._use_numba:
                 output.SetFromVector(self._run_kernel(context).out)
@@ -324,6 +337,19 @@ def CableEvaluator_(T):
 
 
 CableEvaluator = CableEvaluator_[None]  # the float instantiation
+
+
+def _compiled_overload(*args):
+    """Run cable_kernel on ``args`` and return its compiled overload for their types: the same machine
+    code without numba's per-call type dispatch (~1 us per call, a twentieth of the cable system's
+    step). The step loop's arguments keep their types (the state port's float vector, the workspace's
+    two arrays); anything unexpected keeps the dispatcher."""
+    cable_kernel(*args)
+    try:
+        import numba
+        return cable_kernel.overloads[tuple(numba.typeof(a) for a in args)].entry_point
+    except Exception:  # noqa: BLE001 - an optimisation only: numba's internals may move
+        return cable_kernel
 
 
 class CableForces(Diagram):
