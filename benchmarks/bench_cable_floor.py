@@ -147,13 +147,13 @@ def loop_costs(n: int = 20000) -> dict:
         for _ in range(n):
             f()
         res[label] = (time.process_time() - t0) / n * 1e6
-    flush, total = np.ones(1 << 21), 0.0        # 16 MB: more than the caches
+    flush, total = np.ones(1 << 20), 0.0        # 8 MB streamed: the L1 and L2 caches evicted
     for _ in range(500):
         flush.sum()
         t0 = time.perf_counter()
         cable_kernel(x, w.ints, w.reals)
         total += time.perf_counter() - t0
-    res["cable_kernel after a 16 MB cache flush"] = total / 500 * 1e6
+    res["cable_kernel after streaming 8 MB (cold caches)"] = total / 500 * 1e6
     return res
 
 
