@@ -24,6 +24,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+try:  # numba is a dependency; the module stays importable (and correct) without it
+    import numba
+except ImportError:  # pragma: no cover
+    numba = None
+
 # Singular values below RANK_RTOL x the largest count as zero (see tensdrake.statics for why 1e-9).
 RANK_RTOL = 1e-9
 # Equality residual below this x the load scale counts as "holds the pose".
@@ -55,6 +60,27 @@ def _norm(x: np.ndarray) -> float:
     return math.sqrt(x.dot(x))
 
 
+def _svd_solve(A: np.ndarray, Q: np.ndarray, rtol: float) -> tuple[np.ndarray, np.ndarray]:
+    """decompose's arithmetic on a non-empty C-contiguous A (compiled when numba is there: a CTC sample
+    pays numpy's call overhead, ~20 us of a ~60 us SVD of 18 x 12)."""
+    U, sv, Vt = np.linalg.svd(A)
+    nc = A.shape[1]
+    r = 0
+    if sv.size and sv[0] > 0:
+        for k in range(sv.size):
+            if sv[k] > rtol * sv[0]:
+                r += 1
+    t_p = np.zeros(nc)
+    if r:
+        c = (np.ascontiguousarray(U[:, :r].T) @ Q) / sv[:r]
+        t_p = np.ascontiguousarray(Vt[:r].T) @ c
+    return t_p, np.ascontiguousarray(Vt[r:].T)
+
+
+if numba is not None:
+    _svd_solve = numba.njit(cache=True, nogil=True)(_svd_solve)
+
+
 def decompose(A: np.ndarray, Q: np.ndarray, rtol: float = RANK_RTOL) -> tuple[np.ndarray, np.ndarray]:
     """(t_p, N): the minimum-norm least-squares solution of A t = Q and the null-space basis of A, from
     one SVD with one rank tolerance."""
@@ -62,10 +88,7 @@ def decompose(A: np.ndarray, Q: np.ndarray, rtol: float = RANK_RTOL) -> tuple[np
     nc = A.shape[1]
     if not A.size:
         return np.zeros(nc), np.eye(nc)
-    U, sv, Vt = np.linalg.svd(A)
-    r = int(np.sum(sv > rtol * sv[0])) if sv.size and sv[0] > 0 else 0
-    t_p = Vt[:r].T @ ((U[:, :r].T @ Q) / sv[:r])
-    return t_p, Vt[r:].T.copy()
+    return _svd_solve(np.ascontiguousarray(A), np.ascontiguousarray(Q, dtype=float), float(rtol))
 
 
 def allocate(A, Q, t_min: float = 0.0, t_max: float = np.inf, bilateral: bool = False,
