@@ -497,37 +497,55 @@ def base_trajectory(samples: BaseSamples):
 
 
 def _base_state_source(samples: BaseSamples):
-    """A source of [pose; rate] (12) of :func:`base_trajectory` at the context's time, what
-    ``TrajectorySource(base_trajectory(samples), output_derivative_order=1)`` gives (bit for bit: a test
-    holds them equal), without the whole trajectory: a Drake PiecewisePolynomial keeps ~600 B per
-    channel and segment (420 MB with its derivative for a 10 s run at 1e-4 s). Drake's CubicHermite
-    computes each segment from its two end knots alone, so the segment the time falls in (Drake's
-    segment search: right-continuous, clamped to the ends) is built when it is asked for, the last one
-    kept; read at the loggers' period, not per step (~40 us per evaluation)."""
+    """A source of the pose (6), the rate (6) and both stacked (12) of :func:`base_trajectory` at the
+    context's time, what ``TrajectorySource(base_trajectory(samples), output_derivative_order=1)`` gives
+    (bit for bit: a test holds them equal), without the whole trajectory: a Drake PiecewisePolynomial
+    keeps ~600 B per channel and segment (420 MB with its derivative for a 10 s run at 1e-4 s). Drake's
+    CubicHermite computes each segment from its two end knots alone, so the segment the time falls in
+    (Drake's segment search: right-continuous, clamped to the ends) is built when it is asked for, the
+    last one kept (a function of the segment only, so contexts may share it); read at the loggers'
+    period, not per step (~25 us per evaluation), each port computing only what it gives."""
     import bisect
 
     from pydrake.systems.framework import LeafSystem
     from pydrake.trajectories import PiecewisePolynomial
     t, pose, rate = _hermite_knots(samples)
     breaks = t.tolist()
+    # knots as rows: a segment's (6, 2) slices are then column-major views, which Drake takes without copies
+    pose_rows, rate_rows = np.ascontiguousarray(pose.T), np.ascontiguousarray(rate.T)
+    zeros = np.zeros(6)
 
     class BaseState(LeafSystem):
         def __init__(self):
             super().__init__()
             self._segment = (-1, None)
-            self.DeclareVectorOutputPort("state", 12, self._calc, prerequisites_of_calc={self.time_ticket()})
+            for name, size, calc in (("state", 12, self._calc_state), ("pose", 6, self._calc_pose),
+                                     ("velocity", 6, self._calc_velocity)):
+                self.DeclareVectorOutputPort(name, size, calc, prerequisites_of_calc={self.time_ticket()})
 
-        def _calc(self, context, output):
-            time = context.get_time()
+        def _at(self, time: float):
             k = min(max(bisect.bisect_right(breaks, min(max(time, breaks[0]), breaks[-1])) - 1, 0), len(breaks) - 2)
             if self._segment[0] != k:
-                self._segment = (k, PiecewisePolynomial.CubicHermite(breaks[k:k + 2], pose[:, k:k + 2],
-                                                                     rate[:, k:k + 2]))
-            seg = self._segment[1]
+                self._segment = (k, PiecewisePolynomial.CubicHermite(t[k:k + 2], pose_rows[k:k + 2].T,
+                                                                     rate_rows[k:k + 2].T))
+            return self._segment[1]
+
+        def _pose(self, time: float) -> np.ndarray:
+            return self._at(time).value(time)[:, 0]
+
+        def _rate(self, time: float) -> np.ndarray:
             # TrajectorySource's zero_derivatives_beyond_limits
-            inside = breaks[0] <= time <= breaks[-1]
-            output.SetFromVector(np.concatenate([seg.value(time)[:, 0],
-                                                 seg.EvalDerivative(time, 1)[:, 0] if inside else np.zeros(6)]))
+            return self._at(time).EvalDerivative(time, 1)[:, 0] if breaks[0] <= time <= breaks[-1] else zeros
+
+        def _calc_state(self, context, output):
+            time = context.get_time()
+            output.SetFromVector(np.concatenate([self._pose(time), self._rate(time)]))
+
+        def _calc_pose(self, context, output):
+            output.SetFromVector(self._pose(context.get_time()))
+
+        def _calc_velocity(self, context, output):
+            output.SetFromVector(self._rate(context.get_time()))
 
     return BaseState()
 
@@ -543,14 +561,11 @@ def add_base_motion(builder, config: BaseMotion, duration: float, period: float)
     (the Hermite of :func:`base_trajectory` and its derivative), BASE_POSE_PORT: pose (6),
     BASE_VELOCITY_PORT: velocity (6), BASE_COMMAND_PORT: :func:`base_command` held on each step (a
     TrajectorySource), for the driven base}."""
-    from pydrake.systems.primitives import Demultiplexer, TrajectorySource
+    from pydrake.systems.primitives import TrajectorySource
     samples = base_motion_samples(config, duration, period)
     state = builder.AddSystem(_base_state_source(samples))
     state.set_name(BASE_STATE_PORT)
     command = builder.AddSystem(TrajectorySource(_held(samples.t, base_command(samples))))
     command.set_name(BASE_COMMAND_PORT)
-    split = builder.AddSystem(Demultiplexer([6, 6]))
-    split.set_name("base.split")
-    builder.Connect(state.get_output_port(), split.get_input_port())
-    return {BASE_STATE_PORT: state.get_output_port(), BASE_POSE_PORT: split.get_output_port(0),
-            BASE_VELOCITY_PORT: split.get_output_port(1), BASE_COMMAND_PORT: command.get_output_port()}
+    return {BASE_STATE_PORT: state.GetOutputPort("state"), BASE_POSE_PORT: state.GetOutputPort("pose"),
+            BASE_VELOCITY_PORT: state.GetOutputPort("velocity"), BASE_COMMAND_PORT: command.get_output_port()}

@@ -486,5 +486,8 @@ def test_the_lean_sources_play_the_piecewise_polynomials_bit_for_bit():
         assert np.array_equal(held.value(time), zoh.value(time)), time
         for sys_, ctx in contexts:
             ctx.SetTime(time)
-        a, b = (sys_.get_output_port().Eval(ctx) for sys_, ctx in contexts)
-        assert np.array_equal(a, b), time
+        (lean_, lctx), (full_, fctx) = contexts
+        b = full_.get_output_port().Eval(fctx)
+        assert np.array_equal(lean_.GetOutputPort("state").Eval(lctx), b), time
+        assert np.array_equal(lean_.GetOutputPort("pose").Eval(lctx), b[:6]), time
+        assert np.array_equal(lean_.GetOutputPort("velocity").Eval(lctx), b[6:]), time
