@@ -5,7 +5,10 @@ The passive thesis manipulator (no controller, bilateral cables, the preset's 1e
 same machine load; the figures are the best wall and CPU time of each (the advance only, not the build). The monitor checks at the log
 period (1 ms, every 10th step) by default; ``--check-period`` changes it.
 
-    .venv/bin/python benchmarks/bench_monitor.py [--duration 1.0] [--repeats 3] [--json]
+    .venv/bin/python benchmarks/bench_monitor.py [--duration 1.0] [--repeats 3] [--controller ctc+iff] [--json]
+
+``--controller ctc+iff`` (the thesis loop, 0.5 s: it stays on the trajectory) adds the checks that need
+a reference: the top platform's distance and angle from it.
 """
 
 import argparse
@@ -22,9 +25,10 @@ def main(argv=None):
     p.add_argument("--duration", type=float, default=1.0)
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--check-period", type=float, default=0.0, help="s; 0 = the log period")
+    p.add_argument("--controller", default="none", help="the station's controller (ctc+iff: the pose checks too)")
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
-    base = replace(load_scenario("thesis"), controller="none", duration=a.duration)
+    base = replace(load_scenario("thesis"), controller=a.controller, duration=a.duration)
     scenarios = {on: replace(base, monitor=MonitorConfig(enabled=on, check_period=a.check_period))
                  for on in (False, True)}
     best = {on: {"wall_s": float("inf"), "cpu_s": float("inf")} for on in scenarios}
@@ -45,7 +49,7 @@ def main(argv=None):
     if a.json:
         print(json.dumps(out, indent=1))
     else:
-        print(f"passive thesis manipulator, {a.duration:g} s, {out['steps']} steps, {out['checks']} checks "
+        print(f"thesis manipulator, controller {a.controller}, {a.duration:g} s, {out['steps']} steps, {out['checks']} checks "
               f"(best of {a.repeats}; the machine is shared, the ratio is the figure to trust)")
         print(f"  monitor off: {off['cpu_s']:.3f} s cpu ({out['cpu_per_step_off_us']:.1f} us/step)")
         print(f"  monitor on:  {on['cpu_s']:.3f} s cpu: +{out['monitor_cpu_per_step_us']:.2f} us/step, "
