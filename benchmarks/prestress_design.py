@@ -1,4 +1,7 @@
-"""The search behind manipulator-prestressed (tensdrake/catalog.py: PRESTRESSED_POSE, PRESTRESSED_CABLES).
+"""The search behind the earlier manipulator-prestressed, for the thesis's cable-length command from the
+design's home (tensdrake/catalog.py: LENGTH_COMMAND_POSE, LENGTH_COMMAND_CABLES; ``--motion joints``: the
+same search for the joint-space motion; benchmarks/prestress_joint_design.py is the one behind today's
+PRESTRESSED_POSE).
 
 The design problem, lexicographically: fewest added cables (each is a new spool: hardware), then the
 smallest home-pose change (the same bodies and joints, other cable lengths: no hardware), then the
@@ -45,14 +48,14 @@ EXPLORED_START = (math.radians(41.2), math.radians(8.7), math.radians(-64.7), ma
                   math.radians(-93.3), 0.324)
 
 
-def loads_for(samples: int):
+def loads_for(samples: int, motion_kind: str = "lengths"):
     def f(moved):
-        motion = reference_motion(moved)
+        motion = reference_motion(moved, motion=motion_kind)
         return motion_loads(moved, design_times(motion, samples), motion=motion)
     return f
 
 
-def explore(base, n: int = 4000, seed: int = 7, keep: int = 8) -> list[tuple[float, ps.StagePose]]:
+def explore(base, n: int = 4000, seed: int = 7, keep: int = 8, motion: str = "lengths") -> list[tuple[float, ps.StagePose]]:
     from tensdrake.trajectory import TrajectoryError
     rng = np.random.default_rng(seed)
     found = []
@@ -64,11 +67,11 @@ def explore(base, n: int = 4000, seed: int = 7, keep: int = 8) -> list[tuple[flo
         if ps.prestress_margin(allc, required=range(len(base.cables))) < 0.05:
             continue
         try:
-            reference_motion(moved).sample([1.0])          # the peak of the command is reachable
+            reference_motion(moved, motion="lengths").sample([1.0])          # the peak of the command is reachable
         except TrajectoryError:
             continue
         found.append(pose)
-    scored = [(ps.pose_margin(base, p, loads_for(11)), p) for p in found]
+    scored = [(ps.pose_margin(base, p, loads_for(11, motion)), p) for p in found]
     scored.sort(key=lambda s: -s[0])
     return scored[:keep]
 
@@ -77,7 +80,7 @@ def alternate(base, args, milp_at, pose, sel, d, log, tag=""):
     """Step 3 from (pose, its MILP cables): the pose nearest home with those cables, the MILP there, until
     neither the count nor the displacement (by > 0.1 mm) improves."""
     for round_ in range(4):
-        ref = ps.refine_pose(base, pose, loads_for(11), 1.2 * args.t_min, added=sel.added, max_evals=args.max_evals,
+        ref = ps.refine_pose(base, pose, loads_for(11, args.motion), 1.2 * args.t_min, added=sel.added, max_evals=args.max_evals,
                              progress=lambda i, dd, m: log(f"step 3.{tag}.{round_} eval {i}: {dd:.4f} m, margin {m:.2f} N"))
         new = milp_at(ref.pose)
         log(f"step 3.{tag}.{round_}: pose {ref.displacement:.4f} m, MILP {len(new.added)} cables")
@@ -94,6 +97,8 @@ def main(argv=None) -> int:
     ap.add_argument("--t-min", type=float, default=10.0, dest="t_min")
     ap.add_argument("--max-evals", type=int, default=250, dest="max_evals")
     ap.add_argument("--from-pose", dest="from_pose", help="comma-separated stage pose vector: step 3 only, from there")
+    ap.add_argument("--motion", default="lengths", choices=("lengths", "joints"),
+                    help="the ch. 8 motion from each home (diagrams/trajectory_loads.py; default lengths: this search's)")
     ap.add_argument("--out", help="write the design as JSON here")
     args = ap.parse_args(argv)
     base = catalog.load("manipulator")
@@ -102,7 +107,7 @@ def main(argv=None) -> int:
 
     def milp_at(pose):
         moved = ps.model_at_pose(base, pose.q(base))
-        return ps.select_cables(moved, loads_for(21)(moved), args.t_min)
+        return ps.select_cables(moved, loads_for(21, args.motion)(moved), args.t_min)
 
     if args.from_pose:
         pose = ps.StagePose.from_vector([float(v) for v in args.from_pose.split(",")])
@@ -111,13 +116,13 @@ def main(argv=None) -> int:
         return finish(args, pose, d, sel, started)
 
     if args.explore:
-        best = explore(base)
+        best = explore(base, motion=args.motion)
         log("explored:", [(round(m, 2), p.as_dict()) for m, p in best])
         start = best[0][1]
     else:
         start = ps.StagePose.from_vector([float(v) for v in args.start.split(",")] if args.start else EXPLORED_START)
 
-    step1 = ps.refine_pose(base, start, loads_for(11), 1.5 * args.t_min, max_evals=args.max_evals,
+    step1 = ps.refine_pose(base, start, loads_for(11, args.motion), 1.5 * args.t_min, max_evals=args.max_evals,
                            progress=lambda i, d, m: log(f"step 1 eval {i}: displacement {d:.4f} m, margin {m:.2f} N"))
     log("step 1:", step1.pose.as_dict(), step1.displacement, step1.margin)
 

@@ -1,5 +1,7 @@
-"""Refine manipulator-prestressed's home pose so that the ch. 8 command stays away from a fold of the
-length map (tensdrake.prestress.length_map_conditioning), keeping its added cables.
+"""Refine the earlier manipulator-prestressed's home pose (catalog.LENGTH_COMMAND_POSE) so that the ch. 8
+cable-length command stays away from a fold of the length map (tensdrake.prestress.length_map_conditioning),
+keeping its added cables. (Superseded: the joint-space motion has no such fold, see
+benchmarks/prestress_joint_design.py.)
 
 Why: from the design pose of benchmarks/prestress_design.py the thesis's cable-length command passes
 near a singularity of the 18 original cables' length map at t = 0.566 s (sigma_min/sigma_max 3.8e-4;
@@ -43,7 +45,7 @@ def evaluate_pose(base, pose, added, samples=11, dense=101):
     moved = ps.model_at_pose(base, pose.q(base))
     d = ps.node_displacement(base, pose.q(base))
     try:
-        motion = reference_motion(moved)
+        motion = reference_motion(moved, motion="lengths")
         cond, tc = ps.length_map_conditioning(motion, half_cycle(motion, dense))
         loads = motion_loads(moved, design_times(motion, samples), motion=motion)
     except (ModelError, TrajectoryError):
@@ -59,13 +61,13 @@ def main(argv=None) -> int:
     ap.add_argument("--conditioning", type=float, default=4e-3)
     ap.add_argument("--target", type=float, default=12.0, help="tension margin asked at 11 instants, N")
     ap.add_argument("--max-evals", type=int, default=300, dest="max_evals")
-    ap.add_argument("--start", help="comma-separated stage pose vector (default: catalog.PRESTRESSED_POSE)")
+    ap.add_argument("--start", help="comma-separated stage pose vector (default: catalog.LENGTH_COMMAND_POSE)")
     ap.add_argument("--step", type=float, default=0.01, help="initial simplex step (rad, m)")
     ap.add_argument("--out")
     args = ap.parse_args(argv)
     base = catalog.load("manipulator")
-    added = list(catalog.PRESTRESSED_CABLES)
-    start = [float(v) for v in args.start.split(",")] if args.start else list(catalog.PRESTRESSED_POSE)
+    added = list(catalog.LENGTH_COMMAND_CABLES)
+    start = [float(v) for v in args.start.split(",")] if args.start else list(catalog.LENGTH_COMMAND_POSE)
     t0 = time.perf_counter()
     best, history = [None], []
 
@@ -91,7 +93,7 @@ def main(argv=None) -> int:
     x, d, mg, c, tc = best[0]
     pose = ps.StagePose.from_vector(x)
     moved = ps.model_at_pose(base, pose.q(base))
-    motion = reference_motion(moved)
+    motion = reference_motion(moved, motion="lengths")
     design = ps.prestressed_model(moved, added, 10.0)
     dense = check_times(motion, 1001)
     check = ps.check_along(design, motion_loads(design, dense, motion=motion), 10.0)

@@ -1,10 +1,24 @@
-"""The generalised loads the cables must balance along the chapter-8 motion, by inverse dynamics.
+"""The chapter-8 motion of a structure, and the generalised loads its cables must balance along it, by
+inverse dynamics.
 
-The motion of a structure is the thesis's commanded cable-length *excursions* from the structure's own
-home: l(t) = l_home + (amp / 2)(1 - cos(om (t - t0))) on its original cables (``amplitude_scale`` scales
-amp). For the thesis manipulator l_home is the thesis's l_b, so this is the chapter-8 trajectory itself;
-for a structure at another home pose it is the same command, started from there. Cables added by the
-prestress study (:data:`tensdrake.prestress.ADDED_GROUP`) do not drive the motion: they follow it.
+The motion of a structure with the thesis manipulator's joint tree is defined one of two ways
+(:data:`MOTIONS`; ``amplitude_scale`` scales the thesis's cable-length excursions amp):
+
+* ``"lengths"``: the thesis's cable-length *excursions* from the structure's own home,
+  l(t) = l_home + (amp / 2)(1 - cos(om (t - t0))) on its original cables, solved for q by forward
+  kinematics (:class:`~tensdrake.trajectory.ReferenceMotion`). For the thesis manipulator this is the
+  chapter-8 trajectory itself. From another home it is a different motion, and it can pass a fold of the
+  length map: from ``manipulator-prestressed``'s home at t = 0.566 s (sigma_min / sigma_max 3.8e-4), where
+  the smooth length command swings the structure at 5.8 m/s and no tension-only cable set holds it.
+* ``"joints"``: the thesis manipulator's motion carried over in joint space,
+  q(t) = q_home + (q_thesis(t) - q_thesis(t0)), with the thesis's v and a
+  (:class:`~tensdrake.trajectory.JointMotion`): the top platform's coordinates move by the thesis's
+  displacement path, the struts tilt by its angle excursions, every cable (added ones included) has the
+  length q gives. For the thesis manipulator it equals ``"lengths"`` (tests/test_trajectory.py).
+
+``None`` picks ``"lengths"`` for a structure whose original cables start at the thesis's l_b (the thesis
+manipulator) and ``"joints"`` otherwise. Cables added by the prestress study
+(:data:`tensdrake.prestress.ADDED_GROUP`) never drive the motion: they follow it.
 
 The load is Q = J_q^T t with t any tensions that produce the motion on the model's Drake plant (the
 minimum-norm ones of :class:`~diagrams.inverse_dynamics.InverseDynamics`): the generalised force of
@@ -19,23 +33,58 @@ import numpy as np
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError, Tensegrity
 from tensdrake.prestress import MotionLoads, original_cables
-from tensdrake.trajectory import ReferenceMotion, ReferenceTrajectory
+from tensdrake.trajectory import JointMotion, ReferenceMotion, ReferenceTrajectory, TrajectoryError
 
 from .inverse_dynamics import InverseDynamics
 
+MOTIONS = ("lengths", "joints")
+HOME_TOLERANCE = 1e-6      # m: a structure whose original cables start this near the thesis's l_b is at its home
 
-def reference_motion(model: Tensegrity, amplitude_scale: float = 1.0, **trajectory) -> ReferenceMotion:
-    """The chapter-8 command from this model's home (see the module), on its original cables."""
+_THESIS_MOTIONS: dict = {}
+
+
+def _thesis_motion(amplitude_scale: float, trajectory: dict) -> ReferenceMotion:
+    """The thesis manipulator's ch. 8 motion at this amplitude, one per process (its poses are cached)."""
+    from tensdrake.catalog import load
+    key = (float(amplitude_scale), tuple(sorted((k, repr(v)) for k, v in trajectory.items())))
+    if key not in _THESIS_MOTIONS:
+        ref = ReferenceTrajectory.from_reference(**trajectory)
+        tr = ReferenceTrajectory(ref.l_b, amplitude_scale * ref.amp, ref.om, ref.t0, ref.t_end)
+        _THESIS_MOTIONS[key] = ReferenceMotion(load("manipulator"), tr)
+    return _THESIS_MOTIONS[key]
+
+
+def default_motion(model: Tensegrity) -> str:
+    """``"lengths"`` if the model's original cables start at the thesis's l_b (its home is the thesis's),
+    else ``"joints"`` (see the module)."""
+    base = original_cables(model)
+    try:
+        mismatch = ReferenceTrajectory.from_reference().home_length_mismatch(base)
+    except TrajectoryError:         # another number of cables: no length command of the thesis applies
+        return "joints"
+    return "lengths" if float(np.max(np.abs(mismatch))) <= HOME_TOLERANCE else "joints"
+
+
+def reference_motion(model: Tensegrity, amplitude_scale: float = 1.0, motion: str | None = None,
+                     **trajectory) -> ReferenceMotion | JointMotion:
+    """The chapter-8 motion of this model from its home (see the module): ``motion`` "lengths" (the
+    command on its original cables), "joints" (the thesis's joint excursions; every cable follows) or
+    None (:func:`default_motion`)."""
     if not (np.isfinite(amplitude_scale) and amplitude_scale >= 0):
         raise ModelError(f"amplitude scale {amplitude_scale}: must be finite and >= 0")
+    motion = default_motion(model) if motion is None else motion
+    if motion not in MOTIONS:
+        raise ModelError(f"motion {motion!r}: use one of {', '.join(MOTIONS)}")
+    if motion == "joints":
+        return JointMotion(model, _thesis_motion(amplitude_scale, trajectory))
     base = original_cables(model)
     ref = ReferenceTrajectory.from_reference(**trajectory)
     tr = ReferenceTrajectory(base.cable_lengths(), amplitude_scale * ref.amp, ref.om, ref.t0, ref.t_end)
     return ReferenceMotion(base, tr)
 
 
-def motion_loads(model: Tensegrity, times, amplitude_scale: float = 1.0, motion: ReferenceMotion | None = None,
-                 **trajectory) -> MotionLoads:
+def motion_loads(model: Tensegrity, times, amplitude_scale: float = 1.0,
+                 motion: ReferenceMotion | JointMotion | None = None, **trajectory) -> MotionLoads:
     """Loads (gravity + inertia, generalised) at ``times`` along the chapter-8 command from home."""
     motion = reference_motion(model, amplitude_scale, **trajectory) if motion is None else motion
     inv = InverseDynamics(model)    # this model's own plant and cables (min-norm tensions if redundant)
@@ -45,12 +94,13 @@ def motion_loads(model: Tensegrity, times, amplitude_scale: float = 1.0, motion:
     for q, q_dot, q_ddot in zip(s.q, s.v, s.a):
         v, v_dot = inv.velocities(q, q_dot, q_ddot)
         loads.append(kin.cable_jacobian(q).T @ inv.tensions(q, v, v_dot))
+    kind = "joint-space motion" if isinstance(motion, JointMotion) else "cable-length command"
     return MotionLoads(s.t, s.q, np.array(loads),
-                       f"inverse dynamics along the chapter-8 command from {model.name}'s home "
+                       f"inverse dynamics along the chapter-8 {kind} from {model.name}'s home "
                        f"(amplitude x {amplitude_scale:g})")
 
 
-def design_times(motion: ReferenceMotion, n: int = 21) -> np.ndarray:
+def design_times(motion: ReferenceMotion | JointMotion, n: int = 21) -> np.ndarray:
     """Sampled instants for the selection: rest, then n instants over the first half cycle starting just
     after t0 (the acceleration steps there). With one frequency the loads of the second half mirror the
     first (same poses and accelerations, velocities reversed: Coriolis is quadratic in v)."""
@@ -61,7 +111,7 @@ def design_times(motion: ReferenceMotion, n: int = 21) -> np.ndarray:
     return np.r_[0.0, np.linspace(tr.t0 + 1e-9, tr.t0 + half, n)]
 
 
-def check_times(motion: ReferenceMotion, n: int = 100) -> np.ndarray:
+def check_times(motion: ReferenceMotion | JointMotion, n: int = 100) -> np.ndarray:
     """n evenly spaced instants over the whole motion [t0, t_end] (the end points just inside it, where the
     acceleration of the raised cosine is not yet or still non-zero), for the check after the selection."""
     tr = motion.trajectory

@@ -8,10 +8,11 @@ vector output ports, all in model coordinate order (:attr:`tensdrake.kinematics.
                                       velocities (``"drake"``: a free joint's rotational entries become
                                       the world angular velocity, as in RpyFloatingJoint)
 ``a_desired``              (nq)       the time derivative of ``v_desired``
-``cable_lengths_desired``  (n_cables) exact closed form (no interpolation)
+``cable_lengths_desired``  (n_cables) exact (no interpolation): the closed-form command of a
+                                      ReferenceMotion, every cable at the exact q of a JointMotion
 
-The exact kinematics (:class:`tensdrake.trajectory.ReferenceMotion`, a Newton solve per time) is too
-slow for a simulation step, so the moving part [t0, t_end] is precomputed on a grid of step ``dt`` and
+The exact kinematics (:class:`tensdrake.trajectory.ReferenceMotion` or ``JointMotion``, a Newton solve
+per time) is too slow for a simulation step, so the moving part [t0, t_end] is precomputed on a grid of step ``dt`` and
 interpolated: q by cubic Hermite with slopes q_dot, v by cubic Hermite with slopes a, a by a not-a-knot
 cubic spline. All three are O(dt^4). The grid starts at ``dt`` and halves each segment whose midpoint
 misses the exact motion by more than ``tolerances``; :func:`interpolation_error` measures the result.
@@ -29,7 +30,7 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 from pydrake.trajectories import PiecewisePolynomial
 
-from tensdrake.trajectory import MotionSamples, ReferenceMotion, TrajectoryError
+from tensdrake.trajectory import JointMotion, MotionSamples, ReferenceMotion, TrajectoryError
 
 VELOCITY_CONVENTIONS = ("qdot", "drake")
 DEFAULT_TOLERANCES = (1e-9, 1e-7, 1e-4)     # q (rad, m), v (per s), a (per s^2) at segment midpoints
@@ -38,7 +39,7 @@ DEFAULT_TOLERANCES = (1e-9, 1e-7, 1e-4)     # q (rad, m), v (per s), a (per s^2)
 @dataclass(frozen=True)
 class _Tables:
     """What the ports read; built once and shared by every scalar type's copy of the system."""
-    motion: ReferenceMotion
+    motion: ReferenceMotion | JointMotion
     t0: float
     t1: float
     periodic: bool
@@ -52,7 +53,7 @@ class _Tables:
     midpoint_error: tuple[float, float, float]   # max |interpolated - exact| of q, v, a at segment midpoints
 
 
-def _rotation_rows(motion: ReferenceMotion) -> slice | None:
+def _rotation_rows(motion: ReferenceMotion | JointMotion) -> slice | None:
     """Coordinates of the free joint of the motion's platform that Drake replaces by angular velocity
     (its roll, pitch, yaw, located by the kinematics' own coordinate names)."""
     for j in motion.model.joints:
@@ -62,7 +63,7 @@ def _rotation_rows(motion: ReferenceMotion) -> slice | None:
     return None
 
 
-def _velocities(motion: ReferenceMotion, s: MotionSamples, convention: str) -> tuple[np.ndarray, np.ndarray]:
+def _velocities(motion: ReferenceMotion | JointMotion, s: MotionSamples, convention: str) -> tuple[np.ndarray, np.ndarray]:
     v, a = np.array(s.v, copy=True), np.array(s.a, copy=True)
     rows = _rotation_rows(motion) if convention == "drake" else None
     if rows is not None:
@@ -71,7 +72,7 @@ def _velocities(motion: ReferenceMotion, s: MotionSamples, convention: str) -> t
     return v, a
 
 
-def build_tables(motion: ReferenceMotion | None = None, dt: float = 0.01, tolerances=DEFAULT_TOLERANCES,
+def build_tables(motion: ReferenceMotion | JointMotion | None = None, dt: float = 0.01, tolerances=DEFAULT_TOLERANCES,
                  velocity_convention: str = "qdot", max_rounds: int = 8) -> _Tables:
     """Precompute the moving window on a grid that starts at step ``dt`` and halves every segment whose
     midpoint misses the exact motion by more than ``tolerances`` = (q, v, a) in coordinate units (at most
@@ -133,7 +134,7 @@ def ReferenceTrajectorySource_(T):
     class Impl(LeafSystem_[T]):
         """Desired q, v, a and cable lengths of the reference motion at the context's time."""
 
-        def _construct(self, motion: ReferenceMotion | None = None, dt: float = 0.01,
+        def _construct(self, motion: ReferenceMotion | JointMotion | None = None, dt: float = 0.01,
                        tolerances=DEFAULT_TOLERANCES, velocity_convention: str = "qdot",
                        tables: _Tables | None = None, converter=None):
             LeafSystem_[T].__init__(self, converter)
@@ -179,7 +180,7 @@ def ReferenceTrajectorySource_(T):
             output.SetFromVector(np.zeros(n) if where != "moving" else self.tables.a_pp.value(t)[:, 0])
 
         def _calc_lengths(self, context, output):
-            output.SetFromVector(self.tables.motion.trajectory.lengths(self._time(context))[0])
+            output.SetFromVector(self.tables.motion.cable_lengths(self._time(context)))
 
     return Impl
 

@@ -219,22 +219,32 @@ def manipulator() -> Tensegrity:
 # Chapter 8, prestressable: the design study of tensdrake.prestress
 # --------------------------------------------------------------------------------------------------
 
-# Found by benchmarks/prestress_design.py (README, "A prestressable manipulator"): the stage pose
+# Found by benchmarks/prestress_joint_design.py (README, "A prestressable manipulator"): the stage pose
 # (StagePose vector: base struts' universal-joint angles x, y; top struts' x, y (rad); top yaw (rad);
-# top frame height (m)) and the added spool cables, for every tension >= 10 N along the ch. 8 command.
-PRESTRESSED_POSE = (0.7976126368617436, 0.15933742868359907, -0.8523383353924132, 0.03442966555182937,
-                    -1.5501599618035988, 0.40769826389097796)
-PRESTRESSED_CABLES: tuple[tuple[str, str], ...] = (("G2", "H4"), ("H2", "G6"), ("H2", "H6"), ("G4", "H5"),
+# top frame height (m)) and the added spool cables, for every tension >= 100 N along the ch. 8 motion in
+# joint space (diagrams.trajectory_loads, "joints"): the tension-only CTC tracks to ~0.05 mm, which moves
+# a stiff cable's tension by tens of N, so a 10 N floor leaves cables slack (README).
+PRESTRESSED_POSE = (0.8722851808454923, 0.2819247208317519, -0.8483405597344399,
+                    0.0012580265795790078, -0.0081920505027369, 0.4771648324729105)
+PRESTRESSED_CABLES: tuple[tuple[str, str], ...] = (("G1", "G5"), ("H3", "G4"), ("G4", "H5"), ("H4", "G6"),
                                                    ("G5", "H6"))
-PRESTRESSED_T_MIN = 10.0   # N: the home prestress keeps every cable at least this taut
+# The earlier design (benchmarks/prestress_design.py) for the thesis's cable-length command from its own
+# home ("lengths"): that command passes a fold of the length map there (t = 0.566 s), and the joint-space
+# motion from this pose needs pushing cables near the peak whatever is added. Kept for the record and the
+# tests of that finding.
+LENGTH_COMMAND_POSE = (0.7976126368617436, 0.15933742868359907, -0.8523383353924132, 0.03442966555182937,
+                       -1.5501599618035988, 0.40769826389097796)
+LENGTH_COMMAND_CABLES: tuple[tuple[str, str], ...] = (("G2", "H4"), ("H2", "G6"), ("H2", "H6"), ("G4", "H5"),
+                                                      ("G5", "H6"))
+PRESTRESSED_T_MIN = 100.0  # N: the design floor; the home prestress keeps every cable at least this taut
 
 
 def manipulator_prestressed() -> Tensegrity:
     """The chapter-8 manipulator made prestressable: the same bodies and joints at another home pose
     (:data:`PRESTRESSED_POSE`), the 18 thesis cables plus spool cables A1.. (:data:`PRESTRESSED_CABLES`,
     the spool cables' k_s and b_s), and every cable's prestress the least that holds home against gravity
-    with every tension >= 10 N (the rest lengths follow). The ch. 8 motion is the thesis's cable-length
-    command from this home (``diagrams.trajectory_loads``)."""
+    with every tension >= 100 N (the rest lengths follow). Its ch. 8 motion is the thesis's motion in joint
+    space from this home (``diagrams.trajectory_loads``, ``"joints"``)."""
     from . import prestress as ps
     base = manipulator()
     pose = ps.StagePose.from_vector(PRESTRESSED_POSE)
@@ -270,7 +280,7 @@ SUMMARIES = {
     "manipulator": "Chapter 8 2-stage type-1 manipulator at home: 6 struts on universal joints, 2 hexagonal "
                    "platforms (lower welded, upper free), 18 cables, 6 of them with piezo stacks (18 DOF)",
     "manipulator-prestressed": "the chapter 8 manipulator at another home pose with added spool cables: "
-                               "prestressable, every cable >= 10 N along the ch. 8 motion (tensdrake prestress)",
+                               "prestressable, every cable >= 100 N along the ch. 8 motion (tensdrake prestress)",
 }
 PARAMETERS = {
     "planar": {"a": "characteristic length, m (> 0)",

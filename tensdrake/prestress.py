@@ -288,9 +288,13 @@ class TensionMargin:
 
 
 def tension_margin(model: Tensegrity | Kinematics, loads: MotionLoads, t_max: float = T_MAX,
-                   floor: Sequence[int] | None = None) -> TensionMargin:
+                   floor: Sequence[int] | None = None, signed: bool = False) -> TensionMargin:
     """At each instant, max tau s.t. J^T t = load, tau <= t_i (cables in ``floor``, default all),
-    0 <= t <= t_max. Solved instant by instant (HiGHS): the instants are independent."""
+    0 <= t <= t_max. Solved instant by instant (HiGHS): the instants are independent.
+
+    ``signed=True``: the continuation below zero for searches, where -inf gives no direction. Where no
+    tension-only distribution exists, max tau with every cable in [tau, t_max] and -t_max <= tau < 0:
+    how hard the worst cable must push. Where the plain margin is finite both are equal."""
     from scipy.optimize import linprog
 
     kin = model if isinstance(model, Kinematics) else Kinematics(model)
@@ -298,12 +302,18 @@ def tension_margin(model: Tensegrity | Kinematics, loads: MotionLoads, t_max: fl
     K, nc, nq = Js.shape
     fl = np.zeros(nc, bool)
     fl[list(range(nc)) if floor is None else list(floor)] = True
-    A_ub = np.hstack([-np.eye(nc)[fl], np.ones((int(fl.sum()), 1))])
+
+    def lp(k, rows, lo):
+        A_ub = np.hstack([-np.eye(nc)[rows], np.ones((int(rows.sum()), 1))])
+        return linprog(np.r_[np.zeros(nc), -1.0], A_ub=A_ub, b_ub=np.zeros(A_ub.shape[0]),
+                       A_eq=np.hstack([Js[k].T, np.zeros((nq, 1))]), b_eq=loads.load[k],
+                       bounds=[(lo, t_max)] * nc + [(None, None)], method="highs")
+
     best, T = np.full(K, -np.inf), np.full((K, nc), np.nan)
     for k in range(K):
-        res = linprog(np.r_[np.zeros(nc), -1.0], A_ub=A_ub, b_ub=np.zeros(A_ub.shape[0]),
-                      A_eq=np.hstack([Js[k].T, np.zeros((nq, 1))]), b_eq=loads.load[k],
-                      bounds=[(0.0, t_max)] * nc + [(None, None)], method="highs")
+        res = lp(k, fl, 0.0)
+        if res.status != 0 and signed:
+            res = lp(k, np.ones(nc, bool), -t_max)
         if res.status == 0:
             best[k], T[k] = res.x[-1], res.x[:nc]
     return TensionMargin(loads.times.copy(), best, T, float(t_max))
@@ -577,17 +587,24 @@ def refine_pose(model: Tensegrity, start: StagePose, loads_for: LoadsFor, target
 # Conditioning of the command along the motion
 # --------------------------------------------------------------------------------------------------
 
+def jacobian_conditioning(kin: Kinematics, qs, times) -> tuple[float, float]:
+    """(smallest sigma_min / sigma_max of the cable Jacobian over the poses ``qs``, the time of it)."""
+    ratios = np.array([(lambda sv: sv[-1] / sv[0])(np.linalg.svd(kin.cable_jacobian(q), compute_uv=False))
+                       for q in qs])
+    k = int(np.argmin(ratios))
+    return float(ratios[k]), float(np.asarray(times)[k])
+
+
 def length_map_conditioning(motion, times) -> tuple[float, float]:
     """(smallest sigma_min / sigma_max of the commanded cables' length Jacobian dl/dq at ``times`` of a
     :class:`~tensdrake.trajectory.ReferenceMotion`, the time where it occurs).
+
+    Only for a cable-length command: a joint-space motion (:class:`~tensdrake.trajectory.JointMotion`)
+    never inverts that map (check :func:`jacobian_conditioning` of all cables instead).
 
     The motion is a cable-length command: q_dot = J^-1 l_dot, so where J nears singular (a fold of the
     length map) a smooth command asks for a fast swing of the structure and huge accelerations, and the
     loads of a few milliseconds there are out of reach of any tension-only set of cables. Sampled instants
     spaced wider than that swing miss it; this is the check that does not (sample it densely)."""
     times = np.asarray(times, dtype=float)
-    s = motion.sample(times)
-    ratios = np.array([(lambda sv: sv[-1] / sv[0])(np.linalg.svd(motion.fk.kin.cable_jacobian(q), compute_uv=False))
-                       for q in s.q])
-    k = int(np.argmin(ratios))
-    return float(ratios[k]), float(times[k])
+    return jacobian_conditioning(motion.fk.kin, motion.sample(times).q, times)

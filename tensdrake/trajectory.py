@@ -11,6 +11,8 @@ kinematics that turn it into joint coordinates.
   pose of a platform (position, ZYX Euler angles, linear and angular velocity).
 * :class:`ReferenceMotion` - both together along time, following the solution branch from the home
   pose (continuation), cached; ``state(t)`` and ``sample(times)``.
+* :class:`JointMotion` - that motion carried to a structure at another home in joint space (the same
+  coordinate excursions; every cable's length follows), with the same interface.
 
 Coordinates are those of :class:`tensdrake.kinematics.Kinematics` (for the manipulator: ``top.roll,
 pitch, yaw, x, y, z`` then ``U1.x, U1.y, ..., U6.y``); q_dot are their time derivatives (for the free
@@ -189,26 +191,13 @@ class PlatformState:
     angular_acceleration: np.ndarray  # in world, rad/s^2 (zeros without a)
 
 
-class ForwardKinematics:
-    """Cable lengths <-> coordinates for a structure with as many cables as coordinates.
+class TaskKinematics:
+    """Coordinates -> cable lengths, their rates and the pose of a platform, for any number of cables."""
 
-    ``tol`` is the Newton stopping bound on the length residual (m); the coordinate error is that over
-    the cable Jacobian's smallest singular value (about 1.4e-11 at the manipulator's home for 1e-12).
-    ``max_newton_step`` rejects a Newton update larger than this (rad or m), so that a solve never
-    jumps to another solution branch: the homotopy step is halved instead.
-    """
-
-    def __init__(self, model: Tensegrity, tol: float = 1e-12, max_iter: int = 30,
-                 max_newton_step: float = 0.1, min_homotopy_step: float = 1e-4):
+    def __init__(self, model: Tensegrity):
         self.model = model
         self.kin = Kinematics(model)
         self.n_cables = len(model.cables)
-        if self.n_cables != self.kin.nq:
-            raise TrajectoryError(f"structure {model.name!r} has {self.n_cables} cables and {self.kin.nq} "
-                                  "coordinates: forward kinematics from cable lengths needs as many cables as "
-                                  "coordinates (the chapter-8 manipulator has 18 of each)")
-        self.tol, self.max_iter = float(tol), int(max_iter)
-        self.max_newton_step, self.min_homotopy_step = float(max_newton_step), float(min_homotopy_step)
         self.q_names = self.kin.q_names
 
     # -- inverse kinematics: q -> lengths -------------------------------------------------------
@@ -239,6 +228,79 @@ class ForwardKinematics:
             return np.zeros(np.shape(f(q)))
         u = v / scale
         return np.imag(f(q + _H2 * _W * u) + f(q - _H2 * _W * u)) / _H2 ** 2 * scale ** 2
+
+    # -- task space -------------------------------------------------------------------------------
+    def platform_state(self, q, v, a=None, platform: str | None = None) -> PlatformState:
+        """Pose, velocity and (given a) acceleration of a platform frame (default: the platform on a free
+        joint, the top). With R the body rotation: omega = vee(R_dot R^T), alpha = vee(R_ddot R^T)
+        (the R_dot R_dot^T part of d/dt(R_dot R^T) is symmetric)."""
+        b = self.kin.body_names.index(self.platform_name(platform))
+        q, v = self._q(q), np.asarray(v, float)
+        pose = lambda qq: np.concatenate([m.reshape(len(self.kin.body_names), -1)
+                                          for m in self.kin.body_poses(qq)], axis=1)[b]
+        R, p = (x[b] for x in self.kin.body_poses(q))
+        d1 = self._directional(pose, q, v)
+        R_dot, p_dot = d1[:9].reshape(3, 3), d1[9:]
+        if a is None:
+            R_dd, p_dd = np.zeros((3, 3)), np.zeros(3)
+        else:
+            d2 = self._directional(pose, q, np.asarray(a, float)) + self._second_directional(pose, q, v)
+            R_dd, p_dd = d2[:9].reshape(3, 3), d2[9:]
+        return PlatformState(p.copy(), np.degrees(matrix_rpy(R)[::-1]), p_dot, _vee(R_dot @ R.T), p_dd,
+                             _vee(R_dd @ R.T))
+
+    def platform_name(self, platform: str | None = None) -> str:
+        if platform is None:
+            free = [j.child for j in self.model.joints
+                    if j.kind == "free" and isinstance(self.model.body(j.child), Platform)]
+            if len(free) != 1:
+                raise TrajectoryError(f"structure {self.model.name!r}: name the platform (no single free one)")
+            return free[0]
+        if platform not in self.kin.body_names or not isinstance(self.model.body(platform), Platform):
+            raise TrajectoryError(f"structure {self.model.name!r} has no platform {platform!r}")
+        return platform
+
+    # -- checks -----------------------------------------------------------------------------------
+    def _q(self, q) -> np.ndarray:
+        q = np.asarray(q)
+        if q.shape != (self.kin.nq,):
+            raise TrajectoryError(f"coordinates: expected {self.kin.nq} values, got shape {q.shape}")
+        if not np.all(np.isfinite(q)):
+            raise TrajectoryError("coordinates: every value must be finite")
+        return q
+
+    def _lengths(self, l, positive: bool = True) -> np.ndarray:
+        l = np.asarray(l, dtype=float)
+        if l.shape != (self.n_cables,):
+            raise TrajectoryError(f"cable lengths: expected {self.n_cables} values, got shape {l.shape}")
+        if not np.all(np.isfinite(l)) or (positive and np.any(l <= 0)):
+            raise TrajectoryError("cable lengths: every value must be finite" + (" and positive" if positive else ""))
+        return l
+
+    @staticmethod
+    def _directional(f, q, v) -> np.ndarray:
+        return np.imag(f(q.astype(complex) + 1j * _H * v)) / _H
+
+
+
+class ForwardKinematics(TaskKinematics):
+    """Cable lengths <-> coordinates for a structure with as many cables as coordinates.
+
+    ``tol`` is the Newton stopping bound on the length residual (m); the coordinate error is that over
+    the cable Jacobian's smallest singular value (about 1.4e-11 at the manipulator's home for 1e-12).
+    ``max_newton_step`` rejects a Newton update larger than this (rad or m), so that a solve never
+    jumps to another solution branch: the homotopy step is halved instead.
+    """
+
+    def __init__(self, model: Tensegrity, tol: float = 1e-12, max_iter: int = 30,
+                 max_newton_step: float = 0.1, min_homotopy_step: float = 1e-4):
+        super().__init__(model)
+        if self.n_cables != self.kin.nq:
+            raise TrajectoryError(f"structure {model.name!r} has {self.n_cables} cables and {self.kin.nq} "
+                                  "coordinates: forward kinematics from cable lengths needs as many cables as "
+                                  "coordinates (the chapter-8 manipulator has 18 of each)")
+        self.tol, self.max_iter = float(tol), int(max_iter)
+        self.max_newton_step, self.min_homotopy_step = float(max_newton_step), float(min_homotopy_step)
 
     # -- forward kinematics: lengths -> q -------------------------------------------------------
     def solve(self, lengths, q_start=None, J_start=None) -> FKSolution:
@@ -323,59 +385,6 @@ class ForwardKinematics:
         v = np.linalg.solve(J, self._lengths(l_dot, positive=False))
         a = np.linalg.solve(J, self._lengths(l_ddot, positive=False) - self.jdot_v(q, v))
         return v, a
-
-    # -- task space -------------------------------------------------------------------------------
-    def platform_state(self, q, v, a=None, platform: str | None = None) -> PlatformState:
-        """Pose, velocity and (given a) acceleration of a platform frame (default: the platform on a free
-        joint, the top). With R the body rotation: omega = vee(R_dot R^T), alpha = vee(R_ddot R^T)
-        (the R_dot R_dot^T part of d/dt(R_dot R^T) is symmetric)."""
-        b = self.kin.body_names.index(self.platform_name(platform))
-        q, v = self._q(q), np.asarray(v, float)
-        pose = lambda qq: np.concatenate([m.reshape(len(self.kin.body_names), -1)
-                                          for m in self.kin.body_poses(qq)], axis=1)[b]
-        R, p = (x[b] for x in self.kin.body_poses(q))
-        d1 = self._directional(pose, q, v)
-        R_dot, p_dot = d1[:9].reshape(3, 3), d1[9:]
-        if a is None:
-            R_dd, p_dd = np.zeros((3, 3)), np.zeros(3)
-        else:
-            d2 = self._directional(pose, q, np.asarray(a, float)) + self._second_directional(pose, q, v)
-            R_dd, p_dd = d2[:9].reshape(3, 3), d2[9:]
-        return PlatformState(p.copy(), np.degrees(matrix_rpy(R)[::-1]), p_dot, _vee(R_dot @ R.T), p_dd,
-                             _vee(R_dd @ R.T))
-
-    def platform_name(self, platform: str | None = None) -> str:
-        if platform is None:
-            free = [j.child for j in self.model.joints
-                    if j.kind == "free" and isinstance(self.model.body(j.child), Platform)]
-            if len(free) != 1:
-                raise TrajectoryError(f"structure {self.model.name!r}: name the platform (no single free one)")
-            return free[0]
-        if platform not in self.kin.body_names or not isinstance(self.model.body(platform), Platform):
-            raise TrajectoryError(f"structure {self.model.name!r} has no platform {platform!r}")
-        return platform
-
-    # -- checks -----------------------------------------------------------------------------------
-    def _q(self, q) -> np.ndarray:
-        q = np.asarray(q)
-        if q.shape != (self.kin.nq,):
-            raise TrajectoryError(f"coordinates: expected {self.kin.nq} values, got shape {q.shape}")
-        if not np.all(np.isfinite(q)):
-            raise TrajectoryError("coordinates: every value must be finite")
-        return q
-
-    def _lengths(self, l, positive: bool = True) -> np.ndarray:
-        l = np.asarray(l, dtype=float)
-        if l.shape != (self.n_cables,):
-            raise TrajectoryError(f"cable lengths: expected {self.n_cables} values, got shape {l.shape}")
-        if not np.all(np.isfinite(l)) or (positive and np.any(l <= 0)):
-            raise TrajectoryError("cable lengths: every value must be finite" + (" and positive" if positive else ""))
-        return l
-
-    @staticmethod
-    def _directional(f, q, v) -> np.ndarray:
-        return np.imag(f(q.astype(complex) + 1j * _H * v)) / _H
-
 
 def _vee(W) -> np.ndarray:
     """The vector of the skew-symmetric part of W."""
@@ -509,6 +518,76 @@ class ReferenceMotion:
         for i in order:
             states[i] = self.state(times[i])
         return MotionSamples.stack(states)
+
+    def cable_lengths(self, t: float) -> np.ndarray:
+        """The commanded cable lengths at time t (closed form, exact)."""
+        return self.trajectory.lengths(float(t))[0]
+
+    def node_positions(self, t: float) -> np.ndarray:
+        return self.fk.kin.node_positions(self.pose(t)[0])
+
+
+class JointMotion:
+    """The chapter-8 motion carried to a structure with the thesis manipulator's joint tree, in joint space:
+
+        q(t) = q_home + (q_ref(t) - q_ref(t0)),   v(t) = v_ref(t),   a(t) = a_ref(t),
+
+    with ``reference`` the motion of the thesis manipulator (a :class:`ReferenceMotion`: its cable-length
+    command solved on its own home's branch) and q_home this structure's model configuration. The free
+    platform's coordinates move by the thesis's displacement path, every strut tilts by the thesis's angle
+    excursions, and every cable of the structure (however many) has the length its attachments give at q.
+
+    Why not the thesis's length command from another home: from the home of ``manipulator-prestressed``
+    that command passes a fold of the 18 cables' length map (sigma_min / sigma_max 3.8e-4 at t = 0.566 s),
+    where it swings the structure at 5.8 m/s; the joint-space motion has the thesis's speeds wherever the
+    structure is. For the thesis manipulator itself both definitions agree (to the Newton tolerance).
+
+    The interface is :class:`ReferenceMotion`'s (``pose``, ``state``, ``sample``, ``cable_lengths``, ``fk``
+    with ``kin`` and ``n_cables``, ``trajectory`` for the timing: t0, t_end, period; its ``lengths`` are
+    the thesis cables', not this structure's)."""
+
+    def __init__(self, model: Tensegrity, reference: ReferenceMotion | None = None, platform: str | None = None):
+        self.model = model
+        self.reference = ReferenceMotion() if reference is None else reference
+        self.fk = TaskKinematics(model)
+        if self.fk.q_names != self.reference.q_names:
+            raise TrajectoryError(f"structure {model.name!r} does not have the joint tree of the reference motion's "
+                                  f"structure {self.reference.model.name!r} (coordinates {self.fk.q_names[:3]}... "
+                                  f"vs {self.reference.q_names[:3]}...): a joint-space motion needs the same coordinates")
+        self.platform = self.fk.platform_name(platform)
+        self.trajectory = self.reference.trajectory
+        self.q_home = self.fk.kin.q0.copy()
+        self._offset = self.q_home - self.reference.pose(self.trajectory.t0)[0]
+
+    @property
+    def q_names(self) -> list[str]:
+        return self.fk.q_names
+
+    def pose(self, t: float) -> tuple[np.ndarray, int]:
+        q, iters = self.reference.pose(t)
+        return q + self._offset, iters
+
+    def state(self, t: float) -> MotionSamples:
+        return self._carry(self.reference.state(t))
+
+    def sample(self, times) -> MotionSamples:
+        """The motion on a time grid (the reference's poses solved in increasing path time)."""
+        r = self.reference.sample(times)
+        return MotionSamples.stack([self._carry(MotionSamples(**{f.name: getattr(r, f.name)[i] for f in fields(r)}))
+                                    for i in range(r.t.size)])
+
+    def _carry(self, r: MotionSamples) -> MotionSamples:
+        """The reference's state at one time, moved to this structure's home."""
+        q = r.q + self._offset
+        ps = self.fk.platform_state(q, r.v, r.a, self.platform)
+        return MotionSamples(r.t, self.fk.lengths(q), self.fk.length_rates(q, r.v),
+                             self.fk.length_accelerations(q, r.v, r.a), q, r.v, r.a, ps.position, ps.euler_zyx_deg,
+                             ps.velocity, ps.angular_velocity, ps.acceleration, ps.angular_acceleration,
+                             r.newton_iterations)
+
+    def cable_lengths(self, t: float) -> np.ndarray:
+        """Every cable's length at time t (from the exact q)."""
+        return self.fk.lengths(self.pose(t)[0])
 
     def node_positions(self, t: float) -> np.ndarray:
         return self.fk.kin.node_positions(self.pose(t)[0])

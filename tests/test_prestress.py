@@ -122,11 +122,12 @@ def test_design_home_has_no_collapse(design):
 
 @pytest.fixture(scope="module")
 def small_instance(thesis):
-    """The design's home pose, two instants (rest and the acceleration step at t0, where three cables do:
-    the peak needs the design's five), eight candidates: one symmetric orbit that works and five others."""
+    """The earlier design's home pose (for the cable-length command), two instants (rest and the
+    acceleration step at t0, where three cables do: its peak needed five), eight candidates: one symmetric
+    orbit that works and five others."""
     from diagrams.trajectory_loads import motion_loads, reference_motion
-    moved = ps.model_at_pose(thesis, ps.StagePose.from_vector(catalog.PRESTRESSED_POSE).q(thesis))
-    motion = reference_motion(moved)
+    moved = ps.model_at_pose(thesis, ps.StagePose.from_vector(catalog.LENGTH_COMMAND_POSE).q(thesis))
+    motion = reference_motion(moved, motion="lengths")
     loads = motion_loads(moved, [0.0, motion.trajectory.t0 + 1e-9], motion=motion)
     orbit = [("G4", "H5"), ("H4", "G6"), ("G5", "H6")]
     cands = orbit + [c for c in ps.candidate_cables(moved) if c not in orbit][:5]
@@ -212,15 +213,19 @@ def test_cli_refuses_a_design_pose_it_does_not_have(capsys):
 # --------------------------------------------------------------------------------------------------
 
 def test_design_holds_every_tension_along_the_trajectory(design, design_motion):
-    """Drake inverse dynamics of manipulator-prestressed at 100 evenly spaced instants of the whole motion
-    [t0, t_end], the tension-bounded allocation at each: every tension >= 10 N (to the QP's 1e-7
-    relative tolerance), and the max-min LP shows a floor above 10 N everywhere."""
+    """Drake inverse dynamics of manipulator-prestressed at 100 evenly spaced instants of the whole
+    joint-space motion [t0, t_end], the tension-bounded allocation at each: every tension >= the design
+    floor, 100 N (to the QP's 1e-7 relative tolerance), and the max-min LP shows a floor above it
+    everywhere."""
     from diagrams.trajectory_loads import check_times, motion_loads
+    from tensdrake.trajectory import JointMotion
+    assert isinstance(design_motion, JointMotion)
     loads = motion_loads(design, check_times(design_motion, 100), motion=design_motion)
-    check = ps.check_along(design, loads, 10.0)
+    floor = catalog.PRESTRESSED_T_MIN
+    check = ps.check_along(design, loads, floor)
     assert check.all_feasible
-    assert check.min_tension >= 10.0 - 1e-5 and check.max_tension <= ps.T_MAX + 1e-5
-    assert check.best_floor_min >= 10.0
+    assert check.min_tension >= floor - 1e-5 and check.max_tension <= ps.T_MAX + 1e-5
+    assert check.best_floor_min >= floor
     # the allocated tensions really produce the motion
     for J, f, t in zip(ps.jacobians(Kinematics(design), loads), loads.load, check.tensions):
         np.testing.assert_allclose(J.T @ t, f, atol=1e-7 * max(1.0, np.linalg.norm(f)))
@@ -238,11 +243,12 @@ def test_statics_cli_reports_prestress(capsys):
 
 def test_passive_run_at_home_keeps_every_cable_taut(design):
     """A short tension-only passive run from home (the model's rest lengths): no cable goes slack, and the
-    pose stays (the prestress holds it against gravity)."""
+    pose stays (the prestress holds it against gravity). At the physical preset's 5e-5 s step: at 1e-4 s
+    this stiffer design (prestress up to 920 N) drifts and a cable goes slack within 20 ms."""
     from diagrams.simulation import simulate
-    res = simulate(design, 0.05, progress=False)
+    res = simulate(design, 0.05, time_step=5e-5, progress=False)
     assert not res.settings.bilateral and res.settings.rest_lengths_source == "model"
-    assert np.min(res.tensions) > 5.0
+    assert np.min(res.tensions) > 0.99 * catalog.PRESTRESSED_T_MIN
     assert np.max(np.abs(res.q - res.q[0])) < 1e-4
 
 
@@ -251,7 +257,7 @@ def test_cli_study_json(capsys):
     issue asks for are there and consistent."""
     from tensdrake.cli import main
     assert main(["prestress", "manipulator", "--min-tension", "10", "--samples", "3", "--check-samples", "5",
-                 "--fold-samples", "101", "--json"]) == 0
+                 "--dense-samples", "101", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["feasible"] and d["collapse_motion_at_original_home"] and d["pose_displacement_m"] > 0.1
     assert d["added_count"] == len(d["added_cables"]) >= 1
@@ -261,11 +267,13 @@ def test_cli_study_json(capsys):
     assert d["check_feasible"] and d["allocated_min_tension_N"] >= 10.0 - 1e-5
     assert d["min_tension_N"] >= d["allocated_min_tension_N"] - 1e-6 and 0.5 <= d["min_tension_time_s"] <= 1.5
     assert d["solve_s"] > 0 and d["solve_cpu_s"] > 0 and d["self_stress_states"] == d["added_count"]
-    # the full command passes a fold at t ~ 0.566 s that the check's instants step over (see
-    # tests/test_prestress_tracking.py): the fold check says so
-    assert d["amplitude"] == 1.0 and d["command_conditioning"] < 1e-3
-    assert abs(d["command_conditioning_time_s"] - 0.566) < 3e-3
-    assert d["fold_margin_N"] is None and not d["fold_feasible"] and not d["holds_motion"]
+    # the joint-space motion (the default away from the thesis home): all 23 cables' Jacobian conditioned
+    # and a tension-only distribution >= 10 N at every dense instant (the cable-length command's fold:
+    # tests/test_prestress_tracking.py)
+    assert d["amplitude"] == 1.0 and d["motion"] == "joints"
+    assert d["conditioning_of"].startswith("all ") and d["conditioning"] > 1e-3
+    assert d["dense_feasible"] and d["dense_margin_N"] >= 10.0 and d["dense_infeasible_instants"] == 0
+    assert d["holds_motion"]
 
 
 def test_modes_of_the_design_are_tension_only_at_its_home(capsys):

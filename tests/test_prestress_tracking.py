@@ -1,6 +1,6 @@
-"""manipulator-prestressed on the ch. 8 command: where the full command from its home passes a fold of
-the length map (why the tension-only CTC lost it), and the tension-only closed loop on the motion the
-design covers (the `physical` preset)."""
+"""manipulator-prestressed on the ch. 8 motion: where the thesis's cable-length command from another
+home passes a fold of the length map (why the earlier design and its tension-only CTC failed), and the
+tension-only closed loop on the joint-space motion (the `physical` preset at the full amplitude)."""
 
 from __future__ import annotations
 
@@ -17,16 +17,25 @@ def design():
     return catalog.load("manipulator-prestressed")
 
 
-def test_full_command_from_the_design_home_passes_a_fold(design):
-    """At full amplitude the command from the design home passes within 4e-4 (sigma_min/sigma_max) of a
-    singular length map at t ~ 0.566 s; there no tension-only distribution with cables <= 1 kN balances
-    the loads (margin LP infeasible), and the 100 evenly spaced check instants are >= 2 ms away from it.
-    The thesis home stays 20x better conditioned along its own motion (8.3e-3 at its worst, the peak)."""
+@pytest.fixture(scope="module")
+def length_design():
+    """The earlier design, for the cable-length command from its home (catalog.LENGTH_COMMAND_POSE)."""
+    thesis = catalog.load("manipulator")
+    moved = ps.model_at_pose(thesis, ps.StagePose.from_vector(catalog.LENGTH_COMMAND_POSE).q(thesis))
+    return ps.prestressed_model(moved, catalog.LENGTH_COMMAND_CABLES, 10.0)
+
+
+def test_length_command_from_another_home_passes_a_fold(length_design):
+    """The cable-length command ("lengths") from the earlier design's home passes within 4e-4
+    (sigma_min/sigma_max) of a singular length map at t ~ 0.566 s; there no tension-only distribution with
+    cables <= 1 kN balances the loads (margin LP infeasible), and 100 evenly spaced check instants are >= 2 ms
+    away from it. The thesis home stays 20x better conditioned along its own motion (8.3e-3 at its worst,
+    the peak)."""
     from diagrams.trajectory_loads import check_times, motion_loads, reference_motion
-    motion = reference_motion(design)
+    motion = reference_motion(length_design, motion="lengths")
     cond, at = ps.length_map_conditioning(motion, np.linspace(0.555, 0.575, 21))
     assert cond < 1e-3 and 0.56 <= at <= 0.57
-    margin = ps.tension_margin(design, motion_loads(design, [at], motion=motion))
+    margin = ps.tension_margin(length_design, motion_loads(length_design, [at], motion=motion))
     assert not np.isfinite(margin.best_min_tension[0])
     assert np.min(np.abs(check_times(motion, 100) - at)) > 2e-3
     thesis = catalog.load("manipulator")
@@ -34,25 +43,42 @@ def test_full_command_from_the_design_home_passes_a_fold(design):
     assert c_thesis > 20 * cond and c_thesis > 8e-3
 
 
-def test_preset_motion_is_clear_of_the_fold_and_held_in_tension(design):
-    """The physical preset's motion (amplitude x its CTC setting): conditioned every 5 ms of the half
-    cycle, and every tension >= 10 N at 100 evenly spaced instants by inverse dynamics (the allocation
-    QP's tensions, and the max-min LP's floor, independently of the MILP)."""
+def test_joint_motion_from_there_has_the_thesis_speeds(length_design):
+    """The joint-space motion from the same home: the top platform's speed is the thesis's (1.04 m/s at
+    most, not the command's 5.8 m/s at the fold), and its coordinate accelerations too (45.7 at most)."""
+    from diagrams.trajectory_loads import reference_motion
+    s = reference_motion(length_design, motion="joints").sample(np.linspace(0.555, 0.575, 21))
+    r = reference_motion(catalog.load("manipulator")).sample(np.linspace(0.555, 0.575, 21))
+    np.testing.assert_allclose(s.velocity, r.velocity, atol=1e-12)
+    assert np.max(np.linalg.norm(s.velocity, axis=1)) < 1.1 and np.max(np.abs(s.a)) < 50
+
+
+def test_preset_motion_is_well_conditioned_and_held_in_tension_densely(design):
+    """The physical preset's motion (the joint-space motion at its CTC amplitude, now the full one): all
+    23 cables' Jacobian conditioned every 5 ms of the half cycle (8.6e-3 at its worst, measured every 1 ms),
+    and every cable can be kept >= the design floor (100 N) every 5 ms and every 2 ms around the margin's
+    worst instant (the 100-instant check: tests/test_prestress.py)."""
     from diagrams.station import load_scenario
-    from diagrams.trajectory_loads import check_times, motion_loads, reference_motion
+    from diagrams.trajectory_loads import motion_loads, reference_motion
+    from tensdrake.kinematics import Kinematics
     amp = load_scenario("physical").ctc.amplitude
-    assert 0 < amp < 1
+    assert amp == 1.0
     motion = reference_motion(design, amp)
-    cond, _ = ps.length_map_conditioning(motion, np.linspace(0.5 + 1e-9, 1.0, 101))
-    assert cond > 2e-3
-    check = ps.check_along(design, motion_loads(design, check_times(motion, 100), motion=motion), 10.0)
-    assert check.all_feasible and check.min_tension >= 10.0 - 1e-5 and check.best_floor_min >= 10.0
+    times = np.linspace(0.5 + 1e-9, 1.0, 101)
+    loads = motion_loads(design, times, motion=motion)
+    cond, _ = ps.jacobian_conditioning(Kinematics(design), loads.q, times)
+    assert cond > 1e-3
+    worst, at = ps.tension_margin(design, loads).worst
+    assert worst >= catalog.PRESTRESSED_T_MIN
+    near = np.clip(at + 2e-3 * np.arange(-5, 6), 0.5 + 1e-9, 1.5 - 1e-9)
+    assert ps.tension_margin(design, motion_loads(design, near, motion=motion)).worst[0] >= catalog.PRESTRESSED_T_MIN
 
 
 def test_physical_preset_tracks_with_no_cable_slack(design):
-    """The `physical` preset (tension-only cables, the CTC's QP over every cable with t >= t_min, IFF on
-    cables 7-12 with the sensor and stroke limits) over the whole trajectory: it tracks the reference and
-    no cable goes slack; the allocation never misses its bounds."""
+    """The `physical` preset (tension-only cables, the CTC's QP over every cable with t >= 100 N, IFF on
+    cables 7-12 with the sensor and stroke limits) at the full amplitude over the whole 1.5 s: it tracks
+    the reference (0.28 mm, 0.07 deg measured) and no cable goes slack (every logged tension >= 76 N
+    measured; asserted >= 10 N, the issue's floor); the allocation never misses its bounds."""
     from dataclasses import replace
 
     from diagrams.experiments.run import run
@@ -61,21 +87,22 @@ def test_physical_preset_tracks_with_no_cable_slack(design):
     assert s.structure == "manipulator-prestressed" and not s.bilateral and s.ctc.t_min >= 5.0
     r = run(build_station(replace(s, duration=1.5)), progress=False)
     sm = r.summary
-    assert sm["sim_time_s"] == pytest.approx(1.5)
-    assert sm["max_tracking_error_m"] < 1e-3 and sm["max_tracking_error_deg"] < 0.1
+    assert sm["complete"] and sm["sim_time_s"] == pytest.approx(1.5)
+    assert sm["max_tracking_error_m"] < 1e-3 and sm["max_tracking_error_deg"] < 0.2
     assert sm["ctc"]["allocation_misses"] == 0
-    assert sm["min_tension_N"] > 1.0        # every cable taut at every logged sample
-    assert np.min(r.series["tensions"]) > 1.0
+    assert sm["min_tension_N"] > 10.0       # every cable taut at every logged sample
+    assert np.min(r.series["tensions"]) > 10.0
 
 
-def test_cli_fold_check_passes_the_preset_amplitude(capsys):
-    """`tensdrake prestress --amplitude 0.03` (the preset's motion): the conditioning check finds no fold
-    and the margin there is above the minimum (the full command's fold: tests/test_prestress.py)."""
+def test_cli_lengths_motion_from_the_design_home(capsys):
+    """`tensdrake prestress --motion lengths`: the thesis's cable-length command from the design's home is
+    another motion, and no set of candidate cables holds it (exit 1, said in the JSON); a bad amplitude is
+    one line, exit 2."""
     from tensdrake.cli import main
-    common = ["prestress", "manipulator", "--samples", "3", "--check-samples", "5", "--json"]
-    assert main(common + ["--amplitude", "0.03", "--fold-samples", "101"]) == 0
+    assert main(["prestress", "manipulator", "--samples", "3", "--check-samples", "5", "--motion", "lengths",
+                 "--dense-samples", "21", "--json"]) == 1
     d = json.loads(capsys.readouterr().out)
-    assert d["fold_feasible"] and d["holds_motion"] and d["fold_margin_N"] >= 10.0
+    assert d["motion"] == "lengths" and not d["feasible"] and "no set of the 36 candidate cables" in d["message"]
     assert main(["prestress", "manipulator", "--amplitude", "0"]) == 2
     assert "--amplitude" in capsys.readouterr().err
 

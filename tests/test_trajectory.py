@@ -325,3 +325,58 @@ def test_cli_trajectory_table_has_units(capsys):
     assert main(["trajectory", "manipulator", "--time", "0.8"]) == 0
     out = capsys.readouterr().out
     assert "q (rad or m)" in out and "q_dot (per s)" in out and "rate m/s" in out and " deg" in out
+
+
+# --------------------------------------------------------------------------------------------------
+# The motion carried to another home in joint space
+# --------------------------------------------------------------------------------------------------
+
+def test_joint_motion_equals_the_length_motion_on_the_thesis_manipulator(model, motion):
+    """On the thesis manipulator the joint-space definition q_home + (q_ref(t) - q_ref(t0)) is the
+    cable-length command itself. On the same solved reference every field agrees to 1e-12 (q_home and
+    the pose solved at l_b differ by ~1e-15; lengths by the 1e-12 m Newton bound; accelerations to the
+    complex-step second derivative's round-off). The default joint-space motion solves its own reference:
+    there the poses of two continuations agree to the Newton bound over sigma_min (1e-12 m / 0.02 ~ 5e-11)."""
+    from diagrams.trajectory_loads import default_motion, reference_motion
+    from tensdrake.trajectory import JointMotion
+    assert default_motion(model) == "lengths"
+    times = [0.2, *INSIDE, 1.6]
+    a = motion.sample(times)
+    b = JointMotion(model, motion).sample(times)
+    for f, tol in (("q", 1e-12), ("v", 1e-12), ("a", 1e-9), ("lengths", 1e-11), ("length_rates", 1e-12),
+                   ("length_accelerations", 1e-12), ("position", 1e-12), ("euler_zyx_deg", 1e-10),
+                   ("velocity", 1e-12), ("angular_velocity", 1e-12), ("acceleration", 1e-10),
+                   ("angular_acceleration", 1e-10)):
+        np.testing.assert_allclose(getattr(b, f), getattr(a, f), rtol=0, atol=tol, err_msg=f)
+    jm = reference_motion(model, motion="joints")
+    assert isinstance(jm, JointMotion)
+    c = jm.sample(times)
+    for f, tol in (("q", 1e-10), ("v", 1e-9), ("a", 1e-7), ("lengths", 1e-11), ("position", 1e-10)):
+        np.testing.assert_allclose(getattr(c, f), getattr(a, f), rtol=0, atol=tol, err_msg=f)
+    np.testing.assert_allclose(jm.cable_lengths(1.0), motion.cable_lengths(1.0), atol=1e-11)
+
+
+def test_joint_motion_at_another_home_moves_by_the_thesis_excursions(motion):
+    """manipulator-prestressed (23 cables, another home): its default motion is the joint-space one; the
+    coordinates move by exactly the thesis's excursions, every one of its 23 cables has the length its
+    nodes give, and the lengths' rates match finite differences in time."""
+    from diagrams.trajectory_loads import default_motion, reference_motion
+    from tensdrake.kinematics import Kinematics
+    design = catalog.load("manipulator-prestressed")
+    assert default_motion(design) == "joints"
+    jm = reference_motion(design)
+    kin = Kinematics(design)
+    s, r = jm.sample([0.0, 0.8]), motion.sample([0.0, 0.8])
+    np.testing.assert_allclose(s.q - kin.q0, r.q - r.q[0], atol=1e-12)
+    np.testing.assert_allclose(s.v, r.v, atol=0)
+    assert s.lengths.shape == (2, 23)
+    np.testing.assert_allclose(s.lengths[1], kin.cable_lengths(s.q[1]), atol=1e-15)
+    h = 1e-5
+    fd = (jm.cable_lengths(0.8 + h) - jm.cable_lengths(0.8 - h)) / (2 * h)
+    np.testing.assert_allclose(s.length_rates[1], fd, atol=1e-8)     # O(h^2) ~ 1e-10 * l''' ~ 1e-9 m/s
+
+
+def test_joint_motion_needs_the_same_joint_tree():
+    from tensdrake.trajectory import JointMotion
+    with pytest.raises(TrajectoryError, match="joint tree"):
+        JointMotion(catalog.load("tower"))

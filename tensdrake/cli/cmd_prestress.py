@@ -30,8 +30,13 @@ def register(sub):
                    help="evenly spaced instants of the whole motion for the check by inverse dynamics (default 100)")
     p.add_argument("--amplitude", type=float, default=1.0,
                    help="size of the motion: x the thesis's cable-length excursions (default 1)")
-    p.add_argument("--fold-samples", type=int, default=501, dest="fold_samples",
-                   help="instants of the half cycle where the command's conditioning is checked (default 501: 1 ms)")
+    p.add_argument("--motion", default=None, choices=("joints", "lengths"),
+                   help="the ch. 8 motion from the design's home: 'joints' = the thesis's joint excursions (the "
+                        "default away from the thesis home), 'lengths' = the thesis's cable-length command "
+                        "(passes a fold from the design pose); see diagrams/trajectory_loads.py")
+    p.add_argument("--dense-samples", type=int, default=501, dest="dense_samples",
+                   help="instants of the half cycle where the conditioning and the tension margin are checked "
+                        "(default 501: 1 ms)")
     p.add_argument("--solver", default="highs", choices=("highs", "bnb"),
                    help="MILP solver: HiGHS (default) or Drake's MixedIntegerBranchAndBound (slow on the full problem)")
 
@@ -44,7 +49,7 @@ def run(args):
     if not (math.isfinite(args.amplitude) and args.amplitude > 0):
         raise CLIError(f"--amplitude {args.amplitude}: must be finite and > 0")
     for name, n, lo in (("--samples", args.samples, 2), ("--check-samples", args.check_samples, 2),
-                        ("--fold-samples", args.fold_samples, 2)):
+                        ("--dense-samples", args.dense_samples, 2)):
         if n < lo:
             raise CLIError(f"{name} {n}: need at least {lo}")
     model = load_structure(args.structure)
@@ -55,6 +60,7 @@ def run(args):
         raise CLIError(f"--pose design is the stage pose found for the chapter-8 manipulator; for "
                        f"{model.name} use --pose home")
     from diagrams.trajectory_loads import check_times, design_times, motion_loads, reference_motion
+    from ..trajectory import JointMotion
 
     started = time.perf_counter()
     pose = ps.StagePose.from_vector(PRESTRESSED_POSE) if args.pose == "design" else None
@@ -63,11 +69,12 @@ def run(args):
     # why the structure's own home needs more than cables: a motion that shortens every possible cable
     everything = ps.with_added_cables(model, ps.candidate_cables(model))
     collapse = ps.collapse_motion(everything, required=range(len(model.cables)))
-    motion = reference_motion(moved, args.amplitude)
+    motion = reference_motion(moved, args.amplitude, args.motion)
+    kind = "joints" if isinstance(motion, JointMotion) else "lengths"
     loads = motion_loads(moved, design_times(motion, args.samples), motion=motion)
     sel = ps.select_cables(moved, loads, t_min, t_max, solver=args.solver)
     data = {"structure": model.name, "t_min_N": t_min, "t_max_N": t_max, "pose": args.pose,
-            "amplitude": args.amplitude,
+            "amplitude": args.amplitude, "motion": kind,
             "home_pose": pose.as_dict() if pose is not None else None,
             "pose_displacement_m": ps.node_displacement(model, q) if q is not None else 0.0,
             "collapse_motion_at_original_home": collapse is not None,
@@ -93,31 +100,42 @@ def run(args):
             "allocated_min_tension_cable": check.min_tension_cable,
             "home_tensions_N": [float(c.prestress) if c.prestress is not None else None for c in design.cables],
         })
-        data.update(_fold_check(design, motion, args.fold_samples, t_min, t_max))
-        # the 100 instants and the fold's: the design holds the whole motion only if both do
-        data["holds_motion"] = bool(data["check_feasible"] and data["fold_feasible"])
+        data.update(_dense_check(design, motion, args.dense_samples, t_min, t_max))
+        # the 100 instants and the dense ones: the design holds the whole motion only if both do
+        data["holds_motion"] = bool(data["check_feasible"] and data["dense_feasible"])
     data["wall_s"] = time.perf_counter() - started
     emit(args, data, _text)
     return 0 if sel.feasible else 1
 
 
-def _fold_check(design, motion, samples: int, t_min: float, t_max: float) -> dict:
-    """The command's conditioning every (T/2)/samples s, and the tension margin where it is worst: near a
-    fold of the length map the motion swings fast between the check's instants (see
-    tensdrake.prestress.length_map_conditioning)."""
+def _dense_check(design, motion, samples: int, t_min: float, t_max: float) -> dict:
+    """Every (T/2)/samples s of the half cycle (the second half mirrors it): the conditioning that matters
+    for this motion and the tension margin LP of the design's cables.
+
+    A cable-length command asks for q_dot = J^-1 l_dot of its commanded cables: near a fold of that map it
+    swings the structure between sparse check instants (tensdrake.prestress.length_map_conditioning). A
+    joint-space motion does not go through that map; there the Jacobian of all the design's cables must
+    stay well conditioned (no direction the cables barely see)."""
     from tensdrake import prestress as ps
+    from tensdrake.kinematics import Kinematics
+    from tensdrake.trajectory import JointMotion
     from diagrams.trajectory_loads import motion_loads
 
     tr = motion.trajectory
     times = np.linspace(tr.t0 + 1e-9, tr.t0 + tr.period / 2, samples)
-    cond, at = ps.length_map_conditioning(motion, times)
-    step = times[1] - times[0]
-    near = np.clip(at + step * np.arange(-2, 3), times[0], times[-1])
-    margin = ps.tension_margin(design, motion_loads(design, near, motion=motion), t_max)
-    worst = float(np.min(margin.best_min_tension))
-    return {"command_conditioning": cond, "command_conditioning_time_s": at, "fold_samples": int(samples),
-            "fold_margin_N": worst if math.isfinite(worst) else None,
-            "fold_feasible": bool(math.isfinite(worst) and worst >= t_min)}
+    loads = motion_loads(design, times, motion=motion)
+    if isinstance(motion, JointMotion):
+        cond, at = ps.jacobian_conditioning(Kinematics(design), loads.q, times)
+        of = f"all {len(design.cables)} cables' Jacobian"
+    else:
+        cond, at = ps.length_map_conditioning(motion, times)
+        of = f"the {motion.fk.n_cables} commanded cables' length map"
+    margin = ps.tension_margin(design, loads, t_max)
+    worst, when = margin.worst
+    return {"conditioning": cond, "conditioning_of": of, "conditioning_time_s": at, "dense_samples": int(samples),
+            "dense_margin_N": worst if math.isfinite(worst) else None, "dense_margin_time_s": when,
+            "dense_infeasible_instants": int(np.sum(~np.isfinite(margin.best_min_tension))),
+            "dense_feasible": bool(math.isfinite(worst) and worst >= t_min)}
 
 
 def _text(d) -> str:
@@ -145,10 +163,11 @@ def _text(d) -> str:
                  f"(least-norm with every cable >= the minimum)")
     lines.append(f"    margin: every cable can be kept >= {d['min_tension_N']:.4g} N at every instant (the worst "
                  f"instant t = {d['min_tension_time_s']:.4f} s)")
-    fm = d["fold_margin_N"]
-    lines.append(f"  command: length-map conditioning sigma_min/sigma_max >= {d['command_conditioning']:.3g} over "
-                 f"{d['fold_samples']} instants of the half cycle, worst at t = {d['command_conditioning_time_s']:.4f} s; "
-                 + (f"there every cable can be kept >= {fm:.4g} N" if fm is not None else
-                    "there NO tension-only distribution balances the loads (a fold: the motion swings between "
-                    "the check's instants)"))
+    fm = d["dense_margin_N"]
+    lines.append(f"  {d['motion']} motion, every {d['dense_samples']} instants of the half cycle: {d['conditioning_of']} "
+                 f"sigma_min/sigma_max >= {d['conditioning']:.3g} (worst at t = {d['conditioning_time_s']:.4f} s); "
+                 + (f"every cable can be kept >= {fm:.4g} N (worst t = {d['dense_margin_time_s']:.4f} s)" if fm is not None else
+                    f"at {d['dense_infeasible_instants']} instants NO tension-only distribution balances the loads "
+                    f"(first worst t = {d['dense_margin_time_s']:.4f} s)"))
+    lines.append("  holds the motion: " + ("yes" if d["holds_motion"] else "NO"))
     return "\n".join(lines)

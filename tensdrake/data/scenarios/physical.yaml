@@ -2,19 +2,22 @@
 # stroke range, the ICP 208C02's measurement range, the CTC through the tension-bounded QP.
 # The structure is 'manipulator-prestressed' (tensegrity catalog): the thesis geometry has no
 # self-stress, so tension-only cables cannot hold its home pose; this variant (another home pose, five
-# added spool cables, every cable >= 10 N at home) can. Its motion is the thesis's cable-length command
-# from its own home at 3 % of the thesis's amplitude: at 4.2 % it passes a fold of the length map
-# (t = 0.566 s at full amplitude), where the command swings the structure faster than any tension-only
-# cable set holds (README, "A prestressable manipulator"). The CTC drives all 23 cables: without the six
-# loop cables 17 tensions cannot produce 18 generalised forces; the loop cables' rest lengths are
-# commanded too (a spool or mount offset), their piezo strokes act on top.
+# added spool cables, every cable >= 100 N along the motion) can. Its motion is the thesis's motion in
+# joint space from its own home, at the full amplitude (the thesis's cable-length command from another
+# home is another motion: from the earlier design's home it passed a fold of the length map, and that
+# preset ran 3 % of it; README, "A prestressable manipulator"). The 100 N floor: the CTC tracks to
+# ~0.3 mm, which moves a stiff cable's tension by tens of N (a 10 N design went slack). The plant step is
+# 5e-5 s: at 1e-4 s the CTC-closed loop of this stiffer structure (modes to ~12e3 rad/s) is unstable.
+# The CTC drives all 23 cables: without the six loop cables 17 tensions cannot produce 18 generalised
+# forces; the loop cables' rest lengths are commanded too (a spool or mount offset), their piezo strokes
+# act on top.
 structure: manipulator-prestressed
 bilateral: false
 duration: 1.5
 controller: ctc+iff
 disturbance: none
 plant:
-  time_step: 0.0001
+  time_step: 0.00005
 ctc:
   kp: 300.0
   ki: 0.0
@@ -24,9 +27,9 @@ ctc:
   hold: rate
   invert_at: reference
   replay: false
-  t_min: 10.0              # N: every cable kept taut by the allocation (QP over self-stress), the design's floor
+  t_min: 100.0             # N: every cable kept taut by the allocation (QP over self-stress), the design's floor
   t_max: 0.0               # 0 = no upper bound
-  amplitude: 0.03          # x the thesis's cable-length excursions (top: 7.2 mm, 2.5 deg)
+  amplitude: 1.0           # x the thesis motion (joint space from this home: top 0.34 m sideways at the peak)
   drive_loop_cables: true
 loop:
   gains: [70.0]
