@@ -33,7 +33,7 @@ def register(sub):
     p.add_argument("--motion", default=None, choices=("joints", "lengths"),
                    help="the ch. 8 motion from the design's home: 'joints' = the thesis's joint excursions (the "
                         "default away from the thesis home), 'lengths' = the thesis's cable-length command "
-                        "(passes a fold from the design pose); see diagrams/trajectory_loads.py")
+                        "started from that home (another motion); see diagrams/trajectory_loads.py")
     p.add_argument("--dense-samples", type=int, default=501, dest="dense_samples",
                    help="instants of the half cycle where the conditioning and the tension margin are checked "
                         "(default 501: 1 ms)")
@@ -164,7 +164,7 @@ def _text(d) -> str:
     lines.append(f"    margin: every cable can be kept >= {d['min_tension_N']:.4g} N at every instant (the worst "
                  f"instant t = {d['min_tension_time_s']:.4f} s)")
     fm = d["dense_margin_N"]
-    lines.append(f"  {d['motion']} motion, every {d['dense_samples']} instants of the half cycle: {d['conditioning_of']} "
+    lines.append(f"  {d['motion']} motion, at {d['dense_samples']} instants of the half cycle: {d['conditioning_of']} "
                  f"sigma_min/sigma_max >= {d['conditioning']:.3g} (worst at t = {d['conditioning_time_s']:.4f} s); "
                  + (f"every cable can be kept >= {fm:.4g} N (worst t = {d['dense_margin_time_s']:.4f} s)" if fm is not None else
                     f"at {d['dense_infeasible_instants']} instants NO tension-only distribution balances the loads "
