@@ -37,7 +37,10 @@ def main(argv=None):
             s = run(build_station(sc), progress=False).summary      # a station diagram runs once
             assert s["complete"], s["stopped"]
             b = best[on]
-            b.update(wall_s=min(b["wall_s"], s["wall_s"]), cpu_s=min(b["cpu_s"], s["cpu_s"]), steps=s["steps"],
+            # plant steps (the summary's "steps" counts every discrete and unrestricted update: with sampled
+            # filters next to the sampled plant, two per plant step)
+            b.update(wall_s=min(b["wall_s"], s["wall_s"]), cpu_s=min(b["cpu_s"], s["cpu_s"]),
+                     steps=round(s["sim_time_s"] / sc.plant.time_step),
                      checks=s["monitor_checks"])
     off, on = best[False], best[True]
     out = {"duration_s": a.duration, "steps": off["steps"], "checks": on["checks"],
@@ -49,7 +52,7 @@ def main(argv=None):
     if a.json:
         print(json.dumps(out, indent=1))
     else:
-        print(f"thesis manipulator, controller {a.controller}, {a.duration:g} s, {out['steps']} steps, {out['checks']} checks "
+        print(f"thesis manipulator, controller {a.controller}, {a.duration:g} s, {out['steps']} plant steps, {out['checks']} checks "
               f"(best of {a.repeats}; the machine is shared, the ratio is the figure to trust)")
         print(f"  monitor off: {off['cpu_s']:.3f} s cpu ({out['cpu_per_step_off_us']:.1f} us/step)")
         print(f"  monitor on:  {on['cpu_s']:.3f} s cpu: +{out['monitor_cpu_per_step_us']:.2f} us/step, "
