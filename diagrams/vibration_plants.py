@@ -88,8 +88,8 @@ def operating_point(model: Tensegrity, time_s: float | None = None, motion=None,
         if hold == "dynamics":
             raise ModelError("a moving operating point needs a time on the reference trajectory")
     else:
-        from tensdrake.trajectory import ReferenceMotion
-        motion = motion or ReferenceMotion(model)
+        from .trajectory_loads import reference_motion
+        motion = motion or reference_motion(model)
         q = motion.state(time_s).q
     if hold == "statics":
         L0, res = rest_lengths_for_pose(model, q, bilateral=True)

@@ -301,10 +301,25 @@ def test_cli_trajectory_json(capsys, motion):
     np.testing.assert_allclose(d["cable_lengths_m"], s.lengths, atol=1e-15)
 
 
+def test_cli_trajectory_of_the_prestressed_design_is_the_joint_space_motion(capsys):
+    # from another home the ch. 8 motion is the thesis's in joint space: the top platform's free-joint
+    # coordinates move by the same displacement (x, y, z and the rpy angles), to the Newton tolerance
+    def state(structure, t):
+        assert main(["trajectory", structure, "--time", str(t), "--json"]) == 0
+        return json.loads(capsys.readouterr().out)
+    for name in ("manipulator", "manipulator-prestressed"):
+        a, b = state(name, 0.5), state(name, 0.8)
+        if name == "manipulator":
+            thesis = np.subtract(b["q"], a["q"])
+        else:
+            np.testing.assert_allclose(np.subtract(b["q"], a["q"]), thesis, atol=1e-9)
+            assert len(b["cable_lengths_m"]) == 23
+
+
 @pytest.mark.parametrize("argv, words", [
     (["trajectory", "manipulator", "--time", "-1"], "--time"),
     (["trajectory", "manipulator", "--time", "nan"], "--time"),
-    (["trajectory", "tower", "--time", "1"], "15 cables"),
+    (["trajectory", "tower", "--time", "1"], "does not have the joint tree"),
 ])
 def test_cli_trajectory_bad_input(capsys, argv, words):
     assert main(argv) == 2

@@ -130,8 +130,8 @@ def _along_trajectory(model, t: float, hold: str) -> dict:
     from diagrams.linearization import LinearizationDiagram
     from diagrams.vibration_plants import operating_point
     from ..modal import modal_analysis
-    from ..trajectory import ReferenceMotion
-    motion = ReferenceMotion(model)   # a TrajectoryError (wrong structure) is one line on stderr
+    from diagrams.trajectory_loads import reference_motion
+    motion = reference_motion(model)   # a TrajectoryError (wrong structure) is one line on stderr
     op = operating_point(model, t, motion, hold=hold)
     # (the diagram also has a wrench input and a body-velocity output; for the modes any body will do)
     ld = LinearizationDiagram(model, op.rest_lengths, body=model.bodies[-1], bilateral=True)

@@ -29,7 +29,7 @@ def register(sub):
 
 def run(args):
     from diagrams.vibration_plants import assemble, disturbance_channels, hinf, operating_point, vibration_plant
-    from ..trajectory import ReferenceMotion
+    from diagrams.trajectory_loads import reference_motion
 
     times = parse_floats(args.times, "--times")
     if not times or any(not math.isfinite(t) or t < 0 for t in times):
@@ -39,7 +39,7 @@ def run(args):
         raise CLIError(f"{model.name}: the vibration plant needs a welded 'lower' base and a free 'upper' platform "
                        f"(the ch. 8 manipulator)")
     start = time.perf_counter()
-    motion = ReferenceMotion(model)
+    motion = reference_motion(model)   # the ch. 8 motion from this structure's home
     ops = [operating_point(model, t, motion, args.hold) for t in times]
     plants = [vibration_plant(model, op, args.plant) for op in ops]
     per_op = [hinf(disturbance_channels(p)) for p in plants]

@@ -15,13 +15,13 @@ def register(sub):
 
 
 def run_trajectory(args):
-    from ..trajectory import ReferenceMotion
+    from diagrams.trajectory_loads import reference_motion
 
     t = args.time
     if not (math.isfinite(t) and t >= 0):
         raise CLIError(f"--time {t}: must be a finite number of seconds >= 0")
     model = load_structure(args.structure)
-    motion = ReferenceMotion(model)   # a TrajectoryError is a ModelError: one line on stderr, exit 2
+    motion = reference_motion(model)   # a TrajectoryError is a ModelError: one line on stderr, exit 2
     s = motion.state(t)
     tr = motion.trajectory
     data = {"structure": model.name, "time_s": t, "t0_s": tr.t0, "t_end_s": tr.t_end,

@@ -354,12 +354,12 @@ def build_problem(model, args):
             raise CLIError(str(e)) from None
         plants, times, rest, hold = [vibration_plant(model, op, args.plant)], [0.0], [op.rest_lengths], "model"
     else:
+        from diagrams.trajectory_loads import reference_motion
         from diagrams.vibration_plants import operating_point, vibration_plant
-        from ..trajectory import ReferenceMotion
         times = parse_floats(args.times, "--times")
         if not times or any(not math.isfinite(t) or t < 0 for t in times):
             raise CLIError(f"--times: need finite times >= 0 s, got {args.times!r}")
-        motion = ReferenceMotion(model)
+        motion = reference_motion(model)   # the ch. 8 motion from this structure's home
         ops = [operating_point(model, t, motion, args.hold) for t in times]
         plants = [vibration_plant(model, op, args.plant) for op in ops]
         rest = [op.rest_lengths for op in ops]
