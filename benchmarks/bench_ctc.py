@@ -78,7 +78,9 @@ def sample_costs(preset: str, at: float, number: int, repeat: int) -> dict:
     u, d, r = c.u, c.d, c.rows
     t_u = cable_law.tension(L[u], L_dot[u], c.rest0[u], z[u], z[u], k_s[u], b_s[u], l_a00[u], c_a[u],
                             bilateral=c.bilateral)
-    A, Q = Jv[d][:, r].T, (-tau - Jv[u].T @ t_u)[r]
+    A, Q = Jv[d].T, -tau - Jv[u].T @ t_u
+    if r is not None:
+        A, Q = A[r], Q[r]
     pieces["tension allocation"] = lambda: allocate(A, Q, t_min=c.t_min, t_max=c.t_max, bilateral=c.bilateral)
     al = allocate(A, Q, t_min=c.t_min, t_max=c.t_max, bilateral=c.bilateral)
     out["allocation"] = {"method": al.method, "self_stress_states": al.self_stress_states,

@@ -162,7 +162,7 @@ def _bounded_qp(t_p: np.ndarray, N: np.ndarray, t_min: float, t_max: float) -> n
     from scipy.optimize import nnls
 
     nc, s = N.shape
-    scale = max(float(np.max(np.abs(t_p), initial=0.0)), abs(t_min), 1.0)
+    scale = max(abs(float(t_p.max())), abs(float(t_p.min())), abs(t_min), 1.0) if nc else max(abs(t_min), 1.0)
     tp = t_p / scale                           # solve in units of the load's tension scale
     c = N.T @ tp
     base = tp - N @ c                          # t = base + N b
@@ -181,7 +181,7 @@ def _bounded_qp(t_p: np.ndarray, N: np.ndarray, t_min: float, t_max: float) -> n
         return None
     t = (base + N @ (-r[:s] / r[s])) * scale
     tol = 1e-7 * scale
-    return t if bool(np.all(t >= t_min - tol) and np.all(t <= t_max + tol)) else None
+    return t if bool(t.min() >= t_min - tol and t.max() <= t_max + tol) else None
 
 
 def max_min_tension(t_p: np.ndarray, N: np.ndarray, upper: float = np.inf, box: float | None = None,

@@ -153,6 +153,8 @@ class ComputedTorqueController(LeafSystem):
         self.loop_strokes = loop_strokes
         # rows of the allocation: every generalised velocity but those moved by other means (a driven base)
         self.rows = np.setdiff1d(np.arange(plant.num_velocities()), np.asarray(prescribed_velocities, int))
+        if len(self.rows) == plant.num_velocities():
+            self.rows = None                                                 # every row: no selection
         self.bilateral, self.t_min, self.t_max = bool(bilateral), float(t_min), float(t_max)
         self.params = tuple(np.asarray(p, float) for p in params)          # k_s, b_s, l_a00, c_a
         self.rest0 = rl.copy()
@@ -245,8 +247,10 @@ class ComputedTorqueController(LeafSystem):
         # t_u: the undriven cables' force law (rest lengths rest0) from the kernel, cable_law.tension's
         # numbers bit for bit (tests/test_cables.py)
         r = self.rows
-        al = allocate(Jv[d][:, r].T, (-tau_id - Jv[u].T @ t_u)[r], t_min=self.t_min, t_max=self.t_max,
-                      bilateral=self.bilateral)
+        A, Q = Jv[d].T, -tau_id - Jv[u].T @ t_u
+        if r is not None:
+            A, Q = A[r], Q[r]
+        al = allocate(A, Q, t_min=self.t_min, t_max=self.t_max, bilateral=self.bilateral)
         rl = self.rest0.copy()
         rl[d] = self._rest_lengths(al.tensions, L[d], L_dot[d], strokes[d], stroke_rates[d])
         return rl, new_integral, al
