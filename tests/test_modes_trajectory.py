@@ -33,7 +33,7 @@ def test_half_cycle_softens_the_structure(capsys):
 
 def test_time_needs_a_trajectory_structure(capsys):
     assert main(["modes", "tower", "--time", "1.0"]) == 2
-    assert "18 cable lengths" in capsys.readouterr().err
+    assert "does not have the joint tree" in capsys.readouterr().err   # the ch. 8 motion needs its coordinates
     assert main(["modes", "manipulator", "--time", "-1"]) == 2
     assert main(["modes", "s3-simplex", "--model", "fem", "--time", "1"]) == 2
     assert main(["modes", "manipulator", "--hold", "statics"]) == 2
