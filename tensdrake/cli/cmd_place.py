@@ -96,7 +96,7 @@ def run(args):
             positions = None
             extra = {}
         else:
-            ops, notes = placement.vibration_operating_points(model, args.ops, args.op_model, args.bilateral)
+            ops, notes = _operating_points(model, args)
             N = len(ops[0].candidates)
             if n != "all" and n > N:
                 raise CLIError(f"--n {n}: {model.name} has {N} cables")
@@ -115,6 +115,21 @@ def run(args):
         _plot(args, model, records, positions, res if args.criterion != "sensitivity" else None)
     out = records if n == "all" else records[0]
     emit(args, out, _text)
+
+
+def _operating_points(model, args):
+    """The FEM's operating points, or for a free platform (which the nodal FEM refuses) the multibody
+    linearisation at the model's home (diagrams.placement_data: same M, K, J = dL/dtheta and gains)."""
+    from .. import placement
+    from diagrams.placement_data import free_platforms, multibody_modal_data
+
+    if not free_platforms(model):
+        return placement.vibration_operating_points(model, args.ops, args.op_model, args.bilateral)
+    if args.ops not in (None, 0, 1) or args.bilateral or args.op_model != "plate":
+        raise CLIError(f"{model.name}: a free platform is placed at its home by the multibody route (tension-only); "
+                       f"--ops, --op-model and --bilateral do not apply")
+    data, notes = multibody_modal_data(model)
+    return [data], notes
 
 
 def _plot(args, model, records, positions, res):

@@ -58,6 +58,10 @@ def register(sub):
                    help="operating points moving with the trajectory (default) or at rest (as `tensdrake plant`); "
                         "model: the model's home held by its own rest lengths (a prestressed structure such as "
                         "manipulator-prestressed; --times ignored)")
+    p.add_argument("--piezo-cables", metavar="LIST",
+                   help="move the piezo stacks (the IFF loops) to these cables, numbers or names (e.g. 3,4,6,9,16,18 "
+                        "or the `tensdrake place ... --json` record's cables), every cable keeping its home tension "
+                        "(new rest lengths, eq. 9.30); a prestressed structure such as manipulator-prestressed")
     p.add_argument("--plants", metavar="FILE.npz", help="use the plant written by `tensdrake plant --out` instead of "
                                                          "linearising again")
     p.add_argument("--plot", metavar="DIR", help="write the singular-value bounds (Figs. 59-62) and damping against gain "
@@ -95,6 +99,8 @@ def run(args):
         raise CLIError("--as-thesis: the thesis tuned single- and multi-gain IFF only")
     start = time.perf_counter()
     model = load_structure(args.structure)
+    if args.piezo_cables:
+        model = piezo_model(model, args.piezo_cables, args.plants)
     problem, plant_info = build_problem(model, args)
     variants = _perturbed_problems(model, args, problem) if args.robustness else None
     if args.compare:
@@ -321,6 +327,30 @@ def _compare_text(d):
     if t:
         lines.append("  thesis (Table 18): " + "; ".join(f"{k}: {v['mode1']}/{v['mode2']}/{v['mode3']}/{v['hinf']}" for k, v in t.items()))
     return "\n".join(lines)
+
+
+def piezo_model(model, text: str, plants_file=None):
+    """``model`` with its piezo stacks on the cables listed in ``text`` (numbers or names, comma-separated)."""
+    from diagrams.placement_data import with_piezo_cables
+    from ..model import ModelError
+    if plants_file:
+        raise CLIError("--piezo-cables: the plants of --plants are already linearised; give one or the other")
+    names = [c.name for c in model.cables]
+    numbers = []
+    for item in (t.strip() for t in text.split(",")):
+        if item in names:
+            numbers.append(names.index(item) + 1)
+        elif item.isdigit() and 1 <= int(item) <= len(names):
+            numbers.append(int(item))
+        else:
+            raise CLIError(f"--piezo-cables: {item!r} is no cable of {model.name} (numbers 1..{len(names)} or "
+                           f"names {', '.join(names)})")
+    if len(set(numbers)) != len(numbers):
+        raise CLIError(f"--piezo-cables: a cable is listed twice in {text!r}")
+    try:
+        return with_piezo_cables(model, numbers)
+    except ModelError as e:
+        raise CLIError(f"--piezo-cables: {e}") from None
 
 
 def build_problem(model, args):

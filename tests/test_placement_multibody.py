@@ -1,0 +1,110 @@
+"""Placement of IFF cables on a free-platform structure through the multibody model (diagrams.placement_data)."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from tensdrake import catalog
+from tensdrake.kinematics import Kinematics
+from tensdrake.placement import gramian, study
+
+pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+
+
+@pytest.fixture(scope="module")
+def model():
+    return catalog.load("manipulator-prestressed")
+
+
+@pytest.fixture(scope="module")
+def matrices(model):
+    from diagrams.placement_data import multibody_matrices
+    return multibody_matrices(model)
+
+
+@pytest.fixture(scope="module")
+def data(model):
+    from diagrams.placement_data import multibody_modal_data
+    return multibody_modal_data(model)[0]
+
+
+def test_length_jacobian_matches_finite_differences(model, matrices):
+    # J comes from Drake's tension outputs / gain; the truth: central differences of the numpy
+    # kinematics' cable lengths along each velocity coordinate (dq = N dtheta). h = 1e-6 rad/m: the
+    # truncation error ~ h^2 |L'''| ~ 1e-12 and rounding ~ 1e-16 / h ~ 1e-10, so 1e-7 relative is a test.
+    M, K, J, gain, q0, N, _ = matrices
+    kin = Kinematics(model)
+    h = 1e-6
+    fd = np.column_stack([(kin.cable_lengths(q0 + h * N[:, k]) - kin.cable_lengths(q0 - h * N[:, k])) / (2 * h)
+                          for k in range(N.shape[1])])
+    assert J.shape == (N.shape[1], len(model.cables))
+    assert np.abs(J - fd.T).max() <= 1e-7 * np.abs(fd).max()
+    assert np.all(gain > 0)
+    assert np.all(np.linalg.eigvalsh(K) > 0)          # a stable, prestressed home
+
+
+def _brute(data: gramian.ModalData, n: int, criterion: str):
+    """Every placement of n of the candidates: the criterion from b, g and omega directly (eqs. 7.25,
+    7.35 for single modes), normalised by each mode's best value over the same placements."""
+    N = data.b.shape[1]
+    subsets = list(itertools.combinations(range(N), n))
+    P = np.zeros((len(subsets), N))
+    for r, s in enumerate(subsets):
+        P[r, list(s)] = 1.0
+    bc2 = data.b ** 2
+    Ec = P @ bc2.T
+    if criterion == "degc":
+        E = Ec
+    else:
+        Eo = P @ (bc2 * data.gain[None, :] ** 2 / data.omega[:, None] ** 2).T
+        E = np.sqrt(Ec * Eo)
+    F = (E / E.max(axis=0)).min(axis=1)
+    return float(F.max()), subsets[int(F.argmax())]
+
+
+@pytest.mark.parametrize("criterion", ["degc", "debi"])
+def test_exact_placement_equals_brute_force_over_all_six_cable_subsets(data, criterion):
+    # all C(23, 6) = 100947 placements; the modes are distinct, so the per-mode formulas above are the criterion
+    assert all(c.size == 1 for c in gramian.clusters(data.omega))
+    rec = study.vibration_study([data], criterion, 6, "exact")["records"][0]
+    best, subset = _brute(data, 6, criterion)
+    assert rec["proven_optimal"]
+    assert rec["objective"] == pytest.approx(best, rel=1e-9)
+    assert rec["cable_numbers"] == [j + 1 for j in subset]
+
+
+def test_piezo_moved_variant_keeps_every_home_tension(model):
+    from diagrams.linearization import LinearizationDiagram
+    from diagrams.placement_data import with_piezo_cables
+
+    moved = with_piezo_cables(model, [3, 4, 6, 9, 16, 18])
+    assert [i + 1 for i, c in enumerate(moved.cables) if c.actuation == "piezo"] == [3, 4, 6, 9, 16, 18]
+    assert all(c.piezo is None for i, c in enumerate(moved.cables) if i + 1 in (7, 8, 10, 11, 12))
+    n = len(moved.cables)
+    rest = np.array([c.rest_length for c in moved.cables])
+    d = LinearizationDiagram(moved, rest, "upper", bilateral=False, sensed_cables=list(range(1, n + 1)))
+    ctx = d.context_at(Kinematics(moved).q0)
+    tensions = d.diagram.get_output_port(0).Eval(ctx)[6:]          # Drake's cable system at home
+    prestress = np.array([c.prestress for c in model.cables])
+    assert np.abs(tensions / prestress - 1.0).max() <= 1e-6
+    assert not np.allclose(rest, [c.rest_length for c in model.cables])   # the stacks did change them
+
+
+def test_place_cli_takes_the_multibody_route_for_a_free_platform(capsys):
+    import json
+    from tensdrake.cli import main
+    assert main(["place", "manipulator-prestressed", "--criterion", "degc", "--n", "6", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["cables"] == ["C3", "C4", "C6", "C9", "C16", "C18"] and d["proven_optimal"]
+    assert d["operating_points"].startswith("the model's home") and len(d["frequencies_Hz"]) == 18
+    assert main(["place", "manipulator-prestressed", "--criterion", "degc", "--n", "6", "--bilateral"]) == 2
+    assert "free platform" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("bad, why", [("7,99", "no cable"), ("C3,3", "twice")])
+def test_tune_piezo_cables_bad_input_is_one_line(capsys, bad, why):
+    from tensdrake.cli import main
+    assert main(["tune", "manipulator-prestressed", "--hold", "model", "--piezo-cables", bad]) == 2
+    err = capsys.readouterr().err
+    assert why in err and "Traceback" not in err
