@@ -3,7 +3,9 @@
 Optimal cables for actuators / sensors: the balanced sensitivity of ch. 6 (eq. 6.6) or the Gramian
 criteria of ch. 7.4 (DEGC, DEGO, the balanced criterion), over the operating points. Prints the chosen
 cables (thesis labels, 1-based numbers), the objective, the least controllable/observable mode and the
-solve time; ``--n all`` gives one record per n (a JSON list with --json).
+solve time; ``--n all`` gives one record per n (a JSON list with --json). A structure with a free
+platform (manipulator-prestressed), which the nodal FEM refuses, is placed at its home through the
+multibody linearisation (``diagrams.placement_data``), with the same output keys.
 """
 
 from __future__ import annotations
