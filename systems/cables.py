@@ -320,11 +320,9 @@ def CableEvaluator_(T):
             output.SetFromVector(buffers.out)
 
         def _calc_packed(self, context, output):
-            if self._use_numba:
-                output.SetFromVector(self._run_kernel(context).out)
-            else:
-                tau, tension, length, rate, _ = self._generic(context)
-                output.SetFromVector(np.concatenate([tau, tension, length, rate]))
+            # the generic path (AutoDiffXd, or fast=False / no numba); the compiled one is _calc_packed_compiled
+            tau, tension, length, rate, _ = self._generic(context)
+            output.SetFromVector(np.concatenate([tau, tension, length, rate]))
 
         def _calc_spatial_forces(self, context, output):
             F = self._run_kernel(context).wrenches if self._use_numba else self._generic(context)[4]
