@@ -117,6 +117,8 @@ class Scenario:
     piezo: PiezoConfig = field(default_factory=PiezoConfig)
     top_wrench: dist.TopWrench = field(default_factory=dist.TopWrench)      # what acts on the top platform
     base_motion: dist.BaseMotion = field(default_factory=dist.BaseMotion)   # moving base if a part is given
+    piezo_cables: list[int] = field(default_factory=list)      # [] = the model's piezo stacks, else moved to
+                                       # these cables, home tensions kept (diagrams.placement_data.with_piezo_cables)
     rest_lengths: list[float] = field(default_factory=list)     # [] = the model's, else inverse statics
     initial_q: list[float] = field(default_factory=list)        # [] = the model configuration (model order)
     initial_v: list[float] = field(default_factory=list)        # [] = at rest
@@ -328,6 +330,24 @@ def _selector(rows: int, cols: int, pick, transpose: bool = False) -> np.ndarray
     return S.T if transpose else S
 
 
+def scenario_model(scenario: Scenario, model: Tensegrity | None = None) -> Tensegrity:
+    """The structure ``scenario`` runs (``model``, else ``scenario.structure`` from the catalog), with its
+    piezo stacks moved to ``scenario.piezo_cables`` when given (e.g. a placement of ch. 7.4)."""
+    if model is None:
+        from tensdrake import catalog
+        model = catalog.load(scenario.structure)
+    if not scenario.piezo_cables:
+        return model
+    from .placement_data import with_piezo_cables
+    bad = [k for k in scenario.piezo_cables if isinstance(k, bool) or not float(k).is_integer()]
+    if bad or len(set(scenario.piezo_cables)) != len(scenario.piezo_cables):
+        raise ScenarioError(f"piezo_cables {list(scenario.piezo_cables)}: distinct cable numbers 1..{len(model.cables)}")
+    try:
+        return with_piezo_cables(model, scenario.piezo_cables)
+    except ModelError as e:
+        raise ScenarioError(f"piezo_cables: {e}") from None
+
+
 def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=None, open_loop: bool = False,
                   tension_scale: float | None = None, visual_publish_period: float = 1.0 / 64.0,
                   fast: bool = True) -> Station:
@@ -336,9 +356,7 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
     strokes the input ``iff.strokes`` (what the linearisation of the loop uses). ``fast``: the cable
     system's numba path (False: the generic one, e.g. to compare)."""
     check_scenario(scenario)
-    if model is None:
-        from tensdrake import catalog
-        model = catalog.load(scenario.structure)
+    model = scenario_model(scenario, model)
     s = scenario
     n = len(model.cables)
     dt = float(s.plant.time_step)

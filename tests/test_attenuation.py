@@ -135,3 +135,29 @@ def test_runs_the_monitor_stopped_are_measured_over_the_samples_all_share():
     assert at._common_samples([t, stopped]) == 7
     with pytest.raises(at.ExperimentError, match="different times"):
         at._common_samples([t, t + 0.05])
+
+
+def test_loop_cables_move_the_piezo_stacks_in_every_run():
+    """--loop-cables: the IFF loops and the piezo stacks on a placement (DEGC's, README), the same
+    structure in the open and the closed loop; a bad list is one message before any run."""
+    degc = [3, 4, 6, 9, 16, 18]
+    runs = [at.scenario_of(c) for c in at.cases("pulse", "physical", None, 1, None, loop_cables=degc)]
+    assert all(s.piezo_cables == degc and s.loop.cables == degc for s in runs)
+    from diagrams.station import scenario_model
+    model = scenario_model(runs[0])
+    assert [k + 1 for k, c in enumerate(model.cables) if c.actuation == "piezo"] == degc
+    with pytest.raises(at.ExperimentError, match=r"loop cables \[3, 99\].*1\.\.23"):
+        at.cases("pulse", "physical", None, 1, None, loop_cables=[3, 99])
+    with pytest.raises(at.ExperimentError, match="no home tension"):      # the thesis model has no prestress
+        at.cases("pulse", "thesis", None, 1, None, loop_cables=[3, 4])
+
+
+@pytest.mark.parametrize("args, text", [
+    (["--preset", "physical", "--loop-cables", "3,99"], "--loop-cables: '99' is no cable"),
+    (["--preset", "physical", "--loop-cables", "3,C3"], "listed twice"),
+    (["--preset", "both", "--loop-cables", "3,4"], "name one preset"),
+])
+def test_loop_cables_bad_input(capsys, tmp_path, args, text):
+    code = main(["experiment", "attenuation", "--disturbance", "pulse", "--out", str(tmp_path / "o")] + args)
+    err = capsys.readouterr().err
+    assert code == 2 and text in err and not (tmp_path / "o").exists()

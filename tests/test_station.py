@@ -111,6 +111,9 @@ def test_replay_applies_the_law_along_the_reference_open_loop():
     (dict(sensor=ForceSensorConfig(highpass_zeta=0.0)), "highpass_zeta"),
     (dict(piezo=PiezoConfig(half_range=-6e-5)), "half_range"),
     (dict(piezo=PiezoConfig(bandwidth_hz=math.nan)), "bandwidth_hz"),
+    (dict(piezo_cables=[3, 3]), "piezo_cables"),
+    (dict(piezo_cables=[1.5]), "piezo_cables"),
+    (dict(piezo_cables=[3, 4]), "no home tension"),       # the thesis model has no prestress to keep
 ])
 def test_bad_settings_are_named_in_one_line(change, what):
     with pytest.raises(ScenarioError) as e:
@@ -192,3 +195,20 @@ def test_ctc_compensating_the_loop_strokes_takes_over_what_twelve_cables_can():
     assert 0.1 * np.linalg.norm(push) < np.linalg.norm(outside) < np.linalg.norm(push)
     with pytest.raises(ScenarioError, match="loop_strokes"):
         build_station(Scenario(controller="ctc+iff", duration=0.1, ctc=CtcConfig(loop_strokes="sometimes")), model=m)
+
+
+def test_piezo_stacks_moved_to_a_placement_hold_the_home_and_close_the_loops_there():
+    """scenario.piezo_cables (IFF on a placement, README): the physical preset with its stacks on DEGC's
+    cables sits at home under CTC + IFF (the motion starts at 0.5 s): every cable keeps its home tension
+    (eq. 9.30 with the moved stack; 0.01 N, what the loops settle in 50 ms) and the loops are there."""
+    from dataclasses import replace
+    degc = [3, 4, 6, 9, 16, 18]
+    s = load_scenario("physical")
+    s = replace(s, duration=0.05, piezo_cables=degc, loop=replace(s.loop, cables=degc))
+    station = build_station(s)
+    assert station.loop_cables == degc
+    assert [k + 1 for k, c in enumerate(station.model.cables) if c.actuation == "piezo"] == degc
+    r = run(station, progress=False)
+    home = np.array([c.prestress for c in station.model.cables])
+    assert np.abs(np.asarray(r.series["tensions"]) - home).max() < 0.01
+    assert r.summary["max_tracking_error_m"] < 1e-6

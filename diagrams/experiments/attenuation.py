@@ -108,8 +108,8 @@ def table20(open_run: dict, closed_run: dict, open_ref: dict, closed_ref: dict, 
 @dataclass(frozen=True)
 class Case:
     """One run: a preset, the loop (``ctc`` or ``ctc+iff``), a disturbance (``none``, ``noise``,
-    ``pulse``), the seed of the noise, the IFF gain (None: the preset's) and the duration (None: the
-    preset's)."""
+    ``pulse``), the seed of the noise, the IFF gain (None: the preset's), the duration (None: the
+    preset's) and the loop cables (None: the preset's; else the piezo stacks are moved there)."""
     preset: str
     controller: str
     disturbance: str
@@ -117,6 +117,7 @@ class Case:
     gain: float | None = None
     duration: float | None = None
     log_period: float | None = None
+    loop_cables: tuple[int, ...] | None = None
 
 
 def scenario_of(case: Case):
@@ -133,6 +134,9 @@ def scenario_of(case: Case):
         s = replace(s, log_period=float(case.log_period))
     if case.gain is not None:
         s = replace(s, loop=replace(s.loop, gains=[float(case.gain)]))
+    if case.loop_cables is not None:
+        cables = [int(k) for k in case.loop_cables]
+        s = replace(s, piezo_cables=cables, loop=replace(s.loop, cables=cables))
     if case.disturbance != "none":
         s = with_disturbance(s, case.disturbance)
         top, base = s.top_wrench, s.base_motion
@@ -185,7 +189,7 @@ def window_start(case: Case) -> float:
 
 
 def cases(disturbance: str, preset: str, gain: float | None, seeds: int, duration: float | None = None,
-          log_period: float | None = None) -> list[Case]:
+          log_period: float | None = None, loop_cables=None) -> list[Case]:
     """The runs of one experiment: the two undisturbed references, then per seed the open and the closed
     loop (one seed for the deterministic pulse)."""
     if disturbance not in DISTURBANCES:
@@ -200,8 +204,18 @@ def cases(disturbance: str, preset: str, gain: float | None, seeds: int, duratio
     if duration is not None and not (np.isfinite(duration) and duration > 0):
         raise ExperimentError(f"duration must be a positive time in s (got {duration!r})")
     n = 1 if disturbance == "pulse" else int(seeds)
-    kw = dict(gain=gain, duration=duration, log_period=log_period)
+    kw = dict(gain=gain, duration=duration, log_period=log_period,
+              loop_cables=None if loop_cables is None else tuple(int(k) for k in loop_cables))
     out = [Case(preset, "ctc", "none", 0, **kw), Case(preset, "ctc+iff", "none", 0, **kw)]
+    if loop_cables is not None:     # a bad cable list is one message here, not a failed run in a worker
+        from diagrams.station import ScenarioError, scenario_model
+        from systems.controllers.computed_torque import ControllerSettingError
+        from systems.controllers.iff import piezo_cables
+        s = scenario_of(out[1])
+        try:
+            piezo_cables(scenario_model(s), s.loop.cables)
+        except (ScenarioError, ControllerSettingError) as e:
+            raise ExperimentError(f"loop cables {list(loop_cables)}: {e}") from None
     for k in range(n):
         out += [Case(preset, "ctc", disturbance, k, **kw), Case(preset, "ctc+iff", disturbance, k, **kw)]
     t_from, length = window_start(out[2]), scenario_of(out[2]).duration
@@ -232,12 +246,12 @@ def _spread(values) -> float:
 
 def experiment(disturbance: str, preset: str = "thesis", gain: float | None = None, seeds: int = 3,
                duration: float | None = None, log_period: float | None = None, scheduler: str | None = None,
-               executor=None, max_workers: int | None = None, progress: bool = True) -> dict:
+               executor=None, max_workers: int | None = None, progress: bool = True, loop_cables=None) -> dict:
     """Run every case through ``tensdrake.sweep.run_sweep`` and assemble Table 20 (mean and spread over the
     seeds), the IFF power flow and the mid-cable force fluctuations. Returns a dict with the runs kept
     under ``"runs"`` (arrays) for plotting and writing."""
     from tensdrake.sweep import run_sweep
-    todo = cases(disturbance, preset, gain, seeds, duration, log_period)
+    todo = cases(disturbance, preset, gain, seeds, duration, log_period, loop_cables)
     runs = run_sweep(run_case, todo, scheduler=scheduler, executor=executor, max_workers=max_workers,
                      progress=progress, desc=f"attenuation {disturbance} {preset}")
     ref_open, ref_closed = runs[0], runs[1]
@@ -281,6 +295,7 @@ def experiment(disturbance: str, preset: str = "thesis", gain: float | None = No
         "valid": not collapsed, "collapsed_runs": collapsed, "collapse_threshold_m": COLLAPSE_M,
         "disturbance": disturbance, "preset": preset, "seeds": len(per_seed),
         "gain_m_per_s": gain, "gains_m_per_s": ref_closed["gains"], "window_from_s": t_from,
+        "loop_cables": ref_closed["loop_cables"], "piezo_cables_moved": loop_cables is not None,
         "window_to_s": window_to, "duration_s": float(t[-1]),
         "attenuation_percent": {a: {**table[a], "spread": spread[a]} for a in AXES},
         "per_seed_percent": per_seed,

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from .common import CLIError, add_output, emit, sweep_errors
+from .common import CLIError, add_output, cable_numbers, emit, sweep_errors
 from .experiment_faults import register_faults
 
 
@@ -35,6 +35,11 @@ def register_attenuation(sub):
                         "the thesis's model, no limit; physical: tension-only prestressed manipulator, stroke and "
                         "sensor ranges), or 'both' (thesis and physical side by side)")
     p.add_argument("--gain", type=float, help="IFF gain g (m/s; default: the preset's, 70 as the thesis ran)")
+    p.add_argument("--loop-cables", metavar="LIST",
+                   help="IFF on these cables, numbers or names (e.g. a `tensdrake place` result): the piezo stacks are "
+                        "moved there, every cable keeping its home tension (scenario piezo_cables; a prestressed "
+                        "structure such as the physical preset's), in both the open and the closed loop "
+                        "(default: the preset's loop cables)")
     p.add_argument("--seeds", type=int, default=3, help="noise realisations (default 3; the pulse needs one)")
     p.add_argument("--duration", type=float, help="simulated time per run, s (default: the preset's 1.5 s)")
     p.add_argument("--workers", type=int, help="local processes (default: the CPU count)")
@@ -60,13 +65,16 @@ def run_attenuation(args):
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise CLIError(f"--duration: a positive time in s, got {args.duration}")
     presets = ["thesis", "physical"] if args.preset == "both" else [args.preset]
+    if args.loop_cables and len(presets) > 1:
+        raise CLIError("--loop-cables: name one preset (the cables are those of its structure), not 'both'")
+    loop = _loop_cables(args.loop_cables, presets[0]) if args.loop_cables else None
     out = {p: (Path(args.out) / p if len(presets) > 1 else Path(args.out)) for p in presets}
     computed = {}
     for preset in presets:          # every preset computed before anything is written
         with sweep_errors(at.ExperimentError, args.scheduler, "experiment"):
             computed[out[preset]] = at.experiment(args.disturbance, preset, args.gain, args.seeds, args.duration,
                                                   scheduler=args.scheduler, max_workers=args.workers,
-                                                  progress=not args.json)
+                                                  progress=not args.json, loop_cables=loop)
     written = at.write_many(computed)
     results = {p: written[out[p]] for p in presets}
     data = dict(results[presets[0]]) if len(presets) == 1 else {
@@ -76,13 +84,27 @@ def run_attenuation(args):
     emit(args, data, lambda d: _text(results, args.disturbance))
 
 
+def _loop_cables(text: str, preset: str) -> list[int]:
+    from diagrams.station import ScenarioError, load_scenario, preset_names
+    from .. import catalog
+    if preset not in preset_names():
+        raise CLIError(f"--preset: one of {', '.join(preset_names())} or both (got {preset!r})")
+    try:
+        model = catalog.load(load_scenario(preset).structure)
+    except ScenarioError as e:
+        raise CLIError(str(e)) from None
+    return cable_numbers(model, text, "--loop-cables")
+
+
 def _text(results, disturbance):
     from diagrams.experiments.attenuation import AXES, SIGNALS, THESIS_TABLE20
     heads = {"u": "du", "u_dot": "du/dt", "phi": "dphi", "phi_dot": "dphi/dt"}
     lines = [f"Table 20, {disturbance}: relative average power attenuation (%), mean +- spread over seeds (thesis)"]
     for preset, r in results.items():
         lines.append(f"  preset {preset}: {r['seeds']} seed(s), window from {r['window_from_s']:g} s, "
-                     f"{r['duration_s']:g} s runs, IFF gain {', '.join(f'{g:g}' for g in r['gains_m_per_s'])} m/s")
+                     f"{r['duration_s']:g} s runs, IFF gain {', '.join(f'{g:g}' for g in r['gains_m_per_s'])} m/s "
+                     f"on cables {', '.join(map(str, r['loop_cables']))}"
+                     f"{' (piezo stacks moved there)' if r['piezo_cables_moved'] else ''}")
         if not r["valid"]:
             left = ", ".join(f"{name} at {t:.3g} s" for name, t in r["collapsed_runs"].items())
             lines.append(f"    NOT VALID: runs left the reference by more than {1e3 * r['collapse_threshold_m']:g} mm "

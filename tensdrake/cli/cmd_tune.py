@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from .common import CLIError, add_command, emit, load_structure, parse_floats
+from .common import CLIError, add_command, cable_numbers, emit, load_structure, parse_floats
 
 THESIS_TIMES = "0.5,0.75,1.0,1.25,1.5"   # Table 16: 0, T/4, T/2, 3T/4, T of the ch. 8 trajectory
 COMPARED = ("single", "multi", "dvf", "ppf", "central")
@@ -335,18 +335,7 @@ def piezo_model(model, text: str, plants_file=None):
     from ..model import ModelError
     if plants_file:
         raise CLIError("--piezo-cables: the plants of --plants are already linearised; give one or the other")
-    names = [c.name for c in model.cables]
-    numbers = []
-    for item in (t.strip() for t in text.split(",")):
-        if item in names:
-            numbers.append(names.index(item) + 1)
-        elif item.isdigit() and 1 <= int(item) <= len(names):
-            numbers.append(int(item))
-        else:
-            raise CLIError(f"--piezo-cables: {item!r} is no cable of {model.name} (numbers 1..{len(names)} or "
-                           f"names {', '.join(names)})")
-    if len(set(numbers)) != len(numbers):
-        raise CLIError(f"--piezo-cables: a cable is listed twice in {text!r}")
+    numbers = cable_numbers(model, text, "--piezo-cables")
     try:
         return with_piezo_cables(model, numbers)
     except ModelError as e:

@@ -94,6 +94,23 @@ def parse_floats(text: str, what: str) -> list[float]:
         raise CLIError(f"{what}: expected comma-separated numbers, got {text!r}") from None
 
 
+def cable_numbers(model: Tensegrity, text: str, flag: str) -> list[int]:
+    """1-based numbers of the cables listed in ``text`` (numbers or names, comma-separated), no repeats."""
+    names = [c.name for c in model.cables]
+    numbers = []
+    for item in (t.strip() for t in text.split(",")):
+        if item in names:
+            numbers.append(names.index(item) + 1)
+        elif item.isdigit() and 1 <= int(item) <= len(names):
+            numbers.append(int(item))
+        else:
+            raise CLIError(f"{flag}: {item!r} is no cable of {model.name} (numbers 1..{len(names)} or "
+                           f"names {', '.join(names)})")
+    if len(set(numbers)) != len(numbers):
+        raise CLIError(f"{flag}: a cable is listed twice in {text!r}")
+    return numbers
+
+
 class sweep_errors:
     """Context manager: a sweep's failures as one-line CLI errors (``known``: the experiment's own
     settings error, passed through; the rest name the scheduler or the failed run)."""
