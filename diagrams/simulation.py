@@ -39,8 +39,11 @@ from .plant import build_diagram
 # stable iff (omega dt)^2 + 4 zeta omega dt < 4, i.e. omega dt < 2 (sqrt(1 + zeta^2) - zeta): 2 undamped,
 # ~1.3 for the damped top modes of the thesis structures (the limit is sharp: tests/test_simulation.py
 # runs the planar example at 0.98 and 1.02 of it). The automatic step is 1.0 / omega_max: a margin of
-# ~30 % or more below the limit, for the nonlinearity the linear modes do not see.
+# ~30 % or more below the limit, for the nonlinearity the linear modes do not see, and at most
+# STABLE_LIMIT_FRACTION of the limit: a heavily damped top mode (zeta > 0.75) puts 1 / omega above it
+# (manipulator-prestressed: 7.26e-5 s against a limit of 6.96e-5 s, and a passive run went slack in 20 ms).
 STABLE_OMEGA_DT = 1.0
+STABLE_LIMIT_FRACTION = 0.9
 MAX_TIME_STEP = 1e-3  # s: the automatic step never exceeds it (the thesis's solver step)
 DEFAULT_INTEGRATOR, DEFAULT_ACCURACY, DEFAULT_MAX_STEP = "runge_kutta3", 1e-3, 1e-3   # continuous plant
 RECORDING_FPS = 64.0  # = the visualisers' default publish rate, so every frame is a published state
@@ -68,7 +71,8 @@ class TimeStepError(ModelError):
 class StepLimit:
     """The discrete plant's step bounds from the linear modes (all cables counted taut)."""
     limit: float           # s: above it the explicit cable forces make the step unstable
-    stable: float          # s: the automatic step (STABLE_OMEGA_DT / omega_max, capped at MAX_TIME_STEP)
+    stable: float          # s: the automatic step (STABLE_OMEGA_DT / omega_max, at most STABLE_LIMIT_FRACTION
+                           # of the limit and MAX_TIME_STEP)
     frequency_Hz: float    # the mode that sets the limit (nan: no elastic mode)
     damping_ratio: float
     source: str            # where the modes were taken
@@ -128,7 +132,8 @@ class SimulationResult:
 
 def step_limit(model: Tensegrity, rest_lengths=None) -> StepLimit:
     """The explicit stability limit min_i 2 (sqrt(1 + zeta_i^2) - zeta_i) / omega_i over the modes, and
-    the automatic step STABLE_OMEGA_DT / omega_max (capped at MAX_TIME_STEP).
+    the automatic step STABLE_OMEGA_DT / omega_max (at most STABLE_LIMIT_FRACTION of the limit and
+    MAX_TIME_STEP).
 
     The modes are the continuous model's with every cable counted taut (a slack cable may tighten
     during the run), at the static equilibrium, or at the model configuration when there is none (a
@@ -150,13 +155,14 @@ def step_limit(model: Tensegrity, rest_lengths=None) -> StepLimit:
     z = np.asarray(modes.damping_ratios, float)
     limits = 2.0 * (np.sqrt(1.0 + z * z) - z) / w
     i = int(np.argmin(limits))
-    return StepLimit(float(limits[i]), min(MAX_TIME_STEP, STABLE_OMEGA_DT / float(w.max())),
-                     float(w[i] / (2.0 * math.pi)), float(z[i]), source)
+    stable = min(MAX_TIME_STEP, STABLE_OMEGA_DT / float(w.max()), STABLE_LIMIT_FRACTION * float(limits[i]))
+    return StepLimit(float(limits[i]), stable, float(w[i] / (2.0 * math.pi)), float(z[i]), source)
 
 
 def stable_time_step(model: Tensegrity, rest_lengths=None, bilateral: bool = False) -> float:
-    """The automatic discrete step: STABLE_OMEGA_DT / omega_max, capped at MAX_TIME_STEP (see
-    :func:`step_limit`; every cable counts taut whatever ``bilateral`` says)."""
+    """The automatic discrete step: STABLE_OMEGA_DT / omega_max, at most STABLE_LIMIT_FRACTION of the
+    explicit limit and MAX_TIME_STEP (see :func:`step_limit`; every cable counts taut whatever
+    ``bilateral`` says)."""
     return step_limit(model, rest_lengths).stable
 
 

@@ -107,6 +107,20 @@ def test_stable_time_step_is_below_the_explicit_limit():
     assert dt <= 1.0 / (2 * math.pi * modes.frequencies_Hz[-1]) + 1e-15
 
 
+def test_auto_step_stays_below_the_limit_of_a_heavily_damped_top_mode():
+    """manipulator-prestressed: its fastest mode is so damped that 1 / omega_max is above the explicit
+    limit; the automatic step keeps 10 % below the limit, and a passive run from home stays there
+    (before: a cable went slack within 20 ms)."""
+    m = catalog.load("manipulator-prestressed")
+    lim = step_limit(m)
+    modes, _ = multibody_modes(m, bilateral=True)
+    assert 1.0 / (2 * math.pi * max(modes.frequencies_Hz)) > lim.limit           # the case this guards
+    assert lim.stable == pytest.approx(0.9 * lim.limit, rel=1e-12)
+    res = simulate(m, 0.03, progress=False)
+    assert res.settings.time_step == lim.stable
+    assert res.tensions.min() > 99.0 and np.abs(res.v).max() < 1e-6        # the 100 N home, at rest
+
+
 def test_auto_step_survives_slack_cables_tightening():
     # Every manipulator cable 1 % too long: all slack, no equilibrium, the structure drops until the
     # cables catch it. The automatic step counts every cable taut, so the run stays finite and bounded.
@@ -216,7 +230,7 @@ def test_explicit_step_limit_is_sharp():
     modes, _ = multibody_modes(m, bilateral=True)
     w, z = 2 * math.pi * modes.frequencies_Hz[0], modes.damping_ratios[0]
     assert lim.limit == pytest.approx(2 * (math.sqrt(1 + z * z) - z) / w, rel=1e-12)
-    assert lim.stable == min(1e-3, 1 / w) and lim.stable < lim.limit
+    assert lim.stable == min(1e-3, 1 / w, 0.9 * lim.limit) and lim.stable < lim.limit
     q0 = Kinematics(m).q0
     growth = []
     for f in (0.98, 1.02):

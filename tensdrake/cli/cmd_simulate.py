@@ -29,8 +29,8 @@ def register(sub):
     p.add_argument("--duration", type=float, required=True, help="simulated time, s (> 0)")
     p.add_argument("--time-step", default="auto",
                    help="discrete plant step in s; 0 = continuous plant with an error-controlled integrator; "
-                        "'auto' (default) = a stable step from the modes (1 / omega_max). A step above the "
-                        "explicit stability limit is refused unless --force")
+                        "'auto' (default) = a stable step from the modes (1 / omega_max, at most 0.9 of the limit). "
+                        "A step above the explicit stability limit is refused unless --force")
     p.add_argument("--force", action="store_true",
                    help="run a discrete step above the explicit stability limit anyway (it will likely diverge)")
     p.add_argument("--bilateral", action="store_true", help="cables may push (the thesis's model)")
