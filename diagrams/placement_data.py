@@ -104,3 +104,30 @@ def with_piezo_cables(model: Tensegrity, numbers) -> Tensegrity:
         L0 = float(rest_length_for_tension(c.prestress, L[i], c.specific_stiffness, la, ca))
         cables.append(replace(c, actuation=actuation, piezo=piezo, rest_length=L0))
     return replace(model, cables=tuple(cables))
+
+
+def self_consistent_placement(model: Tensegrity, place, max_rounds: int = 8):
+    """Place, move the piezo stacks to the choice, and place again on the moved structure (the stacks
+    change the stiffness, hence the modes the criteria weigh) until the choice repeats.
+
+    ``place(data)`` chooses on one :class:`ModalData` and returns (1-based cable numbers, record). Returns
+    (rounds, status): each round's ``piezo_cables`` (where the stacks were), ``chosen`` and ``record``;
+    status ``"fixed point"`` (the structure with its stacks on the choice chooses it again), ``"cycle"``
+    (an earlier choice came back) or ``"not converged"`` after ``max_rounds``."""
+    if max_rounds < 1:
+        raise ValueError(f"max_rounds must be >= 1 (got {max_rounds})")
+    stacks = sorted(k + 1 for k, c in enumerate(model.cables) if c.actuation == "piezo")
+    structure, rounds, seen = model, [], set()
+    for _ in range(max_rounds):
+        data, _ = multibody_modal_data(structure)
+        chosen, record = place(data)
+        chosen = sorted(int(k) for k in chosen)
+        rounds.append({"piezo_cables": stacks, "chosen": chosen, "record": record})
+        if chosen == stacks:
+            return rounds, "fixed point"
+        if tuple(chosen) in seen:
+            return rounds, "cycle"
+        seen.add(tuple(stacks))
+        seen.add(tuple(chosen))
+        stacks, structure = chosen, with_piezo_cables(model, chosen)
+    return rounds, "not converged"

@@ -108,3 +108,63 @@ def test_tune_piezo_cables_bad_input_is_one_line(capsys, bad, why):
     assert main(["tune", "manipulator-prestressed", "--hold", "model", "--piezo-cables", bad]) == 2
     err = capsys.readouterr().err
     assert why in err and "Traceback" not in err
+
+
+def test_iterated_placement_re_places_on_the_moved_structure(model, capsys):
+    """--iterate: round 1 is the plain placement; round k + 1 places on the structure with the stacks on
+    round k's choice, checked here by an independent placement on that structure. On this design the
+    rounds do not settle: DEGC falls into a two-round cycle (README)."""
+    import json
+    from diagrams.placement_data import multibody_modal_data, with_piezo_cables
+    from tensdrake.cli import main
+    assert main(["place", "manipulator-prestressed", "--criterion", "degc", "--n", "6", "--iterate", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    rounds = d["iterations"]
+    assert rounds[0]["piezo_cables"] == [f"C{k}" for k in range(7, 13)]
+    assert rounds[0]["cables"] == ["C3", "C4", "C6", "C9", "C16", "C18"]
+    for a, b in zip(rounds, rounds[1:]):
+        assert b["piezo_cables"] == a["cables"]
+    moved = with_piezo_cables(model, rounds[0]["cable_numbers"])
+    again = study.vibration_study([multibody_modal_data(moved)[0]], "degc", 6)["records"][0]
+    assert again["cable_numbers"] == rounds[1]["cable_numbers"]
+    assert again["objective"] == pytest.approx(rounds[1]["objective"], rel=1e-12)
+    assert d["self_consistent"] == "cycle" and d["cable_numbers"] == rounds[-1]["cable_numbers"]
+    assert rounds[-1]["cable_numbers"] in [r["cable_numbers"] for r in rounds[:-1]]
+
+
+class _Cable:
+    def __init__(self, piezo):
+        self.actuation = "piezo" if piezo else "spool"
+
+
+class _Structure:
+    def __init__(self, stacks, n=6):
+        self.stacks, self.cables = sorted(stacks), [_Cable(k + 1 in stacks) for k in range(n)]
+
+
+@pytest.mark.parametrize("choices, status, rounds", [
+    ({(1, 2): [3, 4], (3, 4): [3, 4]}, "fixed point", 2),
+    ({(1, 2): [3, 4], (3, 4): [5, 6], (5, 6): [3, 4]}, "cycle", 3),
+    ({(1, 2): [1, 2]}, "fixed point", 1),
+    ({(1, 2): [3, 4], (3, 4): [1, 2]}, "cycle", 2),
+])
+def test_rounds_stop_at_a_fixed_point_or_a_cycle(monkeypatch, choices, status, rounds):
+    """The bookkeeping alone, on a stand-in structure whose choice is a lookup of where its stacks are."""
+    import diagrams.placement_data as pd
+    monkeypatch.setattr(pd, "multibody_modal_data", lambda s: (s, {}))
+    monkeypatch.setattr(pd, "with_piezo_cables", lambda model, chosen: _Structure(chosen))
+    out, got = pd.self_consistent_placement(_Structure([1, 2]), lambda s: (choices[tuple(s.stacks)], {}))
+    assert got == status and len(out) == rounds
+    many = {(k, k + 1): [k + 1, k + 2] for k in range(1, 5)}      # never repeats within 3 rounds
+    assert pd.self_consistent_placement(_Structure([1, 2]), lambda s: (many[tuple(s.stacks)], {}),
+                                        max_rounds=3)[1] == "not converged"
+
+
+def test_iterate_bad_input_is_one_line(capsys):
+    from tensdrake.cli import main
+    for args, why in ((["manipulator-prestressed", "--criterion", "degc", "--n", "all"], "one size"),
+                      (["manipulator-prestressed", "--criterion", "sensitivity", "--n", "6"], "one size"),
+                      (["tower", "--criterion", "degc", "--n", "6"], "nodal FEM")):
+        assert main(["place", *args, "--iterate"]) == 2
+        err = capsys.readouterr().err
+        assert why in err and "Traceback" not in err

@@ -14,6 +14,7 @@ from ..model import ModelError
 from .common import CLIError, add_command, emit, load_structure
 
 CRITERIA = ("sensitivity", "degc", "dego", "debi")
+MAX_ROUNDS = 8
 
 
 def register(sub):
@@ -51,6 +52,10 @@ def register(sub):
                    help="vibration criteria: solve the sizes on a dask.distributed scheduler (tcp://host:port)")
     p.add_argument("--plot", metavar="FILE", help="save a figure (PNG/PDF): the curves for --n all, else the "
                                                   "chosen cables on the structure")
+    p.add_argument("--iterate", action="store_true",
+                   help="a structure placed through the multibody model (a free platform): move the piezo stacks to "
+                        "the choice and place again on the moved structure, until the choice repeats (at most "
+                        f"{MAX_ROUNDS} rounds); the record is the last round's, with every round under 'iterations'")
 
 
 def _n(text: str):
@@ -82,7 +87,14 @@ def run(args):
              else None)
     if sweep is not None and args.criterion == "sensitivity":
         raise CLIError("--workers / --scheduler parallelise the vibration criteria (degc, dego, debi)")
+    if args.iterate and (args.criterion == "sensitivity" or n == "all"):
+        raise CLIError("--iterate re-places one size (--n N) with a vibration criterion (degc, dego, debi)")
     model = load_structure(args.structure)
+    if args.iterate:
+        from diagrams.placement_data import free_platforms
+        if not free_platforms(model):
+            raise CLIError(f"--iterate: {model.name} is placed by the nodal FEM, whose cables have no piezo stacks "
+                           f"to move; it applies to a free-platform structure (the multibody route)")
     kw = dict(seed=args.seed) if args.solver == "ga" else {}
     if args.solver == "exact":
         kw.update(engine=args.engine, time_limit=args.time_limit)
@@ -104,6 +116,9 @@ def run(args):
                 raise CLIError(f"--n {n}: {model.name} has {N} cables")
             res = study.vibration_study(ops, args.criterion, n, args.solver, basis_free=not args.per_mode,
                                         multi_op=args.multi_op, sweep=sweep, **kw)
+            if args.iterate:
+                res = _iterate(model, args, n, res, kw)
+                ops = [res.pop("data")]
             records = res["records"]
             settings.update(basis_free=not args.per_mode, multi_op=args.multi_op, **notes)
             extra = {k: res[k] for k in ("modes", "frequencies_Hz", "dropped_modes")}
@@ -134,6 +149,29 @@ def _operating_points(model, args):
     return [data], notes
 
 
+def _iterate(model, args, n, first, kw) -> dict:
+    """--iterate: rounds of placement on the structure with the stacks moved to the last choice."""
+    from diagrams.placement_data import self_consistent_placement
+    from ..placement import study
+    last = {}
+
+    def place(data):
+        # round 1 is the placement already solved on the model as it is
+        res = first if not last else study.vibration_study([data], args.criterion, n, args.solver,
+                                                           basis_free=not args.per_mode, multi_op=args.multi_op, **kw)
+        last.update(res=res, data=data)
+        return res["records"][0]["cable_numbers"], res["records"][0]
+    rounds, status = self_consistent_placement(model, place, MAX_ROUNDS)
+    names = [c.name for c in model.cables]
+    res = dict(last["res"], data=last["data"])
+    res["records"][0].update(
+        self_consistent=status,
+        iterations=[{"piezo_cables": [names[k - 1] for k in r["piezo_cables"]],
+                     "cables": r["record"]["cables"], "cable_numbers": r["chosen"],
+                     "objective": r["record"]["objective"]} for r in rounds])
+    return res
+
+
 def _plot(args, model, records, positions, res):
     import matplotlib
     matplotlib.use("Agg")
@@ -162,4 +200,9 @@ def _text(out) -> str:
         least = f"; least reached mode {lm['index']} ({lm['frequency_Hz']:.4g} Hz)" if lm else ""
         lines.append(f"  n = {r['n']:3d}: {', '.join(r['cables'])}  objective {r['objective']:.6g} ({proof}, "
                      f"{r['solve_s']:.3g} s){least}")
+        for k, it in enumerate(r.get("iterations", [])):
+            lines.append(f"    round {k + 1}: stacks on {', '.join(it['piezo_cables'])} -> {', '.join(it['cables'])} "
+                         f"(objective {it['objective']:.6g})")
+        if "self_consistent" in r:
+            lines.append(f"    {r['self_consistent']} after {len(r['iterations'])} round(s)")
     return "\n".join(lines)
