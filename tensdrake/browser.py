@@ -65,7 +65,8 @@ def screenshot(page: str | os.PathLike, png: str | os.PathLike, width: int = 110
                 _, err = proc.communicate(timeout=timeout_s / attempts)
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
-                proc.communicate()
+                proc.wait()                 # not communicate(): a survivor holding the pipe would block it
+                proc.stderr.close()
                 continue
         if png.is_file():
             return png
