@@ -149,10 +149,12 @@ def main(argv=None) -> int:
     return finish(args, pose, d, sel, started)
 
 
-def finish(args, pose, d, sel, started) -> int:
+def finish(args, pose, d, sel, started, extra=None) -> int:
+    """Print (and with --out write) the design found: its pose, added cables, ``extra`` and the wall time."""
     out = {"pose_vector": pose.vector().tolist(), "pose": pose.as_dict(), "displacement_m": d,
            "added_cables": [list(c) for c in sel.added], "added_length_m": sel.added_length,
-           "added_mass_kg": sel.added_mass, "t_min_N": args.t_min, "wall_s": time.perf_counter() - started}
+           "added_mass_kg": sel.added_mass, "t_min_N": args.t_min, **(extra or {}),
+           "wall_s": time.perf_counter() - started}
     print(json.dumps(out, indent=1))
     if args.out:
         write_json(args.out, out)

@@ -24,7 +24,6 @@ pose change, then the least added length):
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -34,11 +33,10 @@ from scipy.optimize import minimize
 
 from diagrams.trajectory_loads import design_times, motion_loads, reference_motion
 from tensdrake import catalog, prestress as ps
-from tensdrake.io import write_json
 from tensdrake.kinematics import Kinematics
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from prestress_design import alternate, loads_for  # noqa: E402
+from prestress_design import alternate, finish, loads_for  # noqa: E402
 
 
 def relaxation(base, pose, n):
@@ -151,16 +149,8 @@ def main(argv=None) -> int:
     branches = sorted((r for r in rows if r[0] == fewest), key=lambda r: r[1])[:2]
     finals = [alternate(base, args, milp_at, b[2], b[3], b[1], log, tag=f"{i}") for i, b in enumerate(branches)]
     count, d, pose, sel = min(finals, key=lambda r: (r[0], r[1]))
-    out = {"pose_vector": pose.vector().tolist(), "pose": pose.as_dict(), "displacement_m": d,
-           "added_cables": [list(c) for c in sel.added], "added_length_m": sel.added_length,
-           "added_mass_kg": sel.added_mass, "t_min_N": args.t_min, "motion": "joints"}
     log("checking every 1 ms ...")
-    out.update(check(base, pose, sel.added, args.t_min))
-    out["wall_s"] = time.perf_counter() - started
-    print(json.dumps(out, indent=1))
-    if args.out:
-        write_json(args.out, out)
-    return 0
+    return finish(args, pose, d, sel, started, {"motion": "joints", **check(base, pose, sel.added, args.t_min)})
 
 
 if __name__ == "__main__":
