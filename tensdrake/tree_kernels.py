@@ -328,18 +328,31 @@ class CableWorkspace:
         return self.copy()
 
 
+def _tree_views_py(I, Rl):
+    """The workspace's tables as 2-D views: joints and cable ends (ints), the joint constants and state,
+    the cable constants, the body states (reals); both kernels read them so."""
+    nj, nb, n = I[_H_NJ], I[_H_NB], I[_H_N]
+    return (I[I[_O_JOINTS]:I[_O_JOINTS] + 5 * nj].reshape((nj, 5)),
+            I[I[_O_CABLES]:I[_O_CABLES] + 2 * n].reshape((n, 2)),
+            Rl[I[_O_JC]:I[_O_JC] + 27 * nj].reshape((nj, 27)),
+            Rl[I[_O_JS]:I[_O_JS] + 14 * nj].reshape((nj, 14)),
+            Rl[I[_O_CC]:I[_O_CC] + 10 * n].reshape((n, 10)),
+            Rl[I[_O_BODIES]:I[_O_BODIES] + 18 * nb].reshape((nb, 18)))
+
+
+if numba is not None:  # inlined into the kernels
+    _tree_views = numba.njit(inline="always")(_tree_views_py)
+else:  # pragma: no cover
+    _tree_views = _tree_views_py
+
+
 def _cable_kernel_py(x, I, Rl):
     """Generalised forces, tensions, lengths, rates into the ``out`` block from the state x = [q, v]
     (the generic path's equations; the layout above)."""
     nj, nb, n, nq, nv = I[_H_NJ], I[_H_NB], I[_H_N], I[_H_NQ], I[_H_NV]
     bilateral = I[_H_BILATERAL] != 0
-    J = I[I[_O_JOINTS]:I[_O_JOINTS] + 5 * nj].reshape((nj, 5))
-    CB = I[I[_O_CABLES]:I[_O_CABLES] + 2 * n].reshape((n, 2))
-    JC = Rl[I[_O_JC]:I[_O_JC] + 27 * nj].reshape((nj, 27))
-    JS = Rl[I[_O_JS]:I[_O_JS] + 14 * nj].reshape((nj, 14))
-    CC = Rl[I[_O_CC]:I[_O_CC] + 10 * n].reshape((n, 10))
+    J, CB, JC, JS, CC, B = _tree_views(I, Rl)
     CMD = Rl[I[_O_CMD]:I[_O_CMD] + 3 * n].reshape((n, 3))
-    B = Rl[I[_O_BODIES]:I[_O_BODIES] + 18 * nb].reshape((nb, 18))
     W = Rl[I[_O_WRENCH]:I[_O_WRENCH] + 12 * nb].reshape((nb, 12))
     out = Rl[I[_O_OUT]:I[_O_OUT] + nv + 3 * n]
 
@@ -522,20 +535,15 @@ def _cable_jacobian_py(I, Rl, Jout):
     rotation about axis a (through the joint's M origin p_M) by a x (p - p_M), per unit v_k of a slide
     along a by a; so u . dp/dv_k = a . ((p - p_M) x u) or a . u (the axes of the generalised-force pass
     above)."""
-    nj, nb, n, nv = I[_H_NJ], I[_H_NB], I[_H_N], I[_H_NV]
-    J = I[I[_O_JOINTS]:I[_O_JOINTS] + 5 * nj].reshape((nj, 5))
-    CB = I[I[_O_CABLES]:I[_O_CABLES] + 2 * n].reshape((n, 2))
-    JC = Rl[I[_O_JC]:I[_O_JC] + 27 * nj].reshape((nj, 27))
-    JS = Rl[I[_O_JS]:I[_O_JS] + 14 * nj].reshape((nj, 14))
-    CC = Rl[I[_O_CC]:I[_O_CC] + 10 * n].reshape((n, 10))
-    B = Rl[I[_O_BODIES]:I[_O_BODIES] + 18 * nb].reshape((nb, 18))
+    nj, nb, n = I[_H_NJ], I[_H_NB], I[_H_N]
+    J, CB, JC, JS, CC, B = _tree_views(I, Rl)
     placing = np.full(nb, -1, dtype=np.int64)  # the joint whose child a body is (-1: the world)
     for j in range(nj):
         placing[J[j, 2]] = j
     Jout[:, :] = 0.0
+    pts = np.empty((2, 3))
     for i in range(n):
         # both ends in world, the unit vector a -> b
-        pts = np.empty((2, 3))
         for e in range(2):
             s, o = CB[i, e], 3 * e
             for r in range(3):
@@ -554,6 +562,8 @@ def _cable_jacobian_py(I, Rl, Jout):
                 ex, ey, ez = px - JS[j, 9], py - JS[j, 10], pz - JS[j, 11]
                 # (p - p_M) x u: what an angular axis is dotted with
                 cx, cy, cz = ey * uz - ez * uy, ez * ux - ex * uz, ex * uy - ey * ux
+                # the generalised-force pass's projection with t = (p - p_M) x u, f = u, written out again:
+                # one inlined helper for both costs the cable kernel 10 % and this one 70 % (numba 0.68)
                 if kind == 1 or kind == 2:  # revolute / prismatic about / along R_WF axis
                     a0 = JS[j, 0] * JC[j, 24] + JS[j, 1] * JC[j, 25] + JS[j, 2] * JC[j, 26]
                     a1 = JS[j, 3] * JC[j, 24] + JS[j, 4] * JC[j, 25] + JS[j, 5] * JC[j, 26]
