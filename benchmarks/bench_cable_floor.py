@@ -11,9 +11,9 @@ stepped with, in turn (each row adds one thing to the one before; CPU us per ste
 3. a Python system writing zeros there (the Python call itself, with ``SetFromVector``);
 4. the same reading the plant's state (``EvalBasicVector(...).get_value()``);
 5. the same running the compiled cable kernel on that state, its buffers on the system;
-6. the cable evaluator of ``systems.cables`` (per-context buffers in a cache entry, five inputs, one
+6. the cable evaluator of ``tensdrake.systems.cables`` (per-context buffers in a cache entry, five inputs, one
    packed output) with its Demultiplexer, added flat;
-7. ``CableForces`` as ``diagrams.plant.add_cables`` adds it (the same in a nested Diagram).
+7. ``CableForces`` as ``tensdrake.diagrams.plant.add_cables`` adds it (the same in a nested Diagram).
 
 Then the same Python operations timed in a tight loop (warm caches) and the kernel after a cache flush.
 The difference between the two is the point: after the plant's step every Python operation runs on
@@ -37,8 +37,8 @@ from pydrake.systems.primitives import AffineSystem, Demultiplexer
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_peer import Passive  # noqa: E402
 
-from diagrams.plant import add_cables, build_plant  # noqa: E402
-from systems.cables import CableEvaluator, joint_tree  # noqa: E402
+from tensdrake.diagrams.plant import add_cables, build_plant  # noqa: E402
+from tensdrake.systems.cables import CableEvaluator, joint_tree  # noqa: E402
 from tensdrake import cable_law  # noqa: E402
 from tensdrake.tree_kernels import CableWorkspace, cable_kernel  # noqa: E402
 

@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/bench_cables.py [--budget 0.05] [--sizes 9 18 100 300] [--json]
 
-Each row builds a plant and its cable system (diagrams.plant for catalog structures; random cables on
+Each row builds a plant and its cable system (tensdrake.diagrams.plant for catalog structures; random cables on
 N ~ 4n/9 free bodies otherwise: 1 in 6 ends on the world, half piezo, some slack) and times, after the
 plant-state input changed, the evaluation of
 
@@ -29,7 +29,7 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import SpatialInertia
 
-from systems.cables import FAST_KERNELS, CableAttachments, CableForces, joint_tree
+from tensdrake.systems.cables import FAST_KERNELS, CableAttachments, CableForces, joint_tree
 from tensdrake.model import Cable, Node, Piezo, Tensegrity
 
 SIZES = (9, 18, 100, 300)
@@ -79,8 +79,8 @@ def random_setup(n_cables: int, seed: int = 0):
 
 def catalog_setup(name: str):
     """(plant, context, model, attachments) of a catalog structure at its model configuration, built by
-    diagrams.plant; rest lengths 0.1 % below the cable lengths (all taut)."""
-    from diagrams.plant import build_diagram
+    tensdrake.diagrams.plant; rest lengths 0.1 % below the cable lengths (all taut)."""
+    from tensdrake.diagrams.plant import build_diagram
     from tensdrake import catalog
     from tensdrake.kinematics import Kinematics
     model = catalog.load(name)
@@ -136,7 +136,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--budget", type=float, default=0.05, help="seconds of calls per measurement (default 0.05)")
     ap.add_argument("--sizes", type=int, nargs="*", default=list(SIZES), help="random-cable rows")
-    ap.add_argument("--catalog", nargs="*", default=list(CATALOG), help="catalog structures (diagrams.plant)")
+    ap.add_argument("--catalog", nargs="*", default=list(CATALOG), help="catalog structures (tensdrake.diagrams.plant)")
     ap.add_argument("--json", action="store_true", help="one JSON document instead of the table")
     args = ap.parse_args(argv)
     # The numpy fallback of the fast path *is* the generic code on float arrays: one column.

@@ -21,9 +21,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from diagrams.experiments.run import RunError, run
-from diagrams.station import build_station, ctc_loop_plants, load_scenario, with_disturbance
-from systems import disturbances as dist
+from tensdrake.diagrams.experiments.run import RunError, run
+from tensdrake.diagrams.scenario import load_scenario, with_disturbance
+from tensdrake.diagrams.station import build_station
+from tensdrake.diagrams.station_linearization import ctc_loop_plants
+from tensdrake.systems import disturbances as dist
 
 
 def _case(label, s):

@@ -20,7 +20,7 @@ from dataclasses import replace
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from diagrams import station
+from tensdrake.diagrams import scenario, station
 from tensdrake import cable_law
 from tensdrake.allocation import allocate
 
@@ -31,7 +31,7 @@ def _best(f, number: int, repeat: int) -> float:
 
 
 def sample_costs(preset: str, at: float, number: int, repeat: int) -> dict:
-    s = replace(station.with_disturbance(station.load_scenario(preset), "none"), duration=at)
+    s = replace(scenario.with_disturbance(scenario.load_scenario(preset), "none"), duration=at)
     st = station.build_station(s)
     sim = Simulator(st.diagram)
     root = sim.get_mutable_context()

@@ -15,9 +15,10 @@ import argparse
 import json
 from dataclasses import replace
 
-from diagrams.experiments.monitor import MonitorConfig
-from diagrams.experiments.run import run
-from diagrams.station import build_station, load_scenario
+from tensdrake.diagrams.experiments.monitor import MonitorConfig
+from tensdrake.diagrams.experiments.run import run
+from tensdrake.diagrams.scenario import load_scenario
+from tensdrake.diagrams.station import build_station
 
 
 def main(argv=None):

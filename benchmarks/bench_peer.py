@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+from types import SimpleNamespace
 import importlib.util
 import json
 import os
@@ -46,8 +47,8 @@ from pathlib import Path
 
 import numpy as np
 
-from diagrams.equilibrium import home_rest_lengths
-from diagrams.simulation import simulate, stable_time_step
+from tensdrake.diagrams.equilibrium import home_rest_lengths
+from tensdrake.diagrams.simulation import simulate, stable_time_step
 from tensdrake import catalog
 from tensdrake.kinematics import Kinematics
 
@@ -145,14 +146,16 @@ class CallbackCounter:
 
 
 def _station():
-    """(station module, runner module) or None while diagrams.station does not exist (another module's:
+    """(station module, runner module) or None while tensdrake.diagrams.station does not exist (another module's:
     the benchmark runs the closed loop as soon as it is there)."""
     try:
-        from diagrams import station
-        from diagrams.experiments import run as runner
+        from tensdrake.diagrams import scenario, station
+        from tensdrake.diagrams.experiments import run as runner
     except ImportError:
         return None
-    return station, runner
+    api = SimpleNamespace(build_station=station.build_station, load_scenario=scenario.load_scenario,
+                          with_disturbance=scenario.with_disturbance)
+    return api, runner
 
 
 SCENARIO_ROW = "thesis scenario (CTC + IFF + filters + saturation + noise)"
@@ -180,7 +183,7 @@ def thesis_scenario(duration: float, disturbance: str = "noise", **plant):
 
 
 def station_runner(**plant):
-    """The full thesis scenario's timed run (wall s, cpu s), or None without diagrams.station."""
+    """The full thesis scenario's timed run (wall s, cpu s), or None without tensdrake.diagrams.station."""
     if _station() is None:
         return None
     station, runner = _station()
@@ -271,7 +274,7 @@ def block_costs(duration: float, repeat: int) -> dict:
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import LogVectorOutput
-    from diagrams.plant import add_cables, build_plant
+    from tensdrake.diagrams.plant import add_cables, build_plant
     p = Passive("manipulator")
     variants = {"sampled": (True, False, False), "plant": (False, False, False), "cables": (False, True, False),
                 "loggers": (False, True, True)}
@@ -307,8 +310,8 @@ def block_costs(duration: float, repeat: int) -> dict:
 _MEMORY_RUNS = {
     "passive": "from bench_peer import Passive; Passive('manipulator')({duration!r})",
     "scenario": ("import bench_peer; bench_peer.IFF_GAIN = {gain!r}; from bench_peer import thesis_scenario; "
-                 "from diagrams.station import build_station; "
-                 "from diagrams.experiments.run import run; "
+                 "from tensdrake.diagrams.station import build_station; "
+                 "from tensdrake.diagrams.experiments.run import run; "
                  "run(build_station(thesis_scenario({duration!r})), progress=False)"),
 }
 
@@ -457,7 +460,7 @@ def main(argv=None):
     if peer is None:
         print(f"(peer not run: {why})")
     if scenario is None and "scenario" not in args.skip:
-        print("(thesis scenario not run: diagrams.station does not exist yet)")
+        print("(thesis scenario not run: tensdrake.diagrams.station does not exist yet)")
     for plant, t in STOPPED.items():
         print(f"(thesis scenario{' ' + str(dict(plant)) if plant else ''}: the monitor stopped the run at {t:.3f} s "
               "(it left the trajectory); its row is per simulated second of what ran)")

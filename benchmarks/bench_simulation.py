@@ -1,6 +1,6 @@
 """Wall time per simulated second of a passive run (plant + cables), S3 simplex and ch.-8 manipulator.
 
-Rows from ``diagrams.simulation.simulate`` (loggers at 1 ms included): the discrete plant at its stable
+Rows from ``tensdrake.diagrams.simulation.simulate`` (loggers at 1 ms included): the discrete plant at its stable
 step (1 / omega_max from the modes), the continuous plant with the error-controlled integrator (RK3,
 the thesis's accuracy 1e-3 and max step 1 ms), and the continuous plant with fixed-step semi-explicit
 Euler at the stable step. Every run starts 1 mrad off the equilibrium so the integrators have motion
@@ -26,8 +26,8 @@ import time
 
 import numpy as np
 
-from diagrams.equilibrium import home_rest_lengths
-from diagrams.simulation import simulate, stable_time_step
+from tensdrake.diagrams.equilibrium import home_rest_lengths
+from tensdrake.diagrams.simulation import simulate, stable_time_step
 from tensdrake import catalog
 from tensdrake.kinematics import Kinematics
 
@@ -65,7 +65,7 @@ def discrete_variants(name: str, duration: float, repeat: int) -> list[dict]:
     """The discrete plant at its stable step, no loggers: alone, + cables (generalised), + cables (spatial)."""
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
-    from diagrams.plant import add_cables, build_plant
+    from tensdrake.diagrams.plant import add_cables, build_plant
     m = catalog.load(name)
     op = home_rest_lengths(m)
     dt = stable_time_step(m, op.rest_lengths, op.bilateral)

@@ -17,8 +17,9 @@ import json
 import time
 from dataclasses import replace
 
-from diagrams.experiments.run import RunError, run
-from diagrams.station import CtcConfig, Scenario, build_station, load_scenario, with_disturbance
+from tensdrake.diagrams.experiments.run import RunError, run
+from tensdrake.diagrams.scenario import CtcConfig, Scenario, load_scenario, with_disturbance
+from tensdrake.diagrams.station import build_station
 
 CTC_CABLES = [1, 2, 3, 4, 5, 6, 13, 14, 15, 16, 17, 18]
 

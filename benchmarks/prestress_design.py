@@ -39,7 +39,7 @@ import time
 
 import numpy as np
 
-from diagrams.trajectory_loads import design_times, motion_loads, reference_motion
+from tensdrake.diagrams.trajectory_loads import design_times, motion_loads, reference_motion
 from tensdrake import catalog, prestress as ps
 from tensdrake.io import write_json
 

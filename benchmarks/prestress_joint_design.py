@@ -31,7 +31,7 @@ import time
 import numpy as np
 from scipy.optimize import minimize
 
-from diagrams.trajectory_loads import design_times, motion_loads, reference_motion
+from tensdrake.diagrams.trajectory_loads import design_times, motion_loads, reference_motion
 from tensdrake import catalog, prestress as ps
 from tensdrake.kinematics import Kinematics
 

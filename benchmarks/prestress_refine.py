@@ -29,7 +29,7 @@ import time
 
 import numpy as np
 
-from diagrams.trajectory_loads import check_times, design_times, motion_loads, reference_motion
+from tensdrake.diagrams.trajectory_loads import check_times, design_times, motion_loads, reference_motion
 from tensdrake import catalog, prestress as ps
 from tensdrake.model import ModelError
 from tensdrake.trajectory import TrajectoryError

@@ -24,8 +24,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from diagrams.experiments.run import run
-from diagrams.station import build_station, load_scenario
+from tensdrake.diagrams.experiments.run import run
+from tensdrake.diagrams.scenario import load_scenario
+from tensdrake.diagrams.station import build_station
 
 CTC_TEXT = ("hold", "invert_at")
 CTC_BOOL = ("replay", "drive_loop_cables")

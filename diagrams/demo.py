@@ -91,7 +91,7 @@ def step_plants(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
     """P_a1 / P_a2 at the operating points (Table 16), their open-loop norms, modes and singular values."""
     import matplotlib.pyplot as plt
 
-    from diagrams.vibration_plants import (
+    from tensdrake.diagrams.vibration_plants import (
         assemble,
         disturbance_channels,
         hinf,
@@ -167,13 +167,9 @@ def step_tracking(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> Non
     import matplotlib.pyplot as plt
     from pydrake.geometry import Meshcat, MeshcatParams
 
-    from diagrams.experiments.run import error_series, run
-    from diagrams.station import (
-        build_station,
-        load_scenario,
-        save_scenario,
-        with_disturbance,
-    )
+    from tensdrake.diagrams.experiments.run import error_series, run
+    from tensdrake.diagrams.scenario import load_scenario, save_scenario, with_disturbance
+    from tensdrake.diagrams.station import build_station
 
     scenario = with_disturbance(replace(load_scenario(s.preset), controller="ctc", duration=s.tracking_duration_s),
                                 "none")
@@ -295,7 +291,7 @@ def step_attenuation(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> 
     """Open (CTC) against closed loop (CTC + IFF) under the thesis's disturbances (ch. 8.3, Table 20)."""
     import tempfile
 
-    from diagrams.experiments import attenuation
+    from tensdrake.diagrams.experiments import attenuation
     from tensdrake.sweep import SerialExecutor
 
     executor = SerialExecutor() if s.quick else None       # the quick run is shorter than a pool's start-up
@@ -336,7 +332,7 @@ STEPS = [("structure and statics", step_structure), ("open-loop plants along the
 def run_demo(out_dir: str | Path, quick: bool = False, progress: bool = True) -> DemoResult:
     from tqdm import tqdm
 
-    from diagrams.experiments.run import check_writable
+    from tensdrake.diagrams.experiments.run import check_writable
     check_writable(out_dir, "out", directory=True)
     s = DemoSettings.make(quick)
     start = time.perf_counter()

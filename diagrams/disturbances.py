@@ -1,10 +1,10 @@
-"""Where the disturbances of ``systems.disturbances`` enter the plant: the top wrench and the driven base.
+"""Where the disturbances of ``tensdrake.systems.disturbances`` enter the plant: the top wrench and the driven base.
 
 * :func:`apply_top_wrench`: ``disturbance.top_wrench`` ([Fx..Tz], the thesis's order) becomes a spatial
-  force on the top platform through :class:`systems.platform_io.BodyWrench` (the one conversion to
+  force on the top platform through :class:`tensdrake.systems.platform_io.BodyWrench` (the one conversion to
   Drake's SpatialForce(tau, f)), merged with other spatial forces (the cables') by an
   ``ExternallyAppliedSpatialForceMultiplexer`` in front of the plant's one applied-spatial-force port,
-  as in ``diagrams.linearization``.
+  as in ``tensdrake.diagrams.linearization``.
 * :func:`driven_base_plant`: the plant with the base platform on a *driven* free joint (three slides and
   three hinges, ``build_plant(driven_joints=...)``) moved along ``base.command`` (``systems.
   disturbances``: [pose offset (x, y, z, rx, ry, rz) at t_k; secant rate (pose(t_k+1) - pose(t_k)) / h]
@@ -37,8 +37,8 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import AffineSystem, Multiplexer
 
-from systems.disturbances import BaseMotion, validate
-from systems.platform_io import BodyWrench
+from tensdrake.systems.disturbances import BaseMotion, validate
+from tensdrake.systems.platform_io import BodyWrench
 from tensdrake.model import JOINT_DOF
 from tensdrake.model import ModelError, Tensegrity
 
@@ -88,7 +88,7 @@ def driven_base_plant(builder, model: Tensegrity, time_step: float, config: Base
 
     Needs a discrete plant (``time_step`` > 0: the damping must be implicit). ``config`` gives the
     servo's frequency (default BaseMotion()). Connect ``command`` to the ``base.command`` port of
-    ``systems.disturbances.add_base_motion`` built with the same period. The servo drives the plant's
+    ``tensdrake.systems.disturbances.add_base_motion`` built with the same period. The servo drives the plant's
     applied-generalised-force port (put an Adder in front of it if something else needs that port).
 
     The model of the returned plant has the base's 6 coordinates too (the base joint keeps its place in

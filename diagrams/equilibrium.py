@@ -182,7 +182,7 @@ def solve_equilibrium(model: Tensegrity, rest_lengths=None, q_guess=None, bilate
 class HomeRestLengths:
     """The cables that hold a model at its model configuration (its "home"), for a passive run or modes.
 
-    Not to be confused with :class:`diagrams.vibration_plants.OperatingPoint`, a state on the reference
+    Not to be confused with :class:`tensdrake.diagrams.vibration_plants.OperatingPoint`, a state on the reference
     trajectory (pose, velocity, rest lengths, tensions) at which the chapter-8 plants are linearised.
     """
     rest_lengths: np.ndarray | None   # None: the model's own
@@ -222,7 +222,7 @@ def home_rest_lengths(model: Tensegrity, bilateral: bool = False) -> HomeRestLen
     return HomeRestLengths(np.asarray(L0, float), True, source, note)
 
 
-# The former names (before the trajectory's OperatingPoint of diagrams.vibration_plants existed beside
+# The former names (before the trajectory's OperatingPoint of tensdrake.diagrams.vibration_plants existed beside
 # them); kept so that older callers still import. New code: home_rest_lengths / HomeRestLengths.
 operating_point = home_rest_lengths
 OperatingPoint = HomeRestLengths

@@ -91,8 +91,8 @@ class LinearizationDiagram:
 
     def __init__(self, model: Tensegrity, rest_lengths, body: str, bilateral: bool = True,
                  stroke_cables=None, sensed_cables=None):
-        from diagrams.plant import add_cables, build_plant
-        from systems.platform_io import BodyVelocity, BodyWrench
+        from tensdrake.diagrams.plant import add_cables, build_plant
+        from tensdrake.systems.platform_io import BodyVelocity, BodyWrench
 
         n = len(model.cables)
         piezo = [i + 1 for i, c in enumerate(model.cables) if c.actuation == "piezo"]

@@ -7,7 +7,7 @@ k_ax). Here all of it comes from the Drake linearisation of the plant with the m
 at home (tension-only cables, every tension sensed), in velocity coordinates theta (dq = N dtheta):
 
 * M: the mass matrix, K = -M A_vq N (elastic, geometric and gravity stiffness, as
-  ``diagrams.linearization.second_order_model``), symmetrised (its skew part, from gravity and the
+  ``tensdrake.diagrams.linearization.second_order_model``), symmetrised (its skew part, from gravity and the
   cables' follower terms, is reported);
 * g_j: the series stiffness of cable and piezo stack (eq. 9.28), the same law the cables apply;
 * J_j = (dT_j/dq N) / g_j: the tension outputs' rows of the linearisation divided by the gain, so J

@@ -59,7 +59,7 @@ class ModelPlant:
     bodies: dict[str, object]            # model body name -> RigidBody
     body_indices: dict[str, int]         # model body name -> BodyIndex (int)
     joints: dict[str, list]              # model joint name -> Drake joints (ball_on_line: [slide, ball])
-    attachments: object                  # systems.cables.CableAttachments
+    attachments: object                  # tensdrake.systems.cables.CableAttachments
     q_index: np.ndarray                  # plant position index of each model coordinate
     v_index: np.ndarray                  # plant velocity index of each model joint velocity
     node_bodies: np.ndarray | None = None   # BodyIndex carrying each node (0 = world)
@@ -160,7 +160,7 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
     along the parent frame's axes and three hinges about z, y, x (R = Rz(yaw) Ry(pitch) Rx(roll): the
     free joint's coordinates [roll, pitch, yaw, x, y, z], whose rates are then the velocities), with
     these joint dampings in that order (N s/m, N m s/rad; the discrete plant treats joint damping
-    implicitly), so that a caller can prescribe their motion (``diagrams.disturbances.driven_base_plant``).
+    implicitly), so that a caller can prescribe their motion (``tensdrake.diagrams.disturbances.driven_base_plant``).
     """
     driven_joints = dict(driven_joints or {})
     if not (time_step >= 0.0 and math.isfinite(time_step)):
@@ -333,8 +333,8 @@ def _close_loops(plant, model: Tensegrity, kin, bodies, time_step: float, stiffn
 
 
 def cable_attachments(mp: ModelPlant):
-    """The cable ends as (body index, point in body frame) pairs for :class:`systems.cables.CableForces`."""
-    from systems.cables import CableAttachments
+    """The cable ends as (body index, point in body frame) pairs for :class:`tensdrake.systems.cables.CableForces`."""
+    from tensdrake.systems.cables import CableAttachments
     ij = mp.model.cable_node_indices()
     return CableAttachments(body_a=mp.node_bodies[ij[:, 0]].copy(), p_a=mp.node_local[ij[:, 0]].copy(),
                             body_b=mp.node_bodies[ij[:, 1]].copy(), p_b=mp.node_local[ij[:, 1]].copy(),
@@ -398,7 +398,7 @@ def add_cables(builder: DiagramBuilder, mp: ModelPlant, bilateral: bool = False,
     controller): a constant source feeding the port would make Drake copy them in at every step.
     ``forces_to_plant=False`` leaves both force outputs ("generalized_forces", "spatial_forces") for the
     caller to combine with other applied forces."""
-    from systems.cables import CableForces, joint_tree
+    from tensdrake.systems.cables import CableForces, joint_tree
     if forces not in ("generalized", "spatial"):
         raise ModelError(f"cable forces go to the plant as 'generalized' or 'spatial' forces (got {forces!r})")
     model = mp.model
@@ -454,7 +454,7 @@ def add_model(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0.0
     cables = add_cables(builder, mp, bilateral=bilateral, rest_lengths=rl, fast=fast)
     viz = cviz = None
     if meshcat is not None:
-        from systems.cable_visuals import CableVisuals, frame_view
+        from tensdrake.systems.cable_visuals import CableVisuals, frame_view
         params = MeshcatVisualizerParams(role=Role.kIllustration, publish_period=publish_period)
         viz = MeshcatVisualizer.AddToBuilder(builder, mp.scene_graph, meshcat, params)
         cviz = builder.AddSystem(CableVisuals(meshcat, mp.attachments, [c.name for c in model.cables],

@@ -6,8 +6,8 @@ the explicit stability limit (:func:`step_limit`) is refused unless forced. It l
 tensions and lengths at ``log_period``, optionally drives Meshcat and records a replayable HTML, and
 reports the cost: wall time, steps and the real-time factor. ``write_outputs`` stores a run atomically.
 
-The run is the passive station (``diagrams.station``, controller ``none``) advanced by the one runner
-(``diagrams.experiments.run``), the same code path as the closed-loop runs; this module keeps the
+The run is the passive station (``tensdrake.diagrams.station``, controller ``none``) advanced by the one runner
+(``tensdrake.diagrams.experiments.run``), the same code path as the closed-loop runs; this module keeps the
 passive command's checks, step choice and messages.
 """
 
@@ -30,7 +30,8 @@ from tensdrake.model import ModelError, Tensegrity
 from .equilibrium import EquilibriumError, home_rest_lengths
 from .experiments.monitor import MonitorConfig
 from .experiments.run import RunError, package_versions, run as run_station
-from .station import Scenario, build_station
+from .scenario import Scenario
+from .station import build_station
 from .modes import linearized_state_matrix, multibody_modes
 from .plant import build_diagram
 
@@ -207,7 +208,7 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
     ``perturb`` (rad or m) added to every start coordinate.
 
     Rest lengths: given, else the model's, else inverse statics holding the model configuration (see
-    :func:`diagrams.equilibrium.home_rest_lengths`; that may switch to bilateral cables, noted in the
+    :func:`tensdrake.diagrams.equilibrium.home_rest_lengths`; that may switch to bilateral cables, noted in the
     settings). ``record`` records the run into ``meshcat`` (made if None) and returns its HTML.
     A discrete ``time_step`` above the explicit stability limit raises :class:`TimeStepError` unless
     ``force``. ``integrator`` (default runge_kutta3), ``accuracy`` (1e-3) and ``max_step`` (1e-3 s)
@@ -267,7 +268,7 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
     if initial_v is not None:
         v_start = _initial(model, initial_v, "v", len(kin_q0))
         settings.initial_v = v_start.tolist()
-    # the passive station: plant + cables at constant rest lengths, the one runner (diagrams.experiments);
+    # the passive station: plant + cables at constant rest lengths, the one runner (tensdrake.diagrams.experiments);
     # live output ports: Drake's sampled ones cost a quarter of the step and change no number of a passive
     # run (tests/test_cable_paths.py)
     scenario = Scenario(structure=model.name, bilateral=bool(bilateral), duration=duration, controller="none",

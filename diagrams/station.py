@@ -1,9 +1,5 @@
-"""The chapter-8 station: a Scenario (Drake typed YAML) -> ``build_station`` -> one Diagram with named ports.
-
-Modelled on Drake's manipulation station (``MakeHardwareStation``): everything a run needs is in a
-:class:`Scenario` (structure, cable mode, plant step via Drake's ``MultibodyPlantConfig``, integrator via
-``SimulatorConfig``, controllers, sensor, piezo, disturbances, logging, seeds), saved next to the results,
-so a run is reproduced from its scenario file alone. ``build_station`` wires, with ``controller``:
+"""The chapter-8 station: a :class:`~tensdrake.diagrams.scenario.Scenario` -> ``build_station`` -> one Diagram with named ports.
+Modelled on Drake's manipulation station (``MakeHardwareStation``). ``build_station`` wires, with ``controller``:
 
 ``none``          plant + cables at constant rest lengths (the passive runs of ``tensdrake simulate``)
 ``ctc``           + the reference trajectory and computed-torque control of the CTC cables
@@ -13,7 +9,7 @@ so a run is reproduced from its scenario file alone. ``build_station`` wires, wi
 ``iff`` / <law>   the loop law alone, rest lengths held (vibration tests at an operating point)
 
 Exported ports (names say what flows; the top wrench in the thesis's w1 order [Fx Fy Fz Tx Ty Tz], as
-``systems.disturbances`` gives it and the vibration plants take it; world frame):
+``tensdrake.systems.disturbances`` gives it and the vibration plants take it; world frame):
 
 =========================  ======  ===========================================================
 ``plant.state``            out     the plant's state (Drake order)
@@ -32,221 +28,43 @@ Exported ports (names say what flows; the top wrench in the thesis's w1 order [F
 
 Linear blocks follow the plant: continuous with a continuous plant (``time_step`` 0, linearisation),
 sampled at the plant's step (ZOH) with a discrete one, so a step costs one discrete update and one call
-of the cable system. The disturbances (band-limited noise, pulse, base motion) are the ``disturb``
-module's; until it is on main the top wrench is an input port of the station and the base stays welded.
+of the cable system. The disturbances (band-limited noise, pulse, base motion) come from
+``tensdrake.systems.disturbances``; a scenario without a top-wrench source exports the wrench as an input
+port, and a base motion replaces the welded base by a driven one (``tensdrake.diagrams.disturbances``).
 """
 
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
-from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.analysis import SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import AffineSystem, MatrixGain, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from systems import disturbances as dist
-from systems.actuators.piezo import PiezoConfig, add_piezos
-from systems.controllers.computed_torque import (ComputedTorqueController, ControllerSettingError, CtcGains,
-                                                 replay_rest_lengths)
-from systems.controllers.iff import LoopPower, controller_block, iff_law, piezo_cables
-from systems.faults import Faults, add_cable_snaps, add_piezo_faults, add_sensor_faults, check_faults
-from systems.sensors.force import ForceSensorConfig, add_force_sensor
 from tensdrake import cable_law
+from tensdrake.control import laws
+from tensdrake.io import dump_yaml
+from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError, Tensegrity
+from tensdrake.systems import disturbances as dist
+from tensdrake.systems.actuators.piezo import add_piezos
+from tensdrake.systems.cable_visuals import CableVisuals, frame_view
+from tensdrake.systems.controllers.computed_torque import (ComputedTorqueController, ControllerSettingError, CtcGains,
+                                                           replay_rest_lengths)
+from tensdrake.systems.controllers.iff import LoopPower, controller_block, iff_law, piezo_cables
+from tensdrake.systems.faults import add_cable_snaps, add_piezo_faults, add_sensor_faults, check_faults
+from tensdrake.systems.reference_ghost import ReferenceGhost
+from tensdrake.systems.sensors.force import add_force_sensor
+from tensdrake.systems.trajectory_source import ReferenceTrajectorySource, build_tables
 
-from .experiments.monitor import MonitorConfig
+from .disturbances import driven_base_plant
+from .equilibrium import home_rest_lengths
 from .plant import add_cables, add_generalized_forces, build_plant, platform_shape
-
-CONTROLLERS = ("none", "ctc", "ctc+iff", "ctc+dvf", "ctc+ppf", "ctc+central", "iff", "dvf", "ppf", "central")
-LOOP_LAWS = ("iff", "dvf", "ppf", "central")
-DISTURBANCES = ("none", "noise", "noise-top", "pulse", "base", "custom")
-THESIS_IFF_CABLES = [7, 8, 9, 10, 11, 12]
-
-
-class ScenarioError(ModelError):
-    """A scenario that cannot be built; the message names the setting."""
-
-
-@dataclass
-class CtcConfig:
-    kp: float = 300.0                  # Table 14
-    ki: float = 0.0
-    kd: float = 0.0
-    cables: list[int] = field(default_factory=list)   # driven cables (1-based); [] = all but the loop cables
-    sample_period: float = 1e-3        # s; 0 = continuous
-    hold: str = "rate"                 # between samples: "rate" (spool speed held) or "value" (rest lengths)
-    invert_at: str = "reference"       # force law inverted at the reference's cable lengths, or "measured"
-    loop_strokes: str = "ignored"      # at the reference: the loop's strokes ignored or "compensated"
-    replay: bool = False               # apply the law's rest-length history along the reference, open loop
-    t_min: float = 0.0                 # N, tension-only allocation bounds (bilateral cables ignore them)
-    t_max: float = 0.0                 # N, 0 = no upper bound
-    amplitude: float = 1.0             # x the thesis's cable-length excursions (the reference's size)
-    drive_loop_cables: bool = False    # the loop cables' rest lengths commanded too (strokes act on top)
-
-
-@dataclass
-class LoopConfig:
-    gains: list[float] = field(default_factory=lambda: [70.0])   # m/s: one, or one per loop
-    cables: list[int] = field(default_factory=lambda: list(THESIS_IFF_CABLES))
-    normaliser: str = "k_s"            # C0 = g / (s k_s) (Table 17), or "none"
-    convention: str = "dissipative"    # or "thesis" (eq. 3.30 as printed: destabilises)
-    # the comparison laws (tensdrake.control.laws); gains mean N s/m for DVF, a number < 1 for PPF
-    dvf_bandwidth_hz: float = 0.0      # 0 = the law's default roll-off
-    ppf_frequency_hz: float = 15.4     # the filter's tuning (the first mode along the trajectory)
-    ppf_damping: float = 0.0           # 0 = the law's default
-    gain_matrix: list[list[float]] = field(default_factory=list)   # central law, m/s; [] = diag(gains)
-
-
-@dataclass
-class Scenario:
-    structure: str = "manipulator"
-    bilateral: bool = True             # cables may push (the thesis's model)
-    duration: float = 1.5
-    controller: str = "none"
-    disturbance: str = "none"
-    plant: MultibodyPlantConfig = field(default_factory=lambda: MultibodyPlantConfig(time_step=1e-4))
-    simulator: SimulatorConfig = field(default_factory=SimulatorConfig)
-    ctc: CtcConfig = field(default_factory=CtcConfig)
-    loop: LoopConfig = field(default_factory=LoopConfig)
-    sensor: ForceSensorConfig = field(default_factory=ForceSensorConfig)
-    piezo: PiezoConfig = field(default_factory=PiezoConfig)
-    top_wrench: dist.TopWrench = field(default_factory=dist.TopWrench)      # what acts on the top platform
-    base_motion: dist.BaseMotion = field(default_factory=dist.BaseMotion)   # moving base if a part is given
-    piezo_cables: list[int] = field(default_factory=list)      # [] = the model's piezo stacks, else moved to
-                                       # these cables, home tensions kept (diagrams.placement_data.with_piezo_cables)
-    rest_lengths: list[float] = field(default_factory=list)     # [] = the model's, else inverse statics
-    initial_q: list[float] = field(default_factory=list)        # [] = the model configuration (model order)
-    initial_v: list[float] = field(default_factory=list)        # [] = at rest
-    log_period: float = 1e-3           # s, the loggers' publish period
-    seed: int = 0                      # of Drake's random sources (sensor noise, a noisy-sensor fault); the
-                                       # disturbance noises have their own seeds (top_wrench.noise.seed, base_motion.noise.seed)
-    faults: Faults = field(default_factory=Faults)                 # systems.faults: snaps, sensor, piezo
-    monitor: MonitorConfig = field(default_factory=MonitorConfig)  # loss of equilibrium stops the run
-    note: str = ""
-
-
-def with_disturbance(scenario: Scenario, name: str, direction=(1.0, 0.0, 0.0)) -> Scenario:
-    """The scenario with a named disturbance (thesis ch. 8.3, Table 19; ``systems.disturbances``):
-    ``noise`` = band-limited noise on the top wrench and the base motion, ``noise-top`` the wrench alone,
-    ``base`` the base motion alone, ``pulse`` the 148 N force pulse along ``direction``, ``none``."""
-    from dataclasses import replace
-    if name not in DISTURBANCES or name == "custom":
-        raise ScenarioError(f"disturbance {name!r}: use one of {', '.join(d for d in DISTURBANCES if d != 'custom')}")
-    top = dist.TopWrench(noise=dist.thesis_top_noise() if name in ("noise", "noise-top") else None,
-                         pulse=dist.thesis_pulse(direction) if name == "pulse" else None)
-    base = dist.BaseMotion(noise=dist.thesis_base_noise() if name in ("noise", "base") else None)
-    return replace(scenario, disturbance=name, top_wrench=top, base_motion=base)
-
-
-def has_top_wrench(s: Scenario) -> bool:
-    w = s.top_wrench
-    return any(x is not None for x in (w.noise, w.pulse, w.sine, w.chirp))
-
-
-def has_base_motion(s: Scenario) -> bool:
-    b = s.base_motion
-    return any(x is not None for x in (b.noise, b.sine, b.chirp))
-
-
-def save_scenario(scenario: Scenario, path) -> str:
-    """The scenario as typed YAML (written by the caller's atomic writer if ``path`` is None)."""
-    text = yaml_dump_typed(scenario)
-    if path is not None:
-        from tensdrake.io import atomic_write
-        with atomic_write(path) as f:
-            f.write(text)
-    return text
-
-
-def load_scenario(path_or_preset: str, defaults: Scenario | None = None) -> Scenario:
-    """A scenario file (YAML, Drake's typed loader: an unknown key is an error) or a preset name
-    (``thesis``, ``physical``: files in tensdrake/data/scenarios)."""
-    from pathlib import Path
-    p = Path(str(path_or_preset))
-    if not p.suffix:
-        p = preset_path(str(path_or_preset))
-    if not p.exists():
-        raise ScenarioError(f"scenario file {str(p)!r} does not exist")
-    try:
-        return yaml_load_typed(schema=Scenario, filename=str(p), defaults=defaults or Scenario())
-    except RuntimeError as e:
-        raise ScenarioError(f"scenario {str(p)!r}: {str(e).splitlines()[0]}") from None
-
-
-def preset_path(name: str):
-    from importlib.resources import files
-    from pathlib import Path
-    names = preset_names()
-    if name not in names:
-        raise ScenarioError(f"unknown preset {name!r}: use one of {', '.join(names)}")
-    return Path(str(files("tensdrake.data.scenarios") / f"{name}.yaml"))
-
-
-def preset_names() -> list[str]:
-    from importlib.resources import files
-    return sorted(p.name[:-5] for p in files("tensdrake.data.scenarios").iterdir() if p.name.endswith(".yaml"))
-
-
-# --------------------------------------------------------------------------------------------------
-# Checks: one clear line per bad setting, before anything is built
-# --------------------------------------------------------------------------------------------------
-
-def _positive(value, what: str, zero_ok: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ScenarioError(f"{what} must be a number (got {value!r})") from None
-    if not math.isfinite(v) or v < 0 or (v == 0 and not zero_ok):
-        raise ScenarioError(f"{what} must be {'>= 0' if zero_ok else 'positive'} and finite (got {value!r})")
-    return v
-
-
-def check_scenario(s: Scenario) -> None:
-    if s.controller not in CONTROLLERS:
-        raise ScenarioError(f"controller {s.controller!r}: use one of {', '.join(CONTROLLERS)}")
-    if s.disturbance not in DISTURBANCES:
-        raise ScenarioError(f"disturbance {s.disturbance!r}: use one of {', '.join(DISTURBANCES)}")
-    try:
-        dist.validate(s.top_wrench, "top wrench")
-        dist.validate(s.base_motion, "base motion", channels=dist.BASE_NAMES)
-    except dist.DisturbanceError as e:
-        raise ScenarioError(str(e)) from None
-    if (has_top_wrench(s) or has_base_motion(s)) and s.plant.time_step == 0:
-        raise ScenarioError("disturbances are played on the discrete plant's step grid: give plant.time_step > 0")
-    _positive(s.duration, "duration")
-    _positive(s.plant.time_step, "plant time step", zero_ok=True)
-    _positive(s.log_period, "log period")
-    _positive(s.ctc.sample_period, "CTC sample period", zero_ok=True)
-    _positive(s.ctc.amplitude, "CTC reference amplitude", zero_ok=True)
-    if s.loop.normaliser not in ("k_s", "none"):
-        raise ScenarioError(f"loop normaliser {s.loop.normaliser!r}: use 'k_s' or 'none'")
-    try:
-        CtcGains(s.ctc.kp, s.ctc.ki, s.ctc.kd)
-        s.sensor.check()
-        s.piezo.check()
-    except ControllerSettingError as e:
-        raise ScenarioError(str(e)) from None
-    try:
-        s.monitor.check()
-    except ValueError as e:
-        raise ScenarioError(str(e)) from None
-    if s.ctc.ki and s.ctc.sample_period == 0:
-        raise ScenarioError("CTC Ki > 0 needs a sample period > 0 (the integral is a discrete state)")
-
-
-def loop_law_name(controller: str) -> str | None:
-    law = controller.split("+")[-1]
-    return law if law in LOOP_LAWS else None
-
-
-def uses_ctc(controller: str) -> bool:
-    return controller.startswith("ctc")
-
+from .scenario import (Scenario, ScenarioError, has_base_motion, has_top_wrench, loop_law_name, scenario_model,
+                       uses_ctc)
+from .trajectory_loads import reference_motion
 
 # --------------------------------------------------------------------------------------------------
 # The station
@@ -270,7 +88,7 @@ class Station:
     notes: list[str] = field(default_factory=list)
     meshcat_visualizer: object = None
     top_platform: str | None = None
-    driven_base: object = None         # diagrams.disturbances.DrivenBase when the base moves
+    driven_base: object = None         # tensdrake.diagrams.disturbances.DrivenBase when the base moves
 
     @property
     def plant(self):
@@ -298,7 +116,6 @@ def operating_rest_lengths(model: Tensegrity, scenario: Scenario) -> tuple[np.nd
         if rl.shape != (len(model.cables),):
             raise ScenarioError(f"rest_lengths: {rl.size} values for {len(model.cables)} cables")
         return rl, scenario.bilateral, "given", ""
-    from .equilibrium import home_rest_lengths
     op = home_rest_lengths(model, scenario.bilateral)
     rl = op.rest_lengths if op.rest_lengths is not None else [c.rest_length for c in model.cables]
     return np.asarray(rl, float), op.bilateral, op.source, op.note
@@ -308,7 +125,7 @@ def _wrench_map(mp, body: str) -> np.ndarray:
     """Generalised forces (plant order) of a wrench [force, torque] (world frame) at ``body``'s frame
     origin: J^T with J the body's spatial-velocity Jacobian [w; v], constant for a body on a free joint
     whose frame origin is the joint's (checked at two poses). A constant matrix (C++ MatrixGain) instead
-    of a spatial-force list built in Python at every step (systems.platform_io.BodyWrench; a test holds
+    of a spatial-force list built in Python at every step (tensdrake.systems.platform_io.BodyWrench; a test holds
     the two equal)."""
     plant = mp.plant
     frame = mp.bodies[body].body_frame()
@@ -328,24 +145,6 @@ def _selector(rows: int, cols: int, pick, transpose: bool = False) -> np.ndarray
     S = np.zeros((rows, cols))
     S[np.arange(rows), np.asarray(pick, int)] = 1.0
     return S.T if transpose else S
-
-
-def scenario_model(scenario: Scenario, model: Tensegrity | None = None) -> Tensegrity:
-    """The structure ``scenario`` runs (``model``, else ``scenario.structure`` from the catalog), with its
-    piezo stacks moved to ``scenario.piezo_cables`` when given (e.g. a placement of ch. 7.4)."""
-    if model is None:
-        from tensdrake import catalog
-        model = catalog.load(scenario.structure)
-    if not scenario.piezo_cables:
-        return model
-    from .placement_data import with_piezo_cables
-    bad = [k for k in scenario.piezo_cables if isinstance(k, bool) or not float(k).is_integer()]
-    if bad or len(set(scenario.piezo_cables)) != len(scenario.piezo_cables):
-        raise ScenarioError(f"piezo_cables {list(scenario.piezo_cables)}: distinct cable numbers 1..{len(model.cables)}")
-    try:
-        return with_piezo_cables(model, scenario.piezo_cables)
-    except ModelError as e:
-        raise ScenarioError(f"piezo_cables: {e}") from None
 
 
 def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=None, open_loop: bool = False,
@@ -373,14 +172,13 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
                    sampled_output_ports=s.plant.use_sampled_output_ports if dt > 0 else None)
     driven = None
     if has_base_motion(s):
-        from .disturbances import driven_base_plant
         driven = driven_base_plant(builder, model, dt, s.base_motion, **options)
         mp = driven.model_plant
         base_ports = dist.add_base_motion(builder, s.base_motion, s.duration, dt)
         builder.Connect(base_ports[dist.BASE_COMMAND_PORT], driven.command)
         for name in (dist.BASE_POSE_PORT, dist.BASE_VELOCITY_PORT):
             builder.ExportOutput(base_ports[name], name)
-        notes.append(f"base moved by a PD servo at {s.base_motion.drive_frequency:g} Hz (diagrams.disturbances)")
+        notes.append(f"base moved by a PD servo at {s.base_motion.drive_frequency:g} Hz (tensdrake.diagrams.disturbances)")
     else:
         mp = build_plant(builder, model, dt, **options)
     plant = mp.plant
@@ -466,7 +264,6 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
         _add_ctc(builder, station, strokes_full, rates_full)
 
     if meshcat is not None:
-        from systems.cable_visuals import CableVisuals, frame_view
         params = MeshcatVisualizerParams(role=Role.kIllustration, publish_period=visual_publish_period)
         station.meshcat_visualizer = MeshcatVisualizer.AddToBuilder(builder, mp.scene_graph, meshcat, params)
         cviz = builder.AddSystem(CableVisuals(meshcat, mp.attachments, [c.name for c in model.cables],
@@ -476,8 +273,6 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
         builder.Connect(plant.get_body_poses_output_port(), cviz.GetInputPort("body_poses"))
         builder.Connect(cables.GetOutputPort("tensions"), cviz.GetInputPort("tensions"))
         if station.reference is not None and top is not None:
-            from systems.reference_ghost import ReferenceGhost
-            from tensdrake.kinematics import Kinematics
             ghost = builder.AddSystem(ReferenceGhost(meshcat, platform_shape(model.body(top)), Kinematics(model).q_names,
                                                      top_joint, publish_period=visual_publish_period))
             builder.Connect(station.reference.GetOutputPort("q_desired"), ghost.get_input_port())
@@ -490,15 +285,11 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
 def _loop_law(model: Tensegrity, loop: list[int], s: Scenario, law_name: str, rest_lengths: np.ndarray):
     """The loop law's StateSpace: IFF here (tensdrake.control.iff), DVF / PPF / the centralised law from
     tensdrake.control.laws, all with inputs y_<cable> and outputs u_<cable>."""
-    try:
-        if law_name == "iff":
+    if law_name == "iff":
+        try:
             return iff_law(model, loop, s.loop.gains, s.loop.normaliser, s.loop.convention)
-        from tensdrake.control import laws  # the comparison laws (ch. 3), their maths written once there
-    except ControllerSettingError as e:
-        raise ScenarioError(str(e)) from None
-    except ImportError:
-        raise ScenarioError(f"controller law {law_name!r} needs tensdrake.control.laws, which is not on this "
-                            f"version yet (only 'iff' is)") from None
+        except ControllerSettingError as e:
+            raise ScenarioError(str(e)) from None
     idx = np.array(loop) - 1
     names = [model.cables[i].name for i in idx]
     k_s, _, l_a00, c_a = cable_law.cable_parameters(model)
@@ -551,10 +342,7 @@ _TABLES: dict = {}
 def reference_tables(model: Tensegrity, amplitude: float = 1.0):
     """The precomputed reference of ``model`` (Drake velocities), built once per process: the tables
     take seconds (a Newton solve per grid time), a station is built in many tests and sweeps."""
-    from systems.trajectory_source import build_tables
-    from tensdrake.io import dump_yaml
 
-    from .trajectory_loads import reference_motion
     key = (dump_yaml(model), float(amplitude))
     if key not in _TABLES:
         # the thesis's cable-length command from this model's home, on its original cables (for the
@@ -564,7 +352,6 @@ def reference_tables(model: Tensegrity, amplitude: float = 1.0):
 
 
 def _add_ctc(builder, station: Station, strokes_full, rates_full) -> None:
-    from systems.trajectory_source import ReferenceTrajectorySource
     s, model, mp = station.scenario, station.model, station.model_plant
     n = len(model.cables)
     both = s.ctc.drive_loop_cables
@@ -637,114 +424,3 @@ def _add_ctc(builder, station: Station, strokes_full, rates_full) -> None:
     builder.Connect(commanded, station.cables.GetInputPort("rest_lengths"))
     builder.ExportOutput(commanded, "ctc.rest_lengths")
     builder.ExportOutput(ctc.GetOutputPort("status"), "ctc.status")
-
-
-# --------------------------------------------------------------------------------------------------
-# Linearisation through the CTC (a Python system, double only: Drake's autodiff cannot pass it)
-# --------------------------------------------------------------------------------------------------
-
-def numeric_linearization(station: Station, t: float, inputs, outputs, q=None, v=None, loop_states=None,
-                          rel_step: float = 1e-7):
-    """(A, B, C, D) of a continuous station at time ``t`` by central differences of its time derivatives
-    and outputs, over its continuous state and the named input ports (stacked in that order) to the named
-    output ports. The plant at ``q``, ``v`` (model order; default the reference at ``t``, or the model's
-    configuration at rest without one), the other states zero except the loop law's (``loop_states``).
-    Steps: ``rel_step`` times max(1, |x|) for states, 1e-3 N / 1e-7 m for inputs (the inputs enter
-    linearly or nearly: the truncation error is below the round-off). Checked against Drake's autodiff
-    linearisation where both apply (tests/test_station_linearization.py)."""
-    if station.plant.time_step() != 0:
-        raise ScenarioError("numeric_linearization needs a continuous plant (plant.time_step 0)")
-    if station.ctc is not None and station.ctc.period > 0:
-        raise ScenarioError("numeric_linearization needs a continuous CTC (ctc.sample_period 0)")
-    d, mp = station.diagram, station.model_plant
-    plant = mp.plant
-    ctx = d.CreateDefaultContext()
-    in_ports = [d.GetInputPort(n) for n in inputs]
-    for i in range(d.num_input_ports()):
-        p = d.get_input_port(i)
-        p.FixValue(ctx, np.zeros(p.size()))
-    ctx.SetTime(float(t))
-    if q is None:
-        if station.reference is not None:
-            rctx = station.reference.GetMyContextFromRoot(ctx)
-            q = station.reference.GetOutputPort("q_desired").Eval(rctx)
-            v = station.reference.GetOutputPort("v_desired").Eval(rctx)
-        else:
-            q = mp.kinematics.q0
-    pctx = plant.GetMyMutableContextFromRoot(ctx)
-    qp, vp = np.empty(plant.num_positions()), np.zeros(plant.num_velocities())
-    qp[mp.q_index] = np.asarray(q, float)
-    if v is not None:
-        vp[mp.v_index] = np.asarray(v, float)
-    plant.SetPositions(pctx, qp)
-    plant.SetVelocities(pctx, vp)
-    if loop_states is not None:
-        station.loop_block.system.GetMyMutableContextFromRoot(ctx).SetContinuousState(np.asarray(loop_states, float))
-    x0 = ctx.get_continuous_state_vector().CopyToVector()
-    u0 = [np.zeros(p.size()) for p in in_ports]
-    out_ports = [d.GetOutputPort(n) for n in outputs]
-
-    def evaluate(x, us):
-        ctx.SetContinuousState(x)
-        for p, u in zip(in_ports, us):
-            p.FixValue(ctx, u)
-        f = d.EvalTimeDerivatives(ctx).CopyToVector()
-        y = np.concatenate([p.Eval(ctx) for p in out_ports]) if out_ports else np.zeros(0)
-        return f, y
-
-    nx, nu = len(x0), sum(len(u) for u in u0)
-    ny = sum(p.size() for p in out_ports)
-    A, C = np.zeros((nx, nx)), np.zeros((ny, nx))
-    B, D = np.zeros((nx, nu)), np.zeros((ny, nu))
-    for k in range(nx):
-        h = rel_step * max(1.0, abs(x0[k]))
-        e = np.zeros(nx)
-        e[k] = h
-        (fp, yp), (fm, ym) = evaluate(x0 + e, u0), evaluate(x0 - e, u0)
-        A[:, k], C[:, k] = (fp - fm) / (2 * h), (yp - ym) / (2 * h)
-    col = 0
-    for j, p in enumerate(in_ports):
-        h = 1e-7 if p.get_name().endswith("strokes") else 1e-3
-        for k in range(p.size()):
-            up, um = [u.copy() for u in u0], [u.copy() for u in u0]
-            up[j][k] += h
-            um[j][k] -= h
-            (fp, yp), (fm, ym) = evaluate(x0, up), evaluate(x0, um)
-            B[:, col], D[:, col] = (fp - fm) / (2 * h), (yp - ym) / (2 * h)
-            col += 1
-    return A, B, C, D
-
-
-def ctc_loop_scenario(base: Scenario | None = None) -> Scenario:
-    """The station the CTC-closed plants are linearised on: ``base`` (default the thesis preset) with a
-    continuous plant and CTC, the loop opened (``open_loop``), the sensor without high-pass, noise or
-    clip (the tuned law brings its own high-pass), no disturbance source, no stroke limit."""
-    from dataclasses import replace
-    s = base if base is not None else load_scenario("thesis")
-    return replace(s, controller="ctc+iff" if s.controller in ("ctc+iff", "iff") else s.controller,
-                   disturbance="none", top_wrench=dist.TopWrench(), base_motion=dist.BaseMotion(),
-                   plant=MultibodyPlantConfig(time_step=0.0),
-                   ctc=replace(s.ctc, sample_period=0.0, hold="value", replay=False),
-                   sensor=replace(s.sensor, highpass_hz=0.0, noise_rms_N=0.0, range_N=0.0),
-                   piezo=replace(s.piezo, half_range=0.0, bandwidth_hz=0.0))
-
-
-def ctc_loop_plants(times, scenario: Scenario | None = None, model: Tensegrity | None = None):
-    """P_2-like plants (inputs w1 top wrench [Fx Fy Fz Tx Ty Tz] and the strokes u_<cable>; outputs the
-    platform's velocity z1 = v, z2 = w and the loop tensions y_<cable>) of the station with its CTC
-    closed, at the reference state at each of ``times``: the vibration loop as it sits inside the
-    trajectory control (the thesis tuned on the structure alone, rest lengths held). python-control
-    StateSpace objects, named as ``diagrams.vibration_plants`` names them."""
-    import control
-    s = ctc_loop_scenario(scenario)
-    st = build_station(s, model=model, open_loop=True, fast=False)
-    names = [st.model.cables[k - 1].name for k in st.loop_cables]
-    out = []
-    for t in times:
-        A, B, C, D = numeric_linearization(st, t, [dist.TOP_WRENCH_PORT, "iff.strokes"],
-                                           ["platform.velocity", "sensor.tensions"])
-        order = np.r_[3:6, 0:3, 6:C.shape[0]]          # platform.velocity is [w, v]: z1 = v first
-        out.append(control.ss(A, B, C[order], D[order], name=f"P_ctc_t{round(t * 1000)}ms",
-                              inputs=[f"w1_{w}" for w in dist.WRENCH_NAMES] + [f"u_{n}" for n in names],
-                              outputs=["z1_vx", "z1_vy", "z1_vz", "z2_wx", "z2_wy", "z2_wz"] + [f"y_{n}" for n in names]))
-    return out, st

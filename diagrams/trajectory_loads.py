@@ -21,7 +21,7 @@ manipulator) and ``"joints"`` otherwise. Cables added by the prestress study
 (:data:`tensdrake.prestress.ADDED_GROUP`) never drive the motion: they follow it.
 
 The load is Q = J_q^T t with t any tensions that produce the motion on the model's Drake plant (the
-minimum-norm ones of :class:`~diagrams.inverse_dynamics.InverseDynamics`): the generalised force of
+minimum-norm ones of :class:`~tensdrake.diagrams.inverse_dynamics.InverseDynamics`): the generalised force of
 gravity and d'Alembert in :class:`~tensdrake.kinematics.Kinematics` coordinates, whatever cables carry it.
 It does not depend on the cables (they are massless).
 """

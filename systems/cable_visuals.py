@@ -51,7 +51,7 @@ class CableVisuals(LeafSystem):
     """Draws every cable in ``meshcat`` from the plant's body poses and the cable tensions.
 
     Inputs ``body_poses`` (the plant's abstract pose list) and ``tensions`` (n). ``attachments`` is a
-    :class:`systems.cables.CableAttachments`. ``tension_scale`` (N) is drawn fully red; None takes
+    :class:`tensdrake.systems.cables.CableAttachments`. ``tension_scale`` (N) is drawn fully red; None takes
     1.5 x the largest |tension| at initialisation. ``radius`` (m) of a taut cable; None: 0.4 % of the
     structure's size at initialisation. ``n_bins``: how many taut colours.
     """

@@ -11,7 +11,7 @@ Ports (by name; n = number of cables, nq/nv = the plant's positions/velocities):
   ``rest_lengths`` (commanded L0; unconnected: the model's), ``strokes`` (piezo stroke delta, m;
   unconnected: 0) and ``stroke_rates`` (d delta/dt; unconnected: 0); ``intact`` (n; unconnected: all 1)
   multiplies each cable's passive stiffness k_s and damping b_s: 0 is a snapped cable, whose force is
-  exactly zero (``systems.faults`` drives it).
+  exactly zero (``tensdrake.systems.faults`` drives it).
 * outputs ``generalized_forces`` (nv, for ``plant.get_applied_generalized_force_input_port()``),
   ``tensions`` (n, N, positive pulls), ``lengths`` (n, m), ``length_rates`` (n, m/s), and
   ``spatial_forces`` (List[ExternallyAppliedSpatialForce], one per body carrying a cable end, world
@@ -192,7 +192,7 @@ def CableEvaluator_(T):
                 raise ValueError("CableForces: attachments must be a CableAttachments, got "
                                  f"{type(attachments).__name__}")
             if not isinstance(tree, JointTree):
-                raise ValueError(f"CableForces: tree must be a JointTree (systems.cables.joint_tree(plant)), "
+                raise ValueError(f"CableForces: tree must be a JointTree (tensdrake.systems.cables.joint_tree(plant)), "
                                  f"got {type(tree).__name__}")
             if fast not in (True, False, "numba", "numpy"):
                 raise ValueError(f"CableForces: fast must be True, False, 'numba' or 'numpy' (got {fast!r})")

@@ -24,13 +24,13 @@ the station exports them under these names):
 
 * :func:`add_top_wrench` ``(builder, config, duration, period)`` -> ``{"disturbance.top_wrench"}``: a
   6-vector in the thesis's w1 order [Fx, Fy, Fz, Tx, Ty, Tz] (N, N m; world frame, at the top
-  platform's frame origin). Feed it to :class:`systems.platform_io.BodyWrench` (the one place where
-  this order becomes Drake's SpatialForce(tau, f); ``diagrams.disturbances.apply_top_wrench`` wires
+  platform's frame origin). Feed it to :class:`tensdrake.systems.platform_io.BodyWrench` (the one place where
+  this order becomes Drake's SpatialForce(tau, f); ``tensdrake.diagrams.disturbances.apply_top_wrench`` wires
   that and merges the cable forces).
 * :func:`add_base_motion` ``(builder, config, duration, period)`` -> ``{"base.pose", "base.velocity",
   "base.state", "base.command"}``: the filtered displacement of the base platform from its home pose
   in the order [x, y, z, rx, ry, rz] (m, rad; roll, pitch, yaw about the world axes), its rate, both
-  stacked (12), and the command of ``diagrams.disturbances.driven_base_plant`` (the plant whose base
+  stacked (12), and the command of ``tensdrake.diagrams.disturbances.driven_base_plant`` (the plant whose base
   follows it): [pose at t_k; (pose(t_k+1) - pose(t_k)) / h] held on [t_k, t_k+1).
 * :func:`top_wrench_samples` / :func:`base_motion_samples`: the same numbers without a diagram (for
   the records, the tests and the linear analyses).
@@ -177,7 +177,7 @@ class BaseMotion:
     """The prescribed motion of the base platform: the sum of the parts given, through the base filter
     1 / (filter_tau s + 1)^2. The plant's base follows it by a velocity servo: an implicit joint damping
     2 m (2 pi drive_frequency) per base coordinate, m the mass it moves (see
-    ``diagrams.disturbances.driven_base_plant``)."""
+    ``tensdrake.diagrams.disturbances.driven_base_plant``)."""
     noise: WhiteNoise | None = None
     sine: Sine | None = None
     chirp: Chirp | None = None

@@ -1,10 +1,10 @@
 """Faults of the chapter-8 station as Drake primitives: a cable snaps, a force sensor fails, a piezo dies.
 
-The settings are typed-YAML dataclasses (:class:`Faults`, part of ``diagrams.station.Scenario``); each
+The settings are typed-YAML dataclasses (:class:`Faults`, part of ``tensdrake.diagrams.station.Scenario``); each
 fault acts from its ``time`` (s) on, and the simulation goes on:
 
 ``CableSnap``    the cable's force is exactly zero from then on: its passive stiffness and damping are
-                 multiplied by the cable system's ``intact`` input (``systems.cables``), which a
+                 multiplied by the cable system's ``intact`` input (``tensdrake.systems.cables``), which a
                  ``TrajectorySource`` (zero-order hold) switches from 1 to 0. Inside the force path, so the
                  plant, the tension port, the sensors and the CTC's measurement all see the snap.
 ``SensorFault``  a loop cable's force sensor (after its high-pass, noise and range: what the law reads)

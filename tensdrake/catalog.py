@@ -222,7 +222,7 @@ def manipulator() -> Tensegrity:
 # Found by benchmarks/prestress_joint_design.py (README, "A prestressable manipulator"): the stage pose
 # (StagePose vector: base struts' universal-joint angles x, y; top struts' x, y (rad); top yaw (rad);
 # top frame height (m)) and the added spool cables, for every tension >= 100 N along the ch. 8 motion in
-# joint space (diagrams.trajectory_loads, "joints"): the tension-only CTC tracks to ~0.05 mm, which moves
+# joint space (tensdrake.diagrams.trajectory_loads, "joints"): the tension-only CTC tracks to ~0.05 mm, which moves
 # a stiff cable's tension by tens of N, so a 10 N floor leaves cables slack (README).
 PRESTRESSED_POSE = (0.8722851808454923, 0.2819247208317519, -0.8483405597344399,
                     0.0012580265795790078, -0.0081920505027369, 0.4771648324729105)
@@ -244,7 +244,7 @@ def manipulator_prestressed() -> Tensegrity:
     (:data:`PRESTRESSED_POSE`), the 18 thesis cables plus spool cables A1.. (:data:`PRESTRESSED_CABLES`,
     the spool cables' k_s and b_s), and every cable's prestress the least that holds home against gravity
     with every tension >= 100 N (the rest lengths follow). Its ch. 8 motion is the thesis's motion in joint
-    space from this home (``diagrams.trajectory_loads``, ``"joints"``)."""
+    space from this home (``tensdrake.diagrams.trajectory_loads``, ``"joints"``)."""
     from . import prestress as ps
     base = manipulator()
     pose = ps.StagePose.from_vector(PRESTRESSED_POSE)

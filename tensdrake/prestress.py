@@ -7,7 +7,7 @@ gravity and of the motion itself (d'Alembert: inverse dynamics),
 
 Here Q_k is the load at instant k in the coordinates of :class:`~tensdrake.kinematics.Kinematics` (for a
 static pose it is the generalised gravity force of :func:`tensdrake.statics.generalised_load`). It is
-data: :class:`MotionLoads`, computed by ``diagrams.trajectory_loads`` on the Drake plant (cables are
+data: :class:`MotionLoads`, computed by ``tensdrake.diagrams.trajectory_loads`` on the Drake plant (cables are
 massless, so the load does not depend on which cables are chosen).
 
 *Why added cables alone cannot help* (a first-order argument, Farkas' lemma): if some motion dq shortens
@@ -516,7 +516,7 @@ def check_along(model: Tensegrity, loads: MotionLoads, t_min: float = 10.0, t_ma
 # --------------------------------------------------------------------------------------------------
 
 LoadsFor = Callable[[Tensegrity], MotionLoads]
-"""A model at some home pose -> the loads along its motion from there (``diagrams.trajectory_loads``);
+"""A model at some home pose -> the loads along its motion from there (``tensdrake.diagrams.trajectory_loads``);
 raises ModelError if the motion cannot be reached from that home."""
 
 

@@ -16,7 +16,7 @@ force law, and the generalised forces J^T t, written twice with the same equatio
 
 The tree (:class:`JointTree`) is a list of joints, parents before children, each joining frame F, fixed
 on the parent body, to frame M, fixed on the child body, with the coordinates of Drake's joints of the
-same kind (so the state vector of a MultibodyPlant is read as it is; ``systems.cables.joint_tree``
+same kind (so the state vector of a MultibodyPlant is read as it is; ``tensdrake.systems.cables.joint_tree``
 reads the tables off a plant):
 
 ======================  ===========================  ==========================================

@@ -63,7 +63,7 @@ def test_square_jacobian_is_least_squares_and_reports_pushing_cables():
 
 
 def test_inverse_dynamics_and_statics_share_it():
-    from diagrams.inverse_dynamics import InverseDynamics
+    from tensdrake.diagrams.inverse_dynamics import InverseDynamics
 
     m = catalog.load("manipulator")
     inv = InverseDynamics(m)

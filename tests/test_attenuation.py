@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from diagrams.experiments import attenuation as at
+from tensdrake.diagrams.experiments import attenuation as at
 from tensdrake.cli import main
 
 
@@ -143,7 +143,7 @@ def test_loop_cables_move_the_piezo_stacks_in_every_run():
     degc = [3, 4, 6, 9, 16, 18]
     runs = [at.scenario_of(c) for c in at.cases("pulse", "physical", None, 1, None, loop_cables=degc)]
     assert all(s.piezo_cables == degc and s.loop.cables == degc for s in runs)
-    from diagrams.station import scenario_model
+    from tensdrake.diagrams.scenario import scenario_model
     model = scenario_model(runs[0])
     assert [k + 1 for k, c in enumerate(model.cables) if c.actuation == "piezo"] == degc
     with pytest.raises(at.ExperimentError, match=r"loop cables \[3, 99\].*1\.\.23"):

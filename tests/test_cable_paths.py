@@ -10,8 +10,8 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, Ini
 from pydrake.multibody.tree import MultibodyForces
 from pydrake.systems.framework import DiagramBuilder
 
-from diagrams.plant import build_plant
-from systems.cables import FAST_KERNELS, OUTPUTS, CableForces, joint_tree
+from tensdrake.diagrams.plant import build_plant
+from tensdrake.systems.cables import FAST_KERNELS, OUTPUTS, CableForces, joint_tree
 from tensdrake import catalog
 from tensdrake.kinematics import Kinematics
 from tensdrake.tree_kernels import tree_motion
@@ -131,7 +131,7 @@ def test_generalised_forces_from_several_sources_add_up_in_any_order():
     """add_generalized_forces sums a source connected before the cables and one after with the cables'
     own generalised forces (C++ Adders), exactly; an exported port is refused by name."""
     from pydrake.systems.primitives import ConstantVectorSource
-    from diagrams.plant import add_cables, add_generalized_forces
+    from tensdrake.diagrams.plant import add_cables, add_generalized_forces
     from tensdrake.model import ModelError
     model = catalog.load("manipulator")
     kin = Kinematics(model)
@@ -161,7 +161,7 @@ def test_live_output_ports_change_no_number_of_a_run():
     of a run are bit-identical to those with Drake's sampled ports."""
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.primitives import LogVectorOutput
-    from diagrams.plant import add_cables, add_model
+    from tensdrake.diagrams.plant import add_cables, add_model
     model = catalog.load("manipulator")
     kin = Kinematics(model)
     rest = 0.999 * kin.cable_lengths(kin.q0)
@@ -191,9 +191,10 @@ def test_passive_simulate_matches_the_station_with_sampled_ports():
     """simulate() runs the passive station with live output ports (the cheaper step, benchmarks/); its logs
     equal, bit for bit, those of the same station with Drake's sampled ports."""
     from pydrake.multibody.plant import MultibodyPlantConfig
-    from diagrams.experiments.run import run
-    from diagrams.simulation import simulate
-    from diagrams.station import Scenario, build_station
+    from tensdrake.diagrams.experiments.run import run
+    from tensdrake.diagrams.simulation import simulate
+    from tensdrake.diagrams.scenario import Scenario
+    from tensdrake.diagrams.station import build_station
     model = catalog.load("manipulator")
     kin = Kinematics(model)
     rest = [float(x) for x in 0.999 * kin.cable_lengths(kin.q0)]

@@ -13,7 +13,7 @@ from pydrake.systems.framework import (DiagramBuilder, InputPortIndex, InputPort
                                        OutputPortSelection)
 from pydrake.systems.primitives import ConstantVectorSource, FirstOrderTaylorApproximation, Linearize
 
-from systems.cables import FAST_KERNELS, CableAttachments, CableEvaluator_, CableForces, joint_tree
+from tensdrake.systems.cables import FAST_KERNELS, CableAttachments, CableEvaluator_, CableForces, joint_tree
 from tensdrake import cable_law
 from tensdrake.model import Cable, Node, Piezo, Tensegrity
 from tensdrake.tree_kernels import JOINT_KINDS, JointTree

@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from diagrams import station
+from tensdrake.diagrams import scenario
 from tensdrake.cli import cmd_simulate, main
 
 REQUIRED = ("sim_time_s", "wall_s", "max_tracking_error_m", "max_tracking_error_deg", "stroke_saturations",
@@ -14,9 +14,9 @@ REQUIRED = ("sim_time_s", "wall_s", "max_tracking_error_m", "max_tracking_error_
 
 
 def test_cli_choices_are_the_stations():
-    assert set(cmd_simulate.CONTROLLERS) == set(station.CONTROLLERS)
+    assert set(cmd_simulate.CONTROLLERS) == set(scenario.CONTROLLERS)
     assert set(cmd_simulate.DISTURBANCES) == set(station.DISTURBANCES) - {"custom"}
-    assert set(cmd_simulate.PRESETS) == set(station.preset_names())
+    assert set(cmd_simulate.PRESETS) == set(scenario.preset_names())
 
 
 def test_thesis_preset_run_writes_everything_and_reproduces_from_its_scenario(tmp_path, capsys):

@@ -7,8 +7,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from diagrams.experiments.run import run
-from diagrams.station import build_station, load_scenario
+from tensdrake.diagrams.experiments.run import run
+from tensdrake.diagrams.scenario import load_scenario
+from tensdrake.diagrams.station import build_station
 from tensdrake import catalog
 from tensdrake.cli.cmd_tune import reference_loop_tensions
 from tensdrake.control import tuning

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable
 
-from systems.cables import joint_tree
-from systems.controllers.computed_torque import CableJacobian
+from tensdrake.systems.cables import joint_tree
+from tensdrake.systems.controllers.computed_torque import CableJacobian
 from tensdrake import allocation, cable_law
 from tensdrake.tree_kernels import CableWorkspace, _cable_jacobian_py, cable_kernel
 

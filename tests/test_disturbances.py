@@ -12,7 +12,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, ZeroOrderHold
 from scipy.signal import welch
 
-from systems.disturbances import (BASE_COMMAND_PORT, BASE_POSE_PORT, BASE_STATE_PORT, BASE_VELOCITY_PORT,
+from tensdrake.systems.disturbances import (BASE_COMMAND_PORT, BASE_POSE_PORT, BASE_STATE_PORT, BASE_VELOCITY_PORT,
                                   TOP_WRENCH_PORT, BaseMotion, Chirp, DisturbanceError, ForcePulse, Sine,
                                   TopWrench, WhiteNoise, add_base_motion, add_top_wrench,
                                   average_piecewise_constant, base_motion_samples, chirp_phase, power_db,
@@ -252,7 +252,7 @@ def test_base_noise_through_the_filter_moves_16_um_rms():
 
 
 def test_base_ports_are_the_samples_and_the_secant_command():
-    from systems.disturbances import base_command
+    from tensdrake.systems.disturbances import base_command
     cfg = BaseMotion(noise=thesis_base_noise(seed=4))
     duration = 0.2
     S = base_motion_samples(cfg, duration, H)
@@ -329,7 +329,7 @@ def test_bad_settings_are_refused_with_one_line_naming_them(config, message):
 
 
 def test_presets_of_the_command_line():
-    from systems.disturbances import PRESETS, preset
+    from tensdrake.systems.disturbances import PRESETS, preset
     top, base = preset("noise")
     assert top == TopWrench(noise=thesis_top_noise()) and base == BaseMotion(noise=thesis_base_noise())
     assert top.noise.seed != base.noise.seed
@@ -355,7 +355,7 @@ def test_bad_grid_is_refused():
 
 @pytest.fixture(scope="module")
 def manipulator():
-    from diagrams.equilibrium import home_rest_lengths
+    from tensdrake.diagrams.equilibrium import home_rest_lengths
     from tensdrake import catalog
     m = catalog.load("manipulator")
     return m, home_rest_lengths(m)
@@ -363,8 +363,8 @@ def manipulator():
 
 def test_top_wrench_in_thesis_order_reaches_the_upper_platform(manipulator):
     from pydrake.multibody.tree import JacobianWrtVariable
-    from diagrams.disturbances import apply_top_wrench
-    from diagrams.plant import add_cables, build_plant
+    from tensdrake.diagrams.disturbances import apply_top_wrench
+    from tensdrake.diagrams.plant import add_cables, build_plant
     m, op = manipulator
     w = np.array([3.0, -2.0, 5.0, 0.4, -0.7, 0.2])          # [Fx, Fy, Fz, Tx, Ty, Tz]
 
@@ -390,8 +390,8 @@ def test_top_wrench_in_thesis_order_reaches_the_upper_platform(manipulator):
 
 def _driven_run(m, op, base: BaseMotion | None, duration: float, h: float, top: TopWrench | None = None):
     """Plant + cables (+ driven base following ``base``; welded if None) (+ top wrench); logs at h."""
-    from diagrams.disturbances import apply_top_wrench, driven_base_plant
-    from diagrams.plant import add_cables, build_plant
+    from tensdrake.diagrams.disturbances import apply_top_wrench, driven_base_plant
+    from tensdrake.diagrams.plant import add_cables, build_plant
     b = DiagramBuilder()
     if base is None:
         mp, driven = build_plant(b, m, h, visuals=False), None
@@ -452,7 +452,7 @@ def test_driven_base_at_rest_is_the_welded_base(manipulator):
 
 
 def test_driven_base_settings_are_checked(manipulator):
-    from diagrams.disturbances import driven_base_plant
+    from tensdrake.diagrams.disturbances import driven_base_plant
     from tensdrake import catalog
     from tensdrake.model import ModelError
     m, _ = manipulator
@@ -469,7 +469,7 @@ def test_the_lean_sources_play_the_piecewise_polynomials_bit_for_bit():
     # against the PiecewisePolynomial and TrajectorySource they replace, on and beside every break
     from pydrake.trajectories import PiecewisePolynomial
     from pydrake.systems.primitives import TrajectorySource
-    from systems.disturbances import _base_state_source, _held, base_command, base_trajectory
+    from tensdrake.systems.disturbances import _base_state_source, _held, base_command, base_trajectory
     duration = 0.05
     S = base_motion_samples(BaseMotion(noise=thesis_base_noise(seed=2), sine=Sine([1e-4] * 6, 30.0, start=0.0)),
                             duration, H)

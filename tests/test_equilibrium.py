@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from diagrams.equilibrium import EquilibriumError, home_rest_lengths, operating_point, solve_equilibrium
+from tensdrake.diagrams.equilibrium import EquilibriumError, home_rest_lengths, operating_point, solve_equilibrium
 from tensdrake import catalog, statics
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError
@@ -84,7 +84,7 @@ def test_home_rest_lengths():
 
 
 def test_old_operating_point_name_is_the_home_rest_lengths():
-    # kept for older callers; the trajectory's operating point is diagrams.vibration_plants.operating_point
+    # kept for older callers; the trajectory's operating point is tensdrake.diagrams.vibration_plants.operating_point
     assert operating_point is home_rest_lengths
 
 

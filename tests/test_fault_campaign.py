@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from diagrams.experiments import faults as fx
+from tensdrake.diagrams.experiments import faults as fx
 from tensdrake.cli import main
 from tensdrake.sweep import SerialExecutor
 

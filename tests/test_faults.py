@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 from pydrake.autodiffutils import AutoDiffXd, InitializeAutoDiff
 
-from diagrams.experiments.run import run
-from diagrams.station import Scenario, ScenarioError, build_station, load_scenario, save_scenario
-from systems.actuators.piezo import HALF_RANGE
-from systems.faults import CableSnap, Faults, PiezoFault, SensorFault
+from tensdrake.diagrams.experiments.run import run
+from tensdrake.diagrams.scenario import Scenario, ScenarioError, load_scenario, save_scenario
+from tensdrake.diagrams.station import build_station
+from tensdrake.systems.actuators.piezo import HALF_RANGE
+from tensdrake.systems.faults import CableSnap, Faults, PiezoFault, SensorFault
 
 T_FAULT, DURATION = 0.04, 0.08
 

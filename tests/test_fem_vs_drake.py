@@ -5,7 +5,7 @@ import numpy as np
 
 from tensdrake import catalog
 from tensdrake.fem import fem_modes
-from diagrams.modes import multibody_modes
+from tensdrake.diagrams.modes import multibody_modes
 
 
 def test_s3_simplex_fem_and_drake_agree():

@@ -6,8 +6,8 @@ import pytest
 
 from tensdrake import catalog
 from tensdrake.kinematics import Kinematics
-from diagrams.linearization import LinearizationDiagram, movable_base
-from diagrams.vibration_plants import (assemble, disturbance_channels, hinf, operating_point, vibration_plant)
+from tensdrake.diagrams.linearization import LinearizationDiagram, movable_base
+from tensdrake.diagrams.vibration_plants import (assemble, disturbance_channels, hinf, operating_point, vibration_plant)
 
 
 @pytest.fixture(scope="module")
@@ -173,7 +173,7 @@ def test_bad_variant(manip):
 
 def test_inverse_dynamics_at_rest_is_inverse_statics(manip):
     """Drake's inverse dynamics (v = 0, v_dot = 0) vs the numpy generalised-coordinate statics."""
-    from diagrams.inverse_dynamics import InverseDynamics
+    from tensdrake.diagrams.inverse_dynamics import InverseDynamics
     m, op = manip
     inv = InverseDynamics(m)
     q0 = Kinematics(m).q0
@@ -186,7 +186,7 @@ def test_inverse_dynamics_at_rest_is_inverse_statics(manip):
 def test_moving_operating_point_reproduces_the_trajectory_acceleration(manip):
     """At T/4 the rest lengths of inverse dynamics make Drake's forward dynamics accelerate exactly as
     the reference trajectory does (vibration_plant checks this, and would raise otherwise)."""
-    from diagrams.vibration_plants import operating_point
+    from tensdrake.diagrams.vibration_plants import operating_point
     m, _ = manip
     op = operating_point(m, 0.75, hold="dynamics")
     assert np.linalg.norm(op.v) > 0.1 and np.linalg.norm(op.vdot) > 1.0
@@ -206,8 +206,8 @@ def test_modal_tools_serve_the_drake_model_too(manip):
     import scipy.linalg
     from dataclasses import replace
     from tensdrake import cable_law, modal
-    from diagrams.inverse_dynamics import InverseDynamics
-    from diagrams.linearization import second_order_model
+    from tensdrake.diagrams.inverse_dynamics import InverseDynamics
+    from tensdrake.diagrams.linearization import second_order_model
     m, op = manip
     undamped = replace(m, cables=tuple(replace(c, specific_damping=0.0) for c in m.cables))
     q0 = Kinematics(m).q0

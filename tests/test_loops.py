@@ -9,7 +9,7 @@ import pytest
 from tensdrake import catalog, statics
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError, Tensegrity
-from diagrams.simulation import simulate
+from tensdrake.diagrams.simulation import simulate
 
 
 def loop_gaps(m, kin, q_rows):

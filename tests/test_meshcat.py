@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from pydrake.geometry import Meshcat, MeshcatParams
 
-from diagrams.simulation import simulate
-from systems.cable_visuals import CableVisuals, tension_rgba
+from tensdrake.diagrams.simulation import simulate
+from tensdrake.systems.cable_visuals import CableVisuals, tension_rgba
 from tensdrake import catalog
 from tensdrake.cli import main
 from tensdrake.kinematics import Kinematics
@@ -158,7 +158,7 @@ def test_cli_record_writes_the_replay(tmp_path, capsys):
 def test_colours_and_bad_arguments():
     assert (tension_rgba(0.0).r(), tension_rgba(0.0).b()) == (0.0, 1.0)  # blue
     assert (tension_rgba(1.0).r(), tension_rgba(1.0).b()) == (1.0, 0.0)  # red
-    from diagrams.plant import build_plant
+    from tensdrake.diagrams.plant import build_plant
     from pydrake.systems.framework import DiagramBuilder
     mp = build_plant(DiagramBuilder(), catalog.load("planar"))
     meshcat = Meshcat(MeshcatParams(port=0))
@@ -170,8 +170,8 @@ def test_colours_and_bad_arguments():
 
 def test_forced_publish_shows_a_pose_without_simulating():
     # The manipulator at home, drawn once: each cable's live scale is its length at home (1e-12 m).
-    from diagrams.equilibrium import home_rest_lengths
-    from diagrams.plant import build_diagram
+    from tensdrake.diagrams.equilibrium import home_rest_lengths
+    from tensdrake.diagrams.plant import build_diagram
     m = catalog.load("manipulator")
     op = home_rest_lengths(m)
     meshcat = Meshcat(MeshcatParams(port=0))
@@ -185,7 +185,7 @@ def test_forced_publish_shows_a_pose_without_simulating():
 
 
 def test_more_bad_visual_arguments():
-    from diagrams.plant import build_plant
+    from tensdrake.diagrams.plant import build_plant
     from pydrake.systems.framework import DiagramBuilder
     mp = build_plant(DiagramBuilder(), catalog.load("planar"))
     meshcat = Meshcat(MeshcatParams(port=0))

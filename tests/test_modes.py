@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from diagrams.equilibrium import home_rest_lengths
-from diagrams.modes import modal_analysis, multibody_modes
+from tensdrake.diagrams.equilibrium import home_rest_lengths
+from tensdrake.diagrams.modes import modal_analysis, multibody_modes
 from tensdrake import catalog, statics
 from tensdrake.model import ModelError
 from tensdrake.cli import main
@@ -192,7 +192,7 @@ def test_fem_fills_missing_rest_lengths_as_the_multibody_path(capsys, tmp_path):
     """A structure without rest lengths (here the S3 simplex under gravity, its rest lengths removed) gets
     them from inverse statics for the FEM too, as for the multibody modes, and says so."""
     import yaml
-    from diagrams.equilibrium import home_rest_lengths
+    from tensdrake.diagrams.equilibrium import home_rest_lengths
     from tensdrake.fem import fem_modes
     d = catalog.load("s3-simplex").to_dict()
     d["gravity"] = [0.0, 0.0, -9.81]

@@ -1,4 +1,4 @@
-"""Placement of IFF cables on a free-platform structure through the multibody model (diagrams.placement_data)."""
+"""Placement of IFF cables on a free-platform structure through the multibody model (tensdrake.diagrams.placement_data)."""
 
 import itertools
 
@@ -19,13 +19,13 @@ def model():
 
 @pytest.fixture(scope="module")
 def matrices(model):
-    from diagrams.placement_data import multibody_matrices
+    from tensdrake.diagrams.placement_data import multibody_matrices
     return multibody_matrices(model)
 
 
 @pytest.fixture(scope="module")
 def data(model):
-    from diagrams.placement_data import multibody_modal_data
+    from tensdrake.diagrams.placement_data import multibody_modal_data
     return multibody_modal_data(model)[0]
 
 
@@ -75,8 +75,8 @@ def test_exact_placement_equals_brute_force_over_all_six_cable_subsets(data, cri
 
 
 def test_piezo_moved_variant_keeps_every_home_tension(model):
-    from diagrams.linearization import LinearizationDiagram
-    from diagrams.placement_data import with_piezo_cables
+    from tensdrake.diagrams.linearization import LinearizationDiagram
+    from tensdrake.diagrams.placement_data import with_piezo_cables
 
     moved = with_piezo_cables(model, [3, 4, 6, 9, 16, 18])
     assert [i + 1 for i, c in enumerate(moved.cables) if c.actuation == "piezo"] == [3, 4, 6, 9, 16, 18]
@@ -115,7 +115,7 @@ def test_iterated_placement_re_places_on_the_moved_structure(model, capsys):
     round k's choice, checked here by an independent placement on that structure. On this design the
     rounds do not settle: DEGC falls into a two-round cycle (README)."""
     import json
-    from diagrams.placement_data import multibody_modal_data, with_piezo_cables
+    from tensdrake.diagrams.placement_data import multibody_modal_data, with_piezo_cables
     from tensdrake.cli import main
     assert main(["place", "manipulator-prestressed", "--criterion", "degc", "--n", "6", "--iterate", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
@@ -150,7 +150,7 @@ class _Structure:
 ])
 def test_rounds_stop_at_a_fixed_point_or_a_cycle(monkeypatch, choices, status, rounds):
     """The bookkeeping alone, on a stand-in structure whose choice is a lookup of where its stacks are."""
-    import diagrams.placement_data as pd
+    import tensdrake.diagrams.placement_data as pd
     monkeypatch.setattr(pd, "multibody_modal_data", lambda s: (s, {}))
     monkeypatch.setattr(pd, "with_piezo_cables", lambda model, chosen: _Structure(chosen))
     out, got = pd.self_consistent_placement(_Structure([1, 2]), lambda s: (choices[tuple(s.stacks)], {}))

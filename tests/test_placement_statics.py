@@ -16,7 +16,7 @@ def test_nodal_statics_matches_drakes_static_solve():
     """The same S3 equilibrium from two formulations: the nodal model (elastic struts, Newton on the
     energy) and Drake's plant + cable system (rigid struts, Levenberg-Marquardt). 1e-5 m: the struts'
     axial give (1e3 N / 2e9 N/m) and Drake's tolerance, against motions of 30 mm."""
-    from diagrams.equilibrium import solve_equilibrium
+    from tensdrake.diagrams.equilibrium import solve_equilibrium
     from tensdrake.kinematics import Kinematics
 
     model = catalog.load("s3-simplex")

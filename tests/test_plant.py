@@ -9,7 +9,7 @@ from pydrake.multibody.tree import (BallRpyJoint, BodyIndex, PrismaticJoint, Rev
                                     UniversalJoint, WeldJoint)
 from pydrake.systems.framework import DiagramBuilder
 
-from diagrams.plant import build_diagram, build_plant
+from tensdrake.diagrams.plant import build_diagram, build_plant
 from tensdrake import catalog, inertia
 from tensdrake.cable_law import cable_parameters, tension
 from tensdrake.kinematics import Kinematics

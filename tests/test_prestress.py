@@ -25,7 +25,7 @@ def design():
 
 @pytest.fixture(scope="module")
 def design_motion(design):
-    from diagrams.trajectory_loads import reference_motion
+    from tensdrake.diagrams.trajectory_loads import reference_motion
     return reference_motion(design)
 
 
@@ -59,7 +59,7 @@ def test_added_cables_copy_the_spool_cables(thesis):
 def test_model_at_pose_moves_bodies_rigidly(thesis):
     """The moved model's own configuration is the pose asked for, its strut lengths and platform
     attachments are unchanged, and Drake builds the same coordinates."""
-    from diagrams.inverse_dynamics import InverseDynamics
+    from tensdrake.diagrams.inverse_dynamics import InverseDynamics
     pose = ps.StagePose.from_vector(catalog.PRESTRESSED_POSE)
     q = pose.q(thesis)
     moved = ps.model_at_pose(thesis, q)
@@ -76,7 +76,7 @@ def test_model_at_pose_moves_bodies_rigidly(thesis):
 def test_loads_at_rest_are_gravity(design, design_motion):
     """Before the motion starts, inverse dynamics on the Drake plant gives exactly the numpy generalised
     gravity force of statics (an independent formulation): 1e-9 relative, round-off of both."""
-    from diagrams.trajectory_loads import motion_loads
+    from tensdrake.diagrams.trajectory_loads import motion_loads
     loads = motion_loads(design, [0.0, 0.2], motion=design_motion)
     Q = statics.generalised_load(design)
     for f in loads.load:
@@ -125,7 +125,7 @@ def small_instance(thesis):
     """The earlier design's home pose (for the cable-length command), two instants (rest and the
     acceleration step at t0, where three cables do: its peak needed five), eight candidates: one symmetric
     orbit that works and five others."""
-    from diagrams.trajectory_loads import motion_loads, reference_motion
+    from tensdrake.diagrams.trajectory_loads import motion_loads, reference_motion
     moved = ps.model_at_pose(thesis, ps.StagePose.from_vector(catalog.LENGTH_COMMAND_POSE).q(thesis))
     motion = reference_motion(moved, motion="lengths")
     loads = motion_loads(moved, [0.0, motion.trajectory.t0 + 1e-9], motion=motion)
@@ -217,7 +217,7 @@ def test_design_holds_every_tension_along_the_trajectory(design, design_motion):
     joint-space motion [t0, t_end], the tension-bounded allocation at each: every tension >= the design
     floor, 100 N (to the QP's 1e-7 relative tolerance), and the max-min LP shows a floor above it
     everywhere."""
-    from diagrams.trajectory_loads import check_times, motion_loads
+    from tensdrake.diagrams.trajectory_loads import check_times, motion_loads
     from tensdrake.trajectory import JointMotion
     assert isinstance(design_motion, JointMotion)
     loads = motion_loads(design, check_times(design_motion, 100), motion=design_motion)
@@ -245,7 +245,7 @@ def test_passive_run_at_home_keeps_every_cable_taut(design):
     """A short tension-only passive run from home (the model's rest lengths): no cable goes slack, and the
     pose stays (the prestress holds it against gravity). At the physical preset's 5e-5 s step: at 1e-4 s
     this stiffer design (prestress up to 920 N) drifts and a cable goes slack within 20 ms."""
-    from diagrams.simulation import simulate
+    from tensdrake.diagrams.simulation import simulate
     res = simulate(design, 0.05, time_step=5e-5, progress=False)
     assert not res.settings.bilateral and res.settings.rest_lengths_source == "model"
     assert np.min(res.tensions) > 0.99 * catalog.PRESTRESSED_T_MIN

@@ -31,7 +31,7 @@ def test_length_command_from_another_home_passes_a_fold(length_design):
     cables <= 1 kN balances the loads (margin LP infeasible), and 100 evenly spaced check instants are >= 2 ms
     away from it. The thesis home stays 20x better conditioned along its own motion (8.3e-3 at its worst,
     the peak)."""
-    from diagrams.trajectory_loads import check_times, motion_loads, reference_motion
+    from tensdrake.diagrams.trajectory_loads import check_times, motion_loads, reference_motion
     motion = reference_motion(length_design, motion="lengths")
     cond, at = ps.length_map_conditioning(motion, np.linspace(0.555, 0.575, 21))
     assert cond < 1e-3 and 0.56 <= at <= 0.57
@@ -46,7 +46,7 @@ def test_length_command_from_another_home_passes_a_fold(length_design):
 def test_joint_motion_from_there_has_the_thesis_speeds(length_design):
     """The joint-space motion from the same home: the top platform's speed is the thesis's (1.04 m/s at
     most, not the command's 5.8 m/s at the fold), and its coordinate accelerations too (45.7 at most)."""
-    from diagrams.trajectory_loads import reference_motion
+    from tensdrake.diagrams.trajectory_loads import reference_motion
     s = reference_motion(length_design, motion="joints").sample(np.linspace(0.555, 0.575, 21))
     r = reference_motion(catalog.load("manipulator")).sample(np.linspace(0.555, 0.575, 21))
     np.testing.assert_allclose(s.velocity, r.velocity, atol=1e-12)
@@ -58,8 +58,8 @@ def test_preset_motion_is_well_conditioned_and_held_in_tension_densely(design):
     23 cables' Jacobian conditioned every 5 ms of the half cycle (8.6e-3 at its worst, measured every 1 ms),
     and every cable can be kept >= the design floor (100 N) every 5 ms and every 2 ms around the margin's
     worst instant (the 100-instant check: tests/test_prestress.py)."""
-    from diagrams.station import load_scenario
-    from diagrams.trajectory_loads import motion_loads, reference_motion
+    from tensdrake.diagrams.scenario import load_scenario
+    from tensdrake.diagrams.trajectory_loads import motion_loads, reference_motion
     from tensdrake.kinematics import Kinematics
     amp = load_scenario("physical").ctc.amplitude
     assert amp == 1.0
@@ -81,8 +81,9 @@ def test_physical_preset_tracks_with_no_cable_slack(design):
     measured; asserted >= 10 N, the issue's floor); the allocation never misses its bounds."""
     from dataclasses import replace
 
-    from diagrams.experiments.run import run
-    from diagrams.station import build_station, load_scenario
+    from tensdrake.diagrams.experiments.run import run
+    from tensdrake.diagrams.scenario import load_scenario
+    from tensdrake.diagrams.station import build_station
     s = load_scenario("physical")
     assert s.structure == "manipulator-prestressed" and not s.bilateral and s.ctc.t_min >= 5.0
     r = run(build_station(replace(s, duration=1.5)), progress=False)

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from diagrams.modes import multibody_modes
-from diagrams.simulation import SimulationError, TimeStepError, simulate, stable_time_step, step_limit
+from tensdrake.diagrams.modes import multibody_modes
+from tensdrake.diagrams.simulation import SimulationError, TimeStepError, simulate, stable_time_step, step_limit
 from tensdrake import catalog
 from tensdrake.cli import main
 from tensdrake.kinematics import Kinematics
@@ -132,7 +132,7 @@ def test_auto_step_survives_slack_cables_tightening():
 
 def test_a_too_large_step_diverges_with_a_clear_error():
     m = catalog.load("manipulator")
-    from diagrams.equilibrium import home_rest_lengths
+    from tensdrake.diagrams.equilibrium import home_rest_lengths
     op = home_rest_lengths(m)
     v0 = np.zeros(m.dof)
     v0[-1] = 0.01
@@ -209,7 +209,7 @@ def test_s3_settles_back_to_its_prestressed_equilibrium():
     cross-diagonals are slack at rest, their mode is a prestress-only mechanism with no linear damping,
     and it decays only while they snap taut: slower, but it does settle."""
     from tensdrake.kinematics import Kinematics
-    from diagrams.simulation import simulate
+    from tensdrake.diagrams.simulation import simulate
     m = catalog.load("s3-simplex")
     kin = Kinematics(m)
     q_init = kin.q0 + 1e-3 * np.random.default_rng(0).standard_normal(m.dof)
@@ -288,16 +288,16 @@ def test_divergence_names_the_perturbation_when_the_step_was_automatic(tmp_path,
 def test_outputs_are_checked_before_any_work(tmp_path, capsys, monkeypatch):
     """An output folder that cannot be written (here /proc, where nothing can be made) fails at once, for
     every command with an output option, and nothing is computed first."""
-    import diagrams.simulation
-    import diagrams.vibration_plants
+    import tensdrake.diagrams.simulation
+    import tensdrake.diagrams.vibration_plants
     if not Path("/proc").is_dir():
         pytest.skip("needs /proc")
 
     def boom(*a, **k):
         raise AssertionError("the run started before the output was checked")
 
-    monkeypatch.setattr(diagrams.simulation, "simulate", boom)
-    monkeypatch.setattr(diagrams.vibration_plants, "operating_point", boom)
+    monkeypatch.setattr(tensdrake.diagrams.simulation, "simulate", boom)
+    monkeypatch.setattr(tensdrake.diagrams.vibration_plants, "operating_point", boom)
     for argv, flag in ((["simulate", "s3-simplex", "--duration", "1", "--out", "/proc/nope"], "--out"),
                        (["simulate", "s3-simplex", "--duration", "1", "--record", "/proc/r.html", "--out",
                          str(tmp_path / "o")], "--record"),

@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from diagrams.experiments.run import run
-from diagrams.station import (CtcConfig, LoopConfig, Scenario, ScenarioError, build_station, load_scenario,
-                              preset_names, save_scenario)
-from systems.actuators.piezo import PiezoConfig
-from systems.sensors.force import ForceSensorConfig
+from tensdrake.diagrams.experiments.run import run
+from tensdrake.diagrams.scenario import CtcConfig, LoopConfig, Scenario, ScenarioError, load_scenario, preset_names, save_scenario
+from tensdrake.diagrams.station import build_station
+from tensdrake.systems.actuators.piezo import PiezoConfig
+from tensdrake.systems.sensors.force import ForceSensorConfig
 from tensdrake import catalog
 
 THESIS_CTC_CABLES = [1, 2, 3, 4, 5, 6, 13, 14, 15, 16, 17, 18]
@@ -48,11 +48,11 @@ def ctc_station():
 
 
 def test_ctc_law_equals_inverse_dynamics_on_the_reference():
-    """Independent truth: diagrams.inverse_dynamics (complex-step Jacobian, its own plant). With every
+    """Independent truth: tensdrake.diagrams.inverse_dynamics (complex-step Jacobian, its own plant). With every
     cable driven, measured inversion and the state on the reference, the law's rest lengths are the
     inverse-dynamics rest lengths (unique: the Jacobian is square). Tolerance 1e-9 m: two Jacobians that
     agree to round-off, and a fixed point converged to 1e-15."""
-    from diagrams.inverse_dynamics import InverseDynamics
+    from tensdrake.diagrams.inverse_dynamics import InverseDynamics
     from tensdrake.trajectory import ReferenceMotion
     m = catalog.load("manipulator")
     st = build_station(Scenario(controller="ctc", duration=0.1, ctc=CtcConfig(invert_at="measured", sample_period=0.0)),
@@ -123,7 +123,7 @@ def test_bad_settings_are_named_in_one_line(change, what):
 
 
 def test_run_to_checks_the_folder_before_running(tmp_path):
-    from diagrams.experiments.run import run_to
+    from tensdrake.diagrams.experiments.run import run_to
     blocker = tmp_path / "file"
     blocker.write_text("")
     st = build_station(Scenario(duration=0.01))
@@ -134,10 +134,10 @@ def test_run_to_checks_the_folder_before_running(tmp_path):
 
 
 def test_base_motion_moves_the_base_under_the_ctc():
-    """The thesis's base noise (Table 19) through systems.disturbances' driven base, with the CTC (its
+    """The thesis's base noise (Table 19) through tensdrake.systems.disturbances' driven base, with the CTC (its
     base rows left to the servo): the base moves (tens of um), the run stays on the reference to well
     within a millimetre over 0.15 s, and the logged base pose is the commanded one."""
-    from diagrams.station import with_disturbance
+    from tensdrake.diagrams.scenario import with_disturbance
     s = with_disturbance(Scenario(controller="ctc", duration=0.15, ctc=CtcConfig(cables=THESIS_CTC_CABLES)), "base")
     r = run(build_station(s), progress=False)
     base = r.series["base_pose"]
@@ -157,7 +157,7 @@ def test_ctc_compensating_the_loop_strokes_takes_over_what_twelve_cables_can():
     cannot reach, which is why compensating the strokes does not prevent the thesis preset's collapse."""
     from tensdrake import cable_law
     from tensdrake.trajectory import ReferenceMotion
-    from diagrams.inverse_dynamics import InverseDynamics
+    from tensdrake.diagrams.inverse_dynamics import InverseDynamics
     m = catalog.load("manipulator")
     laws = {k: build_station(Scenario(controller="ctc+iff", duration=0.1,
                                       ctc=CtcConfig(sample_period=0.0, loop_strokes=k)), model=m).ctc

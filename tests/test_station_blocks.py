@@ -7,13 +7,14 @@ import pytest
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Linearize
 
-from diagrams.experiments.run import run
-from diagrams.station import LoopConfig, Scenario, build_station
-from systems.actuators.piezo import PiezoConfig, add_piezos, saturated_samples
-from systems.controllers.computed_torque import ControllerSettingError
-from systems.controllers.iff import controller_block
-from systems.linear import linear_block
-from systems.sensors.force import ForceSensorConfig, add_force_sensor
+from tensdrake.diagrams.experiments.run import run
+from tensdrake.diagrams.scenario import LoopConfig, Scenario
+from tensdrake.diagrams.station import build_station
+from tensdrake.systems.actuators.piezo import PiezoConfig, add_piezos, saturated_samples
+from tensdrake.systems.controllers.computed_torque import ControllerSettingError
+from tensdrake.systems.controllers.iff import controller_block
+from tensdrake.systems.linear import linear_block
+from tensdrake.systems.sensors.force import ForceSensorConfig, add_force_sensor
 from tensdrake.control.filters import highpass
 from tensdrake.control.iff import iff_controller, preumont_max_damping, preumont_optimal_gain
 
@@ -43,7 +44,7 @@ def test_preumont_optimum_through_the_drake_blocks():
     """Truth: xi_max = (Omega - omega) / (2 omega) at g = Omega sqrt(Omega / omega) (exact for one mode;
     here the first mode of a two-mass model with its second mode 25x higher, so within 2 %). The
     closed loop is built from the Drake blocks (the plant and the IFF law both realised by
-    systems.linear) and linearised by Drake; the gain is swept around the optimum."""
+    tensdrake.systems.linear) and linearised by Drake; the gain is swept around the optimum."""
     P, Omega, omega = _two_mass()
     k_a = K_A
     best_xi, best_g = 0.0, None
@@ -135,12 +136,12 @@ def test_collocated_iff_only_dissipates(convention, sign):
 
 def test_top_wrench_as_generalised_forces_equals_the_spatial_force_path():
     """The station applies the top wrench as J^T w (a constant MatrixGain, C++); the spatial-force path of
-    diagrams.disturbances (BodyWrench, Python) is the independent truth: equal accelerations (1e-9
+    tensdrake.diagrams.disturbances (BodyWrench, Python) is the independent truth: equal accelerations (1e-9
     relative) for a wrench with every component, at a displaced pose."""
     from pydrake.multibody.plant import MultibodyPlantConfig
     from pydrake.systems.framework import DiagramBuilder
-    from diagrams.disturbances import apply_top_wrench
-    from diagrams.plant import add_cables, build_plant
+    from tensdrake.diagrams.disturbances import apply_top_wrench
+    from tensdrake.diagrams.plant import add_cables, build_plant
     w = np.array([3.0, -2.0, 5.0, 0.4, -0.3, 0.2])            # [Fx Fy Fz Tx Ty Tz]
     s = Scenario(plant=MultibodyPlantConfig(time_step=0.0))
     st = build_station(s)

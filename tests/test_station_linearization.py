@@ -13,11 +13,12 @@ import pytest
 from pydrake.systems.framework import InputPortIndex, OutputPortIndex
 from pydrake.systems.primitives import Linearize
 
-from diagrams.station import LoopConfig, Scenario, build_station
-from diagrams.vibration_plants import operating_point, vibration_plant
+from tensdrake.diagrams.scenario import LoopConfig, Scenario
+from tensdrake.diagrams.station import build_station
+from tensdrake.diagrams.vibration_plants import operating_point, vibration_plant
 from pydrake.multibody.plant import MultibodyPlantConfig
-from systems.actuators.piezo import PiezoConfig
-from systems.sensors.force import ForceSensorConfig
+from tensdrake.systems.actuators.piezo import PiezoConfig
+from tensdrake.systems.sensors.force import ForceSensorConfig
 from tensdrake import catalog
 from tensdrake.control.filters import highpass
 from tensdrake.control.iff import iff_controller
@@ -92,12 +93,12 @@ def test_closed_station_is_the_positive_feedback_of_plant_and_iff(setting, gain)
 
 
 def test_numeric_linearization_equals_drakes_where_both_apply(setting):
-    """diagrams.station.numeric_linearization (central differences; what passes through the CTC, a
+    """tensdrake.diagrams.station.numeric_linearization (central differences; what passes through the CTC, a
     Python system Drake cannot differentiate) against Drake's autodiff Linearize on the open station at
     home (strokes -> sensed tensions, high-pass included): the frequency responses agree to 1e-6 relative
     (measured ~1e-9: steps of 1e-7 relative, truncation O(h^2), round-off ~1e-16 / h of the stiff cables'
     forces)."""
-    from diagrams.station import numeric_linearization
+    from tensdrake.diagrams.station_linearization import numeric_linearization
     m, op, _ = setting
     st = _station(m, op, 70.0, open_loop=True)
     truth = _linearize(st, "iff.strokes", "sensor.tensions", fixed=["disturbance.top_wrench"])
@@ -112,7 +113,8 @@ def test_the_ctc_closed_plant_closed_by_the_tuner_is_the_closed_station():
     at the cycle's peak t = 1 s; and both are stable there (the first mode, 16 Hz at the peak, damped
     from 0.5 to 12 1/s). Poles compared up to 1e-6 of the largest (finite differences on both sides)."""
     from dataclasses import replace
-    from diagrams.station import ctc_loop_plants, ctc_loop_scenario, load_scenario, numeric_linearization
+    from tensdrake.diagrams.scenario import load_scenario
+    from tensdrake.diagrams.station_linearization import ctc_loop_plants, ctc_loop_scenario, numeric_linearization
     from tensdrake.control.tuning import Problem, SingleIFF
     plants, st_open = ctc_loop_plants([1.0])
     law = SingleIFF(Problem.from_statespaces(plants, [1.0], 179e3, 1e6), highpass=True)

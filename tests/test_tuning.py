@@ -9,7 +9,7 @@ import control
 import numpy as np
 import pytest
 
-from diagrams.vibration_plants import operating_point, vibration_plant
+from tensdrake.diagrams.vibration_plants import operating_point, vibration_plant
 from tensdrake import catalog
 from tensdrake.cable_law import cable_parameters, series_stiffness
 from tensdrake.control import iff, lti, tuning
@@ -68,7 +68,7 @@ def test_dc_gain_is_the_static_solve(pa2):
     of the force law, the series stiffness unchanged): 1e-3 relative of the column, the central
     difference's truncation and the solves' tolerance at h = 1e-6 m."""
     from dataclasses import replace
-    from diagrams.equilibrium import solve_equilibrium
+    from tensdrake.diagrams.equilibrium import solve_equilibrium
     m = pa2[0]
     op = operating_point(m, None)
     lp = lti.LoopPlant.from_ss(vibration_plant(m, op, "pa2"))

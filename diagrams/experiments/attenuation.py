@@ -125,7 +125,7 @@ def scenario_of(case: Case):
     (top stream Simulink's 23341 + seed, base 23342 + seed: PCG64 streams 0 and 1, independent). The
     scenario's own seed (the sensor noise of the physical preset) stays the preset's in every run, so the
     deviation from the undisturbed run (8.4) is the disturbance's alone."""
-    from diagrams.station import load_scenario, with_disturbance
+    from tensdrake.diagrams.scenario import load_scenario, with_disturbance
     s = load_scenario(case.preset)
     s = replace(s, controller=case.controller)
     if case.duration is not None:
@@ -160,8 +160,8 @@ def run_case(case: Case) -> dict:
     time, the task signals, the loop cables' tensions and power, the summary (with the time the run left
     the reference, if it did) and the scenario as YAML."""
     from pydrake.common.yaml import yaml_dump_typed
-    from diagrams.experiments.run import run
-    from diagrams.station import build_station
+    from tensdrake.diagrams.experiments.run import run
+    from tensdrake.diagrams.station import build_station
     s = scenario_of(case)
     station = build_station(s)
     r = run(station, progress=False)
@@ -194,7 +194,7 @@ def cases(disturbance: str, preset: str, gain: float | None, seeds: int, duratio
     loop (one seed for the deterministic pulse)."""
     if disturbance not in DISTURBANCES:
         raise ExperimentError(f"disturbance must be one of {DISTURBANCES} (got {disturbance!r})")
-    from diagrams.station import preset_names
+    from tensdrake.diagrams.scenario import preset_names
     if preset not in preset_names():
         raise ExperimentError(f"preset must be one of {', '.join(preset_names())} (got {preset!r})")
     if isinstance(seeds, bool) or not (isinstance(seeds, (int, np.integer)) and seeds >= 1):
@@ -208,9 +208,9 @@ def cases(disturbance: str, preset: str, gain: float | None, seeds: int, duratio
               loop_cables=None if loop_cables is None else tuple(int(k) for k in loop_cables))
     out = [Case(preset, "ctc", "none", 0, **kw), Case(preset, "ctc+iff", "none", 0, **kw)]
     if loop_cables is not None:     # a bad cable list is one message here, not a failed run in a worker
-        from diagrams.station import ScenarioError, scenario_model
-        from systems.controllers.computed_torque import ControllerSettingError
-        from systems.controllers.iff import piezo_cables
+        from tensdrake.diagrams.scenario import ScenarioError, scenario_model
+        from tensdrake.systems.controllers.computed_torque import ControllerSettingError
+        from tensdrake.systems.controllers.iff import piezo_cables
         s = scenario_of(out[1])
         try:
             piezo_cables(scenario_model(s), s.loop.cables)

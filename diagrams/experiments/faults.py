@@ -29,7 +29,7 @@ from dataclasses import replace
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from systems.faults import CableSnap, Faults, PiezoFault, SensorFault
+from tensdrake.systems.faults import CableSnap, Faults, PiezoFault, SensorFault
 
 from .monitor import MonitorConfig
 
@@ -68,7 +68,7 @@ def case_ids(n_cables: int) -> list[str]:
 def tasks(preset: str, duration: float = DURATION, fault_time: float = FAULT_TIME, cable: int = LOOP_CABLE,
           only: list[str] | None = None, gain: float | None = None) -> list[dict]:
     """One task per case (a dict of plain values: the scenario as typed YAML text, so it pickles)."""
-    from diagrams.station import ScenarioError, load_scenario
+    from tensdrake.diagrams.scenario import ScenarioError, load_scenario
     from tensdrake import catalog
     if not (math.isfinite(duration) and duration > 0):
         raise ExperimentError(f"duration {duration!r} s: must be positive")
@@ -102,7 +102,8 @@ def tasks(preset: str, duration: float = DURATION, fault_time: float = FAULT_TIM
 
 def run_case(task: dict) -> dict:
     """Run one case (module level: a spawned worker or a dask task calls it) and return its record."""
-    from diagrams.station import Scenario, build_station
+    from tensdrake.diagrams.scenario import Scenario
+    from tensdrake.diagrams.station import build_station
 
     from .run import run
     s = yaml_load_typed(schema=Scenario, data=task["scenario"], defaults=Scenario())

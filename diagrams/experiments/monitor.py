@@ -16,7 +16,7 @@ when 0) a periodic publish event checks, in this order:
 
 A threshold of 0 switches its check off. On the first failed check the event returns
 ``EventStatus.ReachedTermination``: ``AdvanceTo`` returns at that time, and :attr:`trip` holds the
-time, the cause, the measured value and a one-line diagnostic. The runner (``diagrams.experiments.run``)
+time, the cause, the measured value and a one-line diagnostic. The runner (``tensdrake.diagrams.experiments.run``)
 then keeps the partial time series and marks the results incomplete. Cost: one Python call per check
 period (the loggers' publish period by default), nothing per step; ``benchmarks/bench_monitor.py``
 measures it.

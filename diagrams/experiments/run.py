@@ -12,7 +12,7 @@ stroke at or beyond a limit, all loop cables) and per cable; ``min_tension_N``; 
 integral of sum_i F_i d(delta_i)/dt over the run (trapezoid on the logged power; > 0 = dissipated).
 Logged quantities are sampled at the log period: counts and integrals are over those samples.
 
-Loss of equilibrium (``scenario.monitor``, :mod:`diagrams.experiments.monitor`: a non-finite state,
+Loss of equilibrium (``scenario.monitor``, :mod:`tensdrake.diagrams.experiments.monitor`: a non-finite state,
 energy growth, the pose far from the reference, a slack cable; checked every log period) stops the
 run at the check that sees it: the time series up to there are kept, and the summary says
 ``complete: false`` and ``stopped: {time_s, cause, value, limit, diagnostic}`` (a run that ends
@@ -40,7 +40,8 @@ from tensdrake.io import atomic_write, write_json
 from tensdrake.kinematics import rpy_matrix
 from tensdrake.model import ModelError
 
-from ..station import Scenario, Station, loop_law_name, save_scenario
+from ..scenario import Scenario, loop_law_name, save_scenario
+from ..station import Station
 from .monitor import Trip, add_monitor
 
 # exported port -> name in timeseries.npz
@@ -172,7 +173,7 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
         station.plant.SetVelocities(pctx, mp.v_to_plant(_initial(model, s.initial_v, "v",
                                                                  station.plant.num_velocities())))
     if station.loop_cables and s.sensor.start == "settled":
-        from systems.sensors.force import settle_force_sensor
+        from tensdrake.systems.sensors.force import settle_force_sensor
         settle_force_sensor(station.diagram, context, inner.GetOutputPort("cable.tensions").Eval(ictx),
                             np.array(station.loop_cables) - 1, s.sensor)
     build_s += time.perf_counter() - t_build
@@ -268,7 +269,7 @@ def tracking_errors(q, q_ref, q_names: list[str], joint: str) -> dict:
 
 
 def summarise(station: Station, t: np.ndarray, series: dict) -> dict:
-    from systems.actuators.piezo import saturated_samples
+    from tensdrake.systems.actuators.piezo import saturated_samples
     s = station.scenario
     out = {"structure": station.model.name, "controller": s.controller, "disturbance": s.disturbance,
            "bilateral": station.bilateral, "rest_lengths_source": station.rest_lengths_source,

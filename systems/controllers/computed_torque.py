@@ -50,7 +50,7 @@ import numpy as np
 from pydrake.multibody.tree import MultibodyForces
 from pydrake.systems.framework import LeafSystem
 
-from systems.cables import joint_tree
+from tensdrake.systems.cables import joint_tree
 from tensdrake import cable_law
 from tensdrake.allocation import allocate
 from tensdrake.tree_kernels import (CableWorkspace, _cable_kernel_py, cable_jacobian, cable_kernel,

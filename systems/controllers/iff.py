@@ -2,7 +2,7 @@
 
 The law itself is :func:`tensdrake.control.iff.iff_controller` (u = C y, positive feedback, the
 dissipative sign; ``convention="thesis"`` is eq. 3.30 as printed). Here it becomes a ``LinearSystem``
-(:func:`systems.linear.linear_block`) with input ``tensions`` (N, the sensed tensions of the loop
+(:func:`tensdrake.systems.linear.linear_block`) with input ``tensions`` (N, the sensed tensions of the loop
 cables in the order given) and outputs ``strokes`` (m) and ``stroke_rates`` (m/s, the exact rate of the
 law's output). The same wiring takes DVF, PPF or a centralised law from ``tensdrake.control.laws``:
 any StateSpace with inputs ``y_<cable>`` and outputs ``u_<cable>``.

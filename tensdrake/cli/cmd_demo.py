@@ -19,7 +19,7 @@ def register(sub):
 
 
 def run(args):
-    from diagrams.demo import run_demo
+    from tensdrake.diagrams.demo import run_demo
 
     res = run_demo(args.out or DEFAULT_OUT, quick=args.quick, progress=not args.no_progress)
     emit(args, {"report": str(res.index), "wall_s": res.wall_s, "figures": res.figures},

@@ -55,7 +55,7 @@ SUBCOMMANDS = [register_attenuation, register_faults]
 
 def run_attenuation(args):
     from pathlib import Path
-    from diagrams.experiments import attenuation as at
+    from tensdrake.diagrams.experiments import attenuation as at
     if args.seeds < 1:
         raise CLIError(f"--seeds: need at least 1, got {args.seeds}")
     if args.workers is not None and args.workers < 1:
@@ -85,7 +85,7 @@ def run_attenuation(args):
 
 
 def _loop_cables(text: str, preset: str) -> list[int]:
-    from diagrams.station import ScenarioError, load_scenario, preset_names
+    from tensdrake.diagrams.scenario import ScenarioError, load_scenario, preset_names
     from .. import catalog
     if preset not in preset_names():
         raise CLIError(f"--preset: one of {', '.join(preset_names())} or both (got {preset!r})")
@@ -97,7 +97,7 @@ def _loop_cables(text: str, preset: str) -> list[int]:
 
 
 def _text(results, disturbance):
-    from diagrams.experiments.attenuation import AXES, SIGNALS, THESIS_TABLE20
+    from tensdrake.diagrams.experiments.attenuation import AXES, SIGNALS, THESIS_TABLE20
     heads = {"u": "du", "u_dot": "du/dt", "phi": "dphi", "phi_dot": "dphi/dt"}
     lines = [f"Table 20, {disturbance}: relative average power attenuation (%), mean +- spread over seeds (thesis)"]
     for preset, r in results.items():

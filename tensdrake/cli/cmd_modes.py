@@ -81,7 +81,7 @@ def _fem(model, bilateral: bool) -> dict:
                            f"welded to the world: use --model multibody (the default) for {model.name}")
     note, source = "", "model"
     if any(c.rest_length is None for c in model.cables):   # as the multibody path: held by inverse statics
-        from diagrams.equilibrium import home_rest_lengths
+        from tensdrake.diagrams.equilibrium import home_rest_lengths
         op = home_rest_lengths(model, bilateral)
         model, bilateral, note, source = model.with_rest_lengths(op.rest_lengths), op.bilateral, op.note, op.source
     out = dict(fem_modes(model, bilateral=bilateral))
@@ -100,8 +100,8 @@ def _fem(model, bilateral: bool) -> dict:
 
 
 def _multibody(model, bilateral: bool) -> dict:
-    from diagrams.equilibrium import home_rest_lengths
-    from diagrams.modes import multibody_modes
+    from tensdrake.diagrams.equilibrium import home_rest_lengths
+    from tensdrake.diagrams.modes import multibody_modes
     op = home_rest_lengths(model, bilateral)
     modes, eq = multibody_modes(model, rest_lengths=op.rest_lengths, bilateral=op.bilateral)
     data = {"structure": model.name, "model": "multibody", "model_description": MULTIBODY_MODEL,
@@ -127,10 +127,10 @@ def _multibody(model, bilateral: bool) -> dict:
 
 
 def _along_trajectory(model, t: float, hold: str) -> dict:
-    from diagrams.linearization import LinearizationDiagram
-    from diagrams.vibration_plants import operating_point
+    from tensdrake.diagrams.linearization import LinearizationDiagram
+    from tensdrake.diagrams.vibration_plants import operating_point
     from ..modal import modal_analysis
-    from diagrams.trajectory_loads import reference_motion
+    from tensdrake.diagrams.trajectory_loads import reference_motion
     motion = reference_motion(model)   # a TrajectoryError (wrong structure) is one line on stderr
     op = operating_point(model, t, motion, hold=hold)
     # (the diagram also has a wrench input and a body-velocity output; for the modes any body will do)

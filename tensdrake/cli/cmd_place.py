@@ -5,7 +5,7 @@ criteria of ch. 7.4 (DEGC, DEGO, the balanced criterion), over the operating poi
 cables (thesis labels, 1-based numbers), the objective, the least controllable/observable mode and the
 solve time; ``--n all`` gives one record per n (a JSON list with --json). A structure with a free
 platform (manipulator-prestressed), which the nodal FEM refuses, is placed at its home through the
-multibody linearisation (``diagrams.placement_data``), with the same output keys.
+multibody linearisation (``tensdrake.diagrams.placement_data``), with the same output keys.
 """
 
 from __future__ import annotations
@@ -91,7 +91,7 @@ def run(args):
         raise CLIError("--iterate re-places one size (--n N) with a vibration criterion (degc, dego, debi)")
     model = load_structure(args.structure)
     if args.iterate:
-        from diagrams.placement_data import free_platforms
+        from tensdrake.diagrams.placement_data import free_platforms
         if not free_platforms(model):
             raise CLIError(f"--iterate: {model.name} is placed by the nodal FEM, whose cables have no piezo stacks "
                            f"to move; it applies to a free-platform structure (the multibody route)")
@@ -136,9 +136,9 @@ def run(args):
 
 def _operating_points(model, args):
     """The FEM's operating points, or for a free platform (which the nodal FEM refuses) the multibody
-    linearisation at the model's home (diagrams.placement_data: same M, K, J = dL/dtheta and gains)."""
+    linearisation at the model's home (tensdrake.diagrams.placement_data: same M, K, J = dL/dtheta and gains)."""
     from .. import placement
-    from diagrams.placement_data import free_platforms, multibody_modal_data
+    from tensdrake.diagrams.placement_data import free_platforms, multibody_modal_data
 
     if not free_platforms(model):
         return placement.vibration_operating_points(model, args.ops, args.op_model, args.bilateral)
@@ -151,7 +151,7 @@ def _operating_points(model, args):
 
 def _iterate(model, args, n, first, kw) -> dict:
     """--iterate: rounds of placement on the structure with the stacks moved to the last choice."""
-    from diagrams.placement_data import self_consistent_placement
+    from tensdrake.diagrams.placement_data import self_consistent_placement
     from ..placement import study
     last = {}
 

@@ -28,8 +28,8 @@ def register(sub):
 
 
 def run(args):
-    from diagrams.vibration_plants import assemble, disturbance_channels, hinf, operating_point, vibration_plant
-    from diagrams.trajectory_loads import reference_motion
+    from tensdrake.diagrams.vibration_plants import assemble, disturbance_channels, hinf, operating_point, vibration_plant
+    from tensdrake.diagrams.trajectory_loads import reference_motion
 
     times = parse_floats(args.times, "--times")
     if not times or any(not math.isfinite(t) or t < 0 for t in times):
@@ -60,7 +60,7 @@ def run(args):
     if args.out:
         import json
         from importlib.metadata import version
-        from diagrams.linearization import BASE_FILTER_TAU, STROKE_RATE_FILTER_C
+        from tensdrake.diagrams.linearization import BASE_FILTER_TAU, STROKE_RATE_FILTER_C
         settings = {"structure": model.name, "plant": args.plant, "hold": args.hold, "times_s": times,
                     "base_filter_tau_s": BASE_FILTER_TAU, "stroke_rate_filter_c_rad_s": STROKE_RATE_FILTER_C,
                     "cables": "bilateral", "operating_point": ops[0].description,

@@ -59,7 +59,7 @@ def run(args):
     if args.pose == "design" and model.name != "manipulator":
         raise CLIError(f"--pose design is the stage pose found for the chapter-8 manipulator; for "
                        f"{model.name} use --pose home")
-    from diagrams.trajectory_loads import check_times, design_times, motion_loads, reference_motion
+    from tensdrake.diagrams.trajectory_loads import check_times, design_times, motion_loads, reference_motion
     from ..trajectory import JointMotion
 
     started = time.perf_counter()
@@ -119,7 +119,7 @@ def _dense_check(design, motion, samples: int, t_min: float, t_max: float) -> di
     from tensdrake import prestress as ps
     from tensdrake.kinematics import Kinematics
     from tensdrake.trajectory import JointMotion
-    from diagrams.trajectory_loads import motion_loads
+    from tensdrake.diagrams.trajectory_loads import motion_loads
 
     tr = motion.trajectory
     times = np.linspace(tr.t0 + 1e-9, tr.t0 + tr.period / 2, samples)

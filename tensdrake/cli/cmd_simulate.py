@@ -1,9 +1,9 @@
 """tensdrake simulate STRUCTURE --duration T [--time-step DT] [--meshcat [--wait]] [--record FILE.html] --out DIR.
 
 With any of --controller, --disturbance, --preset, --scenario or --gain the run is the chapter-8 station
-(diagrams.station: CTC, IFF, force sensor, piezo, disturbances) from a scenario (the default one, a
+(tensdrake.diagrams.station: CTC, IFF, force sensor, piezo, disturbances) from a scenario (the default one, a
 preset or a file, then the flags on top); it writes timeseries.npz, scenario.yaml and summary.json.
-Without them it is the passive run of diagrams.simulation (through the same station and runner)."""
+Without them it is the passive run of tensdrake.diagrams.simulation (through the same station and runner)."""
 
 from __future__ import annotations
 
@@ -127,7 +127,7 @@ def run(args):
     if _station_wanted(args):
         return _run_station(args, dt, model)
 
-    from diagrams.simulation import SimulationError, TimeStepError, simulate, write_outputs
+    from tensdrake.diagrams.simulation import SimulationError, TimeStepError, simulate, write_outputs
     meshcat = None
     if args.meshcat or args.record:
         from pydrake.geometry import Meshcat, MeshcatParams
@@ -206,7 +206,7 @@ def _text(d) -> str:
 def _scenario(args, dt):
     from dataclasses import replace
 
-    from diagrams.station import Scenario, ScenarioError, load_scenario, with_disturbance
+    from tensdrake.diagrams.scenario import Scenario, ScenarioError, load_scenario, with_disturbance
     if args.preset and args.scenario:
         raise CLIError("give --preset or --scenario, not both")
     if args.perturb:
@@ -247,8 +247,9 @@ def _scenario(args, dt):
 
 
 def _run_station(args, dt, model):
-    from diagrams.experiments.run import RunError, run as run_station, write_results
-    from diagrams.station import ScenarioError, build_station
+    from tensdrake.diagrams.experiments.run import RunError, run as run_station, write_results
+    from tensdrake.diagrams.scenario import ScenarioError
+    from tensdrake.diagrams.station import build_station
     scenario = _scenario(args, dt)
     meshcat = None
     if args.meshcat or args.record:

@@ -15,7 +15,7 @@ def register(sub):
 
 
 def run_trajectory(args):
-    from diagrams.trajectory_loads import reference_motion
+    from tensdrake.diagrams.trajectory_loads import reference_motion
 
     t = args.time
     if not (math.isfinite(t) and t >= 0):

@@ -1,6 +1,6 @@
 """tensdrake tune STRUCTURE --plant pa1|pa2 --law single|multi|dvf|ppf|central: H-infinity gain synthesis.
 
-The plants are linearised here (``diagrams.vibration_plants``, as ``tensdrake plant``) or read from a
+The plants are linearised here (``tensdrake.diagrams.vibration_plants``, as ``tensdrake plant``) or read from a
 file written by ``tensdrake plant --out``; the synthesis is ``tensdrake.control.tuning``.
 """
 
@@ -147,10 +147,10 @@ def reference_loop_tensions(model, cables, step: float = TRAJECTORY_STEP_S):
     dynamics (minimum-norm tensions; unique for the thesis manipulator): what perfect tracking asks."""
     import sys
     from tqdm.auto import tqdm
-    from diagrams.inverse_dynamics import InverseDynamics
-    from diagrams.station import _reference_at, reference_tables
-    from diagrams.trajectory_loads import reference_motion
-    from systems.trajectory_source import ReferenceTrajectorySource
+    from tensdrake.diagrams.inverse_dynamics import InverseDynamics
+    from tensdrake.diagrams.station import _reference_at, reference_tables
+    from tensdrake.diagrams.trajectory_loads import reference_motion
+    from tensdrake.systems.trajectory_source import ReferenceTrajectorySource
     from ..control.tuning import LoopTensions
     from ..model import ModelError
     names = [c.name for c in model.cables]
@@ -331,7 +331,7 @@ def _compare_text(d):
 
 def piezo_model(model, text: str, plants_file=None):
     """``model`` with its piezo stacks on the cables listed in ``text`` (numbers or names, comma-separated)."""
-    from diagrams.placement_data import with_piezo_cables
+    from tensdrake.diagrams.placement_data import with_piezo_cables
     from ..model import ModelError
     if plants_file:
         raise CLIError("--piezo-cables: the plants of --plants are already linearised; give one or the other")
@@ -351,7 +351,8 @@ def build_problem(model, args):
         if args.plant != "pa2" or args.plants:
             raise CLIError("--with-ctc: the CTC-closed plant has the top wrench as disturbance, not the base: use "
                            "--plant pa2, without --plants")
-        from diagrams.station import ScenarioError, ctc_loop_plants
+        from tensdrake.diagrams.scenario import ScenarioError
+        from tensdrake.diagrams.station_linearization import ctc_loop_plants
         times = parse_floats(args.times, "--times")
         if not times or any(not math.isfinite(t) or t < 0 for t in times):
             raise CLIError(f"--times: need finite times >= 0 s, got {args.times!r}")
@@ -365,7 +366,7 @@ def build_problem(model, args):
         plants, times, rest = _read_plants(args.plants, args.plant)
         hold = "from file"
     elif args.hold == "model":
-        from diagrams.vibration_plants import model_operating_point, vibration_plant
+        from tensdrake.diagrams.vibration_plants import model_operating_point, vibration_plant
         from ..model import ModelError
         try:
             op = model_operating_point(model)
@@ -373,8 +374,8 @@ def build_problem(model, args):
             raise CLIError(str(e)) from None
         plants, times, rest, hold = [vibration_plant(model, op, args.plant)], [0.0], [op.rest_lengths], "model"
     else:
-        from diagrams.trajectory_loads import reference_motion
-        from diagrams.vibration_plants import operating_point, vibration_plant
+        from tensdrake.diagrams.trajectory_loads import reference_motion
+        from tensdrake.diagrams.vibration_plants import operating_point, vibration_plant
         times = parse_floats(args.times, "--times")
         if not times or any(not math.isfinite(t) or t < 0 for t in times):
             raise CLIError(f"--times: need finite times >= 0 s, got {args.times!r}")
@@ -387,7 +388,7 @@ def build_problem(model, args):
 
 
 def problem_of(model, plants, times, rest, variant: str, hold: str = "dynamics"):
-    """The tuning problem (and its description) of linearised plants (``diagrams.vibration_plants``) at
+    """The tuning problem (and its description) of linearised plants (``tensdrake.diagrams.vibration_plants``) at
     ``times`` with the operating points' rest lengths ``rest``: Table 17's normaliser k_s, the active
     cables' mean axial stiffness."""
     import control

@@ -1,4 +1,4 @@
-"""``tensdrake experiment faults``: the fault campaign of issue 13 (diagrams.experiments.faults)."""
+"""``tensdrake experiment faults``: the fault campaign of issue 13 (tensdrake.diagrams.experiments.faults)."""
 
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ def register_faults(sub):
 
 
 def run_faults(args):
-    from diagrams.experiments import faults as fx
+    from tensdrake.diagrams.experiments import faults as fx
     if args.workers is not None and args.workers < 1:
         raise CLIError(f"--workers: need at least 1, got {args.workers}")
     if args.gain is not None and not (math.isfinite(args.gain) and args.gain >= 0):
@@ -55,7 +55,7 @@ def _text(d) -> str:
     s = d["settings"]
     kept = {p: sum(r["kept_pose"] for r in d["faults"] if r["preset"] == p) for p in s["presets"]}
     runs = {p: sum(r["preset"] == p for r in d["faults"]) for p in s["presets"]}
-    from diagrams.experiments.faults import table
+    from tensdrake.diagrams.experiments.faults import table
     head = (f"fault campaign: {s['duration_s']:g} s per run, faults from {s['fault_time_s']:g} s, loop cable "
             f"{s['loop_cable']}; kept pose: " + ", ".join(f"{p} {kept[p]}/{runs[p]}" for p in s["presets"]))
     return head + "\n" + table(d["faults"]) + f"files: {', '.join(d['files'].values())}"

@@ -1,5 +1,5 @@
 """LTI mathematics of the controllers (no Drake diagram here): each law's transfer function is written
-once in this package and realised as Drake primitives in ``systems.controllers``.
+once in this package and realised as Drake primitives in ``tensdrake.systems.controllers``.
 
 Signal convention (the whole package): a controller's inputs are the plant's measured outputs, its
 outputs the plant's actuator inputs, named like the plant's signals (``y_<cable>`` tensions in N,

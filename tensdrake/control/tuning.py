@@ -1,5 +1,5 @@
 """H-infinity gain synthesis over operating points (thesis ch. 8.2, Tables 17 and 18), written on the
-linear plants only (the plants themselves come from ``diagrams.vibration_plants``).
+linear plants only (the plants themselves come from ``tensdrake.diagrams.vibration_plants``).
 
 The multi-OP closed loop P_aCL is block diagonal (Figure 58), so its H-infinity norm is the largest of
 the operating points' norms, and it is stable only if every operating point's loop is. A law family

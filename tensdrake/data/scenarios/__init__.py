@@ -1,1 +1,1 @@
-"""Scenario presets (YAML) that a user copies and edits: see diagrams.station."""
+"""Scenario presets (YAML) that a user copies and edits: see tensdrake.diagrams.station."""

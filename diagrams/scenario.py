@@ -1,0 +1,224 @@
+"""The station's scenario: the typed-YAML schema of a closed-loop run, its checks, loading and presets.
+
+Everything a run needs is in a :class:`Scenario` (structure, cable mode, plant step via Drake's
+``MultibodyPlantConfig``, integrator via ``SimulatorConfig``, controllers, sensor, piezo, disturbances,
+logging, seeds), saved next to the results, so a run is reproduced from its scenario file alone.
+:func:`tensdrake.diagrams.station.build_station` turns it into a diagram.
+"""
+
+import math
+from dataclasses import dataclass, field, replace
+from importlib.resources import files
+from pathlib import Path
+
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.multibody.plant import MultibodyPlantConfig
+from pydrake.systems.analysis import SimulatorConfig
+
+from tensdrake import catalog
+from tensdrake.io import atomic_write
+from tensdrake.model import ModelError, Tensegrity
+from tensdrake.systems import disturbances as dist
+from tensdrake.systems.actuators.piezo import PiezoConfig
+from tensdrake.systems.controllers.computed_torque import ControllerSettingError, CtcGains
+from tensdrake.systems.faults import Faults
+from tensdrake.systems.sensors.force import ForceSensorConfig
+
+from .experiments.monitor import MonitorConfig
+from .placement_data import with_piezo_cables
+
+CONTROLLERS = ("none", "ctc", "ctc+iff", "ctc+dvf", "ctc+ppf", "ctc+central", "iff", "dvf", "ppf", "central")
+LOOP_LAWS = ("iff", "dvf", "ppf", "central")
+DISTURBANCES = ("none", "noise", "noise-top", "pulse", "base", "custom")
+THESIS_IFF_CABLES = [7, 8, 9, 10, 11, 12]
+
+
+class ScenarioError(ModelError):
+    """A scenario that cannot be built; the message names the setting."""
+
+
+@dataclass
+class CtcConfig:
+    kp: float = 300.0                  # Table 14
+    ki: float = 0.0
+    kd: float = 0.0
+    cables: list[int] = field(default_factory=list)   # driven cables (1-based); [] = all but the loop cables
+    sample_period: float = 1e-3        # s; 0 = continuous
+    hold: str = "rate"                 # between samples: "rate" (spool speed held) or "value" (rest lengths)
+    invert_at: str = "reference"       # force law inverted at the reference's cable lengths, or "measured"
+    loop_strokes: str = "ignored"      # at the reference: the loop's strokes ignored or "compensated"
+    replay: bool = False               # apply the law's rest-length history along the reference, open loop
+    t_min: float = 0.0                 # N, tension-only allocation bounds (bilateral cables ignore them)
+    t_max: float = 0.0                 # N, 0 = no upper bound
+    amplitude: float = 1.0             # x the thesis's cable-length excursions (the reference's size)
+    drive_loop_cables: bool = False    # the loop cables' rest lengths commanded too (strokes act on top)
+
+
+@dataclass
+class LoopConfig:
+    gains: list[float] = field(default_factory=lambda: [70.0])   # m/s: one, or one per loop
+    cables: list[int] = field(default_factory=lambda: list(THESIS_IFF_CABLES))
+    normaliser: str = "k_s"            # C0 = g / (s k_s) (Table 17), or "none"
+    convention: str = "dissipative"    # or "thesis" (eq. 3.30 as printed: destabilises)
+    # the comparison laws (tensdrake.control.laws); gains mean N s/m for DVF, a number < 1 for PPF
+    dvf_bandwidth_hz: float = 0.0      # 0 = the law's default roll-off
+    ppf_frequency_hz: float = 15.4     # the filter's tuning (the first mode along the trajectory)
+    ppf_damping: float = 0.0           # 0 = the law's default
+    gain_matrix: list[list[float]] = field(default_factory=list)   # central law, m/s; [] = diag(gains)
+
+
+@dataclass
+class Scenario:
+    structure: str = "manipulator"
+    bilateral: bool = True             # cables may push (the thesis's model)
+    duration: float = 1.5
+    controller: str = "none"
+    disturbance: str = "none"
+    plant: MultibodyPlantConfig = field(default_factory=lambda: MultibodyPlantConfig(time_step=1e-4))
+    simulator: SimulatorConfig = field(default_factory=SimulatorConfig)
+    ctc: CtcConfig = field(default_factory=CtcConfig)
+    loop: LoopConfig = field(default_factory=LoopConfig)
+    sensor: ForceSensorConfig = field(default_factory=ForceSensorConfig)
+    piezo: PiezoConfig = field(default_factory=PiezoConfig)
+    top_wrench: dist.TopWrench = field(default_factory=dist.TopWrench)      # what acts on the top platform
+    base_motion: dist.BaseMotion = field(default_factory=dist.BaseMotion)   # moving base if a part is given
+    piezo_cables: list[int] = field(default_factory=list)      # [] = the model's piezo stacks, else moved to
+                                       # these cables, home tensions kept (tensdrake.diagrams.placement_data.with_piezo_cables)
+    rest_lengths: list[float] = field(default_factory=list)     # [] = the model's, else inverse statics
+    initial_q: list[float] = field(default_factory=list)        # [] = the model configuration (model order)
+    initial_v: list[float] = field(default_factory=list)        # [] = at rest
+    log_period: float = 1e-3           # s, the loggers' publish period
+    seed: int = 0                      # of Drake's random sources (sensor noise, a noisy-sensor fault); the
+                                       # disturbance noises have their own seeds (top_wrench.noise.seed, base_motion.noise.seed)
+    faults: Faults = field(default_factory=Faults)                 # tensdrake.systems.faults: snaps, sensor, piezo
+    monitor: MonitorConfig = field(default_factory=MonitorConfig)  # loss of equilibrium stops the run
+    note: str = ""
+
+
+def with_disturbance(scenario: Scenario, name: str, direction=(1.0, 0.0, 0.0)) -> Scenario:
+    """The scenario with a named disturbance (thesis ch. 8.3, Table 19; ``tensdrake.systems.disturbances``):
+    ``noise`` = band-limited noise on the top wrench and the base motion, ``noise-top`` the wrench alone,
+    ``base`` the base motion alone, ``pulse`` the 148 N force pulse along ``direction``, ``none``."""
+    if name not in DISTURBANCES or name == "custom":
+        raise ScenarioError(f"disturbance {name!r}: use one of {', '.join(d for d in DISTURBANCES if d != 'custom')}")
+    top = dist.TopWrench(noise=dist.thesis_top_noise() if name in ("noise", "noise-top") else None,
+                         pulse=dist.thesis_pulse(direction) if name == "pulse" else None)
+    base = dist.BaseMotion(noise=dist.thesis_base_noise() if name in ("noise", "base") else None)
+    return replace(scenario, disturbance=name, top_wrench=top, base_motion=base)
+
+
+def has_top_wrench(s: Scenario) -> bool:
+    w = s.top_wrench
+    return any(x is not None for x in (w.noise, w.pulse, w.sine, w.chirp))
+
+
+def has_base_motion(s: Scenario) -> bool:
+    b = s.base_motion
+    return any(x is not None for x in (b.noise, b.sine, b.chirp))
+
+
+def save_scenario(scenario: Scenario, path) -> str:
+    """The scenario as typed YAML (written by the caller's atomic writer if ``path`` is None)."""
+    text = yaml_dump_typed(scenario)
+    if path is not None:
+        with atomic_write(path) as f:
+            f.write(text)
+    return text
+
+
+def load_scenario(path_or_preset: str, defaults: Scenario | None = None) -> Scenario:
+    """A scenario file (YAML, Drake's typed loader: an unknown key is an error) or a preset name
+    (``thesis``, ``physical``: files in tensdrake/data/scenarios)."""
+    p = Path(str(path_or_preset))
+    if not p.suffix:
+        p = preset_path(str(path_or_preset))
+    if not p.exists():
+        raise ScenarioError(f"scenario file {str(p)!r} does not exist")
+    try:
+        return yaml_load_typed(schema=Scenario, filename=str(p), defaults=defaults or Scenario())
+    except RuntimeError as e:
+        raise ScenarioError(f"scenario {str(p)!r}: {str(e).splitlines()[0]}") from None
+
+
+def preset_path(name: str):
+    names = preset_names()
+    if name not in names:
+        raise ScenarioError(f"unknown preset {name!r}: use one of {', '.join(names)}")
+    return Path(str(files("tensdrake.data.scenarios") / f"{name}.yaml"))
+
+
+def preset_names() -> list[str]:
+    return sorted(p.name[:-5] for p in files("tensdrake.data.scenarios").iterdir() if p.name.endswith(".yaml"))
+
+
+# --------------------------------------------------------------------------------------------------
+# Checks: one clear line per bad setting, before anything is built
+# --------------------------------------------------------------------------------------------------
+
+def _positive(value, what: str, zero_ok: bool = False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ScenarioError(f"{what} must be a number (got {value!r})") from None
+    if not math.isfinite(v) or v < 0 or (v == 0 and not zero_ok):
+        raise ScenarioError(f"{what} must be {'>= 0' if zero_ok else 'positive'} and finite (got {value!r})")
+    return v
+
+
+def check_scenario(s: Scenario) -> None:
+    if s.controller not in CONTROLLERS:
+        raise ScenarioError(f"controller {s.controller!r}: use one of {', '.join(CONTROLLERS)}")
+    if s.disturbance not in DISTURBANCES:
+        raise ScenarioError(f"disturbance {s.disturbance!r}: use one of {', '.join(DISTURBANCES)}")
+    try:
+        dist.validate(s.top_wrench, "top wrench")
+        dist.validate(s.base_motion, "base motion", channels=dist.BASE_NAMES)
+    except dist.DisturbanceError as e:
+        raise ScenarioError(str(e)) from None
+    if (has_top_wrench(s) or has_base_motion(s)) and s.plant.time_step == 0:
+        raise ScenarioError("disturbances are played on the discrete plant's step grid: give plant.time_step > 0")
+    _positive(s.duration, "duration")
+    _positive(s.plant.time_step, "plant time step", zero_ok=True)
+    _positive(s.log_period, "log period")
+    _positive(s.ctc.sample_period, "CTC sample period", zero_ok=True)
+    _positive(s.ctc.amplitude, "CTC reference amplitude", zero_ok=True)
+    if s.loop.normaliser not in ("k_s", "none"):
+        raise ScenarioError(f"loop normaliser {s.loop.normaliser!r}: use 'k_s' or 'none'")
+    try:
+        CtcGains(s.ctc.kp, s.ctc.ki, s.ctc.kd)
+        s.sensor.check()
+        s.piezo.check()
+    except ControllerSettingError as e:
+        raise ScenarioError(str(e)) from None
+    try:
+        s.monitor.check()
+    except ValueError as e:
+        raise ScenarioError(str(e)) from None
+    if s.ctc.ki and s.ctc.sample_period == 0:
+        raise ScenarioError("CTC Ki > 0 needs a sample period > 0 (the integral is a discrete state)")
+
+
+def loop_law_name(controller: str) -> str | None:
+    law = controller.split("+")[-1]
+    return law if law in LOOP_LAWS else None
+
+
+def uses_ctc(controller: str) -> bool:
+    return controller.startswith("ctc")
+
+
+
+def scenario_model(scenario: Scenario, model: Tensegrity | None = None) -> Tensegrity:
+    """The structure ``scenario`` runs (``model``, else ``scenario.structure`` from the catalog), with its
+    piezo stacks moved to ``scenario.piezo_cables`` when given (e.g. a placement of ch. 7.4)."""
+    if model is None:
+        model = catalog.load(scenario.structure)
+    if not scenario.piezo_cables:
+        return model
+    bad = [k for k in scenario.piezo_cables if isinstance(k, bool) or not float(k).is_integer()]
+    if bad or len(set(scenario.piezo_cables)) != len(scenario.piezo_cables):
+        raise ScenarioError(f"piezo_cables {list(scenario.piezo_cables)}: distinct cable numbers 1..{len(model.cables)}")
+    try:
+        return with_piezo_cables(model, scenario.piezo_cables)
+    except ModelError as e:
+        raise ScenarioError(f"piezo_cables: {e}") from None
