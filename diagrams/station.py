@@ -62,7 +62,7 @@ from tensdrake.systems.trajectory_source import ReferenceTrajectorySource, build
 from .disturbances import driven_base_plant
 from .equilibrium import home_rest_lengths
 from .plant import add_cables, add_generalized_forces, build_plant, platform_shape
-from .scenario import (Scenario, ScenarioError, has_base_motion, has_top_wrench, loop_law_name, scenario_model,
+from .scenario import (Scenario, ScenarioError, check_scenario, has_base_motion, has_top_wrench, loop_law_name, scenario_model,
                        uses_ctc)
 from .trajectory_loads import reference_motion
 

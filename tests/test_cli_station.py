@@ -15,7 +15,7 @@ REQUIRED = ("sim_time_s", "wall_s", "max_tracking_error_m", "max_tracking_error_
 
 def test_cli_choices_are_the_stations():
     assert set(cmd_simulate.CONTROLLERS) == set(scenario.CONTROLLERS)
-    assert set(cmd_simulate.DISTURBANCES) == set(station.DISTURBANCES) - {"custom"}
+    assert set(cmd_simulate.DISTURBANCES) == set(scenario.DISTURBANCES) - {"custom"}
     assert set(cmd_simulate.PRESETS) == set(scenario.preset_names())
 
 
