@@ -30,8 +30,8 @@ from tensdrake.model import ModelError, Tensegrity
 from .equilibrium import EquilibriumError, home_rest_lengths
 from .experiments.monitor import MonitorConfig
 from .experiments.run import RunError, package_versions, run as run_station
-from .scenario import Scenario
-from .station import build_station
+from .scenario import Scenario, scenario_model
+from .station import build_station, operating_rest_lengths
 from .modes import linearized_state_matrix, multibody_modes
 from .plant import build_diagram
 
@@ -165,6 +165,32 @@ def stable_time_step(model: Tensegrity, rest_lengths=None, bilateral: bool = Fal
     explicit limit and MAX_TIME_STEP (see :func:`step_limit`; every cable counts taut whatever
     ``bilateral`` says)."""
     return step_limit(model, rest_lengths).stable
+
+
+def station_step_limit(scenario: Scenario, model: Tensegrity | None = None) -> StepLimit:
+    """:func:`step_limit` of the structure a station scenario runs, at its operating rest lengths: the
+    passive plant's bound. A closed loop adds feedback on top of the same explicit cable forces, so a
+    step above it is unstable with the loops too (the thesis preset at 5e-4 s diverges within 3 ms)."""
+    model = scenario_model(scenario, model)
+    rest_lengths, *_ = operating_rest_lengths(model, scenario)
+    return step_limit(model, rest_lengths)
+
+
+def check_station_time_step(scenario: Scenario, model: Tensegrity | None = None, force: bool = False) -> StepLimit | None:
+    """Refuse a station scenario whose discrete ``plant.time_step`` is above the explicit stability limit
+    (:class:`TimeStepError`, as a passive run is refused) unless ``force``. Returns the limit (None: a
+    continuous plant, which has none)."""
+    dt = float(scenario.plant.time_step)
+    if dt == 0:
+        return None
+    limit = station_step_limit(scenario, model)
+    if dt > limit.limit and not force:
+        raise TimeStepError(
+            f"{scenario.structure}: plant time step {dt:g} s is above the explicit stability limit {limit.limit:.3g} s "
+            f"of the discrete plant (set by the {limit.frequency_Hz:.4g} Hz mode, damping ratio "
+            f"{limit.damping_ratio:.3g}; the automatic step is {limit.stable:.3g} s): take a smaller step, or "
+            f"force=True to run anyway", limit, dt)
+    return limit
 
 
 def _check_finite(value, what: str) -> float:

@@ -270,8 +270,8 @@ def test_summary_records_every_setting(tmp_path, capsys):
     q0 = Kinematics(catalog.load("s3-simplex")).q0
     assert np.allclose(s["initial_q"], q0 - 1e-3, atol=1e-15)
     assert d["command_line"] == {"command": "simulate", "structure": "s3-simplex", "json": True, "duration": 0.01,
-                                 "time_step": "auto", "force": False, "bilateral": False, "meshcat": False,
-                                 "wait": False, "record": None, "out": str(out), "log_period": 1e-3,
+                                 "time_step": None, "force": False, "bilateral": None, "meshcat": False,
+                                 "wait": False, "record": None, "out": str(out), "log_period": None,
                                  "integrator": None, "accuracy": None, "max_step": None, "perturb": -1e-3,
                                  "no_progress": True, "controller": None, "disturbance": None, "gain": None,
                                  "preset": None, "scenario": None}

@@ -242,7 +242,8 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
                     "monitor_checks": monitor.checks if monitor is not None else 0})
     summary.update({"sim_time_s": float(context.get_time()), "wall_s": wall, "cpu_s": cpu, "build_s": build_s,
                     "steps": int(steps), "realtime_factor": float(context.get_time()) / wall if wall > 0 else math.inf,
-                    "samples": int(len(t)), "log_period_s": s.log_period, "versions": package_versions()})
+                    "samples": int(len(t)), "duration_s": float(s.duration), "time_step_s": float(dt),
+                    "log_period_s": s.log_period, "versions": package_versions()})
     return RunResult(s, t, series, list(mp.kinematics.q_names), summary, int(steps), html, list(station.notes))
 
 
@@ -295,6 +296,31 @@ def summarise(station: Station, t: np.ndarray, series: dict) -> dict:
                       "allocation_misses": int(misses), "max_residual": float(residual)}
     elif station.ctc is not None:
         out["ctc"] = {"cables": station.ctc_cables, "sample_period_s": s.ctc.sample_period, "replay": s.ctc.replay}
+    out["slack_cables"] = ([] if station.bilateral or not tens.size else
+                           [k + 1 for k in np.flatnonzero(np.min(tens, axis=0) <= 0.0)])
+    out["warnings"] = result_warnings(out, s)
+    return out
+
+
+def result_warnings(summary: dict, scenario: Scenario) -> list[str]:
+    """What in a run's summary contradicts what the run is for, one sentence each: a vibration loop that
+    put energy into the structure, tension-only cables that went slack, strokes at the piezo's limit."""
+    out = []
+    energy = summary.get("iff_energy_J")
+    if energy is not None and energy < 0:
+        gains = ", ".join(f"{g:g}" for g in scenario.loop.gains)
+        out.append(f"the {loop_law_name(scenario.controller).upper()} loop injected {-energy:.3g} J into the structure "
+                   f"(loop energy < 0) at gain {gains}: a gain outside its dissipative range (`tensdrake tune` "
+                   f"finds a stable one)")
+    if summary.get("slack_cables"):
+        k = summary["slack_cables"]
+        out.append(f"tension-only cable{'s' if len(k) > 1 else ''} {', '.join(map(str, k))} went slack "
+                   f"(tension down to {summary['min_tension_N']:.3g} N)")
+    if summary.get("stroke_saturations"):
+        per = {c: n for c, n in summary.get("stroke_saturations_per_cable", {}).items() if n}
+        out.append(f"the piezo strokes reached their limit (+-{1e6 * scenario.piezo.half_range:.3g} um) in "
+                   f"{summary['stroke_saturations']} logged samples (cable{'s' if len(per) > 1 else ''} "
+                   f"{', '.join(per)})")
     return out
 
 

@@ -1,18 +1,21 @@
-"""tensdrake simulate STRUCTURE --duration T [--time-step DT] [--meshcat [--wait]] [--record FILE.html] --out DIR.
+"""tensdrake simulate STRUCTURE [--duration T] [--time-step DT] [--meshcat [--wait]] [--record FILE.html] --out DIR.
 
 With any of --controller, --disturbance, --preset, --scenario or --gain the run is the chapter-8 station
 (tensdrake.diagrams.station: CTC, IFF, force sensor, piezo, disturbances) from a scenario (the default one, a
-preset or a file, then the flags on top); it writes timeseries.npz, scenario.yaml and summary.json.
-Without them it is the passive run of tensdrake.diagrams.simulation (through the same station and runner)."""
+preset or a file): every flag given overrides the scenario's setting, a flag not given leaves it; it writes
+timeseries.npz, scenario.yaml (the settings that ran) and summary.json (which of them the flags set).
+Without them it is the passive run of tensdrake.diagrams.simulation (through the same station and runner),
+which has no scenario to take a duration from: --duration is then required."""
 
 from __future__ import annotations
 
+import argparse
 import copy
 import math
 import sys
 import time
 
-from .common import CLIError, add_command, add_output, emit, load_structure
+from .common import CLIError, add_command, add_output, emit, load_structure, warn
 
 # the station's choices, spelled here so that --help needs no Drake import
 CONTROLLERS = ("none", "ctc", "ctc+iff", "ctc+dvf", "ctc+ppf", "ctc+central", "iff", "dvf", "ppf", "central")
@@ -26,21 +29,27 @@ def register(sub):
     p = add_command(sub, "simulate", "Drake simulation: passive from the model's initial state, or the ch. 8 "
                                      "closed loop (--controller, --disturbance, --preset, --scenario); writes the "
                                      "time series (npz), the scenario and summary.json", run)
-    p.add_argument("--duration", type=float, required=True, help="simulated time, s (> 0)")
-    p.add_argument("--time-step", default="auto",
+    p.add_argument("--duration", type=float, default=None,
+                   help="simulated time, s (> 0); default: the scenario's (a station run), required for a passive run")
+    p.add_argument("--time-step", default=None,
                    help="discrete plant step in s; 0 = continuous plant with an error-controlled integrator; "
-                        "'auto' (default) = a stable step from the modes (1 / omega_max, at most 0.9 of the limit). "
+                        "'auto' = a stable step from the modes (1 / omega_max, at most 0.9 of the limit). Default: "
+                        "the scenario's plant.time_step (a station run), 'auto' (a passive run). "
                         "A step above the explicit stability limit is refused unless --force")
     p.add_argument("--force", action="store_true",
                    help="run a discrete step above the explicit stability limit anyway (it will likely diverge)")
-    p.add_argument("--bilateral", action="store_true", help="cables may push (the thesis's model)")
+    p.add_argument("--bilateral", action=argparse.BooleanOptionalAction, default=None,
+                   help="cables may push (the thesis's model); --no-bilateral: tension-only. Default: the "
+                        "scenario's (a station run), tension-only (a passive run)")
     p.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat (real-time pace)")
     p.add_argument("--wait", action="store_true",
                    help="with --meshcat: after the run keep the server up, replaying the recording, until Ctrl-C")
     add_output(p, "--record", directory=False, suffixes=(".html", ".htm"), metavar="FILE.html",
                help="write a self-contained HTML replay of the run")
     add_output(p, "--out", directory=True, required=True, help="output directory")
-    p.add_argument("--log-period", type=float, default=1e-3, help="sampling period of the time series, s")
+    p.add_argument("--log-period", type=float, default=None,
+                   help="sampling period of the time series, s; default: the scenario's log_period (a station "
+                        "run), 1e-3 (a passive run)")
     p.add_argument("--integrator", default=None,
                    help="continuous plant only (--time-step 0): Drake scheme name (default runge_kutta3)")
     p.add_argument("--accuracy", type=float, default=None,
@@ -79,10 +88,14 @@ def _time_step(text: str) -> float | None:
     return v
 
 
-def _check_arguments(args) -> float | None:
-    if not (math.isfinite(args.duration) and args.duration > 0):
+PASSIVE_LOG_PERIOD = 1e-3   # s: a passive run's sampling period unless --log-period (a station run: its scenario's)
+
+
+def _check_arguments(args) -> None:
+    """Each flag given, on its own (a station run's resolved settings are checked with its scenario)."""
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise CLIError(f"--duration must be a positive number of seconds, got {args.duration}")
-    if not (math.isfinite(args.log_period) and args.log_period > 0):
+    if args.log_period is not None and not (math.isfinite(args.log_period) and args.log_period > 0):
         raise CLIError(f"--log-period must be positive, got {args.log_period}")
     for flag, v in (("--accuracy", args.accuracy), ("--max-step", args.max_step)):
         if v is not None and not (math.isfinite(v) and v > 0):
@@ -91,19 +104,33 @@ def _check_arguments(args) -> float | None:
         raise CLIError(f"--perturb must be a finite offset, got {args.perturb}")
     if args.wait and not args.meshcat:
         raise CLIError("--wait keeps the Meshcat server up after the run: give --meshcat too")
-    dt = _time_step(args.time_step)
-    continuous_only = [f for f, v in (("--integrator", args.integrator), ("--accuracy", args.accuracy),
-                                      ("--max-step", args.max_step)) if v is not None]
-    if continuous_only and dt != 0.0:
-        raise CLIError(f"{', '.join(continuous_only)} set the continuous plant's integrator: add --time-step 0 "
-                       f"(the discrete plant, --time-step {args.time_step}, steps at a fixed step with Drake's "
-                       f"SAP solver and has no integrator)")
+    if args.time_step is not None:
+        _time_step(args.time_step)
     if args.integrator is not None:
         from pydrake.systems.analysis import GetIntegrationSchemes
         if args.integrator not in GetIntegrationSchemes():
             raise CLIError(f"--integrator must be one of {', '.join(GetIntegrationSchemes())} "
                            f"(got {args.integrator!r})")
-    return dt
+
+
+def _check_continuous_only(args, dt: float | None, where: str) -> None:
+    continuous_only = [f for f, v in (("--integrator", args.integrator), ("--accuracy", args.accuracy),
+                                      ("--max-step", args.max_step)) if v is not None]
+    if continuous_only and dt != 0.0:
+        raise CLIError(f"{', '.join(continuous_only)} set the continuous plant's integrator: add --time-step 0 "
+                       f"(the discrete plant, {where}, steps at a fixed step with Drake's SAP solver and has no "
+                       f"integrator)")
+
+
+def _check_sampling(duration: float, log_period: float, time_step: float | None, where: str) -> None:
+    """A log period the run cannot fill is refused; a --log-period finer than the plant's step is said
+    (samples repeat)."""
+    if log_period > duration:
+        raise CLIError(f"{where} {log_period:g} s is longer than the run ({duration:g} s): the time series would "
+                       f"hold one sample; take a period below the duration")
+    if time_step and log_period < time_step and where == "--log-period":
+        warn("simulate", f"{where} {log_period:g} s is shorter than the plant step {time_step:g} s: consecutive "
+                         f"samples repeat a state")
 
 
 MAX_LOG_BYTES = 2e9   # the time series are held in memory, then written: refuse what would not fit
@@ -113,19 +140,31 @@ def _station_wanted(args) -> bool:
     return any(v is not None for v in (args.controller, args.disturbance, args.preset, args.scenario, args.gain))
 
 
-def run(args):
-    dt = _check_arguments(args)
-    model = load_structure(args.structure)
-    samples = args.duration / args.log_period + 1
+def _check_log_size(duration: float, log_period: float, model, station: bool) -> None:
+    samples = duration / log_period + 1
     size = 8.0 * samples * (1 + 2 * model.dof + 2 * len(model.cables))   # t, q, v, tensions, lengths
-    if _station_wanted(args):
+    if station:
         size *= 2       # the station logs about as much again (reference, strokes, rates, power, wrench)
     if size > MAX_LOG_BYTES:
-        raise CLIError(f"--log-period {args.log_period:g} s over --duration {args.duration:g} s logs {samples:.3g} "
-                       f"samples ({size / 1e9:.3g} GB of time series, more than {MAX_LOG_BYTES / 1e9:g} GB): take a "
-                       f"longer --log-period")
+        raise CLIError(f"a log period of {log_period:g} s over {duration:g} s logs {samples:.3g} samples "
+                       f"({size / 1e9:.3g} GB of time series, more than {MAX_LOG_BYTES / 1e9:g} GB): take a longer "
+                       f"--log-period")
+
+
+def run(args):
+    _check_arguments(args)
+    model = load_structure(args.structure)
     if _station_wanted(args):
-        return _run_station(args, dt, model)
+        return _run_station(args, model)
+    if args.duration is None:
+        raise CLIError("--duration: a passive run has no scenario to take it from; give the simulated time in s "
+                       "(a station run, with --preset, --scenario or --controller, takes its scenario's)")
+    dt = _time_step(args.time_step or "auto")
+    _check_continuous_only(args, dt, f"--time-step {args.time_step or 'auto'}")
+    log_period = PASSIVE_LOG_PERIOD if args.log_period is None else args.log_period
+    _check_sampling(args.duration, log_period, dt, "--log-period" if args.log_period is not None else
+                    f"the log period (default {PASSIVE_LOG_PERIOD:g} s)")
+    _check_log_size(args.duration, log_period, model, station=False)
 
     from tensdrake.diagrams.simulation import SimulationError, TimeStepError, simulate, write_outputs
     meshcat = None
@@ -135,17 +174,13 @@ def run(args):
         if args.meshcat:
             print(f"tensdrake simulate: Meshcat at {meshcat.web_url()}", file=sys.stderr)
     try:
-        res = simulate(model, args.duration, time_step=dt, bilateral=args.bilateral, meshcat=meshcat,
+        res = simulate(model, args.duration, time_step=dt, bilateral=bool(args.bilateral), meshcat=meshcat,
                        record=bool(args.record or args.wait), progress=not args.no_progress,
-                       log_period=args.log_period, integrator=args.integrator, accuracy=args.accuracy,
+                       log_period=log_period, integrator=args.integrator, accuracy=args.accuracy,
                        max_step=args.max_step, realtime_rate=1.0 if args.meshcat else 0.0,
                        perturb=args.perturb, force=args.force)
     except TimeStepError as e:
-        lim = e.limit
-        raise CLIError(f"--time-step {e.time_step:g} s is above the explicit stability limit {lim.limit:.3g} s of "
-                       f"{model.name}'s discrete plant (cable forces are explicit; the {lim.frequency_Hz:.4g} Hz mode, "
-                       f"damping ratio {lim.damping_ratio:.3g}, sets it): use --time-step auto "
-                       f"({lim.stable:.3g} s), a step below the limit, 0 (continuous), or --force") from None
+        raise CLIError(_step_message(e, model, f"--time-step {e.time_step:g} s")) from None
     except SimulationError as e:
         extra = " (a smaller --perturb)" if e.cause == "initial_state" and args.perturb else ""
         raise CLIError(f"{e}{extra}") from None
@@ -160,6 +195,13 @@ def run(args):
     elif args.meshcat:
         print("tensdrake simulate: the Meshcat server closes with the command (--wait keeps it up, replaying "
               "the run, until Ctrl-C)", file=sys.stderr)
+
+
+def _step_message(e, model, what: str) -> str:
+    lim = e.limit
+    return (f"{what} is above the explicit stability limit {lim.limit:.3g} s of {model.name}'s discrete plant "
+            f"(cable forces are explicit; the {lim.frequency_Hz:.4g} Hz mode, damping ratio {lim.damping_ratio:.3g}, "
+            f"sets it): use --time-step auto ({lim.stable:.3g} s), a step below the limit, 0 (continuous), or --force")
 
 
 def _arguments(args) -> dict:
@@ -203,54 +245,89 @@ def _text(d) -> str:
 # The closed-loop station
 # --------------------------------------------------------------------------------------------------
 
-def _scenario(args, dt):
-    from dataclasses import replace
-
-    from tensdrake.diagrams.scenario import Scenario, ScenarioError, load_scenario, with_disturbance
+def _base_scenario(args):
+    """(scenario, where it came from) before any flag: a file, a preset, or the default scenario."""
+    from tensdrake.diagrams.scenario import Scenario, load_scenario
     if args.preset and args.scenario:
         raise CLIError("give --preset or --scenario, not both")
-    if args.perturb:
-        raise CLIError("--perturb is for passive runs; a scenario sets its start with initial_q")
     if args.scenario and not args.scenario.lower().endswith((".yaml", ".yml")):
         raise CLIError(f"--scenario: expected a .yaml file, got {args.scenario!r}")
+    if not (args.scenario or args.preset):
+        return Scenario(structure=args.structure), "the default scenario"
+    s = load_scenario(args.scenario or args.preset)
+    what = f"--preset {args.preset}" if args.preset else f"--scenario {args.scenario}"
+    if s.structure != args.structure:
+        # a preset's structure is part of it (physical's cables only hold manipulator-prestressed)
+        raise CLIError(f"{what} runs structure {s.structure!r}, not {args.structure!r}: name that structure, "
+                       "or copy the scenario and change its 'structure'")
+    return s, (f"preset {args.preset}" if args.preset else f"scenario file {args.scenario}")
+
+
+def _scenario(args):
+    """The run's scenario: the base one with every flag given on top; and {scenario key: value} of what
+    the flags set (recorded in summary.json)."""
+    from dataclasses import replace
+
+    from tensdrake.diagrams.scenario import ScenarioError, with_disturbance
+    if args.perturb:
+        raise CLIError("--perturb is for passive runs; a scenario sets its start with initial_q")
     try:
-        s = load_scenario(args.scenario or args.preset) if (args.scenario or args.preset) else Scenario()
-        if (args.scenario or args.preset) and s.structure != args.structure:
-            # a preset's structure is part of it (physical's cables only hold manipulator-prestressed)
-            what = f"--preset {args.preset}" if args.preset else f"--scenario {args.scenario}"
-            raise CLIError(f"{what} runs structure {s.structure!r}, not {args.structure!r}: name that structure, "
-                           "or copy the scenario and change its 'structure'")
-        s = replace(s, structure=args.structure, duration=args.duration, log_period=args.log_period)
+        s, source = _base_scenario(args)
+        flags = {}
+        if args.duration is not None:
+            s, flags["duration"] = replace(s, duration=args.duration), args.duration
+        if args.log_period is not None:
+            s, flags["log_period"] = replace(s, log_period=args.log_period), args.log_period
         if args.controller is not None:
-            s = replace(s, controller=args.controller)
+            s, flags["controller"] = replace(s, controller=args.controller), args.controller
         if args.disturbance is not None:
-            s = with_disturbance(s, args.disturbance)
+            s, flags["disturbance"] = with_disturbance(s, args.disturbance), args.disturbance
         if args.gain is not None:
             if not (math.isfinite(args.gain) and args.gain >= 0):
                 raise CLIError(f"--gain must be a finite gain >= 0 m/s, got {args.gain}")
             s = replace(s, loop=replace(s.loop, gains=[float(args.gain)]))
-        if args.bilateral:
-            s = replace(s, bilateral=True)
-        if dt is not None:
+            flags["loop.gains"] = [float(args.gain)]
+        if args.bilateral is not None:
+            s, flags["bilateral"] = replace(s, bilateral=args.bilateral), args.bilateral
+        if args.time_step is not None:
+            dt = _time_step(args.time_step)
+            if dt is None:
+                from tensdrake.diagrams.simulation import station_step_limit
+                dt = station_step_limit(s).stable
             plant = copy.deepcopy(s.plant)          # a pybind struct, not a dataclass
             plant.time_step = dt
-            s = replace(s, plant=plant)
+            s, flags["plant.time_step"] = replace(s, plant=plant), dt
         if args.integrator or args.accuracy or args.max_step:
             sim = copy.deepcopy(s.simulator)        # a pybind struct too
-            sim.integration_scheme = args.integrator or sim.integration_scheme
-            sim.accuracy = args.accuracy or sim.accuracy
-            sim.max_step_size = args.max_step or sim.max_step_size
+            for key, value in (("integration_scheme", args.integrator), ("accuracy", args.accuracy),
+                               ("max_step_size", args.max_step)):
+                if value is not None:
+                    setattr(sim, key, value)
+                    flags[f"simulator.{key}"] = value
             s = replace(s, simulator=sim)
     except ScenarioError as e:
         raise CLIError(str(e)) from None
-    return s
+    return s, source, flags
 
 
-def _run_station(args, dt, model):
-    from tensdrake.diagrams.experiments.run import RunError, run as run_station, write_results
+def _run_station(args, model):
+    from tensdrake.diagrams.experiments.run import RunError, result_warnings, run as run_station, write_results
     from tensdrake.diagrams.scenario import ScenarioError
+    from tensdrake.diagrams.simulation import TimeStepError, check_station_time_step
     from tensdrake.diagrams.station import build_station
-    scenario = _scenario(args, dt)
+    scenario, source, flags = _scenario(args)
+    dt = float(scenario.plant.time_step)
+    _check_continuous_only(args, dt, f"{'--time-step' if args.time_step else 'the scenario plant.time_step'} {dt:g} s")
+    where = "--log-period" if args.log_period is not None else "the scenario's log_period"
+    _check_sampling(float(scenario.duration), float(scenario.log_period), dt, where)
+    _check_log_size(float(scenario.duration), float(scenario.log_period), model, station=True)
+    try:
+        limit = check_station_time_step(scenario, model, force=args.force)
+    except TimeStepError as e:
+        what = f"--time-step {e.time_step:g} s" if args.time_step else f"the {source}'s plant.time_step {e.time_step:g} s"
+        raise CLIError(_step_message(e, model, what)) from None
+    except ScenarioError as e:
+        raise CLIError(str(e)) from None
     meshcat = None
     if args.meshcat or args.record:
         from pydrake.geometry import Meshcat, MeshcatParams
@@ -265,6 +342,10 @@ def _run_station(args, dt, model):
     except (ScenarioError, RunError) as e:
         raise CLIError(str(e)) from None
     res.summary["command_line"] = _arguments(args)
+    res.summary["scenario_source"] = source
+    res.summary["set_by_flags"] = flags
+    res.summary["step_limit_s"] = None if limit is None else limit.limit
+    res.summary["forced"] = bool(limit is not None and dt > limit.limit)
     try:
         summary = write_results(res, args.out, args.record)
     except OSError as e:
@@ -275,23 +356,29 @@ def _run_station(args, dt, model):
         print(f"tensdrake simulate: {summary['stopped']['diagnostic']} (partial results in {args.out})",
               file=sys.stderr)
         raise SystemExit(1)
+    for w in summary["warnings"]:     # (a stopped run's one line above says more than these would)
+        warn("simulate", w)
     if args.wait:
         _replay_until_interrupted(meshcat)
 
 
-def _fmt(x, spec: str) -> str:
-    return "-" if x is None else format(x, spec)
-
-
 def _station_text(d) -> str:
+    """The summary in lines; a figure the run has not got (no reference without a CTC, no loop energy
+    without a vibration loop) is left out, not printed as a dash."""
+    step = f"plant step {d['time_step_s']:.3g} s" if d["time_step_s"] else "continuous plant"
     lines = [f"{d['structure']} ({d['controller']}, disturbance {d['disturbance']}): {d['sim_time_s']:.4g} s "
-             f"simulated in {d['wall_s']:.3g} s wall (real-time factor {d['realtime_factor']:.3g}), {d['steps']} steps",
-             f"  tracking error: {_fmt(d['max_tracking_error_m'] and d['max_tracking_error_m'] * 1e3, '.4g')} mm, "
-             f"{_fmt(d['max_tracking_error_deg'], '.4g')} deg (largest over the run)",
-             f"  tensions {d['min_tension_N']:.4g} .. {d['max_tension_N']:.4g} N; cables "
-             f"{'bilateral' if d['bilateral'] else 'tension-only'}",
-             f"  IFF energy {_fmt(d['iff_energy_J'], '.4g')} J (> 0: dissipated); stroke saturations "
-             f"{d['stroke_saturations']} samples",
-             f"  files: {', '.join(d['files'].values())}"]
+             f"simulated in {d['wall_s']:.3g} s wall (real-time factor {d['realtime_factor']:.3g}), {d['steps']} steps, "
+             f"{step}, from the {d['scenario_source']}"
+             + (f" with {', '.join(f'{k} = {v}' for k, v in d['set_by_flags'].items())} from the flags"
+                if d["set_by_flags"] else "")]
+    if d["max_tracking_error_m"] is not None:
+        lines.append(f"  tracking error: {d['max_tracking_error_m'] * 1e3:.4g} mm, {d['max_tracking_error_deg']:.4g} deg "
+                     f"(largest over the run)")
+    lines.append(f"  tensions {d['min_tension_N']:.4g} .. {d['max_tension_N']:.4g} N; cables "
+                 f"{'bilateral' if d['bilateral'] else 'tension-only'}")
+    if d["iff_energy_J"] is not None:
+        lines.append(f"  loop energy {d['iff_energy_J']:.4g} J (> 0: taken out of the structure); stroke saturations "
+                     f"{d['stroke_saturations']} samples")
+    lines.append(f"  files: {', '.join(d['files'].values())}")
     lines += [f"  note: {n}" for n in d["notes"]]
     return "\n".join(lines)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import tempfile
 from pathlib import Path
 from typing import Any, Callable
@@ -73,6 +74,12 @@ def load_structure(name: str) -> Tensegrity:
 def emit(args, data: dict[str, Any], text: Callable[[dict[str, Any]], str]) -> None:
     """Print ``data`` as JSON with --json, else the human-readable ``text(data)``."""
     print(to_json(data) if args.json else text(data))
+
+
+def warn(command: str, message: str) -> None:
+    """Something the user should know that is not an error (a result that contradicts the experiment's
+    purpose, a setting outside what the run covers): one line on stderr, the command goes on."""
+    print(f"tensdrake {command}: warning: {message}", file=sys.stderr)
 
 
 def trajectory_time_note(trajectory, t: float) -> str | None:

@@ -1,0 +1,92 @@
+"""tensdrake simulate on a scenario: a flag given overrides the scenario's setting, a flag not given leaves
+it, summary.json says which the flags set; the closed loop's time step is checked as the passive one's;
+sampling and gains outside what a run covers are refused or said."""
+
+import json
+
+import pytest
+
+from tensdrake.cli import build_parser, cmd_simulate, main
+from tensdrake.diagrams.scenario import load_scenario
+
+
+def _resolved(*argv):
+    args = build_parser().parse_args(["simulate", *argv, "--out", "unused"])
+    return cmd_simulate._scenario(args)
+
+
+@pytest.mark.parametrize("preset", ["thesis", "thesis-unlimited"])
+def test_a_preset_runs_as_written_its_own_settings_kept(preset):
+    s, source, flags = _resolved("manipulator", "--preset", preset)
+    p = load_scenario(preset)
+    assert (s.duration, s.plant.time_step, s.log_period, s.bilateral, s.controller, s.loop.gains) == \
+           (p.duration, p.plant.time_step, p.log_period, p.bilateral, p.controller, p.loop.gains)
+    assert flags == {} and source == f"preset {preset}"
+
+
+def test_every_flag_given_overrides_the_scenario():
+    s, _, flags = _resolved("manipulator-prestressed", "--preset", "physical", "--duration", "0.2", "--log-period",
+                            "0.004", "--time-step", "2e-5", "--controller", "ctc", "--disturbance", "pulse",
+                            "--gain", "40", "--bilateral")
+    assert (s.duration, s.log_period, s.plant.time_step, s.controller, s.disturbance, s.loop.gains, s.bilateral) == \
+           (0.2, 0.004, 2e-5, "ctc", "pulse", [40.0], True)
+    assert flags == {"duration": 0.2, "log_period": 0.004, "controller": "ctc", "disturbance": "pulse",
+                     "loop.gains": [40.0], "bilateral": True, "plant.time_step": 2e-5}
+    s, _, flags = _resolved("manipulator", "--preset", "thesis", "--no-bilateral")
+    assert s.bilateral is False and flags == {"bilateral": False}
+
+
+def test_a_station_run_takes_its_scenario_files_settings_and_says_what_the_flags_set(tmp_path, capsys):
+    f = tmp_path / "short.yaml"
+    f.write_text("structure: manipulator\nduration: 0.02\ncontroller: ctc+iff\nlog_period: 0.002\n")
+    assert main(["simulate", "manipulator", "--scenario", str(f), "--no-progress", "--json",
+                 "--out", str(tmp_path / "a")]) == 0
+    d = json.loads((tmp_path / "a" / "summary.json").read_text())
+    assert (d["duration_s"], d["log_period_s"], d["samples"], d["set_by_flags"]) == (0.02, 0.002, 11, {})
+    assert d["scenario_source"] == f"scenario file {f}" and d["time_step_s"] == 1e-4
+    capsys.readouterr()
+    assert main(["simulate", "manipulator", "--scenario", str(f), "--duration", "0.01", "--no-progress",
+                 "--out", str(tmp_path / "b")]) == 0
+    d = json.loads((tmp_path / "b" / "summary.json").read_text())
+    assert (d["duration_s"], d["log_period_s"], d["set_by_flags"]) == (0.01, 0.002, {"duration": 0.01})
+    assert "with duration = 0.01 from the flags" in capsys.readouterr().out
+
+
+def _one_line(capsys, argv, tmp_path):
+    code = main([*argv, "--no-progress", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert not (tmp_path / "o").exists()
+    return err[0]
+
+
+def test_the_closed_loop_step_is_checked_like_the_passive_one(tmp_path, capsys):
+    err = _one_line(capsys, ["simulate", "manipulator", "--preset", "thesis", "--time-step", "5e-4"], tmp_path)
+    assert "--time-step 0.0005 s is above the explicit stability limit" in err and "--force" in err
+    f = tmp_path / "coarse.yaml"
+    f.write_text("structure: manipulator\ncontroller: ctc+iff\nplant:\n  time_step: 0.0005\n")
+    err = _one_line(capsys, ["simulate", "manipulator", "--scenario", str(f)], tmp_path)
+    assert f"the scenario file {f}'s plant.time_step 0.0005 s is above" in err
+
+
+def test_sampling_the_run_cannot_fill_is_refused(tmp_path, capsys):
+    err = _one_line(capsys, ["simulate", "manipulator", "--preset", "thesis", "--log-period", "2"], tmp_path)
+    assert "--log-period 2 s is longer than the run (1.5 s)" in err
+    err = _one_line(capsys, ["simulate", "planar", "--duration", "0.1", "--log-period", "0.5"], tmp_path)
+    assert "--log-period 0.5 s is longer than the run (0.1 s)" in err
+
+
+def test_a_passive_run_without_duration_says_where_one_comes_from(tmp_path, capsys):
+    err = _one_line(capsys, ["simulate", "planar"], tmp_path)
+    assert err.startswith("tensdrake simulate: error: --duration: a passive run has no scenario")
+
+
+def test_a_gain_that_injects_energy_is_said(tmp_path, capsys):
+    assert main(["simulate", "manipulator", "--preset", "thesis", "--gain", "1e12", "--duration", "0.02",
+                 "--no-progress", "--out", str(tmp_path / "g")]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    d = json.loads((tmp_path / "g" / "summary.json").read_text())
+    assert d["iff_energy_J"] < 0
+    assert any("the IFF loop injected" in w and "gain 1e+12" in w for w in d["warnings"])
+    assert any("strokes reached their limit" in w for w in d["warnings"])
+    assert err == [f"tensdrake simulate: warning: {w}" for w in d["warnings"]]
