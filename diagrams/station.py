@@ -141,6 +141,14 @@ def _wrench_map(mp, body: str) -> np.ndarray:
     return J0.T[:, np.r_[3:6, 0:3]]
 
 
+def _hertz(f: float) -> str:
+    """A frequency with its SI prefix (5 MHz, not 5e+06 Hz)."""
+    for scale, unit in ((1e9, "GHz"), (1e6, "MHz"), (1e3, "kHz")):
+        if f >= scale:
+            return f"{f / scale:g} {unit}"
+    return f"{f:g} Hz"
+
+
 def _selector(rows: int, cols: int, pick, transpose: bool = False) -> np.ndarray:
     S = np.zeros((rows, cols))
     S[np.arange(rows), np.asarray(pick, int)] = 1.0
@@ -178,7 +186,9 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
         builder.Connect(base_ports[dist.BASE_COMMAND_PORT], driven.command)
         for name in (dist.BASE_POSE_PORT, dist.BASE_VELOCITY_PORT):
             builder.ExportOutput(base_ports[name], name)
-        notes.append(f"base moved by a PD servo at {s.base_motion.drive_frequency:g} Hz (tensdrake.diagrams.disturbances)")
+        notes.append(f"the base follows its prescribed motion through a stiff velocity servo (tuned "
+                     f"{_hertz(s.base_motion.drive_frequency)}, far above the structure's modes, so that it moves "
+                     f"as commanded: tensdrake.diagrams.disturbances)")
     else:
         mp = build_plant(builder, model, dt, **options)
     plant = mp.plant

@@ -44,3 +44,24 @@ def test_library_keywords_become_flags():
     assert flag_names(msg, p, "statics") == ("--t-min 3 N is too much; use --bilateral (bilateral cables), "
                                              "not without --bilateral, time_step=1e-3")
     assert flag_names("time_step = 1e-3", p, "simulate") == "--time-step 1e-3"
+
+
+def test_cable_lists_take_numbers_ranges_and_names():
+    from tensdrake import catalog
+    from tensdrake.cli.common import CLIError, cable_numbers
+    m = catalog.load("manipulator")
+    assert cable_numbers(m, "7-12", "--x") == [7, 8, 9, 10, 11, 12]
+    assert cable_numbers(m, "1, 3 - 4,18", "--x") == [1, 3, 4, 18]
+    assert cable_numbers(m, f"{m.cables[4].name},7-8", "--x") == [5, 7, 8]
+    for text, what in (("12-7", "must run upwards"), ("17-19", "must run upwards"), ("7-9,8", "listed twice"),
+                       ("0", "is no cable"), ("seven", "ranges such as 7-12")):
+        with pytest.raises(CLIError, match=what):
+            cable_numbers(m, text, "--x")
+
+
+def test_every_cable_list_flag_takes_a_range():
+    from tensdrake import catalog
+    from tensdrake.cli import cmd_experiment, cmd_tune
+    assert cmd_experiment._loop_cables("7-12", "thesis") == [7, 8, 9, 10, 11, 12]
+    moved = cmd_tune.piezo_model(catalog.load("manipulator-prestressed"), "13-18")
+    assert [k + 1 for k, c in enumerate(moved.cables) if c.actuation == "piezo"] == list(range(13, 19))

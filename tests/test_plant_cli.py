@@ -48,3 +48,11 @@ def test_plant_bad_input(capsys):
     assert main(["plant", "tower"]) == 2
     assert "lower" in capsys.readouterr().err
     assert main(["plant", "manipulator", "--out", "x.txt"]) == 2
+
+
+def test_a_structure_the_thesis_never_had_gets_no_thesis_figure(capsys):
+    assert main(["plant", "manipulator-prestressed", "--plant", "pa2", "--times", "1.0"]) == 0
+    out = capsys.readouterr().out
+    assert "H-inf (w -> z, open loop)" in out and "thesis" not in out
+    assert main(["plant", "manipulator", "--plant", "pa2", "--times", "1.0", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["thesis_hinf_dB"] is None    # not Table 16's operating points

@@ -306,4 +306,5 @@ def test_outputs_are_checked_before_any_work(tmp_path, capsys, monkeypatch):
         err = capsys.readouterr().err.strip().splitlines()
         assert code == 2 and len(err) == 1 and err[0].startswith(f"tensdrake {argv[0]}: error: {flag}")
         assert "cannot be written" in err[0]
+        assert "no such file" not in err[0]          # /proc's errno, which reads as if the folder were missing
     assert not (tmp_path / "o").exists() and not [p for p in tmp_path.iterdir()]

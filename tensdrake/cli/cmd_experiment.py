@@ -36,7 +36,7 @@ def register_attenuation(sub):
                         "sensor ranges), or 'both' (thesis and physical side by side)")
     p.add_argument("--gain", type=float, help="IFF gain g (m/s; default: the preset's, 70 as the thesis ran)")
     p.add_argument("--loop-cables", metavar="LIST",
-                   help="IFF on these cables, numbers or names (e.g. a `tensdrake place` result): the piezo stacks are "
+                   help="IFF on these cables: numbers, ranges (7-12) or names (e.g. a `tensdrake place` result): the piezo stacks are "
                         "moved there, every cable keeping its home tension (scenario piezo_cables; a prestressed "
                         "structure such as the physical preset's), in both the open and the closed loop "
                         "(default: the preset's loop cables)")

@@ -8,7 +8,7 @@ import time
 import numpy as np
 
 from ..io import atomic_write
-from .common import CLIError, add_command, add_output, emit, load_structure, parse_floats
+from .common import THESIS_STRUCTURE, CLIError, add_command, add_output, emit, load_structure, parse_floats
 
 THESIS_TIMES = "0.5,0.75,1.0,1.25,1.5"   # Table 16: 0, T/4, T/2, 3T/4, T of the ch. 8 trajectory
 
@@ -54,7 +54,9 @@ def run(args):
         "excluded_modes_per_op": [int(m.excluded_modes) for m in modes],
         "inputs": list(plants[0].input_labels), "outputs": list(plants[0].output_labels),
         "hold": args.hold, "operating_point": ops[0].description,
-        "thesis_hinf_dB": {"pa1": 91.0, "pa2": 14.6}[args.plant],
+        # the thesis's figure is of its structure over Table 16's points, moving with the motion
+        "thesis_hinf_dB": {"pa1": 91.0, "pa2": 14.6}[args.plant] if (
+            model.name == THESIS_STRUCTURE and args.hold == "dynamics" and times == parse_floats(THESIS_TIMES, "")) else None,
         "wall_s": time.perf_counter() - start,
     }
     if args.out:
@@ -91,7 +93,8 @@ def _structural_modes(p):
 def _text(d):
     lines = [f"{d['structure']}: plant {d['plant']} over t = {', '.join(f'{t:g}' for t in d['operating_times_s'])} s",
              f"  operating points: {d['operating_point']}",
-             f"  H-inf (w -> z, open loop): {d['hinf_dB']:.2f} dB at {d['peak_Hz']:.1f} Hz   (thesis: {d['thesis_hinf_dB']} dB)"]
+             f"  H-inf (w -> z, open loop): {d['hinf_dB']:.2f} dB at {d['peak_Hz']:.1f} Hz"
+             + (f"   (thesis: {d['thesis_hinf_dB']} dB)" if d["thesis_hinf_dB"] is not None else "")]
     for t, db, f, n, f1, x in zip(d["operating_times_s"], d["hinf_dB_per_op"], d["peak_Hz_per_op"],
                                   d["states_per_op"], d["first_mode_Hz_per_op"], d["excluded_modes_per_op"]):
         lines.append(f"    t = {t:5.3f} s: {db:7.2f} dB at {f:7.1f} Hz ({n} states, first mode {f1:.2f} Hz"

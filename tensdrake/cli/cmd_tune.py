@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from .common import CLIError, add_command, cable_numbers, emit, load_structure, parse_floats
+from .common import THESIS_STRUCTURE, CLIError, add_command, cable_numbers, emit, load_structure, parse_floats
 
 THESIS_TIMES = "0.5,0.75,1.0,1.25,1.5"   # Table 16: 0, T/4, T/2, 3T/4, T of the ch. 8 trajectory
 COMPARED = ("single", "multi", "dvf", "ppf", "central")
@@ -59,7 +59,7 @@ def register(sub):
                         "model: the model's home held by its own rest lengths (a prestressed structure such as "
                         "manipulator-prestressed; --times ignored)")
     p.add_argument("--piezo-cables", metavar="LIST",
-                   help="move the piezo stacks (the IFF loops) to these cables, numbers or names (e.g. 3,4,6,9,16,18 "
+                   help="move the piezo stacks (the IFF loops) to these cables: numbers, ranges or names (e.g. 3,4,6,9,16,18 "
                         "or the `tensdrake place ... --json` record's cables), every cable keeping its home tension "
                         "(new rest lengths, eq. 9.30); a prestressed structure such as manipulator-prestressed")
     p.add_argument("--plants", metavar="FILE.npz", help="use the plant written by `tensdrake plant --out` instead of "
@@ -102,9 +102,10 @@ def run(args):
     if args.piezo_cables:
         model = piezo_model(model, args.piezo_cables, args.plants)
     problem, plant_info = build_problem(model, args)
+    thesis = model.name == THESIS_STRUCTURE     # the thesis figures are of its structure
     variants = _perturbed_problems(model, args, problem) if args.robustness else None
     if args.compare:
-        data = compare(problem, args, variants)
+        data = compare(problem, args, variants, thesis)
         data.update({"structure": model.name, "plant": args.plant, **plant_info, "wall_s": time.perf_counter() - start})
         if args.plot:
             data["plots"] = [compare_plot(problem, args, data, args.plot)]
@@ -116,14 +117,14 @@ def run(args):
         history = (_run_loop_tensions(args.loop_tensions, model, problem.cables) if args.loop_tensions
                    else reference_loop_tensions(model, problem.cables))
     result = _tune(problem, law, args, args.as_thesis, history)
-    data = report(problem, law, result, args.plant)
+    data = report(problem, law, result, args.plant, thesis)
     if history is not None:
         data["trajectory_stroke"] = trajectory_stroke_report(law, result, history, args.trajectory_stroke)
     if variants is not None:
         data["robustness"] = robustness(variants, law, result)
     data.update({"structure": model.name, "plant": args.plant, **plant_info, "wall_s": time.perf_counter() - start})
     if args.plot:
-        data["plots"] = plots(problem, law, result, args.plant, args.plot)
+        data["plots"] = plots(problem, law, result, args.plant, args.plot, thesis)
     emit(args, data, _text)
 
 
@@ -234,7 +235,7 @@ def robustness(variants, law, result) -> list[dict] | None:
     return rows
 
 
-def compare(problem, args, variants) -> dict:
+def compare(problem, args, variants, thesis: bool = True) -> dict:
     """Every law tuned on the same plant, one row each (the comparison table of ch. 8.2 widened)."""
     import sys
     from tqdm.auto import tqdm
@@ -244,7 +245,7 @@ def compare(problem, args, variants) -> dict:
     for name, hp, thesis in tqdm(cases, desc="laws", unit="law", file=sys.stderr, disable=None):
         law = make_law(problem, name, hp, args.highpass_hz)
         result = _tune(problem, law, args, thesis)
-        r = report(problem, law, result, args.plant)
+        r = report(problem, law, result, args.plant, thesis)
         K = None if result.params is None else tuning.prune(law.matrices(result.params))
         energy = r.get("energy") if isinstance(r.get("energy"), list) else None
         row = {"law": name, "search": "thesis" if thesis else ("lq" if name == "central" else args.method),
@@ -266,7 +267,7 @@ def compare(problem, args, variants) -> dict:
         rows.append(row)
     return {"hinf_open_dB": tuning.open_loop(problem).peak_dB,
             "laws": rows, "noise_intensity": tuning.THESIS_NOISE_INTENSITY,
-            "thesis_attenuation_dB": tuning.THESIS_ATTENUATION_DB.get(args.plant)}
+            "thesis_attenuation_dB": tuning.THESIS_ATTENUATION_DB.get(args.plant) if thesis else None}
 
 
 def compare_plot(problem, args, data, out_dir) -> str:
@@ -299,7 +300,7 @@ def compare_plot(problem, args, data, out_dir) -> str:
 
 
 def _compare_text(d):
-    lines = [f"{d['structure']}: laws on {d['plant']} over t = {', '.join(f'{t:g}' for t in d['operating_times_s'])} s; "
+    lines = [f"{d['structure']}: laws on {d['plant']} {_where(d)}; "
              f"open-loop H-inf {d['hinf_open_dB']:.2f} dB; energy under Table 19's noise",
              f"  {'law':8s} {'search':11s} {'hp':3s} {'H-inf dB':>8s} {'att m1/m2/m3/Hinf (dB)':>25s} {'stable':>6s} "
              f"{'GM up':>6s} {'GM/PM (loop)':>13s} {'power W':>9s} {'stroke um':>9s} {'params':>6s} {'states':>6s}"
@@ -308,7 +309,9 @@ def _compare_text(d):
         a = r["attenuation_dB"]
         att = "-" if a is None else f"{a['mode1']:.1f}/{a['mode2']:.1f}/{a['mode3']:.1f}/{a['hinf']:.1f}"
         m = r.get("margins") or {}
-        gmpm = f"{_fmt(m.get('gain_margin_dB'), '.1f')}/{_fmt(m.get('phase_margin_deg'), '.0f')}" if m else "-"
+        inf = {None: "inf"}     # a margin with no crossing is unbounded
+        gmpm = (f"{inf.get(m['gain_margin_dB']) or format(m['gain_margin_dB'], '.1f')}/"
+                f"{inf.get(m['phase_margin_deg']) or format(m['phase_margin_deg'], '.0f')}") if m else "-"
         e = r.get("energy") or {}
         c = r.get("complexity") or {}
         rob = ""
@@ -330,7 +333,7 @@ def _compare_text(d):
 
 
 def piezo_model(model, text: str, plants_file=None):
-    """``model`` with its piezo stacks on the cables listed in ``text`` (numbers or names, comma-separated)."""
+    """``model`` with its piezo stacks on the cables listed in ``text`` (numbers, ranges or names, comma-separated)."""
     from tensdrake.diagrams.placement_data import with_piezo_cables
     from ..model import ModelError
     if plants_file:
@@ -435,8 +438,9 @@ def make_law(problem, name, highpass, corner_hz):
     return tuning.LAWS[name](problem, highpass=highpass, corner_hz=corner_hz)
 
 
-def report(problem, law, result, variant) -> dict:
-    """The figures of one tuned law, with the thesis's beside them."""
+def report(problem, law, result, variant, thesis: bool = True) -> dict:
+    """The figures of one tuned law, with the thesis's beside them when ``thesis`` (the thesis's structure,
+    operating points moving with its motion; another structure's figures have no thesis counterpart)."""
     from ..control import lti, tuning
     data = {"law": law.name, "with_highpass": law.highpass, "highpass_Hz": law.corner_hz if law.highpass else None,
             "as_thesis": result.as_thesis, "method": result.method, "feasible": result.feasible,
@@ -477,7 +481,7 @@ def report(problem, law, result, variant) -> dict:
         data["attenuation_dB"] = None
     if law.name in ("single", "multi", "central"):
         data["dc_diagnosis"] = tuning.dc_diagnosis(problem.subset(problem.unique))
-    if law.name in ("single", "multi") and variant in tuning.THESIS_GAINS:
+    if thesis and law.name in ("single", "multi") and variant in tuning.THESIS_GAINS:
         data["thesis"] = {"gains": tuning.THESIS_GAINS[variant][law.name],
                           "attenuation_dB": tuning.THESIS_ATTENUATION_DB[variant][law.name],
                           "hinf_open_dB": tuning.THESIS_OPEN_DB[variant],
@@ -496,7 +500,7 @@ def _min_or_none(values):
     return float(min(v)) if v else None
 
 
-def plots(problem, law, result, variant, out_dir) -> list[str]:
+def plots(problem, law, result, variant, out_dir, thesis: bool = True) -> list[str]:
     """Sigma bounds (open loop, the tuned law, the thesis's gains) and damping against gain per operating
     point with Preumont's maximum damping of each mode."""
     import os
@@ -515,7 +519,7 @@ def plots(problem, law, result, variant, out_dir) -> list[str]:
         ax.semilogx(w / (2 * np.pi), 20 * np.log10(tuning.sigma_bound(problem, K, w)),
                     label=f"{law.name}{' + high-pass' if law.highpass else ''} ({tag}), "
                           f"g = {', '.join(f'{g:.4g}' for g in result.params[:6])} {law.units}")
-    if law.name in ("single", "multi") and variant in tuning.THESIS_GAINS:
+    if thesis and law.name in ("single", "multi") and variant in tuning.THESIS_GAINS:
         th = tuning.LAWS[law.name](problem, highpass=False)
         ax.semilogx(w / (2 * np.pi), 20 * np.log10(tuning.sigma_bound(
             problem, th.matrices(tuning.THESIS_GAINS[variant][law.name]), w)), "--", label="thesis's gains (Table 17)")
@@ -556,9 +560,20 @@ def _fmt(x, spec=".2f"):
     return "-" if x is None else format(x, spec)
 
 
+def _margin(x, unit: str, spec: str = ".2f") -> str:
+    """A margin; None: no crossing at any frequency, so the margin is unbounded (JSON has no infinity)."""
+    return "unbounded" if x is None else f"{x:{spec}} {unit}"
+
+
+def _where(d) -> str:
+    if d["hold"] == "model":
+        return "at the model's home (held by its rest lengths)"
+    return f"over t = {', '.join(f'{t:g}' for t in d['operating_times_s'])} s"
+
+
 def _text(d):
     lines = [f"{d['structure']}: {d['law']} law{' + force high-pass ' + format(d['highpass_Hz'], 'g') + ' Hz' if d['with_highpass'] else ''} "
-             f"on {d['plant']} over t = {', '.join(f'{t:g}' for t in d['operating_times_s'])} s "
+             f"on {d['plant']} {_where(d)} "
              f"({'the thesis search, stability not required' if d['as_thesis'] else 'stable loops only, gain margin ' + format(d['gain_margin_required'], 'g')})"]
     if not d["feasible"]:
         lines.append(f"  no result: {d['message']}")
@@ -586,9 +601,9 @@ def _text(d):
                          f"(limit {ts['limit_um']:g} um; tensions: {ts['source']})")
         if d.get("margins"):
             m = d["margins"]
-            lines.append(f"  margins (worst loop, worst OP): gain {_fmt(m['gain_margin_dB'])} dB, phase "
-                         f"{_fmt(m['phase_margin_deg'], '.1f')} deg; disk {_fmt(m['disk_gain_margin_dB'])} dB / "
-                         f"{_fmt(m['disk_phase_margin_deg'], '.1f')} deg")
+            lines.append(f"  margins (worst loop, worst OP): gain {_margin(m['gain_margin_dB'], 'dB')}, phase "
+                         f"{_margin(m['phase_margin_deg'], 'deg', '.1f')}; disk {_margin(m['disk_gain_margin_dB'], 'dB')} / "
+                         f"{_margin(m['disk_phase_margin_deg'], 'deg', '.1f')}")
     if d.get("thesis"):
         t = d["thesis"]
         ta = t["attenuation_dB"]

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import os
+import re
 import sys
 import tempfile
 from pathlib import Path
@@ -12,6 +14,8 @@ from typing import Any, Callable
 from .. import catalog
 from ..io import to_json
 from ..model import Tensegrity
+
+THESIS_STRUCTURE = "manipulator"   # the structure of chapter 8's tables: their figures are printed beside its own
 
 
 class CLIError(Exception):
@@ -63,8 +67,20 @@ def check_writable(path: str, flag: str, directory: bool, suffixes: tuple[str, .
     try:
         os.rmdir(tempfile.mkdtemp(prefix=".tensdrake-probe-", dir=existing))
     except OSError as e:
-        raise CLIError(f"{flag}: {path!r} cannot be written ({str(existing)!r}: {e.strerror.lower()}); "
+        raise CLIError(f"{flag}: {path!r} cannot be written: {str(existing)!r} {_refusal(e)}; "
                        f"choose a writable folder") from None
+
+
+def _refusal(e: OSError) -> str:
+    """Why a folder took no new file, in words that fit an existing folder (a pseudo file system such as
+    /proc answers 'no such file or directory' for a folder that is there)."""
+    if e.errno == errno.EROFS:
+        return "is on a read-only file system"
+    if e.errno in (errno.EACCES, errno.EPERM):
+        return "is not writable (permission denied)"
+    if e.errno == errno.ENOSPC:
+        return "is on a full disk"
+    return "accepts no new files"
 
 
 def load_structure(name: str) -> Tensegrity:
@@ -102,17 +118,24 @@ def parse_floats(text: str, what: str) -> list[float]:
 
 
 def cable_numbers(model: Tensegrity, text: str, flag: str) -> list[int]:
-    """1-based numbers of the cables listed in ``text`` (numbers or names, comma-separated), no repeats."""
+    """1-based numbers of the cables listed in ``text``, comma-separated: numbers, ranges (``7-12``, both
+    ends included) or names; no repeats."""
     names = [c.name for c in model.cables]
     numbers = []
     for item in (t.strip() for t in text.split(",")):
+        span = re.fullmatch(r"(\d+)\s*-\s*(\d+)", item)
         if item in names:
             numbers.append(names.index(item) + 1)
         elif item.isdigit() and 1 <= int(item) <= len(names):
             numbers.append(int(item))
+        elif span and 1 <= int(span[1]) <= int(span[2]) <= len(names):
+            numbers.extend(range(int(span[1]), int(span[2]) + 1))
+        elif span:
+            raise CLIError(f"{flag}: range {item!r} must run upwards within the cables of {model.name} "
+                           f"(1..{len(names)}), e.g. 7-12")
         else:
-            raise CLIError(f"{flag}: {item!r} is no cable of {model.name} (numbers 1..{len(names)} or "
-                           f"names {', '.join(names)})")
+            raise CLIError(f"{flag}: {item!r} is no cable of {model.name} (numbers 1..{len(names)}, ranges such as "
+                           f"7-12, or names {', '.join(names)})")
     if len(set(numbers)) != len(numbers):
         raise CLIError(f"{flag}: a cable is listed twice in {text!r}")
     return numbers

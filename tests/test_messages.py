@@ -1,0 +1,22 @@
+"""What a user reads: notes and lines that read as results, not as defects."""
+
+from tensdrake.diagrams.scenario import Scenario, with_disturbance
+from tensdrake.diagrams.station import build_station
+
+
+def test_the_base_servo_note_reads_as_a_setting():
+    st = build_station(with_disturbance(Scenario(controller="none", duration=0.01), "base"))
+    note = next(n for n in st.notes if "servo" in n)
+    assert "5 MHz" in note and "e+0" not in note
+
+
+def test_a_station_run_prints_no_dash_for_a_figure_it_has_not_got():
+    from tensdrake.cli.cmd_simulate import _station_text
+    d = {"structure": "manipulator", "controller": "none", "disturbance": "pulse", "sim_time_s": 0.1, "wall_s": 1.0,
+         "realtime_factor": 0.1, "steps": 1000, "time_step_s": 1e-4, "scenario_source": "default scenario",
+         "set_by_flags": {"controller": "none"}, "max_tracking_error_m": None, "max_tracking_error_deg": None,
+         "min_tension_N": -3.0, "max_tension_N": 2.0, "bilateral": True, "iff_energy_J": None,
+         "stroke_saturations": 0, "files": {"timeseries": "o/timeseries.npz"}, "notes": []}
+    text = _station_text(d)
+    assert " - " not in text and "energy" not in text and "tracking" not in text
+    assert "with controller = none from the flags" in text
