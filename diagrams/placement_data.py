@@ -1,10 +1,10 @@
 """Placement data (ch. 7.4) of a structure the nodal FEM refuses (a free platform), from the multibody model.
 
-The Gramian criteria need, at the operating point, the mass and stiffness matrices and each candidate
+The Gramian criteria need, at each operating point, the mass and stiffness matrices and each candidate
 cable's input column J_j = dL_j/dtheta (the FEM's Pi H S_a: a unit tension in cable j acts on the
 generalised coordinates through its length Jacobian) with its sensing gain g_j = dT_j/dL_j (the FEM's
-k_ax). Here all of it comes from the Drake linearisation of the plant with the model's own rest lengths
-at home (tension-only cables, every tension sensed), in velocity coordinates theta (dq = N dtheta):
+k_ax). Here all of it comes from the Drake linearisation of the plant held at rest at the operating
+point (every tension sensed), in velocity coordinates theta (dq = N dtheta):
 
 * M: the mass matrix, K = -M A_vq N (elastic, geometric and gravity stiffness, as
   ``tensdrake.diagrams.linearization.second_order_model``), symmetrised (its skew part, from gravity and the
@@ -12,6 +12,13 @@ at home (tension-only cables, every tension sensed), in velocity coordinates the
 * g_j: the series stiffness of cable and piezo stack (eq. 9.28), the same law the cables apply;
 * J_j = (dT_j/dq N) / g_j: the tension outputs' rows of the linearisation divided by the gain, so J
   is Drake's, and a test checks it against finite differences of the numpy kinematics' cable lengths.
+
+The operating points (:func:`multibody_placement_data`): a structure with rest lengths in its data (a
+prestressed design such as manipulator-prestressed) at its home, tension-only, held by those rest
+lengths; one without them (the thesis's manipulator, whose rest lengths are commanded) at poses of the
+ch. 8 motion held at rest by inverse statics, as ``tensdrake tune --hold statics`` linearises them:
+tension-only where that holds the pose, else with ``bilateral`` cables (the thesis's model, whose mid
+and outer cables push).
 """
 
 from __future__ import annotations
@@ -20,24 +27,28 @@ import numpy as np
 
 from tensdrake.model import ModelError, Tensegrity
 
+THESIS_OPERATING_POINTS = 5     # t0 + (0, T/4, T/2, 3T/4, T): the thesis's operating times (Table 16)
+
 
 def free_platforms(model: Tensegrity) -> list[str]:
     """Bodies of ``model`` on a free joint (the nodal FEM cannot hold them)."""
     return [j.child for j in model.joints if j.kind == "free"]
 
 
-def multibody_matrices(model: Tensegrity):
-    """(M, K, J, gain, q0, N, notes) of ``model`` at home held by its own rest lengths (tension-only).
+def multibody_matrices(model: Tensegrity, op=None, bilateral: bool = False):
+    """(M, K, J, gain, q0, N, notes) of ``model`` held at rest at the operating point ``op``
+    (:class:`tensdrake.diagrams.vibration_plants.OperatingPoint`; default its home held by its own rest
+    lengths), cables tension-only or ``bilateral``.
 
     J is DOF x cables (velocity coordinates), gain (cables,) in N/m."""
     from tensdrake.cable_law import cable_parameters, series_stiffness
     from .linearization import LinearizationDiagram, second_order_model
     from .vibration_plants import model_operating_point
 
-    op = model_operating_point(model)
+    op = model_operating_point(model) if op is None else op
     n = len(model.cables)
     body = free_platforms(model)[0] if free_platforms(model) else list(model.bodies)[-1]
-    diag = LinearizationDiagram(model, op.rest_lengths, body, bilateral=False,
+    diag = LinearizationDiagram(model, op.rest_lengths, body, bilateral=bilateral,
                                 sensed_cables=list(range(1, n + 1)))
     lin = diag.linearize(op.q)
     nq = len(lin.q_names)
@@ -50,35 +61,99 @@ def multibody_matrices(model: Tensegrity):
     gain = series_stiffness(op.rest_lengths, ks, la, ca)
     tension_rows = lin.C[6:, :nq] @ N                       # dT/dtheta, (cables, DOF)
     J = (tension_rows / gain[:, None]).T
-    notes = {"operating_points": "the model's home held by its own rest lengths (multibody linearisation: "
-                                 "the nodal FEM refuses a free platform)",
-             "cable_law": "tension-only", "home_acceleration_residual": residual, "stiffness_skew_rel": skew,
-             "slack_cables": []}
-    return M, K, J, gain, op.q, N, notes
+    held = ("the model's home held by its own rest lengths" if op.time_s is None
+            else f"the pose at t = {op.time_s:g} s of the ch. 8 motion at rest, held by inverse-statics rest lengths")
+    notes = {"operating_points": f"{held} (multibody linearisation: the nodal FEM refuses a free platform)",
+             "cable_law": "bilateral" if bilateral else "tension-only", "home_acceleration_residual": residual,
+             "stiffness_skew_rel": skew, "slack_cables": []}
+    return M, K, J, gain, np.asarray(op.q, float), N, notes
 
 
-def multibody_modal_data(model: Tensegrity, zeta=0.01):
-    """The one operating point (home) of ``model`` as :class:`tensdrake.placement.gramian.ModalData`, and notes."""
+def multibody_modal_data(model: Tensegrity, zeta=0.01, op=None, bilateral: bool = False):
+    """One operating point ``op`` of ``model`` (default its home, see :func:`multibody_matrices`) as
+    :class:`tensdrake.placement.gramian.ModalData`, and notes."""
     from tensdrake.kinematics import Kinematics
     from tensdrake.placement.gramian import modal_data_from_matrices
 
-    M, K, J, gain, q0, _, notes = multibody_matrices(model)
+    M, K, J, gain, q0, _, notes = multibody_matrices(model, op, bilateral)
+    where = "its home" if op is None or op.time_s is None else f"the pose at t = {op.time_s:g} s"
     if notes["home_acceleration_residual"] > 1e-6:
-        raise ModelError(f"{model.name}: its rest lengths do not hold the home (acceleration "
+        raise ModelError(f"{model.name}: its rest lengths do not hold {where} (acceleration "
                          f"{notes['home_acceleration_residual']:.3g}): no operating point for placement")
     names = [c.name for c in model.cables]
-    data = modal_data_from_matrices(M, K, J, gain, names, label=f"{model.name} home", zeta=zeta,
+    label = f"{model.name} home" if op is None or op.time_s is None else f"t = {op.time_s:g} s"
+    data = modal_data_from_matrices(M, K, J, gain, names, label=label, zeta=zeta,
                                     positions=Kinematics(model).node_positions(q0))
     return data, notes
 
 
-def with_piezo_cables(model: Tensegrity, numbers) -> Tensegrity:
-    """``model`` with its piezo stacks moved to the cables ``numbers`` (1-based), every cable keeping its
-    home tension: the cables that lose a stack become spool cables, each new rest length is eq. 9.30
-    (``cable_law.rest_length_for_tension``) at the home length with the cable's (new) stack.
+def motion_operating_points(model: Tensegrity, count: int, bilateral: bool):
+    """``count`` evenly spaced instants of the ch. 8 motion over [t0, t_end] (5: the thesis's operating
+    times of Table 16), each pose at rest held by inverse statics (tension-only, or ``bilateral``).
+    A pose tension-only cables cannot hold raises :class:`ModelError` naming the cables that would push."""
+    from tensdrake.statics import rest_lengths_for_pose
+    from .trajectory_loads import reference_motion
+    from .vibration_plants import OperatingPoint
 
-    Needs a model whose cables all give ``prestress`` and ``rest_length`` (a prestressed home) and
-    whose piezo stacks are all alike (the one stack that is moved)."""
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
+        raise ModelError(f"operating points: need a positive number of them (got {count!r})")
+    motion = reference_motion(model)
+    tr = motion.trajectory
+    end = tr.t_end if tr.t_end is not None else tr.t0 + tr.period
+    out = []
+    for t in np.linspace(tr.t0, end, int(count)):
+        q = motion.state(float(t)).q
+        try:
+            L0, res = rest_lengths_for_pose(model, q, bilateral=bilateral)
+        except ModelError as e:
+            raise ModelError(f"the pose at t = {t:g} s of the ch. 8 motion: {e}") from None
+        out.append(OperatingPoint(float(t), np.asarray(q, float), L0, res.tensions))
+    return out
+
+
+def multibody_placement_data(model: Tensegrity, ops: int | None = None, bilateral: bool = False, zeta=0.01):
+    """The placement data of a free-platform structure (module docstring) and notes: a model with rest
+    lengths at its home (tension-only, ``ops`` None or 1); one without at ``ops`` instants of the motion
+    (default 5, the thesis's Table 16), held by inverse statics, tension-only unless ``bilateral``."""
+    has_rest = all(c.rest_length is not None for c in model.cables)
+    if has_rest:
+        if bilateral or ops not in (None, 1):
+            raise ModelError(f"{model.name}: its own rest lengths hold its home, tension-only; it is placed there "
+                             f"(--ops and --bilateral belong to a structure held by inverse statics, such as the "
+                             f"thesis's manipulator)")
+        data, notes = multibody_modal_data(model, zeta)
+        return [data], notes
+    count = THESIS_OPERATING_POINTS if ops is None else ops
+    try:
+        points = motion_operating_points(model, count, bilateral)
+    except ModelError as e:
+        if bilateral:
+            raise
+        raise ModelError(f"{e}: give --bilateral (the thesis's model, whose cables may push)") from None
+    data, residual, skew = [], 0.0, 0.0
+    for op in points:
+        d, notes = multibody_modal_data(model, zeta, op, bilateral)
+        data.append(d)
+        residual = max(residual, notes["home_acceleration_residual"])
+        skew = max(skew, notes["stiffness_skew_rel"])
+    pushing = {f"t = {op.time_s:g} s": [model.cables[k].name for k in np.flatnonzero(op.tensions < 0)]
+               for op in points}
+    notes = {"operating_points": f"{count} pose(s) of the ch. 8 motion at rest (t = "
+                                 f"{', '.join(f'{op.time_s:g}' for op in points)} s), held by inverse-statics rest "
+                                 f"lengths (multibody linearisation: the nodal FEM refuses a free platform)",
+             "operating_times_s": [op.time_s for op in points],
+             "cable_law": "bilateral" if bilateral else "tension-only", "home_acceleration_residual": residual,
+             "stiffness_skew_rel": skew, "slack_cables": [], "pushing_cables": pushing}
+    return data, notes
+
+
+def with_piezo_cables(model: Tensegrity, numbers) -> Tensegrity:
+    """``model`` with its piezo stacks moved to the cables ``numbers`` (1-based): the cables that lose a
+    stack become spool cables. A prestressed model (every cable gives ``prestress`` and ``rest_length``)
+    keeps every home tension: each new rest length is eq. 9.30 (``cable_law.rest_length_for_tension``)
+    at the home length with the cable's (new) stack. A model without rest lengths (held by inverse
+    statics, such as the thesis's manipulator) only moves the stacks. The piezo stacks must all be
+    alike (the one stack that is moved)."""
     from dataclasses import replace
 
     from tensdrake.cable_law import rest_length_for_tension
@@ -92,8 +167,9 @@ def with_piezo_cables(model: Tensegrity, numbers) -> Tensegrity:
     if len(stacks) != 1:
         raise ModelError(f"{model.name}: moving the piezo stacks needs one kind of stack (found {len(stacks)})")
     stack = stacks.pop()
+    held_by_statics = all(c.rest_length is None for c in model.cables)
     missing = [c.name for c in model.cables if c.prestress is None or c.rest_length is None]
-    if missing:
+    if missing and not held_by_statics:
         raise ModelError(f"{model.name}: cables {missing} have no home tension (prestress): cannot keep it")
     L = Kinematics(model).cable_lengths(Kinematics(model).q0)
     cables = []
@@ -101,25 +177,28 @@ def with_piezo_cables(model: Tensegrity, numbers) -> Tensegrity:
         piezo = stack if i + 1 in chosen else None
         actuation = "piezo" if piezo else ("spool" if c.actuation == "piezo" else c.actuation)
         la, ca = (piezo.rest_length, 1.0 / piezo.stiffness) if piezo else (0.0, 0.0)
-        L0 = float(rest_length_for_tension(c.prestress, L[i], c.specific_stiffness, la, ca))
+        L0 = None if held_by_statics else float(rest_length_for_tension(c.prestress, L[i], c.specific_stiffness,
+                                                                         la, ca))
         cables.append(replace(c, actuation=actuation, piezo=piezo, rest_length=L0))
     return replace(model, cables=tuple(cables))
 
 
-def self_consistent_placement(model: Tensegrity, place, max_rounds: int = 8):
+def self_consistent_placement(model: Tensegrity, place, max_rounds: int = 8, ops: int | None = None,
+                              bilateral: bool = False):
     """Place, move the piezo stacks to the choice, and place again on the moved structure (the stacks
     change the stiffness, hence the modes the criteria weigh) until the choice repeats.
 
-    ``place(data)`` chooses on one :class:`ModalData` and returns (1-based cable numbers, record). Returns
-    (rounds, status): each round's ``piezo_cables`` (where the stacks were), ``chosen`` and ``record``;
-    status ``"fixed point"`` (the structure with its stacks on the choice chooses it again), ``"cycle"``
-    (an earlier choice came back) or ``"not converged"`` after ``max_rounds``."""
+    ``place(data)`` chooses on the operating points' :class:`ModalData` (a list, from
+    :func:`multibody_placement_data` with ``ops`` and ``bilateral``) and returns (1-based cable numbers,
+    record). Returns (rounds, status): each round's ``piezo_cables`` (where the stacks were), ``chosen``
+    and ``record``; status ``"fixed point"`` (the structure with its stacks on the choice chooses it
+    again), ``"cycle"`` (an earlier choice came back) or ``"not converged"`` after ``max_rounds``."""
     if max_rounds < 1:
         raise ValueError(f"max_rounds must be >= 1 (got {max_rounds})")
     stacks = sorted(k + 1 for k, c in enumerate(model.cables) if c.actuation == "piezo")
     structure, rounds, seen = model, [], set()
     for _ in range(max_rounds):
-        data, _ = multibody_modal_data(structure)
+        data, _ = multibody_placement_data(structure, ops, bilateral)
         chosen, record = place(data)
         chosen = sorted(int(k) for k in chosen)
         rounds.append({"piezo_cables": stacks, "chosen": chosen, "record": record})

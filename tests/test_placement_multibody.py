@@ -99,7 +99,7 @@ def test_place_cli_takes_the_multibody_route_for_a_free_platform(capsys):
     assert d["cables"] == ["C3", "C4", "C6", "C9", "C16", "C18"] and d["proven_optimal"]
     assert d["operating_points"].startswith("the model's home") and len(d["frequencies_Hz"]) == 18
     assert main(["place", "manipulator-prestressed", "--criterion", "degc", "--n", "6", "--bilateral"]) == 2
-    assert "free platform" in capsys.readouterr().err
+    assert "own rest lengths" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("bad, why", [("7,99", "no cable"), ("C3,3", "twice")])
@@ -151,7 +151,7 @@ class _Structure:
 def test_rounds_stop_at_a_fixed_point_or_a_cycle(monkeypatch, choices, status, rounds):
     """The bookkeeping alone, on a stand-in structure whose choice is a lookup of where its stacks are."""
     import tensdrake.diagrams.placement_data as pd
-    monkeypatch.setattr(pd, "multibody_modal_data", lambda s: (s, {}))
+    monkeypatch.setattr(pd, "multibody_placement_data", lambda s, *a: (s, {}))
     monkeypatch.setattr(pd, "with_piezo_cables", lambda model, chosen: _Structure(chosen))
     out, got = pd.self_consistent_placement(_Structure([1, 2]), lambda s: (choices[tuple(s.stacks)], {}))
     assert got == status and len(out) == rounds
@@ -168,3 +168,74 @@ def test_iterate_bad_input_is_one_line(capsys):
         assert main(["place", *args, "--iterate"]) == 2
         err = capsys.readouterr().err
         assert why in err and "Traceback" not in err
+
+
+# --------------------------------------------------------------------------------------------------
+# The thesis's manipulator: no rest lengths of its own, its poses held by inverse statics (bilateral)
+# --------------------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def thesis_points():
+    from tensdrake.diagrams.placement_data import motion_operating_points
+    return motion_operating_points(catalog.load("manipulator"), 3, bilateral=True)
+
+
+def test_thesis_operating_points_are_the_motion_held_by_inverse_statics(thesis_points):
+    # t0, T/2, t_end of the ch. 8 motion; at T/2 the pose is off home and some cables push
+    assert [op.time_s for op in thesis_points] == [0.5, 1.0, 1.5]
+    assert np.any(thesis_points[1].tensions < 0)
+    assert not np.allclose(thesis_points[1].q, thesis_points[0].q)
+
+
+def test_thesis_length_jacobian_off_home_matches_finite_differences(thesis_points):
+    # as at the prestressed home (same tolerance and why), at the pose of T/2 with bilateral cables
+    from tensdrake.diagrams.placement_data import multibody_matrices
+    model = catalog.load("manipulator")
+    M, K, J, gain, q0, N, notes = multibody_matrices(model, thesis_points[1], bilateral=True)
+    assert notes["home_acceleration_residual"] <= 1e-6 and notes["cable_law"] == "bilateral"
+    kin = Kinematics(model)
+    h = 1e-6
+    fd = np.column_stack([(kin.cable_lengths(q0 + h * N[:, k]) - kin.cable_lengths(q0 - h * N[:, k])) / (2 * h)
+                          for k in range(N.shape[1])])
+    assert np.abs(J - fd.T).max() <= 1e-7 * np.abs(fd).max()
+
+
+@pytest.mark.parametrize("criterion", ["degc", "debi"])
+def test_thesis_judged_mid_cables_and_optimum_against_brute_force(thesis_points, criterion):
+    """At T/2 (distinct modes: the per-mode formulas are the criterion) the exact optimum and the value
+    and rank of the thesis's mid cables 7-12 against all C(18, 6) = 18564 placements computed directly."""
+    from tensdrake.diagrams.placement_data import multibody_modal_data
+    data, _ = multibody_modal_data(catalog.load("manipulator"), op=thesis_points[1], bilateral=True)
+    assert all(c.size == 1 for c in gramian.clusters(data.omega))
+    best, subset = _brute(data, 6, criterion)
+    rec = study.vibration_study([data], criterion, 6, "exact")["records"][0]
+    assert rec["proven_optimal"] and rec["objective"] == pytest.approx(best, rel=1e-9)
+    assert rec["cable_numbers"] == [j + 1 for j in subset]
+    judged = study.judge_placement([data], criterion, range(7, 13))
+    N = data.b.shape[1]
+    bc2 = data.b ** 2
+    P = np.array([[1.0 if j in s else 0.0 for j in range(N)] for s in itertools.combinations(range(N), 6)])
+    E = P @ bc2.T if criterion == "degc" else np.sqrt((P @ bc2.T) * (P @ (bc2 * data.gain[None, :] ** 2
+                                                                          / data.omega[:, None] ** 2).T))
+    F = (E / E.max(axis=0)).min(axis=1)
+    mid = F[[k for k, s in enumerate(itertools.combinations(range(N), 6)) if s == tuple(range(6, 12))][0]]
+    assert judged["objective"] == pytest.approx(mid, rel=1e-9)
+    assert judged["rank"] == 1 + int(np.sum(F > mid * (1 + 1e-9)))
+    assert judged["placements"] == 18564
+
+
+def test_place_thesis_manipulator_cli(capsys):
+    import json
+    from tensdrake.cli import main
+    assert main(["place", "manipulator", "--criterion", "degc", "--n", "6"]) == 2
+    err = capsys.readouterr().err
+    assert "--bilateral" in err and "push" in err and "Traceback" not in err
+    assert main(["place", "manipulator", "--criterion", "degc", "--n", "6", "--bilateral", "--judge",
+                 "7,8,9,10,11,12", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["proven_optimal"] and d["cable_law"] == "bilateral"
+    assert d["operating_times_s"] == [0.5, 0.75, 1.0, 1.25, 1.5]      # Table 16
+    assert d["judged"]["cables"] == [f"C{k}" for k in range(7, 13)]
+    assert d["judged"]["objective"] < d["objective"] and d["judged"]["rank"] > 1
+    assert main(["place", "manipulator-prestressed", "--criterion", "degc", "--n", "6", "--ops", "3"]) == 2
+    assert "own rest lengths" in capsys.readouterr().err

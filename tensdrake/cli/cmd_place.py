@@ -4,14 +4,17 @@ Optimal cables for actuators / sensors: the balanced sensitivity of ch. 6 (eq. 6
 criteria of ch. 7.4 (DEGC, DEGO, the balanced criterion), over the operating points. Prints the chosen
 cables (thesis labels, 1-based numbers), the objective, the least controllable/observable mode and the
 solve time; ``--n all`` gives one record per n (a JSON list with --json). A structure with a free
-platform (manipulator-prestressed), which the nodal FEM refuses, is placed at its home through the
-multibody linearisation (``tensdrake.diagrams.placement_data``), with the same output keys.
+platform, which the nodal FEM refuses, is placed through the multibody linearisation
+(``tensdrake.diagrams.placement_data``), with the same output keys: manipulator-prestressed at its home
+(its own rest lengths), the thesis's manipulator at poses of the ch. 8 motion held by inverse statics
+(``--bilateral``: its cables push). ``--judge LIST`` rates a given placement (value, worst-reached mode,
+rank among all placements of its size).
 """
 
 from __future__ import annotations
 
 from ..model import ModelError
-from .common import CLIError, add_command, emit, load_structure
+from .common import CLIError, add_command, cable_numbers, emit, load_structure
 
 CRITERIA = ("sensitivity", "degc", "dego", "debi")
 MAX_ROUNDS = 8
@@ -29,7 +32,9 @@ def register(sub):
                         "cables, HiGHS beyond), bnb, highs (scipy HiGHS), enumerate")
     p.add_argument("--ops", type=int, default=None,
                    help="tower: number of operating points along the spiral (7 = the thesis's snapshots, default; "
-                        "0 = the published geometry); other structures: 1")
+                        "0 = the published geometry); a free-platform structure held by inverse statics (the "
+                        "thesis's manipulator): instants of the ch. 8 motion, evenly spaced (5 = the thesis's "
+                        "operating times 0, T/4, T/2, 3T/4, T, default; 1 = home); other structures: 1")
     p.add_argument("--op-model", default="plate", choices=("plate", "thesis"),
                    help="tower operating points: with the top plate held by the drive (default) or the thesis's "
                         "plate-less 18-DOF FEM")
@@ -39,7 +44,12 @@ def register(sub):
     p.add_argument("--per-mode", action="store_true",
                    help="the thesis's per-mode criterion in the eigensolver's basis (default: repeated modes as "
                         "one subspace, basis-free)")
-    p.add_argument("--bilateral", action="store_true", help="cables may push (the thesis's model)")
+    p.add_argument("--bilateral", action="store_true",
+                   help="cables may push (the thesis's model; the thesis's manipulator needs it: tension-only "
+                        "cables cannot hold its poses)")
+    p.add_argument("--judge", metavar="LIST",
+                   help="also rate this placement (cable numbers or names, e.g. 7,8,9,10,11,12): its criterion "
+                        "value, the mode it reaches worst and its rank among all placements of its size")
     p.add_argument("--table", default="computed",
                    help="sensitivity: response table computed (S3 statics, default), thesis, or a CSV FILE")
     p.add_argument("--seed", type=int, default=0, help="GA seed")
@@ -87,6 +97,8 @@ def run(args):
              else None)
     if sweep is not None and args.criterion == "sensitivity":
         raise CLIError("--workers / --scheduler parallelise the vibration criteria (degc, dego, debi)")
+    if args.judge and args.criterion == "sensitivity":
+        raise CLIError("--judge rates a placement by a vibration criterion (degc, dego, debi)")
     if args.iterate and (args.criterion == "sensitivity" or n == "all"):
         raise CLIError("--iterate re-places one size (--n N) with a vibration criterion (degc, dego, debi)")
     model = load_structure(args.structure)
@@ -118,9 +130,14 @@ def run(args):
                                         multi_op=args.multi_op, sweep=sweep, **kw)
             if args.iterate:
                 res = _iterate(model, args, n, res, kw)
-                ops = [res.pop("data")]
+                ops = res.pop("data")
             records = res["records"]
             settings.update(basis_free=not args.per_mode, multi_op=args.multi_op, **notes)
+            if args.judge:
+                judged = study.judge_placement(ops, args.criterion, cable_numbers(model, args.judge, "--judge"),
+                                               basis_free=not args.per_mode, multi_op=args.multi_op)
+                for r in records:
+                    r["judged"] = judged
             extra = {k: res[k] for k in ("modes", "frequencies_Hz", "dropped_modes")}
             positions = ops[0].positions
     except ModelError as e:
@@ -136,17 +153,16 @@ def run(args):
 
 def _operating_points(model, args):
     """The FEM's operating points, or for a free platform (which the nodal FEM refuses) the multibody
-    linearisation at the model's home (tensdrake.diagrams.placement_data: same M, K, J = dL/dtheta and gains)."""
+    linearisation (tensdrake.diagrams.placement_data: same M, K, J = dL/dtheta and gains): at the home a
+    model's own rest lengths hold, or at poses of the motion held by inverse statics."""
     from .. import placement
-    from tensdrake.diagrams.placement_data import free_platforms, multibody_modal_data
+    from tensdrake.diagrams.placement_data import free_platforms, multibody_placement_data
 
     if not free_platforms(model):
         return placement.vibration_operating_points(model, args.ops, args.op_model, args.bilateral)
-    if args.ops not in (None, 0, 1) or args.bilateral or args.op_model != "plate":
-        raise CLIError(f"{model.name}: a free platform is placed at its home by the multibody route (tension-only); "
-                       f"--ops, --op-model and --bilateral do not apply")
-    data, notes = multibody_modal_data(model)
-    return [data], notes
+    if args.op_model != "plate":
+        raise CLIError(f"{model.name}: --op-model belongs to the ch. 7 tower")
+    return multibody_placement_data(model, args.ops, args.bilateral)
 
 
 def _iterate(model, args, n, first, kw) -> dict:
@@ -157,11 +173,11 @@ def _iterate(model, args, n, first, kw) -> dict:
 
     def place(data):
         # round 1 is the placement already solved on the model as it is
-        res = first if not last else study.vibration_study([data], args.criterion, n, args.solver,
+        res = first if not last else study.vibration_study(data, args.criterion, n, args.solver,
                                                            basis_free=not args.per_mode, multi_op=args.multi_op, **kw)
         last.update(res=res, data=data)
         return res["records"][0]["cable_numbers"], res["records"][0]
-    rounds, status = self_consistent_placement(model, place, MAX_ROUNDS)
+    rounds, status = self_consistent_placement(model, place, MAX_ROUNDS, args.ops, args.bilateral)
     names = [c.name for c in model.cables]
     res = dict(last["res"], data=last["data"])
     res["records"][0].update(
@@ -205,4 +221,9 @@ def _text(out) -> str:
                          f"(objective {it['objective']:.6g})")
         if "self_consistent" in r:
             lines.append(f"    {r['self_consistent']} after {len(r['iterations'])} round(s)")
+    if r0.get("judged"):
+        j = r0["judged"]
+        rank = f"rank {j['rank']} of {j['placements']}" if j["rank"] is not None else f"{j['placements']} placements"
+        lines.append(f"  judged: {', '.join(j['cables'])}  objective {j['objective']:.6g} ({rank}); least reached "
+                     f"mode {j['least_mode']['index']} ({j['least_mode']['frequency_Hz']:.4g} Hz)")
     return "\n".join(lines)

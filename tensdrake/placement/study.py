@@ -127,3 +127,34 @@ def vibration_study(ops: list[ModalData], criterion: str = "degc", n="all", solv
             "dropped_modes": [i + 1 for i in energies.dropped], "criterion": criterion, "basis_free": basis_free,
             "multi_op": multi_op, "operating_points": [op.label for op in ops],
             "inactive": {op.label: list(op.inactive) for op in ops if op.inactive}}
+
+
+def judge_placement(ops: list[ModalData], criterion: str, cables, basis_free: bool = True, multi_op: str = "text",
+                    engine: str = "auto") -> dict:
+    """A given placement (1-based candidate numbers) judged by a vibration criterion: its value, the mode
+    it reaches worst, and its rank among all placements of its size (1 = the best; ties share a rank),
+    by enumeration when there are at most ``milp.AUTO_ENUMERATION`` of them (else ``rank`` is None)."""
+    import math
+
+    from .heuristic import combinations
+    from .milp import AUTO_ENUMERATION
+    energies = mode_energies(ops, criterion, basis_free=basis_free)
+    N = len(energies.candidates)
+    chosen = sorted({int(k) for k in cables})
+    if len(chosen) != len(list(cables)) or not chosen or chosen[0] < 1 or chosen[-1] > N:
+        raise ModelError(f"placement to judge: distinct candidate numbers in 1..{N} (got {list(cables)})")
+    n = len(chosen)
+    crit = build_criterion(energies, n, criterion, multi_op, engine=engine)
+    c = np.zeros(N)
+    c[np.array(chosen) - 1] = 1.0
+    rows = crit.ratios(c)
+    value = float(rows.min())
+    lm = int(np.argmin(rows))
+    out = {"cables": [energies.candidates[k - 1] for k in chosen], "cable_numbers": chosen, "objective": value,
+           "least_mode": {"index": int(energies.modes[lm]) + 1, "frequency_Hz": float(energies.frequencies_Hz[lm]),
+                          "relative": float(rows[lm])},
+           "relative_same": [float(v) for v in rows], "rank": None, "placements": math.comb(N, n)}
+    if math.comb(N, n) <= AUTO_ENUMERATION:
+        tol = 1e-12 * max(1.0, abs(value))
+        out["rank"] = 1 + int(sum(int(np.sum(crit.objective(C) > value + tol)) for C in combinations(N, n)))
+    return out
