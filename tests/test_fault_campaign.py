@@ -59,3 +59,26 @@ def test_bad_campaign_settings_are_one_line(extra, what, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and what in err[0]
     assert not (tmp_path / "x" / "faults.json").exists()
+
+
+def test_the_default_duration_is_the_presets_whole_motion():
+    from tensdrake.cli import build_parser
+    from tensdrake.diagrams.scenario import load_scenario
+    args = build_parser().parse_args(["experiment", "faults", "--out", "o"])
+    assert args.duration is None
+    t = fx.tasks("thesis", args.duration, only=["baseline"])[0]
+    end = fx.motion_start("thesis") + 1.0           # the ch. 8 motion: one 1 s cycle from 0.5 s
+    assert t["duration_s"] == load_scenario("thesis").duration >= end
+
+
+def test_a_fault_without_effect_is_said():
+    # runs that end long before the motion (0.5 s): a piezo dying for the last 50 ms of an idle loop leaves
+    # the row as the baseline's (the largest error is the start's); a snapped cable does not
+    r = fx.experiment(["thesis"], only=["baseline", "snap-2", "piezo-dead"], executor=SerialExecutor(),
+                      progress=False, duration=0.15, fault_time=0.1)
+    rec = {x["id"]: x for x in r["faults"]}
+    assert rec["piezo-dead"]["no_effect"] is True and rec["snap-2"]["no_effect"] is False
+    assert rec["baseline"]["no_effect"] is None
+    assert len(r["warnings"]) == 1 and "piezo 7 dead had no effect" in r["warnings"][0]
+    assert "before the motion starts at 0.5 s" in r["warnings"][0] and "cable 2" not in r["warnings"][0]
+    assert "yes (no effect)" in fx.table(r["faults"])

@@ -1,11 +1,11 @@
-"""The fault campaign (issue 13): every single-cable snap and the six sensor/piezo faults, per preset.
+"""The fault campaign: every single-cable snap and the six sensor/piezo faults, per preset.
 
 One station run per case, through :func:`tensdrake.sweep.run_sweep` (a process pool or a dask
 cluster): ``baseline`` (no fault), ``snap-<k>`` (cable k snaps, for every cable of the preset's
 structure), and on one loop cable (7 by default) ``sensor-stuck``, ``sensor-zero``, ``sensor-noisy``
 (``NOISE_RMS_N`` rms), ``piezo-dead``, ``piezo-upper``, ``piezo-lower`` (stuck at a stroke limit). Every
-fault acts from ``fault_time`` on; the run goes on until ``duration`` unless the equilibrium monitor
-stops it.
+fault acts from ``fault_time`` on; the run goes on until ``duration`` (default: the preset's, the whole
+motion) unless the equilibrium monitor stops it.
 
 The campaign's monitor (:data:`CAMPAIGN_MONITOR`) defines the verdicts:
 
@@ -20,7 +20,10 @@ The campaign's monitor (:data:`CAMPAIGN_MONITOR`) defines the verdicts:
 Each record also has the tracking error (largest over the run, and rms after the fault, with its ratio
 to the baseline's: the effect on tracking), ``iff_energy_J`` (energy the loops took out over the run,
 and its ratio to the baseline's: the effect on attenuation), ``min_tension_N`` and where the run
-stopped. Records hold no timing, so the same settings give bit-identical records (tests).
+stopped, and ``no_effect``: the fault's row of the table reads as the baseline's (the same verdicts and
+largest tracking error to the digits shown; e.g. a device fault on a loop that had little to do before
+runs that end as the motion starts), also said in ``warnings``. Records hold no timing, so the same
+settings give bit-identical records (tests).
 """
 
 import math
@@ -34,7 +37,7 @@ from tensdrake.systems.faults import CableSnap, Faults, PiezoFault, SensorFault
 from .monitor import MonitorConfig
 
 PRESETS = ("thesis", "physical")
-DURATION, FAULT_TIME, LOOP_CABLE = 0.5, 0.1, 7
+DURATION, FAULT_TIME, LOOP_CABLE = None, 0.1, 7       # duration None: the preset's (the whole motion)
 NOISE_RMS_N = 5.0           # the noisy sensor: 5 N rms (1 % of the ICP 208C02's 444.8 N range), 1 kHz
 POSE_M, POSE_DEG = 0.02, 10.0
 CAMPAIGN_MONITOR = MonitorConfig(max_pose_error_m=POSE_M, max_pose_error_deg=POSE_DEG, max_slack_m=0.0)
@@ -65,19 +68,21 @@ def case_ids(n_cables: int) -> list[str]:
     return ["baseline"] + [f"snap-{k}" for k in range(1, n_cables + 1)] + list(DEVICE_FAULTS)
 
 
-def tasks(preset: str, duration: float = DURATION, fault_time: float = FAULT_TIME, cable: int = LOOP_CABLE,
+def tasks(preset: str, duration: float | None = DURATION, fault_time: float = FAULT_TIME, cable: int = LOOP_CABLE,
           only: list[str] | None = None, gain: float | None = None) -> list[dict]:
-    """One task per case (a dict of plain values: the scenario as typed YAML text, so it pickles)."""
+    """One task per case (a dict of plain values: the scenario as typed YAML text, so it pickles);
+    ``duration`` None: the preset's."""
     from tensdrake.diagrams.scenario import ScenarioError, load_scenario
     from tensdrake import catalog
-    if not (math.isfinite(duration) and duration > 0):
-        raise ExperimentError(f"duration {duration!r} s: must be positive")
-    if not (math.isfinite(fault_time) and 0 <= fault_time < duration):
-        raise ExperimentError(f"fault time {fault_time!r} s: must be in [0, duration = {duration:g} s)")
     try:
         base = load_scenario(preset)
     except ScenarioError as e:
         raise ExperimentError(str(e)) from None
+    duration = base.duration if duration is None else duration
+    if not (math.isfinite(duration) and duration > 0):
+        raise ExperimentError(f"duration {duration!r} s: must be positive")
+    if not (math.isfinite(fault_time) and 0 <= fault_time < duration):
+        raise ExperimentError(f"fault time {fault_time!r} s: must be in [0, duration = {duration:g} s)")
     if cable not in base.loop.cables:
         raise ExperimentError(f"cable {cable}: the sensor/piezo faults need a loop cable of the {preset} preset "
                               f"({base.loop.cables})")
@@ -96,7 +101,7 @@ def tasks(preset: str, duration: float = DURATION, fault_time: float = FAULT_TIM
         label, faults = _faults(case, cable, float(fault_time))
         s = replace(base, faults=faults, note=f"fault campaign ({preset}): {label} at {fault_time:g} s")
         out.append({"preset": preset, "id": case, "fault": label, "fault_time_s": float(fault_time),
-                    "scenario": yaml_dump_typed(s)})
+                    "duration_s": float(duration), "scenario": yaml_dump_typed(s)})
     return out
 
 
@@ -132,11 +137,28 @@ def _ratio(a, b):
     return None if a is None or b is None or b == 0 else float(a / b)
 
 
-def experiment(presets=PRESETS, duration: float = DURATION, fault_time: float = FAULT_TIME, cable: int = LOOP_CABLE,
+def _cells(r: dict) -> list[str]:
+    """A record as the table prints it: kept pose, largest tracking error (mm, 3 digits), IFF stable, stop."""
+    stop = r["stopped"]
+    return ["yes" if r["kept_pose"] else "no", _fmt(r["max_tracking_error_m"], 1e3), "yes" if r["iff_stable"] else "no",
+            "-" if not stop else f"{stop['cause']} at {stop['time_s']:.3g} s"]
+
+
+def motion_start(preset: str) -> float:
+    """When the reference motion of ``preset``'s structure starts (s): before it the loop has only the
+    home's vibrations to act on."""
+    from tensdrake import catalog
+    from tensdrake.diagrams.scenario import load_scenario
+    from tensdrake.diagrams.trajectory_loads import reference_motion
+    return float(reference_motion(catalog.load(load_scenario(preset).structure)).trajectory.t0)
+
+
+def experiment(presets=PRESETS, duration: float | None = DURATION, fault_time: float = FAULT_TIME, cable: int = LOOP_CABLE,
                only: list[str] | None = None, gain: float | None = None, executor=None, scheduler=None,
                max_workers=None, progress: bool = True) -> dict:
     """The campaign over ``presets``: ``{"settings": ..., "faults": [record, ...]}`` (records in case
-    order, presets one after the other), each with its ratios to its preset's baseline when it ran."""
+    order, presets one after the other), each with its ratios to its preset's baseline when it ran and
+    ``no_effect`` (None without a baseline). ``duration`` None: each preset's own."""
     from tensdrake.sweep import run_sweep
     all_tasks = [t for p in presets for t in tasks(p, duration, fault_time, cable, only, gain)]
     records = run_sweep(run_case, all_tasks, executor=executor, scheduler=scheduler, max_workers=max_workers,
@@ -147,16 +169,30 @@ def experiment(presets=PRESETS, duration: float = DURATION, fault_time: float = 
         r["rms_tracking_vs_baseline"] = _ratio(r["rms_tracking_error_after_fault_m"],
                                                b and b["rms_tracking_error_after_fault_m"])
         r["iff_energy_vs_baseline"] = _ratio(r["iff_energy_J"], b and b["iff_energy_J"])
-    settings = {"presets": list(presets), "duration_s": float(duration), "fault_time_s": float(fault_time),
+        # a fault whose row reads as the baseline's: the same verdicts and largest error to the digits shown
+        r["no_effect"] = None if b is None or r is b else _cells(r) == _cells(b)
+    durations = {p: next(t["duration_s"] for t in all_tasks if t["preset"] == p) for p in presets}
+    settings = {"presets": list(presets), "duration_s": durations, "fault_time_s": float(fault_time),
+                "motion_start_s": {p: motion_start(p) for p in presets},
                 "loop_cable": int(cable), "gain": gain, "only": list(only) if only else None,
                 "noise_rms_N": NOISE_RMS_N, "pose_limit_m": POSE_M, "pose_limit_deg": POSE_DEG,
                 "kept_pose": "the run reached its end: the monitor saw no pose loss, energy growth or non-finite state",
                 "iff_stable": "the monitor's verdict: no energy growth (10 x the reference peak, 1 J floor), no "
                               "non-finite state (not a linearisation)"}
+    warnings = []
+    for p in presets:
+        idle = [r["fault"] for r in records if r["preset"] == p and r["no_effect"]]
+        if idle:
+            end, start = durations[p], settings["motion_start_s"][p]
+            why = (f": the runs end at {end:g} s, before the motion starts at {start:g} s, so the loop had little "
+                   f"to act on; give a longer duration" if end <= start else
+                   f": the run stayed as close to the reference as without the fault")
+            warnings.append(f"{p}: {', '.join(idle)} had no effect on the verdicts or the largest tracking error "
+                            f"(their rows read as the baseline's){why}")
     scenarios = {}
     for t in all_tasks:             # per preset, its first case's (the baseline's when it ran)
         scenarios.setdefault(t["preset"], t["scenario"])
-    return {"settings": settings, "faults": records, "scenarios": scenarios}
+    return {"settings": settings, "faults": records, "warnings": warnings, "scenarios": scenarios}
 
 
 def _fmt(x, scale=1.0, spec=".3g"):
@@ -178,10 +214,10 @@ def table(records: list[dict]) -> str:
             if r is None:
                 row += ["-"] * 4
                 continue
-            stop = r["stopped"]
-            row += ["yes" if r["kept_pose"] else "no", _fmt(r["max_tracking_error_m"], 1e3),
-                    "yes" if r["iff_stable"] else "no",
-                    "-" if not stop else f"{stop['cause']} at {stop['time_s']:.3g} s"]
+            cells = _cells(r)
+            if r.get("no_effect"):
+                cells[0] += " (no effect)"
+            row += cells
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines) + "\n"
 

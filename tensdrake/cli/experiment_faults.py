@@ -1,10 +1,10 @@
-"""``tensdrake experiment faults``: the fault campaign of issue 13 (tensdrake.diagrams.experiments.faults)."""
+"""``tensdrake experiment faults``: the fault campaign (tensdrake.diagrams.experiments.faults)."""
 
 from __future__ import annotations
 
 import math
 
-from .common import CLIError, add_output, emit, sweep_errors
+from .common import CLIError, add_output, emit, sweep_errors, warn
 
 
 def register_faults(sub):
@@ -17,7 +17,9 @@ def register_faults(sub):
     p.add_argument("--preset", default="both",
                    help="a station preset (thesis: bilateral cables; physical: tension-only prestressed manipulator; "
                         "thesis-unlimited, ...) or both = thesis and physical side by side (default)")
-    p.add_argument("--duration", type=float, default=0.5, help="simulated time per run, s (default 0.5)")
+    p.add_argument("--duration", type=float,
+                   help="simulated time per run, s (default: the preset's, 1.5 s: the whole motion, which starts at "
+                        "0.5 s)")
     p.add_argument("--fault-time", type=float, default=0.1, help="when every fault starts, s (default 0.1)")
     p.add_argument("--cable", type=int, default=7, help="the loop cable whose sensor/piezo fails (default 7)")
     p.add_argument("--gain", type=float, help="IFF gain g, m/s (default: the preset's 70)")
@@ -49,6 +51,8 @@ def run_faults(args):
     except OSError as e:
         raise CLIError(f"cannot write the results: {e}") from None
     emit(args, data, _text)
+    for w in data["warnings"]:
+        warn("experiment faults", w)
 
 
 def _text(d) -> str:
@@ -56,6 +60,9 @@ def _text(d) -> str:
     kept = {p: sum(r["kept_pose"] for r in d["faults"] if r["preset"] == p) for p in s["presets"]}
     runs = {p: sum(r["preset"] == p for r in d["faults"]) for p in s["presets"]}
     from tensdrake.diagrams.experiments.faults import table
-    head = (f"fault campaign: {s['duration_s']:g} s per run, faults from {s['fault_time_s']:g} s, loop cable "
+    lengths = sorted(set(s["duration_s"].values()))
+    per_run = (f"{lengths[0]:g} s" if len(lengths) == 1 else
+               ", ".join(f"{p} {d:g} s" for p, d in s["duration_s"].items()))
+    head = (f"fault campaign: {per_run} per run, faults from {s['fault_time_s']:g} s, loop cable "
             f"{s['loop_cable']}; kept pose: " + ", ".join(f"{p} {kept[p]}/{runs[p]}" for p in s["presets"]))
     return head + "\n" + table(d["faults"]) + f"files: {', '.join(d['files'].values())}"
