@@ -194,7 +194,7 @@ def self_consistent_placement(model: Tensegrity, place, max_rounds: int = 8, ops
     and ``record``; status ``"fixed point"`` (the structure with its stacks on the choice chooses it
     again), ``"cycle"`` (an earlier choice came back) or ``"not converged"`` after ``max_rounds``."""
     if max_rounds < 1:
-        raise ValueError(f"max_rounds must be >= 1 (got {max_rounds})")
+        raise ModelError(f"placement rounds must be >= 1 (got {max_rounds})")
     stacks = sorted(k + 1 for k, c in enumerate(model.cables) if c.actuation == "piezo")
     structure, rounds, seen = model, [], set()
     for _ in range(max_rounds):

@@ -6,7 +6,6 @@ logging, seeds), saved next to the results, so a run is reproduced from its scen
 :func:`tensdrake.diagrams.station.build_station` turns it into a diagram.
 """
 
-import math
 from dataclasses import dataclass, field, replace
 from importlib.resources import files
 from pathlib import Path
@@ -15,7 +14,8 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import SimulatorConfig
 
-from tensdrake import catalog
+from tensdrake import catalog, checks
+from tensdrake.errors import ScenarioError
 from tensdrake.io import atomic_write
 from tensdrake.model import ModelError, Tensegrity
 from tensdrake.systems import disturbances as dist
@@ -31,10 +31,6 @@ CONTROLLERS = ("none", "ctc", "ctc+iff", "ctc+dvf", "ctc+ppf", "ctc+central", "i
 LOOP_LAWS = ("iff", "dvf", "ppf", "central")
 DISTURBANCES = ("none", "noise", "noise-top", "pulse", "base", "custom")
 THESIS_IFF_CABLES = [7, 8, 9, 10, 11, 12]
-
-
-class ScenarioError(ModelError):
-    """A scenario that cannot be built; the message names the setting."""
 
 
 @dataclass
@@ -156,13 +152,7 @@ def preset_names() -> list[str]:
 # --------------------------------------------------------------------------------------------------
 
 def _positive(value, what: str, zero_ok: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ScenarioError(f"{what} must be a number (got {value!r})") from None
-    if not math.isfinite(v) or v < 0 or (v == 0 and not zero_ok):
-        raise ScenarioError(f"{what} must be {'>= 0' if zero_ok else 'positive'} and finite (got {value!r})")
-    return v
+    return checks.positive(value, what, ScenarioError, zero_ok)
 
 
 def check_scenario(s: Scenario) -> None:
@@ -182,6 +172,7 @@ def check_scenario(s: Scenario) -> None:
     _positive(s.log_period, "log period")
     _positive(s.ctc.sample_period, "CTC sample period", zero_ok=True)
     _positive(s.ctc.amplitude, "CTC reference amplitude", zero_ok=True)
+    checks.per_loop(s.loop.gains, None, "loop gains", ScenarioError)   # >= 0: each law's sign is its own
     if s.loop.normaliser not in ("k_s", "none"):
         raise ScenarioError(f"loop normaliser {s.loop.normaliser!r}: use 'k_s' or 'none'")
     try:
@@ -190,10 +181,7 @@ def check_scenario(s: Scenario) -> None:
         s.piezo.check()
     except ControllerSettingError as e:
         raise ScenarioError(str(e)) from None
-    try:
-        s.monitor.check()
-    except ValueError as e:
-        raise ScenarioError(str(e)) from None
+    s.monitor.check()
     if s.ctc.ki and s.ctc.sample_period == 0:
         raise ScenarioError("CTC Ki > 0 needs a sample period > 0 (the integral is a discrete state)")
 
@@ -215,9 +203,7 @@ def scenario_model(scenario: Scenario, model: Tensegrity | None = None) -> Tense
         model = catalog.load(scenario.structure)
     if not scenario.piezo_cables:
         return model
-    bad = [k for k in scenario.piezo_cables if isinstance(k, bool) or not float(k).is_integer()]
-    if bad or len(set(scenario.piezo_cables)) != len(scenario.piezo_cables):
-        raise ScenarioError(f"piezo_cables {list(scenario.piezo_cables)}: distinct cable numbers 1..{len(model.cables)}")
+    checks.cable_numbers(scenario.piezo_cables, [c.name for c in model.cables], "piezo_cables", ScenarioError)
     try:
         return with_piezo_cables(model, scenario.piezo_cables)
     except ModelError as e:

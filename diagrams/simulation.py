@@ -22,7 +22,9 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
+from tensdrake import checks
 from tensdrake.io import atomic_write, write_json
+from tensdrake.errors import RunFailure
 from tensdrake.kinematics import Kinematics
 from tensdrake.modal import modal_analysis
 from tensdrake.model import ModelError, Tensegrity
@@ -50,7 +52,7 @@ DEFAULT_INTEGRATOR, DEFAULT_ACCURACY, DEFAULT_MAX_STEP = "runge_kutta3", 1e-3, 1
 RECORDING_FPS = 64.0  # = the visualisers' default publish rate, so every frame is a published state
 
 
-class SimulationError(RuntimeError):
+class SimulationError(RunFailure):
     """The run left the physical range (non-finite state). ``cause`` names the likely reason:
     ``"time_step"`` (a given step above the automatic stable one), ``"initial_state"`` (a stable step,
     but the start lies far from the equilibrium), or ``None`` (the motion left the linear range)."""
@@ -188,29 +190,9 @@ def check_station_time_step(scenario: Scenario, model: Tensegrity | None = None,
         raise TimeStepError(
             f"{scenario.structure}: plant time step {dt:g} s is above the explicit stability limit {limit.limit:.3g} s "
             f"of the discrete plant (set by the {limit.frequency_Hz:.4g} Hz mode, damping ratio "
-            f"{limit.damping_ratio:.3g}; the automatic step is {limit.stable:.3g} s): take a smaller step, or "
-            f"force=True to run anyway", limit, dt)
+            f"{limit.damping_ratio:.3g}; the automatic step is {limit.stable:.3g} s): take that step, a smaller "
+            f"one, 0 (the continuous plant), or force the run anyway", limit, dt)
     return limit
-
-
-def _check_finite(value, what: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ModelError(f"{what} must be a number (got {value!r})") from None
-    if not math.isfinite(v):
-        raise ModelError(f"{what} must be finite (got {value})")
-    return v
-
-
-def _check_positive(value, what: str, allow_zero: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ModelError(f"{what} must be a number (got {value!r})") from None
-    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        raise ModelError(f"{what} must be {'>= 0' if allow_zero else 'positive'} and finite (got {value})")
-    return v
 
 
 def _rest_tension_scale(model: Tensegrity, rest_lengths, bilateral: bool) -> float | None:
@@ -240,16 +222,16 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
     ``force``. ``integrator`` (default runge_kutta3), ``accuracy`` (1e-3) and ``max_step`` (1e-3 s)
     set the continuous plant's integrator; given with a discrete plant they are refused, not ignored.
     """
-    duration = _check_positive(duration, "duration")
-    log_period = _check_positive(log_period, "log period")
-    perturb = _check_finite(perturb, "perturb")
+    duration = checks.positive(duration, "duration", ModelError)
+    log_period = checks.positive(log_period, "log period", ModelError)
+    perturb = checks.number(perturb, "perturb", ModelError)
     if time_step is not None:
-        time_step = _check_positive(time_step, "time step", allow_zero=True)
+        time_step = checks.positive(time_step, "time step", ModelError, zero_ok=True)
     continuous = time_step == 0.0
     if continuous:
         integrator = DEFAULT_INTEGRATOR if integrator is None else integrator
-        accuracy = _check_positive(DEFAULT_ACCURACY if accuracy is None else accuracy, "integrator accuracy")
-        max_step = _check_positive(DEFAULT_MAX_STEP if max_step is None else max_step, "integrator max step")
+        accuracy = checks.positive(DEFAULT_ACCURACY if accuracy is None else accuracy, "integrator accuracy", ModelError)
+        max_step = checks.positive(DEFAULT_MAX_STEP if max_step is None else max_step, "integrator max step", ModelError)
         if integrator not in GetIntegrationSchemes():
             raise ModelError(f"integrator must be one of {', '.join(GetIntegrationSchemes())} (got {integrator!r})")
     else:
@@ -272,8 +254,8 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
             raise TimeStepError(
                 f"{model.name}: time step {time_step:g} s is above the explicit stability limit {limit.limit:.3g} s "
                 f"of the discrete plant (set by the {limit.frequency_Hz:.4g} Hz mode, damping ratio "
-                f"{limit.damping_ratio:.3g}; the automatic step is {limit.stable:.3g} s): take a smaller step, "
-                f"or force=True to run anyway", limit, time_step)
+                f"{limit.damping_ratio:.3g}; the automatic step is {limit.stable:.3g} s): take that step, a smaller "
+                f"one, 0 (the continuous plant), or force the run anyway", limit, time_step)
     settings = SimulationSettings(model.name, duration, time_step, dt_source, bool(bilateral), source,
                                   integrator if continuous else None, accuracy if continuous else None,
                                   max_step if continuous else None, log_period, note, perturb=perturb,

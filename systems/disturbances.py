@@ -82,6 +82,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tensdrake.control.filters import BASE_FILTER_TAU, base_filter
+from tensdrake.errors import DisturbanceError
 
 TOP_WRENCH_PORT = "disturbance.top_wrench"
 BASE_POSE_PORT, BASE_VELOCITY_PORT, BASE_STATE_PORT = "base.pose", "base.velocity", "base.state"
@@ -96,10 +97,6 @@ NOISE_START = 0.1              # s: the noise is active after 0.1 s
 TOP_STREAM, BASE_STREAM = 0, 1
 DEFAULT_TOP_SEED, DEFAULT_BASE_SEED = 23341, 23342   # 23341: Simulink's default seed (a label only)
 BASE_DRIVE_FREQUENCY = 5e6     # Hz: the base's velocity servo (implicit damping 2 m (2 pi f); see BaseMotion)
-
-
-class DisturbanceError(ValueError):
-    """A disturbance setting out of range; the message names the setting."""
 
 
 def power_from_db(db: float) -> float:

@@ -34,7 +34,7 @@ from pydrake.systems.primitives import RandomSource, TrajectoryAffineSystem, Tra
 from pydrake.trajectories import PiecewisePolynomial
 
 from .actuators.piezo import HALF_RANGE, PiezoConfig
-from .controllers.computed_torque import ControllerSettingError
+from tensdrake.errors import ControllerSettingError
 
 SENSOR_MODES = ("stuck", "zero", "noisy")
 PIEZO_MODES = ("dead", "saturated")

@@ -29,6 +29,8 @@ try:  # numba is a dependency; the module stays importable (and correct) without
 except ImportError:  # pragma: no cover
     numba = None
 
+from .errors import ModelError
+
 # Singular values below RANK_RTOL x the largest count as zero (see tensdrake.statics for why 1e-9).
 RANK_RTOL = 1e-9
 # Equality residual below this x the load scale counts as "holds the pose".
@@ -98,9 +100,9 @@ def allocate(A, Q, t_min: float = 0.0, t_max: float = np.inf, bilateral: bool = 
     if A.ndim != 2 or Q.shape != (A.shape[0],):
         raise ValueError(f"allocate: A is {A.shape} and Q {Q.shape}; need A (n x n_cables) and Q (n,)")
     if not (np.isfinite(t_min) and t_min >= 0):
-        raise ValueError(f"t_min = {t_min} N: must be finite and >= 0 (tension-only cables never push)")
+        raise ModelError(f"t_min = {t_min} N: must be finite and >= 0 (tension-only cables never push)")
     if not t_max > t_min:
-        raise ValueError(f"t_max = {t_max} N must be above t_min = {t_min} N")
+        raise ModelError(f"t_max = {t_max} N must be above t_min = {t_min} N")
     t_p, N = decompose(A, Q, rtol)
     s = N.shape[1]
     residual = _norm(A @ t_p - Q)

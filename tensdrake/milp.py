@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import TensdrakeError
+
 SOLVERS = ("highs", "bnb")
 
 
@@ -34,7 +36,7 @@ class MilpResult:
 def solve(prog, solver: str = "highs", time_limit: float | None = None) -> MilpResult:
     """Solve a program with linear costs and linear / bounding-box constraints and binary variables."""
     if solver not in SOLVERS:
-        raise ValueError(f"MILP solver {solver!r}: use one of {', '.join(SOLVERS)}")
+        raise TensdrakeError(f"MILP solver {solver!r}: use one of {', '.join(SOLVERS)}")
     return _highs(prog, time_limit) if solver == "highs" else _bnb(prog)
 
 

@@ -35,6 +35,9 @@ from typing import Any, Iterable
 
 import numpy as np
 
+from . import checks
+from .errors import ModelError
+
 Vector3 = tuple[float, float, float]
 
 JOINT_KINDS = ("weld", "ball", "universal", "revolute", "ball_on_line", "ball_on_plane", "free")
@@ -46,10 +49,6 @@ WORLD = "world"
 
 # A declared strut length may differ from the node distance by this much (relative) and still agree.
 LENGTH_TOLERANCE = 1e-6
-
-
-class ModelError(ValueError):
-    """Invalid tensegrity data. The message names the element and the rule it breaks."""
 
 
 # --------------------------------------------------------------------------------------------------
@@ -287,15 +286,11 @@ class Tensegrity:
 # --------------------------------------------------------------------------------------------------
 
 def _finite(value, what: str):
-    arr = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(arr)):
-        raise ModelError(f"{what} must be finite (got {value!r}): NaN and inf are not allowed")
+    checks.finite(value, what, ModelError)
 
 
 def _positive(value, what: str):
-    _finite(value, what)
-    if not value > 0:
-        raise ModelError(f"{what} must be positive (got {value!r})")
+    checks.positive(value, what, ModelError)
 
 
 def _vec3(v) -> Vector3:

@@ -36,6 +36,8 @@ from typing import Any, Callable, Iterable
 
 from tqdm.auto import tqdm
 
+from .errors import TensdrakeError
+
 __all__ = ["run_sweep", "SweepError", "SerialExecutor"]
 
 
@@ -95,9 +97,10 @@ def run_sweep(fn: Callable[[Any], Any], tasks: Iterable[Any], *, executor=None, 
     """
     tasks = list(tasks)
     if executor is not None and scheduler is not None:
-        raise ValueError("run_sweep: give an executor or a scheduler address, not both")
-    if max_workers is not None and (not isinstance(max_workers, int) or max_workers < 1):
-        raise ValueError(f"run_sweep: max_workers must be a positive integer (got {max_workers!r})")
+        raise TensdrakeError("a sweep runs on an executor or on a scheduler address, not both")
+    if max_workers is not None and (isinstance(max_workers, bool) or not isinstance(max_workers, int)
+                                    or max_workers < 1):
+        raise TensdrakeError(f"the number of worker processes must be a positive integer (got {max_workers!r})")
     if not tasks:
         return []
     owned = []   # what this call opened and must close

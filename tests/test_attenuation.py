@@ -71,10 +71,10 @@ def test_seeds_change_the_noise_and_only_the_noise():
 
 
 @pytest.mark.parametrize("args, text", [
-    (["--seeds", "0"], "--seeds"),
-    (["--gain", "-3"], "--gain"),
-    (["--duration", "0"], "--duration"),
-    (["--workers", "0"], "--workers"),
+    (["--seeds", "0"], "seeds must be a positive integer"),
+    (["--gain", "-3"], "IFF gain (m/s) must be >= 0"),
+    (["--duration", "0"], "duration (s) must be positive"),
+    (["--workers", "0"], "worker processes must be a positive integer"),
     (["--preset", "nope"], "preset"),
 ])
 def test_experiment_bad_input(capsys, tmp_path, args, text):

@@ -1,12 +1,13 @@
-"""What every command shares: --version, `python -m tensdrake`, negative numbers as values, flag names in
-messages, output paths checked before the work."""
+"""What every command shares: --version, `python -m tensdrake`, negative numbers as values, every library
+error as one line (one root), output paths checked before the work."""
 
 import subprocess
 import sys
 
 import pytest
 
-from tensdrake.cli import build_parser, flag_names, main
+from tensdrake import errors
+from tensdrake.cli import build_parser, main
 
 
 def test_version(capsys):
@@ -34,16 +35,35 @@ def test_negative_numbers_are_values_not_flags(value):
 def test_a_negative_value_is_refused_for_its_real_reason(capsys):
     assert main(["statics", "planar", "--t-min", "-1e-3"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "--t-min -0.001 N: must be finite and >= 0" in err
+    assert err.count("\n") == 1 and "t_min = -0.001 N: must be finite and >= 0" in err
     assert "expected one argument" not in err
 
 
-def test_library_keywords_become_flags():
-    p = build_parser()
-    msg = "t_min = 3 N is too much; use bilateral=True (bilateral cables), not bilateral=False, time_step=1e-3"
-    assert flag_names(msg, p, "statics") == ("--t-min 3 N is too much; use --bilateral (bilateral cables), "
-                                             "not without --bilateral, time_step=1e-3")
-    assert flag_names("time_step = 1e-3", p, "simulate") == "--time-step 1e-3"
+@pytest.mark.parametrize("kind", [errors.ModelError, errors.ScenarioError, errors.ControllerSettingError,
+                                  errors.TuningError, errors.LoopError, errors.DisturbanceError,
+                                  errors.ExperimentError, errors.RunFailure, errors.TensdrakeError])
+def test_every_library_error_is_one_line_and_exit_2(kind, monkeypatch, capsys):
+    """main catches the one root: whatever a command's library call raises under it is one line."""
+    from tensdrake.cli import cmd_info
+
+    def fail(args):
+        raise kind("the setting x = 3 is wrong: give 2")
+    monkeypatch.setattr(cmd_info, "run_info", fail)     # main builds its parser anew: the command is `fail`
+    assert main(["info", "planar"]) == 2
+    err = capsys.readouterr().err
+    assert err == "tensdrake info: error: the setting x = 3 is wrong: give 2\n"
+    assert issubclass(kind, ValueError)
+
+
+def test_a_bug_is_not_swallowed(monkeypatch):
+    """Only the root is caught: an error of the code itself keeps its traceback."""
+    from tensdrake.cli import cmd_info
+
+    def bug(args):
+        raise ZeroDivisionError("a bug")
+    monkeypatch.setattr(cmd_info, "run_info", bug)
+    with pytest.raises(ZeroDivisionError):
+        main(["info", "planar"])
 
 
 def test_cable_lists_take_numbers_ranges_and_names():

@@ -88,7 +88,7 @@ def test_prestress_and_rest_length_figures(capsys):
 
 def test_negative_t_min_is_refused(capsys):
     code, out, err = run(capsys, "statics", "manipulator", "--t-min", "-1")
-    assert code == 2 and out == "" and err.count("\n") == 1 and "--t-min -1 N" in err and "--bilateral" in err and "=True" not in err
+    assert code == 2 and out == "" and err.count("\n") == 1 and "t_min = -1.0 N" in err and "bilateral cables" in err and "=True" not in err
 
 
 def test_statics_text_labels_carry_units(capsys):

@@ -45,7 +45,7 @@ def test_thesis_preset_run_writes_everything_and_reproduces_from_its_scenario(tm
 
 @pytest.mark.parametrize("extra, what", [
     (["--preset", "thesis", "--scenario", "x.yaml"], "not both"),
-    (["--gain", "-1"], "--gain"),
+    (["--gain", "-1"], "loop gains must be finite and >= 0"),
     (["--scenario", "missing.yaml"], "does not exist"),
     (["--scenario", "notes.txt"], "--scenario"),
     (["--controller", "ctc", "--perturb", "0.01"], "--perturb"),

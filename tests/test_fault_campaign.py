@@ -51,7 +51,8 @@ def test_every_snap_and_device_fault_is_a_case():
     (["--only", "snap-19"], "unknown case 'snap-19'"),
     (["--fault-time", "0.5"], "fault time 0.5 s: must be in"),
     (["--cable", "3"], "cable 3: the sensor/piezo faults need a loop cable"),
-    (["--workers", "0"], "--workers"),
+    (["--workers", "0"], "worker processes must be a positive integer"),
+    (["--gain", "-1"], "IFF gain (m/s) must be >= 0"),
 ])
 def test_bad_campaign_settings_are_one_line(extra, what, tmp_path, capsys):
     argv = ["experiment", "faults", "--preset", "thesis", "--duration", "0.3", "--out", str(tmp_path / "x")] + extra

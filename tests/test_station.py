@@ -104,7 +104,7 @@ def test_replay_applies_the_law_along_the_reference_open_loop():
     (dict(controller="iff", loop=LoopConfig(cables=[1, 7])), "cable 1 of manipulator is not a piezo cable"),
     (dict(controller="iff", loop=LoopConfig(cables=[7, 7])), "twice"),
     (dict(controller="iff", loop=LoopConfig(gains=[-70.0])), "gains"),
-    (dict(controller="iff", loop=LoopConfig(gains=[1.0, 2.0])), "one gain or one per loop"),
+    (dict(controller="iff", loop=LoopConfig(gains=[1.0, 2.0])), "give one, or one per loop"),
     (dict(controller="iff", loop=LoopConfig(convention="magic")), "convention"),
     (dict(sensor=ForceSensorConfig(highpass_hz=-5.0)), "highpass_hz"),
     (dict(sensor=ForceSensorConfig(range_N=-1.0)), "range_N"),

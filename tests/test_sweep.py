@@ -46,7 +46,7 @@ def test_bad_arguments_and_empty_sweep():
     assert run_sweep(_slow_square, [], progress=False) == []
     with pytest.raises(ValueError, match="not both"):
         run_sweep(_slow_square, [1], executor=SerialExecutor(), scheduler="tcp://nowhere:1")
-    with pytest.raises(ValueError, match="max_workers"):
+    with pytest.raises(ValueError, match="worker processes"):
         run_sweep(_slow_square, [1], max_workers=0)
     with pytest.raises(TypeError, match="Executor"):
         run_sweep(_slow_square, [1], executor=object())

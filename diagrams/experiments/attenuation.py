@@ -34,6 +34,9 @@ from pathlib import Path
 
 import numpy as np
 
+from tensdrake import checks
+from tensdrake.errors import ExperimentError
+
 AXES = ("x", "y", "z")
 SIGNALS = ("u", "u_dot", "phi", "phi_dot")
 DISTURBANCES = ("noise", "pulse")
@@ -53,10 +56,6 @@ THESIS_TABLE20 = {
 # farther than this from the reference: the CTC alone tracks to ~3 mm on the thesis preset (the station's
 # README), a collapse is tens of mm. Deviations of a collapsed run measure nothing; Table 20 says so.
 COLLAPSE_M = 0.02
-
-
-class ExperimentError(ValueError):
-    """Bad experiment settings (the message names them)."""
 
 
 # --------------------------------------------------------------------------------------------------
@@ -199,10 +198,10 @@ def cases(disturbance: str, preset: str, gain: float | None, seeds: int, duratio
         raise ExperimentError(f"preset must be one of {', '.join(preset_names())} (got {preset!r})")
     if isinstance(seeds, bool) or not (isinstance(seeds, (int, np.integer)) and seeds >= 1):
         raise ExperimentError(f"seeds must be a positive integer (got {seeds!r})")
-    if gain is not None and not (np.isfinite(gain) and gain >= 0):
-        raise ExperimentError(f"gain must be finite and >= 0 m/s (got {gain!r})")
-    if duration is not None and not (np.isfinite(duration) and duration > 0):
-        raise ExperimentError(f"duration must be a positive time in s (got {duration!r})")
+    if gain is not None:
+        checks.positive(gain, "IFF gain (m/s)", ExperimentError, zero_ok=True)
+    if duration is not None:
+        checks.positive(duration, "duration (s)", ExperimentError)
     n = 1 if disturbance == "pulse" else int(seeds)
     kw = dict(gain=gain, duration=duration, log_period=log_period,
               loop_cables=None if loop_cables is None else tuple(int(k) for k in loop_cables))

@@ -32,6 +32,9 @@ from dataclasses import replace
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
+from tensdrake import checks
+from tensdrake.errors import ExperimentError
+
 from tensdrake.systems.faults import CableSnap, Faults, PiezoFault, SensorFault
 
 from .monitor import MonitorConfig
@@ -42,10 +45,6 @@ NOISE_RMS_N = 5.0           # the noisy sensor: 5 N rms (1 % of the ICP 208C02's
 POSE_M, POSE_DEG = 0.02, 10.0
 CAMPAIGN_MONITOR = MonitorConfig(max_pose_error_m=POSE_M, max_pose_error_deg=POSE_DEG, max_slack_m=0.0)
 DEVICE_FAULTS = ("sensor-stuck", "sensor-zero", "sensor-noisy", "piezo-dead", "piezo-upper", "piezo-lower")
-
-
-class ExperimentError(ValueError):
-    """A bad campaign setting (one line)."""
 
 
 def _faults(case: str, cable: int, t: float) -> tuple[str, Faults]:
@@ -72,17 +71,14 @@ def tasks(preset: str, duration: float | None = DURATION, fault_time: float = FA
           only: list[str] | None = None, gain: float | None = None) -> list[dict]:
     """One task per case (a dict of plain values: the scenario as typed YAML text, so it pickles);
     ``duration`` None: the preset's."""
-    from tensdrake.diagrams.scenario import ScenarioError, load_scenario
+    from tensdrake.diagrams.scenario import load_scenario
     from tensdrake import catalog
-    try:
-        base = load_scenario(preset)
-    except ScenarioError as e:
-        raise ExperimentError(str(e)) from None
-    duration = base.duration if duration is None else duration
-    if not (math.isfinite(duration) and duration > 0):
-        raise ExperimentError(f"duration {duration!r} s: must be positive")
+    base = load_scenario(preset)
+    duration = checks.positive(base.duration if duration is None else duration, "duration (s)", ExperimentError)
     if not (math.isfinite(fault_time) and 0 <= fault_time < duration):
         raise ExperimentError(f"fault time {fault_time!r} s: must be in [0, duration = {duration:g} s)")
+    if gain is not None:
+        checks.positive(gain, "IFF gain (m/s)", ExperimentError, zero_ok=True)
     if cable not in base.loop.cables:
         raise ExperimentError(f"cable {cable}: the sensor/piezo faults need a loop cable of the {preset} preset "
                               f"({base.loop.cables})")

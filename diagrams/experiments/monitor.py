@@ -28,6 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import EventStatus, LeafSystem
 
+from tensdrake.errors import ScenarioError
+
 CAUSES = ("non_finite", "energy", "pose", "slack")
 
 
@@ -43,14 +45,14 @@ class MonitorConfig:
 
     def check(self) -> None:
         if not isinstance(self.enabled, bool):
-            raise ValueError(f"monitor enabled = {self.enabled!r}: must be true or false")
+            raise ScenarioError(f"monitor enabled = {self.enabled!r}: must be true or false")
         for name in ("check_period", "max_pose_error_m", "max_pose_error_deg", "max_slack_m", "energy_growth",
                      "energy_floor_J"):
             v = getattr(self, name)
             if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"monitor {name} = {v!r}: must be finite and >= 0 (0 = off)")
+                raise ScenarioError(f"monitor {name} = {v!r}: must be finite and >= 0 (0 = off)")
         if self.energy_growth > 0 and self.energy_floor_J <= 0:
-            raise ValueError("monitor energy_floor_J must be positive when the energy check is on")
+            raise ScenarioError("monitor energy_floor_J must be positive when the energy check is on")
 
 
 @dataclass
@@ -123,7 +125,7 @@ class EquilibriumMonitor(LeafSystem):
         super().__init__()
         config.check()
         if not period > 0:
-            raise ValueError(f"monitor check period {period!r} must be > 0")
+            raise ScenarioError(f"monitor check period {period!r} must be > 0")
         self.station, self.config = station, config
         self.trip: Trip | None = None
         self.checks = 0

@@ -37,6 +37,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from tensdrake.io import atomic_write, write_json
+from tensdrake.errors import RunFailure
 from tensdrake.kinematics import rpy_matrix
 from tensdrake.model import ModelError
 
@@ -54,7 +55,7 @@ LOGGED = {"plant.state": "state", "cable.tensions": "tensions", "cable.lengths":
 RECORDING_FPS = 64.0
 
 
-class RunError(RuntimeError):
+class RunError(RunFailure):
     """The run left the physical range (a non-finite state): usually a time step above the stable one.
     ``time``: when Drake stopped (None: found non-finite in the logs afterwards); ``drake``: its words."""
 

@@ -18,7 +18,7 @@ from pydrake.systems.primitives import Saturation
 
 from tensdrake.control.filters import STROKE_RATE_C, stroke_rate
 
-from ..controllers.computed_torque import ControllerSettingError
+from tensdrake.errors import ControllerSettingError
 from ..linear import linear_block
 
 HALF_RANGE = 60e-6

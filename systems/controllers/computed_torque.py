@@ -53,6 +53,7 @@ from pydrake.systems.framework import LeafSystem
 from tensdrake.systems.cables import joint_tree
 from tensdrake import cable_law
 from tensdrake.allocation import allocate
+from tensdrake.errors import ControllerSettingError
 from tensdrake.tree_kernels import (CableWorkspace, _cable_kernel_py, cable_jacobian, cable_kernel,
                                     rest_lengths_for_moving_tension)
 
@@ -60,10 +61,6 @@ from tensdrake.tree_kernels import (CableWorkspace, _cable_kernel_py, cable_jaco
 HOLDS = ("value", "rate")
 INVERT_AT = ("reference", "measured")
 LOOP_STROKES = ("ignored", "compensated")
-
-
-class ControllerSettingError(ValueError):
-    """A controller, sensor or actuator setting that cannot be used; the message names it."""
 
 
 @dataclass(frozen=True)

@@ -16,31 +16,24 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from tensdrake import checks
 from tensdrake.control.iff import iff_controller
 from tensdrake.model import Tensegrity
 
 from ..linear import LinearBlock, linear_block
-from .computed_torque import ControllerSettingError
+from tensdrake.errors import ControllerSettingError
 
 NORMALISERS = ("k_s", "none")
 
 
 def piezo_cables(model: Tensegrity, cables) -> list[int]:
     """1-based cable numbers, each a piezo cable of ``model`` (a stroke needs a transducer), no repeats."""
-    n = len(model.cables)
-    out = []
-    for k in cables:
-        if isinstance(k, bool) or not float(k).is_integer():
-            raise ControllerSettingError(f"cable number {k!r}: must be an integer 1..{n}")
-        k = int(k)
-        if not 1 <= k <= n:
-            raise ControllerSettingError(f"cable number {k}: out of range 1..{n} for {model.name}")
+    out = checks.cable_numbers(list(cables), [c.name for c in model.cables], f"loop cables of {model.name}",
+                               ControllerSettingError)
+    for k in out:
         if model.cables[k - 1].actuation != "piezo":
             piezos = [i + 1 for i, c in enumerate(model.cables) if c.actuation == "piezo"]
             raise ControllerSettingError(f"cable {k} of {model.name} is not a piezo cable (piezo cables: {piezos})")
-        if k in out:
-            raise ControllerSettingError(f"cable {k} appears twice in the loop cables")
-        out.append(k)
     if not out:
         raise ControllerSettingError("no loop cables given")
     return out
@@ -52,15 +45,8 @@ def iff_law(model: Tensegrity, cables, gains, normaliser: str = "k_s", conventio
     cables = piezo_cables(model, cables)
     if normaliser not in NORMALISERS:
         raise ControllerSettingError(f"IFF normaliser {normaliser!r}: use one of {NORMALISERS}")
-    g = np.atleast_1d(np.asarray(gains, dtype=float))
-    if g.size not in (1, len(cables)) or not np.all(np.isfinite(g)) or np.any(g < 0):
-        raise ControllerSettingError(f"IFF gains {g.tolist()}: give one gain or one per loop ({len(cables)}), "
-                                     f"each finite and >= 0 (m/s)")
     k = np.array([model.cables[c - 1].specific_stiffness if normaliser == "k_s" else 1.0 for c in cables])
-    try:
-        return iff_controller(g, k, [model.cables[c - 1].name for c in cables], convention)
-    except ValueError as e:
-        raise ControllerSettingError(str(e)) from None
+    return iff_controller(gains, k, [model.cables[c - 1].name for c in cables], convention)
 
 
 def controller_block(law, time_period: float = 0.0, name: str = "iff") -> LinearBlock:

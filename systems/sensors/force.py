@@ -18,7 +18,7 @@ from pydrake.common import RandomDistribution
 
 from tensdrake.control.filters import highpass
 
-from ..controllers.computed_torque import ControllerSettingError
+from tensdrake.errors import ControllerSettingError
 from ..linear import linear_block
 
 SENSITIVITY_V_PER_N = 11.241e-3

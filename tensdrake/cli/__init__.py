@@ -17,7 +17,7 @@ import pkgutil
 import re
 import sys
 
-from ..model import ModelError
+from ..errors import TensdrakeError
 from .common import CLIError, check_outputs
 
 # A value that starts like a negative number (-1, -1e-4, -.5, -inf, -nan, -1,2) is a value, not a
@@ -47,21 +47,6 @@ def _version() -> str:
     return f"tensdrake {version('tensdrake')} (drake {drake}, Python {sys.version.split()[0]})"
 
 
-def flag_names(message: str, parser: argparse.ArgumentParser, command: str) -> str:
-    """A library message speaks Python (``bilateral=True``, ``t_min = 10``); on the command line the
-    same setting is a flag (``--bilateral``, ``--t-min 10``): name the command's own options so."""
-    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices[command]
-    for action in sub._actions:
-        flags = [o for o in action.option_strings if o.startswith("--")]
-        if not flags or action.dest in ("help", "json"):
-            continue
-        d, flag = re.escape(action.dest), flags[0]
-        message = re.sub(rf"(?<![\w-]){d}=True\b", flag, message)
-        message = re.sub(rf"(?<![\w-]){d}=False\b", f"without {flag}", message)
-        message = re.sub(rf"(?<![\w-]){d} ?= ?(?=[-\w.'\"])", f"{flag} ", message)
-    return message
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog="tensdrake", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=_version())
@@ -85,8 +70,8 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # e.g. `tensdrake ... | head`: the reader left; say nothing more
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
-    except (CLIError, ModelError) as e:
-        print(f"tensdrake {args.command}: error: {flag_names(str(e), parser, args.command)}", file=sys.stderr)
+    except TensdrakeError as e:   # every bad input, the library's and the command line's own
+        print(f"tensdrake {args.command}: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"tensdrake {args.command}: interrupted", file=sys.stderr)

@@ -7,8 +7,6 @@ there, nothing else. The experiments' code lives in ``diagrams/experiments/`` (i
 
 from __future__ import annotations
 
-import math
-
 from .common import CLIError, add_output, cable_numbers, emit, sweep_errors
 from .experiment_faults import register_faults
 
@@ -56,14 +54,6 @@ SUBCOMMANDS = [register_attenuation, register_faults]
 def run_attenuation(args):
     from pathlib import Path
     from tensdrake.diagrams.experiments import attenuation as at
-    if args.seeds < 1:
-        raise CLIError(f"--seeds: need at least 1, got {args.seeds}")
-    if args.workers is not None and args.workers < 1:
-        raise CLIError(f"--workers: need at least 1, got {args.workers}")
-    if args.gain is not None and not (math.isfinite(args.gain) and args.gain >= 0):
-        raise CLIError(f"--gain: a finite gain >= 0 m/s, got {args.gain}")
-    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
-        raise CLIError(f"--duration: a positive time in s, got {args.duration}")
     presets = ["thesis", "physical"] if args.preset == "both" else [args.preset]
     if args.loop_cables and len(presets) > 1:
         raise CLIError("--loop-cables: name one preset (the cables are those of its structure), not 'both'")
@@ -71,7 +61,7 @@ def run_attenuation(args):
     out = {p: (Path(args.out) / p if len(presets) > 1 else Path(args.out)) for p in presets}
     computed = {}
     for preset in presets:          # every preset computed before anything is written
-        with sweep_errors(at.ExperimentError, args.scheduler, "experiment"):
+        with sweep_errors(args.scheduler, "experiment"):
             computed[out[preset]] = at.experiment(args.disturbance, preset, args.gain, args.seeds, args.duration,
                                                   scheduler=args.scheduler, max_workers=args.workers,
                                                   progress=not args.json, loop_cables=loop)
@@ -85,14 +75,11 @@ def run_attenuation(args):
 
 
 def _loop_cables(text: str, preset: str) -> list[int]:
-    from tensdrake.diagrams.scenario import ScenarioError, load_scenario, preset_names
+    from tensdrake.diagrams.scenario import load_scenario, preset_names
     from .. import catalog
     if preset not in preset_names():
         raise CLIError(f"--preset: one of {', '.join(preset_names())} or both (got {preset!r})")
-    try:
-        model = catalog.load(load_scenario(preset).structure)
-    except ScenarioError as e:
-        raise CLIError(str(e)) from None
+    model = catalog.load(load_scenario(preset).structure)
     return cable_numbers(model, text, "--loop-cables")
 
 

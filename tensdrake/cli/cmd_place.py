@@ -13,7 +13,6 @@ rank among all placements of its size).
 
 from __future__ import annotations
 
-from ..model import ModelError
 from .common import CLIError, add_command, cable_numbers, emit, load_structure
 
 CRITERIA = ("sensitivity", "degc", "dego", "debi")
@@ -111,37 +110,34 @@ def run(args):
     if args.solver == "exact":
         kw.update(engine=args.engine, time_limit=args.time_limit)
     settings = {"structure": model.name, "criterion": args.criterion, "solver": args.solver}
-    try:
-        if args.criterion == "sensitivity":
-            table = placement.sensitivity_table(model, args.table)
-            obj = sensitivity.sensitivity_objective(table)
-            if n != "all" and n > obj.n_vars:
-                raise CLIError(f"--n {n}: {model.name} has {obj.n_vars} cables")
-            records = study.sensitivity_study(obj, n, args.solver, **kw)
-            settings.update(table=table.source, table_settings=table.settings, weights="Table 11")
-            positions = None
-            extra = {}
-        else:
-            ops, notes = _operating_points(model, args)
-            N = len(ops[0].candidates)
-            if n != "all" and n > N:
-                raise CLIError(f"--n {n}: {model.name} has {N} cables")
-            res = study.vibration_study(ops, args.criterion, n, args.solver, basis_free=not args.per_mode,
-                                        multi_op=args.multi_op, sweep=sweep, **kw)
-            if args.iterate:
-                res = _iterate(model, args, n, res, kw)
-                ops = res.pop("data")
-            records = res["records"]
-            settings.update(basis_free=not args.per_mode, multi_op=args.multi_op, **notes)
-            if args.judge:
-                judged = study.judge_placement(ops, args.criterion, cable_numbers(model, args.judge, "--judge"),
-                                               basis_free=not args.per_mode, multi_op=args.multi_op)
-                for r in records:
-                    r["judged"] = judged
-            extra = {k: res[k] for k in ("modes", "frequencies_Hz", "dropped_modes")}
-            positions = ops[0].positions
-    except ModelError as e:
-        raise CLIError(str(e)) from None
+    if args.criterion == "sensitivity":
+        table = placement.sensitivity_table(model, args.table)
+        obj = sensitivity.sensitivity_objective(table)
+        if n != "all" and n > obj.n_vars:
+            raise CLIError(f"--n {n}: {model.name} has {obj.n_vars} cables")
+        records = study.sensitivity_study(obj, n, args.solver, **kw)
+        settings.update(table=table.source, table_settings=table.settings, weights="Table 11")
+        positions = None
+        extra = {}
+    else:
+        ops, notes = _operating_points(model, args)
+        N = len(ops[0].candidates)
+        if n != "all" and n > N:
+            raise CLIError(f"--n {n}: {model.name} has {N} cables")
+        res = study.vibration_study(ops, args.criterion, n, args.solver, basis_free=not args.per_mode,
+                                    multi_op=args.multi_op, sweep=sweep, **kw)
+        if args.iterate:
+            res = _iterate(model, args, n, res, kw)
+            ops = res.pop("data")
+        records = res["records"]
+        settings.update(basis_free=not args.per_mode, multi_op=args.multi_op, **notes)
+        if args.judge:
+            judged = study.judge_placement(ops, args.criterion, cable_numbers(model, args.judge, "--judge"),
+                                           basis_free=not args.per_mode, multi_op=args.multi_op)
+            for r in records:
+                r["judged"] = judged
+        extra = {k: res[k] for k in ("modes", "frequencies_Hz", "dropped_modes")}
+        positions = ops[0].positions
     for r in records:
         r.update(settings)
         r.update(extra)

@@ -166,7 +166,7 @@ def run(args):
                     f"the log period (default {PASSIVE_LOG_PERIOD:g} s)")
     _check_log_size(args.duration, log_period, model, station=False)
 
-    from tensdrake.diagrams.simulation import SimulationError, TimeStepError, simulate, write_outputs
+    from tensdrake.diagrams.simulation import TimeStepError, simulate, write_outputs
     meshcat = None
     if args.meshcat or args.record:
         from pydrake.geometry import Meshcat, MeshcatParams
@@ -179,11 +179,8 @@ def run(args):
                        log_period=log_period, integrator=args.integrator, accuracy=args.accuracy,
                        max_step=args.max_step, realtime_rate=1.0 if args.meshcat else 0.0,
                        perturb=args.perturb, force=args.force)
-    except TimeStepError as e:
+    except TimeStepError as e:     # say which setting gave the step: the flag or its default
         raise CLIError(_step_message(e, model, f"--time-step {e.time_step:g} s")) from None
-    except SimulationError as e:
-        extra = " (a smaller --perturb)" if e.cause == "initial_state" and args.perturb else ""
-        raise CLIError(f"{e}{extra}") from None
     try:
         summary = write_outputs(res, args.out, args.record,
                                 extra={"command_line": _arguments(args)})
@@ -268,51 +265,45 @@ def _scenario(args):
     the flags set (recorded in summary.json)."""
     from dataclasses import replace
 
-    from tensdrake.diagrams.scenario import ScenarioError, with_disturbance
+    from tensdrake.diagrams.scenario import with_disturbance
     if args.perturb:
         raise CLIError("--perturb is for passive runs; a scenario sets its start with initial_q")
-    try:
-        s, source = _base_scenario(args)
-        flags = {}
-        if args.duration is not None:
-            s, flags["duration"] = replace(s, duration=args.duration), args.duration
-        if args.log_period is not None:
-            s, flags["log_period"] = replace(s, log_period=args.log_period), args.log_period
-        if args.controller is not None:
-            s, flags["controller"] = replace(s, controller=args.controller), args.controller
-        if args.disturbance is not None:
-            s, flags["disturbance"] = with_disturbance(s, args.disturbance), args.disturbance
-        if args.gain is not None:
-            if not (math.isfinite(args.gain) and args.gain >= 0):
-                raise CLIError(f"--gain must be a finite gain >= 0 m/s, got {args.gain}")
-            s = replace(s, loop=replace(s.loop, gains=[float(args.gain)]))
-            flags["loop.gains"] = [float(args.gain)]
-        if args.bilateral is not None:
-            s, flags["bilateral"] = replace(s, bilateral=args.bilateral), args.bilateral
-        if args.time_step is not None:
-            dt = _time_step(args.time_step)
-            if dt is None:
-                from tensdrake.diagrams.simulation import station_step_limit
-                dt = station_step_limit(s).stable
-            plant = copy.deepcopy(s.plant)          # a pybind struct, not a dataclass
-            plant.time_step = dt
-            s, flags["plant.time_step"] = replace(s, plant=plant), dt
-        if args.integrator or args.accuracy or args.max_step:
-            sim = copy.deepcopy(s.simulator)        # a pybind struct too
-            for key, value in (("integration_scheme", args.integrator), ("accuracy", args.accuracy),
-                               ("max_step_size", args.max_step)):
-                if value is not None:
-                    setattr(sim, key, value)
-                    flags[f"simulator.{key}"] = value
-            s = replace(s, simulator=sim)
-    except ScenarioError as e:
-        raise CLIError(str(e)) from None
+    s, source = _base_scenario(args)
+    flags = {}
+    if args.duration is not None:
+        s, flags["duration"] = replace(s, duration=args.duration), args.duration
+    if args.log_period is not None:
+        s, flags["log_period"] = replace(s, log_period=args.log_period), args.log_period
+    if args.controller is not None:
+        s, flags["controller"] = replace(s, controller=args.controller), args.controller
+    if args.disturbance is not None:
+        s, flags["disturbance"] = with_disturbance(s, args.disturbance), args.disturbance
+    if args.gain is not None:
+        s = replace(s, loop=replace(s.loop, gains=[float(args.gain)]))
+        flags["loop.gains"] = [float(args.gain)]
+    if args.bilateral is not None:
+        s, flags["bilateral"] = replace(s, bilateral=args.bilateral), args.bilateral
+    if args.time_step is not None:
+        dt = _time_step(args.time_step)
+        if dt is None:
+            from tensdrake.diagrams.simulation import station_step_limit
+            dt = station_step_limit(s).stable
+        plant = copy.deepcopy(s.plant)          # a pybind struct, not a dataclass
+        plant.time_step = dt
+        s, flags["plant.time_step"] = replace(s, plant=plant), dt
+    if args.integrator or args.accuracy or args.max_step:
+        sim = copy.deepcopy(s.simulator)        # a pybind struct too
+        for key, value in (("integration_scheme", args.integrator), ("accuracy", args.accuracy),
+                           ("max_step_size", args.max_step)):
+            if value is not None:
+                setattr(sim, key, value)
+                flags[f"simulator.{key}"] = value
+        s = replace(s, simulator=sim)
     return s, source, flags
 
 
 def _run_station(args, model):
-    from tensdrake.diagrams.experiments.run import RunError, result_warnings, run as run_station, write_results
-    from tensdrake.diagrams.scenario import ScenarioError
+    from tensdrake.diagrams.experiments.run import result_warnings, run as run_station, write_results
     from tensdrake.diagrams.simulation import TimeStepError, check_station_time_step
     from tensdrake.diagrams.station import build_station
     scenario, source, flags = _scenario(args)
@@ -323,11 +314,9 @@ def _run_station(args, model):
     _check_log_size(float(scenario.duration), float(scenario.log_period), model, station=True)
     try:
         limit = check_station_time_step(scenario, model, force=args.force)
-    except TimeStepError as e:
+    except TimeStepError as e:     # say which setting gave the step: the flag or the scenario
         what = f"--time-step {e.time_step:g} s" if args.time_step else f"the {source}'s plant.time_step {e.time_step:g} s"
         raise CLIError(_step_message(e, model, what)) from None
-    except ScenarioError as e:
-        raise CLIError(str(e)) from None
     meshcat = None
     if args.meshcat or args.record:
         from pydrake.geometry import Meshcat, MeshcatParams
@@ -335,12 +324,9 @@ def _run_station(args, model):
         if args.meshcat:
             print(f"tensdrake simulate: Meshcat at {meshcat.web_url()}", file=sys.stderr)
     t0 = time.perf_counter()
-    try:
-        station = build_station(scenario, model=model, meshcat=meshcat)
-        res = run_station(station, progress=not args.no_progress, meshcat=meshcat, record=bool(args.record or args.wait),
-                          realtime_rate=1.0 if args.meshcat else 0.0, build_s=time.perf_counter() - t0)
-    except (ScenarioError, RunError) as e:
-        raise CLIError(str(e)) from None
+    station = build_station(scenario, model=model, meshcat=meshcat)
+    res = run_station(station, progress=not args.no_progress, meshcat=meshcat, record=bool(args.record or args.wait),
+                      realtime_rate=1.0 if args.meshcat else 0.0, build_s=time.perf_counter() - t0)
     res.summary["command_line"] = _arguments(args)
     res.summary["scenario_source"] = source
     res.summary["set_by_flags"] = flags

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
@@ -26,9 +25,6 @@ def run(args):
     from .. import statics
     from ..kinematics import Kinematics
 
-    if not (math.isfinite(args.t_min) and args.t_min >= 0):
-        raise CLIError(f"--t-min {args.t_min:g} N: must be finite and >= 0 (a tension-only cable never pushes; "
-                       f"--bilateral lets cables push)")
     if args.pose not in POSES:
         raise CLIError(f"--pose {args.pose!r}: only {', '.join(POSES)} (the model configuration) is supported")
     m = load_structure(args.structure)

@@ -370,11 +370,7 @@ def build_problem(model, args):
         hold = "from file"
     elif args.hold == "model":
         from tensdrake.diagrams.vibration_plants import model_operating_point, vibration_plant
-        from ..model import ModelError
-        try:
-            op = model_operating_point(model)
-        except ModelError as e:
-            raise CLIError(str(e)) from None
+        op = model_operating_point(model)
         plants, times, rest, hold = [vibration_plant(model, op, args.plant)], [0.0], [op.rest_lengths], "model"
     else:
         from tensdrake.diagrams.trajectory_loads import reference_motion

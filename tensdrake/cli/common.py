@@ -5,20 +5,20 @@ from __future__ import annotations
 import argparse
 import errno
 import os
-import re
 import sys
 import tempfile
 from pathlib import Path
 from typing import Any, Callable
 
-from .. import catalog
+from .. import catalog, checks
+from ..errors import TensdrakeError
 from ..io import to_json
 from ..model import Tensegrity
 
 THESIS_STRUCTURE = "manipulator"   # the structure of chapter 8's tables: their figures are printed beside its own
 
 
-class CLIError(Exception):
+class CLIError(TensdrakeError):
     """Bad command-line input; the message is one line a person can act on."""
 
 
@@ -120,43 +120,23 @@ def parse_floats(text: str, what: str) -> list[float]:
 def cable_numbers(model: Tensegrity, text: str, flag: str) -> list[int]:
     """1-based numbers of the cables listed in ``text``, comma-separated: numbers, ranges (``7-12``, both
     ends included) or names; no repeats."""
-    names = [c.name for c in model.cables]
-    numbers = []
-    for item in (t.strip() for t in text.split(",")):
-        span = re.fullmatch(r"(\d+)\s*-\s*(\d+)", item)
-        if item in names:
-            numbers.append(names.index(item) + 1)
-        elif item.isdigit() and 1 <= int(item) <= len(names):
-            numbers.append(int(item))
-        elif span and 1 <= int(span[1]) <= int(span[2]) <= len(names):
-            numbers.extend(range(int(span[1]), int(span[2]) + 1))
-        elif span:
-            raise CLIError(f"{flag}: range {item!r} must run upwards within the cables of {model.name} "
-                           f"(1..{len(names)}), e.g. 7-12")
-        else:
-            raise CLIError(f"{flag}: {item!r} is no cable of {model.name} (numbers 1..{len(names)}, ranges such as "
-                           f"7-12, or names {', '.join(names)})")
-    if len(set(numbers)) != len(numbers):
-        raise CLIError(f"{flag}: a cable is listed twice in {text!r}")
-    return numbers
+    return checks.cable_numbers(text.split(","), [c.name for c in model.cables], flag, CLIError)
 
 
 class sweep_errors:
-    """Context manager: a sweep's failures as one-line CLI errors (``known``: the experiment's own
-    settings error, passed through; the rest name the scheduler or the failed run)."""
+    """Context manager: a sweep's failures as one-line CLI errors naming the scheduler or the failed run
+    (a bad setting, a TensdrakeError, passes through as it is)."""
 
-    def __init__(self, known: type[Exception], scheduler: str | None, what: str):
-        self.known, self.scheduler, self.what = known, scheduler, what
+    def __init__(self, scheduler: str | None, what: str):
+        self.scheduler, self.what = scheduler, what
 
     def __enter__(self):
         return self
 
     def __exit__(self, kind, e, tb):
         from ..sweep import SweepError
-        if e is None:
+        if e is None or isinstance(e, TensdrakeError):
             return False
-        if isinstance(e, self.known):
-            raise CLIError(str(e)) from None
         if isinstance(e, ImportError):
             raise CLIError(f"--scheduler: {e}") from None
         if isinstance(e, (OSError, TimeoutError)):

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 from .common import CLIError, add_output, emit, sweep_errors, warn
 
 
@@ -37,13 +35,9 @@ def register_faults(sub):
 
 def run_faults(args):
     from tensdrake.diagrams.experiments import faults as fx
-    if args.workers is not None and args.workers < 1:
-        raise CLIError(f"--workers: need at least 1, got {args.workers}")
-    if args.gain is not None and not (math.isfinite(args.gain) and args.gain >= 0):
-        raise CLIError(f"--gain: a finite gain >= 0 m/s, got {args.gain}")
     presets = list(fx.PRESETS) if args.preset == "both" else [args.preset]
     only = [c.strip() for c in args.only.split(",") if c.strip()] if args.only else None
-    with sweep_errors(fx.ExperimentError, args.scheduler, "campaign"):
+    with sweep_errors(args.scheduler, "campaign"):
         result = fx.experiment(presets, args.duration, args.fault_time, args.cable, only, args.gain,
                                scheduler=args.scheduler, max_workers=args.workers, progress=not args.no_progress)
     try:

@@ -15,6 +15,9 @@ from __future__ import annotations
 import control
 import numpy as np
 
+from .. import checks
+from ..errors import ControllerSettingError
+
 FORCE_HIGHPASS_HZ = 5.0
 FORCE_HIGHPASS_ZETA = 1.0
 STROKE_RATE_C = 1e4       # rad/s
@@ -22,17 +25,14 @@ BASE_FILTER_TAU = 1e-3    # s
 
 
 def _positive(value, what: str) -> float:
-    v = float(value)
-    if not (np.isfinite(v) and v > 0):
-        raise ValueError(f"{what} must be finite and positive (got {value!r})")
-    return v
+    return checks.positive(value, what, ControllerSettingError)
 
 
 def _channels(n: int, names: list[str] | None, prefix: str) -> list[str]:
     if names is None:
         return [f"{prefix}{i + 1}" for i in range(n)]
     if len(names) != n:
-        raise ValueError(f"{len(names)} channel names for {n} channels")
+        raise ControllerSettingError(f"{len(names)} channel names for {n} channels")
     return list(names)
 
 

@@ -27,19 +27,15 @@ from __future__ import annotations
 import control
 import numpy as np
 
+from .. import checks
+from ..errors import ControllerSettingError
+
 CONVENTIONS = ("dissipative", "thesis")
 
 
 def _gains(gains, n: int | None) -> np.ndarray:
-    g = np.atleast_1d(np.asarray(gains, dtype=float)).ravel()
-    if n is not None and g.size == 1:
-        g = np.full(n, g[0])
-    if n is not None and g.size != n:
-        raise ValueError(f"IFF: {g.size} gains given for {n} loops (give one gain, or one per loop)")
-    if not np.all(np.isfinite(g)) or np.any(g < 0):
-        raise ValueError(f"IFF: gains must be finite and >= 0 (got {g.tolist()}); the sign of the law is "
-                         f"fixed by its convention, not by the gain")
-    return g
+    # >= 0: the sign of the law is fixed by its convention, not by the gain
+    return checks.per_loop(gains, n, "IFF: gains (m/s)", ControllerSettingError)
 
 
 def iff_controller(gains, normalisers, cables: list[str] | None = None,
@@ -48,17 +44,15 @@ def iff_controller(gains, normalisers, cables: list[str] | None = None,
     ``u_<cable>`` (m), one integrator state per loop (its value is the stroke). ``gains`` (m/s): one
     value or one per loop; ``normalisers`` (N): k_i per loop (the cables' specific stiffness k_s for the
     thesis's normalisation). Connect with positive feedback, u = C y."""
-    k = np.atleast_1d(np.asarray(normalisers, dtype=float)).ravel()
-    if not np.all(np.isfinite(k)) or np.any(k <= 0):
-        raise ValueError(f"IFF: normalisers (stiffness, N) must be finite and positive (got {k.tolist()})")
+    k = checks.per_loop(normalisers, None, "IFF: normalisers (stiffness, N)", ControllerSettingError, zero_ok=False)
     g = _gains(gains, k.size)
     if convention not in CONVENTIONS:
-        raise ValueError(f"IFF: convention must be one of {CONVENTIONS} (got {convention!r})")
+        raise ControllerSettingError(f"IFF: convention must be one of {CONVENTIONS} (got {convention!r})")
     sign = 1.0 if convention == "dissipative" else -1.0
     n = k.size
     names = cables or [str(i + 1) for i in range(n)]
     if len(names) != n:
-        raise ValueError(f"IFF: {len(names)} cable names for {n} loops")
+        raise ControllerSettingError(f"IFF: {len(names)} cable names for {n} loops")
     # x_i = integral of (g_i / k_i) y_i, u_i = x_i: the integrator state is the stroke itself
     return control.ss(np.zeros((n, n)), np.diag(sign * g / k), np.eye(n), np.zeros((n, n)),
                       inputs=[f"y_{c}" for c in names], outputs=[f"u_{c}" for c in names],
@@ -76,7 +70,7 @@ def preumont_max_damping(Omega, omega):
     with the active cable, omega: with the active cable removed, omega < Omega)."""
     Omega, omega = np.asarray(Omega, float), np.asarray(omega, float)
     if np.any(omega <= 0) or np.any(Omega < omega):
-        raise ValueError(f"Preumont's formula needs 0 < omega <= Omega (got Omega={Omega}, omega={omega})")
+        raise ControllerSettingError(f"Preumont's formula needs 0 < omega <= Omega (got Omega={Omega}, omega={omega})")
     return (Omega - omega) / (2.0 * omega)
 
 

@@ -41,6 +41,9 @@ from __future__ import annotations
 import control
 import numpy as np
 
+from .. import checks
+from ..errors import ControllerSettingError
+
 from .filters import FORCE_HIGHPASS_HZ, FORCE_HIGHPASS_ZETA, highpass
 
 LAWS = ("iff", "dvf", "ppf", "central")
@@ -51,19 +54,12 @@ PPF_DAMPING = 0.5             # xi_f: a broad filter, as Preumont recommends for
 def _names(cables, n: int) -> list[str]:
     names = list(cables) if cables is not None else [str(i + 1) for i in range(n)]
     if len(names) != n:
-        raise ValueError(f"{len(names)} cable names for {n} loops")
+        raise ControllerSettingError(f"{len(names)} cable names for {n} loops")
     return names
 
 
-def _per_loop(values, n: int | None, what: str, positive: bool = True, allow_zero: bool = True) -> np.ndarray:
-    v = np.atleast_1d(np.asarray(values, dtype=float)).ravel()
-    if n is not None and v.size == 1:
-        v = np.full(n, v[0])
-    if n is not None and v.size != n:
-        raise ValueError(f"{what}: {v.size} values given for {n} loops (give one, or one per loop)")
-    if not np.all(np.isfinite(v)) or (positive and np.any(v < 0 if allow_zero else v <= 0)):
-        raise ValueError(f"{what} must be finite and {'>= 0' if allow_zero else '> 0'} (got {v.tolist()})")
-    return v
+def _per_loop(values, n: int | None, what: str, allow_zero: bool = True) -> np.ndarray:
+    return checks.per_loop(values, n, what, ControllerSettingError, zero_ok=allow_zero)
 
 
 def _stack(sisos: list[tuple], names: list[str], prefix: str, name: str) -> control.StateSpace:
@@ -88,7 +84,7 @@ def dvf_controller(gains, stiffness, cables: list[str] | None = None,
     g = _per_loop(gains, k.size, "DVF: gains (N s/m)")
     wb = 2 * np.pi * float(bandwidth_hz)
     if not (np.isfinite(wb) and wb > 0):
-        raise ValueError(f"DVF: bandwidth must be finite and positive (got {bandwidth_hz!r} Hz)")
+        raise ControllerSettingError(f"DVF: bandwidth must be finite and positive (got {bandwidth_hz!r} Hz)")
     names = _names(cables, k.size)
     sisos = []
     for gi, ki in zip(g, k):
@@ -113,7 +109,7 @@ def ppf_controller(gains, stiffness, frequency_hz, cables: list[str] | None = No
     wf = 2 * np.pi * _per_loop(frequency_hz, k.size, "PPF: filter frequency (Hz)", allow_zero=False)
     xi = _per_loop(damping, k.size, "PPF: filter damping xi_f", allow_zero=False)
     if np.any(g >= 1.0):
-        raise ValueError(f"PPF: gains must be below 1 (got {g.tolist()}): at g >= 1 the filter itself is unstable "
+        raise ControllerSettingError(f"PPF: gains must be below 1 (got {g.tolist()}): at g >= 1 the filter itself is unstable "
                          f"(its static term (1 - g) w_f^2 is not positive)")
     names = _names(cables, k.size)
     sisos = []
@@ -129,7 +125,7 @@ def central_controller(G, normaliser, cables: list[str] | None = None) -> contro
     specific stiffness k_s as in Table 17). The diagonal G = diag(g) is :func:`iff_controller`'s law."""
     G = np.atleast_2d(np.asarray(G, dtype=float))
     if G.shape[0] != G.shape[1] or not np.all(np.isfinite(G)):
-        raise ValueError(f"central law: G must be a finite square matrix (got shape {G.shape})")
+        raise ControllerSettingError(f"central law: G must be a finite square matrix (got shape {G.shape})")
     n = G.shape[0]
     k = _per_loop(normaliser, n, "central law: normalisers (N)", allow_zero=False)
     names = _names(cables, n)
@@ -145,7 +141,7 @@ def minimal(K: control.StateSpace, expected_removed: int | None = None) -> contr
     R = control.minreal(K, verbose=False)
     removed = K.nstates - R.nstates
     if expected_removed is not None and removed != expected_removed:
-        raise ValueError(f"{K.name}: minimal realisation removed {removed} states, expected {expected_removed}")
+        raise ControllerSettingError(f"{K.name}: minimal realisation removed {removed} states, expected {expected_removed}")
     return control.ss(R.A, R.B, R.C, R.D, inputs=list(K.input_labels), outputs=list(K.output_labels),
                       name=K.name)
 

@@ -25,16 +25,14 @@ import control
 import numpy as np
 import scipy.linalg
 
+from ..errors import LoopError
+
 DISTURBANCE, ACTUATOR, PERFORMANCE, MEASUREMENT = "w", "u_", "z", "y_"
 
 # A pole counts as unstable when Re(p) > STABLE_RTOL x the largest |p| of the loop: round-off in the
 # eigenvalues of these 60-state loops is ~1e-14 relative, and 1e-10 of |p|max (~1e-5 rad/s here,
 # a growth time of a day) is below anything a simulation could see.
 STABLE_RTOL = 1e-10
-
-
-class LoopError(ValueError):
-    """A plant or controller whose signals do not fit a loop (the message names them)."""
 
 
 def _indices(labels, prefix: str) -> list[int]:

@@ -40,6 +40,8 @@ import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 from threadpoolctl import threadpool_limits
 
+from ..errors import TuningError
+
 from . import laws as lawlib
 from .iff import iff_controller
 from .lti import FrequencyResponse, LoopPlant, _peak, controller_matrices, db
@@ -66,10 +68,6 @@ THESIS_BAND_HZ = (1.0, 1e5)
 
 GAIN_MARGIN = 2.0                     # default: stable at the gains and at twice them (6 dB)
 STABLE_RTOL = 1e-10                   # as lti.STABLE_RTOL
-
-
-class TuningError(ValueError):
-    """Bad tuning input (the message names it)."""
 
 
 # --------------------------------------------------------------------------------------------------
