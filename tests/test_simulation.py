@@ -247,8 +247,8 @@ def test_a_step_above_the_limit_is_refused_unless_forced(tmp_path, capsys):
     err = res.err.strip().splitlines()
     assert code == 2 and len(err) == 1 and not out.exists()
     limit = step_limit(catalog.load("s3-simplex"))
-    assert f"explicit stability limit {limit.limit:.3g} s" in err[0] and "force the run" in err[0]
-    assert f"the automatic step is {limit.stable:.3g} s" in err[0]
+    assert f"explicit stability limit {limit.limit:.3g} s" in err[0] and "--force" in err[0]
+    assert f"--time-step auto ({limit.stable:.3g} s)" in err[0]
     code, res = _run_cli(capsys, "s3-simplex", "--duration", "0.1", "--time-step", "1", "--force", "--out", str(out))
     s = json.loads(res.out)["settings"]
     assert code == 0 and s["forced"] is True and s["step_limit"] == pytest.approx(limit.limit)
