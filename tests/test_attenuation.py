@@ -148,8 +148,10 @@ def test_loop_cables_move_the_piezo_stacks_in_every_run():
     assert [k + 1 for k, c in enumerate(model.cables) if c.actuation == "piezo"] == degc
     with pytest.raises(at.ExperimentError, match=r"loop cables \[3, 99\].*1\.\.23"):
         at.cases("pulse", "physical", None, 1, None, loop_cables=[3, 99])
-    with pytest.raises(at.ExperimentError, match="no home tension"):      # the thesis model has no prestress
-        at.cases("pulse", "thesis", None, 1, None, loop_cables=[3, 4])
+    # the thesis model (no prestress) moves its stacks too: its home tensions come from inverse statics
+    thesis = [at.scenario_of(c) for c in at.cases("pulse", "thesis", None, 1, None, loop_cables=[3, 4])]
+    model = scenario_model(thesis[0])
+    assert [k + 1 for k, c in enumerate(model.cables) if c.actuation == "piezo"] == [3, 4]
 
 
 @pytest.mark.parametrize("args, text", [
