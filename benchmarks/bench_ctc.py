@@ -7,13 +7,14 @@ tension-only, t >= 10 N: the QP over 5 self-stress states), without disturbances
 advanced to ``--at`` seconds, then one CTC sample (the discrete update the simulator calls at 1 kHz,
 with the held spool rate: a prediction one period ahead and the law there) is timed on that context,
 with the upstream caches invalidated before each call as a new sample does; then the law's pieces
-alone. Every figure is the fastest of ``--repeat`` rounds of ``--number`` calls, in us.
+alone (a sample calls the commanded acceleration twice, the reference twice, the rest once). Every figure is the fastest of ``--repeat`` rounds of ``--number`` calls, in CPU us.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import time
 import timeit
 from dataclasses import replace
 
@@ -26,8 +27,9 @@ from tensdrake.allocation import allocate
 
 
 def _best(f, number: int, repeat: int) -> float:
+    """CPU us per call (process time: on a shared machine it moves less than wall time), fastest round."""
     f()
-    return min(timeit.repeat(f, number=number, repeat=repeat)) / number * 1e6
+    return min(timeit.repeat(f, number=number, repeat=repeat, timer=time.process_time)) / number * 1e6
 
 
 def sample_costs(preset: str, at: float, number: int, repeat: int) -> dict:
@@ -59,19 +61,21 @@ def sample_costs(preset: str, at: float, number: int, repeat: int) -> dict:
     x = np.array(c._state.Eval(ctx))
     qd, vd, ad = (np.array(p.Eval(ctx)) for p in (c._qd, c._vd, c._ad))
     z, integral = np.zeros(c.n), np.zeros(c.nv)
-    pieces = {"input port Evals (state, q_d, v_d, a_d)": new_sample(
-        lambda: [p.Eval(ctx) for p in (c._state, c._qd, c._vd, c._ad)])}
+    pieces = {"input port Evals (state, held rest lengths)": new_sample(
+        lambda: [p.Eval(ctx) for p in (c._state, c._held if c.hold == "rate" else c._qd)])}
     if c.reference is not None:
-        pieces["reference one period ahead"] = lambda: c.reference(t + c.period)
+        pieces["reference at one time (tables)"] = lambda: c.reference(t + c.period)
     pieces["law at one state (below: its pieces)"] = lambda: c.law(x, qd, vd, ad, z, z, integral)
-    pieces["commanded acceleration"] = lambda: c.commanded_acceleration(x, qd, vd, ad, integral)
-    vdot = c.commanded_acceleration(x, qd, vd, ad, integral)[0]
+    pieces["commanded acceleration (compiled)"] = lambda: c.commanded_acceleration(x, qd, vd, ad, integral)
+    vdot = c.commanded_acceleration(x, qd, vd, ad, integral)[0].copy()
 
     def inverse_dynamics():
+        c.plant.SetPositionsAndVelocities(c._ctx, x)
         c.plant.CalcForceElementsContribution(c._ctx, c._forces)
         return c.plant.CalcInverseDynamics(c._ctx, vdot, c._forces)
-    pieces["inverse dynamics (Drake)"] = inverse_dynamics
-    pieces["cable lengths, rates, J_v (compiled)"] = lambda: c.jac.at(x)
+    pieces["inverse dynamics (Drake, three calls)"] = inverse_dynamics
+    pieces["ID + kinematics, tension solve, inversion (one compiled call)"] = lambda: c._rest_lengths_at(
+        x, vdot, qd, vd, z, z)
     L, L_dot, Jv = (np.array(a) for a in c.jac.at(x))
     tau = inverse_dynamics()
     k_s, b_s, l_a00, c_a = c.params
@@ -81,12 +85,11 @@ def sample_costs(preset: str, at: float, number: int, repeat: int) -> dict:
     A, Q = Jv[d].T, -tau - Jv[u].T @ t_u
     if r is not None:
         A, Q = A[r], Q[r]
-    pieces["tension allocation"] = lambda: allocate(A, Q, t_min=c.t_min, t_max=c.t_max, bilateral=c.bilateral)
+    pieces["tension allocation alone (allocate, with its report)"] = lambda: allocate(
+        A, Q, t_min=c.t_min, t_max=c.t_max, bilateral=c.bilateral)
     al = allocate(A, Q, t_min=c.t_min, t_max=c.t_max, bilateral=c.bilateral)
     out["allocation"] = {"method": al.method, "self_stress_states": al.self_stress_states,
                          "rows_x_cables": list(A.shape)}
-    pieces["rest lengths from tensions (compiled law)"] = lambda: c._rest_lengths(al.tensions, L[d], L_dot[d],
-                                                                                   z[d], z[d])
     out["pieces_us"] = {k: _best(f, number, repeat) for k, f in pieces.items()}
     out["per_plant_step_us"] = out["sample_us"] / out["plant_steps_per_sample"]
     return out

@@ -319,14 +319,13 @@ def _loop_law(model: Tensegrity, loop: list[int], s: Scenario, law_name: str, re
 
 
 def _reference_at(ref, expand=None):
-    """t -> (q_d, v_d, a_d) of a reference source, from a private context (the CTC's look-ahead, the
-    replay), mapped by ``expand`` (D, y0) onto a driven base's coordinates."""
-    ctx = ref.CreateDefaultContext()
-    ports = [ref.GetOutputPort(p) for p in ("q_desired", "v_desired", "a_desired")]
+    """t -> (q_d, v_d, a_d) of a reference source, read off its tables (the numbers its ports give, without
+    a context: the CTC's look-ahead, the replay), mapped by ``expand`` (D, y0) onto a driven base's
+    coordinates."""
+    tables = ref.tables
 
     def at(t: float):
-        ctx.SetTime(float(t))
-        q, v, a = (p.Eval(ctx) for p in ports)
+        q, v, a = tables.at(t)
         if expand is not None:
             D, y0 = expand
             q, v, a = D @ q + y0, D @ v, D @ a

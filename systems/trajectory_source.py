@@ -52,6 +52,28 @@ class _Tables:
     segments: int
     midpoint_error: tuple[float, float, float]   # max |interpolated - exact| of q, v, a at segment midpoints
 
+    def window(self, t: float) -> tuple[str, float]:
+        """("before" | "moving" | "after", the time to read the tables at)."""
+        if t <= self.t0:
+            return "before", t
+        if self.periodic:
+            return "moving", self.t0 + math.fmod(t - self.t0, self.t1 - self.t0)
+        return ("after", t) if t >= self.t1 else ("moving", t)
+
+    def q(self, where: str, t: float) -> np.ndarray:
+        return self.q_before if where == "before" else self.q_after if where == "after" else self.q_pp.value(t)[:, 0]
+
+    def v(self, where: str, t: float) -> np.ndarray:
+        return np.zeros(self.q_before.size) if where != "moving" else self.v_pp.value(t)[:, 0]
+
+    def a(self, where: str, t: float) -> np.ndarray:
+        return np.zeros(self.q_before.size) if where != "moving" else self.a_pp.value(t)[:, 0]
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, v, a) at time t: what the source's ports give, without a context (a controller's look-ahead)."""
+        where, t = self.window(float(t))
+        return self.q(where, t), self.v(where, t), self.a(where, t)
+
 
 def _rotation_rows(motion: ReferenceMotion | JointMotion) -> slice | None:
     """Coordinates of the free joint of the motion's platform that Drake replaces by angular velocity
@@ -155,29 +177,14 @@ def ReferenceTrajectorySource_(T):
             t = context.get_time()
             return float(t.value()) if hasattr(t, "value") else float(t)
 
-        def _window(self, t: float) -> tuple[str, float]:
-            tb = self.tables
-            if t <= tb.t0:
-                return "before", t
-            if tb.periodic:
-                return "moving", tb.t0 + math.fmod(t - tb.t0, tb.t1 - tb.t0)
-            return ("after", t) if t >= tb.t1 else ("moving", t)
-
         def _calc_q(self, context, output):
-            where, t = self._window(self._time(context))
-            tb = self.tables
-            x = tb.q_before if where == "before" else tb.q_after if where == "after" else tb.q_pp.value(t)[:, 0]
-            output.SetFromVector(x)
+            output.SetFromVector(self.tables.q(*self.tables.window(self._time(context))))
 
         def _calc_v(self, context, output):
-            where, t = self._window(self._time(context))
-            n = self.tables.q_before.size
-            output.SetFromVector(np.zeros(n) if where != "moving" else self.tables.v_pp.value(t)[:, 0])
+            output.SetFromVector(self.tables.v(*self.tables.window(self._time(context))))
 
         def _calc_a(self, context, output):
-            where, t = self._window(self._time(context))
-            n = self.tables.q_before.size
-            output.SetFromVector(np.zeros(n) if where != "moving" else self.tables.a_pp.value(t)[:, 0])
+            output.SetFromVector(self.tables.a(*self.tables.window(self._time(context))))
 
         def _calc_lengths(self, context, output):
             output.SetFromVector(self.tables.motion.cable_lengths(self._time(context)))

@@ -3,14 +3,15 @@
 Inverse statics (A = J^T, Q = gravity + loads), inverse dynamics and computed-torque control
 (A = J_v^T, Q = -(M v_dot + c - tau_g)) all ask the same question, so they share this routine:
 
-* one SVD of A gives the rank, the self-stress basis N (null space of A, orthonormal columns) and the
-  minimum-norm solution t_p (orthogonal to N), so every solution is t = t_p + N a;
+* one rank-revealing QR of A (compiled: :mod:`tensdrake.allocation_kernels`) gives the rank, the
+  self-stress basis N (null space of A, orthonormal columns) and the minimum-norm solution t_p
+  (orthogonal to N), so every solution is t = t_p + N a;
 * unique tensions (no self-stress): t = t_p (least squares); ``held`` says whether Q lies in range(A);
 * bilateral cables: t = t_p, the minimum-norm tensions (cables may push);
 * tension-only with self-stress: the least tensions that keep every cable >= t_min (and <= t_max when
   given), min ||t_p + N a||^2 subject to the bounds, a QP in the s self-stress coordinates a, solved
-  exactly as a least-distance problem (non-negative least squares, no solver tolerance; a CTC sample
-  must not pay for building a program). One self-stress state (s = 1) is an interval in a, solved in
+  exactly as a least-distance problem (a compiled non-negative least squares, no solver tolerance; a CTC
+  sample must not pay for building a program). One self-stress state (s = 1) is an interval in a, solved in
   closed form; tests hold both equal to a Clarabel program.
 
 When the bounds cannot be met, ``feasible`` is False, the minimum-norm tensions are returned and
@@ -24,17 +25,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-try:  # numba is a dependency; the module stays importable (and correct) without it
-    import numba
-except ImportError:  # pragma: no cover
-    numba = None
+from . import allocation_kernels as kernels
+from .allocation_kernels import RESIDUAL_RTOL, decompose_into, least_distance_tensions, tension_solve
 
 from .errors import ModelError
 
 # Singular values below RANK_RTOL x the largest count as zero (see tensdrake.statics for why 1e-9).
 RANK_RTOL = 1e-9
-# Equality residual below this x the load scale counts as "holds the pose".
-RESIDUAL_RTOL = 1e-8
+METHODS = ("least-squares", "min-norm", "interval", "qp")   # tension_solve's codes
 
 
 @dataclass
@@ -62,35 +60,16 @@ def _norm(x: np.ndarray) -> float:
     return math.sqrt(x.dot(x))
 
 
-def _svd_solve(A: np.ndarray, Q: np.ndarray, rtol: float) -> tuple[np.ndarray, np.ndarray]:
-    """decompose's arithmetic on a non-empty C-contiguous A (compiled when numba is there: a CTC sample
-    pays numpy's call overhead, ~20 us of a ~60 us SVD of 18 x 12)."""
-    U, sv, Vt = np.linalg.svd(A)
-    nc = A.shape[1]
-    r = 0
-    if sv.size and sv[0] > 0:
-        for k in range(sv.size):
-            if sv[k] > rtol * sv[0]:
-                r += 1
-    t_p = np.zeros(nc)
-    if r:
-        c = (np.ascontiguousarray(U[:, :r].T) @ Q) / sv[:r]
-        t_p = np.ascontiguousarray(Vt[:r].T) @ c
-    return t_p, np.ascontiguousarray(Vt[r:].T)
-
-
-if numba is not None:
-    _svd_solve = numba.njit(cache=True, nogil=True)(_svd_solve)
-
-
 def decompose(A: np.ndarray, Q: np.ndarray, rtol: float = RANK_RTOL) -> tuple[np.ndarray, np.ndarray]:
     """(t_p, N): the minimum-norm least-squares solution of A t = Q and the null-space basis of A, from
-    one SVD with one rank tolerance."""
+    one rank-revealing QR with one rank tolerance (pivots below ``rtol`` x the first count as zero)."""
     A = np.asarray(A, float)
     nc = A.shape[1]
     if not A.size:
         return np.zeros(nc), np.eye(nc)
-    return _svd_solve(np.ascontiguousarray(A), np.ascontiguousarray(Q, dtype=float), float(rtol))
+    t_p, N = np.empty(nc), np.empty((nc, nc))
+    r = decompose_into(np.ascontiguousarray(A), np.ascontiguousarray(Q, dtype=float), float(rtol), t_p, N)
+    return t_p, N[:, :nc - r].copy()
 
 
 def allocate(A, Q, t_min: float = 0.0, t_max: float = np.inf, bilateral: bool = False,
@@ -103,87 +82,32 @@ def allocate(A, Q, t_min: float = 0.0, t_max: float = np.inf, bilateral: bool = 
         raise ModelError(f"t_min = {t_min} N: must be finite and >= 0 (tension-only cables never push)")
     if not t_max > t_min:
         raise ModelError(f"t_max = {t_max} N must be above t_min = {t_min} N")
-    t_p, N = decompose(A, Q, rtol)
-    s = N.shape[1]
-    residual = _norm(A @ t_p - Q)
-    scale = max(_norm(Q), _norm(A) * _norm(t_p), 1e-12)
-    held = residual <= RESIDUAL_RTOL * scale
-
-    def result(t, method, best=None, limiting=()):
-        # (scalar reductions, not np.all/np.linalg.norm: a CTC sample pays the Python overhead)
-        lo, hi = (float(t.min()), float(t.max())) if t.size else (0.0, 0.0)
-        tol = 1e-9 * max(1.0, abs(lo), abs(hi))
-        ok = held and lo >= t_min - tol and hi <= t_max + tol
-        return Allocation(t, residual if t is t_p else _norm(A @ t - Q), method, ok and best is None, held, N,
-                          t_min, t_max, best, list(limiting))
-
-    if bilateral or not held:
-        return result(t_p, "min-norm" if s else "least-squares")
-    if s == 0:
-        return result(t_p, "least-squares")
-    if t_p.min() >= t_min and t_p.max() <= t_max:
-        return result(t_p, "qp" if s > 1 else "interval")
-    t = _bounded_interval(t_p, N[:, 0], t_min, t_max) if s == 1 else _bounded_qp(t_p, N, t_min, t_max)
-    if t is not None:
-        return result(t, "qp" if s > 1 else "interval")
-    best, limiting = best_min_tension(t_p, N)
-    return result(t_p, "qp" if s > 1 else "interval", best, limiting)
-
-
-def _bounded_interval(t_p: np.ndarray, n: np.ndarray, t_min: float, t_max: float) -> np.ndarray | None:
-    """One self-stress state: t = t_p + a n with t_min <= t <= t_max is an interval [lo, hi] of a, and
-    ||t||^2 = ||t_p||^2 + a^2 (t_p is orthogonal to n) is least at the point of it nearest 0."""
-    lo, hi = -np.inf, np.inf
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for bound, sign in ((t_min, 1.0), (t_max, -1.0)):
-            if not np.isfinite(bound):
-                continue
-            # sign * (t_p + a n) >= sign * bound  <=>  sign * n a >= sign * (bound - t_p)
-            c, d = sign * n, sign * (bound - t_p)
-            pos, neg = c > 1e-14, c < -1e-14
-            if np.any(~pos & ~neg & (d > 1e-9 * max(1.0, abs(bound)))):
-                return None   # a cable outside the self-stress already violates the bound
-            if np.any(pos):
-                lo = max(lo, float(np.max(d[pos] / c[pos])))
-            if np.any(neg):
-                hi = min(hi, float(np.min(d[neg] / c[neg])))
-    if lo > hi:
-        return None
-    return t_p + float(np.clip(0.0, lo, hi)) * n
+    nc = A.shape[1]
+    t, N = np.zeros(nc), np.eye(nc)
+    if nc:
+        code, s, residual, held, solved = tension_solve(np.ascontiguousarray(A), np.ascontiguousarray(Q), float(t_min),
+                                                        float(t_max), bool(bilateral), float(rtol), t, N)
+        N = N[:, :s].copy()
+    else:   # no cables: nothing to solve
+        code, residual, held, solved = kernels.LEAST_SQUARES, _norm(Q), not np.any(Q), True
+    best, limiting = None, []
+    if not solved:
+        best, limiting = best_min_tension(t, N)
+    lo, hi = (float(t.min()), float(t.max())) if t.size else (0.0, 0.0)
+    tol = 1e-9 * max(1.0, abs(lo), abs(hi))
+    feasible = held and solved and lo >= t_min - tol and hi <= t_max + tol
+    return Allocation(t, residual, METHODS[code], feasible, held, N, t_min, t_max, best, limiting)
 
 
 def _bounded_qp(t_p: np.ndarray, N: np.ndarray, t_min: float, t_max: float) -> np.ndarray | None:
-    """min ||t_p + N a||^2  s.t.  t_min <= t_p + N a <= t_max, in the self-stress coordinates a.
-
-    N has orthonormal columns, so with c = N^T t_p (round-off: t_p is the minimum-norm solution) the
-    cost is ||a + c||^2 + const: a least-distance problem min ||b|| s.t. G b >= h for b = a + c, solved
-    exactly (a finite active set, no tolerance) by Lawson and Hanson's reduction to non-negative least
-    squares (Solving Least Squares Problems, ch. 23): u = argmin_{u >= 0} ||[G^T; h^T] u - e_{s+1}||,
-    r = [G^T; h^T] u - e_{s+1}, b = -r[:s] / r[s]; r = 0 means no feasible b. ~40 us for 23 cables, what
-    a CTC sample can pay (a Clarabel program took ~450 us; tests hold the two equal)."""
-    from scipy.optimize import nnls
-
-    nc, s = N.shape
-    scale = max(abs(float(t_p.max())), abs(float(t_p.min())), abs(t_min), 1.0) if nc else max(abs(t_min), 1.0)
-    tp = t_p / scale                           # solve in units of the load's tension scale
-    c = N.T @ tp
-    base = tp - N @ c                          # t = base + N b
-    G, h = N, t_min / scale - base             # N b >= t_min - base
-    if np.isfinite(t_max):
-        G, h = np.vstack([N, -N]), np.r_[h, base - t_max / scale]
-    E = np.vstack([G.T, h[None, :]])
-    f = np.zeros(s + 1)
-    f[s] = 1.0
-    try:
-        w, _ = nnls(E, f, maxiter=50 * E.shape[1])
-    except RuntimeError:                       # no convergence: report no solution, as for infeasible
-        return None
-    r = E @ w - f
-    if not r[s] < -1e-12:                      # r = 0 (to round-off): the bounds exclude every b
-        return None
-    t = (base + N @ (-r[:s] / r[s])) * scale
-    tol = 1e-7 * scale
-    return t if bool(t.min() >= t_min - tol and t.max() <= t_max + tol) else None
+    """min ||t_p + N a||^2  s.t.  t_min <= t_p + N a <= t_max, in the self-stress coordinates a: the
+    least-distance problem solved exactly by a compiled Lawson-Hanson active set
+    (:func:`tensdrake.allocation_kernels.least_distance_tensions`; tests hold it equal to a Clarabel
+    program and to scipy's NNLS). None when the bounds exclude every a."""
+    t = np.empty(len(t_p))
+    ok = least_distance_tensions(np.ascontiguousarray(t_p, dtype=float), np.ascontiguousarray(N, dtype=float),
+                                 float(t_min), float(t_max), t)
+    return t if ok else None
 
 
 def max_min_tension(t_p: np.ndarray, N: np.ndarray, upper: float = np.inf, box: float | None = None,

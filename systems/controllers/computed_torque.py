@@ -7,7 +7,7 @@ At each sample the law takes the reference (q_d, v_d, a_d) and the measured stat
    into angular velocity; Table 14: Kp = 300, Ki = Kd = 0);
 2. finds the generalised force the cables must supply, tau_id = M v_dot* + c(q, v) - tau_g (Drake's
    inverse dynamics on the plant, gravity and joint damping included);
-3. allocates the tensions with THE tension solve (:func:`tensdrake.allocation.allocate`): the driven
+3. allocates the tensions with THE tension solve (:mod:`tensdrake.allocation`): the driven
    cables d supply what the others (u, at their fixed rest lengths and current strokes, force law at the
    measured state) do not, J_d^T t_d = -tau_id - J_u^T t_u; least squares / minimum norm with bilateral
    cables, the least tensions within [t_min, t_max] with tension-only ones;
@@ -20,11 +20,17 @@ At each sample the law takes the reference (q_d, v_d, a_d) and the measured stat
    them and leaves only Kp (undamped with Kd = 0), which a sampled controller cannot do for modes
    above its Nyquist frequency (measured: unstable at 1 kHz).
 
-J_v (cable length rates per generalised velocity) and the cable lengths and rates come from the joint-tree
-kinematics the cable system compiles (:mod:`tensdrake.tree_kernels`: ~6 us for 18 cables where Drake's
-point Jacobians took ~150 us; a test holds them equal to 1e-13), with the undriven cables' force law; the
-rest-length inversion is cable_law's, compiled (bit for bit). ``benchmarks/bench_ctc.py`` times a sample. ``sample_period`` 0: the law is evaluated whenever the rest lengths are (a
-continuous controller, one Python call per plant step). ``sample_period`` > 0, a discrete update at that
+One sample is Drake's inverse dynamics (three calls) between compiled steps (:mod:`tensdrake.ctc_kernels`,
+preallocated buffers): the commanded acceleration with the coordinate maps N(q), the prediction, and one
+call for the rest: J_v (cable length rates per generalised velocity), the cable lengths and rates from
+the joint-tree kinematics the cable system compiles (:mod:`tensdrake.tree_kernels`: ~6 us for 18 cables
+where Drake's point Jacobians took ~150 us; a test holds them equal to 1e-13) with the undriven cables'
+force law, the tension solve (:func:`tensdrake.allocation_kernels.tension_solve`, what
+:func:`~tensdrake.allocation.allocate` runs) and the rest-length inversion (cable_law's, bit for bit).
+Tests hold the compiled law equal to the law written with Drake's maps, numpy's SVD and scipy's NNLS.
+``benchmarks/bench_ctc.py`` times a sample.
+
+``sample_period`` 0: the law is evaluated whenever the rest lengths are (a continuous controller, one Python call per plant step). ``sample_period`` > 0, a discrete update at that
 period, with ``hold``:
 
 ``value``  the rest lengths are held between samples (zero-order hold). Measured: a stiff cable
@@ -45,6 +51,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.multibody.tree import MultibodyForces
@@ -52,10 +59,10 @@ from pydrake.systems.framework import LeafSystem
 
 from tensdrake.systems.cables import joint_tree
 from tensdrake import cable_law
-from tensdrake.allocation import allocate
+from tensdrake import ctc_kernels
+from tensdrake.allocation import METHODS, RANK_RTOL
 from tensdrake.errors import ControllerSettingError
-from tensdrake.tree_kernels import (CableWorkspace, _cable_kernel_py, cable_jacobian, cable_kernel,
-                                    rest_lengths_for_moving_tension)
+from tensdrake.tree_kernels import CableWorkspace, _cable_kernel_py, cable_jacobian, cable_kernel
 
 
 HOLDS = ("value", "rate")
@@ -87,7 +94,8 @@ class CableJacobian:
         n, self.nq, nv = attachments.num_cables, plant.num_positions(), plant.num_velocities()
         # the kernel's tensions (``tensions``): the force law at these rest lengths and the strokes given
         rest = np.ones(n) if rest_lengths is None else np.asarray(rest_lengths, float)
-        self.ws = CableWorkspace(joint_tree(plant), attachments.body_a, attachments.p_a, attachments.body_b,
+        self.tree = joint_tree(plant)
+        self.ws = CableWorkspace(self.tree, attachments.body_a, attachments.p_a, attachments.body_b,
                                  attachments.p_b, params, rest, bilateral)
         self.J = np.zeros((n, nv))
         self.tensions = self.ws.out[nv:nv + n]
@@ -106,6 +114,17 @@ class CableJacobian:
     def __call__(self, context, v) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(L, L_dot, J_v) at a plant context's positions and the velocities v."""
         return self.at(np.concatenate([self.plant.GetPositions(context), v]))
+
+
+class SampleStatus(NamedTuple):
+    """What one evaluation of the law reports about its tension solve (:func:`tensdrake.allocation.allocate`'s
+    flags): the driven tensions, the method, ``held`` (the required force lies in their span),
+    ``feasible`` (held and within the tension bounds) and the residual (N or N m)."""
+    tensions: np.ndarray
+    method: str
+    held: bool
+    feasible: bool
+    residual: float
 
 
 class ComputedTorqueController(LeafSystem):
@@ -162,13 +181,28 @@ class ComputedTorqueController(LeafSystem):
         self.jac = CableJacobian(plant, attachments, self.params, rl, bilateral)
         self._ref_jac = CableJacobian(plant, attachments, self.params, rl, bilateral)
         self._params_d = tuple(np.ascontiguousarray(p[self.d]) for p in self.params)
-        self._scratch = np.empty(len(self.d))
         self._ctx = plant.CreateDefaultContext()
         self._forces = MultibodyForces(plant)
         nq, nv = plant.num_positions(), plant.num_velocities()
         self.nq, self.nv, self.n = nq, nv, n
+        tree = self.jac.tree
+        try:
+            ctc_kernels.check_joints(tree.kind)
+        except ValueError as e:
+            raise ControllerSettingError(str(e)) from None
+        self._joints = (tree.kind, tree.q_start, tree.v_start)
+        # the compiled law's buffers, reused by every sample (the law writes, its caller copies)
+        nd = len(self.d)
         self._xr, self._zeros = np.zeros(nq + nv), np.zeros(n)
-        self._qd_p, self._vd_p, self._ad_p = np.zeros(nq), np.zeros(nv), np.zeros(nv)
+        self._x_next, self._sq, self._sv = np.zeros(nq + nv), np.zeros(nq), np.zeros(nv)
+        self._vdot, self._vdot0, self._integral, self._integral0 = (np.zeros(nv) for _ in range(4))
+        self._rl_out, self._t_d, self._scratch = np.zeros(n), np.zeros(nd), np.zeros(nd)
+        self._N = np.zeros((nd, nd))
+        self._aux_out = np.zeros(nv + 2)
+        rows = self.rows if self.rows is not None else np.arange(nv)
+        self._rows = np.ascontiguousarray(rows, dtype=np.int64)
+        self._qi, self._vi = (np.ascontiguousarray(i, dtype=np.int64) for i in (self.q_index, self.v_index))
+        self._di, self._ui = (np.ascontiguousarray(i, dtype=np.int64) for i in (self.d, self.u))
 
         self._state = self.DeclareVectorInputPort("state", nq + nv)
         self._qd = self.DeclareVectorInputPort("q_desired", nq)
@@ -200,99 +234,100 @@ class ComputedTorqueController(LeafSystem):
     def _optional(self, port, context) -> np.ndarray:
         return port.Eval(context) if port.HasValue(context) else np.zeros(self.n)
 
-    def commanded_acceleration(self, x, q_d, v_d, a_d, integral) -> tuple[np.ndarray, np.ndarray]:
-        """(v_dot*, new integral) at plant state x (plant order), reference in model order; leaves the
-        private plant context at x."""
-        nq = self.nq
-        q, v = x[:nq], x[nq:]
-        self.plant.SetPositionsAndVelocities(self._ctx, x)
-        qd_p, ad_p = self._qd_p, self._ad_p               # buffers: consumed below, never returned
-        qd_p[self.q_index], ad_p[self.v_index] = q_d, a_d
+    def commanded_acceleration(self, x, q_d, v_d, a_d, integral, out=None) -> tuple[np.ndarray, np.ndarray]:
+        """(v_dot*, new integral) at plant state x (plant order), reference in model order
+        (:func:`tensdrake.ctc_kernels.commanded_acceleration`); the arrays are ``out`` = (v_dot, integral)
+        buffers if given, else this object's, overwritten by its next call."""
+        vdot, new_integral = out if out is not None else (self._vdot, self._integral)
         g = self.gains
-        e = self.plant.MapQDotToVelocity(self._ctx, qd_p - q)
-        new_integral = integral + e * self.period
-        vdot = ad_p + g.kp * e
-        # a zero gain's term adds +-0: skipped (the same numbers)
-        if g.kd:
-            vd_p = self._vd_p
-            vd_p[self.v_index] = v_d
-            vdot += g.kd * (vd_p - v)
-        if g.ki:
-            vdot += g.ki * new_integral
+        ctc_kernels.commanded_acceleration(*self._joints, np.ascontiguousarray(x, dtype=float), self._qi, self._vi,
+                                           np.ascontiguousarray(q_d, dtype=float), np.ascontiguousarray(v_d, dtype=float),
+                                           np.ascontiguousarray(a_d, dtype=float), float(g.kp), float(g.kd),
+                                           float(g.ki), np.ascontiguousarray(integral, dtype=float), self.period,
+                                           self._sq, self._sv, vdot, new_integral)
         return vdot, new_integral
 
     def law(self, x, q_d, v_d, a_d, strokes, stroke_rates, integral):
-        """(rest lengths of every cable, new integral, allocation) at plant state x (plant order) and the
-        reference (model order)."""
+        """(rest lengths of every cable, new integral, :class:`SampleStatus`) at plant state x (plant order)
+        and the reference (model order)."""
+        x = np.ascontiguousarray(x, dtype=float)
         vdot, new_integral = self.commanded_acceleration(x, q_d, v_d, a_d, integral)
-        ctx = self._ctx
-        self.plant.CalcForceElementsContribution(ctx, self._forces)
-        tau_id = self.plant.CalcInverseDynamics(ctx, vdot, self._forces)
-        u, d = self.u, self.d
-        if self.invert_at == "reference":
-            # the nominal: cable lengths and rates of the reference, strokes zero
-            Jv = self.jac.at(x)[2]
-            xr = self._xr
-            xr[self.q_index], xr[self.nq + self.v_index] = q_d, v_d
-            if self.loop_strokes == "ignored":
-                strokes = stroke_rates = self._zeros
-            L, L_dot, _ = self._ref_jac.at(xr, strokes, stroke_rates)
-            t_u = self._ref_jac.tensions[u]
-        else:
-            L, L_dot, Jv = self.jac.at(x, strokes, stroke_rates)
-            t_u = self.jac.tensions[u]
-        # t_u: the undriven cables' force law (rest lengths rest0) from the kernel, cable_law.tension's
-        # numbers bit for bit (tests/test_cables.py)
-        r = self.rows
-        A, Q = Jv[d].T, -tau_id - Jv[u].T @ t_u
-        if r is not None:
-            A, Q = A[r], Q[r]
-        al = allocate(A, Q, t_min=self.t_min, t_max=self.t_max, bilateral=self.bilateral)
-        rl = self.rest0.copy()
-        rl[d] = self._rest_lengths(al.tensions, L[d], L_dot[d], strokes[d], stroke_rates[d])
-        return rl, new_integral, al
+        rl, status = self._rest_lengths_at(x, vdot, q_d, v_d, strokes, stroke_rates)
+        return rl.copy(), new_integral.copy(), status
 
-    def _rest_lengths(self, F, L, L_dot, delta, delta_dot) -> np.ndarray:
-        """The driven cables' rest lengths for tensions F: cable_law.rest_length_for_moving_tension,
-        compiled (the same numbers bit for bit; the law itself raises if it does not converge)."""
-        out = np.empty(len(F))
+    def _uses_strokes(self) -> bool:
+        return self.invert_at == "measured" or self.loop_strokes == "compensated"
+
+    def _rest_lengths_at(self, x, vdot, q_d, v_d, strokes, stroke_rates) -> tuple[np.ndarray, SampleStatus]:
+        """Steps 2-4 at plant state x for the commanded acceleration vdot: Drake's inverse dynamics, then
+        the compiled kinematics, tension solve and force-law inversion
+        (:func:`tensdrake.ctc_kernels.rest_lengths`). The rest lengths are this object's buffer."""
+        ctx, plant = self._ctx, self.plant
+        plant.SetPositionsAndVelocities(ctx, x)
+        plant.CalcForceElementsContribution(ctx, self._forces)
+        tau = plant.CalcInverseDynamics(ctx, vdot, self._forces)
+        at_reference = self.invert_at == "reference"
+        xr = self._xr
+        if at_reference:
+            # the nominal: cable lengths and rates of the reference (strokes zero unless compensated)
+            xr[self.q_index], xr[self.nq + self.v_index] = q_d, v_d
+        if self._uses_strokes():
+            strokes = np.ascontiguousarray(strokes, dtype=float)
+            stroke_rates = np.ascontiguousarray(stroke_rates, dtype=float)
+            ws = (self._ref_jac if at_reference else self.jac).ws
+            ws.commands[:, 1], ws.commands[:, 2] = strokes, stroke_rates
+        else:
+            strokes = stroke_rates = self._zeros
+        m, r = self.jac.ws, self._ref_jac.ws
         k_s, b_s, l_a00, c_a = self._params_d
-        delta, delta_dot = np.ascontiguousarray(delta, dtype=float), np.ascontiguousarray(delta_dot, dtype=float)
-        if rest_lengths_for_moving_tension(F, L, L_dot, k_s, b_s, l_a00, c_a, delta, delta_dot, 1e-15, 50, out,
-                                           self._scratch) < 0:
-            return cable_law.rest_length_for_moving_tension(F, L, L_dot, k_s, b_s, l_a00, c_a, delta, delta_dot)
-        return out
+        code, residual, held, feasible, converged = ctc_kernels.rest_lengths(
+            x, xr, tau, at_reference, m.ints, m.reals, m.out, r.ints, r.reals, r.out, self.jac.J, self._di, self._ui,
+            self._rows, self.rest0, k_s, b_s, l_a00, c_a, strokes, stroke_rates, self.t_min, self.t_max,
+            self.bilateral, RANK_RTOL, self._rl_out, self._t_d, self._N, self._scratch)
+        if not converged:
+            # the law's own inversion raises, naming the cable
+            o = (r if at_reference else m).out
+            n, nv, d = self.n, self.nv, self.d
+            cable_law.rest_length_for_moving_tension(self._t_d, o[nv + n:nv + 2 * n][d], o[nv + 2 * n:][d], k_s, b_s,
+                                                     l_a00, c_a, strokes[d], stroke_rates[d])
+        return self._rl_out, SampleStatus(self._t_d, METHODS[code], bool(held), bool(feasible), float(residual))
 
     def _evaluate(self, context, integral):
         return self.law(self._state.Eval(context), self._qd.Eval(context), self._vd.Eval(context),
                         self._ad.Eval(context), self._optional(self._strokes, context),
                         self._optional(self._rates, context), integral)
 
+    def _store(self, discrete_state, held_value, integral, status, aux) -> None:
+        discrete_state.set_value(self._rl, held_value)
+        miss = 0.0 if (status.held if self.bilateral else status.feasible) else 1.0
+        out = self._aux_out
+        out[:self.nv] = integral
+        out[self.nv], out[self.nv + 1] = aux[self.nv] + miss, max(aux[self.nv + 1], status.residual)
+        discrete_state.set_value(self._aux, out)
+
     def _update(self, context, discrete_state):
         aux = context.get_discrete_state(self._aux).get_value()
-        rl, integral, al = self._evaluate(context, aux[:self.nv])
-        discrete_state.set_value(self._rl, rl)
-        miss = 0.0 if (al.held if self.bilateral else al.feasible) else 1.0
-        discrete_state.set_value(self._aux, np.concatenate([integral, [aux[self.nv] + miss,
-                                                                       max(aux[self.nv + 1], al.residual)]]))
+        rl, integral, status = self._evaluate(context, aux[:self.nv])
+        self._store(discrete_state, rl, integral, status, aux)
 
     def _update_rate(self, context, discrete_state):
+        """The held spool rate: the law one period ahead (h = period + half a plant step, when the plant
+        first uses the ramp's end value) at the state predicted under the commanded acceleration, against
+        the reference there. The reference is read from ``reference`` (t -> (q_d, v_d, a_d)) at both times."""
         aux = context.get_discrete_state(self._aux).get_value()
-        x = self._state.Eval(context)
-        h = self.period + 0.5 * self.plant_step       # when the plant will first use the ramp's end value
-        # predict the state at t + h under the commanded acceleration, against the reference there
-        vdot, _ = self.commanded_acceleration(x, self._qd.Eval(context), self._vd.Eval(context),
-                                              self._ad.Eval(context), aux[:self.nv])
-        q, v = x[:self.nq], x[self.nq:]
-        x_next = np.concatenate([q + self.plant.MapVelocityToQDot(self._ctx, v * h + 0.5 * vdot * h * h),
-                                 v + vdot * h])
-        q_d, v_d, a_d = self.reference(context.get_time() + h)
-        rl, integral, al = self.law(x_next, q_d, v_d, a_d, self._optional(self._strokes, context),
-                                    self._optional(self._rates, context), aux[:self.nv])
-        discrete_state.set_value(self._rl, (rl - self._held.Eval(context)) / self.period)
-        miss = 0.0 if (al.held if self.bilateral else al.feasible) else 1.0
-        discrete_state.set_value(self._aux, np.concatenate([integral, [aux[self.nv] + miss,
-                                                                       max(aux[self.nv + 1], al.residual)]]))
+        x = np.ascontiguousarray(self._state.Eval(context))
+        t = context.get_time()
+        h = self.period + 0.5 * self.plant_step
+        q_d, v_d, a_d = self.reference(t)
+        vdot0, _ = self.commanded_acceleration(x, q_d, v_d, a_d, aux[:self.nv], out=(self._vdot0, self._integral0))
+        ctc_kernels.predict(*self._joints, x, vdot0, h, self._sv, self._x_next)
+        q_d, v_d, a_d = self.reference(t + h)
+        vdot, integral = self.commanded_acceleration(self._x_next, q_d, v_d, a_d, aux[:self.nv])
+        strokes = rates = None
+        if self._uses_strokes():
+            strokes, rates = self._optional(self._strokes, context), self._optional(self._rates, context)
+        rl, status = self._rest_lengths_at(self._x_next, vdot, q_d, v_d, strokes, rates)
+        self._store(discrete_state, (rl - self._held.Eval(context)) / self.period, integral, status, aux)
 
     def _calc_status(self, context, output):
         aux = context.get_discrete_state(self._aux).get_value()
