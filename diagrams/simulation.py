@@ -13,9 +13,10 @@ passive command's checks, step choice and messages.
 
 from __future__ import annotations
 
+import copy
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -176,6 +177,18 @@ def station_step_limit(scenario: Scenario, model: Tensegrity | None = None) -> S
     model = scenario_model(scenario, model)
     rest_lengths, *_ = operating_rest_lengths(model, scenario)
     return step_limit(model, rest_lengths)
+
+
+def structure_scenario(structure: str, model: Tensegrity | None = None) -> Scenario:
+    """The scenario of a station run on ``structure`` when none is named: the structure's own physics,
+    not a preset's. Its cables are tension-only (a model without rest lengths that tension-only cables
+    cannot hold is then held by bilateral ones from inverse statics, with a note, as its passive run is),
+    and the plant steps at the passive run's automatic stable step (:func:`step_limit`). The thesis's
+    bilateral cables and 1e-4 s step belong to its presets (``thesis``), which apply only when named."""
+    s = Scenario(structure=structure, bilateral=False)
+    plant = copy.deepcopy(s.plant)          # a pybind struct, not a dataclass
+    plant.time_step = station_step_limit(s, model).stable
+    return replace(s, plant=plant)
 
 
 def check_station_time_step(scenario: Scenario, model: Tensegrity | None = None, force: bool = False) -> StepLimit | None:

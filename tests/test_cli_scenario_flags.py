@@ -90,3 +90,23 @@ def test_a_gain_that_injects_energy_is_said(tmp_path, capsys):
     assert any("the IFF loop injected" in w and "gain 1e+12" in w for w in d["warnings"])
     assert any("strokes reached their limit" in w for w in d["warnings"])
     assert err == [f"tensdrake simulate: warning: {w}" for w in d["warnings"]]
+
+
+def test_a_structure_without_a_scenario_keeps_its_own_cables_and_stable_step(tmp_path, capsys):
+    """No preset named: the structure's tension-only cables and its passive run's automatic step, not the
+    thesis preset's bilateral cables at 1e-4 s (a tension-only structure's cables would push)."""
+    from pathlib import Path
+
+    from tensdrake import catalog
+    from tensdrake.diagrams.simulation import step_limit
+    plated = str(Path(__file__).parent / "data" / "prism4_plated.yaml")
+    s, source, flags = _resolved(plated, "--disturbance", "noise-top", "--duration", "0.05")
+    assert s.bilateral is False and source.startswith("structure's own scenario")
+    assert s.plant.time_step == step_limit(catalog.load(plated)).stable
+    assert main(["simulate", plated, "--disturbance", "noise-top", "--duration", "0.05", "--no-progress",
+                 "--out", str(tmp_path / "o")]) == 0
+    d = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert d["bilateral"] is False and d["min_tension_N"] >= 0.0 and d["time_step_s"] == s.plant.time_step
+    # a preset's settings when it is named
+    s, _, _ = _resolved("manipulator", "--preset", "thesis", "--disturbance", "pulse")
+    assert s.bilateral is True and s.plant.time_step == 1e-4

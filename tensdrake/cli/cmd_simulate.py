@@ -242,15 +242,17 @@ def _text(d) -> str:
 # The closed-loop station
 # --------------------------------------------------------------------------------------------------
 
-def _base_scenario(args):
+def _base_scenario(args, model=None):
     """(scenario, where it came from) before any flag: a file, a preset, or the default scenario."""
-    from tensdrake.diagrams.scenario import Scenario, load_scenario
+    from tensdrake.diagrams.scenario import load_scenario
     if args.preset and args.scenario:
         raise CLIError("give --preset or --scenario, not both")
     if args.scenario and not args.scenario.lower().endswith((".yaml", ".yml")):
         raise CLIError(f"--scenario: expected a .yaml file, got {args.scenario!r}")
     if not (args.scenario or args.preset):
-        return Scenario(structure=args.structure), "the default scenario"
+        # the structure's own cable model and stable step: a preset's settings only when it is named
+        from tensdrake.diagrams.simulation import structure_scenario
+        return structure_scenario(args.structure, model), "structure's own scenario (its cable model, the automatic step)"
     s = load_scenario(args.scenario or args.preset)
     what = f"--preset {args.preset}" if args.preset else f"--scenario {args.scenario}"
     if s.structure != args.structure:
@@ -260,7 +262,7 @@ def _base_scenario(args):
     return s, (f"preset {args.preset}" if args.preset else f"scenario file {args.scenario}")
 
 
-def _scenario(args):
+def _scenario(args, model=None):
     """The run's scenario: the base one with every flag given on top; and {scenario key: value} of what
     the flags set (recorded in summary.json)."""
     from dataclasses import replace
@@ -268,7 +270,7 @@ def _scenario(args):
     from tensdrake.diagrams.scenario import with_disturbance
     if args.perturb:
         raise CLIError("--perturb is for passive runs; a scenario sets its start with initial_q")
-    s, source = _base_scenario(args)
+    s, source = _base_scenario(args, model)
     flags = {}
     if args.duration is not None:
         s, flags["duration"] = replace(s, duration=args.duration), args.duration
@@ -306,7 +308,7 @@ def _run_station(args, model):
     from tensdrake.diagrams.experiments.run import result_warnings, run as run_station, write_results
     from tensdrake.diagrams.simulation import TimeStepError, check_station_time_step
     from tensdrake.diagrams.station import build_station
-    scenario, source, flags = _scenario(args)
+    scenario, source, flags = _scenario(args, model)
     dt = float(scenario.plant.time_step)
     _check_continuous_only(args, dt, f"{'--time-step' if args.time_step else 'the scenario plant.time_step'} {dt:g} s")
     where = "--log-period" if args.log_period is not None else "the scenario's log_period"
