@@ -14,7 +14,7 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import SimulatorConfig
 
-from tensdrake import catalog, checks
+from tensdrake import catalog, checks, documents
 from tensdrake.errors import ScenarioError
 from tensdrake.io import atomic_write
 from tensdrake.model import ModelError, Tensegrity
@@ -123,17 +123,23 @@ def save_scenario(scenario: Scenario, path) -> str:
 
 
 def load_scenario(path_or_preset: str, defaults: Scenario | None = None) -> Scenario:
-    """A scenario file (YAML, Drake's typed loader: an unknown key is an error) or a preset name
-    (``thesis``, ``physical``: files in tensdrake/data/scenarios)."""
+    """A scenario file (YAML, Drake's typed loader) or a preset name (``thesis``, ``physical``: files in
+    tensdrake/data/scenarios). A file that is missing, a folder, binary, truncated or not a scenario, an
+    unknown key and a value of the wrong type are each one line naming the element
+    (:mod:`tensdrake.documents`)."""
     p = Path(str(path_or_preset))
     if not p.suffix:
         p = preset_path(str(path_or_preset))
-    if not p.exists():
-        raise ScenarioError(f"scenario file {str(p)!r} does not exist")
+    where = f"scenario {str(p)!r}"
     try:
-        return yaml_load_typed(schema=Scenario, filename=str(p), defaults=defaults or Scenario())
-    except RuntimeError as e:
-        raise ScenarioError(f"scenario {str(p)!r}: {str(e).splitlines()[0]}") from None
+        text = documents.read_text(p, "scenario")
+        documents.check(documents.parse(text, where), Scenario, where)
+    except documents.DocumentError as e:
+        raise ScenarioError(str(e)) from None
+    try:
+        return yaml_load_typed(schema=Scenario, data=text, defaults=defaults or Scenario())
+    except (RuntimeError, ValueError, TypeError) as e:     # what the check above does not foresee
+        raise ScenarioError(f"{where}: {str(e).splitlines()[0]}") from None
 
 
 def preset_path(name: str):

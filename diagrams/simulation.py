@@ -32,7 +32,7 @@ from tensdrake.model import ModelError, Tensegrity
 
 from .equilibrium import EquilibriumError, home_rest_lengths
 from .experiments.monitor import MonitorConfig
-from .experiments.run import RunError, package_versions, run as run_station
+from .experiments.run import RunError, labelled, package_versions, run as run_station
 from .scenario import Scenario, scenario_model
 from .station import build_station, operating_rest_lengths
 from .modes import linearized_state_matrix, multibody_modes
@@ -51,6 +51,7 @@ STABLE_LIMIT_FRACTION = 0.9
 MAX_TIME_STEP = 1e-3  # s: the automatic step never exceeds it (the thesis's solver step)
 DEFAULT_INTEGRATOR, DEFAULT_ACCURACY, DEFAULT_MAX_STEP = "runge_kutta3", 1e-3, 1e-3   # continuous plant
 RECORDING_FPS = 64.0  # = the visualisers' default publish rate, so every frame is a published state
+PASSIVE_SERIES = ("q", "v", "tensions", "lengths")
 
 
 class SimulationError(RunFailure):
@@ -118,6 +119,8 @@ class SimulationResult:
     html: str | None = None  # the recording, when asked for
     q_names: list[str] = field(default_factory=list)
     cpu_s: float = math.nan  # process CPU time of the run (wall time counts other processes' load too)
+    names: dict = field(default_factory=dict)   # q, v, tensions, lengths -> one label per column
+    units: dict = field(default_factory=dict)   # ... -> the unit (one, or one per column where they differ)
 
     @property
     def realtime_factor(self) -> float:
@@ -321,7 +324,8 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
     return SimulationResult(run.t, run.series["q"], run.series["v"], run.series["tensions"], run.series["lengths"],
                             sm["sim_time_s"], sm["wall_s"], sm["build_s"], run.steps, settings,
                             None if rest_lengths is None else np.asarray(rest_lengths, float), run.html,
-                            run.q_names, sm["cpu_s"])
+                            run.q_names, sm["cpu_s"],
+                            {k: run.names[k] for k in PASSIVE_SERIES}, {k: run.units[k] for k in PASSIVE_SERIES})
 
 
 def _describe_start(initial_q, initial_v, perturb: float) -> str:
@@ -359,14 +363,14 @@ def _initial(model: Tensegrity, values, what: str, size: int) -> np.ndarray:
 
 def write_outputs(result: SimulationResult, out_dir: str | Path, html_path: str | Path | None = None,
                   extra: dict | None = None) -> dict:
-    """timeseries.npz (t, q, v, tensions, lengths, q_names) then summary.json, each written atomically
+    """timeseries.npz (t, q, v, tensions, lengths, q_names; ``X.names`` and ``X.unit`` beside each) then summary.json, each written atomically
     (temp file + rename), the summary last: a directory with a summary is complete. ``extra`` entries
     (e.g. the command line's settings) go into the summary too."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     with atomic_write(out / "timeseries.npz", "wb") as f:
-        np.savez(f, t=result.t, q=result.q, v=result.v, tensions=result.tensions, lengths=result.lengths,
-                 q_names=np.array(result.q_names))
+        arrays = {"t": result.t, "q": result.q, "v": result.v, "tensions": result.tensions, "lengths": result.lengths}
+        np.savez(f, **labelled(arrays, result.names, result.units), q_names=np.array(result.q_names))
     files = {"timeseries": str(out / "timeseries.npz")}
     if html_path is not None and result.html is not None:
         with atomic_write(html_path) as f:

@@ -186,9 +186,8 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
         builder.Connect(base_ports[dist.BASE_COMMAND_PORT], driven.command)
         for name in (dist.BASE_POSE_PORT, dist.BASE_VELOCITY_PORT):
             builder.ExportOutput(base_ports[name], name)
-        notes.append(f"the base follows its prescribed motion through a stiff velocity servo (tuned "
-                     f"{_hertz(s.base_motion.drive_frequency)}, far above the structure's modes, so that it moves "
-                     f"as commanded: tensdrake.diagrams.disturbances)")
+        notes.append(f"the base moved as prescribed by a stiff velocity servo (tuned {_hertz(s.base_motion.drive_frequency)}, "
+                     f"far above the structure's modes: tensdrake.diagrams.disturbances)")
     else:
         mp = build_plant(builder, model, dt, **options)
     plant = mp.plant

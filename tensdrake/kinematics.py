@@ -310,11 +310,37 @@ class Kinematics:
 
     @cached_property
     def q_names(self) -> list[str]:
-        labels = {"weld": [], "ball": ["roll", "pitch", "yaw"], "universal": ["x", "y"], "revolute": ["angle"],
-                  "ball_on_line": ["slide", "roll", "pitch", "yaw"],
-                  "ball_on_plane": ["slide_u", "slide_v", "roll", "pitch", "yaw"],
-                  "free": ["roll", "pitch", "yaw", "x", "y", "z"]}
-        return [f"{j.name}.{lab}" for j in self._model_order for lab in labels[j.kind]]
+        """``joint.coordinate`` of each generalised coordinate, model order (e.g. ``top.roll``, ``U1.x``)."""
+        return [f"{j.name}.{lab}" for j in self._model_order for lab, _ in _COORDINATES[j.kind]]
+
+    @cached_property
+    def q_units(self) -> list[str]:
+        """The unit of each coordinate of :attr:`q_names`: ``rad`` (angles) or ``m`` (translations)."""
+        return [unit for j in self._model_order for _, unit in _COORDINATES[j.kind]]
+
+    @cached_property
+    def v_names(self) -> list[str]:
+        """``joint.velocity`` of each of Drake's generalised velocities, model order: the angular velocity
+        ``wx wy wz`` of a ball or free joint (not the rate of its roll-pitch-yaw angles), ``vx vy vz`` the
+        free joint's translational velocity, ``<coordinate>_dot`` the rate of any other coordinate."""
+        return [f"{j.name}.{lab}" for j in self._model_order for lab, _ in _VELOCITIES[j.kind]]
+
+    @cached_property
+    def v_units(self) -> list[str]:
+        """The unit of each velocity of :attr:`v_names`: ``rad/s`` or ``m/s``."""
+        return [unit for j in self._model_order for _, unit in _VELOCITIES[j.kind]]
+
+
+# (name, unit) of each joint kind's coordinates and Drake generalised velocities, in Drake's order
+_ANGLES = [("roll", "rad"), ("pitch", "rad"), ("yaw", "rad")]
+_SPIN = [("wx", "rad/s"), ("wy", "rad/s"), ("wz", "rad/s")]
+_COORDINATES = {"weld": [], "ball": _ANGLES, "universal": [("x", "rad"), ("y", "rad")], "revolute": [("angle", "rad")],
+                "ball_on_line": [("slide", "m"), *_ANGLES], "ball_on_plane": [("slide_u", "m"), ("slide_v", "m"), *_ANGLES],
+                "free": [*_ANGLES, ("x", "m"), ("y", "m"), ("z", "m")]}
+_VELOCITIES = {"weld": [], "ball": _SPIN, "universal": [("x_dot", "rad/s"), ("y_dot", "rad/s")],
+               "revolute": [("angle_dot", "rad/s")], "ball_on_line": [("slide_dot", "m/s"), *_SPIN],
+               "ball_on_plane": [("slide_u_dot", "m/s"), ("slide_v_dot", "m/s"), *_SPIN],
+               "free": [*_SPIN, ("vx", "m/s"), ("vy", "m/s"), ("vz", "m/s")]}
 
 
 def axis_angle_c(axis, a):

@@ -58,7 +58,7 @@ def test_text_output_and_ga(capsys):
     (["planar", "--criterion", "degc", "--n", "1", "--ops", "3"], "tower only"),
     (["tower", "--criterion", "sensitivity", "--n", "2"], "S3 simplex"),
     (["s3-simplex", "--criterion", "sensitivity", "--n", "2", "--ops", "2"], "vibration criteria"),
-    (["s3-simplex", "--criterion", "sensitivity", "--n", "2", "--table", "/nonexistent.csv"], "no such file"),
+    (["s3-simplex", "--criterion", "sensitivity", "--n", "2", "--table", "/nonexistent.csv"], "does not exist"),
     (["tower", "--criterion", "degc", "--n", "2", "--ops", "0", "--time-limit", "-1"], "--time-limit"),
 ])
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, msg):

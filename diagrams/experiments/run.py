@@ -40,6 +40,7 @@ from tensdrake.io import atomic_write, write_json
 from tensdrake.errors import RunFailure
 from tensdrake.kinematics import rpy_matrix
 from tensdrake.model import ModelError
+from tensdrake.systems.disturbances import BASE_NAMES
 
 from ..scenario import Scenario, loop_law_name, save_scenario
 from ..station import Station
@@ -66,14 +67,84 @@ class RunError(RunFailure):
 
 @dataclass
 class RunResult:
+    """What a station run returns (:func:`run`); :func:`write_results` stores it.
+
+    ``scenario``  the settings that ran (:class:`~tensdrake.diagrams.scenario.Scenario`)
+    ``t``         sample times, s (one row of every series each ``scenario.log_period``)
+    ``series``    name -> array (samples, columns): ``q``, ``v`` (model order: ``q_names``, Drake's
+                  velocities), ``tensions`` and ``lengths`` (N, m, every cable), ``platform_pose`` /
+                  ``platform_velocity``, ``q_reference``, ``rest_lengths``, ``ctc_status``, the loop
+                  cables' ``sensed_tensions``, ``commanded_strokes``, ``strokes``, ``stroke_rates``,
+                  ``power``, the disturbance's ``top_wrench`` and ``base_pose``: those the station has
+    ``names``     name -> one label per column (``tensions``: ``C1`` ..; ``q``: ``top.roll`` ..)
+    ``units``     name -> the unit of the series (one string), or one per column where they differ
+                  (``q``: rad or m)
+    ``q_names``   the coordinates' names (= ``names["q"]``)
+    ``summary``   the figures of the run (see the module docstring), as written to summary.json
+    ``steps``     discrete updates (or integrator steps of a continuous plant)
+    ``html``      the Meshcat replay when recorded, ``notes`` what the station said about its set-up
+
+    ``result.column("tensions", "C9")`` is one column by its label.
+    """
     scenario: Scenario
     t: np.ndarray
-    series: dict[str, np.ndarray]       # name -> (samples, width), model order for q and v
+    series: dict[str, np.ndarray]
     q_names: list[str]
     summary: dict
     steps: int
     html: str | None = None
     notes: list[str] = field(default_factory=list)
+    names: dict[str, list[str]] = field(default_factory=dict)
+    units: dict[str, str | list[str]] = field(default_factory=dict)
+
+    def column(self, series: str, name: str) -> np.ndarray:
+        """The column of ``series`` labelled ``name`` (e.g. ``column("tensions", "C9")``)."""
+        if series not in self.series:
+            raise KeyError(f"no series {series!r} in this run: {', '.join(self.series)}")
+        labels = self.names[series]
+        if name not in labels:
+            raise KeyError(f"{series} has no column {name!r}: {', '.join(labels)}")
+        return self.series[series][:, labels.index(name)]
+
+
+def series_labels(station: Station, keys) -> tuple[dict[str, list[str]], dict[str, str | list[str]]]:
+    """(names, units) of the logged series ``keys`` of ``station``: one label per column, and the unit
+    (one string, or one per column where they differ)."""
+    kin, model = station.model_plant.kinematics, station.model
+    cables = [c.name for c in model.cables]
+    loop = [cables[k - 1] for k in station.loop_cables]
+    # the platform's pose and velocity under its free joint's names, as in q and v
+    top = model.joint_of(station.top_platform).name if station.top_platform else "platform"
+    pose = [f"{top}.{a}" for a in ("roll", "pitch", "yaw", "x", "y", "z")]
+    velocity = [f"{top}.{a}" for a in ("wx", "wy", "wz", "vx", "vy", "vz")]
+    table = {"q": (kin.q_names, kin.q_units), "v": (kin.v_names, kin.v_units),
+             "q_reference": (kin.q_names, kin.q_units),
+             "tensions": (cables, "N"), "lengths": (cables, "m"), "rest_lengths": (cables, "m"),
+             "platform_pose": (pose, ["rad"] * 3 + ["m"] * 3), "platform_velocity": (velocity, ["rad/s"] * 3 + ["m/s"] * 3),
+             "ctc_status": (["allocation_misses", "max_residual"], ["samples", "N or N m"]),
+             "sensed_tensions": (loop, "N"), "commanded_strokes": (loop, "m"), "strokes": (loop, "m"),
+             "stroke_rates": (loop, "m/s"), "power": (loop, "W"),
+             "top_wrench": (["Fx", "Fy", "Fz", "Tx", "Ty", "Tz"], ["N"] * 3 + ["N m"] * 3),
+             "base_pose": (list(BASE_NAMES), ["m"] * 3 + ["rad"] * 3)}
+    names, units = {}, {}
+    for key in keys:
+        n, u = table[key]
+        names[key] = list(n)
+        u = u if isinstance(u, str) else list(u)
+        units[key] = u[0] if not isinstance(u, str) and len(set(u)) == 1 else u
+    return names, units
+
+
+def labelled(arrays: dict[str, np.ndarray], names: dict, units: dict) -> dict[str, np.ndarray]:
+    """``arrays`` with ``X.names`` and ``X.unit`` beside every labelled ``X`` (and ``t.unit``), for np.savez."""
+    out = dict(arrays)
+    if "t" in arrays:
+        out["t.unit"] = np.array("s")
+    for key in arrays:
+        if key in names:
+            out[f"{key}.names"] = np.array(names[key])
+            out[f"{key}.unit"] = np.array(units[key])
+    return out
 
 
 def package_versions() -> dict:
@@ -245,7 +316,9 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
                     "steps": int(steps), "realtime_factor": float(context.get_time()) / wall if wall > 0 else math.inf,
                     "samples": int(len(t)), "duration_s": float(s.duration), "time_step_s": float(dt),
                     "log_period_s": s.log_period, "versions": package_versions()})
-    return RunResult(s, t, series, list(mp.kinematics.q_names), summary, int(steps), html, list(station.notes))
+    names, units = series_labels(station, series)
+    return RunResult(s, t, series, list(mp.kinematics.q_names), summary, int(steps), html, list(station.notes),
+                     names, units)
 
 
 def error_series(q, q_ref, q_names: list[str], joint: str) -> tuple[np.ndarray, np.ndarray]:
@@ -340,7 +413,8 @@ def write_results(result: RunResult, out_dir, html_path=None) -> dict:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     with atomic_write(out / "timeseries.npz", "wb") as f:
-        np.savez(f, t=result.t, q_names=np.array(result.q_names), **result.series)
+        np.savez(f, **labelled({"t": result.t, **result.series}, result.names, result.units),
+                 q_names=np.array(result.q_names))
     save_scenario(result.scenario, out / "scenario.yaml")
     files = {"timeseries": str(out / "timeseries.npz"), "scenario": str(out / "scenario.yaml")}
     if html_path is not None and result.html is not None:

@@ -13,7 +13,8 @@ rank among all placements of its size).
 
 from __future__ import annotations
 
-from .common import CLIError, add_command, cable_numbers, emit, load_structure
+from ..io import atomic_write
+from .common import CLIError, add_command, add_output, cable_numbers, emit, load_structure
 
 CRITERIA = ("sensitivity", "degc", "dego", "debi")
 MAX_ROUNDS = 8
@@ -59,8 +60,8 @@ def register(sub):
                    help="vibration criteria: solve the sizes in parallel on this many local processes (sweep runner)")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="vibration criteria: solve the sizes on a dask.distributed scheduler (tcp://host:port)")
-    p.add_argument("--plot", metavar="FILE", help="save a figure (PNG/PDF): the curves for --n all, else the "
-                                                  "chosen cables on the structure")
+    add_output(p, "--plot", directory=False, suffixes=(".png", ".pdf", ".svg"), metavar="FILE.png",
+               help="save a figure (PNG, PDF or SVG): the curves for --n all, else the chosen cables on the structure")
     p.add_argument("--iterate", action="store_true",
                    help="a structure placed through the multibody model (a free platform): move the piezo stacks to "
                         "the choice and place again on the moved structure, until the choice repeats (at most "
@@ -121,12 +122,9 @@ def run(args):
         extra = {}
     else:
         ops, notes = _operating_points(model, args)
-        ops, fixed = placement.without_fixed_cables(model, ops)
-        if fixed:
-            notes = dict(notes, left_out={model.cables[k - 1].name: why for k, why in fixed.items()})
         N = len(ops[0].candidates)
         if n != "all" and n > N:
-            raise CLIError(f"--n {n}: {model.name} has {N} cables" + (" that a motion lengthens" if fixed else ""))
+            raise CLIError(f"--n {n}: {model.name} has {N} cables")
         res = study.vibration_study(ops, args.criterion, n, args.solver, basis_free=not args.per_mode,
                                     multi_op=args.multi_op, sweep=sweep, **kw)
         if args.iterate:
@@ -199,18 +197,16 @@ def _plot(args, model, records, positions, res):
     else:
         fig = plots.placement_figure(model, records, positions, f"{model.name}: best {args.criterion} placement")
     try:
-        fig.savefig(args.plot, dpi=120)
-    except (OSError, ValueError) as e:
-        raise CLIError(f"--plot {args.plot}: {e}") from None
+        with atomic_write(args.plot, "wb") as f:     # complete or not at all
+            fig.savefig(f, format=args.plot.rsplit(".", 1)[-1].lower(), dpi=120)
+    except OSError as e:
+        raise CLIError(f"--plot {args.plot}: cannot write it ({e.strerror or e})") from None
 
 
 def _text(out) -> str:
     records = out if isinstance(out, list) else [out]
     r0 = records[0]
     lines = [f"{r0['structure']}: {r0['criterion']} placement, solver {r0['solver']}"]
-    if r0.get("left_out"):
-        lines.append(f"  left out (no motion changes their length): "
-                     + "; ".join(f"{c} ({why})" for c, why in r0["left_out"].items()))
     for r in records:
         proof = "proven optimal" if r["proven_optimal"] else ("not proven" if r["gap"] is None
                                                               else f"gap <= {r['gap']:.3g}")

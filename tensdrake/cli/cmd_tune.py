@@ -12,7 +12,8 @@ import time
 
 import numpy as np
 
-from .common import THESIS_STRUCTURE, CLIError, add_command, cable_numbers, emit, load_structure, parse_floats
+from .. import documents
+from .common import THESIS_STRUCTURE, CLIError, add_command, add_output, cable_numbers, emit, load_structure, parse_floats
 
 THESIS_TIMES = "0.5,0.75,1.0,1.25,1.5"   # Table 16: 0, T/4, T/2, 3T/4, T of the ch. 8 trajectory
 COMPARED = ("single", "multi", "dvf", "ppf", "central")
@@ -64,8 +65,9 @@ def register(sub):
                         "(new rest lengths, eq. 9.30); a prestressed structure such as manipulator-prestressed")
     p.add_argument("--plants", metavar="FILE.npz", help="use the plant written by `tensdrake plant --out` instead of "
                                                          "linearising again")
-    p.add_argument("--plot", metavar="DIR", help="write the singular-value bounds (Figs. 59-62) and damping against gain "
-                                                 "(root locus, Fig. 26) as PNG into DIR")
+    add_output(p, "--plot", directory=True,
+               help="write the singular-value bounds (Figs. 59-62) and damping against gain (root locus, Fig. 26) as "
+                    "PNG into DIR")
     p.add_argument("--robustness", action="store_true",
                    help="also check the tuned loop on plants with the cables' stiffness and the masses +-20 %% "
                         "(linearises the structure four more times)")
@@ -101,6 +103,7 @@ def run(args):
     model = load_structure(args.structure)
     if args.piezo_cables:
         model = piezo_model(model, args.piezo_cables, args.plants)
+    run_tensions = _read_run_tensions(args.loop_tensions, model) if args.loop_tensions else None
     problem, plant_info = build_problem(model, args)
     thesis = model.name == THESIS_STRUCTURE     # the thesis figures are of its structure
     variants = _perturbed_problems(model, args, problem) if args.robustness else None
@@ -114,7 +117,7 @@ def run(args):
     law = make_law(problem, args.law, args.with_highpass, args.highpass_hz)
     history = None
     if args.trajectory_stroke is not None:
-        history = (_run_loop_tensions(args.loop_tensions, model, problem.cables) if args.loop_tensions
+        history = (_run_loop_tensions(run_tensions, args.loop_tensions, model, problem.cables) if args.loop_tensions
                    else reference_loop_tensions(model, problem.cables))
     result = _tune(problem, law, args, args.as_thesis, history)
     data = report(problem, law, result, args.plant, thesis)
@@ -169,20 +172,21 @@ def reference_loop_tensions(model, cables, step: float = TRAJECTORY_STEP_S):
     return LoopTensions(times, F, list(cables), "inverse dynamics along the reference")
 
 
-def _run_loop_tensions(path, model, cables):
-    from ..control.tuning import LoopTensions, TuningError
+def _read_run_tensions(path, model):
+    """(t, tensions) of a run's timeseries.npz, read before any work (a bad file fails at once)."""
+    d = documents.read_npz(path, "--loop-tensions", ("t", "tensions"), "the timeseries.npz of `tensdrake simulate`")
+    t, T = np.asarray(d["t"], float), np.asarray(d["tensions"], float)
+    n = len(model.cables)
+    if T.ndim != 2 or T.shape[1] != n:
+        raise CLIError(f"--loop-tensions {path}: {T.shape[1] if T.ndim == 2 else '?'} cables, {model.name} has {n}")
+    return t, T
+
+
+def _run_loop_tensions(run, path, model, cables):
+    from ..control.tuning import LoopTensions
     names = [c.name for c in model.cables]
-    try:
-        d = np.load(path)
-        t, T = np.asarray(d["t"], float), np.asarray(d["tensions"], float)
-    except (OSError, KeyError, ValueError) as e:
-        raise CLIError(f"--loop-tensions {path}: not the timeseries.npz of `tensdrake simulate` ({e})") from None
-    if T.ndim != 2 or T.shape[1] != len(names):
-        raise CLIError(f"--loop-tensions {path}: {T.shape[1] if T.ndim == 2 else '?'} cables, {model.name} has {len(names)}")
-    try:
-        return LoopTensions(t, T[:, [names.index(c) for c in cables]], list(cables), f"run {path}")
-    except TuningError as e:
-        raise CLIError(f"--loop-tensions {path}: {e}") from None
+    t, T = run
+    return LoopTensions(t, T[:, [names.index(c) for c in cables]], list(cables), f"run {path}")
 
 
 def trajectory_stroke_report(law, result, history, limit_um) -> dict:
@@ -413,17 +417,18 @@ def problem_of(model, plants, times, rest, variant: str, hold: str = "dynamics")
 
 def _read_plants(path, variant):
     import control
+    kind = "a plant file of `tensdrake plant --out`"
+    d = documents.read_npz(path, "--plants", ("settings_json", "input_names", "output_names", "times_s", "A_0"), kind)
     try:
-        d = np.load(path)
         settings = json.loads(str(d["settings_json"]))
-        n = sum(1 for k in d.files if k.startswith("A_"))
+        n = sum(1 for k in d if k.startswith("A_"))
         ins, outs = [str(s) for s in d["input_names"]], [str(s) for s in d["output_names"]]
         plants = [control.ss(d[f"A_{k}"], d[f"B_{k}"], d[f"C_{k}"], d[f"D_{k}"], inputs=ins, outputs=outs)
                   for k in range(n)]
         rest = [d[f"rest_lengths_{k}"] for k in range(n)]
         times = [float(t) for t in d["times_s"]]
-    except (OSError, KeyError, ValueError) as e:
-        raise CLIError(f"--plants {path}: not a plant file of `tensdrake plant --out` ({e})") from None
+    except (KeyError, ValueError) as e:
+        raise CLIError(f"--plants {path}: not {kind} (its arrays do not fit: {e})") from None
     if settings.get("plant") != variant:
         raise CLIError(f"--plants {path}: holds plant {settings.get('plant')!r}, not --plant {variant}")
     return plants, times, rest

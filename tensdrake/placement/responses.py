@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import io
 import itertools
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,7 +36,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .. import catalog, fem
+from .. import catalog, documents, fem
 from ..model import ModelError, Tensegrity
 
 TASK_DOFS = ("xtilt", "ytilt", "zrot", "xshear", "yshear", "zext")
@@ -99,27 +100,25 @@ def read_csv(path) -> ResponseTable:
     """A user's table: a header ``cable,xtilt,ytilt,zrot,xshear,yshear,zext`` and one row per cable
     (cable label or 1-based number; degrees and mm)."""
     p = Path(path)
-    if not p.exists():
-        raise ModelError(f"{p}: no such file")
-    with open(p, newline="") as f:
-        rows = [r for r in csv.reader(f) if r and any(x.strip() for x in r)]
+    text = documents.read_text(p, "response table", "a CSV file")     # missing, a folder, binary: one line
+    rows = [r for r in csv.reader(io.StringIO(text, newline="")) if r and any(x.strip() for x in r)]
     if not rows:
-        raise ModelError(f"{p}: empty response table")
+        raise ModelError(f"response table {str(p)!r} is empty")
     head = [h.strip().lower() for h in rows[0]]
     if head != ["cable", *TASK_DOFS]:
-        raise ModelError(f"{p}: header must be 'cable,{','.join(TASK_DOFS)}' (got {','.join(rows[0])})")
+        raise ModelError(f"response table {str(p)!r}: the header must be 'cable,{','.join(TASK_DOFS)}' (got {','.join(rows[0])})")
     cables, values = [], []
     for k, r in enumerate(rows[1:], start=2):
         if len(r) != len(head):
-            raise ModelError(f"{p}, line {k}: {len(r)} fields, expected {len(head)}")
+            raise ModelError(f"response table {str(p)!r}, line {k}: {len(r)} fields, expected {len(head)}")
         try:
             values.append([float(x) for x in r[1:]])
         except ValueError:
-            raise ModelError(f"{p}, line {k}: responses must be numbers (got {r[1:]})") from None
+            raise ModelError(f"response table {str(p)!r}, line {k}: responses must be numbers (got {r[1:]})") from None
         label = r[0].strip()
         cables.append(f"C{label}" if label.isdigit() else label)
     if len(set(cables)) != len(cables):
-        raise ModelError(f"{p}: a cable appears twice")
+        raise ModelError(f"response table {str(p)!r}: a cable appears twice")
     return ResponseTable(np.array(values), cables, f"file {p}")
 
 
