@@ -226,3 +226,40 @@ def home_rest_lengths(model: Tensegrity, bilateral: bool = False) -> HomeRestLen
 # them); kept so that older callers still import. New code: home_rest_lengths / HomeRestLengths.
 operating_point = home_rest_lengths
 OperatingPoint = HomeRestLengths
+
+
+# --------------------------------------------------------------------------------------------------
+# Settling a hand-written structure
+# --------------------------------------------------------------------------------------------------
+
+@dataclass
+class Settled:
+    """A structure moved to where its own rest lengths hold it (:func:`settle`)."""
+    model: Tensegrity              # nodes and platforms at the equilibrium, rest lengths kept (prestress dropped)
+    equilibrium: EquilibriumResult
+    displacement: float            # m, the largest node displacement from the given positions
+    tolerance: float               # the relative residual the solve reached at most (RTOL)
+    slack_cables: list[int]        # 1-based, tension-only cables slack at the equilibrium
+
+
+def settle(model: Tensegrity, bilateral: bool = False, rtol: float = RTOL) -> Settled:
+    """Where ``model`` comes to rest under gravity with its own rest lengths (or prestress): the static
+    equilibrium of :func:`solve_equilibrium` (every generalised force below ``rtol`` x the force scale,
+    the largest tension or weight times the structure's size), found from the given positions, and the
+    model moved there rigidly body by body (``tensdrake.prestress.model_at_pose``), each cable keeping
+    its rest length. A hand-written structure is an equilibrium only to the digits its coordinates
+    were written with; the settled one is one to the solve's tolerance."""
+    from tensdrake.prestress import model_at_pose
+    missing = [c.name for c in model.cables if c.rest_length is None]
+    if missing:
+        raise ModelError(f"{model.name}: cables {', '.join(missing)} have neither a rest length nor a prestress: "
+                         f"settling keeps each cable's rest length (give them, or find them by inverse statics "
+                         f"with `tensdrake statics`)")
+    eq = solve_equilibrium(model, bilateral=bilateral, rtol=rtol)
+    moved = model_at_pose(model, eq.q).with_rest_lengths([c.rest_length for c in model.cables])
+    shift = float(np.max(np.linalg.norm(Kinematics(model).node_positions(eq.q) - model.positions(), axis=1)))
+    note = f"settled under gravity ({shift * 1e3:.3g} mm from the given positions)"
+    from dataclasses import replace
+    moved = replace(moved, description=f"{model.description}; {note}" if model.description else note)
+    slack = [] if bilateral else [i + 1 for i, t in enumerate(eq.tensions) if t <= 0.0]
+    return Settled(moved, eq, shift, rtol, slack)

@@ -117,27 +117,37 @@ class LinearizationDiagram:
         b.Connect(wrench.get_output_port(), forces.get_input_port(1))
         b.Connect(forces.get_output_port(), plant.get_applied_spatial_force_input_port())
         # one input: [wrench, strokes of stroke_cables, their rates] -> scatter into n-vectors
-        split = b.AddSystem(Demultiplexer([6, na, na]))
-        S = np.zeros((n, na))
-        S[np.array(self.stroke_cables, dtype=int) - 1, np.arange(na)] = 1.0
-        to_strokes, to_rates = b.AddSystem(MatrixGain(S)), b.AddSystem(MatrixGain(S))
+        # (without stroke cables the input is the wrench alone and the strokes are zero: Drake's
+        # Demultiplexer refuses an output of size 0)
+        split = b.AddSystem(Demultiplexer([6, na, na] if na else [6]))
         b.Connect(split.get_output_port(0), wrench.get_input_port())
-        b.Connect(split.get_output_port(1), to_strokes.get_input_port())
-        b.Connect(split.get_output_port(2), to_rates.get_input_port())
-        b.Connect(to_strokes.get_output_port(), cables.GetInputPort("strokes"))
-        b.Connect(to_rates.get_output_port(), cables.GetInputPort("stroke_rates"))
+        if na:
+            S = np.zeros((n, na))
+            S[np.array(self.stroke_cables, dtype=int) - 1, np.arange(na)] = 1.0
+            to_strokes, to_rates = b.AddSystem(MatrixGain(S)), b.AddSystem(MatrixGain(S))
+            b.Connect(split.get_output_port(1), to_strokes.get_input_port())
+            b.Connect(split.get_output_port(2), to_rates.get_input_port())
+            strokes, rates = to_strokes.get_output_port(), to_rates.get_output_port()
+        else:
+            strokes = b.AddSystem(ConstantVectorSource(np.zeros(n))).get_output_port()
+            rates = b.AddSystem(ConstantVectorSource(np.zeros(n))).get_output_port()
+        b.Connect(strokes, cables.GetInputPort("strokes"))
+        b.Connect(rates, cables.GetInputPort("stroke_rates"))
         b.ExportInput(split.get_input_port(), "inputs")
         # one output: [body velocity, sensed tensions]
         vel = b.AddSystem(BodyVelocity(mp.body_indices[body], plant.num_bodies()))
         b.Connect(plant.get_body_spatial_velocities_output_port(), vel.get_input_port())
-        Sy = np.zeros((ny, n))
-        Sy[np.arange(ny), np.array(self.sensed_cables, dtype=int) - 1] = 1.0
-        pick = b.AddSystem(MatrixGain(Sy))
-        b.Connect(cables.GetOutputPort("tensions"), pick.get_input_port())
-        out = b.AddSystem(Multiplexer([6, ny]))
-        b.Connect(vel.get_output_port(), out.get_input_port(0))
-        b.Connect(pick.get_output_port(), out.get_input_port(1))
-        b.ExportOutput(out.get_output_port(), "outputs")
+        if ny:
+            Sy = np.zeros((ny, n))
+            Sy[np.arange(ny), np.array(self.sensed_cables, dtype=int) - 1] = 1.0
+            pick = b.AddSystem(MatrixGain(Sy))
+            b.Connect(cables.GetOutputPort("tensions"), pick.get_input_port())
+            out = b.AddSystem(Multiplexer([6, ny]))
+            b.Connect(vel.get_output_port(), out.get_input_port(0))
+            b.Connect(pick.get_output_port(), out.get_input_port(1))
+            b.ExportOutput(out.get_output_port(), "outputs")
+        else:
+            b.ExportOutput(vel.get_output_port(), "outputs")
         # a constant generalised force, set per operating point to hold a freed base in place
         self._hold = b.AddSystem(ConstantVectorSource(np.zeros(plant.num_velocities())))
         b.Connect(self._hold.get_output_port(), plant.get_applied_generalized_force_input_port())

@@ -27,6 +27,9 @@ import numpy as np
 
 from tensdrake.model import ModelError, Tensegrity
 
+# The largest generalised acceleration at rest (m/s^2 or rad/s^2) of an operating point: a settled structure
+# (`tensdrake settle`, relative force residual 1e-9) is at ~2e-9; a hand-written one at 1e-4 .. 10.
+EQUILIBRIUM_TOLERANCE = 1e-6
 THESIS_OPERATING_POINTS = 5     # t0 + (0, T/4, T/2, 3T/4, T): the thesis's operating times (Table 16)
 
 
@@ -61,12 +64,28 @@ def multibody_matrices(model: Tensegrity, op=None, bilateral: bool = False):
     gain = series_stiffness(op.rest_lengths, ks, la, ca)
     tension_rows = lin.C[6:, :nq] @ N                       # dT/dtheta, (cables, DOF)
     J = (tension_rows / gain[:, None]).T
+    # directions that move no node (a ball-jointed strut spinning about its own axis) have neither
+    # stiffness nor a cable to act on them: placement works on the M-orthogonal complement
+    P = _moving_directions(model, op.q, N, M)
+    if P is not None:
+        M, K, J, N = P.T @ M @ P, P.T @ K @ P, P.T @ J, N @ P
     held = ("the model's home held by its own rest lengths" if op.time_s is None
             else f"the pose at t = {op.time_s:g} s of the ch. 8 motion at rest, held by inverse-statics rest lengths")
     notes = {"operating_points": f"{held} (multibody linearisation: the nodal FEM refuses a free platform)",
              "cable_law": "bilateral" if bilateral else "tension-only", "home_acceleration_residual": residual,
              "stiffness_skew_rel": skew, "slack_cables": []}
     return M, K, J, gain, np.asarray(op.q, float), N, notes
+
+
+def _moving_directions(model: Tensegrity, q, N, M):
+    """A basis P (velocity coordinates) of the directions that move nodes, M-orthogonal to those that move
+    none; None when every direction moves a node."""
+    from tensdrake.kinematics import Kinematics
+    from tensdrake.statics import null_space
+    Z = null_space(Kinematics(model).node_jacobian(np.asarray(q, float)) @ N)
+    if Z.shape[1] == 0:
+        return None
+    return null_space(Z.T @ M)
 
 
 def multibody_modal_data(model: Tensegrity, zeta=0.01, op=None, bilateral: bool = False):
@@ -77,9 +96,11 @@ def multibody_modal_data(model: Tensegrity, zeta=0.01, op=None, bilateral: bool 
 
     M, K, J, gain, q0, _, notes = multibody_matrices(model, op, bilateral)
     where = "its home" if op is None or op.time_s is None else f"the pose at t = {op.time_s:g} s"
-    if notes["home_acceleration_residual"] > 1e-6:
-        raise ModelError(f"{model.name}: its rest lengths do not hold {where} (acceleration "
-                         f"{notes['home_acceleration_residual']:.3g}): no operating point for placement")
+    if notes["home_acceleration_residual"] > EQUILIBRIUM_TOLERANCE:
+        raise ModelError(f"{model.name}: its rest lengths do not hold {where}: at rest its largest generalised "
+                         f"acceleration is {notes['home_acceleration_residual']:.3g} (m/s^2 or rad/s^2), above the "
+                         f"{EQUILIBRIUM_TOLERANCE:g} an operating point needs (placement linearises at an equilibrium); "
+                         f"settle it first: `tensdrake settle STRUCTURE --out settled.yaml`, then place settled.yaml")
     names = [c.name for c in model.cables]
     label = f"{model.name} home" if op is None or op.time_s is None else f"t = {op.time_s:g} s"
     data = modal_data_from_matrices(M, K, J, gain, names, label=label, zeta=zeta,

@@ -298,7 +298,32 @@ EXAMPLES = {"planar": "planar:a=0.5,cable_contraction=0.01", "s3-simplex": "s3-s
             "tower": "tower"}
 
 # Generated families for scaling studies: "<family>-<n>" (n stages), see tensdrake.generators.
-FAMILY_PATTERN = re.compile(r"^(?P<family>tower|manipulator)-(?P<n>\d+)$")
+FAMILY_PATTERN = re.compile(r"^(?P<family>tower|manipulator)-(?P<n>\d+)(:(?P<params>.*))?$")
+# what a family takes after the colon: tower-2:struts=4,piezo=vertical
+FAMILY_PARAMETERS = {
+    "struts": ("struts_per_stage", int, "struts per stage, an integer >= 3 (default 3: 3-prisms)"),
+    "piezo": ("piezo", str, "cables with a piezo stack: a group (vertical, top, bottom, saddle, diagonal; "
+                            "'vertical 1' for one stage), cable names or numbers/ranges, joined by '+' (default none)"),
+    "prestress": ("prestress", float, "the self-stress's largest strut compression, N (default 100)"),
+    "radius": ("radius", float, "ring radius, m (default 0.25)"),
+    "stage_height": ("stage_height", float, "m (default 0.5)"),
+}
+
+
+def _family_parameters(family: str, text: str) -> dict:
+    out = {}
+    for item in filter(None, (t.strip() for t in (text or "").split(","))):
+        k, eq, v = (x.strip() for x in item.partition("="))
+        if not eq or k not in FAMILY_PARAMETERS:
+            raise ModelError(f"{family}-N: parameter {item!r} not understood; it takes {', '.join(FAMILY_PARAMETERS)} "
+                             f"(as {family}-2:struts=4,piezo=vertical; see tensdrake list)")
+        key, kind, _ = FAMILY_PARAMETERS[k]
+        try:
+            out[key] = kind(v) if kind is not str else v
+        except ValueError:
+            raise ModelError(f"{family}-N: parameter {k} must be {'an integer' if kind is int else 'a number'}, "
+                             f"got {v!r}") from None
+    return out
 
 
 def _builder_parameters(name: str) -> dict[str, inspect.Parameter]:
@@ -338,8 +363,10 @@ def entries() -> list[dict]:
                     "example": EXAMPLES.get(name, name)})
     for fam, (lo, hi) in generators.FAMILY_STAGES.items():
         out.append({"name": f"{fam}-N", "names": [f"{fam}-{n}" for n in range(lo, hi + 1)], "stages": [lo, hi],
-                    "description": generators.FAMILY_SUMMARIES[fam], "parameters": [],
-                    "example": f"{fam}-{lo + 1}"})
+                    "description": generators.FAMILY_SUMMARIES[fam],
+                    "parameters": [{"name": k, "default": None, "meaning": meaning}
+                                   for k, (_, _, meaning) in FAMILY_PARAMETERS.items()],
+                    "example": f"{fam}-{lo + 1}:struts=4,piezo=vertical"})
     return out
 
 
@@ -366,7 +393,7 @@ def load(name_or_path: str | os.PathLike) -> Tensegrity:
     m = FAMILY_PATTERN.match(key)
     if m:
         from . import generators
-        return generators.family(m["family"], int(m["n"]))
+        return generators.family(m["family"], int(m["n"]), **_family_parameters(m["family"], m["params"]))
     p = Path(key)
     if p.suffix.lower() in (".yaml", ".yml") or p.exists():
         if not p.exists():

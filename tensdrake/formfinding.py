@@ -395,3 +395,144 @@ def prism_tower_form(stages: int, p: int = 3, radius: float = 1.0, stage_height:
     X = np.vstack([np.c_[radius * np.cos(a + theta[r]), radius * np.sin(a + theta[r]), np.full(p, z[r])]
                    for r in range(R)])
     return TowerForm(n, p, X, elems, groups, stage, G @ g)
+
+
+# --------------------------------------------------------------------------------------------------
+# Form finding of a user's structure
+# --------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class FoundForm:
+    model: object                  # the structure at the found positions, cables prestressed (Tensegrity)
+    force_densities: dict          # element name -> q (N/m), as used (after scaling)
+    forces: dict                   # element name -> axial force (N, tension > 0)
+    displacement: float            # m, largest node displacement from the given positions
+    residual: float                # N, largest force imbalance at a free node (pin-jointed)
+
+
+def _element_densities(model, positions) -> dict:
+    """Force densities from the structure as written: each cable's tension (its prestress, or what its rest
+    length pulls there) over its length, each strut's force from the free nodes' equilibrium (least
+    squares) over its length."""
+    from .cable_law import cable_parameters, tension
+    from .statics import fixed_nodes
+    x = positions
+    idx = model._node_index()
+    if any(c.rest_length is None for c in model.cables):
+        missing = [c.name for c in model.cables if c.rest_length is None]
+        raise ModelError(f"{model.name}: cables {', '.join(missing)} have neither prestress nor a rest length: give "
+                         f"force densities for every group (--densities)")
+    k_s, b_s, l_a00, c_a = cable_parameters(model)
+    L = model.cable_lengths()
+    t = tension(L, 0.0, np.array([c.rest_length for c in model.cables]), 0.0, 0.0, k_s, b_s, l_a00, c_a)
+    cable_ij = model.cable_node_indices()
+    strut_ij = model.strut_node_indices()
+    free = np.array([n.name not in fixed_nodes(model) for n in model.nodes])
+    A_c = nodal_equilibrium_matrix(x, cable_ij, free)
+    A_s = nodal_equilibrium_matrix(x, strut_ij, free)
+    f_s, *_ = np.linalg.lstsq(A_s, -A_c @ t, rcond=None)
+    Ls = np.linalg.norm(x[strut_ij[:, 1]] - x[strut_ij[:, 0]], axis=1)
+    out = {c.name: float(ti / li) for c, ti, li in zip(model.cables, t, L)}
+    out.update({s.name: float(fi / li) for s, fi, li in zip(model.struts, f_s, Ls)})
+    del idx
+    return out
+
+
+def form_find(model, densities: dict | None = None, prestress: float | None = None) -> FoundForm:
+    """The shape in which ``model``'s connectivity is in equilibrium with the given force densities
+    (Schek's linear force density method, :func:`solve_fixed_nodes`), nodes fixed to the ground held
+    where they are (a ball joint's centre, a welded body's points).
+
+    ``densities``: {element name or group: q (N/m)} (cables > 0, struts < 0; a group is a cable's
+    ``group`` or its first word, ``strut`` for every strut); elements not named keep the density of the
+    structure as written (its cables' tensions over their lengths, its struts' forces from the free
+    nodes' equilibrium). ``prestress``: scale every density so that the largest strut compression is
+    this (N). The found structure carries the forces q x L as its cables' prestress (the rest lengths
+    follow); gravity is not in it (a form-finding of the self-stress): `settle` adds gravity's sag.
+    Pin-jointed: a structure with platforms is refused (their plates are rigid bodies, not bars)."""
+    from dataclasses import replace as _replace
+    from .statics import fixed_nodes
+    if model.platforms:
+        raise ModelError(f"{model.name}: form finding here is pin-jointed (struts and cables between nodes); this "
+                         f"structure has platforms ({', '.join(p.name for p in model.platforms)}), rigid bodies the "
+                         f"force density method does not hold: write its geometry and use `tensdrake settle`")
+    x0 = model.positions()
+    fixed = fixed_nodes(model)
+    if not fixed:
+        raise ModelError(f"{model.name}: no node is fixed to the ground (a ball or weld joint to the world): the "
+                         f"force density method needs supports to fix the shape's position")
+    elements = list(model.struts) + list(model.cables)
+    given = dict(densities or {})
+    base = {} if given and _covers(elements, given) else _element_densities(model, x0)
+    q = []
+    used = set()
+    for e in elements:
+        groups = ["strut"] if e in model.struts else [e.group, e.group.split(" ")[0] if e.group else ""]
+        key = next((k for k in [e.name, *groups] if k and k in given), None)
+        if key is not None:
+            used.add(key)
+            q.append(float(given[key]))
+        else:
+            q.append(base[e.name])
+    unknown = set(given) - used
+    if unknown:
+        raise ModelError(f"{model.name}: force densities for {sorted(unknown)} name no element or group (elements: "
+                         f"struts, cables; groups: strut, {', '.join(sorted({c.group for c in model.cables if c.group}))})")
+    q = np.array(q)
+    ns = len(model.struts)
+    if np.any(q[:ns] >= 0) or np.any(q[ns:] <= 0):
+        bad = [e.name for e, v in zip(elements, q) if (v >= 0) == (e in model.struts)]
+        raise ModelError(f"{model.name}: force densities of {', '.join(bad)} have the wrong sign (struts < 0, "
+                         f"cables > 0)")
+    conn = np.vstack([model.strut_node_indices(), model.cable_node_indices()])
+    fixed_mask = np.array([n.name in fixed for n in model.nodes])
+    x = _nearest_shape(conn, q, x0, fixed_mask)
+    L = np.linalg.norm(x[conn[:, 1]] - x[conn[:, 0]], axis=1)
+    if prestress is not None:
+        if not (np.isfinite(prestress) and prestress > 0):
+            raise ModelError(f"prestress {prestress!r} N: must be positive (the largest strut compression)")
+        q = q * prestress / float(np.max(-q[:ns] * L[:ns]))
+    forces = q * L
+    moved = model.with_positions(x)
+    moved = _replace(moved, struts=tuple(_replace(s, length=None) for s in moved.struts),
+                     cables=tuple(_replace(c, rest_length=None, prestress=float(f))
+                                  for c, f in zip(moved.cables, forces[ns:])))
+    moved = type(model).from_dict(moved.to_dict())        # validated, rest lengths derived from the prestress
+    residual = float(np.max(np.abs(nodal_equilibrium_matrix(x, conn, ~fixed_mask) @ forces), initial=0.0))
+    return FoundForm(moved, {e.name: float(v) for e, v in zip(elements, q)},
+                     {e.name: float(f) for e, f in zip(elements, forces)},
+                     float(np.max(np.linalg.norm(x - x0, axis=1))), residual)
+
+
+SHAPE_RTOL = 1e-5  # the free nodes' force imbalance left, x (largest density x size): an equilibrium to that
+FREE_RTOL = 1e-4   # singular values of D_ff below this x the largest: directions the densities leave free
+
+
+def _nearest_shape(conn, q, x0, fixed) -> np.ndarray:
+    """The free nodes' positions in equilibrium with densities ``q`` (D_ff x_f = -D_fs x_s) nearest the
+    given ones: a self-stress's densities leave directions free (a prism's height, a shear of its top;
+    D_ff singular), and those keep the given positions (minimum-norm correction, singular values below
+    FREE_RTOL x the largest count as zero: a geometry and prestress written to 5-6 digits make them ~1e-5, not 0)."""
+    x = np.array(x0, float)
+    free = ~fixed
+    D = force_density_matrix(conn, q, len(x))
+    Dff, Dfs = D[np.ix_(free, free)], D[np.ix_(free, fixed)]
+    rhs = -Dfs @ x[fixed] - Dff @ x[free]                # the correction's right-hand side
+    U, sv, Vt = np.linalg.svd(Dff)
+    keep = sv > FREE_RTOL * sv[0]
+    dx = Vt[keep].T @ ((U[:, keep].T @ rhs) / sv[keep, None])
+    x[free] = x[free] + dx
+    left = np.abs(Dff @ x[free] + Dfs @ x[fixed]).max()
+    scale = float(np.abs(q).max() * np.abs(x).max())
+    if left > SHAPE_RTOL * scale:
+        raise ModelError(f"no shape holds these force densities with these supports (a force imbalance of "
+                         f"{left:.3g} N stays at the free nodes): give densities of a self-stress of this connectivity")
+    return x
+
+
+def _covers(elements, given: dict) -> bool:
+    """Whether ``given`` names a density for every element (then the structure's own are not needed)."""
+    def named(e):
+        groups = ["strut"] if e.__class__.__name__ == "Strut" else [e.group, e.group.split(" ")[0] if e.group else ""]
+        return any(k and k in given for k in [e.name, *groups])
+    return all(named(e) for e in elements)

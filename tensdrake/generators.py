@@ -30,13 +30,15 @@ from dataclasses import replace
 import numpy as np
 
 from .formfinding import TowerForm, prism_tower_form
-from .model import Cable, Joint, ModelError, Node, Platform, Strut, Tensegrity
+from .model import Cable, Joint, ModelError, Node, Piezo, Platform, Strut, Tensegrity
 
 STRUT_DIAMETER = 0.01      # m, as ch. 8
 DENSITY = 2700.0           # kg/m^3, as ch. 8
 CABLE_STIFFNESS = 179e3    # N (specific stiffness k_s), ch. 8
 CABLE_DAMPING = 17.0       # N s (specific damping b_s), ch. 8
 GRAVITY = (0.0, 0.0, -9.80665)
+# the piezo stack of a cable named in ``piezo``: the chapter-8 manipulator's (k_a, l_a00, +-60 um)
+PIEZO = Piezo(stiffness=11.86e6, rest_length=0.061, stroke_min=-60e-6, stroke_max=60e-6)
 # The sizes the catalog offers (every one is built by the tests): stages from .. to.
 FAMILY_STAGES = {"tower": (1, 10), "manipulator": (2, 10)}
 FAMILIES = tuple(FAMILY_STAGES)
@@ -48,8 +50,10 @@ FAMILY_SUMMARIES = {
 }
 
 
-def family(name: str, n: int) -> Tensegrity:
-    """``family("tower", n)`` or ``family("manipulator", n)``, n stages in FAMILY_STAGES (1..10, 2..10)."""
+def family(name: str, n: int, **options) -> Tensegrity:
+    """``family("tower", n)`` or ``family("manipulator", n)``, n stages in FAMILY_STAGES (1..10, 2..10);
+    ``options`` go to :func:`prism_tower` / :func:`prism_manipulator` (``struts_per_stage``, ``piezo``,
+    ``prestress``, ``radius``, ``stage_height``, ``overlap``)."""
     if name not in FAMILIES:
         raise ModelError(f"unknown family {name!r}: use one of {', '.join(FAMILIES)}")
     lo, hi = FAMILY_STAGES[name]
@@ -57,8 +61,34 @@ def family(name: str, n: int) -> Tensegrity:
         raise ModelError(f"{name}-{n}: the number of stages must be an integer in {lo}..{hi}"
                          + (" (the first and the last stage hang on different platforms)" if lo == 2 else ""))
     if name == "tower":
-        return prism_tower(int(n), name=f"tower-{n}")
-    return prism_manipulator(int(n), name=f"manipulator-{n}")
+        return prism_tower(int(n), name=f"tower-{n}", **options)
+    return prism_manipulator(int(n), name=f"manipulator-{n}", **options)
+
+
+def piezo_cables(names: list[str], groups: list[str], spec) -> set[int]:
+    """0-based indices of the cables ``spec`` names: a group (``vertical`` takes every cable whose group's
+    first word is that, ``vertical 1`` one stage's), cable names (``C7``), 1-based numbers or ranges
+    (``7-12``), as a list or joined by ``+`` in one string; empty: none."""
+    if spec is None or spec == "" or spec == ():
+        return set()
+    items = spec.split("+") if isinstance(spec, str) else list(spec)
+    out = set()
+    for it in items:
+        text = str(it).strip()
+        hits = [i for i, g in enumerate(groups) if g == text or g.split(" ")[0] == text]
+        hits += [i for i, nm in enumerate(names) if nm == text]
+        lo, dash, hi = text.partition("-")
+        if not hits and lo.isdigit() and (not dash or hi.isdigit()):
+            a, b = int(lo), int(hi) if dash else int(lo)
+            if not 1 <= a <= b <= len(names):
+                raise ModelError(f"piezo cables: {text!r} is outside 1..{len(names)}")
+            hits = list(range(a - 1, b))
+        if not hits:
+            kinds = sorted({g.split(" ")[0] for g in groups})
+            raise ModelError(f"piezo cables: {text!r} names no cable: give a group ({', '.join(kinds)}), cable names "
+                             f"(C1 ..) or numbers/ranges (1-{len(names)}), joined by '+'")
+        out.update(hits)
+    return out
 
 
 # --------------------------------------------------------------------------------------------------
@@ -91,12 +121,17 @@ def _build(form: TowerForm, prestress: float, keep) -> tuple[list[Node], list[St
     return nodes, struts, cables
 
 
-def _finish(name, nodes, struts, cable_data, platforms, joints, gravity, description) -> Tensegrity:
+def _finish(name, nodes, struts, cable_data, platforms, joints, gravity, description, piezo=None) -> Tensegrity:
     from .statics import inverse_statics, rest_lengths_for_tensions
 
+    groups = [f"{grp} {k + 1}" for (_, _, grp, k, _) in cable_data]
+    stacks = piezo_cables([f"C{c + 1}" for c in range(len(cable_data))], groups, piezo)
     cables = tuple(Cable(f"C{c + 1}", (a, b), specific_stiffness=CABLE_STIFFNESS,
-                         specific_damping=CABLE_DAMPING, group=f"{grp} {k + 1}")
+                         specific_damping=CABLE_DAMPING, group=groups[c],
+                         actuation="piezo" if c in stacks else "passive", piezo=PIEZO if c in stacks else None)
                    for c, (a, b, grp, k, _) in enumerate(cable_data))
+    if stacks:
+        description += f"; piezo stacks on {', '.join(f'C{c + 1}' for c in sorted(stacks))}"
     model = Tensegrity(name, tuple(nodes), tuple(struts), cables, platforms=tuple(platforms),
                        joints=tuple(joints), gravity=tuple(gravity), description=description)
     t = np.array([c[4] for c in cable_data])
@@ -115,10 +150,11 @@ def _finish(name, nodes, struts, cable_data, platforms, joints, gravity, descrip
 
 def prism_tower(stages: int, struts_per_stage: int = 3, radius: float = 0.25, stage_height: float = 0.5,
                 overlap: float = 0.15, prestress: float = 100.0, gravity=GRAVITY,
-                name: str | None = None) -> Tensegrity:
+                name: str | None = None, piezo=None) -> Tensegrity:
     """A class-1 tower of ``stages`` stacked prisms with ``struts_per_stage`` struts each (see module).
 
-    ``prestress`` is the largest strut compression of the self-stress (N).
+    ``prestress`` is the largest strut compression of the self-stress (N); ``piezo`` the cables that get
+    a piezo stack (:func:`piezo_cables`: e.g. ``"vertical"``, ``"vertical 1"``, ``"1-3+7"``).
     """
     if not (np.isfinite(prestress) and prestress > 0):
         raise ModelError(f"tower prestress must be positive (got {prestress})")
@@ -134,13 +170,14 @@ def prism_tower(stages: int, struts_per_stage: int = 3, radius: float = 0.25, st
             joints.append(Joint(f"J{s.name}", "free", child=s.name))
     nm = name or f"prism-tower-{stages}x{p}"
     return _finish(nm, nodes, struts, cables, (), joints, gravity,
-                   f"{stages}-stage class-1 tower of {p}-prisms (form-found), base ring fixed")
+                   f"{stages}-stage class-1 tower of {p}-prisms (form-found), base ring fixed", piezo)
 
 
 def prism_manipulator(stages: int, struts_per_stage: int = 3, radius: float = 0.25, stage_height: float = 0.5,
                       overlap: float = 0.15, prestress: float = 100.0, gravity=GRAVITY,
-                      platform_thickness: float = 0.01, name: str | None = None) -> Tensegrity:
-    """The chapter-8 joint pattern on the form-found tower (see module); stages >= 2."""
+                      platform_thickness: float = 0.01, name: str | None = None, piezo=None) -> Tensegrity:
+    """The chapter-8 joint pattern on the form-found tower (see module); stages >= 2. ``piezo``: the
+    cables that get a piezo stack, as for :func:`prism_tower`."""
     if not isinstance(stages, (int, np.integer)) or stages < 2:
         raise ModelError(f"a manipulator needs >= 2 stages (got {stages!r}): the first and the last stage "
                          f"hang on different platforms")
@@ -176,4 +213,4 @@ def prism_manipulator(stages: int, struts_per_stage: int = 3, radius: float = 0.
     nm = name or f"prism-manipulator-{stages}x{p}"
     return _finish(nm, nodes, struts, cables, (lower, upper), joints, gravity,
                    f"{stages}-stage class-1 manipulator of {p}-prisms (form-found): base welded, top free, "
-                   f"end stages on universal joints")
+                   f"end stages on universal joints", piezo)

@@ -346,3 +346,98 @@ def model_at_rest_lengths_for_pose(model: Tensegrity, q=None, bilateral: bool = 
     """The model with the rest lengths of :func:`rest_lengths_for_pose` (a model in static equilibrium)."""
     L0, _ = rest_lengths_for_pose(model, q, bilateral=bilateral, node_forces=node_forces, t_min=t_min)
     return model.with_rest_lengths(L0)
+
+
+# --------------------------------------------------------------------------------------------------
+# Cables no motion lengthens, and why a pose is not held
+# --------------------------------------------------------------------------------------------------
+
+def fixed_nodes(model: Tensegrity) -> set[str]:
+    """Nodes no motion of the joint tree moves: points of bodies welded to the world (directly or through
+    welds), and the joint points of joints whose parent is such a body or the world (a ball joint's
+    centre stays put) unless the joint slides (ball_on_line, ball_on_plane) or is free."""
+    grounded = {"world"}
+    changed = True
+    while changed:
+        changed = False
+        for j in model.joints:
+            if j.kind == "weld" and j.parent in grounded and j.child not in grounded:
+                grounded.add(j.child)
+                changed = True
+    out = set()
+    for p in model.platforms:
+        if p.name in grounded:
+            out.update(p.attachments)
+    for s in model.struts:
+        if s.name in grounded:
+            out.update(s.nodes)
+    for j in model.joints:
+        if j.parent in grounded and j.node is not None and j.kind in ("ball", "universal", "revolute", "weld"):
+            out.add(j.node)
+    return out
+
+
+def ground_cables(model: Tensegrity) -> dict[int, str]:
+    """{1-based cable: why} for cables whose length no motion changes: both ends fixed to the ground
+    (a base ring), or both on one rigid body. Such a cable keeps the tension its rest length gives
+    it, acts on no body (a self-stress of its own in :func:`analyse`), can be neither sensed nor actuated
+    to any effect: placement leaves it out."""
+    fixed = fixed_nodes(model)
+    carriers = {}
+    for s in model.struts:
+        for n in s.nodes:
+            carriers.setdefault(n, set()).add(s.name)
+    for p in model.platforms:
+        for n in p.attachments:
+            carriers.setdefault(n, set()).add(p.name)
+    out = {}
+    for i, c in enumerate(model.cables):
+        a, b = c.nodes
+        if a in fixed and b in fixed:
+            out[i + 1] = "both ends fixed to the ground"
+        elif carriers.get(a, set()) & carriers.get(b, set()):
+            body = sorted(carriers[a] & carriers[b])[0]
+            out[i + 1] = f"both ends on body {body}"
+    return out
+
+
+def unheld_explanation(model: Tensegrity | Kinematics, tensions=None, q=None) -> dict | None:
+    """Why inverse statics finds no tensions for a pose that a simulation may show standing, or None when
+    the load lies in the range of the equilibrium matrix.
+
+    Inverse statics solves A t = Q at the given pose with the struts rigid and the geometry fixed (first
+    order). When gravity does work on an infinitesimal mechanism m (m^T Q != 0), no tensions do that.
+    A prestress t stiffens the mechanism to second order (:func:`prestress_stiffness`, K = m^T H(t) m):
+    if K is positive definite the structure stands a little away from this pose, where the geometry has
+    changed by about dq = m K^-1 m^T Q (a first estimate of the sag, ``sag_estimate_m``: its largest node
+    displacement). ``tensions``: the prestress to judge it by (default: the model's rest lengths', else
+    the best self-stress state scaled to 100 N)."""
+    kin = _kinematics(model)
+    q = _coordinates(kin, q)
+    a = analyse(kin, q)
+    Q = generalised_load(kin, q)
+    A = kin.cable_jacobian(q).T
+    al = allocation.allocate(A, Q, bilateral=True)
+    if al.held or a.mechanism_count == 0:
+        return None
+    M = a.mechanisms
+    if tensions is None:
+        if all(c.rest_length is not None for c in kin.model.cables):
+            tensions, _ = rest_length_tensions(kin, q)
+            source = "the model's rest lengths"
+        else:
+            state, _, _ = best_prestress(kin, q)
+            tensions, source = 100.0 * state, "the best self-stress state at 100 N"
+    else:
+        source = "the given tensions"
+    K = prestress_stiffness(kin, tensions, q, M)
+    eig = np.linalg.eigvalsh(K) if K.size else np.zeros(0)
+    work = M.T @ Q
+    out = {"residual": float(al.residual), "mechanisms": int(M.shape[1]), "gravity_work": float(np.linalg.norm(work)),
+           "prestress_source": source, "prestress_stiffness_eigenvalues": eig.tolist(),
+           "prestress_stable": bool(eig.size and eig.min() > 0), "sag_estimate_m": None}
+    if out["prestress_stable"]:
+        dq = M @ np.linalg.solve(K, work)
+        moved = kin.node_positions(q + dq) - kin.node_positions(q)
+        out["sag_estimate_m"] = float(np.max(np.linalg.norm(moved, axis=1)))
+    return out

@@ -122,9 +122,12 @@ def run(args):
         extra = {}
     else:
         ops, notes = _operating_points(model, args)
+        ops, fixed = placement.without_fixed_cables(model, ops)
+        if fixed:
+            notes = dict(notes, left_out={model.cables[k - 1].name: why for k, why in fixed.items()})
         N = len(ops[0].candidates)
         if n != "all" and n > N:
-            raise CLIError(f"--n {n}: {model.name} has {N} cables")
+            raise CLIError(f"--n {n}: {model.name} has {N} cables" + (" that a motion lengthens" if fixed else ""))
         res = study.vibration_study(ops, args.criterion, n, args.solver, basis_free=not args.per_mode,
                                     multi_op=args.multi_op, sweep=sweep, **kw)
         if args.iterate:
@@ -207,6 +210,9 @@ def _text(out) -> str:
     records = out if isinstance(out, list) else [out]
     r0 = records[0]
     lines = [f"{r0['structure']}: {r0['criterion']} placement, solver {r0['solver']}"]
+    if r0.get("left_out"):
+        lines.append(f"  left out (no motion changes their length): "
+                     + "; ".join(f"{c} ({why})" for c, why in r0["left_out"].items()))
     for r in records:
         proof = "proven optimal" if r["proven_optimal"] else ("not proven" if r["gap"] is None
                                                               else f"gap <= {r['gap']:.3g}")

@@ -7,14 +7,15 @@ import numpy as np
 
 from .common import CLIError, add_command, emit, load_structure
 
-POSES = ("home",)
+POSES = ("home", "settled")
 
 
 def register(sub):
     p = add_command(sub, "statics", "self-stress states, mechanisms and the cable tensions that hold a pose "
                                     "against gravity (inverse statics)", run)
-    p.add_argument("--pose", default="home",
-                   help="pose to analyse; 'home' = the model configuration (the only one for now)")
+    p.add_argument("--pose", default="home", choices=POSES,
+                   help="pose to analyse: 'home' = the model configuration as written (default); 'settled' = where "
+                        "the structure comes to rest under gravity with its own rest lengths (`tensdrake settle`)")
     p.add_argument("--t-min", type=float, default=0.0, dest="t_min",
                    help="least tension (N) a tension-only cable must carry (default 0)")
     p.add_argument("--bilateral", action="store_true",
@@ -25,9 +26,12 @@ def run(args):
     from .. import statics
     from ..kinematics import Kinematics
 
-    if args.pose not in POSES:
-        raise CLIError(f"--pose {args.pose!r}: only {', '.join(POSES)} (the model configuration) is supported")
     m = load_structure(args.structure)
+    settled = None
+    if args.pose == "settled":
+        from tensdrake.diagrams.equilibrium import settle
+        settled = settle(m, bilateral=args.bilateral)
+        m = settled.model
     kin = Kinematics(m)  # built once, shared by every figure below
     a = statics.analyse(kin)
     r = statics.inverse_statics(kin, t_min=args.t_min, bilateral=args.bilateral)
@@ -41,6 +45,10 @@ def run(args):
         "method": r.method, "feasible": r.feasible, "held": r.held, "residual": r.residual,
         "t_min_N": args.t_min, "bilateral": args.bilateral, "message": r.message,
         "load_norm": float(np.linalg.norm(r.load)), "no_load": not bool(np.any(r.load)),
+        "ground_cables": {str(k): why for k, why in statics.ground_cables(m).items()},
+        "settled_displacement_m": None if settled is None else settled.displacement,
+        "settled_relative_residual": None if settled is None else settled.equilibrium.relative_residual,
+        "unheld": None if r.held else statics.unheld_explanation(kin),
     }
     # can every cable carry prestress? (the self-stress state with the largest smallest tension)
     state, smallest, limiting = statics.best_prestress(kin)
@@ -59,8 +67,20 @@ METHODS = {"least-squares": "the unique tensions (least-squares)",
 
 
 def _text(d) -> str:
+    ground = d["ground_cables"]
+    own = [k for k, why in ground.items() if why]
     lines = [f"{d['structure']} at pose {d['pose']}: {d['dof']} coordinates ({d['trivial_directions']} trivial), "
-             f"rank {d['rank']}, {d['self_stress_states']} self-stress state(s), {d['mechanisms']} mechanism(s)"]
+             f"rank {d['rank']}, {d['self_stress_states']} self-stress state(s)"
+             + (f" ({len(own)} of them the fixed cables' own)" if own else "") + f", {d['mechanisms']} mechanism(s)"]
+    if d["settled_displacement_m"] is not None:
+        lines.append(f"settled pose: {1e3 * d['settled_displacement_m']:.4g} mm from the positions written (largest "
+                     f"node displacement), an equilibrium to {d['settled_relative_residual']:.2g} of the force scale")
+    for why in dict.fromkeys(ground.values()):
+        names = [d["cables"][int(k) - 1] for k, w in ground.items() if w == why]
+        lines.append(f"cable{'s' if len(names) > 1 else ''} {', '.join(names)}: {why}: no motion changes "
+                     f"{'their' if len(names) > 1 else 'its'} length, so {'they act' if len(names) > 1 else 'it acts'} "
+                     f"on no body and carr{'y' if len(names) > 1 else 'ies'} a self-stress of "
+                     f"{'their' if len(names) > 1 else 'its'} own (placement leaves {'them' if len(names) > 1 else 'it'} out)")
     if d["no_load"] and not d["t_min_N"]:   # zero tensions would hold it: show what really does
         lines += _prestress_table(d)
     else:
@@ -95,6 +115,26 @@ def _tension_table(d) -> list[str]:
                  f"{'pushing' if d['bilateral'] else 'compressive'} cables {d['compressive_cables'] or 'none'}")
     if d["message"]:
         lines.append(d["message"])
+    if d["unheld"]:
+        lines += _unheld(d["unheld"])
+    return lines
+
+
+def _unheld(u) -> list[str]:
+    """What inverse statics solved, and why a structure it says is not held may still stand."""
+    lines = [f"what was solved: the tensions that balance gravity at this exact pose, struts rigid and the geometry "
+             f"fixed (A t = Q to first order); gravity does work on {u['mechanisms']} infinitesimal mechanism(s) "
+             f"here ({u['gravity_work']:.3g}, generalised force), which no cable tension can balance at this pose"]
+    if u["prestress_stable"]:
+        lines.append(f"why `modes` and `simulate` show it standing: the prestress ({u['prestress_source']}) stiffens "
+                     f"the mechanism (geometric stiffness {min(u['prestress_stiffness_eigenvalues']):.4g} > 0), so the "
+                     f"structure settles a little away from this pose (about {1e3 * u['sag_estimate_m']:.3g} mm, a "
+                     f"first-order estimate) where its geometry balances gravity: `tensdrake settle STRUCTURE --out "
+                     f"FILE.yaml` finds that pose, `tensdrake statics STRUCTURE --pose settled` analyses it")
+    else:
+        lines.append(f"the prestress ({u['prestress_source']}) does not stiffen the mechanism (geometric stiffness "
+                     f"{min(u['prestress_stiffness_eigenvalues'], default=0.0):.4g}): the structure falls away from "
+                     f"this pose")
     return lines
 
 

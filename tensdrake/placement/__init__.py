@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from dataclasses import replace
+
 from .. import fem
 from ..model import ModelError, Tensegrity
 from .gramian import ModalData, modal_data
@@ -79,3 +81,25 @@ def sensitivity_table(model: Tensegrity, table: str = "computed") -> ResponseTab
     if tab.cables != names:
         raise ModelError(f"response table lists cables {', '.join(tab.cables)}; {model.name} has {', '.join(names)}")
     return tab
+
+
+def without_fixed_cables(model: Tensegrity, ops: list[ModalData]) -> tuple[list[ModalData], dict[int, str]]:
+    """The operating points without the cables no motion lengthens (both ends fixed to the ground, or on
+    one body: :func:`tensdrake.statics.ground_cables`): such a cable can neither actuate nor sense, so a
+    placement never takes it. Returns the data (candidates' cable numbers in ``numbers``) and
+    {1-based cable: why} of those left out."""
+    from ..statics import ground_cables
+    fixed = ground_cables(model)
+    if not fixed:
+        return ops, {}
+    names = [c.name for c in model.cables]
+    out = []
+    for op in ops:
+        numbers = list(op.numbers) or [names.index(c) + 1 for c in op.candidates]
+        keep = [i for i, k in enumerate(numbers) if k not in fixed]
+        out.append(replace(op, b=op.b[:, keep], gain=np.asarray(op.gain)[keep],
+                           candidates=[op.candidates[i] for i in keep],
+                           inactive=tuple(c for c in op.inactive if c in {op.candidates[i] for i in keep}),
+                           numbers=tuple(numbers[i] for i in keep)))
+    return out, fixed
+

@@ -63,6 +63,7 @@ class ModalData:
     zeta: np.ndarray | None = None
     inactive: tuple[str, ...] = ()     # candidates that are slack here (their columns are zero)
     positions: np.ndarray | None = None   # node positions (n_nodes, 3) of this operating point, for drawing
+    numbers: tuple[int, ...] = ()      # the candidates' 1-based cable numbers when some cables are left out
 
     @property
     def n_modes(self) -> int:
@@ -76,7 +77,7 @@ class ModalData:
                 Qr, _ = np.linalg.qr(rng.normal(size=(C.size, C.size)))
                 b[C] = Qr.T @ b[C]
         return ModalData(self.omega, b, self.gain, self.candidates, self.label, self.zeta, self.inactive,
-                         self.positions)
+                         self.positions, self.numbers)
 
 
 def modal_data_from_matrices(M: np.ndarray, K: np.ndarray, J: np.ndarray, gain, candidates, label: str = "",

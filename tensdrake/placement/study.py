@@ -122,6 +122,9 @@ def vibration_study(ops: list[ModalData], criterion: str = "degc", n="all", solv
     else:
         from ..sweep import run_sweep
         out = run_sweep(_size_record, tasks, **{"desc": f"{criterion} placement", **sweep})
+    if ops[0].numbers:          # some cables were left out: the records speak of cable numbers
+        for r in out:
+            r["cable_numbers"] = [ops[0].numbers[i - 1] for i in r["cable_numbers"]]
     return {"records": out, "modes": [int(i) + 1 for i in energies.modes],
             "frequencies_Hz": [float(f) for f in energies.frequencies_Hz],
             "dropped_modes": [i + 1 for i in energies.dropped], "criterion": criterion, "basis_free": basis_free,
@@ -140,6 +143,12 @@ def judge_placement(ops: list[ModalData], criterion: str, cables, basis_free: bo
     from .milp import AUTO_ENUMERATION
     energies = mode_energies(ops, criterion, basis_free=basis_free)
     N = len(energies.candidates)
+    numbers = list(ops[0].numbers)
+    if numbers:                 # cable numbers -> candidate numbers (some cables were left out)
+        left = [int(k) for k in cables if int(k) not in numbers]
+        if left:
+            raise ModelError(f"placement to judge: cable(s) {left} are not candidates (no motion lengthens them)")
+        cables = [numbers.index(int(k)) + 1 for k in cables]
     chosen = sorted({int(k) for k in cables})
     if len(chosen) != len(list(cables)) or not chosen or chosen[0] < 1 or chosen[-1] > N:
         raise ModelError(f"placement to judge: distinct candidate numbers in 1..{N} (got {list(cables)})")
@@ -150,7 +159,8 @@ def judge_placement(ops: list[ModalData], criterion: str, cables, basis_free: bo
     rows = crit.ratios(c)
     value = float(rows.min())
     lm = int(np.argmin(rows))
-    out = {"cables": [energies.candidates[k - 1] for k in chosen], "cable_numbers": chosen, "objective": value,
+    out = {"cables": [energies.candidates[k - 1] for k in chosen],
+           "cable_numbers": [numbers[k - 1] for k in chosen] if numbers else chosen, "objective": value,
            "least_mode": {"index": int(energies.modes[lm]) + 1, "frequency_Hz": float(energies.frequencies_Hz[lm]),
                           "relative": float(rows[lm])},
            "relative_same": [float(v) for v in rows], "rank": None, "placements": math.comb(N, n)}
