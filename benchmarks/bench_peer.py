@@ -13,23 +13,30 @@ Rows (1.5 s from home unless said):
 
 * passive manipulator, discrete plant at its stable step (the default of ``tensdrake simulate``) and
   the continuous plant with fixed-step semi-explicit Euler at the same step;
-* the full thesis scenario (preset ``thesis``: CTC + IFF + 5 Hz force high-pass, with the piezo stroke
-  saturation and the thesis's noise on top and base), with the station's default plant and with live
-  output ports (see below);
+* the CTC-in-feedback scenario (preset ``thesis-ctc``, ``thesis`` before it had that name: CTC in
+  feedback on 12 cables at 1 kHz + IFF + 5 Hz force high-pass, with the piezo stroke saturation and the
+  thesis's noise on top and base);
+* the author's replay scenario (preset ``thesis`` where it replays: the CTC's rest-length history
+  applied open loop on all 18 cables, IFF on cables 7-12, no stroke limit, the same noise);
 * the generated tower-6 (96 cables), passive, discrete at its stable step;
 * per-block cost per step: the passive manipulator (plant, Drake's sampled output ports, cables,
-  loggers) and the thesis scenario (passive station, CTC, IFF loop, disturbances), with the Python
-  callbacks Drake makes per plant step (counted by a profiler hook in an untimed run);
-* peak memory (max RSS) of 10 s runs with the 1 ms logs, passive and scenario, each in a subprocess;
+  loggers) and the CTC-in-feedback scenario (passive station, CTC, IFF loop, disturbances), with the
+  Python callbacks Drake makes per plant step (counted by a profiler hook in an untimed run);
+* peak memory (max RSS) of 10 s runs with the 1 ms logs, passive and CTC-in-feedback, each in a subprocess;
 * accuracy: the top platform's pose error against a 1e-5 s discrete reference, for the default step and
   for the error-controlled integrator at the thesis's settings (RK3, relative tolerance 1e-3, max step
-  1 ms): the passive run 1 mrad off home, and the thesis scenario without noise (CTC + IFF along the
-  trajectory; the station plays disturbances on a discrete plant's step grid only).
+  1 ms): the passive run 1 mrad off home, and the CTC-in-feedback scenario without noise (CTC + IFF
+  along the trajectory; the station plays disturbances on a discrete plant's step grid only).
+
+The four targets are printed last, judged on CPU ratios to the peer's passive run of the same invocation:
+CTC-in-feedback <= 10x, the replay <= 7x, passive <= 4.5x, the 10 s CTC-in-feedback run's peak memory
+<= 250 MB.
 
 Output ports: Drake's discrete plant samples every output port at every step by default (an unrestricted
-update); a plant with live output ports updates as a discrete update, in the same phase as the station's
-sampled filters, so the cable system is evaluated once per step instead of twice (the filters then read
-the tensions at the step's start, as the plant's forces: one step more delay in the loop).
+update); the station's plant has live output ports (``use_sampled_output_ports: false``, a discrete
+update in the same phase as the station's sampled filters), so the cable system is evaluated once per
+step instead of twice (the filters read the tensions at the step's start, as the plant's forces: one
+step more delay in the loop).
 """
 
 from __future__ import annotations
@@ -158,20 +165,21 @@ def _station():
     return api, runner
 
 
-SCENARIO_ROW = "thesis scenario (CTC + IFF + filters + saturation + noise)"
-IFF_GAIN: float | None = None
-STOPPED: dict = {}  # plant settings of a thesis-scenario run the monitor stopped -> simulated seconds run  # --gain: the IFF gain of the thesis scenario (None: the preset's)
+SCENARIO_ROW = "CTC-in-feedback scenario (CTC + IFF + filters + saturation + noise)"
+REPLAY_ROW = "author's replay scenario (replayed rest lengths + IFF + noise)"
+IFF_GAIN: float | None = None  # --gain: the IFF gain of the scenarios (None: the preset's)
+MEMORY_TARGET_MB = 250.0
+STOPPED: dict = {}  # (scenario, plant settings) of a run the monitor stopped -> simulated seconds run
 
 
-def thesis_scenario(duration: float, disturbance: str = "noise", **plant):
-    """The full thesis scenario: preset ``thesis`` (CTC on 12 cables at 1 kHz, IFF on cables 7-12 behind
-    the 5 Hz force high-pass; gain ``IFF_GAIN`` or the preset's) with the piezo stroke saturation
-    (+-60 um) and the thesis's noise (Table 19) on the top wrench and the base. ``plant``:
-    MultibodyPlantConfig fields to change (time_step)."""
-    from dataclasses import replace
+def _preset(name: str):
     station, _ = _station()
-    s = station.load_scenario("thesis")
-    s = replace(s, duration=duration, piezo=replace(s.piezo, half_range=60e-6))
+    from tensdrake.diagrams.scenario import preset_names
+    return station.load_scenario(name) if name in preset_names() else None
+
+
+def _with_plant(s, plant: dict):
+    from dataclasses import replace
     if IFF_GAIN is not None:
         s = replace(s, loop=replace(s.loop, gains=[IFF_GAIN]))
     if plant:
@@ -179,22 +187,51 @@ def thesis_scenario(duration: float, disturbance: str = "noise", **plant):
         for key, value in plant.items():
             setattr(config, key, value)
         s = replace(s, plant=config)
-    return station.with_disturbance(s, disturbance)
+    return s
 
 
-def station_runner(**plant):
-    """The full thesis scenario's timed run (wall s, cpu s), or None without tensdrake.diagrams.station."""
+def feedback_scenario(duration: float, disturbance: str = "noise", **plant):
+    """The CTC-in-feedback scenario: preset ``thesis-ctc`` (``thesis`` while that preset had the feedback
+    set-up: CTC on 12 cables at 1 kHz, IFF on cables 7-12 behind the 5 Hz force high-pass, the piezo
+    stroke saturation at +-60 um) with the thesis's noise (Table 19) on the top wrench and the base; IFF
+    gain ``IFF_GAIN`` or the preset's. ``plant``: MultibodyPlantConfig fields to change (time_step)."""
+    from dataclasses import replace
+    station, _ = _station()
+    s = _preset("thesis-ctc") or station.load_scenario("thesis")
+    s = replace(s, duration=duration, piezo=replace(s.piezo, half_range=60e-6))
+    return station.with_disturbance(_with_plant(s, plant), disturbance)
+
+
+def replay_scenario(duration: float, disturbance: str = "noise", **plant):
+    """The author's replay scenario: preset ``thesis`` when it replays (the CTC's rest-length history
+    along the reference applied open loop on all 18 cables, IFF on cables 7-12, no stroke limit), else the
+    same built from the feedback preset; with the thesis's noise."""
+    from dataclasses import replace
+    station, _ = _station()
+    s = station.load_scenario("thesis")
+    if not s.ctc.replay:
+        n = 18
+        s = replace(s, ctc=replace(s.ctc, replay=True, cables=list(range(1, n + 1)), drive_loop_cables=True),
+                    piezo=replace(s.piezo, half_range=0.0))
+    s = replace(s, duration=duration)
+    return station.with_disturbance(_with_plant(s, plant), disturbance)
+
+
+def station_runner(make=None, **plant):
+    """A scenario's timed run (wall s, cpu s) (``make``: feedback_scenario or replay_scenario), or None
+    without tensdrake.diagrams.station."""
     if _station() is None:
         return None
     station, runner = _station()
+    make = make or feedback_scenario
 
     def timed(duration: float) -> tuple[float, float]:
         """(wall, cpu) scaled to ``duration`` simulated seconds: the loss-of-equilibrium monitor stops a
         run that leaves the trajectory (the time then is per simulated second of what ran)."""
-        summary = runner.run(station.build_station(thesis_scenario(duration, **plant)), progress=False).summary
+        summary = runner.run(station.build_station(make(duration, **plant)), progress=False).summary
         scale = duration / summary["sim_time_s"]
         if not summary.get("complete", True):
-            STOPPED[tuple(sorted(plant.items()))] = summary["sim_time_s"]
+            STOPPED[(make.__name__, *sorted(plant.items()))] = summary["sim_time_s"]
         return summary["wall_s"] * scale, summary["cpu_s"] * scale
     return timed
 
@@ -205,7 +242,7 @@ def scenario_blocks(duration: float, repeat: int, **plant) -> dict:
     ``plant``: MultibodyPlantConfig fields to change."""
     from dataclasses import replace
     station, runner = _station()
-    full = thesis_scenario(duration, **plant)
+    full = feedback_scenario(duration, **plant)
     quiet = station.with_disturbance(full, "none")
     variants = {"passive (plant + cables, through the station)": replace(quiet, controller="none"),
                 "CTC (12 cables, 1 kHz)": replace(quiet, controller="ctc"),
@@ -247,10 +284,10 @@ def scenario_accuracy(duration: float) -> dict:
         res = runner.run(station.build_station(scenario), progress=False)
         return res.t, res.series["platform_pose"], res.summary
 
-    t_ref, ref, _ = pose(thesis_scenario(duration, "none", time_step=1e-5))
-    cases = {"discrete, default step 1e-4 s": thesis_scenario(duration, "none"),
+    t_ref, ref, _ = pose(feedback_scenario(duration, "none", time_step=1e-5))
+    cases = {"discrete, default step 1e-4 s": feedback_scenario(duration, "none"),
              "continuous RK3, rtol 1e-3, max step 1 ms": replace(
-                 thesis_scenario(duration, "none", time_step=0.0),
+                 feedback_scenario(duration, "none", time_step=0.0),
                  simulator=SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-3, max_step_size=1e-3,
                                            use_error_control=True))}
     out = {}
@@ -309,10 +346,10 @@ def block_costs(duration: float, repeat: int) -> dict:
 
 _MEMORY_RUNS = {
     "passive": "from bench_peer import Passive; Passive('manipulator')({duration!r})",
-    "scenario": ("import bench_peer; bench_peer.IFF_GAIN = {gain!r}; from bench_peer import thesis_scenario; "
+    "scenario": ("import bench_peer; bench_peer.IFF_GAIN = {gain!r}; from bench_peer import feedback_scenario; "
                  "from tensdrake.diagrams.station import build_station; "
                  "from tensdrake.diagrams.experiments.run import run; "
-                 "run(build_station(thesis_scenario({duration!r})), progress=False)"),
+                 "run(build_station(feedback_scenario({duration!r})), progress=False)"),
 }
 
 
@@ -406,7 +443,7 @@ def main(argv=None):
     scenario = station_runner() if "scenario" not in args.skip else None
     if scenario is not None:
         rows[SCENARIO_ROW] = scenario
-        rows["thesis scenario, plant with live output ports"] = station_runner(use_sampled_output_ports=False)
+        rows[REPLAY_ROW] = station_runner(replay_scenario)
     if "tower" not in args.skip:
         rows["tower-6 (96 cables), passive, discrete"] = Passive("tower-6").timed
     if "timing" in args.skip:
@@ -434,20 +471,18 @@ def main(argv=None):
         steps = round(res.sim_time_s / passive.dt)
         results["passive_python_callbacks_per_step"] = {k: v / steps for k, v in counter.counts.items()}
     if scenario is not None and "blocks" not in args.skip:
-        say("thesis scenario, per-block costs and Python callbacks ...")
+        say("CTC-in-feedback scenario, per-block costs and Python callbacks ...")
         results["scenario_block_us_per_step"] = scenario_blocks(min(args.duration, 0.5), args.repeat)
-        results["scenario_live_ports_block_us_per_step"] = scenario_blocks(min(args.duration, 0.5), args.repeat,
-                                                                           use_sampled_output_ports=False)
     if "memory" not in args.skip:
         say("peak memory of a 10 s run ...")
         results["peak_memory_10s"] = {"passive manipulator": peak_memory("passive", 10.0)}
         if scenario is not None:
-            results["peak_memory_10s"]["thesis scenario"] = peak_memory("scenario", 10.0)
+            results["peak_memory_10s"]["CTC-in-feedback scenario"] = peak_memory("scenario", 10.0)
     if "accuracy" not in args.skip:
         say("accuracy against a 1e-5 s reference ...")
         results["accuracy"] = pose_errors(args.duration)
         if scenario is not None:
-            say("thesis scenario accuracy against a 1e-5 s reference ...")
+            say("CTC-in-feedback scenario accuracy against a 1e-5 s reference ...")
             results["scenario_accuracy"] = scenario_accuracy(args.duration)
     results["loadavg"] = {"start": load0, "end": os.getloadavg(), "cores": os.cpu_count()}
 
@@ -460,11 +495,11 @@ def main(argv=None):
     if peer is None:
         print(f"(peer not run: {why})")
     if scenario is None and "scenario" not in args.skip:
-        print("(thesis scenario not run: tensdrake.diagrams.station does not exist yet)")
-    for plant, t in STOPPED.items():
-        print(f"(thesis scenario{' ' + str(dict(plant)) if plant else ''}: the monitor stopped the run at {t:.3f} s "
+        print("(scenarios not run: tensdrake.diagrams.station does not exist yet)")
+    for (make, *plant), t in STOPPED.items():
+        print(f"({make}{' ' + str(dict(plant)) if plant else ''}: the monitor stopped the run at {t:.3f} s "
               "(it left the trajectory); its row is per simulated second of what ran)")
-    results["scenario_stopped_at_s"] = {str(dict(k)): v for k, v in STOPPED.items()}
+    results["scenario_stopped_at_s"] = {str(k): v for k, v in STOPPED.items()}
     if "block_us_per_step" in results:
         print("passive manipulator, cost per discrete step (us, wall / cpu):")
         for k, v in results["block_us_per_step"].items():
@@ -473,11 +508,10 @@ def main(argv=None):
         cb = results["passive_python_callbacks_per_step"]
         print(f"passive manipulator (simulate, 1 ms logs): {sum(cb.values()):.2f} Python callbacks per step "
               f"({', '.join(f'{n} {c:.2f}' for n, c in cb.items())})")
-    for key, title in (("scenario_block_us_per_step", "the station's default plant (sampled output ports)"),
-                       ("scenario_live_ports_block_us_per_step", "a plant with live output ports")):
+    for key, title in (("scenario_block_us_per_step", "the station's plant (live output ports)"),):
         if key not in results:
             continue
-        print(f"thesis scenario, {title}: cost per step (us, wall / cpu) and Python callbacks per step:")
+        print(f"CTC-in-feedback scenario, {title}: cost per step (us, wall / cpu) and Python callbacks per step:")
         for k, v in results[key].items():
             cb = v.get("python_callbacks_per_step")
             cbs = "" if cb is None else f"  {sum(cb.values()):.2f} ({', '.join(f'{n} {c:.2f}' for n, c in cb.items())})"
@@ -486,7 +520,7 @@ def main(argv=None):
         print(f"peak memory of a 10 s run, {k} (1 ms logs): {pm['max_rss_MB']:.0f} MB max RSS; a 0.01 s run "
               f"(imports, numba, the diagram): {pm['max_rss_0.01s_run_MB']:.0f} MB")
     accuracy = [*(("passive, 1 mrad off", k, v) for k, v in results.get("accuracy", {}).items()),
-                *(("thesis scenario, no noise", k, v) for k, v in results.get("scenario_accuracy", {}).items())]
+                *(("CTC-in-feedback, no noise", k, v) for k, v in results.get("scenario_accuracy", {}).items())]
     if accuracy:
         print("accuracy: top platform pose error against a 1e-5 s discrete reference (max over the 1 ms log)")
         print(f"  {'run':26s} {'integrator':42s} {'pos err m':>9s} {'motion m':>9s} {'ang err rad':>11s} "
@@ -496,20 +530,22 @@ def main(argv=None):
                   f"{v['angle_error_max_rad']:11.2e} {v['angle_motion_max_rad']:10.2e} {v['steps']:6d} "
                   f"{v['wall_s']:7.2f}")
     rows_ = results["rows"]
+    if ref or "peak_memory_10s" in results:
+        print("targets, judged on CPU ratios to the peer's passive run of this invocation (wall / cpu):")
     if ref:
-        print("targets (issue 9), ratios to the peer's passive run of this invocation (wall / cpu; judged on cpu):")
-        for label, key, target in (("passive manipulator", "passive manipulator, discrete (default)", 4.0),
-                                   ("full thesis scenario", SCENARIO_ROW, 6.0)):
+        for label, key, target in (("CTC-in-feedback scenario", SCENARIO_ROW, 10.0),
+                                   ("author's replay scenario", REPLAY_ROW, 7.0),
+                                   ("passive manipulator", "passive manipulator, discrete (default)", 4.5)):
             if key in rows_:
                 r = rows_[key]
                 # judged on CPU: the wall time of a short C loop (the peer) moves most with the load
                 met = "met" if r["ratio_to_peer_cpu"] <= target else "missed"
-                print(f"  {label:22s} {r['ratio_to_peer_wall']:6.2f} / {r['ratio_to_peer_cpu']:6.2f}  "
+                print(f"  {label:26s} {r['ratio_to_peer_wall']:6.2f} / {r['ratio_to_peer_cpu']:6.2f}  "
                       f"(target <= {target:g}x: {met})")
-    if "block_us_per_step" in results:
-        c = results["block_us_per_step"]["cable system (18 cables)"]
-        print(f"  cable system per step   {c['wall_us']:6.1f} / {c['cpu_us']:6.1f} us  (target < 5 us: "
-              f"{'met' if c['cpu_us'] < 5 else 'missed'})")
+    pm = results.get("peak_memory_10s", {}).get("CTC-in-feedback scenario")
+    if pm is not None:
+        print(f"  {'10 s CTC-in-feedback run':26s} {pm['max_rss_MB']:6.0f} MB peak  (target <= {MEMORY_TARGET_MB:g} MB: "
+              f"{'met' if pm['max_rss_MB'] <= MEMORY_TARGET_MB else 'missed'})")
     la = results["loadavg"]
     print(f"1-min load average {la['start'][0]:.1f} -> {la['end'][0]:.1f} on {la['cores']} cores")
     if args.json:

@@ -70,7 +70,10 @@ class Scenario:
     duration: float = 1.5
     controller: str = "none"
     disturbance: str = "none"
-    plant: MultibodyPlantConfig = field(default_factory=lambda: MultibodyPlantConfig(time_step=1e-4))
+    # live output ports: the plant's outputs are its state's, so the loop's filters read the tensions at the
+    # step's start (one plant step of loop delay) and the cables are evaluated once per step, not twice
+    plant: MultibodyPlantConfig = field(default_factory=lambda: MultibodyPlantConfig(time_step=1e-4,
+                                                                                      use_sampled_output_ports=False))
     simulator: SimulatorConfig = field(default_factory=SimulatorConfig)
     ctc: CtcConfig = field(default_factory=CtcConfig)
     loop: LoopConfig = field(default_factory=LoopConfig)

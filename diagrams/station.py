@@ -23,7 +23,6 @@ Exported ports (names say what flows; the top wrench in the thesis's w1 order [F
 ``sensor.tensions``        out     N, the loop cables' sensed tensions (high-pass, noise, range)
 ``iff.strokes``            out/in  commanded strokes (m): an input when the loop is opened (``open_loop``)
 ``piezo.strokes``          out     applied strokes (m), ``piezo.stroke_rates`` (m/s)
-``iff.power``              out     F_i d(delta_i)/dt per loop (W; > 0 = taken from the structure)
 =========================  ======  ===========================================================
 
 Linear blocks follow the plant: continuous with a continuous plant (``time_step`` 0, linearisation),
@@ -53,7 +52,8 @@ from tensdrake.systems.actuators.piezo import add_piezos
 from tensdrake.systems.cable_visuals import CableVisuals, frame_view
 from tensdrake.systems.controllers.computed_torque import (ComputedTorqueController, ControllerSettingError, CtcGains,
                                                            replay_rest_lengths)
-from tensdrake.systems.controllers.iff import LoopPower, controller_block, iff_law, piezo_cables
+from tensdrake.systems.controllers.iff import controller_block, iff_law, piezo_cables
+from tensdrake.systems.controllers.loop import add_fused_loop, fusable
 from tensdrake.systems.faults import add_cable_snaps, add_piezo_faults, add_sensor_faults, check_faults
 from tensdrake.systems.reference_ghost import ReferenceGhost
 from tensdrake.systems.sensors.force import add_force_sensor
@@ -84,7 +84,8 @@ class Station:
     reference: object = None
     loop_cables: list[int] = field(default_factory=list)
     ctc_cables: list[int] = field(default_factory=list)
-    loop_block: object = None
+    loop_block: object = None          # the loop law's block in the block chain (a continuous plant, faults)
+    fused_loop: object = None          # tensdrake.systems.controllers.loop.LoopPorts when the loop is fused
     notes: list[str] = field(default_factory=list)
     meshcat_visualizer: object = None
     top_platform: str | None = None
@@ -161,7 +162,8 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
     """The diagram of ``scenario`` (``model`` overrides loading ``scenario.structure``). ``open_loop``:
     the loop law is left out, its cables' sensed tensions are the output ``sensor.tensions`` and the
     strokes the input ``iff.strokes`` (what the linearisation of the loop uses). ``fast``: the cable
-    system's numba path (False: the generic one, e.g. to compare)."""
+    system's numba path and, with a discrete plant, the loop fused into two LinearSystems
+    (:mod:`tensdrake.systems.controllers.loop`; False: the generic path and the block chain, e.g. to compare)."""
     check_scenario(scenario)
     model = scenario_model(scenario, model)
     s = scenario
@@ -234,40 +236,45 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
             raise ScenarioError(str(e)) from None
         station.loop_cables = loop
         na = len(loop)
-        sensed, volts = add_force_sensor(builder, cables.GetOutputPort("tensions"), np.array(loop) - 1, s.sensor,
-                                         time_period=dt)
-        sensed = add_sensor_faults(builder, sensed, loop, s.faults.sensors, dt)   # what the law reads
-        builder.ExportOutput(sensed, "sensor.tensions")
-        builder.ExportOutput(volts, "sensor.voltage")
-        if open_loop:
-            from pydrake.systems.primitives import PassThrough
-            command = builder.AddSystem(PassThrough(na)).get_output_port()
-            builder.ExportInput(command.get_system().get_input_port(), "iff.strokes")
+        law = None if open_loop else _loop_law(model, loop, s, law_name, rl)
+        if law is not None and fast and fusable(law, s.sensor, s.faults, dt, open_loop):
+            # a sampled loop without anything between its linear blocks: two LinearSystems (loop.py)
+            fused = add_fused_loop(builder, cables.GetOutputPort("tensions"), np.array(loop) - 1, s.sensor, law,
+                                   s.piezo, dt, name=law_name)
+            station.fused_loop = fused
+            for port, name in ((fused.sensed, "sensor.tensions"), (fused.volts, "sensor.voltage"),
+                               (fused.command, "iff.strokes"), (fused.applied, "piezo.strokes"),
+                               (fused.rates, "piezo.stroke_rates")):
+                builder.ExportOutput(port, name)
+            strokes_full, rates_full = fused.strokes_full, fused.rates_full
         else:
-            law = _loop_law(model, loop, s, law_name, rl)
-            blk = controller_block(law, time_period=dt, name=law_name)
-            station.loop_block = blk
-            builder.AddSystem(blk.system)
-            builder.Connect(sensed, blk.input_port)
-            command = blk.output_port
-            builder.ExportOutput(command, "iff.strokes")
-        applied, rates = add_piezos(builder, add_piezo_faults(builder, command, loop, s.faults.piezos, s.piezo, dt),
-                                    s.piezo, time_period=dt)
-        builder.ExportOutput(applied, "piezo.strokes")
-        builder.ExportOutput(rates, "piezo.stroke_rates")
-        scatter = _selector(na, n, np.array(loop) - 1, transpose=True)
-        to_strokes, to_rates = builder.AddSystem(MatrixGain(scatter)), builder.AddSystem(MatrixGain(scatter))
-        builder.Connect(applied, to_strokes.get_input_port())
-        builder.Connect(rates, to_rates.get_input_port())
-        builder.Connect(to_strokes.get_output_port(), cables.GetInputPort("strokes"))
-        builder.Connect(to_rates.get_output_port(), cables.GetInputPort("stroke_rates"))
-        strokes_full, rates_full = to_strokes.get_output_port(), to_rates.get_output_port()
-        pick = builder.AddSystem(MatrixGain(_selector(na, n, np.array(loop) - 1)))
-        builder.Connect(cables.GetOutputPort("tensions"), pick.get_input_port())
-        power = builder.AddSystem(LoopPower(na))
-        builder.Connect(pick.get_output_port(), power.GetInputPort("tensions"))
-        builder.Connect(rates, power.GetInputPort("stroke_rates"))
-        builder.ExportOutput(power.get_output_port(), "iff.power")
+            sensed, volts = add_force_sensor(builder, cables.GetOutputPort("tensions"), np.array(loop) - 1, s.sensor,
+                                             time_period=dt)
+            sensed = add_sensor_faults(builder, sensed, loop, s.faults.sensors, dt)   # what the law reads
+            builder.ExportOutput(sensed, "sensor.tensions")
+            builder.ExportOutput(volts, "sensor.voltage")
+            if open_loop:
+                from pydrake.systems.primitives import PassThrough
+                command = builder.AddSystem(PassThrough(na)).get_output_port()
+                builder.ExportInput(command.get_system().get_input_port(), "iff.strokes")
+            else:
+                blk = controller_block(law, time_period=dt, name=law_name)
+                station.loop_block = blk
+                builder.AddSystem(blk.system)
+                builder.Connect(sensed, blk.input_port)
+                command = blk.output_port
+                builder.ExportOutput(command, "iff.strokes")
+            applied, rates = add_piezos(builder, add_piezo_faults(builder, command, loop, s.faults.piezos, s.piezo, dt),
+                                        s.piezo, time_period=dt)
+            builder.ExportOutput(applied, "piezo.strokes")
+            builder.ExportOutput(rates, "piezo.stroke_rates")
+            scatter = _selector(na, n, np.array(loop) - 1, transpose=True)
+            to_strokes, to_rates = builder.AddSystem(MatrixGain(scatter)), builder.AddSystem(MatrixGain(scatter))
+            builder.Connect(applied, to_strokes.get_input_port())
+            builder.Connect(rates, to_rates.get_input_port())
+            strokes_full, rates_full = to_strokes.get_output_port(), to_rates.get_output_port()
+        builder.Connect(strokes_full, cables.GetInputPort("strokes"))
+        builder.Connect(rates_full, cables.GetInputPort("stroke_rates"))
 
     if uses_ctc(s.controller):
         _add_ctc(builder, station, strokes_full, rates_full)

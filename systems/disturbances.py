@@ -343,6 +343,35 @@ def average_piecewise_constant(edges: np.ndarray, values: np.ndarray, breaks: np
     return np.diff(at, axis=0) / np.diff(breaks)[:, None]
 
 
+NOISE_BLOCK = 1 << 15   # Ts samples drawn and integrated at a time (a 10 s run has 618 750 of them per stream)
+
+
+def held_noise_averages(noise: WhiteNoise, breaks: np.ndarray, stream: int = TOP_STREAM,
+                        block: int = NOISE_BLOCK) -> np.ndarray:
+    """``average_piecewise_constant(*simulink_noise(noise, breaks[-1], stream), breaks)``, the noise drawn
+    and integrated ``block`` samples at a time: the same draws in the same order and the same sequential
+    running integral, so the same numbers bit for bit (a test holds them so), without the whole
+    Ts-sampled signal and its integral in memory at once (~30 MB each per stream for 10 s)."""
+    validate(noise, "noise")
+    Ts, start = float(noise.sample_time), float(noise.start)
+    m = max(0, math.ceil((float(breaks[-1]) - start) / Ts))
+    at = np.zeros((len(breaks), 6))          # the running integral at the breaks (0 before the first edge)
+    rng, sigma = _rng(noise.seed, stream), np.sqrt(np.asarray(noise.power, float) / Ts)
+    running = np.zeros((1, 6))
+    done = breaks < start                    # breaks before the noise: integral 0
+    for a in range(0, m, block):
+        b = min(a + block, m)
+        edges = start + np.arange(a, b + 1) * Ts
+        values = rng.standard_normal((b - a, 6)) * sigma
+        running = np.cumsum(np.vstack([running[-1:], values * np.diff(edges)[:, None]]), axis=0)
+        inside = ~done & (breaks <= edges[-1])
+        for c in range(6):
+            at[inside, c] = np.interp(breaks[inside], edges, running[:, c])
+        done |= inside
+    at[~done] = running[-1]                  # after the last edge: the whole integral
+    return np.diff(at, axis=0) / np.diff(breaks)[:, None]
+
+
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(5)
 
 
@@ -396,9 +425,7 @@ def _sum_of_parts(config, breaks: np.ndarray, stream: int, what: str) -> np.ndar
     h = float(breaks[1] - breaks[0])
     total = np.zeros((len(breaks) - 1, 6))
     if config.noise is not None:
-        edges, values = simulink_noise(config.noise, breaks[-1], stream)
-        if len(values):
-            total += average_piecewise_constant(edges, values, breaks)
+        total += held_noise_averages(config.noise, breaks, stream)
     if getattr(config, "pulse", None) is not None:
         total += _pulse_average(config.pulse, breaks)
     if config.sine is not None:

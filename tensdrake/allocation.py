@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import allocation_kernels as kernels
-from .allocation_kernels import RESIDUAL_RTOL, decompose_into, least_distance_tensions, tension_solve
+from .allocation_kernels import RESIDUAL_RTOL, decompose_into, least_distance_tensions, tension_solve  # noqa: F401
 
 from .errors import ModelError
 

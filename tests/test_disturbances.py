@@ -12,6 +12,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, ZeroOrderHold
 from scipy.signal import welch
 
+from tensdrake.systems import disturbances as dist
 from tensdrake.systems.disturbances import (BASE_COMMAND_PORT, BASE_POSE_PORT, BASE_STATE_PORT, BASE_VELOCITY_PORT,
                                   TOP_WRENCH_PORT, BaseMotion, Chirp, DisturbanceError, ForcePulse, Sine,
                                   TopWrench, WhiteNoise, add_base_motion, add_top_wrench,
@@ -491,3 +492,16 @@ def test_the_lean_sources_play_the_piecewise_polynomials_bit_for_bit():
         assert np.array_equal(lean_.GetOutputPort("state").Eval(lctx), b), time
         assert np.array_equal(lean_.GetOutputPort("pose").Eval(lctx), b[:6]), time
         assert np.array_equal(lean_.GetOutputPort("velocity").Eval(lctx), b[6:]), time
+
+
+@pytest.mark.parametrize("duration, period, block", [(1.5, 1e-4, 1 << 15), (0.7, 1e-4, 1000), (0.3, 7e-5, 37),
+                                                     (0.4, 1e-4, 1)])
+def test_blockwise_noise_averages_are_the_whole_signals_bit_for_bit(duration, period, block):
+    """The per-step noise averages drawn and integrated a block at a time (what a long run uses, to keep
+    the Ts-sampled signal out of memory) equal those of the whole held signal exactly, for blocks that
+    split steps anywhere; before the noise starts they are zero."""
+    noise = dist.thesis_top_noise(seed=5)
+    breaks = dist.step_grid(duration, period)
+    whole = dist.average_piecewise_constant(*dist.simulink_noise(noise, breaks[-1], 1), breaks)
+    assert np.array_equal(dist.held_noise_averages(noise, breaks, 1, block), whole)
+    assert not dist.held_noise_averages(noise, dist.step_grid(0.05, period), 1, block).any()

@@ -94,7 +94,9 @@ def test_a_dead_piezo_freezes_and_a_saturated_one_sits_at_its_limit():
     assert r.summary["complete"]
     assert np.ptp(d[a, 0]) == 0.0 and np.ptp(d[~a, 0]) > 0.0 and np.ptp(d[a, 1]) > 0.0
     assert np.all(d[a, 3] == -HALF_RANGE)              # the thesis preset has no stroke limit: the APA's
-    assert np.all(r.series["stroke_rates"][a][3:, 0] == 0.0)      # after the rate filter's 2 ms tail
+    # after the rate filter's 2 ms tail the rate is zero but for the sampled filter's round-off at rest
+    # (C x + D u of a state at its fixed point: measured 2.8e-17 m/s, rates here are ~1e-3 m/s)
+    assert np.all(np.abs(r.series["stroke_rates"][a][3:, 0]) <= 1e-15)
 
 
 def test_faults_round_trip_through_the_scenario_file(tmp_path):

@@ -36,7 +36,10 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorS
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
+from tensdrake.control.iff import power as iff_power
 from tensdrake.io import atomic_write, write_json
+from tensdrake.systems.controllers.loop import settle_fused_highpass
+from tensdrake.systems.sensors.force import settle_force_sensor
 from tensdrake.errors import RunFailure
 from tensdrake.kinematics import rpy_matrix
 from tensdrake.model import ModelError
@@ -51,7 +54,7 @@ LOGGED = {"plant.state": "state", "cable.tensions": "tensions", "cable.lengths":
           "platform.pose": "platform_pose", "platform.velocity": "platform_velocity",
           "reference.q": "q_reference", "ctc.rest_lengths": "rest_lengths", "ctc.status": "ctc_status",
           "sensor.tensions": "sensed_tensions", "iff.strokes": "commanded_strokes", "piezo.strokes": "strokes",
-          "piezo.stroke_rates": "stroke_rates", "iff.power": "power", "disturbance.top_wrench": "top_wrench",
+          "piezo.stroke_rates": "stroke_rates", "disturbance.top_wrench": "top_wrench",
           "base.pose": "base_pose"}
 RECORDING_FPS = 64.0
 
@@ -245,9 +248,11 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
         station.plant.SetVelocities(pctx, mp.v_to_plant(_initial(model, s.initial_v, "v",
                                                                  station.plant.num_velocities())))
     if station.loop_cables and s.sensor.start == "settled":
-        from tensdrake.systems.sensors.force import settle_force_sensor
-        settle_force_sensor(station.diagram, context, inner.GetOutputPort("cable.tensions").Eval(ictx),
-                            np.array(station.loop_cables) - 1, s.sensor)
+        tensions = inner.GetOutputPort("cable.tensions").Eval(ictx)
+        if station.fused_loop is not None:
+            settle_fused_highpass(station.fused_loop, context, tensions)
+        else:
+            settle_force_sensor(station.diagram, context, tensions, np.array(station.loop_cables) - 1, s.sensor)
     build_s += time.perf_counter() - t_build
 
     if record:
@@ -302,6 +307,9 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
     nq = station.plant.num_positions()
     X = series.pop("state")
     series["q"], series["v"] = mp.q_from_plant(X[:, :nq].T).T, mp.v_from_plant(X[:, nq:].T).T
+    if "stroke_rates" in series:
+        # the loops' power F_i d(delta_i)/dt (eq. 8.6) from the logged true tensions and stroke rates
+        series["power"] = iff_power(series["tensions"][:, np.array(station.loop_cables) - 1], series["stroke_rates"])
     finite = np.all(np.isfinite(series["q"]), axis=1) & np.all(np.isfinite(series["v"]), axis=1)
     if not finite.all():
         if trip is None:

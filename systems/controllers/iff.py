@@ -13,8 +13,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem_
-from pydrake.systems.scalar_conversion import TemplateSystem
 
 from tensdrake import checks
 from tensdrake.control.iff import iff_controller
@@ -59,32 +57,3 @@ def controller_block(law, time_period: float = 0.0, name: str = "iff") -> Linear
     if law.ninputs != law.noutputs:
         raise ControllerSettingError(f"{name}: {law.ninputs} sensed tensions for {law.noutputs} strokes")
     return linear_block(law, "tensions", "strokes", name=name, time_period=time_period, rate_output="stroke_rates")
-
-
-@TemplateSystem.define("LoopPower_")
-def LoopPower_(T):
-    class Impl(LeafSystem_[T]):
-        """Inputs ``tensions`` F_i (N) and ``stroke_rates`` d(delta_i)/dt (m/s) of the loop cables; output
-        ``power`` F_i d(delta_i)/dt (W) per loop (eq. 8.6, :func:`tensdrake.control.iff.power`): positive
-        when the stroke lengthens a cable under tension, i.e. energy leaves the structure. Evaluated only
-        where something reads it (a logger at its publish period), never in the plant's step loop."""
-
-        def _construct(self, n: int, converter=None):
-            LeafSystem_[T].__init__(self, converter)
-            self._n = int(n)
-            self._f = self.DeclareVectorInputPort("tensions", n)
-            self._r = self.DeclareVectorInputPort("stroke_rates", n)
-            self.DeclareVectorOutputPort("power", n, self._calc)
-
-        def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._n, converter=converter)
-
-        def _calc(self, context, output):
-            # tensdrake.control.iff.power, written for any scalar type (Drake probes it symbolically)
-            with np.errstate(invalid="ignore"):     # Drake probes outputs with NaN inputs
-                output.SetFromVector(self._f.Eval(context) * self._r.Eval(context))
-
-    return Impl
-
-
-LoopPower = LoopPower_[None]

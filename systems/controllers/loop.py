@@ -1,0 +1,137 @@
+"""The sampled vibration loop as two Drake LinearSystems around the piezo's Saturation.
+
+With a discrete plant every linear block of the loop is sampled at the plant's step (zero-order hold,
+:func:`tensdrake.systems.linear.linear_block`), and a cascade of sampled blocks is itself one sampled
+linear system. So the chain force sensor pick -> high-pass -> loop law (any StateSpace with inputs
+``y_*`` and outputs ``u_*`` and no feedthrough: IFF, DVF, PPF, the centralised law) becomes ONE
+LinearSystem from the cable tensions to the commanded strokes, and the piezo's optional lag and its
+stroke-rate filter, with the scatter onto the plant's cables, a second one from the saturated strokes
+to the cable system's stroke and stroke-rate inputs. The same numbers as the block chain to round-off
+(the matrices are multiplied out once; a test holds the two equal), in two discrete updates per step
+instead of three and five systems on the step's path instead of about fifteen: each update is a change
+event whose notifications run through the cables into the plant.
+
+What the chain has between the blocks (sensor noise, the sensor's range clip, sensor or piezo faults)
+keeps the chain: :func:`fusable` says when the loop can be one block.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+from pydrake.systems.primitives import Adder, Demultiplexer, Gain, LinearSystem, MatrixGain, Saturation
+
+from tensdrake.control.filters import highpass, stroke_rate
+
+
+@dataclass
+class LoopPorts:
+    """Output ports of the fused loop (loop-sized unless said) and what settles the high-pass."""
+    sensed: object           # the high-passed tensions the law reads (N)
+    volts: object            # the same times the sensitivity (V)
+    command: object          # commanded strokes (m)
+    applied: object          # applied strokes (m), after the saturation (and the lag)
+    rates: object            # their rates (m/s)
+    strokes_full: object     # applied strokes scattered onto every cable (the cable system's input)
+    rates_full: object
+    sensor_law: LinearSystem            # state [high-pass; law]
+    highpass_states: int                # the first states of sensor_law
+    highpass_AB: tuple | None           # (A, B S) of the sampled high-pass on the cable tensions
+
+
+def _sampled(ss, dt: float) -> tuple[np.ndarray, ...]:
+    """(A, B, C, D) of the StateSpace sampled at dt with a zero-order hold (what linear_block realises)."""
+    if ss.nstates:
+        ss = control.sample_system(ss, dt, method="zoh")
+    return tuple(np.atleast_2d(np.asarray(M, float)).reshape(r, c) for M, (r, c) in
+                 zip((ss.A, ss.B, ss.C, ss.D), ((ss.nstates,) * 2, (ss.nstates, ss.ninputs),
+                                                (ss.noutputs, ss.nstates), (ss.noutputs, ss.ninputs))))
+
+
+def fusable(law, sensor, faults, dt: float, open_loop: bool) -> bool:
+    """Whether the loop can be the two fused blocks: a discrete plant, a closed loop, no sensor noise, range
+    clip or fault between the high-pass and the law, no piezo fault, a law without feedthrough."""
+    return (dt > 0 and not open_loop and sensor.noise_rms_N == 0 and sensor.range_N == 0 and not faults.sensors
+            and not faults.piezos and not np.any(np.asarray(law.D, float)))
+
+
+def add_fused_loop(builder, tensions_port, pick, sensor, law, piezo, dt: float, name: str = "loop") -> LoopPorts:
+    """The loop on the cables ``pick`` (0-based) of ``tensions_port``, sampled at ``dt``: see the module
+    docstring. ``sensor``: ForceSensorConfig (high-pass, sensitivity), ``law``: the loop law's continuous
+    StateSpace, ``piezo``: PiezoConfig (saturation, lag, stroke-rate filter)."""
+    pick = np.asarray(pick, int)
+    n, na = tensions_port.size(), len(pick)
+    S = np.zeros((na, n))
+    S[np.arange(na), pick] = 1.0
+    Al, Bl, Cl, _ = _sampled(law, dt)
+    nl = Al.shape[0]
+    if sensor.highpass_hz > 0:
+        Ah, Bh, Ch, Dh = _sampled(highpass(na, sensor.highpass_hz, sensor.highpass_zeta), dt)
+    else:
+        Ah, Bh, Ch, Dh = np.zeros((0, 0)), np.zeros((0, na)), np.zeros((na, 0)), np.eye(na)
+    nh = Ah.shape[0]
+    # x = [x_h; x_l]: x_h' = A_h x_h + B_h S u; x_l' = A_l x_l + B_l (C_h x_h + D_h S u); out [C_l x_l; C_h x_h]
+    A = np.block([[Ah, np.zeros((nh, nl))], [Bl @ Ch, Al]])
+    B = np.vstack([Bh @ S, Bl @ Dh @ S])
+    C = np.block([[np.zeros((na, nh)), Cl], [Ch, np.zeros((na, nl))]])
+    sensor_law = builder.AddSystem(LinearSystem(A, B, C, np.zeros((2 * na, n)), dt))
+    sensor_law.set_name(f"{name}_sensor_law")
+    builder.Connect(tensions_port, sensor_law.get_input_port())
+    split = builder.AddSystem(Demultiplexer([na, na]))
+    split.set_name(f"{name}_split")
+    builder.Connect(sensor_law.get_output_port(), split.get_input_port())
+    command = split.get_output_port(0)
+    # the sensed tensions (read by loggers only): C_h x_h + D_h S u
+    direct = builder.AddSystem(MatrixGain(Dh @ S))
+    builder.Connect(tensions_port, direct.get_input_port())
+    sensed = builder.AddSystem(Adder(2, na))
+    sensed.set_name(f"{name}_sensed")
+    builder.Connect(split.get_output_port(1), sensed.get_input_port(0))
+    builder.Connect(direct.get_output_port(), sensed.get_input_port(1))
+    volts = builder.AddSystem(Gain(sensor.sensitivity_V_per_N, na))
+    builder.Connect(sensed.get_output_port(), volts.get_input_port())
+
+    port = command
+    if piezo.half_range > 0:
+        lo, hi = piezo.limits()
+        sat = builder.AddSystem(Saturation(np.full(na, lo), np.full(na, hi)))
+        sat.set_name(f"{name}_piezo_saturation")
+        builder.Connect(port, sat.get_input_port())
+        port = sat.get_output_port()
+    Ar, Br, Cr, Dr = _sampled(stroke_rate(na, piezo.stroke_rate_c), dt)
+    nr = Ar.shape[0]
+    if piezo.bandwidth_hz > 0:
+        w = 2 * np.pi * piezo.bandwidth_hz
+        Ag, Bg, Cg, _ = _sampled(control.ss(-w * np.eye(na), w * np.eye(na), np.eye(na), np.zeros((na, na))), dt)
+        # x = [x_g; x_r]: applied = C_g x_g, x_r' = A_r x_r + B_r applied, rate = C_r x_r + D_r applied
+        A2 = np.block([[Ag, np.zeros((na, nr))], [Br @ Cg, Ar]])
+        B2 = np.vstack([Bg, np.zeros((nr, na))])
+        Capp, Dapp = np.hstack([Cg, np.zeros((na, nr))]), np.zeros((na, na))
+        Crate, Drate = np.hstack([Dr @ Cg, Cr]), np.zeros((na, na))
+    else:
+        A2, B2, Capp, Dapp, Crate, Drate = Ar, Br, np.zeros((na, nr)), np.eye(na), Cr, Dr
+    C2 = np.vstack([S.T @ Capp, S.T @ Crate, Capp, Crate])
+    D2 = np.vstack([S.T @ Dapp, S.T @ Drate, Dapp, Drate])
+    piezo_block = builder.AddSystem(LinearSystem(A2, B2, C2, D2, dt))
+    piezo_block.set_name(f"{name}_piezo")
+    builder.Connect(port, piezo_block.get_input_port())
+    out = builder.AddSystem(Demultiplexer([n, n, na, na]))
+    out.set_name(f"{name}_piezo_split")
+    builder.Connect(piezo_block.get_output_port(), out.get_input_port())
+    return LoopPorts(sensed.get_output_port(), volts.get_output_port(), command, out.get_output_port(2),
+                     out.get_output_port(3), out.get_output_port(0), out.get_output_port(1), sensor_law, nh,
+                     (Ah, Bh @ S) if nh else None)
+
+
+def settle_fused_highpass(loop: LoopPorts, root_context, tensions) -> None:
+    """The fused loop's high-pass at its steady state for constant ``tensions`` (all cables): x = A x + B u
+    (what :func:`tensdrake.systems.sensors.force.settle_force_sensor` does for the block chain)."""
+    if loop.highpass_AB is None:
+        return
+    A, BS = loop.highpass_AB
+    ctx = loop.sensor_law.GetMyMutableContextFromRoot(root_context)
+    x = np.array(ctx.get_discrete_state_vector().CopyToVector())
+    x[:loop.highpass_states] = np.linalg.solve(np.eye(A.shape[0]) - A, BS @ np.asarray(tensions, float))
+    ctx.SetDiscreteState(x)
