@@ -40,7 +40,8 @@ from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import AffineSystem, MatrixGain, TrajectorySource
-from pydrake.trajectories import PiecewisePolynomial
+from pydrake.math import BsplineBasis
+from pydrake.trajectories import BsplineTrajectory
 
 from tensdrake import cable_law
 from tensdrake.control import laws
@@ -408,7 +409,11 @@ def _add_ctc(builder, station: Station, strokes_full, rates_full) -> None:
         step = s.ctc.sample_period or 1e-3
         times = np.arange(0.0, s.duration + step + 1e-12, step)
         history = replay_rest_lengths(ctc, _reference_at(ref, expand), times)
-        src = builder.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(times, history.T)))
+        # linear between the samples as an order-2 B-spline (C++; ~8 B per value where a first-order-hold
+        # PiecewisePolynomial keeps a Polynomial per value and segment; the same line to 1e-15)
+        knots = np.r_[times[0], times, times[-1]]
+        src = builder.AddSystem(TrajectorySource(BsplineTrajectory(BsplineBasis(2, knots),
+                                                                   [row.reshape(-1, 1) for row in history])))
         src.set_name("ctc_replay")
         builder.Connect(src.get_output_port(), station.cables.GetInputPort("rest_lengths"))
         builder.ExportOutput(src.get_output_port(), "ctc.rest_lengths")

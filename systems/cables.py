@@ -48,7 +48,8 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from tensdrake import cable_law
 from tensdrake.model import Tensegrity
-from tensdrake.tree_kernels import JOINT_KINDS, CableWorkspace, JointTree, cable_kernel, generic_cable_state
+from tensdrake.tree_kernels import (JOINT_KINDS, CableWorkspace, JointTree, cable_kernel, generic_cable_state,
+                                    set_commands)
 
 WORLD_BODY = 0  # BodyIndex of the world in every MultibodyPlant
 FAST_KERNELS = ("numba", "numpy") if cable_kernel is not None else ("numpy",)
@@ -277,13 +278,12 @@ def CableEvaluator_(T):
             # what _commands does, written column by column into the kernel's buffer (a command input
             # that changes every step, e.g. the CTC's ramp, runs this every step)
             w = abstract_value.get_mutable_value()
-            commands = w.commands
-            for k, (port, default) in enumerate(zip(self._inputs, (self._rest, self._zeros, self._zeros))):
-                commands[:, k] = port.Eval(context) if port.HasValue(context) else default
-            ok = commands[:, 0] > self._params[2]  # False for NaN too
-            if not ok.all():
-                i = int(np.flatnonzero(~ok)[0])
-                self._refuse_rest_length(context, i, commands[i, 0])
+            # views of the input vectors (no copies), one compiled pass to write and check them
+            L0, delta, delta_dot = (port.EvalBasicVector(context).get_value() if port.HasValue(context) else default
+                                    for port, default in zip(self._inputs, (self._rest, self._zeros, self._zeros)))
+            i = set_commands(w.commands, L0, delta, delta_dot, self._params[2])
+            if i >= 0:
+                self._refuse_rest_length(context, i, w.commands[i, 0])
             if self._intact.HasValue(context):
                 k_s, b_s = self._params_now(context)[:2]
                 w.cable_consts[:, 6], w.cable_consts[:, 7] = k_s, b_s

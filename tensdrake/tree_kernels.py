@@ -622,3 +622,20 @@ if numba is not None:
         _rest_lengths_for_moving_tension_py)
 else:  # pragma: no cover
     rest_lengths_for_moving_tension = _rest_lengths_for_moving_tension_py
+
+
+def _set_commands_py(commands, L0, delta, delta_dot, floor):
+    """The workspace's command columns [L0, delta, delta_dot] written in one pass; returns the first cable
+    whose rest length does not exceed ``floor`` (its piezo stack's rest length; NaN counts), else -1."""
+    bad = -1
+    for i in range(commands.shape[0]):
+        commands[i, 0], commands[i, 1], commands[i, 2] = L0[i], delta[i], delta_dot[i]
+        if bad < 0 and not L0[i] > floor[i]:
+            bad = i
+    return bad
+
+
+if numba is not None:
+    set_commands = numba.njit(cache=True, nogil=True)(_set_commands_py)
+else:  # pragma: no cover
+    set_commands = _set_commands_py
