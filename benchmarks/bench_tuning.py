@@ -29,13 +29,12 @@ from threadpoolctl import threadpool_limits
 
 from tensdrake import catalog
 from tensdrake.control import lti, tuning
+from tensdrake.diagrams.plant_study import THESIS_TIMES
+from tensdrake.diagrams.tuning_study import tuning_problem
 
 
 def _problem(path):
-    import argparse as ap
-    from tensdrake.cli.cmd_tune import build_problem
-    args = ap.Namespace(plants=path, plant="pa1", times="0.5,0.75,1.0,1.25,1.5", hold="dynamics")
-    return build_problem(catalog.load("manipulator"), args)[0]
+    return tuning_problem(catalog.load("manipulator"), "pa1", THESIS_TIMES, "dynamics", plants_file=path)[0]
 
 
 def _timed(label, fn, rows):

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from tensdrake import catalog, statics
+from tensdrake.control.tuning_report import make_law, problem_of, report as tuning_report
 from tensdrake.report import Report
 
 THESIS = {"pa1_hinf_dB": 91.0, "pa2_hinf_dB": 14.6}
@@ -219,8 +220,6 @@ def step_tuning(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
     """Single-gain IFF tuned on P_a1 and P_a2 as the thesis did and constrained to stable loops (ch. 8.2)."""
     import matplotlib.pyplot as plt
 
-    from tensdrake.cli.cmd_tune import make_law, problem_of
-    from tensdrake.cli.cmd_tune import report as tuning_report
     from tensdrake.control import tuning
 
     model = catalog.load(s.structure)

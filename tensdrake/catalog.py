@@ -170,6 +170,7 @@ def tower(top_plate: bool = False) -> Tensegrity:
 # Chapter 8: the 2-stage type-1 manipulator
 # --------------------------------------------------------------------------------------------------
 
+THESIS_STRUCTURE = "manipulator"   # the structure of chapter 8's tables: their figures are printed beside its own
 PIEZO_STROKE_HALF_RANGE = 60e-6  # assumed: 120 um nominal stroke, biased at mid-range (+-60 um)
 
 

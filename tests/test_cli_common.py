@@ -81,7 +81,10 @@ def test_cable_lists_take_numbers_ranges_and_names():
 
 def test_every_cable_list_flag_takes_a_range():
     from tensdrake import catalog
-    from tensdrake.cli import cmd_experiment, cmd_tune
+    from tensdrake.cli import cmd_experiment
+    from tensdrake.cli.common import cable_numbers
+    from tensdrake.diagrams.placement_data import with_piezo_cables
     assert cmd_experiment._loop_cables("7-12", "thesis") == [7, 8, 9, 10, 11, 12]
-    moved = cmd_tune.piezo_model(catalog.load("manipulator-prestressed"), "13-18")
+    model = catalog.load("manipulator-prestressed")
+    moved = with_piezo_cables(model, cable_numbers(model, "13-18", "--piezo-cables"))
     assert [k + 1 for k, c in enumerate(moved.cables) if c.actuation == "piezo"] == list(range(13, 19))

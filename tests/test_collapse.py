@@ -11,7 +11,7 @@ from tensdrake.diagrams.experiments.run import run
 from tensdrake.diagrams.scenario import load_scenario
 from tensdrake.diagrams.station import build_station
 from tensdrake import catalog
-from tensdrake.cli.cmd_tune import reference_loop_tensions
+from tensdrake.diagrams.tuning_study import reference_loop_tensions
 from tensdrake.control import tuning
 
 

@@ -44,7 +44,7 @@ def test_static_operating_points_are_close(capsys):
 
 def test_plant_bad_input(capsys):
     assert main(["plant", "manipulator", "--times", "0.5,-1"]) == 2
-    assert "--times" in capsys.readouterr().err
+    assert "operating times must be >= 0" in capsys.readouterr().err
     assert main(["plant", "tower"]) == 2
     assert "lower" in capsys.readouterr().err
     assert main(["plant", "manipulator", "--out", "x.txt"]) == 2

@@ -53,16 +53,16 @@ def test_tune_as_thesis_reports_instability(capsys, plant_file):
 
 
 @pytest.mark.parametrize("args, text", [
-    (["--gain-margin", "0.5"], "--gain-margin"),
-    (["--starts", "0"], "--starts"),
-    (["--highpass-hz", "-5"], "--highpass-hz"),
-    (["--law", "dvf", "--as-thesis"], "--as-thesis"),
-    (["--law", "ppf", "--method", "nlopt"], "--method nlopt"),
-    (["--plants", "/nonexistent.npz"], "--plants"),
-    (["--plant", "pa1"], "not --plant pa1"),
-    (["--with-ctc"], "--with-ctc"),
-    (["--trajectory-stroke", "-3"], "--trajectory-stroke"),
-    (["--trajectory-stroke", "60", "--as-thesis"], "--trajectory-stroke"),
+    (["--gain-margin", "0.5"], "gain_margin: a factor >= 1"),
+    (["--starts", "0"], "starts: need at least 1"),
+    (["--highpass-hz", "-5"], "highpass_hz"),
+    (["--law", "dvf", "--as-thesis"], "as_thesis: the thesis tuned single- and multi-gain IFF only"),
+    (["--law", "ppf", "--method", "nlopt"], "method nlopt"),
+    (["--plants", "/nonexistent.npz"], "plants /nonexistent.npz: not a plant file"),
+    (["--plant", "pa1"], "not plant pa1"),
+    (["--with-ctc"], "with_ctc"),
+    (["--trajectory-stroke", "-3"], "trajectory_stroke_um must be positive"),
+    (["--trajectory-stroke", "60", "--as-thesis"], "trajectory_stroke_um: applies to the default search"),
 ])
 def test_tune_bad_input(capsys, plant_file, args, text):
     argv = ["--plant", "pa2", "--plants", plant_file] + args
@@ -91,7 +91,7 @@ def test_tune_keeps_the_stroke_along_the_motion_within_its_limit(capsys, plant_f
     assert ts["limit_um"] == 60.0 and ts["peak_um"] == pytest.approx(60.0, rel=3e-4)
     assert np.argmax(ts["peak_per_loop_um"]) == 2 and 0.95 < ts["peak_time_s"] < 1.1     # cable 9, the pulse
     code, _, err = _tune(capsys, "--plant", "pa2", "--plants", plant_file, "--loop-tensions", str(path))
-    assert code == 2 and "--trajectory-stroke" in err
+    assert code == 2 and "trajectory_stroke_um" in err
     code, _, err = _tune(capsys, "--plant", "pa2", "--plants", plant_file, "--with-highpass", "--trajectory-stroke",
                          "60", "--loop-tensions", str(tmp_path / "missing.npz"))
-    assert code == 2 and "--loop-tensions" in err
+    assert code == 2 and "loop tensions" in err and "missing.npz" in err

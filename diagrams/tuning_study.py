@@ -1,0 +1,212 @@
+"""The ch. 8.2 tuning study of a structure: its plants linearised (or read), one law tuned, or every law.
+
+:class:`TuningStudy` holds every setting of ``tensdrake tune`` as plain values; :func:`run_study` checks
+them, builds the tuning problem (:func:`tuning_problem`: the vibration plants along the motion, at the
+model's home, with the CTC closed, or from a plant file), tunes and reports
+(``tensdrake.control.tuning_report``), and draws the figures when asked. The loop tensions along the
+motion that the trajectory-stroke limit needs come from inverse dynamics along the station's reference
+(:func:`reference_loop_tensions`) or from a run's time series (:func:`run_loop_tensions`).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from tensdrake import checks, documents
+from tensdrake.catalog import THESIS_STRUCTURE
+from tensdrake.control import tuning_plots
+from tensdrake.control.tuning import LAWS, LoopTensions
+from tensdrake.control.tuning_report import (PERTURBATIONS, Search, compare, make_law, perturbed_model, problem_of,
+                                             report, robustness, trajectory_stroke_report, tune_law,
+                                             with_nominal_normalisation)
+from tensdrake.errors import TuningError
+from tensdrake.model import Tensegrity
+from tensdrake.systems.trajectory_source import ReferenceTrajectorySource
+
+from .inverse_dynamics import InverseDynamics
+from .placement_data import with_piezo_cables
+from .plant_study import THESIS_TIMES, check_times, check_vibration_structure, read_plants
+from .station import _reference_at, reference_tables
+from .station_linearization import ctc_loop_plants
+from .trajectory_loads import reference_motion
+from .vibration_plants import model_operating_point, operating_point, vibration_plant
+
+HOLDS = ("dynamics", "statics", "model")
+METHODS = ("nelder-mead", "nlopt")
+TRAJECTORY_STEP_S = 0.004    # the tension history's sample period (the stroke peak moves 0.6 % from 2 ms)
+
+
+@dataclass(frozen=True)
+class TuningStudy:
+    """Every setting of a tuning study (the fields of ``tensdrake tune``, by the same names)."""
+    plant: str = "pa1"                  # pa1: with base excitation w2; pa2: without
+    law: str = "single"                 # single, multi, dvf, ppf, central
+    with_highpass: bool = False         # the force sensor's high-pass in front of the law
+    highpass_hz: float = 5.0
+    as_thesis: bool = False             # the thesis's search (stability not required)
+    method: str = "nelder-mead"
+    starts: int = 4
+    gain_margin: float = 2.0
+    stroke_limit_um: float | None = None        # 3 x RMS stroke under Table 19's noise
+    trajectory_stroke_um: float | None = None   # the stroke along the motion
+    loop_tensions: str | None = None    # a run's timeseries.npz for the trajectory stroke (else inverse dynamics)
+    with_ctc: bool = False              # the loop linearised inside the closed CTC (the station)
+    times: tuple[float, ...] = THESIS_TIMES
+    hold: str = "dynamics"              # dynamics, statics, or model (its home, times ignored)
+    piezo_cables: tuple[int, ...] = ()  # the piezo stacks moved to these cables, home tensions kept
+    plants: str | None = None           # a plant file (write_plants) instead of linearising
+    plot: str | None = None             # a folder for the figures
+    robustness: bool = False            # the tuned law on plants with stiffness and masses +-20 %
+    compare: bool = False               # every law side by side
+
+    @property
+    def search(self) -> Search:
+        return Search(self.method, self.starts, self.gain_margin, self.stroke_limit_um, self.trajectory_stroke_um)
+
+
+def check_study(st: TuningStudy) -> None:
+    """One line naming the first setting that cannot be used (before any plant is linearised)."""
+    if st.law not in LAWS:
+        raise TuningError(f"law {st.law!r}: use one of {', '.join(LAWS)}")
+    if st.method not in METHODS:
+        raise TuningError(f"method {st.method!r}: use one of {', '.join(METHODS)}")
+    if st.hold not in HOLDS:
+        raise TuningError(f"hold {st.hold!r}: use one of {', '.join(HOLDS)}")
+    if isinstance(st.starts, bool) or not isinstance(st.starts, (int, np.integer)) or st.starts < 1:
+        raise TuningError(f"starts: need at least 1 start, got {st.starts}")
+    if not (checks.number(st.gain_margin, "gain_margin", TuningError) >= 1.0):
+        raise TuningError(f"gain_margin: a factor >= 1, got {st.gain_margin}")
+    checks.positive(st.highpass_hz, "highpass_hz (the high-pass corner frequency, Hz)", TuningError)
+    if st.stroke_limit_um is not None:
+        checks.positive(st.stroke_limit_um, "stroke_limit_um", TuningError)
+        if st.as_thesis or st.method == "nlopt" or st.law == "central":
+            raise TuningError("stroke_limit_um: applies to the default search (not the thesis's search, nlopt or "
+                              "the central LQ)")
+    if st.trajectory_stroke_um is not None:
+        checks.positive(st.trajectory_stroke_um, "trajectory_stroke_um", TuningError)
+        if st.as_thesis or st.method == "nlopt" or st.law == "central" or st.compare:
+            raise TuningError("trajectory_stroke_um: applies to the default search of one law (not the thesis's "
+                              "search, nlopt, the central LQ or the comparison)")
+    if st.loop_tensions and st.trajectory_stroke_um is None:
+        raise TuningError("loop_tensions: give the stroke limit along the motion too (trajectory_stroke_um)")
+    if st.method == "nlopt" and st.law in ("ppf", "central"):
+        raise TuningError(f"method nlopt: runs on the gains of single, multi and dvf, not on {st.law}")
+    if st.as_thesis and st.law not in ("single", "multi"):
+        raise TuningError("as_thesis: the thesis tuned single- and multi-gain IFF only")
+    if st.piezo_cables and st.plants:
+        raise TuningError("piezo_cables: the plants of a plant file are already linearised; give one or the other")
+
+
+def tuning_problem(model: Tensegrity, variant: str = "pa1", times=THESIS_TIMES, hold: str = "dynamics",
+                   with_ctc: bool = False, plants_file: str | None = None):
+    """The tuning problem (and its description): the vibration plants of ``model`` linearised now (at
+    ``times`` along the motion, moving with it or at rest; or at the model's home with ``hold`` model;
+    or inside the closed CTC with ``with_ctc``), or read from ``plants_file``."""
+    check_vibration_structure(model)
+    if with_ctc and (variant != "pa2" or plants_file):
+        raise TuningError("with_ctc: the CTC-closed plant has the top wrench as disturbance, not the base: use "
+                          "plant pa2, without a plant file")
+    if with_ctc:
+        times = check_times(times)
+        plants, st = ctc_loop_plants(times, model=model)
+        rest = [st.rest_lengths] * len(times)
+        hold = "CTC closed (thesis station, continuous), at the reference state"
+    elif plants_file:
+        plants, times, rest = read_plants(plants_file, variant)
+        hold = "from file"
+    elif hold == "model":
+        op = model_operating_point(model)
+        plants, times, rest = [vibration_plant(model, op, variant)], [0.0], [op.rest_lengths]
+    else:
+        times = check_times(times)
+        motion = reference_motion(model)   # the ch. 8 motion from this structure's home
+        ops = [operating_point(model, t, motion, hold) for t in times]
+        plants = [vibration_plant(model, op, variant) for op in ops]
+        rest = [op.rest_lengths for op in ops]
+    return problem_of(model, plants, times, rest, variant, hold)
+
+
+def reference_loop_tensions(model: Tensegrity, cables, step: float = TRAJECTORY_STEP_S) -> LoopTensions:
+    """The loop cables' tensions along the reference the station's CTC follows (its tables), by inverse
+    dynamics (minimum-norm tensions; unique for the thesis manipulator): what perfect tracking asks."""
+    names = [c.name for c in model.cables]
+    idx = [names.index(c) for c in cables]
+    at = _reference_at(ReferenceTrajectorySource(tables=reference_tables(model)))
+    inv = InverseDynamics(model)
+    tr = reference_motion(model).trajectory
+    end = tr.t_end if tr.t_end is not None else tr.t0 + tr.period
+    times = np.arange(0.0, end + 0.5 * step, step)
+    F = np.array([inv.tensions(*at(t))[idx] for t in tqdm(times, desc="loop tensions along the reference",
+                                                           unit="t", file=sys.stderr, disable=None)])
+    return LoopTensions(times, F, list(cables), "inverse dynamics along the reference")
+
+
+def read_run_tensions(path, model: Tensegrity):
+    """(t, tensions) of a run's timeseries.npz (a simulation's, its CTC's own tracking included)."""
+    d = documents.read_npz(path, "loop tensions", ("t", "tensions"), "the timeseries.npz of `tensdrake simulate`")
+    t, T = np.asarray(d["t"], float), np.asarray(d["tensions"], float)
+    n = len(model.cables)
+    if T.ndim != 2 or T.shape[1] != n:
+        raise TuningError(f"loop tensions {path}: {T.shape[1] if T.ndim == 2 else '?'} cables, {model.name} has {n}")
+    return t, T
+
+
+def run_loop_tensions(run, path, model: Tensegrity, cables) -> LoopTensions:
+    """The loop cables' tensions of a run (``run``: :func:`read_run_tensions` of ``path``)."""
+    names = [c.name for c in model.cables]
+    t, T = run
+    return LoopTensions(t, T[:, [names.index(c) for c in cables]], list(cables), f"run {path}")
+
+
+def perturbed_problems(model: Tensegrity, nominal, study: TuningStudy) -> list:
+    """``(label, problem)`` of the structure with the cables' stiffness or the masses +-20 %
+    (:data:`~tensdrake.control.tuning_report.PERTURBATIONS`), at the nominal problem's operating times
+    (a plant file's plants are linearised again, moving with the motion); the laws keep the nominal
+    normalisation."""
+    out = []
+    for label, stiffness, mass in PERTURBATIONS:
+        p, _ = tuning_problem(perturbed_model(model, stiffness, mass), study.plant, nominal.times_s,
+                              study.hold if not study.plants else "dynamics", study.with_ctc)
+        out.append((label, with_nominal_normalisation(p, nominal)))
+    return out
+
+
+def run_study(model: Tensegrity, study: TuningStudy) -> dict:
+    """The study's figures (JSON-ready): one tuned law (:func:`~tensdrake.control.tuning_report.report`)
+    or the comparison of every law (``study.compare``), the settings that produced them, the plots'
+    paths."""
+    check_study(study)
+    start = time.perf_counter()
+    if study.piezo_cables:
+        model = with_piezo_cables(model, list(study.piezo_cables))
+    run_tensions = read_run_tensions(study.loop_tensions, model) if study.loop_tensions else None  # before any work
+    problem, plant_info = tuning_problem(model, study.plant, study.times, study.hold, study.with_ctc, study.plants)
+    thesis = model.name == THESIS_STRUCTURE     # the thesis figures are of its structure
+    variants = perturbed_problems(model, problem, study) if study.robustness else None
+    if study.compare:
+        data = compare(problem, study.plant, study.search, study.with_highpass, study.highpass_hz, variants, thesis)
+        data.update({"structure": model.name, "plant": study.plant, **plant_info,
+                     "wall_s": time.perf_counter() - start})
+        if study.plot:
+            data["plots"] = [tuning_plots.compare_plot(problem, data, study.plant, study.highpass_hz, study.plot)]
+        return data
+    law = make_law(problem, study.law, study.with_highpass, study.highpass_hz)
+    history = None
+    if study.trajectory_stroke_um is not None:
+        history = (run_loop_tensions(run_tensions, study.loop_tensions, model, problem.cables) if study.loop_tensions
+                   else reference_loop_tensions(model, problem.cables))
+    result = tune_law(problem, law, study.search, study.as_thesis, history)
+    data = report(problem, law, result, study.plant, thesis)
+    if history is not None:
+        data["trajectory_stroke"] = trajectory_stroke_report(law, result, history, study.trajectory_stroke_um)
+    if variants is not None:
+        data["robustness"] = robustness(variants, law, result)
+    data.update({"structure": model.name, "plant": study.plant, **plant_info, "wall_s": time.perf_counter() - start})
+    if study.plot:
+        data["plots"] = tuning_plots.plots(problem, law, result, study.plant, study.plot, thesis)
+    return data
