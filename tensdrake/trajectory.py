@@ -591,3 +591,15 @@ class JointMotion:
 
     def node_positions(self, t: float) -> np.ndarray:
         return self.fk.kin.node_positions(self.pose(t)[0])
+
+
+def held_pose_note(trajectory, t: float) -> str | None:
+    """What the reference trajectory does at t when t is outside its motion (None inside it): the pose
+    is held before the start and after the end, which a user asking for t = 100 s should be told."""
+    if t < trajectory.t0:
+        return (f"t = {t:g} s is before the motion starts ({trajectory.t0:g} s): the start pose is held "
+                f"(at rest)")
+    if trajectory.t_end is not None and t > trajectory.t_end:
+        return (f"t = {t:g} s is after the motion ends ({trajectory.t_end:g} s): the end pose is held "
+                f"(at rest)")
+    return None

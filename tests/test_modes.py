@@ -116,7 +116,7 @@ def test_modes_cli_fem(capsys):
 def test_modes_cli_bad_input(capsys):
     assert main(["modes", "s3-simplex", "--pose", "sideways"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--pose" in err[0]
+    assert len(err) == 1 and "pose must be one of home" in err[0]
     assert main(["modes", "no-such-structure"]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
 
@@ -209,7 +209,7 @@ def test_fem_fills_missing_rest_lengths_as_the_multibody_path(capsys, tmp_path):
     # the manipulator's platforms are rigid bodies the nodal FEM does not have: say what to use instead
     assert main(["modes", "manipulator", "--model", "fem"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "--model multibody" in err and "no rest length" not in err
+    assert err.count("\n") == 1 and "use the multibody model" in err and "no rest length" not in err
 
 
 def test_a_time_after_the_trajectory_says_the_pose_is_held(capsys):

@@ -37,5 +37,5 @@ def test_time_needs_a_trajectory_structure(capsys):
     assert main(["modes", "manipulator", "--time", "-1"]) == 2
     assert main(["modes", "s3-simplex", "--model", "fem", "--time", "1"]) == 2
     assert main(["modes", "manipulator", "--hold", "statics"]) == 2
-    assert "give --time" in capsys.readouterr().err
+    assert "give its time too" in capsys.readouterr().err
     assert main(["modes", "manipulator", "--time", "1", "--bilateral"]) == 2

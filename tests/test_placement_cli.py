@@ -59,7 +59,7 @@ def test_text_output_and_ga(capsys):
     (["tower", "--criterion", "sensitivity", "--n", "2"], "S3 simplex"),
     (["s3-simplex", "--criterion", "sensitivity", "--n", "2", "--ops", "2"], "vibration criteria"),
     (["s3-simplex", "--criterion", "sensitivity", "--n", "2", "--table", "/nonexistent.csv"], "does not exist"),
-    (["tower", "--criterion", "degc", "--n", "2", "--ops", "0", "--time-limit", "-1"], "--time-limit"),
+    (["tower", "--criterion", "degc", "--n", "2", "--ops", "0", "--time-limit", "-1"], "time limit must be positive"),
 ])
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, msg):
     code, out, err = run(capsys, "place", *argv)

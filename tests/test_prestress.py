@@ -193,7 +193,7 @@ def test_bad_tension_bounds(t_min, t_max, match):
 @pytest.mark.parametrize("argv,match", [
     (["--min-tension", "-5"], "minimum tension -5.0 N: must be >= 0"),
     (["--max-tension", "5"], "maximum tension 5.0 N must exceed the minimum tension 10.0 N"),
-    (["--samples", "1"], "--samples 1: need at least 2"),
+    (["--samples", "1"], "samples 1: need an integer of at least 2"),
 ])
 def test_cli_bad_input_is_one_line(capsys, argv, match):
     from tensdrake.cli import main
@@ -205,7 +205,7 @@ def test_cli_bad_input_is_one_line(capsys, argv, match):
 def test_cli_refuses_a_design_pose_it_does_not_have(capsys):
     from tensdrake.cli import main
     assert main(["prestress", "tower", "--json"]) == 2
-    assert "--pose design is the stage pose found for the chapter-8 manipulator" in capsys.readouterr().err
+    assert "pose design is the stage pose found for the chapter-8 manipulator" in capsys.readouterr().err
 
 
 # --------------------------------------------------------------------------------------------------

@@ -105,7 +105,7 @@ def test_cli_lengths_motion_from_the_design_home(capsys):
     d = json.loads(capsys.readouterr().out)
     assert d["motion"] == "lengths" and not d["feasible"] and "no set of the 36 candidate cables" in d["message"]
     assert main(["prestress", "manipulator", "--amplitude", "0"]) == 2
-    assert "--amplitude" in capsys.readouterr().err
+    assert "amplitude (x the thesis's motion) must be positive" in capsys.readouterr().err
 
 
 def test_tune_at_the_model_prestress(capsys):

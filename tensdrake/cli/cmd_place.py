@@ -8,14 +8,15 @@ platform, which the nodal FEM refuses, is placed through the multibody linearisa
 (``tensdrake.diagrams.placement_data``), with the same output keys: manipulator-prestressed at its home
 (its own rest lengths), the thesis's manipulator at poses of the ch. 8 motion held by inverse statics
 (``--bilateral``: its cables push). ``--judge LIST`` rates a given placement (value, worst-reached mode,
-rank among all placements of its size).
+rank among all placements of its size). The study is ``tensdrake.diagrams.placement_study``; this command
+parses, runs it and prints.
 """
 
 from __future__ import annotations
 
-from ..io import atomic_write
 from .common import CLIError, add_command, add_output, cable_numbers, emit, load_structure
 
+# tensdrake.diagrams.placement_study's, spelled here so that --help needs no Drake import
 CRITERIA = ("sensitivity", "degc", "dego", "debi")
 MAX_ROUNDS = 8
 
@@ -81,129 +82,15 @@ def _n(text: str):
 
 
 def run(args):
-    from .. import placement
-    from ..placement import sensitivity, study
-
-    n = _n(args.n)
-    if args.time_limit is not None and not args.time_limit > 0:
-        raise CLIError(f"--time-limit must be positive (got {args.time_limit})")
-    if args.criterion == "sensitivity" and (args.ops is not None or args.per_mode or args.multi_op != "text"):
-        raise CLIError("--ops, --per-mode and --multi-op belong to the vibration criteria (degc, dego, debi)")
-    if args.workers is not None and args.workers < 1:
-        raise CLIError(f"--workers must be >= 1 (got {args.workers})")
-    if args.workers is not None and args.scheduler is not None:
-        raise CLIError("give --workers or --scheduler, not both")
-    sweep = ({"max_workers": args.workers} if args.workers else {"scheduler": args.scheduler} if args.scheduler
-             else None)
-    if sweep is not None and args.criterion == "sensitivity":
-        raise CLIError("--workers / --scheduler parallelise the vibration criteria (degc, dego, debi)")
-    if args.judge and args.criterion == "sensitivity":
-        raise CLIError("--judge rates a placement by a vibration criterion (degc, dego, debi)")
-    if args.iterate and (args.criterion == "sensitivity" or n == "all"):
-        raise CLIError("--iterate re-places one size (--n N) with a vibration criterion (degc, dego, debi)")
+    from tensdrake.diagrams.placement_study import PlacementStudy, run_placement
     model = load_structure(args.structure)
-    if args.iterate:
-        from tensdrake.diagrams.placement_data import free_platforms
-        if not free_platforms(model):
-            raise CLIError(f"--iterate: {model.name} is placed by the nodal FEM, whose cables have no piezo stacks "
-                           f"to move; it applies to a free-platform structure (the multibody route)")
-    kw = dict(seed=args.seed) if args.solver == "ga" else {}
-    if args.solver == "exact":
-        kw.update(engine=args.engine, time_limit=args.time_limit)
-    settings = {"structure": model.name, "criterion": args.criterion, "solver": args.solver}
-    if args.criterion == "sensitivity":
-        table = placement.sensitivity_table(model, args.table)
-        obj = sensitivity.sensitivity_objective(table)
-        if n != "all" and n > obj.n_vars:
-            raise CLIError(f"--n {n}: {model.name} has {obj.n_vars} cables")
-        records = study.sensitivity_study(obj, n, args.solver, **kw)
-        settings.update(table=table.source, table_settings=table.settings, weights="Table 11")
-        positions = None
-        extra = {}
-    else:
-        ops, notes = _operating_points(model, args)
-        ops, fixed = placement.without_fixed_cables(model, ops)
-        if fixed:
-            notes = dict(notes, left_out={model.cables[k - 1].name: why for k, why in fixed.items()})
-        N = len(ops[0].candidates)
-        if n != "all" and n > N:
-            raise CLIError(f"--n {n}: {model.name} has {N} cables" + (" that a motion lengthens" if fixed else ""))
-        res = study.vibration_study(ops, args.criterion, n, args.solver, basis_free=not args.per_mode,
-                                    multi_op=args.multi_op, sweep=sweep, **kw)
-        if args.iterate:
-            res = _iterate(model, args, n, res, kw)
-            ops = res.pop("data")
-        records = res["records"]
-        settings.update(basis_free=not args.per_mode, multi_op=args.multi_op, **notes)
-        if args.judge:
-            judged = study.judge_placement(ops, args.criterion, cable_numbers(model, args.judge, "--judge"),
-                                           basis_free=not args.per_mode, multi_op=args.multi_op)
-            for r in records:
-                r["judged"] = judged
-        extra = {k: res[k] for k in ("modes", "frequencies_Hz", "dropped_modes")}
-        positions = ops[0].positions
-    for r in records:
-        r.update(settings)
-        r.update(extra)
-    if args.plot:
-        _plot(args, model, records, positions, res if args.criterion != "sensitivity" else None)
-    out = records if n == "all" else records[0]
-    emit(args, out, _text)
-
-
-def _operating_points(model, args):
-    """The FEM's operating points, or for a free platform (which the nodal FEM refuses) the multibody
-    linearisation (tensdrake.diagrams.placement_data: same M, K, J = dL/dtheta and gains): at the home a
-    model's own rest lengths hold, or at poses of the motion held by inverse statics."""
-    from .. import placement
-    from tensdrake.diagrams.placement_data import free_platforms, multibody_placement_data
-
-    if not free_platforms(model):
-        return placement.vibration_operating_points(model, args.ops, args.op_model, args.bilateral)
-    if args.op_model != "plate":
-        raise CLIError(f"{model.name}: --op-model belongs to the ch. 7 tower")
-    return multibody_placement_data(model, args.ops, args.bilateral)
-
-
-def _iterate(model, args, n, first, kw) -> dict:
-    """--iterate: rounds of placement on the structure with the stacks moved to the last choice."""
-    from tensdrake.diagrams.placement_data import self_consistent_placement
-    from ..placement import study
-    last = {}
-
-    def place(data):
-        # round 1 is the placement already solved on the model as it is
-        res = first if not last else study.vibration_study(data, args.criterion, n, args.solver,
-                                                           basis_free=not args.per_mode, multi_op=args.multi_op, **kw)
-        last.update(res=res, data=data)
-        return res["records"][0]["cable_numbers"], res["records"][0]
-    rounds, status = self_consistent_placement(model, place, MAX_ROUNDS, args.ops, args.bilateral)
-    names = [c.name for c in model.cables]
-    res = dict(last["res"], data=last["data"])
-    res["records"][0].update(
-        self_consistent=status,
-        iterations=[{"piezo_cables": [names[k - 1] for k in r["piezo_cables"]],
-                     "cables": r["record"]["cables"], "cable_numbers": r["chosen"],
-                     "objective": r["record"]["objective"]} for r in rounds])
-    return res
-
-
-def _plot(args, model, records, positions, res):
-    import matplotlib
-    matplotlib.use("Agg")
-    from ..placement import plots
-
-    if args.n == "all":
-        fig = (plots.sensitivity_figure(records) if res is None else
-               plots.vibration_figure(res, f"{model.name}: {args.criterion.upper()} over {len(res['operating_points'])} "
-                                           f"operating point(s)"))
-    else:
-        fig = plots.placement_figure(model, records, positions, f"{model.name}: best {args.criterion} placement")
-    try:
-        with atomic_write(args.plot, "wb") as f:     # complete or not at all
-            fig.savefig(f, format=args.plot.rsplit(".", 1)[-1].lower(), dpi=120)
-    except OSError as e:
-        raise CLIError(f"--plot {args.plot}: cannot write it ({e.strerror or e})") from None
+    st = PlacementStudy(
+        criterion=args.criterion, n=_n(args.n), solver=args.solver, engine=args.engine, ops=args.ops,
+        op_model=args.op_model, multi_op=args.multi_op, per_mode=args.per_mode, bilateral=args.bilateral,
+        judge=tuple(cable_numbers(model, args.judge, "--judge")) if args.judge else (), table=args.table,
+        seed=args.seed, time_limit=args.time_limit, workers=args.workers, scheduler=args.scheduler,
+        iterate=args.iterate, plot=args.plot)
+    emit(args, run_placement(model, st), _text)
 
 
 def _text(out) -> str:
@@ -211,7 +98,7 @@ def _text(out) -> str:
     r0 = records[0]
     lines = [f"{r0['structure']}: {r0['criterion']} placement, solver {r0['solver']}"]
     if r0.get("left_out"):
-        lines.append(f"  left out (no motion changes their length): "
+        lines.append("  left out (no motion changes their length): "
                      + "; ".join(f"{c} ({why})" for c, why in r0["left_out"].items()))
     for r in records:
         proof = "proven optimal" if r["proven_optimal"] else ("not proven" if r["gap"] is None

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import math
 
-from .common import CLIError, add_command, emit, load_structure, trajectory_time_note
+from ..trajectory import held_pose_note
+from .common import CLIError, add_command, emit, load_structure
 
 
 def register(sub):
@@ -30,7 +31,7 @@ def run_trajectory(args):
             "velocity_m_s": s.velocity.tolist(), "angular_velocity_rad_s": s.angular_velocity.tolist(),
             "cable_lengths_m": s.lengths.tolist(), "cable_length_rates_m_s": s.length_rates.tolist(),
             "q_names": motion.q_names, "q": s.q.tolist(), "q_dot": s.v.tolist(), "q_ddot": s.a.tolist(),
-            "newton_iterations": int(s.newton_iterations), "pose_held": trajectory_time_note(tr, t)}
+            "newton_iterations": int(s.newton_iterations), "pose_held": held_pose_note(tr, t)}
     emit(args, data, _text)
 
 
