@@ -18,7 +18,7 @@ import re
 import sys
 
 from ..errors import TensdrakeError
-from .common import CLIError, check_outputs
+from .common import check_outputs
 
 # A value that starts like a negative number (-1, -1e-4, -.5, -inf, -nan, -1,2) is a value, not a
 # flag: argparse's own pattern misses the exponent form and would say "expected one argument" for
