@@ -31,9 +31,9 @@ def _bad_input(tmp_path: Path, kind: str, ext: str) -> str:
 INPUTS = [
     (["info", "{}"], ".yaml", "STRUCTURE"),
     (["simulate", "manipulator", "--scenario", "{}", "--out", "{out}"], ".yaml", "scenario"),
-    (["tune", "manipulator", "--plants", "{}"], ".npz", "--plants"),
+    (["tune", "manipulator", "--plants", "{}"], ".npz", "plants"),           # the study's own words
     (["tune", "manipulator", "--plant", "pa2", "--trajectory-stroke", "60", "--loop-tensions", "{}"], ".npz",
-     "--loop-tensions"),
+     "loop tensions"),
     (["place", "s3-simplex", "--criterion", "sensitivity", "--n", "2", "--table", "{}"], ".csv", "response table"),
 ]
 

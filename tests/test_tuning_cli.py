@@ -58,7 +58,7 @@ def test_tune_as_thesis_reports_instability(capsys, plant_file):
     (["--highpass-hz", "-5"], "highpass_hz"),
     (["--law", "dvf", "--as-thesis"], "as_thesis: the thesis tuned single- and multi-gain IFF only"),
     (["--law", "ppf", "--method", "nlopt"], "method nlopt"),
-    (["--plants", "/nonexistent.npz"], "plants /nonexistent.npz: not a plant file"),
+    (["--plants", "/nonexistent.npz"], "plants '/nonexistent.npz' does not exist"),
     (["--plant", "pa1"], "not plant pa1"),
     (["--with-ctc"], "with_ctc"),
     (["--trajectory-stroke", "-3"], "trajectory_stroke_um must be positive"),
