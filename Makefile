@@ -5,13 +5,15 @@
 #   make test-latest   the suite (notebooks in full mode too) on the newest versions, in .venv-latest:
 #                      a breaking upstream release shows here before a user meets it
 #   make notebooks     the notebooks in full mode, on the locked versions
+#   make docs          the documentation site into docs/_build/html (fails on any warning, a broken link
+#                      or a notebook that raises), with the example report of tensdrake demo --quick
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 LATEST := .venv-latest
 PYTEST := MPLBACKEND=Agg
 
-.PHONY: demo test install browser lock test-latest notebooks clean
+.PHONY: demo test install browser lock test-latest notebooks docs clean
 
 # Find a Python >= 3.12: an explicit PYTHON=..., python3.12/python3.13 on PATH, or a pyenv install.
 find_python = $(shell \
@@ -69,5 +71,11 @@ test-latest:
 notebooks: $(STAMP)
 	TENSDRAKE_FULL_NOTEBOOKS=1 $(PYTEST) $(PY) -m pytest -q tests/test_notebooks.py
 
+# the notebooks run in the suite's shortened mode (TENSDRAKE_FULL_NOTEBOOKS=1: the full grids)
+docs: $(STAMP)
+	rm -rf docs/_build/extra
+	$(VENV)/bin/tensdrake demo --quick --no-progress --out docs/_build/extra/demo
+	$(PY) -m sphinx -b html -W --keep-going -j auto docs docs/_build/html
+
 clean:
-	rm -rf $(VENV) $(LATEST)
+	rm -rf $(VENV) $(LATEST) docs/_build

@@ -153,7 +153,7 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
     ``time_step`` 0 gives a continuous plant (modal analysis, linearisation); > 0 a discrete one.
     ``visuals`` registers illustration geometry (struts as cylinders, platforms as plates).
     ``sampled_output_ports`` (discrete only; Drake's default True): False gives live output ports,
-    which ``Linearize`` of a discrete plant needs (DESIGN.md).
+    which ``Linearize`` of a discrete plant needs (docs/design.md).
     ``loop_stiffness`` (N/m): the bushings that close the model's loops in a continuous plant
     (default :func:`loop_bushing_stiffness`); a discrete plant closes them with SAP ball constraints.
     ``driven_joints``: {free joint name: 6 dampings} for free joints built as a chain of three slides
@@ -302,7 +302,7 @@ def loop_bushing_stiffness(model: Tensegrity) -> float:
 def _close_loops(plant, model: Tensegrity, kin, bodies, time_step: float, stiffness: float | None) -> None:
     """Loop-closing ball joints: SAP ball constraints (discrete) or stiff linear bushings (continuous).
 
-    Both bodies are model bodies, never the world (a constraint on the world body segfaults, DESIGN.md).
+    Both bodies are model bodies, never the world (a constraint on the world body segfaults, docs/design.md).
     """
     if not model.loops:
         return

@@ -1,16 +1,16 @@
-"""README.md's command-line reference is the one the parser prints (generated, so it cannot drift)."""
+"""docs/cli.md's command-line reference is the one the parser prints (generated, so it cannot drift)."""
 
 from pathlib import Path
 
 from tensdrake.cli import reference
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+PAGE = Path(__file__).resolve().parents[1] / "docs" / "cli.md"
 
 
-def test_readme_cli_reference_is_current():
-    block = reference.readme_block(README.read_text())
-    assert block is not None, f"README.md lacks the {reference.BEGIN!r} block"
-    assert block == reference.markdown(), "README's CLI reference is stale: run python -m tensdrake.cli.reference --update"
+def test_cli_reference_page_is_current():
+    block = reference.readme_block(PAGE.read_text())
+    assert block is not None, f"docs/cli.md lacks the {reference.BEGIN!r} block"
+    assert block == reference.markdown(), "docs/cli.md is stale: run python -m tensdrake.cli.reference --update"
 
 
 def test_reference_names_every_command_and_flag():

@@ -39,7 +39,7 @@ def test_preumont_maximum_damping_and_gain():
 
 
 def test_a_5hz_highpass_halves_the_reachable_damping_of_a_15hz_mode():
-    """DESIGN.md's claim: the sensor's 5 Hz second-order high-pass lowers the reachable damping of a
+    """docs/design.md's claim: the sensor's 5 Hz second-order high-pass lowers the reachable damping of a
     15 Hz mode with Omega/omega = 1.1 to about half (measured 0.0235 of 0.05)."""
     xi_hp, _ = _best(highpass=True)
     assert 0.4 < xi_hp / iff.preumont_max_damping(OMEGA, omega) < 0.55

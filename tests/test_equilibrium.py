@@ -53,7 +53,7 @@ def test_manipulator_home_is_held_by_inverse_statics_rest_lengths():
     assert np.abs(kin.node_positions(res.q) - m.positions()).max() < 1e-9
     # the tensions are the (unique) inverse-statics tensions: 1e-8 N of ~4 N
     assert np.allclose(res.tensions, inv.tensions, atol=1e-8)
-    assert np.any(res.tensions < 0)  # some cables push at home (DESIGN.md)
+    assert np.any(res.tensions < 0)  # some cables push at home (docs/design.md)
 
 
 def test_no_equilibrium_raises():

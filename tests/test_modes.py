@@ -77,7 +77,7 @@ def test_s3_modes_positive_sorted_and_counted():
     assert res.excluded_modes == statics.analyse(m).n_trivial == 3
     assert np.all((res.damping_ratios >= 0) & (res.damping_ratios < 1))
     # the softest mode is the prestress-stiffened mechanism: its cables stretch only to second order,
-    # so they cannot damp it (DESIGN.md)
+    # so they cannot damp it (docs/design.md)
     assert res.damping_ratios[0] < 1e-6 < res.damping_ratios[1]
 
 

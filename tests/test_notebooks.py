@@ -1,4 +1,8 @@
-"""Every notebook in notebooks/ runs top to bottom in test mode (TENSDRAKE_TEST=1: shorter grids).
+"""The notebooks in notebooks/: committed clean, and (``make notebooks``) run top to bottom in full mode.
+
+The suite's run in test mode (TENSDRAKE_TEST=1: shorter grids) is the documentation build
+(tests/test_docs.py), which executes every notebook once and renders it; the full grids run here when
+TENSDRAKE_FULL_NOTEBOOKS=1 (``make notebooks``, ``make test-latest``).
 
 The kernel is ``python3`` with ``ipykernel`` installed in the same venv: jupyter_client replaces the
 kernel spec's ``python`` with ``sys.executable``, so the notebooks import this checkout's packages and
@@ -15,7 +19,7 @@ import pytest
 from nbclient import NotebookClient
 
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
-EXPECTED = ["appendix_a_planar.ipynb", "ch6_s3_simplex.ipynb", "ch7_tower_fem.ipynb", "ch8_2_gain_tuning.ipynb",
+EXPECTED = ["appendix_a_planar.ipynb", "ch3_iff_theory.ipynb", "ch6_s3_simplex.ipynb", "ch7_tower_fem.ipynb", "ch8_2_gain_tuning.ipynb",
             "ch8_3_nonlinear_runs.ipynb", "ch8_manipulator.ipynb", "faults_and_prestress.ipynb"]
 # Per-cell limit: the slowest cell (ch. 8 plants + singular values) takes ~3 s in test mode on 2 cores;
 # 120 s leaves room for a cold start (Drake import, numba cache) without hiding a hang.
@@ -37,12 +41,13 @@ def test_committed_notebook_is_clean(name):
     assert nb.cells[0].cell_type == "markdown" and "thesis" in nb.cells[0].source.lower()
 
 
-# Full mode (the grids a reader runs; ~3 min in all on 2 cores): `make notebooks` and `make test-latest`
-# set TENSDRAKE_FULL_NOTEBOOKS=1; the default suite runs the shortened mode only.
-MODES = ["test"] + (["full"] if os.environ.get("TENSDRAKE_FULL_NOTEBOOKS") == "1" else [])
+# Full mode (the grids a reader runs): `make notebooks` and `make test-latest` set TENSDRAKE_FULL_NOTEBOOKS=1;
+# the default suite runs the shortened mode once, in the documentation build (tests/test_docs.py).
+FULL = os.environ.get("TENSDRAKE_FULL_NOTEBOOKS") == "1"
 
 
-@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.skipif(not FULL, reason="the shortened mode runs in the documentation build (tests/test_docs.py)")
+@pytest.mark.parametrize("mode", ["full"])
 @pytest.mark.parametrize("name", EXPECTED)
 def test_notebook_runs(name, mode, monkeypatch):
     if mode == "test":

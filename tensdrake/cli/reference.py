@@ -1,9 +1,9 @@
-"""The command-line reference, generated from the parser itself so the README cannot drift from it.
+"""The command-line reference, generated from the parser itself so the documentation cannot drift from it.
 
     python -m tensdrake.cli.reference            # print the Markdown
-    python -m tensdrake.cli.reference --update   # rewrite README.md's block between the markers
+    python -m tensdrake.cli.reference --update   # rewrite docs/cli.md's block between the markers
 
-``tests/test_cli_reference.py`` fails when README.md's block differs from what this prints.
+``tests/test_cli_reference.py`` fails when docs/cli.md's block differs from what this prints.
 """
 
 from __future__ import annotations
@@ -56,6 +56,7 @@ def markdown() -> str:
 
 
 def readme_block(readme: str) -> str | None:
+    """The generated block of a page (None when it has no markers)."""
     if BEGIN not in readme or END not in readme:
         return None
     return readme.split(BEGIN, 1)[1].split(END, 1)[0].strip("\n") + "\n"
@@ -75,7 +76,7 @@ def update(readme_path: Path) -> bool:
 
 if __name__ == "__main__":
     if "--update" in sys.argv[1:]:
-        path = Path(__file__).resolve().parents[2] / "README.md"
+        path = Path(__file__).resolve().parents[2] / "docs" / "cli.md"
         print(f"{path}: {'updated' if update(path) else 'already current'}")
     else:
         sys.stdout.write(markdown())

@@ -23,7 +23,7 @@ becomes the incumbent, a worse one (round-off, or an outer approximation that wa
 excluded by a no-good cut and gives its cuts to the pieces. When the MILP is infeasible, no placement
 beats v by more than ``tol``: that infeasibility is the proof (``proven=True``, ``gap <= tol``).
 
-Engines: ``"bnb"``: ``MixedIntegerBranchAndBound`` over Clp, as DESIGN.md says; ``"highs"``: the same
+Engines: ``"bnb"``: ``MixedIntegerBranchAndBound`` over Clp, as docs/design.md says; ``"highs"``: the same
 MIP data through scipy's HiGHS (``scipy.optimize.milp``, with presolve and cuts); ``"enumerate"``: every
 placement (exhaustive, also a proof); ``"auto"`` (default): enumeration up to ``AUTO_ENUMERATION``
 placements (milliseconds for the 15-cable tower), Drake's B&B up to ``AUTO_BNB_MAX_VARS`` candidates,

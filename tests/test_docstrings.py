@@ -1,0 +1,117 @@
+"""The public API's docstrings: one style (Google, as napoleon renders it on the documentation site).
+
+Every public function and class of the modules listed in ``GOOGLE`` has a docstring, and across the
+API no more than ``MAX_UNDOCUMENTED`` lack one (the number only falls). In those modules, each public function and method with parameters names every one of them
+under ``Args:`` (and no other), and one that returns a value has a ``Returns:`` section. A module joins
+the list once its docstrings are written that way; the list only grows.
+"""
+
+import ast
+import importlib
+import inspect
+import re
+import textwrap
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+API_MODULES = sorted(m for page in (ROOT / "docs" / "api").glob("*.md")
+                     for m in re.findall(r"automodule:: (\S+)", page.read_text()))
+GOOGLE: list[str] = []
+SECTION = re.compile(r"^(Args|Arguments|Parameters|Returns|Yields|Raises|Attributes|Examples?|Notes?|Warning|See Also):\s*$")
+
+
+def public_objects(module):
+    for name, obj in vars(module).items():
+        if name.startswith("_") or getattr(obj, "__module__", None) != module.__name__:
+            continue
+        if inspect.isfunction(obj) or inspect.isclass(obj):
+            yield name, obj
+
+
+def sections(doc: str) -> dict[str, list[str]]:
+    """Google-style sections of a docstring: name -> its lines (dedented)."""
+    out, current = {}, None
+    for line in textwrap.dedent("\n".join(doc.splitlines()[1:])).splitlines():
+        m = SECTION.match(line)
+        if m:
+            current = m.group(1)
+            out[current] = []
+        elif current and (line.startswith((" ", "\t")) or not line.strip()):
+            out[current].append(line)
+        else:
+            current = None
+    return out
+
+
+def documented_args(lines: list[str]) -> list[str]:
+    entries = textwrap.dedent("\n".join(lines)).splitlines()
+    return [m.group(1).lstrip("*") for line in entries if (m := re.match(r"^(\**\w+)(?: \([^)]*\))?:", line))]
+
+
+def returns_value(fn) -> bool:
+    try:
+        tree = ast.parse(textwrap.dedent(inspect.getsource(fn)))
+    except (OSError, TypeError, SyntaxError):
+        return False
+    node = tree.body[0]
+    if getattr(node, "returns", None) is not None:
+        return not (isinstance(node.returns, ast.Constant) and node.returns.value is None)
+
+    def own(n):     # return statements of this function, not of nested ones
+        for child in ast.iter_child_nodes(n):
+            if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda, ast.ClassDef)):
+                continue
+            yield child
+            yield from own(child)
+    return any(isinstance(n, ast.Return) and n.value is not None and
+               not (isinstance(n.value, ast.Constant) and n.value.value is None) for n in own(node))
+
+
+def check_function(fn, where: str) -> list[str]:
+    doc = inspect.getdoc(fn) or ""
+    problems = []
+    params = [p for p in inspect.signature(fn).parameters.values() if p.name not in ("self", "cls")]
+    sec = sections(doc)
+    names = [p.name for p in params]
+    if names:
+        got = documented_args(sec.get("Args", []))
+        if sorted(got) != sorted(names):
+            problems.append(f"{where}: Args: {got} but the parameters are {names}")
+    if returns_value(fn) and "Returns" not in sec and "Yields" not in sec and not inspect.isclass(fn):
+        problems.append(f"{where}: returns a value but has no Returns: section")
+    return problems
+
+
+MAX_UNDOCUMENTED = 31
+
+
+def undocumented(name: str) -> list[str]:
+    module = importlib.import_module(name)
+    return [f"{name}.{n}" for n, obj in public_objects(module) if not inspect.getdoc(obj)]
+
+
+def test_public_objects_have_docstrings():
+    missing = [m for name in API_MODULES for m in undocumented(name)]
+    assert not [m for m in missing if m.rsplit(".", 1)[0] in GOOGLE], missing
+    assert len(missing) <= MAX_UNDOCUMENTED, f"{len(missing)} public objects without a docstring: {missing}"
+
+
+@pytest.mark.parametrize("name", GOOGLE)
+def test_google_style(name):
+    module = importlib.import_module(name)
+    problems = []
+    for n, obj in public_objects(module):
+        if inspect.isfunction(obj):
+            problems += check_function(obj, f"{name}.{n}")
+        else:
+            for m, meth in vars(obj).items():
+                if inspect.isfunction(meth) and (not m.startswith("_") or m == "__init__") and \
+                        getattr(meth, "__doc__", None):
+                    problems += check_function(meth, f"{name}.{n}.{m}")
+    assert not problems, "\n".join(problems)
+
+
+def test_google_modules_are_documented():
+    assert set(GOOGLE) <= set(API_MODULES)
