@@ -24,7 +24,14 @@ from .model import Cable, Joint, ModelError, Node, Piezo, Platform, Strut, Tense
 
 @lru_cache(maxsize=None)
 def reference(name: str) -> dict:
-    """One of the reference JSON files (``manipulator_type1``, ``s3_simplex``, ``tower_type2``)."""
+    """One of the reference files: the data read off the thesis and its author's files, with provenance.
+
+    Args:
+        name: ``manipulator_type1``, ``s3_simplex`` or ``tower_type2``.
+
+    Returns:
+        The file's JSON content.
+    """
     path = resources.files("tensdrake") / "data" / "reference" / f"{name}.json"
     return json.loads(path.read_text())
 
@@ -38,11 +45,25 @@ def planar(a: float = 1.0, cable_contraction: float | None = None, strut_stiffne
            cable_specific_mass: float = 0.01, cable_damping: float = 1.0) -> Tensegrity:
     """Appendix A (Figure 67, Table 21): one strut (element 1, nodes 2-4) and two cables (2: 1-4, 3: 3-4).
 
-    ``a`` is the characteristic length, ``cable_contraction`` the initial cable contraction
-    Delta l_0^c in [0, sqrt(2) a) that prestresses both cables (default 1 % of the cable length).
     The strut is pinned at node 2 (revolute about z) and is rigid in the multibody model, an elastic
-    bar of specific stiffness k_s^b = ``strut_stiffness`` in the FEM. Masses are specific (kg/m).
-    The thesis leaves the strut unprestressed (eq. 9.7 has no strut geometric term); so does this.
+    bar in the FEM. The thesis leaves the strut unprestressed (eq. 9.7 has no strut geometric term); so
+    does this.
+
+    Args:
+        a: the characteristic length, m.
+        cable_contraction: the initial cable contraction Delta l_0^c in [0, sqrt(2) a), m, that
+            prestresses both cables (default: 1 % of the cable length).
+        strut_stiffness: the strut's specific stiffness k_s^b in the FEM, N.
+        cable_stiffness: the cables' specific stiffness k_s^c, N.
+        strut_specific_mass: the strut's mass per length, kg/m.
+        cable_specific_mass: the cables' mass per length, kg/m (FEM only).
+        cable_damping: the cables' specific damping b_s, N s.
+
+    Returns:
+        The structure (1 DOF).
+
+    Raises:
+        ModelError: a parameter out of its range.
     """
     if not a > 0:
         raise ModelError(f"planar: characteristic length a must be positive (got {a})")
@@ -76,7 +97,14 @@ def s3_simplex(strut_force: float = 100.0) -> Tensegrity:
 
     Constraints (ch. 6): node 11 spherical at a fixed point, node 21 on the X line, node 31 in the
     base plane. Cable specific stiffness is the value derived from the author's rest-length table;
-    rest lengths are that table's row for the given strut compression (1, 10, 100 or 1000 N).
+    rest lengths are that table's row for the given strut compression.
+
+    Args:
+        strut_force: the struts' compression of the prestress, N: 1, 10, 100 or 1000 (the rows of the
+            author's table).
+
+    Returns:
+        The structure (12 coordinates).
     """
     ref = reference("s3_simplex")
     table = ref["rest_lengths_vs_strut_force"]
@@ -113,9 +141,14 @@ def tower(top_plate: bool = False) -> Tensegrity:
     Cable rest lengths are 0.9 x the initial lengths (``contr_ratio`` 0.1). Gravity off, as the
     author's run. Struts are elastic bars (EA) in the FEM, rigid bodies in the multibody model.
 
-    ``top_plate``: the author's Simscape run also had a triangular top plate (circumradius 0.1 m, 5 mm,
-    2700 kg/m^3) on spherical joints at nodes 7, 8, 9. It hangs on B4's end (node 9) and closes two
-    loops at nodes 7 and 8 (``loops``): the FEM and the numpy statics take the plate-less tower.
+    Args:
+        top_plate: add the triangular top plate of the author's Simscape run (circumradius 0.1 m, 5 mm,
+            2700 kg/m^3) on spherical joints at nodes 7, 8, 9. It hangs on B4's end (node 9) and closes
+            two loops at nodes 7 and 8 (``loops``): the FEM and the numpy statics take the plate-less
+            tower.
+
+    Returns:
+        The structure (18 DOF; 15 with the plate).
     """
     ref = reference("tower_type2")
     par = ref["parameters"]
@@ -182,6 +215,9 @@ def manipulator() -> Tensegrity:
     lower platform by their G end, struts 4-6 on the upper platform by their H end; joint frames are
     Rz(Fi_k) in the platform frame, angles +-30 deg at home. Rest lengths are left unset: they are
     commanded, or found by inverse statics (``tensdrake.statics.rest_lengths_for_pose``).
+
+    Returns:
+        The structure (18 DOF).
     """
     ref = reference("manipulator_type1")
     md = ref["model_data"]
@@ -245,7 +281,11 @@ def manipulator_prestressed() -> Tensegrity:
     (:data:`PRESTRESSED_POSE`), the 18 thesis cables plus spool cables A1.. (:data:`PRESTRESSED_CABLES`,
     the spool cables' k_s and b_s), and every cable's prestress the least that holds home against gravity
     with every tension >= 100 N (the rest lengths follow). Its ch. 8 motion is the thesis's motion in joint
-    space from this home (``tensdrake.diagrams.trajectory_loads``, ``"joints"``)."""
+    space from this home (``tensdrake.diagrams.trajectory_loads``, ``"joints"``).
+
+    Returns:
+        The structure, its rest lengths set to its home prestress.
+    """
     from . import prestress as ps
     base = manipulator()
     pose = ps.StagePose.from_vector(PRESTRESSED_POSE)
@@ -353,8 +393,13 @@ def _parameters(name: str, text: str) -> dict[str, float | bool]:
 
 
 def entries() -> list[dict]:
-    """What the catalog holds, for `tensdrake list`: each entry's names (every one works as STRUCTURE), a
-    summary, its parameters (default and meaning) and an example."""
+    """What the catalog holds, as ``tensdrake list`` prints it.
+
+    Returns:
+        One dict per entry: ``name``, ``names`` (every one works as STRUCTURE), ``description``,
+        ``parameters`` (each ``name``, ``default``, ``meaning``), ``example``; a generated family also
+        ``stages``.
+    """
     from . import generators
     out = []
     for name in BUILDERS:
@@ -372,7 +417,11 @@ def entries() -> list[dict]:
 
 
 def names() -> list[str]:
-    """Every name that works as a structure (parameters aside)."""
+    """Every name that works as a structure (parameters aside).
+
+    Returns:
+        The names, catalog entries first, then each generated family's.
+    """
     return [n for e in entries() for n in e["names"]]
 
 
@@ -382,9 +431,21 @@ def _names_in_short() -> str:
 
 
 def load(name_or_path: str | os.PathLike) -> Tensegrity:
-    """A catalog name (``tensdrake list``), with parameters as ``name:key=value,...`` (e.g.
-    ``planar:a=0.5,cable_contraction=0.01``, ``s3-simplex:strut_force=1000``), ``tower-N`` /
-    ``manipulator-N`` (N stages), or a YAML path."""
+    """A structure by catalog name or from a YAML file.
+
+    Args:
+        name_or_path: a catalog name (``tensdrake list``), with parameters as ``name:key=value,...``
+            (e.g. ``planar:a=0.5,cable_contraction=0.01``, ``s3-simplex:strut_force=1000``), a
+            generated family's ``tower-N`` / ``manipulator-N`` (N stages), or the path of a tensegrity
+            YAML file.
+
+    Returns:
+        The validated structure.
+
+    Raises:
+        ModelError: an unknown name or parameter, a value of the wrong kind, a file that does not
+            exist or breaks the schema.
+    """
     key = str(name_or_path)
     if key in BUILDERS:
         return BUILDERS[key]()

@@ -28,20 +28,57 @@ _Loader.add_implicit_resolver(   # (add_implicit_resolver copies SafeLoader's ta
 
 
 def parse_yaml(text: str):
-    """YAML text to plain data, numbers in exponent notation included (see :class:`_Loader`)."""
+    """YAML text to plain data, numbers in exponent notation included (``1e5`` is a number).
+
+    Args:
+        text: the YAML document.
+
+    Returns:
+        The document as dicts, lists, strings and numbers.
+
+    Raises:
+        yaml.YAMLError: the text is not valid YAML.
+    """
     return yaml.load(text, Loader=_Loader)
 
 
 def dump_yaml(model: Tensegrity) -> str:
+    """A structure as tensegrity YAML text (the schema :func:`load_yaml` reads).
+
+    Args:
+        model: the structure.
+
+    Returns:
+        The YAML text.
+    """
     return yaml.safe_dump(model.to_dict(), sort_keys=False, default_flow_style=None, width=100)
 
 
 def save_yaml(model: Tensegrity, path: str | os.PathLike) -> None:
+    """Write a structure as tensegrity YAML, complete or not at all (:func:`atomic_write`).
+
+    Args:
+        model: the structure.
+        path: the file to write; its folder is made if missing.
+    """
     with atomic_write(path) as f:
         f.write(dump_yaml(model))
 
 
 def load_yaml(path: str | os.PathLike) -> Tensegrity:
+    """Read and validate a tensegrity YAML file.
+
+    Args:
+        path: the file (the schema :func:`save_yaml` writes; a cable takes ``rest_length`` in m or
+            ``prestress`` in N).
+
+    Returns:
+        The validated structure.
+
+    Raises:
+        ModelError: the file cannot be read, is not YAML, or breaks a rule of the schema; the message
+            names the element and the rule.
+    """
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -58,7 +95,18 @@ def load_yaml(path: str | os.PathLike) -> Tensegrity:
 
 @contextmanager
 def atomic_write(path: str | os.PathLike, mode: str = "w"):
-    """Write to a temporary file beside ``path`` and rename it into place only on success."""
+    """Write to a temporary file beside ``path`` and rename it into place only on success.
+
+    A result is thus written complete or not at all: an exception inside the ``with`` block leaves
+    ``path`` as it was.
+
+    Args:
+        path: the file to write; its folder is made if missing.
+        mode: the file mode, ``"w"`` (text) or ``"wb"`` (bytes).
+
+    Yields:
+        The open temporary file.
+    """
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", dir=p.parent)
@@ -78,6 +126,12 @@ def atomic_write(path: str | os.PathLike, mode: str = "w"):
 
 
 def write_json(path: str | os.PathLike, data: Any) -> None:
+    """Write data as indented JSON, complete or not at all; numpy arrays and scalars become lists and numbers.
+
+    Args:
+        path: the file to write.
+        data: dicts, lists, numbers, strings, numpy arrays.
+    """
     with atomic_write(path) as f:
         json.dump(data, f, indent=2, default=_json_default)
         f.write("\n")
@@ -95,4 +149,12 @@ def _json_default(o):
 
 
 def to_json(data: Any) -> str:
+    """Data as indented JSON text (numpy arrays and scalars as lists and numbers).
+
+    Args:
+        data: dicts, lists, numbers, strings, numpy arrays.
+
+    Returns:
+        The JSON text.
+    """
     return json.dumps(data, indent=2, default=_json_default)

@@ -84,7 +84,15 @@ def _rank(s: np.ndarray, rtol: float = RANK_RTOL) -> int:
 
 
 def null_space(M: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:
-    """Orthonormal basis (columns) of the null space of M, by SVD with the module's rank tolerance."""
+    """Orthonormal basis of the null space of a matrix, by SVD.
+
+    Args:
+        M: the matrix (a row vector is taken as one row).
+        rtol: singular values below ``rtol`` x the largest count as zero.
+
+    Returns:
+        The basis as columns (shape: M's column count by the null space's dimension).
+    """
     M = np.atleast_2d(M)
     if M.shape[0] == 0:
         return np.eye(M.shape[1])
@@ -98,8 +106,17 @@ def null_space(M: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:
 # --------------------------------------------------------------------------------------------------
 
 def equilibrium_matrix(model: Tensegrity | Kinematics, q=None) -> np.ndarray:
-    """A = J^T, shape (nq, n_cables): column i is the generalised force of unit tension in cable i
-    (with the sign of -force: A t balances the applied generalised load)."""
+    """The equilibrium matrix A = J^T: column i is the generalised force of unit tension in cable i.
+
+    Its sign is that of -force: A t balances the applied generalised load.
+
+    Args:
+        model: the structure, or its :class:`~tensdrake.kinematics.Kinematics` (joint trees only).
+        q: the coordinates (model order; default: the model configuration).
+
+    Returns:
+        A, shape (nq, n_cables).
+    """
     kin = _kinematics(model)
     return kin.cable_jacobian(_coordinates(kin, q)).T
 
@@ -130,7 +147,17 @@ class StaticsResult:
 
 
 def analyse(model: Tensegrity | Kinematics, q=None, rtol: float = RANK_RTOL) -> StaticsResult:
-    """Rank, self-stress states and infinitesimal mechanisms at q (default: the model configuration)."""
+    """Rank, self-stress states and infinitesimal mechanisms at a pose.
+
+    Args:
+        model: the structure, or its :class:`~tensdrake.kinematics.Kinematics` (joint trees only).
+        q: the coordinates (model order; default: the model configuration).
+        rtol: the rank tolerance, relative to the largest singular value of J.
+
+    Returns:
+        The counts, the self-stress states (orthonormal tension vectors), the mechanisms and the trivial
+        directions (orthonormal coordinate rates) and J's singular values.
+    """
     kin = _kinematics(model)
     q = _coordinates(kin, q)
     J = kin.cable_jacobian(q)
@@ -156,6 +183,15 @@ def prestress_stiffness(model: Tensegrity | Kinematics, tensions, q=None, mechan
 
     Second derivatives by central differences of the complex-step Jacobian along each mechanism
     (step 1e-5: truncation ~1e-10 relative, well below any stiffness that matters).
+
+    Args:
+        model: the structure, or its :class:`~tensdrake.kinematics.Kinematics` (joint trees only).
+        tensions: one tension per cable, N.
+        q: the coordinates (model order; default: the model configuration).
+        mechanisms: the mechanisms as columns (default: those :func:`analyse` finds at q).
+
+    Returns:
+        K, square, one row and column per mechanism (N m or N per unit of the coordinates).
     """
     kin = _kinematics(model)
     q = _coordinates(kin, q)
@@ -205,7 +241,17 @@ class InverseStaticsResult:
 
 
 def generalised_load(model: Tensegrity | Kinematics, q=None, node_forces=None) -> np.ndarray:
-    """Q = Q_g + J_node^T f: gravity plus external world-frame node forces, as generalised forces."""
+    """Q = Q_g + J_node^T f: gravity plus external world-frame node forces, as generalised forces.
+
+    Args:
+        model: the structure, or its :class:`~tensdrake.kinematics.Kinematics` (joint trees only).
+        q: the coordinates (model order; default: the model configuration).
+        node_forces: world-frame forces, N: an array (n_nodes, 3) or a dict node name -> 3-vector
+            (default: none).
+
+    Returns:
+        Q, one entry per coordinate (N or N m).
+    """
     kin = _kinematics(model)
     q = _coordinates(kin, q)
     f = _node_forces(kin, node_forces)
@@ -227,6 +273,18 @@ def inverse_statics(model: Tensegrity | Kinematics, q=None, node_forces=None, t_
       cables that would push).
     * ``bilateral=True``: the minimum-norm solution of the equality only (cables may push); ``feasible``
       still reports whether *these* tensions are all >= t_min.
+
+    Args:
+        model: the structure, or its :class:`~tensdrake.kinematics.Kinematics` (joint trees only).
+        q: the coordinates (model order; default: the model configuration).
+        node_forces: world-frame forces on nodes, N (see :func:`generalised_load`).
+        t_min: the least tension a tension-only cable must carry, N.
+        bilateral: cables may push (the thesis's model).
+        rtol: the rank tolerance of the equilibrium matrix.
+
+    Returns:
+        The tensions (N, cable order), the residual, the method, whether the pose is held and feasible,
+        and the cables that limit it.
     """
     kin = _kinematics(model)
     q = _coordinates(kin, q)
@@ -257,10 +315,19 @@ def inverse_statics(model: Tensegrity | Kinematics, q=None, node_forces=None, t_
 
 
 def best_prestress(model: Tensegrity | Kinematics, q=None) -> tuple[np.ndarray, float, list[int]]:
-    """The self-stress state whose smallest cable tension is largest for a largest tension of 1 (an LP
-    over the self-stress space; ties go to the largest total tension); its smallest tension (> 0: every
-    cable can be prestressed) and the 1-based cables that sit at that smallest value. No self-stress:
-    (zeros, 0, all cables)."""
+    """The self-stress state whose smallest cable tension is largest, for a largest tension of 1.
+
+    An LP over the self-stress space; ties go to the largest total tension.
+
+    Args:
+        model: the structure, or its :class:`~tensdrake.kinematics.Kinematics` (joint trees only).
+        q: the coordinates (model order; default: the model configuration).
+
+    Returns:
+        The state (one tension per cable, the largest 1), its smallest tension (> 0: every cable can be
+        prestressed) and the 1-based cables that sit at that smallest value. Without self-stress:
+        (zeros, 0, every cable).
+    """
     a = analyse(model, q)
     N = a.self_stress
     nc = a.n_cables
@@ -288,8 +355,18 @@ def best_prestress(model: Tensegrity | Kinematics, q=None) -> tuple[np.ndarray, 
 
 
 def rest_length_tensions(model: Tensegrity | Kinematics, q=None) -> tuple[np.ndarray, float]:
-    """Tensions (N) of the cables at their own rest lengths at q (tension-only law, at rest, zero stroke)
-    and the generalised force they leave unbalanced against gravity, ||A t - Q_g||."""
+    """The tensions of the cables at their own rest lengths, and what they leave unbalanced.
+
+    Tension-only law, at rest, zero stroke.
+
+    Args:
+        model: the structure, or its :class:`~tensdrake.kinematics.Kinematics` (joint trees only).
+        q: the coordinates (model order; default: the model configuration).
+
+    Returns:
+        The tensions (N, cable order) and the generalised force they leave unbalanced against gravity,
+        ||A t - Q_g|| (N or N m).
+    """
     kin = _kinematics(model)
     q = _coordinates(kin, q)
     m = kin.model
@@ -311,8 +388,19 @@ def rest_lengths_for_pose(model: Tensegrity, q=None, bilateral: bool = True, nod
     """Rest lengths L0 (m, cable order) that make the inverse-statics tensions the cables' elastic
     tensions at q (eq. 9.30; piezo cables at zero stroke).
 
-    With ``bilateral=False`` the tensions must be tension-only; an infeasible pose raises
-    :class:`ModelError` naming the cables that would push.
+    Args:
+        model: the structure (joint trees only).
+        q: the coordinates (model order; default: the model configuration).
+        bilateral: cables may push (the thesis's model); with False the tensions must be tension-only.
+        node_forces: world-frame forces on nodes, N (see :func:`generalised_load`).
+        t_min: the least tension of a tension-only cable, N.
+
+    Returns:
+        The rest lengths (m, cable order) and the inverse-statics result they come from.
+
+    Raises:
+        ModelError: a tension-only request at a pose that needs pushing cables (the message names them),
+            or a tension that no rest length gives.
     """
     kin = _kinematics(model)
     q = _coordinates(kin, q)
@@ -325,7 +413,20 @@ def rest_lengths_for_pose(model: Tensegrity, q=None, bilateral: bool = True, nod
 
 
 def rest_lengths_for_tensions(model: Tensegrity, tensions, lengths) -> np.ndarray:
-    """Eq. 9.30 per cable at zero stroke; every rest length must exceed the piezo's rest length."""
+    """The rest lengths that give these tensions at these lengths (eq. 9.30 per cable, zero stroke).
+
+    Args:
+        model: the structure.
+        tensions: one tension per cable, N.
+        lengths: one length per cable, m.
+
+    Returns:
+        The rest lengths, m, cable order.
+
+    Raises:
+        ModelError: a shape that does not match the cables, or a rest length not above the piezo's rest
+            length (0 for a spool cable).
+    """
     k_s, _, l_a00, c_a = cable_parameters(model)
     nc = len(model.cables)
     t, L = np.asarray(tensions, dtype=float), np.asarray(lengths, dtype=float)
@@ -343,7 +444,21 @@ def rest_lengths_for_tensions(model: Tensegrity, tensions, lengths) -> np.ndarra
 
 def model_at_rest_lengths_for_pose(model: Tensegrity, q=None, bilateral: bool = True, node_forces=None,
                                    t_min: float = 0.0) -> Tensegrity:
-    """The model with the rest lengths of :func:`rest_lengths_for_pose` (a model in static equilibrium)."""
+    """The model with the rest lengths of :func:`rest_lengths_for_pose`: a model in static equilibrium.
+
+    Args:
+        model: the structure (joint trees only).
+        q: the coordinates (model order; default: the model configuration).
+        bilateral: cables may push (the thesis's model).
+        node_forces: world-frame forces on nodes, N.
+        t_min: the least tension of a tension-only cable, N.
+
+    Returns:
+        A copy of the model with those rest lengths.
+
+    Raises:
+        ModelError: as :func:`rest_lengths_for_pose`.
+    """
     L0, _ = rest_lengths_for_pose(model, q, bilateral=bilateral, node_forces=node_forces, t_min=t_min)
     return model.with_rest_lengths(L0)
 
@@ -355,7 +470,14 @@ def model_at_rest_lengths_for_pose(model: Tensegrity, q=None, bilateral: bool = 
 def fixed_nodes(model: Tensegrity) -> set[str]:
     """Nodes no motion of the joint tree moves: points of bodies welded to the world (directly or through
     welds), and the joint points of joints whose parent is such a body or the world (a ball joint's
-    centre stays put) unless the joint slides (ball_on_line, ball_on_plane) or is free."""
+    centre stays put) unless the joint slides (ball_on_line, ball_on_plane) or is free.
+
+    Args:
+        model: the structure.
+
+    Returns:
+        The names of the fixed nodes.
+    """
     grounded = {"world"}
     changed = True
     while changed:
@@ -381,7 +503,14 @@ def ground_cables(model: Tensegrity) -> dict[int, str]:
     """{1-based cable: why} for cables whose length no motion changes: both ends fixed to the ground
     (a base ring), or both on one rigid body. Such a cable keeps the tension its rest length gives
     it, acts on no body (a self-stress of its own in :func:`analyse`), can be neither sensed nor actuated
-    to any effect: placement leaves it out."""
+    to any effect: placement leaves it out.
+
+    Args:
+        model: the structure.
+
+    Returns:
+        {1-based cable number: why}, for every such cable.
+    """
     fixed = fixed_nodes(model)
     carriers = {}
     for s in model.struts:
@@ -411,7 +540,19 @@ def unheld_explanation(model: Tensegrity | Kinematics, tensions=None, q=None) ->
     if K is positive definite the structure stands a little away from this pose, where the geometry has
     changed by about dq = m K^-1 m^T Q (a first estimate of the sag, ``sag_estimate_m``: its largest node
     displacement). ``tensions``: the prestress to judge it by (default: the model's rest lengths', else
-    the best self-stress state scaled to 100 N)."""
+    the best self-stress state scaled to 100 N).
+
+    Args:
+        model: the structure, or its :class:`~tensdrake.kinematics.Kinematics` (joint trees only).
+        tensions: the prestress to judge the pose by, N per cable (default: as above).
+        q: the coordinates (model order; default: the model configuration).
+
+    Returns:
+        None when the load lies in the range of the equilibrium matrix; else a dict: ``residual``,
+        ``mechanisms`` (their number), ``gravity_work``, ``prestress_source``,
+        ``prestress_stiffness_eigenvalues``, ``prestress_stable`` and ``sag_estimate_m`` (m, None when
+        the prestress does not stiffen every mechanism).
+    """
     kin = _kinematics(model)
     q = _coordinates(kin, q)
     a = analyse(kin, q)

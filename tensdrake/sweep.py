@@ -91,9 +91,23 @@ def run_sweep(fn: Callable[[Any], Any], tasks: Iterable[Any], *, executor=None, 
               max_workers: int | None = None, progress: bool = True, desc: str | None = None) -> list:
     """``[fn(task) for task in tasks]``, run in parallel, in input order (see the module docstring).
 
-    ``executor``: an Executor or dask Client to use (left running); ``scheduler``: a dask scheduler
-    address (a Client is opened and closed here); neither: a spawned process pool of ``max_workers``.
-    ``progress``: show a tqdm bar labelled ``desc``. Raises :class:`SweepError` for the first failed task.
+    Args:
+        fn: the function of one task; picklable (a module-level function) for a process pool.
+        tasks: the tasks, each passed to ``fn`` alone.
+        executor: a ``concurrent.futures.Executor`` or a dask ``Client`` to run on (left running).
+        scheduler: a dask scheduler address (``tcp://host:8786``); a Client is opened and closed here.
+        max_workers: with neither of the above, the processes of the spawned pool (default: the CPU
+            count, at most one per task).
+        progress: show a tqdm bar on stderr.
+        desc: the bar's label.
+
+    Returns:
+        ``fn``'s results, in the order of ``tasks``.
+
+    Raises:
+        SweepError: a task raised; it names the task by index and value, the task's exception is its
+            ``__cause__``.
+        TensdrakeError: both an executor and a scheduler given, or ``max_workers`` not a positive integer.
     """
     tasks = list(tasks)
     if executor is not None and scheduler is not None:

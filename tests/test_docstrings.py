@@ -18,7 +18,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 API_MODULES = sorted(m for page in (ROOT / "docs" / "api").glob("*.md")
                      for m in re.findall(r"automodule:: (\S+)", page.read_text()))
-GOOGLE: list[str] = []
+GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.statics"]
 SECTION = re.compile(r"^(Args|Arguments|Parameters|Returns|Yields|Raises|Attributes|Examples?|Notes?|Warning|See Also):\s*$")
 
 
