@@ -32,19 +32,22 @@ define make_venv
 endef
 
 $(STAMP): pyproject.toml requirements.lock
-	@$(MAKE) --no-print-directory browser
+	@echo "creating $(VENV) with the exact versions of requirements.lock (the first time downloads ~1 GB and takes"
+	@echo "a few minutes; later runs reuse it)"
 	$(call make_venv,$(VENV))
 	$(PY) -m pip install --quiet -r requirements.lock
 	$(PY) -m pip install --quiet --no-deps -e . && touch $(STAMP)
 
 install: $(STAMP)
 
-# Headless Chromium for the report's browser test (Debian's package); installed when missing and we
-# may (root), else the hint says how. The test skips with the same hint when it cannot run.
+# Headless Chromium for the report's browser test (Debian's package), needed by `make test` only (`make demo`
+# writes the report without it): installed when missing and we may (root), saying so first; NO_BROWSER=1
+# skips it (the test then skips with the install hint, as it does when it cannot run).
 browser:
-	@command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 || \
+	@[ -n "$(NO_BROWSER)" ] || command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 || \
 	if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
-	  echo "installing Debian's chromium (headless browser test of the report)"; \
+	  echo "make test draws the demo report in a headless browser: installing Debian's chromium with apt-get"; \
+	  echo "(once, a few hundred MB; 'make test NO_BROWSER=1' skips it and that test)"; \
 	  DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >/dev/null 2>&1 || \
 	  (apt-get update -q >/dev/null 2>&1 && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >/dev/null) || \
 	  echo "warning: could not install chromium; the browser test will be skipped" >&2; \
@@ -53,7 +56,7 @@ browser:
 demo: $(STAMP)
 	$(VENV)/bin/tensdrake demo
 
-test: $(STAMP)
+test: $(STAMP) browser
 	$(PYTEST) $(PY) -m pytest -q
 
 lock: $(STAMP)

@@ -17,7 +17,7 @@ import numpy as np
 
 from tensdrake import catalog, statics
 from tensdrake.control.tuning_report import make_law, problem_of, report as tuning_report
-from tensdrake.report import Report
+from tensdrake.report import Report, number, provenance
 
 THESIS = {"pa1_hinf_dB": 91.0, "pa2_hinf_dB": 14.6}
 
@@ -49,17 +49,6 @@ class DemoResult:
     index: Path
     figures: dict
     wall_s: float
-
-
-def _versions() -> dict:
-    from importlib.metadata import PackageNotFoundError, version
-    out = {}
-    for p in ("tensdrake", "drake", "numpy", "scipy", "control", "slycot", "numba", "matplotlib"):
-        try:
-            out[p] = version(p)
-        except PackageNotFoundError:
-            out[p] = None
-    return out
 
 
 # --------------------------------------------------------------------------------------------------
@@ -137,7 +126,7 @@ def step_plants(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
     ax.set_ylabel("natural frequency (Hz)")
     ax.set_title("Structural modes along the trajectory")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=3)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))     # beside the axes, over no curve
     sec.figure(fig, "modes_along_trajectory.png", "The six lowest structural modes at each operating point: the "
                                                    "structure softens towards the middle of the motion (t = 1 s).")
 
@@ -152,7 +141,7 @@ def step_plants(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
         ax.set_ylabel("largest singular value of w -> z (dB)")
         ax.set_title(f"{variant.upper().replace('PA', 'P_a')}, open loop")
         ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3)   # below the axes
     sec.figure(fig, "singular_values_open_loop.png", "Open-loop singular-value bounds per operating point")
 
 
@@ -206,7 +195,7 @@ def step_tracking(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> Non
     axes[2].set_ylabel("cable tension (N)")
     axes[2].set_xlabel("time (s)")
     for ax in axes[:2]:
-        ax.legend(fontsize=8, ncol=3)
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))   # beside the axes
     for ax in axes:
         ax.grid(alpha=0.3)
     sec.figure(fig, "tracking.png", "Top-platform task-space errors (Figs. 54-55) and the 18 cable tensions "
@@ -240,8 +229,7 @@ def step_tuning(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
             row = {"plant": name, "law": label, "gain": None if d["gains"] is None else d["gains"][0],
                    "thesis gain": tuning.THESIS_GAINS[variant]["single"][0] if as_thesis else None,
                    "H-inf closed": d["hinf_closed_dB"],
-                   **{f"{m} (thesis)": f"{att.get(m, float('nan')):.1f} ({th[m]:.1f})" if as_thesis
-                      else f"{att.get(m, float('nan')):.1f}" for m in ("mode1", "mode2", "mode3", "hinf")},
+                   **{head: _attenuation_cell(att.get(m), th[m] if as_thesis else None) for m, head in ATTENUATION},
                    "stable at every operating point": "yes" if d["stable_at_all_operating_points"] else "NO"}
             rows.append(row)
             figures.setdefault("tuning", []).append({"plant": variant, "as_thesis": as_thesis, "highpass": highpass,
@@ -249,17 +237,17 @@ def step_tuning(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
                                                      "attenuation_dB": att,
                                                      "stable": d["stable_at_all_operating_points"]})
             if res.params is not None:
-                curves[variant].append((f"{label}, g = {res.params[0]:.3g} m/s",
+                curves[variant].append((f"{label}, g = {number(res.params[0], 3)} m/s",
                                         20 * np.log10(tuning.sigma_bound(problem, law.matrices(res.params), w))))
     sec = rep.section("IFF gain synthesis (ch. 8.2, Tables 17 and 18, Figs. 59-62)",
                       "Decentralised IFF C0 = g / (s k_s) on the mid cables 7-12, tuned to the smallest largest "
                       "H-infinity norm w -> z over the operating points. The thesis's search (fminsearch from g = 0 "
                       "on the plotted sigma bound) and the default search, which accepts only gains that keep every "
                       "operating point stable up to twice the gain, with the force sensor's high-pass.")
-    sec.table(rows, units={"gain": "m/s", "thesis gain": "m/s", "H-inf closed": "dB", "mode1 (thesis)": "dB",
-                           "mode2 (thesis)": "dB", "mode3 (thesis)": "dB", "hinf (thesis)": "dB"},
+    sec.table(rows, units={"gain": "m/s", "thesis gain": "m/s", "H-inf closed": "dB",
+                           **{head: "dB" for _, head in ATTENUATION}},
               caption="Tuned single gains and the sigma-bound attenuation at the first three modes and at the peak "
-                      "(eq. 8.2), the thesis's Tables 17/18 in brackets")
+                      "(eq. 8.2); the thesis's Tables 17/18 in brackets beside its own search")
     sec.text("Pure IFF cannot be stable on the thesis's manipulator at any gain: removing the six mid cables "
              "leaves a mechanism held only by gravity, so the stroke-to-tension plant has real zeros in the "
              "right half-plane and the integrators move there. The thesis's optimum is such an unstable loop "
@@ -272,18 +260,48 @@ def step_tuning(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
         ax.set_ylabel("sigma bound of w -> z (dB)")
         ax.set_title(variant.upper().replace("PA", "P_a"))
         ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16))   # below the axes
     sec.figure(fig, "singular_values_closed_loop.png", "Singular-value bounds, open and closed loop (Figs. 59-62)")
 
 
+ATTENUATION = [("mode1", "mode 1"), ("mode2", "mode 2"), ("mode3", "mode 3"), ("hinf", "H-inf peak")]
+
+
+def _attenuation_cell(ours, thesis) -> str:
+    text = "\u2013" if ours is None else f"{ours:.1f}"
+    return text if thesis is None else f"{text} ({thesis:.1f})"
+
+
+SIGNAL_HEADS = {"u": "position u", "u_dot": "velocity u'", "phi": "angle \u03c6", "phi_dot": "rate \u03c6'"}
+
+
 def _table20_rows(result: dict) -> list[dict]:
-    """Table 20's layout: one row per axis, 'mean +- spread (thesis)' in % per signal."""
+    """Table 20's layout: one row per axis, 'mean +- spread (thesis)' in % per signal; one seed has no spread
+    to give, and a preset that is not the thesis's no thesis column."""
     rows = []
+    spread = result["seeds"] > 1
+    theirs_all = result.get("thesis_percent")
     for axis in ("x", "y", "z"):
-        ours, theirs = result["attenuation_percent"][axis], result["thesis_percent"][axis]
-        rows.append({"axis": axis, **{w: f"{ours[w]:.1f} +- {ours['spread'][w]:.1f} ({theirs[w]:.1f})"
-                                      for w in ("u", "u_dot", "phi", "phi_dot")}})
+        ours = result["attenuation_percent"][axis]
+        cells = {}
+        for w, head in SIGNAL_HEADS.items():
+            text = f"{ours[w]:.1f}" + (f" \u00b1 {ours['spread'][w]:.1f}" if spread else "")
+            cells[head] = text + (f" ({theirs_all[axis][w]:.1f})" if theirs_all else "")
+        rows.append({"axis": axis, **cells})
     return rows
+
+
+PLOT_CAPTIONS = {
+    "deviation": "Deviation of the top platform from the undisturbed run, open loop (CTC) against closed loop "
+                 "(CTC + IFF): position u, velocity, roll-pitch-yaw angles and rates (eq. 8.4, Figs. 63-64)",
+    "cable_forces": "Mid-cable force fluctuations: disturbed minus undisturbed tension of each IFF cable (Fig. 65)",
+    "iff_power": "Power the IFF loops take out of the structure, F d(delta)/dt summed over the loops; positive "
+                 "dissipates (eq. 8.6, Fig. 66)",
+}
+
+
+def _caption(stem: str) -> str:
+    return next((c for prefix, c in PLOT_CAPTIONS.items() if stem.startswith(prefix)), stem.replace("_", " "))
 
 
 def step_attenuation(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
@@ -299,17 +317,21 @@ def step_attenuation(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> 
                                      executor=executor, progress=False)
         fig = {k: v for k, v in res.items() if k != "runs"}
         figures[f"attenuation_{dist}"] = fig
-        what = ("band-limited white noise on the top platform and the base (Table 19)" if dist == "noise"
-                else "the 148 N force pulse on the top platform, measured after its falling edge")
+        what = ("Band-limited white noise on the top platform and the base (Table 19)" if dist == "noise"
+                else "The 148 N force pulse on the top platform, measured after its falling edge")
+        seeds = f"{res['seeds']} seed{'s' if res['seeds'] > 1 else ''}"
         sec = rep.section(f"Vibration suppression in the nonlinear run: {dist} (ch. 8.3, Table 20, Figs. 63-66)",
                           f"{what}; relative average power attenuation (eq. 8.5) of the top platform's deviation "
-                          f"from the undisturbed run (eq. 8.4), {res['seeds']} seed(s), the {s.preset} preset's IFF gain "
+                          f"from the undisturbed run (eq. 8.4), {seeds}, the {s.preset} preset's IFF gain "
                           f"({', '.join(f'{g:g}' for g in res['gains_m_per_s'])} m/s), runs of {res['duration_s']:g} s"
                           + (" (the noise runs stop before the fold at the cycle's peak, where the CTC alone leaves "
                              "the trajectory under this noise in our model)" if dist == "noise" and not s.quick else "")
                           + ".")
-        sec.table(_table20_rows(res), caption="Attenuation in % (mean +- spread over seeds; the thesis's Table 20 "
-                                              "in brackets)")
+        sec.table(_table20_rows(res), caption="Attenuation in %" + (" (mean \u00b1 spread over the seeds)"
+                                                                     if res["seeds"] > 1 else "")
+                  + ("; the thesis's Table 20 in brackets" if res.get("thesis_percent") else ""))
+        for w in res["warnings"]:      # what in the result contradicts the experiment's purpose
+            sec.text(w, note=True)
         if not res["valid"]:
             left = ", ".join(f"{name} at {t:.3g} s" for name, t in res["collapsed_runs"].items())
             sec.text(f"Runs left the reference by more than {1e3 * res['collapse_threshold_m']:g} mm ({left}): their "
@@ -317,10 +339,27 @@ def step_attenuation(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> 
         with tempfile.TemporaryDirectory() as tmp:
             for path in attenuation.plots(res, tmp):
                 p = Path(path)
-                sec.image(p.name, p.read_bytes(), p.stem.replace("_", " "))
-        sec.json({k: fig[k] for k in ("gains_m_per_s", "iff_energy_J", "iff_inward_power_fraction",
-                                      "max_tracking_error_m", "closed_loop") if k in fig},
-                 "IFF gains (m/s), energy (J, > 0 dissipated), tracking error (m) and tensions of the runs")
+                sec.image(p.name, p.read_bytes(), _caption(p.stem))
+        sec.table(_run_rows(res), units={"largest tracking error": "mm"},
+                  caption="The runs: largest distance of the top platform from the reference")
+        sec.facts({"IFF gain": ", ".join(f"{g:g}" for g in res["gains_m_per_s"]),
+                   "energy the IFF loops took out": [round(e, 4) for e in res["iff_energy_J"]],
+                   "share of the window with power flowing in": [f"{100 * x:.1f} %" for x in res["iff_inward_power_fraction"]],
+                   "stroke saturations (logged samples)": res["closed_loop"]["stroke_saturations"],
+                   "smallest tension, closed loop": [round(x, 1) for x in res["closed_loop"]["min_tension_N"]]},
+                  units={"IFF gain": "m/s", "energy the IFF loops took out": "J, per seed",
+                         "smallest tension, closed loop": "N, per seed"},
+                  caption="The vibration loop in the disturbed closed-loop runs")
+
+
+def _run_rows(res: dict) -> list[dict]:
+    loops = {"ctc": "open loop (CTC)", "ctc+iff": "closed loop (CTC + IFF)"}
+    rows = []
+    for name, err in res["max_tracking_error_m"].items():
+        controller, disturbance, _, seed = name.split(" ")
+        rows.append({"run": loops.get(controller, controller), "disturbance": disturbance, "seed": int(seed),
+                     "largest tracking error": None if err is None else 1e3 * err})
+    return rows
 
 
 STEPS = [("structure and statics", step_structure), ("open-loop plants along the trajectory", step_plants),
@@ -335,9 +374,10 @@ def run_demo(out_dir: str | Path, quick: bool = False, progress: bool = True) ->
     check_writable(out_dir, "out", directory=True)
     s = DemoSettings.make(quick)
     start = time.perf_counter()
+    made = provenance()
     rep = Report("tensdrake demo: the chapter-8 tensegrity manipulator",
                  "Tensegrity Mechanisms with Active Vibration Suppression, reproduced in Drake"
-                 + (" (quick run: shortened settings)" if quick else ""))
+                 + (" (quick run: shortened settings)" if quick else ""), made=made)
     figures: dict = {}
     ctx: dict = {}
     bar = tqdm(STEPS, desc="demo", unit="step", disable=not progress)
@@ -348,11 +388,33 @@ def run_demo(out_dir: str | Path, quick: bool = False, progress: bool = True) ->
         figures.setdefault("step_wall_s", {})[name] = time.perf_counter() - t0
     wall = time.perf_counter() - start
     figures["wall_s"] = wall
-    meta = rep.section("Settings and versions", "Everything needed to run this report again.")
-    meta.json({"settings": s.__dict__, "versions": _versions()})
+    figures["made"] = made
+    figures["settings"] = dict(s.__dict__)
+    meta = rep.section("Settings and versions", "Everything needed to run this report again: the settings of "
+                                                "each step, and what the report was made with and when.")
+    meta.facts(_settings_facts(s), caption="Settings (tensdrake.diagrams.demo.DemoSettings)")
+    meta.facts({"date": made["date"], "commit": made["commit"] or "not a git checkout",
+                "local changes": made["local_changes"], **{f"{k} version": v for k, v in made["versions"].items()}},
+               caption="Made with")
     meta.file("figures.json", json.dumps(figures, indent=2, default=_plain), "figures.json (every number above)")
     index = rep.write(out_dir)
     return DemoResult(index, figures, wall)
+
+
+SETTING_LABELS = {"quick": "quick run", "structure": "structure", "preset": "station preset of the nonlinear runs",
+                  "operating_times_s": "operating points (s along the motion)",
+                  "tracking_duration_s": "CTC tracking run (s)", "disturbances": "disturbances of Table 20",
+                  "seeds": "noise realisations", "attenuation_duration_s": "Table 20 runs (s)"}
+
+
+def _settings_facts(s: DemoSettings) -> dict:
+    out = {}
+    for key, label in SETTING_LABELS.items():
+        v = getattr(s, key)
+        if isinstance(v, dict):
+            v = {k: "the preset's whole motion" if x is None else x for k, x in v.items() if k in s.disturbances}
+        out[label] = v
+    return out
 
 
 def _plain(x):

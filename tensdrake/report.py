@@ -16,7 +16,7 @@ place, so an interrupted run never leaves a half report behind a good name.
 from __future__ import annotations
 
 import html
-import json
+import math
 import os
 import shutil
 import tempfile
@@ -38,12 +38,38 @@ code, pre { background: #f4f4f4; }
 """
 
 
+def number(x: float, digits: int = 4) -> str:
+    """A number as a reader wants it in a table: ``digits`` significant digits in plain notation from 0.001
+    to a million (31280 and 4179 alike, not 3.128e+04 beside 4179), scientific outside that range."""
+    if x == 0 or not math.isfinite(x):
+        return "0" if x == 0 else str(x)
+    mag = math.floor(math.log10(abs(x)))
+    if -3 <= mag < 6:
+        decimals = digits - 1 - mag
+        text = f"{round(x, decimals):.{max(decimals, 0)}f}"
+        return text.rstrip("0").rstrip(".") if "." in text else text
+    mantissa, exponent = f"{x:.{digits - 1}e}".split("e")
+    return f"{mantissa.rstrip('0').rstrip('.')}e{int(exponent)}"
+
+
+NOTHING = "\u2013"   # an en dash: a cell that has no value (not 'None')
+
+
 def _fmt(v) -> str:
+    if v is None:
+        return NOTHING
+    if isinstance(v, bool):
+        return "yes" if v else "no"
     if isinstance(v, float):
-        return f"{v:.4g}"
+        return number(v)
     if isinstance(v, (list, tuple)):
         return ", ".join(_fmt(x) for x in v)
     return str(v)
+
+
+def sentence(text: str) -> str:
+    """A paragraph starts with a capital letter (a sentence built from a lower-case fragment included)."""
+    return text[:1].upper() + text[1:]
 
 
 @dataclass
@@ -55,7 +81,7 @@ class Section:
 
     def text(self, paragraph: str, note: bool = False) -> "Section":
         cls = ' class="note"' if note else ""
-        self._parts.append(f"<p{cls}>{html.escape(paragraph)}</p>")
+        self._parts.append(f"<p{cls}>{html.escape(sentence(paragraph))}</p>")
         return self
 
     def table(self, rows: list[dict], columns: list[str] | None = None, units: dict[str, str] | None = None,
@@ -112,15 +138,61 @@ class Section:
                            f"</figcaption></figure>")
         return self
 
-    def json(self, data, label: str = "") -> "Section":
-        self._parts.append((f"<p>{html.escape(label)}</p>" if label else "")
-                           + f"<pre>{html.escape(json.dumps(data, indent=2, default=str))}</pre>")
-        return self
+    def facts(self, data: dict, caption: str = "", units: dict[str, str] | None = None) -> "Section":
+        """A two-column table of named values (nested mappings flattened to ``outer: inner``), numbers
+        formatted as in :meth:`table`: settings and figures a reader looks up, never raw JSON."""
+        rows = [{"quantity": k + (f" ({units[k]})" if units and k in units else ""), "value": v}
+                for k, v in _flatten(data)]
+        return self.table(rows, caption=caption)
+
+
+def _flatten(data: dict, prefix: str = ""):
+    for k, v in data.items():
+        key = f"{prefix}{k}".replace("_", " ")
+        if isinstance(v, dict):
+            yield from _flatten(v, f"{prefix}{k}: ")
+        else:
+            yield key, v
+
+
+def provenance() -> dict:
+    """When and from what a report was made: the date (UTC), the git commit of the tensdrake checkout
+    (None when installed from a package; ``local_changes`` if the checkout differs from it) and the
+    versions of tensdrake and the packages its numbers depend on."""
+    import datetime
+    import subprocess
+    from importlib.metadata import PackageNotFoundError, version
+    versions = {}
+    for pkg in ("tensdrake", "drake", "numpy", "scipy", "control", "slycot", "numba", "matplotlib"):
+        try:
+            versions[pkg] = version(pkg)
+        except PackageNotFoundError:
+            versions[pkg] = None
+    here = Path(__file__).resolve().parent
+    commit, changed = None, None
+    try:
+        commit = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True,
+                                timeout=10, check=True).stdout.strip() or None
+        changed = bool(subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
+                                      capture_output=True, text=True, timeout=10, check=True).stdout.strip())
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return {"date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+            "commit": commit, "local_changes": changed, "versions": versions}
+
+
+def provenance_line(p: dict) -> str:
+    commit = ("not a git checkout" if p["commit"] is None else
+              f"commit {p['commit'][:12]}{' with local changes' if p['local_changes'] else ''}")
+    v = p["versions"]
+    return (f"Made {p['date']} from tensdrake {v.get('tensdrake')} ({commit}), "
+            + ", ".join(f"{k} {x}" for k, x in v.items() if k != "tensdrake" and x) + ".")
 
 
 class Report:
-    def __init__(self, title: str, subtitle: str = ""):
-        self.title, self.subtitle = title, subtitle
+    def __init__(self, title: str, subtitle: str = "", made: dict | None = None):
+        """``made``: :func:`provenance` of the run, shown under the title."""
+        self.title, self.subtitle, self.made = title, subtitle, made
         self.sections: list[Section] = []
 
     def section(self, title: str, intro: str = "") -> Section:
@@ -131,9 +203,11 @@ class Report:
     def html(self) -> str:
         toc = "".join(f'<li><a href="#s{i}">{html.escape(s.title)}</a></li>' for i, s in enumerate(self.sections))
         body = "".join(f'<h2 id="s{i}">{html.escape(s.title)}</h2>'
-                       + (f"<p>{html.escape(s.intro)}</p>" if s.intro else "") + "".join(s._parts)
+                       + (f"<p>{html.escape(sentence(s.intro))}</p>" if s.intro else "") + "".join(s._parts)
                        for i, s in enumerate(self.sections))
-        sub = f"<p>{html.escape(self.subtitle)}</p>" if self.subtitle else ""
+        sub = f"<p>{html.escape(sentence(self.subtitle))}</p>" if self.subtitle else ""
+        if self.made:
+            sub += f'<p class="caption">{html.escape(provenance_line(self.made))}</p>'
         return (f"<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{html.escape(self.title)}"
                 f"</title><style>{_CSS}</style></head><body><h1>{html.escape(self.title)}</h1>{sub}"
                 f"<ul>{toc}</ul>{body}</body></html>")

@@ -1,5 +1,7 @@
 """The Table 20 metric (eqs. 8.4, 8.5) on synthetic signals of known power, and the experiment's command line."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -163,3 +165,56 @@ def test_loop_cables_bad_input(capsys, tmp_path, args, text):
     code = main(["experiment", "attenuation", "--disturbance", "pulse", "--out", str(tmp_path / "o")] + args)
     err = capsys.readouterr().err
     assert code == 2 and text in err and not (tmp_path / "o").exists()
+
+
+def _synthetic_runs(monkeypatch, energy_sign=-1.0):
+    """run_sweep replaced by runs of known deviations: the closed loop doubles x, halves y and z."""
+    import tensdrake.sweep
+
+    def fake(fn, todo, **kw):
+        t = np.linspace(0.0, 1.5, 301)
+        out = []
+        for case in todo:
+            wave = np.sin(40 * t)[:, None] * np.ones(3) * (case.disturbance != "none")
+            scale = np.array([2.0, 0.5, 0.5]) if case.controller == "ctc+iff" else np.ones(3)
+            sig = {w: wave * scale for w in at.SIGNALS}
+            closed = case.controller == "ctc+iff"
+            out.append({"case": case, "t": t, "signals": sig, "loop_tensions": np.zeros((301, 6)),
+                        "loop_cables": [7, 8, 9, 10, 11, 12],
+                        "power": energy_sign * np.ones((301, 6)) if closed else None,
+                        "summary": {"stopped": None, "left_reference_at_s": None, "max_tracking_error_m": 1e-3,
+                                    "slack_cables": [3] if closed else [], "stroke_saturations": 5 if closed else 0,
+                                    "min_tension_N": 0.0},
+                        "scenario_yaml": "x: 1\n", "gains": [70.0]})
+        return out
+    monkeypatch.setattr(tensdrake.sweep, "run_sweep", fake)
+
+
+def test_results_that_contradict_the_experiment_are_flagged(monkeypatch):
+    _synthetic_runs(monkeypatch)
+    r = at.experiment("pulse", "physical", seeds=1, progress=False)
+    assert r["attenuation_percent"]["x"]["u"] == pytest.approx(-300.0) and r["iff_energy_J"][0] < 0
+    w = r["warnings"]
+    assert any(x.startswith("negative attenuation") and "x u (-300.0 %)" in x and " y " not in x for x in w)
+    assert any("put energy into the structure" in x for x in w)
+    assert any("cables 3 went slack" in x for x in w) and any("strokes saturated" in x for x in w)
+    assert r["thesis_percent"] is None and any("not the thesis's set-up" in x for x in w)
+    # the thesis's own set-up keeps its column, and a dissipating loop is not flagged
+    _synthetic_runs(monkeypatch, energy_sign=1.0)
+    r = at.experiment("pulse", "thesis", seeds=1, progress=False)
+    assert r["thesis_percent"] == at.THESIS_TABLE20["pulse"]
+    assert not any("energy" in x or "thesis" in x for x in r["warnings"])
+
+
+def test_the_command_line_says_the_warnings_and_prints_no_thesis_column(monkeypatch, tmp_path, capsys):
+    _synthetic_runs(monkeypatch)
+    out = tmp_path / "o"
+    assert main(["experiment", "attenuation", "--preset", "physical", "--disturbance", "pulse", "--out", str(out)]) == 0
+    text, err = capsys.readouterr()
+    d = json.loads((out / "attenuation.json").read_text())
+    assert err.strip().splitlines() == [f"tensdrake experiment attenuation: warning: {x}" for x in d["warnings"]]
+    assert "-300.0" in text and "(" not in text.split("du/dt")[1].split("IFF energy")[0]     # no thesis column
+    assert "+-" not in text                                                                  # one seed, no spread
+    z = np.load(out / "timeseries.npz")
+    assert list(z["02_ctc_pulse_seed0.u.names"]) == ["x", "y", "z"] and str(z["02_ctc_pulse_seed0.u.unit"]) == "m"
+    assert str(z["03_ctc_iff_pulse_seed0.power.unit"]) == "W"

@@ -44,6 +44,24 @@ def test_report_folder_holds_the_figures_and_their_settings(demo):
     assert "versions" in page and "drake" in page
 
 
+def test_the_page_reads_as_a_finished_report(demo):
+    """No raw JSON, no 'None', no spread of a single seed, captions that are sentences, paragraphs that
+    start with a capital, one number format, and when and from what it was made (page and figures.json)."""
+    import re
+    page = (demo / "index.html").read_text()
+    assert "<pre>" not in page and "None" not in page and "+- 0.0" not in page and "\u00b1 0.0" not in page
+    captions = re.findall(r"<figcaption>(.*?)</figcaption>", page)
+    assert captions and all(c[:1].isupper() and " " in c for c in captions)
+    assert not any(re.fullmatch(r"[a-z ]+", c) for c in captions)               # not a file stem
+    for p in re.findall(r"<p[^>]*>(.*?)</p>", page):
+        if not p.startswith("<a "):
+            assert not p[:1].islower(), p[:60]
+    cells = re.findall(r"<td>([^<]*)</td>", page)
+    assert not [c for c in cells if re.search(r"\de(\+|-0)", c)]      # %g style (3.128e+04 beside 4179)
+    made = json.loads((demo / "figures.json").read_text())["made"]
+    assert made["date"] in page and made["versions"]["tensdrake"] and "commit" in made
+
+
 def _need_browser():
     if browser.chromium() is None:
         if os.environ.get("TENSDRAKE_REQUIRE_BROWSER") == "1":

@@ -62,3 +62,33 @@ def test_bad_names_are_refused(tmp_path):
     fig = plt.figure()
     with pytest.raises(ValueError, match="png"):
         Report("y").section("c").figure(fig, "plot.svg", "svg")
+
+
+def test_numbers_read_alike_and_an_empty_cell_is_a_dash(tmp_path):
+    from tensdrake.report import NOTHING, number
+    assert [number(x) for x in (31280.5, 4179, 0.001234, 91.08, 70.0, 1.5e-6, 2.5e7, -4.595)] == \
+           ["31280", "4179", "0.001234", "91.08", "70", "1.5e-6", "2.5e7", "-4.595"]
+    rep = Report("r")
+    rep.section("s").table([{"gain": 3.128e4, "thesis gain": None, "stable": False}, {"gain": 4179.0}])
+    page = rep.html()
+    assert "31280" in page and "e+04" not in page and "None" not in page and NOTHING in page and ">no<" in page
+
+
+def test_paragraphs_start_with_a_capital_and_facts_are_a_table(tmp_path):
+    rep = Report("r", "lower-case subtitle")
+    sec = rep.section("s", "band-limited noise on the top platform")
+    sec.text("the structure softens")
+    sec.facts({"gain": 70.0, "energy": {"seed 0": 0.154181760263715}})
+    page = rep.html()
+    assert "<p>Band-limited noise" in page and "<p>The structure softens" in page and "<p>Lower-case" in page
+    assert "<pre>" not in page and "energy: seed 0" in page and "0.1542" in page and "0.154181" not in page
+
+
+def test_a_report_says_when_and_from_what_it_was_made():
+    from tensdrake.report import provenance
+    made = provenance()
+    assert set(made) == {"date", "commit", "local_changes", "versions"} and made["versions"]["drake"]
+    assert re.fullmatch(r"\d{4}-\d\d-\d\d \d\d:\d\d UTC", made["date"])
+    page = Report("r", made=made).html()
+    assert made["date"] in page and f"drake {made['versions']['drake']}" in page
+    assert (made["commit"] is None and "not a git checkout" in page) or made["commit"][:12] in page

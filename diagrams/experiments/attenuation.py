@@ -35,10 +35,12 @@ from pathlib import Path
 import numpy as np
 
 from tensdrake import checks
+from tensdrake.catalog import THESIS_STRUCTURE
 from tensdrake.errors import ExperimentError
 
 AXES = ("x", "y", "z")
 SIGNALS = ("u", "u_dot", "phi", "phi_dot")
+SIGNAL_UNITS = {"u": "m", "u_dot": "m/s", "phi": "rad", "phi_dot": "rad/s"}   # world axes x, y, z
 DISTURBANCES = ("noise", "pulse")
 
 # Table 20 as printed (%): white noise on the top platform and the base; the force pulse after its edge.
@@ -290,15 +292,17 @@ def experiment(disturbance: str, preset: str = "thesis", gain: float | None = No
         if stop is not None or left is not None:
             collapsed[_name(r["case"])] = min(x for x in (stop, left) if x is not None)
     t = ref_open["t"]
+    thesis = THESIS_TABLE20[disturbance] if _is_thesis_setup(preset, loop_cables) else None
+    warnings = result_warnings(table, energy, [c for _, c in pairs], preset, thesis is not None)
     return {
-        "valid": not collapsed, "collapsed_runs": collapsed, "collapse_threshold_m": COLLAPSE_M,
+        "valid": not collapsed, "warnings": warnings, "collapsed_runs": collapsed, "collapse_threshold_m": COLLAPSE_M,
         "disturbance": disturbance, "preset": preset, "seeds": len(per_seed),
         "gain_m_per_s": gain, "gains_m_per_s": ref_closed["gains"], "window_from_s": t_from,
         "loop_cables": ref_closed["loop_cables"], "piezo_cables_moved": loop_cables is not None,
         "window_to_s": window_to, "duration_s": float(t[-1]),
         "attenuation_percent": {a: {**table[a], "spread": spread[a]} for a in AXES},
         "per_seed_percent": per_seed,
-        "thesis_percent": THESIS_TABLE20[disturbance],
+        "thesis_percent": thesis,
         "mid_cable_force_fluctuation": {"cables": ref_open["loop_cables"], "per_seed": fluct},
         "iff_energy_J": energy, "iff_inward_power_fraction": inward,
         "max_tracking_error_m": {_name(r["case"]): r["summary"].get("max_tracking_error_m") for r in runs},
@@ -312,6 +316,36 @@ def experiment(disturbance: str, preset: str = "thesis", gain: float | None = No
 # --------------------------------------------------------------------------------------------------
 # Output
 # --------------------------------------------------------------------------------------------------
+
+def _is_thesis_setup(preset: str, loop_cables) -> bool:
+    """Table 20's numbers are of the thesis's structure with IFF on its own cables: a preset of another
+    structure (physical: manipulator-prestressed) or a moved loop has no thesis column."""
+    from tensdrake.diagrams.scenario import load_scenario
+    return load_scenario(preset).structure == THESIS_STRUCTURE and loop_cables is None
+
+
+def result_warnings(table: dict, energy: list[float], closed: list[dict], preset: str, thesis: bool) -> list[str]:
+    """What in a result contradicts what the experiment is for, one line each: a negative attenuation (the
+    loop made the deviation worse), a loop that put energy in, closed-loop runs whose tension-only cables
+    went slack or whose strokes saturated, and no thesis column for a set-up that is not the thesis's."""
+    out = []
+    worse = [f"{a} {w} ({table[a][w]:.1f} %)" for a in AXES for w in SIGNALS if table[a][w] < 0]
+    if worse:
+        out.append(f"negative attenuation: the closed loop deviates more than the open loop in {', '.join(worse)}")
+    injected = [f"seed {k}: {-e:.3g} J" for k, e in enumerate(energy) if e < 0]
+    if injected:
+        out.append(f"the IFF loops put energy into the structure ({', '.join(injected)}): not a damper at this gain")
+    slack = sorted({k for c in closed for k in c["summary"].get("slack_cables") or []})
+    if slack:
+        out.append(f"tension-only cables {', '.join(map(str, slack))} went slack in the closed-loop runs")
+    saturated = [c["summary"].get("stroke_saturations") or 0 for c in closed]
+    if any(saturated):
+        out.append(f"the piezo strokes saturated in the closed-loop runs ({', '.join(map(str, saturated))} logged "
+                   f"samples per seed)")
+    if not thesis:
+        out.append(f"preset {preset} (or its moved loop) is not the thesis's set-up: no thesis column to compare with")
+    return out
+
 
 def plots(result: dict, out_dir) -> list[str]:
     """Figs. 63/64 (task-space deviations, open vs closed loop, first seed), Fig. 65 (mid-cable force
@@ -350,7 +384,7 @@ def plots(result: dict, out_dir) -> list[str]:
             ax.grid(alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("time (s)")
-    axes[0, 0].legend(fontsize=8)
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside lower center", ncol=2, fontsize=9)   # over no curve
     fig.suptitle(f"Disturbance rejection error of the top platform (eq. 8.4; u position, \u03c6 roll-pitch-yaw, ' = "
                  f"rate), {result['disturbance']}, preset {result['preset']}; dotted: the metric's window opens", fontsize=10)
     save(fig, f"deviation_{tag}.png")
@@ -364,7 +398,7 @@ def plots(result: dict, out_dir) -> list[str]:
         ax.set_xlabel("time (s)")
     for ax in axes[:, 0]:
         ax.set_ylabel("tension deviation (N)")
-    axes[0, 0].legend(fontsize=8)
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside lower center", ncol=2, fontsize=9)
     fig.suptitle("Mid-cable force fluctuations: disturbed minus undisturbed tension (Fig. 65)")
     save(fig, f"cable_forces_{tag}.png")
     if c["power"] is not None:
@@ -375,7 +409,7 @@ def plots(result: dict, out_dir) -> list[str]:
         ax.set_ylabel("F d(delta)/dt (W), > 0 dissipates")
         ax.set_title(f"IFF power flow (eq. 8.6, Fig. 66), {result['disturbance']}, preset {result['preset']}")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))     # beside the axes
         save(fig, f"iff_power_{tag}.png")
     return written
 
@@ -390,12 +424,16 @@ def _write_into(result: dict, folder: Path, plots_too: bool) -> dict:
         name = f"{k:02d}_{case.controller.replace('+', '_')}_{case.disturbance}_seed{case.seed}"
         (folder / "scenarios" / f"{name}.yaml").write_text(r["scenario_yaml"])
         names.append(name)
-        arrays[f"{name}.t"] = r["t"]
+        arrays[f"{name}.t"], arrays[f"{name}.t.unit"] = r["t"], np.array("s")
         for w, v in r["signals"].items():
             arrays[f"{name}.{w}"] = v
+            arrays[f"{name}.{w}.names"], arrays[f"{name}.{w}.unit"] = np.array(AXES), np.array(SIGNAL_UNITS[w])
+        cables = np.array([f"C{k}" for k in r["loop_cables"]])
         arrays[f"{name}.loop_tensions"] = r["loop_tensions"]
+        arrays[f"{name}.loop_tensions.names"], arrays[f"{name}.loop_tensions.unit"] = cables, np.array("N")
         if r["power"] is not None:
             arrays[f"{name}.power"] = r["power"]
+            arrays[f"{name}.power.names"], arrays[f"{name}.power.unit"] = cables, np.array("W")
     with open(folder / "timeseries.npz", "wb") as f:
         np.savez_compressed(f, **arrays)
     summary = {k: v for k, v in result.items() if k != "runs"}

@@ -7,7 +7,7 @@ there, nothing else. The experiments' code lives in ``diagrams/experiments/`` (i
 
 from __future__ import annotations
 
-from .common import CLIError, add_output, cable_numbers, emit, sweep_errors
+from .common import CLIError, add_output, cable_numbers, emit, sweep_errors, warn
 from .experiment_faults import register_faults
 
 
@@ -72,6 +72,9 @@ def run_attenuation(args):
         "attenuation_percent": {p: results[p]["attenuation_percent"] for p in presets}}
     data["out"] = str(args.out)
     emit(args, data, lambda d: _text(results, args.disturbance))
+    for preset in presets:
+        for w in results[preset]["warnings"]:
+            warn("experiment attenuation", w if len(presets) == 1 else f"{preset}: {w}")
 
 
 def _loop_cables(text: str, preset: str) -> list[int]:
@@ -84,23 +87,27 @@ def _loop_cables(text: str, preset: str) -> list[int]:
 
 
 def _text(results, disturbance):
-    from tensdrake.diagrams.experiments.attenuation import AXES, SIGNALS, THESIS_TABLE20
+    from tensdrake.diagrams.experiments.attenuation import AXES, SIGNALS
     heads = {"u": "du", "u_dot": "du/dt", "phi": "dphi", "phi_dot": "dphi/dt"}
-    lines = [f"Table 20, {disturbance}: relative average power attenuation (%), mean +- spread over seeds (thesis)"]
+    lines = [f"Table 20, {disturbance}: relative average power attenuation (%)"]
     for preset, r in results.items():
-        lines.append(f"  preset {preset}: {r['seeds']} seed(s), window from {r['window_from_s']:g} s, "
+        spread, thesis = r["seeds"] > 1, r["thesis_percent"]
+        lines.append(f"  preset {preset}: {r['seeds']} seed{'s' if r['seeds'] > 1 else ''}"
+                     f"{' (mean +- spread)' if spread else ''}, window from {r['window_from_s']:g} s, "
                      f"{r['duration_s']:g} s runs, IFF gain {', '.join(f'{g:g}' for g in r['gains_m_per_s'])} m/s "
                      f"on cables {', '.join(map(str, r['loop_cables']))}"
-                     f"{' (piezo stacks moved there)' if r['piezo_cables_moved'] else ''}")
+                     f"{' (piezo stacks moved there)' if r['piezo_cables_moved'] else ''}"
+                     f"{'; the thesis in brackets' if thesis else ''}")
         if not r["valid"]:
             left = ", ".join(f"{name} at {t:.3g} s" for name, t in r["collapsed_runs"].items())
             lines.append(f"    NOT VALID: runs left the reference by more than {1e3 * r['collapse_threshold_m']:g} mm "
                          f"({left}); what follows measures a collapsed structure")
-        lines.append("    " + "".join(f"{heads[w] + ' (thesis)':>24s}" for w in SIGNALS))
+        width = 9 + (7 if spread else 0) + (8 if thesis else 0)
+        lines.append("    " + "".join(f"{heads[w]:>{width}s}" for w in SIGNALS))
         for a in AXES:
             row = r["attenuation_percent"][a]
-            cells = "".join(f"{row[w]:9.1f} +-{row['spread'][w]:4.1f} ({THESIS_TABLE20[disturbance][a][w]:5.1f})"
-                            for w in SIGNALS)
+            cells = "".join(f"{row[w]:9.1f}" + (f" +-{row['spread'][w]:4.1f}" if spread else "")
+                            + (f" ({thesis[a][w]:5.1f})" if thesis else "") for w in SIGNALS)
             lines.append(f"  {a} {cells}")
         cl = r["closed_loop"]
         lines.append(f"    IFF energy {', '.join(f'{e:.3g}' for e in r['iff_energy_J'])} J (> 0 dissipated), inward power "

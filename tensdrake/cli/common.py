@@ -15,8 +15,6 @@ from ..errors import TensdrakeError
 from ..io import to_json
 from ..model import Tensegrity
 
-THESIS_STRUCTURE = "manipulator"   # the structure of chapter 8's tables: their figures are printed beside its own
-
 
 class CLIError(TensdrakeError):
     """Bad command-line input; the message is one line a person can act on."""
