@@ -32,8 +32,8 @@ define make_venv
 endef
 
 $(STAMP): pyproject.toml requirements.lock
-	@echo "creating $(VENV) with the exact versions of requirements.lock (the first time downloads ~1 GB and takes"
-	@echo "a few minutes; later runs reuse it)"
+	@echo "creating $(VENV) with the exact versions of requirements.lock (the first time installs about 1 GB of"
+	@echo "packages, a few minutes; later runs reuse it)"
 	$(call make_venv,$(VENV))
 	$(PY) -m pip install --quiet -r requirements.lock
 	$(PY) -m pip install --quiet --no-deps -e . && touch $(STAMP)
