@@ -247,7 +247,7 @@ def settle(model: Tensegrity, bilateral: bool = False, rtol: float = RTOL) -> Se
     equilibrium of :func:`solve_equilibrium` (every generalised force below ``rtol`` x the force scale,
     the largest tension or weight times the structure's size), found from the given positions, and the
     model moved there rigidly body by body (``tensdrake.prestress.model_at_pose``), each cable keeping
-    its rest length. A hand-written structure is an equilibrium only to the digits its coordinates
+    its rest length (written as the tension it pulls there, its prestress, when it is taut). A hand-written structure is an equilibrium only to the digits its coordinates
     were written with; the settled one is one to the solve's tolerance."""
     from tensdrake.prestress import model_at_pose
     missing = [c.name for c in model.cables if c.rest_length is None]
@@ -256,7 +256,14 @@ def settle(model: Tensegrity, bilateral: bool = False, rtol: float = RTOL) -> Se
                          f"settling keeps each cable's rest length (give them, or find them by inverse statics "
                          f"with `tensdrake statics`)")
     eq = solve_equilibrium(model, bilateral=bilateral, rtol=rtol)
-    moved = model_at_pose(model, eq.q).with_rest_lengths([c.rest_length for c in model.cables])
+    moved = model_at_pose(model, eq.q)
+    # a taut cable keeps its rest length as the tension it pulls at the settled pose (the same number, to
+    # round-off: the rest length follows from it by the force law); a slack one its rest length
+    from dataclasses import replace as _replace
+    moved = _replace(moved, cables=tuple(
+        _replace(c, prestress=float(t), rest_length=None) if t > 0 else _replace(c, rest_length=old.rest_length)
+        for c, old, t in zip(moved.cables, model.cables, eq.tensions)))
+    moved = Tensegrity.from_dict(moved.to_dict())
     shift = float(np.max(np.linalg.norm(Kinematics(model).node_positions(eq.q) - model.positions(), axis=1)))
     note = f"settled under gravity ({shift * 1e3:.3g} mm from the given positions)"
     from dataclasses import replace

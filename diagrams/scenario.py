@@ -63,6 +63,32 @@ class LoopConfig:
     gain_matrix: list[list[float]] = field(default_factory=list)   # central law, m/s; [] = diag(gains)
 
 
+MOTIONS = ("thesis", "lengths", "joints", "pose")
+
+
+@dataclass
+class MotionConfig:
+    """The reference motion (the CTC tracks it; the plants, modes and tuning along it take their operating
+    points on it): each moving quantity x follows the thesis's profile from the structure's home,
+    x(t) = x_home + (amplitude / 2) (1 - cos(2 pi (t - start) / period)) for ``cycles`` periods, then holds.
+
+    ``kind``: ``thesis`` (the chapter-8 motion: its cable-length command from the thesis's home, its joint
+    excursions from another home; start, period and cycles default to its 0.5 s, 1 s, 1), ``lengths``
+    (cable-length space, as the thesis defines its trajectory: ``cables`` and their ``amplitudes``, m;
+    as many cables as coordinates, solved by forward kinematics), ``joints`` (``coordinates`` by name, as
+    ``tensdrake trajectory`` lists them, and their ``amplitudes``, rad or m) or ``pose`` (``body`` on a
+    free joint, default the top platform; ``amplitudes`` [roll, pitch, yaw (rad), x, y, z (m)]: its free
+    joint's coordinates are its pose, the exact inverse kinematics; every other coordinate stays)."""
+    kind: str = "thesis"
+    start: float = 0.5                 # s
+    period: float = 1.0                # s
+    cycles: float = 1.0                # periods of motion; 0 = periodic for ever
+    cables: list[int] = field(default_factory=list)        # lengths: 1-based cable numbers ([] = every cable)
+    coordinates: list[str] = field(default_factory=list)   # joints: coordinate names
+    body: str = ""                     # pose: "" = the top platform
+    amplitudes: list[float] = field(default_factory=list)  # peak-to-peak, one per cable / coordinate / pose entry
+
+
 @dataclass
 class Scenario:
     structure: str = "manipulator"
@@ -76,6 +102,7 @@ class Scenario:
                                                                                       use_sampled_output_ports=False))
     simulator: SimulatorConfig = field(default_factory=SimulatorConfig)
     ctc: CtcConfig = field(default_factory=CtcConfig)
+    motion: MotionConfig = field(default_factory=MotionConfig)   # the reference the CTC tracks
     loop: LoopConfig = field(default_factory=LoopConfig)
     sensor: ForceSensorConfig = field(default_factory=ForceSensorConfig)
     piezo: PiezoConfig = field(default_factory=PiezoConfig)
@@ -140,9 +167,27 @@ def load_scenario(path_or_preset: str, defaults: Scenario | None = None) -> Scen
     except documents.DocumentError as e:
         raise ScenarioError(str(e)) from None
     try:
-        return yaml_load_typed(schema=Scenario, data=text, defaults=defaults or Scenario())
+        s = yaml_load_typed(schema=Scenario, data=text, defaults=defaults or Scenario())
     except (RuntimeError, ValueError, TypeError) as e:     # what the check above does not foresee
         raise ScenarioError(f"{where}: {str(e).splitlines()[0]}") from None
+    return replace(s, structure=structure_beside(s.structure, p.parent))
+
+
+def structure_beside(structure: str, folder: Path) -> str:
+    """A structure file named relative to a scenario file is found beside it (an absolute path, so the
+    scenario runs from any folder); a catalog name or an absolute path stays."""
+    p = Path(structure)
+    if p.suffix.lower() in (".yaml", ".yml") and not p.is_absolute() and (folder / p).exists():
+        return str((folder / p).resolve())
+    return structure
+
+
+def same_structure(a: str, b: str) -> bool:
+    """Whether two STRUCTURE arguments name the same structure (a file by any path to it)."""
+    pa, pb = Path(a), Path(b)
+    if pa.suffix.lower() in (".yaml", ".yml") and pb.suffix.lower() in (".yaml", ".yml"):
+        return pa.resolve() == pb.resolve()
+    return a == b
 
 
 def preset_path(name: str):
@@ -193,6 +238,28 @@ def check_scenario(s: Scenario) -> None:
     s.monitor.check()
     if s.ctc.ki and s.ctc.sample_period == 0:
         raise ScenarioError("CTC Ki > 0 needs a sample period > 0 (the integral is a discrete state)")
+    check_motion(s.motion)
+
+
+def check_motion(m: MotionConfig) -> None:
+    """The motion's own settings (what they refer to in a structure is checked when it is built)."""
+    if m.kind not in MOTIONS:
+        raise ScenarioError(f"motion kind {m.kind!r}: use one of {', '.join(MOTIONS)}")
+    _positive(m.start, "motion start (s)", zero_ok=True)
+    _positive(m.period, "motion period (s)")
+    _positive(m.cycles, "motion cycles", zero_ok=True)
+    checks.finite(m.amplitudes, "motion amplitudes", ScenarioError)
+    if m.kind == "thesis" and (m.cables or m.coordinates or m.body or m.amplitudes):
+        raise ScenarioError("motion kind thesis takes start, period and cycles only (its excursions are the "
+                            "thesis's; scale them with ctc.amplitude)")
+    if m.kind == "lengths" and m.cables and len(m.amplitudes) != len(m.cables):
+        raise ScenarioError(f"motion: {len(m.amplitudes)} amplitudes for {len(m.cables)} cables")
+    if m.kind == "joints" and (not m.coordinates or len(m.amplitudes) != len(m.coordinates)):
+        raise ScenarioError(f"motion kind joints: give coordinates and one amplitude each (got "
+                            f"{len(m.coordinates)} coordinates, {len(m.amplitudes)} amplitudes)")
+    if m.kind == "pose" and len(m.amplitudes) != 6:
+        raise ScenarioError(f"motion kind pose: amplitudes are [roll, pitch, yaw (rad), x, y, z (m)], 6 values "
+                            f"(got {len(m.amplitudes)})")
 
 
 def loop_law_name(controller: str) -> str | None:

@@ -63,9 +63,9 @@ from tensdrake.systems.trajectory_source import ReferenceTrajectorySource, build
 from .disturbances import driven_base_plant
 from .equilibrium import home_rest_lengths
 from .plant import add_cables, add_generalized_forces, build_plant, platform_shape
-from .scenario import (Scenario, ScenarioError, check_scenario, has_base_motion, has_top_wrench, loop_law_name, scenario_model,
+from .scenario import (MotionConfig, Scenario, ScenarioError, check_scenario, has_base_motion, has_top_wrench, loop_law_name, scenario_model,
                        uses_ctc)
-from .trajectory_loads import reference_motion
+from .trajectory_loads import motion_from_config
 
 # --------------------------------------------------------------------------------------------------
 # The station
@@ -355,15 +355,16 @@ def _base_expansion(station: Station):
 _TABLES: dict = {}
 
 
-def reference_tables(model: Tensegrity, amplitude: float = 1.0):
-    """The precomputed reference of ``model`` (Drake velocities), built once per process: the tables
-    take seconds (a Newton solve per grid time), a station is built in many tests and sweeps."""
-
-    key = (dump_yaml(model), float(amplitude))
+def reference_tables(model: Tensegrity, amplitude: float = 1.0, motion: MotionConfig | None = None):
+    """The precomputed reference of ``model`` (Drake velocities) along the scenario's ``motion`` (default:
+    the chapter-8 motion), built once per process: the tables take seconds (a Newton solve per grid
+    time), a station is built in many tests and sweeps."""
+    motion = MotionConfig() if motion is None else motion
+    key = (dump_yaml(model), float(amplitude), repr(motion))
     if key not in _TABLES:
-        # the thesis's cable-length command from this model's home, on its original cables (for the
-        # thesis manipulator the ch. 8 trajectory itself; for manipulator-prestressed the same command)
-        _TABLES[key] = build_tables(reference_motion(model, amplitude), velocity_convention="drake")
+        # thesis: its cable-length command from this model's home, on its original cables (for the thesis
+        # manipulator the ch. 8 trajectory itself); otherwise the scenario's own motion
+        _TABLES[key] = build_tables(motion_from_config(model, motion, amplitude), velocity_convention="drake")
     return _TABLES[key]
 
 
@@ -377,7 +378,7 @@ def _add_ctc(builder, station: Station, strokes_full, rates_full) -> None:
         raise ScenarioError(f"cables {overlap} are driven by both the CTC and the loop law: give disjoint sets, or ctc.drive_loop_cables: true to command their rest lengths too")
     station.ctc_cables = driven
     try:
-        ref = builder.AddSystem(ReferenceTrajectorySource(tables=reference_tables(model, s.ctc.amplitude)))
+        ref = builder.AddSystem(ReferenceTrajectorySource(tables=reference_tables(model, s.ctc.amplitude, s.motion)))
     except ModelError as e:
         raise ScenarioError(f"CTC: {e}") from None
     ref.set_name("reference")

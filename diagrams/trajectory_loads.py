@@ -121,3 +121,52 @@ def check_times(motion: ReferenceMotion | JointMotion, n: int = 100) -> np.ndarr
     t = np.linspace(tr.t0, end, n)
     t[0], t[-1] = tr.t0 + 1e-9, end - 1e-9
     return t
+
+
+def motion_from_config(model: Tensegrity, config, amplitude_scale: float = 1.0):
+    """The motion a scenario's ``motion`` section (:class:`tensdrake.diagrams.scenario.MotionConfig`)
+    defines on ``model``, its excursions times ``amplitude_scale``: the chapter-8 motion
+    (:func:`reference_motion`) for ``thesis``, else one of the structure's own (see MotionConfig)."""
+    from tensdrake.trajectory import CoordinateMotion, RaisedCosine
+    c = config
+    t_end = None if c.cycles == 0 else float(c.start + c.cycles * c.period)
+    if c.kind == "thesis":
+        timing = {} if (c.start, c.period, c.cycles) == (0.5, 1.0, 1.0) else \
+            {"t0": float(c.start), "period": float(c.period), "t_end": t_end}
+        return reference_motion(model, amplitude_scale, **timing)
+    amp = amplitude_scale * np.asarray(c.amplitudes, float)
+    om = 2 * np.pi / float(c.period)
+    kin = Kinematics(model)
+    if c.kind == "lengths":
+        from dataclasses import replace
+        numbers = list(c.cables) or list(range(1, len(model.cables) + 1))
+        bad = [k for k in numbers if not 1 <= int(k) <= len(model.cables)]
+        if bad:
+            raise ModelError(f"motion cables {bad}: {model.name} has cables 1..{len(model.cables)}")
+        if len(amp) != len(numbers):
+            raise ModelError(f"motion: {len(amp)} amplitudes for {len(numbers)} cables")
+        driving = replace(model, cables=tuple(model.cables[int(k) - 1] for k in numbers))
+        tr = ReferenceTrajectory(driving.cable_lengths(), amp, om, float(c.start), t_end)
+        return ReferenceMotion(driving, tr)
+    full = np.zeros(kin.nq)
+    if c.kind == "joints":
+        for name, a in zip(c.coordinates, amp):
+            if name not in kin.q_names:
+                raise ModelError(f"motion coordinate {name!r}: {model.name} has {', '.join(kin.q_names)}")
+            full[kin.q_names.index(name)] = a
+        platform = None
+    else:                                   # pose: a body on a free joint
+        body = c.body or next((j.child for j in model.joints if j.kind == "free"
+                               and j.child in {p.name for p in model.platforms}), None)
+        if body is None:
+            raise ModelError(f"motion kind pose: {model.name} has no platform on a free joint; name a body "
+                             f"on one (motion.body) or give a joint-space motion (kind joints)")
+        joint = next((j for j in model.joints if j.child == body), None)
+        if joint is None or joint.kind != "free":
+            raise ModelError(f"motion kind pose: body {body!r} is not on a free joint, whose coordinates would be "
+                             f"its pose; give a joint-space motion (kind joints) for it")
+        start = kin.q_names.index(f"{joint.name}.roll")
+        full[start:start + 6] = amp
+        platform = body if body in {p.name for p in model.platforms} else None
+    return CoordinateMotion(model, RaisedCosine(full, om, float(c.start), t_end), platform=platform,
+                            label=f"{c.kind} motion")

@@ -215,8 +215,46 @@ def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1",
         Dx = Dx[:, keep_u]
         inputs = [inputs[i] for i in keep_u]
         states = [states[i] for i in keep_x]
+    Ax, Bx, Cx, states = _without_still_directions(model, kin, sq, q_full, Aq[np.ix_(sq, cv(sv))], M[np.ix_(sv, sv)],
+                                                   Ax, Bx, Cx, states)
     return control.ss(Ax, Bx, Cx, Dx, inputs=inputs, outputs=outputs, states=states,
                       name=f"P_{variant[-1]}" + ("" if op.time_s is None else f"_t{round(op.time_s * 1000)}ms"))
+
+
+def _without_still_directions(model, kin, sq, q_full, N, M, A, B, C, states):
+    """The plant without the directions that move no node (a ball-jointed strut spinning about its own
+    axis): no cable acts on them and no output sees them, but each is a double pole at s = 0 (zero
+    stiffness) that a stability check would count. The state is changed to [kept; spin] coordinates
+    (q: the spins and their complement; v: the spins and their M-orthogonal complement) and the spin
+    part dropped when it neither acts on the rest nor reaches an output (to 1e-9 relative), else the plant
+    is returned as it is."""
+    from tensdrake.statics import null_space
+    ns = len(sq)
+    Jn = kin.node_jacobian(q_full)[:, sq]
+    Zv = null_space(Jn @ N)
+    if Zv.shape[1] == 0:
+        return A, B, C, states
+    Zq = N @ Zv
+    Zq = np.linalg.qr(Zq)[0]
+    Pq = null_space(Zq.T)
+    Pv = null_space(Zv.T @ M)
+    nx = A.shape[0]
+    T = np.eye(nx)
+    T[:ns, :ns] = np.c_[Pq, Zq]
+    T[ns:2 * ns, ns:2 * ns] = np.c_[Pv, Zv]
+    Ti = np.linalg.inv(T)
+    At, Bt, Ct = Ti @ A @ T, Ti @ B, C @ T
+    k = Pq.shape[1]
+    drop = np.r_[k:ns, ns + k:2 * ns]
+    keep = np.setdiff1d(np.arange(nx), drop)
+    # what is dropped must not act on what is kept nor be seen (then the input-output map is unchanged,
+    # whatever drives the spins: a slight coupling into them from round-off in M)
+    into_kept = np.abs(At[np.ix_(keep, drop)]).max() / max(np.abs(At).max(), 1.0)
+    seen = np.abs(Ct[:, drop]).max() / max(np.abs(C).max(), 1e-300)
+    if max(into_kept, seen) > 1e-9:
+        return A, B, C, states
+    names = [f"x_{i}" for i in range(k)] + list(states[ns:ns]) + [f"xv_{i}" for i in range(k)] + list(states[2 * ns:])
+    return At[np.ix_(keep, keep)], Bt[keep], Ct[:, keep], names
 
 
 def assemble(plants: list[control.StateSpace]) -> control.StateSpace:

@@ -603,3 +603,117 @@ def held_pose_note(trajectory, t: float) -> str | None:
         return (f"t = {t:g} s is after the motion ends ({trajectory.t_end:g} s): the end pose is held "
                 f"(at rest)")
     return None
+
+
+# --------------------------------------------------------------------------------------------------
+# A motion of one's own in joint space
+# --------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class RaisedCosine:
+    """The thesis's profile for any quantity: d(t) = (amp / 2) (1 - cos(om (t - t0))) for t0 < t < t_end,
+    0 before, its t_end value after (``t_end`` None: periodic for ever). Exact derivatives; the
+    acceleration steps at t0 and t_end as the thesis's does."""
+    amp: np.ndarray                 # (n,) peak-to-peak excursion (rad or m)
+    om: float                       # rad/s
+    t0: float = 0.5
+    t_end: float | None = 1.5
+
+    def __post_init__(self):
+        amp = np.array(self.amp, dtype=float).reshape(-1)
+        if not np.all(np.isfinite(amp)):
+            raise TrajectoryError("motion amplitudes: every value must be finite")
+        if not (math.isfinite(self.om) and self.om > 0):
+            raise TrajectoryError(f"motion frequency {self.om}: must be finite and > 0")
+        if not (math.isfinite(self.t0) and self.t0 >= 0):
+            raise TrajectoryError(f"motion start {self.t0}: must be finite and >= 0 s")
+        if self.t_end is not None and not (math.isfinite(self.t_end) and self.t_end > self.t0):
+            raise TrajectoryError(f"motion end {self.t_end}: must be finite and after its start {self.t0} s")
+        amp.setflags(write=False)
+        object.__setattr__(self, "amp", amp)
+        object.__setattr__(self, "om", float(self.om))
+
+    uniform = True
+
+    @property
+    def period(self) -> float:
+        return 2 * math.pi / self.om
+
+    def value(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t = float(t)
+        if not math.isfinite(t):
+            raise TrajectoryError(f"time {t}: must be finite")
+        z = np.zeros(self.amp.size)
+        if t <= self.t0:
+            return z, z.copy(), z.copy()
+        ph = self.om * ((min(t, self.t_end) if self.t_end is not None else t) - self.t0)
+        d = 0.5 * self.amp * (1 - np.cos(ph))
+        if self.t_end is not None and t >= self.t_end:
+            return d, z, z.copy()
+        return d, 0.5 * self.amp * self.om * np.sin(ph), 0.5 * self.amp * self.om ** 2 * np.cos(ph)
+
+
+class CoordinateMotion:
+    """A motion in joint space from a structure's home: q(t) = q_home + d(t), d a :class:`RaisedCosine` per
+    coordinate (model order), with exact rates. A pose path of a body on a free joint is one of these:
+    its free joint's coordinates (roll, pitch, yaw, x, y, z) are its pose, an exact inverse kinematics.
+
+    The interface is :class:`ReferenceMotion`'s (``pose``, ``state``, ``sample``, ``cable_lengths``,
+    ``node_positions``, ``fk`` with ``kin`` and ``n_cables``, ``trajectory`` for the timing). ``platform``:
+    the body whose pose ``state`` reports (a platform; None: the single free one, if any)."""
+
+    def __init__(self, model: Tensegrity, profile: RaisedCosine, platform: str | None = None, label: str = ""):
+        self.model = model
+        self.fk = TaskKinematics(model)
+        if profile.amp.size != self.fk.kin.nq:
+            raise TrajectoryError(f"motion: {profile.amp.size} amplitudes for the {self.fk.kin.nq} coordinates of "
+                                  f"{model.name}")
+        self.trajectory = profile
+        self.label = label
+        try:
+            self.platform = self.fk.platform_name(platform)
+        except TrajectoryError:
+            if platform is not None:
+                raise
+            self.platform = None
+        self.q_home = self.fk.kin.q0.copy()
+        # Drake's velocities of a free joint's rotation are the angular velocity, not rpy rates: the
+        # reference source converts the platform's; a motion that turns another free body is refused
+        moved = set(np.flatnonzero(profile.amp))
+        for j in model.joints:
+            if j.kind == "free" and j.child != self.platform:
+                start = self.q_names.index(f"{j.name}.roll")
+                if moved & {start, start + 1, start + 2}:
+                    raise TrajectoryError(f"motion: it turns free body {j.child!r}, which is not the motion's "
+                                          f"platform; move only its x, y, z or make it the platform")
+
+    @property
+    def q_names(self) -> list[str]:
+        return self.fk.q_names
+
+    def pose(self, t: float) -> tuple[np.ndarray, int]:
+        return self.q_home + self.trajectory.value(t)[0], 0
+
+    def state(self, t: float) -> MotionSamples:
+        d, dd, ddd = self.trajectory.value(t)
+        q = self.q_home + d
+        if self.platform is not None:
+            ps = self.fk.platform_state(q, dd, ddd, self.platform)
+            task = (ps.position, ps.euler_zyx_deg, ps.velocity, ps.angular_velocity, ps.acceleration,
+                    ps.angular_acceleration)
+        else:
+            task = tuple(np.full(3, np.nan) for _ in range(6))
+        return MotionSamples(np.array(float(t)), self.fk.lengths(q), self.fk.length_rates(q, dd),
+                             self.fk.length_accelerations(q, dd, ddd), q, dd, ddd, *task, np.array(0))
+
+    def sample(self, times) -> MotionSamples:
+        times = np.asarray(times, dtype=float).reshape(-1)
+        if times.size == 0 or not np.all(np.isfinite(times)):
+            raise TrajectoryError("sample times: need at least one time, all finite")
+        return MotionSamples.stack([self.state(t) for t in times])
+
+    def cable_lengths(self, t: float) -> np.ndarray:
+        return self.fk.lengths(self.pose(t)[0])
+
+    def node_positions(self, t: float) -> np.ndarray:
+        return self.fk.kin.node_positions(self.pose(t)[0])

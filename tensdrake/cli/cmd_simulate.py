@@ -244,7 +244,7 @@ def _text(d) -> str:
 
 def _base_scenario(args, model=None):
     """(scenario, where it came from) before any flag: a file, a preset, or the default scenario."""
-    from tensdrake.diagrams.scenario import load_scenario
+    from tensdrake.diagrams.scenario import load_scenario, same_structure
     if args.preset and args.scenario:
         raise CLIError("give --preset or --scenario, not both")
     if args.scenario and not args.scenario.lower().endswith((".yaml", ".yml")):
@@ -255,7 +255,7 @@ def _base_scenario(args, model=None):
         return structure_scenario(args.structure, model), "structure's own scenario (its cable model, the automatic step)"
     s = load_scenario(args.scenario or args.preset)
     what = f"--preset {args.preset}" if args.preset else f"--scenario {args.scenario}"
-    if s.structure != args.structure:
+    if not same_structure(s.structure, args.structure):
         # a preset's structure is part of it (physical's cables only hold manipulator-prestressed)
         raise CLIError(f"{what} runs structure {s.structure!r}, not {args.structure!r}: name that structure, "
                        "or copy the scenario and change its 'structure'")
