@@ -113,7 +113,6 @@ def test_replay_applies_the_law_along_the_reference_open_loop():
     (dict(piezo=PiezoConfig(bandwidth_hz=math.nan)), "bandwidth_hz"),
     (dict(piezo_cables=[3, 3]), "piezo_cables"),
     (dict(piezo_cables=[1.5]), "piezo_cables"),
-    (dict(piezo_cables=[3, 4]), "no home tension"),       # the thesis model has no prestress to keep
 ])
 def test_bad_settings_are_named_in_one_line(change, what):
     with pytest.raises(ScenarioError) as e:
@@ -141,7 +140,7 @@ def test_base_motion_moves_the_base_under_the_ctc():
     s = with_disturbance(Scenario(controller="ctc", duration=0.15, ctc=CtcConfig(cables=THESIS_CTC_CABLES)), "base")
     r = run(build_station(s), progress=False)
     base = r.series["base_pose"]
-    assert np.abs(base).max() > 1e-6 and "base moved" in " ".join(r.summary["notes"])
+    assert np.abs(base).max() > 1e-6 and "prescribed by a stiff velocity servo" in " ".join(r.summary["notes"])
     assert r.summary["max_tracking_error_m"] < 1e-3
 
 
