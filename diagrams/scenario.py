@@ -10,7 +10,7 @@ from dataclasses import dataclass, field, replace
 from importlib.resources import files
 from pathlib import Path
 
-from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load_data, yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import SimulatorConfig
 
@@ -91,6 +91,38 @@ class MotionConfig:
 
 @dataclass
 class Scenario:
+    """Everything a station run needs, saved next to its results (``scenario.yaml``) so that the run is
+    reproduced from that file alone. Load one with :func:`load_scenario` (a preset name or a file),
+    change settings with :meth:`with_`, build it with :func:`tensdrake.diagrams.station.build_station`
+    and run it with :func:`tensdrake.diagrams.experiments.run.run`. Units are SI.
+
+    Attributes:
+        structure: Catalog name or tensegrity YAML file of the structure.
+        bilateral: True: cables may push (the thesis's model); False: tension-only, slack below zero.
+        duration: Simulated time, s.
+        controller: ``none``, ``ctc`` (trajectory tracking), ``ctc+iff`` / ``ctc+dvf`` / ``ctc+ppf`` /
+            ``ctc+central`` (with a vibration loop), or the loop alone (``iff``, ...) at rest.
+        disturbance: The name of the disturbance set (``none``, ``noise``, ``noise-top``, ``pulse``,
+            ``base``; ``custom`` when ``top_wrench``/``base_motion`` were set by hand).
+        plant: Drake's ``MultibodyPlantConfig``: ``time_step`` s (0 = continuous), output ports.
+        simulator: Drake's ``SimulatorConfig``: the integrator of a continuous plant.
+        ctc: The computed-torque trajectory control (:class:`CtcConfig`: gains, driven cables, sampling).
+        loop: The vibration loop (:class:`LoopConfig`: gains, loop cables, the law's settings).
+        sensor: The force sensors of the loop cables (high-pass corner Hz, range N, noise N rms).
+        piezo: The piezo stacks (half stroke range m, 0 = unlimited; bandwidth Hz).
+        top_wrench: Forces and torques on the top platform (noise, pulse, sine, chirp; N, N m).
+        base_motion: Motion of the base platform (noise, sine, chirp; m, rad); none = welded.
+        piezo_cables: 1-based cables that carry the piezo stacks ([] = the model's), home tensions kept.
+        rest_lengths: Cable rest lengths, m ([] = the model's, else inverse statics at home).
+        initial_q: Start coordinates, model order (rad or m; [] = the model configuration).
+        initial_v: Start velocities, Drake's order (rad/s or m/s; [] = at rest).
+        log_period: Sampling period of the logged time series, s.
+        seed: Seed of Drake's random sources (sensor noise, a noisy-sensor fault); the disturbance noises
+            carry their own seeds.
+        faults: Cable snaps, sensor and piezo faults from given times (``tensdrake.systems.faults``).
+        monitor: The loss-of-equilibrium monitor that stops a run which left the reference.
+        note: Free text, kept with the scenario.
+    """
     structure: str = "manipulator"
     bilateral: bool = True             # cables may push (the thesis's model)
     duration: float = 1.5
@@ -119,6 +151,74 @@ class Scenario:
     faults: Faults = field(default_factory=Faults)                 # tensdrake.systems.faults: snaps, sensor, piezo
     monitor: MonitorConfig = field(default_factory=MonitorConfig)  # loss of equilibrium stops the run
     note: str = ""
+
+    def with_(self, **changes) -> "Scenario":
+        """A copy with some settings changed, nested ones by name.
+
+        ``scenario.with_(duration=0.6, loop={"gains": [120]}, ctc={"kp": 500})``: a mapping changes only
+        the keys it names (the others keep their values), a list or a number replaces what was there, a
+        config object (``ctc=CtcConfig(...)``) replaces its block whole. Ranges are checked when the
+        station is built. The command line's ``--set loop.gains=[120]`` is the same change.
+
+        Args:
+            **changes: Setting name -> new value, as the keys of a scenario file.
+
+        Returns:
+            The changed copy (this scenario is left as it was).
+
+        Raises:
+            ScenarioError: A key the schema does not know, or a value of the wrong type, in one line
+                naming it (``loop.gains must be a list such as [70.0], got 'seventy'``).
+        """
+        return changed(self, changes, "Scenario.with_")
+
+
+def changed(scenario: Scenario, changes: dict, where: str) -> Scenario:
+    """``scenario`` with ``changes`` ({key: value}, nested mappings for nested keys) merged in as a
+    scenario file's keys are (see :meth:`Scenario.with_`); ``where`` names the source in messages."""
+    objects = {k: v for k, v in changes.items() if not isinstance(v, (dict, list, str, int, float, bool, type(None)))}
+    plain = {k: v for k, v in changes.items() if k not in objects}
+    known = documents.fields(Scenario)
+    for key in objects:
+        if key not in known:
+            raise ScenarioError(f"{where}: {key!r} is no setting (the keys are {', '.join(known)})")
+    out = replace(scenario, **objects) if objects else scenario
+    if not plain:
+        return out
+    try:
+        documents.check(plain, Scenario, where)
+    except documents.DocumentError as e:
+        raise ScenarioError(str(e)) from None
+    try:
+        return yaml_load_typed(schema=Scenario, data=yaml_dump(plain), defaults=out)
+    except (RuntimeError, ValueError, TypeError) as e:    # what the check does not foresee
+        raise ScenarioError(f"{where}: {str(e).splitlines()[0]}") from None
+
+
+def assignments(items: list[str], where: str = "--set") -> dict:
+    """``["loop.gains=[120]", "ctc.kp=500"]`` as the nested changes ``{"loop": {"gains": [120]}, "ctc":
+    {"kp": 500}}`` (each value read as YAML, as in a scenario file) for :func:`changed`."""
+    out: dict = {}
+    for item in items:
+        key, eq, text = item.partition("=")
+        path = key.strip().split(".")
+        if not eq or not all(path):
+            raise ScenarioError(f"{where} {item!r}: write KEY=VALUE, e.g. {where} loop.gains=[120] or {where} "
+                                f"ctc.kp=500")
+        try:
+            value = yaml_load_data(f"value: {text}")["value"]
+        except Exception:
+            raise ScenarioError(f"{where} {item!r}: the value {text!r} is not a YAML value (a number, a word, "
+                                f"a list such as [120, 130], a mapping such as {{kp: 500}})") from None
+        node = out
+        for part in path[:-1]:
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise ScenarioError(f"{where} {item!r}: {part!r} was set to a value before, not a block of keys")
+        if path[-1] in node:
+            raise ScenarioError(f"{where} {key.strip()}: set twice")
+        node[path[-1]] = value
+    return out
 
 
 def with_disturbance(scenario: Scenario, name: str, direction=(1.0, 0.0, 0.0)) -> Scenario:

@@ -160,11 +160,29 @@ def _selector(rows: int, cols: int, pick, transpose: bool = False) -> np.ndarray
 def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=None, open_loop: bool = False,
                   tension_scale: float | None = None, visual_publish_period: float = 1.0 / 64.0,
                   fast: bool = True) -> Station:
-    """The diagram of ``scenario`` (``model`` overrides loading ``scenario.structure``). ``open_loop``:
-    the loop law is left out, its cables' sensed tensions are the output ``sensor.tensions`` and the
-    strokes the input ``iff.strokes`` (what the linearisation of the loop uses). ``fast``: the cable
-    system's numba path and, with a discrete plant, the loop fused into two LinearSystems
-    (:mod:`tensdrake.systems.controllers.loop`; False: the generic path and the block chain, e.g. to compare)."""
+    """The Drake diagram of a scenario, with the named ports of the module docstring.
+
+    Args:
+        scenario: What to build (:class:`~tensdrake.diagrams.scenario.Scenario`); checked first.
+        model: The structure, instead of loading ``scenario.structure`` from the catalog or its file.
+        meshcat: A ``pydrake.geometry.Meshcat`` to draw the structure, its cables by tension and the
+            reference pose as a ghost; None draws nothing.
+        open_loop: Leave the loop law out: the loop cables' sensed tensions are the output
+            ``sensor.tensions`` and the strokes the input ``iff.strokes`` (what the linearisation of the
+            loop uses).
+        tension_scale: N of the cable colour scale's top (None: from the home tensions).
+        visual_publish_period: s between Meshcat frames.
+        fast: The cable system's compiled path and, with a discrete plant, the loop fused into two
+            LinearSystems (:mod:`tensdrake.systems.controllers.loop`); False: the generic path and the
+            block chain (to compare them).
+
+    Returns:
+        The :class:`Station`: its ``diagram``, the ``model`` and plant, the operating rest lengths (m),
+        the loop and CTC cables (1-based), and ``notes`` on how it was set up.
+
+    Raises:
+        ScenarioError: A setting that cannot be built, in one line naming it.
+    """
     check_scenario(scenario)
     model = scenario_model(scenario, model)
     s = scenario

@@ -110,3 +110,40 @@ def test_a_structure_without_a_scenario_keeps_its_own_cables_and_stable_step(tmp
     # a preset's settings when it is named
     s, _, _ = _resolved("manipulator", "--preset", "thesis", "--disturbance", "pulse")
     assert s.bilateral is True and s.plant.time_step == 1e-4
+
+
+def test_with_changes_nested_settings_by_name_and_names_a_wrong_one():
+    from tensdrake.diagrams.scenario import ScenarioError
+    p = load_scenario("thesis")
+    s = p.with_(duration=0.6, loop={"gains": [120]}, ctc={"kp": 500}, plant={"time_step": 5e-5})
+    assert (s.duration, s.loop.gains, s.ctc.kp, s.plant.time_step) == (0.6, [120.0], 500.0, 5e-5)
+    # what was not named keeps its value, and the original is untouched
+    assert s.loop.cables == p.loop.cables and s.ctc.cables == p.ctc.cables and s.sensor.highpass_hz == 5.0
+    assert p.loop.gains == [70.0] and p.duration == 1.5
+    for change, says in (({"loop": {"gainz": [1]}}, "'loop.gainz' is no setting (the keys of loop are gains,"),
+                         ({"loop": {"gains": "seventy"}}, "loop.gains must be a list such as [70.0], got 'seventy'"),
+                         ({"durations": 1}, "'durations' is no setting"),
+                         ({"ctc": 3}, "ctc must be a mapping of its settings")):
+        with pytest.raises(ScenarioError) as e:
+            p.with_(**change)
+        assert says in str(e.value) and "\n" not in str(e.value)
+
+
+def test_set_on_the_command_line_is_the_same_change():
+    s, _, flags = _resolved("manipulator", "--preset", "thesis", "--set", "loop.gains=[120]", "--set", "ctc.kp=500",
+                            "--set", "sensor={highpass_hz: 2}", "--duration", "0.2")
+    assert (s.loop.gains, s.ctc.kp, s.sensor.highpass_hz, s.sensor.highpass_zeta, s.duration) == ([120.0], 500.0, 2.0,
+                                                                                                   1.0, 0.2)
+    assert flags == {"loop.gains": [120], "ctc.kp": 500, "sensor.highpass_hz": 2, "duration": 0.2}
+
+
+@pytest.mark.parametrize("extra, says", [
+    (["--set", "loop.gainz=[1]"], "--set: 'loop.gainz' is no setting"),
+    (["--set", "loop.gains=seventy"], "--set: loop.gains must be a list such as [70.0], got 'seventy'"),
+    (["--set", "loop.gains"], "write KEY=VALUE"),
+    (["--set", "loop.gains=[1,"], "is not a YAML value"),
+    (["--set", "duration=0.3", "--duration", "0.2"], "duration is given twice"),
+])
+def test_a_wrong_set_is_one_line(tmp_path, capsys, extra, says):
+    err = _one_line(capsys, ["simulate", "manipulator", "--preset", "thesis", *extra], tmp_path)
+    assert says in err

@@ -72,22 +72,23 @@ class RunError(RunFailure):
 class RunResult:
     """What a station run returns (:func:`run`); :func:`write_results` stores it.
 
-    ``scenario``  the settings that ran (:class:`~tensdrake.diagrams.scenario.Scenario`)
-    ``t``         sample times, s (one row of every series each ``scenario.log_period``)
-    ``series``    name -> array (samples, columns): ``q``, ``v`` (model order: ``q_names``, Drake's
-                  velocities), ``tensions`` and ``lengths`` (N, m, every cable), ``platform_pose`` /
-                  ``platform_velocity``, ``q_reference``, ``rest_lengths``, ``ctc_status``, the loop
-                  cables' ``sensed_tensions``, ``commanded_strokes``, ``strokes``, ``stroke_rates``,
-                  ``power``, the disturbance's ``top_wrench`` and ``base_pose``: those the station has
-    ``names``     name -> one label per column (``tensions``: ``C1`` ..; ``q``: ``top.roll`` ..)
-    ``units``     name -> the unit of the series (one string), or one per column where they differ
-                  (``q``: rad or m)
-    ``q_names``   the coordinates' names (= ``names["q"]``)
-    ``summary``   the figures of the run (see the module docstring), as written to summary.json
-    ``steps``     discrete updates (or integrator steps of a continuous plant)
-    ``html``      the Meshcat replay when recorded, ``notes`` what the station said about its set-up
-
     ``result.column("tensions", "C9")`` is one column by its label.
+
+    Attributes:
+        scenario: The settings that ran (:class:`~tensdrake.diagrams.scenario.Scenario`).
+        t: Sample times, s (one row of every series each ``scenario.log_period``).
+        series: Name -> array (samples, columns): ``q`` and ``v`` (model order, Drake's velocities),
+            ``tensions`` (N) and ``lengths`` (m) of every cable, ``platform_pose`` and
+            ``platform_velocity``, ``q_reference``, ``rest_lengths``, ``ctc_status``, the loop cables'
+            ``sensed_tensions``, ``commanded_strokes``, ``strokes``, ``stroke_rates`` and ``power``, the
+            disturbance's ``top_wrench`` and ``base_pose``: those the station has.
+        q_names: The coordinates' names (the same as ``names["q"]``).
+        summary: The run's figures (the module docstring lists them), as written to summary.json.
+        steps: Discrete updates, or integrator steps of a continuous plant.
+        html: The Meshcat replay when recorded, else None.
+        notes: What the station said about its set-up.
+        names: Series name -> one label per column (``tensions``: ``C1`` ..; ``q``: ``top.roll`` ..).
+        units: Series name -> its unit, one string, or one per column where they differ (``q``: rad, m).
     """
     scenario: Scenario
     t: np.ndarray
@@ -219,9 +220,22 @@ def _initial(model, values, what: str, size: int) -> np.ndarray:
 
 def run(station: Station, progress: bool = True, meshcat=None, record: bool = False,
         realtime_rate: float = 0.0, build_s: float = 0.0) -> RunResult:
-    """Advance ``station`` for ``scenario.duration`` from its initial state and return the logs and summary.
-    ``record``: record the run in ``meshcat`` (the station must have been built with it) and return the
-    replay's HTML."""
+    """Advance a station for its scenario's duration from its initial state.
+
+    Args:
+        station: What :func:`~tensdrake.diagrams.station.build_station` built.
+        progress: A progress bar on stderr (after 2 s of wall time).
+        meshcat: The Meshcat the station was built with, to record into.
+        record: Record the run in ``meshcat`` and return the replay's HTML.
+        realtime_rate: Pace of the simulation (1 = real time, as in a live Meshcat view; 0 = as fast as it goes).
+        build_s: Wall time already spent building, s (added to the summary's ``build_s``).
+
+    Returns:
+        A :class:`RunResult`: the time series with their column labels and units, and the summary.
+
+    Raises:
+        RunError: The run diverged (a non-finite state) and no monitor was there to stop it.
+    """
     s, model, mp = station.scenario, station.model, station.model_plant
     t_build = time.perf_counter()
     builder = DiagramBuilder()

@@ -1,6 +1,6 @@
 """tensdrake simulate STRUCTURE [--duration T] [--time-step DT] [--meshcat [--wait]] [--record FILE.html] --out DIR.
 
-With any of --controller, --disturbance, --preset, --scenario or --gain the run is the chapter-8 station
+With any of --controller, --disturbance, --preset, --scenario, --gain or --set the run is the chapter-8 station
 (tensdrake.diagrams.station: CTC, IFF, force sensor, piezo, disturbances) from a scenario (the default one, a
 preset or a file): every flag given overrides the scenario's setting, a flag not given leaves it; it writes
 timeseries.npz, scenario.yaml (the settings that ran) and summary.json (which of them the flags set).
@@ -74,6 +74,9 @@ def register(sub):
                         "physical (manipulator-prestressed, tension-only, stroke and sensor ranges, bounded CTC)")
     g.add_argument("--scenario", metavar="FILE.yaml", default=None,
                    help="a scenario file (Drake typed YAML; a run's scenario.yaml reproduces it)")
+    g.add_argument("--set", action="append", default=None, metavar="KEY=VALUE",
+                   help="change one scenario setting, a nested key with dots and the value as in a scenario file "
+                        "(repeatable): --set loop.gains=[120] --set ctc.kp=500 --set sensor.highpass_hz=2")
 
 
 def _time_step(text: str) -> float | None:
@@ -137,7 +140,8 @@ MAX_LOG_BYTES = 2e9   # the time series are held in memory, then written: refuse
 
 
 def _station_wanted(args) -> bool:
-    return any(v is not None for v in (args.controller, args.disturbance, args.preset, args.scenario, args.gain))
+    return any(v is not None for v in (args.controller, args.disturbance, args.preset, args.scenario, args.gain,
+                                       args.set))
 
 
 def _check_log_size(duration: float, log_period: float, model, station: bool) -> None:
@@ -271,7 +275,11 @@ def _scenario(args, model=None):
     if args.perturb:
         raise CLIError("--perturb is for passive runs; a scenario sets its start with initial_q")
     s, source = _base_scenario(args, model)
-    flags = {}
+    flags, from_set = {}, {}
+    if args.set:
+        from tensdrake.diagrams.scenario import assignments, changed
+        changes = assignments(args.set)
+        s, from_set = changed(s, changes, "--set"), dict(_dotted(changes))
     if args.duration is not None:
         s, flags["duration"] = replace(s, duration=args.duration), args.duration
     if args.log_period is not None:
@@ -301,7 +309,19 @@ def _scenario(args, model=None):
                 setattr(sim, key, value)
                 flags[f"simulator.{key}"] = value
         s = replace(s, simulator=sim)
-    return s, source, flags
+    twice = sorted(set(from_set) & set(flags))
+    if twice:
+        raise CLIError(f"{twice[0]} is given twice, by --set and by its own flag: give it once")
+    return s, source, {**from_set, **flags}
+
+
+def _dotted(changes: dict, prefix: str = ""):
+    """{"loop": {"gains": [120]}} as ("loop.gains", [120]) pairs."""
+    for k, v in changes.items():
+        if isinstance(v, dict) and v:
+            yield from _dotted(v, f"{prefix}{k}.")
+        else:
+            yield f"{prefix}{k}", v
 
 
 def _run_station(args, model):
