@@ -274,7 +274,7 @@ def test_summary_records_every_setting(tmp_path, capsys):
                                  "wait": False, "record": None, "out": str(out), "log_period": None,
                                  "integrator": None, "accuracy": None, "max_step": None, "perturb": -1e-3,
                                  "no_progress": True, "controller": None, "disturbance": None, "gain": None,
-                                 "preset": None, "scenario": None}
+                                 "preset": None, "scenario": None, "set": None}
 
 
 def test_divergence_names_the_perturbation_when_the_step_was_automatic(tmp_path, capsys):
