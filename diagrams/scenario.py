@@ -106,6 +106,8 @@ class Scenario:
             ``base``; ``custom`` when ``top_wrench``/``base_motion`` were set by hand).
         plant: Drake's ``MultibodyPlantConfig``: ``time_step`` s (0 = continuous), output ports.
         simulator: Drake's ``SimulatorConfig``: the integrator of a continuous plant.
+        motion: The reference motion the CTC tracks (:class:`MotionConfig`: the thesis's, or one in cable
+            lengths, joint coordinates or a platform's pose; s, m, rad).
         ctc: The computed-torque trajectory control (:class:`CtcConfig`: gains, driven cables, sampling).
         loop: The vibration loop (:class:`LoopConfig`: gains, loop cables, the law's settings).
         sensor: The force sensors of the loop cables (high-pass corner Hz, range N, noise N rms).
