@@ -22,6 +22,7 @@ from tensdrake.errors import TuningError
 from tensdrake.io import atomic_write
 from tensdrake.modal import modal_analysis
 from tensdrake.model import ModelError, Tensegrity
+from tensdrake.trajectory import held_pose_note
 
 from .linearization import BASE_FILTER_TAU, STROKE_RATE_FILTER_C
 from .trajectory_loads import reference_motion
@@ -85,6 +86,8 @@ def plant_study(model: Tensegrity, variant: str = "pa1", times=THESIS_TIMES, hol
         "thesis_hinf_dB": THESIS_HINF_DB[variant] if (
             model.name == THESIS_STRUCTURE and hold == "dynamics" and times == list(THESIS_TIMES)) else None,
         "wall_s": time.perf_counter() - start,
+        # an operating time outside the motion is its held start or end pose, at rest: said, not hidden
+        "warnings": [n for t in times if (n := held_pose_note(motion.trajectory, t))],
     }
     return PlantStudy(plants, ops, data)
 

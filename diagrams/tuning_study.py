@@ -27,6 +27,7 @@ from tensdrake.control.tuning_report import (PERTURBATIONS, Search, compare, mak
 from tensdrake.errors import TuningError
 from tensdrake.model import Tensegrity
 from tensdrake.systems.trajectory_source import ReferenceTrajectorySource
+from tensdrake.trajectory import held_pose_note
 
 from .inverse_dynamics import InverseDynamics
 from .placement_data import with_piezo_cables
@@ -128,6 +129,9 @@ def tuning_problem(model: Tensegrity, variant: str = "pa1", times=THESIS_TIMES, 
         ops = [operating_point(model, t, motion, hold) for t in times]
         plants = [vibration_plant(model, op, variant) for op in ops]
         rest = [op.rest_lengths for op in ops]
+        problem, info = problem_of(model, plants, times, rest, variant, hold)
+        # an operating time outside the motion is its held start or end pose, at rest: said, not hidden
+        return problem, {**info, "warnings": [n for t in times if (n := held_pose_note(motion.trajectory, t))]}
     return problem_of(model, plants, times, rest, variant, hold)
 
 

@@ -83,3 +83,10 @@ def test_a_fault_without_effect_is_said():
     assert len(r["warnings"]) == 1 and "piezo 7 dead had no effect" in r["warnings"][0]
     assert "before the motion starts at 0.5 s" in r["warnings"][0] and "cable 2" not in r["warnings"][0]
     assert "yes (no effect)" in fx.table(r["faults"])
+
+
+def test_a_baseline_whose_loop_injects_energy_is_said():
+    r = fx.experiment(["thesis"], only=["baseline"], executor=SerialExecutor(), progress=False, duration=0.03,
+                      fault_time=0.01, gain=1e12)
+    assert r["faults"][0]["iff_energy_J"] < 0
+    assert any("baseline's vibration loop put" in w and "judged against an unstable loop" in w for w in r["warnings"])

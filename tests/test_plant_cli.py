@@ -54,5 +54,10 @@ def test_a_structure_the_thesis_never_had_gets_no_thesis_figure(capsys):
     assert main(["plant", "manipulator-prestressed", "--plant", "pa2", "--times", "1.0"]) == 0
     out = capsys.readouterr().out
     assert "H-inf (w -> z, open loop)" in out and "thesis" not in out
-    assert main(["plant", "manipulator", "--plant", "pa2", "--times", "1.0", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["thesis_hinf_dB"] is None    # not Table 16's operating points
+    assert main(["plant", "manipulator", "--plant", "pa2", "--times", "1.0,3", "--json"]) == 0
+    out, err = capsys.readouterr()
+    d = json.loads(out)
+    assert d["thesis_hinf_dB"] is None    # not Table 16's operating points
+    # an operating time after the motion is its held end pose: said on stderr and in the JSON
+    assert d["warnings"] == ["t = 3 s is after the motion ends (1.5 s): the end pose is held (at rest)"]
+    assert err.strip().splitlines() == [f"tensdrake plant: warning: {d['warnings'][0]}"]

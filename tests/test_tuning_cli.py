@@ -95,3 +95,11 @@ def test_tune_keeps_the_stroke_along_the_motion_within_its_limit(capsys, plant_f
     code, _, err = _tune(capsys, "--plant", "pa2", "--plants", plant_file, "--with-highpass", "--trajectory-stroke",
                          "60", "--loop-tensions", str(tmp_path / "missing.npz"))
     assert code == 2 and "loop tensions" in err and "missing.npz" in err
+
+
+def test_an_operating_time_outside_the_motion_is_said(capsys):
+    assert main(["tune", "manipulator", "--plant", "pa2", "--times", "0.2", "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert json.loads(out)["warnings"] == ["t = 0.2 s is before the motion starts (0.5 s): the start pose is held "
+                                           "(at rest)"]
+    assert "tensdrake tune: warning: t = 0.2 s is before the motion starts" in err

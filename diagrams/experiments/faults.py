@@ -318,6 +318,10 @@ def experiment(presets=PRESETS, duration: float | None = DURATION, fault_time: f
                 "kept": "kept pose, no cable left slack, calm, and stable"}
     warnings = []
     for p in labels:
+        b = base.get(p)
+        if b is not None and b.get("iff_energy_J") is not None and b["iff_energy_J"] < 0:
+            warnings.append(f"{p}: the baseline's vibration loop put {-b['iff_energy_J']:.3g} J into the structure "
+                            f"(a gain outside its dissipative range): every fault is judged against an unstable loop")
         idle = [r["fault"] for r in records if r["preset"] == p and r["no_effect"]]
         if idle:
             end, start = durations[p], starts[p]

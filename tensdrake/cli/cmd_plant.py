@@ -4,7 +4,7 @@ The study and its file are ``tensdrake.diagrams.plant_study``; this command pars
 
 from __future__ import annotations
 
-from .common import CLIError, add_command, add_output, emit, load_structure, parse_floats
+from .common import CLIError, add_command, add_output, emit, load_structure, parse_floats, warn
 
 THESIS_TIMES = "0.5,0.75,1.0,1.25,1.5"   # Table 16: 0, T/4, T/2, 3T/4, T of the ch. 8 trajectory
 
@@ -35,6 +35,8 @@ def run(args):
             raise CLIError(f"--out: cannot write {args.out!r} ({e.strerror or e})") from None
         data["out"] = args.out
     emit(args, data, _text)
+    for w in data["warnings"]:
+        warn("plant", w)
 
 
 def _text(d):

@@ -6,7 +6,7 @@ from its file; the synthesis ``tensdrake.control.tuning``); this command parses,
 
 from __future__ import annotations
 
-from .common import add_command, add_output, cable_numbers, emit, load_structure, parse_floats
+from .common import add_command, add_output, cable_numbers, emit, load_structure, parse_floats, warn
 
 THESIS_TIMES = "0.5,0.75,1.0,1.25,1.5"   # Table 16: 0, T/4, T/2, 3T/4, T of the ch. 8 trajectory
 COMPARED = ("single", "multi", "dvf", "ppf", "central")
@@ -79,7 +79,10 @@ def run(args):
         loop_tensions=args.loop_tensions, with_ctc=args.with_ctc, times=tuple(parse_floats(args.times, "--times")),
         hold=args.hold, plants=args.plants, plot=args.plot, robustness=args.robustness, compare=args.compare,
         piezo_cables=tuple(cable_numbers(model, args.piezo_cables, "--piezo-cables")) if args.piezo_cables else ())
-    emit(args, run_study(model, study), _compare_text if args.compare else _text)
+    data = run_study(model, study)
+    emit(args, data, _compare_text if args.compare else _text)
+    for w in data.get("warnings", []):
+        warn("tune", w)
 
 
 def _compare_text(d):
