@@ -214,3 +214,60 @@ def run_study(model: Tensegrity, study: TuningStudy) -> dict:
     if study.plot:
         data["plots"] = tuning_plots.plots(problem, law, result, study.plant, study.plot, thesis)
     return data
+
+
+CONTROLLERS = {"single": "ctc+iff", "multi": "ctc+iff", "central": "ctc+central", "dvf": "ctc+dvf", "ppf": "ctc+ppf"}
+
+
+def tuned_scenario(structure: str, model: Tensegrity, study: TuningStudy, data: dict) -> tuple:
+    """A station scenario that runs the law a study tuned: the preset that runs ``structure`` (else its
+    own scenario: :func:`~tensdrake.diagrams.simulation.structure_scenario`), the CTC with the tuned
+    loop law on the tuned cables (the piezo stacks moved there, if the study moved them), the gains the
+    search returned, the force sensor's high-pass as the law was tuned (none without ``with_highpass``).
+
+    Args:
+        structure: The structure as the command line named it (catalog name or file).
+        model: The structure.
+        study: The settings of the study.
+        data: What :func:`run_study` returned for it.
+
+    Returns:
+        (scenario, warnings): the scenario, and what a user should know before running it (an unstable
+        tuned loop, a law tuned without the sensor's high-pass).
+
+    Raises:
+        TuningError: The search returned no gains, or the study compared every law.
+    """
+    from .scenario import load_scenario, preset_names
+    from .simulation import structure_scenario
+    if study.compare:
+        raise TuningError("scenario_out: a scenario runs one law; tune one law (not compare)")
+    if not data.get("feasible") or data.get("gains") is None:
+        raise TuningError(f"scenario_out: the search returned no gains ({data.get('message')}): nothing to run")
+    names = [c.name for c in model.cables]
+    cables = [names.index(c) + 1 for c in data["active_cables"]]
+    presets = [p for p in preset_names() if load_scenario(p).structure == structure]
+    base = load_scenario("thesis" if "thesis" in presets else presets[0]) if presets else structure_scenario(structure, model)
+    g = [float(x) for x in data["gains"]]
+    loop = {"cables": cables, "gains": g if study.law != "central" else [g[0]]}
+    if study.law == "central":
+        loop["gain_matrix"] = data["gain_matrix"]
+    if study.law == "ppf":
+        loop.update(ppf_frequency_hz=data["law_settings"]["filter_Hz"], ppf_damping=data["law_settings"]["filter_damping"])
+    changes = {"controller": CONTROLLERS[study.law], "loop": loop,
+               "sensor": {"highpass_hz": float(study.highpass_hz) if study.with_highpass else 0.0},
+               "note": f"tuned by tensdrake tune {structure} --plant {study.plant} --law {study.law}"
+                       f"{' --with-highpass' if study.with_highpass else ''}: gains {', '.join(f'{x:.5g}' for x in g[:6])}"
+                       f"{' ...' if len(g) > 6 else ''} {data['gain_units']}"}
+    if study.piezo_cables:
+        changes["piezo_cables"] = list(study.piezo_cables)
+    scenario = base.with_(**changes)
+    warnings = []
+    if not data["stable_at_all_operating_points"]:
+        warnings.append("the tuned loop is unstable at an operating point of the linear plants: the scenario will "
+                        "likely leave the reference (the loss-of-equilibrium monitor stops it)")
+    if not study.with_highpass and base.sensor.highpass_hz > 0:
+        warnings.append(f"the law was tuned without the force sensor's high-pass: the scenario runs it so (sensor "
+                        f"high-pass off, the {base.sensor.highpass_hz:g} Hz of the base scenario removed); tune with "
+                        f"--with-highpass for the sensor as built")
+    return scenario, warnings

@@ -103,3 +103,31 @@ def test_an_operating_time_outside_the_motion_is_said(capsys):
     assert json.loads(out)["warnings"] == ["t = 0.2 s is before the motion starts (0.5 s): the start pose is held "
                                            "(at rest)"]
     assert "tensdrake tune: warning: t = 0.2 s is before the motion starts" in err
+
+
+def test_scenario_out_writes_a_scenario_that_runs_the_tuned_law(capsys, plant_file, tmp_path):
+    from tensdrake.diagrams.scenario import load_scenario
+    f = tmp_path / "tuned.yaml"
+    code, d, _ = _tune(capsys, "--plants", plant_file, "--plant", "pa2", "--with-highpass", "--scenario-out", str(f))
+    assert code == 0
+    s = load_scenario(str(f))
+    assert d["scenario_out"] == str(f) and s.structure == "manipulator" and s.controller == "ctc+iff"
+    assert s.loop.gains == d["gains"] and s.loop.cables == [7, 8, 9, 10, 11, 12] and s.sensor.highpass_hz == 5.0
+    assert s.ctc.kp == load_scenario("thesis").ctc.kp          # the structure's preset around the tuned loop
+    out = tmp_path / "run"
+    assert main(["simulate", "manipulator", "--scenario", str(f), "--duration", "0.01", "--no-progress", "--json",
+                 "--out", str(out)]) == 0
+    assert load_scenario(str(out / "scenario.yaml")).loop.gains == d["gains"]
+    # without the high-pass the law runs without it, and says so
+    g = tmp_path / "bare.yaml"
+    assert main(["tune", "manipulator", "--plants", plant_file, "--plant", "pa2", "--as-thesis", "--scenario-out",
+                 str(g)]) == 0
+    err = capsys.readouterr().err
+    assert load_scenario(str(g)).sensor.highpass_hz == 0.0 and "without the force sensor's high-pass" in err
+    assert "unstable at an operating point" in err                # the thesis's search returns an unstable loop
+
+
+def test_scenario_out_with_compare_is_refused(capsys, plant_file, tmp_path):
+    assert main(["tune", "manipulator", "--plants", plant_file, "--plant", "pa2", "--compare", "--scenario-out",
+                 str(tmp_path / "x.yaml")]) == 2
+    assert "tune one law" in capsys.readouterr().err and not (tmp_path / "x.yaml").exists()

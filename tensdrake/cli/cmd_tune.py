@@ -6,7 +6,7 @@ from its file; the synthesis ``tensdrake.control.tuning``); this command parses,
 
 from __future__ import annotations
 
-from .common import add_command, add_output, cable_numbers, emit, load_structure, parse_floats, warn
+from .common import CLIError, add_command, add_output, cable_numbers, emit, load_structure, parse_floats, warn
 
 THESIS_TIMES = "0.5,0.75,1.0,1.25,1.5"   # Table 16: 0, T/4, T/2, 3T/4, T of the ch. 8 trajectory
 COMPARED = ("single", "multi", "dvf", "ppf", "central")
@@ -61,6 +61,9 @@ def register(sub):
     add_output(p, "--plot", directory=True,
                help="write the singular-value bounds (Figs. 59-62) and damping against gain (root locus, Fig. 26) as "
                     "PNG into DIR")
+    add_output(p, "--scenario-out", directory=False, suffixes=(".yaml", ".yml"), metavar="FILE.yaml",
+               help="write a station scenario that runs the tuned law (the structure's preset, the CTC, the tuned "
+                    "gains on the tuned cables, the high-pass as tuned): tensdrake simulate STRUCTURE --scenario FILE")
     p.add_argument("--robustness", action="store_true",
                    help="also check the tuned loop on plants with the cables' stiffness and the masses +-20 %% "
                         "(linearises the structure four more times)")
@@ -79,7 +82,16 @@ def run(args):
         loop_tensions=args.loop_tensions, with_ctc=args.with_ctc, times=tuple(parse_floats(args.times, "--times")),
         hold=args.hold, plants=args.plants, plot=args.plot, robustness=args.robustness, compare=args.compare,
         piezo_cables=tuple(cable_numbers(model, args.piezo_cables, "--piezo-cables")) if args.piezo_cables else ())
+    if args.scenario_out and args.compare:
+        raise CLIError("--scenario-out: a scenario runs one law; tune one law (without --compare)")
     data = run_study(model, study)
+    if args.scenario_out:
+        from tensdrake.diagrams.scenario import save_scenario
+        from tensdrake.diagrams.tuning_study import tuned_scenario
+        scenario, notes = tuned_scenario(args.structure, model, study, data)
+        save_scenario(scenario, args.scenario_out)
+        data["scenario_out"] = args.scenario_out
+        data.setdefault("warnings", []).extend(notes)
     emit(args, data, _compare_text if args.compare else _text)
     for w in data.get("warnings", []):
         warn("tune", w)
@@ -178,4 +190,7 @@ def _text(d):
                      f"{max(o['max_real_part_rad_s']):.3g} 1/s)")
     if d.get("plots"):
         lines.append("  plots: " + ", ".join(d["plots"]))
+    if d.get("scenario_out"):
+        lines.append(f"  scenario that runs this law: {d['scenario_out']} (tensdrake simulate {d['structure']} "
+                     f"--scenario {d['scenario_out']} --out DIR)")
     return "\n".join(lines)
