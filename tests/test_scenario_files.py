@@ -1,12 +1,17 @@
 """Scenario files a user writes by hand: each thing that can be wrong with one is one line naming the element
 and what it must be (no traceback), and everything the package writes itself still loads."""
 
+import dataclasses
+import types
+import typing
+
 import pytest
+import yaml
 
 from tensdrake.diagrams.scenario import (Scenario, ScenarioError, load_scenario, preset_names, preset_path,
                                          save_scenario, with_disturbance)
 from tensdrake.systems.faults import CableSnap, Faults, SensorFault
-from tensdrake.documents import check, parse
+from tensdrake.documents import check, fields, parse
 
 
 @pytest.mark.parametrize("text, says", [
@@ -64,3 +69,32 @@ def test_drake_accepts_what_the_check_accepts(tmp_path):
     f.write_text("plant:\n  time_step: 1e-4\nloop:\n  gains: [70]\nbilateral: false\n")
     s = load_scenario(str(f))
     assert s.plant.time_step == 1e-4 and s.loop.gains == [70.0] and s.bilateral is False
+
+
+def _leaves(schema, prefix=()):
+    """(path, type) of every leaf setting of the scenario schema, through nested and optional blocks."""
+    for name, t in fields(schema).items():
+        if typing.get_origin(t) in (typing.Union, types.UnionType):
+            t = next(o for o in typing.get_args(t) if o is not type(None))
+        if hasattr(t, "__fields__") or dataclasses.is_dataclass(t):
+            yield from _leaves(t, prefix + (name,))
+        else:
+            yield prefix + (name,), t
+
+
+WRONG = {float: "fast", int: "seven", bool: "maybe", str: [1, 2]}
+
+
+def test_every_key_with_a_value_of_the_wrong_type_is_one_line_naming_it(tmp_path):
+    leaves = list(_leaves(Scenario))
+    assert len(leaves) > 80                                   # the whole schema, nested blocks included
+    f = tmp_path / "s.yaml"
+    for path, t in leaves:
+        wrong = "seventy" if typing.get_origin(t) is list else WRONG[t]
+        data = wrong
+        for key in reversed(path):
+            data = {key: data}
+        f.write_text(yaml.safe_dump(data))
+        with pytest.raises(ScenarioError) as e:
+            load_scenario(str(f))
+        assert ".".join(path) in str(e.value) and "\n" not in str(e.value), (path, str(e.value))
