@@ -35,6 +35,23 @@ THESIS_IFF_CABLES = [7, 8, 9, 10, 11, 12]
 
 @dataclass
 class CtcConfig:
+    """The computed-torque trajectory control (thesis ch. 8.1, Table 14).
+
+    Attributes:
+        kp: Proportional gain, 1/s^2 (commanded acceleration per m or rad of error; Table 14: 300).
+        ki: Integral gain, 1/s^3 (needs ``sample_period`` > 0).
+        kd: Derivative gain, 1/s.
+        cables: The driven cables, 1-based ([] = every cable but the loop cables).
+        sample_period: s between the law's samples (0 = continuous).
+        hold: Between samples, ``rate`` (the spool speed held) or ``value`` (the rest lengths held).
+        invert_at: The force law inverted at the ``reference``'s cable lengths or the ``measured`` ones.
+        loop_strokes: The vibration loop's strokes ``ignored`` at the reference or ``compensated``.
+        replay: Apply the law's rest-length history along the reference, open loop.
+        t_min: Least tension of the tension-bounded allocation, N (tension-only cables).
+        t_max: Largest tension, N (0 = no upper bound).
+        amplitude: Size of the reference motion, x the thesis's.
+        drive_loop_cables: Command the loop cables' rest lengths too (their strokes act on top).
+    """
     kp: float = 300.0                  # Table 14
     ki: float = 0.0
     kd: float = 0.0
@@ -52,6 +69,21 @@ class CtcConfig:
 
 @dataclass
 class LoopConfig:
+    """The vibration loop on the loop cables: force sensor -> law -> piezo strokes (the law by
+    ``Scenario.controller``: iff, dvf, ppf or central; ``tensdrake.control``).
+
+    Attributes:
+        gains: One gain for every loop, or one per loop: IFF m/s (C0 = g / (s k_s), Table 17; the thesis
+            ran 70), DVF N s/m, PPF dimensionless (< 1).
+        cables: The loop cables, 1-based (the thesis: the mid cables 7-12).
+        normaliser: ``k_s`` (IFF gain divided by the cable's specific stiffness, N) or ``none``.
+        convention: ``dissipative`` (the sign that takes energy out) or ``thesis`` (eq. 3.30 as printed,
+            which destabilises).
+        dvf_bandwidth_hz: DVF roll-off, Hz (0 = the law's default).
+        ppf_frequency_hz: PPF filter frequency, Hz (the first mode along the trajectory: 15.4).
+        ppf_damping: PPF filter damping ratio (0 = the law's default).
+        gain_matrix: The central law's full gain matrix, m/s, one row per loop ([] = diag(gains)).
+    """
     gains: list[float] = field(default_factory=lambda: [70.0])   # m/s: one, or one per loop
     cables: list[int] = field(default_factory=lambda: list(THESIS_IFF_CABLES))
     normaliser: str = "k_s"            # C0 = g / (s k_s) (Table 17), or "none"
