@@ -54,6 +54,25 @@ class InverseDynamics:
                       for e in np.eye(nv)]).T
         return mp.kinematics.cable_jacobian(q) @ N
 
+    def _coordinate_map(self, q) -> np.ndarray:
+        mp = self.model_plant
+        mp.set_positions(self.context, np.asarray(q, float))
+        return np.array([mp.q_from_plant(self.plant.MapVelocityToQDot(self.context, mp.v_to_plant(e)))
+                         for e in np.eye(self.plant.num_velocities())]).T
+
+    def _still_force(self, q, tau: np.ndarray) -> np.ndarray:
+        """``tau`` without its part along the directions that move no node (a ball-jointed strut spinning
+        about its own axis: no cable acts there, so the gyroscopic torque of the motion on that spin,
+        ~1e-7 of the load for a 1 cm strut, is left to the spin, which the strut then does)."""
+        if getattr(self, "_no_still", False):
+            return tau
+        from tensdrake.statics import null_space
+        Z = null_space(self.model_plant.kinematics.node_jacobian(np.asarray(q, float)) @ self._coordinate_map(q))
+        if Z.shape[1] == 0:
+            self._no_still = True            # a joint tree without such directions has them nowhere
+            return tau
+        return tau - Z @ (Z.T @ tau)
+
     def generalised_force(self, q, v, v_dot) -> np.ndarray:
         """tau_id = M v_dot + c(q, v) - tau_g (model order): the generalised force the cables must supply,
         with the opposite sign (tau_cables = -J_v^T t = tau_id)."""
@@ -69,8 +88,8 @@ class InverseDynamics:
                    bilateral: bool = True) -> Allocation:
         """The one tension solve (:func:`tensdrake.allocation.allocate`) for J_v^T t = -tau_id:
         minimum-norm tensions with bilateral cables, else the least tensions within [t_min, t_max]."""
-        return allocate(self.velocity_jacobian(q).T, -self.generalised_force(q, v, v_dot), t_min=t_min,
-                        t_max=t_max, bilateral=bilateral)
+        return allocate(self.velocity_jacobian(q).T, -self._still_force(q, self.generalised_force(q, v, v_dot)),
+                        t_min=t_min, t_max=t_max, bilateral=bilateral)
 
     def tensions(self, q, v, v_dot, t_min: float | None = None) -> np.ndarray:
         """Cable tensions (N, cable order) that produce the accelerations v_dot at (q, v): minimum-norm

@@ -48,10 +48,11 @@ def check_times(times, what: str = "operating times") -> list[float]:
     return times
 
 
-def check_vibration_structure(model: Tensegrity) -> None:
-    if not {"lower", "upper"} <= set(model.bodies):
-        raise ModelError(f"{model.name}: the vibration plant needs a welded 'lower' base and a free 'upper' platform "
-                         f"(the ch. 8 manipulator)")
+def check_vibration_structure(model: Tensegrity, body: str | None = None) -> None:
+    """One line if the plant has no body for the disturbance and the performance output (a structure
+    without a platform on a free joint names one)."""
+    from .vibration_plants import plant_bodies
+    plant_bodies(model, body)
 
 
 def _structural_modes(p):

@@ -173,6 +173,8 @@ class Scenario:
     sensor: ForceSensorConfig = field(default_factory=ForceSensorConfig)
     piezo: PiezoConfig = field(default_factory=PiezoConfig)
     top_wrench: dist.TopWrench = field(default_factory=dist.TopWrench)      # what acts on the top platform
+    disturbed_body: str = ""           # the body the top wrench acts on ("" = the platform on a free joint);
+                                       # another body's pose and velocity are logged as body.pose, body.velocity
     base_motion: dist.BaseMotion = field(default_factory=dist.BaseMotion)   # moving base if a part is given
     piezo_cables: list[int] = field(default_factory=list)      # [] = the model's piezo stacks, else moved to
                                        # these cables, home tensions kept (tensdrake.diagrams.placement_data.with_piezo_cables)
@@ -265,6 +267,64 @@ def with_disturbance(scenario: Scenario, name: str, direction=(1.0, 0.0, 0.0)) -
                          pulse=dist.thesis_pulse(direction) if name == "pulse" else None)
     base = dist.BaseMotion(noise=dist.thesis_base_noise() if name in ("noise", "base") else None)
     return replace(scenario, disturbance=name, top_wrench=top, base_motion=base)
+
+
+def with_disturbance_settings(s: Scenario, pulse_amplitude: float | None = None, pulse_start: float | None = None,
+                              pulse_duration: float | None = None, pulse_direction=None,
+                              noise_rms: float | None = None, noise_start: float | None = None) -> Scenario:
+    """``s`` with its top-wrench pulse and noise resized or moved (None: as they are): the pulse's amplitude
+    (N), start and duration (s) and direction (a 3-vector, world); the noise's rms per channel (N, N m:
+    power = rms^2 x its sample time) and start (s). A setting for a part the scenario has not got is an
+    error naming the disturbance that has it."""
+    w = s.top_wrench
+    pulse = {"amplitude": pulse_amplitude, "start": pulse_start, "duration": pulse_duration,
+             "direction": None if pulse_direction is None else [float(x) for x in pulse_direction]}
+    pulse = {k: v for k, v in pulse.items() if v is not None}
+    noise = {k: v for k, v in {"rms": noise_rms, "start": noise_start}.items() if v is not None}
+    if pulse:
+        if w.pulse is None:
+            raise ScenarioError(f"the pulse's {', '.join(pulse)}: this run has no pulse (give the pulse "
+                                f"disturbance, or a scenario with top_wrench.pulse)")
+        w = replace(w, pulse=replace(w.pulse, **pulse))
+    if noise:
+        if w.noise is None:
+            raise ScenarioError(f"the noise's {', '.join(noise)}: this run has no noise on the top platform "
+                                f"(give the noise or noise-top disturbance, or a scenario with top_wrench.noise)")
+        n = w.noise
+        if "rms" in noise:
+            rms = _positive(noise["rms"], "noise rms (N)", zero_ok=True)
+            n = replace(n, power=[rms ** 2 * n.sample_time] * len(n.power))
+        if "start" in noise:
+            n = replace(n, start=_positive(noise["start"], "noise start (s)", zero_ok=True))
+        w = replace(w, noise=n)
+    return replace(s, top_wrench=w, disturbance="custom" if (pulse or noise) else s.disturbance)
+
+
+def noise_rms(s: Scenario) -> float | None:
+    """The rms (N, the largest channel) of the scenario's top-wrench noise, None without one: Table 19's
+    35 N for the thesis's."""
+    n = s.top_wrench.noise
+    if n is None:
+        return None
+    return float(max(p for p in n.power) / n.sample_time) ** 0.5
+
+
+def disturbance_timing(s: Scenario) -> list[str]:
+    """What of the scenario's disturbances lies outside its run, one sentence each (a run 'with the pulse'
+    that ends before it has none)."""
+    out, end = [], float(s.duration)
+    p = s.top_wrench.pulse
+    if p is not None:
+        if p.start >= end:
+            out.append(f"the force pulse starts at {p.start:g} s, after the run ends ({end:g} s): the run has no pulse")
+        elif p.start + p.duration > end:
+            out.append(f"the force pulse ({p.start:g} s to {p.start + p.duration:g} s) is cut at the run's end "
+                       f"({end:g} s)")
+    for where, n in (("top platform", s.top_wrench.noise), ("base", s.base_motion.noise)):
+        if n is not None and n.start >= end:
+            out.append(f"the noise on the {where} starts at {n.start:g} s, after the run ends ({end:g} s): the run "
+                       f"has none")
+    return out
 
 
 def has_top_wrench(s: Scenario) -> bool:

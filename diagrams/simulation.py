@@ -186,12 +186,18 @@ def structure_scenario(structure: str, model: Tensegrity | None = None) -> Scena
     """The scenario of a station run on ``structure`` when none is named: the structure's own physics,
     not a preset's. Its cables are tension-only (a model without rest lengths that tension-only cables
     cannot hold is then held by bilateral ones from inverse statics, with a note, as its passive run is),
-    and the plant steps at the passive run's automatic stable step (:func:`step_limit`). The thesis's
-    bilateral cables and 1e-4 s step belong to its presets (``thesis``), which apply only when named."""
+    and the plant steps at the passive run's automatic stable step (:func:`step_limit`); a loop law acts on
+    its piezo cables, whose force sensors start settled. The thesis's bilateral cables, 1e-4 s step, loops
+    on cables 7-12 and empty sensor filters belong to its presets (``thesis``), which apply only when named."""
     s = Scenario(structure=structure, bilateral=False)
     plant = copy.deepcopy(s.plant)          # a pybind struct, not a dataclass
     plant.time_step = station_step_limit(s, model).stable
-    return replace(s, plant=plant)
+    model = scenario_model(s, model)
+    piezo = [i + 1 for i, c in enumerate(model.cables) if c.actuation == "piezo"]
+    # a loop law acts on the structure's own piezo cables; their force sensors are on before the run (the
+    # thesis's empty high-pass, whose step in the static tension the IFF integrates, is its presets')
+    return replace(s, plant=plant, loop=replace(s.loop, cables=piezo) if piezo else s.loop,
+                   sensor=replace(s.sensor, start="settled"))
 
 
 def check_station_time_step(scenario: Scenario, model: Tensegrity | None = None, force: bool = False) -> StepLimit | None:

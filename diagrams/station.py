@@ -91,6 +91,7 @@ class Station:
     meshcat_visualizer: object = None
     top_platform: str | None = None
     driven_base: object = None         # tensdrake.diagrams.disturbances.DrivenBase when the base moves
+    disturbed_body: str | None = None  # the body the top wrench acts on (the top platform by default)
 
     @property
     def plant(self):
@@ -220,6 +221,9 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
     builder.ExportOutput(cables.GetOutputPort("lengths"), "cable.lengths")
 
     top, top_joint = top_platform(model)
+    body = s.disturbed_body or top
+    if s.disturbed_body and s.disturbed_body not in model.bodies:
+        raise ScenarioError(f"disturbed_body {s.disturbed_body!r}: {model.name} has bodies {', '.join(model.bodies)}")
     if top is not None:
         joint = mp.joints[top_joint][0]
         nq, nv = plant.num_positions(), plant.num_velocities()
@@ -230,22 +234,43 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
         for sys_, name in ((pose, "platform.pose"), (vel, "platform.velocity")):
             builder.Connect(plant.get_state_output_port(), sys_.get_input_port())
             builder.ExportOutput(sys_.get_output_port(), name)
+    if body is not None and body == top:
         # the top wrench as generalised forces (a constant J^T, C++): no Python in the step loop
         wrench = builder.AddSystem(MatrixGain(_wrench_map(mp, top)))
         wrench.set_name("top_wrench")
         # summed in C++ with the cables' generalised forces and a driven base's servo
         add_generalized_forces(builder, plant, wrench.get_output_port())
+        wrench_in = wrench.get_input_port()
+    elif body is not None:
+        # another body (a strut of a structure without platforms): the wrench at its frame origin as a
+        # spatial force (exact at any pose), its pose and velocity as the performance outputs
+        from tensdrake.systems.platform_io import BodyPose, BodyVelocity
+        from .disturbances import apply_top_wrench
+        from pydrake.systems.primitives import PassThrough
+        through = builder.AddSystem(PassThrough(6))
+        apply_top_wrench(builder, mp, through.get_output_port(), body=body)
+        wrench_in = through.get_input_port()
+        bp = builder.AddSystem(BodyPose(mp.body_indices[body], plant.num_bodies()))
+        bv = builder.AddSystem(BodyVelocity(mp.body_indices[body], plant.num_bodies()))
+        builder.Connect(plant.get_body_poses_output_port(), bp.get_input_port())
+        builder.Connect(plant.get_body_spatial_velocities_output_port(), bv.get_input_port())
+        builder.ExportOutput(bp.get_output_port(), "body.pose")
+        builder.ExportOutput(bv.get_output_port(), "body.velocity")     # [v (3), w (3)], world
+        notes.append(f"the disturbance acts on {body} (disturbed_body), whose pose and velocity are the outputs "
+                     f"body.pose and body.velocity")
+    if body is not None:
         if has_top_wrench(s):
             src = dist.add_top_wrench(builder, s.top_wrench, s.duration, dt)[dist.TOP_WRENCH_PORT]
-            builder.Connect(src, wrench.get_input_port())
+            builder.Connect(src, wrench_in)
             builder.ExportOutput(src, dist.TOP_WRENCH_PORT)
         else:
-            builder.ExportInput(wrench.get_input_port(), dist.TOP_WRENCH_PORT)
+            builder.ExportInput(wrench_in, dist.TOP_WRENCH_PORT)
     elif has_top_wrench(s):
-        raise ScenarioError(f"{model.name}: a top wrench needs a platform on a free joint (the top platform)")
+        raise ScenarioError(f"{model.name}: no platform on a free joint for the disturbance to act on: name the "
+                            f"body it acts on (disturbed_body: one of {', '.join(model.bodies)})")
 
     station = Station(None, scenario, model, mp, cables, rl, source, bilateral, notes=notes, top_platform=top,
-                      driven_base=driven)
+                      driven_base=driven, disturbed_body=body)
     law_name = loop_law_name(s.controller)
     strokes_full = rates_full = None
     if law_name is not None:

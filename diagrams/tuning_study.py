@@ -64,6 +64,8 @@ class TuningStudy:
     plot: str | None = None             # a folder for the figures
     robustness: bool = False            # the tuned law on plants with stiffness and masses +-20 %
     compare: bool = False               # every law side by side
+    body: str = ""                      # the plant's disturbed and performance body ("": the top platform)
+    scenario: str | None = None         # a scenario file whose motion gives the operating points (else ch. 8's)
 
     @property
     def search(self) -> Search:
@@ -104,11 +106,13 @@ def check_study(st: TuningStudy) -> None:
 
 
 def tuning_problem(model: Tensegrity, variant: str = "pa1", times=THESIS_TIMES, hold: str = "dynamics",
-                   with_ctc: bool = False, plants_file: str | None = None):
+                   with_ctc: bool = False, plants_file: str | None = None, body: str = "", motion=None):
     """The tuning problem (and its description): the vibration plants of ``model`` linearised now (at
     ``times`` along the motion, moving with it or at rest; or at the model's home with ``hold`` model;
-    or inside the closed CTC with ``with_ctc``), or read from ``plants_file``."""
-    check_vibration_structure(model)
+    or inside the closed CTC with ``with_ctc``), or read from ``plants_file``. ``body``: the plant's
+    disturbed and performance body (default the top platform); ``motion``: the motion the operating
+    points lie on (default the chapter-8 motion)."""
+    check_vibration_structure(model, body or None)
     if with_ctc and (variant != "pa2" or plants_file):
         raise TuningError("with_ctc: the CTC-closed plant has the top wrench as disturbance, not the base: use "
                           "plant pa2, without a plant file")
@@ -122,17 +126,24 @@ def tuning_problem(model: Tensegrity, variant: str = "pa1", times=THESIS_TIMES, 
         hold = "from file"
     elif hold == "model":
         op = model_operating_point(model)
-        plants, times, rest = [vibration_plant(model, op, variant)], [0.0], [op.rest_lengths]
+        plants, times, rest = [vibration_plant(model, op, variant, body or None)], [0.0], [op.rest_lengths]
     else:
+        motion = motion or reference_motion(model)   # the ch. 8 motion from this structure's home
         times = check_times(times)
-        motion = reference_motion(model)   # the ch. 8 motion from this structure's home
         ops = [operating_point(model, t, motion, hold) for t in times]
-        plants = [vibration_plant(model, op, variant) for op in ops]
+        plants = [vibration_plant(model, op, variant, body or None) for op in ops]
         rest = [op.rest_lengths for op in ops]
         problem, info = problem_of(model, plants, times, rest, variant, hold)
         # an operating time outside the motion is its held start or end pose, at rest: said, not hidden
         return problem, {**info, "warnings": [n for t in times if (n := held_pose_note(motion.trajectory, t))]}
     return problem_of(model, plants, times, rest, variant, hold)
+
+
+def motion_times(motion) -> tuple[float, ...]:
+    """The operating times a motion of one's own is tuned at by default: its start and quarter periods
+    over its first cycle (Table 16's pattern for the thesis's)."""
+    tr = motion.trajectory
+    return tuple(float(tr.t0 + k * tr.period / 4) for k in range(5))
 
 
 def reference_loop_tensions(model: Tensegrity, cables, step: float = TRAJECTORY_STEP_S) -> LoopTensions:
@@ -174,10 +185,42 @@ def perturbed_problems(model: Tensegrity, nominal, study: TuningStudy) -> list:
     normalisation."""
     out = []
     for label, stiffness, mass in PERTURBATIONS:
-        p, _ = tuning_problem(perturbed_model(model, stiffness, mass), study.plant, nominal.times_s,
-                              study.hold if not study.plants else "dynamics", study.with_ctc)
+        changed = perturbed_model(model, stiffness, mass)
+        p, _ = tuning_problem(changed, study.plant, nominal.times_s, study.hold if not study.plants else "dynamics",
+                              study.with_ctc, body=study.body,
+                              motion=study_motion(changed, study.scenario) if study.hold != "model" else None)
         out.append((label, with_nominal_normalisation(p, nominal)))
     return out
+
+
+def scenario_intensity(scenario: str | None) -> dict | None:
+    """The white-noise intensity on w of a scenario with a top-wrench noise (its power, N^2 s per channel;
+    the base's, or Table 19's), None otherwise (then Table 19's is used)."""
+    if not scenario:
+        return None
+    from tensdrake.control.tuning import THESIS_NOISE_INTENSITY
+    from .scenario import load_scenario
+    s = load_scenario(scenario)
+    if s.top_wrench.noise is None:
+        return None
+    base = s.base_motion.noise
+    return {"w1": float(max(s.top_wrench.noise.power)),
+            "w2": float(max(base.power)) if base is not None else THESIS_NOISE_INTENSITY["w2"]}
+
+
+def scenario_noise_rms(scenario: str) -> float:
+    from .scenario import load_scenario, noise_rms
+    return noise_rms(load_scenario(scenario))
+
+
+def study_motion(model: Tensegrity, scenario: str | None):
+    """The motion of a scenario file (its ``motion`` section and amplitude), None without one."""
+    if not scenario:
+        return None
+    from .scenario import load_scenario
+    from .trajectory_loads import motion_from_config
+    s = load_scenario(scenario)
+    return motion_from_config(model, s.motion, s.ctc.amplitude)
 
 
 def run_study(model: Tensegrity, study: TuningStudy) -> dict:
@@ -189,7 +232,14 @@ def run_study(model: Tensegrity, study: TuningStudy) -> dict:
     if study.piezo_cables:
         model = with_piezo_cables(model, list(study.piezo_cables))
     run_tensions = read_run_tensions(study.loop_tensions, model) if study.loop_tensions else None  # before any work
-    problem, plant_info = tuning_problem(model, study.plant, study.times, study.hold, study.with_ctc, study.plants)
+    motion = study_motion(model, study.scenario) if study.hold != "model" and not study.plants else None
+    times = motion_times(motion) if motion is not None and tuple(study.times) == THESIS_TIMES else study.times
+    problem, plant_info = tuning_problem(model, study.plant, times, study.hold, study.with_ctc, study.plants,
+                                         study.body, motion)
+    problem.intensity = scenario_intensity(study.scenario)
+    if problem.intensity is not None:
+        plant_info["noise"] = (f"the scenario's top-wrench noise, {problem.intensity['w1']:.3g} N^2 s per channel "
+                               f"({scenario_noise_rms(study.scenario):.3g} N rms at its sample time)")
     thesis = model.name == THESIS_STRUCTURE     # the thesis figures are of its structure
     variants = perturbed_problems(model, problem, study) if study.robustness else None
     if study.compare:

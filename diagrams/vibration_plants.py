@@ -106,22 +106,52 @@ def _dynamic_operating_point(model: Tensegrity, t: float, motion) -> OperatingPo
     return OperatingPoint(t, np.asarray(st.q, float), L0, tensions, "dynamics", v, vdot)
 
 
-def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1", body: str = "upper",
-                    base: str = "lower", tau: float = BASE_FILTER_TAU,
+def plant_bodies(model: Tensegrity, body: str | None = None, base: str | None = None) -> tuple[str, str | None]:
+    """(body, base) of a vibration plant: the body the disturbance w1 acts on and whose velocity is the
+    performance output z (default: the platform on a free joint, the top: ``upper`` of the thesis's
+    manipulator, ``top`` of the generated ones), and the base whose motion is w2 (default: the platform
+    welded to the world, None without one: then no base excitation, plant pa2 only)."""
+    if body is None or body == "":
+        free = [j.child for j in model.joints if j.kind == "free" and j.parent == "world"
+                and j.child in {p.name for p in model.platforms}]
+        if len(free) != 1:
+            raise ModelError(f"{model.name}: {'no platform' if not free else 'several platforms'} on a free joint to "
+                             f"take the disturbance and the performance output: name the body (one of "
+                             f"{', '.join(model.bodies)})")
+        body = free[0]
+    elif body not in model.bodies:
+        raise ModelError(f"{model.name}: no body {body!r} for the vibration plant (bodies: {', '.join(model.bodies)})")
+    if base is None:
+        welded = [j.child for j in model.joints if j.kind == "weld" and j.parent == "world"
+                  and j.child in {p.name for p in model.platforms}]
+        base = welded[0] if len(welded) == 1 else None
+    return body, base
+
+
+def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1", body: str | None = None,
+                    base: str | None = None, tau: float = BASE_FILTER_TAU,
                     stroke_rate_c: float = STROKE_RATE_FILTER_C) -> control.StateSpace:
-    """P_1 (``pa1``: w1, w2, u -> z1, z2, y) or P_2 (``pa2``: w1, u -> z1, z2, y) at one operating point."""
+    """P_1 (``pa1``: w1, w2, u -> z1, z2, y) or P_2 (``pa2``: w1, u -> z1, z2, y) at one operating point;
+    ``body`` and ``base`` as :func:`plant_bodies` (default the top and the welded platform)."""
     if variant not in VARIANTS:
         raise ModelError(f"plant variant must be one of {VARIANTS} (got {variant!r})")
-    free_model, freed = movable_base(model)
-    if base not in model.bodies or model.joint_of(base).name not in freed:
-        raise ModelError(f"{model.name}: base body {base!r} must be a platform welded to the world")
+    body, base = plant_bodies(model, body, base)
+    if base is None:
+        if variant == "pa1":
+            raise ModelError(f"{model.name}: no platform welded to the world whose motion would be w2: use plant pa2 "
+                             f"(a fixed base)")
+        free_model = model
+    else:
+        free_model, freed = movable_base(model)
+        if base not in model.bodies or model.joint_of(base).name not in freed:
+            raise ModelError(f"{model.name}: base body {base!r} must be a platform welded to the world")
     ld = LinearizationDiagram(free_model, op.rest_lengths, body=body, bilateral=True)
     kin = ld.model_plant.kinematics
     nq = kin.nq
-    base_joint = model.joint_of(base).name
-    bq = np.array([i for i, n in enumerate(kin.q_names) if n.startswith(base_joint + ".")])
+    bq = (np.array([i for i, n in enumerate(kin.q_names) if n.startswith(model.joint_of(base).name + ".")])
+          if base is not None else np.zeros(0, int))
     sq = np.setdiff1d(np.arange(nq), bq)
-    if len(bq) != 6 or len(op.q) != len(sq):
+    if len(bq) not in (0, 6) or len(op.q) != len(sq):
         raise ModelError(f"{model.name}: operating point has {len(op.q)} coordinates, expected {len(sq)}")
     q_full = kin.q0.copy()
     q_full[sq] = op.q
@@ -131,7 +161,7 @@ def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1",
         v_full[sq] = op.v
     lin = ld.linearize(q_full, v_full, hold=bq)   # the base held at rest
     # base coordinates in model order are roll, pitch, yaw, x, y, z; the thesis's w2 is x y z rx ry rz
-    to_w2 = np.array([3, 4, 5, 0, 1, 2])
+    to_w2 = np.array([3, 4, 5, 0, 1, 2]) if len(bq) else np.zeros(0, int)
     bq, bv = bq[to_w2], bq[to_w2]          # q and v of a free joint line up (rpy rates = w at zero angles)
     sv = sq
     A, B, C, D, M = lin.A, lin.B, lin.C, lin.D, lin.mass_matrix
@@ -139,7 +169,14 @@ def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1",
     expected_vdot = np.zeros(nq)
     if op.hold == "dynamics":
         expected_vdot[sq] = op.vdot
-    mismatch = np.abs(lin.f0[nq:] - expected_vdot).max()
+    off = lin.f0[nq:] - expected_vdot
+    # a ball-jointed strut spins under the motion's gyroscopic torque, which no cable takes (inverse
+    # dynamics leaves it out): only the directions that move nodes are checked
+    from tensdrake.statics import null_space
+    Zv = null_space(kin.node_jacobian(q_full) @ A[:nq, nq:])
+    if Zv.shape[1]:
+        off = off - Zv @ np.linalg.lstsq(Zv, off, rcond=None)[0]
+    mismatch = np.abs(off).max()
     if mismatch > 1e-6 * max(1.0, np.linalg.norm(model.gravity), np.abs(expected_vdot).max()):
         raise ModelError(f"{model.name}: the operating point's accelerations are off by {mismatch:.3g} "
                          f"(hold = {op.hold}); check its rest lengths")
@@ -150,7 +187,7 @@ def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1",
     Msb = M[np.ix_(sv, bv)]
     cq = lambda idx: idx            # noqa: E731  column index of q block
     cv = lambda idx: nq + idx       # noqa: E731  column index of v block
-    ns, nb = len(sq), 6
+    ns, nb = len(sq), len(bq)
     na = len(ld.stroke_cables)
     # state: [q_s, v_s, p_b (6), pdot_b (6), r (na)] ; inputs: [w1 (6), w2 (6), u (na)]
     nx = 2 * ns + 2 * nb + na
@@ -203,10 +240,10 @@ def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1",
 
     names = [c.name for c in model.cables]
     u_names = [f"u_{names[k - 1]}" for k in ld.stroke_cables]
-    inputs = [f"w1_{w}" for w in WRENCH_NAMES] + [f"w2_{w}" for w in BASE_NAMES] + u_names
+    inputs = [f"w1_{w}" for w in WRENCH_NAMES] + [f"w2_{w}" for w in BASE_NAMES][:nb] + u_names
     outputs = ["z1_vx", "z1_vy", "z1_vz", "z2_wx", "z2_wy", "z2_wz"] + [f"y_{names[k - 1]}" for k in ld.sensed_cables]
     states = ([f"q_{n}" for n in np.array(kin.q_names)[sq]] + [f"v_{n}" for n in np.array(kin.q_names)[sq]]
-              + [f"base_{w}" for w in BASE_NAMES] + [f"base_rate_{w}" for w in BASE_NAMES]
+              + [f"base_{w}" for w in BASE_NAMES][:nb] + [f"base_rate_{w}" for w in BASE_NAMES][:nb]
               + [f"stroke_filter_{names[k - 1]}" for k in ld.stroke_cables])
     if variant == "pa2":  # fixed base: drop w2 and the base filter states (then unreachable)
         keep_x = np.r_[0:2 * ns, 2 * ns + 2 * nb:nx]
@@ -215,19 +252,21 @@ def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1",
         Dx = Dx[:, keep_u]
         inputs = [inputs[i] for i in keep_u]
         states = [states[i] for i in keep_x]
+    u_cols = [i for i, n in enumerate(inputs) if n.startswith("u_")]
+    y_rows = [i for i, n in enumerate(outputs) if n.startswith("y_")]
     Ax, Bx, Cx, states = _without_still_directions(model, kin, sq, q_full, Aq[np.ix_(sq, cv(sv))], M[np.ix_(sv, sv)],
-                                                   Ax, Bx, Cx, states)
+                                                   Ax, Bx, Cx, states, u_cols, y_rows)
     return control.ss(Ax, Bx, Cx, Dx, inputs=inputs, outputs=outputs, states=states,
                       name=f"P_{variant[-1]}" + ("" if op.time_s is None else f"_t{round(op.time_s * 1000)}ms"))
 
 
-def _without_still_directions(model, kin, sq, q_full, N, M, A, B, C, states):
+def _without_still_directions(model, kin, sq, q_full, N, M, A, B, C, states, u_cols, y_rows):
     """The plant without the directions that move no node (a ball-jointed strut spinning about its own
     axis): no cable acts on them and no output sees them, but each is a double pole at s = 0 (zero
     stiffness) that a stability check would count. The state is changed to [kept; spin] coordinates
     (q: the spins and their complement; v: the spins and their M-orthogonal complement) and the spin
-    part dropped when it neither acts on the rest nor reaches an output (to 1e-9 relative), else the plant
-    is returned as it is."""
+    part dropped when it neither acts on the rest nor reaches an output, or nothing drives it (to 1e-6
+    relative), else the plant is returned as it is."""
     from tensdrake.statics import null_space
     ns = len(sq)
     Jn = kin.node_jacobian(q_full)[:, sq]
@@ -247,11 +286,15 @@ def _without_still_directions(model, kin, sq, q_full, N, M, A, B, C, states):
     k = Pq.shape[1]
     drop = np.r_[k:ns, ns + k:2 * ns]
     keep = np.setdiff1d(np.arange(nx), drop)
-    # what is dropped must not act on what is kept nor be seen (then the input-output map is unchanged,
-    # whatever drives the spins: a slight coupling into them from round-off in M)
-    into_kept = np.abs(At[np.ix_(keep, drop)]).max() / max(np.abs(At).max(), 1.0)
-    seen = np.abs(Ct[:, drop]).max() / max(np.abs(C).max(), 1e-300)
-    if max(into_kept, seen) > 1e-9:
+    # dropped when, to round-off (1e-6 relative; the mass matrix couples them ~1e-8), what is dropped
+    # neither acts on what is kept nor is acted on by it, and neither the piezo strokes u reach it nor the
+    # sensed tensions y see it: the loops cannot touch it. A disturbance torque about the performance
+    # body's own axis would spin it freely (a pole at 0 on the w -> z channel), which no control changes:
+    # it is left out with the spin, and said (the dropped states' names)
+    rel = lambda X, ref: np.abs(X).max() / max(np.abs(ref).max(), 1e-300) if X.size else 0.0   # noqa: E731
+    coupled = max(rel(At[np.ix_(keep, drop)], At), rel(At[np.ix_(drop, keep)], At),
+                  rel(Bt[np.ix_(drop, u_cols)], B), rel(Ct[np.ix_(y_rows, drop)], C))
+    if coupled > 1e-6:
         return A, B, C, states
     names = [f"x_{i}" for i in range(k)] + list(states[ns:ns]) + [f"xv_{i}" for i in range(k)] + list(states[2 * ns:])
     return At[np.ix_(keep, keep)], Bt[keep], Ct[:, keep], names

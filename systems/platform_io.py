@@ -1,4 +1,4 @@
-"""Signals at one body's frame: a 6-vector wrench in, the body's spatial velocity out.
+"""Signals at one body's frame: a 6-vector wrench in, the body's spatial velocity and pose out.
 
 Both are templated (float, AutoDiffXd) so they linearise with the rest of a diagram. They are the
 w1 input (force/torque on the top platform) and the z1/z2 outputs (its velocity and angular velocity)
@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.common.value import Value
+from pydrake.math import RigidTransform_, RollPitchYaw_
 from pydrake.multibody.math import SpatialForce_, SpatialVelocity_
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
 from pydrake.multibody.tree import BodyIndex
@@ -66,5 +67,30 @@ def BodyVelocity_(T):
     return Impl
 
 
+@TemplateSystem.define("BodyPose_")
+def BodyPose_(T):
+    class Impl(LeafSystem_[T]):
+        """Input ``body_poses`` (the plant's port); output ``pose`` = [roll, pitch, yaw, x, y, z] of one
+        body's frame in the world (rad, m; R = Rz Ry Rx): a free joint's coordinates for any body."""
+
+        def _construct(self, body_index: int, num_bodies: int, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self._body_index, self._num_bodies = int(body_index), int(num_bodies)
+            self._in = self.DeclareAbstractInputPort(
+                "body_poses", Value[list[RigidTransform_[T]]]([RigidTransform_[T]()] * num_bodies))
+            self.DeclareVectorOutputPort("pose", 6, self._calc)
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other._body_index, other._num_bodies, converter=converter)
+
+        def _calc(self, context, output):
+            X = self._in.Eval(context)[self._body_index]
+            rpy = RollPitchYaw_[T](X.rotation()).vector()
+            output.SetFromVector(np.concatenate([rpy, X.translation()]))
+
+    return Impl
+
+
 BodyWrench = BodyWrench_[None]
 BodyVelocity = BodyVelocity_[None]
+BodyPose = BodyPose_[None]

@@ -105,7 +105,7 @@ def test_the_plant_without_strut_spins_has_the_same_frequency_response(monkeypat
     m = settle(catalog.load(str(PLATED))).model
     op = vp.model_operating_point(m)
     reduced = vp.vibration_plant(m, op, "pa2")
-    monkeypatch.setattr(vp, "_without_still_directions", lambda *a: a[-4:])
+    monkeypatch.setattr(vp, "_without_still_directions", lambda *a: a[6:10])   # (A, B, C, states) as they are
     full = vp.vibration_plant(m, op, "pa2")
     assert full.nstates - reduced.nstates == 8                      # 4 struts: a q and a v each
     w = 2 * np.pi * np.array([1.0, 7.0, 50.0, 300.0])

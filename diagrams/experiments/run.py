@@ -45,7 +45,7 @@ from tensdrake.kinematics import rpy_matrix
 from tensdrake.model import ModelError
 from tensdrake.systems.disturbances import BASE_NAMES
 
-from ..scenario import Scenario, loop_law_name, save_scenario
+from ..scenario import Scenario, disturbance_timing, loop_law_name, save_scenario
 from ..station import Station
 from .monitor import Trip, add_monitor
 
@@ -55,7 +55,8 @@ LOGGED = {"plant.state": "state", "cable.tensions": "tensions", "cable.lengths":
           "reference.q": "q_reference", "ctc.rest_lengths": "rest_lengths", "ctc.status": "ctc_status",
           "sensor.tensions": "sensed_tensions", "iff.strokes": "commanded_strokes", "piezo.strokes": "strokes",
           "piezo.stroke_rates": "stroke_rates", "disturbance.top_wrench": "top_wrench",
-          "base.pose": "base_pose"}
+          "base.pose": "base_pose",
+          "body.pose": "body_pose", "body.velocity": "body_velocity"}
 RECORDING_FPS = 64.0
 
 
@@ -129,7 +130,11 @@ def series_labels(station: Station, keys) -> tuple[dict[str, list[str]], dict[st
              "sensed_tensions": (loop, "N"), "commanded_strokes": (loop, "m"), "strokes": (loop, "m"),
              "stroke_rates": (loop, "m/s"), "power": (loop, "W"),
              "top_wrench": (["Fx", "Fy", "Fz", "Tx", "Ty", "Tz"], ["N"] * 3 + ["N m"] * 3),
-             "base_pose": (list(BASE_NAMES), ["m"] * 3 + ["rad"] * 3)}
+             "base_pose": (list(BASE_NAMES), ["m"] * 3 + ["rad"] * 3),
+             "body_pose": ([f"{station.disturbed_body}.{a}" for a in ("roll", "pitch", "yaw", "x", "y", "z")],
+                           ["rad"] * 3 + ["m"] * 3),
+             "body_velocity": ([f"{station.disturbed_body}.{a}" for a in ("vx", "vy", "vz", "wx", "wy", "wz")],
+                               ["m/s"] * 3 + ["rad/s"] * 3)}
     names, units = {}, {}
     for key in keys:
         n, u = table[key]
@@ -401,7 +406,7 @@ def summarise(station: Station, t: np.ndarray, series: dict) -> dict:
 def result_warnings(summary: dict, scenario: Scenario) -> list[str]:
     """What in a run's summary contradicts what the run is for, one sentence each: a vibration loop that
     put energy into the structure, tension-only cables that went slack, strokes at the piezo's limit."""
-    out = []
+    out = disturbance_timing(scenario)
     energy = summary.get("iff_energy_J")
     if energy is not None and energy < 0:
         gains = ", ".join(f"{g:g}" for g in scenario.loop.gains)

@@ -15,7 +15,7 @@ import math
 import sys
 import time
 
-from .common import CLIError, add_command, add_output, emit, load_structure, warn
+from .common import CLIError, add_command, add_output, cable_numbers, emit, load_structure, parse_floats, warn
 
 # the station's choices, spelled here so that --help needs no Drake import
 CONTROLLERS = ("none", "ctc", "ctc+iff", "ctc+dvf", "ctc+ppf", "ctc+central", "iff", "dvf", "ppf", "central")
@@ -77,6 +77,18 @@ def register(sub):
     g.add_argument("--set", action="append", default=None, metavar="KEY=VALUE",
                    help="change one scenario setting, a nested key with dots and the value as in a scenario file "
                         "(repeatable): --set loop.gains=[120] --set ctc.kp=500 --set sensor.highpass_hz=2")
+    g.add_argument("--loop-cables", metavar="LIST", default=None,
+                   help="the vibration loops' cables, numbers, ranges or names (default: the scenario's; without "
+                        "one, the structure's piezo cables); cables without a piezo stack get the stacks moved "
+                        "there, every cable keeping its home tension (scenario piezo_cables)")
+    d = p.add_argument_group("disturbance size and timing (on top of --disturbance or the scenario's)")
+    d.add_argument("--pulse-amplitude", type=float, metavar="N", help="force pulse amplitude, N (thesis 148)")
+    d.add_argument("--pulse-start", type=float, metavar="S", help="when the pulse starts, s (thesis 0.5)")
+    d.add_argument("--pulse-duration", type=float, metavar="S", help="how long it lasts, s (thesis 0.2365)")
+    d.add_argument("--pulse-direction", metavar="X,Y,Z", help="its direction, world frame (thesis 1,0,0)")
+    d.add_argument("--noise-rms", type=float, metavar="N",
+                   help="the top-wrench noise's rms per channel, N and N m (Table 19: 35)")
+    d.add_argument("--noise-start", type=float, metavar="S", help="when the noise starts, s (Table 19: 0.1)")
 
 
 def _time_step(text: str) -> float | None:
@@ -141,7 +153,8 @@ MAX_LOG_BYTES = 2e9   # the time series are held in memory, then written: refuse
 
 def _station_wanted(args) -> bool:
     return any(v is not None for v in (args.controller, args.disturbance, args.preset, args.scenario, args.gain,
-                                       args.set))
+                                       args.set, args.loop_cables, args.pulse_amplitude, args.pulse_start,
+                                       args.pulse_duration, args.pulse_direction, args.noise_rms, args.noise_start))
 
 
 def _check_log_size(duration: float, log_period: float, model, station: bool) -> None:
@@ -288,6 +301,23 @@ def _scenario(args, model=None):
         s, flags["controller"] = replace(s, controller=args.controller), args.controller
     if args.disturbance is not None:
         s, flags["disturbance"] = with_disturbance(s, args.disturbance), args.disturbance
+    sizes = {k: getattr(args, k) for k in ("pulse_amplitude", "pulse_start", "pulse_duration", "noise_rms",
+                                           "noise_start") if getattr(args, k) is not None}
+    if args.pulse_direction is not None:
+        sizes["pulse_direction"] = parse_floats(args.pulse_direction, "--pulse-direction")
+        if len(sizes["pulse_direction"]) != 3:
+            raise CLIError(f"--pulse-direction: three numbers X,Y,Z, got {args.pulse_direction!r}")
+    if sizes:
+        from tensdrake.diagrams.scenario import with_disturbance_settings
+        s = with_disturbance_settings(s, **sizes)
+        flags.update({f"disturbance.{k}": v for k, v in sizes.items()})
+    if args.loop_cables is not None:
+        cables = cable_numbers(model if model is not None else load_structure(s.structure), args.loop_cables,
+                               "--loop-cables")
+        base = model if model is not None else load_structure(s.structure)
+        moved = [k for k in cables if base.cables[k - 1].actuation != "piezo"]
+        s = replace(s, loop=replace(s.loop, cables=cables), piezo_cables=cables if moved else s.piezo_cables)
+        flags["loop.cables"] = cables
     if args.gain is not None:
         s = replace(s, loop=replace(s.loop, gains=[float(args.gain)]))
         flags["loop.gains"] = [float(args.gain)]

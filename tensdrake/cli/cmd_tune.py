@@ -56,6 +56,14 @@ def register(sub):
                    help="move the piezo stacks (the IFF loops) to these cables: numbers, ranges or names (e.g. 3,4,6,9,16,18 "
                         "or the `tensdrake place ... --json` record's cables), every cable keeping its home tension "
                         "(new rest lengths, eq. 9.30); a prestressed structure such as manipulator-prestressed")
+    p.add_argument("--loop-cables", metavar="LIST", dest="piezo_cables_alias",
+                   help="the same as --piezo-cables (the loops' cables, as `simulate` and `experiment` take them)")
+    p.add_argument("--body", default="",
+                   help="the body the disturbance acts on and whose velocity is the performance output (default: the "
+                        "platform on a free joint; a structure without one names a body, e.g. a strut)")
+    p.add_argument("--scenario", metavar="FILE.yaml", default=None,
+                   help="the operating points lie on this scenario's motion (default: the chapter-8 motion); --times "
+                        "defaults to its start and quarter periods")
     p.add_argument("--plants", metavar="FILE.npz", help="use the plant written by `tensdrake plant --out` instead of "
                                                          "linearising again")
     add_output(p, "--plot", directory=True,
@@ -81,7 +89,7 @@ def run(args):
         stroke_limit_um=args.stroke_limit, trajectory_stroke_um=args.trajectory_stroke,
         loop_tensions=args.loop_tensions, with_ctc=args.with_ctc, times=tuple(parse_floats(args.times, "--times")),
         hold=args.hold, plants=args.plants, plot=args.plot, robustness=args.robustness, compare=args.compare,
-        piezo_cables=tuple(cable_numbers(model, args.piezo_cables, "--piezo-cables")) if args.piezo_cables else ())
+        piezo_cables=_piezo_cables(model, args), body=args.body, scenario=args.scenario)
     if args.scenario_out and args.compare:
         raise CLIError("--scenario-out: a scenario runs one law; tune one law (without --compare)")
     data = run_study(model, study)
@@ -95,6 +103,19 @@ def run(args):
     emit(args, data, _compare_text if args.compare else _text)
     for w in data.get("warnings", []):
         warn("tune", w)
+
+
+def _piezo_cables(model, args) -> tuple[int, ...]:
+    if args.piezo_cables and args.piezo_cables_alias:
+        raise CLIError("give --piezo-cables or --loop-cables, not both")
+    text = args.piezo_cables or args.piezo_cables_alias
+    if not text:
+        return ()
+    numbers = cable_numbers(model, text, "--loop-cables" if args.piezo_cables_alias else "--piezo-cables")
+    if all(model.cables[k - 1].actuation == "piezo" for k in numbers) and \
+            numbers == [i + 1 for i, c in enumerate(model.cables) if c.actuation == "piezo"]:
+        return ()          # the structure's own piezo cables: nothing to move
+    return tuple(numbers)
 
 
 def _compare_text(d):
@@ -167,7 +188,8 @@ def _text(d):
                                                 f"1/s (doubling {r['doubling_time_s']:.3g} s)")
             lines.append(f"    t = {r['time_s']:5.3f} s: {r['hinf_closed_dB']:7.2f} dB at {r['peak_Hz']:8.1f} Hz{extra}")
         if d.get("rms_stroke_um") is not None:
-            lines.append(f"  RMS stroke under Table 19's noise: {d['rms_stroke_um']:.3g} um (largest loop and operating point; "
+            lines.append(f"  RMS stroke under {'the scenario' if d.get('noise') else 'Table 19'}'s noise: "
+                         f"{d['rms_stroke_um']:.3g} um (largest loop and operating point; "
                          f"the piezo's range is +-60 um)")
         if d.get("trajectory_stroke") and d["trajectory_stroke"]["peak_um"] is not None:
             ts = d["trajectory_stroke"]

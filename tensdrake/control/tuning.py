@@ -85,6 +85,7 @@ class Problem:
     normaliser: float                  # N: the gains' normalisation (k_s, Table 17)
     axial_stiffness: np.ndarray        # N/m of each active cable (for DVF and PPF)
     name: str = "P_a"
+    intensity: dict | None = None      # the noise on w (see noise_intensity); None: Table 19's
     unique: list[int] = field(default_factory=list)
     copies: list[int] = field(default_factory=list)   # for each plant, the index of its unique twin
 
@@ -117,7 +118,7 @@ class Problem:
 
     def subset(self, indices) -> "Problem":
         return Problem([self.plants[i] for i in indices], [self.times_s[i] for i in indices], self.normaliser,
-                       self.axial_stiffness, self.name)
+                       self.axial_stiffness, self.name, self.intensity)
 
 
 def _same_plant(a: LoopPlant, b: LoopPlant) -> bool:
@@ -924,8 +925,9 @@ THESIS_NOISE_INTENSITY = {"w1": 0.02, "w2": 1e-12}
 
 
 def noise_intensity(problem: Problem, intensity: dict | None = None) -> np.ndarray:
-    """Diagonal intensity (per disturbance channel) from the channel-name prefixes."""
-    intensity = THESIS_NOISE_INTENSITY if intensity is None else intensity
+    """Diagonal intensity (per disturbance channel) from the channel-name prefixes: ``intensity``, else the
+    problem's own (a scenario's noise), else Table 19's."""
+    intensity = intensity if intensity is not None else (problem.intensity or THESIS_NOISE_INTENSITY)
     names = problem.plants[0].w
     w = []
     for n in names:

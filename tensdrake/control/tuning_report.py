@@ -105,7 +105,7 @@ def perturbed_model(model: Tensegrity, stiffness: float, mass: float) -> Tensegr
 def with_nominal_normalisation(perturbed, nominal):
     """The perturbed plants with the nominal problem's normalisation: the laws stay the nominal ones."""
     return tuning.Problem(perturbed.plants, perturbed.times_s, nominal.normaliser, nominal.axial_stiffness,
-                          perturbed.name)
+                          perturbed.name, nominal.intensity)
 
 
 def robustness(variants, law, result) -> list[dict] | None:

@@ -1,0 +1,99 @@
+"""Loops, plants and disturbances that follow the structure (structures not in the catalog, tests/data):
+the loops default to the structure's piezo cables, the disturbance is sized and timed from the command
+line and acts on a named body where there is no platform, the plants take their bodies from the
+structure, tune takes its operating points from a scenario's motion and its noise level from the
+scenario."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tensdrake import catalog
+from tensdrake.cli import main
+
+DATA = Path(__file__).parent / "data"
+PRISM3, PLATED = DATA / "prism3.yaml", DATA / "prism4_plated.yaml"
+
+
+@pytest.fixture(scope="module")
+def settled(tmp_path_factory):
+    from tensdrake.diagrams.equilibrium import settle
+    from tensdrake.io import save_yaml
+    folder = tmp_path_factory.mktemp("settled")
+    out = {}
+    for p in (PRISM3, PLATED):
+        out[p.stem] = folder / p.name
+        save_yaml(settle(catalog.load(str(p))).model, out[p.stem])
+    return out
+
+
+def test_iff_on_the_structures_own_piezo_cables_with_a_pulse_sized_for_it(settled, tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["simulate", str(settled["prism4_plated"]), "--controller", "iff", "--gain", "46", "--disturbance",
+                 "pulse", "--pulse-amplitude", "10", "--pulse-start", "0.05", "--pulse-duration", "0.02",
+                 "--pulse-direction", "0,1,0", "--duration", "0.2", "--no-progress", "--out", str(out)]) == 0
+    assert "warning" not in capsys.readouterr().err
+    d = json.loads((out / "summary.json").read_text())
+    assert d["bilateral"] is False and d["min_tension_N"] > 0 and d["stroke_saturations"] == 0
+    assert d["iff_energy_J"] > 0
+    ts = np.load(out / "timeseries.npz")
+    assert list(ts["sensed_tensions.names"]) == ["C1", "C2", "C3", "C4"]       # the piezo verticals
+    w = ts["top_wrench"]
+    t = ts["t"]
+    on, off = (t > 0.051) & (t < 0.069), (t < 0.049) | (t > 0.071)    # (played on the plant's step grid)
+    assert np.allclose(w[on][:, 1], 10.0) and np.allclose(w[on][:, [0, 2, 3, 4, 5]], 0.0)
+    assert np.allclose(w[off], 0.0, atol=1e-12)                       # as set, nowhere else
+
+
+def test_a_disturbance_outside_the_run_is_said(settled, tmp_path, capsys):
+    assert main(["simulate", str(settled["prism4_plated"]), "--disturbance", "pulse", "--duration", "0.1",
+                 "--no-progress", "--out", str(tmp_path / "o")]) == 0
+    err = capsys.readouterr().err
+    assert "the force pulse starts at 0.5 s, after the run ends (0.1 s): the run has no pulse" in err
+    assert main(["simulate", str(settled["prism4_plated"]), "--pulse-amplitude", "5", "--duration", "0.1",
+                 "--no-progress", "--out", str(tmp_path / "p")]) == 2
+    assert "this run has no pulse" in capsys.readouterr().err
+
+
+def test_a_structure_without_platforms_is_disturbed_at_a_named_body(settled, tmp_path, capsys):
+    assert main(["simulate", str(settled["prism3"]), "--disturbance", "pulse", "--duration", "0.1", "--no-progress",
+                 "--out", str(tmp_path / "x")]) == 2
+    assert "disturbed_body: one of S1, S2, S3" in capsys.readouterr().err
+    f = tmp_path / "s.yaml"
+    f.write_text(f"structure: {settled['prism3']}\nbilateral: false\nduration: 0.15\ncontroller: iff\n"
+                 "disturbed_body: S1\nplant: {time_step: 2.0e-4}\nloop: {cables: [7, 8, 9], gains: [40.0]}\n"
+                 "sensor: {start: settled}\n")
+    assert main(["simulate", str(settled["prism3"]), "--scenario", str(f), "--disturbance", "pulse", "--pulse-amplitude",
+                 "5", "--pulse-start", "0.02", "--pulse-duration", "0.01", "--no-progress", "--out", str(tmp_path / "y")]) == 0
+    ts = np.load(tmp_path / "y" / "timeseries.npz")
+    assert list(ts["body_velocity.names"])[:3] == ["S1.vx", "S1.vy", "S1.vz"]
+    assert np.abs(ts["body_velocity"][:, :3]).max() > 1e-4           # the pulse moved it
+
+
+def test_plants_take_their_bodies_from_the_structure():
+    from tensdrake.diagrams.vibration_plants import plant_bodies
+    assert plant_bodies(catalog.load("manipulator")) == ("upper", "lower")
+    assert plant_bodies(catalog.load("manipulator-3")) == ("top", "base")
+    with pytest.raises(Exception, match="no platform on a free joint"):
+        plant_bodies(catalog.load(str(PRISM3)))
+    assert plant_bodies(catalog.load(str(PRISM3)), "S1") == ("S1", None)
+
+
+def test_tune_on_a_strut_of_the_prism_and_with_the_scenarios_noise(settled, tmp_path, capsys):
+    """The RMS stroke is linear in the noise's rms (a Lyapunov covariance): the scenario's noise at 1/1000 of
+    Table 19's power gives 1/sqrt(1000) of its stroke, the same gains."""
+    base = ["tune", str(settled["prism4_plated"]), "--hold", "model", "--plant", "pa2", "--json"]
+    assert main(base) == 0
+    thesis = json.loads(capsys.readouterr().out)
+    f = tmp_path / "noise.yaml"
+    f.write_text(f"structure: {settled['prism4_plated']}\ndisturbance: custom\n"
+                 "top_wrench: {noise: {power: [2.0e-5, 2.0e-5, 2.0e-5, 2.0e-5, 2.0e-5, 2.0e-5], sample_time: 1.6e-5}}\n")
+    assert main(base + ["--scenario", str(f)]) == 0
+    mine = json.loads(capsys.readouterr().out)
+    assert mine["gains"] == pytest.approx(thesis["gains"], rel=1e-6) and "noise" in mine
+    assert mine["rms_stroke_um"] == pytest.approx(thesis["rms_stroke_um"] / np.sqrt(1000.0), rel=1e-6)
+    assert main(["tune", str(settled["prism3"]), "--hold", "model", "--plant", "pa2", "--body", "S1", "--json"]) == 0
+    p3 = json.loads(capsys.readouterr().out)
+    assert p3["stable_at_all_operating_points"] and p3["hinf_closed_dB"] < p3["hinf_open_dB"] - 20
