@@ -41,7 +41,11 @@ from tensdrake.errors import ExperimentError
 AXES = ("x", "y", "z")
 SIGNALS = ("u", "u_dot", "phi", "phi_dot")
 SIGNAL_UNITS = {"u": "m", "u_dot": "m/s", "phi": "rad", "phi_dot": "rad/s"}   # world axes x, y, z
-DISTURBANCES = ("noise", "pulse")
+DISTURBANCES = ("noise", "pulse", "scenario")   # scenario: the scenario file's own top wrench (sized for it)
+# An axis whose open-loop deviation power is below this fraction of the largest axis's (the same signal;
+# 1 % of its rms) was not excited by the disturbance (a pulse along x on the y axis): its attenuation,
+# a ratio of two near-zero powers, is no number (it read -2.75e8 % before this floor).
+NOT_EXCITED_RTOL = 1e-4
 
 # Table 20 as printed (%): white noise on the top platform and the base; the force pulse after its edge.
 THESIS_TABLE20 = {
@@ -77,16 +81,23 @@ def average_power(x, t, t_from: float | None = None) -> np.ndarray:
 
 
 def relative_power_attenuation(open_dev, closed_dev, t, t_from: float | None = None) -> np.ndarray:
-    """Eq. 8.5 per column, in percent: 100 (S_open - S_closed) / S_open."""
+    """Eq. 8.5 per column, in percent: 100 (S_open - S_closed) / S_open; NaN for a column the disturbance
+    did not excite (S_open below NOT_EXCITED_RTOL x the largest column's, or 0)."""
     s_open = average_power(open_dev, t, t_from)
     s_closed = average_power(closed_dev, t, t_from)
+    quiet = s_open <= NOT_EXCITED_RTOL * float(np.max(s_open, initial=0.0))
     with np.errstate(divide="ignore", invalid="ignore"):
-        return 100.0 * (s_open - s_closed) / s_open
+        return np.where(quiet, np.nan, 100.0 * (s_open - s_closed) / s_open)
 
 
 def task_signals(series: dict) -> dict:
-    """u, u_dot, phi, phi_dot (samples x 3) of the top platform from a station run's logged series
-    (``platform.pose`` = [roll pitch yaw x y z], ``platform.velocity`` = [w (3), v (3)], world)."""
+    """u, u_dot, phi, phi_dot (samples x 3) of the performance body from a station run's logged series:
+    the disturbed body's when the scenario names one (``body.pose`` = [roll pitch yaw x y z],
+    ``body.velocity`` = [v (3), w (3)]), else the top platform's (``platform.pose``, ``platform.velocity``
+    = [w (3), v (3)]); world frame."""
+    if "body_pose" in series:
+        pose, vel = np.asarray(series["body_pose"]), np.asarray(series["body_velocity"])
+        return {"u": pose[:, 3:6], "u_dot": vel[:, 0:3], "phi": pose[:, 0:3], "phi_dot": vel[:, 3:6]}
     pose, vel = np.asarray(series["platform_pose"]), np.asarray(series["platform_velocity"])
     return {"u": pose[:, 3:6], "u_dot": vel[:, 3:6], "phi": pose[:, 0:3], "phi_dot": vel[:, 0:3]}
 
@@ -98,7 +109,7 @@ def table20(open_run: dict, closed_run: dict, open_ref: dict, closed_ref: dict, 
     for w in SIGNALS:
         att = relative_power_attenuation(open_run[w] - open_ref[w], closed_run[w] - closed_ref[w], t, t_from)
         for i, a in enumerate(AXES):
-            out[a][w] = float(att[i])
+            out[a][w] = None if np.isnan(att[i]) else float(att[i])     # None: not excited
     return out
 
 
@@ -128,6 +139,7 @@ def scenario_of(case: Case):
     deviation from the undisturbed run (8.4) is the disturbance's alone."""
     from tensdrake.diagrams.scenario import load_scenario, with_disturbance
     s = load_scenario(case.preset)
+    own = s.top_wrench if case.disturbance == "scenario" else None
     s = replace(s, controller=case.controller)
     if case.duration is not None:
         s = replace(s, duration=float(case.duration))
@@ -138,8 +150,13 @@ def scenario_of(case: Case):
     if case.loop_cables is not None:
         cables = [int(k) for k in case.loop_cables]
         s = replace(s, piezo_cables=cables, loop=replace(s.loop, cables=cables))
+    if case.disturbance in ("none", "scenario"):
+        s = with_disturbance(s, "none")                    # the undisturbed reference (8.4)
+    if case.disturbance == "scenario":
+        s = replace(s, top_wrench=own, disturbance="custom")
     if case.disturbance != "none":
-        s = with_disturbance(s, case.disturbance)
+        if case.disturbance != "scenario":
+            s = with_disturbance(s, case.disturbance)
         top, base = s.top_wrench, s.base_motion
         if top.noise is not None:
             top = replace(top, noise=replace(top.noise, seed=top.noise.seed + int(case.seed)))
@@ -183,10 +200,13 @@ def run_case(case: Case) -> dict:
 def window_start(case: Case) -> float:
     """Where the metric's window opens: the noise's onset, the pulse's falling edge."""
     s = scenario_of(case)
-    if case.disturbance == "pulse":
+    if s.top_wrench.pulse is not None:
         p = s.top_wrench.pulse
         return float(p.start + p.duration)
-    return float(s.top_wrench.noise.start)
+    if s.top_wrench.noise is not None:
+        return float(s.top_wrench.noise.start)
+    raise ExperimentError(f"{case.preset}: the scenario has neither a pulse nor a noise on its top wrench to "
+                          f"measure the attenuation of (top_wrench.pulse / top_wrench.noise)")
 
 
 def cases(disturbance: str, preset: str, gain: float | None, seeds: int, duration: float | None = None,
@@ -195,19 +215,27 @@ def cases(disturbance: str, preset: str, gain: float | None, seeds: int, duratio
     loop (one seed for the deterministic pulse)."""
     if disturbance not in DISTURBANCES:
         raise ExperimentError(f"disturbance must be one of {DISTURBANCES} (got {disturbance!r})")
-    from tensdrake.diagrams.scenario import preset_names
-    if preset not in preset_names():
-        raise ExperimentError(f"preset must be one of {', '.join(preset_names())} (got {preset!r})")
+    from tensdrake.diagrams.scenario import load_scenario, loop_law_name, preset_names, uses_ctc
+    is_file = str(preset).lower().endswith((".yaml", ".yml"))
+    if preset not in preset_names() and not is_file:
+        raise ExperimentError(f"preset must be one of {', '.join(preset_names())} or a scenario file (got {preset!r})")
+    if disturbance == "scenario" and not is_file:
+        raise ExperimentError("disturbance scenario: the disturbance of a scenario file (--scenario FILE)")
+    # the closed loop is the scenario's (the presets': CTC + IFF), the open loop the same without its loop
+    controller = load_scenario(preset).controller
+    closed = controller if loop_law_name(controller) else ("ctc+iff" if uses_ctc(controller) else "iff")
+    opened = "ctc" if uses_ctc(closed) else "none"
     if isinstance(seeds, bool) or not (isinstance(seeds, (int, np.integer)) and seeds >= 1):
         raise ExperimentError(f"seeds must be a positive integer (got {seeds!r})")
     if gain is not None:
         checks.positive(gain, "IFF gain (m/s)", ExperimentError, zero_ok=True)
     if duration is not None:
         checks.positive(duration, "duration (s)", ExperimentError)
-    n = 1 if disturbance == "pulse" else int(seeds)
+    n = 1 if disturbance == "pulse" or (disturbance == "scenario" and load_scenario(preset).top_wrench.noise is None) \
+        else int(seeds)
     kw = dict(gain=gain, duration=duration, log_period=log_period,
               loop_cables=None if loop_cables is None else tuple(int(k) for k in loop_cables))
-    out = [Case(preset, "ctc", "none", 0, **kw), Case(preset, "ctc+iff", "none", 0, **kw)]
+    out = [Case(preset, opened, "none", 0, **kw), Case(preset, closed, "none", 0, **kw)]
     if loop_cables is not None:     # a bad cable list is one message here, not a failed run in a worker
         from tensdrake.diagrams.scenario import ScenarioError, scenario_model
         from tensdrake.systems.controllers.computed_torque import ControllerSettingError
@@ -218,7 +246,7 @@ def cases(disturbance: str, preset: str, gain: float | None, seeds: int, duratio
         except (ScenarioError, ControllerSettingError) as e:
             raise ExperimentError(f"loop cables {list(loop_cables)}: {e}") from None
     for k in range(n):
-        out += [Case(preset, "ctc", disturbance, k, **kw), Case(preset, "ctc+iff", disturbance, k, **kw)]
+        out += [Case(preset, opened, disturbance, k, **kw), Case(preset, closed, disturbance, k, **kw)]
     t_from, length = window_start(out[2]), scenario_of(out[2]).duration
     if length <= t_from + 0.01:
         raise ExperimentError(f"duration {length:g} s leaves no window: the {disturbance} metric starts at "
@@ -283,8 +311,10 @@ def experiment(disturbance: str, preset: str = "thesis", gain: float | None = No
             p = c["power"][:n].sum(axis=1)
             energy.append(float(np.trapezoid(p, t)))
             inward.append(float(np.mean(p[t >= t_from] < 0)))
-    table = {a: {w: float(np.mean([p[a][w] for p in per_seed])) for w in SIGNALS} for a in AXES}
-    spread = {a: {w: _spread([p[a][w] for p in per_seed]) for w in SIGNALS} for a in AXES}
+    # an entry no seed excited is None ("not excited"), else over the seeds that excited it
+    excited = lambda a, w: [p[a][w] for p in per_seed if p[a][w] is not None]     # noqa: E731
+    table = {a: {w: float(np.mean(excited(a, w))) if excited(a, w) else None for w in SIGNALS} for a in AXES}
+    spread = {a: {w: _spread(excited(a, w)) if excited(a, w) else None for w in SIGNALS} for a in AXES}
     collapsed = {}
     for r in runs:
         stop = (r["summary"].get("stopped") or {}).get("time_s")
@@ -292,7 +322,8 @@ def experiment(disturbance: str, preset: str = "thesis", gain: float | None = No
         if stop is not None or left is not None:
             collapsed[_name(r["case"])] = min(x for x in (stop, left) if x is not None)
     t = ref_open["t"]
-    thesis = THESIS_TABLE20[disturbance] if _is_thesis_setup(preset, loop_cables) else None
+    thesis = THESIS_TABLE20[disturbance] if disturbance in THESIS_TABLE20 and _is_thesis_setup(preset, loop_cables) \
+        else None
     warnings = result_warnings(table, energy, [c for _, c in pairs], preset, thesis is not None)
     return {
         "valid": not collapsed, "warnings": warnings, "collapsed_runs": collapsed, "collapse_threshold_m": COLLAPSE_M,
@@ -329,7 +360,8 @@ def result_warnings(table: dict, energy: list[float], closed: list[dict], preset
     loop made the deviation worse), a loop that put energy in, closed-loop runs whose tension-only cables
     went slack or whose strokes saturated, and no thesis column for a set-up that is not the thesis's."""
     out = []
-    worse = [f"{a} {w} ({table[a][w]:.1f} %)" for a in AXES for w in SIGNALS if table[a][w] < 0]
+    worse = [f"{a} {w} ({table[a][w]:.1f} %)" for a in AXES for w in SIGNALS
+             if table[a][w] is not None and table[a][w] < 0]
     if worse:
         out.append(f"negative attenuation: the closed loop deviates more than the open loop in {', '.join(worse)}")
     injected = [f"seed {k}: {-e:.3g} J" for k, e in enumerate(energy) if e < 0]
@@ -342,8 +374,13 @@ def result_warnings(table: dict, energy: list[float], closed: list[dict], preset
     if any(saturated):
         out.append(f"the piezo strokes saturated in the closed-loop runs ({', '.join(map(str, saturated))} logged "
                    f"samples per seed)")
+    quiet = [f"{a} {w}" for a in AXES for w in SIGNALS if table[a][w] is None]
+    if quiet:
+        out.append(f"not excited (open-loop deviation power below {NOT_EXCITED_RTOL:g} of its largest axis's, 1 % of "
+                   f"its rms): "
+                   f"{', '.join(quiet)}: no attenuation to report there")
     if not thesis:
-        out.append(f"preset {preset} (or its moved loop) is not the thesis's set-up: no thesis column to compare with")
+        out.append(f"{preset} (or its moved loop) is not the thesis's set-up: no thesis column to compare with")
     return out
 
 
@@ -361,7 +398,7 @@ def plots(result: dict, out_dir) -> list[str]:
                            "loop_tensions": r["loop_tensions"][:n],
                            "power": None if r["power"] is None else r["power"][:n]} for r in runs[:4])
     t = ref_o["t"][:n]
-    tag = f"{result['disturbance']}_{result['preset']}"
+    tag = f"{result['disturbance']}_{Path(str(result['preset'])).stem}"
     written = []
 
     def save(fig, name):
@@ -388,8 +425,14 @@ def plots(result: dict, out_dir) -> list[str]:
     fig.suptitle(f"Disturbance rejection error of the top platform (eq. 8.4; u position, \u03c6 roll-pitch-yaw, ' = "
                  f"rate), {result['disturbance']}, preset {result['preset']}; dotted: the metric's window opens", fontsize=10)
     save(fig, f"deviation_{tag}.png")
-    fig, axes = plt.subplots(2, 3, figsize=(13, 5.5), sharex=True, sharey=True, layout="constrained")
-    for k, ax in enumerate(axes.ravel()):
+    nl = len(ref_o["loop_cables"])
+    cols = min(3, max(nl, 1))
+    rows = max(1, -(-nl // cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(13, 2.75 * rows), sharex=True, sharey=True, layout="constrained",
+                             squeeze=False)
+    for ax in axes.ravel()[nl:]:
+        ax.set_visible(False)
+    for k, ax in enumerate(axes.ravel()[:nl]):
         ax.plot(t, o["loop_tensions"][:, k] - ref_o["loop_tensions"][:, k], lw=0.6, label="open loop")
         ax.plot(t, c["loop_tensions"][:, k] - ref_c["loop_tensions"][:, k], lw=0.6, label="closed loop")
         ax.set_title(f"cable {ref_o['loop_cables'][k]}")

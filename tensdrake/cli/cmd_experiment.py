@@ -26,8 +26,13 @@ def register_attenuation(sub):
                                            "force pulse, over noise seeds, both presets",
                        description="Table 20 (thesis ch. 8.3): the relative average power attenuation (eq. 8.5) of the "
                                    "top platform's deviations (eq. 8.4), CTC alone against CTC + IFF")
-    p.add_argument("--disturbance", choices=["noise", "pulse"], required=True,
-                   help="noise: Table 19's white noise on the top platform and the base; pulse: the 148 N force pulse")
+    p.add_argument("--disturbance", choices=["noise", "pulse", "scenario"], default=None,
+                   help="noise: Table 19's white noise on the top platform and the base; pulse: the 148 N force pulse; "
+                        "scenario: the --scenario file's own top wrench, sized for its structure (the default with "
+                        "--scenario)")
+    p.add_argument("--scenario", metavar="FILE.yaml", default=None,
+                   help="a scenario file (any structure): its closed loop against the same without its loop law, "
+                        "the performance output its disturbed body's (default: the top platform's)")
     p.add_argument("--preset", default="thesis",
                    help="the station preset (thesis: bilateral cables, the piezo's stroke limit; thesis-unlimited: "
                         "the thesis's model, no limit; physical: tension-only prestressed manipulator, stroke and "
@@ -54,7 +59,15 @@ SUBCOMMANDS = [register_attenuation, register_faults]
 def run_attenuation(args):
     from pathlib import Path
     from tensdrake.diagrams.experiments import attenuation as at
-    presets = ["thesis", "physical"] if args.preset == "both" else [args.preset]
+    if args.scenario:
+        if args.preset != "thesis":
+            raise CLIError("give --preset or --scenario, not both")
+        if not args.scenario.lower().endswith((".yaml", ".yml")):
+            raise CLIError(f"--scenario: expected a .yaml file, got {args.scenario!r}")
+        args.disturbance = args.disturbance or "scenario"
+    elif args.disturbance in (None, "scenario"):
+        raise CLIError("--disturbance: noise or pulse (scenario: the disturbance of a --scenario file)")
+    presets = ["thesis", "physical"] if args.preset == "both" else [args.scenario or args.preset]
     if args.loop_cables and len(presets) > 1:
         raise CLIError("--loop-cables: name one preset (the cables are those of its structure), not 'both'")
     loop = _loop_cables(args.loop_cables, presets[0]) if args.loop_cables else None
@@ -80,7 +93,7 @@ def run_attenuation(args):
 def _loop_cables(text: str, preset: str) -> list[int]:
     from tensdrake.diagrams.scenario import load_scenario, preset_names
     from .. import catalog
-    if preset not in preset_names():
+    if preset not in preset_names() and not preset.lower().endswith((".yaml", ".yml")):
         raise CLIError(f"--preset: one of {', '.join(preset_names())} or both (got {preset!r})")
     model = catalog.load(load_scenario(preset).structure)
     return cable_numbers(model, text, "--loop-cables")
@@ -92,7 +105,7 @@ def _text(results, disturbance):
     lines = [f"Table 20, {disturbance}: relative average power attenuation (%)"]
     for preset, r in results.items():
         spread, thesis = r["seeds"] > 1, r["thesis_percent"]
-        lines.append(f"  preset {preset}: {r['seeds']} seed{'s' if r['seeds'] > 1 else ''}"
+        lines.append(f"  {'preset ' if not preset.lower().endswith(('.yaml', '.yml')) else ''}{preset}: {r['seeds']} seed{'s' if r['seeds'] > 1 else ''}"
                      f"{' (mean +- spread)' if spread else ''}, window from {r['window_from_s']:g} s, "
                      f"{r['duration_s']:g} s runs, IFF gain {', '.join(f'{g:g}' for g in r['gains_m_per_s'])} m/s "
                      f"on cables {', '.join(map(str, r['loop_cables']))}"
@@ -106,9 +119,12 @@ def _text(results, disturbance):
         lines.append("    " + "".join(f"{heads[w]:>{width}s}" for w in SIGNALS))
         for a in AXES:
             row = r["attenuation_percent"][a]
-            cells = "".join(f"{row[w]:9.1f}" + (f" +-{row['spread'][w]:4.1f}" if spread else "")
+            cells = "".join((f"{row[w]:9.1f}" + (f" +-{row['spread'][w]:4.1f}" if spread else "")
+                             if row[w] is not None else f"{'-':>{9 + (7 if spread else 0)}s}")
                             + (f" ({thesis[a][w]:5.1f})" if thesis else "") for w in SIGNALS)
             lines.append(f"  {a} {cells}")
+        if any(r["attenuation_percent"][a][w] is None for a in AXES for w in SIGNALS):
+            lines.append("    (-: not excited, the open-loop deviation below 1 % of its largest axis's rms)")
         cl = r["closed_loop"]
         lines.append(f"    IFF energy {', '.join(f'{e:.3g}' for e in r['iff_energy_J'])} J (> 0 dissipated), inward power "
                      f"{', '.join(f'{100 * x:.0f} %' for x in r['iff_inward_power_fraction'])} of the time; stroke "
