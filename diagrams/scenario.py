@@ -6,16 +6,20 @@ logging, seeds), saved next to the results, so a run is reproduced from its scen
 :func:`tensdrake.diagrams.station.build_station` turns it into a diagram.
 """
 
+import warnings
 from dataclasses import dataclass, field, replace
 from importlib.resources import files
 from pathlib import Path
+from typing import Union
 
 from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load_data, yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import SimulatorConfig
 
 from tensdrake import catalog, checks, documents
-from tensdrake.errors import ScenarioError
+from tensdrake.control import registry
+from tensdrake.control.registry import THESIS_IFF_CABLES, CentralLoop, DvfLoop, IffLoop, PpfLoop  # noqa: F401
+from tensdrake.errors import ScenarioError, TensdrakeDeprecation
 from tensdrake.io import atomic_write
 from tensdrake.model import ModelError, Tensegrity
 from tensdrake.systems import disturbances as dist
@@ -27,10 +31,7 @@ from tensdrake.systems.sensors.force import ForceSensorConfig
 from .experiments.monitor import MonitorConfig
 from .placement_data import with_piezo_cables
 
-CONTROLLERS = ("none", "ctc", "ctc+iff", "ctc+dvf", "ctc+ppf", "ctc+central", "iff", "dvf", "ppf", "central")
-LOOP_LAWS = ("iff", "dvf", "ppf", "central")
 DISTURBANCES = ("none", "noise", "noise-top", "pulse", "base", "custom")
-THESIS_IFF_CABLES = [7, 8, 9, 10, 11, 12]
 
 
 @dataclass
@@ -68,31 +69,35 @@ class CtcConfig:
 
 
 @dataclass
-class LoopConfig:
-    """The vibration loop on the loop cables: force sensor -> law -> piezo strokes (the law by
-    ``Scenario.controller``: iff, dvf, ppf or central; ``tensdrake.control``).
+class FlatLoopConfig:
+    """The loop settings of earlier scenario files: one flat mapping for every law, the law named by
+    ``Scenario.controller``. Still read, then turned into that law's own settings (:func:`typed_loop`,
+    with a note); write ``loop: !IffLoop {...}`` (``!DvfLoop``, ...: ``tensdrake.control.registry``).
 
     Attributes:
-        gains: One gain for every loop, or one per loop: IFF m/s (C0 = g / (s k_s), Table 17; the thesis
-            ran 70), DVF N s/m, PPF dimensionless (< 1).
-        cables: The loop cables, 1-based (the thesis: the mid cables 7-12).
-        normaliser: ``k_s`` (IFF gain divided by the cable's specific stiffness, N) or ``none``.
-        convention: ``dissipative`` (the sign that takes energy out) or ``thesis`` (eq. 3.30 as printed,
-            which destabilises).
+        gains: One gain for every loop, or one per loop, in the unit of the controller's law.
+        cables: The loop cables, 1-based.
+        normaliser: IFF: ``k_s`` or ``none``.
+        convention: IFF: ``dissipative`` or ``thesis``.
         dvf_bandwidth_hz: DVF roll-off, Hz (0 = the law's default).
-        ppf_frequency_hz: PPF filter frequency, Hz (the first mode along the trajectory: 15.4).
+        ppf_frequency_hz: PPF filter frequency, Hz.
         ppf_damping: PPF filter damping ratio (0 = the law's default).
         gain_matrix: The central law's full gain matrix, m/s, one row per loop ([] = diag(gains)).
     """
-    gains: list[float] = field(default_factory=lambda: [70.0])   # m/s: one, or one per loop
+    gains: list[float] = field(default_factory=lambda: [70.0])   # in the unit of the controller's law
     cables: list[int] = field(default_factory=lambda: list(THESIS_IFF_CABLES))
-    normaliser: str = "k_s"            # C0 = g / (s k_s) (Table 17), or "none"
-    convention: str = "dissipative"    # or "thesis" (eq. 3.30 as printed: destabilises)
-    # the comparison laws (tensdrake.control.laws); gains mean N s/m for DVF, a number < 1 for PPF
-    dvf_bandwidth_hz: float = 0.0      # 0 = the law's default roll-off
-    ppf_frequency_hz: float = 15.4     # the filter's tuning (the first mode along the trajectory)
-    ppf_damping: float = 0.0           # 0 = the law's default
-    gain_matrix: list[list[float]] = field(default_factory=list)   # central law, m/s; [] = diag(gains)
+    normaliser: str = "k_s"
+    convention: str = "dissipative"
+    dvf_bandwidth_hz: float = 0.0
+    ppf_frequency_hz: float = 15.4
+    ppf_damping: float = 0.0
+    gain_matrix: list[list[float]] = field(default_factory=list)
+
+
+def _loop_choice():
+    """The scenario's ``loop``: one of the registered laws' settings, tagged in YAML by their class
+    (``!IffLoop``); an untagged mapping is the earlier flat form."""
+    return Union[(FlatLoopConfig, *registry.config_types())]
 
 
 MOTIONS = ("thesis", "lengths", "joints", "pose")
@@ -141,7 +146,8 @@ class Scenario:
         motion: The reference motion the CTC tracks (:class:`MotionConfig`: the thesis's, or one in cable
             lengths, joint coordinates or a platform's pose; s, m, rad).
         ctc: The computed-torque trajectory control (:class:`CtcConfig`: gains, driven cables, sampling).
-        loop: The vibration loop (:class:`LoopConfig`: gains, loop cables, the law's settings).
+        loop: The vibration loop: the settings of one loop law of ``tensdrake.control.registry`` (``!IffLoop``,
+            ``!DvfLoop``, ...: its gains in the law's own unit, the loop cables, the law's own settings).
         sensor: The force sensors of the loop cables (high-pass corner Hz, range N, noise N rms).
         piezo: The piezo stacks (half stroke range m, 0 = unlimited; bandwidth Hz).
         top_wrench: Forces and torques on the top platform (noise, pulse, sine, chirp; N, N m).
@@ -169,7 +175,7 @@ class Scenario:
     simulator: SimulatorConfig = field(default_factory=SimulatorConfig)
     ctc: CtcConfig = field(default_factory=CtcConfig)
     motion: MotionConfig = field(default_factory=MotionConfig)   # the reference the CTC tracks
-    loop: LoopConfig = field(default_factory=LoopConfig)
+    loop: _loop_choice() = field(default_factory=IffLoop)   # the loop law's settings: !IffLoop, !DvfLoop, ...
     sensor: ForceSensorConfig = field(default_factory=ForceSensorConfig)
     piezo: PiezoConfig = field(default_factory=PiezoConfig)
     top_wrench: dist.TopWrench = field(default_factory=dist.TopWrench)      # what acts on the top platform
@@ -221,6 +227,10 @@ def changed(scenario: Scenario, changes: dict, where: str) -> Scenario:
     out = replace(scenario, **objects) if objects else scenario
     if not plain:
         return out
+    loop = plain.get("loop")
+    if isinstance(loop, dict) and "_tag" not in loop and not isinstance(out.loop, FlatLoopConfig):
+        # the keys change the scenario's own loop law's settings (untagged would be the earlier flat form)
+        plain = dict(plain, loop={"_tag": "!" + type(out.loop).__name__, **loop})
     try:
         documents.check(plain, Scenario, where)
     except documents.DocumentError as e:
@@ -255,6 +265,53 @@ def assignments(items: list[str], where: str = "--set") -> dict:
             raise ScenarioError(f"{where} {key.strip()}: set twice")
         node[path[-1]] = value
     return out
+
+
+def _follow_registry() -> None:
+    # a law registered later (a user's, a test's) is a choice of the schema too: the field's type is what
+    # Drake's loader and dumper read, the annotation what the document check reads
+    Scenario.__dataclass_fields__["loop"].type = Scenario.__annotations__["loop"] = _loop_choice()
+
+
+registry.on_change(_follow_registry)
+
+
+def controllers() -> list[str]:
+    """The controller choices: none, ctc, ctc+<law> and <law> for every registered loop law."""
+    return registry.controller_names()
+
+
+def loop_law(scenario: Scenario) -> registry.LoopLaw:
+    """The registry entry of the scenario's loop settings."""
+    return registry.law_of(typed_loop(scenario).loop)
+
+
+def with_controller(scenario: Scenario, controller: str) -> Scenario:
+    """The scenario with ``controller``; a controller with another loop law gets that law's own default
+    settings on the same loop cables (a gain means something else in each law)."""
+    law = loop_law_name(controller)
+    s = typed_loop(scenario)
+    if law is not None and registry.law_of(s.loop).name != law:
+        s = replace(s, loop=registry.law(law).config(cables=list(s.loop.cables)))
+    return replace(s, controller=controller)
+
+
+def typed_loop(scenario: Scenario) -> Scenario:
+    """The scenario with earlier flat loop settings turned into its loop law's own (said once, as a
+    deprecation note); a scenario with typed settings as it is."""
+    flat = scenario.loop
+    if not isinstance(flat, FlatLoopConfig):
+        return scenario
+    name = loop_law_name(scenario.controller) or "iff"
+    own = {"iff": dict(normaliser=flat.normaliser, convention=flat.convention),
+           "dvf": dict(bandwidth_hz=flat.dvf_bandwidth_hz),
+           "ppf": dict(frequency_hz=flat.ppf_frequency_hz, damping=flat.ppf_damping),
+           "central": dict(gain_matrix=[list(r) for r in flat.gain_matrix])}.get(name, {})
+    law = registry.law(name)
+    warnings.warn(f"the flat loop settings are read as the {name} law's ({law.config.__name__}); write them as "
+                  f"loop: !{law.config.__name__} {{gains: [...], cables: [...]}} (the flat form will go)",
+                  TensdrakeDeprecation, stacklevel=2)
+    return replace(scenario, loop=law.config(gains=list(flat.gains), cables=list(flat.cables), **own))
 
 
 def with_disturbance(scenario: Scenario, name: str, direction=(1.0, 0.0, 0.0)) -> Scenario:
@@ -364,7 +421,7 @@ def load_scenario(path_or_preset: str, defaults: Scenario | None = None) -> Scen
         s = yaml_load_typed(schema=Scenario, data=text, defaults=defaults or Scenario())
     except (RuntimeError, ValueError, TypeError) as e:     # what the check above does not foresee
         raise ScenarioError(f"{where}: {str(e).splitlines()[0]}") from None
-    return replace(s, structure=structure_beside(s.structure, p.parent))
+    return typed_loop(replace(s, structure=structure_beside(s.structure, p.parent)))
 
 
 def structure_beside(structure: str, folder: Path) -> str:
@@ -404,8 +461,13 @@ def _positive(value, what: str, zero_ok: bool = False) -> float:
 
 
 def check_scenario(s: Scenario) -> None:
-    if s.controller not in CONTROLLERS:
-        raise ScenarioError(f"controller {s.controller!r}: use one of {', '.join(CONTROLLERS)}")
+    if s.controller not in controllers():
+        raise ScenarioError(f"controller {s.controller!r}: use one of {', '.join(controllers())}")
+    law, name = loop_law_name(s.controller), registry.law_of(typed_loop(s).loop).name
+    if law is not None and law != name:
+        raise ScenarioError(f"controller {s.controller} runs the {law} law, but loop holds the {name} law's settings: "
+                            f"give loop: !{registry.law(law).config.__name__} {{...}} (or controller "
+                            f"{s.controller.replace(law, name)})")
     if s.disturbance not in DISTURBANCES:
         raise ScenarioError(f"disturbance {s.disturbance!r}: use one of {', '.join(DISTURBANCES)}")
     try:
@@ -420,10 +482,10 @@ def check_scenario(s: Scenario) -> None:
     _positive(s.log_period, "log period")
     _positive(s.ctc.sample_period, "CTC sample period", zero_ok=True)
     _positive(s.ctc.amplitude, "CTC reference amplitude", zero_ok=True)
-    checks.per_loop(s.loop.gains, None, "loop gains", ScenarioError)   # >= 0: each law's sign is its own
-    if s.loop.normaliser not in ("k_s", "none"):
-        raise ScenarioError(f"loop normaliser {s.loop.normaliser!r}: use 'k_s' or 'none'")
     try:
+        check = getattr(typed_loop(s).loop, "check", None)
+        if check is not None:
+            check()
         CtcGains(s.ctc.kp, s.ctc.ki, s.ctc.kd)
         s.sensor.check()
         s.piezo.check()
@@ -457,8 +519,9 @@ def check_motion(m: MotionConfig) -> None:
 
 
 def loop_law_name(controller: str) -> str | None:
+    """The loop law a controller runs (None: the CTC alone, or none)."""
     law = controller.split("+")[-1]
-    return law if law in LOOP_LAWS else None
+    return law if law in registry.names() else None
 
 
 def uses_ctc(controller: str) -> bool:

@@ -44,7 +44,7 @@ from pydrake.math import BsplineBasis
 from pydrake.trajectories import BsplineTrajectory
 
 from tensdrake import cable_law
-from tensdrake.control import laws
+from tensdrake.control import registry
 from tensdrake.io import dump_yaml
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError, Tensegrity
@@ -53,7 +53,7 @@ from tensdrake.systems.actuators.piezo import add_piezos
 from tensdrake.systems.cable_visuals import CableVisuals, frame_view
 from tensdrake.systems.controllers.computed_torque import (ComputedTorqueController, ControllerSettingError, CtcGains,
                                                            replay_rest_lengths)
-from tensdrake.systems.controllers.iff import controller_block, iff_law, piezo_cables
+from tensdrake.systems.controllers.iff import controller_block, piezo_cables
 from tensdrake.systems.controllers.loop import add_fused_loop, fusable
 from tensdrake.systems.faults import add_cable_snaps, add_piezo_faults, add_sensor_faults, check_faults
 from tensdrake.systems.reference_ghost import ReferenceGhost
@@ -63,7 +63,7 @@ from tensdrake.systems.trajectory_source import ReferenceTrajectorySource, build
 from .disturbances import driven_base_plant
 from .equilibrium import home_rest_lengths
 from .plant import add_cables, add_generalized_forces, build_plant, platform_shape
-from .scenario import (MotionConfig, Scenario, ScenarioError, check_scenario, has_base_motion, has_top_wrench, loop_law_name, scenario_model,
+from .scenario import (MotionConfig, Scenario, ScenarioError, check_scenario, has_base_motion, has_top_wrench, loop_law_name, scenario_model, typed_loop,
                        uses_ctc)
 from .trajectory_loads import motion_from_config
 
@@ -184,6 +184,7 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
     Raises:
         ScenarioError: A setting that cannot be built, in one line naming it.
     """
+    scenario = typed_loop(scenario)
     check_scenario(scenario)
     model = scenario_model(scenario, model)
     s = scenario
@@ -280,7 +281,7 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
             raise ScenarioError(str(e)) from None
         station.loop_cables = loop
         na = len(loop)
-        law = None if open_loop else _loop_law(model, loop, s, law_name, rl)
+        law = None if open_loop else _loop_law(model, loop, s, rl)
         if law is not None and fast and fusable(law, s.sensor, s.faults, dt, open_loop):
             # a sampled loop without anything between its linear blocks: two LinearSystems (loop.py)
             fused = add_fused_loop(builder, cables.GetOutputPort("tensions"), np.array(loop) - 1, s.sensor, law,
@@ -342,29 +343,16 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
     return station
 
 
-def _loop_law(model: Tensegrity, loop: list[int], s: Scenario, law_name: str, rest_lengths: np.ndarray):
-    """The loop law's StateSpace: IFF here (tensdrake.control.iff), DVF / PPF / the centralised law from
-    tensdrake.control.laws, all with inputs y_<cable> and outputs u_<cable>."""
-    if law_name == "iff":
-        try:
-            return iff_law(model, loop, s.loop.gains, s.loop.normaliser, s.loop.convention)
-        except ControllerSettingError as e:
-            raise ScenarioError(str(e)) from None
+def _loop_law(model: Tensegrity, loop: list[int], s: Scenario, rest_lengths: np.ndarray):
+    """The loop law's StateSpace from its settings (``tensdrake.control.registry``): inputs y_<cable>,
+    outputs u_<cable>, on the loop cables' k_s and axial stiffness at the station's rest lengths."""
     idx = np.array(loop) - 1
-    names = [model.cables[i].name for i in idx]
     k_s, _, l_a00, c_a = cable_law.cable_parameters(model)
     axial = cable_law.series_stiffness(rest_lengths[idx], k_s[idx], l_a00[idx], c_a[idx])   # N/m at rest
-    g = np.atleast_1d(np.asarray(s.loop.gains, float))
+    cables = registry.LoopCables([model.cables[i].name for i in idx], k_s[idx], axial)
     try:
-        if law_name == "dvf":
-            kw = {"bandwidth_hz": s.loop.dvf_bandwidth_hz} if s.loop.dvf_bandwidth_hz > 0 else {}
-            return laws.dvf_controller(g, axial, names, **kw)
-        if law_name == "ppf":
-            kw = {"damping": s.loop.ppf_damping} if s.loop.ppf_damping > 0 else {}
-            return laws.ppf_controller(g, axial, s.loop.ppf_frequency_hz, names, **kw)
-        G = np.asarray(s.loop.gain_matrix, float) if s.loop.gain_matrix else np.diag(np.broadcast_to(g, len(loop)))
-        return laws.central_controller(G, k_s[idx], names)
-    except ValueError as e:
+        return registry.build(s.loop, cables)
+    except ControllerSettingError as e:
         raise ScenarioError(str(e)) from None
 
 

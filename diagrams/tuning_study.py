@@ -19,8 +19,8 @@ from tqdm.auto import tqdm
 
 from tensdrake import checks, documents
 from tensdrake.catalog import THESIS_STRUCTURE
-from tensdrake.control import tuning_plots
-from tensdrake.control.tuning import LAWS, LoopTensions
+from tensdrake.control import registry, tuning_plots
+from tensdrake.control.tuning import LoopTensions
 from tensdrake.control.tuning_report import (PERTURBATIONS, Search, compare, make_law, perturbed_model, problem_of,
                                              report, robustness, trajectory_stroke_report, tune_law,
                                              with_nominal_normalisation)
@@ -32,6 +32,8 @@ from tensdrake.trajectory import held_pose_note
 from .inverse_dynamics import InverseDynamics
 from .placement_data import with_piezo_cables
 from .plant_study import THESIS_TIMES, check_times, check_vibration_structure, read_plants
+from .scenario import load_scenario, preset_names
+from .simulation import structure_scenario
 from .station import _reference_at, reference_tables
 from .station_linearization import ctc_loop_plants
 from .trajectory_loads import reference_motion
@@ -74,8 +76,7 @@ class TuningStudy:
 
 def check_study(st: TuningStudy) -> None:
     """One line naming the first setting that cannot be used (before any plant is linearised)."""
-    if st.law not in LAWS:
-        raise TuningError(f"law {st.law!r}: use one of {', '.join(LAWS)}")
+    registry.family(st.law)        # a tuner's name, or a loop law's
     if st.method not in METHODS:
         raise TuningError(f"method {st.method!r}: use one of {', '.join(METHODS)}")
     if st.hold not in HOLDS:
@@ -266,9 +267,6 @@ def run_study(model: Tensegrity, study: TuningStudy) -> dict:
     return data
 
 
-CONTROLLERS = {"single": "ctc+iff", "multi": "ctc+iff", "central": "ctc+central", "dvf": "ctc+dvf", "ppf": "ctc+ppf"}
-
-
 def tuned_scenario(structure: str, model: Tensegrity, study: TuningStudy, data: dict) -> tuple:
     """A station scenario that runs the law a study tuned: the preset that runs ``structure`` (else its
     own scenario: :func:`~tensdrake.diagrams.simulation.structure_scenario`), the CTC with the tuned
@@ -288,8 +286,6 @@ def tuned_scenario(structure: str, model: Tensegrity, study: TuningStudy, data: 
     Raises:
         TuningError: The search returned no gains, or the study compared every law.
     """
-    from .scenario import load_scenario, preset_names
-    from .simulation import structure_scenario
     if study.compare:
         raise TuningError("scenario_out: a scenario runs one law; tune one law (not compare)")
     if not data.get("feasible") or data.get("gains") is None:
@@ -299,12 +295,9 @@ def tuned_scenario(structure: str, model: Tensegrity, study: TuningStudy, data: 
     presets = [p for p in preset_names() if load_scenario(p).structure == structure]
     base = load_scenario("thesis" if "thesis" in presets else presets[0]) if presets else structure_scenario(structure, model)
     g = [float(x) for x in data["gains"]]
-    loop = {"cables": cables, "gains": g if study.law != "central" else [g[0]]}
-    if study.law == "central":
-        loop["gain_matrix"] = data["gain_matrix"]
-    if study.law == "ppf":
-        loop.update(ppf_frequency_hz=data["law_settings"]["filter_Hz"], ppf_damping=data["law_settings"]["filter_damping"])
-    changes = {"controller": CONTROLLERS[study.law], "loop": loop,
+    law = registry.family(study.law)[0]
+    loop = law.tuned_settings(law.config(cables=cables, gains=g), data)
+    changes = {"controller": f"ctc+{law.name}", "loop": loop,
                "sensor": {"highpass_hz": float(study.highpass_hz) if study.with_highpass else 0.0},
                "note": f"tuned by tensdrake tune {structure} --plant {study.plant} --law {study.law}"
                        f"{' --with-highpass' if study.with_highpass else ''}: gains {', '.join(f'{x:.5g}' for x in g[:6])}"

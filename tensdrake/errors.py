@@ -43,3 +43,7 @@ class ExperimentError(TensdrakeError):
 class RunFailure(TensdrakeError, RuntimeError):
     """A run that could not finish with these settings (it left the physical range): the message says
     when and what to change. Also a ``RuntimeError``: the input was valid, its outcome was not."""
+
+
+class TensdrakeDeprecation(FutureWarning):
+    """A setting that still works and will go: the note says what to write instead."""

@@ -8,7 +8,7 @@ import re
 import pytest
 
 from tensdrake.diagrams.experiments.run import RunResult, run
-from tensdrake.diagrams.scenario import CtcConfig, LoopConfig, Scenario
+from tensdrake.diagrams.scenario import CentralLoop, CtcConfig, DvfLoop, FlatLoopConfig, IffLoop, PpfLoop, Scenario
 from tensdrake.diagrams.station import build_station
 
 
@@ -29,7 +29,7 @@ def _section(doc: str, name: str) -> set[str]:
     return out
 
 
-@pytest.mark.parametrize("cls", [Scenario, LoopConfig, CtcConfig, RunResult])
+@pytest.mark.parametrize("cls", [Scenario, IffLoop, DvfLoop, PpfLoop, CentralLoop, FlatLoopConfig, CtcConfig, RunResult])
 def test_every_field_is_described(cls):
     assert _section(cls.__doc__, "Attributes") >= {f.name for f in dataclasses.fields(cls)}
 

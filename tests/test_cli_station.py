@@ -14,7 +14,9 @@ REQUIRED = ("sim_time_s", "wall_s", "max_tracking_error_m", "max_tracking_error_
 
 
 def test_cli_choices_are_the_stations():
-    assert set(cmd_simulate.CONTROLLERS) == set(scenario.CONTROLLERS)
+    from tensdrake.cli import build_parser
+    sim = next(a for a in build_parser()._actions if a.dest == "command").choices["simulate"]
+    assert next(a for a in sim._actions if a.dest == "controller").choices == scenario.controllers()
     assert set(cmd_simulate.DISTURBANCES) == set(scenario.DISTURBANCES) - {"custom"}
     assert set(cmd_simulate.PRESETS) == set(scenario.preset_names())
 
@@ -45,7 +47,7 @@ def test_thesis_preset_run_writes_everything_and_reproduces_from_its_scenario(tm
 
 @pytest.mark.parametrize("extra, what", [
     (["--preset", "thesis", "--scenario", "x.yaml"], "not both"),
-    (["--gain", "-1"], "loop gains must be finite and >= 0"),
+    (["--gain", "-1"], "IFF gains must be finite and >= 0"),
     (["--scenario", "missing.yaml"], "does not exist"),
     (["--scenario", "notes.txt"], "--scenario"),
     (["--controller", "ctc", "--perturb", "0.01"], "--perturb"),

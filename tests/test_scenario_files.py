@@ -16,9 +16,9 @@ from tensdrake.documents import check, fields, parse
 
 @pytest.mark.parametrize("text, says", [
     ("ctc:\n  kp: fast\n", "ctc.kp must be a number, got 'fast'"),
-    ("loop:\n  gains: seventy\n", "loop.gains must be a list such as [70.0], got 'seventy'"),
-    ("loop:\n  gains: [70, fast]\n", "loop.gains[1] must be a number, got 'fast'"),
-    ("loop:\n  cables: [7, 8.5]\n", "loop.cables[1] must be a whole number, got 8.5"),
+    ("loop: !IffLoop\n  gains: seventy\n", "loop.gains must be a list such as [70.0], got 'seventy'"),
+    ("loop: !IffLoop\n  gains: [70, fast]\n", "loop.gains[1] must be a number, got 'fast'"),
+    ("loop: !IffLoop\n  cables: [7, 8.5]\n", "loop.cables[1] must be a whole number, got 8.5"),
     ("bilateral: maybe\n", "bilateral must be true or false, got 'maybe'"),
     ("structure: [manipulator]\n", "structure must be a word (text), got a list"),
     ("ctc: 300\n", "ctc must be a mapping of its settings (kp, ki, kd"),
@@ -66,7 +66,7 @@ def test_what_tensdrake_writes_passes_the_check(tmp_path):
 def test_drake_accepts_what_the_check_accepts(tmp_path):
     # YAML 1.1 reads 1e-4 (no dot) as a string; Drake's loader takes it as a number, so does the check
     f = tmp_path / "s.yaml"
-    f.write_text("plant:\n  time_step: 1e-4\nloop:\n  gains: [70]\nbilateral: false\n")
+    f.write_text("plant:\n  time_step: 1e-4\nloop: !IffLoop\n  gains: [70]\nbilateral: false\n")
     s = load_scenario(str(f))
     assert s.plant.time_step == 1e-4 and s.loop.gains == [70.0] and s.bilateral is False
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tensdrake.diagrams.experiments.run import run
-from tensdrake.diagrams.scenario import CtcConfig, LoopConfig, Scenario, ScenarioError, load_scenario, preset_names, save_scenario
+from tensdrake.diagrams.scenario import CtcConfig, IffLoop, Scenario, ScenarioError, load_scenario, preset_names, save_scenario
 from tensdrake.diagrams.station import build_station
 from tensdrake.systems.actuators.piezo import PiezoConfig
 from tensdrake.systems.sensors.force import ForceSensorConfig
@@ -17,7 +17,7 @@ THESIS_CTC_CABLES = [1, 2, 3, 4, 5, 6, 13, 14, 15, 16, 17, 18]
 
 def test_scenario_round_trips_through_typed_yaml(tmp_path):
     s = Scenario(controller="ctc+iff", duration=0.25, ctc=CtcConfig(kp=200.0, cables=[1, 2], sample_period=5e-4),
-                 loop=LoopConfig(gains=[1.0, 2.0]), sensor=ForceSensorConfig(highpass_hz=3.0, noise_rms_N=0.1),
+                 loop=IffLoop(gains=[1.0, 2.0]), sensor=ForceSensorConfig(highpass_hz=3.0, noise_rms_N=0.1),
                  piezo=PiezoConfig(half_range=3e-5), seed=7, note="a test")
     path = tmp_path / "s.yaml"
     save_scenario(s, path)
@@ -101,11 +101,11 @@ def test_replay_applies_the_law_along_the_reference_open_loop():
     (dict(controller="ctc", ctc=CtcConfig(cables=[0, 19])), "CTC cables"),
     (dict(controller="ctc", ctc=CtcConfig(hold="ramp")), "CTC hold"),
     (dict(controller="ctc+iff", ctc=CtcConfig(cables=[7, 1])), "driven by both"),
-    (dict(controller="iff", loop=LoopConfig(cables=[1, 7])), "cable 1 of manipulator is not a piezo cable"),
-    (dict(controller="iff", loop=LoopConfig(cables=[7, 7])), "twice"),
-    (dict(controller="iff", loop=LoopConfig(gains=[-70.0])), "gains"),
-    (dict(controller="iff", loop=LoopConfig(gains=[1.0, 2.0])), "give one, or one per loop"),
-    (dict(controller="iff", loop=LoopConfig(convention="magic")), "convention"),
+    (dict(controller="iff", loop=IffLoop(cables=[1, 7])), "cable 1 of manipulator is not a piezo cable"),
+    (dict(controller="iff", loop=IffLoop(cables=[7, 7])), "twice"),
+    (dict(controller="iff", loop=IffLoop(gains=[-70.0])), "gains"),
+    (dict(controller="iff", loop=IffLoop(gains=[1.0, 2.0])), "give one, or one per loop"),
+    (dict(controller="iff", loop=IffLoop(convention="magic")), "convention"),
     (dict(sensor=ForceSensorConfig(highpass_hz=-5.0)), "highpass_hz"),
     (dict(sensor=ForceSensorConfig(range_N=-1.0)), "range_N"),
     (dict(sensor=ForceSensorConfig(highpass_zeta=0.0)), "highpass_zeta"),

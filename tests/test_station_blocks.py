@@ -8,7 +8,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Linearize
 
 from tensdrake.diagrams.experiments.run import run
-from tensdrake.diagrams.scenario import LoopConfig, Scenario
+from tensdrake.control import registry
+from tensdrake.diagrams.scenario import IffLoop, Scenario
 from tensdrake.diagrams.station import build_station
 from tensdrake.systems.actuators.piezo import PiezoConfig, add_piezos, saturated_samples
 from tensdrake.systems.controllers.computed_torque import ControllerSettingError
@@ -126,7 +127,7 @@ def test_collocated_iff_only_dissipates(convention, sign):
     v0 = np.zeros(18)
     v0[-3] = 0.05
     s = Scenario(controller="iff", duration=0.03, initial_v=v0.tolist(),
-                 loop=LoopConfig(gains=[70.0], convention=convention),
+                 loop=IffLoop(gains=[70.0], convention=convention),
                  sensor=ForceSensorConfig(highpass_hz=0.0, range_N=0.0), piezo=PiezoConfig(half_range=0.0))
     r = run(build_station(s), progress=False)
     p = r.series["power"].sum(axis=1)
@@ -171,7 +172,7 @@ def test_comparison_laws_run_in_the_station():
     v0[-3] = 0.05
     runs = {}
     for law, g in (("iff", [70.0]), ("central", [70.0]), ("dvf", [20.0]), ("ppf", [0.3])):
-        s = Scenario(controller=law, duration=0.02, initial_v=v0.tolist(), loop=LoopConfig(gains=g),
+        s = Scenario(controller=law, duration=0.02, initial_v=v0.tolist(), loop=registry.law(law).config(gains=g),
                      sensor=ForceSensorConfig(highpass_hz=0.0, range_N=0.0), piezo=PiezoConfig(half_range=0.0))
         runs[law] = run(build_station(s), progress=False)
     a, b = runs["iff"].series["q"], runs["central"].series["q"]

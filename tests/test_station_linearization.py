@@ -13,7 +13,7 @@ import pytest
 from pydrake.systems.framework import InputPortIndex, OutputPortIndex
 from pydrake.systems.primitives import Linearize
 
-from tensdrake.diagrams.scenario import LoopConfig, Scenario
+from tensdrake.diagrams.scenario import IffLoop, Scenario
 from tensdrake.diagrams.station import build_station
 from tensdrake.diagrams.vibration_plants import operating_point, vibration_plant
 from pydrake.multibody.plant import MultibodyPlantConfig
@@ -37,7 +37,7 @@ def setting():
 
 def _station(m, op, gain, open_loop):
     s = Scenario(controller="iff", plant=MultibodyPlantConfig(time_step=0.0), rest_lengths=op.rest_lengths.tolist(),
-                 loop=LoopConfig(gains=[gain]), sensor=ForceSensorConfig(highpass_hz=5.0, range_N=0.0),
+                 loop=IffLoop(gains=[gain]), sensor=ForceSensorConfig(highpass_hz=5.0, range_N=0.0),
                  piezo=PiezoConfig(half_range=0.0))
     return build_station(s, model=m, open_loop=open_loop, fast=False)
 

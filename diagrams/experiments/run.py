@@ -292,7 +292,7 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
         if law is not None:
             # measured: ctc+dvf at 2000 N s/m diverges at 1e-4 and 2e-5 s alike (README, station section)
             hint += (f"{';' if hint else ''} or a {law} gain outside its stable range, which diverges at any step "
-                     f"(`tensdrake tune manipulator --plant pa2 --law {'single' if law == 'iff' else law} "
+                     f"(`tensdrake tune manipulator --plant pa2 --law {law} "
                      f"--with-highpass --with-ctc`)")
         if monitor is None:
             raise RunError(f"{model.name}: the run diverged at t = {context.get_time():.4g} s{hint} (drake: {drake})",

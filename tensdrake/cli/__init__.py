@@ -16,8 +16,9 @@ import os
 import pkgutil
 import re
 import sys
+import warnings
 
-from ..errors import TensdrakeError
+from ..errors import TensdrakeDeprecation, TensdrakeError
 from .common import check_outputs
 
 # A value that starts like a negative number (-1, -1e-4, -.5, -inf, -nan, -1,2) is a value, not a
@@ -62,6 +63,20 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    with warnings.catch_warnings():
+        # a deprecated setting still works: one line saying what to write instead
+        warnings.showwarning = lambda message, category, *rest, **kw: _note(args.command, message, category, *rest)
+        return _run(args)
+
+
+def _note(command, message, category, *rest):
+    if issubclass(category, TensdrakeDeprecation):
+        print(f"tensdrake {command}: note: {message}", file=sys.stderr)
+    else:
+        sys.stderr.write(warnings.formatwarning(message, category, *rest[:2]))
+
+
+def _run(args) -> int:
     try:
         check_outputs(args)   # an unwritable output fails now, not after a long run
         code = int(args.func(args) or 0)

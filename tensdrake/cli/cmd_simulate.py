@@ -15,10 +15,10 @@ import math
 import sys
 import time
 
+from ..control import registry
 from .common import CLIError, add_command, add_output, cable_numbers, emit, load_structure, parse_floats, warn
 
 # the station's choices, spelled here so that --help needs no Drake import
-CONTROLLERS = ("none", "ctc", "ctc+iff", "ctc+dvf", "ctc+ppf", "ctc+central", "iff", "dvf", "ppf", "central")
 DISTURBANCES = ("none", "noise", "noise-top", "pulse", "base")
 PRESETS = ("thesis", "thesis-unlimited", "physical")   # files in tensdrake/data/scenarios
 
@@ -62,12 +62,16 @@ def register(sub):
                         "positions); 0 (default) starts at the model configuration at rest")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     g = p.add_argument_group("closed loop (chapter 8 station)")
-    g.add_argument("--controller", choices=CONTROLLERS, default=None,
-                   help="none | ctc | ctc+iff | ctc+dvf | ctc+ppf | ctc+central (or a loop law alone: iff ...)")
+    laws = registry.laws()
+    g.add_argument("--controller", choices=registry.controller_names(), default=None,
+                   help="none | ctc | " + " | ".join(f"ctc+{law.name}" for law in laws) + " (or a loop law alone: "
+                        + ", ".join(law.name for law in laws) + "); another law than the scenario's starts from its "
+                        "own default settings on the same loop cables")
     g.add_argument("--disturbance", choices=DISTURBANCES, default=None,
                    help="noise (Table 19: top wrench and base motion), noise-top, pulse (148 N, +x), base, none")
     g.add_argument("--gain", type=float, default=None, metavar="G",
-                   help="loop gain g in m/s, one for every loop (IFF: C0 = g / (s k_s)); thesis g = 70")
+                   help="loop gain g, one for every loop, in the law's unit ("
+                        + ", ".join(f"{law.name}: {law.units}" for law in laws) + "); IFF: C0 = g / (s k_s), thesis g = 70")
     g.add_argument("--preset", choices=PRESETS, default=None,
                    help="a scenario shipped with the package: thesis (bilateral, g = 70, 5 Hz high-pass, +-60 um "
                         "stroke limit), thesis-unlimited (the same without the limit: the thesis's model) or "
@@ -284,7 +288,7 @@ def _scenario(args, model=None):
     the flags set (recorded in summary.json)."""
     from dataclasses import replace
 
-    from tensdrake.diagrams.scenario import with_disturbance
+    from tensdrake.diagrams.scenario import with_controller, with_disturbance
     if args.perturb:
         raise CLIError("--perturb is for passive runs; a scenario sets its start with initial_q")
     s, source = _base_scenario(args, model)
@@ -298,7 +302,7 @@ def _scenario(args, model=None):
     if args.log_period is not None:
         s, flags["log_period"] = replace(s, log_period=args.log_period), args.log_period
     if args.controller is not None:
-        s, flags["controller"] = replace(s, controller=args.controller), args.controller
+        s, flags["controller"] = with_controller(s, args.controller), args.controller
     if args.disturbance is not None:
         s, flags["disturbance"] = with_disturbance(s, args.disturbance), args.disturbance
     sizes = {k: getattr(args, k) for k in ("pulse_amplitude", "pulse_start", "pulse_duration", "noise_rms",

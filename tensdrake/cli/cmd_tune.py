@@ -6,20 +6,23 @@ from its file; the synthesis ``tensdrake.control.tuning``); this command parses,
 
 from __future__ import annotations
 
+from ..control import registry
 from .common import CLIError, add_command, add_output, cable_numbers, emit, load_structure, parse_floats, warn
 
 THESIS_TIMES = "0.5,0.75,1.0,1.25,1.5"   # Table 16: 0, T/4, T/2, 3T/4, T of the ch. 8 trajectory
-COMPARED = ("single", "multi", "dvf", "ppf", "central")
 
 
 def register(sub):
+    laws = registry.laws()
+    searches = registry.family_names()
     p = add_command(sub, "tune", "H-infinity-optimal vibration-control gains over the operating points of P_a1/P_a2 "
                                  "(thesis ch. 8.2, Tables 17 and 18), stability stated at every operating point", run)
     p.add_argument("--plant", choices=["pa1", "pa2"], default="pa1", help="pa1: with base excitation w2; pa2: without")
-    p.add_argument("--law", choices=list(COMPARED), default="single",
-                   help="single / multi: decentralised IFF, one gain or one per loop (Table 17); dvf: direct velocity "
-                        "feedback; ppf: positive position feedback (eq. 3.31); central: a full IFF gain matrix (LQ, "
-                        "eqs. 3.2-3.7)")
+    p.add_argument("--law", choices=searches + [law.name for law in laws if law.name not in searches], default="single",
+                   help="; ".join(f"{' / '.join(law.families)}: {law.summary}" + (", one gain or one per loop"
+                                                                                  if len(law.families) > 1 else "")
+                                  for law in laws) + f" (a loop law's name is its first search: "
+                        f"{', '.join(f'{law.name} = {next(iter(law.families))}' for law in laws if law.name not in searches)})")
     p.add_argument("--with-highpass", action="store_true",
                    help="the force sensor's second-order high-pass in front of the law (ch. 8.3)")
     p.add_argument("--highpass-hz", type=float, default=5.0, help="its corner frequency (default 5 Hz, zeta = 1)")
@@ -76,7 +79,7 @@ def register(sub):
                    help="also check the tuned loop on plants with the cables' stiffness and the masses +-20 %% "
                         "(linearises the structure four more times)")
     p.add_argument("--compare", action="store_true",
-                   help="every law (single, multi, dvf, ppf, central, and the thesis's two searches) side by side: "
+                   help=f"every law ({', '.join(searches)}, and the thesis's two searches) side by side: "
                         "attenuation, stability, margins, energy, complexity (and robustness with --robustness)")
 
 

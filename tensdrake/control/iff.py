@@ -59,6 +59,13 @@ def iff_controller(gains, normalisers, cables: list[str] | None = None,
                       states=[f"iff_{c}" for c in names], name="IFF")
 
 
+def from_config(config, cables) -> control.StateSpace:
+    """The station's IFF from its scenario settings (``registry.IffLoop``) on the loop ``cables``
+    (``registry.LoopCables``): normalised by each cable's k_s, or by 1 N (normaliser none)."""
+    k = cables.specific_stiffness if config.normaliser == "k_s" else np.ones(len(cables.names))
+    return iff_controller(config.gains, k, list(cables.names), config.convention)
+
+
 def power(tension, stroke_rate):
     """Power taken from the structure by the actuator, F_i d(delta_i)/dt (W), per loop (eq. 8.6 with
     this package's sign: positive when the stroke lengthens a cable under tension, i.e. dissipates)."""

@@ -46,7 +46,6 @@ from ..errors import ControllerSettingError
 
 from .filters import FORCE_HIGHPASS_HZ, FORCE_HIGHPASS_ZETA, highpass
 
-LAWS = ("iff", "dvf", "ppf", "central")
 DVF_BANDWIDTH_HZ = 1000.0     # roll-off of the elongation-rate estimate (above the first modes, below 1e4 rad/s)
 PPF_DAMPING = 0.5             # xi_f: a broad filter, as Preumont recommends for a filter that must cover a band
 
@@ -133,6 +132,30 @@ def central_controller(G, normaliser, cables: list[str] | None = None) -> contro
     return control.ss(np.zeros((n, n)), G / k[:, None], np.eye(n), np.zeros((n, n)),
                       inputs=[f"y_{c}" for c in names], outputs=[f"u_{c}" for c in names],
                       states=[f"central_{c}" for c in names], name="central")
+
+
+def dvf_from_config(config, cables) -> control.StateSpace:
+    """The station's DVF from its scenario settings (``registry.DvfLoop``), on the loop cables' axial
+    stiffness at rest."""
+    kw = {"bandwidth_hz": config.bandwidth_hz} if config.bandwidth_hz > 0 else {}
+    return dvf_controller(np.atleast_1d(np.asarray(config.gains, float)), cables.axial_stiffness, list(cables.names), **kw)
+
+
+def ppf_from_config(config, cables) -> control.StateSpace:
+    """The station's PPF from its scenario settings (``registry.PpfLoop``), on the loop cables' axial
+    stiffness at rest."""
+    kw = {"damping": config.damping} if config.damping > 0 else {}
+    return ppf_controller(np.atleast_1d(np.asarray(config.gains, float)), cables.axial_stiffness, config.frequency_hz,
+                          list(cables.names), **kw)
+
+
+def central_from_config(config, cables) -> control.StateSpace:
+    """The station's centralised IFF from its scenario settings (``registry.CentralLoop``): its gain
+    matrix, or diag(gains)."""
+    n = len(cables.names)
+    g = np.atleast_1d(np.asarray(config.gains, float))
+    G = np.asarray(config.gain_matrix, float) if config.gain_matrix else np.diag(np.broadcast_to(g, n))
+    return central_controller(G, cables.specific_stiffness, list(cables.names))
 
 
 def minimal(K: control.StateSpace, expected_removed: int | None = None) -> control.StateSpace:

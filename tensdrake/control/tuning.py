@@ -42,7 +42,7 @@ from threadpoolctl import threadpool_limits
 
 from ..errors import TuningError
 
-from . import laws as lawlib
+from . import laws as lawlib, registry
 from .iff import iff_controller
 from .lti import FrequencyResponse, LoopPlant, _peak, controller_matrices, db
 
@@ -270,7 +270,7 @@ class SinglePPF(Law):
         return d
 
 
-LAWS = {"single": SingleIFF, "multi": MultiIFF, "dvf": SingleDVF, "ppf": SinglePPF, "central": CentralIFF}
+LAWS = registry.FAMILIES   # {the tuner's name: Law subclass} of every registered loop law (single, multi, dvf, ...)
 
 
 def first_mode_hz(problem: Problem) -> float:

@@ -20,9 +20,8 @@ from tqdm.auto import tqdm
 from ..cable_law import cable_parameters, series_stiffness
 from ..errors import TuningError
 from ..model import Tensegrity
-from . import lti, tuning
+from . import lti, registry, tuning
 
-COMPARED = ("single", "multi", "dvf", "ppf", "central")   # the laws of the comparison, in its order
 
 # The robustness check's plants: every cable's specific stiffness, or every strut's and platform's mass,
 # scaled (label, stiffness factor, mass factor)
@@ -65,7 +64,8 @@ def problem_of(model: Tensegrity, plants, times, rest, variant: str, hold: str =
 
 
 def make_law(problem, name: str, highpass: bool, corner_hz: float):
-    return tuning.LAWS[name](problem, highpass=highpass, corner_hz=corner_hz)
+    """The gain search ``name`` (a tuner's name, or a loop law's: its first search) on ``problem``."""
+    return registry.family(name)[1](problem, highpass=highpass, corner_hz=corner_hz)
 
 
 def tune_law(problem, law, search: Search = Search(), as_thesis: bool = False, history=None):
@@ -188,7 +188,8 @@ def compare(problem, variant: str, search: Search = Search(), with_highpass: boo
     """Every law tuned on the same plant, one row each (the comparison table of ch. 8.2 widened), and
     the thesis's two searches; ``variants``: perturbed problems for :func:`robustness`."""
     rows = []
-    cases = [(name, with_highpass, False) for name in COMPARED] + [("single", False, True), ("multi", False, True)]
+    cases = [(name, with_highpass, False) for name in registry.family_names()] + [("single", False, True),
+                                                                                    ("multi", False, True)]
     for name, hp, as_thesis in tqdm(cases, desc="laws", unit="law", file=sys.stderr, disable=None):
         law = make_law(problem, name, hp, corner_hz)
         result = tune_law(problem, law, search, as_thesis)

@@ -31,7 +31,7 @@ ctc:
   t_max: 0.0               # 0 = no upper bound
   amplitude: 1.0           # x the thesis motion (joint space from this home: top 0.34 m sideways at the peak)
   drive_loop_cables: true
-loop:
+loop: !IffLoop
   gains: [70.0]
   cables: [7, 8, 9, 10, 11, 12]
   normaliser: k_s

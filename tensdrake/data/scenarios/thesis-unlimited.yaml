@@ -24,7 +24,7 @@ ctc:
   invert_at: reference
   loop_strokes: ignored    # 'compensated': the CTC counts the IFF strokes (does not prevent the collapse)
   replay: false
-loop:
+loop: !IffLoop
   gains: [70.0]            # m/s, g_mod of ch. 8.3 (the H-inf optimum 25.58e3 collapsed the structure);
                            # without the stroke limit the largest gain whose strokes along the motion stay
                            # within 60 um is 31.8 (tensdrake tune ... --trajectory-stroke 60)
