@@ -150,3 +150,14 @@ def test_the_flat_loop_settings_of_earlier_files_are_read_with_a_note(tmp_path, 
 def test_a_controller_and_settings_of_different_laws_are_refused():
     with pytest.raises(ValueError, match="runs the dvf law, but loop holds the iff law's settings"):
         scen.check_scenario(scen.Scenario(controller="ctc+dvf"))
+
+
+def test_loop_keys_changed_by_name_stay_the_laws_own(recwarn):
+    """``with_(loop={...})`` and ``--set loop.KEY=...`` change the scenario's own law's settings (an
+    untagged mapping would otherwise be the earlier flat form, every other key at its default)."""
+    s = scen.load_scenario("thesis").with_(loop={"cables": [7, 8, 9], "convention": "thesis"})
+    s = s.with_(loop={"gains": [120.0]})
+    assert s.loop == registry.IffLoop(gains=[120.0], cables=[7, 8, 9], convention="thesis")
+    d = scen.with_controller(s, "ctc+dvf").with_(loop={"bandwidth_hz": 300.0})
+    assert d.loop == registry.DvfLoop(cables=[7, 8, 9], bandwidth_hz=300.0)
+    assert not [w for w in recwarn if "flat loop settings" in str(w.message)]

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-
 import numpy as np
 
-from .common import CLIError, add_command, emit, load_structure
+from .common import add_command, emit, load_structure
 
 POSES = ("home", "settled")
 
