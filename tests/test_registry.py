@@ -104,14 +104,17 @@ def test_simulate_runs_the_new_law_and_writes_it_in_its_scenario(leaky, tmp_path
     assert not np.array_equal(a["strokes"], c["strokes"])      # the leak changes the strokes
 
 
-def test_tune_tunes_it_alone_and_in_the_comparison(leaky, plant_file, capsys):
-    """Through the tuner: its search alone (a stable optimum with the force high-pass, its report), and
-    a row of the comparison of every law."""
+def test_tune_tunes_it_alone_and_in_the_comparison(leaky, plant_file, capsys, tmp_path):
+    """Through the tuner: its search alone (a stable optimum with the force high-pass, its report, the
+    scenario that runs it), and a row of the comparison of every law."""
+    out = tmp_path / "tuned.yaml"
     assert main(["tune", "manipulator", "--plant", "pa2", "--plants", plant_file, "--law", "liff", "--with-highpass",
-                 "--json"]) == 0
+                 "--scenario-out", str(out), "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["law"] == "liff" and d["gain_units"] == "m/s" and d["feasible"]
     assert d["stable_at_all_operating_points"] and d["hinf_closed_dB"] < d["hinf_open_dB"]
+    tuned = scen.load_scenario(str(out))
+    assert tuned.controller == "ctc+liff" and tuned.loop == LeakyIffLoop(gains=d["gains"])
     assert main(["tune", "manipulator", "--plant", "pa2", "--plants", plant_file, "--compare", "--with-highpass",
                  "--json"]) == 0
     rows = {r["law"]: r for r in json.loads(capsys.readouterr().out)["laws"] if r["search"] != "thesis"}
