@@ -38,10 +38,11 @@ FEM_MODEL = ("FEM (ch. 7.1-7.3): nodal bars; struts elastic (EA, else 1e4 x the 
 
 
 def mode_study(model: Tensegrity, pose: str = "home", kind: str = "multibody", bilateral: bool = False,
-               time: float | None = None, hold: str | None = None) -> dict:
+               time: float | None = None, hold: str | None = None, scenario: str | None = None) -> dict:
     """The modes of ``model`` at ``pose`` by the ``kind`` of model (multibody or fem), cables bilateral
     or tension-only; with ``time`` at that operating point of the ch. 8 motion instead (multibody,
-    bilateral, moving with the motion or at rest there: ``hold`` dynamics, the default, or statics)."""
+    bilateral, moving with the motion or at rest there: ``hold`` dynamics, the default, or statics);
+    ``scenario``: a scenario file whose motion it is instead."""
     if pose not in POSES:
         raise ModelError(f"pose must be one of {', '.join(POSES)} (got {pose!r})")
     if kind not in MODELS:
@@ -57,7 +58,7 @@ def mode_study(model: Tensegrity, pose: str = "home", kind: str = "multibody", b
         if kind == "fem":
             raise ModelError("the motion's operating points are for the multibody model (the FEM takes no "
                              "platforms)")
-        data = _along_trajectory(model, time, hold or "dynamics")
+        data = _along_trajectory(model, time, hold or "dynamics", scenario)
     elif kind == "fem":
         data = _fem(model, bilateral)
     else:
@@ -127,8 +128,9 @@ def _multibody(model, bilateral: bool) -> dict:
     return data
 
 
-def _along_trajectory(model, t: float, hold: str) -> dict:
-    motion = reference_motion(model)
+def _along_trajectory(model, t: float, hold: str, scenario: str | None = None) -> dict:
+    from .trajectory_loads import scenario_motion
+    motion = scenario_motion(model, scenario)
     op = operating_point(model, t, motion, hold=hold)
     # (the diagram also has a wrench input and a body-velocity output; for the modes any body will do)
     ld = LinearizationDiagram(model, op.rest_lengths, body=model.bodies[-1], bilateral=True)

@@ -62,15 +62,22 @@ def _structural_modes(p):
     return modal_analysis(np.asarray(p.A)[np.ix_(idx, idx)], len(idx) // 2)
 
 
-def plant_study(model: Tensegrity, variant: str = "pa1", times=THESIS_TIMES, hold: str = "dynamics") -> PlantStudy:
-    """P_a1 / P_a2 of ``model`` at ``times`` along the ch. 8 motion from its home, the operating points
-    moving with it (``hold`` dynamics) or at rest (statics), and the open-loop H-inf figures."""
+def plant_study(model: Tensegrity, variant: str = "pa1", times=THESIS_TIMES, hold: str = "dynamics",
+                body: str = "", scenario: str | None = None) -> PlantStudy:
+    """P_a1 / P_a2 of ``model`` at ``times`` along the ch. 8 motion from its home (or a scenario file's
+    motion, at its start and quarter periods when ``times`` is Table 16's), the operating points moving
+    with it (``hold`` dynamics) or at rest (statics), and the open-loop H-inf figures; ``body``: the
+    plant's disturbed and performance body (default the top platform)."""
+    from .trajectory_loads import scenario_motion
+    check_vibration_structure(model, body or None)
+    motion = scenario_motion(model, scenario)   # the ch. 8 motion from this structure's home without one
+    if scenario and tuple(times) == THESIS_TIMES:
+        tr = motion.trajectory
+        times = tuple(float(tr.t0 + k * tr.period / 4) for k in range(5))
     times = check_times(times)
-    check_vibration_structure(model)
     start = time.perf_counter()
-    motion = reference_motion(model)   # the ch. 8 motion from this structure's home
     ops = [operating_point(model, t, motion, hold) for t in times]
-    plants = [vibration_plant(model, op, variant) for op in ops]
+    plants = [vibration_plant(model, op, variant, body or None) for op in ops]
     per_op = [hinf(disturbance_channels(p)) for p in plants]
     modes = [_structural_modes(p) for p in plants]
     total_db, peak_hz = hinf(disturbance_channels(assemble(plants)))

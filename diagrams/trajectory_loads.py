@@ -170,3 +170,13 @@ def motion_from_config(model: Tensegrity, config, amplitude_scale: float = 1.0):
         platform = body if body in {p.name for p in model.platforms} else None
     return CoordinateMotion(model, RaisedCosine(full, om, float(c.start), t_end), platform=platform,
                             label=f"{c.kind} motion")
+
+
+def scenario_motion(model: Tensegrity, scenario: str | None):
+    """The motion of a scenario file (its ``motion`` section, scaled by its ``ctc.amplitude``) on ``model``;
+    the chapter-8 motion (:func:`reference_motion`) without one."""
+    if not scenario:
+        return reference_motion(model)
+    from .scenario import load_scenario
+    s = load_scenario(scenario)
+    return motion_from_config(model, s.motion, s.ctc.amplitude)

@@ -107,7 +107,8 @@ def check_study(st: TuningStudy) -> None:
 
 
 def tuning_problem(model: Tensegrity, variant: str = "pa1", times=THESIS_TIMES, hold: str = "dynamics",
-                   with_ctc: bool = False, plants_file: str | None = None, body: str = "", motion=None):
+                   with_ctc: bool = False, plants_file: str | None = None, body: str = "", motion=None,
+                   ctc_scenario=None):
     """The tuning problem (and its description): the vibration plants of ``model`` linearised now (at
     ``times`` along the motion, moving with it or at rest; or at the model's home with ``hold`` model;
     or inside the closed CTC with ``with_ctc``), or read from ``plants_file``. ``body``: the plant's
@@ -119,7 +120,7 @@ def tuning_problem(model: Tensegrity, variant: str = "pa1", times=THESIS_TIMES, 
                           "plant pa2, without a plant file")
     if with_ctc:
         times = check_times(times)
-        plants, st = ctc_loop_plants(times, model=model)
+        plants, st = ctc_loop_plants(times, scenario=ctc_scenario, model=model)
         rest = [st.rest_lengths] * len(times)
         hold = "CTC closed (thesis station, continuous), at the reference state"
     elif plants_file:
@@ -147,14 +148,17 @@ def motion_times(motion) -> tuple[float, ...]:
     return tuple(float(tr.t0 + k * tr.period / 4) for k in range(5))
 
 
-def reference_loop_tensions(model: Tensegrity, cables, step: float = TRAJECTORY_STEP_S) -> LoopTensions:
+def reference_loop_tensions(model: Tensegrity, cables, step: float = TRAJECTORY_STEP_S, scenario=None) -> LoopTensions:
     """The loop cables' tensions along the reference the station's CTC follows (its tables), by inverse
     dynamics (minimum-norm tensions; unique for the thesis manipulator): what perfect tracking asks."""
     names = [c.name for c in model.cables]
     idx = [names.index(c) for c in cables]
-    at = _reference_at(ReferenceTrajectorySource(tables=reference_tables(model)))
+    # the reference the station's CTC follows: the scenario's motion, the ch. 8 motion without one
+    amplitude, config = (scenario.ctc.amplitude, scenario.motion) if scenario is not None else (1.0, None)
+    tables = reference_tables(model, amplitude, config)
+    at = _reference_at(ReferenceTrajectorySource(tables=tables))
     inv = InverseDynamics(model)
-    tr = reference_motion(model).trajectory
+    tr = tables.motion.trajectory
     end = tr.t_end if tr.t_end is not None else tr.t0 + tr.period
     times = np.arange(0.0, end + 0.5 * step, step)
     F = np.array([inv.tensions(*at(t))[idx] for t in tqdm(times, desc="loop tensions along the reference",
@@ -216,12 +220,8 @@ def scenario_noise_rms(scenario: str) -> float:
 
 def study_motion(model: Tensegrity, scenario: str | None):
     """The motion of a scenario file (its ``motion`` section and amplitude), None without one."""
-    if not scenario:
-        return None
-    from .scenario import load_scenario
-    from .trajectory_loads import motion_from_config
-    s = load_scenario(scenario)
-    return motion_from_config(model, s.motion, s.ctc.amplitude)
+    from .trajectory_loads import scenario_motion
+    return scenario_motion(model, scenario) if scenario else None
 
 
 def run_study(model: Tensegrity, study: TuningStudy) -> dict:
@@ -235,8 +235,10 @@ def run_study(model: Tensegrity, study: TuningStudy) -> dict:
     run_tensions = read_run_tensions(study.loop_tensions, model) if study.loop_tensions else None  # before any work
     motion = study_motion(model, study.scenario) if study.hold != "model" and not study.plants else None
     times = motion_times(motion) if motion is not None and tuple(study.times) == THESIS_TIMES else study.times
+    from .scenario import load_scenario
+    own = load_scenario(study.scenario) if study.scenario else None
     problem, plant_info = tuning_problem(model, study.plant, times, study.hold, study.with_ctc, study.plants,
-                                         study.body, motion)
+                                         study.body, motion, own)
     problem.intensity = scenario_intensity(study.scenario)
     if problem.intensity is not None:
         plant_info["noise"] = (f"the scenario's top-wrench noise, {problem.intensity['w1']:.3g} N^2 s per channel "
@@ -254,7 +256,7 @@ def run_study(model: Tensegrity, study: TuningStudy) -> dict:
     history = None
     if study.trajectory_stroke_um is not None:
         history = (run_loop_tensions(run_tensions, study.loop_tensions, model, problem.cables) if study.loop_tensions
-                   else reference_loop_tensions(model, problem.cables))
+                   else reference_loop_tensions(model, problem.cables, scenario=own))
     result = tune_law(problem, law, study.search, study.as_thesis, history)
     data = report(problem, law, result, study.plant, thesis)
     if history is not None:

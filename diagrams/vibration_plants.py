@@ -292,11 +292,12 @@ def _without_still_directions(model, kin, sq, q_full, N, M, A, B, C, states, u_c
     # body's own axis would spin it freely (a pole at 0 on the w -> z channel), which no control changes:
     # it is left out with the spin, and said (the dropped states' names)
     rel = lambda X, ref: np.abs(X).max() / max(np.abs(ref).max(), 1e-300) if X.size else 0.0   # noqa: E731
-    coupled = max(rel(At[np.ix_(keep, drop)], At), rel(At[np.ix_(drop, keep)], At),
-                  rel(Bt[np.ix_(drop, u_cols)], B), rel(Ct[np.ix_(y_rows, drop)], C))
-    if coupled > 1e-6:
+    hidden = max(rel(At[np.ix_(keep, drop)], At), rel(Ct[:, drop], C))       # acts on nothing, seen by nothing
+    apart = max(rel(At[np.ix_(keep, drop)], At), rel(At[np.ix_(drop, keep)], At),
+                rel(Bt[np.ix_(drop, u_cols)], B), rel(Ct[np.ix_(y_rows, drop)], C))   # out of the loops' reach
+    if min(hidden, apart) > 1e-6:
         return A, B, C, states
-    names = [f"x_{i}" for i in range(k)] + list(states[ns:ns]) + [f"xv_{i}" for i in range(k)] + list(states[2 * ns:])
+    names = [f"q_moving{i}" for i in range(k)] + [f"v_moving{i}" for i in range(k)] + list(states[2 * ns:])
     return At[np.ix_(keep, keep)], Bt[keep], Ct[:, keep], names
 
 

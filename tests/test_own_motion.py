@@ -112,3 +112,32 @@ def test_the_plant_without_strut_spins_has_the_same_frequency_response(monkeypat
     a, b = control.frequency_response(reduced, w).fresp, control.frequency_response(full, w).fresp
     assert np.abs(a - b).max() <= 1e-6 * np.abs(b).max()
     assert np.all(np.linalg.eigvals(reduced.A).real < 0)            # no pole left at s = 0
+
+
+def test_commands_along_the_motion_take_the_scenarios(tmp_path, capsys):
+    """trajectory, modes --time and plant along a motion of one's own (--scenario): the plate at the
+    peak of its pose path, operating times at the motion's start and quarter periods."""
+    import json
+
+    from tensdrake.cli import main
+    from tensdrake.diagrams.equilibrium import settle
+    from tensdrake.io import save_yaml
+    plated, prism = tmp_path / "plated.yaml", tmp_path / "prism.yaml"
+    save_yaml(settle(catalog.load(str(PLATED))).model, plated)
+    save_yaml(settle(catalog.load(str(PRISM3))).model, prism)
+    f = tmp_path / "pose.yaml"
+    f.write_text(f"structure: {plated}\nmotion: {{kind: pose, start: 0.1, period: 0.4, amplitudes: [0, 0, 0, 0, 0, 0.004]}}\n")
+    assert main(["trajectory", str(plated), "--scenario", str(f), "--time", "0.0", "--json"]) == 0
+    home = json.loads(capsys.readouterr().out)
+    assert main(["trajectory", str(plated), "--scenario", str(f), "--time", "0.3", "--json"]) == 0
+    peak = json.loads(capsys.readouterr().out)
+    assert peak["position_m"][2] - home["position_m"][2] == pytest.approx(0.004, abs=1e-12)
+    assert main(["modes", str(plated), "--scenario", str(f), "--time", "0.2", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["time_s"] == 0.2
+    g = tmp_path / "joints.yaml"
+    g.write_text(f"structure: {prism}\nmotion: {{kind: joints, start: 0.1, period: 1.0, coordinates: [J1.yaw, J2.yaw, "
+                 f"J3.yaw], amplitudes: [0.02, 0.02, 0.02]}}\n")
+    assert main(["plant", str(prism), "--plant", "pa2", "--body", "S1", "--scenario", str(g), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["operating_times_s"] == pytest.approx([0.1, 0.35, 0.6, 0.85, 1.1])
+    assert all(np.isfinite(d["hinf_dB_per_op"]))

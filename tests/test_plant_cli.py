@@ -46,7 +46,7 @@ def test_plant_bad_input(capsys):
     assert main(["plant", "manipulator", "--times", "0.5,-1"]) == 2
     assert "operating times must be >= 0" in capsys.readouterr().err
     assert main(["plant", "tower"]) == 2
-    assert "lower" in capsys.readouterr().err
+    assert "no platform on a free joint" in capsys.readouterr().err     # names the bodies to choose from (--body)
     assert main(["plant", "manipulator", "--out", "x.txt"]) == 2
 
 

@@ -20,12 +20,14 @@ def register(sub):
     p.add_argument("--hold", choices=("dynamics", "statics"), default=None,
                    help="with --time: moving with the trajectory (inverse dynamics, default) or at rest there "
                         "(inverse statics); bilateral cables either way, as the thesis")
+    p.add_argument("--scenario", metavar="FILE.yaml", default=None,
+                   help="the operating points lie on this scenario's motion (default: the chapter-8 motion)")
 
 
 def run(args):
     from tensdrake.diagrams.mode_study import mode_study
     model = load_structure(args.structure)
-    emit(args, mode_study(model, args.pose, args.model, args.bilateral, args.time, args.hold), _text)
+    emit(args, mode_study(model, args.pose, args.model, args.bilateral, args.time, args.hold, args.scenario), _text)
 
 
 def _cable_list(cables) -> str:

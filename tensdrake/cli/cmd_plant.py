@@ -19,6 +19,11 @@ def register(sub):
     p.add_argument("--hold", choices=["dynamics", "statics"], default="dynamics",
                    help="operating points moving with the trajectory, driven by inverse-dynamics rest lengths "
                         "(default, as the thesis linearised during the motion), or at rest held by inverse statics")
+    p.add_argument("--scenario", metavar="FILE.yaml", default=None,
+                   help="the operating points lie on this scenario's motion (default: the chapter-8 motion)")
+    p.add_argument("--body", default="",
+                   help="the body the disturbance acts on and whose velocity is the performance output (default: the "
+                        "platform on a free joint)")
     add_output(p, "--out", directory=False, suffixes=(".npz",),
                help="write the plant to this .npz (A, B, C, D per operating point, signal names)")
 
@@ -26,7 +31,7 @@ def register(sub):
 def run(args):
     from tensdrake.diagrams.plant_study import plant_study, write_plants
     model = load_structure(args.structure)
-    study = plant_study(model, args.plant, parse_floats(args.times, "--times"), args.hold)
+    study = plant_study(model, args.plant, parse_floats(args.times, "--times"), args.hold, args.body, args.scenario)
     data = study.data
     if args.out:
         try:
