@@ -33,7 +33,7 @@ class DemoSettings:
     seeds: int = 3                             # noise realisations per Table 20 entry
     # s per disturbance (None: the preset's whole trajectory). The noise runs end at 0.95 s, before the fold
     # at the cycle's peak: there the CTC alone leaves the trajectory under Table 19's noise in our model
-    # (README, "Nonlinear experiments"), and the deviations would measure that collapse, not the vibration.
+    # (docs/guide/experiments.md), and the deviations would measure that collapse, not the vibration.
     attenuation_duration_s: dict = field(default_factory=lambda: {"noise": 0.95, "pulse": None})
 
     @classmethod

@@ -26,7 +26,7 @@ from .vibration_plants import operating_point
 POSES = ("home",)
 MODELS = ("multibody", "fem")
 
-# What each model counts, said with its figures: the two differ by design (see README, "Modes").
+# What each model counts, said with its figures: the two differ by design (docs/guide/plant.md, "Modes: multibody vs FEM").
 MULTIBODY_MODEL = ("multibody: Drake Linearize of the continuous plant + cables; rigid struts (solid cylinders, "
                    "spin included) and platforms on the joint tree, massless cables; each taut cable adds k_s/L0 "
                    "along itself, the geometric stiffness of its tension, and damping b_s/L0; a slack cable "

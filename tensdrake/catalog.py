@@ -256,11 +256,11 @@ def manipulator() -> Tensegrity:
 # Chapter 8, prestressable: the design study of tensdrake.prestress
 # --------------------------------------------------------------------------------------------------
 
-# Found by benchmarks/prestress_joint_design.py (README, "A prestressable manipulator"): the stage pose
+# Found by benchmarks/prestress_joint_design.py (docs/guide/prestressed.md): the stage pose
 # (StagePose vector: base struts' universal-joint angles x, y; top struts' x, y (rad); top yaw (rad);
 # top frame height (m)) and the added spool cables, for every tension >= 100 N along the ch. 8 motion in
 # joint space (tensdrake.diagrams.trajectory_loads, "joints"): the tension-only CTC tracks to ~0.05 mm, which moves
-# a stiff cable's tension by tens of N, so a 10 N floor leaves cables slack (README).
+# a stiff cable's tension by tens of N, so a 10 N floor leaves cables slack (docs/guide/prestressed.md).
 PRESTRESSED_POSE = (0.8722851808454923, 0.2819247208317519, -0.8483405597344399,
                     0.0012580265795790078, -0.0081920505027369, 0.4771648324729105)
 PRESTRESSED_CABLES: tuple[tuple[str, str], ...] = (("G1", "G5"), ("H3", "G4"), ("G4", "H5"), ("H4", "G6"),

@@ -60,7 +60,7 @@ THESIS_TABLE20 = {
 
 # A run has left the reference (the structure fell to another configuration) when its top platform is
 # farther than this from the reference: the CTC alone tracks to ~3 mm on the thesis preset (the station's
-# README), a collapse is tens of mm. Deviations of a collapsed run measure nothing; Table 20 says so.
+# guide page, docs/guide/station.md), a collapse is tens of mm. Deviations of a collapsed run measure nothing; Table 20 says so.
 COLLAPSE_M = 0.02
 
 

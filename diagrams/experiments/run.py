@@ -290,7 +290,7 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
         drake = str(e).splitlines()[0].rstrip(".")
         law = loop_law_name(s.controller)
         if law is not None:
-            # measured: ctc+dvf at 2000 N s/m diverges at 1e-4 and 2e-5 s alike (README, station section)
+            # measured: ctc+dvf at 2000 N s/m diverges at 1e-4 and 2e-5 s alike (docs/guide/station.md)
             hint += (f"{';' if hint else ''} or a {law} gain outside its stable range, which diverges at any step "
                      f"(`tensdrake tune manipulator --plant pa2 --law {law} "
                      f"--with-highpass --with-ctc`)")

@@ -35,7 +35,7 @@ period, with ``hold``:
 
 ``value``  the rest lengths are held between samples (zero-order hold). Measured: a stiff cable
            (k ~ 6e5 N/m) moving at up to 0.5 m/s changes its tension by ~300 N within a 1 ms hold, and
-           the platform leaves the reference by centimetres (README, "Closed loop").
+           the platform leaves the reference by centimetres (docs/guide/station.md).
 ``rate``   the spool speed is held instead: at each sample the law is evaluated at the state predicted
            one period ahead (constant commanded acceleration) against the reference there, and the rate
            that brings the current rest lengths to that value over the period is held; a discrete

@@ -41,7 +41,7 @@ def register(sub):
     p.add_argument("--trajectory-stroke", type=float, metavar="UM",
                    help="keep the strokes the law commands in answer to the loop cables' own tensions along the "
                         "motion within +-UM micrometres (the piezo's half range, 60): what makes the thesis preset "
-                        "collapse at g = 70 (README); tensions by inverse dynamics along the reference, or --loop-tensions")
+                        "collapse at g = 70 (docs/guide/station.md); tensions by inverse dynamics along the reference, or --loop-tensions")
     p.add_argument("--loop-tensions", metavar="FILE.npz",
                    help="with --trajectory-stroke: the tensions of a run instead (the timeseries.npz of `tensdrake "
                         "simulate ... --controller ctc`: the CTC loop's own tracking included)")

@@ -500,7 +500,7 @@ def tune(problem: Problem, law: Law, as_thesis: bool = False, method: str = "nel
     the piezo's range / 3 keeps 3 sigma inside it), the linear part of "gains that hold in the
     nonlinear run". ``trajectory`` and ``stroke_peak``: also keep the strokes the law commands in answer
     to the loop cables' own tension history along the motion (:func:`trajectory_strokes`) within
-    +-``stroke_peak`` (m), the part that makes the thesis preset collapse (README). ``progress``: a
+    +-``stroke_peak`` (m), the part that makes the thesis preset collapse (docs/guide/station.md). ``progress``: a
     callable taking the number of evaluations so far (a tqdm update)."""
     if stroke_rms is not None and not (np.isfinite(stroke_rms) and stroke_rms > 0):
         raise TuningError(f"stroke limit must be a positive RMS stroke in m (got {stroke_rms!r})")
@@ -635,7 +635,7 @@ def trajectory_strokes(law: Law, params, history: LoopTensions) -> np.ndarray:
     the motion: the controller (high-pass included) simulated on F(t), from rest (zero states) at the
     first sample, as the station starts. With the high-pass and the integrator, IFF turns the slow
     tension changes of the motion into strokes, (g / k_s) dF/dt / omega_c^2 for a ramp; near the fold at
-    the cycle's peak the tensions change fast and the strokes reach hundreds of um at g = 70 (README)."""
+    the cycle's peak the tensions change fast and the strokes reach hundreds of um at g = 70 (docs/guide/station.md)."""
     Ak, Bk, Ck, Dk = law.matrices(params)
     sys = control.ss(Ak, Bk, Ck, Dk) if Ak.shape[0] else control.ss([], [], [], Dk)
     r = control.forced_response(sys, history.times_s, history.tensions.T)

@@ -11,7 +11,7 @@ z-extension, mm), each as the change from the unloaded simplex.
 What the chapter leaves open is a named option (:data:`READINGS`, defaults first):
 
 * ``contraction``: 20 mm as the chapter says; 40, 80 and 100 mm test whether the table's amplitudes
-  belong to a larger contraction (they do: see notebooks/ch6_s3_simplex.ipynb and the README).
+  belong to a larger contraction (they do: see notebooks/ch6_s3_simplex.ipynb and docs/guide/placement.md).
 * ``actuation``: ``"rest-length"`` shortens the cable's rest length by the contraction (the cable
   stretches, the structure gives); ``"length"`` imposes the cable's length (a bar of the shortened
   length replaces it: the kinematic limit of an infinitely stiff actuator).

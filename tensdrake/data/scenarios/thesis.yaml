@@ -3,14 +3,14 @@
 # One departure from the thesis's model: the piezo stroke is limited to the APA120ML's +-60 um. Without
 # the limit (preset 'thesis-unlimited', the thesis's model as it was) the structure collapses here at the
 # cycle's peak: the IFF behind the high-pass answers the mid cables' tension swing there with strokes of
-# 130-320 um and pushes the structure over the fold (README, "Why the thesis preset collapsed").
+# 130-320 um and pushes the structure over the fold (docs/guide/station.md, "Why the thesis preset collapsed").
 # Every key is checked when loaded (an unknown key is an error); units SI.
 structure: manipulator
 bilateral: true            # the thesis's cables push (no slack logic); needed at the manipulator's home
 duration: 1.5
 controller: ctc+iff        # CTC on the 12 spool cables, decentralised IFF on the mid cables 7-12
 disturbance: none          # the thesis ran 'noise' (Table 19); here the CTC alone already collapses under it
-                           # at the fold (73-75 mm, two realisations): README. '--disturbance noise' runs it
+                           # at the fold (73-75 mm, two realisations): docs/guide/station.md. '--disturbance noise' runs it
 plant:
   time_step: 0.0001        # s: below the explicit stability limit of the stiff cables (~1.5e-4 s)
 ctc:
@@ -30,7 +30,7 @@ loop: !IffLoop
                            # within 60 um is 31.8 (tensdrake tune ... --trajectory-stroke 60)
   cables: [7, 8, 9, 10, 11, 12]
   normaliser: k_s          # C0 = g / (s k_s), Table 17
-  convention: dissipative  # 'thesis' = eq. 3.30 as printed, which destabilises (README, errata)
+  convention: dissipative  # 'thesis' = eq. 3.30 as printed, which destabilises (docs/thesis.md, errata)
 sensor:
   highpass_hz: 5.0         # ch. 8.3: 2nd-order high-pass, the piezo sensor's DC rejection
   highpass_zeta: 1.0
