@@ -166,10 +166,10 @@ class ScenarioReference(Directive):
     def run(self):
         from tensdrake.diagrams.scenario import Scenario
 
-        table = nodes.table(classes=["scenario-reference"])
+        table = nodes.table(classes=["scenario-reference", "colwidths-given"])
         group = nodes.tgroup(cols=5)
         table += group
-        for width in (22, 12, 6, 12, 48):
+        for width in (24, 11, 5, 12, 48):
             group += nodes.colspec(colwidth=width)
         head = nodes.thead()
         row = nodes.row()
