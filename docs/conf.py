@@ -55,7 +55,9 @@ napoleon_use_rtype = False
 
 html_theme = "furo"
 html_title = "tensdrake"
-html_static_path = []
+html_static_path = ["_static"]
+html_css_files = ["tensdrake.css"]
+smartquotes = False          # "--flag" stays two hyphens in prose
 html_show_sourcelink = False
 
 # The example report of `tensdrake demo --quick`, copied in as demo/ when `make docs` has written it

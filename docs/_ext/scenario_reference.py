@@ -3,7 +3,8 @@ meaning, generated from the dataclasses of :mod:`tensdrake.diagrams.scenario` wh
 the table cannot drift from the schema).
 
 The meaning is the field's comment in the source (the comment on its line, continued on deeper-indented
-comment lines below it, or a comment line just above it); the unit is the comment's leading unit (``s``,
+comment lines below it, or a comment line just above it), else its entry under the class docstring's
+``Attributes:``; the unit is the comment's leading unit (``s``,
 ``m/s``, ``N``, ...) or the field name's suffix (``_hz``, ``_N``, ``_m``, ...). Drake's own configs
 (``MultibodyPlantConfig``, ``SimulatorConfig``) are listed with Drake's defaults and a pointer to Drake.
 A union of dataclasses (a typed choice, written with a YAML tag such as ``!IffLoop``) lists each choice.
@@ -65,6 +66,27 @@ def field_comments(cls) -> dict[str, str]:
     return out
 
 
+def docstring_attributes(cls) -> dict[str, str]:
+    """The ``Attributes:`` section of a class docstring (Google style): name -> its text."""
+    doc = inspect.getdoc(cls) or ""
+    out, name, inside = {}, None, False
+    for line in doc.splitlines():
+        if line.strip() == "Attributes:":
+            inside = True
+            continue
+        if not inside:
+            continue
+        if line and not line.startswith(" "):
+            break
+        m = re.match(r"^    (\w+)(?: \([^)]*\))?:\s*(.*)$", line)
+        if m:
+            name = m.group(1)
+            out[name] = m.group(2).strip()
+        elif name and line.strip():
+            out[name] += " " + line.strip()
+    return out
+
+
 def unit_of(name: str, comment: str, kind: str) -> str:
     for u in UNITS:
         if re.match(rf"{re.escape(u)}(\b|$)(?![/^])", comment) and (len(comment) == len(u) or comment[len(u)] in " ,;:)"):
@@ -123,7 +145,7 @@ def rows(cls, prefix: str = "", default=None, note: str = ""):
                 _fmt(getattr(default, f.name)), meaning
         return
     hints = typing.get_type_hints(cls)
-    comments = field_comments(cls)
+    comments = {**docstring_attributes(cls), **{k: v for k, v in field_comments(cls).items() if v}}
     for f in dataclasses.fields(cls):
         tp, key = hints[f.name], prefix + f.name
         value = getattr(default, f.name)
@@ -155,7 +177,12 @@ def rows(cls, prefix: str = "", default=None, note: str = ""):
 def _cell(text: str, literal: bool = False):
     entry = nodes.entry()
     para = nodes.paragraph()
-    para += nodes.literal(text=text) if literal and text else nodes.Text(text)
+    if literal and text:
+        para += nodes.literal(text=text)
+    else:                                   # ``literal`` spans of a docstring as code
+        for k, part in enumerate(text.split("``")):
+            if part:
+                para += nodes.literal(text=part) if k % 2 else nodes.Text(part)
     entry += para
     return entry
 
@@ -169,7 +196,7 @@ class ScenarioReference(Directive):
         table = nodes.table(classes=["scenario-reference", "colwidths-given"])
         group = nodes.tgroup(cols=5)
         table += group
-        for width in (24, 11, 5, 12, 48):
+        for width in (25, 10, 6, 12, 47):
             group += nodes.colspec(colwidth=width)
         head = nodes.thead()
         row = nodes.row()
