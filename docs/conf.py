@@ -52,6 +52,7 @@ autodoc_inherit_docstrings = False
 napoleon_google_docstring = True
 napoleon_numpy_docstring = False
 napoleon_use_rtype = False
+napoleon_use_ivar = True      # Attributes: as fields (autodoc documents the dataclass fields themselves)
 
 html_theme = "furo"
 html_title = "tensdrake"
