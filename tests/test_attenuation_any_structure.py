@@ -34,7 +34,7 @@ def plated_scenario(tmp_path_factory):
     save_yaml(settle(catalog.load(str(DATA / "prism4_plated.yaml"))).model, folder / "plated.yaml")
     f = folder / "plated_iff.yaml"
     f.write_text("structure: plated.yaml\nbilateral: false\nduration: 0.2\ncontroller: iff\n"
-                 "plant: {time_step: 2.0e-4}\nloop: {cables: [1, 2, 3, 4], gains: [46.2]}\n"
+                 "plant: {time_step: 2.0e-4}\nloop: !IffLoop {cables: [1, 2, 3, 4], gains: [46.2]}\n"
                  "sensor: {start: settled}\n"
                  "top_wrench: {pulse: {amplitude: 10.0, start: 0.03, duration: 0.02, direction: [1.0, 0.0, 0.0]}}\n")
     return f

@@ -113,7 +113,7 @@ def test_a_passive_scenario_has_no_device_faults(tmp_path):
 # -- the plated prism with IFF on its four piezo verticals, from the command line -------------------
 
 def test_cli_campaign_on_the_plated_prism_with_iff(tmp_path, capsys):
-    s = scenario(tmp_path, PLATED.resolve(), controller="iff", loop="{cables: [1, 2, 3, 4], gains: [70.0]}")
+    s = scenario(tmp_path, PLATED.resolve(), controller="iff", loop="!IffLoop {cables: [1, 2, 3, 4], gains: [70.0]}")
     out = tmp_path / "o"
     argv = ["experiment", "faults", "--scenario", s, "--duration", "0.15", "--fault-time", "0.05",
             "--only", "snap-13,sensor-zero", "--workers", "1", "--no-progress", "--json", "--out", str(out)]

@@ -63,7 +63,7 @@ def test_a_structure_without_platforms_is_disturbed_at_a_named_body(settled, tmp
     assert "disturbed_body: one of S1, S2, S3" in capsys.readouterr().err
     f = tmp_path / "s.yaml"
     f.write_text(f"structure: {settled['prism3']}\nbilateral: false\nduration: 0.15\ncontroller: iff\n"
-                 "disturbed_body: S1\nplant: {time_step: 2.0e-4}\nloop: {cables: [7, 8, 9], gains: [40.0]}\n"
+                 "disturbed_body: S1\nplant: {time_step: 2.0e-4}\nloop: !IffLoop {cables: [7, 8, 9], gains: [40.0]}\n"
                  "sensor: {start: settled}\n")
     assert main(["simulate", str(settled["prism3"]), "--scenario", str(f), "--disturbance", "pulse", "--pulse-amplitude",
                  "5", "--pulse-start", "0.02", "--pulse-duration", "0.01", "--no-progress", "--out", str(tmp_path / "y")]) == 0

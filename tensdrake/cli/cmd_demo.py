@@ -16,11 +16,19 @@ def register(sub):
                                  f"complete")
     p.add_argument("--quick", action="store_true", help="a short version (under a minute; the tests use it)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--scenario", metavar="FILE.yaml", default=None,
+                   help="the report of this scenario instead (any structure): the sections that apply to it "
+                        "(structure and statics, modes, tracking of its motion, the tuned loop, open vs closed loop "
+                        "under its disturbance)")
 
 
 def run(args):
     from tensdrake.diagrams.demo import run_demo
 
-    res = run_demo(args.out or DEFAULT_OUT, quick=args.quick, progress=not args.no_progress)
+    if args.scenario:
+        from tensdrake.diagrams.scenario_demo import run_scenario_demo
+        res = run_scenario_demo(args.scenario, args.out or DEFAULT_OUT, quick=args.quick, progress=not args.no_progress)
+    else:
+        res = run_demo(args.out or DEFAULT_OUT, quick=args.quick, progress=not args.no_progress)
     emit(args, {"report": str(res.index), "wall_s": res.wall_s, "figures": res.figures},
          lambda d: f"report written: {d['report']}  ({d['wall_s']:.0f} s)")
