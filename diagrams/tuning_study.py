@@ -191,6 +191,11 @@ def perturbed_problems(model: Tensegrity, nominal, study: TuningStudy) -> list:
     out = []
     for label, stiffness, mass in PERTURBATIONS:
         changed = perturbed_model(model, stiffness, mass)
+        if study.hold == "model" and not study.plants:
+            # held by its own rest lengths: the perturbed structure at its own equilibrium (heavier or lighter
+            # bodies sag or rise a little under the same prestress)
+            from .equilibrium import settle
+            changed = settle(changed).model
         p, _ = tuning_problem(changed, study.plant, nominal.times_s, study.hold if not study.plants else "dynamics",
                               study.with_ctc, body=study.body,
                               motion=study_motion(changed, study.scenario) if study.hold != "model" else None)

@@ -97,3 +97,21 @@ def test_tune_on_a_strut_of_the_prism_and_with_the_scenarios_noise(settled, tmp_
     assert main(["tune", str(settled["prism3"]), "--hold", "model", "--plant", "pa2", "--body", "S1", "--json"]) == 0
     p3 = json.loads(capsys.readouterr().out)
     assert p3["stable_at_all_operating_points"] and p3["hinf_closed_dB"] < p3["hinf_open_dB"] - 20
+
+
+def test_multi_gain_and_robustness_on_four_loops(settled, capsys):
+    """One gain per loop on the plated prism's four verticals, and the single law on the structure with the
+    cables' stiffness and the masses +-20 % (each at its own equilibrium: a prestressed structure keeps its
+    tensions, heavier bodies sag)."""
+    base = ["tune", str(settled["prism4_plated"]), "--hold", "model", "--plant", "pa2", "--json"]
+    assert main(base + ["--law", "multi"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert len(d["gains"]) == 4 and d["stable_at_all_operating_points"]
+    assert main(base + ["--robustness"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert [r["case"] for r in d["robustness"]] == ["cable stiffness x0.8", "cable stiffness x1.2", "masses x0.8",
+                                                    "masses x1.2"]
+    assert all(r["stable_at_all_operating_points"] for r in d["robustness"])
+    # a heavier structure moves less under the same wrench: the closed-loop norm falls with the masses
+    h = [r["hinf_closed_dB"] for r in d["robustness"]]
+    assert h[3] < d["hinf_closed_dB"] < h[2]

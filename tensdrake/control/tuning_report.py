@@ -94,8 +94,10 @@ def trajectory_stroke_report(law, result, history, limit_um) -> dict:
 
 def perturbed_model(model: Tensegrity, stiffness: float, mass: float) -> Tensegrity:
     """``model`` with every cable's specific stiffness x ``stiffness`` and every strut's and platform's
-    mass x ``mass``."""
-    cables = tuple(replace(c, specific_stiffness=c.specific_stiffness * stiffness) for c in model.cables)
+    mass x ``mass``. A prestressed cable keeps its prestress (the tension at the model configuration; its
+    rest length follows from the new stiffness), one given by its rest length keeps that."""
+    cables = tuple(replace(c, specific_stiffness=c.specific_stiffness * stiffness,
+                           rest_length=None if c.prestress is not None else c.rest_length) for c in model.cables)
     struts = tuple(replace(s, mass=None if s.mass is None else s.mass * mass,
                            density=None if s.density is None else s.density * mass) for s in model.struts)
     platforms = tuple(replace(p, density=p.density * mass) for p in model.platforms)
