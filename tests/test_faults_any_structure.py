@@ -126,3 +126,10 @@ def test_cli_campaign_on_the_plated_prism_with_iff(tmp_path, capsys):
     assert not tie["kept"] and tie["slack_cables"] and tie["pose_deviation_m"] > 1e-3
     assert rec["sensor-zero"]["kept"] and rec["sensor-zero"]["iff_stable"]
     assert sorted(p.name for p in out.iterdir()) == ["faults.json", "faults.md", "scenario_prism4_plated_scenario.yaml"]
+
+
+def test_the_motion_start_is_the_scenarios_own(tmp_path):
+    s = scenario(tmp_path, PRISM3.resolve(), controller="ctc",
+                 motion="{kind: joints, start: 0.05, period: 0.5, coordinates: [J1.yaw], amplitudes: [0.01]}")
+    assert fx.motion_start(s) == 0.05
+    assert fx.motion_start("thesis") == 0.5 and fx.motion_start(scenario(tmp_path, PRISM3.resolve())) is None

@@ -261,13 +261,12 @@ def _cells(r: dict) -> list[str]:
 def motion_start(preset: str) -> float | None:
     """When the reference motion of ``preset`` starts (s; None: it has none): before it the loop has only
     the home's vibrations to act on."""
-    from tensdrake import catalog
-    from tensdrake.diagrams.scenario import load_scenario, uses_ctc
-    from tensdrake.diagrams.trajectory_loads import reference_motion
+    from tensdrake.diagrams.scenario import load_scenario, scenario_model, uses_ctc
+    from tensdrake.diagrams.trajectory_loads import motion_from_config
     s = load_scenario(preset)
     if not uses_ctc(s.controller):
         return None
-    return float(reference_motion(catalog.load(s.structure)).trajectory.t0)
+    return float(motion_from_config(scenario_model(s), s.motion, s.ctc.amplitude).trajectory.t0)
 
 
 def experiment(presets=PRESETS, duration: float | None = DURATION, fault_time: float = FAULT_TIME, cable: int | None = None,
