@@ -151,6 +151,8 @@ class Scenario:
         sensor: The force sensors of the loop cables (high-pass corner Hz, range N, noise N rms).
         piezo: The piezo stacks (half stroke range m, 0 = unlimited; bandwidth Hz).
         top_wrench: Forces and torques on the top platform (noise, pulse, sine, chirp; N, N m).
+        disturbed_body: The body the top wrench acts on ("" = the platform on a free joint); another
+            body's pose and velocity are then logged too (``body.pose``, ``body.velocity``).
         base_motion: Motion of the base platform (noise, sine, chirp; m, rad); none = welded.
         piezo_cables: 1-based cables that carry the piezo stacks ([] = the model's), home tensions kept.
         rest_lengths: Cable rest lengths, m ([] = the model's, else inverse statics at home).

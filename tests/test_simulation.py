@@ -269,12 +269,12 @@ def test_summary_records_every_setting(tmp_path, capsys):
     assert s["perturb"] == -1e-3 and "-0.001 (rad or m) on every coordinate" in s["initial_state"]
     q0 = Kinematics(catalog.load("s3-simplex")).q0
     assert np.allclose(s["initial_q"], q0 - 1e-3, atol=1e-15)
-    assert d["command_line"] == {"command": "simulate", "structure": "s3-simplex", "json": True, "duration": 0.01,
-                                 "time_step": None, "force": False, "bilateral": None, "meshcat": False,
-                                 "wait": False, "record": None, "out": str(out), "log_period": None,
-                                 "integrator": None, "accuracy": None, "max_step": None, "perturb": -1e-3,
-                                 "no_progress": True, "controller": None, "disturbance": None, "gain": None,
-                                 "preset": None, "scenario": None, "set": None}
+    # every flag as given (not given: None or its off value), whatever flags the command has
+    from tensdrake.cli import build_parser
+    given = build_parser().parse_args(["simulate", "s3-simplex", "--json", "--no-progress", "--duration", "0.01",
+                                       "--perturb", "-1e-3", "--out", str(out)])
+    assert d["command_line"] == {k: v for k, v in vars(given).items() if not k.startswith("_") and k != "func"}
+    assert d["command_line"]["duration"] == 0.01 and d["command_line"]["time_step"] is None
 
 
 def test_divergence_names_the_perturbation_when_the_step_was_automatic(tmp_path, capsys):
