@@ -15,7 +15,7 @@ import argparse
 import json
 from dataclasses import replace
 
-from tensdrake.diagrams.experiments.monitor import MonitorConfig
+from tensdrake.systems.monitor import MonitorConfig
 from tensdrake.diagrams.experiments.run import run
 from tensdrake.diagrams.scenario import load_scenario
 from tensdrake.diagrams.station import build_station

@@ -34,7 +34,8 @@ import numpy as np
 from pydrake.geometry import Convex, Cylinder, InMemoryMesh, MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.common import MemoryFile
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.plant import (AddMultibodyPlantSceneGraph, ApplyMultibodyPlantConfig, MultibodyPlant,
+                                    MultibodyPlantConfig)
 from pydrake.multibody.tree import (BallRpyJoint, BodyIndex, FixedOffsetFrame, PrismaticJoint, RevoluteJoint,
                                     RotationalInertia, RpyFloatingJoint, SpatialInertia, UniversalJoint,
                                     WeldJoint)
@@ -147,7 +148,8 @@ def _spatial_inertia(mass: float, moments) -> SpatialInertia:
 def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0.0,
                 visuals: bool = True, discrete_contact_approximation: str | None = None,
                 sampled_output_ports: bool | None = None, loop_stiffness: float | None = None,
-                driven_joints: dict[str, object] | None = None) -> ModelPlant:
+                driven_joints: dict[str, object] | None = None,
+                plant_config: MultibodyPlantConfig | None = None) -> ModelPlant:
     """Add a MultibodyPlant (+ SceneGraph) of ``model`` to ``builder`` and finalise it.
 
     ``time_step`` 0 gives a continuous plant (modal analysis, linearisation); > 0 a discrete one.
@@ -161,13 +163,23 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
     free joint's coordinates [roll, pitch, yaw, x, y, z], whose rates are then the velocities), with
     these joint dampings in that order (N s/m, N m s/rad; the discrete plant treats joint damping
     implicitly), so that a caller can prescribe their motion (``tensdrake.diagrams.disturbances.driven_base_plant``).
+    ``plant_config``: Drake's ``MultibodyPlantConfig``, every key of it applied (``ApplyMultibodyPlantConfig``;
+    its ``time_step`` must be ``time_step``); it replaces the two settings above.
     """
     driven_joints = dict(driven_joints or {})
     if not (time_step >= 0.0 and math.isfinite(time_step)):
         raise ModelError(f"time step must be >= 0 and finite (got {time_step})")
     approximation = _approximation(discrete_contact_approximation) if discrete_contact_approximation else None
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step)
-    if approximation is not None and time_step > 0:
+    if plant_config is not None:
+        if float(plant_config.time_step) != float(time_step):
+            raise ModelError(f"plant config time_step {plant_config.time_step} s is not the plant's {time_step} s")
+        try:
+            ApplyMultibodyPlantConfig(plant_config, plant)
+        except RuntimeError as e:
+            raise ModelError(f"plant config: {str(e).splitlines()[0]}") from None
+        sampled_output_ports = None      # the config's own
+    elif approximation is not None and time_step > 0:
         plant.set_discrete_contact_approximation(approximation)
     kin = Kinematics(model)
     names = kin.body_names

@@ -26,9 +26,9 @@ from tensdrake.systems import disturbances as dist
 from tensdrake.systems.actuators.piezo import PiezoConfig
 from tensdrake.systems.controllers.computed_torque import ControllerSettingError, CtcGains
 from tensdrake.systems.faults import Faults
+from tensdrake.systems.monitor import MonitorConfig
 from tensdrake.systems.sensors.force import ForceSensorConfig
 
-from .experiments.monitor import MonitorConfig
 from .placement_data import with_piezo_cables
 
 DISTURBANCES = ("none", "noise", "noise-top", "pulse", "base", "custom")
@@ -405,25 +405,71 @@ def save_scenario(scenario: Scenario, path) -> str:
     return text
 
 
-def load_scenario(path_or_preset: str, defaults: Scenario | None = None) -> Scenario:
-    """A scenario file (YAML, Drake's typed loader) or a preset name (``thesis``, ``physical``: files in
-    tensdrake/data/scenarios). A file that is missing, a folder, binary, truncated or not a scenario, an
-    unknown key and a value of the wrong type are each one line naming the element
-    (:mod:`tensdrake.documents`)."""
-    p = Path(str(path_or_preset))
-    if not p.suffix:
-        p = preset_path(str(path_or_preset))
-    where = f"scenario {str(p)!r}"
-    try:
-        text = documents.read_text(p, "scenario")
-        documents.check(documents.parse(text, where), Scenario, where)
-    except documents.DocumentError as e:
-        raise ScenarioError(str(e)) from None
-    try:
-        s = yaml_load_typed(schema=Scenario, data=text, defaults=defaults or Scenario())
-    except (RuntimeError, ValueError, TypeError) as e:     # what the check above does not foresee
-        raise ScenarioError(f"{where}: {str(e).splitlines()[0]}") from None
-    return typed_loop(replace(s, structure=structure_beside(s.structure, p.parent)))
+def load_scenario(path_or_preset: str | None = None, defaults: Scenario | None = None, *, data: str | None = None,
+                  name: str | None = None) -> Scenario:
+    """A scenario from a file, a preset, a YAML string over either, or several of them in turn.
+
+    As Drake's ``LoadScenario`` (RussTedrake/manipulation): the file is read over ``defaults``, then
+    ``data`` over the result, changing only the keys it gives (``data="duration: 0.6\nloop: {gains:
+    [120]}"``). A file may hold several scenarios under top-level names (YAML anchors and ``<<:`` merge
+    keys let them share what they have in common): ``name``, or ``FILE.yaml:NAME``, picks one.
+
+    Args:
+        path_or_preset: A scenario file (YAML, Drake's typed loader), ``FILE.yaml:NAME``, or a preset
+            name (``thesis``, ``physical``: files in tensdrake/data/scenarios); None: ``data`` alone.
+        defaults: The scenario the file is read over (default: :class:`Scenario`'s defaults).
+        data: A YAML string of scenario keys read over the file's scenario.
+        name: The scenario of a file that holds several.
+
+    Returns:
+        The scenario (earlier flat loop settings turned into the loop law's own, with a note).
+
+    Raises:
+        ScenarioError: A file that is missing, a folder, binary, truncated or not a scenario, an unknown
+            name, an unknown key or a value of the wrong type, each in one line naming the element
+            (:mod:`tensdrake.documents`).
+    """
+    s = defaults or Scenario()
+    if path_or_preset is not None:
+        text_path, name = split_name(str(path_or_preset), name)
+        p = Path(text_path)
+        if not p.suffix:
+            p = preset_path(text_path)
+        where = f"scenario {str(p)!r}"
+        try:
+            text = documents.read_text(p, "scenario")
+            doc = documents.parse(text, where)
+            if name is not None:
+                if not isinstance(doc, dict) or not isinstance(doc.get(name), dict):
+                    held = ", ".join(str(k) for k, v in doc.items() if isinstance(v, dict)) if isinstance(doc, dict) else ""
+                    raise documents.DocumentError(f"{where} holds no scenario named {name!r}"
+                                                  + (f" (it holds {held})" if held else ""))
+                where, doc = f"{where}, scenario {name!r}", doc[name]
+            documents.check(doc, Scenario, where)
+        except documents.DocumentError as e:
+            raise ScenarioError(str(e)) from None
+        try:
+            s = yaml_load_typed(schema=Scenario, data=text, child_name=name, defaults=s)
+        except (RuntimeError, ValueError, TypeError) as e:     # what the check above does not foresee
+            raise ScenarioError(f"{where}: {str(e).splitlines()[0]}") from None
+        s = replace(s, structure=structure_beside(s.structure, p.parent))
+    if data is not None:
+        try:
+            changes = documents.parse(data, "scenario data") or {}
+        except documents.DocumentError as e:
+            raise ScenarioError(str(e)) from None
+        if not isinstance(changes, dict):
+            raise ScenarioError(f"scenario data: expected a mapping of settings (key: value lines), got {data!r}")
+        s = changed(typed_loop(s), changes, "scenario data")
+    return typed_loop(s)
+
+
+def split_name(path: str, name: str | None = None) -> tuple[str, str | None]:
+    """(file, scenario name) of ``FILE.yaml:NAME`` (``name`` given: the path as it is)."""
+    head, sep, tail = path.rpartition(":")
+    if name is None and sep and head.lower().endswith((".yaml", ".yml")) and tail and "/" not in tail:
+        return head, tail
+    return path, name
 
 
 def structure_beside(structure: str, folder: Path) -> str:
@@ -462,6 +508,21 @@ def _positive(value, what: str, zero_ok: bool = False) -> float:
     return checks.positive(value, what, ScenarioError, zero_ok)
 
 
+PLANT_CHOICES = {"contact_model": ("point", "hydroelastic", "hydroelastic_with_fallback"),
+                 "discrete_contact_approximation": ("", "tamsi", "sap", "similar", "lagged"),
+                 "contact_surface_representation": ("triangle", "polygon")}
+
+
+def _check_plant_config(plant: MultibodyPlantConfig) -> None:
+    """Every key of Drake's plant config is applied to the plant: the words and the numbers it takes."""
+    for key, choices in PLANT_CHOICES.items():
+        if getattr(plant, key) not in choices:
+            raise ScenarioError(f"plant.{key} {getattr(plant, key)!r}: use one of {', '.join(repr(c) for c in choices)}")
+    _positive(plant.penetration_allowance, "plant.penetration_allowance (m)")
+    _positive(plant.stiction_tolerance, "plant.stiction_tolerance (m/s)")
+    _positive(plant.sap_near_rigid_threshold, "plant.sap_near_rigid_threshold", zero_ok=True)
+
+
 def check_scenario(s: Scenario) -> None:
     if s.controller not in controllers():
         raise ScenarioError(f"controller {s.controller!r}: use one of {', '.join(controllers())}")
@@ -481,6 +542,7 @@ def check_scenario(s: Scenario) -> None:
         raise ScenarioError("disturbances are played on the discrete plant's step grid: give plant.time_step > 0")
     _positive(s.duration, "duration")
     _positive(s.plant.time_step, "plant time step", zero_ok=True)
+    _check_plant_config(s.plant)
     _positive(s.log_period, "log period")
     _positive(s.ctc.sample_period, "CTC sample period", zero_ok=True)
     _positive(s.ctc.amplitude, "CTC reference amplitude", zero_ok=True)

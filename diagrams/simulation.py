@@ -29,9 +29,9 @@ from tensdrake.errors import RunFailure
 from tensdrake.kinematics import Kinematics
 from tensdrake.modal import modal_analysis
 from tensdrake.model import ModelError, Tensegrity
+from tensdrake.systems.monitor import MonitorConfig
 
 from .equilibrium import EquilibriumError, home_rest_lengths
-from .experiments.monitor import MonitorConfig
 from .experiments.run import RunError, labelled, package_versions, run as run_station
 from .scenario import Scenario, scenario_model
 from .station import build_station, operating_rest_lengths

@@ -198,9 +198,7 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
     notes = [note] if note else []
     notes += [f"fault: {line}" for line in s.faults.describe()]
     builder = DiagramBuilder()
-    approx = s.plant.discrete_contact_approximation or None
-    options = dict(visuals=meshcat is not None, discrete_contact_approximation=approx,
-                   sampled_output_ports=s.plant.use_sampled_output_ports if dt > 0 else None)
+    options = dict(visuals=meshcat is not None, plant_config=s.plant)   # every key of Drake's config
     driven = None
     if has_base_motion(s):
         driven = driven_base_plant(builder, model, dt, s.base_motion, **options)

@@ -44,7 +44,7 @@ from tensdrake import checks
 from tensdrake.errors import ExperimentError
 from tensdrake.systems.faults import CableSnap, Faults, PiezoFault, SensorFault
 
-from .monitor import MonitorConfig
+from tensdrake.systems.monitor import MonitorConfig
 
 PRESETS = ("thesis", "physical")
 DURATION, FAULT_TIME = None, 0.1      # duration None: the scenario's (the presets': the whole motion)

@@ -44,10 +44,11 @@ from tensdrake.errors import RunFailure
 from tensdrake.kinematics import rpy_matrix
 from tensdrake.model import ModelError
 from tensdrake.systems.disturbances import BASE_NAMES
+from tensdrake.systems.monitor import Trip
 
 from ..scenario import Scenario, disturbance_timing, loop_law_name, save_scenario
 from ..station import Station
-from .monitor import Trip, add_monitor
+from .monitor import add_monitor
 
 # exported port -> name in timeseries.npz
 LOGGED = {"plant.state": "state", "cable.tensions": "tensions", "cable.lengths": "lengths",

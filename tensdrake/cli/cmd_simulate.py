@@ -77,7 +77,8 @@ def register(sub):
                         "stroke limit), thesis-unlimited (the same without the limit: the thesis's model) or "
                         "physical (manipulator-prestressed, tension-only, stroke and sensor ranges, bounded CTC)")
     g.add_argument("--scenario", metavar="FILE.yaml", default=None,
-                   help="a scenario file (Drake typed YAML; a run's scenario.yaml reproduces it)")
+                   help="a scenario file (Drake typed YAML; a run's scenario.yaml reproduces it); FILE.yaml:NAME for "
+                        "one of the scenarios a file holds under top-level names")
     g.add_argument("--set", action="append", default=None, metavar="KEY=VALUE",
                    help="change one scenario setting, a nested key with dots and the value as in a scenario file "
                         "(repeatable): --set loop.gains=[120] --set ctc.kp=500 --set sensor.highpass_hz=2")
@@ -265,10 +266,10 @@ def _text(d) -> str:
 
 def _base_scenario(args, model=None):
     """(scenario, where it came from) before any flag: a file, a preset, or the default scenario."""
-    from tensdrake.diagrams.scenario import load_scenario, same_structure
+    from tensdrake.diagrams.scenario import load_scenario, same_structure, split_name
     if args.preset and args.scenario:
         raise CLIError("give --preset or --scenario, not both")
-    if args.scenario and not args.scenario.lower().endswith((".yaml", ".yml")):
+    if args.scenario and not split_name(args.scenario)[0].lower().endswith((".yaml", ".yml")):
         raise CLIError(f"--scenario: expected a .yaml file, got {args.scenario!r}")
     if not (args.scenario or args.preset):
         # the structure's own cable model and stable step: a preset's settings only when it is named
