@@ -39,7 +39,7 @@ import numpy as np
 from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import AffineSystem, MatrixGain, TrajectorySource
+from pydrake.systems.primitives import AffineSystem, MatrixGain, Multiplexer, TrajectorySource
 from pydrake.math import BsplineBasis
 from pydrake.trajectories import BsplineTrajectory
 
@@ -304,11 +304,19 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
                 blk = controller_block(law, time_period=dt, name=law_name)
                 station.loop_block = blk
                 builder.AddSystem(blk.system)
-                builder.Connect(sensed, blk.input_port)
+                law_in = sensed
+                if law.ninputs > na:
+                    # the law reads the applied strokes too (back-calculation): [tensions; applied strokes]
+                    both = builder.AddSystem(Multiplexer([na, na]))
+                    builder.Connect(sensed, both.get_input_port(0))
+                    law_in = both.get_output_port()
+                builder.Connect(law_in, blk.input_port)
                 command = blk.output_port
                 builder.ExportOutput(command, "iff.strokes")
             applied, rates = add_piezos(builder, add_piezo_faults(builder, command, loop, s.faults.piezos, s.piezo, dt),
                                         s.piezo, time_period=dt)
+            if not open_loop and law.ninputs > na:
+                builder.Connect(applied, both.get_input_port(1))
             builder.ExportOutput(applied, "piezo.strokes")
             builder.ExportOutput(rates, "piezo.stroke_rates")
             scatter = _selector(na, n, np.array(loop) - 1, transpose=True)

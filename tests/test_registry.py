@@ -118,7 +118,7 @@ def test_tune_tunes_it_alone_and_in_the_comparison(leaky, plant_file, capsys, tm
     assert main(["tune", "manipulator", "--plant", "pa2", "--plants", plant_file, "--compare", "--with-highpass",
                  "--json"]) == 0
     rows = {r["law"]: r for r in json.loads(capsys.readouterr().out)["laws"] if r["search"] != "thesis"}
-    assert list(rows) == ["single", "multi", "dvf", "ppf", "central", "liff"]
+    assert list(rows) == ["single", "multi", "dvf", "ppf", "central", "siff", "liff"]
     assert rows["liff"]["gains"] == pytest.approx(d["gains"], rel=1e-9)
 
 
@@ -129,7 +129,7 @@ def test_names_are_checked_when_a_law_registers():
         registry.register(registry.LoopLaw("other", LeakyIffLoop, leaky_iff, {"single": LeakyIFF}, "m/s", ""))
     with pytest.raises(ValueError, match="another law's config"):
         registry.register(registry.LoopLaw("other", registry.IffLoop, leaky_iff, {"y": LeakyIFF}, "m/s", ""))
-    assert registry.names() == ["iff", "dvf", "ppf", "central"]
+    assert registry.names() == ["iff", "dvf", "ppf", "central", "siff"]
 
 
 def test_the_flat_loop_settings_of_earlier_files_are_read_with_a_note(tmp_path, capsys):

@@ -48,12 +48,19 @@ def iff_law(model: Tensegrity, cables, gains, normaliser: str = "k_s", conventio
 
 
 def controller_block(law, time_period: float = 0.0, name: str = "iff") -> LinearBlock:
-    """A decentralised or centralised linear law (inputs y_*, outputs u_*, D = 0) as a Drake block."""
+    """A decentralised or centralised linear law (inputs y_*, outputs u_*, D = 0) as a Drake block. A law
+    that also reads the applied strokes (inputs y_* then s_*, one per loop: back-calculation) gets one
+    input port ``tensions_applied_strokes`` = [y; s]."""
     if not (math.isfinite(time_period) and time_period >= 0):
         raise ControllerSettingError(f"{name}: time period {time_period!r} must be >= 0")
-    if any(not s.startswith("y_") for s in law.input_labels) or any(not s.startswith("u_") for s in law.output_labels):
-        raise ControllerSettingError(f"{name}: a loop law takes y_<cable> inputs and gives u_<cable> outputs "
-                                     f"(got {law.input_labels} -> {law.output_labels})")
-    if law.ninputs != law.noutputs:
-        raise ControllerSettingError(f"{name}: {law.ninputs} sensed tensions for {law.noutputs} strokes")
-    return linear_block(law, "tensions", "strokes", name=name, time_period=time_period, rate_output="stroke_rates")
+    ins = [str(s) for s in law.input_labels]
+    y, applied = [s for s in ins if s.startswith("y_")], [s for s in ins if s.startswith("s_")]
+    if ins != y + applied or any(not s.startswith("u_") for s in law.output_labels):
+        raise ControllerSettingError(f"{name}: a loop law takes y_<cable> inputs (then s_<cable>, the applied strokes, "
+                                     f"if it reads them) and gives u_<cable> outputs (got {law.input_labels} -> "
+                                     f"{law.output_labels})")
+    if len(y) != law.noutputs or (applied and [s[2:] for s in applied] != [s[2:] for s in y]):
+        raise ControllerSettingError(f"{name}: {len(y)} sensed tensions and {len(applied)} applied strokes for "
+                                     f"{law.noutputs} strokes")
+    return linear_block(law, "tensions_applied_strokes" if applied else "tensions", "strokes", name=name,
+                        time_period=time_period, rate_output="stroke_rates")

@@ -52,9 +52,10 @@ def _sampled(ss, dt: float) -> tuple[np.ndarray, ...]:
 
 def fusable(law, sensor, faults, dt: float, open_loop: bool) -> bool:
     """Whether the loop can be the two fused blocks: a discrete plant, a closed loop, no sensor noise, range
-    clip or fault between the high-pass and the law, no piezo fault, a law without feedthrough."""
+    clip or fault between the high-pass and the law, no piezo fault, a law without feedthrough that reads
+    the tensions only (not the applied strokes)."""
     return (dt > 0 and not open_loop and sensor.noise_rms_N == 0 and sensor.range_N == 0 and not faults.sensors
-            and not faults.piezos and not np.any(np.asarray(law.D, float)))
+            and not faults.piezos and not np.any(np.asarray(law.D, float)) and law.ninputs == law.noutputs)
 
 
 def add_fused_loop(builder, tensions_port, pick, sensor, law, piezo, dt: float, name: str = "loop") -> LoopPorts:

@@ -132,6 +132,34 @@ class CentralLoop:
                                              f"of {n})")
 
 
+@dataclass
+class SiffLoop:
+    """The stroke-limited IFF (``tensdrake.control.antiwindup``): IFF whose integrator leaks and, while
+    the piezo is clipped, is pulled back to the applied stroke (back-calculation).
+
+    Attributes:
+        gains: g, m/s: one for every loop, or one per loop (as IFF's, C0 = g / (k_s (s + w_l))).
+        cables: The loop cables, 1-based.
+        normaliser: ``k_s`` (g divided by each cable's specific stiffness, N) or ``none``.
+        leak_hz: The leak corner w_l / 2 pi, Hz (0 = a plain integrator).
+        tracking_hz: The back-calculation corner, Hz: the command is pulled to the applied stroke at this
+            rate while the piezo clips it (0 = none: the law reads no applied stroke).
+    """
+    gains: list[float] = field(default_factory=lambda: [70.0])   # m/s: one, or one per loop
+    cables: list[int] = field(default_factory=lambda: list(THESIS_IFF_CABLES))   # the loop cables, 1-based
+    normaliser: str = "k_s"            # C0 = g / (k_s (s + w_l)), or "none"
+    leak_hz: float = 0.0               # 0 = a plain integrator
+    tracking_hz: float = 200.0         # 0 = no back-calculation
+
+    def check(self) -> None:
+        checks.per_loop(self.gains, None, "stroke-limited IFF gains", ControllerSettingError)
+        if self.normaliser not in ("k_s", "none"):
+            raise ControllerSettingError(f"stroke-limited IFF normaliser {self.normaliser!r}: use k_s or none")
+        checks.positive(self.leak_hz, "stroke-limited IFF leak_hz (0: none)", ControllerSettingError, zero_ok=True)
+        checks.positive(self.tracking_hz, "stroke-limited IFF tracking_hz (0: none)", ControllerSettingError,
+                        zero_ok=True)
+
+
 # --------------------------------------------------------------------------------------------------
 # The registry
 # --------------------------------------------------------------------------------------------------
@@ -289,3 +317,6 @@ register(LoopLaw("central", CentralLoop, "tensdrake.control.laws:central_from_co
                  {"central": "tensdrake.control.tuning:CentralIFF"}, "m/s",
                  "centralised IFF, a full gain matrix G / (s k_s) (LQ, eqs. 3.2-3.7)",
                  lambda cfg, r: replace(cfg, gains=cfg.gains[:1], gain_matrix=r["gain_matrix"])))
+register(LoopLaw("siff", SiffLoop, "tensdrake.control.antiwindup:from_config",
+                 {"siff": "tensdrake.control.antiwindup:StrokeLimitedIFF"}, "m/s",
+                 "stroke-limited IFF: a leaky integrator with back-calculation from the applied stroke"))
