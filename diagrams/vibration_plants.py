@@ -130,9 +130,11 @@ def plant_bodies(model: Tensegrity, body: str | None = None, base: str | None = 
 
 def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1", body: str | None = None,
                     base: str | None = None, tau: float = BASE_FILTER_TAU,
-                    stroke_rate_c: float = STROKE_RATE_FILTER_C) -> control.StateSpace:
+                    stroke_rate_c: float = STROKE_RATE_FILTER_C, all_tensions: bool = False) -> control.StateSpace:
     """P_1 (``pa1``: w1, w2, u -> z1, z2, y) or P_2 (``pa2``: w1, u -> z1, z2, y) at one operating point;
-    ``body`` and ``base`` as :func:`plant_bodies` (default the top and the welded platform)."""
+    ``body`` and ``base`` as :func:`plant_bodies` (default the top and the welded platform).
+    ``all_tensions``: also the tension of every other cable, as outputs ``t_<cable>`` (neither
+    performance nor measurement: the loop and its norms do not see them)."""
     if variant not in VARIANTS:
         raise ModelError(f"plant variant must be one of {VARIANTS} (got {variant!r})")
     body, base = plant_bodies(model, body, base)
@@ -145,7 +147,11 @@ def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1",
         free_model, freed = movable_base(model)
         if base not in model.bodies or model.joint_of(base).name not in freed:
             raise ModelError(f"{model.name}: base body {base!r} must be a platform welded to the world")
-    ld = LinearizationDiagram(free_model, op.rest_lengths, body=body, bilateral=True)
+    sensed = None
+    if all_tensions:
+        piezo = [i + 1 for i, c in enumerate(model.cables) if c.actuation == "piezo"]
+        sensed = piezo + [k for k in range(1, len(model.cables) + 1) if k not in piezo]
+    ld = LinearizationDiagram(free_model, op.rest_lengths, body=body, bilateral=True, sensed_cables=sensed)
     kin = ld.model_plant.kinematics
     nq = kin.nq
     bq = (np.array([i for i, n in enumerate(kin.q_names) if n.startswith(model.joint_of(base).name + ".")])
@@ -241,7 +247,9 @@ def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1",
     names = [c.name for c in model.cables]
     u_names = [f"u_{names[k - 1]}" for k in ld.stroke_cables]
     inputs = [f"w1_{w}" for w in WRENCH_NAMES] + [f"w2_{w}" for w in BASE_NAMES][:nb] + u_names
-    outputs = ["z1_vx", "z1_vy", "z1_vz", "z2_wx", "z2_wy", "z2_wz"] + [f"y_{names[k - 1]}" for k in ld.sensed_cables]
+    loop = set(ld.stroke_cables)
+    outputs = ["z1_vx", "z1_vy", "z1_vz", "z2_wx", "z2_wy", "z2_wz"] + [
+        f"{'y' if k in loop else 't'}_{names[k - 1]}" for k in ld.sensed_cables]
     states = ([f"q_{n}" for n in np.array(kin.q_names)[sq]] + [f"v_{n}" for n in np.array(kin.q_names)[sq]]
               + [f"base_{w}" for w in BASE_NAMES][:nb] + [f"base_rate_{w}" for w in BASE_NAMES][:nb]
               + [f"stroke_filter_{names[k - 1]}" for k in ld.stroke_cables])

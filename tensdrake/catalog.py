@@ -276,12 +276,17 @@ LENGTH_COMMAND_CABLES: tuple[tuple[str, str], ...] = (("G2", "H4"), ("H2", "G6")
 PRESTRESSED_T_MIN = 100.0  # N: the design floor; the home prestress keeps every cable at least this taut
 
 
-def manipulator_prestressed() -> Tensegrity:
+def manipulator_prestressed(t_min: float = PRESTRESSED_T_MIN) -> Tensegrity:
     """The chapter-8 manipulator made prestressable: the same bodies and joints at another home pose
     (:data:`PRESTRESSED_POSE`), the 18 thesis cables plus spool cables A1.. (:data:`PRESTRESSED_CABLES`,
     the spool cables' k_s and b_s), and every cable's prestress the least that holds home against gravity
-    with every tension >= 100 N (the rest lengths follow). Its ch. 8 motion is the thesis's motion in joint
-    space from this home (``tensdrake.diagrams.trajectory_loads``, ``"joints"``).
+    with every tension >= ``t_min`` (100 N, the design's floor; the rest lengths follow). Its ch. 8 motion
+    is the thesis's motion in joint space from this home (``tensdrake.diagrams.trajectory_loads``,
+    ``"joints"``). Another ``t_min`` is another prestress level of the same cables (e.g.
+    ``manipulator-prestressed:t_min=200``).
+
+    Args:
+        t_min: The home prestress floor, N: every cable's tension at home is the least >= it.
 
     Returns:
         The structure, its rest lengths set to its home prestress.
@@ -291,10 +296,10 @@ def manipulator_prestressed() -> Tensegrity:
     pose = ps.StagePose.from_vector(PRESTRESSED_POSE)
     moved = ps.model_at_pose(base, pose.q(base), name="manipulator-prestressed")
     return ps.prestressed_model(
-        moved, PRESTRESSED_CABLES, PRESTRESSED_T_MIN,
+        moved, PRESTRESSED_CABLES, t_min,
         description=f"Chapter 8 manipulator made prestressable: home pose moved "
                     f"{ps.node_displacement(base, pose.q(base)) * 1e3:.0f} mm RMS (same bodies and joints), "
-                    f"{len(PRESTRESSED_CABLES)} added spool cables, home prestress >= {PRESTRESSED_T_MIN:g} N; "
+                    f"{len(PRESTRESSED_CABLES)} added spool cables, home prestress >= {t_min:g} N; "
                     f"piezo stroke range assumed +-60 um")
 
 
@@ -334,6 +339,8 @@ PARAMETERS = {
     "s3-simplex": {"strut_force": "strut compression of the prestress, N: 1, 10, 100 or 1000 (the author's "
                                   "rest-length table)"},
     "tower": {"top_plate": "true adds the author's top plate (the same as tower-plate)"},
+    "manipulator-prestressed": {"t_min": "the home prestress floor, N: every cable at least this taut (100, the "
+                                         "design's; a higher floor is a higher prestress level)"},
 }
 EXAMPLES = {"planar": "planar:a=0.5,cable_contraction=0.01", "s3-simplex": "s3-simplex:strut_force=1000",
             "tower": "tower"}
