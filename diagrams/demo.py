@@ -16,7 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from tensdrake import catalog, statics
+from tensdrake.control.tuning_plots import sigma_bound_plot
 from tensdrake.control.tuning_report import make_law, problem_of, report as tuning_report
+from tensdrake.io import check_writable
 from tensdrake.report import Report, number, provenance
 
 THESIS = {"pa1_hinf_dB": 91.0, "pa2_hinf_dB": 14.6}
@@ -218,7 +220,7 @@ def step_tuning(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
         plants, rest = ctx[variant]
         problem, _ = problem_of(model, plants, s.operating_times_s, rest, variant)
         name = variant.upper().replace("PA", "P_a")
-        curves[variant] = [("open loop", 20 * np.log10(tuning.sigma_bound(problem, None, w)))]
+        curves[variant] = (problem, [])
         for label, highpass, as_thesis in (("IFF, the thesis's search", False, True),
                                            ("IFF + 5 Hz high-pass, stable (6 dB margin)", True, False)):
             law = make_law(problem, "single", highpass, 5.0)
@@ -237,8 +239,7 @@ def step_tuning(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
                                                      "attenuation_dB": att,
                                                      "stable": d["stable_at_all_operating_points"]})
             if res.params is not None:
-                curves[variant].append((f"{label}, g = {number(res.params[0], 3)} m/s",
-                                        20 * np.log10(tuning.sigma_bound(problem, law.matrices(res.params), w))))
+                curves[variant][1].append((f"{label}, g = {number(res.params[0], 3)} m/s", law.matrices(res.params), "-"))
     sec = rep.section("IFF gain synthesis (ch. 8.2, Tables 17 and 18, Figs. 59-62)",
                       "Decentralised IFF C0 = g / (s k_s) on the mid cables 7-12, tuned to the smallest largest "
                       "H-infinity norm w -> z over the operating points. The thesis's search (fminsearch from g = 0 "
@@ -254,12 +255,8 @@ def step_tuning(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
              "(its collapse in ch. 8.3); the high-pass removes the integrator at DC.", note=True)
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
     for ax, variant in zip(axes, ("pa1", "pa2")):
-        for label, c in curves[variant]:
-            ax.semilogx(w / (2 * np.pi), c, label=label, lw=1.2 if label == "open loop" else 1.0)
-        ax.set_xlabel("frequency (Hz)")
-        ax.set_ylabel("sigma bound of w -> z (dB)")
+        sigma_bound_plot(ax, *curves[variant], w)
         ax.set_title(variant.upper().replace("PA", "P_a"))
-        ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16))   # below the axes
     sec.figure(fig, "singular_values_closed_loop.png", "Singular-value bounds, open and closed loop (Figs. 59-62)")
 
@@ -370,8 +367,7 @@ STEPS = [("structure and statics", step_structure), ("open-loop plants along the
 def run_demo(out_dir: str | Path, quick: bool = False, progress: bool = True) -> DemoResult:
     from tqdm import tqdm
 
-    from tensdrake.diagrams.experiments.run import check_writable
-    check_writable(out_dir, "out", directory=True)
+    check_writable(str(out_dir), "out", directory=True)
     s = DemoSettings.make(quick)
     start = time.perf_counter()
     made = provenance()

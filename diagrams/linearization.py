@@ -29,9 +29,7 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer
 # the base filter's tau (1 ms) and the stroke-rate derivative's c (1e4 rad/s) are defined once, there
 from tensdrake.control.filters import BASE_FILTER_TAU, STROKE_RATE_C as STROKE_RATE_FILTER_C
 from tensdrake.model import WORLD, ModelError, Tensegrity
-
-WRENCH_NAMES = ["Fx", "Fy", "Fz", "Tx", "Ty", "Tz"]
-BASE_NAMES = ["x", "y", "z", "rx", "ry", "rz"]
+from tensdrake.systems.disturbances import BASE_NAMES, WRENCH_NAMES  # the thesis's w1, w2 (one list each)
 
 
 def movable_base(model: Tensegrity) -> tuple[Tensegrity, list[str]]:

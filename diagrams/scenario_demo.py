@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from tensdrake import statics
+from tensdrake.io import check_writable
 from tensdrake.report import Report, provenance
 
 from .scenario import has_top_wrench, load_scenario, loop_law_name, scenario_model, uses_ctc
@@ -30,8 +31,7 @@ def run_scenario_demo(scenario_file: str | Path, out_dir: str | Path, quick: boo
     from tqdm import tqdm
 
     from .demo import DemoResult
-    from .experiments.run import check_writable
-    check_writable(out_dir, "out", directory=True)
+    check_writable(str(out_dir), "out", directory=True)
     s = load_scenario(str(scenario_file))
     model = scenario_model(s)
     start = time.perf_counter()

@@ -24,7 +24,7 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from tensdrake import checks
-from tensdrake.io import atomic_write, write_json
+from tensdrake.io import atomic_write, package_versions, write_json
 from tensdrake.errors import RunFailure
 from tensdrake.kinematics import Kinematics
 from tensdrake.modal import modal_analysis
@@ -32,7 +32,7 @@ from tensdrake.model import ModelError, Tensegrity
 from tensdrake.systems.monitor import MonitorConfig
 
 from .equilibrium import EquilibriumError, home_rest_lengths
-from .experiments.run import RunError, labelled, package_versions, run as run_station
+from .experiments.run import RunError, _initial, labelled, run as run_station
 from .scenario import Scenario, scenario_model
 from .station import build_station, operating_rest_lengths
 from .modes import linearized_state_matrix, multibody_modes
@@ -353,18 +353,6 @@ def _divergence_cause(time_step: float, limit: StepLimit | None, offset: float, 
                                  f"the linear modes the step was chosen for: start closer to the equilibrium")
     return None, (f"{step} for the linear modes, but the motion left their range (cables snapping taut, large "
                   f"rotations): try the continuous plant (time step 0) or a smaller step")
-
-
-def _initial(model: Tensegrity, values, what: str, size: int) -> np.ndarray:
-    try:
-        x = np.asarray(values, float).ravel()
-    except (TypeError, ValueError):
-        raise ModelError(f"{model.name}: initial {what} must be numbers") from None
-    if x.shape != (size,):
-        raise ModelError(f"{model.name}: initial {what} has {x.size} entries, the model has {size}")
-    if not np.all(np.isfinite(x)):
-        raise ModelError(f"{model.name}: initial {what} must be finite")
-    return x
 
 
 def write_outputs(result: SimulationResult, out_dir: str | Path, html_path: str | Path | None = None,

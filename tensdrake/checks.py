@@ -71,6 +71,21 @@ def per_loop(values, n: int | None, what: str, error: type[TensdrakeError] = Ten
     return v
 
 
+def vector(values, size: int, what: str, error: type[TensdrakeError] = TensdrakeError, whose: str = "") -> np.ndarray:
+    """``values`` as a float vector of ``size`` finite entries (``whose``: what has that many, for the
+    message)."""
+    try:
+        x = np.asarray(values, float).ravel()
+    except (TypeError, ValueError):
+        raise error(f"{what} must be numbers") from None
+    if x.shape != (size,):
+        raise error(f"{what} has {x.size} entries, {whose or 'it needs'} has {size}" if whose else
+                    f"{what} has {x.size} entries, it needs {size}")
+    if not np.all(np.isfinite(x)):
+        raise error(f"{what} must be finite")
+    return x
+
+
 def cable_numbers(items: Sequence, names: Sequence[str], what: str,
                   error: type[TensdrakeError] = TensdrakeError) -> list[int]:
     """1-based numbers of the cables ``items`` lists: integers 1..n, ranges ``"7-12"`` (both ends

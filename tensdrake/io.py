@@ -2,16 +2,19 @@
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import re
 import tempfile
 from contextlib import contextmanager
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from .errors import TensdrakeError
 from .model import ModelError, Tensegrity
 
 
@@ -158,3 +161,50 @@ def to_json(data: Any) -> str:
         The JSON text.
     """
     return json.dumps(data, indent=2, default=_json_default)
+
+
+def check_writable(path: str, what: str, directory: bool, suffixes: tuple[str, ...] = ()) -> None:
+    """Raise :class:`TensdrakeError` (one line naming ``what``, e.g. the option that gave ``path``) when
+    ``path`` cannot be written. Fail before a long run, not after it: the right suffix, no file where a directory must go (and the
+    reverse), and a folder that can really be written (a probe directory made and removed at once, so
+    nothing is left behind; permission bits alone say nothing for root or a read-only mount)."""
+    path = str(path)
+    if suffixes and not path.lower().endswith(suffixes):
+        raise TensdrakeError(f"{what}: expected a {' or '.join(suffixes)} file, got {path!r}")
+    p = Path(path)
+    if directory and p.exists() and not p.is_dir():
+        raise TensdrakeError(f"{what}: {path!r} exists and is not a directory")
+    if not directory and p.is_dir():
+        raise TensdrakeError(f"{what}: {path!r} is a directory, not a file")
+    target = p if directory else p.parent
+    existing = next((a for a in (target, *target.parents) if a.exists()), Path("."))
+    if not existing.is_dir():
+        raise TensdrakeError(f"{what}: {str(existing)!r} is a file, so {path!r} cannot be made")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".tensdrake-probe-", dir=existing))
+    except OSError as e:
+        raise TensdrakeError(f"{what}: {path!r} cannot be written: {str(existing)!r} {_refusal(e)}; "
+                       f"choose a writable folder") from None
+
+
+def _refusal(e: OSError) -> str:
+    """Why a folder took no new file, in words that fit an existing folder (a pseudo file system such as
+    /proc answers 'no such file or directory' for a folder that is there)."""
+    if e.errno == errno.EROFS:
+        return "is on a read-only file system"
+    if e.errno in (errno.EACCES, errno.EPERM):
+        return "is not writable (permission denied)"
+    if e.errno == errno.ENOSPC:
+        return "is on a full disk"
+    return "accepts no new files"
+
+
+def package_versions(packages=("drake", "numpy", "tensdrake")) -> dict:
+    """{package: installed version} (None when it is not installed), recorded with every result."""
+    out = {}
+    for pkg in packages:
+        try:
+            out[pkg] = version(pkg)
+        except PackageNotFoundError:  # pragma: no cover - all three are installed with tensdrake
+            out[pkg] = None
+    return out

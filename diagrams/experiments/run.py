@@ -37,7 +37,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from tensdrake.control.iff import power as iff_power
-from tensdrake.io import atomic_write, write_json
+from tensdrake import checks
+from tensdrake.io import atomic_write, check_writable, package_versions, write_json
 from tensdrake.systems.controllers.loop import settle_fused_highpass
 from tensdrake.systems.sensors.force import settle_force_sensor
 from tensdrake.errors import RunFailure
@@ -157,35 +158,6 @@ def labelled(arrays: dict[str, np.ndarray], names: dict, units: dict) -> dict[st
     return out
 
 
-def package_versions() -> dict:
-    from importlib.metadata import PackageNotFoundError, version
-    out = {}
-    for pkg in ("drake", "numpy", "tensdrake"):
-        try:
-            out[pkg] = version(pkg)
-        except PackageNotFoundError:  # pragma: no cover - all three are installed with tensdrake
-            out[pkg] = None
-    return out
-
-
-def check_writable(path, flag: str = "out", directory: bool = True) -> None:
-    """Raise ValueError (one line) if ``path`` cannot be made: a file where a directory must go, or the
-    reverse, or an unwritable parent. Checked before a run, so a long run never ends unwritable."""
-    import os
-    p = Path(path)
-    if directory and p.exists() and not p.is_dir():
-        raise ValueError(f"{flag}: {str(path)!r} exists and is not a directory")
-    if not directory and p.is_dir():
-        raise ValueError(f"{flag}: {str(path)!r} is a directory, not a file")
-    for parent in (p if directory else p.parent, *p.parents):
-        if parent.exists():
-            if not parent.is_dir():
-                raise ValueError(f"{flag}: {str(parent)!r} is a file, so {str(path)!r} cannot be made")
-            if not os.access(parent, os.W_OK | os.X_OK):
-                raise ValueError(f"{flag}: {str(parent)!r} is not writable")
-            break
-
-
 def _terminated(status) -> bool:
     return status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition
 
@@ -213,15 +185,7 @@ def _advance(simulator, duration: float, progress: bool) -> None:
 
 
 def _initial(model, values, what: str, size: int) -> np.ndarray:
-    try:
-        x = np.asarray(values, float).ravel()
-    except (TypeError, ValueError):
-        raise ModelError(f"{model.name}: initial {what} must be numbers") from None
-    if x.shape != (size,):
-        raise ModelError(f"{model.name}: initial {what} has {x.size} entries, the model has {size}")
-    if not np.all(np.isfinite(x)):
-        raise ModelError(f"{model.name}: initial {what} must be finite")
-    return x
+    return checks.vector(values, size, f"{model.name}: initial {what}", ModelError, "the model")
 
 
 def run(station: Station, progress: bool = True, meshcat=None, record: bool = False,

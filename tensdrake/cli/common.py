@@ -3,16 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import errno
-import os
 import sys
-import tempfile
-from pathlib import Path
 from typing import Any, Callable
 
 from .. import catalog, checks
 from ..errors import TensdrakeError
-from ..io import to_json
+from ..io import check_writable, to_json
 from ..model import Tensegrity
 
 
@@ -45,40 +41,6 @@ def check_outputs(args: argparse.Namespace) -> None:
         path = getattr(args, dest, None)
         if path:
             check_writable(path, flag, directory, suffixes)
-
-
-def check_writable(path: str, flag: str, directory: bool, suffixes: tuple[str, ...] = ()) -> None:
-    """Fail before a long run, not after it: the right suffix, no file where a directory must go (and the
-    reverse), and a folder that can really be written (a probe directory made and removed at once, so
-    nothing is left behind; permission bits alone say nothing for root or a read-only mount)."""
-    if suffixes and not path.lower().endswith(suffixes):
-        raise CLIError(f"{flag}: expected a {' or '.join(suffixes)} file, got {path!r}")
-    p = Path(path)
-    if directory and p.exists() and not p.is_dir():
-        raise CLIError(f"{flag}: {path!r} exists and is not a directory")
-    if not directory and p.is_dir():
-        raise CLIError(f"{flag}: {path!r} is a directory, not a file")
-    target = p if directory else p.parent
-    existing = next((a for a in (target, *target.parents) if a.exists()), Path("."))
-    if not existing.is_dir():
-        raise CLIError(f"{flag}: {str(existing)!r} is a file, so {path!r} cannot be made")
-    try:
-        os.rmdir(tempfile.mkdtemp(prefix=".tensdrake-probe-", dir=existing))
-    except OSError as e:
-        raise CLIError(f"{flag}: {path!r} cannot be written: {str(existing)!r} {_refusal(e)}; "
-                       f"choose a writable folder") from None
-
-
-def _refusal(e: OSError) -> str:
-    """Why a folder took no new file, in words that fit an existing folder (a pseudo file system such as
-    /proc answers 'no such file or directory' for a folder that is there)."""
-    if e.errno == errno.EROFS:
-        return "is on a read-only file system"
-    if e.errno in (errno.EACCES, errno.EPERM):
-        return "is not writable (permission denied)"
-    if e.errno == errno.ENOSPC:
-        return "is on a full disk"
-    return "accepts no new files"
 
 
 def load_structure(name: str) -> Tensegrity:

@@ -9,11 +9,9 @@ Formulations (one each, built as a :class:`LinearMIP` and handed to an engine):
 * max_c min_r row_r(c) (ch. 7.4): the epigraph max tau, tau <= L_r . c + sum_p W_rp t_p, with each
   concave piece t_p bounded by its cuts t_p <= w . c (``objectives.py``).
 
-Drake's B&B sometimes ends with "Cannot obtain the best lower bound for this fathomed leaf node" (a
-node LP whose Clp status it cannot read); the solve is retried at other objective scales and, if it
-fails at all of them, that one MIP goes to HiGHS; HiGHS sometimes reports "Solve error" on small cut
-models (retried without presolve, then given to the B&B). Each such switch is counted in
-``Placement.info["fallbacks"]``.
+Each MIP goes to the one MILP front-end, :class:`tensdrake.milp.LinearMIP` (Drake's B&B, retried at
+other objective scales when it cannot read a node LP's status; HiGHS, retried without presolve; the
+other engine when one fails): each such switch is counted in ``Placement.info["fallbacks"]``.
 
 The proof. Drake's ``MixedIntegerBranchAndBound`` stops at a 1 % gap (absolute 1e-2, relative 1e-2,
 fixed in its C++ and not settable from Python), and accepts binaries within 1e-5 of 0/1. So the solve
@@ -34,18 +32,15 @@ run cannot be interrupted, so with ``"bnb"`` the limit is checked between its ru
 
 from __future__ import annotations
 
-import contextlib
 import itertools
 import math
-import os
-import sys
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.optimize
 import scipy.sparse as sp
 
+from ..milp import LinearMIP
 from ..model import ModelError
 from .objectives import MaxMin, Quadratic
 
@@ -55,11 +50,6 @@ AUTO_BNB_MAX_VARS = 40       # "auto" uses Drake's B&B up to this many candidate
                              # tower-6, 96 cables, basis-free DEGC n = 3: one B&B run took 530 s, and it
                              # cannot be interrupted; HiGHS reached a tighter bound within its 60 s limit)
 TOL = 1e-6          # optimality tolerance, relative to max(1, |objective|)
-# B&B minimises -scale x objective: at 1e4 its fixed 1e-2 absolute gap is 1e-6 on a criterion in [0, 1].
-# Some node LPs end with a Clp status that Drake's B&B cannot read ("Cannot obtain the best lower bound
-# for this fathomed leaf node"), depending on the scaling: the solve is then repeated at the next scale
-# (measured on the tower's basis-free DEGC, n = 4: fails at 1e4, passes at 1, 1e2, 1e6).
-OBJECTIVE_SCALES = (1e4, 1e3, 1e5, 1e2, 1.0)
 
 
 @dataclass
@@ -83,116 +73,9 @@ class Placement:
         return max(0.0, self.bound - self.objective)
 
 
-@contextlib.contextmanager
-def _quiet_stdout():
-    """HiGHS's C++ prints progress lines on file descriptor 1 whatever its options say; they would break
-    `tensdrake place --json`. Point fd 1 at /dev/null for the call."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 1)
-            yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-
-
 # --------------------------------------------------------------------------------------------------
 # The MIP data and the engines
 # --------------------------------------------------------------------------------------------------
-
-@dataclass
-class LinearMIP:
-    """max cost . x  s.t. lo <= A x <= hi, lb <= x <= ub, x[binary] in {0, 1}."""
-    cost: np.ndarray
-    A: sp.csr_matrix
-    lo: np.ndarray
-    hi: np.ndarray
-    lb: np.ndarray
-    ub: np.ndarray
-    binary: np.ndarray          # bool mask
-
-    def program(self, scale: float = OBJECTIVE_SCALES[0]):
-        """The MathematicalProgram (binaries as BINARY variables, cost -scale x cost), and its variables."""
-        from pydrake.solvers import MathematicalProgram
-
-        prog = MathematicalProgram()
-        nb = int(self.binary.sum())
-        x = np.empty(self.cost.size, dtype=object)
-        x[self.binary] = prog.NewBinaryVariables(nb, "c")
-        x[~self.binary] = prog.NewContinuousVariables(int((~self.binary).sum()), "z")
-        A = self.A.toarray()
-        eq = np.isclose(self.lo, self.hi)
-        if eq.any():
-            prog.AddLinearEqualityConstraint(A[eq], self.lo[eq], x)
-        if (~eq).any():
-            prog.AddLinearConstraint(A[~eq], self.lo[~eq], self.hi[~eq], x)
-        cont = ~self.binary
-        prog.AddBoundingBoxConstraint(self.lb[cont], self.ub[cont], x[cont])
-        prog.AddLinearCost(-scale * self.cost, 0.0, x)
-        return prog, x
-
-    def solve(self, engine: str, time_limit: float | None = None):
-        """(status, x, bound): status "optimal" | "infeasible" | "limit"; bound an upper bound of max cost.x
-        (None when the engine gives none). When the engine fails on this MIP (Drake's B&B status error at
-        every objective scale, HiGHS's "Solve error" with and without presolve), the other engine solves
-        it and the status gets the suffix "/fallback" (the caller counts it)."""
-        if engine not in ("bnb", "highs"):
-            raise ModelError(f"engine must be one of {ENGINES} (got {engine!r})")
-        first, other = (self._bnb, self._highs) if engine == "bnb" else (self._highs, self._bnb)
-        out = first(time_limit)
-        if out is not None:
-            return out
-        out = other(time_limit)
-        if out is None:
-            raise RuntimeError("both MIP engines (Drake MixedIntegerBranchAndBound, HiGHS) failed on this problem")
-        return (out[0] + "/fallback",) + out[1:]
-
-    def _bnb(self, time_limit):
-        from pydrake.solvers import ClpSolver, MixedIntegerBranchAndBound, SolutionResult
-
-        for scale in OBJECTIVE_SCALES:
-            prog, x = self.program(scale)
-            bnb = MixedIntegerBranchAndBound(prog, ClpSolver().solver_id())
-            try:
-                result = bnb.Solve()
-            except RuntimeError:   # a node LP with a status B&B cannot read (see OBJECTIVE_SCALES)
-                continue
-            if result == SolutionResult.kInfeasibleConstraints:
-                return "infeasible", None, None
-            if result != SolutionResult.kSolutionFound:
-                raise RuntimeError(f"MixedIntegerBranchAndBound: {result}")
-            return "optimal", np.array([bnb.GetSolution(v) for v in x]), None
-        return None
-
-    def _highs(self, time_limit):
-        for presolve in (True, False):
-            options = {"disp": False, "mip_rel_gap": 1e-9, "presolve": presolve}
-            if time_limit is not None:
-                options["time_limit"] = max(float(time_limit), 0.01)
-            with _quiet_stdout():
-                res = scipy.optimize.milp(-self.cost, integrality=self.binary.astype(int),
-                                          bounds=scipy.optimize.Bounds(self.lb, self.ub),
-                                          constraints=scipy.optimize.LinearConstraint(self.A, self.lo, self.hi),
-                                          options=options)
-            bound = -res.mip_dual_bound if getattr(res, "mip_dual_bound", None) is not None else None
-            if res.status == 2:
-                return "infeasible", None, None
-            if res.status == 0:
-                return "optimal", res.x, bound
-            if res.status == 1:   # time limit
-                return "limit", res.x, bound
-        return None   # HiGHS "Solve error" (seen on small cut models, scipy 1.18)
-
-    def lp_bound(self) -> float:
-        """The LP relaxation's optimum: an upper bound of the MIP's."""
-        up, down = np.isfinite(self.hi), np.isfinite(self.lo)
-        res = scipy.optimize.linprog(-self.cost, A_ub=sp.vstack([self.A[up], -self.A[down]]),
-                                     b_ub=np.r_[self.hi[up], -self.lo[down]], bounds=np.c_[self.lb, self.ub],
-                                     method="highs")
-        return -res.fun if res.status == 0 else -np.inf
-
 
 # --------------------------------------------------------------------------------------------------
 # Formulations
