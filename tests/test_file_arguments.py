@@ -35,6 +35,16 @@ INPUTS = [
     (["tune", "manipulator", "--plant", "pa2", "--trajectory-stroke", "60", "--loop-tensions", "{}"], ".npz",
      "loop tensions"),
     (["place", "s3-simplex", "--criterion", "sensitivity", "--n", "2", "--table", "{}"], ".csv", "response table"),
+    # a scenario file wherever one is taken
+    (["demo", "--scenario", "{}", "--out", "{out}"], ".yaml", "scenario"),
+    (["experiment", "attenuation", "--scenario", "{}", "--out", "{out}"], ".yaml", "scenario"),
+    (["experiment", "faults", "--scenario", "{}", "--out", "{out}"], ".yaml", "scenario"),
+    (["modes", "manipulator", "--time", "1.0", "--scenario", "{}"], ".yaml", "scenario"),
+    (["plant", "manipulator", "--scenario", "{}"], ".yaml", "scenario"),
+    (["trajectory", "manipulator", "--time", "1.0", "--scenario", "{}"], ".yaml", "scenario"),
+    (["tune", "manipulator", "--scenario", "{}"], ".yaml", "scenario"),
+    (["settle", "{}", "--out", "{out}.yaml"], ".yaml", "STRUCTURE"),
+    (["formfind", "{}", "--out", "{out}.yaml"], ".yaml", "STRUCTURE"),
 ]
 
 
@@ -52,7 +62,7 @@ def test_a_bad_input_file_is_one_line(tmp_path, capsys, argv, ext, names, kind):
     assert code == 2 and len(err) == 1, err
     assert path in err[0] and (names == "STRUCTURE" or names in err[0]), err[0]
     assert "Errno" not in err[0] and "pickle" not in err[0]
-    assert not (tmp_path / "o").exists()
+    assert not (tmp_path / "o").exists() and not (tmp_path / "o.yaml").exists()
 
 
 OUTPUTS = [
@@ -64,6 +74,10 @@ OUTPUTS = [
     (["experiment", "attenuation", "--disturbance", "pulse", "--out", "{}"], "", "--out"),
     (["experiment", "faults", "--out", "{}"], "", "--out"),
     (["demo", "--out", "{}"], "", "--out"),
+    (["export", "manipulator", "--out", "{}"], ".yaml", "--out"),
+    (["settle", "planar", "--out", "{}"], ".yaml", "--out"),
+    (["formfind", "planar", "--out", "{}"], ".yaml", "--out"),
+    (["tune", "manipulator", "--scenario-out", "{}"], ".yaml", "--scenario-out"),
 ]
 
 
