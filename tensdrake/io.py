@@ -164,10 +164,21 @@ def to_json(data: Any) -> str:
 
 
 def check_writable(path: str, what: str, directory: bool, suffixes: tuple[str, ...] = ()) -> None:
-    """Raise :class:`TensdrakeError` (one line naming ``what``, e.g. the option that gave ``path``) when
-    ``path`` cannot be written. Fail before a long run, not after it: the right suffix, no file where a directory must go (and the
-    reverse), and a folder that can really be written (a probe directory made and removed at once, so
-    nothing is left behind; permission bits alone say nothing for root or a read-only mount)."""
+    """Check, before a long run rather than after it, that an output path can be written.
+
+    Checked: the right suffix, no file where a directory must go (and the reverse), and a folder that can
+    really be written (a probe directory made and removed at once, so nothing is left behind; permission
+    bits alone say nothing for root or a read-only mount).
+
+    Args:
+        path: the output file or directory; it need not exist yet.
+        what: the name the message gives it (e.g. the option that gave ``path``).
+        directory: ``path`` is a directory (else a file, whose parent folder must be writable).
+        suffixes: the accepted file name endings, lower case (empty: any).
+
+    Raises:
+        TensdrakeError: one line naming ``what`` when ``path`` cannot be written.
+    """
     path = str(path)
     if suffixes and not path.lower().endswith(suffixes):
         raise TensdrakeError(f"{what}: expected a {' or '.join(suffixes)} file, got {path!r}")
@@ -200,7 +211,14 @@ def _refusal(e: OSError) -> str:
 
 
 def package_versions(packages=("drake", "numpy", "tensdrake")) -> dict:
-    """{package: installed version} (None when it is not installed), recorded with every result."""
+    """The installed versions of the packages, recorded with every result.
+
+    Args:
+        packages: the distribution names.
+
+    Returns:
+        {package: installed version}, None for one that is not installed.
+    """
     out = {}
     for pkg in packages:
         try:
