@@ -57,6 +57,12 @@ LENGTH_TOLERANCE = 1e-6
 
 @dataclass(frozen=True)
 class Node:
+    """A point that elements join.
+
+    Args:
+        name: unique among the nodes; cables, struts, joints and attachments refer to it.
+        position: world coordinates at the model configuration [x, y, z], m.
+    """
     name: str
     position: Vector3
 
@@ -65,9 +71,18 @@ class Node:
 class Strut:
     """A rigid bar between two nodes (a solid cylinder for its inertia).
 
-    Mass comes from ``mass`` or else from ``density`` x volume. ``length`` is optional and, when given,
-    must agree with the node distance. ``axial_stiffness`` (EA, N) is used only by the FEM, where
-    struts are elastic bars; ``None`` means rigid there too (a very stiff bar).
+    Mass comes from ``mass`` or else from ``density`` x volume.
+
+    Args:
+        name: unique among all elements.
+        nodes: its two end nodes; the body axis points from the first to the second.
+        diameter: of the solid cylinder that gives its inertia, m.
+        density: kg/m^3; the mass is density x volume (give this or ``mass``).
+        mass: the strut's mass, kg (instead of ``density``).
+        length: m; optional and, when given, must agree with the node distance (to ``LENGTH_TOLERANCE``,
+            relative).
+        axial_stiffness: EA, N, used only by the FEM, where struts are elastic bars; ``None`` means rigid
+            there too (a very stiff bar).
     """
     name: str
     nodes: tuple[str, str]
@@ -82,8 +97,14 @@ class Strut:
 class Piezo:
     """A piezo stack (transducer) in series with a cable (appendix B).
 
-    ``stiffness`` k_a (N/m), ``rest_length`` l_a00 (m, electrodes short-circuited), stroke limits (m).
     Stroke sign: positive stroke lengthens the transducer's rest length, which slackens the cable.
+
+    Args:
+        stiffness: k_a, the stack's axial stiffness, N/m.
+        rest_length: l_a00, its length with the electrodes short-circuited, m (part of the cable's rest
+            length).
+        stroke_min: the lower stroke limit, m.
+        stroke_max: the upper stroke limit, m (above ``stroke_min``).
     """
     stiffness: float
     rest_length: float
@@ -95,14 +116,24 @@ class Piezo:
 class Cable:
     """A cable between two nodes.
 
-    ``specific_stiffness`` k_s (N, = EA) and ``specific_damping`` b_s (N s): the segment of rest length
-    l0 has stiffness k_s / l0 and damping b_s / l0. ``rest_length`` is the whole active cable's rest
-    length L0; ``None`` means it is set later (commanded by a spool, or found by inverse statics).
-    Instead of it, ``prestress`` (N) may give the cable's tension at the model configuration: the rest
-    length is then derived when the structure is built (eq. 9.30, zero stroke), and if both are given
-    they must agree. ``actuation`` is ``passive``, ``spool`` (commanded L0) or ``piezo``
-    (spool plus a piezo stack in series, see :class:`Piezo`). ``specific_mass`` (kg/m) is used only by
-    the FEM (cables are massless in the multibody model).
+    The segment of rest length l0 has stiffness k_s / l0 and damping b_s / l0. Instead of the rest length,
+    ``prestress`` may give the cable's tension at the model configuration: the rest length is then derived
+    when the structure is built (eq. 9.30, zero stroke), and if both are given they must agree.
+
+    Args:
+        name: unique among all elements.
+        nodes: its two end nodes (both fixed to the ground: a ground cable, which acts on no body).
+        specific_stiffness: k_s (= EA), N.
+        specific_damping: b_s, N s.
+        rest_length: the whole active cable's rest length L0, m (piezo stack included); ``None`` means it
+            is set later (commanded by a spool, or found by inverse statics) or follows from ``prestress``.
+        prestress: the cable's tension at the model configuration, N.
+        actuation: ``passive``, ``spool`` (commanded L0) or ``piezo`` (spool plus a piezo stack in series,
+            see :class:`Piezo`).
+        piezo: the stack of a piezo cable (required for, and only for, ``actuation="piezo"``).
+        specific_mass: mass per length, kg/m, used only by the FEM (cables are massless in the multibody
+            model).
+        group: a free label (reports, placement).
     """
     name: str
     nodes: tuple[str, str]
@@ -120,8 +151,17 @@ class Cable:
 class Platform:
     """A rigid plate (hexagon: ``width`` across flats; triangle or disk: ``width`` = circumradius x 2).
 
-    Its frame sits at the plate centroid with orientation ``rpy``; ``attachments`` are nodes fixed to
-    the plate (joint points of struts, cable anchors).
+    Its frame sits at the plate centroid with orientation ``rpy``.
+
+    Args:
+        name: unique among all elements.
+        shape: ``hexagon``, ``triangle`` or ``disk`` (its inertia).
+        width: m; hexagon: across flats; triangle, disk: twice the circumradius.
+        thickness: the plate's thickness, m.
+        density: kg/m^3; the mass is density x plate volume.
+        position: the plate centre, world frame, at the model configuration, m.
+        rpy: the plate's orientation (roll, pitch, yaw; R = Rz Ry Rx), rad.
+        attachments: nodes fixed to the plate (joint points of struts, cable anchors).
     """
     name: str
     shape: str
@@ -135,6 +175,24 @@ class Platform:
 
 @dataclass(frozen=True)
 class Joint:
+    """How a strut or platform hangs on its parent (or, in ``Tensegrity.loops``, a ball joint closing a
+    loop between two bodies).
+
+    The kinds and their coordinates are listed in the module's conventions.
+
+    Args:
+        name: unique among the joints.
+        kind: ``weld``, ``ball``, ``universal``, ``revolute``, ``ball_on_line``, ``ball_on_plane`` or
+            ``free``.
+        child: the strut or platform that hangs on this joint.
+        parent: the body it hangs on, or ``world``.
+        node: the joint point, an end of a strut child (may be left out for ``free`` and ``weld``).
+        frame_rpy: the joint frame's orientation relative to the parent body frame (roll, pitch, yaw), rad
+            (universal: its first axis is the frame's x).
+        axes: ``revolute``, ``ball_on_line``: the axis; ``ball_on_plane``: the plane's normal (one
+            non-zero vector, parent frame).
+        damping: viscous damping on the joint's coordinates, N m s/rad (N s/m for slides), >= 0.
+    """
     name: str
     kind: str
     child: str
@@ -151,6 +209,26 @@ class Joint:
 
 @dataclass(frozen=True)
 class Tensegrity:
+    """A tensegrity structure: plain, immutable data, validated when built (see :func:`validate`).
+
+    Rest lengths given as ``prestress`` are resolved when it is built (eq. 9.30 at the model
+    configuration).
+
+    Args:
+        name: the structure's name (reports, plots, the station's diagram).
+        nodes: the points the elements join.
+        struts: rigid bars between two nodes (compression members).
+        cables: tension members between two nodes, numbered 1, 2, ... in the order given.
+        platforms: rigid plates carrying nodes (attachments).
+        joints: how every strut and platform hangs on its parent: a tree rooted at the world.
+        loops: ball joints that close a loop between two bodies (a plate on several strut ends).
+        gravity: gravity's acceleration, world frame, m/s^2.
+        planar: a structure in the plane z = 0 (revolute and weld joints only).
+        description: free text, shown by ``tensdrake info``.
+
+    Raises:
+        ModelError: the first rule the data break, naming the element.
+    """
     name: str
     nodes: tuple[Node, ...]
     struts: tuple[Strut, ...]
@@ -169,52 +247,124 @@ class Tensegrity:
     # -- lookups -------------------------------------------------------------------------------
     @property
     def node_names(self) -> list[str]:
+        """The node names, in model order."""
         return [n.name for n in self.nodes]
 
     def node_index(self, name: str) -> int:
+        """The 0-based index of a node.
+
+        Args:
+            name: the node's name.
+
+        Returns:
+            Its index in ``nodes``.
+
+        Raises:
+            KeyError: no node has that name.
+        """
         return self._node_index()[name]
 
     def _node_index(self) -> dict[str, int]:
         return {n.name: i for i, n in enumerate(self.nodes)}
 
     def positions(self) -> np.ndarray:
-        """Node positions at the model configuration, shape (n_nodes, 3)."""
+        """Node positions at the model configuration.
+
+        Returns:
+            World coordinates, m, shape (n_nodes, 3), node order.
+        """
         return np.array([n.position for n in self.nodes], dtype=float)
 
     def cable_node_indices(self) -> np.ndarray:
-        """(n_cables, 2) 0-based node indices of the cable ends."""
+        """The node indices of the cable ends.
+
+        Returns:
+            0-based node indices, shape (n_cables, 2), cable order, each row in the cable's node order.
+        """
         idx = self._node_index()
         return np.array([[idx[a], idx[b]] for a, b in (c.nodes for c in self.cables)], dtype=int)
 
     def strut_node_indices(self) -> np.ndarray:
+        """The node indices of the strut ends.
+
+        Returns:
+            0-based node indices, shape (n_struts, 2), strut order, each row in the strut's node order.
+        """
         idx = self._node_index()
         return np.array([[idx[a], idx[b]] for a, b in (s.nodes for s in self.struts)], dtype=int)
 
     def cable_lengths(self, positions: np.ndarray | None = None) -> np.ndarray:
+        """The distances between the cable ends.
+
+        Args:
+            positions: node positions, m, shape (n_nodes, 3) (default: the model configuration).
+
+        Returns:
+            One length per cable, m, cable order.
+        """
         x = self.positions() if positions is None else positions
         ij = self.cable_node_indices()
         return np.linalg.norm(x[ij[:, 1]] - x[ij[:, 0]], axis=1)
 
     def strut_length(self, strut: Strut) -> float:
+        """A strut's length at the model configuration (its node distance).
+
+        Args:
+            strut: one of the structure's struts.
+
+        Returns:
+            The length, m.
+        """
         x = self.positions()
         return float(np.linalg.norm(x[self.node_index(strut.nodes[1])] - x[self.node_index(strut.nodes[0])]))
 
     def strut_mass(self, strut: Strut) -> float:
+        """A strut's mass: its ``mass``, else density x the solid cylinder's volume.
+
+        Args:
+            strut: one of the structure's struts.
+
+        Returns:
+            The mass, kg.
+        """
         if strut.mass is not None:
             return strut.mass
         return strut.density * math.pi * strut.diameter ** 2 / 4.0 * self.strut_length(strut)
 
     @property
     def bodies(self) -> list[str]:
+        """The rigid bodies' names: the struts, then the platforms."""
         return [s.name for s in self.struts] + [p.name for p in self.platforms]
 
     def body(self, name: str) -> Strut | Platform:
+        """A rigid body by name.
+
+        Args:
+            name: a strut's or a platform's name.
+
+        Returns:
+            The strut or platform.
+
+        Raises:
+            KeyError: no body has that name.
+        """
         for b in (*self.struts, *self.platforms):
             if b.name == name:
                 return b
         raise KeyError(name)
 
     def joint_of(self, body: str) -> Joint:
+        """The tree joint a body hangs on.
+
+        Args:
+            body: a strut's or a platform's name.
+
+        Returns:
+            The joint whose child it is.
+
+        Raises:
+            KeyError: no joint has that child.
+        """
         for j in self.joints:
             if j.child == body:
                 return j
@@ -223,7 +373,9 @@ class Tensegrity:
     @property
     def dof(self) -> int:
         """Coordinates of the joint tree (sum of the tree joints' coordinates): the plant's positions.
-        With loops the physical degrees of freedom are fewer (see :meth:`counts`)."""
+
+        With loops the physical degrees of freedom are fewer (see :meth:`counts`).
+        """
         return sum(JOINT_DOF[j.kind] for j in self.joints)
 
     @property
@@ -235,8 +387,13 @@ class Tensegrity:
 
     def counts(self) -> dict[str, int]:
         """Counts as a person states them (the manipulator has 6 universal joints; its base weld and
-        the free top platform are boundary conditions, not joints). ``dof`` is physical: the tree's
-        coordinates less 3 per loop-closing ball joint; ``coordinates`` is the tree's."""
+        the free top platform are boundary conditions, not joints).
+
+        Returns:
+            ``nodes``, ``struts``, ``cables``, ``platforms``, ``joints`` (the :attr:`mechanical_joints`),
+            ``dof`` (physical: the tree's coordinates less 3 per loop-closing ball joint) and
+            ``coordinates`` (the tree's).
+        """
         return {"nodes": len(self.nodes), "struts": len(self.struts), "cables": len(self.cables),
                 "platforms": len(self.platforms), "joints": len(self.mechanical_joints),
                 "dof": self.dof - 3 * len(self.loops), "coordinates": self.dof}
@@ -248,6 +405,9 @@ class Tensegrity:
         struts sharing a ball joint); the force then passes through the joint, so any of them is
         right. The rule, for determinism: the first strut with that end, else the first platform
         listing it, else the world (a ground anchor).
+
+        Returns:
+            One body name (or ``world``) per node, node order.
         """
         carrier: dict[str, str] = {}
         for s in self.struts:
@@ -259,25 +419,64 @@ class Tensegrity:
         return [carrier.get(n.name, WORLD) for n in self.nodes]
 
     def with_rest_lengths(self, rest_lengths: Iterable[float]) -> "Tensegrity":
-        """A copy with the cables' rest lengths replaced (in cable order); prestress values are dropped."""
+        """A copy with the cables' rest lengths replaced; prestress values are dropped.
+
+        Args:
+            rest_lengths: one rest length per cable, m, cable order.
+
+        Returns:
+            The new structure (validated again).
+
+        Raises:
+            ModelError: not one rest length per cable.
+        """
         rl = [float(v) for v in rest_lengths]
         if len(rl) != len(self.cables):
             raise ModelError(f"{self.name}: {len(rl)} rest lengths given for {len(self.cables)} cables")
         return replace(self, cables=tuple(replace(c, rest_length=r, prestress=None) for c, r in zip(self.cables, rl)))
 
     def with_positions(self, positions: np.ndarray) -> "Tensegrity":
-        """A copy at another configuration (node positions, shape (n_nodes, 3)). Rest lengths stay; a
-        prestress belonged to the old configuration and is dropped."""
+        """A copy at another configuration.
+
+        Rest lengths stay; a prestress belonged to the old configuration and is dropped.
+
+        Args:
+            positions: node positions, m, shape (n_nodes, 3), node order.
+
+        Returns:
+            The new structure (validated again).
+        """
         x = np.asarray(positions, dtype=float)
         return replace(self, nodes=tuple(replace(n, position=_vec3(p)) for n, p in zip(self.nodes, x)),
                        cables=tuple(replace(c, prestress=None) for c in self.cables))
 
     # -- (de)serialisation ---------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
+        """The structure as plain data (the structure file's mapping).
+
+        Numbers become floats, tuples lists; optional fields at their defaults are left out so that
+        hand-written files stay short (they are restored on load).
+
+        Returns:
+            A mapping that :meth:`from_dict` reads back.
+        """
         return _to_plain(self)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "data") -> "Tensegrity":
+        """A structure from plain data (a structure file's mapping, as YAML or JSON reads it).
+
+        Args:
+            data: the mapping (top-level keys as in :class:`Tensegrity`; elements as lists of mappings).
+            source: what the messages call the data (e.g. the file name).
+
+        Returns:
+            The validated structure.
+
+        Raises:
+            ModelError: an unknown or missing key, or a value of the wrong type (naming the element, the
+                key and, for numbers, the unit), or a broken rule.
+        """
         return _from_plain(data, source)
 
 
@@ -301,7 +500,15 @@ def _vec3(v) -> Vector3:
 
 
 def validate(m: Tensegrity) -> None:
-    """Check every rule; raise :class:`ModelError` naming the first broken one."""
+    """Check every rule of a structure.
+
+    Args:
+        m: the structure.
+
+    Raises:
+        ModelError: naming the first broken rule and its element.
+    """
+
     name = m.name or "tensegrity"
     seen: set[str] = set()
     for n in m.nodes:

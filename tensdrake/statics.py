@@ -123,6 +123,19 @@ def equilibrium_matrix(model: Tensegrity | Kinematics, q=None) -> np.ndarray:
 
 @dataclass
 class StaticsResult:
+    """Rank, self-stress states and mechanisms of a structure at a pose (made by :func:`analyse`).
+
+    Args:
+        nq: the number of generalised coordinates.
+        n_cables: the number of cables.
+        rank: r, the rank of the cable Jacobian J = dL/dq.
+        n_trivial: the number of trivial directions (coordinate rates that move no node).
+        self_stress: shape (n_cables, s): orthonormal columns, tension vectors in equilibrium with no load.
+        mechanisms: shape (nq, m): orthonormal columns, coordinate rates that keep every cable length
+            (to first order) and are orthogonal to the trivial directions.
+        trivial: shape (nq, n_trivial): orthonormal columns, coordinate rates that move no node.
+        singular_values: J's singular values, descending.
+    """
     nq: int
     n_cables: int
     rank: int
@@ -134,10 +147,12 @@ class StaticsResult:
 
     @property
     def self_stress_states(self) -> int:
+        """s, the number of independent self-stress states (n_cables - r)."""
         return self.self_stress.shape[1]
 
     @property
     def mechanism_count(self) -> int:
+        """m, the number of infinitesimal mechanisms (nq - n_trivial - r)."""
         return self.mechanisms.shape[1]
 
     @property
@@ -217,6 +232,23 @@ def prestress_stiffness(model: Tensegrity | Kinematics, tensions, q=None, mechan
 
 @dataclass
 class InverseStaticsResult:
+    """Cable tensions that hold a pose, and how well (made by :func:`inverse_statics`).
+
+    Args:
+        tensions: shape (n_cables,), N, cable order.
+        residual: ||A t - Q|| (N or N m, generalised).
+        method: ``"least-squares"`` (unique tensions), ``"qp"`` (redundant, tension-only) or
+            ``"min-norm"``.
+        feasible: the pose is held by these tensions, every one >= t_min (tension-only).
+        held: the load lies in range(A) (bilateral cables could hold the pose).
+        t_min: the least tension asked of a tension-only cable, N.
+        load: the generalised load Q = Q_g + Q_ext balanced by A t (N or N m per coordinate).
+        self_stress_states: s, the number of independent self-stress states.
+        cable_names: the cables' names, cable order.
+        message: why the pose is not held or not feasible ("" when it is).
+        limiting_cables: 1-based numbers of the cables that limit the least tension; set when
+            tension-only fails.
+    """
     tensions: np.ndarray          # (n_cables,) N, cable order
     residual: float               # ||A t - Q|| (N or N m, generalised)
     method: str                   # "least-squares" (unique), "qp" (redundant, tension-only), "min-norm"
@@ -231,6 +263,7 @@ class InverseStaticsResult:
 
     @property
     def min_tension(self) -> float:
+        """The smallest tension, N (0 without cables)."""
         return float(np.min(self.tensions)) if self.tensions.size else 0.0
 
     @property

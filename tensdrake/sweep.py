@@ -42,7 +42,13 @@ __all__ = ["run_sweep", "SweepError", "SerialExecutor"]
 
 
 class SweepError(RuntimeError):
-    """A task of a sweep raised. ``index`` and ``task`` say which; ``__cause__`` is the task's exception."""
+    """A task of a sweep raised. ``index`` and ``task`` say which; ``__cause__`` is the task's exception.
+
+    Args:
+        index: the task's position in the sweep (0-based).
+        task: the task that raised (its repr, cut to 120 characters, goes into the message).
+        cause: the exception the task raised.
+    """
 
     def __init__(self, index: int, task: Any, cause: BaseException):
         text = repr(task)
@@ -61,6 +67,19 @@ class SerialExecutor(cf.Executor):
         self._shutdown = False
 
     def submit(self, fn, /, *args, **kwargs):
+        """Run ``fn(*args, **kwargs)`` now, in this process.
+
+        Args:
+            fn: the callable.
+            *args: its positional arguments.
+            **kwargs: its keyword arguments.
+
+        Returns:
+            A finished ``concurrent.futures.Future`` holding the result or the exception raised.
+
+        Raises:
+            RuntimeError: the executor was shut down.
+        """
         with self._lock:
             if self._shutdown:
                 raise RuntimeError("cannot submit to a SerialExecutor after shutdown")
@@ -73,6 +92,12 @@ class SerialExecutor(cf.Executor):
         return future
 
     def shutdown(self, wait=True, *, cancel_futures=False):
+        """Refuse further tasks (every submitted task has already run).
+
+        Args:
+            wait: accepted for the ``Executor`` interface; nothing is pending.
+            cancel_futures: accepted for the ``Executor`` interface; nothing is pending.
+        """
         with self._lock:
             self._shutdown = True
 

@@ -1,9 +1,12 @@
 """The public API's docstrings: one style (Google, as napoleon renders it on the documentation site).
 
 Every public function and class of the modules listed in ``GOOGLE`` has a docstring, and across the
-API no more than ``MAX_UNDOCUMENTED`` lack one (the number only falls). In those modules, each public function and method with parameters names every one of them
-under ``Args:`` (and no other), and one that returns a value has a ``Returns:`` section. A module joins
-the list once its docstrings are written that way; the list only grows.
+API no more than ``MAX_UNDOCUMENTED`` lack one (the number only falls). In those modules, each public
+function and method with parameters names every one of them under ``Args:`` (and no other), and one that
+returns a value has a ``Returns:`` section; a class's docstring names its constructor's parameters under
+``Args:`` (a dataclass: its fields), unless its ``__init__`` has a docstring of its own that does; every
+public method and property has a docstring. A module joins the list once its docstrings are written that
+way; the list only grows.
 """
 
 import ast
@@ -18,7 +21,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 API_MODULES = sorted(m for page in (ROOT / "docs" / "api").glob("*.md")
                      for m in re.findall(r"automodule:: (\S+)", page.read_text()))
-GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.statics"]
+GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.statics", "tensdrake.model"]
 SECTION = re.compile(r"^(Args|Arguments|Parameters|Returns|Yields|Raises|Attributes|Examples?|Notes?|Warning|See Also):\s*$")
 
 
@@ -69,8 +72,8 @@ def returns_value(fn) -> bool:
                not (isinstance(n.value, ast.Constant) and n.value.value is None) for n in own(node))
 
 
-def check_function(fn, where: str) -> list[str]:
-    doc = inspect.getdoc(fn) or ""
+def check_function(fn, where: str, doc: str | None = None) -> list[str]:
+    doc = (inspect.getdoc(fn) or "") if doc is None else doc
     problems = []
     params = [p for p in inspect.signature(fn).parameters.values() if p.name not in ("self", "cls")]
     sec = sections(doc)
@@ -84,7 +87,7 @@ def check_function(fn, where: str) -> list[str]:
     return problems
 
 
-MAX_UNDOCUMENTED = 31
+MAX_UNDOCUMENTED = 24
 
 
 def undocumented(name: str) -> list[str]:
@@ -106,11 +109,30 @@ def test_google_style(name):
         if inspect.isfunction(obj):
             problems += check_function(obj, f"{name}.{n}")
         else:
-            for m, meth in vars(obj).items():
-                if inspect.isfunction(meth) and (not m.startswith("_") or m == "__init__") and \
-                        getattr(meth, "__doc__", None):
-                    problems += check_function(meth, f"{name}.{n}.{m}")
+            problems += check_class(obj, f"{name}.{n}")
     assert not problems, "\n".join(problems)
+
+
+def check_class(cls, where: str) -> list[str]:
+    problems = []
+    init = vars(cls).get("__init__")
+    if inspect.isfunction(init):     # its own constructor (a dataclass's generated one too)
+        own = init.__doc__           # not inspect.getdoc: that would fall back on object.__init__'s
+        problems += check_function(init, f"{where}.__init__" if own else where,
+                                   None if own else inspect.getdoc(cls) or "")
+    for m, member in vars(cls).items():
+        if m.startswith("_"):
+            continue
+        fn = member.__func__ if isinstance(member, (classmethod, staticmethod)) else member
+        if isinstance(fn, property):
+            if not (fn.fget and fn.fget.__doc__):
+                problems.append(f"{where}.{m}: a public property without a docstring")
+        elif inspect.isfunction(fn):
+            if not fn.__doc__:
+                problems.append(f"{where}.{m}: a public method without a docstring")
+            else:
+                problems += check_function(fn, f"{where}.{m}")
+    return problems
 
 
 def test_google_modules_are_documented():
