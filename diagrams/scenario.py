@@ -410,8 +410,8 @@ def load_scenario(path_or_preset: str | None = None, defaults: Scenario | None =
     """A scenario from a file, a preset, a YAML string over either, or several of them in turn.
 
     As Drake's ``LoadScenario`` (RussTedrake/manipulation): the file is read over ``defaults``, then
-    ``data`` over the result, changing only the keys it gives (``data="duration: 0.6\nloop: {gains:
-    [120]}"``). A file may hold several scenarios under top-level names (YAML anchors and ``<<:`` merge
+    ``data`` over the result, changing only the keys it gives
+    (``data="{duration: 0.6, loop: {gains: [120]}}"``). A file may hold several scenarios under top-level names (YAML anchors and ``<<:`` merge
     keys let them share what they have in common): ``name``, or ``FILE.yaml:NAME``, picks one.
 
     Args:
