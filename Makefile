@@ -4,6 +4,7 @@
 #   make lock          refresh requirements.lock on purpose (newest versions pyproject.toml allows)
 #   make test-latest   the suite (notebooks in full mode too) on the newest versions, in .venv-latest:
 #                      a breaking upstream release shows here before a user meets it
+#   make test-fast     the suite without the tests marked slow (a developer's check, under a minute)
 #   make notebooks     the notebooks in full mode, on the locked versions
 #   make docs          the documentation site into docs/_build/html (fails on any warning, a broken link
 #                      or a notebook that raises), with the example report of tensdrake demo --quick
@@ -12,8 +13,10 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 LATEST := .venv-latest
 PYTEST := MPLBACKEND=Agg
+# one pytest worker per core (pytest-xdist), a test module's tests on one worker (its fixtures built once)
+XDIST  := -n auto --dist loadscope
 
-.PHONY: demo test install browser lock test-latest notebooks docs clean
+.PHONY: demo test test-fast install browser lock test-latest notebooks docs clean
 
 # Find a Python >= 3.12: an explicit PYTHON=..., python3.12/python3.13 on PATH, or a pyenv install.
 find_python = $(shell \
@@ -57,7 +60,10 @@ demo: $(STAMP)
 	$(VENV)/bin/tensdrake demo
 
 test: $(STAMP) browser
-	$(PYTEST) $(PY) -m pytest -q
+	$(PYTEST) $(PY) -m pytest -q $(XDIST)
+
+test-fast: $(STAMP)
+	$(PYTEST) $(PY) -m pytest -q $(XDIST) -m "not slow"
 
 lock: $(STAMP)
 	$(PY) -m pip install --quiet uv
@@ -68,7 +74,7 @@ test-latest:
 	$(call make_venv,$(LATEST))
 	$(LATEST)/bin/python -m pip install --quiet --upgrade --upgrade-strategy eager -e ".[test,notebooks,bench]"
 	$(LATEST)/bin/python -m pip freeze --exclude-editable > $(LATEST)/versions.txt
-	TENSDRAKE_FULL_NOTEBOOKS=1 $(PYTEST) $(LATEST)/bin/python -m pytest -q
+	TENSDRAKE_FULL_NOTEBOOKS=1 $(PYTEST) $(LATEST)/bin/python -m pytest -q $(XDIST)
 
 # every notebook top to bottom as a reader runs it (full grids), besides the suite's shortened mode
 notebooks: $(STAMP)

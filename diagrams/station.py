@@ -43,12 +43,12 @@ from pydrake.systems.primitives import AffineSystem, MatrixGain, Multiplexer, Tr
 from pydrake.math import BsplineBasis
 from pydrake.trajectories import BsplineTrajectory
 
-from tensdrake import cable_law
+from tensdrake import cable_law, cache, kinematics, trajectory
 from tensdrake.control import registry
 from tensdrake.io import dump_yaml
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError, Tensegrity
-from tensdrake.systems import disturbances as dist
+from tensdrake.systems import disturbances as dist, trajectory_source
 from tensdrake.systems.actuators.piezo import add_piezos
 from tensdrake.systems.cable_visuals import CableVisuals, frame_view
 from tensdrake.systems.controllers.computed_torque import (ComputedTorqueController, ControllerSettingError, CtcGains,
@@ -65,6 +65,7 @@ from .equilibrium import home_rest_lengths
 from .plant import add_cables, add_generalized_forces, build_plant, platform_shape
 from .scenario import (MotionConfig, Scenario, ScenarioError, check_scenario, has_base_motion, has_top_wrench, loop_law_name, scenario_model, typed_loop,
                        uses_ctc)
+from . import trajectory_loads
 from .trajectory_loads import motion_from_config
 
 # --------------------------------------------------------------------------------------------------
@@ -390,18 +391,28 @@ def _base_expansion(station: Station):
 
 
 _TABLES: dict = {}
+# the code the tables come from: part of their disk-cache key (a changed formula is a new entry)
+TABLES_SOURCE = cache.source_text(kinematics, trajectory, trajectory_source, trajectory_loads)
 
 
 def reference_tables(model: Tensegrity, amplitude: float = 1.0, motion: MotionConfig | None = None):
     """The precomputed reference of ``model`` (Drake velocities) along the scenario's ``motion`` (default:
-    the chapter-8 motion), built once per process: the tables take seconds (a Newton solve per grid
-    time), a station is built in many tests and sweeps."""
+    the chapter-8 motion), built once: the tables take seconds (a Newton solve per grid time) and a
+    station is built in many tests and sweeps, so they are kept per process and on disk
+    (``tensdrake.cache``, keyed by the model's YAML, the amplitude, the motion and the code that solves it)."""
     motion = MotionConfig() if motion is None else motion
     key = (dump_yaml(model), float(amplitude), repr(motion))
     if key not in _TABLES:
         # thesis: its cable-length command from this model's home, on its original cables (for the thesis
         # manipulator the ch. 8 trajectory itself); otherwise the scenario's own motion
-        _TABLES[key] = build_tables(motion_from_config(model, motion, amplitude), velocity_convention="drake")
+        reference = motion_from_config(model, motion, amplitude)
+        built = []
+
+        def solve():
+            built.append(build_tables(reference, velocity_convention="drake"))
+            return built[0].grid
+        grid = cache.arrays("reference-tables", "\n".join([key[0], repr(key[1]), key[2], TABLES_SOURCE]), solve)
+        _TABLES[key] = built[0] if built else build_tables(reference, velocity_convention="drake", grid=grid)
     return _TABLES[key]
 
 

@@ -23,7 +23,7 @@ end (``t_end = None``, one frequency) is precomputed for one period and repeated
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem_
@@ -51,6 +51,7 @@ class _Tables:
     velocity_convention: str
     segments: int
     midpoint_error: tuple[float, float, float]   # max |interpolated - exact| of q, v, a at segment midpoints
+    grid: dict = field(default_factory=dict, hash=False, compare=False)   # the arrays the tables are built from (build_tables(grid=...))
 
     def window(self, t: float) -> tuple[str, float]:
         """("before" | "moving" | "after", the time to read the tables at)."""
@@ -95,13 +96,15 @@ def _velocities(motion: ReferenceMotion | JointMotion, s: MotionSamples, convent
 
 
 def build_tables(motion: ReferenceMotion | JointMotion | None = None, dt: float = 0.01, tolerances=DEFAULT_TOLERANCES,
-                 velocity_convention: str = "qdot", max_rounds: int = 8) -> _Tables:
+                 velocity_convention: str = "qdot", max_rounds: int = 8, grid: dict | None = None) -> _Tables:
     """Precompute the moving window on a grid that starts at step ``dt`` and halves every segment whose
     midpoint misses the exact motion by more than ``tolerances`` = (q, v, a) in coordinate units (at most
     ``max_rounds`` times; the midpoint errors reached are kept in ``midpoint_error``).
 
     The grid refines itself where the motion is quick to change: with the reference amplitudes the
     peak of the cycle sits near a fold of the length map (see :mod:`tensdrake.trajectory`).
+    ``grid``: the ``grid`` of tables built before for the same motion and settings (e.g. read from a
+    disk cache): the same tables without the solves.
     """
     motion = ReferenceMotion() if motion is None else motion
     if velocity_convention not in VELOCITY_CONVENTIONS:
@@ -119,6 +122,8 @@ def build_tables(motion: ReferenceMotion | JointMotion | None = None, dt: float 
     tol = np.asarray(tolerances, dtype=float)
     if tol.shape != (3,) or not np.all(tol > 0):
         raise TrajectoryError(f"tolerances {tolerances!r}: expected three positive numbers (q, v, a)")
+    if grid is not None:
+        return _from_grid(motion, t0, t1, periodic, velocity_convention, grid)
     eps = 1e-9 * (t1 - t0)      # one-sided values at the ends: the acceleration jumps at t0 and t_end
     exact: dict[float, tuple[np.ndarray, ...]] = {}      # time -> (q, v, a, q_dot), exact
 
@@ -146,8 +151,21 @@ def build_tables(motion: ReferenceMotion | JointMotion | None = None, dt: float 
         if not bad or round_ == max_rounds:
             break
         breaks = sorted(breaks + bad)
-    return _Tables(motion, t0, t1, periodic, *pps, motion.pose(t0)[0], motion.pose(t1)[0],
-                   velocity_convention, len(breaks) - 1, tuple(float(e) for e in errors.max(axis=0)))
+    grid = {"breaks": np.asarray(breaks, float), "q": q, "v": v, "a": a, "q_dot": q_dot,
+            "q_before": motion.pose(t0)[0], "q_after": motion.pose(t1)[0], "midpoint_error": errors.max(axis=0)}
+    return _from_grid(motion, t0, t1, periodic, velocity_convention, grid, pps)
+
+
+def _from_grid(motion, t0, t1, periodic, velocity_convention, grid, pps=None) -> _Tables:
+    breaks = [float(b) for b in grid["breaks"]]
+    if pps is None:
+        q, v, a, q_dot = (np.asarray(grid[k], float) for k in ("q", "v", "a", "q_dot"))
+        pps = (PiecewisePolynomial.CubicHermite(breaks, q.T, q_dot.T),
+               PiecewisePolynomial.CubicHermite(breaks, v.T, a.T),
+               PiecewisePolynomial.CubicWithContinuousSecondDerivatives(breaks, a.T, False))
+    return _Tables(motion, t0, t1, periodic, *pps, np.asarray(grid["q_before"], float),
+                   np.asarray(grid["q_after"], float), velocity_convention, len(breaks) - 1,
+                   tuple(float(e) for e in grid["midpoint_error"]), dict(grid))
 
 
 @TemplateSystem.define("ReferenceTrajectorySource_")
