@@ -527,6 +527,14 @@ class ReferenceMotion:
         return self.fk.kin.node_positions(self.pose(t)[0])
 
 
+def _first_difference(names: list[str], reference: list[str]) -> str:
+    """Where two coordinate lists part: their counts and the first coordinate that differs."""
+    i = next((k for k, (a, b) in enumerate(zip(names, reference)) if a != b), min(len(names), len(reference)))
+    here = names[i] if i < len(names) else "none"
+    there = reference[i] if i < len(reference) else "none"
+    return f"{len(names)} coordinates vs {len(reference)}; coordinate {i + 1} is {here} vs {there}"
+
+
 class JointMotion:
     """The chapter-8 motion carried to a structure with the thesis manipulator's joint tree, in joint space:
 
@@ -552,8 +560,10 @@ class JointMotion:
         self.fk = TaskKinematics(model)
         if self.fk.q_names != self.reference.q_names:
             raise TrajectoryError(f"structure {model.name!r} does not have the joint tree of the reference motion's "
-                                  f"structure {self.reference.model.name!r} (coordinates {self.fk.q_names[:3]}... "
-                                  f"vs {self.reference.q_names[:3]}...): a joint-space motion needs the same coordinates")
+                                  f"structure {self.reference.model.name!r} "
+                                  f"({_first_difference(self.fk.q_names, self.reference.q_names)}): the chapter-8 "
+                                  f"motion needs the same coordinates; give the structure a motion of its own (a "
+                                  f"scenario's motion: kind lengths, joints or pose)")
         self.platform = self.fk.platform_name(platform)
         self.trajectory = self.reference.trajectory
         self.q_home = self.fk.kin.q0.copy()

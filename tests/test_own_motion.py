@@ -72,6 +72,16 @@ def test_bad_motions_are_one_line(motion, what):
         check_scenario(Scenario(motion=motion))
 
 
+def test_without_a_motion_of_its_own_the_refusal_says_where_the_trees_differ_and_what_to_give(capsys):
+    """The chapter-8 motion on another joint tree: one line naming the first coordinate that differs (not
+    two identical prefixes) and the scenario's motion as the way out."""
+    from tensdrake.cli import main
+    assert main(["trajectory", str(PLATED), "--time", "0.7"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "does not have the joint tree" in err[0]
+    assert "coordinate 7 is J1.roll vs U1.x" in err[0] and "a motion of its own" in err[0]
+
+
 def test_ctc_tracks_the_plated_prisms_own_pose_motion(tmp_path):
     """The CTC along the upper plate's own pose path (4 mm up, 1.1 deg yaw) on the settled plated prism,
     tension-only, every cable driven: the plate follows within 0.1 mm and every cable stays taut."""
