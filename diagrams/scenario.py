@@ -234,7 +234,7 @@ def changed(scenario: Scenario, changes: dict, where: str) -> Scenario:
         # the keys change the scenario's own loop law's settings (untagged would be the earlier flat form)
         plain = dict(plain, loop={"_tag": "!" + type(out.loop).__name__, **loop})
     try:
-        documents.check(plain, Scenario, where)
+        plain = documents.check(plain, Scenario, where)
     except documents.DocumentError as e:
         raise ScenarioError(str(e)) from None
     try:
@@ -445,9 +445,11 @@ def load_scenario(path_or_preset: str | None = None, defaults: Scenario | None =
                     raise documents.DocumentError(f"{where} holds no scenario named {name!r}"
                                                   + (f" (it holds {held})" if held else ""))
                 where, doc = f"{where}, scenario {name!r}", doc[name]
-            documents.check(doc, Scenario, where)
+            checked = documents.check(doc, Scenario, where)
         except documents.DocumentError as e:
             raise ScenarioError(str(e)) from None
+        if checked != doc:          # cable ranges (7-12) written out for Drake's loader
+            text, name = yaml_dump(checked), None
         try:
             s = yaml_load_typed(schema=Scenario, data=text, child_name=name, defaults=s)
         except (RuntimeError, ValueError, TypeError) as e:     # what the check above does not foresee

@@ -5,16 +5,19 @@ against its schema with the element's path, what it must be and what it is.
 Drake's typed loader (``pydrake.common.yaml.yaml_load_typed``) names no path ("could not convert string to
 float: 's'" for ``gains: seventy``, whose letters it iterates); :func:`check` walks the parsed document
 against the same schema first (dataclasses, Drake's bound structs with ``__fields__``, ``list``, ``dict``,
-``Optional``/``Union`` with ``!Tag`` variants) and accepts what that loader accepts.
+``Optional``/``Union`` with ``!Tag`` variants) and accepts what that loader accepts, and one thing more: a
+list of whole numbers (every one a list of cables) may be written with ranges, ``cables: 7-12`` or
+``[1-6, 13-18]``, which :func:`check` returns expanded.
 
-    text = read_text(path, "scenario")          # missing, a folder, binary: one line
-    check(parse(text, where), Scenario, where)   # truncated YAML, a wrong type, an unknown key: one line
+    text = read_text(path, "scenario")                 # missing, a folder, binary: one line
+    doc = check(parse(text, where), Scenario, where)    # truncated YAML, a wrong type, an unknown key: one line
     data = read_npz(path, "--plants", ("A_0",), "the plant file of `tensdrake plant --out`")
 """
 
 from __future__ import annotations
 
 import dataclasses
+import re
 import types
 import typing
 from pathlib import Path
@@ -87,15 +90,19 @@ def parse(text: str, where: str):
         raise DocumentError(f"{where}: not valid YAML{at} ({problem}): is the file complete?") from None
 
 
-def check(data, schema, where: str) -> None:
-    """Raise :class:`DocumentError` naming the first element of ``data`` (a parsed document) that ``schema``
-    cannot take: a root that is no mapping, an unknown key, a value of the wrong type."""
+def check(data, schema, where: str) -> dict:
+    """``data`` (a parsed document) as ``schema`` takes it, cable ranges expanded (``7-12`` -> [7, ..., 12]).
+
+    Raises:
+        DocumentError: Naming the first element ``schema`` cannot take: a root that is no mapping, an
+            unknown key, a value of the wrong type.
+    """
     if data is None:
         raise DocumentError(f"{where} holds no settings (empty, or only comments): give at least one key, "
                             f"e.g. {next(iter(fields(schema)))}: ...")
     if not isinstance(data, dict):
         raise DocumentError(f"{where}: expected a mapping of settings (key: value lines), got {_shown(data)}")
-    _check_mapping(data, schema, "", where)
+    return _check_mapping(data, schema, "", where)
 
 
 def fields(schema) -> dict[str, object]:
@@ -106,26 +113,27 @@ def fields(schema) -> dict[str, object]:
     return {f.name: f.type for f in schema.__fields__}
 
 
-def _check_mapping(data: dict, schema, path: str, where: str) -> None:
+def _check_mapping(data: dict, schema, path: str, where: str) -> dict:
     known = fields(schema)
+    out = {}
     for key, value in data.items():
-        if key == "_tag":
-            continue
-        if key not in known:
+        if key != "_tag" and key not in known:
             raise DocumentError(f"{where}: {path + str(key)!r} is no setting (the keys{' of ' + path[:-1] if path else ''} "
                                 f"are {', '.join(known)})")
-        _check_value(value, known[key], path + str(key), where)
+        out[key] = value if key == "_tag" else _check_value(value, known[key], path + str(key), where)
+    return out
 
 
 def _is_struct(schema) -> bool:
     return dataclasses.is_dataclass(schema) or hasattr(schema, "__fields__")
 
 
-def _check_value(value, schema, path: str, where: str) -> None:
+def _check_value(value, schema, path: str, where: str):
+    """``value`` as ``schema`` takes it (cable ranges expanded), or a DocumentError naming ``path``."""
     origin, args = typing.get_origin(schema), typing.get_args(schema)
     if origin in (typing.Union, types.UnionType):
-        _check_union(value, args, path, where)
-    elif schema is float or schema is int:
+        return _check_union(value, args, path, where)
+    if schema is float or schema is int:
         _check_number(value, schema, path, where)
     elif schema is bool:
         if not (isinstance(value, bool) or value in ("true", "false")):
@@ -135,20 +143,41 @@ def _check_value(value, schema, path: str, where: str) -> None:
             raise DocumentError(f"{where}: {path} must be a word (text), got {_shown(value)}")
     elif origin is list or getattr(schema, "__name__", "") == "ndarray":
         item = args[0] if args else float
+        if item is int:
+            value = _ranges_expanded(value)
         if not isinstance(value, list):
             raise DocumentError(f"{where}: {path} must be a list such as {_example(item)}, got {_shown(value)}")
-        for k, v in enumerate(value):
-            _check_value(v, item, f"{path}[{k}]", where)
+        return [_check_value(v, item, f"{path}[{k}]", where) for k, v in enumerate(value)]
     elif origin is dict:
         if not isinstance(value, dict):
             raise DocumentError(f"{where}: {path} must be a mapping (key: value), got {_shown(value)}")
-        for k, v in value.items():
-            _check_value(v, args[1], f"{path}.{k}", where)
+        return {k: _check_value(v, args[1], f"{path}.{k}", where) for k, v in value.items()}
     elif _is_struct(schema):
         if not isinstance(value, dict):
             raise DocumentError(f"{where}: {path} must be a mapping of its settings ({', '.join(fields(schema))}), "
                                 f"got {_shown(value)}")
-        _check_mapping(value, schema, path + ".", where)
+        return _check_mapping(value, schema, path + ".", where)
+    return value
+
+
+_RANGE = re.compile(r"\s*(\d+)\s*-\s*(\d+)\s*")
+
+
+def _ranges_expanded(value):
+    """A list of cables as written by hand: ``"7-12"``, ``"1-6, 13-18"`` or ``[1-6, 13-18]`` (both ends
+    included) as the numbers; anything else as it was (the type check names it)."""
+    items = value.split(",") if isinstance(value, str) and all(
+        _RANGE.fullmatch(t) or t.strip().isdigit() for t in value.split(",")) else value
+    if not isinstance(items, list):
+        return value
+    out = []
+    for item in items:
+        span = _RANGE.fullmatch(item) if isinstance(item, str) else None
+        if span and int(span[1]) <= int(span[2]):
+            out.extend(range(int(span[1]), int(span[2]) + 1))
+        else:
+            out.append(int(item) if isinstance(item, str) and item.strip().isdigit() else item)
+    return out
 
 
 def _check_union(value, options, path: str, where: str) -> None:
@@ -188,7 +217,7 @@ def _name(schema) -> str:
 
 
 def _example(item) -> str:
-    return {float: "[70.0]", int: "[7, 8, 9]", str: "[a, b]"}.get(item, "[...]")
+    return {float: "[70.0]", int: "[7, 8, 9] (or a range: 7-12)", str: "[a, b]"}.get(item, "[...]")
 
 
 def _shown(value) -> str:

@@ -98,3 +98,22 @@ def test_every_key_with_a_value_of_the_wrong_type_is_one_line_naming_it(tmp_path
         with pytest.raises(ScenarioError) as e:
             load_scenario(str(f))
         assert ".".join(path) in str(e.value) and "\n" not in str(e.value), (path, str(e.value))
+
+
+def test_cable_lists_take_ranges_as_on_the_command_line(tmp_path):
+    """``cables: 7-12`` as the command line's ``--loop-cables 7-12``: in a file (a whole list, or ranges
+    among numbers; also in one of several scenarios of a file), through ``with_`` and ``--set``."""
+    f = tmp_path / "s.yaml"
+    f.write_text("ctc:\n  cables: 1-6, 13-18\nloop: !IffLoop\n  cables: [7-9, 10, 11-12]\n  gains: [70]\n"
+                 "piezo_cables: 7-12\n")
+    s = load_scenario(str(f))
+    assert s.ctc.cables == [1, 2, 3, 4, 5, 6, 13, 14, 15, 16, 17, 18] and s.piezo_cables == list(range(7, 13))
+    assert s.loop.cables == list(range(7, 13)) and s.loop.gains == [70.0]
+    f.write_text("a: &a {duration: 0.5}\nb: {<<: *a, ctc: {cables: 1-3}}\n")
+    assert load_scenario(f"{f}:b").ctc.cables == [1, 2, 3] and load_scenario(f"{f}:b").duration == 0.5
+    assert Scenario().with_(loop={"cables": "8-10"}).loop.cables == [8, 9, 10]
+    from tensdrake.diagrams.scenario import assignments, changed
+    assert changed(Scenario(), assignments(["ctc.cables=[1-2, 5]"]), "--set").ctc.cables == [1, 2, 5]
+    f.write_text("loop: !IffLoop\n  cables: seven\n")
+    with pytest.raises(ScenarioError, match=r"loop.cables must be a list such as \[7, 8, 9\] \(or a range: 7-12\)"):
+        load_scenario(str(f))
