@@ -26,28 +26,66 @@ _H = 1e-30  # complex-step size
 # --------------------------------------------------------------------------------------------------
 
 def rot_x(a):
+    """The rotation about the x axis by angle ``a``.
+
+    Args:
+        a: the angle, rad (may be complex, for complex-step derivatives).
+
+    Returns:
+        The 3 x 3 rotation matrix.
+    """
     c, s = np.cos(a), np.sin(a)
     return np.array([[1, 0 * a, 0 * a], [0 * a, c, -s], [0 * a, s, c]])
 
 
 def rot_y(a):
+    """The rotation about the y axis by angle ``a``.
+
+    Args:
+        a: the angle, rad (may be complex, for complex-step derivatives).
+
+    Returns:
+        The 3 x 3 rotation matrix.
+    """
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, 0 * a, s], [0 * a, 1 + 0 * a, 0 * a], [-s, 0 * a, c]])
 
 
 def rot_z(a):
+    """The rotation about the z axis by angle ``a``.
+
+    Args:
+        a: the angle, rad (may be complex, for complex-step derivatives).
+
+    Returns:
+        The 3 x 3 rotation matrix.
+    """
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, -s, 0 * a], [s, c, 0 * a], [0 * a, 0 * a, 1 + 0 * a]])
 
 
 def rpy_matrix(rpy):
-    """Drake's RollPitchYaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    """Drake's RollPitchYaw: R = Rz(yaw) Ry(pitch) Rx(roll).
+
+    Args:
+        rpy: the angles (roll, pitch, yaw), rad (may be complex).
+
+    Returns:
+        The 3 x 3 rotation matrix.
+    """
     r, p, y = rpy
     return rot_z(y) @ rot_y(p) @ rot_x(r)
 
 
 def matrix_rpy(R) -> np.ndarray:
-    """Inverse of :func:`rpy_matrix` (pitch in [-pi/2, pi/2]); real matrices only."""
+    """Inverse of :func:`rpy_matrix` (pitch in [-pi/2, pi/2]); real matrices only.
+
+    Args:
+        R: a 3 x 3 rotation matrix (a complex one is read by its real part).
+
+    Returns:
+        The angles (roll, pitch, yaw), rad.
+    """
     R = np.real(R)
     pitch = np.arcsin(np.clip(-R[2, 0], -1.0, 1.0))
     roll = np.arctan2(R[2, 1], R[2, 2])
@@ -56,6 +94,15 @@ def matrix_rpy(R) -> np.ndarray:
 
 
 def axis_angle(axis, a):
+    """Rodrigues' formula: the rotation by ``a`` about ``axis``.
+
+    Args:
+        axis: the rotation axis (3 components, normalised here).
+        a: the angle, rad.
+
+    Returns:
+        The 3 x 3 rotation matrix.
+    """
     k = np.asarray(axis, dtype=float)
     k = k / np.linalg.norm(k)
     K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
@@ -63,7 +110,14 @@ def axis_angle(axis, a):
 
 
 def z_to(direction) -> np.ndarray:
-    """The smallest rotation that takes the z axis to ``direction``."""
+    """The smallest rotation that takes the z axis to ``direction``.
+
+    Args:
+        direction: the target direction (3 components, normalised here).
+
+    Returns:
+        The 3 x 3 rotation matrix (a half turn about x when ``direction`` is -z).
+    """
     d = np.asarray(direction, dtype=float)
     d = d / np.linalg.norm(d)
     z = np.array([0.0, 0.0, 1.0])
@@ -75,7 +129,14 @@ def z_to(direction) -> np.ndarray:
 
 
 def plane_axes(normal) -> tuple[np.ndarray, np.ndarray]:
-    """Two unit tangent axes (t1, t2) of the plane with this normal, t1 x t2 = n."""
+    """Two unit tangent axes (t1, t2) of the plane with this normal, t1 x t2 = n.
+
+    Args:
+        normal: the plane's normal (3 components, normalised here).
+
+    Returns:
+        The two tangent unit vectors ``(t1, t2)``.
+    """
     n = np.asarray(normal, dtype=float)
     n = n / np.linalg.norm(n)
     e = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
@@ -85,7 +146,14 @@ def plane_axes(normal) -> tuple[np.ndarray, np.ndarray]:
 
 
 def universal_angles(direction_in_frame) -> tuple[float, float]:
-    """Angles (a, b) with Rx(a) Ry(b) z = d: the universal joint that points a strut along d."""
+    """Angles (a, b) with Rx(a) Ry(b) z = d: the universal joint that points a strut along d.
+
+    Args:
+        direction_in_frame: d, the strut's direction in the joint frame (normalised here).
+
+    Returns:
+        The joint angles ``(a, b)``, rad.
+    """
     d = np.asarray(direction_in_frame, dtype=float)
     d = d / np.linalg.norm(d)
     b = np.arcsin(np.clip(d[0], -1.0, 1.0))
@@ -100,7 +168,19 @@ def universal_angles(direction_in_frame) -> tuple[float, float]:
 @dataclass(frozen=True)
 class JointFrames:
     """Where a joint sits, as the Drake plant builds it too: frame F on the parent (R_PF, p_PF), the
-    joint's moving frame M, and the constant offsets from M to the child frame."""
+    joint's moving frame M, and the constant offsets from M to the child frame.
+
+    Args:
+        kind: the joint kind (see :data:`tensdrake.model.JOINT_DOF`).
+        child: the child body's index in ``Kinematics.body_names``.
+        parent: the parent body's index, -1 for the world.
+        q_slice: the joint's coordinates within q.
+        R_PF: the joint frame's rotation in the parent frame.
+        p_PF: the joint point in the parent frame, m.
+        r_child: the child origin relative to the joint point, child frame, m.
+        R_off: the constant rotation from the joint's moving frame to the child frame.
+        axes: unit hinge or slide axes in the joint frame (``ball_on_plane``: the plane's two tangents).
+    """
     kind: str
     child: int           # body index
     parent: int          # body index, -1 for the world
@@ -113,7 +193,14 @@ class JointFrames:
 
 
 class Kinematics:
-    """Forward kinematics of a :class:`Tensegrity`'s joint tree."""
+    """Forward kinematics of a :class:`Tensegrity`'s joint tree.
+
+    Attributes ``q0`` (the coordinates of the model configuration), ``nq``, ``body_names`` (model
+    order) and ``joint_frames`` (joint name -> :class:`JointFrames`) describe the tree.
+
+    Args:
+        model: the structure.
+    """
 
     def __init__(self, model: Tensegrity):
         self.model = model
@@ -228,7 +315,15 @@ class Kinematics:
 
     # -- forward kinematics -------------------------------------------------------------------
     def body_poses(self, q) -> tuple[np.ndarray, np.ndarray]:
-        """Rotations (n_bodies, 3, 3) and origins (n_bodies, 3) of the body frames. Complex-safe."""
+        """The body frames' poses at coordinates q. Complex-safe.
+
+        Args:
+            q: the generalised coordinates, shape (nq,) (rad and m, see :attr:`q_units`).
+
+        Returns:
+            Rotations, shape (n_bodies, 3, 3), and origins, shape (n_bodies, 3), m, world frame, bodies in
+            ``body_names`` order.
+        """
         q = np.asarray(q)
         dt = np.result_type(q.dtype, float)
         nb = len(self.body_names)
@@ -266,7 +361,14 @@ class Kinematics:
         return R, p
 
     def node_positions(self, q) -> np.ndarray:
-        """(n_nodes, 3) node positions at coordinates q. Complex-safe."""
+        """The node positions at coordinates q. Complex-safe.
+
+        Args:
+            q: the generalised coordinates, shape (nq,).
+
+        Returns:
+            Positions, shape (n_nodes, 3), m, world frame, nodes in model order.
+        """
         R, p = self.body_poses(q)
         dt = R.dtype
         x = np.empty((len(self.node_body), 3), dtype=dt)
@@ -275,6 +377,14 @@ class Kinematics:
         return x
 
     def cable_lengths(self, q) -> np.ndarray:
+        """The cables' lengths (node to node) at coordinates q. Complex-safe.
+
+        Args:
+            q: the generalised coordinates, shape (nq,).
+
+        Returns:
+            Lengths, shape (n_cables,), m, cables in model order.
+        """
         x = self.node_positions(q)
         ij = self.model.cable_node_indices()
         d = x[ij[:, 1]] - x[ij[:, 0]]
@@ -291,19 +401,47 @@ class Kinematics:
         return np.array(cols).T
 
     def node_jacobian(self, q) -> np.ndarray:
-        """d(node positions, flattened n_nodes x 3)/dq, shape (3 n_nodes, nq)."""
+        """d(node positions, flattened n_nodes x 3)/dq, by complex step.
+
+        Args:
+            q: the generalised coordinates, shape (nq,).
+
+        Returns:
+            The Jacobian, shape (3 n_nodes, nq).
+        """
         return self._jacobian(self.node_positions, q)
 
     def cable_jacobian(self, q) -> np.ndarray:
-        """dL/dq, shape (n_cables, nq): row i is the length rate of cable i per unit coordinate rate."""
+        """dL/dq, by complex step: row i is the length rate of cable i per unit coordinate rate.
+
+        Args:
+            q: the generalised coordinates, shape (nq,).
+
+        Returns:
+            The Jacobian, shape (n_cables, nq).
+        """
         return self._jacobian(self.cable_lengths, q)
 
     def com_jacobian(self, q) -> np.ndarray:
-        """d(body origins = centres of mass, flattened n_bodies x 3)/dq, shape (3 n_bodies, nq)."""
+        """d(body origins = centres of mass, flattened n_bodies x 3)/dq, by complex step.
+
+        Args:
+            q: the generalised coordinates, shape (nq,).
+
+        Returns:
+            The Jacobian, shape (3 n_bodies, nq).
+        """
         return self._jacobian(lambda qq: self.body_poses(qq)[1], q)
 
     def gravity_force(self, q) -> np.ndarray:
-        """Generalised gravity force Q_g = sum_b m_b J_b^T g (the body frames sit at the centres of mass)."""
+        """Generalised gravity force Q_g = sum_b m_b J_b^T g (the body frames sit at the centres of mass).
+
+        Args:
+            q: the generalised coordinates, shape (nq,).
+
+        Returns:
+            Q_g, shape (nq,): N for translations, N m for angles.
+        """
         g = np.asarray(self.model.gravity, float)
         Jc = self.com_jacobian(q).reshape(len(self.body_names), 3, self.nq)
         return np.einsum("b,bjk,j->k", self.body_mass, Jc, g)
@@ -344,7 +482,15 @@ _VELOCITIES = {"weld": [], "ball": _SPIN, "universal": [("x_dot", "rad/s"), ("y_
 
 
 def axis_angle_c(axis, a):
-    """Rodrigues' formula with a possibly complex angle (axis real)."""
+    """Rodrigues' formula with a possibly complex angle (axis real).
+
+    Args:
+        axis: the unit rotation axis (3 real components, not normalised here).
+        a: the angle, rad (may be complex).
+
+    Returns:
+        The 3 x 3 rotation matrix.
+    """
     k = np.asarray(axis, dtype=float)
     K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
     return np.eye(3) + np.sin(a) * K + (1 - np.cos(a)) * (K @ K)

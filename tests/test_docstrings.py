@@ -21,7 +21,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 API_MODULES = sorted(m for page in (ROOT / "docs" / "api").glob("*.md")
                      for m in re.findall(r"automodule:: (\S+)", page.read_text()))
-GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.statics", "tensdrake.model"]
+GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.statics", "tensdrake.model", "tensdrake.kinematics",
+          "tensdrake.cable_law"]
 SECTION = re.compile(r"^(Args|Arguments|Parameters|Returns|Yields|Raises|Attributes|Examples?|Notes?|Warning|See Also):\s*$")
 
 
@@ -87,7 +88,7 @@ def check_function(fn, where: str, doc: str | None = None) -> list[str]:
     return problems
 
 
-MAX_UNDOCUMENTED = 24
+MAX_UNDOCUMENTED = 20
 
 
 def undocumented(name: str) -> list[str]:
