@@ -15,19 +15,20 @@ from tensdrake import prestress as ps
 from tensdrake.catalog import PRESTRESSED_POSE, THESIS_STRUCTURE
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError, Tensegrity
-from tensdrake.trajectory import JointMotion
+from tensdrake.trajectory import JointMotion, ReferenceMotion
 
-from .trajectory_loads import check_times, design_times, motion_loads, reference_motion
+from .trajectory_loads import check_times, design_times, motion_loads, reference_motion, scenario_motion
 
 POSES = ("design", "home")
 
 
 def prestress_study(model: Tensegrity, t_min: float = 10.0, t_max: float | None = None, pose: str = "design",
                     samples: int = 21, check_samples: int = 100, amplitude: float = 1.0, motion_kind: str | None = None,
-                    dense_samples: int = 501, solver: str = "highs") -> dict:
+                    dense_samples: int = 501, solver: str = "highs", scenario: str | None = None) -> dict:
     """The fewest added cables (and, with ``pose`` design, the stage pose of manipulator-prestressed) that
     keep every tension in [t_min, t_max] N along the ch. 8 motion (``amplitude`` x its size;
-    ``motion_kind`` joints or lengths, default: the structure's own), by the MILP over ``samples``
+    ``motion_kind`` joints or lengths, default: the structure's own) or along the motion of the scenario
+    file ``scenario`` (its ``motion``, ``amplitude`` x its size), by the MILP over ``samples``
     instants, checked by inverse dynamics at ``check_samples`` instants and at ``dense_samples`` of the half cycle.
     ``feasible`` False: no design exists (``message`` says why)."""
     t_min, t_max = ps.check_tension_bounds(t_min, ps.T_MAX if t_max is None else t_max)
@@ -40,6 +41,9 @@ def prestress_study(model: Tensegrity, t_min: float = 10.0, t_max: float | None 
     if any(c.group == ps.ADDED_GROUP for c in model.cables):
         raise ModelError(f"{model.name} already has cables added by this study; start from the structure "
                          f"without them (e.g. manipulator)")
+    if scenario and motion_kind is not None:
+        raise ModelError(f"motion {motion_kind!r} is a kind of the chapter-8 motion; a scenario brings its own "
+                         f"motion: give one or the other")
     if pose == "design" and model.name != THESIS_STRUCTURE:
         raise ModelError(f"pose design is the stage pose found for the chapter-8 manipulator; for "
                          f"{model.name} use pose home")
@@ -50,12 +54,16 @@ def prestress_study(model: Tensegrity, t_min: float = 10.0, t_max: float | None 
     # why the structure's own home needs more than cables: a motion that shortens every possible cable
     everything = ps.with_added_cables(model, ps.candidate_cables(model))
     collapse = ps.collapse_motion(everything, required=range(len(model.cables)))
-    motion = reference_motion(moved, amplitude, motion_kind)
-    kind = "joints" if isinstance(motion, JointMotion) else "lengths"
+    if scenario:
+        motion = scenario_motion(moved, scenario, amplitude)
+        kind = motion.label.removesuffix(" motion")
+    else:
+        motion = reference_motion(moved, amplitude, motion_kind)
+        kind = "joints" if isinstance(motion, JointMotion) else "lengths"
     loads = motion_loads(moved, design_times(motion, samples), motion=motion)
     sel = ps.select_cables(moved, loads, t_min, t_max, solver=solver)
     data = {"structure": model.name, "t_min_N": t_min, "t_max_N": t_max, "pose": pose,
-            "amplitude": amplitude, "motion": kind,
+            "amplitude": amplitude, "motion": kind, "scenario": scenario or None,
             "home_pose": stage.as_dict() if stage is not None else None,
             "pose_displacement_m": ps.node_displacement(model, q) if q is not None else 0.0,
             "collapse_motion_at_original_home": collapse is not None,
@@ -99,7 +107,7 @@ def _dense_check(design, motion, samples: int, t_min: float, t_max: float) -> di
     tr = motion.trajectory
     times = np.linspace(tr.t0 + 1e-9, tr.t0 + tr.period / 2, samples)
     loads = motion_loads(design, times, motion=motion)
-    if isinstance(motion, JointMotion):
+    if not isinstance(motion, ReferenceMotion):       # a joint-space motion (the thesis's carried over, or one's own)
         cond, at = ps.jacobian_conditioning(Kinematics(design), loads.q, times)
         of = f"all {len(design.cables)} cables' Jacobian"
     else:

@@ -94,10 +94,12 @@ def motion_loads(model: Tensegrity, times, amplitude_scale: float = 1.0,
     for q, q_dot, q_ddot in zip(s.q, s.v, s.a):
         v, v_dot = inv.velocities(q, q_dot, q_ddot)
         loads.append(kin.cable_jacobian(q).T @ inv.tensions(q, v, v_dot))
-    kind = "joint-space motion" if isinstance(motion, JointMotion) else "cable-length command"
-    return MotionLoads(s.t, s.q, np.array(loads),
-                       f"inverse dynamics along the chapter-8 {kind} from {model.name}'s home "
-                       f"(amplitude x {amplitude_scale:g})")
+    if getattr(motion, "label", ""):        # a motion of the structure's own (motion_from_config)
+        what = f"the {motion.label}"
+    else:
+        what = "the chapter-8 " + ("joint-space motion" if isinstance(motion, JointMotion) else "cable-length command")
+    return MotionLoads(s.t, s.q, np.array(loads), f"inverse dynamics along {what} from {model.name}'s home"
+                       + ("" if getattr(motion, "label", "") else f" (amplitude x {amplitude_scale:g})"))
 
 
 def design_times(motion: ReferenceMotion | JointMotion, n: int = 21) -> np.ndarray:
@@ -147,7 +149,9 @@ def motion_from_config(model: Tensegrity, config, amplitude_scale: float = 1.0):
             raise ModelError(f"motion: {len(amp)} amplitudes for {len(numbers)} cables")
         driving = replace(model, cables=tuple(model.cables[int(k) - 1] for k in numbers))
         tr = ReferenceTrajectory(driving.cable_lengths(), amp, om, float(c.start), t_end)
-        return ReferenceMotion(driving, tr)
+        motion = ReferenceMotion(driving, tr)
+        motion.label = "lengths motion"
+        return motion
     full = np.zeros(kin.nq)
     if c.kind == "joints":
         for name, a in zip(c.coordinates, amp):
@@ -172,11 +176,11 @@ def motion_from_config(model: Tensegrity, config, amplitude_scale: float = 1.0):
                             label=f"{c.kind} motion")
 
 
-def scenario_motion(model: Tensegrity, scenario: str | None):
-    """The motion of a scenario file (its ``motion`` section, scaled by its ``ctc.amplitude``) on ``model``;
-    the chapter-8 motion (:func:`reference_motion`) without one."""
+def scenario_motion(model: Tensegrity, scenario: str | None, amplitude_scale: float = 1.0):
+    """The motion of a scenario file (its ``motion`` section, scaled by its ``ctc.amplitude`` and by
+    ``amplitude_scale``) on ``model``; the chapter-8 motion (:func:`reference_motion`) without one."""
     if not scenario:
-        return reference_motion(model)
+        return reference_motion(model, amplitude_scale)
     from .scenario import load_scenario
     s = load_scenario(scenario)
-    return motion_from_config(model, s.motion, s.ctc.amplitude)
+    return motion_from_config(model, s.motion, s.ctc.amplitude * amplitude_scale)

@@ -46,6 +46,7 @@ import numpy as np
 
 from .kinematics import Kinematics, matrix_rpy
 from .model import Cable, ModelError, Tensegrity
+from .statics import null_space
 
 ADDED_GROUP = "added (prestress)"
 # Assumed: solid steel wire of the chapter-8 cables' EA = 179 kN (E = 200 GPa: 0.895 mm^2, 7850 kg/m^3).
@@ -89,13 +90,17 @@ def candidate_cables(model: Tensegrity) -> list[tuple[str, str]]:
 
 
 def spool_template(model: Tensegrity) -> Cable:
-    """The added cables' properties: those of the model's spool cables (they must all agree)."""
+    """The added cables' properties: those of the model's spool cables, or of its cables without a piezo
+    stack where it has no spool cable (they must all agree)."""
     spools = [c for c in model.cables if c.actuation == "spool"]
+    kind = "spool"
     if not spools:
-        raise ModelError(f"{model.name}: no spool cable to copy the added cables' properties from")
+        spools, kind = [c for c in model.cables if c.actuation != "piezo"], "passive"
+    if not spools:
+        raise ModelError(f"{model.name}: no spool or passive cable to copy the added cables' properties from")
     keys = {(c.specific_stiffness, c.specific_damping, c.specific_mass) for c in spools}
     if len(keys) > 1:
-        raise ModelError(f"{model.name}: the spool cables differ in stiffness, damping or mass; "
+        raise ModelError(f"{model.name}: the {kind} cables differ in stiffness, damping or mass; "
                          f"give the added cables' properties explicitly")
     return spools[0]
 
@@ -588,9 +593,18 @@ def refine_pose(model: Tensegrity, start: StagePose, loads_for: LoadsFor, target
 # --------------------------------------------------------------------------------------------------
 
 def jacobian_conditioning(kin: Kinematics, qs, times) -> tuple[float, float]:
-    """(smallest sigma_min / sigma_max of the cable Jacobian over the poses ``qs``, the time of it)."""
-    ratios = np.array([(lambda sv: sv[-1] / sv[0])(np.linalg.svd(kin.cable_jacobian(q), compute_uv=False))
-                       for q in qs])
+    """(smallest sigma_min / sigma_max of the cable Jacobian over the poses ``qs``, the time of it), on the
+    coordinate rates that move a node: a ball-jointed strut's spin about its own axis changes no length,
+    and no motion asks the cables for it."""
+    def ratio(q):
+        J = kin.cable_jacobian(q)
+        still = null_space(kin.node_jacobian(q))
+        if still.shape[1]:
+            J = J @ null_space(still.T)
+        sv = np.linalg.svd(J, compute_uv=False)
+        return sv[-1] / sv[0]
+
+    ratios = np.array([ratio(q) for q in qs])
     k = int(np.argmin(ratios))
     return float(ratios[k]), float(np.asarray(times)[k])
 

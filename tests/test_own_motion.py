@@ -151,3 +151,32 @@ def test_commands_along_the_motion_take_the_scenarios(tmp_path, capsys):
     d = json.loads(capsys.readouterr().out)
     assert d["operating_times_s"] == pytest.approx([0.1, 0.35, 0.6, 0.85, 1.1])
     assert all(np.isfinite(d["hinf_dB_per_op"]))
+
+
+def test_prestress_along_the_plated_prisms_own_motion(tmp_path, capsys):
+    """The prestress study along a scenario's motion (the plated prism's pose path): a design exists with
+    cables added (at a 90 N floor), the added cables copy the passive cables (the prism has no spool cable),
+    and the conditioning is that of the directions that move a node (a ball-jointed strut's spin, which no
+    cable sees and no motion asks for, made it 1e-18)."""
+    import json
+
+    from tensdrake import prestress as ps
+    from tensdrake.cli import main
+    from tensdrake.diagrams.equilibrium import settle
+    from tensdrake.io import save_yaml
+    plated = tmp_path / "plated.yaml"
+    model = settle(catalog.load(str(PLATED))).model
+    save_yaml(model, plated)
+    passive = next(c for c in model.cables if c.actuation == "passive")
+    assert ps.spool_template(model) == passive
+    f = tmp_path / "pose.yaml"
+    f.write_text(f"structure: {plated}\nmotion: {{kind: pose, start: 0.05, period: 0.5, "
+                 f"amplitudes: [0, 0, 0.02, 0, 0, 0.004]}}\n")
+    code = main(["prestress", str(plated), "--pose", "home", "--scenario", str(f), "--min-tension", "90",
+                 "--samples", "5", "--check-samples", "10", "--dense-samples", "21", "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert code == 0 and d["feasible"] and d["holds_motion"] and d["motion"] == "pose"
+    assert d["added_count"] >= 1 and d["allocated_min_tension_N"] >= 90.0 - 1e-6
+    assert d["conditioning"] > 1e-3
+    assert main(["prestress", str(plated), "--pose", "home", "--scenario", str(f), "--motion", "joints"]) == 2
+    assert "a scenario brings its own motion" in capsys.readouterr().err

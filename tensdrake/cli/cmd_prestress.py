@@ -30,6 +30,9 @@ def register(sub):
                    help="the ch. 8 motion from the design's home: 'joints' = the thesis's joint excursions (the "
                         "default away from the thesis home), 'lengths' = the thesis's cable-length command "
                         "started from that home (another motion); see diagrams/trajectory_loads.py")
+    p.add_argument("--scenario", metavar="FILE.yaml", default=None,
+                   help="along this scenario's motion (its motion: section, a motion of the structure's own) "
+                        "instead of the ch. 8 motion; --amplitude scales it")
     p.add_argument("--dense-samples", type=int, default=501, dest="dense_samples",
                    help="instants of the half cycle where the conditioning and the tension margin are checked "
                         "(default 501: 1 ms)")
@@ -41,14 +44,15 @@ def run(args):
     from tensdrake.diagrams.prestress_study import prestress_study
     model = load_structure(args.structure)
     data = prestress_study(model, args.t_min, args.t_max, args.pose, args.samples, args.check_samples, args.amplitude,
-                           args.motion, args.dense_samples, args.solver)
+                           args.motion, args.dense_samples, args.solver, scenario=args.scenario)
     emit(args, data, _text)
     return 0 if data["feasible"] else 1
 
 
 def _text(d) -> str:
-    lines = [f"{d['structure']}: keep every tension in [{d['t_min_N']:g}, {d['t_max_N']:g}] N along the ch. 8 "
-             f"motion ({d['design_samples']} sampled instants in the MILP, solver {d['solver']})"]
+    along = f"the {d['motion']} motion of {d['scenario']}" if d.get("scenario") else "the ch. 8 motion"
+    lines = [f"{d['structure']}: keep every tension in [{d['t_min_N']:g}, {d['t_max_N']:g}] N along {along} "
+             f"({d['design_samples']} sampled instants in the MILP, solver {d['solver']})"]
     if d["collapse_motion_at_original_home"]:
         lines.append("  at its own home a motion shortens every possible cable (the structure collapses into "
                      "itself): added cables alone cannot prestress it")
