@@ -147,3 +147,16 @@ def test_set_on_the_command_line_is_the_same_change():
 def test_a_wrong_set_is_one_line(tmp_path, capsys, extra, says):
     err = _one_line(capsys, ["simulate", "manipulator", "--preset", "thesis", *extra], tmp_path)
     assert says in err
+
+
+@pytest.mark.parametrize("argv", [["trajectory", "manipulator", "--time", "1.0"], ["modes", "manipulator", "--time", "1.0"],
+                                  ["plant", "manipulator", "--times", "1.0"], ["tune", "manipulator"]],
+                         ids=lambda a: a[0])
+def test_a_scenario_of_another_structure_is_refused_everywhere(tmp_path, capsys, argv):
+    """Its motion, loop cables and bodies are that structure's: refused as simulate refuses it, not run
+    along the chapter-8 motion of STRUCTURE."""
+    f = tmp_path / "other.yaml"
+    f.write_text("structure: manipulator-prestressed\nduration: 0.5\n")
+    assert main([*argv, "--scenario", str(f)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "runs structure 'manipulator-prestressed', not 'manipulator'" in err[0], err

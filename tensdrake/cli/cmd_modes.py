@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .common import add_command, emit, load_structure
+from .common import add_command, emit, load_structure, scenario_structure
 
 
 def register(sub):
@@ -27,6 +27,7 @@ def register(sub):
 def run(args):
     from tensdrake.diagrams.mode_study import mode_study
     model = load_structure(args.structure)
+    scenario_structure(args)
     emit(args, mode_study(model, args.pose, args.model, args.bilateral, args.time, args.hold, args.scenario), _text)
 
 

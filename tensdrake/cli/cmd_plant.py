@@ -4,7 +4,7 @@ The study and its file are ``tensdrake.diagrams.plant_study``; this command pars
 
 from __future__ import annotations
 
-from .common import CLIError, add_command, add_output, emit, load_structure, parse_floats, warn
+from .common import CLIError, add_command, add_output, emit, load_structure, parse_floats, scenario_structure, warn
 
 THESIS_TIMES = "0.5,0.75,1.0,1.25,1.5"   # Table 16: 0, T/4, T/2, 3T/4, T of the ch. 8 trajectory
 
@@ -31,6 +31,7 @@ def register(sub):
 def run(args):
     from tensdrake.diagrams.plant_study import plant_study, write_plants
     model = load_structure(args.structure)
+    scenario_structure(args)
     study = plant_study(model, args.plant, parse_floats(args.times, "--times"), args.hold, args.body, args.scenario)
     data = study.data
     if args.out:

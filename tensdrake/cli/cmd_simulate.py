@@ -16,7 +16,8 @@ import sys
 import time
 
 from ..control import registry
-from .common import CLIError, add_command, add_output, cable_numbers, emit, load_structure, parse_floats, warn
+from .common import (CLIError, add_command, add_output, cable_numbers, emit, load_structure, parse_floats, same_structure,
+                     warn)
 
 # the station's choices, spelled here so that --help needs no Drake import
 DISTURBANCES = ("none", "noise", "noise-top", "pulse", "base")
@@ -266,7 +267,7 @@ def _text(d) -> str:
 
 def _base_scenario(args, model=None):
     """(scenario, where it came from) before any flag: a file, a preset, or the default scenario."""
-    from tensdrake.diagrams.scenario import load_scenario, same_structure, split_name
+    from tensdrake.diagrams.scenario import load_scenario, split_name
     if args.preset and args.scenario:
         raise CLIError("give --preset or --scenario, not both")
     if args.scenario and not split_name(args.scenario)[0].lower().endswith((".yaml", ".yml")):
@@ -276,11 +277,8 @@ def _base_scenario(args, model=None):
         from tensdrake.diagrams.simulation import structure_scenario
         return structure_scenario(args.structure, model), "structure's own scenario (its cable model, the automatic step)"
     s = load_scenario(args.scenario or args.preset)
-    what = f"--preset {args.preset}" if args.preset else f"--scenario {args.scenario}"
-    if not same_structure(s.structure, args.structure):
-        # a preset's structure is part of it (physical's cables only hold manipulator-prestressed)
-        raise CLIError(f"{what} runs structure {s.structure!r}, not {args.structure!r}: name that structure, "
-                       "or copy the scenario and change its 'structure'")
+    # a preset's structure is part of it (physical's cables only hold manipulator-prestressed)
+    same_structure(s.structure, args.structure, f"--preset {args.preset}" if args.preset else f"--scenario {args.scenario}")
     return s, (f"preset {args.preset}" if args.preset else f"scenario file {args.scenario}")
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from ..trajectory import held_pose_note
-from .common import CLIError, add_command, emit, load_structure
+from .common import CLIError, add_command, emit, load_structure, scenario_structure
 
 
 def register(sub):
@@ -24,6 +24,7 @@ def run_trajectory(args):
     if not (math.isfinite(t) and t >= 0):
         raise CLIError(f"--time {t}: must be a finite number of seconds >= 0")
     model = load_structure(args.structure)
+    scenario_structure(args)
     motion = scenario_motion(model, args.scenario)   # a TrajectoryError is a ModelError: one line, exit 2
     s = motion.state(t)
     tr = motion.trajectory

@@ -7,7 +7,7 @@ from its file; the synthesis ``tensdrake.control.tuning``); this command parses,
 from __future__ import annotations
 
 from ..control import registry
-from .common import CLIError, add_command, add_output, cable_numbers, emit, load_structure, parse_floats, warn
+from .common import CLIError, add_command, add_output, cable_numbers, emit, load_structure, parse_floats, scenario_structure, warn
 
 THESIS_TIMES = "0.5,0.75,1.0,1.25,1.5"   # Table 16: 0, T/4, T/2, 3T/4, T of the ch. 8 trajectory
 
@@ -86,6 +86,7 @@ def register(sub):
 def run(args):
     from tensdrake.diagrams.tuning_study import TuningStudy, run_study
     model = load_structure(args.structure)
+    scenario_structure(args)
     study = TuningStudy(
         plant=args.plant, law=args.law, with_highpass=args.with_highpass, highpass_hz=args.highpass_hz,
         as_thesis=args.as_thesis, method=args.method, starts=args.starts, gain_margin=args.gain_margin,

@@ -47,6 +47,22 @@ def load_structure(name: str) -> Tensegrity:
     return catalog.load(name)
 
 
+def same_structure(scenario_structure: str, structure: str, what: str) -> None:
+    """Refuse a scenario that runs another structure than STRUCTURE: its motion, loop cables and bodies are
+    that structure's. ``what`` names the scenario (``--scenario FILE``, ``--preset NAME``)."""
+    from tensdrake.diagrams.scenario import same_structure as same
+    if not same(scenario_structure, structure):
+        raise CLIError(f"{what} runs structure {scenario_structure!r}, not {structure!r}: name that structure, "
+                       "or copy the scenario and change its 'structure'")
+
+
+def scenario_structure(args) -> None:
+    """``--scenario FILE`` (when given) read now, and refused when it runs another structure than STRUCTURE."""
+    if getattr(args, "scenario", None):
+        from tensdrake.diagrams.scenario import load_scenario
+        same_structure(load_scenario(args.scenario).structure, args.structure, f"--scenario {args.scenario}")
+
+
 def emit(args, data: dict[str, Any], text: Callable[[dict[str, Any]], str]) -> None:
     """Print ``data`` as JSON with --json, else the human-readable ``text(data)``."""
     print(to_json(data) if args.json else text(data))
