@@ -51,6 +51,17 @@ class ReferenceTrajectory:
     """Commanded cable lengths of the thesis (one raised-cosine cycle per cable), exact in time.
 
     ``t_end = None`` repeats the cycle for ever; otherwise the lengths hold their ``t_end`` value after it.
+
+    Args:
+        l_b: the cable lengths before the motion, shape (n,), m.
+        amp: the peak-to-peak length change of each cable, shape (n,) or one value for all, m.
+        om: the angular frequency of each cable, shape (n,) or one value for all, rad/s.
+        t0: the start of the motion, s.
+        t_end: the end of the motion, s (None: periodic for ever).
+
+    Raises:
+        TrajectoryError: a value is not finite, the sizes disagree, a length is or would become <= 0, a
+            frequency is <= 0, t0 < 0 or t_end <= t0.
     """
     l_b: np.ndarray                       # (n,) lengths before the motion, m
     amp: np.ndarray                       # (n,) peak-to-peak length change, m
@@ -92,8 +103,15 @@ class ReferenceTrajectory:
     def from_reference(cls, **overrides) -> "ReferenceTrajectory":
         """The thesis trajectory from ``manipulator_type1.json`` (key ``reference_trajectory``).
 
-        Keyword overrides: ``l_b``, ``amp``, ``om``, ``t0``, ``t_end``, or ``period`` (sets every
-        ``om = 2 pi / period``).
+        Args:
+            **overrides: any of ``l_b`` (m), ``amp`` (m), ``om`` (rad/s), ``t0`` (s), ``t_end`` (s), or
+                ``period`` (s; sets every ``om = 2 pi / period``).
+
+        Returns:
+            The trajectory.
+
+        Raises:
+            TrajectoryError: an unknown key, or a period that is not finite and positive.
         """
         from .catalog import reference
         ref = reference("manipulator_type1")["reference_trajectory"]
@@ -112,6 +130,7 @@ class ReferenceTrajectory:
 
     @property
     def n_cables(self) -> int:
+        """The number of cables commanded."""
         return self.l_b.size
 
     @property
@@ -121,6 +140,7 @@ class ReferenceTrajectory:
 
     @property
     def period(self) -> float:
+        """The common period 2 pi / om, s (:class:`TrajectoryError` if the cables' frequencies differ)."""
         if not self.uniform:
             raise TrajectoryError("the cables have different frequencies: there is no common period")
         return 2 * math.pi / float(self.om[0])
@@ -134,7 +154,17 @@ class ReferenceTrajectory:
         return (min(t, self.t_end) if self.t_end is not None else t) - self.t0
 
     def lengths(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(l, l_dot, l_ddot) at time t, each (n,). Exact."""
+        """The commanded lengths and their derivatives at time t. Exact.
+
+        Args:
+            t: the time, s.
+
+        Returns:
+            ``(l, l_dot, l_ddot)``, each shape (n,): m, m/s, m/s^2.
+
+        Raises:
+            TrajectoryError: t is not finite.
+        """
         tau = self._moving_time(float(t))
         if tau is None:
             z = np.zeros(self.n_cables)
@@ -151,6 +181,12 @@ class ReferenceTrajectory:
 
         One frequency: lengths depend only on the cosine of the phase, so every time folds into
         [t0, t0 + T/2]. Otherwise: clamped to [t0, t_end].
+
+        Args:
+            t: the time, s.
+
+        Returns:
+            The path time, s.
         """
         tau = self._moving_time(float(t))
         if tau is None:
@@ -161,7 +197,17 @@ class ReferenceTrajectory:
         return self.t0 + tau
 
     def home_length_mismatch(self, model: Tensegrity) -> np.ndarray:
-        """l_b minus the model's cable lengths at its model configuration (the home pose), (n,) m."""
+        """l_b minus the model's cable lengths at its model configuration (the home pose).
+
+        Args:
+            model: the structure (as many cables as the trajectory).
+
+        Returns:
+            The mismatch, shape (n,), m.
+
+        Raises:
+            TrajectoryError: the cable counts differ.
+        """
         if len(model.cables) != self.n_cables:
             raise TrajectoryError(f"the trajectory has {self.n_cables} cable lengths but structure "
                                   f"{model.name!r} has {len(model.cables)} cables")
@@ -174,6 +220,15 @@ class ReferenceTrajectory:
 
 @dataclass(frozen=True)
 class FKSolution:
+    """The result of :meth:`ForwardKinematics.solve`.
+
+    Args:
+        q: the coordinates found, shape (nq,).
+        iterations: Newton iterations in all homotopy steps.
+        jacobians: cable Jacobians evaluated.
+        steps: homotopy steps taken.
+        residual: max abs(cable_lengths(q) - l), m.
+    """
     q: np.ndarray
     iterations: int          # Newton iterations in all homotopy steps
     jacobians: int           # cable Jacobians evaluated
@@ -183,6 +238,16 @@ class FKSolution:
 
 @dataclass(frozen=True)
 class PlatformState:
+    """A platform frame's pose and motion (:meth:`TaskKinematics.platform_state`), world frame.
+
+    Args:
+        position: the frame origin, m.
+        euler_zyx_deg: [yaw, pitch, roll] with R = Rz(yaw) Ry(pitch) Rx(roll), deg.
+        velocity: the origin's velocity, m/s.
+        angular_velocity: rad/s.
+        acceleration: the origin's acceleration, m/s^2 (zeros when no coordinate acceleration was given).
+        angular_acceleration: rad/s^2 (zeros when no coordinate acceleration was given).
+    """
     position: np.ndarray             # frame origin in world, m
     euler_zyx_deg: np.ndarray        # [yaw, pitch, roll], R = Rz(yaw) Ry(pitch) Rx(roll), deg
     velocity: np.ndarray             # origin velocity in world, m/s
@@ -192,7 +257,14 @@ class PlatformState:
 
 
 class TaskKinematics:
-    """Coordinates -> cable lengths, their rates and the pose of a platform, for any number of cables."""
+    """Coordinates -> cable lengths, their rates and the pose of a platform, for any number of cables.
+
+    Coordinate rates v and accelerations a are the time derivatives of q (for a free joint: rpy rates,
+    not Drake's angular velocity).
+
+    Args:
+        model: the structure.
+    """
 
     def __init__(self, model: Tensegrity):
         self.model = model
@@ -202,14 +274,42 @@ class TaskKinematics:
 
     # -- inverse kinematics: q -> lengths -------------------------------------------------------
     def lengths(self, q) -> np.ndarray:
+        """The cable lengths at coordinates q.
+
+        Args:
+            q: the coordinates, shape (nq,).
+
+        Returns:
+            Lengths, shape (n_cables,), m.
+
+        Raises:
+            TrajectoryError: q has the wrong shape or a value that is not finite.
+        """
         return self.kin.cable_lengths(self._q(q))
 
     def length_rates(self, q, v) -> np.ndarray:
-        """l_dot = J(q) v (complex step, exact)."""
+        """l_dot = J(q) v (complex step, exact).
+
+        Args:
+            q: the coordinates, shape (nq,).
+            v: their rates, shape (nq,).
+
+        Returns:
+            l_dot, shape (n_cables,), m/s.
+        """
         return self._directional(self.kin.cable_lengths, self._q(q), np.asarray(v, float))
 
     def length_accelerations(self, q, v, a) -> np.ndarray:
-        """l_ddot = J(q) a + Jdot v."""
+        """l_ddot = J(q) a + Jdot v.
+
+        Args:
+            q: the coordinates, shape (nq,).
+            v: their rates, shape (nq,).
+            a: their second derivatives, shape (nq,).
+
+        Returns:
+            l_ddot, shape (n_cables,), m/s^2.
+        """
         q = self._q(q)
         return self._directional(self.kin.cable_lengths, q, np.asarray(a, float)) + self.jdot_v(q, v)
 
@@ -218,6 +318,13 @@ class TaskKinematics:
 
         Complex step along e^{i pi/4}: Im[f(h w) + f(-h w)] / h^2 = f'' + O(h^4), with no subtraction of
         the (real) value f(0); the first-order parts cancel, leaving a rounding error ~ eps |f'| / h.
+
+        Args:
+            q: the coordinates, shape (nq,).
+            v: their rates, shape (nq,).
+
+        Returns:
+            Jdot v, shape (n_cables,), m/s^2.
         """
         return self._second_directional(self.kin.cable_lengths, self._q(q), np.asarray(v, float))
 
@@ -233,7 +340,20 @@ class TaskKinematics:
     def platform_state(self, q, v, a=None, platform: str | None = None) -> PlatformState:
         """Pose, velocity and (given a) acceleration of a platform frame (default: the platform on a free
         joint, the top). With R the body rotation: omega = vee(R_dot R^T), alpha = vee(R_ddot R^T)
-        (the R_dot R_dot^T part of d/dt(R_dot R^T) is symmetric)."""
+        (the R_dot R_dot^T part of d/dt(R_dot R^T) is symmetric).
+
+        Args:
+            q: the coordinates, shape (nq,).
+            v: their rates, shape (nq,).
+            a: their second derivatives, shape (nq,), or None (accelerations reported as zeros).
+            platform: the platform's name (None: the single platform on a free joint).
+
+        Returns:
+            The platform's :class:`PlatformState`.
+
+        Raises:
+            TrajectoryError: no such platform, or no single free one when ``platform`` is None.
+        """
         b = self.kin.body_names.index(self.platform_name(platform))
         q, v = self._q(q), np.asarray(v, float)
         pose = lambda qq: np.concatenate([m.reshape(len(self.kin.body_names), -1)
@@ -250,6 +370,17 @@ class TaskKinematics:
                              _vee(R_dd @ R.T))
 
     def platform_name(self, platform: str | None = None) -> str:
+        """The platform a task-space request is about.
+
+        Args:
+            platform: a platform's name, or None for the single platform on a free joint.
+
+        Returns:
+            The platform's name.
+
+        Raises:
+            TrajectoryError: no such platform, or no single free one when ``platform`` is None.
+        """
         if platform is None:
             free = [j.child for j in self.model.joints
                     if j.kind == "free" and isinstance(self.model.body(j.child), Platform)]
@@ -290,6 +421,16 @@ class ForwardKinematics(TaskKinematics):
     the cable Jacobian's smallest singular value (about 1.4e-11 at the manipulator's home for 1e-12).
     ``max_newton_step`` rejects a Newton update larger than this (rad or m), so that a solve never
     jumps to another solution branch: the homotopy step is halved instead.
+
+    Args:
+        model: the structure (as many cables as coordinates).
+        tol: the Newton stopping bound on the length residual, m.
+        max_iter: the most Newton iterations per homotopy step.
+        max_newton_step: the largest accepted Newton update, rad or m (per coordinate).
+        min_homotopy_step: the smallest homotopy step (a fraction of the way) before giving up.
+
+    Raises:
+        TrajectoryError: the structure has not as many cables as coordinates.
     """
 
     def __init__(self, model: Tensegrity, tol: float = 1e-12, max_iter: int = 30,
@@ -310,6 +451,18 @@ class ForwardKinematics(TaskKinematics):
         Newton with a reused ("chord") Jacobian, refreshed whenever the residual stops shrinking fast:
         a Jacobian costs 18 kinematics evaluations, a chord step one. ``J_start``: the cable Jacobian at
         ``q_start`` if known.
+
+        Args:
+            lengths: the cable lengths to reach, shape (n_cables,), m.
+            q_start: the start coordinates, shape (nq,) (None: the model configuration).
+            J_start: the cable Jacobian at ``q_start``, shape (n_cables, nq), or None.
+
+        Returns:
+            The :class:`FKSolution`.
+
+        Raises:
+            TrajectoryError: the lengths are not reachable from the start along the segment (a singular
+                pose, or lengths the structure cannot take); the message gives the Jacobian's conditioning.
         """
         return self._solve(lengths, q_start, J_start)[0]
 
@@ -378,8 +531,17 @@ class ForwardKinematics(TaskKinematics):
             f"(condition {sv[0] / sv[-1]:.3g}): a singular pose or lengths the structure cannot take")
 
     def rates(self, q, l_dot, l_ddot, J=None) -> tuple[np.ndarray, np.ndarray]:
-        """(v, a) from length rates: v = J^-1 l_dot, a = J^-1 (l_ddot - Jdot v). ``J``: the cable Jacobian
-        at q if already known."""
+        """Coordinate rates from length rates: v = J^-1 l_dot, a = J^-1 (l_ddot - Jdot v).
+
+        Args:
+            q: the coordinates, shape (nq,).
+            l_dot: the length rates, shape (n_cables,), m/s.
+            l_ddot: the length accelerations, shape (n_cables,), m/s^2.
+            J: the cable Jacobian at q if already known, shape (n_cables, nq).
+
+        Returns:
+            ``(v, a)``, each shape (nq,).
+        """
         q = self._q(q)
         J = self.kin.cable_jacobian(q) if J is None else J
         v = np.linalg.solve(J, self._lengths(l_dot, positive=False))
@@ -397,7 +559,24 @@ def _vee(W) -> np.ndarray:
 
 @dataclass(frozen=True)
 class MotionSamples:
-    """The reference motion at one time (arrays of shape (k,)) or at n times (shape (n, k))."""
+    """The reference motion at one time (arrays of shape (k,)) or at n times (shape (n, k)).
+
+    Args:
+        t: the time(s), s.
+        lengths: the cable lengths, m.
+        length_rates: m/s.
+        length_accelerations: m/s^2.
+        q: the coordinates (rad, m).
+        v: their time derivatives.
+        a: their second time derivatives.
+        position: the platform frame's origin, world, m.
+        euler_zyx_deg: its [yaw, pitch, roll], deg.
+        velocity: the origin's velocity, world, m/s.
+        angular_velocity: world, rad/s.
+        acceleration: the origin's acceleration, world, m/s^2.
+        angular_acceleration: world, rad/s^2.
+        newton_iterations: Newton iterations spent on this time (0 when the pose was cached).
+    """
     t: np.ndarray
     lengths: np.ndarray
     length_rates: np.ndarray
@@ -415,6 +594,14 @@ class MotionSamples:
 
     @classmethod
     def stack(cls, states: list["MotionSamples"]) -> "MotionSamples":
+        """Samples at single times joined along a new first axis.
+
+        Args:
+            states: samples, each at one time.
+
+        Returns:
+            The samples at all those times.
+        """
         return cls(**{f.name: np.array([getattr(s, f.name) for s in states]) for f in fields(cls)})
 
 
@@ -425,6 +612,19 @@ class ReferenceMotion:
     seconds of path time) and cached, so ``state(t)`` at any t is on the branch through home.
     ``fold=True`` (one frequency only) maps every time to [t0, t0 + T/2] by the symmetry of the cosine;
     ``fold=False`` follows the path through the whole cycle (a check that it comes back to its start).
+
+    Args:
+        model: the structure (None: the chapter-8 manipulator); its home cable lengths must be ``l_b``.
+        trajectory: the length command (None: the thesis's, :meth:`ReferenceTrajectory.from_reference`).
+        platform: the platform whose pose ``state`` reports (None: the single free one).
+        max_dt: the largest continuation step in path time, s.
+        fold: fold times by the cosine's symmetry (one frequency only).
+        home_tolerance: the largest accepted difference between ``l_b`` and the home lengths, m.
+        **fk_options: passed to :class:`ForwardKinematics` (``tol``, ``max_iter``, ``max_newton_step``,
+            ``min_homotopy_step``).
+
+    Raises:
+        TrajectoryError: the structure does not start where the trajectory does, or a setting is invalid.
     """
 
     def __init__(self, model: Tensegrity | None = None, trajectory: ReferenceTrajectory | None = None,
@@ -458,6 +658,7 @@ class ReferenceMotion:
 
     @property
     def q_names(self) -> list[str]:
+        """The coordinates' names, model order (see :attr:`tensdrake.kinematics.Kinematics.q_names`)."""
         return self.fk.q_names
 
     def _key(self, t: float) -> float:
@@ -477,7 +678,17 @@ class ReferenceMotion:
         self._poses.insert(i, q)
 
     def pose(self, t: float) -> tuple[np.ndarray, int]:
-        """(q, Newton iterations spent) at time t, continuing from the nearest pose already found."""
+        """The coordinates at time t, continuing from the nearest pose already found.
+
+        Args:
+            t: the time, s.
+
+        Returns:
+            ``(q, iterations)``: the coordinates, shape (nq,), and the Newton iterations spent.
+
+        Raises:
+            TrajectoryError: the continuation fails (lengths not reachable).
+        """
         key = self._key(float(t))
         i = bisect.bisect_left(self._keys, key)
         if i < len(self._keys) and self._keys[i] == key:
@@ -496,6 +707,14 @@ class ReferenceMotion:
         return q.copy(), iters
 
     def state(self, t: float) -> MotionSamples:
+        """The whole motion at time t: lengths, coordinates, their rates and the platform's pose.
+
+        Args:
+            t: the time, s.
+
+        Returns:
+            The :class:`MotionSamples` at t (arrays of one time).
+        """
         t = float(t)
         l, ld, ldd = self.trajectory.lengths(t)
         q, iters = self.pose(t)
@@ -509,7 +728,17 @@ class ReferenceMotion:
                              ps.angular_velocity, ps.acceleration, ps.angular_acceleration, np.array(iters))
 
     def sample(self, times) -> MotionSamples:
-        """The motion on a time grid (any order; solved in increasing path time for continuation)."""
+        """The motion on a time grid (any order; solved in increasing path time for continuation).
+
+        Args:
+            times: the times, s.
+
+        Returns:
+            The :class:`MotionSamples`, first axis the times in the order given.
+
+        Raises:
+            TrajectoryError: no time, or a time that is not finite.
+        """
         times = np.asarray(times, dtype=float).reshape(-1)
         if times.size == 0 or not np.all(np.isfinite(times)):
             raise TrajectoryError("sample times: need at least one time, all finite")
@@ -520,10 +749,25 @@ class ReferenceMotion:
         return MotionSamples.stack(states)
 
     def cable_lengths(self, t: float) -> np.ndarray:
-        """The commanded cable lengths at time t (closed form, exact)."""
+        """The commanded cable lengths at time t (closed form, exact).
+
+        Args:
+            t: the time, s.
+
+        Returns:
+            Lengths, shape (n_cables,), m.
+        """
         return self.trajectory.lengths(float(t))[0]
 
     def node_positions(self, t: float) -> np.ndarray:
+        """The node positions at time t.
+
+        Args:
+            t: the time, s.
+
+        Returns:
+            Positions, shape (n_nodes, 3), world, m.
+        """
         return self.fk.kin.node_positions(self.pose(t)[0])
 
 
@@ -552,7 +796,16 @@ class JointMotion:
 
     The interface is :class:`ReferenceMotion`'s (``pose``, ``state``, ``sample``, ``cable_lengths``, ``fk``
     with ``kin`` and ``n_cables``, ``trajectory`` for the timing: t0, t_end, period; its ``lengths`` are
-    the thesis cables', not this structure's)."""
+    the thesis cables', not this structure's).
+
+    Args:
+        model: the structure (the thesis manipulator's coordinates).
+        reference: the thesis manipulator's motion (None: a new :class:`ReferenceMotion`).
+        platform: the platform whose pose ``state`` reports (None: the single free one).
+
+    Raises:
+        TrajectoryError: the structure's coordinates are not the reference's.
+    """
 
     def __init__(self, model: Tensegrity, reference: ReferenceMotion | None = None, platform: str | None = None):
         self.model = model
@@ -571,17 +824,41 @@ class JointMotion:
 
     @property
     def q_names(self) -> list[str]:
+        """The coordinates' names, model order (see :attr:`tensdrake.kinematics.Kinematics.q_names`)."""
         return self.fk.q_names
 
     def pose(self, t: float) -> tuple[np.ndarray, int]:
+        """The coordinates at time t.
+
+        Args:
+            t: the time, s.
+
+        Returns:
+            ``(q, iterations)``: the coordinates, shape (nq,), and the reference's Newton iterations.
+        """
         q, iters = self.reference.pose(t)
         return q + self._offset, iters
 
     def state(self, t: float) -> MotionSamples:
+        """The whole motion at time t (this structure's cable lengths and platform pose).
+
+        Args:
+            t: the time, s.
+
+        Returns:
+            The :class:`MotionSamples` at t.
+        """
         return self._carry(self.reference.state(t))
 
     def sample(self, times) -> MotionSamples:
-        """The motion on a time grid (the reference's poses solved in increasing path time)."""
+        """The motion on a time grid (the reference's poses solved in increasing path time).
+
+        Args:
+            times: the times, s.
+
+        Returns:
+            The :class:`MotionSamples`, first axis the times in the order given.
+        """
         r = self.reference.sample(times)
         return MotionSamples.stack([self._carry(MotionSamples(**{f.name: getattr(r, f.name)[i] for f in fields(r)}))
                                     for i in range(r.t.size)])
@@ -596,16 +873,39 @@ class JointMotion:
                              r.newton_iterations)
 
     def cable_lengths(self, t: float) -> np.ndarray:
-        """Every cable's length at time t (from the exact q)."""
+        """Every cable's length at time t (from the exact q).
+
+        Args:
+            t: the time, s.
+
+        Returns:
+            Lengths, shape (n_cables,), m.
+        """
         return self.fk.lengths(self.pose(t)[0])
 
     def node_positions(self, t: float) -> np.ndarray:
+        """The node positions at time t.
+
+        Args:
+            t: the time, s.
+
+        Returns:
+            Positions, shape (n_nodes, 3), world, m.
+        """
         return self.fk.kin.node_positions(self.pose(t)[0])
 
 
 def held_pose_note(trajectory, t: float) -> str | None:
     """What the reference trajectory does at t when t is outside its motion (None inside it): the pose
-    is held before the start and after the end, which a user asking for t = 100 s should be told."""
+    is held before the start and after the end, which a user asking for t = 100 s should be told.
+
+    Args:
+        trajectory: anything with ``t0`` and ``t_end`` (s), e.g. a :class:`ReferenceTrajectory`.
+        t: the time, s.
+
+    Returns:
+        One sentence, or None inside the motion.
+    """
     if t < trajectory.t0:
         return (f"t = {t:g} s is before the motion starts ({trajectory.t0:g} s): the start pose is held "
                 f"(at rest)")
@@ -623,7 +923,17 @@ def held_pose_note(trajectory, t: float) -> str | None:
 class RaisedCosine:
     """The thesis's profile for any quantity: d(t) = (amp / 2) (1 - cos(om (t - t0))) for t0 < t < t_end,
     0 before, its t_end value after (``t_end`` None: periodic for ever). Exact derivatives; the
-    acceleration steps at t0 and t_end as the thesis's does."""
+    acceleration steps at t0 and t_end as the thesis's does.
+
+    Args:
+        amp: the peak-to-peak excursion of each quantity, shape (n,) (rad or m).
+        om: the angular frequency, rad/s.
+        t0: the start, s.
+        t_end: the end, s (None: periodic for ever).
+
+    Raises:
+        TrajectoryError: a value is not finite, om <= 0, t0 < 0 or t_end <= t0.
+    """
     amp: np.ndarray                 # (n,) peak-to-peak excursion (rad or m)
     om: float                       # rad/s
     t0: float = 0.5
@@ -647,9 +957,21 @@ class RaisedCosine:
 
     @property
     def period(self) -> float:
+        """2 pi / om, s."""
         return 2 * math.pi / self.om
 
     def value(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The excursion and its derivatives at time t. Exact.
+
+        Args:
+            t: the time, s.
+
+        Returns:
+            ``(d, d_dot, d_ddot)``, each shape (n,).
+
+        Raises:
+            TrajectoryError: t is not finite.
+        """
         t = float(t)
         if not math.isfinite(t):
             raise TrajectoryError(f"time {t}: must be finite")
@@ -670,7 +992,18 @@ class CoordinateMotion:
 
     The interface is :class:`ReferenceMotion`'s (``pose``, ``state``, ``sample``, ``cable_lengths``,
     ``node_positions``, ``fk`` with ``kin`` and ``n_cables``, ``trajectory`` for the timing). ``platform``:
-    the body whose pose ``state`` reports (a platform; None: the single free one, if any)."""
+    the body whose pose ``state`` reports (a platform; None: the single free one, if any).
+
+    Args:
+        model: the structure.
+        profile: the excursion of every coordinate, model order (one amplitude per coordinate).
+        platform: the platform whose pose ``state`` reports (None: the single free one, if any).
+        label: a name for the motion (reports).
+
+    Raises:
+        TrajectoryError: the amplitudes do not match the coordinates, ``platform`` names no platform, or
+            the motion turns a free body other than its platform.
+    """
 
     def __init__(self, model: Tensegrity, profile: RaisedCosine, platform: str | None = None, label: str = ""):
         self.model = model
@@ -699,12 +1032,29 @@ class CoordinateMotion:
 
     @property
     def q_names(self) -> list[str]:
+        """The coordinates' names, model order (see :attr:`tensdrake.kinematics.Kinematics.q_names`)."""
         return self.fk.q_names
 
     def pose(self, t: float) -> tuple[np.ndarray, int]:
+        """The coordinates at time t.
+
+        Args:
+            t: the time, s.
+
+        Returns:
+            ``(q, 0)``: the coordinates, shape (nq,), and no Newton iterations.
+        """
         return self.q_home + self.trajectory.value(t)[0], 0
 
     def state(self, t: float) -> MotionSamples:
+        """The whole motion at time t (the platform's pose NaN when there is no platform).
+
+        Args:
+            t: the time, s.
+
+        Returns:
+            The :class:`MotionSamples` at t.
+        """
         d, dd, ddd = self.trajectory.value(t)
         q = self.q_home + d
         if self.platform is not None:
@@ -717,13 +1067,40 @@ class CoordinateMotion:
                              self.fk.length_accelerations(q, dd, ddd), q, dd, ddd, *task, np.array(0))
 
     def sample(self, times) -> MotionSamples:
+        """The motion on a time grid.
+
+        Args:
+            times: the times, s.
+
+        Returns:
+            The :class:`MotionSamples`, first axis the times in the order given.
+
+        Raises:
+            TrajectoryError: no time, or a time that is not finite.
+        """
         times = np.asarray(times, dtype=float).reshape(-1)
         if times.size == 0 or not np.all(np.isfinite(times)):
             raise TrajectoryError("sample times: need at least one time, all finite")
         return MotionSamples.stack([self.state(t) for t in times])
 
     def cable_lengths(self, t: float) -> np.ndarray:
+        """Every cable's length at time t.
+
+        Args:
+            t: the time, s.
+
+        Returns:
+            Lengths, shape (n_cables,), m.
+        """
         return self.fk.lengths(self.pose(t)[0])
 
     def node_positions(self, t: float) -> np.ndarray:
+        """The node positions at time t.
+
+        Args:
+            t: the time, s.
+
+        Returns:
+            Positions, shape (n_nodes, 3), world, m.
+        """
         return self.fk.kin.node_positions(self.pose(t)[0])

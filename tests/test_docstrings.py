@@ -22,7 +22,8 @@ ROOT = Path(__file__).resolve().parents[1]
 API_MODULES = sorted(m for page in (ROOT / "docs" / "api").glob("*.md")
                      for m in re.findall(r"automodule:: (\S+)", page.read_text()))
 GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.statics", "tensdrake.model", "tensdrake.kinematics",
-          "tensdrake.cable_law"]
+          "tensdrake.cable_law", "tensdrake.trajectory", "tensdrake.control.lti", "tensdrake.control.iff",
+          "tensdrake.control.laws", "tensdrake.control.filters"]
 SECTION = re.compile(r"^(Args|Arguments|Parameters|Returns|Yields|Raises|Attributes|Examples?|Notes?|Warning|See Also):\s*$")
 
 
@@ -88,7 +89,7 @@ def check_function(fn, where: str, doc: str | None = None) -> list[str]:
     return problems
 
 
-MAX_UNDOCUMENTED = 20
+MAX_UNDOCUMENTED = 19
 
 
 def undocumented(name: str) -> list[str]:

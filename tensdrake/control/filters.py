@@ -45,7 +45,22 @@ def _diagonal(A1, B1, C1, D1, n: int) -> tuple[np.ndarray, ...]:
 def highpass(n: int = 1, corner_hz: float = FORCE_HIGHPASS_HZ, zeta: float = FORCE_HIGHPASS_ZETA,
              inputs: list[str] | None = None, outputs: list[str] | None = None,
              name: str = "force_highpass") -> control.StateSpace:
-    """n decoupled second-order high-passes s^2 / (s^2 + 2 zeta w s + w^2), w = 2 pi corner_hz."""
+    """n decoupled second-order high-passes s^2 / (s^2 + 2 zeta w s + w^2), w = 2 pi corner_hz.
+
+    Args:
+        n: the number of channels.
+        corner_hz: the corner frequency, Hz (> 0).
+        zeta: the damping ratio (> 0).
+        inputs: the channels' input names (None: ``in1``, ...).
+        outputs: their output names (None: ``out1``, ...).
+        name: the system's name.
+
+    Returns:
+        The filter, a ``control.StateSpace`` (two states per channel), output in the input's unit.
+
+    Raises:
+        ControllerSettingError: a setting not positive, or the wrong number of names.
+    """
     w = 2.0 * np.pi * _positive(corner_hz, "high-pass corner frequency (Hz)")
     z = _positive(zeta, "high-pass damping ratio zeta")
     # controllable canonical form of s^2/(s^2 + a1 s + a0) = 1 - (a1 s + a0)/(s^2 + a1 s + a0)
@@ -58,7 +73,21 @@ def highpass(n: int = 1, corner_hz: float = FORCE_HIGHPASS_HZ, zeta: float = FOR
 
 def stroke_rate(n: int = 1, c: float = STROKE_RATE_C, inputs: list[str] | None = None,
                 outputs: list[str] | None = None, name: str = "stroke_rate") -> control.StateSpace:
-    """n filtered derivatives c s / (s + c): x' = c (u - x), y = c (u - x)."""
+    """n filtered derivatives c s / (s + c): x' = c (u - x), y = c (u - x).
+
+    Args:
+        n: the number of channels.
+        c: the filter constant, rad/s (> 0).
+        inputs: the channels' input names (None: ``in1``, ...).
+        outputs: their output names (None: ``out1``, ...).
+        name: the system's name.
+
+    Returns:
+        The filter, a ``control.StateSpace`` (one state per channel), output the input's unit per second.
+
+    Raises:
+        ControllerSettingError: c not positive, or the wrong number of names.
+    """
     c = _positive(c, "derivative filter constant c (rad/s)")
     A, B, C, D = _diagonal([[-c]], [[c]], [[-c]], [[c]], n)
     ins = _channels(n, inputs, "in")
@@ -69,7 +98,21 @@ def stroke_rate(n: int = 1, c: float = STROKE_RATE_C, inputs: list[str] | None =
 def base_filter(n: int = 6, tau: float = BASE_FILTER_TAU, inputs: list[str] | None = None,
                 outputs: list[str] | None = None, name: str = "base_filter") -> control.StateSpace:
     """n critically damped second-order low-passes 1 / (tau s + 1)^2; states per channel are the
-    filtered displacement and its rate (outputs: the displacement)."""
+    filtered displacement and its rate (outputs: the displacement).
+
+    Args:
+        n: the number of channels.
+        tau: the time constant, s (> 0).
+        inputs: the channels' input names (None: ``in1``, ...).
+        outputs: their output names (None: ``out1``, ...).
+        name: the system's name.
+
+    Returns:
+        The filter, a ``control.StateSpace`` (two states per channel).
+
+    Raises:
+        ControllerSettingError: tau not positive, or the wrong number of names.
+    """
     tau = _positive(tau, "base filter time constant tau (s)")
     A, B, C, D = _diagonal([[0.0, 1.0], [-1.0 / tau ** 2, -2.0 / tau]], [[0.0], [1.0 / tau ** 2]],
                            [[1.0, 0.0]], [[0.0]], n)

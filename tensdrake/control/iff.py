@@ -43,7 +43,22 @@ def iff_controller(gains, normalisers, cables: list[str] | None = None,
     """The decentralised IFF controller as a named state space: inputs ``y_<cable>`` (N), outputs
     ``u_<cable>`` (m), one integrator state per loop (its value is the stroke). ``gains`` (m/s): one
     value or one per loop; ``normalisers`` (N): k_i per loop (the cables' specific stiffness k_s for the
-    thesis's normalisation). Connect with positive feedback, u = C y."""
+    thesis's normalisation). Connect with positive feedback, u = C y.
+
+    Args:
+        gains: g, m/s, each >= 0: one value or one per loop.
+        normalisers: k_i, N, each > 0, one per loop.
+        cables: the loop cables' names (None: ``1``, ``2``, ...).
+        convention: ``dissipative`` (u = +g/(s k) y, damps) or ``thesis`` (eq. 3.30 as printed, the
+            opposite sign).
+
+    Returns:
+        The controller, a ``control.StateSpace`` named ``IFF``.
+
+    Raises:
+        ControllerSettingError: a gain or normaliser out of range, the wrong number of them or of cable
+            names, or an unknown convention.
+    """
     k = checks.per_loop(normalisers, None, "IFF: normalisers (stiffness, N)", ControllerSettingError, zero_ok=False)
     g = _gains(gains, k.size)
     if convention not in CONVENTIONS:
@@ -61,20 +76,47 @@ def iff_controller(gains, normalisers, cables: list[str] | None = None,
 
 def from_config(config, cables) -> control.StateSpace:
     """The station's IFF from its scenario settings (``registry.IffLoop``) on the loop ``cables``
-    (``registry.LoopCables``): normalised by each cable's k_s, or by 1 N (normaliser none)."""
+    (``registry.LoopCables``): normalised by each cable's k_s, or by 1 N (normaliser none).
+
+    Args:
+        config: the scenario's IFF settings (:class:`tensdrake.control.registry.IffLoop`).
+        cables: the loop cables (:class:`tensdrake.control.registry.LoopCables`).
+
+    Returns:
+        The controller (see :func:`iff_controller`).
+    """
     k = cables.specific_stiffness if config.normaliser == "k_s" else np.ones(len(cables.names))
     return iff_controller(config.gains, k, list(cables.names), config.convention)
 
 
 def power(tension, stroke_rate):
     """Power taken from the structure by the actuator, F_i d(delta_i)/dt (W), per loop (eq. 8.6 with
-    this package's sign: positive when the stroke lengthens a cable under tension, i.e. dissipates)."""
+    this package's sign: positive when the stroke lengthens a cable under tension, i.e. dissipates).
+
+    Args:
+        tension: F_i, N.
+        stroke_rate: d(delta_i)/dt, m/s (same shape as ``tension``).
+
+    Returns:
+        The power, W, elementwise.
+    """
     return np.asarray(tension, float) * np.asarray(stroke_rate, float)
 
 
 def preumont_max_damping(Omega, omega):
     """xi_max = (Omega - omega) / (2 omega): the largest damping IFF gives one mode (Omega: its frequency
-    with the active cable, omega: with the active cable removed, omega < Omega)."""
+    with the active cable, omega: with the active cable removed, omega < Omega).
+
+    Args:
+        Omega: the mode's frequency with the active cable, rad/s (or any unit shared with ``omega``).
+        omega: its frequency with the active cable removed, same unit.
+
+    Returns:
+        xi_max (dimensionless), elementwise.
+
+    Raises:
+        ControllerSettingError: not 0 < omega <= Omega.
+    """
     Omega, omega = np.asarray(Omega, float), np.asarray(omega, float)
     if np.any(omega <= 0) or np.any(Omega < omega):
         raise ControllerSettingError(f"Preumont's formula needs 0 < omega <= Omega (got Omega={Omega}, omega={omega})")
@@ -84,7 +126,18 @@ def preumont_max_damping(Omega, omega):
 def preumont_optimal_gain(Omega, omega):
     """g* = Omega sqrt(Omega / omega) (rad/s): the loop gain of 1 + (g/s)(s^2+omega^2)/(s^2+Omega^2) = 0
     that reaches xi_max. For a cable loop u = g/(s k) y with static loop gain k_c / k (k_c the cable's
-    axial stiffness in N/m, k the normaliser), the controller gain is g* k / k_c."""
+    axial stiffness in N/m, k the normaliser), the controller gain is g* k / k_c.
+
+    Args:
+        Omega: the mode's frequency with the active cable, rad/s.
+        omega: its frequency with the active cable removed, rad/s.
+
+    Returns:
+        g*, rad/s, elementwise.
+
+    Raises:
+        ControllerSettingError: not 0 < omega <= Omega.
+    """
     preumont_max_damping(Omega, omega)
     Omega, omega = np.asarray(Omega, float), np.asarray(omega, float)
     return Omega * np.sqrt(Omega / omega)
@@ -93,7 +146,19 @@ def preumont_optimal_gain(Omega, omega):
 def single_mode_force_plant(Omega: float, omega: float, k_a: float = 1.0) -> control.StateSpace:
     """The truth model of Preumont's result: a mass on a spring (omega) and an active cable of stiffness
     k_a (together Omega), stroke u in series: y/u = -k_a (s^2 + omega^2)/(s^2 + Omega^2) (a stroke
-    lowers the tension). Input ``u_1`` (m), output ``y_1`` (N)."""
+    lowers the tension). Input ``u_1`` (m), output ``y_1`` (N).
+
+    Args:
+        Omega: the frequency with the active cable, rad/s.
+        omega: the frequency with the active cable removed, rad/s.
+        k_a: the active cable's stiffness, N/m (the mass is 1 kg).
+
+    Returns:
+        The plant, a ``control.StateSpace`` named ``single_mode``.
+
+    Raises:
+        ControllerSettingError: not 0 < omega <= Omega.
+    """
     preumont_max_damping(Omega, omega)
     # unit mass: x'' + Omega^2 x = (Omega^2 - omega^2) u, y = k_a (x - u)
     A = np.array([[0.0, 1.0], [-Omega ** 2, 0.0]])

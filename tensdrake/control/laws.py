@@ -78,7 +78,20 @@ def dvf_controller(gains, stiffness, cables: list[str] | None = None,
                    bandwidth_hz: float = DVF_BANDWIDTH_HZ) -> control.StateSpace:
     """Direct velocity feedback through the force sensor (module docstring): ``gains`` g (N s/m) of the
     virtual damper in each active cable, ``stiffness`` k (N/m) its axial stiffness, ``bandwidth_hz`` the
-    roll-off of the elongation-rate estimate. Positive feedback, u = C y."""
+    roll-off of the elongation-rate estimate. Positive feedback, u = C y.
+
+    Args:
+        gains: g, N s/m, each >= 0: one value or one per loop.
+        stiffness: k, N/m, each > 0, one per loop (one value is repeated when ``cables`` is given).
+        cables: the loop cables' names (None: ``1``, ``2``, ...).
+        bandwidth_hz: the roll-off w_b / (2 pi), Hz.
+
+    Returns:
+        The controller, a ``control.StateSpace`` named ``DVF`` (two states per loop with a nonzero gain).
+
+    Raises:
+        ControllerSettingError: a value out of range or the wrong number of them.
+    """
     k = _per_loop(stiffness, None if cables is None else len(cables), "DVF: stiffness (N/m)", allow_zero=False)
     g = _per_loop(gains, k.size, "DVF: gains (N s/m)")
     wb = 2 * np.pi * float(bandwidth_hz)
@@ -102,7 +115,21 @@ def ppf_controller(gains, stiffness, frequency_hz, cables: list[str] | None = No
                    damping: float = PPF_DAMPING) -> control.StateSpace:
     """Positive position feedback (eq. 3.31) on the elongation estimate (module docstring): ``gains``
     g (dimensionless, < 1), ``stiffness`` k (N/m) of each active cable, filter ``frequency_hz`` (one or
-    per loop; tune it to the mode to damp) and ``damping`` xi_f. Positive feedback, u = C y."""
+    per loop; tune it to the mode to damp) and ``damping`` xi_f. Positive feedback, u = C y.
+
+    Args:
+        gains: g, dimensionless, 0 <= g < 1: one value or one per loop.
+        stiffness: k, N/m, each > 0, one per loop (one value is repeated when ``cables`` is given).
+        frequency_hz: the filter's frequency w_f / (2 pi), Hz: one value or one per loop.
+        cables: the loop cables' names (None: ``1``, ``2``, ...).
+        damping: xi_f, > 0: one value or one per loop.
+
+    Returns:
+        The controller, a ``control.StateSpace`` named ``PPF`` (two states per loop).
+
+    Raises:
+        ControllerSettingError: a gain >= 1, another value out of range, or the wrong number of them.
+    """
     k = _per_loop(stiffness, None if cables is None else len(cables), "PPF: stiffness (N/m)", allow_zero=False)
     g = _per_loop(gains, k.size, "PPF: gains")
     wf = 2 * np.pi * _per_loop(frequency_hz, k.size, "PPF: filter frequency (Hz)", allow_zero=False)
@@ -121,7 +148,20 @@ def ppf_controller(gains, stiffness, frequency_hz, cables: list[str] | None = No
 
 def central_controller(G, normaliser, cables: list[str] | None = None) -> control.StateSpace:
     """Centralised IFF: u = G y / (s k), G (m/s) a full square matrix, k (N) the normaliser (the cables'
-    specific stiffness k_s as in Table 17). The diagonal G = diag(g) is :func:`iff_controller`'s law."""
+    specific stiffness k_s as in Table 17). The diagonal G = diag(g) is
+    :func:`tensdrake.control.iff.iff_controller`'s law.
+
+    Args:
+        G: the gain matrix, m/s, (n, n): row i drives loop i's stroke.
+        normaliser: k, N, each > 0: one value or one per loop (row i of G is divided by k_i).
+        cables: the loop cables' names (None: ``1``, ``2``, ...).
+
+    Returns:
+        The controller, a ``control.StateSpace`` named ``central`` (one integrator per loop).
+
+    Raises:
+        ControllerSettingError: G not finite and square, or a normaliser out of range.
+    """
     G = np.atleast_2d(np.asarray(G, dtype=float))
     if G.shape[0] != G.shape[1] or not np.all(np.isfinite(G)):
         raise ControllerSettingError(f"central law: G must be a finite square matrix (got shape {G.shape})")
@@ -136,14 +176,30 @@ def central_controller(G, normaliser, cables: list[str] | None = None) -> contro
 
 def dvf_from_config(config, cables) -> control.StateSpace:
     """The station's DVF from its scenario settings (``registry.DvfLoop``), on the loop cables' axial
-    stiffness at rest."""
+    stiffness at rest.
+
+    Args:
+        config: the scenario's DVF settings (:class:`tensdrake.control.registry.DvfLoop`).
+        cables: the loop cables (:class:`tensdrake.control.registry.LoopCables`).
+
+    Returns:
+        The controller (see :func:`dvf_controller`).
+    """
     kw = {"bandwidth_hz": config.bandwidth_hz} if config.bandwidth_hz > 0 else {}
     return dvf_controller(np.atleast_1d(np.asarray(config.gains, float)), cables.axial_stiffness, list(cables.names), **kw)
 
 
 def ppf_from_config(config, cables) -> control.StateSpace:
     """The station's PPF from its scenario settings (``registry.PpfLoop``), on the loop cables' axial
-    stiffness at rest."""
+    stiffness at rest.
+
+    Args:
+        config: the scenario's PPF settings (:class:`tensdrake.control.registry.PpfLoop`).
+        cables: the loop cables (:class:`tensdrake.control.registry.LoopCables`).
+
+    Returns:
+        The controller (see :func:`ppf_controller`).
+    """
     kw = {"damping": config.damping} if config.damping > 0 else {}
     return ppf_controller(np.atleast_1d(np.asarray(config.gains, float)), cables.axial_stiffness, config.frequency_hz,
                           list(cables.names), **kw)
@@ -151,7 +207,15 @@ def ppf_from_config(config, cables) -> control.StateSpace:
 
 def central_from_config(config, cables) -> control.StateSpace:
     """The station's centralised IFF from its scenario settings (``registry.CentralLoop``): its gain
-    matrix, or diag(gains)."""
+    matrix, or diag(gains).
+
+    Args:
+        config: the scenario's settings (:class:`tensdrake.control.registry.CentralLoop`).
+        cables: the loop cables (:class:`tensdrake.control.registry.LoopCables`); normalised by their k_s.
+
+    Returns:
+        The controller (see :func:`central_controller`).
+    """
     n = len(cables.names)
     g = np.atleast_1d(np.asarray(config.gains, float))
     G = np.asarray(config.gain_matrix, float) if config.gain_matrix else np.diag(np.broadcast_to(g, n))
@@ -160,7 +224,18 @@ def central_from_config(config, cables) -> control.StateSpace:
 
 def minimal(K: control.StateSpace, expected_removed: int | None = None) -> control.StateSpace:
     """K without its uncontrollable or unobservable modes (python-control's minreal), names kept.
-    ``expected_removed``: how many states must go (a check that only the intended modes went)."""
+    ``expected_removed``: how many states must go (a check that only the intended modes went).
+
+    Args:
+        K: the state space.
+        expected_removed: the number of states that must be removed, or None (no check).
+
+    Returns:
+        The minimal realisation, with K's input and output names and name.
+
+    Raises:
+        ControllerSettingError: another number of states was removed than expected.
+    """
     R = control.minreal(K, verbose=False)
     removed = K.nstates - R.nstates
     if expected_removed is not None and removed != expected_removed:
@@ -173,7 +248,20 @@ def with_highpass(K: control.StateSpace, corner_hz: float = FORCE_HIGHPASS_HZ,
                   zeta: float = FORCE_HIGHPASS_ZETA) -> control.StateSpace:
     """The law K behind the force sensor's high-pass s^2 / (s^2 + 2 zeta w s + w^2) (filters.highpass) in
     every loop, as one state space with K's signal names. The high-pass's double zero at s = 0
-    cancels K's integrators (IFF, central): those poles, reached by no signal, are removed."""
+    cancels K's integrators (IFF, central): those poles, reached by no signal, are removed.
+
+    Args:
+        K: the law, inputs ``y_<cable>`` and outputs ``u_<cable>``.
+        corner_hz: the high-pass's corner w / (2 pi), Hz.
+        zeta: its damping ratio.
+
+    Returns:
+        The filtered law, a ``control.StateSpace`` named ``<K's name>+highpass``.
+
+    Raises:
+        ControllerSettingError: a filter setting is not positive, or the cancellation removed another
+            number of states than K has integrators.
+    """
     y = [str(n) for n in K.input_labels]
     H = highpass(len(y), corner_hz, zeta, inputs=y, outputs=[f"{n}_hp" for n in y])
     Kin = control.ss(K.A, K.B, K.C, K.D, inputs=[f"{n}_hp" for n in y], outputs=list(K.output_labels))

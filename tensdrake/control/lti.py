@@ -46,7 +46,26 @@ def _base(name: str) -> str:
 
 @dataclass
 class LoopPlant:
-    """A plant split into its four channels, ready to be closed many times (u = C y, positive)."""
+    """A plant split into its four channels, ready to be closed many times (u = C y, positive).
+
+    With x' = A x + Bw w + Bu u, z = Cz x + Dzw w + Dzu u and y = Cy x + Dyw w + Dyu u.
+
+    Args:
+        A: the state matrix, (n, n).
+        Bw: disturbance input matrix, (n, n_w).
+        Bu: actuator (stroke) input matrix, (n, n_u).
+        Cz: performance output matrix, (n_z, n).
+        Cy: measurement (tension) output matrix, (n_u, n).
+        Dzw: feedthrough w -> z.
+        Dzu: feedthrough u -> z.
+        Dyw: feedthrough w -> y.
+        Dyu: feedthrough u -> y.
+        w: the disturbance inputs' names (``w*``).
+        u: the actuator inputs' names (``u_<cable>``, stroke, m).
+        z: the performance outputs' names (``z*``).
+        y: the measured outputs' names (``y_<cable>``, tension, N), collocated with ``u`` in order.
+        name: the plant's name.
+    """
 
     A: np.ndarray
     Bw: np.ndarray
@@ -65,6 +84,18 @@ class LoopPlant:
 
     @classmethod
     def from_ss(cls, P: control.StateSpace) -> "LoopPlant":
+        """Split a named plant into its channels by signal name.
+
+        Args:
+            P: the plant, with inputs ``w*`` and ``u_<cable>`` and outputs ``z*`` and ``y_<cable>``.
+
+        Returns:
+            The split plant.
+
+        Raises:
+            LoopError: a channel is missing, or the actuators and sensors are not collocated pairs in
+                the same order.
+        """
         ins, outs = list(P.input_labels), list(P.output_labels)
         iw, iu = _indices(ins, DISTURBANCE), _indices(ins, ACTUATOR)
         oz, oy = _indices(outs, PERFORMANCE), _indices(outs, MEASUREMENT)
@@ -84,17 +115,32 @@ class LoopPlant:
 
     @property
     def cables(self) -> list[str]:
+        """The actuated cables' names, in the order of ``u`` (and ``y``)."""
         return [_base(n)[2:] for n in self.u]
 
     def open_loop(self) -> tuple[np.ndarray, ...]:
-        """(A, B, C, D) of w -> z with no controller."""
+        """The open loop w -> z (no controller).
+
+        Returns:
+            ``(A, B, C, D)``.
+        """
         return self.A, self.Bw, self.Cz, self.Dzw
 
     def close(self, Ak, Bk, Ck, Dk) -> tuple[np.ndarray, ...]:
         """(A, B, C, D) of w -> z with u = K y, K = (Ak, Bk, Ck, Dk) (positive feedback).
 
         With y = Cy x + Dyw w + Dyu u and u = Ck xk + Dk y, the algebraic loop is solved once:
-        u = E (Ck xk + Dk Cy x + Dk Dyw w), E = (I - Dk Dyu)^-1."""
+        u = E (Ck xk + Dk Cy x + Dk Dyw w), E = (I - Dk Dyu)^-1.
+
+        Args:
+            Ak: the controller's state matrix, (nk, nk) (nk may be 0).
+            Bk: its input matrix, (nk, n_u), inputs the tensions in the order of ``y``.
+            Ck: its output matrix, (n_u, nk), outputs the strokes in the order of ``u``.
+            Dk: its feedthrough, (n_u, n_u), m/N.
+
+        Returns:
+            ``(A, B, C, D)`` of the closed loop, states the plant's then the controller's.
+        """
         n_u = self.Bu.shape[1]
         Ak, Bk, Ck, Dk = (np.atleast_2d(np.asarray(m, float)) for m in (Ak, Bk, Ck, Dk))
         nk = Ak.shape[0] if Ak.size else 0
@@ -111,12 +157,27 @@ class LoopPlant:
         return A, B, C, D
 
     def static_gain(self) -> np.ndarray:
-        """G_yu(0): the tension change per unit stroke at DC (N/m), square over the collocated pairs."""
+        """G_yu(0): the tension change per unit stroke at DC, square over the collocated pairs.
+
+        Returns:
+            The matrix (n_u, n_u), N/m.
+        """
         return self.Dyu - self.Cy @ np.linalg.solve(self.A, self.Bu)
 
 
 def controller_matrices(K: control.StateSpace, cables: list[str]) -> tuple[np.ndarray, ...]:
-    """(A, B, C, D) of a controller with its inputs/outputs ordered as ``y_<cable>`` / ``u_<cable>``."""
+    """(A, B, C, D) of a controller with its inputs/outputs ordered as ``y_<cable>`` / ``u_<cable>``.
+
+    Args:
+        K: the controller, inputs ``y_<cable>`` and outputs ``u_<cable>`` (any order).
+        cables: the cables' names, in the order wanted.
+
+    Returns:
+        ``(A, B, C, D)`` with the columns of B and D and the rows of C and D in that order.
+
+    Raises:
+        LoopError: K lacks a signal of one of the cables.
+    """
     ins, outs = [str(n) for n in K.input_labels], [str(n) for n in K.output_labels]
     try:
         ii = [ins.index(f"y_{c}") for c in cables]
@@ -132,7 +193,19 @@ def controller_matrices(K: control.StateSpace, cables: list[str]) -> tuple[np.nd
 def close_loop(P: control.StateSpace, K: control.StateSpace, name: str = "closed_loop") -> control.StateSpace:
     """The loop w -> z of plant P with controller K (u = K y), assembled by named signals with
     ``control.interconnect``: each ``u_<cable>`` output of K drives the plant input of that name, each
-    ``y_<cable>`` of P feeds the controller input of that name (positive feedback, summing junctions)."""
+    ``y_<cable>`` of P feeds the controller input of that name (positive feedback, summing junctions).
+
+    Args:
+        P: the plant (see :meth:`LoopPlant.from_ss` for its signals).
+        K: the controller, inputs ``y_<cable>`` and outputs ``u_<cable>``.
+        name: the closed loop's name.
+
+    Returns:
+        The closed loop w -> z, a ``control.StateSpace``.
+
+    Raises:
+        LoopError: the plant's signals are not as required, or K lacks one of its signals.
+    """
     lp = LoopPlant.from_ss(P)
     missing = sorted(set(lp.y) - set(map(str, K.input_labels))) + sorted(set(lp.u) - set(map(str, K.output_labels)))
     if missing:
@@ -147,6 +220,15 @@ def close_loop(P: control.StateSpace, K: control.StateSpace, name: str = "closed
 
 @dataclass
 class Stability:
+    """The poles' verdict on a loop (:func:`stability`).
+
+    Args:
+        stable: every pole's real part is below the tolerance.
+        max_real: the largest real part of the poles, rad/s (the growth rate if > 0).
+        unstable_poles: the poles at or right of the tolerance, one of each conjugate pair, fastest
+            growing first, rad/s.
+        slowest_unstable: the unstable pole of smallest real part, rad/s (None when stable).
+    """
     stable: bool
     max_real: float                  # rad/s: the largest real part of the poles (growth rate if > 0)
     unstable_poles: np.ndarray       # sorted by growth rate, fastest first
@@ -158,6 +240,12 @@ class Stability:
         return float(np.log(2.0) / self.max_real) if not self.stable and self.max_real > 0 else None
 
     def as_dict(self) -> dict:
+        """The verdict as plain JSON values.
+
+        Returns:
+            ``stable``, ``max_real_part_rad_s``, the number of ``unstable_poles``, the fastest and
+            slowest unstable poles as [real, abs(imag)] in rad/s (or None) and ``doubling_time_s``.
+        """
         pole = lambda p: None if p is None else [float(p.real), float(abs(p.imag))]  # noqa: E731
         return {"stable": bool(self.stable), "max_real_part_rad_s": float(self.max_real),
                 "unstable_poles": int(len(self.unstable_poles)),
@@ -167,7 +255,15 @@ class Stability:
 
 
 def stability(A, rtol: float = STABLE_RTOL) -> Stability:
-    """Poles of x' = A x: stable when every real part is below -rtol x max |pole| (see STABLE_RTOL)."""
+    """Poles of x' = A x: stable when every real part is below -rtol x max |pole| (see STABLE_RTOL).
+
+    Args:
+        A: the state matrix, (n, n).
+        rtol: the tolerance, relative to the largest pole magnitude.
+
+    Returns:
+        The :class:`Stability`.
+    """
     A = np.asarray(A, float)
     poles = np.linalg.eigvals(A) if A.size else np.zeros(0, complex)
     scale = float(np.max(np.abs(poles), initial=0.0))
@@ -210,7 +306,14 @@ except ImportError:  # pragma: no cover
 
 class FrequencyResponse:
     """G(j w) = C (j w I - A)^-1 B + D of one state-space system, evaluated fast at many frequencies:
-    a complex Schur form A = Z T Z^H once, then a triangular solve per frequency (compiled)."""
+    a complex Schur form A = Z T Z^H once, then a triangular solve per frequency (compiled).
+
+    Args:
+        A: the state matrix, (n, n).
+        B: the input matrix, (n, m).
+        C: the output matrix, (p, n).
+        D: the feedthrough, (p, m).
+    """
 
     def __init__(self, A, B, C, D):
         A = np.asarray(A, float)
@@ -237,7 +340,14 @@ class FrequencyResponse:
         return G.transpose(0, 2, 1) if self.transposed else G
 
     def sigma_max(self, omega) -> np.ndarray:
-        """Largest singular value of G(j w) at each frequency."""
+        """Largest singular value of G(j w) at each frequency.
+
+        Args:
+            omega: the frequencies, rad/s, 1-D.
+
+        Returns:
+            sigma_max, shape (len(omega),), in the system's units.
+        """
         G = self(omega)
         if G.shape[1] == 1 or G.shape[2] == 1:
             return np.linalg.norm(G.reshape(len(G), -1), axis=1)
@@ -246,13 +356,28 @@ class FrequencyResponse:
         return np.sqrt(np.maximum(np.linalg.eigvalsh(H)[:, -1], 0.0))
 
     def sigma(self, omega) -> np.ndarray:
-        """All singular values, (len(omega), min(outputs, inputs)), largest first."""
+        """All singular values of G(j w), largest first.
+
+        Args:
+            omega: the frequencies, rad/s, 1-D.
+
+        Returns:
+            The singular values, shape (len(omega), min(outputs, inputs)).
+        """
         return np.linalg.svd(self(omega), compute_uv=False)
 
 
 def default_grid(poles, points_per_decade: int = 5) -> np.ndarray:
     """Frequencies (rad/s) for a peak search: 0 (DC), a log grid over the poles' range (a decade either
-    side) and every oscillatory pole's frequency |Im p|, where a lightly damped resonance peaks."""
+    side) and every oscillatory pole's frequency |Im p|, where a lightly damped resonance peaks.
+
+    Args:
+        poles: the system's poles, rad/s.
+        points_per_decade: the log grid's density.
+
+    Returns:
+        The sorted frequencies, rad/s.
+    """
     p = np.asarray(poles)
     mag = np.abs(p[np.abs(p) > 0])
     lo = max(float(mag.min()) if mag.size else 1.0, 1e-6) / 10.0
@@ -268,7 +393,20 @@ def peak_gain(A, B, C, D, refine: int = 3, band: tuple[float, float] | None = No
     axis gives inf. ``refine``: how many of the highest local maxima on the grid are polished, by
     zooming (nine points across each bracket, all maxima in one call) to 1e-4 of the frequency and a
     parabola's vertex; agrees with ``control.linfnorm`` to ~3e-7 (tests/test_lti.py). ``band``: (lo, hi)
-    in rad/s, the peak over that band only (the peak of a plotted sigma bound)."""
+    in rad/s, the peak over that band only (the peak of a plotted sigma bound).
+
+    Args:
+        A: the state matrix, (n, n).
+        B: the input matrix, (n, m).
+        C: the output matrix, (p, n).
+        D: the feedthrough, (p, m).
+        refine: how many of the highest local maxima are polished.
+        band: (lo, hi), rad/s, or None for all w >= 0.
+
+    Returns:
+        ``(peak, frequency)``: the peak gain (in the system's units, inf for a pole on the imaginary
+        axis) and where it is, rad/s.
+    """
     fr = FrequencyResponse(A, B, C, D)
     if band is None and np.any(fr.poles.real == 0.0):
         k = int(np.argmax(fr.poles.real == 0.0))
@@ -328,6 +466,14 @@ def _peak(fr: "FrequencyResponse", refine: int, band=None) -> tuple[float, float
 
 
 def db(x) -> float:
+    """A gain in decibels.
+
+    Args:
+        x: the gain (a magnitude, > 0).
+
+    Returns:
+        20 log10(x), dB.
+    """
     return float(20.0 * np.log10(x))
 
 
@@ -339,7 +485,16 @@ def loop_transfer(lp: LoopPlant, K: tuple, broken: int | None = None) -> tuple[n
     """(A, B, C, D) of the loop transfer for margins, in the negative-feedback form L (closed: I + L).
 
     ``broken=None``: the MIMO loop at the actuators, L = -K G_yu (u_in -> -u_out, all loops open).
-    ``broken=i``: loop i alone opened, the others closed (the loop-at-a-time margin of cable i)."""
+    ``broken=i``: loop i alone opened, the others closed (the loop-at-a-time margin of cable i).
+
+    Args:
+        lp: the plant.
+        K: the controller ``(Ak, Bk, Ck, Dk)``, ordered as ``lp.y`` -> ``lp.u`` (positive feedback).
+        broken: the index of the one loop opened, or None for all.
+
+    Returns:
+        ``(A, B, C, D)`` of L (n_u x n_u, or 1 x 1 with ``broken``).
+    """
     Ak, Bk, Ck, Dk = (np.atleast_2d(np.asarray(m, float)) for m in K)
     nk = Ak.shape[0] if Ak.size else 0
     n_u = lp.Bu.shape[1]
@@ -366,12 +521,27 @@ def loop_transfer(lp: LoopPlant, K: tuple, broken: int | None = None) -> tuple[n
 
 @dataclass
 class Margins:
+    """Stability margins of a loop (:func:`margins`).
+
+    Args:
+        gain_margin_dB: the smallest loop-at-a-time gain margin over the loops, dB (inf: no phase
+            crossover).
+        phase_margin_deg: the smallest loop-at-a-time phase margin, deg (inf: no gain crossover).
+        disk_gain_margin_dB: the balanced multiloop disk margin's gain part (a simultaneous change in
+            every loop), dB.
+        disk_phase_margin_deg: its phase part, deg.
+    """
     gain_margin_dB: float          # smallest over the loops (inf: no phase crossover)
     phase_margin_deg: float        # smallest over the loops (inf: no gain crossover)
     disk_gain_margin_dB: float     # multiloop disk margin (balanced, simultaneous in every loop)
     disk_phase_margin_deg: float
 
     def as_dict(self) -> dict:
+        """The margins as plain JSON values.
+
+        Returns:
+            Field name -> value, None where infinite.
+        """
         return {k: (float(v) if np.isfinite(v) else None) for k, v in self.__dict__.items()}
 
 
@@ -397,7 +567,17 @@ def _siso_margins(fr: FrequencyResponse, omega) -> tuple[float, float]:
 def margins(lp: LoopPlant, K: tuple, omega=None) -> Margins:
     """Gain and phase margins of the closed loop of ``lp`` with K (see :func:`loop_transfer`): the
     smallest loop-at-a-time margins over the loops, and the balanced multiloop disk margin
-    (skew 0: a simultaneous, independent gain-and-phase change in every loop)."""
+    (skew 0: a simultaneous, independent gain-and-phase change in every loop).
+
+    Args:
+        lp: the plant.
+        K: the controller ``(Ak, Bk, Ck, Dk)``, ordered as ``lp.y`` -> ``lp.u`` (positive feedback).
+        omega: the frequency grid, rad/s (None: 1e-2 to 1e6 rad/s, log-spaced, with the loop's pole
+            frequencies).
+
+    Returns:
+        The :class:`Margins`.
+    """
     A, B, C, D = loop_transfer(lp, K)
     fr = FrequencyResponse(A, B, C, D)
     if omega is None:
