@@ -115,7 +115,18 @@ class MotionConfig:
     as many cables as coordinates, solved by forward kinematics), ``joints`` (``coordinates`` by name, as
     ``tensdrake trajectory`` lists them, and their ``amplitudes``, rad or m) or ``pose`` (``body`` on a
     free joint, default the top platform; ``amplitudes`` [roll, pitch, yaw (rad), x, y, z (m)]: its free
-    joint's coordinates are its pose, the exact inverse kinematics; every other coordinate stays)."""
+    joint's coordinates are its pose, the exact inverse kinematics; every other coordinate stays).
+
+    Attributes:
+        kind: ``thesis``, ``lengths``, ``joints`` or ``pose``: what moves (see above).
+        start: s, when the motion starts.
+        period: s, the period of the raised cosine.
+        cycles: Periods of motion (0 = periodic for ever).
+        cables: ``lengths``: the moving cables, 1-based ([] = every cable).
+        coordinates: ``joints``: the moving coordinates, by name.
+        body: ``pose``: the body on a free joint that moves ("" = the top platform).
+        amplitudes: Peak-to-peak excursions, one per cable (m), coordinate (rad or m) or pose entry.
+    """
     kind: str = "thesis"
     start: float = 0.5                 # s
     period: float = 1.0                # s

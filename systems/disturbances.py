@@ -116,7 +116,16 @@ def power_db(power: float) -> float:
 @dataclass
 class WhiteNoise:
     """Band-limited white noise on six channels: variance power[i] / sample_time, held sample_time,
-    from ``start`` on. ``power`` per channel (unit^2/Hz; 0 switches a channel off)."""
+    from ``start`` on. ``power`` per channel (unit^2/Hz; 0 switches a channel off).
+
+    Attributes:
+        power: The noise power P of each of the six channels (the two-sided spectral density), unit^2/Hz:
+            N^2/Hz and (N m)^2/Hz on the top platform, m^2/Hz and rad^2/Hz on the base; 0 = channel off.
+        sample_time: s, how long each random sample is held (Ts; Table 19: 1.6e-5 s).
+        start: s, when the first sample is drawn (the noise is zero before).
+        seed: The noise's own random seed (the top and the base draw independent streams even with equal
+            seeds; a shorter run is a prefix of a longer one).
+    """
     power: list[float] = field(default_factory=lambda: [TABLE19_TOP_POWER] * 6)
     sample_time: float = TABLE19_SAMPLE_TIME
     start: float = NOISE_START
@@ -130,7 +139,14 @@ class ForcePulse:
 
     The thesis (ch. 8.3) sizes it from the top noise: amplitude half its peak-to-peak (296 N / 2), and
     t_I = 0.236 T so that "its RMS over T equals the noise's". That holds for its mean over T = 1 s,
-    148 x 0.2365 = 35 N; its RMS is 148 sqrt(0.2365) = 72 N. The numbers are kept as the thesis's."""
+    148 x 0.2365 = 35 N; its RMS is 148 sqrt(0.2365) = 72 N. The numbers are kept as the thesis's.
+
+    Attributes:
+        amplitude: N, the force while the pulse lasts.
+        duration: s, how long it lasts.
+        start: s, when it begins.
+        direction: The force's direction [x, y, z], world frame (normalised when the signal is built).
+    """
     amplitude: float = 148.0
     duration: float = 0.2365
     start: float = 0.5
@@ -140,7 +156,15 @@ class ForcePulse:
 @dataclass
 class Sine:
     """amplitude[i] sin(2 pi frequency (t - start) + phase) on [start, start + duration) (duration None:
-    to the end of the run); amplitude per channel (N, N m on the top; m, rad on the base)."""
+    to the end of the run); amplitude per channel (N, N m on the top; m, rad on the base).
+
+    Attributes:
+        amplitude: The amplitude of each of the six channels (N, N m on the top platform; m, rad on the base).
+        frequency: Hz.
+        phase: rad, at ``start``.
+        start: s, when the sine begins (zero before).
+        duration: s, how long it lasts (absent: to the end of the run).
+    """
     amplitude: list[float] = field(default_factory=lambda: [0.0] * 6)
     frequency: float = 10.0
     phase: float = 0.0
@@ -151,7 +175,16 @@ class Sine:
 @dataclass
 class Chirp:
     """amplitude[i] sin(phi(t - start)) on [start, start + duration), the instantaneous frequency going
-    from f_start to f_end (Hz) linearly or geometrically (``sweep``: "linear" or "log")."""
+    from f_start to f_end (Hz) linearly or geometrically (``sweep``: "linear" or "log").
+
+    Attributes:
+        amplitude: The amplitude of each of the six channels (N, N m on the top platform; m, rad on the base).
+        f_start: Hz, the instantaneous frequency at ``start``.
+        f_end: Hz, the instantaneous frequency at ``start + duration``.
+        sweep: ``linear`` or ``log`` (geometric) change of the frequency.
+        start: s, when the chirp begins (zero before).
+        duration: s, how long it lasts.
+    """
     amplitude: list[float] = field(default_factory=lambda: [0.0] * 6)
     f_start: float = 1.0
     f_end: float = 100.0
@@ -162,7 +195,15 @@ class Chirp:
 
 @dataclass
 class TopWrench:
-    """The wrench on the top platform: the sum of the parts given (None: absent)."""
+    """The wrench on the top platform: the sum of the parts given (None: absent), in the order
+    [Fx, Fy, Fz, Tx, Ty, Tz] (N, N m; world frame, at the platform's frame origin).
+
+    Attributes:
+        noise: Band-limited white noise (:class:`WhiteNoise`; Table 19's top noise: ``thesis_top_noise``).
+        pulse: A rectangular force pulse (:class:`ForcePulse`).
+        sine: A sine per channel (:class:`Sine`).
+        chirp: A swept sine per channel (:class:`Chirp`).
+    """
     noise: WhiteNoise | None = None
     pulse: ForcePulse | None = None
     sine: Sine | None = None
@@ -174,7 +215,20 @@ class BaseMotion:
     """The prescribed motion of the base platform: the sum of the parts given, through the base filter
     1 / (filter_tau s + 1)^2. The plant's base follows it by a velocity servo: an implicit joint damping
     2 m (2 pi drive_frequency) per base coordinate, m the mass it moves (see
-    ``tensdrake.diagrams.disturbances.driven_base_plant``)."""
+    ``tensdrake.diagrams.disturbances.driven_base_plant``).
+
+    The channels are the base platform's displacement from its home pose, [x, y, z, rx, ry, rz] (m, rad;
+    rotations about the world axes).
+
+    Attributes:
+        noise: Band-limited white noise (:class:`WhiteNoise`, m^2/Hz and rad^2/Hz; Table 19's:
+            ``thesis_base_noise``).
+        sine: A sine per channel (:class:`Sine`, m and rad).
+        chirp: A swept sine per channel (:class:`Chirp`, m and rad).
+        filter_tau: s, the time constant tau of the base filter 1 / (tau s + 1)^2 (the thesis: 1 ms).
+        drive_frequency: Hz, the bandwidth of the velocity servo that makes the plant's base follow the
+            filtered motion (an implicit damping 2 m (2 pi f) per base coordinate).
+    """
     noise: WhiteNoise | None = None
     sine: Sine | None = None
     chirp: Chirp | None = None

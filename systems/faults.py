@@ -43,7 +43,12 @@ PIEZO_LIMITS = ("upper", "lower")
 
 @dataclass
 class CableSnap:
-    """Cable ``cable`` (1-based) snaps at ``time`` s: its force is zero from then on."""
+    """Cable ``cable`` (1-based) snaps at ``time`` s: its force is zero from then on.
+
+    Attributes:
+        cable: The cable that snaps, 1-based (one snap per cable).
+        time: s, when it snaps.
+    """
     cable: int = 1
     time: float = 0.0
 
@@ -51,7 +56,15 @@ class CableSnap:
 @dataclass
 class SensorFault:
     """The force sensor of loop cable ``cable`` fails at ``time``: ``stuck`` (holds its last reading),
-    ``zero`` (reads 0 N) or ``noisy`` (reads + white noise of ``noise_rms_N``, held ``noise_period``)."""
+    ``zero`` (reads 0 N) or ``noisy`` (reads + white noise of ``noise_rms_N``, held ``noise_period``).
+
+    Attributes:
+        cable: The loop cable whose sensor fails, 1-based.
+        time: s, when it fails.
+        mode: ``stuck`` (holds its last reading), ``zero`` (reads 0 N) or ``noisy`` (reading plus noise).
+        noise_rms_N: N rms of the added noise (``noisy`` only).
+        noise_period: s, how long each noise sample is held (``noisy`` only).
+    """
     cable: int = 7
     time: float = 0.0
     mode: str = "stuck"
@@ -62,7 +75,14 @@ class SensorFault:
 @dataclass
 class PiezoFault:
     """The piezo of loop cable ``cable`` fails at ``time``: ``dead`` (stroke frozen) or ``saturated``
-    (stuck at the ``upper`` or ``lower`` stroke limit)."""
+    (stuck at the ``upper`` or ``lower`` stroke limit).
+
+    Attributes:
+        cable: The loop cable whose piezo fails, 1-based.
+        time: s, when it fails.
+        mode: ``dead`` (the stroke frozen at its value then) or ``saturated`` (stuck at a stroke limit).
+        limit: ``upper`` or ``lower``: the limit a ``saturated`` piezo sticks at.
+    """
     cable: int = 7
     time: float = 0.0
     mode: str = "dead"
@@ -71,11 +91,23 @@ class PiezoFault:
 
 @dataclass
 class Faults:
+    """The faults of a run, each from its own time on.
+
+    Attributes:
+        cable_snaps: Cables that snap (:class:`CableSnap`), at most one per cable.
+        sensors: Force sensors that fail (:class:`SensorFault`), loop cables only.
+        piezos: Piezo stacks that fail (:class:`PiezoFault`), loop cables only.
+    """
     cable_snaps: list[CableSnap] = field(default_factory=list)
     sensors: list[SensorFault] = field(default_factory=list)
     piezos: list[PiezoFault] = field(default_factory=list)
 
     def any(self) -> bool:
+        """Whether any fault is given.
+
+        Returns:
+            True if there is at least one fault.
+        """
         return bool(self.cable_snaps or self.sensors or self.piezos)
 
     def describe(self) -> list[str]:

@@ -35,6 +35,18 @@ CAUSES = ("non_finite", "energy", "pose", "slack")
 
 @dataclass
 class MonitorConfig:
+    """The loss-of-equilibrium monitor: it stops a run whose structure left the reference (each check off
+    at 0).
+
+    Attributes:
+        enabled: Whether the monitor runs at all.
+        check_period: s between checks (0 = the log period).
+        max_pose_error_m: m, the largest distance of the top platform's origin from the reference.
+        max_pose_error_deg: deg, the largest rotation of the top platform from the reference.
+        max_slack_m: m, the largest slack of a tension-only cable.
+        energy_growth: The largest kinetic energy, as a multiple of the reference motion's peak.
+        energy_floor_J: J, the energy bound used when the reference's is smaller.
+    """
     enabled: bool = True
     check_period: float = 0.0          # s between checks; 0 = the log period
     max_pose_error_m: float = 0.05     # m, top platform origin from the reference; 0 = off

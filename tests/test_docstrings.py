@@ -4,12 +4,13 @@ Every public function and class of the modules listed in ``GOOGLE`` has a docstr
 API no more than ``MAX_UNDOCUMENTED`` lack one (the number only falls). In those modules, each public
 function and method with parameters names every one of them under ``Args:`` (and no other), and one that
 returns a value has a ``Returns:`` section; a class's docstring names its constructor's parameters under
-``Args:`` (a dataclass: its fields), unless its ``__init__`` has a docstring of its own that does; every
+``Args:`` (a dataclass: its fields, under ``Args:`` or ``Attributes:``), unless its ``__init__`` has a docstring of its own that does; every
 public method and property has a docstring. A module joins the list once its docstrings are written that
 way; the list only grows.
 """
 
 import ast
+import dataclasses
 import importlib
 import inspect
 import re
@@ -23,7 +24,11 @@ API_MODULES = sorted(m for page in (ROOT / "docs" / "api").glob("*.md")
                      for m in re.findall(r"automodule:: (\S+)", page.read_text()))
 GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.statics", "tensdrake.model", "tensdrake.kinematics",
           "tensdrake.cable_law", "tensdrake.trajectory", "tensdrake.control.lti", "tensdrake.control.iff",
-          "tensdrake.control.laws", "tensdrake.control.filters"]
+          "tensdrake.control.laws", "tensdrake.control.filters", "tensdrake.placement.objectives",
+          "tensdrake.placement.sensitivity", "tensdrake.placement.responses", "tensdrake.placement.gramian",
+          "tensdrake.placement.hankel", "tensdrake.placement.milp", "tensdrake.placement.ga",
+          "tensdrake.placement.heuristic", "tensdrake.placement.operating_points", "tensdrake.placement.study",
+          "tensdrake.placement.plots"]
 SECTION = re.compile(r"^(Args|Arguments|Parameters|Returns|Yields|Raises|Attributes|Examples?|Notes?|Warning|See Also):\s*$")
 
 
@@ -89,7 +94,7 @@ def check_function(fn, where: str, doc: str | None = None) -> list[str]:
     return problems
 
 
-MAX_UNDOCUMENTED = 19
+MAX_UNDOCUMENTED = 14
 
 
 def undocumented(name: str) -> list[str]:
@@ -120,8 +125,11 @@ def check_class(cls, where: str) -> list[str]:
     init = vars(cls).get("__init__")
     if inspect.isfunction(init):     # its own constructor (a dataclass's generated one too)
         own = init.__doc__           # not inspect.getdoc: that would fall back on object.__init__'s
-        problems += check_function(init, f"{where}.__init__" if own else where,
-                                   None if own else inspect.getdoc(cls) or "")
+        doc = inspect.getdoc(cls) or ""
+        if dataclasses.is_dataclass(cls) and "Args" not in sections(doc):
+            # a settings dataclass lists its fields under Attributes: (what the scenario reference reads)
+            doc = re.sub(r"^(\s*)Attributes:", r"\1Args:", doc, flags=re.M)
+        problems += check_function(init, f"{where}.__init__" if own else where, None if own else doc)
     for m, member in vars(cls).items():
         if m.startswith("_"):
             continue

@@ -26,6 +26,16 @@ HALF_RANGE = 60e-6
 
 @dataclass
 class PiezoConfig:
+    """The piezo stacks of the loop cables (after the APA120ML: +-60 um about mid-stroke).
+
+    Attributes:
+        half_range: m, the stroke limit's distance from ``mid_stroke`` (0 = no saturation).
+        mid_stroke: m, the middle of the stroke range.
+        bandwidth_hz: Hz, the corner of a first-order lag between commanded and applied stroke (0 = an
+            ideal actuator).
+        stroke_rate_c: rad/s, the constant c of the derivative filter c s / (s + c) that gives the stroke
+            rate the cable damping acts on (the thesis: 1e4 rad/s).
+    """
     half_range: float = HALF_RANGE     # m about mid-stroke; 0 = no saturation
     mid_stroke: float = 0.0            # m
     bandwidth_hz: float = 0.0          # 0 = ideal actuator
@@ -42,6 +52,11 @@ class PiezoConfig:
             raise ControllerSettingError(f"piezo stroke_rate_c = {self.stroke_rate_c!r}: must be positive")
 
     def limits(self) -> tuple[float, float]:
+        """The stroke limits.
+
+        Returns:
+            ``(lower, upper)``, m.
+        """
         return self.mid_stroke - self.half_range, self.mid_stroke + self.half_range
 
 

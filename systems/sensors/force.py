@@ -28,6 +28,20 @@ SENSOR_STARTS = ("zero", "settled")
 
 @dataclass
 class ForceSensorConfig:
+    """The force sensors of the loop cables (thesis ch. 8.3: a 5 Hz high-pass, zeta = 1).
+
+    Attributes:
+        highpass_hz: Hz, the high-pass's corner (0 = no high-pass: an ideal DC-coupled sensor).
+        highpass_zeta: The high-pass's damping ratio (> 0).
+        range_N: N, the symmetric measurement range the reading is clipped to (0 = no clip).
+        noise_rms_N: N rms of white noise added to the reading (0 = no noise).
+        noise_period: s, how long each noise sample is held.
+        sensitivity_V_per_N: V/N, the voltage output's scale (the ICP 208C02: 11.241 mV/N).
+        seed: Not read: the sensor noise draws from Drake's random sources, seeded by the scenario's
+            ``seed``.
+        start: The high-pass at t = 0: ``zero`` (empty: the static tension enters as a step, which an IFF
+            integrates into a stroke) or ``settled`` (at steady state for the initial tensions).
+    """
     highpass_hz: float = 5.0          # 0: no high-pass (an ideal DC-coupled sensor)
     highpass_zeta: float = 1.0
     range_N: float = RANGE_N          # symmetric clip; 0: no clip

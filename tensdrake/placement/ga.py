@@ -25,6 +25,19 @@ TABLE_13 = {"population": 200, "crossover_fraction": 0.8, "max_stall_generations
 
 @dataclass(frozen=True)
 class GASettings:
+    """The GA's settings (Table 13, MATLAB's defaults for the rest).
+
+    Args:
+        population: individuals per generation (>= 2).
+        crossover_fraction: the share of the non-elite children made by crossover (0..1).
+        max_stall_generations: generations without improvement before it stops (>= 1).
+        function_tolerance: the relative improvement over the stall generations that counts as none.
+        elite_fraction: the share of the population kept as it is.
+        max_generations: the most generations (None: 100 x the number of candidates).
+
+    Raises:
+        ModelError: a setting out of range.
+    """
     population: int = TABLE_13["population"]
     crossover_fraction: float = TABLE_13["crossover_fraction"]
     max_stall_generations: int = TABLE_13["max_stall_generations"]
@@ -53,7 +66,21 @@ def _sus(rng, weights: np.ndarray, k: int) -> np.ndarray:
 
 
 def solve_ga(obj, n: int, settings: GASettings = GASettings(), seed: int = 0) -> Placement:
-    """Best placement of ``n`` elements found by the GA (``proven=False``; ``bound`` = +inf)."""
+    """Best placement of ``n`` elements found by the GA (``proven=False``; ``bound`` = +inf).
+
+    Args:
+        obj: the objective (a :class:`~tensdrake.placement.objectives.Quadratic` or
+            :class:`~tensdrake.placement.objectives.MaxMin`), maximised.
+        n: the number of elements placed, 1..n_vars.
+        settings: the GA's settings.
+        seed: the random seed (the same seed gives the same result).
+
+    Returns:
+        The :class:`~tensdrake.placement.milp.Placement` (``info``: generations, evaluations, seed).
+
+    Raises:
+        ModelError: n out of range.
+    """
     N = obj.n_vars
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= N:
         raise ModelError(f"number of placed elements must be an integer in 1..{N} (got {n!r})")

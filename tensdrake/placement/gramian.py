@@ -54,6 +54,17 @@ class ModalData:
 
     ``b`` (modes x candidates): Phi^T h_j for each candidate element j (mass-normalised modes);
     ``gain``: sensing gains g_j (N/m); ``omega``: natural angular frequencies (rad/s), ascending.
+
+    Args:
+        omega: the natural angular frequencies, rad/s, ascending, (m,).
+        b: Phi^T h_j per candidate, (m, n).
+        gain: the sensing gains g_j = k_s / l0, N/m, (n,).
+        candidates: the candidates' element names.
+        label: the operating point's name.
+        zeta: the modal damping ratios, (m,), or None.
+        inactive: candidates that are slack here (their columns are zero).
+        positions: the node positions of this operating point, (n_nodes, 3), m, for drawing.
+        numbers: the candidates' 1-based cable numbers when some cables are left out.
     """
     omega: np.ndarray
     b: np.ndarray
@@ -67,10 +78,19 @@ class ModalData:
 
     @property
     def n_modes(self) -> int:
+        """The number of modes m."""
         return self.omega.size
 
     def rotated(self, rng, cluster_rtol: float = CLUSTER_RTOL) -> "ModalData":
-        """The same model with a random orthogonal basis inside every cluster of repeated modes."""
+        """The same model with a random orthogonal basis inside every cluster of repeated modes.
+
+        Args:
+            rng: a numpy random generator.
+            cluster_rtol: the relative frequency gap below which modes count as repeated.
+
+        Returns:
+            The rotated model.
+        """
         b = self.b.copy()
         for C in clusters(self.omega, cluster_rtol):
             if C.size > 1:
@@ -84,7 +104,25 @@ def modal_data_from_matrices(M: np.ndarray, K: np.ndarray, J: np.ndarray, gain, 
                              zeta=0.01, inactive=(), positions=None) -> ModalData:
     """ModalData from mass and stiffness matrices and the force Jacobian J (DOF x candidates, J = Pi H S_a):
     the generalised eigenproblem, mass-normalised; zero and negative (unstable) modes are refused.
-    ``inactive`` candidates (slack cables: they can neither pull nor sense) get zero columns."""
+    ``inactive`` candidates (slack cables: they can neither pull nor sense) get zero columns.
+
+    Args:
+        M: the mass matrix, (d, d).
+        K: the stiffness matrix, (d, d).
+        J: the force Jacobian, (d, n).
+        gain: the sensing gains, N/m, (n,).
+        candidates: the candidates' names.
+        label: the operating point's name.
+        zeta: the modal damping ratio(s).
+        inactive: names of slack candidates.
+        positions: the node positions, for drawing.
+
+    Returns:
+        The :class:`ModalData`.
+
+    Raises:
+        ModelError: a zero or negative stiffness mode (not a stable equilibrium).
+    """
     lam, Phi = scipy.linalg.eigh(K, M)
     scale = max(float(np.max(np.abs(lam))), np.finfo(float).tiny)
     if np.any(lam <= fem_mod.ZERO_TOL * scale):
@@ -106,7 +144,21 @@ def modal_data_from_matrices(M: np.ndarray, K: np.ndarray, J: np.ndarray, gain, 
 def modal_data(fem: fem_mod.FEM, candidates=None, m: fem_mod.Modes | None = None, label: str = "",
                zeta=0.01) -> ModalData:
     """ModalData from a FEM: candidates are element names (default: every cable, as the thesis).
-    Rigid / zero modes that the FEM excludes are left out here too; slack candidates get zero columns."""
+    Rigid / zero modes that the FEM excludes are left out here too; slack candidates get zero columns.
+
+    Args:
+        fem: the FEM at the operating point.
+        candidates: element names (None: every cable).
+        m: its modes, if already computed (None: computed here).
+        label: the operating point's name (default: the model's).
+        zeta: the modal damping ratio(s).
+
+    Returns:
+        The :class:`ModalData`.
+
+    Raises:
+        ModelError: no candidate elements.
+    """
     m = fem_mod.modes(fem) if m is None else m
     names = fem.cable_names if candidates is None else list(candidates)
     if not names:
@@ -124,7 +176,15 @@ def modal_data(fem: fem_mod.FEM, candidates=None, m: fem_mod.Modes | None = None
 
 
 def clusters(omega: np.ndarray, rtol: float = CLUSTER_RTOL) -> list[np.ndarray]:
-    """Groups of consecutive modes whose frequencies agree to ``rtol`` (ascending omega)."""
+    """Groups of consecutive modes whose frequencies agree to ``rtol`` (ascending omega).
+
+    Args:
+        omega: the frequencies, ascending.
+        rtol: the relative gap below which modes count as repeated.
+
+    Returns:
+        The clusters, each an array of 0-based mode indices.
+    """
     out, cur = [], [0]
     for i in range(1, omega.size):
         if omega[i] - omega[cur[-1]] <= rtol * omega[i]:
@@ -142,7 +202,19 @@ def clusters(omega: np.ndarray, rtol: float = CLUSTER_RTOL) -> list[np.ndarray]:
 
 @dataclass
 class ModeEnergies:
-    """E_ik(c) for operating point k and mode i: linear[k, i] . c, or piece piece_of[k, i] when >= 0."""
+    """E_ik(c) for operating point k and mode i: linear[k, i] . c, or piece piece_of[k, i] when >= 0.
+
+    Args:
+        linear: the linear energies, (K, m, n).
+        pieces: the concave pieces (:class:`~tensdrake.placement.objectives.MinEig`,
+            :class:`~tensdrake.placement.objectives.GeoMean`).
+        piece_of: (K, m) int: the piece of each entry, -1 for a linear one.
+        modes: the kept modes' 0-based indices into each operating point's modes.
+        dropped: the modes no candidate reaches (0-based).
+        labels: the operating points' names.
+        candidates: the candidates' names.
+        frequencies_Hz: the kept modes' frequencies at the first operating point, Hz.
+    """
     linear: np.ndarray          # (K, m, n)
     pieces: list
     piece_of: np.ndarray        # (K, m) int
@@ -154,10 +226,18 @@ class ModeEnergies:
 
     @property
     def shape(self):
+        """(K, m): operating points by kept modes."""
         return self.linear.shape[:2]
 
     def values(self, C) -> np.ndarray:
-        """(P, K, m)."""
+        """Every energy at every placement.
+
+        Args:
+            C: placements, one (n,) or a stack (P, n).
+
+        Returns:
+            E_ik(c), (P, K, m).
+        """
         C = np.atleast_2d(np.asarray(C, float))
         out = np.einsum("pj,kij->pki", C, self.linear)
         if self.pieces:
@@ -167,7 +247,14 @@ class ModeEnergies:
         return out
 
     def row(self, weights: np.ndarray) -> MaxMin:
-        """The MaxMin with row i = sum_k weights[k, i] E_ik (weights (K, m) >= 0)."""
+        """The MaxMin with row i = sum_k weights[k, i] E_ik (weights (K, m) >= 0).
+
+        Args:
+            weights: (K, m), each >= 0.
+
+        Returns:
+            The :class:`~tensdrake.placement.objectives.MaxMin`, one row per kept mode.
+        """
         K, m, n = self.linear.shape
         lin = np.einsum("ki,kij->ij", weights * (self.piece_of < 0), self.linear)
         W = np.zeros((m, len(self.pieces)))
@@ -182,6 +269,20 @@ def mode_energies(ops: list[ModalData], criterion: str = "degc", basis_free: boo
 
     ``modes``: 0-based mode indices to keep (default all); modes that no candidate reaches at any
     operating point are dropped and listed in ``dropped``.
+
+    Args:
+        ops: the modal models of the operating points (same modes and candidates).
+        criterion: ``degc``, ``dego`` or ``debi`` (the balanced criterion).
+        basis_free: treat each cluster of repeated modes as one subspace (module docstring).
+        cluster_rtol: the relative frequency gap below which modes count as repeated.
+        modes: 0-based mode indices to keep (None: all).
+
+    Returns:
+        The :class:`ModeEnergies`.
+
+    Raises:
+        ModelError: an unknown criterion, no or mismatched operating points, bad mode indices, or no
+            mode reached by any candidate.
     """
     if criterion not in CRITERIA:
         raise ModelError(f"criterion must be one of {CRITERIA} (got {criterion!r})")
@@ -236,7 +337,16 @@ def mode_energies(ops: list[ModalData], criterion: str = "degc", basis_free: boo
 def best_row_values(rows: MaxMin, n: int, engine: str = "auto") -> np.ndarray:
     """Each row's maximum over ||c||_1 = n, exactly: the n largest coefficients of a linear row; for
     rows with pieces one enumeration of every placement when it is small (``engine`` "auto" or
-    "enumerate"), otherwise an exact solve per row."""
+    "enumerate"), otherwise an exact solve per row.
+
+    Args:
+        rows: the objective whose rows are maximised.
+        n: the number of elements placed.
+        engine: the exact solver's engine (:func:`~tensdrake.placement.milp.solve_exact`).
+
+    Returns:
+        Each row's maximum, (R,).
+    """
     from .heuristic import combinations
     from .milp import AUTO_ENUMERATION, solve_exact
 
@@ -267,6 +377,17 @@ class Criterion:
     one input column cannot control a two-dimensional eigenspace) has criterion 0 for every
     placement; the solver then still picks the best placement for the reachable modes, and
     :meth:`value` reports the criterion as defined (0).
+
+    Args:
+        objective: the normalised max-min objective over the reachable modes.
+        n: the number of elements placed.
+        energies: the mode energies it was built from.
+        weights: (K, m), the weights of E_ik in row i (before the normaliser).
+        normalisers: (m,), N_i(n) (0 where unreachable).
+        op_normalisers: (K, m), max E_ik over placements of size n.
+        reachable: (m,) bool.
+        kind: the criterion (``degc``, ``dego``, ``debi``).
+        multi_op: ``text`` or ``files`` (module docstring).
     """
     objective: MaxMin
     n: int
@@ -279,18 +400,42 @@ class Criterion:
     multi_op: str
 
     def ratios(self, c) -> np.ndarray:
-        """(m,): row_i(c) / N_i for every mode (0 for the unreachable ones)."""
+        """row_i(c) / N_i for every mode (0 for the unreachable ones).
+
+        Args:
+            c: one placement, (n,).
+
+        Returns:
+            The ratios, (m,).
+        """
         out = np.zeros(self.reachable.size)
         out[self.reachable] = self.objective.row_values(c)[0]
         return out
 
     def value(self, c) -> float:
+        """The criterion as defined: the smallest ratio over every mode (0 if one is unreachable).
+
+        Args:
+            c: one placement, (n,).
+
+        Returns:
+            The criterion's value.
+        """
         return float(self.ratios(c).min())
 
 
 def op_normalisers(energies: ModeEnergies, n: int, engine: str = "auto") -> np.ndarray:
     """(K, m): each operating point's best value of each mode at size n (exact: sorting for the
-    linear energies, one enumeration for all the others when it is small, else an exact solve each)."""
+    linear energies, one enumeration for all the others when it is small, else an exact solve each).
+
+    Args:
+        energies: the mode energies.
+        n: the number of elements placed.
+        engine: the exact solver's engine.
+
+    Returns:
+        The normalisers, (K, m).
+    """
     from .heuristic import combinations
     from .milp import AUTO_ENUMERATION
 
@@ -313,7 +458,22 @@ def op_normalisers(energies: ModeEnergies, n: int, engine: str = "auto") -> np.n
 
 def build_criterion(energies: ModeEnergies, n: int, kind: str, multi_op: str = "text", engine: str = "auto",
                     op_norm: np.ndarray | None = None) -> Criterion:
-    """DEGC/DEGO/balanced criterion of size n (module docstring): F(c) = min_i row_i(c) / N_i(n)."""
+    """DEGC/DEGO/balanced criterion of size n (module docstring): F(c) = min_i row_i(c) / N_i(n).
+
+    Args:
+        energies: the mode energies.
+        n: the number of elements placed.
+        kind: the criterion's name, kept in the result.
+        multi_op: ``text`` or ``files`` (module docstring).
+        engine: the exact solver's engine for the normalisers.
+        op_norm: the per-point normalisers if already known, (K, m).
+
+    Returns:
+        The :class:`Criterion`.
+
+    Raises:
+        ModelError: an unknown ``multi_op``, or no mode reachable with n elements.
+    """
     if multi_op not in MULTI_OP:
         raise ModelError(f"multi_op must be one of {MULTI_OP} (got {multi_op!r})")
     K, m = energies.shape

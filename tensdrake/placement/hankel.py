@@ -28,7 +28,15 @@ ZERO_RTOL = 1e-10
 
 
 def modal_matrices(op: ModalData):
-    """A, and the input columns B_j and output rows C_j of each candidate (eqs. 7.19-7.21)."""
+    """A, and the input columns B_j and output rows C_j of each candidate (eqs. 7.19-7.21).
+
+    Args:
+        op: the modal model of one operating point.
+
+    Returns:
+        ``(A, B, C)``: A (2m, 2m) with modal damping ``op.zeta`` (0.01 when absent), B (2m, n) with
+        column j the candidate's input, C (n, 2m) with row j its (collocated) output.
+    """
     m = op.n_modes
     Om = np.diag(op.omega)
     zeta = np.full(m, 0.01) if op.zeta is None else op.zeta
@@ -39,7 +47,14 @@ def modal_matrices(op: ModalData):
 
 
 def cable_gramians(op: ModalData) -> tuple[np.ndarray, np.ndarray]:
-    """(W_c^(j), W_o^(j)) for every candidate j: (n, 2m, 2m) each."""
+    """The Gramians of every candidate alone.
+
+    Args:
+        op: the modal model of one operating point.
+
+    Returns:
+        ``(W_c, W_o)``, each (n, 2m, 2m): entry j the Lyapunov solutions of candidate j alone.
+    """
     A, B, C = modal_matrices(op)
     Wc = np.array([scipy.linalg.solve_continuous_lyapunov(A, -np.outer(B[:, j], B[:, j])) for j in range(B.shape[1])])
     Wo = np.array([scipy.linalg.solve_continuous_lyapunov(A.T, -np.outer(C[j], C[j])) for j in range(C.shape[0])])
@@ -47,7 +62,15 @@ def cable_gramians(op: ModalData) -> tuple[np.ndarray, np.ndarray]:
 
 
 def hankel_values(gramians, C: np.ndarray) -> np.ndarray:
-    """(P, 2m): Hankel singular values, descending, of each collocated placement (rows of C)."""
+    """The Hankel singular values of each collocated placement.
+
+    Args:
+        gramians: ``(W_c, W_o)`` of every candidate (:func:`cable_gramians`).
+        C: placements, (P, n).
+
+    Returns:
+        The Hankel singular values, descending, (P, 2m).
+    """
     Wc_j, Wo_j = gramians
     Wc = np.einsum("pj,jab->pab", C, Wc_j)
     Wo = np.einsum("pj,jab->pab", C, Wo_j)
@@ -57,7 +80,20 @@ def hankel_values(gramians, C: np.ndarray) -> np.ndarray:
 
 def best_hankel_placement(ops: list[ModalData], n: int) -> dict:
     """Enumerate every collocated placement of n cables: the optimum of (7.35) on the exact Gramians,
-    and the per-HSV normalisers. Returns {"cables", "objective", "normalisers", "reached", "placements"}."""
+    and the per-HSV normalisers.
+
+    Args:
+        ops: the modal models of the operating points (same candidates).
+        n: the number of cables placed.
+
+    Returns:
+        ``cables`` (the best placement's candidate names), ``objective`` (its criterion), ``normalisers``
+        (each HSV's best sum), ``reached`` (how many HSVs some placement reaches), ``criterion`` (every
+        placement's) and ``placements`` (the 0/1 rows, in that order).
+
+    Raises:
+        ModelError: more placements than the enumeration limit.
+    """
     N = ops[0].b.shape[1]
     if math.comb(N, n) > MAX_ENUMERATION:
         raise ModelError(f"the exact-Gramian criterion enumerates C({N}, {n}) placements: too many")

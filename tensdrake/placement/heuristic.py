@@ -28,6 +28,16 @@ def _best(obj, C: np.ndarray) -> int:
 
 
 def greedy(obj, n: int) -> np.ndarray:
+    """Greedy growth: add, one at a time, the element that raises the objective most (ties: the larger
+    total over a max-min objective's rows).
+
+    Args:
+        obj: the objective (:class:`~tensdrake.placement.objectives.Quadratic` or :class:`~tensdrake.placement.objectives.MaxMin`), maximised.
+        n: the number of elements placed.
+
+    Returns:
+        The placement, a 0/1 vector (n_vars,).
+    """
     c = np.zeros(obj.n_vars)
     for _ in range(n):
         free = np.flatnonzero(c == 0)
@@ -38,7 +48,16 @@ def greedy(obj, n: int) -> np.ndarray:
 
 
 def local_search(obj, n: int, start: np.ndarray | None = None) -> np.ndarray:
-    """Best-improvement swaps (one element in, one out) from the greedy placement until none improves."""
+    """Best-improvement swaps (one element in, one out) from the greedy placement until none improves.
+
+    Args:
+        obj: the objective (:class:`~tensdrake.placement.objectives.Quadratic` or :class:`~tensdrake.placement.objectives.MaxMin`), maximised.
+        n: the number of elements placed.
+        start: the start placement (None: :func:`greedy`'s).
+
+    Returns:
+        The placement, a 0/1 vector (n_vars,), no single swap of which improves.
+    """
     c = greedy(obj, n) if start is None else np.asarray(start, float).copy()
     v = float(obj(c)[0])
     while True:
@@ -65,7 +84,15 @@ def _small_combinations(N: int, n: int) -> np.ndarray:
 
 def combinations(N: int, n: int):
     """All placements of n out of N as 0/1 rows, in lexicographic order, in chunks of at most CHUNK
-    (small sets are built once and cached, read-only)."""
+    (small sets are built once and cached, read-only).
+
+    Args:
+        N: the number of candidates.
+        n: the number placed.
+
+    Yields:
+        Chunks of placements, each (k, N).
+    """
     if math.comb(N, n) <= CHUNK:
         yield _small_combinations(N, n)
         return
@@ -87,7 +114,20 @@ def _combination_chunks(N: int, n: int, size: int):
 
 def enumerate_best(obj, n: int, rtol: float = 1e-9):
     """Exhaustive search: (best value, list of all optimal placements (1-based), elapsed s).
-    Ties: values within rtol x max(1, |best|)."""
+    Ties: values within rtol x max(1, |best|).
+
+    Args:
+        obj: the objective (:class:`~tensdrake.placement.objectives.Quadratic` or :class:`~tensdrake.placement.objectives.MaxMin`), maximised.
+        n: the number of elements placed.
+        rtol: the tolerance of a tie, relative to max(1, abs(best)).
+
+    Returns:
+        ``(best, ties, seconds)``: the best value, every optimal placement as a list of 1-based
+        candidate numbers, and the time taken, s.
+
+    Raises:
+        ModelError: more placements than ``MAX_ENUMERATION``.
+    """
     N = obj.n_vars
     count = math.comb(N, n)
     if count > MAX_ENUMERATION:

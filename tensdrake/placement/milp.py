@@ -54,7 +54,18 @@ TOL = 1e-6          # optimality tolerance, relative to max(1, |objective|)
 
 @dataclass
 class Placement:
-    """One solved placement. ``cables`` are 1-based positions in the candidate list."""
+    """One solved placement. ``cables`` are 1-based positions in the candidate list.
+
+    Args:
+        c: the placement, a 0/1 vector over the candidates.
+        objective: its objective value.
+        proven: whether it is proven optimal (to the solver's tolerance).
+        bound: an upper bound on the optimum (at most objective + tol when proven).
+        solve_s: the solve's wall time, s.
+        solver: which solver found it (``exact/<engine>``, ``ga``, ...).
+        iterations: the solver's iterations (MILP rounds, GA generations).
+        info: the solver's details (ties, excluded placements, cuts, fallbacks, ...).
+    """
     c: np.ndarray
     objective: float
     proven: bool
@@ -66,10 +77,12 @@ class Placement:
 
     @property
     def cables(self) -> list[int]:
+        """The placed candidates, 1-based positions in the candidate list."""
         return [int(i) + 1 for i in np.flatnonzero(self.c > 0.5)]
 
     @property
     def gap(self) -> float:
+        """bound - objective (>= 0): how far the optimum may lie above this placement."""
         return max(0.0, self.bound - self.objective)
 
 
@@ -92,7 +105,17 @@ def _no_goods(excluded: list[np.ndarray], n_x: int, n_c: int):
 
 
 def quadratic_mip(obj: Quadratic, n: int, cutoff: float, excluded: list[np.ndarray]) -> LinearMIP:
-    """McCormick + RLT MILP for max c^T Q c, ||c||_1 = n, objective >= cutoff."""
+    """McCormick + RLT MILP for max c^T Q c, ||c||_1 = n, objective >= cutoff.
+
+    Args:
+        obj: the quadratic objective.
+        n: the number of elements placed.
+        cutoff: the least objective asked for.
+        excluded: placements excluded by no-good cuts.
+
+    Returns:
+        The MILP (variables: c, then the products y_ij for i < j).
+    """
     N = obj.n_vars
     Q = obj.Q
     pairs = list(itertools.combinations(range(N), 2))
@@ -130,7 +153,18 @@ def quadratic_mip(obj: Quadratic, n: int, cutoff: float, excluded: list[np.ndarr
 
 
 def maxmin_mip(obj: MaxMin, n: int, cutoff: float, excluded: list[np.ndarray], cuts: list[list[np.ndarray]]) -> LinearMIP:
-    """Epigraph MILP: max tau s.t. tau <= L_r c + W_r t, t_p <= cuts_p . c, ||c||_1 = n, tau >= cutoff."""
+    """Epigraph MILP: max tau s.t. tau <= L_r c + W_r t, t_p <= cuts_p . c, ||c||_1 = n, tau >= cutoff.
+
+    Args:
+        obj: the max-min objective.
+        n: the number of elements placed.
+        cutoff: the least objective asked for.
+        excluded: placements excluded by no-good cuts.
+        cuts: per piece, the coefficient vectors of its cuts.
+
+    Returns:
+        The MILP (variables: c, then one t_p per piece, then tau).
+    """
     N = obj.n_vars
     P = len(obj.pieces)
     R = obj.linear.shape[0]
@@ -186,7 +220,25 @@ def _check_n(n: int, N: int):
 def solve_exact(obj, n: int, engine: str = "auto", tol: float = TOL, time_limit: float | None = None,
                 incumbent: np.ndarray | None = None, max_iterations: int = 10_000) -> Placement:
     """The best placement of ``n`` elements for a :class:`Quadratic` or :class:`MaxMin` objective,
-    proven optimal to ``tol`` x max(1, |objective|) (module docstring)."""
+    proven optimal to ``tol`` x max(1, |objective|) (module docstring).
+
+    Args:
+        obj: the objective (:class:`~tensdrake.placement.objectives.Quadratic` or
+            :class:`~tensdrake.placement.objectives.MaxMin`), maximised.
+        n: the number of elements placed, 1..n_vars.
+        engine: ``auto``, ``bnb``, ``highs`` or ``enumerate`` (module docstring).
+        tol: the optimality tolerance, relative to max(1, abs(objective)).
+        time_limit: s of wall time (None: none); when reached the result is not proven.
+        incumbent: a start placement (None: the local search's).
+        max_iterations: the most MILP rounds.
+
+    Returns:
+        The :class:`Placement`.
+
+    Raises:
+        ModelError: n or the engine out of range.
+        RuntimeError: the MILP returned a placement of another size (a solver fault).
+    """
     from .heuristic import local_search
 
     N = obj.n_vars

@@ -24,7 +24,18 @@ from ..model import ModelError
 
 
 def as_placements(C, n_vars: int) -> np.ndarray:
-    """A (P, n_vars) float array of 0/1 rows from one vector or a stack."""
+    """A (P, n_vars) float array of 0/1 rows from one vector or a stack.
+
+    Args:
+        C: one placement vector (n_vars,) or a stack (P, n_vars).
+        n_vars: the number of candidates.
+
+    Returns:
+        The placements as a (P, n_vars) float array.
+
+    Raises:
+        ModelError: the vectors have another length.
+    """
     C = np.atleast_2d(np.asarray(C, dtype=float))
     if C.shape[1] != n_vars:
         raise ModelError(f"placement vectors must have {n_vars} entries (got {C.shape[1]})")
@@ -59,6 +70,9 @@ class MinEig:
 
     The cut at c is w_j = u^T G_j u with u the eigenvector of the smallest eigenvalue at c (the
     Rayleigh quotient is linear in c for a fixed u, and lambda_min is its minimum over unit u).
+
+    Args:
+        G: the candidates' blocks G_j, (n, k, k), each positive semidefinite.
     """
     G: np.ndarray
 
@@ -67,12 +81,29 @@ class MinEig:
 
     @property
     def k(self) -> int:
+        """The cluster's size (the blocks are k x k)."""
         return self.G.shape[1]
 
     def matrix(self, C: np.ndarray) -> np.ndarray:
+        """sum_j c_j G_j for each placement.
+
+        Args:
+            C: placements, (P, n).
+
+        Returns:
+            The matrices, (P, k, k).
+        """
         return np.einsum("pj,jab->pab", C, self.G)
 
     def values(self, C: np.ndarray) -> np.ndarray:
+        """phi at each placement.
+
+        Args:
+            C: placements, (P, n).
+
+        Returns:
+            phi(c) per placement, (P,).
+        """
         if self.k == 1:
             return C @ self.G[:, 0, 0]
         if self.k == 2:   # closed form, for enumeration speed
@@ -81,13 +112,25 @@ class MinEig:
         return _min_eig(self.matrix(C))[0]
 
     def cut(self, c: np.ndarray) -> np.ndarray:
+        """The linear over-estimator of phi that is exact at c.
+
+        Args:
+            c: one placement, (n,).
+
+        Returns:
+            Its coefficients w, (n,): phi(c') <= w . c' for every c', with equality at c.
+        """
         _, u = _min_eig(self.matrix(c[None]))
         return np.einsum("a,jab,b->j", u[0], self.G, u[0])
 
     def initial_cuts(self) -> list[np.ndarray]:
         """A first outer model: for a pair, 16 directions spaced 11.25 degrees (over-estimating lambda_min by
         at most 1 % of the eigenvalue spread); for larger clusters the basis vectors and their +-45 degree
-        combinations."""
+        combinations.
+
+        Returns:
+            The cuts' coefficient vectors, each (n,).
+        """
         return [np.einsum("a,jab,b->j", u, self.G, u) for u in _directions(self.k)]
 
 
@@ -100,6 +143,11 @@ class GeoMean:
     Concave (the geometric mean is concave and increasing, lambda_min concave), and
     sqrt(x y) = min_{s > 0} (s x + y / s) / 2, so the cut at c is (s u^T Gc_j u + v^T Go_j v / s) / 2
     with u, v the eigenvectors of the smallest eigenvalues and s = sqrt(y / x) at c.
+
+    Args:
+        Gc: the candidates' controllability blocks, (n, k, k).
+        Go: their observability blocks, (n, k, k).
+        S_MAX: the cap on s where one side is zero (the cut is then exact to about 1 / S_MAX).
     """
     Gc: np.ndarray
     Go: np.ndarray
@@ -116,6 +164,14 @@ class GeoMean:
         self._c, self._o = MinEig(self.Gc), MinEig(self.Go)
 
     def values(self, C: np.ndarray) -> np.ndarray:
+        """phi at each placement.
+
+        Args:
+            C: placements, (P, n).
+
+        Returns:
+            phi(c) per placement, (P,).
+        """
         x, y = self._c.values(C), self._o.values(C)
         return np.sqrt(np.clip(x, 0, None) * np.clip(y, 0, None))
 
@@ -123,6 +179,14 @@ class GeoMean:
         return 0.5 * (s * np.einsum("a,jab,b->j", u, self.Gc, u) + np.einsum("a,jab,b->j", v, self.Go, v) / s)
 
     def cut(self, c: np.ndarray) -> np.ndarray:
+        """The linear over-estimator of phi that is exact at c (up to the cap on s).
+
+        Args:
+            c: one placement, (n,).
+
+        Returns:
+            Its coefficients w, (n,).
+        """
         x, u = _min_eig(np.einsum("j,jab->ab", c, self.Gc)[None])
         y, v = _min_eig(np.einsum("j,jab->ab", c, self.Go)[None])
         x, y = max(float(x[0]), 0.0), max(float(y[0]), 0.0)
@@ -131,6 +195,11 @@ class GeoMean:
         return self._cut(u[0], v[0], s)
 
     def initial_cuts(self) -> list[np.ndarray]:
+        """A first outer model: cuts along a few directions and three scales s.
+
+        Returns:
+            The cuts' coefficient vectors, each (n,).
+        """
         dirs = _directions(self.Gc.shape[1])
         dirs = dirs[::2] if len(dirs) == 16 else dirs
         return [self._cut(u, u, f * self._s0) for f in (0.5, 1.0, 2.0) for u in dirs]
@@ -142,7 +211,15 @@ class GeoMean:
 
 @dataclass
 class Quadratic:
-    """S(c) = c^T Q c with Q symmetric (ch. 6, eq. 6.5)."""
+    """S(c) = c^T Q c with Q symmetric (ch. 6, eq. 6.5). Called on placements C, it returns S per placement.
+
+    Args:
+        Q: a finite square matrix (symmetrised here).
+        names: one label per variable (cable labels), or None.
+
+    Raises:
+        ModelError: Q is not a finite square matrix.
+    """
     Q: np.ndarray
     names: list[str] | None = None    # one per variable (cable labels)
 
@@ -154,6 +231,7 @@ class Quadratic:
 
     @property
     def n_vars(self) -> int:
+        """The number of candidates."""
         return self.Q.shape[0]
 
     def __call__(self, C) -> np.ndarray:
@@ -166,7 +244,17 @@ class MaxMin:
     """F(c) = min_r row_r(c), row_r(c) = L_r . c + sum_p W_rp phi_p(c) (see the module docstring).
 
     ``rows`` names the rows (modes). Rows with all-zero data are refused: they would make F = 0
-    for every placement (the caller drops modes no candidate can reach and says so).
+    for every placement (the caller drops modes no candidate can reach and says so). Called on placements
+    C, it returns F per placement.
+
+    Args:
+        linear: L, (R, n), each >= 0.
+        pieces: the concave pieces phi_p (:class:`MinEig`, :class:`GeoMean`).
+        weights: W, (R, P), each >= 0 (None: no pieces used).
+        rows: the rows' names (None: ``row 1``, ...).
+
+    Raises:
+        ModelError: a negative energy or weight.
     """
     linear: np.ndarray                       # (R, n)
     pieces: list = field(default_factory=list)
@@ -185,16 +273,32 @@ class MaxMin:
 
     @property
     def n_vars(self) -> int:
+        """The number of candidates."""
         return self.linear.shape[1]
 
     def piece_values(self, C) -> np.ndarray:
+        """Every piece at every placement.
+
+        Args:
+            C: placements, one 0/1 vector (n_vars,) or a stack (P, n_vars).
+
+        Returns:
+            phi_p(c), (P, n_pieces).
+        """
         C = as_placements(C, self.n_vars)
         if not self.pieces:
             return np.zeros((C.shape[0], 0))
         return np.column_stack([p.values(C) for p in self.pieces])
 
     def row_values(self, C) -> np.ndarray:
-        """(P, R): every row at every placement."""
+        """Every row at every placement.
+
+        Args:
+            C: placements, one 0/1 vector (n_vars,) or a stack (P, n_vars).
+
+        Returns:
+            row_r(c), (P, R).
+        """
         C = as_placements(C, self.n_vars)
         out = C @ self.linear.T
         if self.pieces:
@@ -205,18 +309,39 @@ class MaxMin:
         return self.row_values(C).min(axis=1)
 
     def row(self, r: int) -> "MaxMin":
-        """The single row r as its own objective (its maximum is the normaliser of ch. 7.4)."""
+        """The single row r as its own objective (its maximum is the normaliser of ch. 7.4).
+
+        Args:
+            r: the row's index, 0-based.
+
+        Returns:
+            A one-row objective with only the pieces that row uses.
+        """
         used = np.flatnonzero(self.weights[r] > 0)
         return MaxMin(self.linear[r:r + 1], [self.pieces[p] for p in used], self.weights[r:r + 1, used],
                       [self.rows[r]])
 
     def scaled(self, factors) -> "MaxMin":
-        """Each row divided by its factor (the normalisers): F = min_r row_r / N_r."""
+        """Each row divided by its factor (the normalisers): F = min_r row_r / N_r.
+
+        Args:
+            factors: N_r, one per row, each > 0.
+
+        Returns:
+            The scaled objective.
+
+        Raises:
+            ModelError: a factor is not positive.
+        """
         f = np.asarray(factors, dtype=float).reshape(-1, 1)
         if np.any(f <= 0):
             raise ModelError("MaxMin.scaled: normalisers must be positive")
         return MaxMin(self.linear / f, self.pieces, self.weights / f, self.rows)
 
     def upper_bounds(self) -> np.ndarray:
-        """Each piece's value at the full placement (pieces grow with c: an upper bound of t_p)."""
+        """Each piece's value at the full placement (pieces grow with c: an upper bound of t_p).
+
+        Returns:
+            The bounds, (n_pieces,).
+        """
         return self.piece_values(np.ones(self.n_vars))[0]

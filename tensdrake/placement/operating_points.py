@@ -42,6 +42,21 @@ CONTINUATION_STEPS = 96   # steps in s over the two turns of the spiral (7.5 deg
 
 @dataclass
 class SpiralOperatingPoints:
+    """The tower's equilibria along the spiral (:func:`spiral_operating_points`).
+
+    Args:
+        model: the catalog tower.
+        fractions: s of each snapshot, in [0, 1].
+        centres: the prescribed plate centre at each snapshot, (K, 3), m.
+        positions: the node positions at each snapshot, each (n_nodes, 3), m.
+        solutions: the static solutions at the snapshots.
+        plate_bars: the three stiff bars that make the top plate rigid.
+        plate_mass: the plate's mass, kg (lumped at its three nodes in the ``plate`` model).
+        distance_from_published: the largest node distance of operating point 1 from the published
+            geometry, m.
+        published_residual: the unbalanced force of the plate-less FEM at the published geometry, N.
+        bilateral: cables that may push (the thesis's model) instead of tension-only.
+    """
     model: Tensegrity
     fractions: np.ndarray            # s of each snapshot
     centres: np.ndarray              # (K, 3) prescribed plate centre
@@ -55,10 +70,20 @@ class SpiralOperatingPoints:
 
     @property
     def labels(self) -> list[str]:
+        """One label per snapshot, ``OP<k> (s=<fraction>)``."""
         return [f"OP{k + 1} (s={s:.3f})" for k, s in enumerate(self.fractions)]
 
 
 def spiral_centre(s: float, par: dict) -> np.ndarray:
+    """The plate centre the drive holds at spiral parameter s (module docstring).
+
+    Args:
+        s: the spiral parameter, 0..1 (two turns).
+        par: the reference parameters, with ``r_mid``, ``v1`` and ``v2`` (m).
+
+    Returns:
+        The centre [x, y, z], m.
+    """
     r = par["r_mid"]
     return np.array([r * s * np.cos(4 * np.pi * s), r * s * np.sin(4 * np.pi * s), par["v1"] + par["v2"]])
 
@@ -74,7 +99,19 @@ def _centroid_rows(model: Tensegrity) -> np.ndarray:
 def spiral_operating_points(fractions=None, steps: int = CONTINUATION_STEPS, bilateral: bool = False
                             ) -> SpiralOperatingPoints:
     """The tower's operating points along the spiral (module docstring); ``fractions`` default the author's 7.
-    ``bilateral``: cables that may push (the thesis's model) instead of tension-only."""
+    ``bilateral``: cables that may push (the thesis's model) instead of tension-only.
+
+    Args:
+        fractions: the spiral parameters s of the snapshots, in [0, 1] (None: the author's 7).
+        steps: continuation steps over the whole spiral.
+        bilateral: cables that may push instead of tension-only.
+
+    Returns:
+        The :class:`SpiralOperatingPoints`.
+
+    Raises:
+        ModelError: a fraction outside [0, 1].
+    """
     ref = catalog.reference("tower_type2")
     par = ref["parameters"]
     fr = np.array(par["simscape_sim"]["sample_fractions"] if fractions is None else fractions, dtype=float)
@@ -107,7 +144,21 @@ def spiral_operating_points(fractions=None, steps: int = CONTINUATION_STEPS, bil
 
 def operating_point_modal_data(ops: SpiralOperatingPoints, model: str = "plate", zeta=0.01,
                                mass_model: str = "consistent") -> list[ModalData]:
-    """The linear model at each operating point (module docstring), as placement data over the 15 cables."""
+    """The linear model at each operating point (module docstring), as placement data over the 15 cables.
+
+    Args:
+        ops: the operating points.
+        model: ``plate`` (the rigid plate, its centre held; 15 DOF) or ``thesis`` (the author's FEM,
+            18 DOF).
+        zeta: the modal damping ratio(s).
+        mass_model: the FEM's mass matrix, ``consistent`` or ``thesis`` (see :func:`tensdrake.fem.assemble`).
+
+    Returns:
+        One :class:`~tensdrake.placement.gramian.ModalData` per operating point.
+
+    Raises:
+        ModelError: an unknown model.
+    """
     if model not in OP_MODELS:
         raise ModelError(f"operating-point model must be one of {OP_MODELS} (got {model!r})")
     out = []
@@ -148,7 +199,11 @@ AUTHOR_LOG_ROWS = {"4": "5", "5": "6", "6": "4", "7": "9", "8": "7", "9": "8"}
 
 def mislabelled_elements() -> dict[str, str]:
     """Each element of the author's FEM (thesis label) -> the element of the real tower it lay on.
-    Six of his cables lay on struts and six of his struts on cables (his {C5, C9, C15} is {C15, C7, B4})."""
+    Six of his cables lay on struts and six of his struts on cables (his {C5, C9, C15} is {C15, C7, B4}).
+
+    Returns:
+        Thesis label -> the real element's label.
+    """
     ref = catalog.reference("tower_type2")
     labels = [lab.split("(")[0] for lab in ref["element_labels"]]
     by_pair = {frozenset(map(str, p)): lab for lab, p in zip(labels, ref["incidence_1based"])}

@@ -16,7 +16,15 @@ def _pyplot():
 
 
 def draw_structure(ax, model: Tensegrity, positions=None, chosen=(), title: str = ""):
-    """Struts black, cables dashed grey, chosen cables solid red with their labels (3-D axes, metres)."""
+    """Struts black, cables dashed grey, chosen cables solid red with their labels (3-D axes, metres).
+
+    Args:
+        ax: a matplotlib 3-D axes.
+        model: the structure.
+        positions: the node positions, (n_nodes, 3), m (None: the model configuration).
+        chosen: the names of the chosen cables.
+        title: the panel's title.
+    """
     x = model.positions() if positions is None else np.asarray(positions)
     idx = model._node_index()
     for s in model.struts:
@@ -41,7 +49,17 @@ def draw_structure(ax, model: Tensegrity, positions=None, chosen=(), title: str 
 
 
 def placement_figure(model, records, positions=None, title: str = ""):
-    """One 3-D panel per record (at most four): the chosen cables on the structure."""
+    """One 3-D panel per record (at most four): the chosen cables on the structure.
+
+    Args:
+        model: the structure.
+        records: study records (with ``n``, ``cables``, ``objective``).
+        positions: the node positions to draw at (None: the model configuration).
+        title: the figure's title.
+
+    Returns:
+        The matplotlib figure.
+    """
     plt = _pyplot()
     recs = list(records)[:4]
     fig = plt.figure(figsize=(4.2 * len(recs), 4.4))
@@ -55,6 +73,15 @@ def placement_figure(model, records, positions=None, title: str = ""):
 
 
 def sensitivity_figure(records, title: str = "Balanced sensitivity (eq. 6.5) of the best placement (Fig. 37)"):
+    """Fig. 37: the best placement's balanced sensitivity against the number of actuators.
+
+    Args:
+        records: :func:`~tensdrake.placement.study.sensitivity_study`'s records.
+        title: the figure's title.
+
+    Returns:
+        The matplotlib figure.
+    """
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 3.8))
     ax.plot([r["n"] for r in records], [r["objective"] for r in records], "o-")
@@ -69,7 +96,15 @@ def sensitivity_figure(records, title: str = "Balanced sensitivity (eq. 6.5) of 
 def vibration_figure(study: dict, title: str = ""):
     """Figs. 44-47: per n, the relative value of modes 1 and 2 and of the least reached mode (labelled by
     its index), relative to the best placement of the same size (left) and to the best single cable
-    (right); error bars: standard deviation of the per-operating-point ratios."""
+    (right); error bars: standard deviation of the per-operating-point ratios.
+
+    Args:
+        study: :func:`~tensdrake.placement.study.vibration_study`'s result.
+        title: the figure's title.
+
+    Returns:
+        The matplotlib figure.
+    """
     plt = _pyplot()
     recs = study["records"]
     what = {"degc": "controllability", "dego": "observability", "debi": "balanced interaction"}[study["criterion"]]

@@ -60,7 +60,17 @@ LENGTH_BAR_FACTOR = 1e4   # "length": the replacing bar is this much stiffer tha
 @dataclass
 class ResponseTable:
     """r_ji: response of task DOF i to a contraction of cable j (rows cables, columns TASK_DOFS;
-    degrees and mm). ``settings`` says how it was obtained."""
+    degrees and mm). ``settings`` says how it was obtained.
+
+    Args:
+        values: the responses, (n_cables, 6), deg (tilts, rotation) and mm (shears, extension).
+        cables: the cables' labels, one per row.
+        source: where the table comes from.
+        settings: how it was obtained (the reading).
+
+    Raises:
+        ModelError: a shape that does not match, or a value that is not finite.
+    """
     values: np.ndarray
     cables: list[str]
     source: str
@@ -75,11 +85,21 @@ class ResponseTable:
             raise ModelError("response table: responses must be finite numbers")
 
     def as_dict(self) -> dict:
+        """The table as plain JSON values.
+
+        Returns:
+            ``columns``, ``units``, ``rows`` (label then the six responses), ``source`` and ``settings``.
+        """
         return {"columns": ["cable", *TASK_DOFS], "units": "deg (tilts, rotation), mm (shears, extension)",
                 "rows": [[c, *map(float, r)] for c, r in zip(self.cables, self.values)], "source": self.source,
                 "settings": self.settings}
 
     def to_csv(self, path) -> None:
+        """Write the table as CSV (header ``cable,xtilt,...,zext``; the form :func:`read_csv` reads).
+
+        Args:
+            path: the file to write.
+        """
         with open(path, "w", newline="") as f:
             w = csv.writer(f)
             w.writerow(["cable", *TASK_DOFS])
@@ -88,7 +108,14 @@ class ResponseTable:
 
 
 def thesis_table() -> ResponseTable:
-    """The author's table (reference ``s3_simplex.json``, Figure 36 unsorted), cables C1..C12."""
+    """The author's table (reference ``s3_simplex.json``, Figure 36 unsorted), cables C1..C12.
+
+    Returns:
+        The :class:`ResponseTable`.
+
+    Raises:
+        ModelError: the reference data has other columns.
+    """
     ref = catalog.reference("s3_simplex")["response_table_20mm_contraction"]
     if ref["columns"] != ["cable", *TASK_DOFS]:
         raise ModelError(f"reference response table has columns {ref['columns']}")
@@ -98,7 +125,18 @@ def thesis_table() -> ResponseTable:
 
 def read_csv(path) -> ResponseTable:
     """A user's table: a header ``cable,xtilt,ytilt,zrot,xshear,yshear,zext`` and one row per cable
-    (cable label or 1-based number; degrees and mm)."""
+    (cable label or 1-based number; degrees and mm).
+
+    Args:
+        path: the CSV file.
+
+    Returns:
+        The :class:`ResponseTable` (numbered cables labelled ``C<number>``).
+
+    Raises:
+        ModelError: the file is missing or unreadable, empty, has another header, a row of the wrong
+            length or a value that is not a number, or a cable twice.
+    """
     p = Path(path)
     text = documents.read_text(p, "response table", "a CSV file")     # missing, a folder, binary: one line
     rows = [r for r in csv.reader(io.StringIO(text, newline="")) if r and any(x.strip() for x in r)]
@@ -138,7 +176,21 @@ def _frame(x: np.ndarray, idx: dict, nodes, origin: str):
 
 def task_coordinates(model: Tensegrity, x: np.ndarray, origin: str = "centroid", angles: str = "XYZ",
                      shear_axes: str = "base") -> np.ndarray:
-    """[x-tilt, y-tilt, z-rot (deg), x-shear, y-shear, z-ext (mm)] of the task frame in the base frame."""
+    """[x-tilt, y-tilt, z-rot (deg), x-shear, y-shear, z-ext (mm)] of the task frame in the base frame.
+
+    Args:
+        model: the S3 simplex (its node names 11, 21, 31, 12, 22, 32).
+        x: the node positions, (n_nodes, 3), m.
+        origin: ``centroid`` or ``node`` (module docstring's readings).
+        angles: the Euler sequence, ``XYZ``, ``xyz``, ``ZYX`` or ``zyx``.
+        shear_axes: ``base`` or ``swapped``.
+
+    Returns:
+        The six task coordinates (not yet relative to the unloaded simplex).
+
+    Raises:
+        ModelError: a node missing or a reading not among the options.
+    """
     idx = model._node_index()
     missing = [k for k in BOTTOM + TOP if k not in idx]
     if missing:
@@ -175,7 +227,21 @@ def _model(strut_force: float, stiffness_factor: float) -> Tensegrity:
 
 def contracted_positions(model: Tensegrity, j: int, contraction: float = CONTRACTION,
                          actuation: str = "rest-length", bilateral: bool = False) -> np.ndarray:
-    """Node positions of the equilibrium with cable j (0-based) contracted."""
+    """Node positions of the equilibrium with cable j (0-based) contracted.
+
+    Args:
+        model: the structure.
+        j: the contracted cable, 0-based.
+        contraction: m.
+        actuation: ``rest-length`` or ``length`` (module docstring).
+        bilateral: cables may push.
+
+    Returns:
+        The positions, (n_nodes, 3), m.
+
+    Raises:
+        ModelError: an unknown actuation.
+    """
     if actuation not in READINGS["actuation"]:
         raise ModelError(f"actuation must be one of {READINGS['actuation']} (got {actuation!r})")
     L0 = np.array([c.rest_length for c in model.cables], float)
@@ -195,7 +261,24 @@ def contracted_positions(model: Tensegrity, j: int, contraction: float = CONTRAC
 def s3_responses(contraction: float = CONTRACTION, actuation: str = "rest-length", bilateral: bool = False,
                  stiffness_factor: float = 1.0, strut_force: float = 100.0, origin: str = "centroid",
                  angles: str = "XYZ", shear_axes: str = "base") -> ResponseTable:
-    """The computed response table (module docstring), one nonlinear static solve per cable."""
+    """The computed response table (module docstring), one nonlinear static solve per cable.
+
+    Args:
+        contraction: each cable's contraction, m, in (0, 0.2).
+        actuation: ``rest-length`` or ``length``.
+        bilateral: cables may push.
+        stiffness_factor: the cables' specific stiffness relative to the catalog's.
+        strut_force: the prestress's strut force, N.
+        origin: ``centroid`` or ``node``.
+        angles: the Euler sequence, ``XYZ``, ``xyz``, ``ZYX`` or ``zyx``.
+        shear_axes: ``base`` or ``swapped``.
+
+    Returns:
+        The :class:`ResponseTable`.
+
+    Raises:
+        ModelError: a setting out of range.
+    """
     if not 0 < contraction < 0.2:
         raise ModelError(f"contraction must lie in (0, 0.2) m (got {contraction})")
     model = _model(strut_force, stiffness_factor)
@@ -206,6 +289,19 @@ def s3_responses(contraction: float = CONTRACTION, actuation: str = "rest-length
 
 
 def table_from_positions(model, positions, origin="centroid", angles="XYZ", shear_axes="base", settings=None):
+    """The response table from the contracted equilibria, relative to the unloaded simplex.
+
+    Args:
+        model: the S3 simplex.
+        positions: the node positions with each cable contracted, one (n_nodes, 3) array per cable, m.
+        origin: ``centroid`` or ``node``.
+        angles: the Euler sequence.
+        shear_axes: ``base`` or ``swapped``.
+        settings: the statics reading, kept in the table.
+
+    Returns:
+        The :class:`ResponseTable`.
+    """
     x0 = fem.static_equilibrium(model).positions     # the unloaded simplex, same solver
     ref = task_coordinates(model, x0, origin, angles, shear_axes)
     values = np.array([task_coordinates(model, x, origin, angles, shear_axes) - ref for x in positions])
@@ -219,7 +315,18 @@ def table_from_positions(model, positions, origin="centroid", angles="XYZ", shea
 # --------------------------------------------------------------------------------------------------
 
 def compare(ours: ResponseTable, reference: ResponseTable) -> dict:
-    """Per task DOF: Pearson correlation, RMS amplitude ratio (ours / reference), share of equal signs."""
+    """Per task DOF: Pearson correlation, RMS amplitude ratio (ours / reference), share of equal signs.
+
+    Args:
+        ours: a table.
+        reference: the table compared with (same cables).
+
+    Returns:
+        DOF name -> ``correlation``, ``amplitude_ratio``, ``sign_agreement``.
+
+    Raises:
+        ModelError: the tables list other cables.
+    """
     if ours.cables != reference.cables:
         raise ModelError(f"tables list different cables ({ours.cables} vs {reference.cables})")
     out = {}
@@ -232,7 +339,14 @@ def compare(ours: ResponseTable, reference: ResponseTable) -> dict:
 
 
 def statics_positions(settings: dict) -> list[np.ndarray]:
-    """The contracted equilibria for one statics reading (a sweep task: picklable in and out)."""
+    """The contracted equilibria for one statics reading (a sweep task: picklable in and out).
+
+    Args:
+        settings: ``strut_force``, ``stiffness_factor``, ``contraction``, ``actuation``, ``bilateral``.
+
+    Returns:
+        The node positions with each cable contracted, one (n_nodes, 3) array per cable, m.
+    """
     model = _model(settings["strut_force"], settings["stiffness_factor"])
     return [contracted_positions(model, j, settings["contraction"], settings["actuation"], settings["bilateral"])
             for j in range(len(model.cables))]
@@ -246,6 +360,15 @@ def investigate(levels: dict | None = None, full: bool = True, sweep_kwargs: dic
 
     The static solves (one per distinct statics reading) run through :func:`tensdrake.sweep.run_sweep`
     with ``sweep_kwargs`` (e.g. ``{"max_workers": 2}`` or ``{"executor": SerialExecutor()}``).
+
+    Args:
+        levels: reading -> the levels to try (None: every level of :data:`READINGS`; a reading left out
+            stays at its default).
+        full: also score every combination.
+        sweep_kwargs: passed to :func:`tensdrake.sweep.run_sweep`.
+
+    Returns:
+        ``default``, ``one_at_a_time`` (with ``varied``) and ``best`` (None without ``full``).
     """
     from ..sweep import run_sweep
 

@@ -22,7 +22,14 @@ from .responses import TASK_DOFS, ResponseTable
 
 
 def thesis_weights() -> np.ndarray:
-    """Table 11: x-tilt 10, y-tilt 10, z-rot 5, x-shear 1, y-shear 1, z-extension 10."""
+    """Table 11: x-tilt 10, y-tilt 10, z-rot 5, x-shear 1, y-shear 1, z-extension 10.
+
+    Returns:
+        The weights, in the order of ``TASK_DOFS``.
+
+    Raises:
+        ModelError: the reference data lists the DOF in another order.
+    """
     ref = catalog.reference("s3_simplex")["task_space_weights"]
     if tuple(ref["order"]) != TASK_DOFS:
         raise ModelError(f"reference weights are in the order {ref['order']}, expected {TASK_DOFS}")
@@ -39,7 +46,18 @@ def _normalised(table: ResponseTable) -> np.ndarray:
 
 
 def sensitivity_matrix(table: ResponseTable, weights=None) -> np.ndarray:
-    """Q of eq. (6.5) from the normalised responses (6.1)."""
+    """Q of eq. (6.5) from the normalised responses (6.1).
+
+    Args:
+        table: the response table (cables x task DOF).
+        weights: one weight >= 0 per task DOF (None: Table 11's).
+
+    Returns:
+        Q, (n_cables, n_cables).
+
+    Raises:
+        ModelError: bad weights, or a DOF that no cable moves.
+    """
     w = thesis_weights() if weights is None else np.asarray(weights, dtype=float)
     if w.shape != (len(TASK_DOFS),) or np.any(w < 0) or not np.all(np.isfinite(w)):
         raise ModelError(f"weights: need {len(TASK_DOFS)} finite values >= 0 ({', '.join(TASK_DOFS)})")
@@ -49,7 +67,16 @@ def sensitivity_matrix(table: ResponseTable, weights=None) -> np.ndarray:
 
 def balanced_sensitivity(table: ResponseTable, c, weights=None) -> np.ndarray:
     """S of eq. (6.5) evaluated as the product of the rectified sums (6.3)-(6.4): a second formulation
-    of c^T Q c (the tests hold them equal). ``c``: one placement or a stack (P, n_cables)."""
+    of c^T Q c (the tests hold them equal). ``c``: one placement or a stack (P, n_cables).
+
+    Args:
+        table: the response table (cables x task DOF).
+        c: one 0/1 placement (n_cables,) or a stack (P, n_cables).
+        weights: one weight >= 0 per task DOF (None: Table 11's).
+
+    Returns:
+        S per placement, (P,).
+    """
     w = thesis_weights() if weights is None else np.asarray(weights, dtype=float)
     C = np.atleast_2d(np.asarray(c, dtype=float))
     Xn = _normalised(table)
@@ -57,4 +84,13 @@ def balanced_sensitivity(table: ResponseTable, c, weights=None) -> np.ndarray:
 
 
 def sensitivity_objective(table: ResponseTable, weights=None) -> Quadratic:
+    """The balanced sensitivity S(c) = c^T Q c (eq. 6.5) as an objective for the placement solvers.
+
+    Args:
+        table: the response table (cables x task DOF).
+        weights: one weight >= 0 per task DOF (None: Table 11's).
+
+    Returns:
+        The :class:`~tensdrake.placement.objectives.Quadratic`, its variables named by the table's cables.
+    """
     return Quadratic(sensitivity_matrix(table, weights), names=list(table.cables))

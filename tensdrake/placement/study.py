@@ -21,7 +21,23 @@ SOLVERS = ("exact", "ga", "brute")
 
 def solve(obj, n: int, solver: str = "exact", engine: str = "auto", seed: int = 0,
           ga: GASettings = GASettings(), time_limit: float | None = None) -> Placement:
-    """One placement of n elements by ``solver``: exact (proven), ga (Table 13), brute (enumeration)."""
+    """One placement of n elements by ``solver``: exact (proven), ga (Table 13), brute (enumeration).
+
+    Args:
+        obj: the objective, maximised.
+        n: the number of elements placed.
+        solver: ``exact``, ``ga`` or ``brute``.
+        engine: the exact solver's engine (:func:`~tensdrake.placement.milp.solve_exact`).
+        seed: the GA's seed.
+        ga: the GA's settings.
+        time_limit: the exact solver's limit, s (None: none).
+
+    Returns:
+        The :class:`~tensdrake.placement.milp.Placement`.
+
+    Raises:
+        ModelError: an unknown solver, or a setting the solver refuses.
+    """
     if solver == "exact":
         return solve_exact(obj, n, engine=engine, time_limit=time_limit)
     if solver == "ga":
@@ -52,7 +68,21 @@ def _record(p: Placement, n: int, names: list[str]) -> dict:
 
 
 def sensitivity_study(obj: Quadratic, n="all", solver: str = "exact", **kw) -> list[dict]:
-    """Best balanced sensitivity (eq. 6.6) for each n; records as :func:`vibration_study`'s without modes."""
+    """Best balanced sensitivity (eq. 6.6) for each n; records as :func:`vibration_study`'s without modes.
+
+    Args:
+        obj: the sensitivity objective (:func:`~tensdrake.placement.sensitivity.sensitivity_objective`).
+        n: ``all``, one size or a list of sizes.
+        solver: ``exact``, ``ga`` or ``brute``.
+        **kw: passed to :func:`solve` (``engine``, ``seed``, ``ga``, ``time_limit``).
+
+    Returns:
+        One record per size: ``n``, ``cables``, ``cable_numbers``, ``objective``, ``proven_optimal``,
+        ``gap``, ``solve_s``, ``solver`` and ``least_mode`` (None).
+
+    Raises:
+        ModelError: a size out of range.
+    """
     names = obj.names or [f"C{j + 1}" for j in range(obj.n_vars)]
     out = []
     for k in _sizes(n, obj.n_vars):
@@ -107,6 +137,25 @@ def vibration_study(ops: list[ModalData], criterion: str = "degc", n="all", solv
 
     ``sweep``: run the sizes through :func:`tensdrake.sweep.run_sweep` with these arguments (e.g.
     ``{"max_workers": 2}`` or ``{"scheduler": "tcp://host:8786"}``); default one after the other here.
+
+    Args:
+        ops: the modal models of the operating points.
+        criterion: ``degc``, ``dego`` or ``debi``.
+        n: ``all``, one size or a list of sizes.
+        solver: ``exact``, ``ga`` or ``brute``.
+        basis_free: treat clusters of repeated modes as subspaces (:mod:`tensdrake.placement.gramian`).
+        multi_op: ``text`` or ``files``.
+        modes: 0-based mode indices to keep (None: all).
+        engine: the exact solver's engine.
+        sweep: arguments of :func:`tensdrake.sweep.run_sweep`, or None.
+        **kw: passed to :func:`solve` (``seed``, ``ga``, ``time_limit``).
+
+    Returns:
+        ``records``, ``modes``, ``frequencies_Hz``, ``dropped_modes``, ``criterion``, ``basis_free``,
+        ``multi_op``, ``operating_points`` and ``inactive`` (slack candidates per operating point).
+
+    Raises:
+        ModelError: an unknown criterion or a size out of range.
     """
     if criterion not in CRITERIA:
         raise ModelError(f"criterion must be one of {CRITERIA} (got {criterion!r})")
@@ -136,7 +185,23 @@ def judge_placement(ops: list[ModalData], criterion: str, cables, basis_free: bo
                     engine: str = "auto") -> dict:
     """A given placement (1-based candidate numbers) judged by a vibration criterion: its value, the mode
     it reaches worst, and its rank among all placements of its size (1 = the best; ties share a rank),
-    by enumeration when there are at most ``milp.AUTO_ENUMERATION`` of them (else ``rank`` is None)."""
+    by enumeration when there are at most ``milp.AUTO_ENUMERATION`` of them (else ``rank`` is None).
+
+    Args:
+        ops: the modal models of the operating points.
+        criterion: ``degc``, ``dego`` or ``debi``.
+        cables: the placement, 1-based cable numbers.
+        basis_free: treat clusters of repeated modes as subspaces.
+        multi_op: ``text`` or ``files``.
+        engine: the exact solver's engine for the normalisers.
+
+    Returns:
+        ``cables``, ``cable_numbers``, ``objective``, ``least_mode``, ``relative_same``, ``rank`` and
+        ``placements`` (how many of its size there are).
+
+    Raises:
+        ModelError: a cable that is no candidate, or numbers that are not distinct and in range.
+    """
     import math
 
     from .heuristic import combinations
