@@ -71,13 +71,30 @@ ZERO_TOL = 1e-10  # |lambda| below this x max |lambda| is a rigid / zero-stiffne
 # --------------------------------------------------------------------------------------------------
 
 def projection_vector(direction: np.ndarray) -> np.ndarray:
-    """h^e = [-n, n] (eq. 7.9): d(length) = h . [d_i, d_j]."""
+    """h^e = [-n, n] (eq. 7.9): d(length) = h . [d_i, d_j].
+
+    Args:
+        direction: the element's unit vector from node 0 to node 1, (dim,).
+
+    Returns:
+        h, (2 dim,).
+    """
     n = np.asarray(direction, dtype=float)
     return np.concatenate([-n, n])
 
 
 def element_stiffness(k_axial: float, force: float, length: float, direction: np.ndarray) -> np.ndarray:
-    """K_e = k_axial h h^T + (force / length) [R^T R - h h^T] (eq. 7.9), shape (2d, 2d)."""
+    """K_e = k_axial h h^T + (force / length) [R^T R - h h^T] (eq. 7.9), shape (2d, 2d).
+
+    Args:
+        k_axial: the material stiffness, N/m.
+        force: the element force, N, tension positive.
+        length: the current length, m.
+        direction: the unit vector from node 0 to node 1, (d,).
+
+    Returns:
+        K_e, N/m, (2d, 2d).
+    """
     n = np.asarray(direction, dtype=float)
     d = n.size
     h = projection_vector(n)
@@ -86,7 +103,19 @@ def element_stiffness(k_axial: float, force: float, length: float, direction: np
 
 
 def element_mass(mass: float, dim: int, mass_model: str = "consistent") -> np.ndarray:
-    """Bar mass matrix: consistent m/6 [[2I, I], [I, 2I]] or the thesis's (7.8) m [[2I, -I], [-I, 2I]]."""
+    """Bar mass matrix: consistent m/6 [[2I, I], [I, 2I]] or the thesis's (7.8) m [[2I, -I], [-I, 2I]].
+
+    Args:
+        mass: the element's mass, kg.
+        dim: 2 or 3.
+        mass_model: ``consistent`` or ``thesis``.
+
+    Returns:
+        The matrix, kg, (2 dim, 2 dim).
+
+    Raises:
+        ModelError: an unknown mass model.
+    """
     I = np.eye(dim)
     if mass_model == "consistent":
         return mass / 6.0 * np.block([[2 * I, I], [I, 2 * I]])
@@ -101,7 +130,34 @@ def element_mass(mass: float, dim: int, mass_model: str = "consistent") -> np.nd
 
 @dataclass(frozen=True)
 class FEM:
-    """The assembled FEM at one configuration. Matrices are in the free DOF q (``dof_names``)."""
+    """The assembled FEM at one configuration (:func:`assemble`). Matrices are in the free DOF q
+    (``dof_names``).
+
+    Args:
+        model: the structure.
+        positions: the configuration, (n_nodes, 3), m.
+        dim: 2 (planar) or 3.
+        names: element names, struts then cables.
+        kinds: ``strut`` or ``cable``, per element.
+        nodes: (n_e, 2) 0-based node indices.
+        k_specific: k_s per element, N.
+        free_length: l0 per element, m.
+        length: l at this configuration, m.
+        direction: (n_e, dim) unit vectors node 0 -> node 1.
+        force: f_e (eq. 7.10), N, tension positive (0 for a slack cable).
+        k_axial: the material stiffness used in K, N/m.
+        gain: the sensing gain K_s L0^-1 (eq. 7.12), N/m.
+        damping_coeff: the damping per unit length rate, N s/m (0 for struts).
+        element_masses: m_e, kg.
+        slack: the names of slack cables (no force, no stiffness).
+        basis: T, (dim n_nodes, n_dof): the full nodal displacement is T q.
+        dof_names: the free DOF's names (``<node>.x`` or ``<node>.t1`` along a joint's axes).
+        M: the mass matrix, kg.
+        K: the stiffness matrix, N/m.
+        C: the damping matrix from the cables' b_s, N s/m.
+        mass_model: ``consistent`` or ``thesis``.
+        stiffness_model: ``tangent`` or ``thesis``.
+    """
     model: Tensegrity
     positions: np.ndarray          # (n_nodes, 3) configuration
     dim: int                       # 2 (planar) or 3
@@ -128,13 +184,26 @@ class FEM:
 
     @property
     def n_elements(self) -> int:
+        """The number of elements (struts and cables)."""
         return len(self.names)
 
     @property
     def n_dof(self) -> int:
+        """The number of free DOF."""
         return self.basis.shape[1]
 
     def element_index(self, name: str) -> int:
+        """An element's index by name.
+
+        Args:
+            name: the element's name.
+
+        Returns:
+            Its 0-based index (struts first, then cables).
+
+        Raises:
+            ModelError: no element of that name.
+        """
         try:
             return self.names.index(name)
         except ValueError:
@@ -142,6 +211,7 @@ class FEM:
 
     @property
     def cable_names(self) -> list[str]:
+        """The cables' names, model order."""
         return [n for n, k in zip(self.names, self.kinds) if k == "cable"]
 
 
@@ -243,6 +313,22 @@ def assemble(model: Tensegrity, positions: np.ndarray | None = None, mass_model:
     ``strut_prestress``: ``None`` (struts unprestressed, free length = model length, as the thesis),
     ``"balance"`` (strut forces that balance the cable tensions at the free DOF, least squares), or
     an array of strut forces (N, tension positive).
+
+    Args:
+        model: the structure (platforms only welded to the world; every cable with a rest length).
+        positions: the configuration, (n_nodes, 3), m (None: the model configuration).
+        mass_model: ``consistent`` or ``thesis`` (module docstring).
+        stiffness_model: ``tangent`` or ``thesis`` (module docstring).
+        strut_prestress: None, ``"balance"`` or one force per strut, N.
+        bilateral: cables may push (the thesis's model).
+        node_masses: node name -> a lumped mass added there, kg.
+
+    Returns:
+        The :class:`FEM`.
+
+    Raises:
+        ModelError: an unknown option, bad positions, a cable without rest length, a platform not welded
+            to the world, no free DOF, or a bad strut prestress or node mass.
     """
     if mass_model not in MASS_MODELS:
         raise ModelError(f"mass_model must be one of {MASS_MODELS} (got {mass_model!r})")
@@ -336,6 +422,13 @@ def incidence_operator(fem: FEM, reduced: bool = True) -> np.ndarray:
 
     Unreduced: (dim n_nodes, 2 dim n_e) of 0/1 with column sums 1 and row sums n_ej (eq. 7.7).
     Reduced (the thesis's, e.g. eq. 9.1): T^T Pi, rows the free DOF q.
+
+    Args:
+        fem: the assembled FEM.
+        reduced: rows the free DOF (True) or every node DOF.
+
+    Returns:
+        Pi.
     """
     d, n, ne = fem.dim, len(fem.model.nodes), fem.n_elements
     Pi = np.zeros((d * n, 2 * d * ne))
@@ -347,14 +440,30 @@ def incidence_operator(fem: FEM, reduced: bool = True) -> np.ndarray:
 
 
 def element_selector(e: int, n_elements: int, dim: int) -> np.ndarray:
-    """Psi_e (eq. 7.5): places element e's 2 dim local DOF in the stacked element vector."""
+    """Psi_e (eq. 7.5): places element e's 2 dim local DOF in the stacked element vector.
+
+    Args:
+        e: the element's index.
+        n_elements: the number of elements.
+        dim: 2 or 3.
+
+    Returns:
+        Psi_e, (2 dim n_elements, 2 dim).
+    """
     Psi = np.zeros((2 * dim * n_elements, 2 * dim))
     Psi[2 * dim * e:2 * dim * (e + 1), :] = np.eye(2 * dim)
     return Psi
 
 
 def projection_matrix(fem: FEM) -> np.ndarray:
-    """H (eq. 7.16 gives H^T): (2 dim n_e, n_e), column e is Psi_e h_e."""
+    """H (eq. 7.16 gives H^T): (2 dim n_e, n_e), column e is Psi_e h_e.
+
+    Args:
+        fem: the assembled FEM.
+
+    Returns:
+        H.
+    """
     d, ne = fem.dim, fem.n_elements
     H = np.zeros((2 * d * ne, ne))
     for e in range(ne):
@@ -370,7 +479,19 @@ def _element_rows(fem: FEM, elements) -> list[int]:
 
 def assemble_literal(fem: FEM, which: str = "K", elements=None) -> np.ndarray:
     """M or K as eqs. (7.3)/(7.4): Pi (sum_e Psi_e X_e Psi_e^T) Pi^T. A second formulation for tests.
-    ``elements`` (names or indices) restricts the sum (e.g. the cables' part of K)."""
+    ``elements`` (names or indices) restricts the sum (e.g. the cables' part of K).
+
+    Args:
+        fem: the assembled FEM.
+        which: ``K`` or ``M``.
+        elements: element names or indices (None: all).
+
+    Returns:
+        The matrix in the free DOF.
+
+    Raises:
+        ModelError: ``which`` is neither, or an unknown element.
+    """
     Pi = incidence_operator(fem)
     ne, d = fem.n_elements, fem.dim
     S = np.zeros((2 * d * ne, 2 * d * ne))
@@ -395,6 +516,14 @@ def nodal_internal_forces(fem: FEM, positions: np.ndarray | None = None, element
 
     Uses the element law f = k_s (l - l0) / l0 on the FEM's taut elements (the branch the
     linearisation is on; slack cables stay out). K (tangent) = -T^T d f / dx T.
+
+    Args:
+        fem: the assembled FEM.
+        positions: the node positions, (n_nodes, 3), m (None: the FEM's).
+        elements: element names or indices (None: all).
+
+    Returns:
+        The forces, N, (dim n_nodes,).
     """
     x = fem.positions if positions is None else np.asarray(positions, dtype=float)
     d, n, ns = fem.dim, len(fem.model.nodes), len(fem.model.struts)
@@ -418,7 +547,14 @@ def nodal_internal_forces(fem: FEM, positions: np.ndarray | None = None, element
 
 
 def equilibrium_residual(fem: FEM) -> np.ndarray:
-    """Unbalanced internal force at the free DOF, T^T f_internal (N): zero at an equilibrium."""
+    """Unbalanced internal force at the free DOF, T^T f_internal (N): zero at an equilibrium.
+
+    Args:
+        fem: the assembled FEM.
+
+    Returns:
+        The residual, N, (n_dof,).
+    """
     return fem.basis.T @ nodal_internal_forces(fem)
 
 
@@ -428,6 +564,15 @@ def equilibrium_residual(fem: FEM) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Modes:
+    """The elastic modes of a FEM (:func:`modes`).
+
+    Args:
+        omega: natural angular frequencies of the kept (elastic) modes, rad/s, ascending.
+        Phi: the mode shapes, (n_dof, n_kept), Phi^T M Phi = I.
+        excluded: rigid / zero-stiffness modes dropped.
+        negative: modes with a negative eigenvalue (unstable: dropped, counted).
+        eigenvalues: all lambda = omega^2, ascending, (rad/s)^2.
+    """
     omega: np.ndarray        # natural angular frequencies (rad/s) of the kept (elastic) modes, ascending
     Phi: np.ndarray          # (n_dof, n_kept), Phi^T M Phi = I
     excluded: int            # rigid / zero-stiffness modes dropped (|lambda| <= tol)
@@ -436,12 +581,24 @@ class Modes:
 
     @property
     def frequencies_Hz(self) -> np.ndarray:
+        """The kept modes' frequencies, Hz."""
         return self.omega / (2.0 * np.pi)
 
 
 def modes(fem: FEM, zero_tol: float = ZERO_TOL) -> Modes:
     """Generalised eigenproblem K phi = lambda M phi; zero (|lambda| <= zero_tol max|lambda|) and
-    negative modes are excluded and counted. Each mode's largest-magnitude entry is made positive."""
+    negative modes are excluded and counted. Each mode's largest-magnitude entry is made positive.
+
+    Args:
+        fem: the assembled FEM.
+        zero_tol: the zero threshold, relative to the largest eigenvalue magnitude.
+
+    Returns:
+        The :class:`Modes`.
+
+    Raises:
+        ModelError: the mass matrix is singular (a massless DOF).
+    """
     try:
         scipy.linalg.cholesky(fem.M)
     except np.linalg.LinAlgError:
@@ -464,7 +621,18 @@ def modes(fem: FEM, zero_tol: float = ZERO_TOL) -> Modes:
 # --------------------------------------------------------------------------------------------------
 
 def placement_vector(fem: FEM, placement) -> np.ndarray:
-    """A 0/1 vector over the elements from element names, a 0/1 sequence of length n_e, or None (all cables)."""
+    """A 0/1 vector over the elements from element names, a 0/1 sequence of length n_e, or None (all cables).
+
+    Args:
+        fem: the assembled FEM.
+        placement: element names, a 0/1 sequence of length n_e, or None.
+
+    Returns:
+        The 0/1 vector, (n_e,).
+
+    Raises:
+        ModelError: an unknown name, or a sequence that is not n_e zeros and ones.
+    """
     if placement is None:
         return np.array([k == "cable" for k in fem.kinds], dtype=float)
     items = list(placement)
@@ -484,7 +652,14 @@ def placement_vector(fem: FEM, placement) -> np.ndarray:
 
 
 def placement_matrix(p: np.ndarray) -> np.ndarray:
-    """R_c(diag(p)): the columns of diag(p) that are not empty (eq. 7.18); S_s = its transpose (7.15)."""
+    """R_c(diag(p)): the columns of diag(p) that are not empty (eq. 7.18); S_s = its transpose (7.15).
+
+    Args:
+        p: a 0/1 placement vector, (n_e,).
+
+    Returns:
+        The selection matrix, (n_e, sum p).
+    """
     return np.diag(p)[:, p > 0]
 
 
@@ -494,6 +669,14 @@ def force_jacobians(fem: FEM, actuators=None, sensors=None) -> tuple[np.ndarray,
     Pi H is the pin-jointed nodal equilibrium matrix reduced to the free DOF, T^T A, and is computed as
     that (:func:`tensdrake.formfinding.nodal_equilibrium_matrix`); the literal operators
     :func:`incidence_operator` and :func:`projection_matrix` give the same matrix (a test checks it).
+
+    Args:
+        fem: the assembled FEM.
+        actuators: the actuated elements (see :func:`placement_vector`; None: every cable).
+        sensors: the sensed elements (None: every cable).
+
+    Returns:
+        ``(J_a, J_s)``: (n_dof, n_a) and (n_s, n_dof).
     """
     PiH = fem.basis.T @ nodal_equilibrium_matrix(fem.positions[:, :fem.dim], fem.nodes)
     Sa = placement_matrix(placement_vector(fem, actuators))
@@ -502,7 +685,19 @@ def force_jacobians(fem: FEM, actuators=None, sensors=None) -> tuple[np.ndarray,
 
 
 def modal_damping(fem: FEM, m: Modes, zeta=None) -> np.ndarray:
-    """Delta = diag(2 zeta_i Omega_i): from given ratio(s), or from the cables' b_s as diag(Phi^T C Phi)."""
+    """Delta = diag(2 zeta_i Omega_i): from given ratio(s), or from the cables' b_s as diag(Phi^T C Phi).
+
+    Args:
+        fem: the assembled FEM.
+        m: its modes.
+        zeta: one damping ratio, one per kept mode, or None (the cables' damping).
+
+    Returns:
+        Delta, rad/s, (n_kept, n_kept).
+
+    Raises:
+        ModelError: the wrong number of ratios, or one negative or not finite.
+    """
     if zeta is None:
         return np.diag(np.diag(m.Phi.T @ fem.C @ m.Phi))
     z = np.asarray(zeta, dtype=float)
@@ -523,6 +718,20 @@ def modal_state_space(fem: FEM, actuators=None, sensors=None, zeta=None, output_
     ``output_scaling="force"``: C = [G J_s Phi Omega^-1, 0] (eq. 7.21, y is the force);
     ``"appendix-a"``: C = [G J_s Phi, 0] as eq. (9.13) prints it (y is force x Omega).
     Inputs and outputs are named by element.
+
+    Args:
+        fem: the assembled FEM.
+        actuators: the actuated elements (see :func:`placement_vector`; None: every cable).
+        sensors: the sensed elements (None: every cable).
+        zeta: modal damping ratio(s), or None (the cables' damping).
+        output_scaling: ``force`` or ``appendix-a``.
+        m: the FEM's modes, if already computed.
+
+    Returns:
+        The ``control.StateSpace``.
+
+    Raises:
+        ModelError: an unknown scaling, or no actuator or no sensor.
     """
     import control
 
@@ -553,7 +762,17 @@ def modal_state_space(fem: FEM, actuators=None, sensors=None, zeta=None, output_
 def iff_plant(fem: FEM, active, zeta=None, m: Modes | None = None):
     """Collocated stroke -> force plant of the active elements (eqs. 3.27-3.28): u = strokes delta (m,
     positive lengthens the actuator), y = element tensions k (h^T x - delta) (N). Its zeros are the
-    frequencies with the active elements' axial stiffness removed (eq. 3.17)."""
+    frequencies with the active elements' axial stiffness removed (eq. 3.17).
+
+    Args:
+        fem: the assembled FEM.
+        active: the active elements (see :func:`placement_vector`).
+        zeta: modal damping ratio(s), or None (the cables' damping).
+        m: the FEM's modes, if already computed.
+
+    Returns:
+        The ``control.StateSpace``, inputs ``delta_<element>`` (m), outputs the element names (N).
+    """
     import control
 
     sys = modal_state_space(fem, active, active, zeta=zeta, m=m)
@@ -563,7 +782,15 @@ def iff_plant(fem: FEM, active, zeta=None, m: Modes | None = None):
 
 
 def active_stiffness(fem: FEM, active) -> np.ndarray:
-    """K_a = J_a G J_s: the assembled axial (material) stiffness of the active elements (eq. 3.27 b K_a b^T)."""
+    """K_a = J_a G J_s: the assembled axial (material) stiffness of the active elements (eq. 3.27 b K_a b^T).
+
+    Args:
+        fem: the assembled FEM.
+        active: the active elements (see :func:`placement_vector`).
+
+    Returns:
+        K_a in the free DOF, N/m.
+    """
     p = placement_vector(fem, active)
     Ja, Js = force_jacobians(fem, p, p)
     return Ja @ np.diag(fem.gain[p > 0]) @ Js
@@ -575,7 +802,20 @@ def active_stiffness(fem: FEM, active) -> np.ndarray:
 
 def fem_modes(model: Tensegrity, positions: np.ndarray | None = None, mass_model: str = "consistent",
               stiffness_model: str = "tangent", strut_prestress=None, bilateral: bool = False) -> dict:
-    """Frequencies (Hz, ascending) and cable-damping ratios of the elastic modes, rigid/zero modes excluded."""
+    """Frequencies (Hz, ascending) and cable-damping ratios of the elastic modes, rigid/zero modes excluded.
+
+    Args:
+        model: the structure.
+        positions: the configuration, (n_nodes, 3), m (None: the model configuration).
+        mass_model: ``consistent`` or ``thesis``.
+        stiffness_model: ``tangent`` or ``thesis``.
+        strut_prestress: None, ``"balance"`` or one force per strut, N.
+        bilateral: cables may push.
+
+    Returns:
+        ``frequencies_Hz``, ``damping_ratios``, ``excluded_modes``, ``negative_modes``, ``dof``, the two
+        models, ``slack_cables`` and ``equilibrium_residual_N``.
+    """
     fem = assemble(model, positions, mass_model=mass_model, stiffness_model=stiffness_model,
                    strut_prestress=strut_prestress, bilateral=bilateral)
     m = modes(fem)
@@ -594,7 +834,15 @@ def fem_modes(model: Tensegrity, positions: np.ndarray | None = None, mass_model
 @dataclass(frozen=True)
 class Bar:
     """An element added to a static solve: force k (l - l0) (N) along nodes ``nodes`` (names).
-    E.g. the edges of a rigid plate, or a cable held at a prescribed length (a very stiff bar)."""
+    E.g. the edges of a rigid plate, or a cable held at a prescribed length (a very stiff bar).
+
+    Args:
+        name: the bar's name.
+        nodes: its two end nodes' names.
+        stiffness: k, N/m (> 0).
+        free_length: l0, m (> 0).
+        tension_only: it goes slack below its free length.
+    """
     name: str
     nodes: tuple[str, str]
     stiffness: float        # N/m
@@ -605,7 +853,17 @@ class Bar:
 @dataclass(frozen=True)
 class StaticSolution:
     """A static equilibrium of the nodal model: positions (n_nodes, 3), element forces (N, tension
-    positive; struts, cables, then the added bars), the largest unbalanced force at a free DOF (N)."""
+    positive; struts, cables, then the added bars), the largest unbalanced force at a free DOF (N).
+
+    Args:
+        positions: the node positions, (n_nodes, 3), m.
+        forces: the element forces, N, tension positive (struts, cables, then the added bars).
+        names: the elements' names, in that order.
+        residual: the largest unbalanced force at a free DOF, N.
+        iterations: Newton iterations.
+        slack: the names of the slack tension-only elements.
+        reactions: the forces the prescribed constraints exert, N, one per row (None without them).
+    """
     positions: np.ndarray
     forces: np.ndarray
     names: list[str]
@@ -665,6 +923,23 @@ def static_equilibrium(model: Tensegrity, rest_lengths=None, positions=None, bil
     definite. Converged when the largest unbalanced force is below ``rtol`` x the largest element
     force (or the round-off floor 1e4 eps k_max size of the stiffest element), or when the steps
     stagnate at round-off below 1e-5 x that force; otherwise raises ModelError saying how far it got.
+
+    Args:
+        model: the structure (not planar).
+        rest_lengths: the cables' rest lengths, m (None: the model's).
+        positions: the start, (n_nodes, 3), m (None: the model configuration).
+        bilateral: cables may push.
+        extra: bars added to the solve.
+        prescribed: ``(A, d)``, linear constraints on the stacked node coordinates, or None.
+        loads: nodal loads, (n_nodes, 3), N, or None.
+        rtol: the convergence bound, relative to the largest element force.
+        max_iterations: the most Newton steps.
+
+    Returns:
+        The :class:`StaticSolution`.
+
+    Raises:
+        ModelError: bad inputs, constraints the joints cannot meet, or no convergence.
     """
     dim = 3
     if model.planar:

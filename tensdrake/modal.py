@@ -42,6 +42,17 @@ ZERO_RTOL = 1e-4
 
 @dataclass
 class ModalResult:
+    """The modes of a state matrix (:func:`modal_analysis`).
+
+    Args:
+        frequencies_Hz: the natural frequencies, Hz, ascending.
+        damping_ratios: the damping ratios, same order.
+        eigenvalues: one per reported mode (upper half-plane, or -omega for an overdamped one), rad/s.
+        excluded_modes: rigid / artefact modes (abs(lambda) ~ 0), counted.
+        excluded_eigenvalues: their eigenvalues, rad/s.
+        n_dof: the degrees of freedom.
+        notes: what a reader should know (instability, overdamped pairing).
+    """
     frequencies_Hz: np.ndarray       # sorted ascending
     damping_ratios: np.ndarray       # same order
     eigenvalues: np.ndarray          # one per reported mode (upper half-plane, or -omega for overdamped)
@@ -51,6 +62,12 @@ class ModalResult:
     notes: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict:
+        """The result as plain JSON values.
+
+        Returns:
+            ``frequencies_Hz``, ``damping_ratios``, ``excluded_modes``, ``n_dof``,
+            ``excluded_eigenvalues_abs_max`` and ``notes``.
+        """
         return {"frequencies_Hz": self.frequencies_Hz.tolist(), "damping_ratios": self.damping_ratios.tolist(),
                 "excluded_modes": int(self.excluded_modes), "n_dof": int(self.n_dof),
                 "excluded_eigenvalues_abs_max": float(np.max(np.abs(self.excluded_eigenvalues), initial=0.0)),
@@ -58,7 +75,19 @@ class ModalResult:
 
 
 def modal_analysis(A: np.ndarray, n_dof: int | None = None, zero_rtol: float = ZERO_RTOL) -> ModalResult:
-    """Modes of x' = A x for a second-order system (state 2 n_dof). See the module docstring."""
+    """Modes of x' = A x for a second-order system (state 2 n_dof). See the module docstring.
+
+    Args:
+        A: the state matrix, (2 n_dof, 2 n_dof).
+        n_dof: the degrees of freedom (None: half the state size).
+        zero_rtol: eigenvalues below this x the largest magnitude count as zero (rigid / artefact).
+
+    Returns:
+        The :class:`ModalResult`.
+
+    Raises:
+        ModelError: A is not square and finite, or not of size 2 n_dof.
+    """
     A = np.asarray(A, dtype=float)
     if A.ndim != 2 or A.shape[0] != A.shape[1]:
         raise ModelError(f"modal analysis: A must be square (got shape {A.shape})")
@@ -108,7 +137,19 @@ def modal_analysis(A: np.ndarray, n_dof: int | None = None, zero_rtol: float = Z
 
 def strain_energy_fractions(K_active: np.ndarray, K: np.ndarray, Phi: np.ndarray) -> np.ndarray:
     """nu_i = phi_i^T K_active phi_i / phi_i^T K phi_i: the share of mode i's strain energy stored in
-    the active elements (K_active: their assembled stiffness, e.g. fem.active_stiffness)."""
+    the active elements (K_active: their assembled stiffness, e.g. fem.active_stiffness).
+
+    Args:
+        K_active: the active elements' assembled stiffness, (n, n).
+        K: the whole stiffness matrix, (n, n).
+        Phi: the mode shapes, (n, m).
+
+    Returns:
+        nu, (m,).
+
+    Raises:
+        ModelError: a mode without strain energy (a rigid mode).
+    """
     Phi = np.atleast_2d(np.asarray(Phi, dtype=float))
     num = np.einsum("ij,ik,kj->j", Phi, K_active, Phi)
     den = np.einsum("ij,ik,kj->j", Phi, K, Phi)
@@ -120,7 +161,17 @@ def strain_energy_fractions(K_active: np.ndarray, K: np.ndarray, Phi: np.ndarray
 def transmission_zeros(K: np.ndarray, M: np.ndarray, K_active: np.ndarray, zero_tol: float = 1e-10) -> np.ndarray:
     """Eq. (3.17): the natural angular frequencies (rad/s, ascending) of (K - K_active, M), the
     structure with the active elements' axial stiffness removed (their prestress kept: an IFF loop at
-    infinite gain holds the element force constant, not zero). Zero modes are dropped."""
+    infinite gain holds the element force constant, not zero). Zero modes are dropped.
+
+    Args:
+        K: the stiffness matrix, (n, n).
+        M: the mass matrix, (n, n).
+        K_active: the active elements' axial stiffness, (n, n).
+        zero_tol: eigenvalues below this x the largest magnitude count as zero.
+
+    Returns:
+        The zeros' angular frequencies, rad/s, ascending.
+    """
     lam = scipy.linalg.eigh(np.asarray(K) - np.asarray(K_active), np.asarray(M), eigvals_only=True)
     scale = max(float(np.max(np.abs(lam))), np.finfo(float).tiny)
     return np.sqrt(lam[lam > zero_tol * scale])
@@ -128,7 +179,17 @@ def transmission_zeros(K: np.ndarray, M: np.ndarray, K_active: np.ndarray, zero_
 
 def system_zeros(sys) -> np.ndarray:
     """Invariant zeros of a python-control StateSpace (square: SISO or MIMO), as complex numbers,
-    from the generalised eigenvalues of the Rosenbrock pencil [[A, B], [C, D]] - s [[I, 0], [0, 0]]."""
+    from the generalised eigenvalues of the Rosenbrock pencil [[A, B], [C, D]] - s [[I, 0], [0, 0]].
+
+    Args:
+        sys: the state space (as many inputs as outputs).
+
+    Returns:
+        The finite zeros, complex, rad/s.
+
+    Raises:
+        ModelError: not square.
+    """
     A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
     if B.shape[1] != C.shape[0]:
         raise ModelError(f"system_zeros: needs as many inputs as outputs (got {B.shape[1]} x {C.shape[0]})")
@@ -141,7 +202,18 @@ def system_zeros(sys) -> np.ndarray:
 
 def single_mode_iff_optimum(Omega: float, omega: float) -> tuple[float, float]:
     """Preumont: maximum damping xi_max = (Omega - omega) / (2 omega) of the IFF root locus
-    1 + g (s^2 + omega^2) / (s (s^2 + Omega^2)) = 0, reached at g = Omega sqrt(Omega / omega)."""
+    1 + g (s^2 + omega^2) / (s (s^2 + Omega^2)) = 0, reached at g = Omega sqrt(Omega / omega).
+
+    Args:
+        Omega: the mode's frequency with the active element, rad/s.
+        omega: its frequency with the active element removed, rad/s.
+
+    Returns:
+        ``(xi_max, g)``: the damping ratio and the gain, rad/s.
+
+    Raises:
+        ModelError: not 0 < omega < Omega.
+    """
     if not (omega > 0 and Omega > omega):
         raise ModelError(f"single_mode_iff_optimum: need 0 < omega < Omega (got omega={omega}, Omega={Omega})")
     return (Omega - omega) / (2.0 * omega), Omega * np.sqrt(Omega / omega)
