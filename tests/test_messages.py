@@ -20,3 +20,25 @@ def test_a_station_run_prints_no_dash_for_a_figure_it_has_not_got():
     text = _station_text(d)
     assert " - " not in text and "energy" not in text and "tracking" not in text
     assert "with controller = none from the flags" in text
+
+
+def _parsers(parser, name="tensdrake"):
+    """Every (sub)command's parser of the command line, by its name."""
+    import argparse
+    yield name, parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub, p in action.choices.items():
+                yield from _parsers(p, f"{name} {sub}")
+
+
+def test_the_help_speaks_to_a_user_of_the_command_line():
+    """No markup of the API documentation (``x``, :func:) and no source file of the package to go and read
+    (a user of an installed tensdrake has the documentation pages, not benchmarks/ or diagrams/)."""
+    import re
+
+    from tensdrake.cli import build_parser
+    for name, p in _parsers(build_parser()):
+        text = p.format_help()
+        assert not re.search(r"``|:(func|class|mod|meth):", text), (name, text)
+        assert not re.search(r"\b[\w/]+\.py\b", text), (name, re.findall(r"\b[\w/]+\.py\b", text))

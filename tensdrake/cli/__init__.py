@@ -48,8 +48,12 @@ def _version() -> str:
     return f"tensdrake {version('tensdrake')} (drake {drake}, Python {sys.version.split()[0]})"
 
 
+DESCRIPTION = ("tensdrake: tensegrity structures and their vibration control in Drake. Every command takes "
+               "--json and prints its figures as JSON.")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(prog="tensdrake", description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="tensdrake", description=DESCRIPTION)
     parser.add_argument("--version", action="version", version=_version())
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     sub.required = True

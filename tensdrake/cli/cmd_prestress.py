@@ -19,7 +19,7 @@ def register(sub):
                    help="working load of a cable, N: the big-M of the MILP (default 1000)")
     p.add_argument("--pose", default="design", choices=POSES,
                    help="home pose: 'design' = the stage pose of manipulator-prestressed (found by "
-                        "benchmarks/prestress_design.py), 'home' = the structure's own")
+                        "the design study of docs/guide/prestressed.md), 'home' = the structure's own")
     p.add_argument("--samples", type=int, default=21,
                    help="instants of the first half cycle the MILP holds (plus rest; default 21)")
     p.add_argument("--check-samples", type=int, default=100, dest="check_samples",
@@ -29,7 +29,7 @@ def register(sub):
     p.add_argument("--motion", default=None, choices=("joints", "lengths"),
                    help="the ch. 8 motion from the design's home: 'joints' = the thesis's joint excursions (the "
                         "default away from the thesis home), 'lengths' = the thesis's cable-length command "
-                        "started from that home (another motion); see diagrams/trajectory_loads.py")
+                        "started from that home (another motion); see docs/guide/prestressed.md")
     p.add_argument("--scenario", metavar="FILE.yaml", default=None,
                    help="along this scenario's motion (its motion: section, a motion of the structure's own) "
                         "instead of the ch. 8 motion; --amplitude scales it")

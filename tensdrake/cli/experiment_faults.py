@@ -15,7 +15,7 @@ def register_faults(sub):
                                    "vibration loop, a loop cable's force sensor stuck/zero/noisy, its piezo dead or "
                                    "saturated at either limit), each acting from --fault-time on, each judged "
                                    "against the undisturbed run of the same scenario: its nodes' positions, its "
-                                   "cables' tensions and its kinetic energy (see diagrams/experiments/faults.py)")
+                                   "cables' tensions and its kinetic energy (see docs/guide/faults.md)")
     p.add_argument("--preset", default=None,
                    help="a station preset (thesis: bilateral cables; physical: tension-only prestressed manipulator; "
                         "thesis-unlimited, ...) or both = thesis and physical side by side (the default without "
