@@ -397,6 +397,14 @@ def disturbance_timing(s: Scenario) -> list[str]:
     return out
 
 
+def disturbance_name(s: Scenario) -> str:
+    """The disturbance as a run reports it: its name, or ``custom`` where the top wrench or the base motion
+    was written by hand under the name ``none`` (a scenario file's own pulse)."""
+    if s.disturbance == "none" and (has_top_wrench(s) or has_base_motion(s)):
+        return "custom"
+    return s.disturbance
+
+
 def has_top_wrench(s: Scenario) -> bool:
     w = s.top_wrench
     return any(x is not None for x in (w.noise, w.pulse, w.sine, w.chirp))

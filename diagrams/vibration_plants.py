@@ -183,9 +183,15 @@ def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1",
     if Zv.shape[1]:
         off = off - Zv @ np.linalg.lstsq(Zv, off, rcond=None)[0]
     mismatch = np.abs(off).max()
-    if mismatch > 1e-6 * max(1.0, np.linalg.norm(model.gravity), np.abs(expected_vdot).max()):
-        raise ModelError(f"{model.name}: the operating point's accelerations are off by {mismatch:.3g} "
-                         f"(hold = {op.hold}); check its rest lengths")
+    tolerance = 1e-6 * max(1.0, np.linalg.norm(model.gravity), np.abs(expected_vdot).max())
+    if mismatch > tolerance:
+        if op.hold == "dynamics":
+            raise ModelError(f"{model.name}: the operating point's accelerations are off by {mismatch:.3g} (m/s^2 or "
+                             f"rad/s^2) from the motion's (hold = dynamics, tolerance {tolerance:.3g}); check its rest lengths")
+        raise ModelError(f"{model.name}: its rest lengths do not hold the operating point at rest: its largest "
+                         f"generalised acceleration there is {mismatch:.3g} (m/s^2 or rad/s^2), above the {tolerance:.3g} a "
+                         f"linearisation at an equilibrium needs; settle it first: `tensdrake settle STRUCTURE --out "
+                         f"settled.yaml`, then use settled.yaml")
     Aq, Av = A[:nq], A[nq:]
     F = M @ Av                                   # generalised-force rows (nv x (nq + nv))
     FB = M @ B[nq:]

@@ -89,4 +89,7 @@ def test_a_baseline_whose_loop_injects_energy_is_said():
     r = fx.experiment(["thesis"], only=["baseline"], executor=SerialExecutor(), progress=False, duration=0.03,
                       fault_time=0.01, gain=1e12)
     assert r["faults"][0]["iff_energy_J"] < 0
-    assert any("baseline's vibration loop put" in w and "judged against an unstable loop" in w for w in r["warnings"])
+    # the monitor did not stop it: no claim of instability, the causes the scenario allows instead
+    w = next(w for w in r["warnings"] if "baseline's vibration loop put" in w)
+    assert ("judged against an unstable loop" in w) == (not r["faults"][0]["iff_stable"])
+    assert r["faults"][0]["iff_stable"] <= ("a gain outside its dissipative range" in w)

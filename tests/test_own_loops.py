@@ -57,6 +57,17 @@ def test_a_disturbance_outside_the_run_is_said(settled, tmp_path, capsys):
     assert "this run has no pulse" in capsys.readouterr().err
 
 
+def test_a_scenarios_own_pulse_is_reported_as_a_disturbance(settled, tmp_path, capsys):
+    """A pulse written in the scenario file (no disturbance name): the run says it has one ('none' before)."""
+    f = tmp_path / "own.yaml"
+    f.write_text(f"structure: {settled['prism4_plated']}\nbilateral: false\nduration: 0.05\n"
+                 "top_wrench: {pulse: {amplitude: 10.0, start: 0.01, duration: 0.01, direction: [1.0, 0.0, 0.0]}}\n")
+    assert main(["simulate", str(settled["prism4_plated"]), "--scenario", str(f), "--no-progress",
+                 "--out", str(tmp_path / "o")]) == 0
+    assert "(none, disturbance custom)" in capsys.readouterr().out
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())["disturbance"] == "custom"
+
+
 def test_a_structure_without_platforms_is_disturbed_at_a_named_body(settled, tmp_path, capsys):
     assert main(["simulate", str(settled["prism3"]), "--disturbance", "pulse", "--duration", "0.1", "--no-progress",
                  "--out", str(tmp_path / "x")]) == 2
@@ -112,6 +123,19 @@ def test_multi_gain_and_robustness_on_four_loops(settled, capsys):
     assert [r["case"] for r in d["robustness"]] == ["cable stiffness x0.8", "cable stiffness x1.2", "masses x0.8",
                                                     "masses x1.2"]
     assert all(r["stable_at_all_operating_points"] for r in d["robustness"])
+    assert main(base[:-1] + ["--robustness"]) == 0              # and said in the text (it was not)
+    text = capsys.readouterr().out
+    assert all(f"{r['case']}: stable, {r['hinf_closed_dB']:.2f} dB" in text for r in d["robustness"])
     # a heavier structure moves less under the same wrench: the closed-loop norm falls with the masses
     h = [r["hinf_closed_dB"] for r in d["robustness"]]
     assert h[3] < d["hinf_closed_dB"] < h[2]
+
+
+def test_tune_on_an_unsettled_structure_says_settle_it_first(capsys):
+    """The plated prism as written (not at its equilibrium): the held pose is refused in the words and with
+    the tolerance placement uses, and the way on is named ('hold = statics' and 'check its rest lengths'
+    for --hold model before)."""
+    assert main(["tune", str(PLATED), "--hold", "model", "--plant", "pa2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "its rest lengths do not hold the operating point at rest" in err[0]
+    assert "above the 9.81e-06" in err[0] and "settle it first: `tensdrake settle" in err[0]

@@ -51,6 +51,11 @@ def test_the_plated_prism_tracks_its_own_pose_path_with_iff_under_its_pulse(sett
     assert d["stroke_saturations"] == 0
     # the verdicts are the run's own: a loop that put energy in is said, one that took it out is not
     assert ("injected" in err) == (d["iff_energy_J"] < 0)
+    # the same gain at rest takes energy out (test_own_loops); here the loop also answers the motion's tension
+    # swing, below the force high-pass's corner: said as such, with the strokes' stored share, and no
+    # instability claimed
+    assert d["iff_energy_J"] < 0 and "while the CTC moved the structure" in err and "below the force sensor's high-pass" in err
+    assert d["iff_energy_stored_J"] < 0 and "start tensions' work on the strokes' net change" in err
 
 
 def test_the_prism_tracks_its_own_joint_motion_with_iff_under_a_pulse_on_a_strut(settled, capsys):

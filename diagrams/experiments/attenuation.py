@@ -366,7 +366,11 @@ def result_warnings(table: dict, energy: list[float], closed: list[dict], preset
         out.append(f"negative attenuation: the closed loop deviates more than the open loop in {', '.join(worse)}")
     injected = [f"seed {k}: {-e:.3g} J" for k, e in enumerate(energy) if e < 0]
     if injected:
-        out.append(f"the IFF loops put energy into the structure ({', '.join(injected)}): not a damper at this gain")
+        from tensdrake.diagrams.scenario import load_scenario
+
+        from .run import injection_cause
+        out.append(f"the IFF loops put energy into the structure ({', '.join(injected)}): not a damper in these runs "
+                   f"({injection_cause(load_scenario(preset))})")
     slack = sorted({k for c in closed for k in c["summary"].get("slack_cables") or []})
     if slack:
         out.append(f"tension-only cables {', '.join(map(str, slack))} went slack in the closed-loop runs")

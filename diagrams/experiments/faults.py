@@ -315,12 +315,18 @@ def experiment(presets=PRESETS, duration: float | None = DURATION, fault_time: f
                 "iff_stable": "the monitor's verdict: no energy growth (10 x the reference peak, 1 J floor), no "
                               "non-finite state (not a linearisation)",
                 "kept": "kept pose, no cable left slack, calm, and stable"}
+    from tensdrake.diagrams.scenario import load_scenario
+
+    from .run import injection_cause
+    files = dict(zip(labels, presets))
     warnings = []
     for p in labels:
         b = base.get(p)
         if b is not None and b.get("iff_energy_J") is not None and b["iff_energy_J"] < 0:
-            warnings.append(f"{p}: the baseline's vibration loop put {-b['iff_energy_J']:.3g} J into the structure "
-                            f"(a gain outside its dissipative range): every fault is judged against an unstable loop")
+            against = ("an unstable loop (the monitor stopped it)" if not b.get("iff_stable", True) else
+                       f"a loop that is no damper in this run ({injection_cause(load_scenario(files[p]))})")
+            warnings.append(f"{p}: the baseline's vibration loop put {-b['iff_energy_J']:.3g} J into the structure: "
+                            f"every fault is judged against {against}")
         idle = [r["fault"] for r in records if r["preset"] == p and r["no_effect"]]
         if idle:
             end, start = durations[p], starts[p]

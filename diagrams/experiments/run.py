@@ -47,7 +47,7 @@ from tensdrake.model import ModelError
 from tensdrake.systems.disturbances import BASE_NAMES
 from tensdrake.systems.monitor import Trip
 
-from ..scenario import Scenario, disturbance_timing, loop_law_name, save_scenario
+from ..scenario import Scenario, disturbance_name, disturbance_timing, loop_law_name, save_scenario
 from ..station import Station
 from .monitor import add_monitor
 
@@ -338,7 +338,7 @@ def tracking_errors(q, q_ref, q_names: list[str], joint: str) -> dict:
 def summarise(station: Station, t: np.ndarray, series: dict) -> dict:
     from tensdrake.systems.actuators.piezo import saturated_samples
     s = station.scenario
-    out = {"structure": station.model.name, "controller": s.controller, "disturbance": s.disturbance,
+    out = {"structure": station.model.name, "controller": s.controller, "disturbance": disturbance_name(s),
            "bilateral": station.bilateral, "rest_lengths_source": station.rest_lengths_source,
            "notes": list(station.notes), "max_tracking_error_m": None, "max_tracking_error_deg": None,
            "tracking_error": None, "stroke_saturations": 0, "stroke_saturations_per_cable": {},
@@ -356,6 +356,11 @@ def summarise(station: Station, t: np.ndarray, series: dict) -> dict:
         out["stroke_saturations_per_cable"] = {str(k): int(c) for k, c in zip(station.loop_cables, sat)}
     if "power" in series and len(t) > 1:
         out["iff_energy_J"] = float(np.trapezoid(series["power"].sum(axis=1), t))
+        if "strokes" in series and len(series["strokes"]):
+            # the part of it that is the start tensions' work on the strokes' net change: elastic energy
+            # the strokes stored or released, not damping
+            loop = series["tensions"][0, np.array(station.loop_cables) - 1]
+            out["iff_energy_stored_J"] = float(np.sum(loop * (series["strokes"][-1] - series["strokes"][0])))
     if station.ctc is not None and "ctc_status" in series and len(series["ctc_status"]):
         misses, residual = series["ctc_status"][-1]
         out["ctc"] = {"cables": station.ctc_cables, "sample_period_s": s.ctc.sample_period,
@@ -368,6 +373,21 @@ def summarise(station: Station, t: np.ndarray, series: dict) -> dict:
     return out
 
 
+def injection_cause(scenario: Scenario) -> str:
+    """Why a vibration loop may have put energy in, as far as the scenario tells: with the CTC moving the
+    structure, the loop also answers the tension swing of the motion, and below the force sensor's high-pass
+    corner the high-passed law is no damper (the same loop at rest may well dissipate); otherwise a gain
+    outside the law's dissipative range."""
+    gain = "a gain outside its dissipative range (`tensdrake tune` finds a stable one)"
+    if not scenario.controller.startswith("ctc"):
+        return gain
+    hp = scenario.sensor.highpass_hz
+    below = (f", below the force sensor's high-pass corner ({hp:g} Hz), where the high-passed law is no damper"
+             if hp > 0 and 1.0 / scenario.motion.period < hp else "")
+    return (f"while the CTC moved the structure the loop also answered the loop cables' tension swing along the "
+            f"motion (period {scenario.motion.period:g} s){below}; or {gain}")
+
+
 def result_warnings(summary: dict, scenario: Scenario) -> list[str]:
     """What in a run's summary contradicts what the run is for, one sentence each: a vibration loop that
     put energy into the structure, tension-only cables that went slack, strokes at the piezo's limit."""
@@ -375,9 +395,11 @@ def result_warnings(summary: dict, scenario: Scenario) -> list[str]:
     energy = summary.get("iff_energy_J")
     if energy is not None and energy < 0:
         gains = ", ".join(f"{g:g}" for g in scenario.loop.gains)
+        stored = summary.get("iff_energy_stored_J")
+        part = (f"; {-stored:.3g} J of it is the start tensions' work on the strokes' net change (stored in the "
+                f"structure, not lost)" if stored is not None and stored < 0 else "")
         out.append(f"the {loop_law_name(scenario.controller).upper()} loop injected {-energy:.3g} J into the structure "
-                   f"(loop energy < 0) at gain {gains}: a gain outside its dissipative range (`tensdrake tune` "
-                   f"finds a stable one)")
+                   f"(loop energy < 0) at gain {gains}{part}: {injection_cause(scenario)}")
     if summary.get("slack_cables"):
         k = summary["slack_cables"]
         out.append(f"tension-only cable{'s' if len(k) > 1 else ''} {', '.join(map(str, k))} went slack "

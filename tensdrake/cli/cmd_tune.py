@@ -199,6 +199,10 @@ def _text(d):
             ts = d["trajectory_stroke"]
             lines.append(f"  stroke along the motion: peak {ts['peak_um']:.3g} um at t = {ts['peak_time_s']:.3f} s "
                          f"(limit {ts['limit_um']:g} um; tensions: {ts['source']})")
+        if d.get("robustness"):
+            lines.append("  the tuned gains on the perturbed structure: " + "; ".join(
+                f"{r['case']}: {'stable' if r['stable_at_all_operating_points'] else 'UNSTABLE'}, "
+                f"{r['hinf_closed_dB']:.2f} dB" for r in d["robustness"]))
         if d.get("margins"):
             m = d["margins"]
             lines.append(f"  margins (worst loop, worst OP): gain {_margin(m['gain_margin_dB'], 'dB')}, phase "
