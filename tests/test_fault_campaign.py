@@ -93,3 +93,13 @@ def test_a_baseline_whose_loop_injects_energy_is_said():
     w = next(w for w in r["warnings"] if "baseline's vibration loop put" in w)
     assert ("judged against an unstable loop" in w) == (not r["faults"][0]["iff_stable"])
     assert r["faults"][0]["iff_stable"] <= ("a gain outside its dissipative range" in w)
+
+
+def test_the_heading_names_the_loop_cable_per_preset_only_when_there_are_several():
+    from tensdrake.cli.experiment_faults import _text
+    s = {"presets": ["thesis"], "loop_cable": {"thesis": 7}, "duration_s": {"thesis": 1.5}, "fault_time_s": 0.1,
+         "pose_limit_m": 0.02, "pose_limit_deg": 10}
+    assert "device faults on loop cable 7;" in _text({"settings": s, "faults": [], "files": {}})
+    s = dict(s, presets=["thesis", "physical"], loop_cable={"thesis": 7, "physical": 8},
+             duration_s={"thesis": 1.5, "physical": 1.5})
+    assert "device faults on loop cable 7 (thesis), 8 (physical);" in _text({"settings": s, "faults": [], "files": {}})

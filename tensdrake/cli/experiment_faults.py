@@ -89,7 +89,8 @@ def _text(d) -> str:
     kept = {p: sum(r["kept"] for r in d["faults"] if r["preset"] == p) for p in s["presets"]}
     runs = {p: sum(r["preset"] == p for r in d["faults"]) for p in s["presets"]}
     from tensdrake.diagrams.experiments.faults import table
-    loops = ", ".join(f"{p} {c}" for p, c in s["loop_cable"].items() if c is not None)
+    cables = {p: c for p, c in s["loop_cable"].items() if c is not None}
+    loops = ", ".join(f"{c} ({p})" if len(s["presets"]) > 1 else str(c) for p, c in cables.items())
     lengths = sorted(set(s["duration_s"].values()))
     per_run = (f"{lengths[0]:g} s" if len(lengths) == 1 else
                ", ".join(f"{p} {d:g} s" for p, d in s["duration_s"].items()))
