@@ -269,6 +269,9 @@ def run_study(model: Tensegrity, study: TuningStudy) -> dict:
     if variants is not None:
         data["robustness"] = robustness(variants, law, result)
     data.update({"structure": model.name, "plant": study.plant, **plant_info, "wall_s": time.perf_counter() - start})
+    # the loop cables' own piezo stacks: the range the RMS stroke is read against
+    stacks = [c.piezo for c in model.cables if c.name in set(problem.cables) and c.piezo is not None]
+    data["piezo_half_range_um"] = 1e6 * min(min(-p.stroke_min, p.stroke_max) for p in stacks) if stacks else None
     if study.plot:
         data["plots"] = tuning_plots.plots(problem, law, result, study.plant, study.plot, thesis)
     return data

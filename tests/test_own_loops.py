@@ -139,3 +139,18 @@ def test_tune_on_an_unsettled_structure_says_settle_it_first(capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "its rest lengths do not hold the operating point at rest" in err[0]
     assert "above the 9.81e-06" in err[0] and "settle it first: `tensdrake settle" in err[0]
+
+
+def test_the_rms_stroke_is_read_against_the_structures_own_piezo_range(settled, tmp_path, capsys):
+    """Stacks of +-30 um on the plated prism: the RMS stroke is set beside their range (the thesis's +-60 um
+    was printed for every structure)."""
+    from dataclasses import replace
+
+    from tensdrake.io import save_yaml
+    model = catalog.load(str(settled["prism4_plated"]))
+    short = tuple(replace(c, piezo=replace(c.piezo, stroke_min=-30e-6, stroke_max=30e-6)) if c.piezo else c
+                  for c in model.cables)
+    f = tmp_path / "short.yaml"
+    save_yaml(replace(model, cables=short), f)
+    assert main(["tune", str(f), "--hold", "model", "--plant", "pa2"]) == 0
+    assert "the piezo's range is +-30 um" in capsys.readouterr().out

@@ -192,9 +192,10 @@ def _text(d):
                                                 f"1/s (doubling {r['doubling_time_s']:.3g} s)")
             lines.append(f"    t = {r['time_s']:5.3f} s: {r['hinf_closed_dB']:7.2f} dB at {r['peak_Hz']:8.1f} Hz{extra}")
         if d.get("rms_stroke_um") is not None:
+            piezo = d.get("piezo_half_range_um")
             lines.append(f"  RMS stroke under {'the scenario' if d.get('noise') else 'Table 19'}'s noise: "
-                         f"{d['rms_stroke_um']:.3g} um (largest loop and operating point; "
-                         f"the piezo's range is +-60 um)")
+                         f"{d['rms_stroke_um']:.3g} um (largest loop and operating point"
+                         + (f"; the piezo's range is +-{piezo:.3g} um)" if piezo else ")"))
         if d.get("trajectory_stroke") and d["trajectory_stroke"]["peak_um"] is not None:
             ts = d["trajectory_stroke"]
             lines.append(f"  stroke along the motion: peak {ts['peak_um']:.3g} um at t = {ts['peak_time_s']:.3f} s "
