@@ -154,3 +154,17 @@ def test_the_rms_stroke_is_read_against_the_structures_own_piezo_range(settled, 
     save_yaml(replace(model, cables=short), f)
     assert main(["tune", str(f), "--hold", "model", "--plant", "pa2"]) == 0
     assert "the piezo's range is +-30 um" in capsys.readouterr().out
+
+
+def test_compare_on_four_loops_has_no_thesis_columns(settled, capsys):
+    """Every law side by side on the plated prism's four loops (it compared with the thesis's six gains and
+    crashed), and no thesis figures beside a structure that is not the thesis's."""
+    base = ["tune", str(settled["prism4_plated"]), "--hold", "model", "--plant", "pa2"]
+    assert main(base + ["--compare", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    laws = {(r["law"], r["search"]): r for r in d["laws"]}
+    assert len(laws[("multi", "nelder-mead")]["gains"]) == 4 and len(laws[("central", "lq")]["gains"]) == 16
+    assert all(r["stable_at_all_operating_points"] for r in d["laws"] if r["feasible"])
+    assert not d.get("thesis_attenuation_dB")
+    assert main(base) == 0
+    assert "thesis" not in capsys.readouterr().out.lower()
