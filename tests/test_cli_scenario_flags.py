@@ -160,3 +160,17 @@ def test_a_scenario_of_another_structure_is_refused_everywhere(tmp_path, capsys,
     assert main([*argv, "--scenario", str(f)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "runs structure 'manipulator-prestressed', not 'manipulator'" in err[0], err
+
+
+def test_a_run_that_ends_before_the_motion_says_so_and_claims_no_motion(tmp_path, capsys):
+    assert main(["simulate", "manipulator", "--preset", "thesis", "--duration", "0.3", "--no-progress",
+                 "--out", str(tmp_path / "r")]) == 0
+    err = capsys.readouterr().err
+    d = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert any(w.startswith("the run ends at 0.3 s, before the motion starts (0.5 s)") for w in d["warnings"])
+    assert "while the CTC moved" not in err
+    # a loop's energy balance at rest is not blamed on a motion the run never had
+    from tensdrake.diagrams.experiments.run import injection_cause
+    from tensdrake.diagrams.scenario import Scenario
+    assert "settling from the start state" in injection_cause(Scenario(controller="ctc+iff", duration=0.3))
+    assert "while the CTC moved" in injection_cause(Scenario(controller="ctc+iff", duration=0.6))

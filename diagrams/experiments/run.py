@@ -379,19 +379,31 @@ def injection_cause(scenario: Scenario) -> str:
     corner the high-passed law is no damper (the same loop at rest may well dissipate); otherwise a gain
     outside the law's dissipative range."""
     gain = "a gain outside its dissipative range (`tensdrake tune` finds a stable one)"
-    if not scenario.controller.startswith("ctc"):
-        return gain
     hp = scenario.sensor.highpass_hz
+    if not moves(scenario):
+        # at rest the loop sees only slow tension changes (the settling from the start state)
+        return (f"the loop answered a slow tension change (the settling from the start state) below the force "
+                f"sensor's high-pass corner ({hp:g} Hz), where the high-passed law is no damper; or {gain}"
+                if hp > 0 else gain)
     below = (f", below the force sensor's high-pass corner ({hp:g} Hz), where the high-passed law is no damper"
              if hp > 0 and 1.0 / scenario.motion.period < hp else "")
     return (f"while the CTC moved the structure the loop also answered the loop cables' tension swing along the "
             f"motion (period {scenario.motion.period:g} s){below}; or {gain}")
 
 
+def moves(scenario: Scenario) -> bool:
+    """Whether the run moves the structure along its motion: a CTC, and a run that lasts past the motion's
+    start."""
+    return scenario.controller.startswith("ctc") and scenario.duration > scenario.motion.start
+
+
 def result_warnings(summary: dict, scenario: Scenario) -> list[str]:
     """What in a run's summary contradicts what the run is for, one sentence each: a vibration loop that
     put energy into the structure, tension-only cables that went slack, strokes at the piezo's limit."""
     out = disturbance_timing(scenario)
+    if scenario.controller.startswith("ctc") and not moves(scenario):
+        out.append(f"the run ends at {scenario.duration:g} s, before the motion starts ({scenario.motion.start:g} s): "
+                   f"the CTC held the start pose, nothing was tracked along the motion")
     energy = summary.get("iff_energy_J")
     if energy is not None and energy < 0:
         gains = ", ".join(f"{g:g}" for g in scenario.loop.gains)
