@@ -80,6 +80,22 @@ def test_cli_settle_then_statics_holds_the_settled_pose(tmp_path, capsys):
     assert again["held"] and again["settled_displacement_m"] == pytest.approx(d["displacement_m"], rel=1e-9)
 
 
+def test_modes_of_the_settled_prism_agree_with_the_nodal_fem(tmp_path, capsys):
+    """The settled prism's modes by Drake's linearisation (rigid struts on ball joints) and by the nodal FEM
+    (a second formulation: elastic bars, consistent masses): the cable modes agree within 0.1 % (strut
+    spin and axial stiffness are what differ); the prestress-held mechanism mode is the multibody's lowest,
+    lower in it because its struts' compression softens it (the FEM, as the thesis's, leaves that out)."""
+    out = tmp_path / "settled.yaml"
+    assert main(["settle", str(PRISM3), "--out", str(out)]) == 0
+    capsys.readouterr()
+    f = {}
+    for model in ("multibody", "fem"):
+        assert main(["modes", str(out), "--model", model, "--json"]) == 0
+        f[model] = json.loads(capsys.readouterr().out)["frequencies_Hz"]
+    assert len(f["multibody"]) == 6 and f["multibody"][1:6] == pytest.approx(f["fem"][1:6], rel=1e-3)
+    assert 5.0 < f["multibody"][0] < f["fem"][0] < f["fem"][1] / 10
+
+
 def test_statics_explains_why_a_prestress_held_prism_is_not_feasible_and_flags_ground_cables(capsys):
     assert main(["statics", str(PRISM3), "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
