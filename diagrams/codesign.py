@@ -2,7 +2,7 @@
 
 A design's structure is the base model at a prestress level (every cable's home tension the least that
 holds home with every cable >= the floor, inverse statics; rest lengths follow) with its piezo stacks
-moved to the loop cables, home tensions kept (``placement_data.with_piezo_cables``). Its linear data:
+moved to the loop cables, home tensions kept (``tensdrake.transforms.with_piezo_cables``). Its linear data:
 
 * operating points at ``times`` of the ch. 8 motion (default t0, T/4, T/2; the second half of the cycle
   repeats these poses): the pose at rest held by the least tensions >= the floor (inverse statics, what
@@ -26,8 +26,8 @@ from tensdrake.codesign import DesignData, OperatingPlant, Pulse
 from tensdrake.control.lti import LoopPlant
 from tensdrake.io import dump_yaml
 from tensdrake.model import ModelError, Tensegrity
+from tensdrake.transforms import with_piezo_cables
 
-from .placement_data import with_piezo_cables
 
 DESIGN_TIMES = (0.5, 0.75, 1.0)        # s: t0, T/4, T/2 of the ch. 8 motion
 MOTION_STEP = 0.002                    # s: the nominal tensions' sample period

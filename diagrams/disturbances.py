@@ -42,7 +42,8 @@ from tensdrake.systems.platform_io import BodyWrench
 from tensdrake.model import JOINT_DOF
 from tensdrake.model import ModelError, Tensegrity
 
-from .linearization import movable_base
+from tensdrake.transforms import movable_base
+
 from .plant import ModelPlant, build_plant
 
 

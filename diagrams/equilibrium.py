@@ -191,14 +191,15 @@ class HomeRestLengths:
     note: str = ""
 
 
-def home_rest_lengths(model: Tensegrity, bilateral: bool = False) -> HomeRestLengths:
+def home_rest_lengths(model: Tensegrity, bilateral: bool = False, kinematics: Kinematics | None = None) -> HomeRestLengths:
     """Rest lengths and cable option for a passive run or a linearisation at the model configuration.
 
     A model with rest lengths uses them. One without (the chapter-8 manipulator: its rest lengths are
     commanded) is held at its model configuration (home) by the rest lengths of inverse statics:
     tension-only if that holds the pose (and ``bilateral`` is False), else bilateral cables as in the
     thesis (at the manipulator's home the gravity-balancing tensions are unique and some compressive,
-    so tension-only cables cannot hold it). ``note`` says which, for the summaries.
+    so tension-only cables cannot hold it). ``note`` says which, for the summaries. ``kinematics``: the
+    model's, when the caller has built it already.
     """
     missing = [c.name for c in model.cables if c.rest_length is None]
     if not missing:
@@ -209,13 +210,13 @@ def home_rest_lengths(model: Tensegrity, bilateral: bool = False) -> HomeRestLen
     why = ""
     if not bilateral:
         try:
-            L0, _ = rest_lengths_for_pose(model, bilateral=False)
+            L0, _ = rest_lengths_for_pose(kinematics or model, bilateral=False)
             return HomeRestLengths(np.asarray(L0, float), False, source,
                                    f"{lacks}: the model configuration is held by tension-only rest lengths "
                                    f"from inverse statics")
         except ModelError:
             why = "; tension-only cables cannot hold it"
-    L0, res = rest_lengths_for_pose(model, bilateral=True)
+    L0, res = rest_lengths_for_pose(kinematics or model, bilateral=True)
     pushing = res.compressive_cables
     note = (f"{lacks}: the model configuration (home) is held by rest lengths from inverse statics with "
             f"bilateral cables" + (f" (cables {', '.join(map(str, pushing))} push)" if pushing else "") + why)

@@ -18,7 +18,7 @@ c s / (s + c), c = 1e4 rad/s ("linderiv"), since the cable damping acts on dL/dt
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder, InputPortIndex, OutputPortIndex
@@ -27,19 +27,9 @@ from pydrake.systems.primitives import (ConstantVectorSource, FirstOrderTaylorAp
 from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer
 
 # the base filter's tau (1 ms) and the stroke-rate derivative's c (1e4 rad/s) are defined once, there
-from tensdrake.control.filters import BASE_FILTER_TAU, STROKE_RATE_C as STROKE_RATE_FILTER_C
-from tensdrake.model import WORLD, ModelError, Tensegrity
-from tensdrake.systems.disturbances import BASE_NAMES, WRENCH_NAMES  # the thesis's w1, w2 (one list each)
-
-
-def movable_base(model: Tensegrity) -> tuple[Tensegrity, list[str]]:
-    """A copy where every body welded to the world hangs on a free joint instead (for base excitation).
-
-    Returns the model and the names of the freed joints. A model with no such weld is returned as is.
-    """
-    freed = [j.name for j in model.joints if j.kind == "weld" and j.parent == WORLD]
-    joints = tuple(replace(j, kind="free", node=None) if j.name in freed else j for j in model.joints)
-    return replace(model, joints=joints), freed
+from tensdrake.control.filters import BASE_FILTER_TAU, STROKE_RATE_C as STROKE_RATE_FILTER_C  # noqa: F401
+from tensdrake.model import ModelError, Tensegrity
+from tensdrake.systems.disturbances import BASE_NAMES, WRENCH_NAMES  # noqa: F401  (the thesis's w1, w2)
 
 
 @dataclass

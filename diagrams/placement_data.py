@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from tensdrake.model import ModelError, Tensegrity
+from tensdrake.transforms import with_piezo_cables
 
 # The largest generalised acceleration at rest (m/s^2 or rad/s^2) of an operating point: a settled structure
 # (`tensdrake settle`, relative force residual 1e-9) is at ~2e-9; a hand-written one at 1e-4 .. 10.
@@ -166,42 +167,6 @@ def multibody_placement_data(model: Tensegrity, ops: int | None = None, bilatera
              "cable_law": "bilateral" if bilateral else "tension-only", "home_acceleration_residual": residual,
              "stiffness_skew_rel": skew, "slack_cables": [], "pushing_cables": pushing}
     return data, notes
-
-
-def with_piezo_cables(model: Tensegrity, numbers) -> Tensegrity:
-    """``model`` with its piezo stacks moved to the cables ``numbers`` (1-based): the cables that lose a
-    stack become spool cables. A prestressed model (every cable gives ``prestress`` and ``rest_length``)
-    keeps every home tension: each new rest length is eq. 9.30 (``cable_law.rest_length_for_tension``)
-    at the home length with the cable's (new) stack. A model without rest lengths (held by inverse
-    statics, such as the thesis's manipulator) only moves the stacks. The piezo stacks must all be
-    alike (the one stack that is moved)."""
-    from dataclasses import replace
-
-    from tensdrake.cable_law import rest_length_for_tension
-    from tensdrake.kinematics import Kinematics
-
-    n = len(model.cables)
-    chosen = sorted({int(k) for k in numbers})
-    if not chosen or any(not 1 <= k <= n for k in chosen):
-        raise ModelError(f"{model.name}: piezo cables must be cable numbers in 1..{n} (got {list(numbers)})")
-    stacks = {c.piezo for c in model.cables if c.actuation == "piezo"}
-    if len(stacks) != 1:
-        raise ModelError(f"{model.name}: moving the piezo stacks needs one kind of stack (found {len(stacks)})")
-    stack = stacks.pop()
-    held_by_statics = all(c.rest_length is None for c in model.cables)
-    missing = [c.name for c in model.cables if c.prestress is None or c.rest_length is None]
-    if missing and not held_by_statics:
-        raise ModelError(f"{model.name}: cables {missing} have no home tension (prestress): cannot keep it")
-    L = Kinematics(model).cable_lengths(Kinematics(model).q0)
-    cables = []
-    for i, c in enumerate(model.cables):
-        piezo = stack if i + 1 in chosen else None
-        actuation = "piezo" if piezo else ("spool" if c.actuation == "piezo" else c.actuation)
-        la, ca = (piezo.rest_length, 1.0 / piezo.stiffness) if piezo else (0.0, 0.0)
-        L0 = None if held_by_statics else float(rest_length_for_tension(c.prestress, L[i], c.specific_stiffness,
-                                                                         la, ca))
-        cables.append(replace(c, actuation=actuation, piezo=piezo, rest_length=L0))
-    return replace(model, cables=tuple(cables))
 
 
 def self_consistent_placement(model: Tensegrity, place, max_rounds: int = 8, ops: int | None = None,

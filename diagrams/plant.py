@@ -149,7 +149,7 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
                 visuals: bool = True, discrete_contact_approximation: str | None = None,
                 sampled_output_ports: bool | None = None, loop_stiffness: float | None = None,
                 driven_joints: dict[str, object] | None = None,
-                plant_config: MultibodyPlantConfig | None = None) -> ModelPlant:
+                plant_config: MultibodyPlantConfig | None = None, kinematics: Kinematics | None = None) -> ModelPlant:
     """Add a MultibodyPlant (+ SceneGraph) of ``model`` to ``builder`` and finalise it.
 
     ``time_step`` 0 gives a continuous plant (modal analysis, linearisation); > 0 a discrete one.
@@ -164,7 +164,8 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
     these joint dampings in that order (N s/m, N m s/rad; the discrete plant treats joint damping
     implicitly), so that a caller can prescribe their motion (``tensdrake.diagrams.disturbances.driven_base_plant``).
     ``plant_config``: Drake's ``MultibodyPlantConfig``, every key of it applied (``ApplyMultibodyPlantConfig``;
-    its ``time_step`` must be ``time_step``); it replaces the two settings above.
+    its ``time_step`` must be ``time_step``); it replaces the two settings above. ``kinematics``: the
+    model's :class:`~tensdrake.kinematics.Kinematics`, when the caller has built it already.
     """
     driven_joints = dict(driven_joints or {})
     if not (time_step >= 0.0 and math.isfinite(time_step)):
@@ -181,7 +182,7 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
         sampled_output_ports = None      # the config's own
     elif approximation is not None and time_step > 0:
         plant.set_discrete_contact_approximation(approximation)
-    kin = Kinematics(model)
+    kin = Kinematics(model) if kinematics is None else kinematics
     names = kin.body_names
 
     bodies = {}

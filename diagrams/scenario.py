@@ -27,9 +27,9 @@ from tensdrake.systems.actuators.piezo import PiezoConfig
 from tensdrake.systems.controllers.computed_torque import ControllerSettingError, CtcGains
 from tensdrake.systems.faults import Faults
 from tensdrake.systems.monitor import MonitorConfig
+from tensdrake.transforms import with_piezo_cables
 from tensdrake.systems.sensors.force import ForceSensorConfig
 
-from .placement_data import with_piezo_cables
 
 DISTURBANCES = ("none", "noise", "noise-top", "pulse", "base", "custom")
 
@@ -196,7 +196,7 @@ class Scenario:
                                        # another body's pose and velocity are logged as body.pose, body.velocity
     base_motion: dist.BaseMotion = field(default_factory=dist.BaseMotion)   # moving base if a part is given
     piezo_cables: list[int] = field(default_factory=list)      # [] = the model's piezo stacks, else moved to
-                                       # these cables, home tensions kept (tensdrake.diagrams.placement_data.with_piezo_cables)
+                                       # these cables, home tensions kept (tensdrake.transforms.with_piezo_cables)
     rest_lengths: list[float] = field(default_factory=list)     # [] = the model's, else inverse statics
     initial_q: list[float] = field(default_factory=list)        # [] = the model configuration (model order)
     initial_v: list[float] = field(default_factory=list)        # [] = at rest

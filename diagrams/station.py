@@ -113,14 +113,16 @@ def top_platform(model: Tensegrity) -> tuple[str | None, str | None]:
     return None, None
 
 
-def operating_rest_lengths(model: Tensegrity, scenario: Scenario) -> tuple[np.ndarray, bool, str, str]:
-    """(rest lengths, bilateral, source, note): given, the model's, or inverse statics at the model pose."""
+def operating_rest_lengths(model: Tensegrity, scenario: Scenario,
+                           kinematics: Kinematics | None = None) -> tuple[np.ndarray, bool, str, str]:
+    """(rest lengths, bilateral, source, note): given, the model's, or inverse statics at the model pose
+    (``kinematics``: the model's, when built already)."""
     if scenario.rest_lengths:
         rl = np.asarray(scenario.rest_lengths, float)
         if rl.shape != (len(model.cables),):
             raise ScenarioError(f"rest_lengths: {rl.size} values for {len(model.cables)} cables")
         return rl, scenario.bilateral, "given", ""
-    op = home_rest_lengths(model, scenario.bilateral)
+    op = home_rest_lengths(model, scenario.bilateral, kinematics)
     rl = op.rest_lengths if op.rest_lengths is not None else [c.rest_length for c in model.cables]
     return np.asarray(rl, float), op.bilateral, op.source, op.note
 
@@ -195,7 +197,8 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
         check_faults(s.faults, n, list(s.loop.cables) if loop_law_name(s.controller) else [], dt)
     except ControllerSettingError as e:
         raise ScenarioError(str(e)) from None
-    rl, bilateral, source, note = operating_rest_lengths(model, s)
+    kin = Kinematics(model)      # once per station: the rest lengths, the plant and the ghost share it
+    rl, bilateral, source, note = operating_rest_lengths(model, s, kin)
     notes = [note] if note else []
     notes += [f"fault: {line}" for line in s.faults.describe()]
     builder = DiagramBuilder()
@@ -211,7 +214,7 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
         notes.append(f"the base moved as prescribed by a stiff velocity servo (tuned {_hertz(s.base_motion.drive_frequency)}, "
                      f"far above the structure's modes: tensdrake.diagrams.disturbances)")
     else:
-        mp = build_plant(builder, model, dt, **options)
+        mp = build_plant(builder, model, dt, kinematics=kin, **options)
     plant = mp.plant
     cables = add_cables(builder, mp, bilateral=bilateral, rest_lengths=rl, fast=fast)
     if s.faults.cable_snaps:
@@ -341,7 +344,7 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
         builder.Connect(plant.get_body_poses_output_port(), cviz.GetInputPort("body_poses"))
         builder.Connect(cables.GetOutputPort("tensions"), cviz.GetInputPort("tensions"))
         if station.reference is not None and top is not None:
-            ghost = builder.AddSystem(ReferenceGhost(meshcat, platform_shape(model.body(top)), Kinematics(model).q_names,
+            ghost = builder.AddSystem(ReferenceGhost(meshcat, platform_shape(model.body(top)), kin.q_names,
                                                      top_joint, publish_period=visual_publish_period))
             builder.Connect(station.reference.GetOutputPort("q_desired"), ghost.get_input_port())
 

@@ -28,9 +28,9 @@ from tensdrake.errors import TuningError
 from tensdrake.model import Tensegrity
 from tensdrake.systems.trajectory_source import ReferenceTrajectorySource
 from tensdrake.trajectory import held_pose_note
+from tensdrake.transforms import with_piezo_cables
 
 from .inverse_dynamics import InverseDynamics
-from .placement_data import with_piezo_cables
 from .plant_study import THESIS_TIMES, check_times, check_vibration_structure, read_plants
 from .scenario import load_scenario, preset_names
 from .simulation import structure_scenario

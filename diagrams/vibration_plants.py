@@ -28,9 +28,9 @@ import numpy as np
 import scipy.linalg
 
 from tensdrake.model import ModelError, Tensegrity
+from tensdrake.transforms import movable_base
 
-from .linearization import (BASE_FILTER_TAU, BASE_NAMES, STROKE_RATE_FILTER_C, WRENCH_NAMES, LinearizationDiagram,
-                            movable_base)
+from .linearization import BASE_FILTER_TAU, BASE_NAMES, STROKE_RATE_FILTER_C, WRENCH_NAMES, LinearizationDiagram
 
 VARIANTS = ("pa1", "pa2")
 

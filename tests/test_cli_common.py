@@ -83,7 +83,7 @@ def test_every_cable_list_flag_takes_a_range():
     from tensdrake import catalog
     from tensdrake.cli import cmd_experiment
     from tensdrake.cli.common import cable_numbers
-    from tensdrake.diagrams.placement_data import with_piezo_cables
+    from tensdrake.transforms import with_piezo_cables
     assert cmd_experiment._loop_cables("7-12", "thesis") == [7, 8, 9, 10, 11, 12]
     model = catalog.load("manipulator-prestressed")
     moved = with_piezo_cables(model, cable_numbers(model, "13-18", "--piezo-cables"))

@@ -6,7 +6,8 @@ import pytest
 
 from tensdrake import catalog
 from tensdrake.kinematics import Kinematics
-from tensdrake.diagrams.linearization import LinearizationDiagram, movable_base
+from tensdrake.diagrams.linearization import LinearizationDiagram
+from tensdrake.transforms import movable_base
 from tensdrake.diagrams.vibration_plants import (assemble, disturbance_channels, hinf, operating_point, vibration_plant)
 
 

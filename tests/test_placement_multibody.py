@@ -76,7 +76,7 @@ def test_exact_placement_equals_brute_force_over_all_six_cable_subsets(data, cri
 
 def test_piezo_moved_variant_keeps_every_home_tension(model):
     from tensdrake.diagrams.linearization import LinearizationDiagram
-    from tensdrake.diagrams.placement_data import with_piezo_cables
+    from tensdrake.transforms import with_piezo_cables
 
     moved = with_piezo_cables(model, [3, 4, 6, 9, 16, 18])
     assert [i + 1 for i, c in enumerate(moved.cables) if c.actuation == "piezo"] == [3, 4, 6, 9, 16, 18]
@@ -115,7 +115,8 @@ def test_iterated_placement_re_places_on_the_moved_structure(model, capsys):
     round k's choice, checked here by an independent placement on that structure. On this design the
     rounds do not settle: DEGC falls into a two-round cycle (README)."""
     import json
-    from tensdrake.diagrams.placement_data import multibody_modal_data, with_piezo_cables
+    from tensdrake.diagrams.placement_data import multibody_modal_data
+    from tensdrake.transforms import with_piezo_cables
     from tensdrake.cli import main
     assert main(["place", "manipulator-prestressed", "--criterion", "degc", "--n", "6", "--iterate", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
