@@ -48,8 +48,12 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from tensdrake import cable_law
 from tensdrake.model import Tensegrity
-from tensdrake.tree_kernels import (JOINT_KINDS, CableWorkspace, JointTree, cable_kernel, generic_cable_state,
-                                    set_commands)
+from tensdrake.tree_kernels import JOINT_KINDS, CableWorkspace, JointTree, cable_kernel, generic_cable_state, set_commands
+
+try:  # as in tree_kernels: the cables run (on the numpy kernels) without numba
+    import numba
+except ImportError:  # pragma: no cover
+    numba = None
 
 WORLD_BODY = 0  # BodyIndex of the world in every MultibodyPlant
 FAST_KERNELS = ("numba", "numpy") if cable_kernel is not None else ("numpy",)
@@ -344,7 +348,6 @@ def _compiled_overload(*args):
     two arrays); anything unexpected keeps the dispatcher."""
     cable_kernel(*args)
     try:
-        import numba
         return cable_kernel.overloads[tuple(numba.typeof(a) for a in args)].entry_point
     except Exception:  # noqa: BLE001 - an optimisation only: numba's internals may move
         return cable_kernel

@@ -76,10 +76,17 @@ equals the filter's rate at t_k. With the thesis's noise the filtered base moves
 0.25 mm is the raw noise before the filter.
 """
 
+import bisect
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from pydrake.math import BsplineBasis
+from pydrake.systems.framework import LeafSystem
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.trajectories import BsplineTrajectory, PiecewisePolynomial
+from scipy.linalg import expm
+from scipy.signal import lfilter, ss2tf
 
 from tensdrake.control.filters import BASE_FILTER_TAU, base_filter
 from tensdrake.errors import DisturbanceError
@@ -514,8 +521,6 @@ class BaseSamples:
 def base_motion_samples(config: BaseMotion, duration: float, period: float) -> BaseSamples:
     """The base filter's response to the sum of the parts, exact at t_k (zero-order-hold discretisation
     of ``tensdrake.control.filters.base_filter``, exact for the piecewise-constant input)."""
-    from scipy.linalg import expm
-    from scipy.signal import lfilter, ss2tf
     _check_type(config, BaseMotion, "base motion")
     validate(config, "base motion")
     breaks = step_grid(duration, period)
@@ -545,8 +550,6 @@ def _held(breaks: np.ndarray, values: np.ndarray):
     time (the same right-continuous segment search; its constant returned as stored; a test holds the two
     equal) in 8 bytes per value instead of a Polynomial object each (~300 B: 225 MB for the base command
     of a 10 s run at 1e-4 s, 2 MB here)."""
-    from pydrake.math import BsplineBasis
-    from pydrake.trajectories import BsplineTrajectory
     t = np.append(breaks, breaks[-1] + 1.0)
     y = np.vstack([values, np.zeros((1, values.shape[1]))])   # the last control point holds after the end
     return BsplineTrajectory(BsplineBasis(1, t), [row.reshape(-1, 1) for row in y])
@@ -554,7 +557,6 @@ def _held(breaks: np.ndarray, values: np.ndarray):
 
 def add_top_wrench(builder, config: TopWrench, duration: float, period: float) -> dict:
     """A TrajectorySource playing :func:`top_wrench_samples`; returns {TOP_WRENCH_PORT: its output}."""
-    from pydrake.systems.primitives import TrajectorySource
     breaks, w = top_wrench_samples(config, duration, period)
     src = builder.AddSystem(TrajectorySource(_held(breaks, w)))
     src.set_name(TOP_WRENCH_PORT)
@@ -570,7 +572,6 @@ def _hermite_knots(samples: BaseSamples) -> tuple[np.ndarray, np.ndarray, np.nda
 def base_trajectory(samples: BaseSamples):
     """The cubic Hermite through the exact (pose, rate) pairs at t_k (after the grid: settling to the
     last pose)."""
-    from pydrake.trajectories import PiecewisePolynomial
     return PiecewisePolynomial.CubicHermite(*_hermite_knots(samples))
 
 
@@ -583,10 +584,7 @@ def _base_state_source(samples: BaseSamples):
     (Drake's segment search: right-continuous, clamped to the ends) is built when it is asked for, the
     last one kept (a function of the segment only, so contexts may share it); read at the loggers'
     period, not per step (~25 us per evaluation), each port computing only what it gives."""
-    import bisect
 
-    from pydrake.systems.framework import LeafSystem
-    from pydrake.trajectories import PiecewisePolynomial
     t, pose, rate = _hermite_knots(samples)
     breaks = t.tolist()
     # knots as rows: a segment's (6, 2) slices are then column-major views, which Drake takes without copies
@@ -639,7 +637,6 @@ def add_base_motion(builder, config: BaseMotion, duration: float, period: float)
     (the Hermite of :func:`base_trajectory` and its derivative), BASE_POSE_PORT: pose (6),
     BASE_VELOCITY_PORT: velocity (6), BASE_COMMAND_PORT: :func:`base_command` held on each step (a
     TrajectorySource), for the driven base}."""
-    from pydrake.systems.primitives import TrajectorySource
     samples = base_motion_samples(config, duration, period)
     state = builder.AddSystem(_base_state_source(samples))
     state.set_name(BASE_STATE_PORT)

@@ -30,11 +30,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.common import RandomDistribution
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import RandomSource, TrajectoryAffineSystem, TrajectorySource
+from pydrake.systems.primitives import Multiplexer, RandomSource, TrajectoryAffineSystem, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from .actuators.piezo import HALF_RANGE, PiezoConfig
 from tensdrake.errors import ControllerSettingError
+
+from .actuators.piezo import HALF_RANGE, PiezoConfig
 
 SENSOR_MODES = ("stuck", "zero", "noisy")
 PIEZO_MODES = ("dead", "saturated")
@@ -233,7 +234,6 @@ def _channel_block(builder: DiagramBuilder, port, events: list[tuple[int, float,
     if noise is None:
         builder.Connect(port, sys_.get_input_port())
     else:
-        from pydrake.systems.primitives import Multiplexer
         mux = builder.AddSystem(Multiplexer([n, n]))
         mux.set_name(f"{name}_inputs")
         builder.Connect(port, mux.get_input_port(0))

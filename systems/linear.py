@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LinearSystem
+from pydrake.systems.primitives import LinearSystem, MatrixGain, Multiplexer, PassThrough
 
 
 @dataclass
@@ -83,7 +83,6 @@ def linear_block(ss: control.StateSpace, input_name: str, output_name: str, name
     else:
         # the state itself out of the LinearSystem (no feedthrough), then y = C x and y_dot = Cr x + Dr u:
         # only the rate port depends on the input directly
-        from pydrake.systems.primitives import MatrixGain, Multiplexer, PassThrough
         lin = b.AddSystem(LinearSystem(A, B, np.eye(nx), np.zeros((nx, nu)), time_period))
         lin.set_name(f"{name or ss.name}_lti")
         u = b.AddSystem(PassThrough(nu))

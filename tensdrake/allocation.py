@@ -24,10 +24,10 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.optimize import linprog
 
 from . import allocation_kernels as kernels
 from .allocation_kernels import RESIDUAL_RTOL, decompose_into, least_distance_tensions, tension_solve  # noqa: F401
-
 from .errors import ModelError
 
 # Singular values below RANK_RTOL x the largest count as zero (see tensdrake.statics for why 1e-9).
@@ -115,7 +115,6 @@ def max_min_tension(t_p: np.ndarray, N: np.ndarray, upper: float = np.inf, box: 
     """The LP max tau s.t. tau <= t = t_p + N a <= upper (and |a_i| <= box if given; either bound keeps
     a homogeneous problem bounded; ``top``: a cable held at t = upper): (t, tau) at the optimum, or
     None if the LP has no solution."""
-    from scipy.optimize import linprog
 
     nc, s = N.shape
     A_ub, b_ub = np.hstack([-N, np.ones((nc, 1))]), t_p          # tau - N a <= t_p
@@ -144,7 +143,6 @@ def best_min_tension(t_p: np.ndarray, N: np.ndarray) -> tuple[float, list[int]]:
     every cable that *any* optimal state lifts above tau*, so s_i = 0 names exactly the cables that
     no self-stress can raise: a property of the structure, not of the solver's path.
     """
-    from scipy.optimize import linprog
 
     box = 1e3 * max(float(np.linalg.norm(t_p)), 1.0)
     best = max_min_tension(t_p, N, box=box)

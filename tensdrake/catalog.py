@@ -19,6 +19,8 @@ from typing import Callable
 
 import numpy as np
 
+from . import generators, prestress as ps
+from .io import load_yaml
 from .model import Cable, Joint, ModelError, Node, Piezo, Platform, Strut, Tensegrity
 
 
@@ -291,7 +293,6 @@ def manipulator_prestressed(t_min: float = PRESTRESSED_T_MIN) -> Tensegrity:
     Returns:
         The structure, its rest lengths set to its home prestress.
     """
-    from . import prestress as ps
     base = manipulator()
     pose = ps.StagePose.from_vector(PRESTRESSED_POSE)
     moved = ps.model_at_pose(base, pose.q(base), name="manipulator-prestressed")
@@ -407,7 +408,6 @@ def entries() -> list[dict]:
         ``parameters`` (each ``name``, ``default``, ``meaning``), ``example``; a generated family also
         ``stages``.
     """
-    from . import generators
     out = []
     for name in BUILDERS:
         params = [{"name": k, "default": p.default, "meaning": PARAMETERS.get(name, {}).get(k, "")}
@@ -433,7 +433,6 @@ def names() -> list[str]:
 
 
 def _names_in_short() -> str:
-    from . import generators
     return ", ".join([*BUILDERS, *(f"{f}-{lo}..{hi}" for f, (lo, hi) in generators.FAMILY_STAGES.items())])
 
 
@@ -461,13 +460,11 @@ def load(name_or_path: str | os.PathLike) -> Tensegrity:
         return BUILDERS[name](**_parameters(name, params))
     m = FAMILY_PATTERN.match(key)
     if m:
-        from . import generators
         return generators.family(m["family"], int(m["n"]), **_family_parameters(m["family"], m["params"]))
     p = Path(key)
     if p.suffix.lower() in (".yaml", ".yml") or p.exists():
         if not p.exists():
             raise ModelError(f"{p}: no such file")
-        from .io import load_yaml
         return load_yaml(p)
     raise ModelError(f"unknown structure {key!r}: use one of {_names_in_short()} (see tensdrake list) "
                      f"or a YAML file path")

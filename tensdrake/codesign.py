@@ -31,12 +31,16 @@ tuned cost drops, so on the finite set of placements they stop (module functions
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.linalg
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.solvers import MathematicalProgram, NloptSolver, SolverOptions
+from scipy.optimize import minimize
 from threadpoolctl import threadpool_limits
 
 from .control.lti import FrequencyResponse, LoopPlant, _peak, db
@@ -645,7 +649,6 @@ def tune_loop(data: DesignData, limits: Limits = Limits(), objective: str = "tab
 
 def _tune_loop(data, limits, objective, per_loop, method, leak, soft, fixed, grid_points, polish, max_evaluations,
                start) -> LoopResult:
-    from scipy.optimize import minimize
     t0 = time.process_time()
     n = len(data.cables)
     if per_loop:
@@ -691,8 +694,6 @@ def _tune_loop(data, limits, objective, per_loop, method, leak, soft, fixed, gri
 def _cobyla(f: _Objective, x0, lo, hi, max_evaluations) -> np.ndarray:
     """NLopt COBYLA (derivative-free, takes constraints) on Drake's MathematicalProgram: the objective's
     cost subject to every hard margin >= 0 and the box."""
-    from pydrake.autodiffutils import AutoDiffXd
-    from pydrake.solvers import MathematicalProgram, NloptSolver, SolverOptions
 
     def values(v):
         return np.array([a.value() if isinstance(a, AutoDiffXd) else float(a) for a in v])
@@ -838,7 +839,6 @@ def swap_search(evaluate, start, pool, max_rounds: int = 6, evaluate_many=None) 
 def exhaustive_search(evaluate, pool, n: int) -> PlacementSearch:
     """Every placement of ``n`` cables of ``pool``, tuned: the optimum of the tuned rank over them (the
     check of the other searches on a small instance)."""
-    import itertools
     t0 = time.process_time()
     ev = _Memo(evaluate)
     best = None

@@ -18,8 +18,17 @@ import numba
 import numpy as np
 
 from .allocation_kernels import tension_solve
-from .tree_kernels import (BALL_RPY, PRISMATIC, QUATERNION_FLOATING, REVOLUTE, RPY_FLOATING, UNIVERSAL, cable_jacobian,
-                           cable_kernel, rest_lengths_for_moving_tension)
+from .tree_kernels import (
+    BALL_RPY,
+    PRISMATIC,
+    QUATERNION_FLOATING,
+    REVOLUTE,
+    RPY_FLOATING,
+    UNIVERSAL,
+    cable_jacobian,
+    cable_kernel,
+    rest_lengths_for_moving_tension,
+)
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
 SUPPORTED_JOINTS = ("weld", "revolute", "prismatic", "universal", "ball_rpy", "rpy_floating")

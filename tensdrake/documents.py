@@ -20,9 +20,12 @@ import dataclasses
 import re
 import types
 import typing
+import zipfile
 from pathlib import Path
 
+import numpy as np
 import yaml
+from pydrake.common.yaml import yaml_load_data
 
 from .errors import TensdrakeError
 
@@ -54,9 +57,7 @@ def read_npz(path, what: str, arrays: tuple[str, ...] = (), kind: str = "an .npz
     """The arrays of the npz archive ``path`` (numbers and text only, never pickled objects), every name in
     ``arrays`` among them. ``kind`` says what the file should be, e.g. "the timeseries.npz of `tensdrake
     simulate`"."""
-    import zipfile
 
-    import numpy as np
     p = Path(path)
     if p.is_dir():
         raise DocumentError(f"{what} {str(p)!r} is a folder, not {kind}")
@@ -80,7 +81,6 @@ def read_npz(path, what: str, arrays: tuple[str, ...] = (), kind: str = "an .npz
 def parse(text: str, where: str):
     """The YAML document as plain data, with Drake's ``_tag`` for ``!Variant`` tags. A document that does
     not parse (truncated, hand-edited) is one line naming the line and column."""
-    from pydrake.common.yaml import yaml_load_data
     try:
         return yaml_load_data(text)
     except yaml.YAMLError as e:

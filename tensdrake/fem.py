@@ -50,13 +50,15 @@ free length. ``node_masses`` adds lumped masses (kg) at nodes.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+
+import control
 import numpy as np
 import scipy.linalg
 
 from . import cable_law
 from .formfinding import nodal_equilibrium_matrix
 from .kinematics import plane_axes
-from .model import LENGTH_TOLERANCE, ModelError, Platform, Tensegrity, WORLD
+from .model import LENGTH_TOLERANCE, WORLD, ModelError, Platform, Tensegrity
 
 RIGID_STRUT_FACTOR = 1.0e4
 MASS_MODELS = ("consistent", "thesis")
@@ -733,7 +735,6 @@ def modal_state_space(fem: FEM, actuators=None, sensors=None, zeta=None, output_
     Raises:
         ModelError: an unknown scaling, or no actuator or no sensor.
     """
-    import control
 
     if output_scaling not in OUTPUT_SCALINGS:
         raise ModelError(f"output_scaling must be one of {OUTPUT_SCALINGS} (got {output_scaling!r})")
@@ -773,7 +774,6 @@ def iff_plant(fem: FEM, active, zeta=None, m: Modes | None = None):
     Returns:
         The ``control.StateSpace``, inputs ``delta_<element>`` (m), outputs the element names (N).
     """
-    import control
 
     sys = modal_state_space(fem, active, active, zeta=zeta, m=m)
     k = fem.gain[placement_vector(fem, active) > 0]

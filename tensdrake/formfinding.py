@@ -18,11 +18,14 @@ i.e. pi/2 + pi/p (150 deg for p = 3) along the struts, as in the S3 reference.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace as _replace
 
 import numpy as np
+from scipy.optimize import brentq, fsolve, linprog, minimize_scalar
 
+from .cable_law import cable_parameters, tension
 from .model import ModelError
+from .statics import fixed_nodes
 
 # scipy.optimize is imported where it is used: the FEM imports this module for its equilibrium matrix
 # and should not pay for the optimiser (~0.2 s).
@@ -185,7 +188,6 @@ def prism_equilibrium(p: int = 3) -> PrismEquilibrium:
     determinant). The twist and the radius ratio are then read
     off the mode-1 null vector (top amplitude / bottom amplitude).
     """
-    from scipy.optimize import brentq
 
     _check_p(p)
     elems, groups = prism_connectivity(p)
@@ -222,7 +224,6 @@ def prism_self_stress_twist(p: int = 3, radius: float = 1.0, height: float = 1.0
     """The twist (rad, along the verticals) at which the prism's pin-jointed equilibrium matrix gains a
     cyclically symmetric self-stress: found by minimising the smallest singular value of the
     equilibrium matrix with one column per element group (a second formulation of the prism twist)."""
-    from scipy.optimize import minimize_scalar
 
     elems, groups = prism_connectivity(p)
     G = np.zeros((len(groups), len(PRISM_GROUPS)))
@@ -283,7 +284,10 @@ def _tower_topology(n: int, p: int):
     elems, names, groups, stage = [], [], [], []
 
     def add(i, j, group, name, k):
-        elems.append((i, j)); groups.append(group); names.append(name); stage.append(k)
+        elems.append((i, j))
+        groups.append(group)
+        names.append(name)
+        stage.append(k)
 
     for k in range(n):
         B, T = 2 * k, 2 * k + 1
@@ -325,7 +329,6 @@ def prism_tower_form(stages: int, p: int = 3, radius: float = 1.0, stage_height:
             raise ModelError(f"tower {what} must be positive (got {v})")
     if not 0.0 <= overlap < stage_height:
         raise ModelError(f"tower overlap must lie in [0, stage height) (got {overlap})")
-    from scipy.optimize import fsolve, linprog
     n = stages
     elems, groups, names, stage = _tower_topology(n, p)
     families = list(dict.fromkeys(names))
@@ -414,8 +417,6 @@ def _element_densities(model, positions) -> dict:
     """Force densities from the structure as written: each cable's tension (its prestress, or what its rest
     length pulls there) over its length, each strut's force from the free nodes' equilibrium (least
     squares) over its length."""
-    from .cable_law import cable_parameters, tension
-    from .statics import fixed_nodes
     x = positions
     idx = model._node_index()
     if any(c.rest_length is None for c in model.cables):
@@ -450,8 +451,6 @@ def form_find(model, densities: dict | None = None, prestress: float | None = No
     this (N). The found structure carries the forces q x L as its cables' prestress (the rest lengths
     follow); gravity is not in it (a form-finding of the self-stress): `settle` adds gravity's sag.
     Pin-jointed: a structure with platforms is refused (their plates are rigid bodies, not bars)."""
-    from dataclasses import replace as _replace
-    from .statics import fixed_nodes
     if model.platforms:
         raise ModelError(f"{model.name}: form finding here is pin-jointed (struts and cables between nodes); this "
                          f"structure has platforms ({', '.join(p.name for p in model.platforms)}), rigid bodies the "

@@ -31,6 +31,7 @@ import numpy as np
 
 from .formfinding import TowerForm, prism_tower_form
 from .model import Cable, Joint, ModelError, Node, Piezo, Platform, Strut, Tensegrity
+from .statics import inverse_statics, rest_lengths_for_tensions
 
 STRUT_DIAMETER = 0.01      # m, as ch. 8
 DENSITY = 2700.0           # kg/m^3, as ch. 8
@@ -122,7 +123,6 @@ def _build(form: TowerForm, prestress: float, keep) -> tuple[list[Node], list[St
 
 
 def _finish(name, nodes, struts, cable_data, platforms, joints, gravity, description, piezo=None) -> Tensegrity:
-    from .statics import inverse_statics, rest_lengths_for_tensions
 
     groups = [f"{grp} {k + 1}" for (_, _, grp, k, _) in cable_data]
     stacks = piezo_cables([f"C{c + 1}" for c in range(len(cable_data))], groups, piezo)

@@ -12,6 +12,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from .errors import TensdrakeError
@@ -141,7 +142,6 @@ def write_json(path: str | os.PathLike, data: Any) -> None:
 
 
 def _json_default(o):
-    import numpy as np
     if isinstance(o, np.ndarray):
         return o.tolist()
     if isinstance(o, (np.floating, np.integer)):

@@ -16,6 +16,7 @@ from functools import cached_property
 
 import numpy as np
 
+from .inertia import platform_mass
 from .model import JOINT_DOF, WORLD, Platform, Strut, Tensegrity
 
 _H = 1e-30  # complex-step size
@@ -310,7 +311,6 @@ class Kinematics:
     def _mass(model: Tensegrity, b) -> float:
         if isinstance(b, Strut):
             return model.strut_mass(b)
-        from .inertia import platform_mass
         return platform_mass(b)
 
     # -- forward kinematics -------------------------------------------------------------------

@@ -25,7 +25,6 @@ import scipy.linalg
 
 from .model import ModelError
 
-
 # A mechanical system with n degrees of freedom has 2n eigenvalues; an underdamped mode is a complex pair
 # lambda = -zeta omega +- i omega sqrt(1 - zeta^2): omega = |lambda|, zeta = -Re(lambda) / |lambda|.
 # Eigenvalues with |lambda| ~ 0 are rigid or artefact modes (a strut spinning about its own axis, a

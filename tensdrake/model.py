@@ -36,6 +36,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from . import checks
+from .cable_law import rest_length_for_tension
 from .errors import ModelError
 
 Vector3 = tuple[float, float, float]
@@ -632,7 +633,6 @@ def _resolve_prestress(m: Tensegrity) -> None:
     """Derive rest lengths from prestress (eq. 9.30 at the model configuration), or check they agree."""
     if all(c.prestress is None for c in m.cables):
         return
-    from .cable_law import rest_length_for_tension
     lengths = m.cable_lengths()
     cables = []
     for c, L in zip(m.cables, lengths):

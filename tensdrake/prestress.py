@@ -43,10 +43,14 @@ from dataclasses import dataclass, field, replace
 from typing import Callable, Sequence
 
 import numpy as np
+from pydrake.solvers import MathematicalProgram
+from scipy.optimize import linprog, minimize
 
+from . import milp
+from .allocation import allocate
 from .kinematics import Kinematics, matrix_rpy
 from .model import Cable, ModelError, Tensegrity
-from .statics import null_space
+from .statics import inverse_statics, null_space
 
 ADDED_GROUP = "added (prestress)"
 # Assumed: solid steel wire of the chapter-8 cables' EA = 179 kN (E = 200 GPa: 0.895 mm^2, 7850 kg/m^3).
@@ -239,7 +243,6 @@ def collapse_motion(model: Tensegrity | Kinematics, q=None, required: Sequence[i
 
     If it exists, no self-stress has every required cable in tension, and a load holds the pose
     tension-only only if it does negative work on dq (Farkas' lemma, see the module)."""
-    from scipy.optimize import linprog
 
     kin = model if isinstance(model, Kinematics) else Kinematics(model)
     q = kin.q0 if q is None else np.asarray(q, float)
@@ -257,7 +260,6 @@ def collapse_motion(model: Tensegrity | Kinematics, q=None, required: Sequence[i
 def prestress_margin(model: Tensegrity | Kinematics, q=None, required: Sequence[int] | None = None) -> float:
     """The largest smallest tension of the ``required`` cables (0-based, default all) over self-stress
     states with every cable >= 0 and <= 1 (an LP): > 0 means those cables can all be prestressed."""
-    from scipy.optimize import linprog
 
     kin = model if isinstance(model, Kinematics) else Kinematics(model)
     q = kin.q0 if q is None else np.asarray(q, float)
@@ -300,7 +302,6 @@ def tension_margin(model: Tensegrity | Kinematics, loads: MotionLoads, t_max: fl
     ``signed=True``: the continuation below zero for searches, where -inf gives no direction. Where no
     tension-only distribution exists, max tau with every cable in [tau, t_max] and -t_max <= tau < 0:
     how hard the worst cable must push. Where the plain margin is finite both are equal."""
-    from scipy.optimize import linprog
 
     kin = model if isinstance(model, Kinematics) else Kinematics(model)
     Js = jacobians(kin, loads)
@@ -348,7 +349,6 @@ class Selection:
 
 def _selection_program(Js: np.ndarray, loads: np.ndarray, n_orig: int, t_min: float, t_max: float):
     """MathematicalProgram with binaries z (one per candidate) and tensions t_k per instant."""
-    from pydrake.solvers import MathematicalProgram
 
     K, nc, _ = Js.shape
     n = nc - n_orig
@@ -378,7 +378,6 @@ def select_cables(model: Tensegrity, loads: MotionLoads, t_min: float = 10.0, t_
     ``solver``: ``"highs"`` or Drake's ``"bnb"`` (see :mod:`tensdrake.milp`); both solve the same
     MathematicalProgram. Both are exact on the count (an integer); the length stage is optimal within
     the solver's gap (HiGHS 1e-4 relative, Drake's branch and bound 1e-2)."""
-    from . import milp
 
     t_min, t_max = check_tension_bounds(t_min, t_max)
     cands = candidate_cables(model) if candidates is None else [tuple(c) for c in candidates]
@@ -417,7 +416,6 @@ def brute_force_selection(model: Tensegrity, loads: MotionLoads, candidates: Seq
     """Every smallest subset of ``candidates`` with which every tension can stay in [t_min, t_max] at
     every instant: all subsets of increasing size, one feasibility LP per instant (HiGHS). The reference
     for :func:`select_cables` on small instances."""
-    from scipy.optimize import linprog
 
     n_orig = len(model.cables)
     Js = jacobians(Kinematics(with_added_cables(model, candidates)), loads)
@@ -444,7 +442,6 @@ def prestressed_model(model: Tensegrity, added: Sequence[tuple[str, str]], t_min
     """The model (at its home pose) with the added spool cables and every cable's ``prestress`` set to
     the least tensions that hold the home pose against gravity with every cable >= t_min (the
     tension-bounded allocation of inverse statics); the rest lengths follow from them (eq. 9.30)."""
-    from .statics import inverse_statics
 
     t_min, _ = check_tension_bounds(t_min)
     m = with_added_cables(model, added, name=name)
@@ -504,7 +501,6 @@ class TrajectoryCheck:
 def check_along(model: Tensegrity, loads: MotionLoads, t_min: float = 10.0, t_max: float = T_MAX) -> TrajectoryCheck:
     """The tension-bounded allocation (:func:`tensdrake.allocation.allocate`) at every instant of
     ``loads`` for this model's cables, and the tension margin there."""
-    from .allocation import allocate
 
     t_min, t_max = check_tension_bounds(t_min, t_max)
     kin = Kinematics(model)
@@ -561,7 +557,6 @@ def refine_pose(model: Tensegrity, start: StagePose, loads_for: LoadsFor, target
     (a shortfall of 1 N weighs as much as 5 cm of displacement); the result is the nearest evaluated pose
     that meets the target (``start`` if none does better). The margin is an LP value: continuous,
     piecewise smooth, so a derivative-free method."""
-    from scipy.optimize import minimize
 
     if not (math.isfinite(target) and target >= 0):
         raise ModelError(f"margin target {target} N: must be finite and >= 0")

@@ -15,12 +15,16 @@ place, so an interrupted run never leaves a half report behind a good name.
 
 from __future__ import annotations
 
+import datetime
 import html
+import io
 import math
 import os
 import shutil
+import subprocess
 import tempfile
 from dataclasses import dataclass, field
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 _CSS = """
@@ -105,9 +109,7 @@ class Section:
 
     def figure(self, fig, name: str, caption: str, dpi: int = 110) -> "Section":
         """A matplotlib figure saved as ``name`` (PNG) in the report folder (and closed)."""
-        import io
-
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # noqa: PLC0415 - matplotlib is heavy: loaded when a figure is drawn
         if not name.endswith(".png"):
             raise ValueError(f"figure {name!r}: figures are written as .png")
         buf = io.BytesIO()
@@ -159,9 +161,6 @@ def provenance() -> dict:
     """When and from what a report was made: the date (UTC), the git commit of the tensdrake checkout
     (None when installed from a package; ``local_changes`` if the checkout differs from it) and the
     versions of tensdrake and the packages its numbers depend on."""
-    import datetime
-    import subprocess
-    from importlib.metadata import PackageNotFoundError, version
     versions = {}
     for pkg in ("tensdrake", "drake", "numpy", "scipy", "control", "slycot", "numba", "matplotlib"):
         try:

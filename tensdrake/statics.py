@@ -22,14 +22,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.optimize import linprog
 
 from . import allocation
 from .allocation import RANK_RTOL
 from .cable_law import cable_parameters, rest_length_for_tension, tension
 from .kinematics import Kinematics
 from .model import ModelError, Tensegrity
-
-
 
 # --------------------------------------------------------------------------------------------------
 # Input checks
@@ -372,7 +371,6 @@ def best_prestress(model: Tensegrity | Kinematics, q=None) -> tuple[np.ndarray, 
     best = allocation.max_min_tension(zero, N, upper=1.0)
     t = zero
     if best is not None:
-        from scipy.optimize import linprog
         res = linprog(-N.sum(axis=0), A_ub=np.vstack([-N, N]),
                       b_ub=np.r_[np.full(nc, -(best[1] - 1e-12)), np.ones(nc)],
                       bounds=[(None, None)] * N.shape[1], method="highs")

@@ -147,7 +147,7 @@ def run_sweep(fn: Callable[[Any], Any], tasks: Iterable[Any], *, executor=None, 
         pool = _as_executor(executor)
     elif scheduler is not None:
         try:
-            from distributed import Client
+            from distributed import Client  # noqa: PLC0415 - optional (the test extra): only for a scheduler
         except ImportError as e:
             raise ImportError("run_sweep(scheduler=...) needs dask.distributed: pip install 'dask[distributed]'") from e
         client = Client(scheduler)

@@ -30,6 +30,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from .catalog import load, reference
 from .kinematics import Kinematics, matrix_rpy
 from .model import ModelError, Platform, Tensegrity
 
@@ -113,7 +114,6 @@ class ReferenceTrajectory:
         Raises:
             TrajectoryError: an unknown key, or a period that is not finite and positive.
         """
-        from .catalog import reference
         ref = reference("manipulator_type1")["reference_trajectory"]
         data = dict(l_b=ref["l_b_m"], amp=ref["amp_m"], om=ref["om_rad_s"], t0=ref["t_0"], t_end=ref["t_k"])
         period = overrides.pop("period", None)
@@ -631,7 +631,6 @@ class ReferenceMotion:
                  platform: str | None = None, max_dt: float = 0.02, fold: bool = True,
                  home_tolerance: float = 1e-6, **fk_options):
         if model is None:
-            from .catalog import load
             model = load("manipulator")
         self.model = model
         self.trajectory = ReferenceTrajectory.from_reference() if trajectory is None else trajectory

@@ -17,8 +17,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Saturation
 
 from tensdrake.control.filters import STROKE_RATE_C, stroke_rate
-
 from tensdrake.errors import ControllerSettingError
+
 from ..linear import linear_block
 
 HALF_RANGE = 60e-6

@@ -30,8 +30,8 @@ force law, the tension solve (:func:`tensdrake.allocation_kernels.tension_solve`
 Tests hold the compiled law equal to the law written with Drake's maps, numpy's SVD and scipy's NNLS.
 ``benchmarks/bench_ctc.py`` times a sample.
 
-``sample_period`` 0: the law is evaluated whenever the rest lengths are (a continuous controller, one Python call per plant step). ``sample_period`` > 0, a discrete update at that
-period, with ``hold``:
+``sample_period`` 0: the law is evaluated whenever the rest lengths are (a continuous controller, one
+Python call per plant step). ``sample_period`` > 0, a discrete update at that period, with ``hold``:
 
 ``value``  the rest lengths are held between samples (zero-order hold). Measured: a stiff cable
            (k ~ 6e5 N/m) moving at up to 0.5 m/s changes its tension by ~300 N within a 1 ms hold, and
@@ -57,13 +57,11 @@ import numpy as np
 from pydrake.multibody.tree import MultibodyForces
 from pydrake.systems.framework import LeafSystem
 
-from tensdrake.systems.cables import joint_tree
-from tensdrake import cable_law
-from tensdrake import ctc_kernels
+from tensdrake import cable_law, ctc_kernels
 from tensdrake.allocation import METHODS, RANK_RTOL
 from tensdrake.errors import ControllerSettingError
+from tensdrake.systems.cables import joint_tree
 from tensdrake.tree_kernels import CableWorkspace, _cable_kernel_py, cable_jacobian, cable_kernel
-
 
 HOLDS = ("value", "rate")
 INVERT_AT = ("reference", "measured")

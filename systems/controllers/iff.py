@@ -16,10 +16,10 @@ import numpy as np
 
 from tensdrake import checks
 from tensdrake.control.iff import iff_controller
+from tensdrake.errors import ControllerSettingError
 from tensdrake.model import Tensegrity
 
 from ..linear import LinearBlock, linear_block
-from tensdrake.errors import ControllerSettingError
 
 NORMALISERS = ("k_s", "none")
 

@@ -12,13 +12,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.common import RandomDistribution
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, Gain, MatrixGain, RandomSource, Saturation
-from pydrake.common import RandomDistribution
 
 from tensdrake.control.filters import highpass
-
 from tensdrake.errors import ControllerSettingError
+
 from ..linear import linear_block
 
 SENSITIVITY_V_PER_N = 11.241e-3

@@ -37,6 +37,7 @@ def register(sub):
 
 def run(args):
     import sys
+
     from .common import parse_floats
     if args.n < 1:
         raise CLIError(f"--n must be a positive number of cables (got {args.n})")

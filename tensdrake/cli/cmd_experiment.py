@@ -11,7 +11,6 @@ from .common import CLIError, add_output, cable_numbers, emit, sweep_errors, war
 from .experiment_faults import register_faults
 
 
-
 def register(sub):
     p = sub.add_parser("experiment", help="the chapter-8 experiments over many station runs (attenuation, faults)",
                        description="the chapter-8 experiments over many station runs")
@@ -58,6 +57,7 @@ SUBCOMMANDS = [register_attenuation, register_faults]
 
 def run_attenuation(args):
     from pathlib import Path
+
     from tensdrake.diagrams.experiments import attenuation as at
     if args.scenario:
         if args.preset != "thesis":
@@ -92,6 +92,7 @@ def run_attenuation(args):
 
 def _loop_cables(text: str, preset: str) -> list[int]:
     from tensdrake.diagrams.scenario import load_scenario, preset_names
+
     from .. import catalog
     if preset not in preset_names() and not preset.lower().endswith((".yaml", ".yml")):
         raise CLIError(f"--preset: one of {', '.join(preset_names())} or both (got {preset!r})")
@@ -105,7 +106,8 @@ def _text(results, disturbance):
     lines = [f"Table 20, {disturbance}: relative average power attenuation (%)"]
     for preset, r in results.items():
         spread, thesis = r["seeds"] > 1, r["thesis_percent"]
-        lines.append(f"  {'preset ' if not preset.lower().endswith(('.yaml', '.yml')) else ''}{preset}: {r['seeds']} seed{'s' if r['seeds'] > 1 else ''}"
+        kind = "" if preset.lower().endswith((".yaml", ".yml")) else "preset "
+        lines.append(f"  {kind}{preset}: {r['seeds']} seed{'s' if r['seeds'] > 1 else ''}"
                      f"{' (mean +- spread)' if spread else ''}, window from {r['window_from_s']:g} s, "
                      f"{r['duration_s']:g} s runs, IFF gain {', '.join(f'{g:g}' for g in r['gains_m_per_s'])} m/s "
                      f"on cables {', '.join(map(str, r['loop_cables']))}"

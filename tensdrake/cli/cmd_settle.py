@@ -16,8 +16,9 @@ def register(sub):
 
 
 def run(args):
-    from ..io import save_yaml
     from tensdrake.diagrams.equilibrium import settle
+
+    from ..io import save_yaml
     model = load_structure(args.structure)
     s = settle(model, bilateral=args.bilateral)
     save_yaml(s.model, args.out)

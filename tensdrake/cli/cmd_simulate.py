@@ -16,8 +16,7 @@ import sys
 import time
 
 from ..control import registry
-from .common import (CLIError, add_command, add_output, cable_numbers, emit, load_structure, parse_floats, same_structure,
-                     warn)
+from .common import CLIError, add_command, add_output, cable_numbers, emit, load_structure, parse_floats, same_structure, warn
 
 # the station's choices, spelled here so that --help needs no Drake import
 DISTURBANCES = ("none", "noise", "noise-top", "pulse", "base")
@@ -358,7 +357,7 @@ def _dotted(changes: dict, prefix: str = ""):
 
 
 def _run_station(args, model):
-    from tensdrake.diagrams.experiments.run import result_warnings, run as run_station, write_results
+    from tensdrake.diagrams.experiments.run import run as run_station, write_results
     from tensdrake.diagrams.simulation import TimeStepError, check_station_time_step
     from tensdrake.diagrams.station import build_station
     scenario, source, flags = _scenario(args, model)

@@ -171,9 +171,11 @@ def _where(d) -> str:
 
 
 def _text(d):
+    search = ("the thesis search, stability not required" if d["as_thesis"] else
+              f"stable loops only, gain margin {d['gain_margin_required']:g}")
     lines = [f"{d['structure']}: {d['law']} law{' + force high-pass ' + format(d['highpass_Hz'], 'g') + ' Hz' if d['with_highpass'] else ''} "
              f"on {d['plant']} {_where(d)} "
-             f"({'the thesis search, stability not required' if d['as_thesis'] else 'stable loops only, gain margin ' + format(d['gain_margin_required'], 'g')})"]
+             f"({search})"]
     if not d["feasible"]:
         lines.append(f"  no result: {d['message']}")
     else:

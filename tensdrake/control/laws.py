@@ -40,10 +40,10 @@ from __future__ import annotations
 
 import control
 import numpy as np
+import scipy.linalg
 
 from .. import checks
 from ..errors import ControllerSettingError
-
 from .filters import FORCE_HIGHPASS_HZ, FORCE_HIGHPASS_ZETA, highpass
 
 DVF_BANDWIDTH_HZ = 1000.0     # roll-off of the elongation-rate estimate (above the first modes, below 1e4 rad/s)
@@ -63,7 +63,6 @@ def _per_loop(values, n: int | None, what: str, allow_zero: bool = True) -> np.n
 
 def _stack(sisos: list[tuple], names: list[str], prefix: str, name: str) -> control.StateSpace:
     """Block-diagonal MIMO law from one SISO (A, B, C, D) per loop."""
-    import scipy.linalg
     A = scipy.linalg.block_diag(*[np.atleast_2d(s[0]) for s in sisos])
     B = scipy.linalg.block_diag(*[np.atleast_2d(s[1]) for s in sisos])
     C = scipy.linalg.block_diag(*[np.atleast_2d(s[2]) for s in sisos])

@@ -37,13 +37,19 @@ from dataclasses import dataclass, field
 
 import control
 import numpy as np
-from scipy.optimize import minimize, minimize_scalar
+import scipy.linalg
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.solvers import MathematicalProgram, NloptSolver, SolverOptions
+from scipy.optimize import linear_sum_assignment, minimize, minimize_scalar
+from scipy.signal import find_peaks
 from threadpoolctl import threadpool_limits
 
-from ..errors import TuningError
+from tensdrake.modal import system_zeros
 
+from ..errors import TuningError
 from . import laws as lawlib, registry
-from .iff import iff_controller
+from .filters import highpass
+from .iff import iff_controller, preumont_max_damping
 from .lti import FrequencyResponse, LoopPlant, _peak, controller_matrices, db
 
 # Table 17 (C0 = g / (s k_s) I or diag(k) / (s k_s)) and Table 18 (dB), as printed in the thesis.
@@ -155,7 +161,6 @@ class Law:
         if not self.highpass:
             return K
         if not hasattr(self, "_hp"):
-            from .filters import highpass
             names = [f"y_{c}" for c in self.cables]
             H = highpass(len(names), self.corner_hz, self.zeta, inputs=names, outputs=names)
             self._hp = tuple(np.asarray(m, float) for m in (H.A, H.B, H.C, H.D))
@@ -320,7 +325,6 @@ def prune(K: tuple) -> tuple:
     """Controller matrices without the states no input reaches (structurally: a zero-gain integrator,
     e.g. IFF at g = 0, is no loop; its stroke just keeps its initial value)."""
     A, B, C, D = K
-    n = A.shape[0]
     reached = np.any(B != 0, axis=1)
     while True:
         more = reached | np.any(A[:, reached] != 0, axis=1)
@@ -650,7 +654,6 @@ def trajectory_stroke_peak(law: Law, params, history: LoopTensions) -> float:
 def rms_stroke(problem: Problem, K: tuple, intensity: dict | None = None) -> float:
     """The largest RMS stroke (m) over the operating points and loops under white noise on w (Table 19's
     intensity by default): sqrt(diag(C_u X C_u^T)), A X + X A^T + B W B^T = 0; inf if a loop is unstable."""
-    import scipy.linalg
     K = prune(K)
     Ak, Bk, Ck, Dk = K
     W = np.diag(noise_intensity(problem, intensity))
@@ -739,8 +742,6 @@ def _tune_nlopt(problem, law, x0, margin, n_starts, seed, progress, max_evaluati
     """COBYLA through Drake's NloptSolver from several starts, over log10 of the gains in the box, with
     the stability constraint max Re(pole) <= 0 (at the gains and margin x the gains); ``constrained=False``:
     the thesis's cost alone (BOBYQA, bounds only), to see whether its optimum is global."""
-    from pydrake.autodiffutils import AutoDiffXd
-    from pydrake.solvers import MathematicalProgram, NloptSolver, SolverOptions
 
     if not law.log:
         raise TuningError(f"the NLopt search runs on log10 of positive gains; law {law.name!r} has other parameters")
@@ -815,7 +816,6 @@ def _tune_nlopt(problem, law, x0, margin, n_starts, seed, progress, max_evaluati
 def dc_diagnosis(problem: Problem) -> list[dict]:
     """Per operating point: the eigenvalues of the static stroke-to-tension gain G_yu(0) (N/m) and the
     real right-half-plane transmission zeros of G_yu (rad/s): where the integrators' poles go."""
-    from tensdrake.modal import system_zeros
     out = []
     for i, lp in enumerate(problem.plants):
         G0 = lp.static_gain()
@@ -846,7 +846,6 @@ def sigma_bound(problem: Problem, K: tuple | None, omega) -> np.ndarray:
 def mode_frequencies(problem: Problem, count: int = 3, prominence_dB: float = 3.0) -> np.ndarray:
     """The frequencies (rad/s) of the first ``count`` resonance peaks of the open-loop sigma bound: local
     maxima that stand ``prominence_dB`` above the valleys either side (the modes of Table 18)."""
-    from scipy.signal import find_peaks
     poles = np.concatenate([np.linalg.eigvals(problem.plants[j].A) for j in problem.unique])
     w = np.unique(np.concatenate([np.logspace(0, 5, 4001), np.abs(poles.imag[poles.imag > 0])]))
     s = 20 * np.log10(sigma_bound(problem, None, w))
@@ -874,8 +873,6 @@ def damping_vs_gain(problem: Problem, law_factory, gains, max_hz: float = 500.0,
     the mode with the active cables) and ends (at ``end_gain``, default 1e4 x the last gain: the
     transmission zero omega it tends to), and Preumont's single-mode maximum (Omega - omega)/(2 omega)
     when it ends oscillatory below Omega."""
-    from scipy.optimize import linear_sum_assignment
-    from .iff import preumont_max_damping
     law = law_factory(problem)
     gains = np.asarray(gains, float)
     # from a millionth of the first gain (the open-loop modes) through the gains to end_gain (the zeros)
@@ -944,7 +941,6 @@ def energy(problem: Problem, K: tuple, intensity: dict | None = None) -> list[di
     RMS tension fluctuation (N) and mean power F_i d(delta_i)/dt each actuator takes from the structure
     (W, eq. 8.6 with this package's sign: positive dissipates). Strictly proper laws only (a
     feedthrough would differentiate white noise); None for an unstable loop."""
-    import scipy.linalg
     K = prune(K)
     Ak, Bk, Ck, Dk = K
     if np.any(Dk != 0):
@@ -958,7 +954,7 @@ def energy(problem: Problem, K: tuple, intensity: dict | None = None) -> list[di
             out.append(None)
             continue
         X = scipy.linalg.solve_continuous_lyapunov(A, -B @ W @ B.T)
-        nx, nk = lp.A.shape[0], Ak.shape[0]
+        nx = lp.A.shape[0]
         # with Dk = 0: u = Ck xk, y = Cy x + Dyu Ck xk + Dyw w, u_dot = Ck (Ak xk + Bk y)
         My = np.hstack([lp.Cy, lp.Dyu @ Ck])
         Mu = np.hstack([np.zeros((Ck.shape[0], nx)), Ck])
@@ -997,7 +993,6 @@ def lq_cost(problem: Problem, law: Law, G, rho: float = 0.0, intensity: dict | N
     """J(G) = sum over operating points of trace(P X0) (eq. 3.5 with X0 = Bw W Bw^T, Q = Cz^T Cz, R = rho I)
     and its gradient (eq. 3.6, signs for u = +G y): dJ/dG = 2 (R G C L C^T + B^T P L C^T), with P from
     eq. 3.7 and L from A_c L + L A_c^T + X0 = 0. (inf, None) when a loop is unstable."""
-    import scipy.linalg
     G = np.asarray(G, float)
     W = np.diag(noise_intensity(problem, intensity))
     J, grad = 0.0, np.zeros_like(G)

@@ -19,7 +19,7 @@ SIGMA_GRID_RAD_S = np.logspace(np.log10(2 * np.pi * 1.0), np.log10(2 * np.pi * 2
 
 def save_png(fig, path: str) -> None:
     """Write a figure as PNG atomically (complete or not at all) and close it."""
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - matplotlib is heavy: loaded when a figure is drawn
     with atomic_write(path, "wb") as f:
         fig.savefig(f, format="png", dpi=120, bbox_inches="tight")
     plt.close(fig)
@@ -38,9 +38,9 @@ def sigma_bound_plot(ax, problem, curves, w=SIGMA_GRID_RAD_S, open_loop: bool = 
 
 
 def _agg():
-    import matplotlib
+    import matplotlib  # noqa: PLC0415 - matplotlib is heavy: loaded when a figure is drawn
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - after the backend is chosen
     return plt
 
 

@@ -22,7 +22,6 @@ from ..errors import TuningError
 from ..model import Tensegrity
 from . import lti, registry, tuning
 
-
 # The robustness check's plants: every cable's specific stiffness, or every strut's and platform's mass,
 # scaled (label, stiffness factor, mass factor)
 PERTURBATIONS = [("cable stiffness x0.8", 0.8, 1.0), ("cable stiffness x1.2", 1.2, 1.0),

@@ -15,12 +15,14 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from dataclasses import replace
+
+import numpy as np
 
 from .. import fem
 from ..model import ModelError, Tensegrity
+from ..statics import ground_cables
+from . import operating_points as opm
 from .gramian import ModalData, modal_data
 from .responses import ResponseTable, read_csv, s3_responses, thesis_table
 
@@ -34,7 +36,6 @@ def vibration_operating_points(model: Tensegrity, ops: int | None = None, op_mod
     published geometry (not an equilibrium). Any other structure: its FEM at the model configuration
     (``ops`` None, 0 or 1).
     """
-    from . import operating_points as opm
 
     if model.name == "tower":
         K = 7 if ops is None else int(ops)
@@ -88,7 +89,6 @@ def without_fixed_cables(model: Tensegrity, ops: list[ModalData]) -> tuple[list[
     one body: :func:`tensdrake.statics.ground_cables`): such a cable can neither actuate nor sense, so a
     placement never takes it. Returns the data (candidates' cable numbers in ``numbers``) and
     {1-based cable: why} of those left out."""
-    from ..statics import ground_cables
     fixed = ground_cables(model)
     if not fixed:
         return ops, {}

@@ -40,6 +40,8 @@ import scipy.linalg
 
 from .. import fem as fem_mod
 from ..model import ModelError
+from .heuristic import combinations
+from .milp import AUTO_ENUMERATION, solve_exact
 from .objectives import GeoMean, MaxMin, MinEig
 
 CRITERIA = ("degc", "dego", "debi")
@@ -347,8 +349,6 @@ def best_row_values(rows: MaxMin, n: int, engine: str = "auto") -> np.ndarray:
     Returns:
         Each row's maximum, (R,).
     """
-    from .heuristic import combinations
-    from .milp import AUTO_ENUMERATION, solve_exact
 
     R, N = rows.linear.shape
     out = np.sort(rows.linear, axis=1)[:, ::-1][:, :n].sum(axis=1)
@@ -436,8 +436,6 @@ def op_normalisers(energies: ModeEnergies, n: int, engine: str = "auto") -> np.n
     Returns:
         The normalisers, (K, m).
     """
-    from .heuristic import combinations
-    from .milp import AUTO_ENUMERATION
 
     K, m, N = energies.linear.shape
     out = np.sort(energies.linear, axis=2)[:, :, ::-1][:, :, :n].sum(axis=2)

@@ -5,6 +5,7 @@ incumbent), and exhaustive enumeration (the test oracle).
 from __future__ import annotations
 
 import functools
+import itertools
 import math
 import time
 
@@ -100,7 +101,6 @@ def combinations(N: int, n: int):
 
 
 def _combination_chunks(N: int, n: int, size: int):
-    import itertools
 
     it = itertools.combinations(range(N), n)
     while True:

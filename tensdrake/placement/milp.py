@@ -42,6 +42,7 @@ import scipy.sparse as sp
 
 from ..milp import LinearMIP
 from ..model import ModelError
+from .heuristic import enumerate_best, local_search
 from .objectives import MaxMin, Quadratic
 
 ENGINES = ("auto", "bnb", "highs", "enumerate")
@@ -239,7 +240,6 @@ def solve_exact(obj, n: int, engine: str = "auto", tol: float = TOL, time_limit:
         ModelError: n or the engine out of range.
         RuntimeError: the MILP returned a placement of another size (a solver fault).
     """
-    from .heuristic import local_search
 
     N = obj.n_vars
     _check_n(n, N)
@@ -250,7 +250,6 @@ def solve_exact(obj, n: int, engine: str = "auto", tol: float = TOL, time_limit:
         engine = ("enumerate" if math.comb(N, n) <= AUTO_ENUMERATION else "bnb" if N <= AUTO_BNB_MAX_VARS
                   else "highs")
     if engine == "enumerate":
-        from .heuristic import enumerate_best
         value, ties, _ = enumerate_best(obj, n)
         c = np.zeros(N)
         c[np.array(ties[0]) - 1] = 1.0

@@ -11,7 +11,7 @@ from ..model import Tensegrity
 
 
 def _pyplot():
-    import matplotlib.pyplot as plt   # the caller chooses the backend (the CLI: Agg)
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - heavy, when a figure is drawn; the caller chooses the backend
     return plt
 
 

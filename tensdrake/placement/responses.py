@@ -38,6 +38,7 @@ from scipy.spatial.transform import Rotation
 
 from .. import catalog, documents, fem
 from ..model import ModelError, Tensegrity
+from ..sweep import run_sweep
 
 TASK_DOFS = ("xtilt", "ytilt", "zrot", "xshear", "yshear", "zext")
 DOF_LABELS = ("x-tilt (deg)", "y-tilt (deg)", "z-rot (deg)", "x-shear (mm)", "y-shear (mm)", "z-ext (mm)")
@@ -370,7 +371,6 @@ def investigate(levels: dict | None = None, full: bool = True, sweep_kwargs: dic
     Returns:
         ``default``, ``one_at_a_time`` (with ``varied``) and ``best`` (None without ``full``).
     """
-    from ..sweep import run_sweep
 
     levels = {k: tuple(levels.get(k, (v[0],))) if levels is not None else v for k, v in READINGS.items()}
     default = {k: v[0] for k, v in READINGS.items()}

@@ -5,15 +5,17 @@ Figs. 44-47 with their spread over operating points), for any solver.
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
 
 from ..model import ModelError
+from ..sweep import run_sweep
 from .ga import GASettings, solve_ga
-from .gramian import CRITERIA, ModalData, build_criterion, mode_energies, op_normalisers
-from .heuristic import enumerate_best
-from .milp import Placement, solve_exact
+from .gramian import CRITERIA, ModalData, build_criterion, mode_energies
+from .heuristic import combinations, enumerate_best
+from .milp import AUTO_ENUMERATION, Placement, solve_exact
 from .objectives import Quadratic
 
 SOLVERS = ("exact", "ga", "brute")
@@ -169,7 +171,6 @@ def vibration_study(ops: list[ModalData], criterion: str = "degc", n="all", solv
     if sweep is None:
         out = [_size_record(t) for t in tasks]
     else:
-        from ..sweep import run_sweep
         out = run_sweep(_size_record, tasks, **{"desc": f"{criterion} placement", **sweep})
     if ops[0].numbers:          # some cables were left out: the records speak of cable numbers
         for r in out:
@@ -202,10 +203,7 @@ def judge_placement(ops: list[ModalData], criterion: str, cables, basis_free: bo
     Raises:
         ModelError: a cable that is no candidate, or numbers that are not distinct and in range.
     """
-    import math
 
-    from .heuristic import combinations
-    from .milp import AUTO_ENUMERATION
     energies = mode_energies(ops, criterion, basis_free=basis_free)
     N = len(energies.candidates)
     numbers = list(ops[0].numbers)
