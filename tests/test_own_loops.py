@@ -168,3 +168,27 @@ def test_compare_on_four_loops_has_no_thesis_columns(settled, capsys):
     assert not d.get("thesis_attenuation_dB")
     assert main(base) == 0
     assert "thesis" not in capsys.readouterr().out.lower()
+
+
+def test_loops_on_chosen_cables_under_noise_sized_and_timed_for_the_structure(settled, tmp_path, capsys):
+    """simulate and tune --loop-cables on the prism's top ring (stacks moved there), the noise's rms and
+    start from the command line: the loops sense those cables, the noise starts when asked with the power
+    asked (rms^2 x its sample time; the plant sees it averaged over its step, std = rms sqrt(sample time /
+    step), within 15 % over 1 s of samples), and tune tunes three loops on the same cables."""
+    out = tmp_path / "o"
+    assert main(["simulate", str(settled["prism3"]), "--controller", "iff", "--gain", "40", "--loop-cables", "4,5,6",
+                 "--set", "disturbed_body=S1", "--disturbance", "noise-top", "--noise-rms", "0.1",
+                 "--noise-start", "0.05", "--duration", "0.3", "--no-progress", "--out", str(out)]) == 0
+    capsys.readouterr()
+    d = json.loads((out / "summary.json").read_text())
+    ts = np.load(out / "timeseries.npz")
+    assert list(ts["sensed_tensions.names"]) == ["C4", "C5", "C6"] and d["min_tension_N"] > 0
+    t, w = ts["t"], ts["top_wrench"]
+    assert np.all(w[t < 0.049] == 0.0) and np.all(w[t > 0.051].std(axis=0) > 0)
+    sample, step = 1.6e-5, d["time_step_s"]
+    expected = 0.1 * np.sqrt(sample / step)
+    assert w[t > 0.051].std(axis=0) == pytest.approx(np.full(6, expected), rel=0.15)
+    assert main(["tune", str(settled["prism3"]), "--hold", "model", "--plant", "pa2", "--body", "S1",
+                 "--loop-cables", "4,5,6", "--law", "multi", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["active_cables"] == ["C4", "C5", "C6"] and len(r["gains"]) == 3 and r["stable_at_all_operating_points"]
