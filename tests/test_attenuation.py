@@ -215,6 +215,7 @@ def test_the_command_line_says_the_warnings_and_prints_no_thesis_column(monkeypa
     assert err.strip().splitlines() == [f"tensdrake experiment attenuation: warning: {x}" for x in d["warnings"]]
     assert "-300.0" in text and "(" not in text.split("du/dt")[1].split("IFF energy")[0]     # no thesis column
     assert "+-" not in text                                                                  # one seed, no spread
+    assert "stroke saturations 5 logged samples" in text and "[" not in text                 # no Python list
     z = np.load(out / "timeseries.npz")
     assert list(z["02_ctc_pulse_seed0.u.names"]) == ["x", "y", "z"] and str(z["02_ctc_pulse_seed0.u.unit"]) == "m"
     assert str(z["03_ctc_iff_pulse_seed0.power.unit"]) == "W"

@@ -130,6 +130,7 @@ def _text(results, disturbance):
         cl = r["closed_loop"]
         lines.append(f"    IFF energy {', '.join(f'{e:.3g}' for e in r['iff_energy_J'])} J (> 0 dissipated), inward power "
                      f"{', '.join(f'{100 * x:.0f} %' for x in r['iff_inward_power_fraction'])} of the time; stroke "
-                     f"saturations {cl['stroke_saturations']}")
+                     f"saturations {', '.join(str(n or 0) for n in cl['stroke_saturations'])} logged samples"
+                     f"{' (per seed)' if r['seeds'] > 1 else ''}")
         lines.append(f"    plots: {', '.join(r.get('plots', []))}")
     return "\n".join(lines)
