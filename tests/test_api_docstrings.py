@@ -7,6 +7,7 @@ import re
 
 import pytest
 
+from tensdrake.control import registry
 from tensdrake.diagrams.experiments.run import RunResult, run
 from tensdrake.diagrams.scenario import CentralLoop, CtcConfig, DvfLoop, FlatLoopConfig, IffLoop, PpfLoop, Scenario
 from tensdrake.diagrams.station import build_station
@@ -29,7 +30,8 @@ def _section(doc: str, name: str) -> set[str]:
     return out
 
 
-@pytest.mark.parametrize("cls", [Scenario, IffLoop, DvfLoop, PpfLoop, CentralLoop, FlatLoopConfig, CtcConfig, RunResult])
+@pytest.mark.parametrize("cls", [Scenario, IffLoop, DvfLoop, PpfLoop, CentralLoop, FlatLoopConfig, CtcConfig, RunResult,
+                                 *registry.config_types()], ids=lambda c: c.__name__)
 def test_every_field_is_described(cls):
     assert _section(cls.__doc__, "Attributes") >= {f.name for f in dataclasses.fields(cls)}
 
@@ -38,3 +40,26 @@ def test_every_field_is_described(cls):
 def test_every_argument_is_described(fn):
     params = {p for p in inspect.signature(fn).parameters if p != "self"}
     assert _section(fn.__doc__, "Args") == params and "Returns:" in fn.__doc__
+
+
+def _blocks(schema, seen):
+    """Every dataclass a scenario file can hold, nested and optional blocks and every loop law included."""
+    import types
+    import typing
+
+    from tensdrake import documents
+    if schema in seen or not dataclasses.is_dataclass(schema):
+        return
+    seen.add(schema)
+    for t in documents.fields(schema).values():
+        origin, args = typing.get_origin(t), typing.get_args(t)
+        for x in (args if origin in (typing.Union, types.UnionType, list) else (t,)):
+            _blocks(x, seen)
+
+
+def test_every_block_of_a_scenario_file_is_described():
+    seen: set = set()
+    _blocks(Scenario, seen)
+    assert len(seen) > 15
+    for cls in seen:
+        assert _section(cls.__doc__ or "", "Attributes") >= {f.name for f in dataclasses.fields(cls)}, cls.__name__
