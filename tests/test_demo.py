@@ -10,10 +10,31 @@ from tensdrake import browser
 from tensdrake.cli import main
 
 
+LEGENDS_OVER_AXES = []      # (figure title or axes label, legend texts) of a legend drawn over an axes
+
+
+def _legends_over_axes(fig):
+    """The legends of ``fig`` whose box overlaps an axes' plotting area (they may cover a curve)."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    legends = [*fig.legends, *(a.get_legend() for a in fig.axes if a.get_legend() is not None)]
+    return [(fig.axes[0].get_ylabel() if fig.axes else "", [t.get_text() for t in leg.get_texts()])
+            for leg in legends if any(leg.get_window_extent(renderer).overlaps(a.get_window_extent(renderer))
+                                      for a in fig.axes)]
+
+
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory):
+    from matplotlib.figure import Figure
     out = tmp_path_factory.mktemp("demo") / "report"
-    assert main(["demo", "--quick", "--no-progress", "--json", "--out", str(out)]) == 0
+    save = Figure.savefig
+
+    def checked(fig, *a, **kw):
+        LEGENDS_OVER_AXES.extend(_legends_over_axes(fig))
+        return save(fig, *a, **kw)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(Figure, "savefig", checked)
+        assert main(["demo", "--quick", "--no-progress", "--json", "--out", str(out)]) == 0
     return out
 
 
@@ -60,6 +81,8 @@ def test_the_page_reads_as_a_finished_report(demo):
     assert not [c for c in cells if re.search(r"\de(\+|-0)", c)]      # %g style (3.128e+04 beside 4179)
     made = json.loads((demo / "figures.json").read_text())["made"]
     assert made["date"] in page and made["versions"]["tensdrake"] and "commit" in made
+    # every plot's legend beside or below its axes, over no curve
+    assert LEGENDS_OVER_AXES == []
 
 
 def _need_browser():
