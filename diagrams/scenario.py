@@ -19,7 +19,7 @@ from pydrake.systems.analysis import SimulatorConfig
 from tensdrake import catalog, checks, documents
 from tensdrake.control import registry
 from tensdrake.control.registry import THESIS_IFF_CABLES, CentralLoop, DvfLoop, IffLoop, PpfLoop  # noqa: F401
-from tensdrake.errors import ScenarioError, TensdrakeDeprecation
+from tensdrake.errors import ScenarioError, TensdrakeDeprecation, TensdrakeError
 from tensdrake.io import atomic_write
 from tensdrake.model import ModelError, Tensegrity
 from tensdrake.systems import disturbances as dist
@@ -158,7 +158,8 @@ class Scenario:
             lengths, joint coordinates or a platform's pose; s, m, rad).
         ctc: The computed-torque trajectory control (:class:`CtcConfig`: gains, driven cables, sampling).
         loop: The vibration loop: the settings of one loop law of ``tensdrake.control.registry`` (``!IffLoop``,
-            ``!DvfLoop``, ...: its gains in the law's own unit, the loop cables, the law's own settings).
+            ``!DvfLoop``, ...: its gains in the law's own unit, the loop cables, the law's own settings); a
+            scenario file that names no loop cables runs the loop on its structure's piezo cables.
         sensor: The force sensors of the loop cables (high-pass corner Hz, range N, noise N rms).
         piezo: The piezo stacks (half stroke range m, 0 = unlimited; bandwidth Hz).
         top_wrench: Forces and torques on the top platform (noise, pulse, sine, chirp; N, N m).
@@ -474,6 +475,8 @@ def load_scenario(path_or_preset: str | None = None, defaults: Scenario | None =
         except (RuntimeError, ValueError, TypeError) as e:     # what the check above does not foresee
             raise ScenarioError(f"{where}: {str(e).splitlines()[0]}") from None
         s = replace(s, structure=structure_beside(s.structure, p.parent))
+        if defaults is None and not _names_loop_cables(checked):
+            s = _loop_on_piezo_cables(s)
     if data is not None:
         try:
             changes = documents.parse(data, "scenario data") or {}
@@ -483,6 +486,23 @@ def load_scenario(path_or_preset: str | None = None, defaults: Scenario | None =
             raise ScenarioError(f"scenario data: expected a mapping of settings (key: value lines), got {data!r}")
         s = changed(typed_loop(s), changes, "scenario data")
     return typed_loop(s)
+
+
+def _names_loop_cables(doc) -> bool:
+    loop = doc.get("loop") if isinstance(doc, dict) else None
+    return isinstance(loop, dict) and "cables" in loop
+
+
+def _loop_on_piezo_cables(s: Scenario) -> Scenario:
+    """A scenario file that names no loop cables runs its loop on its structure's piezo cables (the moved
+    stacks of ``piezo_cables`` where given; 7-12 on the thesis's manipulator), as a structure's own scenario
+    does; the law's default cables are the thesis's."""
+    try:
+        model = scenario_model(s)
+    except (TensdrakeError, OSError):       # the structure's own error comes when the station is built
+        return s
+    piezo = [i + 1 for i, c in enumerate(model.cables) if c.actuation == "piezo"]
+    return replace(s, loop=replace(s.loop, cables=piezo)) if piezo else s
 
 
 def split_name(path: str, name: str | None = None) -> tuple[str, str | None]:

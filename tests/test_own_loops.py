@@ -68,6 +68,23 @@ def test_a_scenarios_own_pulse_is_reported_as_a_disturbance(settled, tmp_path, c
     assert json.loads((tmp_path / "o" / "summary.json").read_text())["disturbance"] == "custom"
 
 
+def test_a_scenario_file_without_loop_cables_loops_on_the_structures_piezo_cables(settled, tmp_path, capsys):
+    """loop: !IffLoop {gains: [...]} and no cables: the plated prism's four piezo verticals (the thesis's
+    cables 7-12 before, 'cable 7 ... is not a piezo cable'); cables given are kept."""
+    f = tmp_path / "own.yaml"
+    f.write_text(f"structure: {settled['prism4_plated']}\nbilateral: false\nduration: 0.03\ncontroller: iff\n"
+                 "loop: !IffLoop {gains: [46.2]}\nsensor: {start: settled}\n")
+    assert main(["simulate", str(settled["prism4_plated"]), "--scenario", str(f), "--no-progress",
+                 "--out", str(tmp_path / "o")]) == 0
+    capsys.readouterr()
+    ts = np.load(tmp_path / "o" / "timeseries.npz")
+    assert list(ts["sensed_tensions.names"]) == ["C1", "C2", "C3", "C4"]
+    from tensdrake.diagrams.scenario import load_scenario
+    f.write_text(f.read_text().replace("gains: [46.2]", "gains: [46.2], cables: [1, 2]"))
+    assert load_scenario(str(f)).loop.cables == [1, 2]
+    assert load_scenario("thesis").loop.cables == [7, 8, 9, 10, 11, 12]
+
+
 def test_a_structure_without_platforms_is_disturbed_at_a_named_body(settled, tmp_path, capsys):
     assert main(["simulate", str(settled["prism3"]), "--disturbance", "pulse", "--duration", "0.1", "--no-progress",
                  "--out", str(tmp_path / "x")]) == 2
