@@ -35,7 +35,21 @@ from tensdrake.systems.disturbances import BASE_NAMES, WRENCH_NAMES  # noqa: F40
 @dataclass
 class Linearization:
     """x_dot = f0 + A (x - x0) + B (u - u0) and y = y0 + C (x - x0) + D (u - u0), x = [q; v] in model order
-    (u0 = 0: no wrench, zero strokes). f0 = 0 at an equilibrium."""
+    (u0 = 0: no wrench, zero strokes). f0 = 0 at an equilibrium.
+
+    Args:
+        A: the state matrix, model order [q; v].
+        B: the input matrix (inputs ``input_names``).
+        C: the output matrix (outputs ``output_names``).
+        D: the feedthrough.
+        x0: the operating point [q0; v0], model order.
+        f0: x_dot at the operating point (0 at an equilibrium), model order.
+        mass_matrix: M(q0), model velocity order.
+        q_names: the coordinates' names.
+        v_names: the velocities' names.
+        input_names: the body wrench (N, N m), strokes ``delta_<cable>`` (m) and their rates (m/s).
+        output_names: the body's spatial velocity (m/s, rad/s) and tensions ``F_<cable>`` (N).
+    """
     A: np.ndarray
     B: np.ndarray
     C: np.ndarray
@@ -49,7 +63,14 @@ class Linearization:
     output_names: list[str]
 
     def to_statespace(self, name: str = "linearization"):
-        """The deviation model as a python-control StateSpace with named states, inputs and outputs."""
+        """The deviation model as a python-control StateSpace with named states, inputs and outputs.
+
+        Args:
+            name: the system's name.
+
+        Returns:
+            The ``control.StateSpace`` (state names with ``_`` for ``.``).
+        """
         import control
         states = [f"q_{n}" for n in self.q_names] + self.v_names
         states = [n.replace(".", "_") for n in states]   # python-control signal names take no dots
@@ -61,7 +82,14 @@ def second_order_model(lin: Linearization) -> tuple[np.ndarray, np.ndarray, np.n
     """(M, K, C) of M dv_dot + C dv + K dtheta = 0 from a linearisation at rest, in velocity coordinates
     (dtheta with dq = N dtheta; for ball/free joints the small rotation vector). K holds the cables'
     elastic and geometric (prestress) stiffness and gravity's; these are what the FEM's modal tools
-    (tensdrake.modal) take."""
+    (tensdrake.modal) take.
+
+    Args:
+        lin: a linearisation at rest.
+
+    Returns:
+        ``(M, K, C)``: kg (kg m^2), N/m (N m/rad), N s/m (N m s/rad), velocity coordinates.
+    """
     nq = len(lin.q_names)
     M = lin.mass_matrix
     N = lin.A[:nq, nq:]                  # dq/dt = N v at v = 0
@@ -75,6 +103,17 @@ class LinearizationDiagram:
 
     ``stroke_cables`` / ``sensed_cables`` are 1-based cable numbers (default: the piezo cables) whose
     strokes are inputs and whose tensions are outputs. ``rest_lengths`` hold the cables at the pose.
+
+    Args:
+        model: the structure.
+        rest_lengths: the cables' rest lengths, m, cable order (None: the model's).
+        body: the body the wrench acts on and whose velocity is the output.
+        bilateral: cables may push (the thesis's model, and the linear one).
+        stroke_cables: 1-based cables whose strokes are inputs (None: the piezo cables).
+        sensed_cables: 1-based cables whose tensions are outputs (None: the piezo cables).
+
+    Raises:
+        ModelError: a cable number out of range or an unknown body.
     """
 
     def __init__(self, model: Tensegrity, rest_lengths, body: str, bilateral: bool = True,
@@ -150,7 +189,16 @@ class LinearizationDiagram:
 
     def context_at(self, q, v=None, hold=None):
         """A context at (q, v) in model order. ``hold``: model velocity indices (a freed base) on which a
-        constant generalised force cancels the acceleration, so that the operating point is at rest there."""
+        constant generalised force cancels the acceleration, so that the operating point is at rest there.
+
+        Args:
+            q: the coordinates, model order.
+            v: the velocities, model order (None: at rest).
+            hold: model velocity indices held at rest, or None.
+
+        Returns:
+            The diagram's context (inputs fixed at zero).
+        """
         mp = self.model_plant
         ctx = self.diagram.CreateDefaultContext()
         pctx = mp.plant.GetMyMutableContextFromRoot(ctx)
@@ -177,7 +225,16 @@ class LinearizationDiagram:
     def linearize(self, q, v=None, hold=None) -> Linearization:
         """Linearise at positions q (model order) and velocities v (default 0: Linearize at rest;
         otherwise FirstOrderTaylorApproximation, whose constant terms are kept in ``f0``). ``hold``: see
-        :meth:`context_at`."""
+        :meth:`context_at`.
+
+        Args:
+            q: the coordinates, model order.
+            v: the velocities, model order (None: at rest).
+            hold: model velocity indices held at rest, or None.
+
+        Returns:
+            The :class:`Linearization`.
+        """
         mp = self.model_plant
         ctx = self.context_at(q, v, hold)
         moving = v is not None and np.any(np.asarray(v) != 0.0)

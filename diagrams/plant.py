@@ -52,7 +52,22 @@ PLATFORM_RGBA = np.array([0.6, 0.65, 0.7, 0.9])
 
 @dataclass
 class ModelPlant:
-    """A finalised plant built from a model, with the maps between model and Drake numbering."""
+    """A finalised plant built from a model, with the maps between model and Drake numbering.
+
+    Args:
+        model: the structure.
+        plant: the finalised MultibodyPlant.
+        scene_graph: its SceneGraph.
+        kinematics: the structure's :class:`~tensdrake.kinematics.Kinematics`.
+        bodies: model body name -> Drake RigidBody.
+        body_indices: model body name -> BodyIndex (int).
+        joints: model joint name -> its Drake joints (``ball_on_line``: [slide, ball]).
+        attachments: the cable ends (:class:`tensdrake.systems.cables.CableAttachments`).
+        q_index: the plant position index of each model coordinate.
+        v_index: the plant velocity index of each model velocity.
+        node_bodies: the BodyIndex carrying each node (0 = the world).
+        node_local: each node in that body's frame, m.
+    """
     model: Tensegrity
     plant: MultibodyPlant
     scene_graph: object
@@ -68,38 +83,100 @@ class ModelPlant:
 
     @property
     def num_positions(self) -> int:
+        """The number of generalised coordinates."""
         return self.plant.num_positions()
 
     # -- model order <-> Drake order ------------------------------------------------------------
     def q_to_plant(self, q_model) -> np.ndarray:
+        """Coordinates in model order -> Drake's order.
+
+        Args:
+            q_model: the coordinates, model order.
+
+        Returns:
+            The same coordinates in the plant's order.
+        """
         q = np.asarray(q_model)
         out = np.zeros(self.plant.num_positions(), dtype=q.dtype)
         out[self.q_index] = q
         return out
 
     def q_from_plant(self, q_plant) -> np.ndarray:
+        """Coordinates in Drake's order -> model order.
+
+        Args:
+            q_plant: the plant's positions.
+
+        Returns:
+            The same coordinates in model order.
+        """
         return np.asarray(q_plant)[self.q_index]
 
     def v_to_plant(self, v_model) -> np.ndarray:
+        """Velocities in model order -> Drake's order.
+
+        Args:
+            v_model: the generalised velocities, model order.
+
+        Returns:
+            The same velocities in the plant's order.
+        """
         v = np.asarray(v_model)
         out = np.zeros(self.plant.num_velocities(), dtype=v.dtype)
         out[self.v_index] = v
         return out
 
     def v_from_plant(self, v_plant) -> np.ndarray:
+        """Velocities in Drake's order -> model order.
+
+        Args:
+            v_plant: the plant's velocities.
+
+        Returns:
+            The same velocities in model order.
+        """
         return np.asarray(v_plant)[self.v_index]
 
     def set_positions(self, plant_context, q_model) -> None:
+        """Set the plant's positions from model-order coordinates.
+
+        Args:
+            plant_context: the plant's context.
+            q_model: the coordinates, model order.
+        """
         self.plant.SetPositions(plant_context, self.q_to_plant(q_model))
 
     def positions(self, plant_context) -> np.ndarray:
+        """The plant's positions in model order.
+
+        Args:
+            plant_context: the plant's context.
+
+        Returns:
+            The coordinates, model order.
+        """
         return self.q_from_plant(self.plant.GetPositions(plant_context))
 
     def velocities(self, plant_context) -> np.ndarray:
+        """The plant's velocities in model order.
+
+        Args:
+            plant_context: the plant's context.
+
+        Returns:
+            The generalised velocities, model order.
+        """
         return self.v_from_plant(self.plant.GetVelocities(plant_context))
 
     def node_positions(self, plant_context) -> np.ndarray:
-        """(n_nodes, 3) node positions from the plant's body poses in ``plant_context``."""
+        """The node positions from the plant's body poses.
+
+        Args:
+            plant_context: the plant's context.
+
+        Returns:
+            Positions, (n_nodes, 3), world frame, m.
+        """
         x = np.empty((len(self.node_bodies), 3))
         for i, (b, r) in enumerate(zip(self.node_bodies, self.node_local)):
             X = self.plant.EvalBodyPoseInWorld(plant_context, self.plant.get_body(BodyIndex(int(b))))
@@ -127,7 +204,14 @@ def _polygon_prism_obj(radius: float, sides: int, thickness: float, phase: float
 
 
 def platform_shape(p: Platform):
-    """Visual shape of a platform: a hexagonal or triangular prism (convex mesh) or a disk."""
+    """Visual shape of a platform: a hexagonal or triangular prism (convex mesh) or a disk.
+
+    Args:
+        p: the platform.
+
+    Returns:
+        The Drake shape (``Convex`` or ``Cylinder``).
+    """
     if p.shape == "hexagon":     # width across flats -> circumradius width / sqrt(3)
         obj = _polygon_prism_obj(p.width / math.sqrt(3.0), 6, p.thickness, 0.0)
     elif p.shape == "triangle":  # width = 2 x circumradius
@@ -166,6 +250,24 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
     ``plant_config``: Drake's ``MultibodyPlantConfig``, every key of it applied (``ApplyMultibodyPlantConfig``;
     its ``time_step`` must be ``time_step``); it replaces the two settings above. ``kinematics``: the
     model's :class:`~tensdrake.kinematics.Kinematics`, when the caller has built it already.
+
+    Args:
+        builder: the diagram builder.
+        model: the structure.
+        time_step: s (0: continuous).
+        visuals: register illustration geometry.
+        discrete_contact_approximation: ``sap``, ``similar`` or ``lagged`` (None: Drake's default).
+        sampled_output_ports: a discrete plant's sampled output ports (None: Drake's default).
+        loop_stiffness: N/m, the loop bushings of a continuous plant (None: :func:`loop_bushing_stiffness`).
+        driven_joints: free joint name -> 6 dampings, or None.
+        plant_config: Drake's ``MultibodyPlantConfig``, or None.
+        kinematics: the model's :class:`~tensdrake.kinematics.Kinematics`, or None (built here).
+
+    Returns:
+        The :class:`ModelPlant`, its default positions the model configuration.
+
+    Raises:
+        ModelError: a bad time step, contact approximation, driven joint, loop stiffness or plant config.
     """
     driven_joints = dict(driven_joints or {})
     if not (time_step >= 0.0 and math.isfinite(time_step)):
@@ -306,7 +408,14 @@ LOOP_DAMPING_RATIO = 0.5
 def loop_bushing_stiffness(model: Tensegrity) -> float:
     """Translational stiffness (N/m) of the bushings that close loops in a continuous plant: stiff enough
     that the loop stays closed to ~1e-3 of the cable stretch, soft enough to integrate. Their modes are
-    constraint artefacts far above the structure's own (they grow as sqrt(stiffness))."""
+    constraint artefacts far above the structure's own (they grow as sqrt(stiffness)).
+
+    Args:
+        model: the structure.
+
+    Returns:
+        The stiffness, N/m: ``LOOP_STIFFNESS_FACTOR`` x the stiffest cable's k_s / L0.
+    """
     L = model.cable_lengths()
     k = max((c.specific_stiffness / (c.rest_length or l) for c, l in zip(model.cables, L)), default=1e3)
     return LOOP_STIFFNESS_FACTOR * k
@@ -346,7 +455,14 @@ def _close_loops(plant, model: Tensegrity, kin, bodies, time_step: float, stiffn
 
 
 def cable_attachments(mp: ModelPlant):
-    """The cable ends as (body index, point in body frame) pairs for :class:`tensdrake.systems.cables.CableForces`."""
+    """The cable ends as (body index, point in body frame) pairs for :class:`tensdrake.systems.cables.CableForces`.
+
+    Args:
+        mp: the plant.
+
+    Returns:
+        The :class:`tensdrake.systems.cables.CableAttachments`.
+    """
     from tensdrake.systems.cables import CableAttachments
     ij = mp.model.cable_node_indices()
     return CableAttachments(body_a=mp.node_bodies[ij[:, 0]].copy(), p_a=mp.node_local[ij[:, 0]].copy(),
@@ -360,6 +476,17 @@ def cable_attachments(mp: ModelPlant):
 
 @dataclass
 class ModelDiagram:
+    """The plant + cables (+ Meshcat) diagram (:func:`build_diagram`).
+
+    Args:
+        diagram: the built diagram (None until the caller builds, from :func:`add_model`).
+        model_plant: the plant.
+        cables: the cable-force system.
+        rest_lengths: the constant rest lengths fed to the cables, m (None: the model's).
+        bilateral: cables may push.
+        meshcat_visualizer: the bodies' visualiser (None without Meshcat).
+        cable_visuals: the cables' visualiser (None without Meshcat).
+    """
     diagram: object
     model_plant: ModelPlant
     cables: object                     # the CableForces system
@@ -370,17 +497,28 @@ class ModelDiagram:
 
     @property
     def plant(self) -> MultibodyPlant:
+        """The MultibodyPlant."""
         return self.model_plant.plant
 
     @property
     def model(self) -> Tensegrity:
+        """The structure."""
         return self.model_plant.model
 
 
 def add_generalized_forces(builder: DiagramBuilder, plant: MultibodyPlant, port) -> None:
     """Feed ``port`` (nv generalised forces) into the plant's applied-generalised-force input, summed in C++
     (an Adder) with whatever already feeds it: the cables, a base servo and a wrench's J^T w can each be
-    added, in any order, without knowing of the others."""
+    added, in any order, without knowing of the others.
+
+    Args:
+        builder: the diagram builder.
+        plant: the plant.
+        port: an output port of nv generalised forces (N, N m).
+
+    Raises:
+        ModelError: the plant's input is exported from the diagram.
+    """
     target = plant.get_applied_generalized_force_input_port()
     if not builder.IsConnectedOrExported(target):
         builder.Connect(port, target)
@@ -410,7 +548,23 @@ def add_cables(builder: DiagramBuilder, mp: ModelPlant, bilateral: bool = False,
     Constant rest lengths become the cable system's own (its "rest_lengths" input stays free for a
     controller): a constant source feeding the port would make Drake copy them in at every step.
     ``forces_to_plant=False`` leaves both force outputs ("generalized_forces", "spatial_forces") for the
-    caller to combine with other applied forces."""
+    caller to combine with other applied forces.
+
+    Args:
+        builder: the diagram builder.
+        mp: the plant.
+        bilateral: cables may push.
+        rest_lengths: constant rest lengths, m, cable order (None: the model's).
+        fast: the cables' float kernel: True (the fastest available), False, ``numba`` or ``numpy`` (see :class:`tensdrake.systems.cables.CableForces`).
+        forces_to_plant: connect the forces to the plant.
+        forces: ``generalized`` or ``spatial``.
+
+    Returns:
+        The cable system (:class:`tensdrake.systems.cables.CableForces`).
+
+    Raises:
+        ModelError: an unknown ``forces``, bad rest lengths, or a cable without rest length.
+    """
     from tensdrake.systems.cables import CableForces, joint_tree
     if forces not in ("generalized", "spatial"):
         raise ModelError(f"cable forces go to the plant as 'generalized' or 'spatial' forces (got {forces!r})")
@@ -459,7 +613,27 @@ def add_model(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0.0
 
     A discrete plant gets live output ports: Drake's default samples every output port (poses,
     velocities, accelerations, reaction and contact forces) at every step, about a quarter of the
-    manipulator's step, while the state and poses this diagram reads are the same either way."""
+    manipulator's step, while the state and poses this diagram reads are the same either way.
+
+    Args:
+        builder: the diagram builder.
+        model: the structure.
+        time_step: s (0: continuous).
+        bilateral: cables may push.
+        rest_lengths: constant rest lengths, m, cable order (None: the model's).
+        meshcat: a Meshcat instance to draw in, or None.
+        visuals: register illustration geometry (None: when drawing).
+        fast: the cables' float kernel: True (the fastest available), False, ``numba`` or ``numpy`` (see :class:`tensdrake.systems.cables.CableForces`).
+        publish_period: s between Meshcat frames.
+        tension_scale: N, the tension drawn red (None: 1.5 x the largest at the start).
+        discrete_contact_approximation: ``sap``, ``similar`` or ``lagged`` (None: Drake's default).
+
+    Returns:
+        The :class:`ModelDiagram` (``diagram`` None).
+
+    Raises:
+        ModelError: bad rest lengths or plant settings.
+    """
     mp = build_plant(builder, model, time_step, visuals=(meshcat is not None) if visuals is None else visuals,
                      discrete_contact_approximation=discrete_contact_approximation,
                      sampled_output_ports=False if time_step > 0 else None)
@@ -488,6 +662,24 @@ def build_diagram(model: Tensegrity, time_step: float = 0.0, bilateral: bool = F
     The plant's state goes to the cables, generalised forces back; ``rest_lengths`` (in
     cable order) are fed as constants, else the cable system uses the model's rest lengths.
     ``tension_scale`` (N) is the tension drawn red; default: 1.5 x the largest tension at the start.
+
+    Args:
+        model: the structure.
+        time_step: s (0: continuous).
+        bilateral: cables may push.
+        rest_lengths: constant rest lengths, m, cable order (None: the model's).
+        meshcat: a Meshcat instance to draw in, or None.
+        visuals: register illustration geometry (None: when drawing).
+        fast: the cables' float kernel: True (the fastest available), False, ``numba`` or ``numpy`` (see :class:`tensdrake.systems.cables.CableForces`).
+        publish_period: s between Meshcat frames.
+        tension_scale: N, the tension drawn red.
+        discrete_contact_approximation: ``sap``, ``similar`` or ``lagged`` (None: Drake's default).
+
+    Returns:
+        The :class:`ModelDiagram`, built.
+
+    Raises:
+        ModelError: bad rest lengths or plant settings.
     """
     builder = DiagramBuilder()
     md = add_model(builder, model, time_step, bilateral, rest_lengths, meshcat, visuals, fast, publish_period,

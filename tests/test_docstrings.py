@@ -28,7 +28,8 @@ GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.sta
           "tensdrake.placement.sensitivity", "tensdrake.placement.responses", "tensdrake.placement.gramian",
           "tensdrake.placement.hankel", "tensdrake.placement.milp", "tensdrake.placement.ga",
           "tensdrake.placement.heuristic", "tensdrake.placement.operating_points", "tensdrake.placement.study",
-          "tensdrake.placement.plots", "tensdrake.fem", "tensdrake.modal"]
+          "tensdrake.placement.plots", "tensdrake.fem", "tensdrake.modal",
+          "tensdrake.diagrams.plant", "tensdrake.diagrams.linearization"]
 SECTION = re.compile(r"^(Args|Arguments|Parameters|Returns|Yields|Raises|Attributes|Examples?|Notes?|Warning|See Also):\s*$")
 
 
