@@ -29,7 +29,8 @@ GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.sta
           "tensdrake.placement.hankel", "tensdrake.placement.milp", "tensdrake.placement.ga",
           "tensdrake.placement.heuristic", "tensdrake.placement.operating_points", "tensdrake.placement.study",
           "tensdrake.placement.plots", "tensdrake.fem", "tensdrake.modal",
-          "tensdrake.diagrams.plant", "tensdrake.diagrams.linearization"]
+          "tensdrake.diagrams.plant", "tensdrake.diagrams.linearization", "tensdrake.diagrams.experiments.run",
+          "tensdrake.diagrams.experiments.faults"]
 SECTION = re.compile(r"^(Args|Arguments|Parameters|Returns|Yields|Raises|Attributes|Examples?|Notes?|Warning|See Also):\s*$")
 
 
@@ -95,7 +96,7 @@ def check_function(fn, where: str, doc: str | None = None) -> list[str]:
     return problems
 
 
-MAX_UNDOCUMENTED = 14
+MAX_UNDOCUMENTED = 12
 
 
 def undocumented(name: str) -> list[str]:

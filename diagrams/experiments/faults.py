@@ -77,11 +77,27 @@ def _faults(case: str, cable: int | None, t: float) -> tuple[str, Faults]:
 
 
 def case_ids(n_cables: int, loop: bool = True) -> list[str]:
+    """The campaign's cases: ``baseline``, ``snap-<k>`` for every cable, then the device faults.
+
+    Args:
+        n_cables: the structure's cable count.
+        loop: the scenario has a vibration loop (its sensors and piezos can fail).
+
+    Returns:
+        The case ids, in campaign order.
+    """
     return ["baseline"] + [f"snap-{k}" for k in range(1, n_cables + 1)] + (list(DEVICE_FAULTS) if loop else [])
 
 
 def scenario_label(preset_or_file: str) -> str:
-    """How a campaign names its scenario: the preset's name, or the file's stem."""
+    """How a campaign names its scenario: the preset's name, or the file's stem.
+
+    Args:
+        preset_or_file: a preset name or a scenario file.
+
+    Returns:
+        The label.
+    """
     p = Path(str(preset_or_file))
     return p.stem if p.suffix.lower() in (".yaml", ".yml") else str(preset_or_file)
 
@@ -92,7 +108,26 @@ def tasks(preset: str, duration: float | None = DURATION, fault_time: float = FA
     """One task per case (a dict of plain values: the scenario as typed YAML text, so it pickles).
     ``preset``: a preset name or a scenario file; ``cable``: the loop cable whose sensor/piezo fails
     (default: the scenario's first loop cable); ``duration`` None: the scenario's. The baseline is always
-    among them (every verdict is judged against it)."""
+    among them (every verdict is judged against it).
+
+    Args:
+        preset: a preset name or a scenario file.
+        duration: s of each run (None: the scenario's).
+        fault_time: s, when every fault starts, in [0, duration).
+        cable: the loop cable whose sensor/piezo fails (None: the scenario's first loop cable).
+        only: case ids to run (the baseline always runs), or None for all.
+        gain: m/s, one IFF gain for every loop instead of the scenario's, or None.
+        pose_limit_m: m, the largest node displacement from the undisturbed run that keeps the pose.
+        pose_limit_deg: deg, the largest rotation of a free body from the undisturbed run.
+
+    Returns:
+        One task per case: ``preset``, ``id``, ``fault``, ``fault_time_s``, ``loop_cable``, the limits,
+        ``duration_s`` and ``scenario`` (typed YAML text).
+
+    Raises:
+        ExperimentError: a setting out of range, a cable that is no loop cable, device faults without a
+            loop, or an unknown case id.
+    """
     from tensdrake.diagrams.scenario import load_scenario, loop_law_name, scenario_model
     label = scenario_label(preset)
     base = load_scenario(preset)
@@ -161,7 +196,14 @@ def _stored_energy(station) -> float:
 
 def run_case(task: dict) -> dict:
     """Run one case (module level: a spawned worker or a dask task calls it) and return its record, with
-    the series :func:`judge` compares under ``"_series"`` (taken off before the records are written)."""
+    the series :func:`judge` compares under ``"_series"`` (taken off before the records are written).
+
+    Args:
+        task: one of :func:`tasks`'s.
+
+    Returns:
+        The case's record (module docstring), with ``_series``.
+    """
     from tensdrake.diagrams.scenario import Scenario
     from tensdrake.diagrams.station import build_station
     from .run import run
@@ -205,7 +247,16 @@ def _rotation_deg(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
 
 def judge(case: dict, baseline: dict) -> dict:
     """The verdicts of ``case`` against the undisturbed run ``baseline`` (both records of :func:`run_case`,
-    with their series), sample by sample after the fault; see the module docstring."""
+    with their series), sample by sample after the fault; see the module docstring.
+
+    Args:
+        case: the faulty run's record.
+        baseline: the undisturbed run's record.
+
+    Returns:
+        ``kept_pose``, ``calm``, ``kept``, ``slack_cables``, ``slackened_cables``, ``pose_deviation_m``,
+        ``rotation_deviation_deg``, ``kinetic_energy_end_J`` and its ratio to the baseline's.
+    """
     a, b = case["_series"], baseline["_series"]
     t0 = case["fault_time_s"]
     n = min(len(a["t"]), len(b["t"]))
@@ -260,7 +311,14 @@ def _cells(r: dict) -> list[str]:
 
 def motion_start(preset: str) -> float | None:
     """When the reference motion of ``preset`` starts (s; None: it has none): before it the loop has only
-    the home's vibrations to act on."""
+    the home's vibrations to act on.
+
+    Args:
+        preset: a preset name or a scenario file.
+
+    Returns:
+        The start, s, or None.
+    """
     from tensdrake.diagrams.scenario import load_scenario, scenario_model, uses_ctc
     from tensdrake.diagrams.trajectory_loads import motion_from_config
     s = load_scenario(preset)
@@ -276,7 +334,28 @@ def experiment(presets=PRESETS, duration: float | None = DURATION, fault_time: f
     """The campaign over ``presets`` (preset names or scenario files): ``{"settings": ..., "faults":
     [record, ...]}`` (records in case order, scenarios one after the other), each judged against its
     scenario's undisturbed run, with its ratios to that run and ``no_effect``. ``duration`` None: each
-    scenario's own."""
+    scenario's own.
+
+    Args:
+        presets: preset names or scenario files.
+        duration: s of each run (None: each scenario's).
+        fault_time: s, when every fault starts.
+        cable: the loop cable whose sensor/piezo fails (None: each scenario's first).
+        only: case ids to run, or None for all.
+        gain: m/s, one IFF gain for every loop, or None (the scenarios').
+        executor: a ``concurrent.futures.Executor`` or dask ``Client`` (see :func:`tensdrake.sweep.run_sweep`).
+        scheduler: a dask scheduler address, or None.
+        max_workers: the processes of a spawned pool (None: the CPU count).
+        progress: show a progress bar on stderr.
+        pose_limit_m: m, the pose limit (see :func:`tasks`).
+        pose_limit_deg: deg, the rotation limit.
+
+    Returns:
+        ``settings``, ``faults`` (the records), ``warnings`` and ``scenarios`` (each baseline's typed YAML).
+
+    Raises:
+        ExperimentError: a bad setting, or two scenarios with the same name.
+    """
     from tensdrake.sweep import run_sweep
     all_tasks = [t for p in presets for t in tasks(p, duration, fault_time, cable, only, gain, pose_limit_m,
                                                    pose_limit_deg)]
@@ -359,7 +438,14 @@ def _verdict(r: dict) -> str:
 
 
 def table(records: list[dict]) -> str:
-    """Markdown: one row per fault, the scenarios side by side."""
+    """Markdown: one row per fault, the scenarios side by side.
+
+    Args:
+        records: the campaign's records (judged).
+
+    Returns:
+        The table's Markdown text.
+    """
     presets = list(dict.fromkeys(r["preset"] for r in records))
     by = {(r["preset"], r["id"]): r for r in records}
     ids = list(dict.fromkeys(r["id"] for r in records))
@@ -383,7 +469,15 @@ def table(records: list[dict]) -> str:
 
 def write(result: dict, out_dir) -> dict:
     """faults.md (the table), one scenario file per scenario (its baseline's; each case adds its fault to
-    it), then faults.json last, each atomically: a folder with faults.json is complete."""
+    it), then faults.json last, each atomically: a folder with faults.json is complete.
+
+    Args:
+        result: :func:`experiment`'s result.
+        out_dir: the folder (created if missing).
+
+    Returns:
+        The data written to faults.json, with ``files``.
+    """
     from tensdrake.io import atomic_write, write_json
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -64,7 +64,13 @@ RECORDING_FPS = 64.0
 
 class RunError(RunFailure):
     """The run left the physical range (a non-finite state): usually a time step above the stable one.
-    ``time``: when Drake stopped (None: found non-finite in the logs afterwards); ``drake``: its words."""
+    ``time``: when Drake stopped (None: found non-finite in the logs afterwards); ``drake``: its words.
+
+    Args:
+        message: the one-line explanation.
+        time: s, when Drake stopped (None: found in the logs afterwards).
+        drake: Drake's own words.
+    """
 
     def __init__(self, message: str, time: float | None = None, drake: str = ""):
         super().__init__(message)
@@ -105,7 +111,18 @@ class RunResult:
     units: dict[str, str | list[str]] = field(default_factory=dict)
 
     def column(self, series: str, name: str) -> np.ndarray:
-        """The column of ``series`` labelled ``name`` (e.g. ``column("tensions", "C9")``)."""
+        """The column of ``series`` labelled ``name`` (e.g. ``column("tensions", "C9")``).
+
+        Args:
+            series: the series' name (a key of ``series``).
+            name: the column's label (see ``names``).
+
+        Returns:
+            The column, one value per sample, in the series' unit.
+
+        Raises:
+            KeyError: no such series or column.
+        """
         if series not in self.series:
             raise KeyError(f"no series {series!r} in this run: {', '.join(self.series)}")
         labels = self.names[series]
@@ -116,7 +133,15 @@ class RunResult:
 
 def series_labels(station: Station, keys) -> tuple[dict[str, list[str]], dict[str, str | list[str]]]:
     """(names, units) of the logged series ``keys`` of ``station``: one label per column, and the unit
-    (one string, or one per column where they differ)."""
+    (one string, or one per column where they differ).
+
+    Args:
+        station: the station that ran.
+        keys: the series' names.
+
+    Returns:
+        ``(names, units)``: series name -> column labels, and series name -> unit(s).
+    """
     kin, model = station.model_plant.kinematics, station.model
     cables = [c.name for c in model.cables]
     loop = [cables[k - 1] for k in station.loop_cables]
@@ -147,7 +172,16 @@ def series_labels(station: Station, keys) -> tuple[dict[str, list[str]], dict[st
 
 
 def labelled(arrays: dict[str, np.ndarray], names: dict, units: dict) -> dict[str, np.ndarray]:
-    """``arrays`` with ``X.names`` and ``X.unit`` beside every labelled ``X`` (and ``t.unit``), for np.savez."""
+    """``arrays`` with ``X.names`` and ``X.unit`` beside every labelled ``X`` (and ``t.unit``), for np.savez.
+
+    Args:
+        arrays: name -> array.
+        names: series name -> column labels.
+        units: series name -> unit(s).
+
+    Returns:
+        The arrays with the label and unit arrays added.
+    """
     out = dict(arrays)
     if "t" in arrays:
         out["t.unit"] = np.array("s")
@@ -315,7 +349,17 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
 
 def error_series(q, q_ref, q_names: list[str], joint: str) -> tuple[np.ndarray, np.ndarray]:
     """Per sample: the top platform's position error (m) and roll-pitch-yaw differences (deg) against
-    the reference, from the model-order coordinates of its free joint."""
+    the reference, from the model-order coordinates of its free joint.
+
+    Args:
+        q: the coordinates, (samples, nq), model order.
+        q_ref: the reference coordinates, same shape.
+        q_names: the coordinates' names.
+        joint: the top platform's free joint.
+
+    Returns:
+        ``(position, rpy)``: (samples, 3) in m and (samples, 3) in deg.
+    """
     start = q_names.index(f"{joint}.roll")
     a, r = q[:, start:start + 6], q_ref[:, start:start + 6]
     return a[:, 3:] - r[:, 3:], np.degrees(a[:, :3] - r[:, :3])
@@ -323,7 +367,18 @@ def error_series(q, q_ref, q_names: list[str], joint: str) -> tuple[np.ndarray, 
 
 def tracking_errors(q, q_ref, q_names: list[str], joint: str) -> dict:
     """Top-platform errors against the reference (model-order coordinates of its free joint): position
-    distance (m), rotation angle of R_ref^T R (deg), and per axis (m, and rpy differences in deg)."""
+    distance (m), rotation angle of R_ref^T R (deg), and per axis (m, and rpy differences in deg).
+
+    Args:
+        q: the coordinates, (samples, nq), model order.
+        q_ref: the reference coordinates, same shape.
+        q_names: the coordinates' names.
+        joint: the top platform's free joint.
+
+    Returns:
+        ``max_m``, ``max_deg`` and ``axes`` (``x_m``, ``y_m``, ``z_m``, ``roll_deg``, ``pitch_deg``,
+        ``yaw_deg``: each the largest absolute error).
+    """
     start = q_names.index(f"{joint}.roll")
     a, r = q[:, start:start + 6], q_ref[:, start:start + 6]
     dp, drpy = error_series(q, q_ref, q_names, joint)
@@ -336,6 +391,16 @@ def tracking_errors(q, q_ref, q_names: list[str], joint: str) -> dict:
 
 
 def summarise(station: Station, t: np.ndarray, series: dict) -> dict:
+    """The run's figures from its logs (the module docstring lists them), with its warnings.
+
+    Args:
+        station: the station that ran.
+        t: the sample times, s.
+        series: the logged series (``q``, ``tensions``, ...).
+
+    Returns:
+        The summary (without the timing and completion entries :func:`run` adds).
+    """
     from tensdrake.systems.actuators.piezo import saturated_samples
     s = station.scenario
     out = {"structure": station.model.name, "controller": s.controller, "disturbance": disturbance_name(s),
@@ -399,7 +464,15 @@ def moves(scenario: Scenario) -> bool:
 
 def result_warnings(summary: dict, scenario: Scenario) -> list[str]:
     """What in a run's summary contradicts what the run is for, one sentence each: a vibration loop that
-    put energy into the structure, tension-only cables that went slack, strokes at the piezo's limit."""
+    put energy into the structure, tension-only cables that went slack, strokes at the piezo's limit.
+
+    Args:
+        summary: the run's summary.
+        scenario: the scenario that ran.
+
+    Returns:
+        The warnings (also those on the disturbance's timing), one sentence each.
+    """
     out = disturbance_timing(scenario)
     if scenario.controller.startswith("ctc") and not moves(scenario):
         out.append(f"the run ends at {scenario.duration:g} s, before the motion starts ({scenario.motion.start:g} s): "
@@ -425,7 +498,21 @@ def result_warnings(summary: dict, scenario: Scenario) -> list[str]:
 
 
 def run_to(station: Station, out_dir, html_path=None, **run_options) -> dict:
-    """Check that ``out_dir`` (and ``html_path``) can be written, run, then write the results; the summary."""
+    """Check that ``out_dir`` (and ``html_path``) can be written, run, then write the results; the summary.
+
+    Args:
+        station: what :func:`~tensdrake.diagrams.station.build_station` built.
+        out_dir: the results folder.
+        html_path: the Meshcat replay's file, or None (no recording).
+        **run_options: passed to :func:`run`.
+
+    Returns:
+        The summary as written to summary.json.
+
+    Raises:
+        TensdrakeError: a path cannot be written (before the run).
+        RunError: the run diverged and no monitor stopped it.
+    """
     check_writable(out_dir, "out", directory=True)
     if html_path is not None:
         check_writable(html_path, "record", directory=False)
@@ -435,7 +522,16 @@ def run_to(station: Station, out_dir, html_path=None, **run_options) -> dict:
 
 def write_results(result: RunResult, out_dir, html_path=None) -> dict:
     """timeseries.npz, scenario.yaml, the replay (if any), then summary.json: a folder with a summary is
-    complete."""
+    complete.
+
+    Args:
+        result: the run.
+        out_dir: the results folder (created if missing).
+        html_path: the replay's file, or None.
+
+    Returns:
+        The summary as written, with ``files``.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     with atomic_write(out / "timeseries.npz", "wb") as f:
