@@ -29,7 +29,13 @@ ROOT = "/cables"
 
 def frame_view(meshcat, points, distance: float = 1.1) -> None:
     """Point Meshcat's camera at the structure (bounding box of ``points``) from a raised oblique view
-    and hide the origin axes (their blue line looks like a cable). Both are kept in recordings."""
+    and hide the origin axes (their blue line looks like a cable). Both are kept in recordings.
+
+    Args:
+        meshcat: the Meshcat instance.
+        points: the structure's points (any shape with 3 columns), m.
+        distance: the camera's distance, in units of the bounding box's diagonal.
+    """
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     centre, size = 0.5 * (lo + hi), float(np.linalg.norm(hi - lo)) or 1.0
@@ -42,7 +48,14 @@ def frame_view(meshcat, points, distance: float = 1.1) -> None:
 
 
 def tension_rgba(fraction: float) -> Rgba:
-    """Blue (0) -> red (1)."""
+    """Blue (0) -> red (1).
+
+    Args:
+        fraction: the tension over the scale, clipped to [0, 1].
+
+    Returns:
+        The colour.
+    """
     f = float(np.clip(fraction, 0.0, 1.0))
     return Rgba(f, 0.15, 1.0 - f, 1.0)
 
@@ -54,6 +67,18 @@ class CableVisuals(LeafSystem):
     :class:`tensdrake.systems.cables.CableAttachments`. ``tension_scale`` (N) is drawn fully red; None takes
     1.5 x the largest |tension| at initialisation. ``radius`` (m) of a taut cable; None: 0.4 % of the
     structure's size at initialisation. ``n_bins``: how many taut colours.
+
+    Args:
+        meshcat: the Meshcat instance to draw in.
+        attachments: the cable ends (:class:`tensdrake.systems.cables.CableAttachments`).
+        names: the cables' names (one per cable).
+        publish_period: s between frames (> 0).
+        tension_scale: N, the tension drawn fully red (None: from the start).
+        radius: m, a taut cable's radius (None: from the structure's size).
+        n_bins: the number of taut colours (>= 1).
+
+    Raises:
+        ValueError: a setting out of range, or as many names as cables not given.
     """
 
     def __init__(self, meshcat, attachments, names, publish_period: float = 1.0 / 64.0,
@@ -87,6 +112,11 @@ class CableVisuals(LeafSystem):
 
     # -- the objects ---------------------------------------------------------------------------
     def paths(self) -> list[str]:
+        """The cables' Meshcat paths.
+
+        Returns:
+            One path per cable, in cable order.
+        """
         return [f"{ROOT}/{name}" for name in self._names]
 
     def _children(self) -> list[str]:

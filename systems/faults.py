@@ -112,7 +112,11 @@ class Faults:
         return bool(self.cable_snaps or self.sensors or self.piezos)
 
     def describe(self) -> list[str]:
-        """One line per fault, e.g. 'cable 7 snaps at 0.3 s'."""
+        """One line per fault, e.g. 'cable 7 snaps at 0.3 s'.
+
+        Returns:
+            The lines.
+        """
         out = [f"cable {f.cable} snaps at {f.time:g} s" for f in self.cable_snaps]
         for f in self.sensors:
             extra = f" ({f.noise_rms_N:g} N rms)" if f.mode == "noisy" else ""
@@ -140,7 +144,17 @@ def _cable(value, n: int, what: str) -> int:
 
 
 def check_faults(faults: Faults, n_cables: int, loop_cables: list[int], time_step: float) -> None:
-    """One line naming the first bad fault setting (ControllerSettingError), before anything is built."""
+    """One line naming the first bad fault setting (ControllerSettingError), before anything is built.
+
+    Args:
+        faults: the faults.
+        n_cables: the structure's cable count.
+        loop_cables: the loop cables, 1-based (sensor and piezo faults only on these).
+        time_step: the plant's step, s (device faults need a discrete plant).
+
+    Raises:
+        ControllerSettingError: the first bad setting.
+    """
     seen = set()
     for f in faults.cable_snaps:
         _cable(f.cable, n_cables, "cable snap")
@@ -190,7 +204,17 @@ def _switch_times(fault_times) -> list[float]:
 
 
 def add_cable_snaps(builder: DiagramBuilder, intact_port, snaps: list[CableSnap], n_cables: int):
-    """Drive the cable system's ``intact`` input: 1 for each cable until its snap time, 0 from then on."""
+    """Drive the cable system's ``intact`` input: 1 for each cable until its snap time, 0 from then on.
+
+    Args:
+        builder: the diagram builder.
+        intact_port: the cable system's ``intact`` input port.
+        snaps: the snaps.
+        n_cables: the structure's cable count.
+
+    Returns:
+        The TrajectorySource added.
+    """
     times = _switch_times(f.time for f in snaps)
     rows = [np.array([[0.0 if any(f.cable == k + 1 and f.time <= t for f in snaps) else 1.0] for k in range(n_cables)])
             for t in times]
@@ -244,7 +268,18 @@ def _channel_block(builder: DiagramBuilder, port, events: list[tuple[int, float,
 
 def add_sensor_faults(builder: DiagramBuilder, sensed_port, loop_cables: list[int], faults: list[SensorFault],
                       period: float):
-    """The sensed tensions of ``loop_cables`` with the sensor faults applied (the port itself if none)."""
+    """The sensed tensions of ``loop_cables`` with the sensor faults applied (the port itself if none).
+
+    Args:
+        builder: the diagram builder.
+        sensed_port: the sensed tensions of the loop cables, N.
+        loop_cables: the loop cables, 1-based, in the port's order.
+        faults: the sensor faults.
+        period: s, the plant's step (the fault block's sampling period).
+
+    Returns:
+        The output port of the faulty readings, N.
+    """
     if not faults:
         return sensed_port
     idx = {c: i for i, c in enumerate(loop_cables)}
@@ -263,14 +298,34 @@ def add_sensor_faults(builder: DiagramBuilder, sensed_port, loop_cables: list[in
 
 def stroke_limit(config: PiezoConfig, limit: str) -> float:
     """The stroke a saturated piezo is stuck at: the scenario's limit, or the APA120ML's +-60 um about
-    mid-stroke when the scenario has none."""
+    mid-stroke when the scenario has none.
+
+    Args:
+        config: the piezo settings.
+        limit: ``upper`` or ``lower``.
+
+    Returns:
+        The stroke, m.
+    """
     half = config.half_range if config.half_range > 0 else HALF_RANGE
     return config.mid_stroke + (half if limit == "upper" else -half)
 
 
 def add_piezo_faults(builder: DiagramBuilder, command_port, loop_cables: list[int], faults: list[PiezoFault],
                      config: PiezoConfig, period: float):
-    """The piezo commands of ``loop_cables`` with the piezo faults applied (the port itself if none)."""
+    """The piezo commands of ``loop_cables`` with the piezo faults applied (the port itself if none).
+
+    Args:
+        builder: the diagram builder.
+        command_port: the commanded strokes of the loop cables, m.
+        loop_cables: the loop cables, 1-based, in the port's order.
+        faults: the piezo faults.
+        config: the piezo settings (the limits a saturated piezo sticks at).
+        period: s, the plant's step.
+
+    Returns:
+        The output port of the faulty commands, m.
+    """
     if not faults:
         return command_port
     idx = {c: i for i, c in enumerate(loop_cables)}

@@ -26,7 +26,15 @@ from pydrake.systems.primitives import LinearSystem, MatrixGain, Multiplexer, Pa
 
 @dataclass
 class LinearBlock:
-    """The Drake system (a Diagram with one input and one or two outputs) and the signal names."""
+    """The Drake system (a Diagram with one input and one or two outputs) and the signal names.
+
+    Args:
+        system: the Drake Diagram.
+        input_labels: the law's input signal names.
+        output_labels: its output signal names.
+        num_states: its state count.
+        time_period: s, its sampling period (0: continuous).
+    """
     system: object
     input_labels: list[str]
     output_labels: list[str]
@@ -35,14 +43,17 @@ class LinearBlock:
 
     @property
     def input_port(self):
+        """The block's input port."""
         return self.system.get_input_port(0)
 
     @property
     def output_port(self):
+        """The block's output port."""
         return self.system.get_output_port(0)
 
     @property
     def rate_port(self):
+        """The output's rate port (only with ``rate_output``)."""
         return self.system.get_output_port(1)
 
 
@@ -55,7 +66,23 @@ def _matrices(ss) -> tuple[np.ndarray, ...]:
 def linear_block(ss: control.StateSpace, input_name: str, output_name: str, name: str | None = None,
                  time_period: float = 0.0, rate_output: str | None = None) -> LinearBlock:
     """A Drake realisation of ``ss`` with input port ``input_name`` and output port ``output_name``
-    (``rate_output``: a second output with the output's rate). ``time_period`` > 0 samples it (ZOH)."""
+    (``rate_output``: a second output with the output's rate). ``time_period`` > 0 samples it (ZOH).
+
+    Args:
+        ss: the continuous-time StateSpace.
+        input_name: the input port's name.
+        output_name: the output port's name.
+        name: the block's name (None: the StateSpace's).
+        time_period: s, the sampling period (0: continuous).
+        rate_output: the rate port's name, or None (no rate output; needs states and D = 0).
+
+    Returns:
+        The :class:`LinearBlock`.
+
+    Raises:
+        TypeError: not a python-control StateSpace.
+        ValueError: a negative period, a discrete-time StateSpace, or a rate output it cannot give.
+    """
     if not (math.isfinite(time_period) and time_period >= 0):
         raise ValueError(f"linear block {name or ss.name}: time period must be >= 0 (got {time_period})")
     if not ss.isctime(strict=False) and ss.dt not in (None, 0):

@@ -17,6 +17,18 @@ GHOST_RGBA = Rgba(0.2, 0.8, 0.3, 0.35)
 
 
 class ReferenceGhost(LeafSystem):
+    """A translucent copy of a platform drawn where the reference puts it (input ``q_desired``: the
+    reference coordinates, model order), published periodically and at initialisation.
+
+    Args:
+        meshcat: the Meshcat instance to draw in.
+        shape: the platform's Drake shape (e.g. :func:`tensdrake.diagrams.plant.platform_shape`).
+        q_names: the coordinates' names, model order.
+        joint: the platform's free joint (its roll, pitch, yaw, x, y, z place the ghost).
+        publish_period: s between frames.
+        path: the Meshcat path of the ghost.
+    """
+
     def __init__(self, meshcat, shape, q_names: list[str], joint: str, publish_period: float = 1.0 / 64.0,
                  path: str = "/reference/platform"):
         LeafSystem.__init__(self)

@@ -30,7 +30,9 @@ GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.sta
           "tensdrake.placement.heuristic", "tensdrake.placement.operating_points", "tensdrake.placement.study",
           "tensdrake.placement.plots", "tensdrake.fem", "tensdrake.modal",
           "tensdrake.diagrams.plant", "tensdrake.diagrams.linearization", "tensdrake.diagrams.experiments.run",
-          "tensdrake.diagrams.experiments.faults"]
+          "tensdrake.diagrams.experiments.faults", "tensdrake.systems.sensors.force", "tensdrake.systems.actuators.piezo",
+          "tensdrake.systems.faults", "tensdrake.systems.controllers.iff", "tensdrake.systems.controllers.loop",
+          "tensdrake.systems.linear", "tensdrake.systems.reference_ghost", "tensdrake.systems.cable_visuals"]
 SECTION = re.compile(r"^(Args|Arguments|Parameters|Returns|Yields|Raises|Attributes|Examples?|Notes?|Warning|See Also):\s*$")
 
 

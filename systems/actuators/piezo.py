@@ -42,6 +42,11 @@ class PiezoConfig:
     stroke_rate_c: float = STROKE_RATE_C
 
     def check(self) -> None:
+        """Check every setting's range.
+
+        Raises:
+            ControllerSettingError: the first setting out of range, in one line.
+        """
         for name in ("half_range", "bandwidth_hz"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
@@ -61,7 +66,15 @@ class PiezoConfig:
 
 
 def saturated_samples(commanded: np.ndarray, config: PiezoConfig) -> np.ndarray:
-    """Per actuator, the number of samples (rows of ``commanded``) at or beyond a stroke limit."""
+    """Per actuator, the number of samples (rows of ``commanded``) at or beyond a stroke limit.
+
+    Args:
+        commanded: the commanded strokes, (samples, actuators), m.
+        config: the piezo settings (no limit: every count 0).
+
+    Returns:
+        The counts, one per actuator.
+    """
     if config.half_range <= 0 or not len(commanded):
         return np.zeros(np.shape(commanded)[1] if np.ndim(commanded) == 2 else 0, dtype=int)
     lo, hi = config.limits()
@@ -70,7 +83,21 @@ def saturated_samples(commanded: np.ndarray, config: PiezoConfig) -> np.ndarray:
 
 def add_piezos(builder: DiagramBuilder, command_port, config: PiezoConfig, time_period: float = 0.0,
                name: str = "piezo"):
-    """Returns (applied strokes, their rates) output ports for the ``command_port`` signals."""
+    """The piezo stacks on the ``command_port`` signals: saturation, optional lag, stroke-rate filter.
+
+    Args:
+        builder: the diagram builder.
+        command_port: the commanded strokes, m.
+        config: the piezo settings.
+        time_period: s, the plant's step the filters are sampled at (0: continuous).
+        name: the prefix of the systems added.
+
+    Returns:
+        ``(strokes, rates)``: the output ports of the applied strokes (m) and their rates (m/s).
+
+    Raises:
+        ControllerSettingError: a setting out of range.
+    """
     config.check()
     n = command_port.size()
     port = command_port

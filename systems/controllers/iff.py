@@ -25,7 +25,18 @@ NORMALISERS = ("k_s", "none")
 
 
 def piezo_cables(model: Tensegrity, cables) -> list[int]:
-    """1-based cable numbers, each a piezo cable of ``model`` (a stroke needs a transducer), no repeats."""
+    """1-based cable numbers, each a piezo cable of ``model`` (a stroke needs a transducer), no repeats.
+
+    Args:
+        model: the structure.
+        cables: 1-based cable numbers.
+
+    Returns:
+        The checked numbers.
+
+    Raises:
+        ControllerSettingError: a number out of range or repeated, a cable without a piezo, or none.
+    """
     out = checks.cable_numbers(list(cables), [c.name for c in model.cables], f"loop cables of {model.name}",
                                ControllerSettingError)
     for k in out:
@@ -39,7 +50,21 @@ def piezo_cables(model: Tensegrity, cables) -> list[int]:
 
 def iff_law(model: Tensegrity, cables, gains, normaliser: str = "k_s", convention: str = "dissipative"):
     """The IFF StateSpace for ``cables`` of ``model``: single gain (one value) or one per loop, normalised
-    by each cable's specific stiffness k_s (Table 17: C0 = g / (s k_s)) or not (``normaliser="none"``)."""
+    by each cable's specific stiffness k_s (Table 17: C0 = g / (s k_s)) or not (``normaliser="none"``).
+
+    Args:
+        model: the structure.
+        cables: the loop cables, 1-based (piezo cables).
+        gains: g, m/s: one, or one per loop.
+        normaliser: ``k_s`` or ``none``.
+        convention: ``dissipative`` or ``thesis``.
+
+    Returns:
+        The law (see :func:`tensdrake.control.iff.iff_controller`).
+
+    Raises:
+        ControllerSettingError: bad cables, gains, normaliser or convention.
+    """
     cables = piezo_cables(model, cables)
     if normaliser not in NORMALISERS:
         raise ControllerSettingError(f"IFF normaliser {normaliser!r}: use one of {NORMALISERS}")
@@ -50,7 +75,20 @@ def iff_law(model: Tensegrity, cables, gains, normaliser: str = "k_s", conventio
 def controller_block(law, time_period: float = 0.0, name: str = "iff") -> LinearBlock:
     """A decentralised or centralised linear law (inputs y_*, outputs u_*, D = 0) as a Drake block. A law
     that also reads the applied strokes (inputs y_* then s_*, one per loop: back-calculation) gets one
-    input port ``tensions_applied_strokes`` = [y; s]."""
+    input port ``tensions_applied_strokes`` = [y; s].
+
+    Args:
+        law: the law's continuous StateSpace (inputs ``y_<cable>``, outputs ``u_<cable>``).
+        time_period: s, the plant's step it is sampled at (0: continuous).
+        name: the block's name.
+
+    Returns:
+        The :class:`~tensdrake.systems.linear.LinearBlock`, outputs ``strokes`` (m) and ``stroke_rates``
+        (m/s).
+
+    Raises:
+        ControllerSettingError: a bad period, or signals that are not a loop law's.
+    """
     if not (math.isfinite(time_period) and time_period >= 0):
         raise ControllerSettingError(f"{name}: time period {time_period!r} must be >= 0")
     ins = [str(s) for s in law.input_labels]

@@ -28,7 +28,20 @@ from tensdrake.control.filters import highpass, stroke_rate
 
 @dataclass
 class LoopPorts:
-    """Output ports of the fused loop (loop-sized unless said) and what settles the high-pass."""
+    """Output ports of the fused loop (loop-sized unless said) and what settles the high-pass.
+
+    Args:
+        sensed: the high-passed tensions the law reads, N.
+        volts: the same times the sensitivity, V.
+        command: the commanded strokes, m.
+        applied: the applied strokes, m, after the saturation (and the lag).
+        rates: their rates, m/s.
+        strokes_full: the applied strokes on every cable (the cable system's input), m.
+        rates_full: their rates on every cable, m/s.
+        sensor_law: the LinearSystem of high-pass and law (state [high-pass; law]).
+        highpass_states: the number of high-pass states (the first of ``sensor_law``'s).
+        highpass_AB: (A, B S) of the sampled high-pass on the cable tensions (None without one).
+    """
     sensed: object           # the high-passed tensions the law reads (N)
     volts: object            # the same times the sensitivity (V)
     command: object          # commanded strokes (m)
@@ -53,7 +66,18 @@ def _sampled(ss, dt: float) -> tuple[np.ndarray, ...]:
 def fusable(law, sensor, faults, dt: float, open_loop: bool) -> bool:
     """Whether the loop can be the two fused blocks: a discrete plant, a closed loop, no sensor noise, range
     clip or fault between the high-pass and the law, no piezo fault, a law without feedthrough that reads
-    the tensions only (not the applied strokes)."""
+    the tensions only (not the applied strokes).
+
+    Args:
+        law: the loop law's StateSpace.
+        sensor: the force sensor's settings.
+        faults: the scenario's faults.
+        dt: the plant's step, s.
+        open_loop: the law's strokes are not applied (a measurement run).
+
+    Returns:
+        Whether :func:`add_fused_loop` can build it.
+    """
     return (dt > 0 and not open_loop and sensor.noise_rms_N == 0 and sensor.range_N == 0 and not faults.sensors
             and not faults.piezos and not np.any(np.asarray(law.D, float)) and law.ninputs == law.noutputs)
 
@@ -61,7 +85,21 @@ def fusable(law, sensor, faults, dt: float, open_loop: bool) -> bool:
 def add_fused_loop(builder, tensions_port, pick, sensor, law, piezo, dt: float, name: str = "loop") -> LoopPorts:
     """The loop on the cables ``pick`` (0-based) of ``tensions_port``, sampled at ``dt``: see the module
     docstring. ``sensor``: ForceSensorConfig (high-pass, sensitivity), ``law``: the loop law's continuous
-    StateSpace, ``piezo``: PiezoConfig (saturation, lag, stroke-rate filter)."""
+    StateSpace, ``piezo``: PiezoConfig (saturation, lag, stroke-rate filter).
+
+    Args:
+        builder: the diagram builder.
+        tensions_port: the true tensions of every cable, N.
+        pick: the loop cables' 0-based indices.
+        sensor: the force sensor's settings.
+        law: the loop law's continuous StateSpace.
+        piezo: the piezo settings.
+        dt: the plant's step, s (> 0).
+        name: the prefix of the systems added.
+
+    Returns:
+        The :class:`LoopPorts`.
+    """
     pick = np.asarray(pick, int)
     n, na = tensions_port.size(), len(pick)
     S = np.zeros((na, n))
@@ -128,7 +166,13 @@ def add_fused_loop(builder, tensions_port, pick, sensor, law, piezo, dt: float, 
 
 def settle_fused_highpass(loop: LoopPorts, root_context, tensions) -> None:
     """The fused loop's high-pass at its steady state for constant ``tensions`` (all cables): x = A x + B u
-    (what :func:`tensdrake.systems.sensors.force.settle_force_sensor` does for the block chain)."""
+    (what :func:`tensdrake.systems.sensors.force.settle_force_sensor` does for the block chain).
+
+    Args:
+        loop: the fused loop.
+        root_context: the diagram's root context (changed).
+        tensions: the constant tensions of every cable, N.
+    """
     if loop.highpass_AB is None:
         return
     A, BS = loop.highpass_AB

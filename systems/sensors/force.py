@@ -54,6 +54,11 @@ class ForceSensorConfig:
     start: str = "zero"
 
     def check(self) -> None:
+        """Check every setting's range.
+
+        Raises:
+            ControllerSettingError: the first setting out of range, in one line.
+        """
         if self.start not in SENSOR_STARTS:
             raise ControllerSettingError(f"force sensor start {self.start!r}: use one of {SENSOR_STARTS}")
         for name in ("highpass_hz", "range_N", "noise_rms_N"):
@@ -68,8 +73,22 @@ class ForceSensorConfig:
 
 def add_force_sensor(builder: DiagramBuilder, tensions_port, pick, config: ForceSensorConfig,
                      time_period: float = 0.0, name: str = "force_sensor"):
-    """Sensors on the cables ``pick`` (0-based indices into the tension vector). Returns the output ports
-    (tensions N, voltage V) and the systems added."""
+    """Sensors on the cables ``pick`` (0-based indices into the tension vector).
+
+    Args:
+        builder: the diagram builder.
+        tensions_port: the true tensions of every cable, N.
+        pick: 0-based indices of the sensed cables.
+        config: the sensor's settings.
+        time_period: s, the plant's step the filters are sampled at (0: continuous).
+        name: the prefix of the systems added.
+
+    Returns:
+        ``(tensions, voltage)``: the output ports of the sensed tensions (N) and the voltage (V).
+
+    Raises:
+        ControllerSettingError: a setting out of range.
+    """
     config.check()
     pick = np.asarray(pick, dtype=int)
     n_all, n = tensions_port.size(), len(pick)
@@ -109,7 +128,16 @@ def settle_force_sensor(diagram, root_context, tensions, pick, config: ForceSens
                         name: str = "force_sensor") -> None:
     """Put the high-pass of the sensors added by :func:`add_force_sensor` (a subsystem of ``diagram``) at
     its steady state for constant ``tensions`` (all cables; ``pick`` as given there): its output is then
-    zero at t = 0 (H(0) = 0) instead of the whole static tension. Nothing to do without a high-pass."""
+    zero at t = 0 (H(0) = 0) instead of the whole static tension. Nothing to do without a high-pass.
+
+    Args:
+        diagram: the diagram holding the sensors.
+        root_context: its root context (changed).
+        tensions: the constant tensions of every cable, N.
+        pick: the sensed cables' 0-based indices, as given to :func:`add_force_sensor`.
+        config: the sensor's settings.
+        name: the prefix given to :func:`add_force_sensor`.
+    """
     if config.highpass_hz <= 0:
         return
     lti = diagram.GetSubsystemByName(f"{name}_highpass").GetSubsystemByName(f"{name}_highpass_lti")
