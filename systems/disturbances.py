@@ -107,12 +107,26 @@ BASE_DRIVE_FREQUENCY = 5e6     # Hz: the base's velocity servo (implicit damping
 
 
 def power_from_db(db: float) -> float:
-    """Noise power P from Table 19's "signal power (dB)" = 20 log10 P."""
+    """Noise power P from Table 19's "signal power (dB)" = 20 log10 P.
+
+    Args:
+        db: the signal power, dB.
+
+    Returns:
+        P, unit^2/Hz.
+    """
     return 10.0 ** (float(db) / 20.0)
 
 
 def power_db(power: float) -> float:
-    """Table 19's "signal power (dB)" of a noise power P: 20 log10 P."""
+    """Table 19's "signal power (dB)" of a noise power P: 20 log10 P.
+
+    Args:
+        power: P, unit^2/Hz (> 0).
+
+    Returns:
+        The signal power, dB.
+    """
     return 20.0 * math.log10(power)
 
 
@@ -249,7 +263,17 @@ PRESETS = ("none", "noise", "noise-top", "pulse", "base")
 def preset(name: str) -> tuple[TopWrench, BaseMotion | None]:
     """The command line's ``--disturbance`` choices as (top wrench, base motion or None = welded base):
     ``noise`` Table 19 on the top and the base, ``noise-top`` the top's alone, ``base`` the base's
-    alone, ``pulse`` the ch. 8.3 force pulse, ``none`` nothing."""
+    alone, ``pulse`` the ch. 8.3 force pulse, ``none`` nothing.
+
+    Args:
+        name: ``none``, ``noise``, ``noise-top``, ``pulse`` or ``base``.
+
+    Returns:
+        ``(top_wrench, base_motion)``; base_motion None keeps the welded base.
+
+    Raises:
+        DisturbanceError: an unknown name.
+    """
     table = {"none": (TopWrench(), None),
              "noise": (TopWrench(noise=thesis_top_noise()), BaseMotion(noise=thesis_base_noise())),
              "noise-top": (TopWrench(noise=thesis_top_noise()), None),
@@ -261,17 +285,38 @@ def preset(name: str) -> tuple[TopWrench, BaseMotion | None]:
 
 
 def thesis_top_noise(seed: int = DEFAULT_TOP_SEED) -> WhiteNoise:
-    """Table 19, top platform: P = 2e-2 (-34 dB) on Fx..Tz, Ts = 1.6e-5 s, from 0.1 s."""
+    """Table 19, top platform: P = 2e-2 (-34 dB) on Fx..Tz, Ts = 1.6e-5 s, from 0.1 s.
+
+    Args:
+        seed: the noise's seed.
+
+    Returns:
+        The :class:`WhiteNoise`.
+    """
     return WhiteNoise([TABLE19_TOP_POWER] * 6, TABLE19_SAMPLE_TIME, NOISE_START, seed)
 
 
 def thesis_base_noise(seed: int = DEFAULT_BASE_SEED) -> WhiteNoise:
-    """Table 19, bottom platform: P = 1e-12 (-240 dB) on x..rz, Ts = 1.6e-5 s, from 0.1 s."""
+    """Table 19, bottom platform: P = 1e-12 (-240 dB) on x..rz, Ts = 1.6e-5 s, from 0.1 s.
+
+    Args:
+        seed: the noise's seed.
+
+    Returns:
+        The :class:`WhiteNoise`.
+    """
     return WhiteNoise([TABLE19_BASE_POWER] * 6, TABLE19_SAMPLE_TIME, NOISE_START, seed)
 
 
 def thesis_pulse(direction=(1.0, 0.0, 0.0)) -> ForcePulse:
-    """Ch. 8.3: 148 N for 0.2365 s from 0.5 s (the direction is not stated in the thesis; default +x)."""
+    """Ch. 8.3: 148 N for 0.2365 s from 0.5 s (the direction is not stated in the thesis; default +x).
+
+    Args:
+        direction: the force's direction [x, y, z], world frame.
+
+    Returns:
+        The :class:`ForcePulse`.
+    """
     return ForcePulse(148.0, 0.2365, 0.5, [float(d) for d in direction])
 
 
@@ -313,7 +358,17 @@ def _check_type(config, cls, what: str):
 
 
 def validate(config, what: str | None = None, channels=WRENCH_NAMES) -> None:
-    """Check any config of this module (and its parts); raise DisturbanceError naming the bad setting."""
+    """Check any config of this module (and its parts); raise DisturbanceError naming the bad setting.
+
+    Args:
+        config: a :class:`WhiteNoise`, :class:`ForcePulse`, :class:`Sine`, :class:`Chirp`,
+            :class:`TopWrench` or :class:`BaseMotion`.
+        what: the name used in the message (None: the class's).
+        channels: the six channels' names (for the message).
+
+    Raises:
+        DisturbanceError: the first bad setting, in one line.
+    """
     what = what or type(config).__name__
     if isinstance(config, WhiteNoise):
         _vector(config.power, f"{what}.power", 6, channels, minimum=0.0)
@@ -374,7 +429,18 @@ def _check_grid(duration, period) -> tuple[float, float]:
 
 def step_grid(duration: float, period: float) -> np.ndarray:
     """Breaks t_k = k h, k = 0..n, n = ceil(duration / h): n steps covering [0, duration]. Computed as
-    k * h, the same product as Drake's periodic event times, so a discrete plant samples at them exactly."""
+    k * h, the same product as Drake's periodic event times, so a discrete plant samples at them exactly.
+
+    Args:
+        duration: s, the run's length (> 0).
+        period: s, the step h of the grid (> 0).
+
+    Returns:
+        The breaks, (n + 1,), s.
+
+    Raises:
+        DisturbanceError: a duration or period not positive.
+    """
     duration, period = _check_grid(duration, period)
     n = max(1, math.ceil(duration / period - 1e-9))
     return np.arange(n + 1) * period
@@ -387,7 +453,16 @@ def _rng(seed: int, stream: int) -> np.random.Generator:
 def simulink_noise(noise: WhiteNoise, t_end: float, stream: int = TOP_STREAM) -> tuple[np.ndarray, np.ndarray]:
     """The held Simulink signal up to t_end: (edges (m + 1,), values (m, 6)); sample i holds on
     [start + i Ts, start + (i + 1) Ts) with variance power / Ts. Rows are drawn in time order, so a
-    shorter run is a prefix of a longer one."""
+    shorter run is a prefix of a longer one.
+
+    Args:
+        noise: the noise.
+        t_end: s, the end of the signal.
+        stream: the random stream (0 the top, 1 the base).
+
+    Returns:
+        ``(edges, values)``: (m + 1,) s and (m, 6).
+    """
     validate(noise, "noise")
     Ts, start = float(noise.sample_time), float(noise.start)
     m = max(0, math.ceil((float(t_end) - start) / Ts))
@@ -397,7 +472,16 @@ def simulink_noise(noise: WhiteNoise, t_end: float, stream: int = TOP_STREAM) ->
 
 def average_piecewise_constant(edges: np.ndarray, values: np.ndarray, breaks: np.ndarray) -> np.ndarray:
     """Exact averages over [breaks[k], breaks[k+1]] of the signal equal to values[i] on [edges[i],
-    edges[i+1]) and zero outside: differences of its (piecewise-linear) running integral."""
+    edges[i+1]) and zero outside: differences of its (piecewise-linear) running integral.
+
+    Args:
+        edges: the signal's edges, (m + 1,), s.
+        values: its values, (m, c).
+        breaks: the averaging grid, (n + 1,), s.
+
+    Returns:
+        The averages, (n, c).
+    """
     values = np.asarray(values, float).reshape(len(edges) - 1, -1)
     running = np.vstack([np.zeros((1, values.shape[1])), np.cumsum(values * np.diff(edges)[:, None], axis=0)])
     at = np.column_stack([np.interp(breaks, edges, running[:, c]) for c in range(values.shape[1])])
@@ -412,7 +496,17 @@ def held_noise_averages(noise: WhiteNoise, breaks: np.ndarray, stream: int = TOP
     """``average_piecewise_constant(*simulink_noise(noise, breaks[-1], stream), breaks)``, the noise drawn
     and integrated ``block`` samples at a time: the same draws in the same order and the same sequential
     running integral, so the same numbers bit for bit (a test holds them so), without the whole
-    Ts-sampled signal and its integral in memory at once (~30 MB each per stream for 10 s)."""
+    Ts-sampled signal and its integral in memory at once (~30 MB each per stream for 10 s).
+
+    Args:
+        noise: the noise.
+        breaks: the averaging grid, (n + 1,), s.
+        stream: the random stream (0 the top, 1 the base).
+        block: the samples drawn and integrated at a time.
+
+    Returns:
+        The averages, (n, 6).
+    """
     validate(noise, "noise")
     Ts, start = float(noise.sample_time), float(noise.start)
     m = max(0, math.ceil((float(breaks[-1]) - start) / Ts))
@@ -453,7 +547,15 @@ def _sine_average(s: Sine, breaks: np.ndarray) -> np.ndarray:
 
 
 def chirp_phase(c: Chirp, tau: np.ndarray) -> np.ndarray:
-    """phi(tau) = 2 pi int_0^tau f: f = f0 + (f1 - f0) tau / T (linear) or f0 (f1 / f0)^(tau / T) (log)."""
+    """phi(tau) = 2 pi int_0^tau f: f = f0 + (f1 - f0) tau / T (linear) or f0 (f1 / f0)^(tau / T) (log).
+
+    Args:
+        c: the chirp.
+        tau: times since its start, s.
+
+    Returns:
+        phi, rad, of tau's shape.
+    """
     f0, f1, T = float(c.f_start), float(c.f_end), float(c.duration)
     if c.sweep == "linear":
         return 2 * np.pi * (f0 * tau + 0.5 * (f1 - f0) * tau ** 2 / T)
@@ -499,7 +601,19 @@ def _sum_of_parts(config, breaks: np.ndarray, stream: int, what: str) -> np.ndar
 
 
 def top_wrench_samples(config: TopWrench, duration: float, period: float) -> tuple[np.ndarray, np.ndarray]:
-    """(breaks (n + 1,), wrench (n, 6)): the top wrench [Fx..Tz] held on each step [t_k, t_k+1)."""
+    """(breaks (n + 1,), wrench (n, 6)): the top wrench [Fx..Tz] held on each step [t_k, t_k+1).
+
+    Args:
+        config: the top wrench.
+        duration: s, the run's length (> 0).
+        period: s, the step h of the grid (> 0).
+
+    Returns:
+        ``(breaks, wrench)``: s, and N / N m.
+
+    Raises:
+        DisturbanceError: a bad setting, or a sine or chirp above the step's Nyquist frequency.
+    """
     _check_type(config, TopWrench, "top wrench")
     validate(config, "top wrench")
     breaks = step_grid(duration, period)
@@ -510,7 +624,15 @@ def top_wrench_samples(config: TopWrench, duration: float, period: float) -> tup
 class BaseSamples:
     """The base motion on the grid (rows k = 0..n at t_k, columns x..rz): ``input`` is the filter's
     piecewise-constant input on [t_k, t_k+1) (n rows), pose / velocity / acceleration the filter's
-    exact output, rate and right-hand second derivative at t_k (n + 1 rows)."""
+    exact output, rate and right-hand second derivative at t_k (n + 1 rows).
+
+    Args:
+        t: the grid t_k, s.
+        input: the filter's input on each step (n rows; m, rad).
+        pose: the filtered displacement at t_k (m, rad).
+        velocity: its rate (m/s, rad/s).
+        acceleration: its right-hand second derivative (m/s^2, rad/s^2).
+    """
     t: np.ndarray
     input: np.ndarray
     pose: np.ndarray
@@ -520,7 +642,19 @@ class BaseSamples:
 
 def base_motion_samples(config: BaseMotion, duration: float, period: float) -> BaseSamples:
     """The base filter's response to the sum of the parts, exact at t_k (zero-order-hold discretisation
-    of ``tensdrake.control.filters.base_filter``, exact for the piecewise-constant input)."""
+    of ``tensdrake.control.filters.base_filter``, exact for the piecewise-constant input).
+
+    Args:
+        config: the base motion.
+        duration: s, the run's length (> 0).
+        period: s, the step h of the grid (> 0).
+
+    Returns:
+        The :class:`BaseSamples`.
+
+    Raises:
+        DisturbanceError: a bad setting, or a sine or chirp above the step's Nyquist frequency.
+    """
     _check_type(config, BaseMotion, "base motion")
     validate(config, "base motion")
     breaks = step_grid(duration, period)
@@ -556,7 +690,17 @@ def _held(breaks: np.ndarray, values: np.ndarray):
 
 
 def add_top_wrench(builder, config: TopWrench, duration: float, period: float) -> dict:
-    """A TrajectorySource playing :func:`top_wrench_samples`; returns {TOP_WRENCH_PORT: its output}."""
+    """A TrajectorySource playing :func:`top_wrench_samples`.
+
+    Args:
+        builder: the diagram builder.
+        config: the top wrench.
+        duration: s, the run's length (> 0).
+        period: s, the step h of the grid (> 0).
+
+    Returns:
+        ``{TOP_WRENCH_PORT: its output port}``.
+    """
     breaks, w = top_wrench_samples(config, duration, period)
     src = builder.AddSystem(TrajectorySource(_held(breaks, w)))
     src.set_name(TOP_WRENCH_PORT)
@@ -571,7 +715,14 @@ def _hermite_knots(samples: BaseSamples) -> tuple[np.ndarray, np.ndarray, np.nda
 
 def base_trajectory(samples: BaseSamples):
     """The cubic Hermite through the exact (pose, rate) pairs at t_k (after the grid: settling to the
-    last pose)."""
+    last pose).
+
+    Args:
+        samples: the base samples.
+
+    Returns:
+        The Drake PiecewisePolynomial (6 channels).
+    """
     return PiecewisePolynomial.CubicHermite(*_hermite_knots(samples))
 
 
@@ -628,7 +779,14 @@ def _base_state_source(samples: BaseSamples):
 
 def base_command(samples: BaseSamples) -> np.ndarray:
     """(n, 12): [pose(t_k); (pose(t_k+1) - pose(t_k)) / h] for step k. A discrete plant that moves the
-    base at that (secant) velocity during the step lands on pose(t_k+1) exactly."""
+    base at that (secant) velocity during the step lands on pose(t_k+1) exactly.
+
+    Args:
+        samples: the base samples.
+
+    Returns:
+        The command, (n, 12).
+    """
     return np.hstack([samples.pose[:-1], np.diff(samples.pose, axis=0) / np.diff(samples.t)[:, None]])
 
 
@@ -636,7 +794,17 @@ def add_base_motion(builder, config: BaseMotion, duration: float, period: float)
     """Sources playing :func:`base_motion_samples`. Returns {BASE_STATE_PORT: [pose; velocity] (12) at t
     (the Hermite of :func:`base_trajectory` and its derivative), BASE_POSE_PORT: pose (6),
     BASE_VELOCITY_PORT: velocity (6), BASE_COMMAND_PORT: :func:`base_command` held on each step (a
-    TrajectorySource), for the driven base}."""
+    TrajectorySource), for the driven base}.
+
+    Args:
+        builder: the diagram builder.
+        config: the base motion.
+        duration: s, the run's length (> 0).
+        period: s, the step h of the grid (> 0).
+
+    Returns:
+        Port name -> output port.
+    """
     samples = base_motion_samples(config, duration, period)
     state = builder.AddSystem(_base_state_source(samples))
     state.set_name(BASE_STATE_PORT)

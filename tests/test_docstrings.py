@@ -32,7 +32,8 @@ GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.sta
           "tensdrake.diagrams.plant", "tensdrake.diagrams.linearization", "tensdrake.diagrams.experiments.run",
           "tensdrake.diagrams.experiments.faults", "tensdrake.systems.sensors.force", "tensdrake.systems.actuators.piezo",
           "tensdrake.systems.faults", "tensdrake.systems.controllers.iff", "tensdrake.systems.controllers.loop",
-          "tensdrake.systems.linear", "tensdrake.systems.reference_ghost", "tensdrake.systems.cable_visuals"]
+          "tensdrake.systems.linear", "tensdrake.systems.reference_ghost", "tensdrake.systems.cable_visuals",
+          "tensdrake.systems.controllers.computed_torque", "tensdrake.systems.disturbances"]
 SECTION = re.compile(r"^(Args|Arguments|Parameters|Returns|Yields|Raises|Attributes|Examples?|Notes?|Warning|See Also):\s*$")
 
 

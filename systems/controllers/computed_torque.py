@@ -70,6 +70,16 @@ LOOP_STROKES = ("ignored", "compensated")
 
 @dataclass(frozen=True)
 class CtcGains:
+    """The computed-torque law's gains (thesis Table 14: kp 300).
+
+    Args:
+        kp: 1/s^2, commanded acceleration per m or rad of error.
+        ki: 1/s^3, per m s or rad s of integrated error (a sampled law only).
+        kd: 1/s, per m/s or rad/s of velocity error.
+
+    Raises:
+        ControllerSettingError: a gain negative or not finite.
+    """
     kp: float = 300.0
     ki: float = 0.0
     kd: float = 0.0
@@ -85,7 +95,15 @@ class CableJacobian:
     """Cable lengths, length rates and J_v = dL/dv of a plant (plant velocity order) from its state
     vector: the joint-tree kinematics the cable system runs (:func:`tensdrake.tree_kernels.cable_kernel`
     and :func:`~tensdrake.tree_kernels.cable_jacobian`, compiled), one call each. The arrays returned are
-    this object's buffers, overwritten by its next call."""
+    this object's buffers, overwritten by its next call.
+
+    Args:
+        plant: the MultibodyPlant.
+        attachments: the cable ends (:class:`tensdrake.systems.cables.CableAttachments`).
+        params: per-cable (k_s, b_s, l_a00, c_a) (:func:`tensdrake.cable_law.cable_parameters`).
+        rest_lengths: the rest lengths the ``tensions`` buffer's force law uses, m (None: 1 m each).
+        bilateral: cables may push.
+    """
 
     def __init__(self, plant, attachments, params, rest_lengths=None, bilateral: bool = True):
         self.plant, self.att = plant, attachments
@@ -102,7 +120,16 @@ class CableJacobian:
 
     def at(self, x, strokes=None, stroke_rates=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(L, L_dot, J_v) at plant state x = [q, v]; ``tensions`` then holds the force law there, with
-        these strokes and stroke rates (if given; else the last ones, initially zero)."""
+        these strokes and stroke rates (if given; else the last ones, initially zero).
+
+        Args:
+            x: the plant state [q, v], plant order.
+            strokes: every cable's stroke, m (None: the last ones).
+            stroke_rates: their rates, m/s (with ``strokes``).
+
+        Returns:
+            ``(L, L_dot, J_v)``: m, m/s, and (n_cables, nv); this object's buffers.
+        """
         if strokes is not None:
             self.ws.commands[:, 1], self.ws.commands[:, 2] = strokes, stroke_rates
         self._kernel(np.ascontiguousarray(x, dtype=float), self.ws.ints, self.ws.reals)
@@ -130,7 +157,32 @@ class ComputedTorqueController(LeafSystem):
     velocities), optional ``strokes`` / ``stroke_rates`` (all cables; zero if unconnected). Outputs
     ``rest_lengths`` (every cable: the driven ones commanded, the others at ``rest_lengths``) and
     ``status`` = [samples whose allocation missed its bounds or the required force, largest generalised
-    force residual (N or N m)]."""
+    force residual (N or N m)].
+
+    Args:
+        plant: the MultibodyPlant it drives.
+        attachments: the cable ends (:class:`tensdrake.systems.cables.CableAttachments`).
+        params: per-cable (k_s, b_s, l_a00, c_a) (:func:`tensdrake.cable_law.cable_parameters`).
+        rest_lengths: the rest lengths of every cable at the start, m (the undriven ones keep theirs).
+        q_index: the plant position index of each model coordinate.
+        v_index: the plant velocity index of each model velocity.
+        driven: the driven cables, 1-based.
+        gains: the law's :class:`CtcGains`.
+        sample_period: s between the law's samples (0: continuous).
+        bilateral: cables may push.
+        t_min: N, the least tension of the allocation (tension-only cables).
+        t_max: N, the largest tension (inf: none).
+        hold: between samples, ``value`` (rest lengths held) or ``rate`` (spool speed held).
+        plant_step: s, the plant's step (``rate`` holds on its grid).
+        reference: the reference's source (needed by ``rate``), or None.
+        invert_at: the force law inverted at the ``reference``'s cable lengths or the ``measured`` ones.
+        prescribed_velocities: plant velocity indices moved by other means (a driven base), left out of
+            the allocation.
+        loop_strokes: the vibration loop's strokes ``ignored`` at the reference or ``compensated``.
+
+    Raises:
+        ControllerSettingError: a setting out of range, or one the others make impossible.
+    """
 
     def __init__(self, plant, attachments, params, rest_lengths, q_index, v_index, driven, gains=CtcGains(),
                  sample_period: float = 1e-3, bilateral: bool = True, t_min: float = 0.0,
@@ -235,7 +287,19 @@ class ComputedTorqueController(LeafSystem):
     def commanded_acceleration(self, x, q_d, v_d, a_d, integral, out=None) -> tuple[np.ndarray, np.ndarray]:
         """(v_dot*, new integral) at plant state x (plant order), reference in model order
         (:func:`tensdrake.ctc_kernels.commanded_acceleration`); the arrays are ``out`` = (v_dot, integral)
-        buffers if given, else this object's, overwritten by its next call."""
+        buffers if given, else this object's, overwritten by its next call.
+
+        Args:
+            x: the plant state [q, v], plant order.
+            q_d: the reference coordinates, model order.
+            v_d: the reference velocities, model order (Drake's).
+            a_d: the reference accelerations, model order.
+            integral: the integrated error so far.
+            out: ``(v_dot, integral)`` buffers, or None.
+
+        Returns:
+            ``(v_dot*, integral)``: the commanded accelerations (plant velocity order) and the new integral.
+        """
         vdot, new_integral = out if out is not None else (self._vdot, self._integral)
         g = self.gains
         ctc_kernels.commanded_acceleration(*self._joints, np.ascontiguousarray(x, dtype=float), self._qi, self._vi,
@@ -247,7 +311,21 @@ class ComputedTorqueController(LeafSystem):
 
     def law(self, x, q_d, v_d, a_d, strokes, stroke_rates, integral):
         """(rest lengths of every cable, new integral, :class:`SampleStatus`) at plant state x (plant order)
-        and the reference (model order)."""
+        and the reference (model order).
+
+        Args:
+            x: the plant state [q, v], plant order.
+            q_d: the reference coordinates, model order.
+            v_d: the reference velocities, model order (Drake's).
+            a_d: the reference accelerations, model order.
+            strokes: every cable's stroke, m.
+            stroke_rates: their rates, m/s.
+            integral: the integrated error so far.
+
+        Returns:
+            ``(rest_lengths, integral, status)``: every cable's rest length (m), the new integral and the
+            :class:`SampleStatus`.
+        """
         x = np.ascontiguousarray(x, dtype=float)
         vdot, new_integral = self.commanded_acceleration(x, q_d, v_d, a_d, integral)
         rl, status = self._rest_lengths_at(x, vdot, q_d, v_d, strokes, stroke_rates)
@@ -335,12 +413,27 @@ class ComputedTorqueController(LeafSystem):
         output.SetFromVector(self._evaluate(context, np.zeros(self.nv))[0])
 
     def set_initial_rest_lengths(self, context, rest_lengths) -> None:
-        """Start a sampled controller from these rest lengths (e.g. the law at the initial state)."""
+        """Start a sampled controller from these rest lengths (e.g. the law at the initial state).
+
+        Args:
+            context: the controller's context.
+            rest_lengths: every cable's rest length, m.
+        """
         if self.period > 0:
             context.get_mutable_discrete_state(self._rl).SetFromVector(np.asarray(rest_lengths, float))
 
     def initial_rest_lengths(self, x, q_d, v_d, a_d) -> np.ndarray:
-        """The law at a state and reference, strokes zero (the first sample's hold value)."""
+        """The law at a state and reference, strokes zero (the first sample's hold value).
+
+        Args:
+            x: the plant state [q, v], plant order.
+            q_d: the reference coordinates, model order.
+            v_d: the reference velocities, model order (Drake's).
+            a_d: the reference accelerations, model order.
+
+        Returns:
+            Every cable's rest length, m.
+        """
         z = np.zeros(self.n)
         return self.law(np.asarray(x, float), q_d, v_d, a_d, z, z, np.zeros(self.nv))[0]
 
@@ -348,7 +441,16 @@ class ComputedTorqueController(LeafSystem):
 def replay_rest_lengths(ctc: ComputedTorqueController, reference_at, times) -> np.ndarray:
     """The thesis's replay mode: the CTC law evaluated on the reference itself (q = q_d, v = v_d, so the
     feedback terms vanish and v_dot* = a_d) at ``times``; (len(times), n_cables) rest lengths to apply open
-    loop. ``reference_at``: t -> (q_d, v_d, a_d), model order, Drake's velocities."""
+    loop. ``reference_at``: t -> (q_d, v_d, a_d), model order, Drake's velocities.
+
+    Args:
+        ctc: the controller.
+        reference_at: t (s) -> (q_d, v_d, a_d).
+        times: the sample times, s.
+
+    Returns:
+        The rest lengths, (len(times), n_cables), m.
+    """
     out = []
     z = np.zeros(ctc.n)
     for t in np.asarray(times, float):
