@@ -32,7 +32,13 @@ THESIS_IFF_CABLES = [7, 8, 9, 10, 11, 12]   # the mid cables of ch. 8.1, the the
 @dataclass(frozen=True)
 class LoopCables:
     """What a law is built on: the loop cables' names, specific stiffness k_s (N) and axial stiffness at
-    the station's rest lengths (N/m, each cable in series with its piezo stack)."""
+    the station's rest lengths (N/m, each cable in series with its piezo stack).
+
+    Args:
+        names: the loop cables' names.
+        specific_stiffness: their k_s, N.
+        axial_stiffness: their axial stiffness at the station's rest lengths, N/m.
+    """
     names: list[str]
     specific_stiffness: np.ndarray
     axial_stiffness: np.ndarray
@@ -63,6 +69,11 @@ class IffLoop:
     convention: str = "dissipative"    # or "thesis" (eq. 3.30 as printed: destabilises)
 
     def check(self) -> None:
+        """Check every setting's range.
+
+        Raises:
+            ControllerSettingError: the first setting out of range, in one line.
+        """
         _gains(self, "IFF")
         if self.normaliser not in ("k_s", "none"):
             raise ControllerSettingError(f"IFF normaliser {self.normaliser!r}: use k_s or none")
@@ -84,6 +95,11 @@ class DvfLoop:
     bandwidth_hz: float = 0.0          # roll-off of the elongation-rate estimate; 0 = the law's default
 
     def check(self) -> None:
+        """Check every setting's range.
+
+        Raises:
+            ControllerSettingError: the first setting out of range, in one line.
+        """
         _gains(self, "DVF")
         checks.positive(self.bandwidth_hz, "DVF bandwidth_hz (0: the default)", ControllerSettingError, zero_ok=True)
 
@@ -104,6 +120,11 @@ class PpfLoop:
     damping: float = 0.0               # the filter's damping ratio; 0 = the law's default
 
     def check(self) -> None:
+        """Check every setting's range.
+
+        Raises:
+            ControllerSettingError: the first setting out of range, in one line.
+        """
         _gains(self, "PPF")
         checks.positive(self.frequency_hz, "PPF frequency_hz", ControllerSettingError)
         checks.positive(self.damping, "PPF damping (0: the default)", ControllerSettingError, zero_ok=True)
@@ -123,6 +144,11 @@ class CentralLoop:
     gain_matrix: list[list[float]] = field(default_factory=list)   # m/s, one row per loop cable; [] = diag(gains)
 
     def check(self) -> None:
+        """Check every setting's range.
+
+        Raises:
+            ControllerSettingError: the first setting out of range, in one line.
+        """
         _gains(self, "central law")
         if self.gain_matrix:
             G = checks.finite(self.gain_matrix, "central law gain_matrix", ControllerSettingError)
@@ -152,6 +178,11 @@ class SiffLoop:
     tracking_hz: float = 200.0         # 0 = no back-calculation
 
     def check(self) -> None:
+        """Check every setting's range.
+
+        Raises:
+            ControllerSettingError: the first setting out of range, in one line.
+        """
         checks.per_loop(self.gains, None, "stroke-limited IFF gains", ControllerSettingError)
         if self.normaliser not in ("k_s", "none"):
             raise ControllerSettingError(f"stroke-limited IFF normaliser {self.normaliser!r}: use k_s or none")
@@ -169,7 +200,18 @@ class LoopLaw:
     """One loop law (see the module docstring). ``build``: (config, LoopCables) -> control.StateSpace;
     ``families``: {tuner's name: Law subclass}, the first the law's default search; callables or
     ``"module:attribute"``. ``tuned``: (settings with the tuned gains and cables, the tuner's report) ->
-    the settings that run what was tuned (the filter a search chose, a gain matrix); None: as they are."""
+    the settings that run what was tuned (the filter a search chose, a gain matrix); None: as they are.
+
+    Args:
+        name: the law's name (``iff``, ...), as the controller choices ``<name>`` and ``ctc+<name>`` use it.
+        config: its settings' dataclass (a scenario's ``loop: !<class name>``).
+        build: (config, LoopCables) -> its ``control.StateSpace``, or ``"module:attribute"``.
+        families: tuner's name -> its gain search (a ``tensdrake.control.tuning.Law`` subclass or
+            ``"module:attribute"``), the first the default.
+        units: the unit of its gains.
+        summary: one line saying what it is.
+        tuned: (settings, report) -> the settings that run what was tuned, or None.
+    """
     name: str
     config: type
     build: str | Callable
@@ -179,14 +221,39 @@ class LoopLaw:
     tuned: str | Callable | None = None
 
     def controller(self, config, cables: LoopCables):
+        """The law's state space.
+
+        Args:
+            config: its settings.
+            cables: the loop cables.
+
+        Returns:
+            The ``control.StateSpace`` (inputs ``y_<cable>``, N; outputs ``u_<cable>``, m).
+        """
         return _resolve(self.build)(config, cables)
 
     def family(self, name: str | None = None) -> type:
+        """One of the law's gain searches.
+
+        Args:
+            name: the tuner's name (None: the default search).
+
+        Returns:
+            The ``tensdrake.control.tuning.Law`` subclass.
+        """
         return _resolve(self.families[name or next(iter(self.families))])
 
     def tuned_settings(self, config, report: dict):
         """The settings that run the law as the tuner's ``report`` tuned it (``config``: its gains and
-        cables already)."""
+        cables already).
+
+        Args:
+            config: the settings with the tuned gains and cables.
+            report: the tuner's report.
+
+        Returns:
+            The settings to run.
+        """
         return config if self.tuned is None else _resolve(self.tuned)(config, report)
 
 
@@ -202,7 +269,17 @@ def _resolve(ref):
 
 
 def register(law: LoopLaw) -> LoopLaw:
-    """Add a law (a new name, a new config class, new family names); the scenario schema follows."""
+    """Add a law (a new name, a new config class, new family names); the scenario schema follows.
+
+    Args:
+        law: the entry.
+
+    Returns:
+        The entry.
+
+    Raises:
+        TensdrakeError: a name, search name or config class that is taken.
+    """
     families = set(family_names()) | set(_LAWS)
     if law.name in _LAWS or law.name in families or law.name in ("none", "ctc"):
         raise TensdrakeError(f"loop law {law.name!r} is taken: choose another name")
@@ -217,13 +294,21 @@ def register(law: LoopLaw) -> LoopLaw:
 
 
 def unregister(name: str) -> None:
-    """Remove a law added by :func:`register` (a test's own law)."""
+    """Remove a law added by :func:`register` (a test's own law).
+
+    Args:
+        name: the law's name.
+    """
     _LAWS.pop(name)
     _changed()
 
 
 def on_change(listener: Callable[[], None]) -> None:
-    """Call ``listener`` after every register / unregister (the scenario schema's Union of configs)."""
+    """Call ``listener`` after every register / unregister (the scenario schema's Union of configs).
+
+    Args:
+        listener: a function of no arguments.
+    """
     _LISTENERS.append(listener)
 
 
@@ -233,21 +318,52 @@ def _changed() -> None:
 
 
 def laws() -> list[LoopLaw]:
+    """The registered laws.
+
+    Returns:
+        Their entries, in registration order.
+    """
     return list(_LAWS.values())
 
 
 def names() -> list[str]:
+    """The registered laws' names.
+
+    Returns:
+        The names, in registration order.
+    """
     return list(_LAWS)
 
 
 def law(name: str) -> LoopLaw:
+    """A law by name.
+
+    Args:
+        name: the law's name.
+
+    Returns:
+        Its entry.
+
+    Raises:
+        TensdrakeError: no such law.
+    """
     if name not in _LAWS:
         raise TensdrakeError(f"loop law {name!r}: use one of {', '.join(_LAWS)}")
     return _LAWS[name]
 
 
 def law_of(config) -> LoopLaw:
-    """The law whose settings ``config`` is."""
+    """The law whose settings ``config`` is.
+
+    Args:
+        config: a law's settings.
+
+    Returns:
+        Its entry.
+
+    Raises:
+        TensdrakeError: no law has that settings class.
+    """
     for entry in _LAWS.values():
         if type(config) is entry.config:
             return entry
@@ -256,28 +372,63 @@ def law_of(config) -> LoopLaw:
 
 
 def config_types() -> tuple[type, ...]:
+    """The settings classes of every registered law.
+
+    Returns:
+        The classes, in registration order.
+    """
     return tuple(e.config for e in _LAWS.values())
 
 
 def build(config, cables: LoopCables):
-    """The state space of the law ``config`` sets, on ``cables`` (checked first)."""
+    """The state space of the law ``config`` sets, on ``cables`` (checked first).
+
+    Args:
+        config: a law's settings.
+        cables: the loop cables.
+
+    Returns:
+        The ``control.StateSpace``.
+
+    Raises:
+        ControllerSettingError: a setting out of range.
+        TensdrakeError: no law has that settings class.
+    """
     if hasattr(config, "check"):
         config.check()
     return law_of(config).controller(config, cables)
 
 
 def controller_names() -> list[str]:
-    """The station's controller choices: none, the CTC alone, the CTC with each law, each law alone."""
+    """The station's controller choices: none, the CTC alone, the CTC with each law, each law alone.
+
+    Returns:
+        The names.
+    """
     return ["none", "ctc"] + [f"ctc+{n}" for n in _LAWS] + list(_LAWS)
 
 
 def family_names() -> list[str]:
-    """The tuner's names of every gain search, law by law (the order of a comparison)."""
+    """The tuner's names of every gain search, law by law (the order of a comparison).
+
+    Returns:
+        The names.
+    """
     return [f for e in _LAWS.values() for f in e.families]
 
 
 def family(name: str) -> tuple[LoopLaw, type]:
-    """(law, search) of a tuner's name, or of a law's name (its first search: ``iff`` is ``single``)."""
+    """(law, search) of a tuner's name, or of a law's name (its first search: ``iff`` is ``single``).
+
+    Args:
+        name: a tuner's or a law's name.
+
+    Returns:
+        ``(entry, search)``: the :class:`LoopLaw` and its ``tensdrake.control.tuning.Law`` subclass.
+
+    Raises:
+        TensdrakeError: no such name.
+    """
     for e in _LAWS.values():
         if name in e.families:
             return e, e.family(name)
