@@ -231,7 +231,19 @@ class Scenario:
 
 def changed(scenario: Scenario, changes: dict, where: str) -> Scenario:
     """``scenario`` with ``changes`` ({key: value}, nested mappings for nested keys) merged in as a
-    scenario file's keys are (see :meth:`Scenario.with_`); ``where`` names the source in messages."""
+    scenario file's keys are (see :meth:`Scenario.with_`); ``where`` names the source in messages.
+
+    Args:
+        scenario: the scenario changed (left as it was).
+        changes: key -> value; a config object replaces its block whole.
+        where: the source's name in messages (``--set``, ``Scenario.with_``, ...).
+
+    Returns:
+        The changed copy.
+
+    Raises:
+        ScenarioError: an unknown key or a value of the wrong type, in one line.
+    """
     objects = {k: v for k, v in changes.items() if not isinstance(v, (dict, list, str, int, float, bool, type(None)))}
     plain = {k: v for k, v in changes.items() if k not in objects}
     known = documents.fields(Scenario)
@@ -257,7 +269,18 @@ def changed(scenario: Scenario, changes: dict, where: str) -> Scenario:
 
 def assignments(items: list[str], where: str = "--set") -> dict:
     """``["loop.gains=[120]", "ctc.kp=500"]`` as the nested changes ``{"loop": {"gains": [120]}, "ctc":
-    {"kp": 500}}`` (each value read as YAML, as in a scenario file) for :func:`changed`."""
+    {"kp": 500}}`` (each value read as YAML, as in a scenario file) for :func:`changed`.
+
+    Args:
+        items: ``KEY=VALUE`` strings, nested keys joined by dots.
+        where: the source's name in messages.
+
+    Returns:
+        The nested changes.
+
+    Raises:
+        ScenarioError: an item that is not ``KEY=VALUE``, a value that is not YAML, or a key set twice.
+    """
     out: dict = {}
     for item in items:
         key, eq, text = item.partition("=")
@@ -291,18 +314,37 @@ registry.on_change(_follow_registry)
 
 
 def controllers() -> list[str]:
-    """The controller choices: none, ctc, ctc+<law> and <law> for every registered loop law."""
+    """The controller choices: none, ctc, ctc+<law> and <law> for every registered loop law.
+
+    Returns:
+        The names.
+    """
     return registry.controller_names()
 
 
 def loop_law(scenario: Scenario) -> registry.LoopLaw:
-    """The registry entry of the scenario's loop settings."""
+    """The registry entry of the scenario's loop settings.
+
+    Args:
+        scenario: the scenario.
+
+    Returns:
+        The :class:`tensdrake.control.registry.LoopLaw`.
+    """
     return registry.law_of(typed_loop(scenario).loop)
 
 
 def with_controller(scenario: Scenario, controller: str) -> Scenario:
     """The scenario with ``controller``; a controller with another loop law gets that law's own default
-    settings on the same loop cables (a gain means something else in each law)."""
+    settings on the same loop cables (a gain means something else in each law).
+
+    Args:
+        scenario: the scenario.
+        controller: one of :func:`controllers`.
+
+    Returns:
+        The changed copy.
+    """
     law = loop_law_name(controller)
     s = typed_loop(scenario)
     if law is not None and registry.law_of(s.loop).name != law:
@@ -312,7 +354,14 @@ def with_controller(scenario: Scenario, controller: str) -> Scenario:
 
 def typed_loop(scenario: Scenario) -> Scenario:
     """The scenario with earlier flat loop settings turned into its loop law's own (said once, as a
-    deprecation note); a scenario with typed settings as it is."""
+    deprecation note); a scenario with typed settings as it is.
+
+    Args:
+        scenario: the scenario.
+
+    Returns:
+        The scenario with typed loop settings.
+    """
     flat = scenario.loop
     if not isinstance(flat, FlatLoopConfig):
         return scenario
@@ -331,7 +380,19 @@ def typed_loop(scenario: Scenario) -> Scenario:
 def with_disturbance(scenario: Scenario, name: str, direction=(1.0, 0.0, 0.0)) -> Scenario:
     """The scenario with a named disturbance (thesis ch. 8.3, Table 19; ``tensdrake.systems.disturbances``):
     ``noise`` = band-limited noise on the top wrench and the base motion, ``noise-top`` the wrench alone,
-    ``base`` the base motion alone, ``pulse`` the 148 N force pulse along ``direction``, ``none``."""
+    ``base`` the base motion alone, ``pulse`` the 148 N force pulse along ``direction``, ``none``.
+
+    Args:
+        scenario: the scenario.
+        name: ``none``, ``noise``, ``noise-top``, ``pulse`` or ``base``.
+        direction: the pulse's direction [x, y, z], world frame.
+
+    Returns:
+        The changed copy.
+
+    Raises:
+        ScenarioError: an unknown name.
+    """
     if name not in DISTURBANCES or name == "custom":
         raise ScenarioError(f"disturbance {name!r}: use one of {', '.join(d for d in DISTURBANCES if d != 'custom')}")
     top = dist.TopWrench(noise=dist.thesis_top_noise() if name in ("noise", "noise-top") else None,
@@ -346,7 +407,23 @@ def with_disturbance_settings(s: Scenario, pulse_amplitude: float | None = None,
     """``s`` with its top-wrench pulse and noise resized or moved (None: as they are): the pulse's amplitude
     (N), start and duration (s) and direction (a 3-vector, world); the noise's rms per channel (N, N m:
     power = rms^2 x its sample time) and start (s). A setting for a part the scenario has not got is an
-    error naming the disturbance that has it."""
+    error naming the disturbance that has it.
+
+    Args:
+        s: the scenario.
+        pulse_amplitude: N, or None.
+        pulse_start: s, or None.
+        pulse_duration: s, or None.
+        pulse_direction: [x, y, z], world frame, or None.
+        noise_rms: N (N m on the torques) per channel, or None.
+        noise_start: s, or None.
+
+    Returns:
+        The changed copy (its disturbance ``custom`` if anything changed).
+
+    Raises:
+        ScenarioError: a setting for a part the scenario has not got, or a negative value.
+    """
     w = s.top_wrench
     pulse = {"amplitude": pulse_amplitude, "start": pulse_start, "duration": pulse_duration,
              "direction": None if pulse_direction is None else [float(x) for x in pulse_direction]}
@@ -373,7 +450,14 @@ def with_disturbance_settings(s: Scenario, pulse_amplitude: float | None = None,
 
 def noise_rms(s: Scenario) -> float | None:
     """The rms (N, the largest channel) of the scenario's top-wrench noise, None without one: Table 19's
-    35 N for the thesis's."""
+    35 N for the thesis's.
+
+    Args:
+        s: the scenario.
+
+    Returns:
+        The rms, N, or None.
+    """
     n = s.top_wrench.noise
     if n is None:
         return None
@@ -382,7 +466,14 @@ def noise_rms(s: Scenario) -> float | None:
 
 def disturbance_timing(s: Scenario) -> list[str]:
     """What of the scenario's disturbances lies outside its run, one sentence each (a run 'with the pulse'
-    that ends before it has none)."""
+    that ends before it has none).
+
+    Args:
+        s: the scenario.
+
+    Returns:
+        The sentences (none when everything lies inside the run).
+    """
     out, end = [], float(s.duration)
     p = s.top_wrench.pulse
     if p is not None:
@@ -407,17 +498,41 @@ def disturbance_name(s: Scenario) -> str:
 
 
 def has_top_wrench(s: Scenario) -> bool:
+    """Whether anything acts on the top platform (noise, pulse, sine or chirp).
+
+    Args:
+        s: the scenario.
+
+    Returns:
+        True if a part of the top wrench is given.
+    """
     w = s.top_wrench
     return any(x is not None for x in (w.noise, w.pulse, w.sine, w.chirp))
 
 
 def has_base_motion(s: Scenario) -> bool:
+    """Whether the base moves (noise, sine or chirp).
+
+    Args:
+        s: the scenario.
+
+    Returns:
+        True if a part of the base motion is given.
+    """
     b = s.base_motion
     return any(x is not None for x in (b.noise, b.sine, b.chirp))
 
 
 def save_scenario(scenario: Scenario, path) -> str:
-    """The scenario as typed YAML (written by the caller's atomic writer if ``path`` is None)."""
+    """The scenario as typed YAML, written atomically to ``path`` unless it is None.
+
+    Args:
+        scenario: the scenario.
+        path: the file, or None (text only).
+
+    Returns:
+        The YAML text.
+    """
     text = yaml_dump_typed(scenario)
     if path is not None:
         with atomic_write(path) as f:
@@ -506,7 +621,15 @@ def _loop_on_piezo_cables(s: Scenario) -> Scenario:
 
 
 def split_name(path: str, name: str | None = None) -> tuple[str, str | None]:
-    """(file, scenario name) of ``FILE.yaml:NAME`` (``name`` given: the path as it is)."""
+    """(file, scenario name) of ``FILE.yaml:NAME`` (``name`` given: the path as it is).
+
+    Args:
+        path: a path, possibly ``FILE.yaml:NAME``.
+        name: a scenario name given apart, or None.
+
+    Returns:
+        ``(file, name)``.
+    """
     head, sep, tail = path.rpartition(":")
     if name is None and sep and head.lower().endswith((".yaml", ".yml")) and tail and "/" not in tail:
         return head, tail
@@ -515,7 +638,15 @@ def split_name(path: str, name: str | None = None) -> tuple[str, str | None]:
 
 def structure_beside(structure: str, folder: Path) -> str:
     """A structure file named relative to a scenario file is found beside it (an absolute path, so the
-    scenario runs from any folder); a catalog name or an absolute path stays."""
+    scenario runs from any folder); a catalog name or an absolute path stays.
+
+    Args:
+        structure: the scenario's ``structure``.
+        folder: the scenario file's folder.
+
+    Returns:
+        The structure to load.
+    """
     p = Path(structure)
     if p.suffix.lower() in (".yaml", ".yml") and not p.is_absolute() and (folder / p).exists():
         return str((folder / p).resolve())
@@ -523,7 +654,15 @@ def structure_beside(structure: str, folder: Path) -> str:
 
 
 def same_structure(a: str, b: str) -> bool:
-    """Whether two STRUCTURE arguments name the same structure (a file by any path to it)."""
+    """Whether two STRUCTURE arguments name the same structure (a file by any path to it).
+
+    Args:
+        a: a catalog name or a YAML file.
+        b: another.
+
+    Returns:
+        True if they name the same structure.
+    """
     pa, pb = Path(a), Path(b)
     if pa.suffix.lower() in (".yaml", ".yml") and pb.suffix.lower() in (".yaml", ".yml"):
         return pa.resolve() == pb.resolve()
@@ -531,6 +670,17 @@ def same_structure(a: str, b: str) -> bool:
 
 
 def preset_path(name: str):
+    """The file of a preset scenario.
+
+    Args:
+        name: the preset's name (:func:`preset_names`).
+
+    Returns:
+        Its path in ``tensdrake/data/scenarios``.
+
+    Raises:
+        ScenarioError: an unknown preset.
+    """
     names = preset_names()
     if name not in names:
         raise ScenarioError(f"unknown preset {name!r}: use one of {', '.join(names)}")
@@ -538,6 +688,11 @@ def preset_path(name: str):
 
 
 def preset_names() -> list[str]:
+    """The preset scenarios' names.
+
+    Returns:
+        The names, sorted.
+    """
     return sorted(p.name[:-5] for p in files("tensdrake.data.scenarios").iterdir() if p.name.endswith(".yaml"))
 
 
@@ -565,6 +720,15 @@ def _check_plant_config(plant: MultibodyPlantConfig) -> None:
 
 
 def check_scenario(s: Scenario) -> None:
+    """Every setting's range and their agreement, before anything is built (what the settings refer to in
+    a structure is checked when the station is built).
+
+    Args:
+        s: the scenario.
+
+    Raises:
+        ScenarioError: the first bad setting, in one line.
+    """
     if s.controller not in controllers():
         raise ScenarioError(f"controller {s.controller!r}: use one of {', '.join(controllers())}")
     law, name = loop_law_name(s.controller), registry.law_of(typed_loop(s).loop).name
@@ -603,7 +767,14 @@ def check_scenario(s: Scenario) -> None:
 
 
 def check_motion(m: MotionConfig) -> None:
-    """The motion's own settings (what they refer to in a structure is checked when it is built)."""
+    """The motion's own settings (what they refer to in a structure is checked when it is built).
+
+    Args:
+        m: the motion settings.
+
+    Raises:
+        ScenarioError: the first bad setting.
+    """
     if m.kind not in MOTIONS:
         raise ScenarioError(f"motion kind {m.kind!r}: use one of {', '.join(MOTIONS)}")
     _positive(m.start, "motion start (s)", zero_ok=True)
@@ -624,19 +795,45 @@ def check_motion(m: MotionConfig) -> None:
 
 
 def loop_law_name(controller: str) -> str | None:
-    """The loop law a controller runs (None: the CTC alone, or none)."""
+    """The loop law a controller runs (None: the CTC alone, or none).
+
+    Args:
+        controller: a controller choice.
+
+    Returns:
+        The law's name, or None.
+    """
     law = controller.split("+")[-1]
     return law if law in registry.names() else None
 
 
 def uses_ctc(controller: str) -> bool:
+    """Whether a controller runs the computed-torque trajectory control.
+
+    Args:
+        controller: a controller choice.
+
+    Returns:
+        True for ``ctc`` and ``ctc+<law>``.
+    """
     return controller.startswith("ctc")
 
 
 
 def scenario_model(scenario: Scenario, model: Tensegrity | None = None) -> Tensegrity:
     """The structure ``scenario`` runs (``model``, else ``scenario.structure`` from the catalog), with its
-    piezo stacks moved to ``scenario.piezo_cables`` when given (e.g. a placement of ch. 7.4)."""
+    piezo stacks moved to ``scenario.piezo_cables`` when given (e.g. a placement of ch. 7.4).
+
+    Args:
+        scenario: the scenario.
+        model: the structure, or None (loaded from ``scenario.structure``).
+
+    Returns:
+        The structure.
+
+    Raises:
+        ScenarioError: bad ``piezo_cables``.
+    """
     if model is None:
         model = catalog.load(scenario.structure)
     if not scenario.piezo_cables:

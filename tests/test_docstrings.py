@@ -34,7 +34,7 @@ GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.sta
           "tensdrake.systems.faults", "tensdrake.systems.controllers.iff", "tensdrake.systems.controllers.loop",
           "tensdrake.systems.linear", "tensdrake.systems.reference_ghost", "tensdrake.systems.cable_visuals",
           "tensdrake.systems.controllers.computed_torque", "tensdrake.systems.disturbances",
-          "tensdrake.control.registry"]
+          "tensdrake.control.registry", "tensdrake.diagrams.scenario"]
 SECTION = re.compile(r"^(Args|Arguments|Parameters|Returns|Yields|Raises|Attributes|Examples?|Notes?|Warning|See Also):\s*$")
 
 
@@ -100,7 +100,7 @@ def check_function(fn, where: str, doc: str | None = None) -> list[str]:
     return problems
 
 
-MAX_UNDOCUMENTED = 12
+MAX_UNDOCUMENTED = 6
 
 
 def undocumented(name: str) -> list[str]:
