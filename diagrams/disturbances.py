@@ -49,7 +49,18 @@ from .plant import ModelPlant, build_plant
 
 def apply_top_wrench(builder, mp: ModelPlant, wrench_port, body: str = "upper", other_forces=()) -> None:
     """Apply the 6-vector ``wrench_port`` ([Fx..Tz], world frame, at ``body``'s frame origin) to ``body``,
-    merged with the abstract spatial-force ports ``other_forces``, into the plant's spatial-force port."""
+    merged with the abstract spatial-force ports ``other_forces``, into the plant's spatial-force port.
+
+    Args:
+        builder: the diagram builder.
+        mp: the plant.
+        wrench_port: the 6-vector output port, N and N m.
+        body: the body it acts on.
+        other_forces: other spatial-force output ports for the plant (the cables', ...).
+
+    Raises:
+        ModelError: no such body.
+    """
     if body not in mp.body_indices:
         raise ModelError(f"{mp.model.name}: no body {body!r} for the top wrench (bodies: {', '.join(mp.body_indices)})")
     wrench = builder.AddSystem(BodyWrench(mp.body_indices[body]))
@@ -68,6 +79,18 @@ def apply_top_wrench(builder, mp: ModelPlant, wrench_port, body: str = "upper", 
 
 @dataclass
 class DrivenBase:
+    """A plant whose base follows ``base.command`` (:func:`driven_base_plant`).
+
+    Args:
+        model_plant: the plant; its model has the base on a free joint (``joint``).
+        command: the input port of ``base.command`` (12): [x, y, z, rx, ry, rz offsets; their secant rates].
+        joint: the driven joint's name.
+        coordinates: that joint's model coordinate indices ([roll, pitch, yaw, x, y, z]).
+        home: its coordinates at home (rad, m).
+        damping: the servo's damping per coordinate, the joint's order (N m s/rad, N s/m).
+        stiffness: its stiffness per coordinate (N m/rad, N/m).
+        welded_coordinates: the welded model's coordinates (q and v) within this model's, in order.
+    """
     model_plant: ModelPlant      # its model has the base on a free joint (``joint``)
     command: object              # InputPort: base.command (12) = [x, y, z, rx, ry, rz offsets; secant rates]
     joint: str                   # the driven joint's name
@@ -96,6 +119,19 @@ def driven_base_plant(builder, model: Tensegrity, time_step: float, config: Base
     the joint list; for the manipulator they come first: 24 instead of 18): a controller written for
     the welded model reads ``q[welded_coordinates]`` and ``v[welded_coordinates]``. The base's
     velocities are its coordinates' rates (roll, pitch, yaw rates; x, y, z rates).
+
+    Args:
+        builder: the diagram builder.
+        model: the structure (one body welded to the world).
+        time_step: s (> 0).
+        config: the base motion (its ``drive_frequency``), or None (the defaults).
+        **build_plant_options: passed to :func:`tensdrake.diagrams.plant.build_plant`.
+
+    Returns:
+        The :class:`DrivenBase`.
+
+    Raises:
+        ModelError: a continuous plant, or not exactly one body welded to the world.
     """
     config = BaseMotion() if config is None else config
     validate(config, "base motion")

@@ -21,7 +21,18 @@ from .plant import build_diagram
 # --------------------------------------------------------------------------------------------------
 
 def linearized_state_matrix(md, q_model) -> np.ndarray:
-    """A of the continuous diagram ``md`` (plant + cables) at q (model order), v = 0; Drake's state order."""
+    """A of the continuous diagram ``md`` (plant + cables) at q (model order), v = 0; Drake's state order.
+
+    Args:
+        md: a continuous :class:`tensdrake.diagrams.plant.ModelDiagram`.
+        q_model: the coordinates, model order.
+
+    Returns:
+        A, (nq + nv, nq + nv).
+
+    Raises:
+        ValueError: a discrete plant.
+    """
     if md.plant.time_step() != 0.0:
         raise ValueError("linearise the continuous plant (time_step 0): a discrete plant warps frequencies")
     ctx = md.diagram.CreateDefaultContext()
@@ -38,7 +49,18 @@ def linearized_state_matrix(md, q_model) -> np.ndarray:
 def multibody_modes(model, rest_lengths=None, bilateral: bool = False, q_guess=None,
                     zero_rtol: float = ZERO_RTOL):
     """Modes of the Drake model at the static equilibrium nearest ``q_guess`` (default: the model
-    configuration). Returns (ModalResult, EquilibriumResult)."""
+    configuration).
+
+    Args:
+        model: the structure.
+        rest_lengths: the cables' rest lengths, m (None: the model's).
+        bilateral: cables may push.
+        q_guess: where the static solve starts, model order (None: the model configuration).
+        zero_rtol: the zero-eigenvalue threshold (:func:`tensdrake.modal.modal_analysis`).
+
+    Returns:
+        ``(modes, equilibrium)``: the :class:`tensdrake.modal.ModalResult` and the equilibrium found.
+    """
     md = build_diagram(model, time_step=0.0, bilateral=bilateral, rest_lengths=rest_lengths, visuals=False)
     eq = solve_equilibrium(model, rest_lengths=rest_lengths, q_guess=q_guess, bilateral=bilateral, diagram=md)
     A = linearized_state_matrix(md, eq.q)

@@ -74,6 +74,30 @@ from .trajectory_loads import motion_from_config
 
 @dataclass
 class Station:
+    """A built station (:func:`build_station`): the diagram, its parts and what it was built from.
+
+    Args:
+        diagram: the built Drake diagram (its named output ports: ``plant.state``, ``cable.tensions``, ...).
+        scenario: the settings it was built from.
+        model: the structure it runs (piezo stacks where the scenario put them).
+        model_plant: the plant (:class:`tensdrake.diagrams.plant.ModelPlant`).
+        cables: the cable-force system.
+        rest_lengths: the constant rest lengths, m (the CTC's undriven cables hold them).
+        rest_lengths_source: where they come from (``given``, the model's, inverse statics).
+        bilateral: cables may push.
+        ctc: the computed-torque controller, or None.
+        reference: the reference-trajectory source, or None.
+        loop_cables: the vibration loop's cables, 1-based.
+        ctc_cables: the cables the CTC drives, 1-based.
+        loop_block: the loop law's block in the block chain (a continuous plant, faults), or None.
+        fused_loop: the fused loop's ports (:class:`tensdrake.systems.controllers.loop.LoopPorts`), or None.
+        notes: what the station said about its set-up.
+        meshcat_visualizer: the Meshcat visualiser, or None.
+        top_platform: the platform on a free joint to the world, or None.
+        driven_base: the driven base (:class:`tensdrake.diagrams.disturbances.DrivenBase`) when the base
+            moves, else None.
+        disturbed_body: the body the top wrench acts on (the top platform by default).
+    """
     diagram: object
     scenario: Scenario
     model: Tensegrity
@@ -96,17 +120,41 @@ class Station:
 
     @property
     def plant(self):
+        """The MultibodyPlant."""
         return self.model_plant.plant
 
     def port(self, name: str):
+        """An output port of the diagram by name.
+
+        Args:
+            name: the port's name (``cable.tensions``, ...).
+
+        Returns:
+            The output port.
+        """
         return self.diagram.GetOutputPort(name)
 
     def has_output(self, name: str) -> bool:
+        """Whether the diagram has an output port of this name.
+
+        Args:
+            name: the port's name.
+
+        Returns:
+            True if it has one.
+        """
         return self.diagram.HasOutputPort(name)
 
 
 def top_platform(model: Tensegrity) -> tuple[str | None, str | None]:
-    """(body, joint) of the platform on a free joint to the world: the 'top platform' of the ports."""
+    """(body, joint) of the platform on a free joint to the world: the 'top platform' of the ports.
+
+    Args:
+        model: the structure.
+
+    Returns:
+        ``(body, joint)``, or ``(None, None)`` without one.
+    """
     for j in model.joints:
         if j.kind == "free" and j.parent == "world" and j.child in {p.name for p in model.platforms}:
             return j.child, j.name
@@ -115,8 +163,20 @@ def top_platform(model: Tensegrity) -> tuple[str | None, str | None]:
 
 def operating_rest_lengths(model: Tensegrity, scenario: Scenario,
                            kinematics: Kinematics | None = None) -> tuple[np.ndarray, bool, str, str]:
-    """(rest lengths, bilateral, source, note): given, the model's, or inverse statics at the model pose
-    (``kinematics``: the model's, when built already)."""
+    """(rest lengths, bilateral, source, note): given, the model's, or inverse statics at the model pose.
+
+    Args:
+        model: the structure.
+        scenario: the scenario (its ``rest_lengths`` and ``bilateral``).
+        kinematics: the model's :class:`~tensdrake.kinematics.Kinematics`, or None (built here).
+
+    Returns:
+        ``(rest_lengths, bilateral, source, note)``: m per cable, the cable law the rest lengths hold for,
+        where they come from and a note for the user (may be empty).
+
+    Raises:
+        ScenarioError: ``rest_lengths`` of the wrong size.
+    """
     if scenario.rest_lengths:
         rl = np.asarray(scenario.rest_lengths, float)
         if rl.shape != (len(model.cables),):
@@ -402,7 +462,16 @@ def reference_tables(model: Tensegrity, amplitude: float = 1.0, motion: MotionCo
     """The precomputed reference of ``model`` (Drake velocities) along the scenario's ``motion`` (default:
     the chapter-8 motion), built once: the tables take seconds (a Newton solve per grid time) and a
     station is built in many tests and sweeps, so they are kept per process and on disk
-    (``tensdrake.cache``, keyed by the model's YAML, the amplitude, the motion and the code that solves it)."""
+    (``tensdrake.cache``, keyed by the model's YAML, the amplitude, the motion and the code that solves it).
+
+    Args:
+        model: the structure.
+        amplitude: the size of the motion, x the thesis's.
+        motion: the scenario's motion (None: the chapter-8 motion).
+
+    Returns:
+        The reference's tables (:func:`tensdrake.systems.trajectory_source.build_tables`).
+    """
     motion = MotionConfig() if motion is None else motion
     key = (dump_yaml(model), float(amplitude), repr(motion))
     if key not in _TABLES:

@@ -25,7 +25,24 @@ def numeric_linearization(station: Station, t: float, inputs, outputs, q=None, v
     configuration at rest without one), the other states zero except the loop law's (``loop_states``).
     Steps: ``rel_step`` times max(1, |x|) for states, 1e-3 N / 1e-7 m for inputs (the inputs enter
     linearly or nearly: the truncation error is below the round-off). Checked against Drake's autodiff
-    linearisation where both apply (tests/test_station_linearization.py)."""
+    linearisation where both apply (tests/test_station_linearization.py).
+
+    Args:
+        station: a station with a continuous plant and CTC.
+        t: the time, s.
+        inputs: the input ports' names.
+        outputs: the output ports' names.
+        q: the coordinates, model order (None: the reference's at t, or the model configuration).
+        v: the velocities, model order (None: the reference's, or at rest).
+        loop_states: the loop law's continuous state, or None (zero).
+        rel_step: the state step, relative to max(1, abs(x)).
+
+    Returns:
+        ``(A, B, C, D)`` over the diagram's continuous state.
+
+    Raises:
+        ScenarioError: a discrete plant or a sampled CTC.
+    """
     if station.plant.time_step() != 0:
         raise ScenarioError("numeric_linearization needs a continuous plant (plant.time_step 0)")
     if station.ctc is not None and station.ctc.period > 0:
@@ -92,7 +109,14 @@ def numeric_linearization(station: Station, t: float, inputs, outputs, q=None, v
 def ctc_loop_scenario(base: Scenario | None = None) -> Scenario:
     """The station the CTC-closed plants are linearised on: ``base`` (default the thesis preset) with a
     continuous plant and CTC, the loop opened (``open_loop``), the sensor without high-pass, noise or
-    clip (the tuned law brings its own high-pass), no disturbance source, no stroke limit."""
+    clip (the tuned law brings its own high-pass), no disturbance source, no stroke limit.
+
+    Args:
+        base: the scenario to start from, or None.
+
+    Returns:
+        The scenario to build with ``open_loop=True``.
+    """
     s = base if base is not None else load_scenario("thesis")
     return replace(s, controller="ctc+iff" if s.controller in ("ctc+iff", "iff") else s.controller,
                    disturbance="none", top_wrench=dist.TopWrench(), base_motion=dist.BaseMotion(),
@@ -107,7 +131,16 @@ def ctc_loop_plants(times, scenario: Scenario | None = None, model: Tensegrity |
     platform's velocity z1 = v, z2 = w and the loop tensions y_<cable>) of the station with its CTC
     closed, at the reference state at each of ``times``: the vibration loop as it sits inside the
     trajectory control (the thesis tuned on the structure alone, rest lengths held). python-control
-    StateSpace objects, named as ``tensdrake.diagrams.vibration_plants`` names them."""
+    StateSpace objects, named as ``tensdrake.diagrams.vibration_plants`` names them.
+
+    Args:
+        times: the reference times, s.
+        scenario: the scenario to start from (see :func:`ctc_loop_scenario`), or None.
+        model: the structure, or None (the scenario's).
+
+    Returns:
+        ``(plants, station)``: one ``control.StateSpace`` per time, and the station linearised.
+    """
     s = ctc_loop_scenario(scenario)
     st = build_station(s, model=model, open_loop=True, fast=False)
     names = [st.model.cables[k - 1].name for k in st.loop_cables]

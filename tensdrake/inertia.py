@@ -14,13 +14,31 @@ from .model import Platform
 
 
 def cylinder_inertia(mass: float, diameter: float, length: float) -> np.ndarray:
-    """Principal moments (Ixx, Iyy, Izz) of a solid cylinder along z."""
+    """Principal moments (Ixx, Iyy, Izz) of a solid cylinder along z.
+
+    Args:
+        mass: kg.
+        diameter: m.
+        length: m.
+
+    Returns:
+        The moments, kg m^2.
+    """
     r2 = (diameter / 2.0) ** 2
     ixx = mass * (3.0 * r2 + length ** 2) / 12.0
     return np.array([ixx, ixx, mass * r2 / 2.0])
 
 
 def platform_area(p: Platform) -> float:
+    """The plate's face area (hexagon: ``width`` across flats; triangle, disk: ``width`` twice the
+    circumradius).
+
+    Args:
+        p: the platform.
+
+    Returns:
+        The area, m^2.
+    """
     if p.shape == "hexagon":      # width across flats
         return math.sqrt(3.0) / 2.0 * p.width ** 2
     if p.shape == "triangle":     # width = 2 x circumradius
@@ -30,11 +48,26 @@ def platform_area(p: Platform) -> float:
 
 
 def platform_mass(p: Platform) -> float:
+    """The plate's mass: density x area x thickness.
+
+    Args:
+        p: the platform.
+
+    Returns:
+        The mass, kg.
+    """
     return p.density * platform_area(p) * p.thickness
 
 
 def platform_inertia(p: Platform) -> np.ndarray:
-    """Principal moments (Ixx, Iyy, Izz) of the plate about its centroid."""
+    """Principal moments (Ixx, Iyy, Izz) of the plate about its centroid.
+
+    Args:
+        p: the platform.
+
+    Returns:
+        The moments, kg m^2 (z normal to the plate).
+    """
     m = platform_mass(p)
     if p.shape == "hexagon":
         side = p.width / math.sqrt(3.0)

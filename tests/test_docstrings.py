@@ -33,8 +33,10 @@ GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.sta
           "tensdrake.diagrams.experiments.faults", "tensdrake.systems.sensors.force", "tensdrake.systems.actuators.piezo",
           "tensdrake.systems.faults", "tensdrake.systems.controllers.iff", "tensdrake.systems.controllers.loop",
           "tensdrake.systems.linear", "tensdrake.systems.reference_ghost", "tensdrake.systems.cable_visuals",
-          "tensdrake.systems.controllers.computed_torque", "tensdrake.systems.disturbances",
-          "tensdrake.control.registry", "tensdrake.diagrams.scenario"]
+          "tensdrake.systems.controllers.computed_torque",
+          "tensdrake.control.registry", "tensdrake.diagrams.scenario", "tensdrake.diagrams.station",
+          "tensdrake.diagrams.station_linearization", "tensdrake.diagrams.modes", "tensdrake.diagrams.disturbances",
+          "tensdrake.diagrams.experiments.monitor", "tensdrake.inertia", "tensdrake.schema", "tensdrake.errors"]
 SECTION = re.compile(r"^(Args|Arguments|Parameters|Returns|Yields|Raises|Attributes|Examples?|Notes?|Warning|See Also):\s*$")
 
 
@@ -100,7 +102,7 @@ def check_function(fn, where: str, doc: str | None = None) -> list[str]:
     return problems
 
 
-MAX_UNDOCUMENTED = 6
+MAX_UNDOCUMENTED = 3
 
 
 def undocumented(name: str) -> list[str]:

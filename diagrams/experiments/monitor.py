@@ -12,7 +12,16 @@ from tensdrake.systems.monitor import EquilibriumMonitor, MonitorConfig
 
 def reference_kinetic_energy(station, duration: float, samples: int = 301) -> float:
     """The largest kinetic energy (J) of the station's reference motion over [0, duration] (0 without one),
-    evaluated by the plant at the reference's coordinates and velocities."""
+    evaluated by the plant at the reference's coordinates and velocities.
+
+    Args:
+        station: the station.
+        duration: s.
+        samples: the number of times evaluated.
+
+    Returns:
+        The energy, J.
+    """
     ctc = station.ctc
     if ctc is None or getattr(ctc, "reference", None) is None:
         return 0.0
@@ -28,7 +37,19 @@ def reference_kinetic_energy(station, duration: float, samples: int = 301) -> fl
 
 
 def add_monitor(builder, inner, station, config: MonitorConfig, log_period: float, duration: float):
-    """The monitor, wired to the station ``inner`` (its diagram added to ``builder``); None when off."""
+    """The monitor, wired to the station ``inner`` (its diagram added to ``builder``); None when off.
+
+    Args:
+        builder: the builder the station's diagram was added to.
+        inner: the station's diagram in ``builder``.
+        station: the station.
+        config: the monitor's settings.
+        log_period: s, the check period when ``config.check_period`` is 0.
+        duration: s, the run's length (for the reference's energy).
+
+    Returns:
+        The monitor system, or None.
+    """
     if not config.enabled:
         return None
     rows = None
