@@ -38,6 +38,18 @@ class EquilibriumError(ModelError):
 
 @dataclass
 class EquilibriumResult:
+    """A static equilibrium (:func:`solve_equilibrium`).
+
+    Args:
+        q: the coordinates at equilibrium, model order.
+        residual: the largest generalised force at q, N or N m.
+        relative_residual: residual / force_scale.
+        converged: below the solve's tolerance.
+        tensions: the cable tensions, N, cable order.
+        lengths: the cable lengths, m, cable order.
+        iterations: the solver's function evaluations.
+        force_scale: the size of a generalised force (:func:`force_scale`), N m.
+    """
     q: np.ndarray              # model-order coordinates at equilibrium
     residual: float            # max |generalised force| at q (N or N m)
     relative_residual: float   # residual / force scale
@@ -49,7 +61,11 @@ class EquilibriumResult:
 
 
 class StaticResidual:
-    """r(q) and dr/dq of a plant + cables diagram, in model coordinate order."""
+    """r(q) and dr/dq of a plant + cables diagram, in model coordinate order (at rest, v = 0).
+
+    Args:
+        md: a continuous :class:`tensdrake.diagrams.plant.ModelDiagram`.
+    """
 
     def __init__(self, md: ModelDiagram):
         self.md = md
@@ -74,6 +90,14 @@ class StaticResidual:
         mp.plant.SetVelocities(self.plant_ctx, np.zeros(mp.plant.num_velocities()))
 
     def value(self, q) -> np.ndarray:
+        """The unbalanced generalised force M v_dot at q, at rest.
+
+        Args:
+            q: the coordinates, model order.
+
+        Returns:
+            r, model velocity order (N, N m).
+        """
         mp = self.mp
         self._set_state(q)
         xdot = self.md.diagram.EvalTimeDerivatives(self.ctx).CopyToVector()
@@ -82,6 +106,14 @@ class StaticResidual:
         return mp.v_from_plant(tau)
 
     def jacobian(self, q) -> np.ndarray:
+        """dr/dq by Drake's autodiff.
+
+        Args:
+            q: the coordinates, model order.
+
+        Returns:
+            The Jacobian, (nv, nq).
+        """
         diagram, ctx, plant, pctx = self._ad_setup()
         mp = self.mp
         nq = plant.num_positions()
@@ -97,6 +129,14 @@ class StaticResidual:
         return np.asarray(J, float).reshape(len(tau), len(q_ad))
 
     def tensions_lengths(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """The cables' tensions and lengths at q, at rest.
+
+        Args:
+            q: the coordinates, model order.
+
+        Returns:
+            ``(tensions, lengths)``: N and m, cable order.
+        """
         self._set_state(q)
         t = self.md.cables.GetOutputPort("tensions").Eval(self.cables_ctx)
         L = self.md.cables.GetOutputPort("lengths").Eval(self.cables_ctx)
@@ -105,7 +145,16 @@ class StaticResidual:
 
 def force_scale(model: Tensegrity, tensions, kinematics: Kinematics | None = None) -> float:
     """Largest tension or weight (N) times the structure's size (m): the size of a generalised force.
-    ``kinematics``: the model's, if already built."""
+    ``kinematics``: the model's, if already built.
+
+    Args:
+        model: the structure.
+        tensions: the cable tensions, N.
+        kinematics: the model's :class:`~tensdrake.kinematics.Kinematics`, or None.
+
+    Returns:
+        The scale, N m.
+    """
     x = model.positions()
     size = float(np.linalg.norm(x.max(axis=0) - x.min(axis=0))) or 1.0
     kin = Kinematics(model) if kinematics is None else kinematics
@@ -121,7 +170,21 @@ def solve_equilibrium(model: Tensegrity, rest_lengths=None, q_guess=None, bilate
     ``diagram``: a continuous plant + cables diagram of ``model`` to reuse; it carries its own rest lengths
     and cable option, so ``rest_lengths`` and ``bilateral`` are then not used.
 
-    Raises :class:`EquilibriumError` when the residual does not fall below ``rtol`` x the force scale.
+    Args:
+        model: the structure.
+        rest_lengths: the cables' rest lengths, m (None: the model's).
+        q_guess: the start, model order (None: the model configuration).
+        bilateral: cables may push.
+        rtol: the tolerance on the residual, relative to the force scale.
+        max_evaluations: the most residual evaluations.
+        diagram: a continuous plant + cables diagram of ``model`` to reuse, or None.
+
+    Returns:
+        The :class:`EquilibriumResult`.
+
+    Raises:
+        ModelError: a bad ``q_guess``.
+        EquilibriumError: the residual does not fall below ``rtol`` x the force scale.
     """
     md = diagram or build_diagram(model, time_step=0.0, bilateral=bilateral, rest_lengths=rest_lengths,
                                   visuals=False)
@@ -184,6 +247,12 @@ class HomeRestLengths:
 
     Not to be confused with :class:`tensdrake.diagrams.vibration_plants.OperatingPoint`, a state on the reference
     trajectory (pose, velocity, rest lengths, tensions) at which the chapter-8 plants are linearised.
+
+    Args:
+        rest_lengths: m, cable order (None: the model's own).
+        bilateral: the cable law they hold the home with.
+        source: ``model`` or ``inverse statics at the model configuration``.
+        note: what a summary should say about it (may be empty).
     """
     rest_lengths: np.ndarray | None   # None: the model's own
     bilateral: bool
@@ -200,6 +269,14 @@ def home_rest_lengths(model: Tensegrity, bilateral: bool = False, kinematics: Ki
     thesis (at the manipulator's home the gravity-balancing tensions are unique and some compressive,
     so tension-only cables cannot hold it). ``note`` says which, for the summaries. ``kinematics``: the
     model's, when the caller has built it already.
+
+    Args:
+        model: the structure.
+        bilateral: cables may push (else tension-only is tried first).
+        kinematics: the model's :class:`~tensdrake.kinematics.Kinematics`, or None (built here).
+
+    Returns:
+        The :class:`HomeRestLengths`.
     """
     missing = [c.name for c in model.cables if c.rest_length is None]
     if not missing:
@@ -235,7 +312,15 @@ OperatingPoint = HomeRestLengths
 
 @dataclass
 class Settled:
-    """A structure moved to where its own rest lengths hold it (:func:`settle`)."""
+    """A structure moved to where its own rest lengths hold it (:func:`settle`).
+
+    Args:
+        model: the settled structure (nodes and platforms at the equilibrium, rest lengths kept).
+        equilibrium: the equilibrium found.
+        displacement: the largest node displacement from the given positions, m.
+        tolerance: the relative residual the solve reached at most.
+        slack_cables: tension-only cables slack at the equilibrium, 1-based.
+    """
     model: Tensegrity              # nodes and platforms at the equilibrium, rest lengths kept (prestress dropped)
     equilibrium: EquilibriumResult
     displacement: float            # m, the largest node displacement from the given positions
@@ -249,7 +334,20 @@ def settle(model: Tensegrity, bilateral: bool = False, rtol: float = RTOL) -> Se
     the largest tension or weight times the structure's size), found from the given positions, and the
     model moved there rigidly body by body (``tensdrake.prestress.model_at_pose``), each cable keeping
     its rest length (written as the tension it pulls there, its prestress, when it is taut). A hand-written structure is an equilibrium only to the digits its coordinates
-    were written with; the settled one is one to the solve's tolerance."""
+    were written with; the settled one is one to the solve's tolerance.
+
+    Args:
+        model: the structure (every cable with a rest length or a prestress).
+        bilateral: cables may push.
+        rtol: the solve's tolerance, relative to the force scale.
+
+    Returns:
+        The :class:`Settled`.
+
+    Raises:
+        ModelError: a cable without rest length.
+        EquilibriumError: no equilibrium found.
+    """
     from tensdrake.prestress import model_at_pose
     missing = [c.name for c in model.cables if c.rest_length is None]
     if missing:

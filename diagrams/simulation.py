@@ -57,7 +57,12 @@ PASSIVE_SERIES = ("q", "v", "tensions", "lengths")
 class SimulationError(RunFailure):
     """The run left the physical range (non-finite state). ``cause`` names the likely reason:
     ``"time_step"`` (a given step above the automatic stable one), ``"initial_state"`` (a stable step,
-    but the start lies far from the equilibrium), or ``None`` (the motion left the linear range)."""
+    but the start lies far from the equilibrium), or ``None`` (the motion left the linear range).
+
+    Args:
+        message: the one-line explanation.
+        cause: ``time_step``, ``initial_state`` or None.
+    """
 
     def __init__(self, message: str, cause: str | None = None):
         super().__init__(message)
@@ -65,7 +70,13 @@ class SimulationError(RunFailure):
 
 
 class TimeStepError(ModelError):
-    """A discrete step above the explicit stability limit (run it anyway with ``force=True``)."""
+    """A discrete step above the explicit stability limit (run it anyway with ``force=True``).
+
+    Args:
+        message: the one-line explanation.
+        limit: the :class:`StepLimit`.
+        time_step: the step refused, s.
+    """
 
     def __init__(self, message: str, limit: "StepLimit", time_step: float):
         super().__init__(message)
@@ -74,7 +85,16 @@ class TimeStepError(ModelError):
 
 @dataclass(frozen=True)
 class StepLimit:
-    """The discrete plant's step bounds from the linear modes (all cables counted taut)."""
+    """The discrete plant's step bounds from the linear modes (all cables counted taut).
+
+    Args:
+        limit: s: above it the explicit cable forces make the step unstable.
+        stable: s: the automatic step (STABLE_OMEGA_DT / omega_max, at most STABLE_LIMIT_FRACTION of the
+            limit and MAX_TIME_STEP).
+        frequency_Hz: the mode that sets the limit (nan: no elastic mode).
+        damping_ratio: its damping ratio.
+        source: where the modes were taken.
+    """
     limit: float           # s: above it the explicit cable forces make the step unstable
     stable: float          # s: the automatic step (STABLE_OMEGA_DT / omega_max, at most STABLE_LIMIT_FRACTION
                            # of the limit and MAX_TIME_STEP)
@@ -84,6 +104,27 @@ class StepLimit:
 
 @dataclass
 class SimulationSettings:
+    """The settings of a passive run, as its summary records them.
+
+    Args:
+        structure: the structure's name.
+        duration: s.
+        time_step: s (0: continuous).
+        time_step_source: ``given`` or ``stable step from the modes``.
+        bilateral: cables may push.
+        rest_lengths_source: where the rest lengths come from.
+        integrator: the continuous plant's integrator (None: a discrete plant).
+        accuracy: its accuracy (None: a discrete plant).
+        max_step: its largest step, s (None: a discrete plant).
+        log_period: s between logged samples.
+        note: what the rest lengths' choice says.
+        initial_state: how the run starts, in words.
+        perturb: added to every start coordinate, rad or m.
+        initial_q: the start coordinates when they are not the model configuration.
+        initial_v: the start velocities, when given.
+        step_limit: s, the discrete plant's explicit stability limit (None: continuous).
+        forced: the step was taken above the limit on purpose.
+    """
     structure: str
     duration: float
     time_step: float                # 0: continuous
@@ -105,6 +146,26 @@ class SimulationSettings:
 
 @dataclass
 class SimulationResult:
+    """A passive run (:func:`simulate`).
+
+    Args:
+        t: the sample times, s.
+        q: the coordinates, (n, dof), model order.
+        v: Drake's generalised velocities, (n, dof), model joint order.
+        tensions: (n, cables), N.
+        lengths: (n, cables), m.
+        sim_time_s: the simulated time, s.
+        wall_s: the run's wall time, s.
+        build_s: the build's wall time, s.
+        steps: discrete updates, or integrator steps of a continuous plant.
+        settings: the :class:`SimulationSettings`.
+        rest_lengths: the rest lengths it ran with, m (None: the model's).
+        html: the Meshcat recording, when asked for.
+        q_names: the coordinates' names.
+        cpu_s: the run's process CPU time, s (wall time counts other processes' load too).
+        names: ``q``, ``v``, ``tensions``, ``lengths`` -> one label per column.
+        units: the same keys -> the unit (one, or one per column where they differ).
+    """
     t: np.ndarray
     q: np.ndarray            # (n, dof) model order
     v: np.ndarray            # (n, dof) Drake generalised velocities, model joint order
@@ -124,9 +185,15 @@ class SimulationResult:
 
     @property
     def realtime_factor(self) -> float:
+        """Simulated time per wall time."""
         return self.sim_time_s / self.wall_s if self.wall_s > 0 else math.inf
 
     def summary(self) -> dict:
+        """The run's figures, as written to summary.json.
+
+        Returns:
+            The summary (settings, timing, steps, versions, final speed, tension range, rest lengths).
+        """
         return {"structure": self.settings.structure, "settings": asdict(self.settings),
                 "sim_time_s": self.sim_time_s, "wall_s": self.wall_s, "build_s": self.build_s,
                 "steps": self.steps, "realtime_factor": self.realtime_factor, "cpu_s": self.cpu_s,
@@ -146,6 +213,13 @@ def step_limit(model: Tensegrity, rest_lengths=None) -> StepLimit:
     during the run), at the static equilibrium, or at the model configuration when there is none (a
     structure that falls). A model with loops is closed there by stiff bushings, which the discrete
     plant's SAP constraints do not have: both figures are then conservative.
+
+    Args:
+        model: the structure.
+        rest_lengths: the cables' rest lengths, m (None: the model's).
+
+    Returns:
+        The :class:`StepLimit`.
     """
     source = "modes at the static equilibrium, every cable taut"
     try:
@@ -169,14 +243,31 @@ def step_limit(model: Tensegrity, rest_lengths=None) -> StepLimit:
 def stable_time_step(model: Tensegrity, rest_lengths=None, bilateral: bool = False) -> float:
     """The automatic discrete step: STABLE_OMEGA_DT / omega_max, at most STABLE_LIMIT_FRACTION of the
     explicit limit and MAX_TIME_STEP (see :func:`step_limit`; every cable counts taut whatever
-    ``bilateral`` says)."""
+    ``bilateral`` says).
+
+    Args:
+        model: the structure.
+        rest_lengths: the cables' rest lengths, m (None: the model's).
+        bilateral: not used (every cable counts taut).
+
+    Returns:
+        The step, s.
+    """
     return step_limit(model, rest_lengths).stable
 
 
 def station_step_limit(scenario: Scenario, model: Tensegrity | None = None) -> StepLimit:
     """:func:`step_limit` of the structure a station scenario runs, at its operating rest lengths: the
     passive plant's bound. A closed loop adds feedback on top of the same explicit cable forces, so a
-    step above it is unstable with the loops too (the thesis preset at 5e-4 s diverges within 3 ms)."""
+    step above it is unstable with the loops too (the thesis preset at 5e-4 s diverges within 3 ms).
+
+    Args:
+        scenario: the station's scenario.
+        model: the structure, or None (the scenario's).
+
+    Returns:
+        The :class:`StepLimit`.
+    """
     model = scenario_model(scenario, model)
     rest_lengths, *_ = operating_rest_lengths(model, scenario)
     return step_limit(model, rest_lengths)
@@ -188,7 +279,15 @@ def structure_scenario(structure: str, model: Tensegrity | None = None) -> Scena
     cannot hold is then held by bilateral ones from inverse statics, with a note, as its passive run is),
     and the plant steps at the passive run's automatic stable step (:func:`step_limit`); a loop law acts on
     its piezo cables, whose force sensors start settled. The thesis's bilateral cables, 1e-4 s step, loops
-    on cables 7-12 and empty sensor filters belong to its presets (``thesis``), which apply only when named."""
+    on cables 7-12 and empty sensor filters belong to its presets (``thesis``), which apply only when named.
+
+    Args:
+        structure: a catalog name or a structure file.
+        model: the structure, or None (loaded from ``structure``).
+
+    Returns:
+        The scenario.
+    """
     s = Scenario(structure=structure, bilateral=False)
     plant = copy.deepcopy(s.plant)          # a pybind struct, not a dataclass
     plant.time_step = station_step_limit(s, model).stable
@@ -203,7 +302,19 @@ def structure_scenario(structure: str, model: Tensegrity | None = None) -> Scena
 def check_station_time_step(scenario: Scenario, model: Tensegrity | None = None, force: bool = False) -> StepLimit | None:
     """Refuse a station scenario whose discrete ``plant.time_step`` is above the explicit stability limit
     (:class:`TimeStepError`, as a passive run is refused) unless ``force``. Returns the limit (None: a
-    continuous plant, which has none)."""
+    continuous plant, which has none).
+
+    Args:
+        scenario: the station's scenario.
+        model: the structure, or None (the scenario's).
+        force: run above the limit anyway.
+
+    Returns:
+        The :class:`StepLimit`, or None for a continuous plant.
+
+    Raises:
+        TimeStepError: the step is above the limit and ``force`` is False.
+    """
     dt = float(scenario.plant.time_step)
     if dt == 0:
         return None
@@ -243,6 +354,34 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
     A discrete ``time_step`` above the explicit stability limit raises :class:`TimeStepError` unless
     ``force``. ``integrator`` (default runge_kutta3), ``accuracy`` (1e-3) and ``max_step`` (1e-3 s)
     set the continuous plant's integrator; given with a discrete plant they are refused, not ignored.
+
+    Args:
+        model: the structure.
+        duration: s (> 0).
+        time_step: s (0: continuous; None: the automatic stable step).
+        bilateral: cables may push.
+        rest_lengths: the cables' rest lengths, m (None: see above).
+        meshcat: a Meshcat instance to draw in, or None.
+        record: record the run and return its HTML.
+        progress: a progress bar on stderr.
+        log_period: s between logged samples.
+        integrator: the continuous plant's integrator (Drake's scheme name), or None.
+        accuracy: its accuracy, or None.
+        max_step: its largest step, s, or None.
+        initial_q: the start coordinates, model order, or None.
+        initial_v: the start velocities, Drake's order, or None.
+        perturb: added to every start coordinate, rad or m.
+        fast: the cables' float kernel (see :class:`tensdrake.systems.cables.CableForces`).
+        realtime_rate: the pace (1 = real time; 0 = as fast as it goes).
+        force: run a discrete step above the stability limit anyway.
+
+    Returns:
+        The :class:`SimulationResult`.
+
+    Raises:
+        ModelError: a bad setting.
+        TimeStepError: a discrete step above the limit without ``force``.
+        SimulationError: the run diverged.
     """
     duration = checks.positive(duration, "duration", ModelError)
     log_period = checks.positive(log_period, "log period", ModelError)
@@ -359,7 +498,17 @@ def write_outputs(result: SimulationResult, out_dir: str | Path, html_path: str 
                   extra: dict | None = None) -> dict:
     """timeseries.npz (t, q, v, tensions, lengths, q_names; ``X.names`` and ``X.unit`` beside each) then summary.json, each written atomically
     (temp file + rename), the summary last: a directory with a summary is complete. ``extra`` entries
-    (e.g. the command line's settings) go into the summary too."""
+    (e.g. the command line's settings) go into the summary too.
+
+    Args:
+        result: the run.
+        out_dir: the folder (created if missing).
+        html_path: the recording's file, or None.
+        extra: entries added to the summary, or None.
+
+    Returns:
+        The summary as written.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     with atomic_write(out / "timeseries.npz", "wb") as f:
