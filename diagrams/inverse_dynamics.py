@@ -22,7 +22,11 @@ from .plant import build_plant
 
 
 class InverseDynamics:
-    """A continuous plant of ``model`` (no cables, no visuals) and the formulas above, in model order."""
+    """A continuous plant of ``model`` (no cables, no visuals) and the formulas above, in model order.
+
+    Args:
+        model: the structure.
+    """
 
     def __init__(self, model: Tensegrity):
         b = DiagramBuilder()
@@ -34,7 +38,17 @@ class InverseDynamics:
 
     def velocities(self, q, q_dot, q_ddot, h: float = 1e-5) -> tuple[np.ndarray, np.ndarray]:
         """(v, v_dot) from coordinate rates: v = N^-1 q_dot, v_dot = N^-1 q_ddot + d(N^-1)/dt q_dot, the
-        last by a central difference along q_dot (O(h^2) ~ 1e-10 relative)."""
+        last by a central difference along q_dot (O(h^2) ~ 1e-10 relative).
+
+        Args:
+            q: the coordinates, model order.
+            q_dot: their rates.
+            q_ddot: their second derivatives.
+            h: the difference's step (x q_dot).
+
+        Returns:
+            ``(v, v_dot)``, model order.
+        """
         q, q_dot, q_ddot = (np.asarray(x, float) for x in (q, q_dot, q_ddot))
         mp = self.model_plant
 
@@ -46,7 +60,14 @@ class InverseDynamics:
         return to_v(q, q_dot), v_dot
 
     def velocity_jacobian(self, q) -> np.ndarray:
-        """J_v = dL/dq N(q): cable length rates per unit generalised velocity (n_cables x nv)."""
+        """J_v = dL/dq N(q): cable length rates per unit generalised velocity (n_cables x nv).
+
+        Args:
+            q: the coordinates, model order.
+
+        Returns:
+            J_v.
+        """
         mp = self.model_plant
         mp.set_positions(self.context, np.asarray(q, float))
         nv = self.plant.num_velocities()
@@ -75,7 +96,16 @@ class InverseDynamics:
 
     def generalised_force(self, q, v, v_dot) -> np.ndarray:
         """tau_id = M v_dot + c(q, v) - tau_g (model order): the generalised force the cables must supply,
-        with the opposite sign (tau_cables = -J_v^T t = tau_id)."""
+        with the opposite sign (tau_cables = -J_v^T t = tau_id).
+
+        Args:
+            q: the coordinates, model order.
+            v: Drake's generalised velocities, model order.
+            v_dot: their time derivatives.
+
+        Returns:
+            tau_id, model order (N, N m).
+        """
         mp = self.model_plant
         mp.set_positions(self.context, np.asarray(q, float))
         self.plant.SetVelocities(self.context, mp.v_to_plant(np.asarray(v, float)))
@@ -87,14 +117,38 @@ class InverseDynamics:
     def allocation(self, q, v, v_dot, t_min: float = 0.0, t_max: float = np.inf,
                    bilateral: bool = True) -> Allocation:
         """The one tension solve (:func:`tensdrake.allocation.allocate`) for J_v^T t = -tau_id:
-        minimum-norm tensions with bilateral cables, else the least tensions within [t_min, t_max]."""
+        minimum-norm tensions with bilateral cables, else the least tensions within [t_min, t_max].
+
+        Args:
+            q: the coordinates, model order.
+            v: Drake's generalised velocities, model order.
+            v_dot: their time derivatives.
+            t_min: N, the least tension (tension-only).
+            t_max: N, the largest tension.
+            bilateral: cables may push.
+
+        Returns:
+            The :class:`tensdrake.allocation.Allocation`.
+        """
         return allocate(self.velocity_jacobian(q).T, -self._still_force(q, self.generalised_force(q, v, v_dot)),
                         t_min=t_min, t_max=t_max, bilateral=bilateral)
 
     def tensions(self, q, v, v_dot, t_min: float | None = None) -> np.ndarray:
         """Cable tensions (N, cable order) that produce the accelerations v_dot at (q, v): minimum-norm
         (cables may push), or with ``t_min`` the least tension-only ones with every cable >= t_min.
-        Raises ModelError when no tensions (or no tensions within the bound) produce the motion."""
+
+        Args:
+            q: the coordinates, model order.
+            v: Drake's generalised velocities, model order.
+            v_dot: their time derivatives.
+            t_min: N, or None (minimum-norm, cables may push).
+
+        Returns:
+            The tensions, N, cable order.
+
+        Raises:
+            ModelError: no tensions (or none within the bound) produce the motion.
+        """
         al = self.allocation(q, v, v_dot, t_min=t_min or 0.0, bilateral=t_min is None)
         if not al.held:
             raise ModelError(f"{self.model.name}: no cable tensions produce this motion "
@@ -109,7 +163,19 @@ class InverseDynamics:
 
     def rest_lengths(self, q, v, v_dot) -> tuple[np.ndarray, np.ndarray]:
         """(rest lengths, tensions): the rest lengths (zero stroke) whose total tensions, damping included,
-        are the inverse-dynamics tensions at (q, v, v_dot)."""
+        are the inverse-dynamics tensions at (q, v, v_dot).
+
+        Args:
+            q: the coordinates, model order.
+            v: Drake's generalised velocities, model order.
+            v_dot: their time derivatives.
+
+        Returns:
+            ``(rest_lengths, tensions)``: m and N, cable order.
+
+        Raises:
+            ModelError: no tensions produce the motion, or the rest-length solve does not converge.
+        """
         t = self.tensions(q, v, v_dot)
         kin = self.model_plant.kinematics
         L, L_dot = kin.cable_lengths(q), self.velocity_jacobian(q) @ np.asarray(v, float)

@@ -56,7 +56,14 @@ def _thesis_motion(amplitude_scale: float, trajectory: dict) -> ReferenceMotion:
 
 def default_motion(model: Tensegrity) -> str:
     """``"lengths"`` if the model's original cables start at the thesis's l_b (its home is the thesis's),
-    else ``"joints"`` (see the module)."""
+    else ``"joints"`` (see the module).
+
+    Args:
+        model: the structure.
+
+    Returns:
+        ``lengths`` or ``joints``.
+    """
     base = original_cables(model)
     try:
         mismatch = ReferenceTrajectory.from_reference().home_length_mismatch(base)
@@ -69,7 +76,20 @@ def reference_motion(model: Tensegrity, amplitude_scale: float = 1.0, motion: st
                      **trajectory) -> ReferenceMotion | JointMotion:
     """The chapter-8 motion of this model from its home (see the module): ``motion`` "lengths" (the
     command on its original cables), "joints" (the thesis's joint excursions; every cable follows) or
-    None (:func:`default_motion`)."""
+    None (:func:`default_motion`).
+
+    Args:
+        model: the structure.
+        amplitude_scale: the excursions, x the thesis's (>= 0).
+        motion: ``lengths``, ``joints`` or None.
+        **trajectory: overrides of the thesis trajectory (:meth:`tensdrake.trajectory.ReferenceTrajectory.from_reference`).
+
+    Returns:
+        The :class:`~tensdrake.trajectory.ReferenceMotion` or :class:`~tensdrake.trajectory.JointMotion`.
+
+    Raises:
+        ModelError: a bad amplitude or motion.
+    """
     if not (np.isfinite(amplitude_scale) and amplitude_scale >= 0):
         raise ModelError(f"amplitude scale {amplitude_scale}: must be finite and >= 0")
     motion = default_motion(model) if motion is None else motion
@@ -85,7 +105,18 @@ def reference_motion(model: Tensegrity, amplitude_scale: float = 1.0, motion: st
 
 def motion_loads(model: Tensegrity, times, amplitude_scale: float = 1.0,
                  motion: ReferenceMotion | JointMotion | None = None, **trajectory) -> MotionLoads:
-    """Loads (gravity + inertia, generalised) at ``times`` along the chapter-8 command from home."""
+    """Loads (gravity + inertia, generalised) at ``times`` along the chapter-8 command from home.
+
+    Args:
+        model: the structure.
+        times: s.
+        amplitude_scale: the excursions, x the thesis's.
+        motion: the motion, or None (:func:`reference_motion`).
+        **trajectory: overrides of the thesis trajectory (:meth:`tensdrake.trajectory.ReferenceTrajectory.from_reference`).
+
+    Returns:
+        The :class:`tensdrake.prestress.MotionLoads` (N, N m).
+    """
     motion = reference_motion(model, amplitude_scale, **trajectory) if motion is None else motion
     inv = InverseDynamics(model)    # this model's own plant and cables (min-norm tensions if redundant)
     kin = Kinematics(model)
@@ -105,7 +136,18 @@ def motion_loads(model: Tensegrity, times, amplitude_scale: float = 1.0,
 def design_times(motion: ReferenceMotion | JointMotion, n: int = 21) -> np.ndarray:
     """Sampled instants for the selection: rest, then n instants over the first half cycle starting just
     after t0 (the acceleration steps there). With one frequency the loads of the second half mirror the
-    first (same poses and accelerations, velocities reversed: Coriolis is quadratic in v)."""
+    first (same poses and accelerations, velocities reversed: Coriolis is quadratic in v).
+
+    Args:
+        motion: the motion.
+        n: the instants over the half cycle (>= 2).
+
+    Returns:
+        The times, s (n + 1, rest first).
+
+    Raises:
+        ModelError: n < 2.
+    """
     tr = motion.trajectory
     if n < 2:
         raise ModelError(f"design times: need at least 2 instants of the motion (got {n})")
@@ -115,7 +157,18 @@ def design_times(motion: ReferenceMotion | JointMotion, n: int = 21) -> np.ndarr
 
 def check_times(motion: ReferenceMotion | JointMotion, n: int = 100) -> np.ndarray:
     """n evenly spaced instants over the whole motion [t0, t_end] (the end points just inside it, where the
-    acceleration of the raised cosine is not yet or still non-zero), for the check after the selection."""
+    acceleration of the raised cosine is not yet or still non-zero), for the check after the selection.
+
+    Args:
+        motion: the motion.
+        n: the number of instants (>= 2).
+
+    Returns:
+        The times, s.
+
+    Raises:
+        ModelError: n < 2.
+    """
     tr = motion.trajectory
     if n < 2:
         raise ModelError(f"check times: need at least 2 (got {n})")
@@ -128,7 +181,20 @@ def check_times(motion: ReferenceMotion | JointMotion, n: int = 100) -> np.ndarr
 def motion_from_config(model: Tensegrity, config, amplitude_scale: float = 1.0):
     """The motion a scenario's ``motion`` section (:class:`tensdrake.diagrams.scenario.MotionConfig`)
     defines on ``model``, its excursions times ``amplitude_scale``: the chapter-8 motion
-    (:func:`reference_motion`) for ``thesis``, else one of the structure's own (see MotionConfig)."""
+    (:func:`reference_motion`) for ``thesis``, else one of the structure's own (see MotionConfig).
+
+    Args:
+        model: the structure.
+        config: the scenario's motion settings.
+        amplitude_scale: the excursions' factor.
+
+    Returns:
+        The motion (:class:`~tensdrake.trajectory.ReferenceMotion`, :class:`~tensdrake.trajectory.JointMotion`
+        or :class:`~tensdrake.trajectory.CoordinateMotion`).
+
+    Raises:
+        ModelError: settings that do not fit the structure (cables, coordinates, body).
+    """
     from tensdrake.trajectory import CoordinateMotion, RaisedCosine
     c = config
     t_end = None if c.cycles == 0 else float(c.start + c.cycles * c.period)
@@ -178,7 +244,16 @@ def motion_from_config(model: Tensegrity, config, amplitude_scale: float = 1.0):
 
 def scenario_motion(model: Tensegrity, scenario: str | None, amplitude_scale: float = 1.0):
     """The motion of a scenario file (its ``motion`` section, scaled by its ``ctc.amplitude`` and by
-    ``amplitude_scale``) on ``model``; the chapter-8 motion (:func:`reference_motion`) without one."""
+    ``amplitude_scale``) on ``model``; the chapter-8 motion (:func:`reference_motion`) without one.
+
+    Args:
+        model: the structure.
+        scenario: a scenario file or preset, or None.
+        amplitude_scale: the excursions' factor.
+
+    Returns:
+        The motion.
+    """
     if not scenario:
         return reference_motion(model, amplitude_scale)
     from .scenario import load_scenario
