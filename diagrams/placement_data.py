@@ -35,7 +35,14 @@ THESIS_OPERATING_POINTS = 5     # t0 + (0, T/4, T/2, 3T/4, T): the thesis's oper
 
 
 def free_platforms(model: Tensegrity) -> list[str]:
-    """Bodies of ``model`` on a free joint (the nodal FEM cannot hold them)."""
+    """Bodies of ``model`` on a free joint (the nodal FEM cannot hold them).
+
+    Args:
+        model: the structure.
+
+    Returns:
+        Their names.
+    """
     return [j.child for j in model.joints if j.kind == "free"]
 
 
@@ -44,7 +51,18 @@ def multibody_matrices(model: Tensegrity, op=None, bilateral: bool = False):
     (:class:`tensdrake.diagrams.vibration_plants.OperatingPoint`; default its home held by its own rest
     lengths), cables tension-only or ``bilateral``.
 
-    J is DOF x cables (velocity coordinates), gain (cables,) in N/m."""
+    J is DOF x cables (velocity coordinates), gain (cables,) in N/m.
+
+    Args:
+        model: the structure.
+        op: the operating point, or None (its home).
+        bilateral: cables may push.
+
+    Returns:
+        ``(M, K, J, gain, q0, N, notes)``: mass and stiffness matrices and the force Jacobian in velocity
+        coordinates (directions that move no node left out), the sensing gains (N/m), the pose, dq/dv
+        and notes (including ``home_acceleration_residual``).
+    """
     from tensdrake.cable_law import cable_parameters, series_stiffness
     from .linearization import LinearizationDiagram, second_order_model
     from .vibration_plants import model_operating_point
@@ -91,7 +109,21 @@ def _moving_directions(model: Tensegrity, q, N, M):
 
 def multibody_modal_data(model: Tensegrity, zeta=0.01, op=None, bilateral: bool = False):
     """One operating point ``op`` of ``model`` (default its home, see :func:`multibody_matrices`) as
-    :class:`tensdrake.placement.gramian.ModalData`, and notes."""
+    :class:`tensdrake.placement.gramian.ModalData`, and notes.
+
+    Args:
+        model: the structure.
+        zeta: the modal damping ratio(s).
+        op: the operating point, or None (its home).
+        bilateral: cables may push.
+
+    Returns:
+        ``(data, notes)``.
+
+    Raises:
+        ModelError: its rest lengths do not hold the pose (an acceleration at rest above
+            ``EQUILIBRIUM_TOLERANCE``).
+    """
     from tensdrake.kinematics import Kinematics
     from tensdrake.placement.gramian import modal_data_from_matrices
 
@@ -112,7 +144,19 @@ def multibody_modal_data(model: Tensegrity, zeta=0.01, op=None, bilateral: bool 
 def motion_operating_points(model: Tensegrity, count: int, bilateral: bool):
     """``count`` evenly spaced instants of the ch. 8 motion over [t0, t_end] (5: the thesis's operating
     times of Table 16), each pose at rest held by inverse statics (tension-only, or ``bilateral``).
-    A pose tension-only cables cannot hold raises :class:`ModelError` naming the cables that would push."""
+    A pose tension-only cables cannot hold raises :class:`ModelError` naming the cables that would push.
+
+    Args:
+        model: the structure.
+        count: the number of instants (>= 1).
+        bilateral: cables may push.
+
+    Returns:
+        One :class:`tensdrake.diagrams.vibration_plants.OperatingPoint` per instant.
+
+    Raises:
+        ModelError: a bad count, or a pose the cables cannot hold.
+    """
     from tensdrake.statics import rest_lengths_for_pose
     from .trajectory_loads import reference_motion
     from .vibration_plants import OperatingPoint
@@ -136,7 +180,20 @@ def motion_operating_points(model: Tensegrity, count: int, bilateral: bool):
 def multibody_placement_data(model: Tensegrity, ops: int | None = None, bilateral: bool = False, zeta=0.01):
     """The placement data of a free-platform structure (module docstring) and notes: a model with rest
     lengths at its home (tension-only, ``ops`` None or 1); one without at ``ops`` instants of the motion
-    (default 5, the thesis's Table 16), held by inverse statics, tension-only unless ``bilateral``."""
+    (default 5, the thesis's Table 16), held by inverse statics, tension-only unless ``bilateral``.
+
+    Args:
+        model: the structure (a platform on a free joint).
+        ops: the number of operating points (None: 1 with rest lengths, else 5).
+        bilateral: cables may push.
+        zeta: the modal damping ratio(s).
+
+    Returns:
+        ``(data, notes)``: one :class:`~tensdrake.placement.gramian.ModalData` per operating point.
+
+    Raises:
+        ModelError: settings that do not fit the model, or poses its cables cannot hold.
+    """
     has_rest = all(c.rest_length is not None for c in model.cables)
     if has_rest:
         if bilateral or ops not in (None, 1):
@@ -178,7 +235,21 @@ def self_consistent_placement(model: Tensegrity, place, max_rounds: int = 8, ops
     :func:`multibody_placement_data` with ``ops`` and ``bilateral``) and returns (1-based cable numbers,
     record). Returns (rounds, status): each round's ``piezo_cables`` (where the stacks were), ``chosen``
     and ``record``; status ``"fixed point"`` (the structure with its stacks on the choice chooses it
-    again), ``"cycle"`` (an earlier choice came back) or ``"not converged"`` after ``max_rounds``."""
+    again), ``"cycle"`` (an earlier choice came back) or ``"not converged"`` after ``max_rounds``.
+
+    Args:
+        model: the structure.
+        place: data -> (1-based cable numbers, record).
+        max_rounds: the most rounds (>= 1).
+        ops: the number of operating points (see :func:`multibody_placement_data`).
+        bilateral: cables may push.
+
+    Returns:
+        ``(rounds, status)``.
+
+    Raises:
+        ModelError: ``max_rounds`` < 1.
+    """
     if max_rounds < 1:
         raise ModelError(f"placement rounds must be >= 1 (got {max_rounds})")
     stacks = sorted(k + 1 for k, c in enumerate(model.cables) if c.actuation == "piezo")
