@@ -491,7 +491,14 @@ def disturbance_timing(s: Scenario) -> list[str]:
 
 def disturbance_name(s: Scenario) -> str:
     """The disturbance as a run reports it: its name, or ``custom`` where the top wrench or the base motion
-    was written by hand under the name ``none`` (a scenario file's own pulse)."""
+    was written by hand under the name ``none`` (a scenario file's own pulse).
+
+    Args:
+        s: the scenario.
+
+    Returns:
+        The name.
+    """
     if s.disturbance == "none" and (has_top_wrench(s) or has_base_motion(s)):
         return "custom"
     return s.disturbance

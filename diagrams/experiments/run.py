@@ -442,7 +442,14 @@ def injection_cause(scenario: Scenario) -> str:
     """Why a vibration loop may have put energy in, as far as the scenario tells: with the CTC moving the
     structure, the loop also answers the tension swing of the motion, and below the force sensor's high-pass
     corner the high-passed law is no damper (the same loop at rest may well dissipate); otherwise a gain
-    outside the law's dissipative range."""
+    outside the law's dissipative range.
+
+    Args:
+        scenario: the scenario that ran.
+
+    Returns:
+        The reason, one clause (the end of a warning).
+    """
     gain = "a gain outside its dissipative range (`tensdrake tune` finds a stable one)"
     hp = scenario.sensor.highpass_hz
     if not moves(scenario):
