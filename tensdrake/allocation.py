@@ -37,6 +37,20 @@ METHODS = ("least-squares", "min-norm", "interval", "qp")   # tension_solve's co
 
 @dataclass
 class Allocation:
+    """The result of :func:`allocate`.
+
+    Args:
+        tensions: t, (n_cables,), N.
+        residual: the 2-norm of A t - Q (Q's unit).
+        method: ``least-squares``, ``min-norm``, ``qp`` or ``interval``.
+        feasible: A t = Q holds and t_min <= t (<= t_max) for every cable.
+        held: Q lies in range(A): some tensions, of any sign, produce it.
+        self_stress: N, (n_cables, s), an orthonormal basis of the null space of A.
+        t_min: the least tension asked for, N.
+        t_max: the largest, N.
+        best_min_tension: the best reachable minimum tension, N (set when the bounds cannot be met).
+        limiting_cables: the cables that no self-stress lifts above it, 1-based (set when infeasible).
+    """
     tensions: np.ndarray            # (n_cables,) N
     residual: float                 # ||A t - Q||
     method: str                     # "least-squares", "min-norm", "qp" or "interval"
@@ -50,6 +64,7 @@ class Allocation:
 
     @property
     def self_stress_states(self) -> int:
+        """s, the number of self-stress states."""
         return int(self.self_stress.shape[1])
 
 
@@ -62,7 +77,16 @@ def _norm(x: np.ndarray) -> float:
 
 def decompose(A: np.ndarray, Q: np.ndarray, rtol: float = RANK_RTOL) -> tuple[np.ndarray, np.ndarray]:
     """(t_p, N): the minimum-norm least-squares solution of A t = Q and the null-space basis of A, from
-    one rank-revealing QR with one rank tolerance (pivots below ``rtol`` x the first count as zero)."""
+    one rank-revealing QR with one rank tolerance (pivots below ``rtol`` x the first count as zero).
+
+    Args:
+        A: (n, n_cables).
+        Q: (n,).
+        rtol: the rank tolerance.
+
+    Returns:
+        ``(t_p, N)``: (n_cables,) and (n_cables, s).
+    """
     A = np.asarray(A, float)
     nc = A.shape[1]
     if not A.size:
@@ -74,7 +98,23 @@ def decompose(A: np.ndarray, Q: np.ndarray, rtol: float = RANK_RTOL) -> tuple[np
 
 def allocate(A, Q, t_min: float = 0.0, t_max: float = np.inf, bilateral: bool = False,
              rtol: float = RANK_RTOL) -> Allocation:
-    """Tensions t with A t = Q (A: n x n_cables, Q: n); see the module docstring for the cases."""
+    """Tensions t with A t = Q (A: n x n_cables, Q: n); see the module docstring for the cases.
+
+    Args:
+        A: (n, n_cables), e.g. J^T.
+        Q: (n,), the required generalised force.
+        t_min: N, the least tension of tension-only cables (>= 0).
+        t_max: N, the largest tension (> t_min; inf: none).
+        bilateral: cables may push (minimum-norm tensions, no bounds).
+        rtol: the rank tolerance.
+
+    Returns:
+        The :class:`Allocation`.
+
+    Raises:
+        ValueError: A and Q of shapes that do not fit.
+        ModelError: bad tension bounds.
+    """
     A, Q = np.asarray(A, float), np.asarray(Q, float).ravel()
     if A.ndim != 2 or Q.shape != (A.shape[0],):
         raise ValueError(f"allocate: A is {A.shape} and Q {Q.shape}; need A (n x n_cables) and Q (n,)")
@@ -114,7 +154,18 @@ def max_min_tension(t_p: np.ndarray, N: np.ndarray, upper: float = np.inf, box: 
                     top: int | None = None) -> tuple[np.ndarray, float] | None:
     """The LP max tau s.t. tau <= t = t_p + N a <= upper (and |a_i| <= box if given; either bound keeps
     a homogeneous problem bounded; ``top``: a cable held at t = upper): (t, tau) at the optimum, or
-    None if the LP has no solution."""
+    None if the LP has no solution.
+
+    Args:
+        t_p: the minimum-norm tensions, (n_cables,), N.
+        N: the self-stress basis, (n_cables, s).
+        upper: N, the largest tension.
+        box: a bound on each self-stress coordinate, or None.
+        top: the index of a cable held at ``upper``, or None.
+
+    Returns:
+        ``(t, tau)``, or None.
+    """
 
     nc, s = N.shape
     A_ub, b_ub = np.hstack([-N, np.ones((nc, 1))]), t_p          # tau - N a <= t_p
@@ -142,6 +193,13 @@ def best_min_tension(t_p: np.ndarray, N: np.ndarray) -> tuple[float, list[int]]:
     max sum(s) with t_i - tau* >= s_i, 0 <= s_i <= scale. Convexity makes the optimum give s_i > 0 to
     every cable that *any* optimal state lifts above tau*, so s_i = 0 names exactly the cables that
     no self-stress can raise: a property of the structure, not of the solver's path.
+
+    Args:
+        t_p: the minimum-norm tensions, (n_cables,), N.
+        N: the self-stress basis, (n_cables, s).
+
+    Returns:
+        ``(tau, cables)``: the best minimum tension, N, and the limiting cables, 1-based.
     """
 
     box = 1e3 * max(float(np.linalg.norm(t_p)), 1.0)

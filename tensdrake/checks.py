@@ -17,7 +17,19 @@ from .errors import TensdrakeError
 
 
 def number(value, what: str, error: type[TensdrakeError] = TensdrakeError) -> float:
-    """``value`` as a float, finite."""
+    """``value`` as a float, finite.
+
+    Args:
+        value: the value.
+        what: the setting's name, for the message.
+        error: the error class raised.
+
+    Returns:
+        The float.
+
+    Raises:
+        TensdrakeError: (``error``) not a finite number.
+    """
     if isinstance(value, bool):
         raise error(f"{what} must be a number (got {value!r})")
     try:
@@ -30,7 +42,20 @@ def number(value, what: str, error: type[TensdrakeError] = TensdrakeError) -> fl
 
 
 def positive(value, what: str, error: type[TensdrakeError] = TensdrakeError, zero_ok: bool = False) -> float:
-    """``value`` as a float, finite and > 0 (>= 0 with ``zero_ok``)."""
+    """``value`` as a float, finite and > 0 (>= 0 with ``zero_ok``).
+
+    Args:
+        value: the value.
+        what: the setting's name, for the message.
+        error: the error class raised.
+        zero_ok: accept 0.
+
+    Returns:
+        The float.
+
+    Raises:
+        TensdrakeError: (``error``) not a number, not finite, negative, or 0 without ``zero_ok``.
+    """
     if isinstance(value, bool):
         raise error(f"{what} must be a number (got {value!r})")
     try:
@@ -43,7 +68,19 @@ def positive(value, what: str, error: type[TensdrakeError] = TensdrakeError, zer
 
 
 def finite(values, what: str, error: type[TensdrakeError] = TensdrakeError) -> np.ndarray:
-    """``values`` as a float array, every entry finite."""
+    """``values`` as a float array, every entry finite.
+
+    Args:
+        values: the values (any shape).
+        what: the setting's name, for the message.
+        error: the error class raised.
+
+    Returns:
+        The array.
+
+    Raises:
+        TensdrakeError: (``error``) not numbers, or one not finite.
+    """
     try:
         v = np.asarray(values, dtype=float)
     except (TypeError, ValueError):
@@ -56,7 +93,22 @@ def finite(values, what: str, error: type[TensdrakeError] = TensdrakeError) -> n
 def per_loop(values, n: int | None, what: str, error: type[TensdrakeError] = TensdrakeError,
              zero_ok: bool = True, signed: bool = False) -> np.ndarray:
     """One value per loop: a single value is repeated ``n`` times, otherwise ``n`` values; every value
-    finite and >= 0 (> 0 without ``zero_ok``; any sign with ``signed``). ``n`` None: any count."""
+    finite and >= 0 (> 0 without ``zero_ok``; any sign with ``signed``). ``n`` None: any count.
+
+    Args:
+        values: one value or a sequence.
+        n: the number of loops, or None.
+        what: the setting's name, for the message.
+        error: the error class raised.
+        zero_ok: accept 0.
+        signed: accept any sign.
+
+    Returns:
+        The values, (n,).
+
+    Raises:
+        TensdrakeError: (``error``) not numbers, another count, or a value out of range.
+    """
     try:
         v = np.atleast_1d(np.asarray(values, dtype=float)).ravel()
     except (TypeError, ValueError):
@@ -73,7 +125,21 @@ def per_loop(values, n: int | None, what: str, error: type[TensdrakeError] = Ten
 
 def vector(values, size: int, what: str, error: type[TensdrakeError] = TensdrakeError, whose: str = "") -> np.ndarray:
     """``values`` as a float vector of ``size`` finite entries (``whose``: what has that many, for the
-    message)."""
+    message).
+
+    Args:
+        values: the values.
+        size: the number of entries needed.
+        what: the setting's name, for the message.
+        error: the error class raised.
+        whose: what has that many entries, for the message.
+
+    Returns:
+        The vector, (size,).
+
+    Raises:
+        TensdrakeError: (``error``) not numbers, another size, or an entry not finite.
+    """
     try:
         x = np.asarray(values, float).ravel()
     except (TypeError, ValueError):
@@ -89,7 +155,20 @@ def vector(values, size: int, what: str, error: type[TensdrakeError] = Tensdrake
 def cable_numbers(items: Sequence, names: Sequence[str], what: str,
                   error: type[TensdrakeError] = TensdrakeError) -> list[int]:
     """1-based numbers of the cables ``items`` lists: integers 1..n, ranges ``"7-12"`` (both ends
-    included) or the cables' ``names``; none twice. ``names``: every cable's name, in order."""
+    included) or the cables' ``names``; none twice. ``names``: every cable's name, in order.
+
+    Args:
+        items: the numbers, ranges or names.
+        names: every cable's name, in order.
+        what: the setting's name, for the message.
+        error: the error class raised.
+
+    Returns:
+        The 1-based numbers, in the order given.
+
+    Raises:
+        TensdrakeError: (``error``) an item that is no cable, a bad range, or a cable twice.
+    """
     names, n = list(names), len(names)
     numbers = []
     for item in items:

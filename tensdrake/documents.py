@@ -35,7 +35,19 @@ class DocumentError(TensdrakeError):
 
 
 def read_text(path, what: str, kind: str = "a YAML file") -> str:
-    """The text of ``path``: a missing file, a folder, or bytes that are no text are one line each."""
+    """The text of ``path``: a missing file, a folder, or bytes that are no text are one line each.
+
+    Args:
+        path: the file.
+        what: what the file is, for the message (``scenario``, ...).
+        kind: what it should be, for the message.
+
+    Returns:
+        The text (UTF-8).
+
+    Raises:
+        DocumentError: a folder, a missing or unreadable file, binary bytes, or text that is not UTF-8.
+    """
     p = Path(path)
     if p.is_dir():
         raise DocumentError(f"{what} {str(p)!r} is a folder, not {kind}")
@@ -56,7 +68,20 @@ def read_text(path, what: str, kind: str = "a YAML file") -> str:
 def read_npz(path, what: str, arrays: tuple[str, ...] = (), kind: str = "an .npz archive") -> dict:
     """The arrays of the npz archive ``path`` (numbers and text only, never pickled objects), every name in
     ``arrays`` among them. ``kind`` says what the file should be, e.g. "the timeseries.npz of `tensdrake
-    simulate`"."""
+    simulate`".
+
+    Args:
+        path: the file.
+        what: what the file is, for the message.
+        arrays: the names of the arrays it must hold.
+        kind: what it should be, for the message.
+
+    Returns:
+        Array name -> array.
+
+    Raises:
+        DocumentError: a folder, a missing or unreadable file, not an npz archive, or a missing array.
+    """
 
     p = Path(path)
     if p.is_dir():
@@ -80,7 +105,18 @@ def read_npz(path, what: str, arrays: tuple[str, ...] = (), kind: str = "an .npz
 
 def parse(text: str, where: str):
     """The YAML document as plain data, with Drake's ``_tag`` for ``!Variant`` tags. A document that does
-    not parse (truncated, hand-edited) is one line naming the line and column."""
+    not parse (truncated, hand-edited) is one line naming the line and column.
+
+    Args:
+        text: the YAML text.
+        where: the document's name, for the message.
+
+    Returns:
+        The parsed data.
+
+    Raises:
+        DocumentError: the text does not parse.
+    """
     try:
         return yaml_load_data(text)
     except yaml.YAMLError as e:
@@ -92,6 +128,14 @@ def parse(text: str, where: str):
 
 def check(data, schema, where: str) -> dict:
     """``data`` (a parsed document) as ``schema`` takes it, cable ranges expanded (``7-12`` -> [7, ..., 12]).
+
+    Args:
+        data: the parsed document.
+        schema: a dataclass or a Drake struct bound with ``__fields__``.
+        where: the document's name, for the message.
+
+    Returns:
+        The data, cable ranges written out.
 
     Raises:
         DocumentError: Naming the first element ``schema`` cannot take: a root that is no mapping, an
@@ -106,7 +150,14 @@ def check(data, schema, where: str) -> dict:
 
 
 def fields(schema) -> dict[str, object]:
-    """{name: type} of a dataclass or of a Drake struct bound with ``__fields__``."""
+    """{name: type} of a dataclass or of a Drake struct bound with ``__fields__``.
+
+    Args:
+        schema: the class.
+
+    Returns:
+        Field name -> its type.
+    """
     if dataclasses.is_dataclass(schema):
         hints = typing.get_type_hints(schema)
         return {f.name: hints[f.name] for f in dataclasses.fields(schema)}

@@ -54,7 +54,19 @@ FAMILY_SUMMARIES = {
 def family(name: str, n: int, **options) -> Tensegrity:
     """``family("tower", n)`` or ``family("manipulator", n)``, n stages in FAMILY_STAGES (1..10, 2..10);
     ``options`` go to :func:`prism_tower` / :func:`prism_manipulator` (``struts_per_stage``, ``piezo``,
-    ``prestress``, ``radius``, ``stage_height``, ``overlap``)."""
+    ``prestress``, ``radius``, ``stage_height``, ``overlap``).
+
+    Args:
+        name: ``tower`` or ``manipulator``.
+        n: the number of stages.
+        **options: passed to the family's builder.
+
+    Returns:
+        The structure, named ``<name>-<n>``.
+
+    Raises:
+        ModelError: an unknown family or a number of stages out of range.
+    """
     if name not in FAMILIES:
         raise ModelError(f"unknown family {name!r}: use one of {', '.join(FAMILIES)}")
     lo, hi = FAMILY_STAGES[name]
@@ -69,7 +81,19 @@ def family(name: str, n: int, **options) -> Tensegrity:
 def piezo_cables(names: list[str], groups: list[str], spec) -> set[int]:
     """0-based indices of the cables ``spec`` names: a group (``vertical`` takes every cable whose group's
     first word is that, ``vertical 1`` one stage's), cable names (``C7``), 1-based numbers or ranges
-    (``7-12``), as a list or joined by ``+`` in one string; empty: none."""
+    (``7-12``), as a list or joined by ``+`` in one string; empty: none.
+
+    Args:
+        names: the cables' names, in order.
+        groups: their groups, in order.
+        spec: the specification (a string, a list, or None).
+
+    Returns:
+        The indices.
+
+    Raises:
+        ModelError: an item that names no cable, or a number out of range.
+    """
     if spec is None or spec == "" or spec == ():
         return set()
     items = spec.split("+") if isinstance(spec, str) else list(spec)
@@ -155,6 +179,24 @@ def prism_tower(stages: int, struts_per_stage: int = 3, radius: float = 0.25, st
 
     ``prestress`` is the largest strut compression of the self-stress (N); ``piezo`` the cables that get
     a piezo stack (:func:`piezo_cables`: e.g. ``"vertical"``, ``"vertical 1"``, ``"1-3+7"``).
+
+    Args:
+        stages: the number of prisms.
+        struts_per_stage: p, the struts of each prism (>= 3).
+        radius: m, the rings' radius.
+        stage_height: m, the height of one prism.
+        overlap: m, how far consecutive prisms overlap (stage k's bottom ring sits at k (stage_height -
+            overlap)).
+        prestress: N, the largest strut compression of the self-stress (> 0).
+        gravity: the gravity vector, m/s^2.
+        name: the structure's name (None: ``prism-tower-<stages>x<p>``).
+        piezo: the cables with a piezo stack (see :func:`piezo_cables`), or None.
+
+    Returns:
+        The structure.
+
+    Raises:
+        ModelError: a bad prestress, or a form that cannot be found.
     """
     if not (np.isfinite(prestress) and prestress > 0):
         raise ModelError(f"tower prestress must be positive (got {prestress})")
@@ -177,7 +219,27 @@ def prism_manipulator(stages: int, struts_per_stage: int = 3, radius: float = 0.
                       overlap: float = 0.15, prestress: float = 100.0, gravity=GRAVITY,
                       platform_thickness: float = 0.01, name: str | None = None, piezo=None) -> Tensegrity:
     """The chapter-8 joint pattern on the form-found tower (see module); stages >= 2. ``piezo``: the
-    cables that get a piezo stack, as for :func:`prism_tower`."""
+    cables that get a piezo stack, as for :func:`prism_tower`.
+
+    Args:
+        stages: the number of prisms (>= 2).
+        struts_per_stage: p, the struts of each prism (>= 3).
+        radius: m, the rings' radius.
+        stage_height: m, the height of one prism.
+        overlap: m, how far consecutive prisms overlap (stage k's bottom ring sits at k (stage_height -
+            overlap)).
+        prestress: N, the largest strut compression of the self-stress (> 0).
+        gravity: the gravity vector, m/s^2.
+        platform_thickness: m, the two platforms' thickness.
+        name: the structure's name, or None.
+        piezo: the cables with a piezo stack (see :func:`piezo_cables`), or None.
+
+    Returns:
+        The structure.
+
+    Raises:
+        ModelError: fewer than 2 stages, a bad prestress, or a form that cannot be found.
+    """
     if not isinstance(stages, (int, np.integer)) or stages < 2:
         raise ModelError(f"a manipulator needs >= 2 stages (got {stages!r}): the first and the last stage "
                          f"hang on different platforms")

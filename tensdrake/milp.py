@@ -56,7 +56,17 @@ def _quiet_stdout():
 
 @dataclass
 class LinearMIP:
-    """max cost . x  s.t. lo <= A x <= hi, lb <= x <= ub, x[binary] in {0, 1}."""
+    """max cost . x  s.t. lo <= A x <= hi, lb <= x <= ub, x[binary] in {0, 1}.
+
+    Args:
+        cost: (n,).
+        A: the constraint matrix, sparse (m, n).
+        lo: (m,), -inf for none.
+        hi: (m,), inf for none.
+        lb: (n,), the variables' lower bounds.
+        ub: (n,), their upper bounds.
+        binary: (n,) bool mask of the binary variables.
+    """
     cost: np.ndarray
     A: sp.csr_matrix
     lo: np.ndarray
@@ -66,7 +76,14 @@ class LinearMIP:
     binary: np.ndarray          # bool mask
 
     def program(self, scale: float = OBJECTIVE_SCALES[0]):
-        """The MathematicalProgram (binaries as BINARY variables, cost -scale x cost), and its variables."""
+        """The MathematicalProgram (binaries as BINARY variables, cost -scale x cost), and its variables.
+
+        Args:
+            scale: the objective's scale (Drake's B&B reads some node LPs only at some scales).
+
+        Returns:
+            ``(prog, x)``.
+        """
         prog = MathematicalProgram()
         nb = int(self.binary.sum())
         x = np.empty(self.cost.size, dtype=object)
@@ -87,7 +104,19 @@ class LinearMIP:
         """(status, x, bound): status "optimal" | "infeasible" | "limit"; bound an upper bound of max cost.x
         (None when the engine gives none). When the engine fails on this MIP (Drake's B&B status error at
         every objective scale, HiGHS's "Solve error" with and without presolve), the other engine solves
-        it and the status gets the suffix "/fallback" (the caller counts it)."""
+        it and the status gets the suffix "/fallback" (the caller counts it).
+
+        Args:
+            engine: ``bnb`` (Drake's MixedIntegerBranchAndBound) or ``highs``.
+            time_limit: s, or None.
+
+        Returns:
+            ``(status, x, bound)``.
+
+        Raises:
+            TensdrakeError: an unknown engine.
+            RuntimeError: both engines failed.
+        """
         if engine not in ("bnb", "highs"):
             raise TensdrakeError(f"MILP engine {engine!r}: use bnb or highs")
         first, other = (self._bnb, self._highs) if engine == "bnb" else (self._highs, self._bnb)
@@ -126,7 +155,11 @@ class LinearMIP:
         return "limit", res.x, bound      # the time limit
 
     def lp_bound(self) -> float:
-        """The LP relaxation's optimum: an upper bound of the MIP's."""
+        """The LP relaxation's optimum: an upper bound of the MIP's.
+
+        Returns:
+            The bound (max cost . x of the relaxation).
+        """
         up, down = np.isfinite(self.hi), np.isfinite(self.lo)
         res = scipy.optimize.linprog(-self.cost, A_ub=sp.vstack([self.A[up], -self.A[down]]),
                                      b_ub=np.r_[self.hi[up], -self.lo[down]], bounds=np.c_[self.lb, self.ub],
@@ -161,18 +194,47 @@ def _highs(c, A, lo, hi, lb, ub, integrality, time_limit: float | None, rel_gap:
 
 @dataclass
 class MilpResult:
+    """The result of :func:`solve`.
+
+    Args:
+        ok: a solution was found.
+        x: the values of ``prog.decision_variables()``, in that order (None without a solution).
+        cost: the optimal cost (inf without a solution).
+        message: which engine and how it ended.
+    """
     ok: bool
     x: np.ndarray | None     # values of prog.decision_variables(), in that order
     cost: float
     message: str
 
     def value(self, prog, variables) -> np.ndarray:
+        """The solution's values of some of the program's variables.
+
+        Args:
+            prog: the program solved.
+            variables: its decision variables (any shape).
+
+        Returns:
+            Their values, flattened.
+        """
         return self.x[prog.FindDecisionVariableIndices(list(np.ravel(variables)))]
 
 
 def solve(prog, solver: str = "highs", time_limit: float | None = None) -> MilpResult:
     """Solve a program with linear costs and linear / bounding-box constraints and binary variables; when
-    the engine fails on it (not: finds it infeasible), the other engine does."""
+    HiGHS fails on it (not: finds it infeasible), Drake's branch and bound does.
+
+    Args:
+        prog: the MathematicalProgram.
+        solver: ``highs`` or ``bnb``.
+        time_limit: s (HiGHS only), or None.
+
+    Returns:
+        The :class:`MilpResult`.
+
+    Raises:
+        TensdrakeError: an unknown solver, or a program HiGHS cannot take (non-linear costs or constraints).
+    """
     if solver not in SOLVERS:
         raise TensdrakeError(f"MILP solver {solver!r}: use one of {', '.join(SOLVERS)}")
     if solver == "highs":

@@ -38,7 +38,8 @@ GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.sta
           "tensdrake.diagrams.station_linearization", "tensdrake.diagrams.modes", "tensdrake.diagrams.disturbances",
           "tensdrake.diagrams.experiments.monitor", "tensdrake.inertia", "tensdrake.schema", "tensdrake.errors",
           "tensdrake.diagrams.equilibrium", "tensdrake.diagrams.simulation", "tensdrake.diagrams.trajectory_loads",
-          "tensdrake.diagrams.inverse_dynamics", "tensdrake.diagrams.placement_data"]
+          "tensdrake.diagrams.inverse_dynamics", "tensdrake.diagrams.placement_data", "tensdrake.allocation",
+          "tensdrake.milp", "tensdrake.generators", "tensdrake.checks", "tensdrake.documents"]
 SECTION = re.compile(r"^(Args|Arguments|Parameters|Returns|Yields|Raises|Attributes|Examples?|Notes?|Warning|See Also):\s*$")
 
 
