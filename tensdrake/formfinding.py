@@ -36,7 +36,18 @@ from .statics import fixed_nodes
 # --------------------------------------------------------------------------------------------------
 
 def incidence_matrix(connectivity, n_nodes: int) -> np.ndarray:
-    """C (n_elements x n_nodes): +1 at the first node of each element, -1 at the second."""
+    """C (n_elements x n_nodes): +1 at the first node of each element, -1 at the second.
+
+    Args:
+        connectivity: (n_elements, 2) 0-based node indices.
+        n_nodes: the number of nodes.
+
+    Returns:
+        C.
+
+    Raises:
+        ModelError: a node index out of range, or an element joining a node to itself.
+    """
     ij = np.asarray(connectivity, dtype=int).reshape(-1, 2)
     if ij.size and (ij.min() < 0 or ij.max() >= n_nodes):
         raise ModelError(f"connectivity refers to node {ij.max() if ij.max() >= n_nodes else ij.min()}, "
@@ -50,7 +61,19 @@ def incidence_matrix(connectivity, n_nodes: int) -> np.ndarray:
 
 
 def force_density_matrix(connectivity, force_densities, n_nodes: int) -> np.ndarray:
-    """D = C^T diag(q) C. ``force_densities`` (N/m) are real numbers of any sign (cables > 0, struts < 0)."""
+    """D = C^T diag(q) C. ``force_densities`` (N/m) are real numbers of any sign (cables > 0, struts < 0).
+
+    Args:
+        connectivity: (n_elements, 2) 0-based node indices.
+        force_densities: q per element, N/m.
+        n_nodes: the number of nodes.
+
+    Returns:
+        D, (n_nodes, n_nodes), N/m.
+
+    Raises:
+        ModelError: another number of densities than elements, or bad connectivity.
+    """
     C = incidence_matrix(connectivity, n_nodes)
     q = np.asarray(force_densities, dtype=float).ravel()
     if q.shape[0] != C.shape[0]:
@@ -60,7 +83,22 @@ def force_density_matrix(connectivity, force_densities, n_nodes: int) -> np.ndar
 
 def solve_fixed_nodes(connectivity, force_densities, positions, fixed, loads=None) -> np.ndarray:
     """Schek's linear FDM: the free nodes' positions (n_nodes x 3 returned, fixed rows kept) in
-    equilibrium under ``loads`` (n_nodes x 3, N) with the given force densities."""
+    equilibrium under ``loads`` (n_nodes x 3, N) with the given force densities.
+
+    Args:
+        connectivity: (n_elements, 2) 0-based node indices.
+        force_densities: q per element, N/m.
+        positions: (n_nodes, 3), m (the fixed nodes' rows are kept).
+        fixed: the fixed nodes (a boolean mask or indices), or None.
+        loads: (n_nodes, 3), N, or None.
+
+    Returns:
+        The positions, (n_nodes, 3), m.
+
+    Raises:
+        ModelError: loads of another shape, or a singular free-node block (the densities leave the shape
+            free).
+    """
     x = np.array(positions, dtype=float)
     n = x.shape[0]
     fixed = _node_mask(fixed, n) if fixed is not None else np.zeros(n, bool)
@@ -86,6 +124,14 @@ def nodal_equilibrium_matrix(positions, connectivity, free=None) -> np.ndarray:
     The one pin-jointed equilibrium matrix of the package: the FEM's strut balance uses it, and its
     reduced form T^T A is the FEM's J_a = Pi H (eqs. 7.14, 7.16) over all elements; the joint-tree
     statics' A = J^T is J_node^T times its cable columns (chain rule).
+
+    Args:
+        positions: (n_nodes, d), m.
+        connectivity: (n_elements, 2) 0-based node indices.
+        free: the free nodes (a boolean mask or indices), or None (all).
+
+    Returns:
+        A, (d n_free, n_elements).
     """
     x = np.asarray(positions, dtype=float)
     ij = np.asarray(connectivity, dtype=int).reshape(-1, 2)
@@ -117,7 +163,16 @@ def _node_mask(nodes, n: int) -> np.ndarray:
 
 
 def member_forces(positions, connectivity, force_densities) -> np.ndarray:
-    """Axial forces (N, tension positive) = force density x length."""
+    """Axial forces (N, tension positive) = force density x length.
+
+    Args:
+        positions: (n_nodes, 3), m.
+        connectivity: (n_elements, 2) 0-based node indices.
+        force_densities: q per element, N/m.
+
+    Returns:
+        The forces, N.
+    """
     x = np.asarray(positions, dtype=float)
     ij = np.asarray(connectivity, dtype=int).reshape(-1, 2)
     return np.asarray(force_densities, float) * np.linalg.norm(x[ij[:, 0]] - x[ij[:, 1]], axis=1)
@@ -129,7 +184,17 @@ def member_forces(positions, connectivity, force_densities) -> np.ndarray:
 
 def cyclic_block(D: np.ndarray, n_rings: int, p: int, k: int) -> np.ndarray:
     """D restricted to Fourier mode k of a structure whose node (ring r, index j) is r * p + j and
-    which is invariant under j -> j + 1: the (n_rings x n_rings) Hermitian block F_k^H D F_k."""
+    which is invariant under j -> j + 1: the (n_rings x n_rings) Hermitian block F_k^H D F_k.
+
+    Args:
+        D: the force-density matrix, (n_rings p, n_rings p).
+        n_rings: the number of rings.
+        p: the nodes per ring.
+        k: the Fourier mode.
+
+    Returns:
+        The block, complex (n_rings, n_rings).
+    """
     w = np.exp(2j * np.pi * k * np.arange(p) / p) / np.sqrt(p)
     F = np.zeros((n_rings * p, n_rings), dtype=complex)
     for r in range(n_rings):
@@ -145,7 +210,14 @@ PRISM_GROUPS = ("bottom", "top", "vertical", "strut")
 
 
 def prism_connectivity(p: int) -> tuple[np.ndarray, list[str]]:
-    """Elements of a p-prism (nodes: bottom 0..p-1, top p..2p-1) and their group names."""
+    """Elements of a p-prism (nodes: bottom 0..p-1, top p..2p-1) and their group names.
+
+    Args:
+        p: the struts (>= 3).
+
+    Returns:
+        ``(elements, groups)``: (4p, 2) node indices, and ``bottom``, ``top``, ``vertical`` or ``strut`` each.
+    """
     _check_p(p)
     j = np.arange(p)
     nxt = (j + 1) % p
@@ -157,7 +229,18 @@ def prism_connectivity(p: int) -> tuple[np.ndarray, list[str]]:
 def prism_positions(p: int, twist: float, radius: float = 1.0, height: float = 1.0,
                     top_radius: float | None = None) -> np.ndarray:
     """Nodes of a p-prism: bottom ring at z = 0, top ring at ``height`` turned by ``twist`` (rad),
-    measured from bottom node i to top node i (along the vertical cables)."""
+    measured from bottom node i to top node i (along the vertical cables).
+
+    Args:
+        p: the struts (>= 3).
+        twist: rad.
+        radius: the bottom ring's radius, m.
+        height: m.
+        top_radius: the top ring's radius, m (None: ``radius``).
+
+    Returns:
+        The positions, (2p, 3), m.
+    """
     _check_p(p)
     rt = radius if top_radius is None else top_radius
     a = 2 * np.pi * np.arange(p) / p
@@ -168,6 +251,14 @@ def prism_positions(p: int, twist: float, radius: float = 1.0, height: float = 1
 
 @dataclass(frozen=True)
 class PrismEquilibrium:
+    """The regular p-prism's self-stress and shape (:func:`prism_equilibrium`).
+
+    Args:
+        p: the struts.
+        force_densities: per group (``bottom``, ``top``, ``vertical``, ``strut``), strut = -1.
+        twist: rad, bottom i -> top i (along the vertical cables).
+        radius_ratio: the top / bottom radius from the null space.
+    """
     p: int
     force_densities: dict[str, float]   # per group, strut = -1
     twist: float                        # rad, bottom i -> top i (along the vertical cables)
@@ -187,6 +278,12 @@ def prism_equilibrium(p: int = 3) -> PrismEquilibrium:
     by root finding on D's cyclic blocks (mode 0: its one non-zero eigenvalue, the trace; mode 1: its
     determinant). The twist and the radius ratio are then read
     off the mode-1 null vector (top amplitude / bottom amplitude).
+
+    Args:
+        p: the struts (>= 3).
+
+    Returns:
+        The :class:`PrismEquilibrium`.
     """
 
     _check_p(p)
@@ -223,7 +320,19 @@ def prism_equilibrium(p: int = 3) -> PrismEquilibrium:
 def prism_self_stress_twist(p: int = 3, radius: float = 1.0, height: float = 1.0) -> float:
     """The twist (rad, along the verticals) at which the prism's pin-jointed equilibrium matrix gains a
     cyclically symmetric self-stress: found by minimising the smallest singular value of the
-    equilibrium matrix with one column per element group (a second formulation of the prism twist)."""
+    equilibrium matrix with one column per element group (a second formulation of the prism twist).
+
+    Args:
+        p: the struts (>= 3).
+        radius: m.
+        height: m.
+
+    Returns:
+        The twist, rad.
+
+    Raises:
+        ModelError: no self-stressed twist found.
+    """
 
     elems, groups = prism_connectivity(p)
     G = np.zeros((len(groups), len(PRISM_GROUPS)))
@@ -255,7 +364,17 @@ def _check_p(p):
 @dataclass(frozen=True)
 class TowerForm:
     """A self-stressed tower of ``stages`` p-prisms. Node (ring r, index j) is r * p + j with rings
-    B0, T0, B1, T1, ... (stage bottom and top). The base ring B0 is fixed (it takes reactions)."""
+    B0, T0, B1, T1, ... (stage bottom and top). The base ring B0 is fixed (it takes reactions).
+
+    Args:
+        stages: the number of prisms.
+        p: the struts per prism.
+        positions: (2 stages p, 3), m.
+        elements: (n_elements, 2) node indices.
+        groups: per element: ``strut``, ``vertical``, ``top``, ``bottom``, ``saddle`` or ``diagonal``.
+        stage_of: per element, its 0-based stage (interface elements: the lower stage).
+        force_densities: per element, N/m.
+    """
     stages: int
     p: int
     positions: np.ndarray          # (2 stages p, 3)
@@ -266,13 +385,23 @@ class TowerForm:
 
     @property
     def is_strut(self) -> np.ndarray:
+        """A boolean mask of the struts among the elements."""
         return np.array([g == "strut" for g in self.groups])
 
     def forces(self) -> np.ndarray:
+        """The elements' axial forces (:func:`member_forces`).
+
+        Returns:
+            The forces, N, tension positive.
+        """
         return member_forces(self.positions, self.elements, self.force_densities)
 
     def residual(self) -> float:
-        """Largest nodal force imbalance at the free nodes (N) of the self-stress."""
+        """Largest nodal force imbalance at the free nodes (N) of the self-stress.
+
+        Returns:
+            The imbalance, N.
+        """
         free = np.ones(len(self.positions), bool)
         free[:self.p] = False
         A = nodal_equilibrium_matrix(self.positions, self.elements, free)
@@ -320,6 +449,19 @@ def prism_tower_form(stages: int, p: int = 3, radius: float = 1.0, stage_height:
        [0.2, 5], as close to 1 as it can;
     2. tangential equilibrium (mode 1) involves only the ring angles: a square root-finding problem;
     3. radial equilibrium then gives each ring's own density, which must come out positive.
+
+    Args:
+        stages: the number of prisms (>= 1).
+        p: the struts per prism (>= 3).
+        radius: m, the rings' radius.
+        stage_height: m, one prism's height.
+        overlap: m, in [0, stage_height).
+
+    Returns:
+        The :class:`TowerForm`.
+
+    Raises:
+        ModelError: a setting out of range, or no equilibrium with positive cable densities.
     """
     if not isinstance(stages, (int, np.integer)) or stages < 1:
         raise ModelError(f"a tower needs an integer number of stages >= 1 (got {stages!r})")
@@ -406,6 +548,15 @@ def prism_tower_form(stages: int, p: int = 3, radius: float = 1.0, stage_height:
 
 @dataclass(frozen=True)
 class FoundForm:
+    """A form-found structure (:func:`form_find`).
+
+    Args:
+        model: the structure at the found positions, cables prestressed.
+        force_densities: element name -> q, N/m, as used (after scaling).
+        forces: element name -> axial force, N, tension > 0.
+        displacement: the largest node displacement from the given positions, m.
+        residual: the largest force imbalance at a free node (pin-jointed), N.
+    """
     model: object                  # the structure at the found positions, cables prestressed (Tensegrity)
     force_densities: dict          # element name -> q (N/m), as used (after scaling)
     forces: dict                   # element name -> axial force (N, tension > 0)
@@ -450,7 +601,20 @@ def form_find(model, densities: dict | None = None, prestress: float | None = No
     nodes' equilibrium). ``prestress``: scale every density so that the largest strut compression is
     this (N). The found structure carries the forces q x L as its cables' prestress (the rest lengths
     follow); gravity is not in it (a form-finding of the self-stress): `settle` adds gravity's sag.
-    Pin-jointed: a structure with platforms is refused (their plates are rigid bodies, not bars)."""
+    Pin-jointed: a structure with platforms is refused (their plates are rigid bodies, not bars).
+
+    Args:
+        model: the structure.
+        densities: element or group name -> q, N/m, or None.
+        prestress: N, the largest strut compression after scaling, or None (no scaling).
+
+    Returns:
+        The :class:`FoundForm`.
+
+    Raises:
+        ModelError: platforms, no fixed node, unknown names, densities of the wrong sign, cables without
+            rest length or prestress, or densities that leave the shape free.
+    """
     if model.platforms:
         raise ModelError(f"{model.name}: form finding here is pin-jointed (struts and cables between nodes); this "
                          f"structure has platforms ({', '.join(p.name for p in model.platforms)}), rigid bodies the "
