@@ -67,7 +67,18 @@ TENSION_TOL = 1e-6
 # --------------------------------------------------------------------------------------------------
 
 def check_tension_bounds(t_min: float, t_max: float | None = None) -> tuple[float, float | None]:
-    """(t_min, t_max) as floats (t_max None: no upper bound), or one ModelError naming the bad value."""
+    """(t_min, t_max) as floats (t_max None: no upper bound), or one ModelError naming the bad value.
+
+    Args:
+        t_min: N (>= 0).
+        t_max: N (> t_min), or None.
+
+    Returns:
+        ``(t_min, t_max)``.
+
+    Raises:
+        ModelError: a value that is not a finite number, t_min < 0 or t_max <= t_min.
+    """
     for name, v in (("minimum tension", t_min), ("maximum tension", t_max)):
         if v is None and name == "maximum tension":
             continue
@@ -86,7 +97,14 @@ def check_tension_bounds(t_min: float, t_max: float | None = None) -> tuple[floa
 
 def candidate_cables(model: Tensegrity) -> list[tuple[str, str]]:
     """Node pairs that may take an added cable: not a strut, not already a cable, and not two nodes of
-    one platform (their distance never changes, so such a cable carries no load), in node order."""
+    one platform (their distance never changes, so such a cable carries no load), in node order.
+
+    Args:
+        model: the structure.
+
+    Returns:
+        The node-name pairs.
+    """
     used = {frozenset(s.nodes) for s in model.struts} | {frozenset(c.nodes) for c in model.cables}
     rigid = [set(p.attachments) for p in model.platforms]
     return [(a, b) for a, b in itertools.combinations(model.node_names, 2)
@@ -95,7 +113,17 @@ def candidate_cables(model: Tensegrity) -> list[tuple[str, str]]:
 
 def spool_template(model: Tensegrity) -> Cable:
     """The added cables' properties: those of the model's spool cables, or of its cables without a piezo
-    stack where it has no spool cable (they must all agree)."""
+    stack where it has no spool cable (they must all agree).
+
+    Args:
+        model: the structure.
+
+    Returns:
+        The cable to copy.
+
+    Raises:
+        ModelError: no such cable, or cables that differ.
+    """
     spools = [c for c in model.cables if c.actuation == "spool"]
     kind = "spool"
     if not spools:
@@ -112,7 +140,20 @@ def spool_template(model: Tensegrity) -> Cable:
 def with_added_cables(model: Tensegrity, pairs: Sequence[tuple[str, str]], name: str | None = None,
                       template: Cable | None = None) -> Tensegrity:
     """The model with spool cables ``A1, A2, ...`` between ``pairs`` (appended: the original cable
-    numbers stay), each a copy of ``template`` (default :func:`spool_template`) without rest length."""
+    numbers stay), each a copy of ``template`` (default :func:`spool_template`) without rest length.
+
+    Args:
+        model: the structure.
+        pairs: node-name pairs.
+        name: the new model's name (None: the model's).
+        template: the cable to copy, or None.
+
+    Returns:
+        The model (every cable without rest length or prestress).
+
+    Raises:
+        ModelError: an unknown node.
+    """
     tpl = spool_template(model) if template is None else template
     known = set(model.node_names)
     for a, b in pairs:
@@ -126,14 +167,33 @@ def with_added_cables(model: Tensegrity, pairs: Sequence[tuple[str, str]], name:
 
 
 def original_cables(model: Tensegrity) -> Tensegrity:
-    """The model without the cables added by this study (the cables the reference trajectory drives)."""
+    """The model without the cables added by this study (the cables the reference trajectory drives).
+
+    Args:
+        model: the structure.
+
+    Returns:
+        The model.
+    """
     return replace(model, cables=tuple(c for c in model.cables if c.group != ADDED_GROUP))
 
 
 def model_at_pose(model: Tensegrity, q, name: str | None = None) -> Tensegrity:
     """The same bodies, joints and cables at coordinates q: nodes and platforms moved rigidly, so that the
     new model's configuration is q (its joint frames stay in their parents, as the joints demand).
-    Rest lengths and prestress belong to the old pose and are dropped."""
+    Rest lengths and prestress belong to the old pose and are dropped.
+
+    Args:
+        model: the structure.
+        q: the coordinates, model order.
+        name: the new model's name (None: the model's).
+
+    Returns:
+        The moved model.
+
+    Raises:
+        ModelError: q of the wrong size or not finite.
+    """
     kin = Kinematics(model)
     q = np.asarray(q, dtype=float)
     if q.shape != (kin.nq,) or not np.all(np.isfinite(q)):
@@ -152,7 +212,14 @@ def model_at_pose(model: Tensegrity, q, name: str | None = None) -> Tensegrity:
 class StagePose:
     """A symmetric home pose of a manipulator with one welded and one free platform: every strut on the
     welded platform at universal-joint angles ``lower`` (x, y), every strut on the free one at ``upper``,
-    the free platform on the z axis, level, turned by ``yaw`` (rad) with its frame at ``height`` (m)."""
+    the free platform on the z axis, level, turned by ``yaw`` (rad) with its frame at ``height`` (m).
+
+    Args:
+        lower: the universal-joint angles (x, y) on the welded platform, rad.
+        upper: those on the free platform, rad.
+        yaw: rad.
+        height: m.
+    """
     lower: tuple[float, float]
     upper: tuple[float, float]
     yaw: float
@@ -160,13 +227,37 @@ class StagePose:
 
     @classmethod
     def from_vector(cls, x) -> "StagePose":
+        """A pose from its :meth:`vector`.
+
+        Args:
+            x: [lower x, lower y, upper x, upper y, yaw, height].
+
+        Returns:
+            The pose.
+        """
         x = [float(v) for v in x]
         return cls((x[0], x[1]), (x[2], x[3]), x[4], x[5])
 
     def vector(self) -> np.ndarray:
+        """The pose as [lower x, lower y, upper x, upper y, yaw, height] (rad, m).
+
+        Returns:
+            The vector.
+        """
         return np.array([*self.lower, *self.upper, self.yaw, self.height])
 
     def q(self, model: Tensegrity | Kinematics) -> np.ndarray:
+        """The coordinates of this pose.
+
+        Args:
+            model: the manipulator (one welded and one free platform), or its Kinematics.
+
+        Returns:
+            q, model order.
+
+        Raises:
+            ModelError: not one welded and one free platform.
+        """
         kin = model if isinstance(model, Kinematics) else Kinematics(model)
         m = kin.model
         free = [j for j in m.joints if j.kind == "free"]
@@ -185,12 +276,25 @@ class StagePose:
         return q
 
     def as_dict(self) -> dict:
+        """The pose in degrees and metres, as plain JSON values.
+
+        Returns:
+            ``lower_deg``, ``upper_deg``, ``yaw_deg``, ``height_m``.
+        """
         return {"lower_deg": [math.degrees(a) for a in self.lower], "upper_deg": [math.degrees(a) for a in self.upper],
                 "yaw_deg": math.degrees(self.yaw), "height_m": self.height}
 
 
 def node_displacement(model: Tensegrity, q) -> float:
-    """RMS distance (m) between the nodes at q and at the model configuration: the size of a pose change."""
+    """RMS distance (m) between the nodes at q and at the model configuration: the size of a pose change.
+
+    Args:
+        model: the structure.
+        q: the coordinates, model order.
+
+    Returns:
+        The distance, m.
+    """
     kin = Kinematics(model)
     d = kin.node_positions(np.asarray(q, float)) - kin.node_positions(kin.q0)
     return float(np.sqrt(np.mean(np.sum(d * d, axis=1))))
@@ -205,7 +309,17 @@ class MotionLoads:
     """Generalised loads the cables must balance along a motion: J(q[k])^T t = load[k].
 
     ``q`` and ``load`` are in :class:`Kinematics` coordinates of the structure they were computed for
-    (same joint tree: the coordinates do not depend on which cables it has)."""
+    (same joint tree: the coordinates do not depend on which cables it has).
+
+    Args:
+        times: (K,), s.
+        q: (K, nq), the coordinates.
+        load: (K, nq), N or N m.
+        source: how the loads were computed.
+
+    Raises:
+        ModelError: shapes that do not fit, or a value not finite.
+    """
     times: np.ndarray      # (K,) s
     q: np.ndarray          # (K, nq)
     load: np.ndarray       # (K, nq) N or N m
@@ -223,11 +337,30 @@ class MotionLoads:
             object.__setattr__(self, name, a)
 
     def subset(self, index) -> "MotionLoads":
+        """Some of the instants.
+
+        Args:
+            index: a numpy index into the instants.
+
+        Returns:
+            The loads at those instants.
+        """
         return MotionLoads(self.times[index], self.q[index], self.load[index], self.source)
 
 
 def jacobians(kin: Kinematics, loads: MotionLoads) -> np.ndarray:
-    """Cable Jacobians (K, n_cables, nq) at the instants of ``loads``."""
+    """Cable Jacobians (K, n_cables, nq) at the instants of ``loads``.
+
+    Args:
+        kin: the structure's kinematics.
+        loads: the loads along the motion.
+
+    Returns:
+        The Jacobians.
+
+    Raises:
+        ModelError: loads in other coordinates.
+    """
     if loads.q.shape[1] != kin.nq:
         raise ModelError(f"{kin.model.name}: the loads have {loads.q.shape[1]} coordinates, the structure {kin.nq}")
     return np.array([kin.cable_jacobian(q) for q in loads.q])
@@ -242,7 +375,16 @@ def collapse_motion(model: Tensegrity | Kinematics, q=None, required: Sequence[i
     ``required`` cables (0-based; default all), or None if none exists.
 
     If it exists, no self-stress has every required cable in tension, and a load holds the pose
-    tension-only only if it does negative work on dq (Farkas' lemma, see the module)."""
+    tension-only only if it does negative work on dq (Farkas' lemma, see the module).
+
+    Args:
+        model: the structure, or its Kinematics.
+        q: the pose, model order (None: the model configuration).
+        required: 0-based cables that must strictly shorten (None: all).
+
+    Returns:
+        dq, or None.
+    """
 
     kin = model if isinstance(model, Kinematics) else Kinematics(model)
     q = kin.q0 if q is None else np.asarray(q, float)
@@ -259,7 +401,16 @@ def collapse_motion(model: Tensegrity | Kinematics, q=None, required: Sequence[i
 
 def prestress_margin(model: Tensegrity | Kinematics, q=None, required: Sequence[int] | None = None) -> float:
     """The largest smallest tension of the ``required`` cables (0-based, default all) over self-stress
-    states with every cable >= 0 and <= 1 (an LP): > 0 means those cables can all be prestressed."""
+    states with every cable >= 0 and <= 1 (an LP): > 0 means those cables can all be prestressed.
+
+    Args:
+        model: the structure, or its Kinematics.
+        q: the pose, model order (None: the model configuration).
+        required: 0-based cables (None: all).
+
+    Returns:
+        The margin (0..1; 0 when the LP fails).
+    """
 
     kin = model if isinstance(model, Kinematics) else Kinematics(model)
     q = kin.q0 if q is None else np.asarray(q, float)
@@ -281,7 +432,14 @@ def prestress_margin(model: Tensegrity | Kinematics, q=None, required: Sequence[
 @dataclass
 class TensionMargin:
     """Per instant: the largest smallest tension any tension distribution with every cable <= t_max can
-    have while balancing the load (an LP); None where no tension-only distribution exists at all."""
+    have while balancing the load (an LP); -inf where no tension-only distribution exists at all.
+
+    Args:
+        times: (K,), s.
+        best_min_tension: (K,) N, -inf where infeasible.
+        tensions: (K, n_cables) N, the max-min distribution (nan where infeasible).
+        t_max: N, the working load used.
+    """
     times: np.ndarray
     best_min_tension: np.ndarray      # (K,) N, -inf where infeasible
     tensions: np.ndarray              # (K, n_cables) N, the max-min distribution (nan where infeasible)
@@ -301,7 +459,18 @@ def tension_margin(model: Tensegrity | Kinematics, loads: MotionLoads, t_max: fl
 
     ``signed=True``: the continuation below zero for searches, where -inf gives no direction. Where no
     tension-only distribution exists, max tau with every cable in [tau, t_max] and -t_max <= tau < 0:
-    how hard the worst cable must push. Where the plain margin is finite both are equal."""
+    how hard the worst cable must push. Where the plain margin is finite both are equal.
+
+    Args:
+        model: the structure, or its Kinematics.
+        loads: the loads along the motion.
+        t_max: N, every cable's working load.
+        floor: 0-based cables the margin is over (None: all).
+        signed: continue below zero where no tension-only distribution exists.
+
+    Returns:
+        The :class:`TensionMargin`.
+    """
 
     kin = model if isinstance(model, Kinematics) else Kinematics(model)
     Js = jacobians(kin, loads)
@@ -331,7 +500,19 @@ def tension_margin(model: Tensegrity | Kinematics, loads: MotionLoads, t_max: fl
 
 @dataclass
 class Selection:
-    """The cables the MILP added, with the tensions it found at the sampled instants."""
+    """The cables the MILP added, with the tensions it found at the sampled instants.
+
+    Args:
+        added: the added cables' node pairs, in candidate order.
+        added_indices: their indices into the candidate list.
+        added_length: their total length at the model configuration, m.
+        tensions: (K, n_cables + len(added)) N at the sampled instants.
+        solve_s: the wall time of both MILP solves, s.
+        feasible: a selection was found.
+        message: the solver's words.
+        candidates: the candidate pairs.
+        solve_cpu_s: the process CPU time of both solves, s (wall time counts other processes' load too).
+    """
     added: list[tuple[str, str]]          # node pairs, in candidate order
     added_indices: list[int]              # into the candidate list
     added_length: float                   # m, at the model configuration
@@ -344,6 +525,7 @@ class Selection:
 
     @property
     def added_mass(self) -> float:
+        """The added cables' mass, kg (``CABLE_SPECIFIC_MASS`` x their length: an assumed steel wire)."""
         return self.added_length * CABLE_SPECIFIC_MASS
 
 
@@ -377,7 +559,23 @@ def select_cables(model: Tensegrity, loads: MotionLoads, t_min: float = 10.0, t_
 
     ``solver``: ``"highs"`` or Drake's ``"bnb"`` (see :mod:`tensdrake.milp`); both solve the same
     MathematicalProgram. Both are exact on the count (an integer); the length stage is optimal within
-    the solver's gap (HiGHS 1e-4 relative, Drake's branch and bound 1e-2)."""
+    the solver's gap (HiGHS 1e-4 relative, Drake's branch and bound 1e-2).
+
+    Args:
+        model: the structure.
+        loads: the loads along the motion.
+        t_min: N, every cable's least tension.
+        t_max: N, every cable's working load.
+        candidates: node pairs that may take a cable (None: :func:`candidate_cables`).
+        solver: ``highs`` or ``bnb``.
+        time_limit: s per MILP solve (HiGHS), or None.
+
+    Returns:
+        The :class:`Selection` (``feasible`` False when no selection holds the motion).
+
+    Raises:
+        ModelError: bad tension bounds.
+    """
 
     t_min, t_max = check_tension_bounds(t_min, t_max)
     cands = candidate_cables(model) if candidates is None else [tuple(c) for c in candidates]
@@ -415,7 +613,18 @@ def brute_force_selection(model: Tensegrity, loads: MotionLoads, candidates: Seq
                           t_min: float, t_max: float = T_MAX) -> list[tuple[tuple[str, str], ...]]:
     """Every smallest subset of ``candidates`` with which every tension can stay in [t_min, t_max] at
     every instant: all subsets of increasing size, one feasibility LP per instant (HiGHS). The reference
-    for :func:`select_cables` on small instances."""
+    for :func:`select_cables` on small instances.
+
+    Args:
+        model: the structure.
+        loads: the loads along the motion.
+        candidates: node pairs that may take a cable.
+        t_min: N, every cable's least tension.
+        t_max: N, every cable's working load.
+
+    Returns:
+        Every smallest subset (of node pairs); empty if none holds the motion.
+    """
 
     n_orig = len(model.cables)
     Js = jacobians(Kinematics(with_added_cables(model, candidates)), loads)
@@ -441,7 +650,21 @@ def prestressed_model(model: Tensegrity, added: Sequence[tuple[str, str]], t_min
                       name: str | None = None, description: str | None = None) -> Tensegrity:
     """The model (at its home pose) with the added spool cables and every cable's ``prestress`` set to
     the least tensions that hold the home pose against gravity with every cable >= t_min (the
-    tension-bounded allocation of inverse statics); the rest lengths follow from them (eq. 9.30)."""
+    tension-bounded allocation of inverse statics); the rest lengths follow from them (eq. 9.30).
+
+    Args:
+        model: the structure.
+        added: the added cables' node pairs.
+        t_min: N, every cable's least tension at home.
+        name: the new model's name (None: the model's).
+        description: its description (None: the model's).
+
+    Returns:
+        The prestressed model.
+
+    Raises:
+        ModelError: bad t_min, or a home pose those cables cannot hold with every tension >= t_min.
+    """
 
     t_min, _ = check_tension_bounds(t_min)
     m = with_added_cables(model, added, name=name)
@@ -455,7 +678,17 @@ def prestressed_model(model: Tensegrity, added: Sequence[tuple[str, str]], t_min
 @dataclass
 class TrajectoryCheck:
     """Tensions a tension-bounded controller would command along a motion (the allocation with
-    t_min <= t <= t_max at each instant), and the highest floor reachable at each instant."""
+    t_min <= t <= t_max at each instant), and the highest floor reachable at each instant.
+
+    Args:
+        times: (K,), s.
+        tensions: (K, n_cables) N.
+        feasible: (K,) bool, the bounds met at each instant.
+        best_floor: (K,) N, the tension margin LP.
+        self_stress_states: at the first instant.
+        t_min: N.
+        t_max: N.
+    """
     times: np.ndarray
     tensions: np.ndarray          # (K, n_cables) N
     feasible: np.ndarray          # (K,) bool
@@ -466,6 +699,7 @@ class TrajectoryCheck:
 
     @property
     def all_feasible(self) -> bool:
+        """The bounds are met at every instant."""
         return bool(np.all(self.feasible))
 
     def _argmin(self) -> tuple[int, int]:
@@ -474,33 +708,51 @@ class TrajectoryCheck:
 
     @property
     def min_tension(self) -> float:
+        """The smallest tension along the motion, N."""
         return float(np.min(self.tensions))
 
     @property
     def min_tension_time(self) -> float:
+        """When it occurs, s."""
         return float(self.times[self._argmin()[0]])
 
     @property
     def min_tension_cable(self) -> int:
-        """1-based."""
+        """The cable that carries it, 1-based."""
         return self._argmin()[1] + 1
 
     @property
     def max_tension(self) -> float:
+        """The largest tension along the motion, N."""
         return float(np.max(self.tensions))
 
     @property
     def best_floor_min(self) -> float:
+        """The lowest best floor along the motion, N."""
         return float(np.min(self.best_floor))
 
     @property
     def best_floor_time(self) -> float:
+        """When it occurs, s."""
         return float(self.times[int(np.argmin(self.best_floor))])
 
 
 def check_along(model: Tensegrity, loads: MotionLoads, t_min: float = 10.0, t_max: float = T_MAX) -> TrajectoryCheck:
     """The tension-bounded allocation (:func:`tensdrake.allocation.allocate`) at every instant of
-    ``loads`` for this model's cables, and the tension margin there."""
+    ``loads`` for this model's cables, and the tension margin there.
+
+    Args:
+        model: the structure.
+        loads: the loads along the motion.
+        t_min: N, every cable's least tension.
+        t_max: N, every cable's working load.
+
+    Returns:
+        The :class:`TrajectoryCheck`.
+
+    Raises:
+        ModelError: bad tension bounds.
+    """
 
     t_min, t_max = check_tension_bounds(t_min, t_max)
     kin = Kinematics(model)
@@ -525,7 +777,18 @@ def pose_margin(model: Tensegrity, pose: StagePose, loads_for: LoadsFor,
                 added: Sequence[tuple[str, str]] | None = None, t_max: float = T_MAX) -> float:
     """The worst tension margin (N, :func:`tension_margin`) along the motion from ``pose`` with these
     added cables; ``added=None``: every candidate available (the relaxation: the floor applies to the
-    original cables only). -inf if the motion is unreachable from there."""
+    original cables only). -inf if the motion is unreachable from there.
+
+    Args:
+        model: the manipulator.
+        pose: the home pose tried.
+        loads_for: a model -> the loads along its motion.
+        added: the added cables' node pairs, or None (every candidate).
+        t_max: N, every cable's working load.
+
+    Returns:
+        The margin, N.
+    """
     moved = model_at_pose(model, pose.q(model))
     try:
         loads = loads_for(moved)
@@ -540,6 +803,15 @@ def pose_margin(model: Tensegrity, pose: StagePose, loads_for: LoadsFor,
 
 @dataclass
 class PoseSearch:
+    """The result of :func:`refine_pose`.
+
+    Args:
+        pose: the pose found.
+        displacement: its RMS node displacement from the original home, m.
+        margin: its worst tension margin along the motion, N.
+        evaluations: the poses evaluated.
+        history: (pose, displacement, margin) of every evaluation.
+    """
     pose: StagePose
     displacement: float        # m, RMS node displacement from the original home
     margin: float              # N, worst tension margin along the motion there
@@ -556,7 +828,24 @@ def refine_pose(model: Tensegrity, start: StagePose, loads_for: LoadsFor, target
     Nelder-Mead from ``start`` on the exact penalty  d(p) + w max(0, target - margin(p)), w = 0.05 m/N
     (a shortfall of 1 N weighs as much as 5 cm of displacement); the result is the nearest evaluated pose
     that meets the target (``start`` if none does better). The margin is an LP value: continuous,
-    piecewise smooth, so a derivative-free method."""
+    piecewise smooth, so a derivative-free method.
+
+    Args:
+        model: the manipulator.
+        start: the first pose.
+        loads_for: a model -> the loads along its motion.
+        target: N, the margin to reach (>= 0).
+        added: the added cables' node pairs, or None (every candidate).
+        t_max: N, every cable's working load.
+        max_evals: the most evaluations.
+        progress: called with (evaluations, displacement, margin) after each, or None.
+
+    Returns:
+        The :class:`PoseSearch`.
+
+    Raises:
+        ModelError: a bad target.
+    """
 
     if not (math.isfinite(target) and target >= 0):
         raise ModelError(f"margin target {target} N: must be finite and >= 0")
@@ -590,7 +879,16 @@ def refine_pose(model: Tensegrity, start: StagePose, loads_for: LoadsFor, target
 def jacobian_conditioning(kin: Kinematics, qs, times) -> tuple[float, float]:
     """(smallest sigma_min / sigma_max of the cable Jacobian over the poses ``qs``, the time of it), on the
     coordinate rates that move a node: a ball-jointed strut's spin about its own axis changes no length,
-    and no motion asks the cables for it."""
+    and no motion asks the cables for it.
+
+    Args:
+        kin: the structure's kinematics.
+        qs: the poses, model order.
+        times: their times, s.
+
+    Returns:
+        ``(ratio, time)``.
+    """
     def ratio(q):
         J = kin.cable_jacobian(q)
         still = null_space(kin.node_jacobian(q))
@@ -614,6 +912,14 @@ def length_map_conditioning(motion, times) -> tuple[float, float]:
     The motion is a cable-length command: q_dot = J^-1 l_dot, so where J nears singular (a fold of the
     length map) a smooth command asks for a fast swing of the structure and huge accelerations, and the
     loads of a few milliseconds there are out of reach of any tension-only set of cables. Sampled instants
-    spaced wider than that swing miss it; this is the check that does not (sample it densely)."""
+    spaced wider than that swing miss it; this is the check that does not (sample it densely).
+
+    Args:
+        motion: the cable-length command's motion.
+        times: s.
+
+    Returns:
+        ``(ratio, time)``.
+    """
     times = np.asarray(times, dtype=float)
     return jacobian_conditioning(motion.fk.kin, motion.sample(times).q, times)

@@ -39,7 +39,8 @@ GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.sta
           "tensdrake.diagrams.experiments.monitor", "tensdrake.inertia", "tensdrake.schema", "tensdrake.errors",
           "tensdrake.diagrams.equilibrium", "tensdrake.diagrams.simulation", "tensdrake.diagrams.trajectory_loads",
           "tensdrake.diagrams.inverse_dynamics", "tensdrake.diagrams.placement_data", "tensdrake.allocation",
-          "tensdrake.milp", "tensdrake.generators", "tensdrake.checks", "tensdrake.documents", "tensdrake.formfinding"]
+          "tensdrake.milp", "tensdrake.generators", "tensdrake.checks", "tensdrake.documents", "tensdrake.formfinding",
+          "tensdrake.prestress"]
 SECTION = re.compile(r"^(Args|Arguments|Parameters|Returns|Yields|Raises|Attributes|Examples?|Notes?|Warning|See Also):\s*$")
 
 
