@@ -465,7 +465,14 @@ def injection_cause(scenario: Scenario) -> str:
 
 def moves(scenario: Scenario) -> bool:
     """Whether the run moves the structure along its motion: a CTC, and a run that lasts past the motion's
-    start."""
+    start.
+
+    Args:
+        scenario: the scenario.
+
+    Returns:
+        True if the structure moves.
+    """
     return scenario.controller.startswith("ctc") and scenario.duration > scenario.motion.start
 
 
