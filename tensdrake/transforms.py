@@ -16,7 +16,18 @@ def with_piezo_cables(model: Tensegrity, numbers) -> Tensegrity:
     keeps every home tension: each new rest length is eq. 9.30 (``cable_law.rest_length_for_tension``)
     at the home length with the cable's (new) stack. A model without rest lengths (held by inverse
     statics, such as the thesis's manipulator) only moves the stacks. The piezo stacks must all be
-    alike (the one stack that is moved)."""
+    alike (the one stack that is moved).
+
+    Args:
+        model: the structure.
+        numbers: the cables that get the stacks, 1-based.
+
+    Returns:
+        The changed structure.
+
+    Raises:
+        ModelError: bad numbers, stacks of more than one kind, or cables without a home tension.
+    """
     n = len(model.cables)
     chosen = sorted({int(k) for k in numbers})
     if not chosen or any(not 1 <= k <= n for k in chosen):
@@ -45,7 +56,13 @@ def with_piezo_cables(model: Tensegrity, numbers) -> Tensegrity:
 def movable_base(model: Tensegrity) -> tuple[Tensegrity, list[str]]:
     """A copy where every body welded to the world hangs on a free joint instead (for base excitation).
 
-    Returns the model and the names of the freed joints. A model with no such weld is returned as is.
+    A model with no such weld is returned as is.
+
+    Args:
+        model: the structure.
+
+    Returns:
+        ``(model, freed)``: the copy and the names of the freed joints.
     """
     freed = [j.name for j in model.joints if j.kind == "weld" and j.parent == WORLD]
     joints = tuple(replace(j, kind="free", node=None) if j.name in freed else j for j in model.joints)
