@@ -180,3 +180,31 @@ def test_prestress_along_the_plated_prisms_own_motion(tmp_path, capsys):
     assert d["conditioning"] > 1e-3
     assert main(["prestress", str(plated), "--pose", "home", "--scenario", str(f), "--motion", "joints"]) == 2
     assert "a scenario brings its own motion" in capsys.readouterr().err
+
+
+def test_tune_with_ctc_says_when_the_ctc_closed_plant_is_itself_unstable(tmp_path, capsys):
+    """The plated prism's continuous CTC along its pose path, linearised with the loops open, has slow
+    right-half-plane poles (~0.1 1/s: the eigenvalues of the plant, checked here on their own): no loop
+    gain is found, and the answer says that the plant is unstable without the loop (before: only that no
+    gain was stable)."""
+    import json
+
+    from tensdrake.cli import main
+    from tensdrake.diagrams.equilibrium import settle
+    from tensdrake.diagrams.scenario import load_scenario
+    from tensdrake.diagrams.station_linearization import ctc_loop_plants
+    from tensdrake.io import save_yaml
+    plated = tmp_path / "plated.yaml"
+    save_yaml(settle(catalog.load(str(PLATED))).model, plated)
+    f = tmp_path / "pose.yaml"
+    f.write_text(f"structure: {plated}\nbilateral: false\ncontroller: ctc+iff\nctc: {{drive_loop_cables: true}}\n"
+                 f"motion: {{kind: pose, start: 0.05, period: 0.5, amplitudes: [0, 0, 0.02, 0, 0, 0.004]}}\n"
+                 f"sensor: {{start: settled}}\n")
+    plants, _ = ctc_loop_plants([0.05], load_scenario(str(f)))
+    largest = float(np.linalg.eigvals(plants[0].A).real.max())
+    assert largest > 1e-2
+    assert main(["tune", str(plated), "--scenario", str(f), "--plant", "pa2", "--with-ctc", "--times", "0.05",
+                 "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert not d["feasible"] and "the plant itself is unstable without the loop at 1 of 1" in d["message"]
+    assert f"largest real part {largest:.3g} 1/s" in d["message"]

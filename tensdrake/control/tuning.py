@@ -601,6 +601,12 @@ def _infeasible_message(problem, law, margin) -> str:
     z = max((max(d["rhp_zeros_rad_s"], default=0.0) for d in diag), default=0.0)
     text = (f"no {law.name} parameters give a loop stable at every operating point"
             + (f" (with a gain margin of {margin:g})" if margin > 1 else ""))
+    unstable = open_loop_instability(problem)
+    if unstable:
+        worst = max(r for _, r in unstable)
+        return (text + f": the plant itself is unstable without the loop at {len(unstable)} of {len(problem.plants)} "
+                f"operating points (t = {', '.join(f'{t:g}' for t, _ in unstable)} s; largest real part {worst:.3g} "
+                f"1/s, doubling in {np.log(2) / worst:.3g} s), which a loop on these cables does not stabilise")
     if law.name in ("single", "multi", "central") and not law.highpass:
         text += (f": the integrators' poles at s = 0 move into the right half-plane for any gain (G_yu(0) has "
                  f"positive eigenvalues at {sum(d['dc_gain_positive'] > 0 for d in diag)} of {len(diag)} operating "
@@ -812,6 +818,17 @@ def _tune_nlopt(problem, law, x0, margin, n_starts, seed, progress, max_evaluati
 # --------------------------------------------------------------------------------------------------
 # What is read off a tuned loop
 # --------------------------------------------------------------------------------------------------
+
+def open_loop_instability(problem: Problem) -> list[tuple[float, float]]:
+    """(time s, largest real part 1/s) of each operating point whose plant is unstable without the loop
+    (a pole right of 1e-9 x its largest pole magnitude): no loop is sought to stabilise it."""
+    out = []
+    for i, lp in enumerate(problem.plants):
+        ev = np.linalg.eigvals(lp.A)
+        if ev.size and ev.real.max() > 1e-9 * max(1.0, float(np.abs(ev).max())):
+            out.append((float(problem.times_s[i]), float(ev.real.max())))
+    return out
+
 
 def dc_diagnosis(problem: Problem) -> list[dict]:
     """Per operating point: the eigenvalues of the static stroke-to-tension gain G_yu(0) (N/m) and the
