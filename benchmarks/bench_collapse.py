@@ -1,4 +1,4 @@
-"""Why the thesis preset collapses, measured: the nonlinear runs and the linear truth beside them.
+"""Why the feedback set-up (preset thesis-ctc-unlimited) collapses, measured: the nonlinear runs and the linear truth beside them.
 
 Nonlinear rows (full thesis trajectory, thesis station: bilateral cables, CTC Kp = 300 on the 12 spool
 cables at 1 kHz, IFF on cables 7-12 behind the 5 Hz high-pass): the IFF gain, the high-pass, the CTC
@@ -41,14 +41,14 @@ def _case(label, s):
 
 
 def nonlinear(tuned: float, quick: bool) -> list[dict]:
-    th = load_scenario("thesis")
+    th = load_scenario("thesis-ctc")
     unlimited = replace(th, piezo=replace(th.piezo, half_range=0.0))
     g = lambda s, x: replace(s, loop=replace(s.loop, gains=[x]))        # noqa: E731
     cases = [("CTC alone (g = 0)", g(unlimited, 0.0)),
              ("g = 70, no stroke limit (the thesis's model)", g(unlimited, 70.0)),
              ("g = 50, no stroke limit", g(unlimited, 50.0)),
              (f"g = {tuned:g} (tuned), no stroke limit", g(unlimited, tuned)),
-             ("g = 70, +-60 um stroke (thesis preset)", g(th, 70.0)),
+             ("g = 70, +-60 um stroke (thesis-ctc preset)", g(th, 70.0)),
              ("g = 70, no high-pass", replace(g(unlimited, 70.0), sensor=replace(th.sensor, highpass_hz=0.0))),
              ("g = 70, CTC compensating the strokes", replace(g(unlimited, 70.0), ctc=replace(th.ctc, loop_strokes="compensated")))]
     if not quick:

@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/bench_ctc.py [--at 0.6] [--repeat 5] [--number 200] [--json FILE]
 
-For the presets ``thesis`` (12 spool cables, bilateral: least squares) and ``physical`` (23 cables,
+For the presets ``thesis-ctc`` (12 spool cables, bilateral: least squares) and ``physical`` (23 cables,
 tension-only, t >= 10 N: the QP over 5 self-stress states), without disturbances: the station is
 advanced to ``--at`` seconds, then one CTC sample (the discrete update the simulator calls at 1 kHz,
 with the held spool rate: a prediction one period ahead and the law there) is timed on that context,
@@ -100,7 +100,7 @@ def main(argv=None):
     ap.add_argument("--at", type=float, default=0.6, help="simulated time of the timed sample, s")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--number", type=int, default=200)
-    ap.add_argument("--presets", nargs="*", default=["thesis", "physical"])
+    ap.add_argument("--presets", nargs="*", default=["thesis-ctc", "physical"])
     ap.add_argument("--json", help="also write the figures to this file")
     args = ap.parse_args(argv)
     results = [sample_costs(p, args.at, args.number, args.repeat) for p in args.presets]

@@ -29,7 +29,7 @@ def main(argv=None):
     p.add_argument("--controller", default="none", help="the station's controller (ctc+iff: the pose checks too)")
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
-    base = replace(load_scenario("thesis"), controller=a.controller, duration=a.duration)
+    base = replace(load_scenario("thesis-ctc"), controller=a.controller, duration=a.duration)
     scenarios = {on: replace(base, monitor=MonitorConfig(enabled=on, check_period=a.check_period))
                  for on in (False, True)}
     best = {on: {"wall_s": float("inf"), "cpu_s": float("inf")} for on in scenarios}

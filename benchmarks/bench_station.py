@@ -3,7 +3,7 @@
 Rows (every run the full thesis trajectory unless --duration says otherwise, no disturbance unless the
 row says so): the CTC on the 12 spool cables continuous, at 1 kHz with the spool rate held (the
 default), at 1 kHz with the rest lengths held (plain zero-order hold), and the thesis scenario
-(preset ``thesis``: CTC + IFF g = 70 with the 5 Hz high-pass) with the thesis's noise; then a passive
+(preset ``thesis-ctc``: CTC + IFF g = 70 with the 5 Hz high-pass) with the thesis's noise; then a passive
 run of the same plant in the same invocation, so that the cost of the closed loop is a ratio measured
 under the same load. RTF = simulated / wall time (cpu: process CPU time).
 
@@ -46,8 +46,8 @@ def main(argv=None):
     cases = [("CTC continuous", replace(base, ctc=replace(base.ctc, sample_period=0.0))),
              ("CTC 1 kHz, spool rate held", base),
              ("CTC 1 kHz, rest lengths held (ZOH)", replace(base, ctc=replace(base.ctc, hold="value"))),
-             ("thesis preset + noise (CTC + IFF g = 70)",
-              with_disturbance(replace(load_scenario("thesis"), duration=a.duration), "noise")),
+             ("thesis-ctc preset + noise (CTC + IFF g = 70)",
+              with_disturbance(replace(load_scenario("thesis-ctc"), duration=a.duration), "noise")),
              ("passive (same plant, rest lengths held)", replace(base, controller="none"))]
     rows = [measure(label, s) for label, s in cases]
     passive = rows[-1]

@@ -76,14 +76,15 @@ def main(argv=None):
     results["single_highpass"] = _timed("single gain + high-pass (default search)",
                                         lambda: tuning.tune(pr, tuning.SingleIFF(pr, highpass=True)), rows)
     results["single_thesis"] = _timed("single gain as the thesis (fminsearch from 0)",
-                                      lambda: tuning.tune(pr, tuning.SingleIFF(pr), as_thesis=True), rows)
+                                      lambda: tuning.tune(*tuning.thesis_structure(pr, "single"), as_thesis=True), rows)
     results["single_nlopt"] = _timed("single gain + high-pass, NLopt COBYLA x4 starts",
                                      lambda: tuning.tune(pr, tuning.SingleIFF(pr, highpass=True), method="nlopt"), rows)
     if not a.skip_multi:
         results["multi_highpass"] = _timed("multi-gain + high-pass (default search)",
                                            lambda: tuning.tune(pr, tuning.MultiIFF(pr, highpass=True)), rows)
         results["multi_thesis"] = _timed("multi-gain as the thesis (fminsearch from the single optimum)",
-                                         lambda: tuning.tune(pr, tuning.MultiIFF(pr), as_thesis=True), rows)
+                                         lambda: tuning.tune(*tuning.thesis_structure(pr, "multi"), as_thesis=True),
+                                         rows)
     for row, (key, r) in zip(rows, results.items()):
         row.update({"evaluations": r.evaluations, "hinf_closed_dB": r.hinf_closed_dB,
                     "gains": None if r.params is None else r.params.tolist(),

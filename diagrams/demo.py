@@ -33,16 +33,14 @@ class DemoSettings:
     tracking_duration_s: float = 1.5           # the CTC run along the whole trajectory (Figs. 54-55)
     disturbances: list[str] = field(default_factory=lambda: ["noise", "pulse"])   # Table 20's two columns
     seeds: int = 3                             # noise realisations per Table 20 entry
-    # s per disturbance (None: the preset's whole trajectory). The noise runs end at 0.95 s, before the fold
-    # at the cycle's peak: there the CTC alone leaves the trajectory under Table 19's noise in our model
-    # (docs/guide/experiments.md), and the deviations would measure that collapse, not the vibration.
-    attenuation_duration_s: dict = field(default_factory=lambda: {"noise": 0.95, "pulse": None})
+    # s per disturbance (None: the preset's whole trajectory; the noise is measured over the motion, t > 0.5 s)
+    attenuation_duration_s: dict = field(default_factory=lambda: {"noise": None, "pulse": None})
 
     @classmethod
     def make(cls, quick: bool) -> DemoSettings:
         if quick:
             return cls(quick=True, operating_times_s=[0.5, 1.0], tracking_duration_s=0.75,
-                       disturbances=["noise"], seeds=1, attenuation_duration_s={"noise": 0.3})
+                       disturbances=["noise"], seeds=1, attenuation_duration_s={"noise": 0.6})
         return cls()
 
 
@@ -153,7 +151,8 @@ def _sigma_max(sys, w) -> np.ndarray:
 
 
 def step_tracking(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
-    """The CTC alone along the trajectory (Table 14, Figs. 54-55), recorded for the Meshcat replay."""
+    """The CTC alone in feedback along the trajectory (Table 14, Figs. 54-55), recorded for the Meshcat replay:
+    the run whose rest lengths the thesis preset replays open loop."""
     from dataclasses import replace
 
     import matplotlib.pyplot as plt
@@ -163,8 +162,9 @@ def step_tracking(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> Non
     from tensdrake.diagrams.scenario import load_scenario, save_scenario, with_disturbance
     from tensdrake.diagrams.station import build_station
 
-    scenario = with_disturbance(replace(load_scenario(s.preset), controller="ctc", duration=s.tracking_duration_s),
-                                "none")
+    base = load_scenario(s.preset)
+    scenario = with_disturbance(replace(base, controller="ctc", duration=s.tracking_duration_s,
+                                        ctc=replace(base.ctc, replay=False)), "none")
     meshcat = Meshcat(MeshcatParams(port=0))
     station = build_station(scenario, meshcat=meshcat)
     r = run(station, progress=False, meshcat=meshcat, record=True)
@@ -183,9 +183,11 @@ def step_tracking(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> Non
                {"quantity": "smallest cable tension", "value": sm["min_tension_N"], "unit": "N"},
                {"quantity": "largest cable tension", "value": sm["max_tension_N"], "unit": "N"},
                {"quantity": "simulated / wall time", "value": sm["realtime_factor"], "unit": "x real time"}])
-    sec.text("The thesis's Figs. 54-55 are plots without printed values. With 12 CTC cables the 18 generalised "
-             "forces cannot all be produced while the mid cables are held (a least-squares residual remains): "
-             "that is where the millimetre errors come from.", note=True)
+    sec.text("The thesis's Figs. 54-55 are plots without printed values. The author ran this CTC once along the "
+             "undisturbed reference and replayed its rest lengths of all 18 cables open loop in the vibration runs "
+             "below (the thesis preset). With the CTC on the 12 spool cables only (preset thesis-ctc) the 18 "
+             "generalised forces cannot all be produced while the mid cables are held, and the error grows to "
+             "millimetres.", note=True)
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
     for k, a in enumerate("xyz"):
         axes[0].plot(r.t, dp[:, k], label=a)
@@ -223,9 +225,10 @@ def step_tuning(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
         curves[variant] = (problem, [])
         for label, highpass, as_thesis in (("IFF, the thesis's search", False, True),
                                            ("IFF + 5 Hz high-pass, stable (6 dB margin)", True, False)):
-            law = make_law(problem, "single", highpass, 5.0)
-            res = tuning.tune(problem, law, as_thesis=as_thesis)
-            d = tuning_report(problem, law, res, variant)
+            p_law, law = (tuning.thesis_structure(problem, "single") if as_thesis
+                          else (problem, make_law(problem, "single", highpass, 5.0)))
+            res = tuning.tune(p_law, law, as_thesis=as_thesis)
+            d = tuning_report(p_law, law, res, variant)
             att = d.get("attenuation_dB") or {}
             th = tuning.THESIS_ATTENUATION_DB[variant]["single"]
             row = {"plant": name, "law": label, "gain": None if d["gains"] is None else d["gains"][0],
@@ -239,23 +242,31 @@ def step_tuning(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
                                                      "attenuation_dB": att,
                                                      "stable": d["stable_at_all_operating_points"]})
             if res.params is not None:
-                curves[variant][1].append((f"{label}, g = {number(res.params[0], 3)} m/s", law.matrices(res.params), "-"))
+                curves[variant][1].append((f"{label}, g = {number(res.params[0], 3)} m/s", p_law,
+                                           law.matrices(res.params)))
     sec = rep.section("IFF gain synthesis (ch. 8.2, Tables 17 and 18, Figs. 59-62)",
                       "Decentralised IFF C0 = g / (s k_s) on the mid cables 7-12, tuned to the smallest largest "
-                      "H-infinity norm w -> z over the operating points. The thesis's search (fminsearch from g = 0 "
-                      "on the plotted sigma bound) and the default search, which accepts only gains that keep every "
-                      "operating point stable up to twice the gain, with the force sensor's high-pass.")
+                      "H-infinity norm w -> z over the operating points. The thesis's search as its author ran it "
+                      "(the tensions weighted by F0 = s/(s+1) in front of the law, the outputs by F1 = s/(s+1e-3), "
+                      "fminsearch from g = 0 on the peak over all frequencies) and the default search, which accepts "
+                      "only gains that keep every operating point stable up to twice the gain, with the force "
+                      "sensor's high-pass.")
     sec.table(rows, units={"gain": "m/s", "thesis gain": "m/s", "H-inf closed": "dB",
                            **{head: "dB" for _, head in ATTENUATION}},
               caption="Tuned single gains and the sigma-bound attenuation at the first three modes and at the peak "
                       "(eq. 8.2); the thesis's Tables 17/18 in brackets beside its own search")
     sec.text("Pure IFF cannot be stable on the thesis's manipulator at any gain: removing the six mid cables "
              "leaves a mechanism held only by gravity, so the stroke-to-tension plant has real zeros in the "
-             "right half-plane and the integrators move there. The thesis's optimum is such an unstable loop "
-             "(its collapse in ch. 8.3); the high-pass removes the integrator at DC.", note=True)
+             "right half-plane and the integrators move there. The thesis's optimum is unstable on its own "
+             "structure too (F0 makes the integrator a low-pass, which does not change that); the high-pass "
+             "removes the integrator at DC. The nonlinear runs below use g = 70 behind the high-pass, as the "
+             "thesis did.", note=True)
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
     for ax, variant in zip(axes, ("pa1", "pa2")):
-        sigma_bound_plot(ax, *curves[variant], w)
+        problem, tuned = curves[variant]
+        sigma_bound_plot(ax, problem, [], w)
+        for label, p_law, K in tuned:       # each on the structure it was tuned on
+            ax.semilogx(w / (2 * np.pi), 20 * np.log10(tuning.sigma_bound(p_law, K, w)), "-", label=label)
         ax.set_title(variant.upper().replace("PA", "P_a"))
         ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16))   # below the axes
     sec.figure(fig, "singular_values_closed_loop.png", "Singular-value bounds, open and closed loop (Figs. 59-62)")
@@ -319,11 +330,10 @@ def step_attenuation(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> 
         seeds = f"{res['seeds']} seed{'s' if res['seeds'] > 1 else ''}"
         sec = rep.section(f"Vibration suppression in the nonlinear run: {dist} (ch. 8.3, Table 20, Figs. 63-66)",
                           f"{what}; relative average power attenuation (eq. 8.5) of the top platform's deviation "
-                          f"from the undisturbed run (eq. 8.4), {seeds}, the {s.preset} preset's IFF gain "
+                          f"from the undisturbed run (eq. 8.4; reference: {res['reference']}), over t >= "
+                          f"{res['window_from_s']:.3g} s, {seeds}, the {s.preset} preset's IFF gain "
                           f"({', '.join(f'{g:g}' for g in res['gains_m_per_s'])} m/s), runs of {res['duration_s']:g} s"
-                          + (" (the noise runs stop before the fold at the cycle's peak, where the CTC alone leaves "
-                             "the trajectory under this noise in our model)" if dist == "noise" and not s.quick else "")
-                          + ".")
+                          + (f", the pulse on {res['pulse_direction']}" if dist == "pulse" else "") + ".")
         sec.table(_table20_rows(res), caption="Attenuation in %" + (" (mean \u00b1 spread over the seeds)"
                                                                      if res["seeds"] > 1 else "")
                   + ("; the thesis's Table 20 in brackets" if res.get("thesis_percent") else ""))

@@ -62,12 +62,25 @@ def _structural_modes(p):
     return modal_analysis(np.asarray(p.A)[np.ix_(idx, idx)], len(idx) // 2)
 
 
+def _least_damped(p, below_hz: float = 2000.0, count: int = 8) -> list[dict]:
+    """The plant's oscillatory poles below ``below_hz``, the ``count`` least damped, by frequency: Hz and
+    damping ratio (from the whole plant, filters included: with the length-rate filter the cables' damping
+    acts through its states)."""
+    s = np.linalg.eigvals(np.asarray(p.A))
+    s = s[(s.imag > 1e-6) & (np.abs(s) < 2 * np.pi * below_hz)]
+    zeta = -s.real / np.abs(s)
+    k = sorted(np.argsort(zeta)[:count], key=lambda i: abs(s[i]))
+    return [{"Hz": float(np.abs(s[i]) / (2 * np.pi)), "damping": float(zeta[i])} for i in k]
+
+
 def plant_study(model: Tensegrity, variant: str = "pa1", times=THESIS_TIMES, hold: str = "dynamics",
-                body: str = "", scenario: str | None = None) -> PlantStudy:
+                body: str = "", scenario: str | None = None, length_rate_filter_c: float | None = None) -> PlantStudy:
     """P_a1 / P_a2 of ``model`` at ``times`` along the ch. 8 motion from its home (or a scenario file's
     motion, at its start and quarter periods when ``times`` is Table 16's), the operating points moving
     with it (``hold`` dynamics) or at rest (statics), and the open-loop H-inf figures; ``body``: the
-    plant's disturbed and performance body (default the top platform)."""
+    plant's disturbed and performance body (default the top platform); ``length_rate_filter_c``: every
+    cable's length rate through c s / (s + c) (the author's linearisation models,
+    ``tensdrake.diagrams.vibration_plants``)."""
     from .trajectory_loads import scenario_motion
     check_vibration_structure(model, body or None)
     motion = scenario_motion(model, scenario)   # the ch. 8 motion from this structure's home without one
@@ -77,7 +90,8 @@ def plant_study(model: Tensegrity, variant: str = "pa1", times=THESIS_TIMES, hol
     times = check_times(times)
     start = time.perf_counter()
     ops = [operating_point(model, t, motion, hold) for t in times]
-    plants = [vibration_plant(model, op, variant, body or None) for op in ops]
+    plants = [vibration_plant(model, op, variant, body or None, length_rate_filter_c=length_rate_filter_c)
+              for op in ops]
     per_op = [hinf(disturbance_channels(p)) for p in plants]
     modes = [_structural_modes(p) for p in plants]
     total_db, peak_hz = hinf(disturbance_channels(assemble(plants)))
@@ -87,6 +101,8 @@ def plant_study(model: Tensegrity, variant: str = "pa1", times=THESIS_TIMES, hol
         "hinf_dB_per_op": [d for d, _ in per_op], "peak_Hz_per_op": [f for _, f in per_op],
         "states_per_op": [p.nstates for p in plants],
         "first_mode_Hz_per_op": [float(m.frequencies_Hz[0]) for m in modes],
+        "least_damped_modes_per_op": [_least_damped(p) for p in plants],
+        "length_rate_filter_c_rad_s": length_rate_filter_c,
         "excluded_modes_per_op": [int(m.excluded_modes) for m in modes],
         "inputs": list(plants[0].input_labels), "outputs": list(plants[0].output_labels),
         "hold": hold, "operating_point": ops[0].description,
@@ -105,6 +121,7 @@ def write_plants(path, study: PlantStudy) -> None:
     d = study.data
     settings = {"structure": d["structure"], "plant": d["plant"], "hold": d["hold"], "times_s": d["operating_times_s"],
                 "base_filter_tau_s": BASE_FILTER_TAU, "stroke_rate_filter_c_rad_s": STROKE_RATE_FILTER_C,
+                "length_rate_filter_c_rad_s": d["length_rate_filter_c_rad_s"],
                 "cables": "bilateral", "operating_point": d["operating_point"],
                 "versions": {p: version(p) for p in ("drake", "numpy", "control", "tensdrake")}}
     arrays = {"times_s": np.array(d["operating_times_s"]), "input_names": np.array(d["inputs"]),
@@ -117,8 +134,9 @@ def write_plants(path, study: PlantStudy) -> None:
         np.savez(f, **arrays)
 
 
-def read_plants(path, variant: str):
-    """(plants, times, rest lengths) of a plant file of :func:`write_plants` holding ``variant``."""
+def read_plants(path, variant: str, filtered: bool = False):
+    """(plants, times, rest lengths) of a plant file of :func:`write_plants` holding ``variant``, written
+    with the length-rate filter when ``filtered``."""
     kind = "a plant file of `tensdrake plant --out`"
     d = documents.read_npz(path, "plants", ("settings_json", "input_names", "output_names", "times_s", "A_0"), kind)
     try:
@@ -133,4 +151,8 @@ def read_plants(path, variant: str):
         raise TuningError(f"plants {path}: not {kind} (its arrays do not fit: {e})") from None
     if settings.get("plant") != variant:
         raise TuningError(f"plants {path}: holds plant {settings.get('plant')!r}, not plant {variant}")
+    if bool(settings.get("length_rate_filter_c_rad_s")) != bool(filtered):
+        had = "with" if settings.get("length_rate_filter_c_rad_s") else "without"
+        raise TuningError(f"plants {path}: written {had} the filtered length rates; ask for the same "
+                          f"(filtered_rates {'true' if had == 'with' else 'false'})")
     return plants, times, rest

@@ -107,8 +107,8 @@ def numeric_linearization(station: Station, t: float, inputs, outputs, q=None, v
 
 
 def ctc_loop_scenario(base: Scenario | None = None) -> Scenario:
-    """The station the CTC-closed plants are linearised on: ``base`` (default the thesis preset) with a
-    continuous plant and CTC, the loop opened (``open_loop``), the sensor without high-pass, noise or
+    """The station the CTC-closed plants are linearised on: ``base`` (default the thesis-ctc preset: the
+    CTC in feedback on 12 cables) with a continuous plant and CTC, the loop opened (``open_loop``), the sensor without high-pass, noise or
     clip (the tuned law brings its own high-pass), no disturbance source, no stroke limit.
 
     Args:
@@ -117,7 +117,7 @@ def ctc_loop_scenario(base: Scenario | None = None) -> Scenario:
     Returns:
         The scenario to build with ``open_loop=True``.
     """
-    s = base if base is not None else load_scenario("thesis")
+    s = base if base is not None else load_scenario("thesis-ctc")
     return replace(s, controller="ctc+iff" if s.controller in ("ctc+iff", "iff") else s.controller,
                    disturbance="none", top_wrench=dist.TopWrench(), base_motion=dist.BaseMotion(),
                    plant=MultibodyPlantConfig(time_step=0.0),

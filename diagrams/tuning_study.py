@@ -20,7 +20,7 @@ from tqdm.auto import tqdm
 from tensdrake import checks, documents
 from tensdrake.catalog import THESIS_STRUCTURE
 from tensdrake.control import registry, tuning_plots
-from tensdrake.control.tuning import LoopTensions
+from tensdrake.control.tuning import THESIS_GAINS, LoopTensions, near_optimal_range, thesis_structure
 from tensdrake.control.tuning_report import (PERTURBATIONS, Search, compare, make_law, perturbed_model, problem_of,
                                              report, robustness, trajectory_stroke_report, tune_law,
                                              with_nominal_normalisation)
@@ -37,6 +37,7 @@ from .simulation import structure_scenario
 from .station import _reference_at, reference_tables
 from .station_linearization import ctc_loop_plants
 from .trajectory_loads import reference_motion
+from .linearization import STROKE_RATE_FILTER_C
 from .vibration_plants import model_operating_point, operating_point, vibration_plant
 
 HOLDS = ("dynamics", "statics", "model")
@@ -68,6 +69,7 @@ class TuningStudy:
     compare: bool = False               # every law side by side
     body: str = ""                      # the plant's disturbed and performance body ("": the top platform)
     scenario: str | None = None         # a scenario file whose motion gives the operating points (else ch. 8's)
+    filtered_rates: bool = False        # every cable's length rate through c s / (s + c) (the author's plants)
 
     @property
     def search(self) -> Search:
@@ -102,18 +104,23 @@ def check_study(st: TuningStudy) -> None:
         raise TuningError(f"method nlopt: runs on the gains of single, multi and dvf, not on {st.law}")
     if st.as_thesis and st.law not in ("single", "multi"):
         raise TuningError("as_thesis: the thesis tuned single- and multi-gain IFF only")
+    if st.filtered_rates and st.with_ctc:
+        raise TuningError("filtered_rates: the CTC-closed plants are linearised with the exact rates; give one or "
+                          "the other")
     if st.piezo_cables and st.plants:
         raise TuningError("piezo_cables: the plants of a plant file are already linearised; give one or the other")
 
 
 def tuning_problem(model: Tensegrity, variant: str = "pa1", times=THESIS_TIMES, hold: str = "dynamics",
                    with_ctc: bool = False, plants_file: str | None = None, body: str = "", motion=None,
-                   ctc_scenario=None):
+                   ctc_scenario=None, filtered_rates: bool = False):
     """The tuning problem (and its description): the vibration plants of ``model`` linearised now (at
     ``times`` along the motion, moving with it or at rest; or at the model's home with ``hold`` model;
     or inside the closed CTC with ``with_ctc``), or read from ``plants_file``. ``body``: the plant's
     disturbed and performance body (default the top platform); ``motion``: the motion the operating
-    points lie on (default the chapter-8 motion)."""
+    points lie on (default the chapter-8 motion); ``filtered_rates``: every cable's length rate through
+    c s / (s + c), c = 1e4 rad/s (the author's linearisation models)."""
+    c = STROKE_RATE_FILTER_C if filtered_rates else None
     check_vibration_structure(model, body or None)
     if with_ctc and (variant != "pa2" or plants_file):
         raise TuningError("with_ctc: the CTC-closed plant has the top wrench as disturbance, not the base: use "
@@ -124,21 +131,24 @@ def tuning_problem(model: Tensegrity, variant: str = "pa1", times=THESIS_TIMES, 
         rest = [st.rest_lengths] * len(times)
         hold = "CTC closed (thesis station, continuous), at the reference state"
     elif plants_file:
-        plants, times, rest = read_plants(plants_file, variant)
+        plants, times, rest = read_plants(plants_file, variant, filtered_rates)
         hold = "from file"
     elif hold == "model":
         op = model_operating_point(model)
-        plants, times, rest = [vibration_plant(model, op, variant, body or None)], [0.0], [op.rest_lengths]
+        plants, times, rest = ([vibration_plant(model, op, variant, body or None, length_rate_filter_c=c)], [0.0],
+                               [op.rest_lengths])
     else:
         motion = motion or reference_motion(model)   # the ch. 8 motion from this structure's home
         times = check_times(times)
         ops = [operating_point(model, t, motion, hold) for t in times]
-        plants = [vibration_plant(model, op, variant, body or None) for op in ops]
+        plants = [vibration_plant(model, op, variant, body or None, length_rate_filter_c=c) for op in ops]
         rest = [op.rest_lengths for op in ops]
         problem, info = problem_of(model, plants, times, rest, variant, hold)
         # an operating time outside the motion is its held start or end pose, at rest: said, not hidden
-        return problem, {**info, "warnings": [n for t in times if (n := held_pose_note(motion.trajectory, t))]}
-    return problem_of(model, plants, times, rest, variant, hold)
+        return problem, {**info, "length_rate_filter_c_rad_s": c,
+                         "warnings": [n for t in times if (n := held_pose_note(motion.trajectory, t))]}
+    problem, info = problem_of(model, plants, times, rest, variant, hold)
+    return problem, {**info, "length_rate_filter_c_rad_s": c}
 
 
 def motion_times(motion) -> tuple[float, ...]:
@@ -198,7 +208,8 @@ def perturbed_problems(model: Tensegrity, nominal, study: TuningStudy) -> list:
             changed = settle(changed).model
         p, _ = tuning_problem(changed, study.plant, nominal.times_s, study.hold if not study.plants else "dynamics",
                               study.with_ctc, body=study.body,
-                              motion=study_motion(changed, study.scenario) if study.hold != "model" else None)
+                              motion=study_motion(changed, study.scenario) if study.hold != "model" else None,
+                              filtered_rates=study.filtered_rates)
         out.append((label, with_nominal_normalisation(p, nominal)))
     return out
 
@@ -243,7 +254,7 @@ def run_study(model: Tensegrity, study: TuningStudy) -> dict:
     from .scenario import load_scenario
     own = load_scenario(study.scenario) if study.scenario else None
     problem, plant_info = tuning_problem(model, study.plant, times, study.hold, study.with_ctc, study.plants,
-                                         study.body, motion, own)
+                                         study.body, motion, own, filtered_rates=study.filtered_rates)
     problem.intensity = scenario_intensity(study.scenario)
     if problem.intensity is not None:
         plant_info["noise"] = (f"the scenario's top-wrench noise, {problem.intensity['w1']:.3g} N^2 s per channel "
@@ -257,13 +268,19 @@ def run_study(model: Tensegrity, study: TuningStudy) -> dict:
         if study.plot:
             data["plots"] = [tuning_plots.compare_plot(problem, data, study.plant, study.highpass_hz, study.plot)]
         return data
-    law = make_law(problem, study.law, study.with_highpass, study.highpass_hz)
+    if study.as_thesis:      # the author's structure: F0 on y in front of the law, F1 on z
+        problem, law = thesis_structure(problem, study.law, highpass=study.with_highpass, corner_hz=study.highpass_hz)
+    else:
+        law = make_law(problem, study.law, study.with_highpass, study.highpass_hz)
     history = None
     if study.trajectory_stroke_um is not None:
         history = (run_loop_tensions(run_tensions, study.loop_tensions, model, problem.cables) if study.loop_tensions
                    else reference_loop_tensions(model, problem.cables, scenario=own))
     result = tune_law(problem, law, study.search, study.as_thesis, history)
     data = report(problem, law, result, study.plant, thesis)
+    if study.as_thesis and law.n_params == 1:
+        ref = THESIS_GAINS[study.plant][law.name][0] if thesis and study.plant in THESIS_GAINS else None
+        data["near_optimal_range"] = near_optimal_range(problem, law, reference_gain=ref)
     if history is not None:
         data["trajectory_stroke"] = trajectory_stroke_report(law, result, history, study.trajectory_stroke_um)
     if variants is not None:

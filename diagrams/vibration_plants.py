@@ -17,6 +17,13 @@ a pose of the reference trajectory held by the rest lengths of inverse statics (
 the thesis): the structure is linearised at rest at that pose (``Linearize``). Where the motion
 matters, ``hold="dynamics"`` takes the trajectory's velocity and acceleration too, with the rest
 lengths of inverse dynamics, and linearises with ``FirstOrderTaylorApproximation``.
+
+``length_rate_filter_c``: the author's linearisation models (``linderiv = 1``) pass every cable's length
+rate through a filtered derivative c s / (s + c) (c = 1e4 rad/s) before the cable damping, so the plants
+he tuned on carry one more real pole per cable; the simulation used plain derivatives. Here the cables'
+damping force on the structure, b (dL/dt - d delta/dt), is split out of the linearisation (its stroke-rate
+columns give it, since the force depends on the difference) and fed by a filter state rho' = c (dL/dt -
+rho) per cable instead of dL/dt itself. Default None: the exact length rate.
 """
 
 from __future__ import annotations
@@ -130,13 +137,18 @@ def plant_bodies(model: Tensegrity, body: str | None = None, base: str | None = 
 
 def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1", body: str | None = None,
                     base: str | None = None, tau: float = BASE_FILTER_TAU,
-                    stroke_rate_c: float = STROKE_RATE_FILTER_C, all_tensions: bool = False) -> control.StateSpace:
+                    stroke_rate_c: float = STROKE_RATE_FILTER_C, all_tensions: bool = False,
+                    length_rate_filter_c: float | None = None) -> control.StateSpace:
     """P_1 (``pa1``: w1, w2, u -> z1, z2, y) or P_2 (``pa2``: w1, u -> z1, z2, y) at one operating point;
     ``body`` and ``base`` as :func:`plant_bodies` (default the top and the welded platform).
     ``all_tensions``: also the tension of every other cable, as outputs ``t_<cable>`` (neither
-    performance nor measurement: the loop and its norms do not see them)."""
+    performance nor measurement: the loop and its norms do not see them).
+    ``length_rate_filter_c`` (rad/s): every cable's length rate through c s / (s + c) (module text)."""
     if variant not in VARIANTS:
         raise ModelError(f"plant variant must be one of {VARIANTS} (got {variant!r})")
+    filtered = length_rate_filter_c is not None
+    if filtered and not (np.isfinite(length_rate_filter_c) and length_rate_filter_c > 0):
+        raise ModelError(f"length-rate filter c must be a positive frequency in rad/s (got {length_rate_filter_c!r})")
     body, base = plant_bodies(model, body, base)
     if base is None:
         if variant == "pa1":
@@ -147,11 +159,12 @@ def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1",
         free_model, freed = movable_base(model)
         if base not in model.bodies or model.joint_of(base).name not in freed:
             raise ModelError(f"{model.name}: base body {base!r} must be a platform welded to the world")
-    sensed = None
-    if all_tensions:
-        piezo = [i + 1 for i, c in enumerate(model.cables) if c.actuation == "piezo"]
-        sensed = piezo + [k for k in range(1, len(model.cables) + 1) if k not in piezo]
-    ld = LinearizationDiagram(free_model, op.rest_lengths, body=body, bilateral=True, sensed_cables=sensed)
+    n_c = len(model.cables)
+    piezo = [i + 1 for i, c in enumerate(model.cables) if c.actuation == "piezo"]
+    others = [k for k in range(1, n_c + 1) if k not in piezo] if all_tensions else []
+    every = list(range(1, n_c + 1)) if filtered else None     # the filter needs every cable's rate columns
+    ld = LinearizationDiagram(free_model, op.rest_lengths, body=body, bilateral=True, stroke_cables=every,
+                              sensed_cables=every if filtered else (piezo + others if all_tensions else None))
     kin = ld.model_plant.kinematics
     nq = kin.nq
     bq = (np.array([i for i, n in enumerate(kin.q_names) if n.startswith(model.joint_of(base).name + ".")])
@@ -200,13 +213,20 @@ def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1",
     cq = lambda idx: idx            # noqa: E731  column index of q block
     cv = lambda idx: nq + idx       # noqa: E731  column index of v block
     ns, nb = len(sq), len(bq)
-    na = len(ld.stroke_cables)
-    # state: [q_s, v_s, p_b (6), pdot_b (6), r (na)] ; inputs: [w1 (6), w2 (6), u (na)]
-    nx = 2 * ns + 2 * nb + na
+    na = len(piezo)
+    n_in = len(ld.stroke_cables)                                   # strokes of the diagram's inputs
+    cs = 6 + np.array([ld.stroke_cables.index(k) for k in piezo])  # the piezo strokes' input columns
+    cr = cs + n_in                                                 # and their rates'
+    tensions = piezo + others                                      # the tensions given out, in order
+    ty = 6 + np.array([ld.sensed_cables.index(k) for k in tensions])  # and their rows
+    nf = n_c if filtered else 0
+    # state: [q_s, v_s, p_b (nb), pdot_b (nb), r (na), rho (nf)] ; inputs: [w1 (6), w2 (nb), u (na)]
+    nx = 2 * ns + 2 * nb + na + nf
     Ax = np.zeros((nx, nx))
     Bx = np.zeros((nx, 6 + nb + na))
     iqs, ivs = slice(0, ns), slice(ns, 2 * ns)
-    ipb, ivb, ir = slice(2 * ns, 2 * ns + nb), slice(2 * ns + nb, 2 * ns + 2 * nb), slice(2 * ns + 2 * nb, nx)
+    ipb, ivb = slice(2 * ns, 2 * ns + nb), slice(2 * ns + nb, 2 * ns + 2 * nb)
+    ir, irho = slice(2 * ns + 2 * nb, 2 * ns + 2 * nb + na), slice(2 * ns + 2 * nb + na, nx)
     iw1, iw2, iu = slice(0, 6), slice(6, 6 + nb), slice(6 + nb, 6 + nb + na)
     # base filter: p_ddot = (w2 - p - 2 tau p_dot) / tau^2  (critically damped, time constant tau)
     Ax[ipb, ivb] = np.eye(nb)
@@ -230,35 +250,64 @@ def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1",
     row[:, ipb] = Fs[:, cq(bq)]
     row[:, ivs] = Fs[:, cv(sv)]
     row[:, ivb] = Fs[:, cv(bv)]
-    # diagram inputs: [wrench (6), strokes (na), stroke rates (na)]
+    # diagram inputs: [wrench (6), strokes (n_in), stroke rates (n_in)]
     FBs = FB[sv]
-    row[:, ir] += -stroke_rate_c * FBs[:, 6 + na:6 + 2 * na]
+    row[:, ir] += -stroke_rate_c * FBs[:, cr]
+    rows_out = np.r_[0:6, ty]                  # [body velocity (6), the piezo cables' tensions, the others']
+    Cy_, Dy_ = C[rows_out], D[rows_out]
+    if filtered:
+        # The tension depends on d delta/dt as on -dL/dt (damping b (dL/dt - d delta/dt)), so with
+        # b_i = -dT_i/d(delta_dot_i): d(dL/dt) = J dv + H dq, J = dT/dv / b, and H = (dT/dq at v0 - dT/dq at
+        # rest) / b (only the damping term of dT/dq depends on the velocity; H = 0 at rest)
+        rates = slice(6 + n_in, 6 + 2 * n_in)
+        b = -np.diag(D[6:6 + n_c, rates])
+        J = C[6:6 + n_c, nq:] / b[:, None]                   # (cables, nv), model velocity order
+        H = np.zeros((n_c, nq))
+        if v_full is not None:
+            H = (C[6:6 + n_c, :nq] - ld.linearize(q_full, None, hold=bq).C[6:6 + n_c, :nq]) / b[:, None]
+        FBr = FB[:, rates]                                   # generalised force per unit stroke rate
+        # the cables' damping force in the force rows is -FBr d(dL/dt); it acts on rho instead
+        dq_, dv_ = -FBr @ H, -FBr @ J
+        row[:, iqs] -= dq_[np.ix_(sv, sq)]
+        row[:, ipb] -= dq_[np.ix_(sv, bq)]
+        row[:, ivs] -= dv_[np.ix_(sv, sv)]
+        row[:, ivb] -= dv_[np.ix_(sv, bv)]
+        row[:, irho] = -FBr[sv]
+        c = length_rate_filter_c                             # rho' = c (dL/dt - rho)
+        Ax[irho, iqs], Ax[irho, ipb] = c * H[:, sq], c * H[:, bq]
+        Ax[irho, ivs], Ax[irho, ivb] = c * J[:, sv], c * J[:, bv]
+        Ax[irho, irho] = -c * np.eye(n_c)
+        Cy_ = Cy_.copy()                                     # the tensions see b rho, not b dL/dt
+        Cy_[6:, :nq] -= b[np.array(tensions) - 1][:, None] * H[np.array(tensions) - 1]
+        Cy_[6:, nq:] = 0.0
     row -= Msb @ pdd_x
     rowu = np.zeros((ns, Bx.shape[1]))
     rowu[:, iw1] = FBs[:, 0:6]
-    rowu[:, iu] = FBs[:, 6:6 + na] + stroke_rate_c * FBs[:, 6 + na:6 + 2 * na]
+    rowu[:, iu] = FBs[:, cs] + stroke_rate_c * FBs[:, cr]
     rowu -= Msb @ pdd_u
     Ax[ivs] = Mss_inv @ row
     Bx[ivs] = Mss_inv @ rowu
     # outputs [z1, z2, y] = C [q; v] + D [wrench, strokes, rates]
-    ny = C.shape[0]
+    ny = len(rows_out)
     Cx = np.zeros((ny, nx))
     Dx = np.zeros((ny, Bx.shape[1]))
-    Cx[:, iqs], Cx[:, ipb] = C[:, cq(sq)], C[:, cq(bq)]
-    Cx[:, ivs], Cx[:, ivb] = C[:, cv(sv)], C[:, cv(bv)]
-    Cx[:, ir] = -stroke_rate_c * D[:, 6 + na:6 + 2 * na]
-    Dx[:, iw1] = D[:, 0:6]
-    Dx[:, iu] = D[:, 6:6 + na] + stroke_rate_c * D[:, 6 + na:6 + 2 * na]
+    Cx[:, iqs], Cx[:, ipb] = Cy_[:, cq(sq)], Cy_[:, cq(bq)]
+    Cx[:, ivs], Cx[:, ivb] = Cy_[:, cv(sv)], Cy_[:, cv(bv)]
+    Cx[:, ir] = -stroke_rate_c * Dy_[:, cr]
+    if filtered:
+        Cx[6:, irho] = b[np.array(tensions) - 1][:, None] * np.eye(n_c)[np.array(tensions) - 1]
+    Dx[:, iw1] = Dy_[:, 0:6]
+    Dx[:, iu] = Dy_[:, cs] + stroke_rate_c * Dy_[:, cr]
 
     names = [c.name for c in model.cables]
-    u_names = [f"u_{names[k - 1]}" for k in ld.stroke_cables]
+    u_names = [f"u_{names[k - 1]}" for k in piezo]
     inputs = [f"w1_{w}" for w in WRENCH_NAMES] + [f"w2_{w}" for w in BASE_NAMES][:nb] + u_names
-    loop = set(ld.stroke_cables)
-    outputs = ["z1_vx", "z1_vy", "z1_vz", "z2_wx", "z2_wy", "z2_wz"] + [
-        f"{'y' if k in loop else 't'}_{names[k - 1]}" for k in ld.sensed_cables]
+    outputs = ["z1_vx", "z1_vy", "z1_vz", "z2_wx", "z2_wy", "z2_wz"] + [f"y_{names[k - 1]}" for k in piezo] + [
+        f"t_{names[k - 1]}" for k in others]
     states = ([f"q_{n}" for n in np.array(kin.q_names)[sq]] + [f"v_{n}" for n in np.array(kin.q_names)[sq]]
               + [f"base_{w}" for w in BASE_NAMES][:nb] + [f"base_rate_{w}" for w in BASE_NAMES][:nb]
-              + [f"stroke_filter_{names[k - 1]}" for k in ld.stroke_cables])
+              + [f"stroke_filter_{names[k - 1]}" for k in piezo]
+              + ([f"length_rate_filter_{n}" for n in names] if filtered else []))
     if variant == "pa2":  # fixed base: drop w2 and the base filter states (then unreachable)
         keep_x = np.r_[0:2 * ns, 2 * ns + 2 * nb:nx]
         keep_u = np.r_[0:6, 6 + nb:6 + nb + na]

@@ -155,8 +155,8 @@ class WhiteNoise:
 
 @dataclass
 class ForcePulse:
-    """A rectangular force of ``amplitude`` N along ``direction`` (a 3-vector, normalised; world frame)
-    on [start, start + duration).
+    """A rectangular force of ``amplitude`` N along ``direction`` (a 3-vector, normalised; world frame),
+    with the torque ``torque`` (N m, world frame), on [start, start + duration).
 
     The thesis (ch. 8.3) sizes it from the top noise: amplitude half its peak-to-peak (296 N / 2), and
     t_I = 0.236 T so that "its RMS over T equals the noise's". That holds for its mean over T = 1 s,
@@ -172,6 +172,7 @@ class ForcePulse:
     duration: float = 0.2365
     start: float = 0.5
     direction: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.0])
+    torque: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])   # N m [Tx Ty Tz] while it acts
 
 
 @dataclass
@@ -217,18 +218,23 @@ class Chirp:
 @dataclass
 class TopWrench:
     """The wrench on the top platform: the sum of the parts given (None: absent), in the order
-    [Fx, Fy, Fz, Tx, Ty, Tz] (N, N m; world frame, at the platform's frame origin).
+    [Fx, Fy, Fz, Tx, Ty, Tz] (N, N m; world frame, at the platform's frame origin), through the input
+    filter 1 / (filter_tau s + 1)^2 when ``filter_tau`` > 0.
 
     Attributes:
         noise: Band-limited white noise (:class:`WhiteNoise`; Table 19's top noise: ``thesis_top_noise``).
         pulse: A rectangular force pulse (:class:`ForcePulse`).
         sine: A sine per channel (:class:`Sine`).
         chirp: A swept sine per channel (:class:`Chirp`).
+        filter_tau: The input filter's time constant (s); 0, the default: unfiltered (a reading of the
+            author's model, whose Simscape input converters may filter the force as they do the base
+            motion).
     """
     noise: WhiteNoise | None = None
     pulse: ForcePulse | None = None
     sine: Sine | None = None
     chirp: Chirp | None = None
+    filter_tau: float = 0.0
 
 
 @dataclass
@@ -382,6 +388,7 @@ def validate(config, what: str | None = None, channels=WRENCH_NAMES) -> None:
         d = _vector(config.direction, f"{what}.direction", 3, ("x", "y", "z"))
         if not np.any(d):
             raise DisturbanceError(f"{what}.direction must not be zero")
+        _vector(config.torque, f"{what}.torque (N m)", 3, ("x", "y", "z"))
     elif isinstance(config, Sine):
         _vector(config.amplitude, f"{what}.amplitude", 6, channels)
         _number(config.frequency, f"{what}.frequency (Hz)", 0.0, strict=True)
@@ -406,6 +413,7 @@ def validate(config, what: str | None = None, channels=WRENCH_NAMES) -> None:
             if part is not None:
                 _check_type(part, cls, f"{what}.{name}")
                 validate(part, f"{what}.{name}", WRENCH_NAMES)
+        _number(config.filter_tau, f"{what}.filter_tau (s)", 0.0)
     elif isinstance(config, BaseMotion):
         for name, cls in (("noise", WhiteNoise), ("sine", Sine), ("chirp", Chirp)):
             part = getattr(config, name)
@@ -574,6 +582,7 @@ def _pulse_average(p: ForcePulse, breaks: np.ndarray) -> np.ndarray:
     d = np.asarray(p.direction, float)
     w = np.zeros(6)
     w[:3] = p.amplitude * d / np.linalg.norm(d)
+    w[3:] = np.asarray(p.torque, float)
     return frac[:, None] * w[None, :]
 
 
@@ -617,7 +626,11 @@ def top_wrench_samples(config: TopWrench, duration: float, period: float) -> tup
     _check_type(config, TopWrench, "top wrench")
     validate(config, "top wrench")
     breaks = step_grid(duration, period)
-    return breaks, _sum_of_parts(config, breaks, TOP_STREAM, "top wrench")
+    w = _sum_of_parts(config, breaks, TOP_STREAM, "top wrench")
+    if config.filter_tau > 0:      # the filter's exact output at t_k; each step holds the mean of its ends
+        p, _ = _filter_states(w, config.filter_tau, float(breaks[1] - breaks[0]))
+        w = 0.5 * (p[:-1] + p[1:])
+    return breaks, w
 
 
 @dataclass
@@ -658,20 +671,29 @@ def base_motion_samples(config: BaseMotion, duration: float, period: float) -> B
     _check_type(config, BaseMotion, "base motion")
     validate(config, "base motion")
     breaks = step_grid(duration, period)
-    h = float(breaks[1] - breaks[0])
     u = _sum_of_parts(config, breaks, BASE_STREAM, "base motion")
+    p, v = _filter_states(u, config.filter_tau, float(breaks[1] - breaks[0]))
+    # base_filter's states per channel are (displacement, rate); the acceleration is the rate's derivative
+    filt = base_filter(1, config.filter_tau)
+    A, B = np.asarray(filt.A), np.asarray(filt.B)
+    acc = A[1, 0] * p + A[1, 1] * v + B[1, 0] * np.vstack([u, np.zeros((1, 6))])
+    return BaseSamples(breaks, u, p, v, acc)
+
+
+def _filter_states(u: np.ndarray, tau: float, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """The states (displacement, rate) at t_k, k = 0..n, of 1 / (tau s + 1)^2 driven by u held on each step."""
+    from scipy.linalg import expm
+    from scipy.signal import lfilter, ss2tf
     # base_filter(n) is n copies of one SISO filter: discretise that one (zero-order hold, exact for
     # the piecewise-constant input) and run its two states over all channels with lfilter
-    filt = base_filter(1, config.filter_tau)
+    filt = base_filter(1, tau)
     A, B = np.asarray(filt.A), np.asarray(filt.B)
     E = expm(np.block([[A, B], [np.zeros((1, 3))]]) * h)   # [[Ad, Bd], [0, 1]]
     Ad, Bd = E[:2, :2], E[:2, 2:]
-    u_right = np.vstack([u, np.zeros((1, 6))])             # u on [t_k, t_k+1); zero after the grid
+    u_right = np.vstack([u, np.zeros((1, u.shape[1]))])    # u on [t_k, t_k+1); zero after the grid
     p, v = (lfilter(num[0], den, u_right, axis=0)           # state i at t_k, from u[0..k-1] (strictly proper)
             for num, den in (ss2tf(Ad, Bd, np.eye(2)[i:i + 1], np.zeros((1, 1))) for i in (0, 1)))
-    # base_filter's states per channel are (displacement, rate); the acceleration is the rate's derivative
-    acc = A[1, 0] * p + A[1, 1] * v + B[1, 0] * u_right
-    return BaseSamples(breaks, u, p, v, acc)
+    return p, v
 
 
 # --------------------------------------------------------------------------------------------------

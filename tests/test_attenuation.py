@@ -88,7 +88,7 @@ def test_experiment_bad_input(capsys, tmp_path, args, text):
 def test_seeds_leave_the_sensor_noise_alone():
     """The physical preset's sensor noise follows the scenario seed: the same in every run, so the
     deviation from the undisturbed run is the disturbance's alone."""
-    runs = [at.scenario_of(c) for c in at.cases("noise", "physical", None, 3, 0.2)]
+    runs = [at.scenario_of(c) for c in at.cases("noise", "physical", None, 3, 0.2, window="onset")]
     assert {s.seed for s in runs} == {runs[0].seed}
     assert len({s.top_wrench.noise.seed for s in runs[2:]}) == 3
 
@@ -98,7 +98,11 @@ def test_a_window_must_fit_in_the_run():
         at.cases("pulse", "thesis", None, 1, 0.7)
     assert at.window_start(at.cases("pulse", "thesis", None, 1, 0.8)[2]) == pytest.approx(0.5 + 0.2365)
     with pytest.raises(at.ExperimentError, match="onset"):
-        at.cases("noise", "thesis", None, 1, 0.1)
+        at.cases("noise", "thesis", None, 1, 0.1, window="onset")
+    with pytest.raises(at.ExperimentError, match="the motion"):
+        at.cases("noise", "thesis", None, 1, 0.4)
+    assert at.cases("pulse", "thesis", None, 1)[2].pulse_direction == "all-six"     # the author's reading
+    assert at.cases("pulse", "physical", None, 1)[2].pulse_direction == "x"
 
 
 def test_left_reference_at_is_the_first_sample_beyond_the_limit():

@@ -1,5 +1,5 @@
 """Table 20's runs end to end on the thesis station: `tensdrake experiment attenuation --scheduler ADDRESS`
-on a local dask.distributed cluster (the sweep's dask path), short runs (0.15 s, the noise from 0.1 s),
+on a local dask.distributed cluster (the sweep's dask path), short runs (0.15 s, the noise from its onset 0.1 s),
 two seeds; the folder it writes; nothing written when the experiment cannot run."""
 
 import json
@@ -19,7 +19,7 @@ def cli_run(tmp_path_factory):
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
                                   dashboard_address=None) as cluster:
         code = main(["experiment", "attenuation", "--disturbance", "noise", "--gain", "35", "--seeds", "2",
-                     "--duration", "0.15", "--scheduler", cluster.scheduler_address, "--out", str(out), "--json"])
+                     "--duration", "0.15", "--window", "onset", "--scheduler", cluster.scheduler_address, "--out", str(out), "--json"])
     assert code == 0
     return out
 

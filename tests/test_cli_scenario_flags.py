@@ -15,7 +15,7 @@ def _resolved(*argv):
     return cmd_simulate._scenario(args)
 
 
-@pytest.mark.parametrize("preset", ["thesis", "thesis-unlimited"])
+@pytest.mark.parametrize("preset", ["thesis", "thesis-ctc", "thesis-ctc-unlimited"])
 def test_a_preset_runs_as_written_its_own_settings_kept(preset):
     s, source, flags = _resolved("manipulator", "--preset", preset)
     p = load_scenario(preset)
@@ -82,7 +82,7 @@ def test_a_passive_run_without_duration_says_where_one_comes_from(tmp_path, caps
 
 
 def test_a_gain_that_injects_energy_is_said(tmp_path, capsys):
-    assert main(["simulate", "manipulator", "--preset", "thesis", "--gain", "1e12", "--duration", "0.02",
+    assert main(["simulate", "manipulator", "--preset", "thesis-ctc", "--gain", "1e12", "--duration", "0.02",
                  "--no-progress", "--out", str(tmp_path / "g")]) == 0
     err = capsys.readouterr().err.strip().splitlines()
     d = json.loads((tmp_path / "g" / "summary.json").read_text())

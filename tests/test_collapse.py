@@ -1,5 +1,5 @@
-"""The thesis preset's collapse and the synthesised gain that holds, in the nonlinear run (README,
-"Why the thesis preset collapsed"). Runs to t = 1.1 s, just past the fold at the cycle's peak where the
+"""The feedback set-up's collapse (preset thesis-ctc-unlimited) and the synthesised gain that holds, in the nonlinear run (README,
+"Why the feedback set-up collapsed"). Runs to t = 1.1 s, just past the fold at the cycle's peak where the
 thesis's model leaves the trajectory (the long check: benchmarks/bench_collapse.py)."""
 
 from dataclasses import replace
@@ -16,7 +16,7 @@ from tensdrake.control import tuning
 
 
 def _max_error_mm(gain: float) -> float:
-    s = load_scenario("thesis-unlimited")
+    s = load_scenario("thesis-ctc-unlimited")
     s = replace(s, duration=1.1, loop=replace(s.loop, gains=[gain]))
     return 1e3 * run(build_station(s), progress=False).summary["max_tracking_error_m"]
 

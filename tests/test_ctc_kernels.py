@@ -241,7 +241,7 @@ def _old_law(ctc, x, q_d, v_d, a_d):
     return rl
 
 
-@pytest.mark.parametrize("preset", ["thesis", "physical"])
+@pytest.mark.parametrize("preset", ["thesis-ctc", "physical"])
 def test_compiled_ctc_law_gives_the_old_solvers_rest_lengths(preset):
     """The compiled law (coordinate maps, kinematics, rank-revealing QR, Lawson-Hanson QP, inversion) against
     the law as written with Drake's maps, numpy's SVD and scipy's NNLS (:func:`_old_law`), on states

@@ -43,10 +43,11 @@ def test_report_folder_holds_the_figures_and_their_settings(demo):
     assert {"index.html", "figures.json", "replay.html", "singular_values_open_loop.png", "tracking.png",
             "singular_values_closed_loop.png", "scenario_tracking.yaml"} <= names
     fig = json.loads((demo / "figures.json").read_text())
-    # the CTC alone on its 12 cables tracks the first quarter of the motion to well under a millimetre
-    # (the whole trajectory: 2.9 mm, README), and the tracked run moved (the motion starts at 0.5 s)
-    assert fig["tracking"]["ctc"]["cables"] == [1, 2, 3, 4, 5, 6, 13, 14, 15, 16, 17, 18]
-    assert 1e-6 < fig["tracking"]["max_tracking_error_m"] < 1e-3
+    # the CTC alone in feedback on all 18 cables (the run the thesis preset replays) tracks the first
+    # quarter of the motion to well under a millimetre (the whole trajectory: 0.01 mm), and the tracked run
+    # moved (the motion starts at 0.5 s)
+    assert fig["tracking"]["ctc"]["cables"] == list(range(1, 19))
+    assert 1e-8 < fig["tracking"]["max_tracking_error_m"] < 1e-3
     # the thesis's search returns an unstable loop, the default one a stable loop with the high-pass
     tuned = {(t["plant"], t["as_thesis"]): t for t in fig["tuning"]}
     assert not tuned[("pa1", True)]["stable"] and tuned[("pa1", False)]["stable"]

@@ -182,7 +182,17 @@ def test_rectangular_pulse_timing_amplitude_and_direction():
     assert np.all(fy[off] == 0.0)
     first = np.argmax(t[1:] > 0.5)                  # the step holding the rising edge
     assert fy[first] == pytest.approx(148.0 * 0.6 * (t[first + 1] - 0.5) / h, rel=1e-9)
-    assert thesis_pulse().direction == [1.0, 0.0, 0.0]
+    assert thesis_pulse().direction == [1.0, 0.0, 0.0] and thesis_pulse().torque == [0.0, 0.0, 0.0]
+
+
+def test_a_pulse_with_a_torque_acts_on_all_six_channels_at_once():
+    """Simulink's scalar expansion of a one-channel pulse onto the six-channel wrench: 148 on each of
+    Fx .. Tz over the same steps (the impulse per channel exact, as the force's above)."""
+    h = 1.0475e-4
+    p = ForcePulse(148.0 * np.sqrt(3.0), 0.2365, 0.5, [1.0, 1.0, 1.0], torque=[148.0, 148.0, 148.0])
+    t, w = top_wrench_samples(TopWrench(pulse=p), 1.0, h)
+    assert np.allclose(w.sum(axis=0) * h, 148.0 * 0.2365, rtol=1e-12)
+    assert np.allclose(w, w[:, :1], rtol=1e-12, atol=0)          # the six channels equal, step by step
 
 
 def test_sine_step_averages_match_the_closed_form():
@@ -505,3 +515,23 @@ def test_blockwise_noise_averages_are_the_whole_signals_bit_for_bit(duration, pe
     whole = dist.average_piecewise_constant(*dist.simulink_noise(noise, breaks[-1], 1), breaks)
     assert np.array_equal(dist.held_noise_averages(noise, breaks, 1, block), whole)
     assert not dist.held_noise_averages(noise, dist.step_grid(0.05, period), 1, block).any()
+
+
+def test_a_filtered_top_wrench_is_the_base_filters_response():
+    """TopWrench.filter_tau: the wrench through 1 / (tau s + 1)^2 (a reading of the author's input
+    converters). Independent truth: the filter's analytic step response 1 - (1 + t/tau) exp(-t/tau) at
+    each step's middle (the held samples are the means of the filter's exact values at the step's ends:
+    within h^2/8 max|y''| = 1.25e-3 of the amplitude for tau = 1 ms, h = 1e-4 s), and the impulse through
+    the filter is the pulse's (its DC gain is 1)."""
+    h, tau = 1e-4, 1e-3
+    p = ForcePulse(100.0, 0.2, 0.1, [1.0, 0.0, 0.0])
+    t, raw = top_wrench_samples(TopWrench(pulse=p), 0.5, h)
+    _, w = top_wrench_samples(TopWrench(pulse=p, filter_tau=tau), 0.5, h)
+    assert w.sum(axis=0)[0] * h == pytest.approx(raw.sum(axis=0)[0] * h, rel=1e-6)
+    mid = 0.5 * (t[:-1] + t[1:])
+    rise = (mid > 0.1) & (mid < 0.1 + 10 * tau)
+    x = (mid[rise] - 0.1) / tau
+    y = 1.0 - (1.0 + x) * np.exp(-x)
+    assert np.abs(w[rise, 0] - 100.0 * y).max() < 2e-3 * 100.0
+    with pytest.raises(DisturbanceError, match="filter_tau"):
+        top_wrench_samples(TopWrench(pulse=p, filter_tau=-1.0), 0.5, h)

@@ -15,11 +15,11 @@ SHORT = dict(duration=0.03, fault_time=0.01)
 
 @pytest.fixture(scope="module")
 def serial():
-    return fx.experiment(["thesis"], only=CASES, executor=SerialExecutor(), progress=False, **SHORT)
+    return fx.experiment(["thesis-ctc"], only=CASES, executor=SerialExecutor(), progress=False, **SHORT)
 
 
 def test_the_campaign_is_bit_identical_twice(serial):
-    again = fx.experiment(["thesis"], only=CASES, executor=SerialExecutor(), progress=False, **SHORT)
+    again = fx.experiment(["thesis-ctc"], only=CASES, executor=SerialExecutor(), progress=False, **SHORT)
     assert again["faults"] == serial["faults"]
     rec = {r["id"]: r for r in serial["faults"]}
     assert list(rec) == CASES and rec["baseline"]["rms_tracking_vs_baseline"] == 1.0
@@ -29,20 +29,20 @@ def test_the_campaign_is_bit_identical_twice(serial):
 
 def test_cli_writes_the_table_and_json_and_a_spawned_worker_agrees(serial, tmp_path, capsys):
     out = tmp_path / "o"
-    argv = ["experiment", "faults", "--preset", "thesis", "--duration", "0.03", "--fault-time", "0.01",
+    argv = ["experiment", "faults", "--preset", "thesis-ctc", "--duration", "0.03", "--fault-time", "0.01",
             "--only", ",".join(CASES), "--workers", "1", "--no-progress", "--json", "--out", str(out)]
     assert main(argv) == 0                           # the process pool of run_sweep (one spawned worker)
     data = json.loads(capsys.readouterr().out)
     for r in data["faults"]:
         assert {"fault", "kept_pose", "max_tracking_error_m", "iff_stable"} <= set(r)
     assert data["faults"] == json.loads(json.dumps(serial["faults"]))
-    assert sorted(p.name for p in out.iterdir()) == ["faults.json", "faults.md", "scenario_thesis.yaml"]
+    assert sorted(p.name for p in out.iterdir()) == ["faults.json", "faults.md", "scenario_thesis-ctc.yaml"]
     assert json.loads((out / "faults.json").read_text())["faults"] == data["faults"]
     assert (out / "faults.md").read_text().count("\n") == 2 + len(CASES)
 
 
 def test_every_snap_and_device_fault_is_a_case():
-    ids = [t["id"] for t in fx.tasks("thesis", **SHORT)]
+    ids = [t["id"] for t in fx.tasks("thesis-ctc", **SHORT)]
     assert ids == ["baseline"] + [f"snap-{k}" for k in range(1, 19)] + list(fx.DEVICE_FAULTS)
     assert len(fx.tasks("physical", **SHORT)) == 1 + 23 + 6           # manipulator-prestressed: 23 cables
 
@@ -55,7 +55,7 @@ def test_every_snap_and_device_fault_is_a_case():
     (["--gain", "-1"], "IFF gain (m/s) must be >= 0"),
 ])
 def test_bad_campaign_settings_are_one_line(extra, what, tmp_path, capsys):
-    argv = ["experiment", "faults", "--preset", "thesis", "--duration", "0.3", "--out", str(tmp_path / "x")] + extra
+    argv = ["experiment", "faults", "--preset", "thesis-ctc", "--duration", "0.3", "--out", str(tmp_path / "x")] + extra
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and what in err[0]
@@ -67,15 +67,15 @@ def test_the_default_duration_is_the_presets_whole_motion():
     from tensdrake.diagrams.scenario import load_scenario
     args = build_parser().parse_args(["experiment", "faults", "--out", "o"])
     assert args.duration is None
-    t = fx.tasks("thesis", args.duration, only=["baseline"])[0]
-    end = fx.motion_start("thesis") + 1.0           # the ch. 8 motion: one 1 s cycle from 0.5 s
-    assert t["duration_s"] == load_scenario("thesis").duration >= end
+    t = fx.tasks("thesis-ctc", args.duration, only=["baseline"])[0]
+    end = fx.motion_start("thesis-ctc") + 1.0           # the ch. 8 motion: one 1 s cycle from 0.5 s
+    assert t["duration_s"] == load_scenario("thesis-ctc").duration >= end
 
 
 def test_a_fault_without_effect_is_said():
     # runs that end long before the motion (0.5 s): a piezo dying for the last 50 ms of an idle loop leaves
     # the row as the baseline's (the largest error is the start's); a snapped cable does not
-    r = fx.experiment(["thesis"], only=["baseline", "snap-2", "piezo-dead"], executor=SerialExecutor(),
+    r = fx.experiment(["thesis-ctc"], only=["baseline", "snap-2", "piezo-dead"], executor=SerialExecutor(),
                       progress=False, duration=0.15, fault_time=0.1)
     rec = {x["id"]: x for x in r["faults"]}
     assert rec["piezo-dead"]["no_effect"] is True and rec["snap-2"]["no_effect"] is False
@@ -86,7 +86,7 @@ def test_a_fault_without_effect_is_said():
 
 
 def test_a_baseline_whose_loop_injects_energy_is_said():
-    r = fx.experiment(["thesis"], only=["baseline"], executor=SerialExecutor(), progress=False, duration=0.03,
+    r = fx.experiment(["thesis-ctc"], only=["baseline"], executor=SerialExecutor(), progress=False, duration=0.03,
                       fault_time=0.01, gain=1e12)
     assert r["faults"][0]["iff_energy_J"] < 0
     # the monitor did not stop it: no claim of instability, the causes the scenario allows instead

@@ -1,6 +1,6 @@
 """Faults: a snapped cable carries exactly zero from its time on (both cable kernels and the AutoDiff
 path agree), a failed sensor reads stuck/zero/noisy, a dead piezo freezes, a saturated one sits at its
-limit; the run goes on; bad settings are named. Short runs (0.08 s) of the thesis preset."""
+limit; the run goes on; bad settings are named. Short runs (0.08 s) of the thesis-ctc preset."""
 
 from dataclasses import replace
 
@@ -18,7 +18,7 @@ T_FAULT, DURATION = 0.04, 0.08
 
 
 def thesis(gain=70.0, **faults):
-    s = load_scenario("thesis")
+    s = load_scenario("thesis-ctc")
     return replace(s, duration=DURATION, loop=replace(s.loop, gains=[gain]), faults=Faults(**faults))
 
 
@@ -93,7 +93,7 @@ def test_a_dead_piezo_freezes_and_a_saturated_one_sits_at_its_limit():
     d, a = r.series["strokes"], after(r)
     assert r.summary["complete"]
     assert np.ptp(d[a, 0]) == 0.0 and np.ptp(d[~a, 0]) > 0.0 and np.ptp(d[a, 1]) > 0.0
-    assert np.all(d[a, 3] == -HALF_RANGE)              # the thesis preset has no stroke limit: the APA's
+    assert np.all(d[a, 3] == -HALF_RANGE)              # the preset's stroke limit: the APA's
     # after the rate filter's 2 ms tail the rate is zero but for the sampled filter's round-off at rest
     # (C x + D u of a state at its fixed point: measured 2.8e-17 m/s, rates here are ~1e-3 m/s)
     assert np.all(np.abs(r.series["stroke_rates"][a][3:, 0]) <= 1e-15)

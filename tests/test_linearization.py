@@ -234,3 +234,46 @@ def test_modal_tools_serve_the_drake_model_too(manip):
     # nu_i: strain-energy fraction of C7 in each mode, between 0 and 1
     nu = modal.strain_energy_fractions(K_a, K, scipy.linalg.eigh(K, M)[1])
     assert np.all((nu >= -1e-12) & (nu <= 1.0))
+
+
+def test_filtered_length_rates_are_the_authors_linearisation_plants(manip):
+    """``length_rate_filter_c`` (the author's linderiv = 1): every cable's damping acts on c s / (s + c) of
+    its length. Independent truths: the length-rate Jacobian the plant splits out of Drake's
+    linearisation equals tensdrake.kinematics' cable Jacobian times dq/dt = N v (1e-8 relative: two
+    formulations of the same geometry); with c = 1e9 the plant is the exact-rate one (the filter's lag,
+    1e-9 s, moves sigma by < 1e-4 up to 3e4 rad/s); with c = 1e4 it carries 18 real poles between -5.6e3 and
+    -1e4 rad/s, as the author's stored plants do."""
+    from tensdrake.control.lti import FrequencyResponse
+    from tensdrake.trajectory import ReferenceMotion
+    m, home = manip
+    moving = operating_point(m, 1.0, ReferenceMotion(m), "dynamics")
+    omega = np.logspace(0, 4.5, 25)
+    for op in (home, moving):
+        exact = vibration_plant(m, op, "pa1")
+        near = vibration_plant(m, op, "pa1", length_rate_filter_c=1e9)
+        sig = [FrequencyResponse(*(np.asarray(x) for x in (P.A, P.B, P.C, P.D))).sigma_max(omega) for P in (exact, near)]
+        assert np.max(np.abs(sig[1] / sig[0] - 1)) < 1e-4
+        f = vibration_plant(m, op, "pa1", length_rate_filter_c=1e4)
+        assert f.nstates == exact.nstates + 18 and f.state_labels[-1] == "length_rate_filter_C18"
+        p = np.linalg.eigvals(np.asarray(f.A))
+        fast = np.sort(p[(np.abs(p.imag) < 1e-6) & (p.real < -3000)].real)
+        p0 = np.linalg.eigvals(np.asarray(exact.A))
+        fast0 = p0[(np.abs(p0.imag) < 1e-6) & (p0.real < -3000)]
+        assert len(fast) - len(fast0) == 18 and fast.min() >= -1e4 * (1 + 1e-9) and fast.max() < -5.6e3
+    # the Jacobian against the kinematics, at the moving point
+    free, _ = movable_base(m)
+    n = len(m.cables)
+    ld = LinearizationDiagram(free, moving.rest_lengths, "upper", stroke_cables=list(range(1, n + 1)),
+                              sensed_cables=list(range(1, n + 1)))
+    kin = ld.model_plant.kinematics
+    base = [i for i, q in enumerate(kin.q_names) if q.startswith(m.joint_of("lower").name + ".")]
+    struct = np.setdiff1d(np.arange(kin.nq), base)
+    q, v = kin.q0.copy(), np.zeros(kin.nq)
+    q[struct], v[struct] = moving.q, moving.v
+    lin = ld.linearize(q, v, hold=base)
+    nq = kin.nq
+    b = -np.diag(lin.D[6:6 + n, 6 + n:6 + 2 * n])
+    J = lin.C[6:6 + n, nq:] / b[:, None]
+    N = lin.A[:nq, nq:]
+    truth = Kinematics(free).cable_jacobian(q) @ N
+    assert np.abs(J - truth).max() < 1e-8 * np.abs(truth).max()

@@ -16,8 +16,8 @@ from tensdrake.cli import main
 
 def test_the_thesis_hinf_gain_is_stopped_and_named(tmp_path, capsys):
     # g = 25.58e3 (Table 17's H-inf optimum, which the thesis reports collapsing the structure), in the
-    # thesis's model (strokes unlimited: with the piezo's +-60 um of preset thesis it is not stopped in 0.05 s)
-    argv = ["simulate", "manipulator", "--preset", "thesis-unlimited", "--gain", "25580", "--duration", "0.05",
+    # thesis's model (strokes unlimited: with the piezo's +-60 um of preset thesis-ctc it is not stopped in 0.05 s)
+    argv = ["simulate", "manipulator", "--preset", "thesis-ctc-unlimited", "--gain", "25580", "--duration", "0.05",
             "--no-progress", "--json", "--out", str(tmp_path)]
     with pytest.raises(SystemExit) as e:
         main(argv)

@@ -28,15 +28,20 @@ def test_scenario_round_trips_through_typed_yaml(tmp_path):
 
 
 def test_presets_load():
-    assert {"thesis", "thesis-unlimited", "physical"} <= set(preset_names())
+    assert {"thesis", "thesis-ctc", "thesis-ctc-unlimited", "physical"} <= set(preset_names())
+    from dataclasses import replace
+    # the author's set-up: the CTC's history of all 18 rest lengths replayed, IFF in series, no stroke limit
     thesis = load_scenario("thesis")
     assert thesis.bilateral and thesis.loop.gains == [70.0] and thesis.sensor.highpass_hz == 5.0
-    assert thesis.piezo.half_range == 60e-6 and thesis.controller == "ctc+iff"
-    # the thesis's model as it was: the same but for the stroke limit (collapses here, README)
-    from dataclasses import replace
-    unlimited = load_scenario("thesis-unlimited")
+    assert thesis.sensor.highpass_zeta == 1.0 and thesis.controller == "ctc+iff" and thesis.piezo.half_range == 0.0
+    assert thesis.ctc.replay and thesis.ctc.cables == [] and thesis.ctc.drive_loop_cables
+    assert thesis.loop.cables == [7, 8, 9, 10, 11, 12] and thesis.ctc.kp == 300.0
+    # the CTC in feedback on the 12 spool cables, with the piezo's +-60 um; the unlimited one the same without
+    ctc = load_scenario("thesis-ctc")
+    assert not ctc.ctc.replay and ctc.ctc.cables == THESIS_CTC_CABLES and ctc.piezo.half_range == 60e-6
+    unlimited = load_scenario("thesis-ctc-unlimited")
     assert unlimited.piezo.half_range == 0.0
-    assert save_scenario(replace(unlimited, piezo=thesis.piezo, note=thesis.note), None) == save_scenario(thesis, None)
+    assert save_scenario(replace(unlimited, piezo=ctc.piezo, note=ctc.note), None) == save_scenario(ctc, None)
     physical = load_scenario("physical")
     assert not physical.bilateral and physical.piezo.half_range == 60e-6 and physical.sensor.range_N == 444.8
     assert physical.structure == "manipulator-prestressed" and physical.ctc.t_min > 0
@@ -153,7 +158,8 @@ def test_ctc_compensating_the_loop_strokes_takes_over_what_twelve_cables_can():
     by the part of it outside the span of the 12 driven cables' directions, (I - P) J_u^T dt_u with P
     the projector onto range(J_d^T) (least squares), to 1e-6 relative (round-off of the solves). That
     part is most of it here (measured: 69 -> 47 N): the mid cables act on the motions the spool cables
-    cannot reach, which is why compensating the strokes does not prevent the thesis preset's collapse."""
+    cannot reach, which is why compensating the strokes does not prevent the collapse of preset
+    thesis-ctc-unlimited."""
     from tensdrake import cable_law
     from tensdrake.trajectory import ReferenceMotion
     from tensdrake.diagrams.inverse_dynamics import InverseDynamics

@@ -120,7 +120,7 @@ def test_the_ctc_closed_plant_closed_by_the_tuner_is_the_closed_station():
     law = SingleIFF(Problem.from_statespaces(plants, [1.0], 179e3, 1e6), highpass=True)
     lp = law.problem.plants[0]
     A_tuner = lp.close(*law.matrices([70.0]))[0]
-    s = ctc_loop_scenario(load_scenario("thesis"))
+    s = ctc_loop_scenario(load_scenario("thesis-ctc"))
     s = replace(s, sensor=replace(s.sensor, highpass_hz=5.0), loop=replace(s.loop, gains=[70.0]))
     A_station = numeric_linearization(build_station(s, fast=False), 1.0, [], [])[0]
     p1, p2 = (np.sort_complex(np.linalg.eigvals(A)) for A in (A_tuner, A_station))

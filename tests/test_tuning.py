@@ -18,14 +18,14 @@ from tensdrake.trajectory import ReferenceMotion
 TIMES = [0.5, 1.0]
 
 
-def _problem(variant):
+def _problem(variant, times=TIMES):
     m = catalog.load("manipulator")
     motion = ReferenceMotion(m)
-    ops = [operating_point(m, t, motion, "dynamics") for t in TIMES]
+    ops = [operating_point(m, t, motion, "dynamics") for t in times]
     plants = [vibration_plant(m, op, variant) for op in ops]
     ks, bs, la, ca = cable_parameters(m)
     axial = series_stiffness(ops[0].rest_lengths, ks, la, ca)[6:12]
-    return m, plants, tuning.Problem.from_statespaces(plants, TIMES, ks[6], axial, name=variant)
+    return m, plants, tuning.Problem.from_statespaces(plants, times, ks[6], axial, name=variant)
 
 
 @pytest.fixture(scope="module")
@@ -36,6 +36,13 @@ def pa2():
 @pytest.fixture(scope="module")
 def pa1():
     return _problem("pa1")
+
+
+@pytest.fixture(scope="module")
+def pa2_table16():
+    """Table 16's operating points: 0 and T, T/4 and 3T/4 are the same poses (mirror images), so these
+    three give the five-point assembly's norms."""
+    return _problem("pa2", [0.5, 0.75, 1.0])
 
 
 def _independent_poles(P, K):
@@ -122,13 +129,86 @@ def test_single_gain_search_is_global_over_the_stable_interval(pa2):
 
 
 def test_as_thesis_search_reproduces_table_17_order_and_reports_instability(pa1):
-    """fminsearch from g = 0 on the sigma-bound peak of P_a1 (two operating points here) lands within a
+    """fminsearch from g = 0 on the author's structure of P_a1 (two operating points here) lands within a
     factor 2 of Table 17's g = 25.58e3, with an unstable loop it reports (the thesis did not check)."""
     _, _, pr = pa1
-    r = tuning.tune(pr, tuning.SingleIFF(pr), as_thesis=True)
+    w, law = tuning.thesis_structure(pr, "single")
+    r = tuning.tune(w, law, as_thesis=True)
     assert 12e3 < r.params[0] < 52e3
     assert not r.evaluation.stable_all and r.evaluation.max_real.max() > 1.0
     assert r.hinf_open_dB - r.hinf_closed_dB > 10.0            # the thesis: 14.15 dB
+    with pytest.raises(tuning.TuningError, match="author's structure"):
+        tuning.tune(pr, tuning.SingleIFF(pr), as_thesis=True)
+
+
+def test_the_authors_structure_is_his_interconnection(pa2):
+    """Independent truth: iff_multiop.m's loop built block by block with python-control's interconnect
+    (plant P, F0 = s/(s+1) on every y, the integrator C0 = g/(k_s s), F1 = s/(s+1e-3) on every z, named
+    signals) against the library's (the plant with F1 appended, the law behind F0 as one minimal state
+    space, LoopPlant.close): the same frequency response w -> z from 1e-4 to 1e4 rad/s (1e-7 relative
+    to the peak: round-off of two realisations), and the same poles but one at s = 0 per loop, the
+    integrator F0's zero cancels (the author's unsimplified connect keeps it, reached by no signal)."""
+    _, plants, pr = pa2
+    P = plants[1]                       # T/2
+    g = 4e3
+    y = [n for n in P.output_labels if n.startswith("y_")]
+    u = [n for n in P.input_labels if n.startswith("u_")]
+    z = [n for n in P.output_labels if n.startswith("z")]
+    wn = [n for n in P.input_labels if n.startswith("w")]
+    n = len(y)
+    F0 = control.ss(-np.eye(n), np.eye(n), -np.eye(n), np.eye(n), inputs=y, outputs=[f"v{i}" for i in range(n)])
+    C0 = control.ss(np.zeros((n, n)), np.eye(n), g / pr.normaliser * np.eye(n), np.zeros((n, n)),
+                    inputs=[f"v{i}" for i in range(n)], outputs=u)
+    F1 = control.ss(-1e-3 * np.eye(len(z)), np.eye(len(z)), -1e-3 * np.eye(len(z)), np.eye(len(z)), inputs=z,
+                    outputs=[f"zz{i}" for i in range(len(z))])
+    T1 = control.interconnect([P, F0, C0, F1], inplist=wn, outlist=[f"zz{i}" for i in range(len(z))],
+                              check_unused=False)
+    weighted, law = tuning.thesis_structure(pr.subset([1]), "single")
+    A, B, C, D = weighted.plants[0].close(*law.matrices([g]))
+    omega = np.logspace(-4, 4, 41)
+    ours = lti.FrequencyResponse(A, B, C, D).sigma_max(omega)
+    theirs = lti.FrequencyResponse(np.asarray(T1.A), np.asarray(T1.B), np.asarray(T1.C), np.asarray(T1.D)).sigma_max(omega)
+    assert np.abs(ours - theirs).max() < 1e-7 * theirs.max()
+    p_ours = np.sort_complex(np.linalg.eigvals(A))
+    p_theirs = np.linalg.eigvals(np.asarray(T1.A))
+    assert np.sum(np.abs(p_theirs) < 1e-9) == n
+    rest = np.sort_complex(p_theirs[np.abs(p_theirs) >= 1e-9])
+    assert len(rest) == len(p_ours) and np.abs(rest - p_ours).max() < 1e-6 * np.abs(p_ours).max()
+
+
+def test_the_thesis_search_lands_on_table_17_and_18_for_p_a2(pa2_table16):
+    """The author's search (F0, F1, the peak over all frequencies, fminsearch from 0) on P_a2 at Table
+    16's points: the gain within 10 % of Table 17's 4e3 m/s (measured 3.85e3; at 0 and T/2 alone it stops
+    at a local minimum near 450 m/s), Table 18's three modes and H-infinity attenuation within 1 dB (the
+    mode-2 band of peaks averaged), an unstable loop. Without F0 the same cost over all frequencies has
+    a floor that no gain lowers (the slow unstable poles' DC gain), so the search needs it."""
+    _, _, pr = pa2_table16
+    w, law = tuning.thesis_structure(pr, "single")
+    r = tuning.tune(w, law, as_thesis=True)
+    assert r.params[0] == pytest.approx(4e3, rel=0.1) and not r.evaluation.stable_all
+    a = tuning.attenuation(w, law.matrices(r.params), hinf_open=r.hinf_open_dB, hinf_closed=r.hinf_closed_dB)
+    for k, v in tuning.THESIS_ATTENUATION_DB["pa2"]["single"].items():
+        assert a[k] == pytest.approx(v, abs=1.0), k
+    plain = tuning.SingleIFF(pr.with_output_weight())
+    floor = [tuning.evaluate(pr, plain.matrices([x])).peak_dB for x in (1e2, 1e3, 4e3, 1e4)]
+    assert min(floor) > r.hinf_closed_dB + 10.0
+
+
+def test_near_optimal_range_against_a_dense_brute_force(pa2):
+    """The band of gains whose cost is within 0.5 dB of the minimum: its edges are where a dense grid's
+    cost (2000 points over the grid's decades) crosses min + 0.5 dB, to the bisection's 1e-3 in log10
+    plus the dense grid's spacing."""
+    _, _, pr = pa2
+    w, law = tuning.thesis_structure(pr, "single")
+    r = tuning.near_optimal_range(w, law, gains=np.logspace(2.5, 4.5, 41), reference_gain=4e3)
+    dense = np.logspace(2.5, 4.5, 2000)
+    cost = np.array([tuning.evaluate(w, law.matrices([g])).peak_dB for g in dense])
+    assert r["minimum_dB"] >= cost.min() - 1e-9
+    inside = dense[cost <= r["minimum_dB"] + 0.5]
+    lo, hi = r["range"]
+    tol = 1e-3 + 2.0 / 1000
+    assert abs(np.log10(lo) - np.log10(inside.min())) < tol and abs(np.log10(hi) - np.log10(inside.max())) < tol
+    assert r["reference_inside"] == (lo <= 4e3 <= hi)
 
 
 def test_preumont_maximum_damping_on_the_single_mode_plant():

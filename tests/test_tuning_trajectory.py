@@ -1,5 +1,5 @@
 """The trajectory stroke of a loop law (tensdrake.control.tuning.trajectory_strokes) and the tuning
-constraint on it: the part of "gains that hold in the nonlinear run" that the thesis preset's collapse
+constraint on it: the part of "gains that hold in the nonlinear run" that the feedback set-up's collapse
 comes from (README, station section)."""
 
 import control

@@ -2,7 +2,7 @@
 the top platform and the base or under the force pulse on the top platform.
 
 For a disturbance d and a loop (``ctc``: the motion control alone, the thesis's "open loop"; ``ctc+iff``:
-with the vibration loop), the deviation of the top platform from the same run without the disturbance is
+with the vibration loop), the deviation of the top platform from a run without the disturbance is
 
     Delta w_i = w_i - w_i0                                                       (8.4)
 
@@ -11,10 +11,22 @@ velocity, rad/s)} and i in {x, y, z} (world axes). The relative average power at
 
     Delta S_ii = (S_ii,open - S_ii,closed) / S_ii,open                           (8.5)
 
-with S the mean of Delta w_i^2 over the evaluation window: from the noise's onset for the noise, from the
-pulse's falling edge for the pulse (as the thesis says). A noise realisation is one seed (the top and
-the base streams both follow it); every entry of the table is given as the mean and the spread (sample
-standard deviation) over the seeds, the pulse being deterministic.
+with S the mean of Delta w_i^2 over the evaluation window.
+
+The undisturbed run w_i0 (``reference``): the author's post-processing (``signal_postproc.m``) subtracts
+one undisturbed run, "No vibration", from both loops' disturbed runs (``shared``: here the open loop's
+undisturbed run; ``shared-closed``: the closed loop's); which loop that run had is not in his files.
+``per-loop`` subtracts each loop's own undisturbed run, so that a deviation is the disturbance's alone.
+Every result holds all three (``by_reference``); ``reference`` names the one of ``attenuation_percent``.
+
+The window (``window``): ``thesis`` is the author's: his logs keep t > 0.5 s (the motion; the noise has
+acted since 0.1 s), the pulse's from t > 0.5 + 35/148 s (its falling edge, 0.7365 s); ``onset`` starts
+the noise's window at its onset (0.1 s), the pulse's at the same falling edge. A noise realisation is
+one seed (the top and the base streams both follow it); every entry of the table is given as the mean
+and the spread (sample standard deviation) over the seeds, the pulse being deterministic. The pulse's
+direction is not in the thesis: the author fed one scalar into the six-channel wrench, which Simulink's
+scalar expansion puts on all six channels at once (``all-six``: 148 N on Fx, Fy, Fz and 148 N m on Tx,
+Ty, Tz; the default with the ``thesis`` preset); the other presets push along +x (``PULSE_DIRECTIONS``).
 
 Each run is a task of ``tensdrake.sweep.run_sweep`` (a local process pool, or a dask.distributed
 cluster); the undisturbed runs do not depend on the seed and run once. A run that leaves the reference
@@ -59,9 +71,22 @@ THESIS_TABLE20 = {
 
 
 # A run has left the reference (the structure fell to another configuration) when its top platform is
-# farther than this from the reference: the CTC alone tracks to ~3 mm on the thesis preset (the station's
+# farther than this from the reference: the CTC alone tracks to ~3 mm on the thesis-ctc preset (the station's
 # guide page, docs/guide/station.md), a collapse is tens of mm. Deviations of a collapsed run measure nothing; Table 20 says so.
 COLLAPSE_M = 0.02
+
+REFERENCES = ("shared", "shared-closed", "per-loop")    # the undisturbed run(s) of eq. 8.4 (module text)
+WINDOWS = ("thesis", "onset")
+MOTION_START_S = 0.5          # the ch. 8 cycle starts at 0.5 s (Fig. 52); the author's logs keep t > 0.5 s
+# The pulse's force along a unit direction, or (``all-six``) Simulink's scalar expansion of the author's
+# one-channel pulse onto the six-channel wrench: 148 N on Fx, Fy, Fz and 148 N m on Tx, Ty, Tz.
+PULSE_DIRECTIONS = ("x", "y", "z", "xyz", "all-six")
+
+
+def default_pulse_direction(preset: str) -> str:
+    """The author's set-up (preset ``thesis``) feeds his one pulse signal to all six wrench channels; the
+    other presets push along +x."""
+    return "all-six" if preset == "thesis" else "x"
 
 
 # --------------------------------------------------------------------------------------------------
@@ -104,13 +129,27 @@ def task_signals(series: dict) -> dict:
 
 def table20(open_run: dict, closed_run: dict, open_ref: dict, closed_ref: dict, t, t_from) -> dict:
     """{axis: {signal: %}} from four runs' task signals: deviations (8.4) of the disturbed runs from the
-    undisturbed ones of the same loop, then eq. 8.5."""
+    undisturbed ones given for each loop (the same run twice: one shared reference), then eq. 8.5."""
     out = {a: {} for a in AXES}
     for w in SIGNALS:
         att = relative_power_attenuation(open_run[w] - open_ref[w], closed_run[w] - closed_ref[w], t, t_from)
         for i, a in enumerate(AXES):
             out[a][w] = None if np.isnan(att[i]) else float(att[i])     # None: not excited
     return out
+
+
+def reference_runs(convention: str, open_ref, closed_ref) -> tuple:
+    """(undisturbed run for the open loop, for the closed loop) under a reference convention."""
+    if convention not in REFERENCES:
+        raise ExperimentError(f"reference must be one of {', '.join(REFERENCES)} (got {convention!r})")
+    return {"shared": (open_ref, open_ref), "shared-closed": (closed_ref, closed_ref),
+            "per-loop": (open_ref, closed_ref)}[convention]
+
+
+def phi_as_yaw_pitch_roll(table: dict) -> dict:
+    """The phi column with its rows reversed: the author's angles came from quat2eul(q, 'ZYX'), whose
+    columns are [yaw, pitch, roll]; if Table 20 lists them as x, y, z, its "x" is the rotation about z."""
+    return {a: table[b]["phi"] for a, b in zip(AXES, reversed(AXES))}
 
 
 # --------------------------------------------------------------------------------------------------
@@ -130,6 +169,19 @@ class Case:
     duration: float | None = None
     log_period: float | None = None
     loop_cables: tuple[int, ...] | None = None
+    pulse_direction: str = "x"       # PULSE_DIRECTIONS
+    top_filter_tau: float = 0.0      # s: the top wrench through 1 / (tau s + 1)^2 (0: unfiltered)
+
+
+def pulse_of(direction: str):
+    """The ch. 8.3 pulse (148 N, 0.5 to 0.7365 s) in one of ``PULSE_DIRECTIONS``."""
+    from tensdrake.systems import disturbances as dist
+    if direction not in PULSE_DIRECTIONS:
+        raise ExperimentError(f"pulse direction must be one of {', '.join(PULSE_DIRECTIONS)} (got {direction!r})")
+    if direction == "all-six":
+        p = dist.thesis_pulse((1.0, 1.0, 1.0))
+        return replace(p, amplitude=p.amplitude * np.sqrt(3.0), torque=[p.amplitude] * 3)
+    return dist.thesis_pulse({"x": (1, 0, 0), "y": (0, 1, 0), "z": (0, 0, 1), "xyz": (1, 1, 1)}[direction])
 
 
 def scenario_of(case: Case):
@@ -157,7 +209,11 @@ def scenario_of(case: Case):
     if case.disturbance != "none":
         if case.disturbance != "scenario":
             s = with_disturbance(s, case.disturbance)
+            if case.disturbance == "pulse":
+                s = replace(s, top_wrench=replace(s.top_wrench, pulse=pulse_of(case.pulse_direction)))
         top, base = s.top_wrench, s.base_motion
+        if case.top_filter_tau > 0:
+            top = replace(top, filter_tau=float(case.top_filter_tau))
         if top.noise is not None:
             top = replace(top, noise=replace(top.noise, seed=top.noise.seed + int(case.seed)))
         if base is not None and base.noise is not None:
@@ -197,20 +253,25 @@ def run_case(case: Case) -> dict:
             "gains": [float(g) for g in s.loop.gains]}
 
 
-def window_start(case: Case) -> float:
-    """Where the metric's window opens: the noise's onset, the pulse's falling edge."""
+def window_start(case: Case, window: str = "thesis") -> float:
+    """Where the metric's window opens: the pulse's falling edge; the noise's onset (``onset``) or, later
+    of it and the motion's start (``thesis``: the author kept t > 0.5 s)."""
+    if window not in WINDOWS:
+        raise ExperimentError(f"window must be one of {', '.join(WINDOWS)} (got {window!r})")
     s = scenario_of(case)
     if s.top_wrench.pulse is not None:
         p = s.top_wrench.pulse
         return float(p.start + p.duration)
     if s.top_wrench.noise is not None:
-        return float(s.top_wrench.noise.start)
+        onset = float(s.top_wrench.noise.start)
+        return max(onset, MOTION_START_S) if window == "thesis" else onset
     raise ExperimentError(f"{case.preset}: the scenario has neither a pulse nor a noise on its top wrench to "
                           f"measure the attenuation of (top_wrench.pulse / top_wrench.noise)")
 
 
 def cases(disturbance: str, preset: str, gain: float | None, seeds: int, duration: float | None = None,
-          log_period: float | None = None, loop_cables=None) -> list[Case]:
+          log_period: float | None = None, loop_cables=None, window: str = "thesis",
+          pulse_direction: str | None = None, top_filter_tau: float = 0.0) -> list[Case]:
     """The runs of one experiment: the two undisturbed references, then per seed the open and the closed
     loop (one seed for the deterministic pulse)."""
     if disturbance not in DISTURBANCES:
@@ -233,9 +294,16 @@ def cases(disturbance: str, preset: str, gain: float | None, seeds: int, duratio
         checks.positive(duration, "duration (s)", ExperimentError)
     n = 1 if disturbance == "pulse" or (disturbance == "scenario" and load_scenario(preset).top_wrench.noise is None) \
         else int(seeds)
+    pulse_direction = default_pulse_direction(preset) if pulse_direction is None else pulse_direction
+    if disturbance == "pulse":
+        pulse_of(pulse_direction)              # a bad direction is one message here
     kw = dict(gain=gain, duration=duration, log_period=log_period,
               loop_cables=None if loop_cables is None else tuple(int(k) for k in loop_cables))
     out = [Case(preset, opened, "none", 0, **kw), Case(preset, closed, "none", 0, **kw)]
+    kw["pulse_direction"] = pulse_direction if disturbance == "pulse" else "x"
+    if not (np.isfinite(top_filter_tau) and top_filter_tau >= 0):
+        raise ExperimentError(f"top filter tau must be a time >= 0 s (got {top_filter_tau!r})")
+    kw["top_filter_tau"] = float(top_filter_tau)
     if loop_cables is not None:     # a bad cable list is one message here, not a failed run in a worker
         from tensdrake.diagrams.scenario import ScenarioError, scenario_model
         from tensdrake.systems.controllers.computed_torque import ControllerSettingError
@@ -247,10 +315,10 @@ def cases(disturbance: str, preset: str, gain: float | None, seeds: int, duratio
             raise ExperimentError(f"loop cables {list(loop_cables)}: {e}") from None
     for k in range(n):
         out += [Case(preset, opened, disturbance, k, **kw), Case(preset, closed, disturbance, k, **kw)]
-    t_from, length = window_start(out[2]), scenario_of(out[2]).duration
+    t_from, length = window_start(out[2], window), scenario_of(out[2]).duration
     if length <= t_from + 0.01:
         raise ExperimentError(f"duration {length:g} s leaves no window: the {disturbance} metric starts at "
-                              f"{t_from:g} s ({'the falling edge' if disturbance == 'pulse' else 'the onset'}); "
+                              f"{t_from:g} s ({'the falling edge' if disturbance == 'pulse' else 'the onset' if window == 'onset' else 'the motion, as the author kept it; window onset: from the noise onset'}); "
                               f"give more than {t_from + 0.01:g} s")
     return out
 
@@ -275,18 +343,23 @@ def _spread(values) -> float:
 
 def experiment(disturbance: str, preset: str = "thesis", gain: float | None = None, seeds: int = 3,
                duration: float | None = None, log_period: float | None = None, scheduler: str | None = None,
-               executor=None, max_workers: int | None = None, progress: bool = True, loop_cables=None) -> dict:
+               executor=None, max_workers: int | None = None, progress: bool = True, loop_cables=None,
+               reference: str = "shared", window: str = "thesis", pulse_direction: str | None = None,
+               top_filter_tau: float = 0.0) -> dict:
     """Run every case through ``tensdrake.sweep.run_sweep`` and assemble Table 20 (mean and spread over the
-    seeds), the IFF power flow and the mid-cable force fluctuations. Returns a dict with the runs kept
-    under ``"runs"`` (arrays) for plotting and writing."""
+    seeds) under the ``reference`` convention and ``window`` (module text; the other conventions under
+    ``by_reference``), the IFF power flow and the mid-cable force fluctuations. Returns a dict with the
+    runs kept under ``"runs"`` (arrays) for plotting and writing."""
     from tensdrake.sweep import run_sweep
-    todo = cases(disturbance, preset, gain, seeds, duration, log_period, loop_cables)
+    reference_runs(reference, None, None)        # a bad convention is one message before any run
+    todo = cases(disturbance, preset, gain, seeds, duration, log_period, loop_cables, window, pulse_direction,
+                 top_filter_tau)
     runs = run_sweep(run_case, todo, scheduler=scheduler, executor=executor, max_workers=max_workers,
                      progress=progress, desc=f"attenuation {disturbance} {preset}")
     ref_open, ref_closed = runs[0], runs[1]
-    t_from = window_start(todo[2])
+    t_from = window_start(todo[2], window)
     pairs = [(runs[k], runs[k + 1]) for k in range(2, len(runs), 2)]
-    per_seed, fluct, energy, inward, window_to = [], [], [], [], []
+    per_seed, fluct, energy, inward, window_to = {r: [] for r in REFERENCES}, [], [], [], []
     for o, c in pairs:
         # a run the monitor stopped (loss of equilibrium) is shorter: each seed is measured over the
         # samples all four of its runs share
@@ -300,7 +373,8 @@ def experiment(disturbance: str, preset: str = "thesis", gain: float | None = No
             raise ExperimentError(f"the loss-of-equilibrium monitor stopped runs before the {disturbance} window "
                                   f"opens at {t_from:g} s: {why}; nothing to measure")
         window_to.append(float(t[-1]))
-        per_seed.append(table20(cut[2], cut[3], cut[0], cut[1], t, t_from))
+        for r in REFERENCES:
+            per_seed[r].append(table20(cut[2], cut[3], *reference_runs(r, cut[0], cut[1]), t, t_from))
         # the mid cables' force fluctuations (Fig. 65): RMS of disturbed minus undisturbed tension
         fluct.append({"open_rms_N": np.sqrt(average_power(o["loop_tensions"][:n] - ref_open["loop_tensions"][:n],
                                                           t, t_from)).tolist(),
@@ -311,10 +385,14 @@ def experiment(disturbance: str, preset: str = "thesis", gain: float | None = No
             p = c["power"][:n].sum(axis=1)
             energy.append(float(np.trapezoid(p, t)))
             inward.append(float(np.mean(p[t >= t_from] < 0)))
-    # an entry no seed excited is None ("not excited"), else over the seeds that excited it
-    excited = lambda a, w: [p[a][w] for p in per_seed if p[a][w] is not None]     # noqa: E731
-    table = {a: {w: float(np.mean(excited(a, w))) if excited(a, w) else None for w in SIGNALS} for a in AXES}
-    spread = {a: {w: _spread(excited(a, w)) if excited(a, w) else None for w in SIGNALS} for a in AXES}
+    # per reference convention: an entry no seed excited is None ("not excited"), else over the seeds that
+    # excited it
+    by_reference = {}
+    for r, tables in per_seed.items():
+        excited = lambda a, w: [p[a][w] for p in tables if p[a][w] is not None]     # noqa: E731
+        mean = {a: {w: float(np.mean(excited(a, w))) if excited(a, w) else None for w in SIGNALS} for a in AXES}
+        spread = {a: {w: _spread(excited(a, w)) if excited(a, w) else None for w in SIGNALS} for a in AXES}
+        by_reference[r] = {a: {**mean[a], "spread": spread[a]} for a in AXES}
     collapsed = {}
     for r in runs:
         stop = (r["summary"].get("stopped") or {}).get("time_s")
@@ -324,15 +402,19 @@ def experiment(disturbance: str, preset: str = "thesis", gain: float | None = No
     t = ref_open["t"]
     thesis = THESIS_TABLE20[disturbance] if disturbance in THESIS_TABLE20 and _is_thesis_setup(preset, loop_cables) \
         else None
-    warnings = result_warnings(table, energy, [c for _, c in pairs], preset, thesis is not None)
+    warnings = result_warnings(by_reference[reference], energy, [c for _, c in pairs], preset, thesis is not None)
     return {
         "valid": not collapsed, "warnings": warnings, "collapsed_runs": collapsed, "collapse_threshold_m": COLLAPSE_M,
-        "disturbance": disturbance, "preset": preset, "seeds": len(per_seed),
-        "gain_m_per_s": gain, "gains_m_per_s": ref_closed["gains"], "window_from_s": t_from,
+        "disturbance": disturbance, "preset": preset, "seeds": len(per_seed[reference]),
+        "gain_m_per_s": gain, "gains_m_per_s": ref_closed["gains"], "reference": reference, "window": window,
+        "window_from_s": t_from, "pulse_direction": todo[2].pulse_direction if disturbance == "pulse" else None,
+        "top_filter_tau_s": todo[2].top_filter_tau,
         "loop_cables": ref_closed["loop_cables"], "piezo_cables_moved": loop_cables is not None,
         "window_to_s": window_to, "duration_s": float(t[-1]),
-        "attenuation_percent": {a: {**table[a], "spread": spread[a]} for a in AXES},
-        "per_seed_percent": per_seed,
+        "attenuation_percent": by_reference[reference],
+        "by_reference": by_reference,
+        "phi_as_yaw_pitch_roll": {r: phi_as_yaw_pitch_roll(v) for r, v in by_reference.items()},
+        "per_seed_percent": per_seed[reference],
         "thesis_percent": thesis,
         "mid_cable_force_fluctuation": {"cables": ref_open["loop_cables"], "per_seed": fluct},
         "iff_energy_J": energy, "iff_inward_power_fraction": inward,
@@ -402,6 +484,7 @@ def plots(result: dict, out_dir) -> list[str]:
                            "loop_tensions": r["loop_tensions"][:n],
                            "power": None if r["power"] is None else r["power"][:n]} for r in runs[:4])
     t = ref_o["t"][:n]
+    dev_o, dev_c = reference_runs(result.get("reference", "per-loop"), ref_o, ref_c)   # eq. 8.4 as in the table
     tag = f"{result['disturbance']}_{Path(str(result['preset'])).stem}"
     written = []
 
@@ -418,8 +501,8 @@ def plots(result: dict, out_dir) -> list[str]:
         name, unit, scale = units[w]
         for i, a in enumerate(AXES):
             ax = axes[r, i]
-            ax.plot(t, scale * (o["signals"][w][:, i] - ref_o["signals"][w][:, i]), lw=0.7, label="open loop (CTC)")
-            ax.plot(t, scale * (c["signals"][w][:, i] - ref_c["signals"][w][:, i]), lw=0.7, label="closed loop (CTC + IFF)")
+            ax.plot(t, scale * (o["signals"][w][:, i] - dev_o["signals"][w][:, i]), lw=0.7, label="open loop (CTC)")
+            ax.plot(t, scale * (c["signals"][w][:, i] - dev_c["signals"][w][:, i]), lw=0.7, label="closed loop (CTC + IFF)")
             ax.axvline(result["window_from_s"], color="k", ls=":", lw=0.8)
             ax.set_ylabel(f"{name}_{a} ({unit})")
             ax.grid(alpha=0.3)
@@ -427,7 +510,8 @@ def plots(result: dict, out_dir) -> list[str]:
         ax.set_xlabel("time (s)")
     fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside lower center", ncol=2, fontsize=9)   # over no curve
     fig.suptitle(f"Disturbance rejection error of the top platform (eq. 8.4; u position, \u03c6 roll-pitch-yaw, ' = "
-                 f"rate), {result['disturbance']}, preset {result['preset']}; dotted: the metric's window opens", fontsize=10)
+                 f"rate), {result['disturbance']}, preset {result['preset']}, reference {result.get('reference', 'per-loop')}; dotted: "
+                 f"the metric's window opens", fontsize=10)
     save(fig, f"deviation_{tag}.png")
     nl = len(ref_o["loop_cables"])
     cols = min(3, max(nl, 1))
@@ -535,14 +619,16 @@ def _move_in(tmp: Path, out: Path) -> None:
 
 def run_attenuation(preset: str = "thesis", disturbance: str = "noise", gain: float | None = None, seeds: int = 3,
                     duration: float | None = None, out_dir=None, executor=None, scheduler: str | None = None,
-                    max_workers: int | None = None, progress: bool = True, plots_too: bool = True) -> dict:
+                    max_workers: int | None = None, progress: bool = True, plots_too: bool = True,
+                    reference: str = "shared", window: str = "thesis", pulse_direction: str | None = None) -> dict:
     """Table 20 for one preset and disturbance, as a JSON-able dict (the CLI's ``attenuation.json``);
     written to ``out_dir`` (complete or not at all) if given. ``duration`` (s) shortens every run (a quick
     look: 0.3 s of noise runs in ~20 s on two cores; the pulse needs more than its falling edge, 0.74 s);
     ``executor``/``scheduler``/``max_workers`` as in ``tensdrake.sweep.run_sweep``; ``progress``: a tqdm
     bar over the runs."""
     result = experiment(disturbance, preset, gain, seeds, duration, scheduler=scheduler, executor=executor,
-                        max_workers=max_workers, progress=progress)
+                        max_workers=max_workers, progress=progress, reference=reference, window=window,
+                        pulse_direction=pulse_direction)
     if out_dir is not None:
         return write(result, out_dir, plots_too)
     return _jsonable({k: v for k, v in result.items() if k != "runs"})

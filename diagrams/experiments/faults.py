@@ -46,7 +46,7 @@ from tensdrake.systems.faults import CableSnap, Faults, PiezoFault, SensorFault
 
 from tensdrake.systems.monitor import MonitorConfig
 
-PRESETS = ("thesis", "physical")
+PRESETS = ("thesis-ctc", "physical")
 DURATION, FAULT_TIME = None, 0.1      # duration None: the scenario's (the presets': the whole motion)
 NOISE_RMS_N = 5.0           # the noisy sensor: 5 N rms (1 % of the ICP 208C02's 444.8 N range), 1 kHz
 POSE_M, POSE_DEG = 0.02, 10.0

@@ -33,9 +33,24 @@ def register_attenuation(sub):
                    help="a scenario file (any structure): its closed loop against the same without its loop law, "
                         "the performance output its disturbed body's (default: the top platform's)")
     p.add_argument("--preset", default="thesis",
-                   help="the station preset (thesis: bilateral cables, the piezo's stroke limit; thesis-unlimited: "
-                        "the thesis's model, no limit; physical: tension-only prestressed manipulator, stroke and "
-                        "sensor ranges), or 'both' (thesis and physical side by side)")
+                   help="the station preset (thesis: the author's set-up, the CTC's rest lengths replayed open loop on "
+                        "all 18 cables, no stroke limit; thesis-ctc / thesis-ctc-unlimited: the CTC in feedback on 12 "
+                        "cables, with / without the piezo's +-60 um; physical: tension-only prestressed manipulator, "
+                        "stroke and sensor ranges), or 'both' (thesis and physical side by side)")
+    p.add_argument("--reference", choices=["shared", "shared-closed", "per-loop"], default="shared",
+                   help="the undisturbed run each deviation (eq. 8.4) is taken from: shared (default, the author's "
+                        "post-processing: one run, here the open loop's), shared-closed (the closed loop's), per-loop "
+                        "(each loop's own); the JSON holds all three (by_reference)")
+    p.add_argument("--window", choices=["thesis", "onset"], default="thesis",
+                   help="thesis (default, the author's): the noise over the motion, t > 0.5 s; onset: from the noise's "
+                        "onset, 0.1 s. The pulse is measured after its falling edge either way")
+    p.add_argument("--pulse-direction", choices=["x", "y", "z", "xyz", "all-six"], default=None,
+                   help="the pulse's 148 N along +x, +y, +z or (1, 1, 1), or all-six: 148 on each of Fx .. Tz (Simulink's "
+                        "scalar expansion of the author's one pulse signal); default all-six with --preset thesis, "
+                        "else x")
+    p.add_argument("--top-filter", action="store_true",
+                   help="the top wrench through the same second-order input filter as the base motion (tau = 1 ms): "
+                        "a reading of the author's model, whose input converters may filter the force too")
     p.add_argument("--gain", type=float, help="IFF gain g (m/s; default: the preset's, 70 as the thesis ran)")
     p.add_argument("--loop-cables", metavar="LIST",
                    help="IFF on these cables: numbers, ranges (7-12) or names (e.g. a `tensdrake place` result): the piezo stacks are "
@@ -77,7 +92,10 @@ def run_attenuation(args):
         with sweep_errors(args.scheduler, "experiment"):
             computed[out[preset]] = at.experiment(args.disturbance, preset, args.gain, args.seeds, args.duration,
                                                   scheduler=args.scheduler, max_workers=args.workers,
-                                                  progress=not args.json, loop_cables=loop)
+                                                  progress=not args.json, loop_cables=loop,
+                                                  reference=args.reference, window=args.window,
+                                                  pulse_direction=args.pulse_direction,
+                                                  top_filter_tau=1e-3 if args.top_filter else 0.0)
     written = at.write_many(computed)
     results = {p: written[out[p]] for p in presets}
     data = dict(results[presets[0]]) if len(presets) == 1 else {
@@ -108,7 +126,9 @@ def _text(results, disturbance):
         spread, thesis = r["seeds"] > 1, r["thesis_percent"]
         kind = "" if preset.lower().endswith((".yaml", ".yml")) else "preset "
         lines.append(f"  {kind}{preset}: {r['seeds']} seed{'s' if r['seeds'] > 1 else ''}"
-                     f"{' (mean +- spread)' if spread else ''}, window from {r['window_from_s']:g} s, "
+                     f"{' (mean +- spread)' if spread else ''}, window from {r['window_from_s']:g} s ({r['window']}), "
+                     f"deviations from the {r['reference']} undisturbed run(s)"
+                     f"{', pulse ' + r['pulse_direction'] if r['pulse_direction'] else ''}, "
                      f"{r['duration_s']:g} s runs, IFF gain {', '.join(f'{g:g}' for g in r['gains_m_per_s'])} m/s "
                      f"on cables {', '.join(map(str, r['loop_cables']))}"
                      f"{' (piezo stacks moved there)' if r['piezo_cables_moved'] else ''}"

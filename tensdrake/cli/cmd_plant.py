@@ -24,6 +24,9 @@ def register(sub):
     p.add_argument("--body", default="",
                    help="the body the disturbance acts on and whose velocity is the performance output (default: the "
                         "platform on a free joint)")
+    p.add_argument("--filtered-rates", action="store_true",
+                   help="every cable's length rate through c s / (s + c), c = 1e4 rad/s, as in the author's "
+                        "linearisation models (his simulation, and by default this one, use the exact rate)")
     add_output(p, "--out", directory=False, suffixes=(".npz",),
                help="write the plant to this .npz (A, B, C, D per operating point, signal names)")
 
@@ -32,7 +35,9 @@ def run(args):
     from tensdrake.diagrams.plant_study import plant_study, write_plants
     model = load_structure(args.structure)
     scenario_structure(args)
-    study = plant_study(model, args.plant, parse_floats(args.times, "--times"), args.hold, args.body, args.scenario)
+    from tensdrake.diagrams.linearization import STROKE_RATE_FILTER_C
+    study = plant_study(model, args.plant, parse_floats(args.times, "--times"), args.hold, args.body, args.scenario,
+                        STROKE_RATE_FILTER_C if args.filtered_rates else None)
     data = study.data
     if args.out:
         try:

@@ -20,7 +20,7 @@ from .common import CLIError, add_command, add_output, cable_numbers, emit, load
 
 # the station's choices, spelled here so that --help needs no Drake import
 DISTURBANCES = ("none", "noise", "noise-top", "pulse", "base")
-PRESETS = ("thesis", "thesis-unlimited", "physical")   # files in tensdrake/data/scenarios
+PRESETS = ("thesis", "thesis-ctc", "thesis-ctc-unlimited", "physical")   # files in tensdrake/data/scenarios
 
 _sleep = time.sleep   # the replay loop's wait (a test replaces it to press Ctrl-C)
 
@@ -73,9 +73,11 @@ def register(sub):
                    help="loop gain g, one for every loop, in the law's unit ("
                         + ", ".join(f"{law.name}: {law.units}" for law in laws) + "); IFF: C0 = g / (s k_s), thesis g = 70")
     g.add_argument("--preset", choices=PRESETS, default=None,
-                   help="a scenario shipped with the package: thesis (bilateral, g = 70, 5 Hz high-pass, +-60 um "
-                        "stroke limit), thesis-unlimited (the same without the limit: the thesis's model) or "
-                        "physical (manipulator-prestressed, tension-only, stroke and sensor ranges, bounded CTC)")
+                   help="a scenario shipped with the package: thesis (the author's set-up: bilateral cables, the CTC's "
+                        "rest lengths replayed open loop on all 18 cables, IFF g = 70 behind the 5 Hz high-pass, no stroke "
+                        "limit), thesis-ctc (the CTC in feedback on 12 cables, the piezo's +-60 um), thesis-ctc-unlimited "
+                        "(the same without the limit) or physical (manipulator-prestressed, tension-only, stroke and "
+                        "sensor ranges, bounded CTC)")
     g.add_argument("--scenario", metavar="FILE.yaml", default=None,
                    help="a scenario file (Drake typed YAML; a run's scenario.yaml reproduces it); FILE.yaml:NAME for "
                         "one of the scenarios a file holds under top-level names")

@@ -27,7 +27,9 @@ def register(sub):
                    help="the force sensor's second-order high-pass in front of the law (ch. 8.3)")
     p.add_argument("--highpass-hz", type=float, default=5.0, help="its corner frequency (default 5 Hz, zeta = 1)")
     p.add_argument("--as-thesis", action="store_true",
-                   help="the thesis's search: fminsearch on the sigma-bound peak, stability not required (reported)")
+                   help="the thesis's search as its author ran it: F0 = s/(s+1) on the tensions in front of the law, "
+                        "F1 = s/(s+1e-3) on the outputs, fminsearch on the peak over all frequencies, stability not "
+                        "required (reported)")
     p.add_argument("--method", choices=["nelder-mead", "nlopt"], default="nelder-mead",
                    help="Nelder-Mead (scan + Brent for one gain; with --as-thesis fminsearch's rules), or NLopt through "
                         "Drake's MathematicalProgram from --starts starts (COBYLA with the stability constraint; "
@@ -69,6 +71,9 @@ def register(sub):
                         "defaults to its start and quarter periods")
     p.add_argument("--plants", metavar="FILE.npz", help="use the plant written by `tensdrake plant --out` instead of "
                                                          "linearising again")
+    p.add_argument("--filtered-rates", action="store_true",
+                   help="the author's linearisation models: every cable's length rate through c s / (s + c), c = 1e4 "
+                        "rad/s (with --plants: a file written by `tensdrake plant --filtered-rates`)")
     add_output(p, "--plot", directory=True,
                help="write the singular-value bounds (Figs. 59-62) and damping against gain (root locus, Fig. 26) as "
                     "PNG into DIR")
@@ -93,7 +98,8 @@ def run(args):
         stroke_limit_um=args.stroke_limit, trajectory_stroke_um=args.trajectory_stroke,
         loop_tensions=args.loop_tensions, with_ctc=args.with_ctc, times=tuple(parse_floats(args.times, "--times")),
         hold=args.hold, plants=args.plants, plot=args.plot, robustness=args.robustness, compare=args.compare,
-        piezo_cables=_piezo_cables(model, args), body=args.body, scenario=args.scenario)
+        piezo_cables=_piezo_cables(model, args), body=args.body, scenario=args.scenario,
+        filtered_rates=args.filtered_rates)
     if args.scenario_out and args.compare:
         raise CLIError("--scenario-out: a scenario runs one law; tune one law (without --compare)")
     data = run_study(model, study)
@@ -184,8 +190,8 @@ def _text(d):
         lines.append(f"  H-inf w -> z: open {d['hinf_open_dB']:.2f} dB, closed {d['hinf_closed_dB']:.2f} dB")
         a = d["attenuation_dB"]
         lines.append("  sigma-bound attenuation (dB): " + ", ".join(
-            f"mode {i} ({a['mode_frequencies_Hz'][i - 1]:.1f} Hz) {a[f'mode{i}']:.2f}" for i in (1, 2, 3)
-            if f"mode{i}" in a) + f", H-inf {a['hinf']:.2f}")
+            f"mode {i} ({'/'.join(format(f, '.1f') for f in a['mode_frequencies_Hz'][i - 1])} Hz) {a[f'mode{i}']:.2f}"
+            for i in (1, 2, 3) if f"mode{i}" in a) + f", H-inf {a['hinf']:.2f}")
         st = "yes" if d["stable_at_all_operating_points"] else "NO"
         lines.append(f"  stable at every operating point: {st}"
                      + (f"; upward gain margin x{d['upward_gain_margin']:.3g}" if d.get("upward_gain_margin") else ""))
@@ -217,10 +223,17 @@ def _text(d):
         lines.append(f"  thesis (Table 17/18): gains {', '.join(f'{x:.4g}' for x in t['gains'])}; attenuation "
                      f"{ta['mode1']}, {ta['mode2']}, {ta['mode3']}, H-inf {ta['hinf']} dB (open {t['hinf_open_dB']} dB)")
         o = t["our_model_at_thesis_gains"]
-        lines.append(f"  our model at the thesis's gains: {o['sigma_peak_dB_1Hz_100kHz']:.2f} dB (sigma peak, 1 Hz - 100 kHz), "
-                     f"stable at every operating point: "
-                     f"{'yes' if o['stable_at_all_operating_points'] else 'no'} (largest real part "
+        oa = o["attenuation_dB"]
+        lines.append(f"  our model at the thesis's gains ({o['structure']}): {o['peak_dB']:.2f} dB, attenuation "
+                     f"{oa['mode1']:.2f}, {oa['mode2']:.2f}, {oa['mode3']:.2f}, H-inf {oa['hinf']:.2f} dB; stable at every "
+                     f"operating point: {'yes' if o['stable_at_all_operating_points'] else 'no'} (largest real part "
                      f"{max(o['max_real_part_rad_s']):.3g} 1/s)")
+    if d.get("near_optimal_range"):
+        r = d["near_optimal_range"]
+        rng = " - ".join("open" if x is None else format(x, ".4g") for x in r["range"])
+        lines.append(f"  near-optimal gains (within {r['within_dB']:g} dB of {r['minimum_dB']:.2f} dB): {rng} {r['units']}"
+                     + (f"; the thesis's {r['reference_gain']:.4g}: {r['reference_peak_dB']:.2f} dB, "
+                        f"{'inside' if r['reference_inside'] else 'outside'}" if r.get("reference_gain") else ""))
     if d.get("plots"):
         lines.append("  plots: " + ", ".join(d["plots"]))
     if d.get("scenario_out"):

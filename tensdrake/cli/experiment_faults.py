@@ -17,9 +17,9 @@ def register_faults(sub):
                                    "against the undisturbed run of the same scenario: its nodes' positions, its "
                                    "cables' tensions and its kinetic energy (see docs/guide/faults.md)")
     p.add_argument("--preset", default=None,
-                   help="a station preset (thesis: bilateral cables; physical: tension-only prestressed manipulator; "
-                        "thesis-unlimited, ...) or both = thesis and physical side by side (the default without "
-                        "--scenario)")
+                   help="a station preset (thesis-ctc: bilateral cables, the CTC in feedback on 12 cables; physical: "
+                        "tension-only prestressed manipulator; thesis, thesis-ctc-unlimited, ...) or both = thesis-ctc "
+                        "and physical side by side (the default without --scenario)")
     p.add_argument("--scenario", metavar="FILE.yaml", action="append", default=None,
                    help="a scenario file (any structure; repeat for several side by side)")
     p.add_argument("--duration", type=float,

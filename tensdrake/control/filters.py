@@ -8,6 +8,8 @@ python-control state spaces; ``systems`` realises them as Drake ``LinearSystem``
   acts on dL/dt - d delta/dt and a stroke has no rate of its own in a block diagram.
 * Base filter: the kinematic base excitation enters through a critically damped second-order filter
   with time constant tau (1 ms), 1 / (tau s + 1)^2, so that the base acceleration exists.
+* Weights of the thesis's synthesis: first-order high-passes s / (s + a) on the measured tensions (F0,
+  a = 1 rad/s) and on the performance outputs (F1, a = 1e-3 rad/s) (``tensdrake.control.tuning``).
 """
 
 from __future__ import annotations
@@ -69,6 +71,15 @@ def highpass(n: int = 1, corner_hz: float = FORCE_HIGHPASS_HZ, zeta: float = FOR
     ins, outs = _channels(n, inputs, "in"), _channels(n, outputs, "out")
     return control.ss(A, B, C, D, inputs=ins, outputs=outs,
                       states=[f"{name}_{c}_{k}" for c in ins for k in (0, 1)], name=name)
+
+
+def weight_highpass(n: int = 1, corner_rad_s: float = 1.0, inputs: list[str] | None = None,
+                    outputs: list[str] | None = None, name: str = "weight") -> control.StateSpace:
+    """n decoupled first-order high-passes s / (s + a), a = corner_rad_s (= 1 - a / (s + a))."""
+    a = _positive(corner_rad_s, "weight corner frequency (rad/s)")
+    A, B, C, D = _diagonal([[-a]], [[1.0]], [[-a]], [[1.0]], n)
+    ins, outs = _channels(n, inputs, "in"), _channels(n, outputs, "out")
+    return control.ss(A, B, C, D, inputs=ins, outputs=outs, states=[f"{name}_{c}" for c in ins], name=name)
 
 
 def stroke_rate(n: int = 1, c: float = STROKE_RATE_C, inputs: list[str] | None = None,

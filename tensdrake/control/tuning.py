@@ -5,11 +5,18 @@ The multi-OP closed loop P_aCL is block diagonal (Figure 58), so its H-infinity 
 the operating points' norms, and it is stable only if every operating point's loop is. A law family
 (:class:`Law`) maps a parameter vector to a controller; :func:`tune` minimises the largest norm.
 
-* ``as_thesis=True``: the thesis's search as it ran: the peak of the singular-value bound over the band
-  of its figures (1 Hz - 100 kHz, THESIS_BAND_HZ; finite for an unstable loop) minimised by Nelder-Mead with fminsearch's
-  start and tolerances (simplex +5 % of each coordinate, 0.00025 where it is 0; TolX = TolFun = 1e-4;
-  200 evaluations per parameter), single gain from g = 0, multi-gain from the single optimum. Stability
-  is reported beside the result, not used.
+* ``as_thesis=True``: the thesis's search as its author ran it (his files ``iff_multiop.m``,
+  ``hinfsingle.m``, ``iff_single_altopt.m``): on the structure of :func:`thesis_structure`, the tensions
+  weighted by F0(s) = s / (s + 1) in front of the law and every performance output by
+  F1(s) = s / (s + 1e-3), the cost mag2db(norm(T1, Inf)): the peak over all frequencies of the largest
+  singular value w -> z (finite for an unstable loop: the L-infinity norm), minimised by Nelder-Mead with
+  fminsearch's start and tolerances (simplex +5 % of each coordinate, 0.00025 where it is 0; TolX =
+  TolFun = 1e-4; 200 evaluations per parameter), single gain from g = 0, multi-gain from the single
+  optimum. Stability is reported beside the result, not used. F0 turns the integrator into a low-pass
+  g / (k_s (s + 1)) (its zero cancels the pole at s = 0; the author's unsimplified interconnection keeps
+  that pole, reached by no signal, which no response sees; here it is removed), so the all-frequency
+  norm stays finite at low frequency; without F0 the slow unstable poles near s = 0 give P_a2 a DC gain
+  of 17.4 dB that no gain changes and fminsearch would not leave g = 0. F1 changes nothing above 1 Hz.
 * default: the same cost, constrained to loops that are stable at every operating point, at the gains
   returned and at ``gain_margin`` times them (a stable optimum sits on the stability boundary otherwise;
   2 = 6 dB by default). One gain: a log-spaced scan of the stable interval and Brent's method on the
@@ -65,12 +72,11 @@ THESIS_ATTENUATION_DB = {
 }
 THESIS_OPEN_DB = {"pa1": 91.0, "pa2": 14.6}
 THESIS_NONLINEAR_GAIN = 70.0          # ch. 8.3: the gain the nonlinear run could use, with a 5 Hz high-pass
-# The thesis's "H-infinity" of an unstable loop can only have been the peak of its plotted sigma bound:
-# over all frequencies (the L-infinity norm) the slow unstable poles near s = 0 give P_a2 a DC gain of
-# 17.4 dB that no gain changes (pole g a and residue g r: r / a), and fminsearch would not leave g = 0.
-# Over 1 Hz - 100 kHz (the band of its figures) it leaves, and lands where Table 17 does (P_a2: 3.2e3
-# against 4e3 m/s). --as-thesis uses this band.
-THESIS_BAND_HZ = (1.0, 1e5)
+# The weights of the author's synthesis (iff_multiop.m): F0 = s / (s + 1) on y, F1 = s / (s + 1e-3) on z.
+THESIS_Y_WEIGHT_RAD_S = 1.0
+THESIS_Z_WEIGHT_RAD_S = 1e-3
+THESIS_BAND_HZ = (1.0, 1e5)           # the band of the thesis's sigma-bound figures (Figs. 59-62)
+NEAR_OPTIMAL_DB = 0.5                 # near_optimal_range: gains whose cost is within this of the minimum
 
 GAIN_MARGIN = 2.0                     # default: stable at the gains and at twice them (6 dB)
 STABLE_RTOL = 1e-10                   # as lti.STABLE_RTOL
@@ -94,6 +100,7 @@ class Problem:
     intensity: dict | None = None      # the noise on w (see noise_intensity); None: Table 19's
     unique: list[int] = field(default_factory=list)
     copies: list[int] = field(default_factory=list)   # for each plant, the index of its unique twin
+    z_weight_rad_s: float | None = None   # the plants' z carry F1 = s / (s + a) (thesis_structure)
 
     def __post_init__(self):
         if not self.plants:
@@ -124,7 +131,26 @@ class Problem:
 
     def subset(self, indices) -> "Problem":
         return Problem([self.plants[i] for i in indices], [self.times_s[i] for i in indices], self.normaliser,
-                       self.axial_stiffness, self.name, self.intensity)
+                       self.axial_stiffness, self.name, self.intensity, z_weight_rad_s=self.z_weight_rad_s)
+
+    def with_output_weight(self, corner_rad_s: float = THESIS_Z_WEIGHT_RAD_S) -> "Problem":
+        """Every operating point's performance outputs through F1(s) = s / (s + a) (the author's weight on
+        z), appended to the plant: x_f' = -a x_f + z, z_F = z - a x_f, z = Cz x + Dzw w + Dzu u."""
+        if self.z_weight_rad_s is not None:
+            raise TuningError(f"{self.name}: its outputs are weighted already")
+        a = float(corner_rad_s)
+        if not (np.isfinite(a) and a > 0):
+            raise TuningError(f"output weight corner must be a positive frequency in rad/s (got {corner_rad_s!r})")
+        out = []
+        for lp in self.plants:
+            nx, nz = lp.A.shape[0], lp.Cz.shape[0]
+            A = np.block([[lp.A, np.zeros((nx, nz))], [lp.Cz, -a * np.eye(nz)]])
+            Cz = np.hstack([lp.Cz, -a * np.eye(nz)])
+            out.append(LoopPlant(A, np.vstack([lp.Bw, lp.Dzw]), np.vstack([lp.Bu, lp.Dzu]), Cz,
+                                 np.hstack([lp.Cy, np.zeros((lp.Cy.shape[0], nz))]), lp.Dzw, lp.Dzu, lp.Dyw, lp.Dyu,
+                                 lp.w, lp.u, lp.z, lp.y, lp.name))
+        return Problem(out, self.times_s, self.normaliser, self.axial_stiffness, self.name, self.intensity,
+                       z_weight_rad_s=a)
 
 
 def _same_plant(a: LoopPlant, b: LoopPlant) -> bool:
@@ -142,21 +168,26 @@ class Law:
     log_bounds = (-1.0, 7.0)     # the search box, log10 of the parameters
 
     def __init__(self, problem: Problem, highpass: bool = False, corner_hz: float = lawlib.FORCE_HIGHPASS_HZ,
-                 zeta: float = lawlib.FORCE_HIGHPASS_ZETA):
+                 zeta: float = lawlib.FORCE_HIGHPASS_ZETA, y_weight_rad_s: float | None = None):
         self.problem = problem
         self.cables = problem.cables
         self.highpass = bool(highpass)
         self.corner_hz, self.zeta = corner_hz, zeta
+        self.y_weight_rad_s = None if y_weight_rad_s is None else float(y_weight_rad_s)
 
     n_params = 1
 
     def controller(self, p) -> control.StateSpace:
         K = self._law(np.asarray(p, float))
+        if self.y_weight_rad_s is not None:
+            K = behind_y_weight(K, self.y_weight_rad_s)
         return lawlib.with_highpass(K, self.corner_hz, self.zeta) if self.highpass else K
 
     def matrices(self, p) -> tuple:
         """Controller matrices (ordered by the plant's cables). Without an integrator to cancel, the
         high-pass goes in front by the series formula (no minimal realisation needed)."""
+        if self.y_weight_rad_s is not None:
+            return controller_matrices(self.controller(p), self.cables)
         K = controller_matrices(self._law(np.asarray(p, float)), self.cables)
         if not self.highpass:
             return K
@@ -174,7 +205,22 @@ class Law:
 
     def describe(self, p) -> dict:
         return {"law": self.name, "params": np.asarray(p, float).tolist(), "units": self.units,
-                "highpass_Hz": self.corner_hz if self.highpass else None}
+                "highpass_Hz": self.corner_hz if self.highpass else None, "y_weight_rad_s": self.y_weight_rad_s}
+
+
+def behind_y_weight(K: control.StateSpace, corner_rad_s: float = THESIS_Y_WEIGHT_RAD_S) -> control.StateSpace:
+    """The law K behind F0(s) = s / (s + a) in every loop (the author's weight on y), as one minimal
+    state space with K's signal names: F0's zero at s = 0 cancels K's integrators (IFF: g / (k_s s)
+    becomes g / (k_s (s + a))); those poles, reached by no signal, are removed."""
+    from .filters import weight_highpass
+    y = [str(n) for n in K.input_labels]
+    F0 = weight_highpass(len(y), corner_rad_s, inputs=y, outputs=[f"{n}_F0" for n in y], name="F0")
+    Kin = control.ss(K.A, K.B, K.C, K.D, inputs=[f"{n}_F0" for n in y], outputs=list(K.output_labels))
+    series = control.interconnect([F0, Kin], inplist=y, outlist=list(K.output_labels), inputs=y,
+                                  outputs=list(K.output_labels), name=f"{K.name}+F0")
+    A = np.asarray(K.A)
+    integrators = int(np.sum(np.abs(np.linalg.eigvals(A)) < 1e-12)) if A.size else 0
+    return lawlib.minimal(series, expected_removed=integrators)
 
 
 class _LinearGainLaw(Law):
@@ -276,6 +322,24 @@ class SinglePPF(Law):
 
 
 LAWS = registry.FAMILIES   # {the tuner's name: Law subclass} of every registered loop law (single, multi, dvf, ...)
+
+
+def thesis_structure(problem: Problem, law: str, highpass: bool = False,
+                     corner_hz: float = lawlib.FORCE_HIGHPASS_HZ, zeta: float = lawlib.FORCE_HIGHPASS_ZETA,
+                     y_weight_rad_s: float = THESIS_Y_WEIGHT_RAD_S,
+                     z_weight_rad_s: float = THESIS_Z_WEIGHT_RAD_S) -> tuple[Problem, Law]:
+    """The author's synthesis structure (``iff_multiop.m``): the problem with F1 = s / (s + 1e-3) on
+    every z, and the law ``single`` or ``multi`` behind F0 = s / (s + 1) on every y. ``tune(...,
+    as_thesis=True)`` runs on it; its stability is that loop's."""
+    if law not in ("single", "multi"):
+        raise TuningError(f"the thesis tuned single- and multi-gain IFF only (got {law!r})")
+    weighted = problem if problem.z_weight_rad_s is not None else problem.with_output_weight(z_weight_rad_s)
+    return weighted, LAWS[law](weighted, highpass=highpass, corner_hz=corner_hz, zeta=zeta,
+                               y_weight_rad_s=y_weight_rad_s)
+
+
+def is_thesis_structure(problem: Problem, law: Law) -> bool:
+    return problem.z_weight_rad_s is not None and law.y_weight_rad_s is not None
 
 
 def first_mode_hz(problem: Problem) -> float:
@@ -504,7 +568,8 @@ def tune(problem: Problem, law: Law, as_thesis: bool = False, method: str = "nel
     the piezo's range / 3 keeps 3 sigma inside it), the linear part of "gains that hold in the
     nonlinear run". ``trajectory`` and ``stroke_peak``: also keep the strokes the law commands in answer
     to the loop cables' own tension history along the motion (:func:`trajectory_strokes`) within
-    +-``stroke_peak`` (m), the part that makes the thesis preset collapse (docs/guide/station.md). ``progress``: a
+    +-``stroke_peak`` (m), the part that makes the feedback set-up (thesis-ctc-unlimited) collapse
+    (docs/guide/station.md). ``progress``: a
     callable taking the number of evaluations so far (a tqdm update)."""
     if stroke_rms is not None and not (np.isfinite(stroke_rms) and stroke_rms > 0):
         raise TuningError(f"stroke limit must be a positive RMS stroke in m (got {stroke_rms!r})")
@@ -519,6 +584,9 @@ def tune(problem: Problem, law: Law, as_thesis: bool = False, method: str = "nel
     peak = None if trajectory is None else (trajectory, stroke_peak)
     if method not in ("nelder-mead", "nlopt"):
         raise TuningError(f"method must be 'nelder-mead' or 'nlopt' (got {method!r})")
+    if as_thesis and not is_thesis_structure(problem, law):
+        raise TuningError("the thesis's search runs on its author's structure (F0 on y, F1 on z): pass "
+                          "tuning.thesis_structure(problem, law_name)")
     if not (np.isfinite(gain_margin) and gain_margin >= 1.0):
         raise TuningError(f"gain margin must be a factor >= 1 (got {gain_margin!r})")
     t0 = time.perf_counter()
@@ -533,8 +601,7 @@ def tune(problem: Problem, law: Law, as_thesis: bool = False, method: str = "nel
         else:
             res = _tune_constrained(problem, law, x0, gain_margin, progress, max_evaluations, stroke_rms, peak)
         params, n_eval, starts_info, message = res
-        band = THESIS_BAND_HZ if as_thesis else None
-        ev = None if params is None else evaluate(problem, law.matrices(params), band_hz=band)
+        ev = None if params is None else evaluate(problem, law.matrices(params))
         ugm = None
         if params is not None and ev.stable_all:
             ugm = upward_gain_margin(problem, law, params)
@@ -544,17 +611,22 @@ def tune(problem: Problem, law: Law, as_thesis: bool = False, method: str = "nel
                       message, {} if params is None else law.describe(params))
 
 
+def _single_like(problem, law) -> "SingleIFF":
+    """The single-gain law with ``law``'s filters (the multi-gain searches start from its optimum)."""
+    return SingleIFF(problem, law.highpass, corner_hz=law.corner_hz, zeta=law.zeta, y_weight_rad_s=law.y_weight_rad_s)
+
+
 def _tune_as_thesis(problem, law, x0, progress):
     """fminsearch on the raw parameters, cost = peak of the sigma bound over all operating points."""
     def cost(x):   # gains are >= 0 in the law; the simplex may step below
-        v = evaluate(problem, law.matrices(np.abs(x)), band_hz=THESIS_BAND_HZ).peak
+        v = evaluate(problem, law.matrices(np.abs(x))).peak
         if progress:
             progress(1)
         return v
     if x0 is None:
         x0 = np.zeros(law.n_params) if law.n_params == 1 else None
     if x0 is None:
-        single = SingleIFF(problem, law.highpass, corner_hz=law.corner_hz, zeta=law.zeta)
+        single = _single_like(problem, law)
         s_params, n0, _, _ = _tune_as_thesis(problem, single, None, progress)
         x0 = np.full(law.n_params, s_params[0])
     else:
@@ -723,7 +795,7 @@ def _tune_constrained(problem, law, x0, margin, progress, max_evaluations=None, 
         return params, counter["n"], [{"x0": None, "params": params.tolist(), "peak_dB": db(best_f), "scan": scan}], ""
     # several parameters: Nelder-Mead in log10 from the single-gain optimum (unstable points rejected)
     if x0 is None:
-        single = SingleIFF(problem, law.highpass, corner_hz=law.corner_hz, zeta=law.zeta)
+        single = _single_like(problem, law)
         sp, n0, _, msg = _tune_constrained(problem, single, None, margin, progress, stroke_rms=stroke_rms, peak=peak)
         counter["n"] += n0
         if sp is None:
@@ -760,20 +832,19 @@ def _tune_nlopt(problem, law, x0, margin, n_starts, seed, progress, max_evaluati
     def wrap(f, v):    # NloptSolver calls with AutoDiffXd; the LN_ algorithms ignore the gradient
         return AutoDiffXd(f, np.zeros(len(v))) if isinstance(v[0], AutoDiffXd) else f
 
-    band = None if constrained else THESIS_BAND_HZ
 
     def cost(v):
         counter["n"] += 1
         if progress:
             progress(1)
-        return wrap(db(evaluate(problem, law.matrices(10.0 ** values(v)), band_hz=band).peak), v)
+        return wrap(db(evaluate(problem, law.matrices(10.0 ** values(v))).peak), v)
 
     def constraint(v):
         ok, worst = _stable_with_margin(problem, law, 10.0 ** values(v), margin)
         return np.array([wrap(worst, v)])
 
     if x0 is None:
-        single = SingleIFF(problem, law.highpass, corner_hz=law.corner_hz, zeta=law.zeta)
+        single = _single_like(problem, law)
         if constrained:
             sp, n0, _, _ = _tune_constrained(problem, single, None, margin, progress)
         else:
@@ -805,7 +876,7 @@ def _tune_nlopt(problem, law, x0, margin, n_starts, seed, progress, max_evaluati
         xs = np.asarray(r.GetSolution(x), float)
         p = 10.0 ** xs
         ok, _ = _stable_with_margin(problem, law, p, margin) if constrained else (True, None)
-        f = evaluate(problem, law.matrices(p), band_hz=band).peak_dB
+        f = evaluate(problem, law.matrices(p)).peak_dB
         info.append({"x0": (10.0 ** s).tolist(), "params": p.tolist(), "peak_dB": f, "stable_with_margin": bool(ok),
                      "evaluations": counter["n"] - before, "result": str(r.get_solution_result())})
         if ok and (best is None or f < best[1]):
@@ -860,23 +931,117 @@ def sigma_bound(problem: Problem, K: tuple | None, omega) -> np.ndarray:
     return s
 
 
-def mode_frequencies(problem: Problem, count: int = 3, prominence_dB: float = 3.0) -> np.ndarray:
-    """The frequencies (rad/s) of the first ``count`` resonance peaks of the open-loop sigma bound: local
-    maxima that stand ``prominence_dB`` above the valleys either side (the modes of Table 18)."""
+def near_optimal_range(problem: Problem, law: Law, within_dB: float = NEAR_OPTIMAL_DB, gains=None,
+                       reference_gain: float | None = None) -> dict:
+    """A one-parameter law's cost curve: the largest peak gain w -> z over the operating points (dB, all
+    frequencies, on the structure given) and the loops' stability on a log grid of gains (default 1e1
+    to 1e6, 24 per decade), its minimum, and the interval of gains around the grid's minimum whose cost
+    is within ``within_dB`` of it (edges by bisection to 1e-3 in log10; open at a grid end). A flat
+    optimum says that the argmin moves with any small change of the plant: compare costs at equal gains
+    (``reference_gain``, e.g. the thesis's) as well as gains."""
+    if law.n_params != 1:
+        raise TuningError(f"near_optimal_range: a one-parameter law, not {law.name!r} ({law.n_params} parameters)")
+    if not (np.isfinite(within_dB) and within_dB > 0):
+        raise TuningError(f"near_optimal_range: the tolerance must be a positive number of dB (got {within_dB!r})")
+    grid = np.logspace(1.0, 6.0, 121) if gains is None else np.asarray(gains, float)
+
+    def at(g):
+        return evaluate(problem, law.matrices([g]))
+
+    evs = [at(g) for g in grid]
+    cost = np.array([e.peak_dB for e in evs])
+    k = int(np.argmin(cost))
+    top = cost[k] + within_dB
+
+    def edge(inside, outside):
+        a, b = np.log10(inside), np.log10(outside)
+        while abs(b - a) > 1e-3:
+            m = 0.5 * (a + b)
+            a, b = (m, b) if at(10.0 ** m).peak_dB <= top else (a, m)
+        return float(10.0 ** a)
+
+    lo = k
+    while lo > 0 and cost[lo - 1] <= top:
+        lo -= 1
+    hi = k
+    while hi < len(grid) - 1 and cost[hi + 1] <= top:
+        hi += 1
+    out = {"within_dB": float(within_dB), "gains": grid.tolist(), "peak_dB": cost.tolist(),
+           "stable": [bool(e.stable_all) for e in evs], "minimum_dB": float(cost[k]), "argmin_gain": float(grid[k]),
+           "range": [edge(grid[lo], grid[lo - 1]) if lo > 0 else None,
+                     edge(grid[hi], grid[hi + 1]) if hi < len(grid) - 1 else None],
+           "units": law.units}
+    if reference_gain is not None:
+        r = at(float(reference_gain))
+        lo_g, hi_g = out["range"]
+        out.update(reference_gain=float(reference_gain), reference_peak_dB=r.peak_dB,
+                   reference_inside=bool((lo_g is None or reference_gain >= lo_g) and (hi_g is None or reference_gain <= hi_g)))
+    return out
+
+
+def thesis_comparison(problem: Problem, variant: str, law: str) -> dict:
+    """Tables 17-18 as printed beside what the thesis's gains give on its author's structure here
+    (:func:`thesis_structure` of the unweighted ``problem``): the peak over all frequencies, the loops'
+    stability and Table 18's attenuations at those gains."""
+    if variant not in THESIS_GAINS or law not in ("single", "multi"):
+        raise TuningError(f"the thesis tabulates single and multi IFF on pa1 and pa2 (got {law!r} on {variant!r})")
+    weighted, th = thesis_structure(problem, law)
+    gains = THESIS_GAINS[variant][law]
+    K = th.matrices(gains)
+    ev = evaluate(weighted, K)
+    return {"gains": gains, "attenuation_dB": THESIS_ATTENUATION_DB[variant][law],
+            "hinf_open_dB": THESIS_OPEN_DB[variant], "nonlinear_gain_with_5Hz_highpass": THESIS_NONLINEAR_GAIN,
+            "our_model_at_thesis_gains": {
+                "structure": "author's (F0 on y, F1 on z)", "peak_dB": ev.peak_dB,
+                "stable_at_all_operating_points": ev.stable_all, "max_real_part_rad_s": ev.max_real.tolist(),
+                "attenuation_dB": attenuation(weighted, K, hinf_open=open_loop(weighted).peak_dB,
+                                              hinf_closed=ev.peak_dB)}}
+
+
+MODE_FAMILY_RATIO = 1.25     # peaks within 25 % above a mode's first peak belong to that mode (Table 18)
+
+
+def mode_families(problem: Problem, count: int = 3, prominence_dB: float = 3.0,
+                  family_ratio: float = MODE_FAMILY_RATIO) -> list[np.ndarray]:
+    """The first ``count`` modes of the open-loop sigma bound (Table 18), each as the frequencies (rad/s)
+    of its peaks: local maxima that stand ``prominence_dB`` above the valleys either side, a peak within
+    ``family_ratio`` of a mode's first peak taken as part of that mode. The bound is the largest over the operating
+    points, and their resonances do not coincide: on the manipulator the peaks at 34.9, 36.4, 39.6 and
+    42.5 Hz are the lowest resonances of the points at 0, T/4, 3T/4 and T/2's second, one band the
+    thesis's figures show as its "2nd mode" (15.4 and 67.3 Hz, modes 1 and 3, are T/2's)."""
     poles = np.concatenate([np.linalg.eigvals(problem.plants[j].A) for j in problem.unique])
     w = np.unique(np.concatenate([np.logspace(0, 5, 4001), np.abs(poles.imag[poles.imag > 0])]))
     s = 20 * np.log10(sigma_bound(problem, None, w))
     peaks, _ = find_peaks(s, prominence=prominence_dB)
-    return w[peaks[:count]]
+    families: list[list[float]] = []
+    for f in w[peaks]:
+        if families and f < family_ratio * families[-1][0]:
+            families[-1].append(float(f))
+        elif len(families) < count:
+            families.append([float(f)])
+        else:
+            break
+    return [np.array(f) for f in families]
 
 
-def attenuation(problem: Problem, K: tuple, modes_rad_s=None, hinf_open=None, hinf_closed=None) -> dict:
-    """Table 18 (eq. 8.2): sigma_bOL - sigma_bCL (dB) at the first three modes and between the peaks."""
-    modes = mode_frequencies(problem) if modes_rad_s is None else np.asarray(modes_rad_s)
-    s_ol = 20 * np.log10(sigma_bound(problem, None, modes))
-    s_cl = 20 * np.log10(sigma_bound(problem, K, modes))
-    out = {f"mode{i + 1}": float(a - b) for i, (a, b) in enumerate(zip(s_ol, s_cl))}
-    out["mode_frequencies_Hz"] = (modes / (2 * np.pi)).tolist()
+def mode_frequencies(problem: Problem, count: int = 3, prominence_dB: float = 3.0) -> np.ndarray:
+    """The frequencies (rad/s) of the first ``count`` resonance peaks of the open-loop sigma bound, one
+    peak each (no families)."""
+    return np.concatenate(mode_families(problem, count, prominence_dB, family_ratio=1.0))
+
+
+def attenuation(problem: Problem, K: tuple, families=None, hinf_open=None, hinf_closed=None) -> dict:
+    """Table 18 (eq. 8.2): sigma_bOL - sigma_bCL (dB) at the first three modes (:func:`mode_families`;
+    a mode of several peaks: the mean over its peaks, each listed under ``per_peak``) and between the
+    peaks (``hinf``: open minus closed H-infinity norm)."""
+    families = mode_families(problem) if families is None else [np.atleast_1d(np.asarray(f, float)) for f in families]
+    out, per_peak = {}, []
+    for i, f in enumerate(families):
+        att = 20 * np.log10(sigma_bound(problem, None, f)) - 20 * np.log10(sigma_bound(problem, K, f))
+        out[f"mode{i + 1}"] = float(np.mean(att))
+        per_peak.append([{"Hz": float(x / (2 * np.pi)), "dB": float(a)} for x, a in zip(f, att)])
+    out["mode_frequencies_Hz"] = [[float(x / (2 * np.pi)) for x in f] for f in families]
+    out["per_peak"] = per_peak
     if hinf_open is not None and hinf_closed is not None:
         out["hinf"] = float(hinf_open - hinf_closed)
     return out

@@ -58,8 +58,9 @@ def plots(problem, law, result, variant: str, out_dir: str, thesis: bool = True)
                        f"g = {', '.join(f'{g:.4g}' for g in result.params[:6])} {law.units}",
                        law.matrices(result.params), "-"))
     if thesis and law.name in ("single", "multi") and variant in tuning.THESIS_GAINS:
-        th = tuning.LAWS[law.name](problem, highpass=False)
-        curves.append(("thesis's gains (Table 17)", th.matrices(tuning.THESIS_GAINS[variant][law.name]), "--"))
+        th = tuning.thesis_structure(problem, law.name)[1]     # F1 changes nothing above 1 Hz: the plot's band
+        curves.append(("thesis's gains (Table 17), author's structure", th.matrices(tuning.THESIS_GAINS[variant][law.name]),
+                       "--"))
     sigma_bound_plot(ax, problem, curves)
     ax.set_title(f"P_{variant[-1]}: singular-value bound over {len(problem.plants)} operating points")
     ax.legend(fontsize=8)

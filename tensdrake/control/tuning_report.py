@@ -139,7 +139,9 @@ def report(problem, law, result, variant: str, thesis: bool = True) -> dict:
             "gain_margin_required": result.gain_margin, "upward_gain_margin": result.upward_gain_margin,
             "search": {"evaluations": result.evaluations, "wall_s": result.wall_s, "starts": result.starts},
             "message": result.message, "law_settings": result.describe,
-            "sigma_band_Hz": list(tuning.THESIS_BAND_HZ) if result.as_thesis else None,
+            "structure": ({"y_weight": f"s / (s + {law.y_weight_rad_s:g})", "z_weight": f"s / (s + {problem.z_weight_rad_s:g})",
+                           "cost": "peak over all frequencies of the largest singular value w -> z"}
+                          if tuning.is_thesis_structure(problem, law) else None),
             "rms_stroke_um": None if result.params is None or not result.evaluation.stable_all
             else 1e6 * tuning.rms_stroke(problem, law.matrices(result.params))}
     if law.name == "central" and result.params is not None:
@@ -171,16 +173,7 @@ def report(problem, law, result, variant: str, thesis: bool = True) -> dict:
     if law.name in ("single", "multi", "central"):
         data["dc_diagnosis"] = tuning.dc_diagnosis(problem.subset(problem.unique))
     if thesis and law.name in ("single", "multi") and variant in tuning.THESIS_GAINS:
-        data["thesis"] = {"gains": tuning.THESIS_GAINS[variant][law.name],
-                          "attenuation_dB": tuning.THESIS_ATTENUATION_DB[variant][law.name],
-                          "hinf_open_dB": tuning.THESIS_OPEN_DB[variant],
-                          "nonlinear_gain_with_5Hz_highpass": tuning.THESIS_NONLINEAR_GAIN}
-        thesis_law = tuning.LAWS[law.name](problem, highpass=False)
-        ev = tuning.evaluate(problem, thesis_law.matrices(tuning.THESIS_GAINS[variant][law.name]),
-                             band_hz=tuning.THESIS_BAND_HZ)
-        data["thesis"]["our_model_at_thesis_gains"] = {
-            "sigma_peak_dB_1Hz_100kHz": ev.peak_dB, "stable_at_all_operating_points": ev.stable_all,
-            "max_real_part_rad_s": ev.max_real.tolist()}
+        data["thesis"] = tuning.thesis_comparison(problem, variant, law.name)
     return data
 
 
@@ -192,9 +185,12 @@ def compare(problem, variant: str, search: Search = Search(), with_highpass: boo
     cases = [(name, with_highpass, False) for name in registry.family_names()] + [("single", False, True),
                                                                                     ("multi", False, True)]
     for name, hp, as_thesis in tqdm(cases, desc="laws", unit="law", file=sys.stderr, disable=None):
-        law = make_law(problem, name, hp, corner_hz)
-        result = tune_law(problem, law, search, as_thesis)
-        r = report(problem, law, result, variant, thesis and as_thesis)   # the thesis's figures beside its searches
+        if as_thesis:      # the author's structure: F0 on y in front of the law, F1 on z
+            p_law, law = tuning.thesis_structure(problem, name, highpass=hp, corner_hz=corner_hz)
+        else:
+            p_law, law = problem, make_law(problem, name, hp, corner_hz)
+        result = tune_law(p_law, law, search, as_thesis)
+        r = report(p_law, law, result, variant, thesis and as_thesis)   # the thesis's figures beside its searches
         K = None if result.params is None else tuning.prune(law.matrices(result.params))
         energy = r.get("energy") if isinstance(r.get("energy"), list) else None
         row = {"law": name, "search": "thesis" if as_thesis else ("lq" if name == "central" else search.method),

@@ -1,33 +1,33 @@
-# The thesis's chapter-8 closed loop (sections 8.1, 8.3): copy this file, edit, run with
+# The thesis's chapter-8.3 runs as its author set them up (his Simulink files, folder 8_3_simulation):
+# the CTC was run once along the undisturbed reference and its rest-length history of all 18 cables is
+# replayed open loop; the IFF strokes of the mid cables 7-12 act in series with the replayed rest
+# lengths, behind the force sensor's 5 Hz high-pass, g = 70 m/s, no stroke limit. Copy this file, edit,
+# run with
 #   tensdrake simulate manipulator --scenario FILE.yaml --out DIR
-# One departure from the thesis's model: the piezo stroke is limited to the APA120ML's +-60 um. Without
-# the limit (preset 'thesis-unlimited', the thesis's model as it was) the structure collapses here at the
-# cycle's peak: the IFF behind the high-pass answers the mid cables' tension swing there with strokes of
-# 130-320 um and pushes the structure over the fold (docs/guide/station.md, "Why the thesis preset collapsed").
+# The CTC in feedback on the 12 spool cables (what ch. 8.1's text describes) is preset 'thesis-ctc'
+# (with the piezo's +-60 um) and 'thesis-ctc-unlimited' (without).
 # Every key is checked when loaded (an unknown key is an error); units SI.
 structure: manipulator
 bilateral: true            # the thesis's cables push (no slack logic); needed at the manipulator's home
 duration: 1.5
-controller: ctc+iff        # CTC on the 12 spool cables, decentralised IFF on the mid cables 7-12
-disturbance: none          # the thesis ran 'noise' (Table 19); here the CTC alone already collapses under it
-                           # at the fold (73-75 mm, two realisations): docs/guide/station.md. '--disturbance noise' runs it
+controller: ctc+iff        # the replayed CTC history on all 18 cables, decentralised IFF on cables 7-12
+disturbance: none          # the thesis ran 'noise' (Table 19) and 'pulse': --disturbance noise|pulse
 plant:
-  time_step: 0.0001        # s: below the explicit stability limit of the stiff cables (~1.5e-4 s)
+  time_step: 0.0001        # s: below the explicit stability limit of the stiff cables (~1.5e-4 s); the
+                           # author's solver was variable-step with a 1 ms largest step
 ctc:
-  kp: 300.0                # Table 14
+  kp: 300.0                # Table 14 (the law whose history is replayed)
   ki: 0.0
   kd: 0.0
-  cables: [1, 2, 3, 4, 5, 6, 13, 14, 15, 16, 17, 18]   # the complement of the loop's (ch. 8.1), also with
-                           # --controller ctc alone: the thesis's open loop holds the idle piezo cables
-  sample_period: 0.001     # s; 0 = continuous (the thesis's Simulink model was continuous)
-  hold: rate               # the spool speed is held between samples (rest lengths held: 'value')
+  cables: []               # every cable: the author's history holds all 18 rest lengths
+  drive_loop_cables: true  # the loop cables' rest lengths replayed too, their strokes act in series
+  sample_period: 0.001     # s: the history's grid (linear between samples, as Simulink's From Workspace)
+  hold: rate
   invert_at: reference
-  loop_strokes: ignored    # 'compensated': the CTC counts the IFF strokes (does not prevent the collapse)
-  replay: false
+  loop_strokes: ignored
+  replay: true             # the law along the reference, applied open loop (no feedback of the state)
 loop: !IffLoop
-  gains: [70.0]            # m/s, g_mod of ch. 8.3 (the H-inf optimum 25.58e3 collapsed the structure);
-                           # without the stroke limit the largest gain whose strokes along the motion stay
-                           # within 60 um is 31.8 (tensdrake tune ... --trajectory-stroke 60)
+  gains: [70.0]            # m/s, g_mod of ch. 8.3
   cables: [7, 8, 9, 10, 11, 12]
   normaliser: k_s          # C0 = g / (s k_s), Table 17
   convention: dissipative  # 'thesis' = eq. 3.30 as printed, which destabilises (docs/thesis.md, errata)
@@ -37,8 +37,8 @@ sensor:
   range_N: 0.0             # no clip in the thesis's model
   noise_rms_N: 0.0
 piezo:
-  half_range: 6.0e-5       # m: +-60 um about mid-stroke (Table 7); the thesis's model had none (0 = off)
+  half_range: 0.0          # no stroke limit in the thesis's model
   bandwidth_hz: 0.0
 log_period: 0.001
 seed: 0
-note: "thesis preset: bilateral cables, CTC Kp = 300, IFF g = 70 with the 5 Hz high-pass, strokes within +-60 um"
+note: "thesis preset (the author's set-up): bilateral cables, the CTC's rest-length history of all 18 cables replayed open loop, IFF g = 70 on cables 7-12 with the 5 Hz high-pass, no stroke limit"

@@ -1,9 +1,11 @@
-# The thesis's chapter-8 closed loop (sections 8.1, 8.3): copy this file, edit, run with
+# The chapter-8 closed loop with the CTC in feedback on the 12 spool cables (as ch. 8.1's text
+# describes it; the author's own runs replayed the CTC's rest lengths open loop: preset 'thesis'), the
+# thesis's IFF and no stroke limit. Copy this file, edit, run with
 #   tensdrake simulate manipulator --scenario FILE.yaml --out DIR
-# The thesis's model exactly, strokes unlimited: it collapses here at the cycle's peak (62 mm, t ~ 1.0 s):
-# the IFF behind the high-pass answers the mid cables' tension swing there with strokes of 130-320 um and
-# pushes the structure over the fold (docs/guide/station.md, "Why the thesis preset collapsed"). Preset 'thesis' limits
-# the strokes to the piezo's +-60 um and holds.
+# This set-up collapses at the cycle's peak (62 mm, t ~ 1.0 s): the IFF behind the high-pass answers the
+# mid cables' tension swing there with strokes of 130-320 um and pushes the structure over the fold
+# (docs/guide/station.md, "Why the feedback set-up collapsed"). Preset 'thesis-ctc' limits the strokes to the piezo's
+# +-60 um and holds.
 # Every key is checked when loaded (an unknown key is an error); units SI.
 structure: manipulator
 bilateral: true            # the thesis's cables push (no slack logic); needed at the manipulator's home
@@ -41,4 +43,4 @@ piezo:
   bandwidth_hz: 0.0
 log_period: 0.001
 seed: 0
-note: "thesis-unlimited preset: bilateral cables, CTC Kp = 300, IFF g = 70 with the 5 Hz high-pass, no stroke limit (collapses)"
+note: "thesis-ctc-unlimited preset: bilateral cables, CTC Kp = 300 in feedback on 12 cables, IFF g = 70 with the 5 Hz high-pass, no stroke limit (collapses)"
