@@ -42,14 +42,15 @@ def register(sub):
                         "half range, e.g. 60); default: no limit")
     p.add_argument("--trajectory-stroke", type=float, metavar="UM",
                    help="keep the strokes the law commands in answer to the loop cables' own tensions along the "
-                        "motion within +-UM micrometres (the piezo's half range, 60): what makes the thesis preset "
-                        "collapse at g = 70 (docs/guide/station.md); tensions by inverse dynamics along the reference, or --loop-tensions")
+                        "motion within +-UM micrometres (the piezo's half range, 60): what makes the feedback set-up "
+                        "(preset thesis-ctc-unlimited) collapse at g = 70 (docs/guide/station.md); tensions by inverse "
+                        "dynamics along the reference, or --loop-tensions")
     p.add_argument("--loop-tensions", metavar="FILE.npz",
                    help="with --trajectory-stroke: the tensions of a run instead (the timeseries.npz of `tensdrake "
                         "simulate ... --controller ctc`: the CTC loop's own tracking included)")
     p.add_argument("--with-ctc", action="store_true",
-                   help="linearise the vibration loop inside the trajectory control: the thesis station with its "
-                        "CTC closed (continuous) at the reference state at each --times (needs --plant pa2: the "
+                   help="linearise the vibration loop inside the trajectory control: the thesis-ctc station with its "
+                        "CTC (12 cables) closed (continuous) at the reference state at each --times (needs --plant pa2: the "
                         "station's base is not an input)")
     p.add_argument("--times", default=THESIS_TIMES,
                    help=f"operating times along the trajectory, s (default: Table 16, {THESIS_TIMES})")
