@@ -75,7 +75,22 @@ def highpass(n: int = 1, corner_hz: float = FORCE_HIGHPASS_HZ, zeta: float = FOR
 
 def weight_highpass(n: int = 1, corner_rad_s: float = 1.0, inputs: list[str] | None = None,
                     outputs: list[str] | None = None, name: str = "weight") -> control.StateSpace:
-    """n decoupled first-order high-passes s / (s + a), a = corner_rad_s (= 1 - a / (s + a))."""
+    """n decoupled first-order high-passes s / (s + a) (= 1 - a / (s + a)): the weights F0 and F1 of the
+    thesis's synthesis structure.
+
+    Args:
+        n: Number of channels.
+        corner_rad_s: The corner a (rad/s).
+        inputs: Input names (default ``in_1`` ...).
+        outputs: Output names (default ``out_1`` ...).
+        name: The system's name, and its states' prefix.
+
+    Returns:
+        The filter as a python-control StateSpace (n states).
+
+    Raises:
+        ControllerSettingError: A corner that is not a positive finite number.
+    """
     a = _positive(corner_rad_s, "weight corner frequency (rad/s)")
     A, B, C, D = _diagonal([[-a]], [[1.0]], [[-a]], [[1.0]], n)
     ins, outs = _channels(n, inputs, "in"), _channels(n, outputs, "out")

@@ -339,6 +339,8 @@ def thesis_structure(problem: Problem, law: str, highpass: bool = False,
 
 
 def is_thesis_structure(problem: Problem, law: Law) -> bool:
+    """Whether ``problem`` and ``law`` carry the thesis's weights (F1 on the outputs, F0 on the tensions),
+    as :func:`thesis_structure` makes them."""
     return problem.z_weight_rad_s is not None and law.y_weight_rad_s is not None
 
 
@@ -435,6 +437,7 @@ def stable_at(problem: Problem, K: tuple) -> tuple[bool, float]:
 
 
 def open_loop(problem: Problem) -> Evaluation:
+    """The open loop's evaluation (peak of w -> z and stability) at every operating point."""
     n = len(problem.plants)
     out = [None] * n
     for i, lp in enumerate(problem.plants):
