@@ -13,11 +13,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import tempfile
 import time
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
+from tensdrake.control.registry import SiffLoop
 from tensdrake.diagrams.experiments import attenuation
 from tensdrake.diagrams.scenario import load_scenario, save_scenario
 
@@ -31,8 +34,10 @@ def scenario(name: str):
     cables, law = CABLES[parts[0]], parts[1]
     leak = float(parts[2]) if len(parts) > 2 else 0.0
     s = load_scenario("physical")
-    return replace(s, controller=f"ctc+{law}", piezo_cables=cables,
-                   loop=replace(s.loop, cables=cables, leak_hz=leak, tracking_hz=TRACKING_HZ if law == "siff" else 0.0))
+    gains = list(s.loop.gains)
+    loop = (SiffLoop(gains=gains, cables=cables, leak_hz=leak, tracking_hz=TRACKING_HZ) if law == "siff"
+            else replace(s.loop, cables=cables))
+    return replace(s, controller=f"ctc+{law}", piezo_cables=cables, loop=loop)
 
 
 def main():
@@ -42,8 +47,10 @@ def main():
     args = ap.parse_args()
     for name in args.cases:
         t0, c0 = time.time(), time.process_time()
-        r = attenuation.experiment("pulse", "physical", None, 1, scenario=save_scenario(scenario(name), None),
-                                   max_workers=args.workers, progress=False)
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / f"{name.replace(':', '_')}.yaml"
+            save_scenario(scenario(name), path)
+            r = attenuation.experiment("pulse", str(path), None, 1, max_workers=args.workers, progress=False)
         runs = r["runs"]
         t20 = [r["attenuation_percent"][a][w] for a in attenuation.AXES for w in attenuation.SIGNALS]
         print(json.dumps({"case": name, "pulse_energy_J": r["iff_energy_J"][0],
