@@ -189,6 +189,11 @@ def _validated(r: dict) -> dict:
         "attenuation_percent": {a: {w: r["attenuation_percent"][a][w] for w in attenuation.SIGNALS}
                                 for a in attenuation.AXES},
         "spread_percent": {a: r["attenuation_percent"][a]["spread"] for a in attenuation.AXES},
+        # eq. 8.4's undisturbed run(s) and the window the table above was measured with, and the table
+        # under every convention the experiment measured
+        "reference": r.get("reference", "per-loop"), "window": r.get("window", "onset"),
+        "by_reference_percent": {ref: {a: {w: t[a][w] for w in attenuation.SIGNALS} for a in attenuation.AXES}
+                                 for ref, t in r.get("by_reference", {}).items()},
         "iff_energy_J": r["iff_energy_J"],
         "min_tension_N": [float(run["summary"]["min_tension_N"]) for run in runs],
         "stroke_saturations": [int(run["summary"]["stroke_saturations"]) for run in runs],

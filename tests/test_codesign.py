@@ -166,3 +166,25 @@ def test_codesign_cli_bad_input_is_one_line(tmp_path, capsys, args, why):
     assert main(["codesign", "manipulator-prestressed", "--out", str(tmp_path / "o"), *args]) == 2
     err = capsys.readouterr().err
     assert why in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_physical_codesign_preset_is_the_commands_scenario():
+    """The preset ``physical-codesign`` is the scenario ``tensdrake codesign manipulator-prestressed`` wrote
+    for its design (docs: the prestressable manipulator): built again by the command's own writer
+    (design_scenario) from the preset's cables, gains, high-pass, leak and prestress floor, it is the same
+    scenario (compared as typed YAML: Drake's configs have no value equality). Not a re-run: the search is pinned by the
+    figures the page gives with the command that measures them."""
+    from tensdrake.diagrams import codesign as dc
+    from tensdrake.diagrams.scenario import load_scenario, preset_path, save_scenario
+    s = load_scenario("physical-codesign")
+    floor = s.ctc.t_min
+    name = "manipulator-prestressed" if floor == catalog.PRESTRESSED_T_MIN else f"manipulator-prestressed:t_min={floor:g}"
+    assert s.structure == name and s.controller == "ctc+siff" and s.piezo_cables == s.loop.cables
+    setting = cd.LoopSetting(s.loop.gains, s.sensor.highpass_hz, s.loop.leak_hz, s.sensor.highpass_zeta)
+    again = dc.design_scenario("manipulator-prestressed", s.loop.cables, setting, floor)
+    assert save_scenario(s, None) == save_scenario(again, None)
+    assert preset_path("physical-codesign").read_text().lstrip().startswith("#")   # says how it was made
+    # the limits the design was searched under are the station's
+    physical = load_scenario("physical")
+    assert s.piezo == physical.piezo and s.sensor.range_N == physical.sensor.range_N
+    assert s.plant.time_step == physical.plant.time_step and s.duration == physical.duration

@@ -36,7 +36,8 @@ def register_attenuation(sub):
                    help="the station preset (thesis: the author's set-up, the CTC's rest lengths replayed open loop on "
                         "all 18 cables, no stroke limit; thesis-ctc / thesis-ctc-unlimited: the CTC in feedback on 12 "
                         "cables, with / without the piezo's +-60 um; physical: tension-only prestressed manipulator, "
-                        "stroke and sensor ranges), or 'both' (thesis and physical side by side)")
+                        "stroke and sensor ranges; physical-codesign: the same with the co-designed loop, `tensdrake codesign`), "
+                        "or 'both' (thesis and physical side by side)")
     p.add_argument("--reference", choices=["shared", "shared-closed", "per-loop"], default="shared",
                    help="the undisturbed run each deviation (eq. 8.4) is taken from: shared (default, the author's "
                         "post-processing: one run, here the open loop's), shared-closed (the closed loop's), per-loop "

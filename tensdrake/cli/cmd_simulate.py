@@ -20,7 +20,7 @@ from .common import CLIError, add_command, add_output, cable_numbers, emit, load
 
 # the station's choices, spelled here so that --help needs no Drake import
 DISTURBANCES = ("none", "noise", "noise-top", "pulse", "base")
-PRESETS = ("thesis", "thesis-ctc", "thesis-ctc-unlimited", "physical")   # files in tensdrake/data/scenarios
+PRESETS = ("thesis", "thesis-ctc", "thesis-ctc-unlimited", "physical", "physical-codesign")   # files in tensdrake/data/scenarios
 
 _sleep = time.sleep   # the replay loop's wait (a test replaces it to press Ctrl-C)
 
@@ -76,8 +76,9 @@ def register(sub):
                    help="a scenario shipped with the package: thesis (the author's set-up: bilateral cables, the CTC's "
                         "rest lengths replayed open loop on all 18 cables, IFF g = 70 behind the 5 Hz high-pass, no stroke "
                         "limit), thesis-ctc (the CTC in feedback on 12 cables, the piezo's +-60 um), thesis-ctc-unlimited "
-                        "(the same without the limit) or physical (manipulator-prestressed, tension-only, stroke and "
-                        "sensor ranges, bounded CTC)")
+                        "(the same without the limit), physical (manipulator-prestressed, tension-only, stroke and "
+                        "sensor ranges, bounded CTC) or physical-codesign (the same with the loop `tensdrake codesign "
+                        "manipulator-prestressed` designs: its piezo cables, gains, high-pass and the stroke-limited IFF)")
     g.add_argument("--scenario", metavar="FILE.yaml", default=None,
                    help="a scenario file (Drake typed YAML; a run's scenario.yaml reproduces it); FILE.yaml:NAME for "
                         "one of the scenarios a file holds under top-level names")
