@@ -289,6 +289,12 @@ def run_study(model: Tensegrity, study: TuningStudy) -> dict:
     # the loop cables' own piezo stacks: the range the RMS stroke is read against
     stacks = [c.piezo for c in model.cables if c.name in set(problem.cables) and c.piezo is not None]
     data["piezo_half_range_um"] = 1e6 * min(min(-p.stroke_min, p.stroke_max) for p in stacks) if stacks else None
+    half, rms = data["piezo_half_range_um"], data.get("rms_stroke_um")
+    if half and rms is not None and 3 * rms > half:       # 3 sigma: what --stroke-limit keeps within the range
+        data.setdefault("warnings", []).append(
+            f"3 x the tuned law's RMS stroke under {'the scenario' if problem.intensity else 'Table 19'}'s noise "
+            f"({3 * rms:.3g} um) exceeds the piezo's range (+-{half:.3g} um): its strokes will saturate in a run; "
+            f"--stroke-limit {half:g} tunes within the range")
     if study.plot:
         data["plots"] = tuning_plots.plots(problem, law, result, study.plant, study.plot, thesis)
     return data

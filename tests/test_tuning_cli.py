@@ -131,3 +131,13 @@ def test_scenario_out_with_compare_is_refused(capsys, plant_file, tmp_path):
     assert main(["tune", "manipulator", "--plants", plant_file, "--plant", "pa2", "--compare", "--scenario-out",
                  str(tmp_path / "x.yaml")]) == 2
     assert "tune one law" in capsys.readouterr().err and not (tmp_path / "x.yaml").exists()
+
+
+def test_a_tuned_stroke_beyond_the_piezos_range_is_said(capsys, plant_file):
+    code, d, err = _tune(capsys, "--plants", plant_file, "--plant", "pa2", "--with-highpass")
+    assert code == 0 and 3 * d["rms_stroke_um"] > d["piezo_half_range_um"] == pytest.approx(60.0)
+    assert any(w.startswith("3 x the tuned law's RMS stroke under Table 19's noise") and "--stroke-limit 60" in w
+               for w in d["warnings"])
+    assert "tensdrake tune: warning: 3 x the tuned law's RMS stroke" in err
+    code, d, err = _tune(capsys, "--plants", plant_file, "--plant", "pa2", "--with-highpass", "--stroke-limit", "60")
+    assert code == 0 and 3 * d["rms_stroke_um"] <= 60.0 * 1.001 and "RMS stroke" not in err
