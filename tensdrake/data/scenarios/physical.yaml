@@ -3,11 +3,10 @@
 # The structure is 'manipulator-prestressed' (tensegrity catalog): the thesis geometry has no
 # self-stress, so tension-only cables cannot hold its home pose; this variant (another home pose, five
 # added spool cables, every cable >= 100 N along the motion) can. Its motion is the thesis's motion in
-# joint space from its own home, at the full amplitude (the thesis's cable-length command from another
-# home is another motion: from the earlier design's home it passed a fold of the length map, and that
-# preset ran 3 % of it; docs/guide/prestressed.md). The 100 N floor: the CTC tracks to
-# ~0.3 mm, which moves a stiff cable's tension by tens of N (a 10 N design went slack). The plant step is
-# 5e-5 s: at 1e-4 s the CTC-closed loop of this stiffer structure (modes to ~12e3 rad/s) is unstable.
+# joint space from its own home, at the full amplitude (the thesis's cable-length command started from
+# another home is another motion, which can pass a fold of the length map: docs/guide/prestressed.md).
+# The 100 N floor: the CTC tracks to ~0.3 mm, which moves a stiff cable's tension by tens of N (a 10 N
+# design went slack). The plant step is 5e-5 s: at 1e-4 s the CTC-closed loop of this stiffer structure (modes to ~12e3 rad/s) is unstable.
 # The CTC drives all 23 cables: without the six loop cables 17 tensions cannot produce 18 generalised
 # forces; the loop cables' rest lengths are commanded too (a spool or mount offset), their piezo strokes
 # act on top.
