@@ -20,6 +20,9 @@ def test_a_station_run_prints_no_dash_for_a_figure_it_has_not_got():
     text = _station_text(d)
     assert " - " not in text and "energy" not in text and "tracking" not in text
     assert "with controller = none from the flags" in text
+    # a value as a scenario file writes it
+    text = _station_text(dict(d, set_by_flags={"ctc.replay": False, "loop.gains": [120.0], "controller": "ctc"}))
+    assert "with ctc.replay = false, loop.gains = [120.0], controller = ctc from the flags" in text
 
 
 def _parsers(parser, name="tensdrake"):

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import json
 import math
 import sys
 import time
@@ -405,6 +406,11 @@ def _run_station(args, model):
         _replay_until_interrupted(meshcat)
 
 
+def _as_in_a_file(value) -> str:
+    """A setting's value as a scenario file writes it (false, not False)."""
+    return value if isinstance(value, str) else json.dumps(value)
+
+
 def _station_text(d) -> str:
     """The summary in lines; a figure the run has not got (no reference without a CTC, no loop energy
     without a vibration loop) is left out, not printed as a dash."""
@@ -412,7 +418,7 @@ def _station_text(d) -> str:
     lines = [f"{d['structure']} ({d['controller']}, disturbance {d['disturbance']}): {d['sim_time_s']:.4g} s "
              f"simulated in {d['wall_s']:.3g} s wall (real-time factor {d['realtime_factor']:.3g}), {d['steps']} steps, "
              f"{step}, from the {d['scenario_source']}"
-             + (f" with {', '.join(f'{k} = {v}' for k, v in d['set_by_flags'].items())} from the flags"
+             + (f" with {', '.join(f'{k} = {_as_in_a_file(v)}' for k, v in d['set_by_flags'].items())} from the flags"
                 if d["set_by_flags"] else "")]
     if d["max_tracking_error_m"] is not None:
         lines.append(f"  tracking error: {d['max_tracking_error_m'] * 1e3:.4g} mm, {d['max_tracking_error_deg']:.4g} deg "

@@ -21,7 +21,7 @@ What the chapter leaves open is a named option (:data:`READINGS`, defaults first
 * ``origin``: frame origins at the triangle centroids, or at the first strut's nodes (11 and 12).
 * ``shear_axes``: x-shear along base X (default) or the two shears swapped (``"swapped"``).
 * ``angles``: the Euler sequence of R_base^T R_task: scipy's ``"XYZ"`` (intrinsic x-y-z, default),
-  ``"xyz"`` (extrinsic, what the old notebook called intrinsic), ``"ZYX"``, ``"zyx"``.
+  ``"xyz"`` (extrinsic, easily taken for the intrinsic sequence), ``"ZYX"``, ``"zyx"``.
 """
 
 from __future__ import annotations
