@@ -18,6 +18,7 @@ per prestress level; only the plants are linearised again for each placement.
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 import numpy as np
 
@@ -387,7 +388,7 @@ def run_codesign(structure_name: str = "manipulator-prestressed", n: int = 6, ob
         "stroke_saturations": {d: val[d]["stroke_saturations"] for d in table},
         "runs": {d: val[d]["runs"] for d in table},
         "targets": targets, "targets_met": all(t["met"] for t in targets.values()),
-        "binding": binding_reason(lin, targets),
+        "binding": binding_reason(lin, targets, val),
         "tradeoff": lin["tradeoff"], "searches": lin["searches"], "starts": lin["starts"],
         "evaluated": lin["evaluated"], "open_loop_linear": lin["open_loop"], "limits": lin["limits"],
         "solve_s": solve_s, "validation_cpu_s": {d: val[d]["cpu_s"] for d in table},
@@ -409,10 +410,25 @@ def run_codesign(structure_name: str = "manipulator-prestressed", n: int = 6, ob
     return result
 
 
-def binding_reason(lin: dict, targets: dict) -> list[str]:
+def binding_reason(lin: dict, targets: dict, validation: dict | None = None) -> list[str]:
     """Which constraints bind, in words, from the linear search (the best design's margins and the
-    trade-off curves) and the targets the nonlinear runs missed."""
+    trade-off curves), the station's runs (``validation``: a slack the CTC alone reaches too is the
+    disturbance's, not the loop's) and the targets the nonlinear runs missed."""
     out = []
+    if validation:
+        least = {}
+        for d, v in validation.items():
+            for t, run in zip(v["min_tension_N"], v["runs"]):
+                law, dist = run.split()[:2]
+                if dist != "none":
+                    key = ("loop" if "+" in law else "ctc", d)
+                    least[key] = min(least.get(key, math.inf), float(t))
+        ctc = {d: t for (who, d), t in least.items() if who == "ctc"}
+        if ctc and min(ctc.values()) <= 0.0:
+            out.append("cables slack without the loop too: the least tension of the CTC alone is "
+                       + ", ".join(f"{t:.1f} N under the {d}" for d, t in ctc.items()) + " (with the loop "
+                       + ", ".join(f"{t:.1f} N under the {d}" for (who, d), t in least.items() if who == "loop")
+                       + "): the disturbance, not the loop, takes them to slack")
     best = lin["best"]["prediction"]
     m = best["margins"]
     tight = [k for k, v in sorted(m.items(), key=lambda kv: kv[1]) if k not in ("table20_positive",) and v < 0.05]

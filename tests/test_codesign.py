@@ -188,3 +188,20 @@ def test_physical_codesign_preset_is_the_commands_scenario():
     physical = load_scenario("physical")
     assert s.piezo == physical.piezo and s.sensor.range_N == physical.sensor.range_N
     assert s.plant.time_step == physical.plant.time_step and s.duration == physical.duration
+
+
+def test_binding_names_a_slack_the_loop_does_not_cause():
+    """The co-design's reasons: a cable slack the CTC alone reaches too is reported as the disturbance's
+    (the station's open-loop runs), and not when the CTC alone stays taut."""
+    from tensdrake.diagrams import codesign as dc
+    lin = {"best": {"prediction": {"margins": {"stroke_noise": 0.5}}},
+           "tradeoff": {"stroke_limit": [], "loop_without_motion_tensions": {}, "prestress_floor": []}}
+
+    def runs(ctc_N, loop_N):
+        return {"min_tension_N": [98.0, 95.0, ctc_N, loop_N],
+                "runs": ["ctc none seed 0", "ctc+siff none seed 0", "ctc pulse seed 0", "ctc+siff pulse seed 0"]}
+
+    slack = dc.binding_reason(lin, {}, {"pulse": runs(0.0, 0.0)})
+    assert any("without the loop too" in r and "0.0 N under the pulse" in r for r in slack)
+    taut = dc.binding_reason(lin, {}, {"pulse": runs(40.0, 0.0)})
+    assert not any("without the loop" in r for r in taut)
