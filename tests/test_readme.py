@@ -10,6 +10,8 @@ def test_readme_python_example_runs(capsys):
     text = README.read_text()
     section = text.split("## From Python", 1)[1]
     code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    # a setting changes by name, and the logged columns say what they are
+    assert ".with_(" in code and "dataclasses.replace" not in code and "result.names[" in code
     exec(compile(code, "README.md (From Python)", "exec"), {})
     out = capsys.readouterr().out
     # P_2 at T/2 (ch. 8.1): its w -> z norm is the one `tensdrake plant --plant pa2 --times 1.0` prints
