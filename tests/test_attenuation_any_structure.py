@@ -61,3 +61,34 @@ def test_cli_attenuation_takes_a_scenario_file(plated_scenario, tmp_path, capsys
     assert (out / "attenuation.json").exists() and (out / "cable_forces_scenario_plated_iff.png").exists()
     assert main(["experiment", "attenuation", "--out", str(tmp_path / "p")]) == 2
     assert "--disturbance: noise or pulse" in capsys.readouterr().err
+
+
+def test_attenuation_of_the_template_prism_pulsed_on_a_strut(tmp_path, capsys):
+    """The template prism has no platform: its scenario names the strut the pulse acts on, whose pose is
+    the performance output. The pulse rings the prestress-held mechanism mode (12.1 Hz, damping 4e-5),
+    which the piezo verticals barely reach: the tuned loop's 36 dB at that peak is a closed-loop damping of
+    only ~0.003 (tune says so), and the station's attenuation is the small positive figure that damping
+    predicts for a free decay over the window, 1 - (1 - exp(-2 zeta w L)) / (2 zeta w L) (the force
+    high-pass and the loop's delay only lower it), with energy taken out and no warning of energy put in."""
+    from tensdrake.diagrams.equilibrium import settle
+    from tensdrake.io import save_yaml
+    from tensdrake.sweep import SerialExecutor
+    save_yaml(settle(catalog.load(str(DATA / "prism3.yaml"))).model, tmp_path / "prism3.yaml")
+    assert main(["tune", str(tmp_path / "prism3.yaml"), "--hold", "model", "--plant", "pa2", "--body", "S1",
+                 "--json"]) == 0
+    tuned = json.loads(capsys.readouterr().out)
+    mode1 = tuned["per_operating_point"][0]["lowest_modes"][0]
+    assert mode1["open_Hz"] == pytest.approx(12.1, abs=0.1) and mode1["open_damping"] < 1e-4
+    zeta, w = mode1["closed_damping"], 2 * np.pi * mode1["closed_Hz"]
+    assert 1e-3 < zeta < 1e-2
+    f = tmp_path / "prism3_iff.yaml"
+    f.write_text("structure: prism3.yaml\nbilateral: false\nduration: 0.2\ncontroller: iff\ndisturbed_body: S1\n"
+                 f"plant: {{time_step: 2.0e-4}}\nloop: !IffLoop {{gains: [{tuned['gains'][0]:.4f}]}}\n"
+                 "sensor: {start: settled}\n"
+                 "top_wrench: {pulse: {amplitude: 0.5, start: 0.03, duration: 0.01, direction: [1.0, 0.0, 0.0]}}\n")
+    r = at.experiment("scenario", str(f), executor=SerialExecutor(), progress=False)
+    assert r["valid"] and r["thesis_percent"] is None
+    x = 2 * zeta * w * (0.2 - r["window_from_s"])
+    predicted = 100 * (1 - (1 - np.exp(-x)) / x)
+    assert 0 < r["attenuation_percent"]["x"]["u"] <= predicted
+    assert all(e > 0 for e in r["iff_energy_J"]) and not any("put energy into" in w for w in r["warnings"])

@@ -196,6 +196,13 @@ def _text(d):
         st = "yes" if d["stable_at_all_operating_points"] else "NO"
         lines.append(f"  stable at every operating point: {st}"
                      + (f"; upward gain margin x{d['upward_gain_margin']:.3g}" if d.get("upward_gain_margin") else ""))
+        low = [r for r in d["per_operating_point"] if r.get("lowest_modes")]
+        if low:
+            # the operating point whose lowest mode the loop damps least
+            worst = min(low, key=lambda r: r["lowest_modes"][0]["closed_damping"] or 0.0)
+            lines.append(f"  damping of the lowest modes, open -> closed (t = {worst['time_s']:.3f} s): " + "; ".join(
+                f"{m['open_Hz']:.1f} Hz {m['open_damping']:.3g} -> {m['closed_damping']:.3g}"
+                for m in worst["lowest_modes"] if m["closed_damping"] is not None))
         for r in d["per_operating_point"]:
             extra = "" if r.get("stable") else (f"  unstable: {r['unstable_poles']} poles, fastest {r['max_real_part_rad_s']:.3g} "
                                                 f"1/s (doubling {r['doubling_time_s']:.3g} s)")

@@ -123,6 +123,23 @@ def robustness(variants, law, result) -> list[dict] | None:
     return rows
 
 
+def lowest_modes(A_open, A_closed, n: int = 3) -> list[dict]:
+    """The ``n`` lowest oscillatory modes of the open loop (by frequency), each with its frequency (Hz) and
+    damping ratio, and those of the closed-loop pole nearest it: what a dB figure of attenuation means in
+    damping (36 dB at a peak of damping 4e-5 is a damping of 0.003, a slow decay)."""
+    def oscillatory(A):
+        p = np.linalg.eigvals(A)
+        return p[p.imag > 1e-6 * np.maximum(np.abs(p), 1.0)]
+    po, pc = oscillatory(A_open), oscillatory(A_closed)
+    rows = []
+    for p in po[np.argsort(np.abs(po))][:n]:
+        c = pc[np.argmin(np.abs(pc - p))] if pc.size else None
+        rows.append({"open_Hz": float(abs(p) / (2 * np.pi)), "open_damping": float(-p.real / abs(p)),
+                     "closed_Hz": None if c is None else float(abs(c) / (2 * np.pi)),
+                     "closed_damping": None if c is None else float(-c.real / abs(c))})
+    return rows
+
+
 def _min_or_none(values):
     v = [x for x in values if x is not None and np.isfinite(x)]
     return float(min(v)) if v else None
@@ -156,6 +173,7 @@ def report(problem, law, result, variant: str, thesis: bool = True) -> dict:
             row.update(lti.stability(A).as_dict())
             row["hinf_closed_dB"] = lti.db(result.evaluation.peaks[i])
             row["peak_Hz"] = float(result.evaluation.peak_rad_s[i] / (2 * np.pi))
+            row["lowest_modes"] = lowest_modes(lp.A, A)
         per_op.append(row)
     data["per_operating_point"] = per_op
     if K is not None:
