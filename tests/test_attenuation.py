@@ -202,7 +202,10 @@ def test_results_that_contradict_the_experiment_are_flagged(monkeypatch):
     assert any(x.startswith("negative attenuation") and "x u (-300.0 %)" in x and " y " not in x for x in w)
     assert any("put energy into the structure" in x for x in w)
     assert any("cables 3 went slack" in x for x in w) and any("strokes saturated" in x for x in w)
-    assert r["thesis_percent"] is None and any("not the thesis's set-up" in x for x in w)
+    assert r["thesis_percent"] is None
+    assert "no thesis column to compare with: physical runs manipulator-prestressed, and Table 20 is of manipulator" in w
+    assert at.no_thesis_column("thesis", [1, 2], "pulse") == "the loop is on cables 1, 2, and Table 20's is on 7, 8, 9, 10, 11, 12"
+    assert at.no_thesis_column("thesis", None, "scenario").startswith("the scenario's own disturbance is none of Table 20's")
     # the thesis's own set-up keeps its column, and a dissipating loop is not flagged
     _synthetic_runs(monkeypatch, energy_sign=1.0)
     r = at.experiment("pulse", "thesis", seeds=1, progress=False)

@@ -402,7 +402,8 @@ def experiment(disturbance: str, preset: str = "thesis", gain: float | None = No
     t = ref_open["t"]
     thesis = THESIS_TABLE20[disturbance] if disturbance in THESIS_TABLE20 and _is_thesis_setup(preset, loop_cables) \
         else None
-    warnings = result_warnings(by_reference[reference], energy, [c for _, c in pairs], preset, thesis is not None)
+    warnings = result_warnings(by_reference[reference], energy, [c for _, c in pairs], preset,
+                               None if thesis is not None else no_thesis_column(preset, loop_cables, disturbance))
     return {
         "valid": not collapsed, "warnings": warnings, "collapsed_runs": collapsed, "collapse_threshold_m": COLLAPSE_M,
         "disturbance": disturbance, "preset": preset, "seeds": len(per_seed[reference]),
@@ -437,10 +438,26 @@ def _is_thesis_setup(preset: str, loop_cables) -> bool:
     return load_scenario(preset).structure == THESIS_STRUCTURE and loop_cables is None
 
 
-def result_warnings(table: dict, energy: list[float], closed: list[dict], preset: str, thesis: bool) -> list[str]:
+def no_thesis_column(preset: str, loop_cables, disturbance: str) -> str:
+    """Why a result has no thesis column beside it, in words: another disturbance, another structure or a
+    moved loop than Table 20's."""
+    from tensdrake.diagrams.scenario import load_scenario
+    if disturbance not in THESIS_TABLE20:
+        what = "the scenario's own disturbance" if disturbance == "scenario" else f"the disturbance '{disturbance}'"
+        return f"{what} is none of Table 20's ({', '.join(THESIS_TABLE20)})"
+    structure = load_scenario(preset).structure
+    if structure != THESIS_STRUCTURE:
+        return f"{preset} runs {structure}, and Table 20 is of {THESIS_STRUCTURE}"
+    return (f"the loop is on cables {', '.join(map(str, loop_cables))}, and Table 20's is on "
+            f"{', '.join(map(str, load_scenario(preset).loop.cables))}")
+
+
+def result_warnings(table: dict, energy: list[float], closed: list[dict], preset: str,
+                    no_thesis: str | None = None) -> list[str]:
     """What in a result contradicts what the experiment is for, one line each: a negative attenuation (the
     loop made the deviation worse), a loop that put energy in, closed-loop runs whose tension-only cables
-    went slack or whose strokes saturated, and no thesis column for a set-up that is not the thesis's."""
+    went slack or whose strokes saturated, and no thesis column for a set-up that is not the thesis's
+    (``no_thesis``: why, :func:`no_thesis_column`)."""
     out = []
     worse = [f"{a} {w} ({table[a][w]:.1f} %)" for a in AXES for w in SIGNALS
              if table[a][w] is not None and table[a][w] < 0]
@@ -465,8 +482,8 @@ def result_warnings(table: dict, energy: list[float], closed: list[dict], preset
         out.append(f"not excited (open-loop deviation power below {NOT_EXCITED_RTOL:g} of its largest axis's, 1 % of "
                    f"its rms): "
                    f"{', '.join(quiet)}: no attenuation to report there")
-    if not thesis:
-        out.append(f"{preset} (or its moved loop) is not the thesis's set-up: no thesis column to compare with")
+    if no_thesis:
+        out.append(f"no thesis column to compare with: {no_thesis}")
     return out
 
 
