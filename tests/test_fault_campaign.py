@@ -5,8 +5,8 @@ import json
 
 import pytest
 
-from tensdrake.diagrams.experiments import faults as fx
 from tensdrake.cli import main
+from tensdrake.diagrams.experiments import faults as fx
 from tensdrake.sweep import SerialExecutor
 
 CASES = ["baseline", "snap-2", "sensor-noisy", "piezo-dead"]

@@ -11,7 +11,7 @@ from tensdrake import catalog
 from tensdrake.diagrams.scenario import MotionConfig, Scenario, ScenarioError, check_scenario
 from tensdrake.diagrams.trajectory_loads import motion_from_config, reference_motion
 from tensdrake.errors import TensdrakeError
-from tensdrake.trajectory import CoordinateMotion, RaisedCosine
+from tensdrake.trajectory import CoordinateMotion
 
 DATA = Path(__file__).parent / "data"
 PRISM3, PLATED = DATA / "prism3.yaml", DATA / "prism4_plated.yaml"
@@ -110,6 +110,7 @@ def test_the_plant_without_strut_spins_has_the_same_frequency_response(monkeypat
     plant's spins sit at +-3e-3 rad/s instead of 0 from round-off in the mass matrix, which moves its
     response by ~1e-7)."""
     import control
+
     from tensdrake.diagrams import vibration_plants as vp
     from tensdrake.diagrams.equilibrium import settle
     m = settle(catalog.load(str(PLATED))).model
