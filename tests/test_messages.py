@@ -45,3 +45,23 @@ def test_the_help_speaks_to_a_user_of_the_command_line():
         text = p.format_help()
         assert not re.search(r"``|:(func|class|mod|meth):", text), (name, text)
         assert not re.search(r"\b[\w/]+\.py\b", text), (name, re.findall(r"\b[\w/]+\.py\b", text))
+
+
+def test_an_argument_a_command_does_not_take_is_said_by_that_command(capsys):
+    from tensdrake.cli import main
+    for argv, prog in ((["experiment", "attenuation", "--bogus", "3", "--out", "o"], "tensdrake experiment attenuation"),
+                       (["simulate", "planar", "--duration", "0.1", "--out", "o", "--nope"], "tensdrake simulate")):
+        try:
+            main(argv)
+        except SystemExit as e:
+            assert e.code == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(f"{prog}: error: unrecognized arguments: ") and \
+            err[0].endswith(f"(see {prog} --help)"), err
+
+
+def test_every_command_that_draws_a_progress_bar_can_hide_it():
+    from tensdrake.cli import build_parser
+    parsers = dict(_parsers(build_parser()))
+    for name in ("simulate", "demo", "experiment attenuation", "experiment faults"):
+        assert "--no-progress" in {f for a in parsers[f"tensdrake {name}"]._actions for f in a.option_strings}, name

@@ -38,6 +38,20 @@ class OneLineParser(argparse.ArgumentParser):
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
+    def parse_known_args(self, args=None, namespace=None):
+        ns, extras = super().parse_known_args(args, namespace)
+        if not hasattr(ns, "_prog"):      # the innermost (sub)command parsed first: its name is kept
+            ns._prog = self.prog
+        return ns, extras
+
+    def parse_args(self, args=None, namespace=None):
+        """As argparse's, but an argument the command does not take is said by that command, with its help."""
+        ns, extras = self.parse_known_args(args, namespace)
+        if extras:
+            prog = getattr(ns, "_prog", self.prog)
+            self.exit(2, f"{prog}: error: unrecognized arguments: {' '.join(extras)} (see {prog} --help)\n")
+        return ns
+
 
 def _version() -> str:
     from importlib.metadata import PackageNotFoundError, version

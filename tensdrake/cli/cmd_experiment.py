@@ -62,6 +62,7 @@ def register_attenuation(sub):
     p.add_argument("--duration", type=float, help="simulated time per run, s (default: the preset's 1.5 s)")
     p.add_argument("--workers", type=int, help="local processes (default: the CPU count)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="a dask.distributed scheduler (tcp://host:8786) to run on")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_output(p, "--out", directory=True, required=True,
                help="results (written complete or not at all): attenuation.json, plots, scenario files, time series")
     p.add_argument("--json", action="store_true", help="print the figures as JSON on stdout")
@@ -93,7 +94,7 @@ def run_attenuation(args):
         with sweep_errors(args.scheduler, "experiment"):
             computed[out[preset]] = at.experiment(args.disturbance, preset, args.gain, args.seeds, args.duration,
                                                   scheduler=args.scheduler, max_workers=args.workers,
-                                                  progress=not args.json, loop_cables=loop,
+                                                  progress=not (args.json or args.no_progress), loop_cables=loop,
                                                   reference=args.reference, window=args.window,
                                                   pulse_direction=args.pulse_direction,
                                                   top_filter_tau=1e-3 if args.top_filter else 0.0)
