@@ -169,6 +169,9 @@ def cable_numbers(items: Sequence, names: Sequence[str], what: str,
     Raises:
         TensdrakeError: (``error``) an item that is no cable, a bad range, or a cable twice.
     """
+    if isinstance(items, str):      # a text would be read letter by letter
+        raise error(f"{what} must be a list of cables such as [7, 8, 9], got the text {items!r} (a scenario file, "
+                    f"Scenario.with_ and --set read ranges such as 7-12 in a list's place)")
     names, n = list(names), len(names)
     numbers = []
     for item in items:

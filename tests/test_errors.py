@@ -75,3 +75,13 @@ def test_cable_numbers():
             checks.cable_numbers(bad, names, "c")
     with pytest.raises(errors.LoopError, match="c: cable 1 listed twice"):
         checks.cable_numbers([1, "C1"], names, "c", errors.LoopError)
+
+
+def test_a_text_in_a_list_of_cables_place_is_named_not_read_letter_by_letter():
+    with pytest.raises(errors.TensdrakeError, match=r"c must be a list of cables such as \[7, 8, 9\], got the text '1-2'"):
+        checks.cable_numbers("1-2", ["C1", "C2", "A1"], "c")
+    from tensdrake.control.registry import IffLoop
+    from tensdrake.diagrams.scenario import Scenario
+    from tensdrake.diagrams.station import build_station
+    with pytest.raises(errors.TensdrakeError, match="got the text '7-12'"):
+        build_station(Scenario(controller="ctc+iff", duration=0.01, loop=IffLoop(cables="7-12")))

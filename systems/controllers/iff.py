@@ -37,7 +37,7 @@ def piezo_cables(model: Tensegrity, cables) -> list[int]:
     Raises:
         ControllerSettingError: a number out of range or repeated, a cable without a piezo, or none.
     """
-    out = checks.cable_numbers(list(cables), [c.name for c in model.cables], f"loop cables of {model.name}",
+    out = checks.cable_numbers(cables, [c.name for c in model.cables], f"loop cables of {model.name}",
                                ControllerSettingError)
     for k in out:
         if model.cables[k - 1].actuation != "piezo":
