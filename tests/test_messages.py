@@ -65,3 +65,13 @@ def test_every_command_that_draws_a_progress_bar_can_hide_it():
     parsers = dict(_parsers(build_parser()))
     for name in ("simulate", "demo", "experiment attenuation", "experiment faults"):
         assert "--no-progress" in {f for a in parsers[f"tensdrake {name}"]._actions for f in a.option_strings}, name
+
+
+def test_lists_of_cables_read_as_numbers_not_python_lists(capsys):
+    from tensdrake.cli import cmd_settle, main
+    d = {"structure": "s", "displacement_m": 1e-3, "bilateral": False, "residual": 1e-9, "relative_residual": 1e-10,
+         "force_scale": 10.0, "tolerance": 1e-9, "tensions_N": [0.0, 5.0], "slack_cables": [1, 3], "out": "o.yaml"}
+    assert "slack cables 1, 3\n" in cmd_settle._text(d)
+    assert main(["statics", "s3-simplex"]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("prestress:"))
+    assert "cables 4, 5, 11 at 0 x its largest tension" in line and "e-1" not in line     # round-off as the zero

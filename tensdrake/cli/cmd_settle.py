@@ -38,6 +38,6 @@ def _text(d) -> str:
              f"  equilibrium: every generalised force below {d['residual']:.3g} (N or N m), {d['relative_residual']:.2g} "
              f"of the force scale {d['force_scale']:.3g} (tolerance {d['tolerance']:g})",
              f"  tensions {min(t):.4g} .. {max(t):.4g} N"
-             + (f"; slack cables {d['slack_cables']}" if d["slack_cables"] else ""),
+             + (f"; slack cables {', '.join(map(str, d['slack_cables']))}" if d["slack_cables"] else ""),
              f"  written: {d['out']} (analyse it with `tensdrake statics {d['out']}`)"]
     return "\n".join(lines)

@@ -87,13 +87,18 @@ def _text(d) -> str:
     if d["self_stress_states"]:
         lines.append("prestress: " + ("a self-stress state tensions every cable" if d["prestressable"] else
                                       f"no self-stress state tensions every cable; the best leaves cables "
-                                      f"{d['prestress_limiting_cables']} at {d['best_prestress_min_ratio']:.3g} "
+                                      f"{', '.join(map(str, d['prestress_limiting_cables']))} at {_rounded(d['best_prestress_min_ratio']):.3g} "
                                       f"x its largest tension"))
     if "rest_length_tensions_N" in d:
         t = d["rest_length_tensions_N"]
         lines.append(f"the model's rest lengths pull {min(t):.4g} .. {max(t):.4g} N here, leaving "
                      f"{d['rest_length_imbalance']:.3g} (generalised force, N or N m) unbalanced")
     return "\n".join(lines)
+
+
+def _rounded(ratio: float) -> float:
+    """A ratio at round-off level as the zero it is (-1e-12 x a tension reads as a defect)."""
+    return ratio if abs(ratio) > 1e-9 else 0.0
 
 
 def _tension_table(d) -> list[str]:
