@@ -72,6 +72,13 @@ class CableAttachments:
     Body numbers are a MultibodyPlant's BodyIndex values (0 = world); ``num_bodies`` is
     ``plant.num_bodies()``, the length of the plant's pose and velocity port vectors.
     Arrays are copied and made read-only; bad shapes or indices raise ``ValueError``.
+
+    Args:
+        body_a: BodyIndex (int) of each cable's end a.
+        p_a: end a in that body's frame, (n, 3), m.
+        body_b: BodyIndex (int) of each cable's end b.
+        p_b: end b in that body's frame, (n, 3), m.
+        num_bodies: ``plant.num_bodies()``.
     """
     body_a: np.ndarray
     p_a: np.ndarray
@@ -113,10 +120,15 @@ class CableAttachments:
 
     @property
     def num_cables(self) -> int:
+        """The number of cables."""
         return int(self.body_a.shape[0])
 
     def carried_bodies(self) -> np.ndarray:
-        """Sorted BodyIndex values (as int) of the bodies, other than the world, that carry a cable end."""
+        """Sorted BodyIndex values (as int) of the bodies, other than the world, that carry a cable end.
+
+        Returns:
+            The indices.
+        """
         used = np.union1d(self.body_a, self.body_b)
         return used[used != WORLD_BODY]
 
@@ -136,7 +148,17 @@ def _as_index_array(value, what: str) -> np.ndarray:
 def joint_tree(plant) -> JointTree:
     """The joint tree of a finalised MultibodyPlant as :class:`tensdrake.tree_kernels.JointTree` tables
     (joints ordered parents first; weld offsets folded into F). Raises ValueError naming a joint whose
-    kind the state-vector kinematics does not know."""
+    kind the state-vector kinematics does not know.
+
+    Args:
+        plant: a finalised MultibodyPlant.
+
+    Returns:
+        The :class:`tensdrake.tree_kernels.JointTree`.
+
+    Raises:
+        ValueError: a plant not finalised, or a joint kind the kinematics does not know.
+    """
     if not plant.is_finalized():
         raise ValueError("joint_tree: the plant must be finalised")
     joints = [plant.get_joint(j) for j in plant.GetJointIndices()]
@@ -186,6 +208,14 @@ def CableEvaluator_(T):
         "numpy" pick one ("numpy" is the generic code on float arrays); False runs the generic path.
         AutoDiffXd always runs the generic path. The compiled path keeps its buffers in a cache entry
         of each context (contexts never share numbers).
+
+        Args:
+            model: the structure (its cables' laws and rest lengths).
+            attachments: where the cable ends sit (:class:`CableAttachments`).
+            tree: :func:`joint_tree` of the plant the attachments refer to.
+            bilateral: cables may push (the thesis's model).
+            fast: True (the fastest float kernel available), ``numba``, ``numpy`` or False (the generic path).
+            converter: Drake's scalar converter (None: the default).
         """
 
         def _construct(self, model: Tensegrity, attachments: CableAttachments, tree: JointTree,
@@ -358,6 +388,16 @@ class CableForces(Diagram):
     Demultiplexer. ``tree`` is :func:`joint_tree` of the plant the ``attachments`` refer to.
 
     Converts to AutoDiffXd like any diagram (``ToAutoDiffXd``); the evaluator is ``self.evaluator``.
+
+    Args:
+        model: the structure (its cables' laws and rest lengths).
+        attachments: where the cable ends sit (:class:`CableAttachments`).
+        tree: :func:`joint_tree` of the plant the attachments refer to.
+        bilateral: cables may push (the thesis's model).
+        fast: True (the fastest float kernel available), ``numba``, ``numpy`` or False (the generic path).
+
+    Raises:
+        ValueError: arguments of the wrong kind, or a ``fast`` choice that is not there.
     """
 
     def __init__(self, model: Tensegrity, attachments: CableAttachments, tree: JointTree, bilateral: bool = False,

@@ -21,7 +21,12 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 def BodyWrench_(T):
     class Impl(LeafSystem_[T]):
         """Input ``wrench`` [fx, fy, fz, tx, ty, tz] (N, N m, world frame) applied at the body frame origin;
-        output ``spatial_forces`` (a one-element list for the plant's applied-spatial-force port)."""
+        output ``spatial_forces`` (a one-element list for the plant's applied-spatial-force port).
+
+        Args:
+            body_index: the plant's BodyIndex of the body (int).
+            converter: Drake's scalar converter (None: the default).
+        """
 
         def _construct(self, body_index: int, converter=None):
             LeafSystem_[T].__init__(self, converter)
@@ -48,7 +53,13 @@ def BodyWrench_(T):
 def BodyVelocity_(T):
     class Impl(LeafSystem_[T]):
         """Input ``body_spatial_velocities`` (the plant's port); output ``velocity`` = [v_WBo (3), w_WB (3)]
-        of one body, in the world frame (m/s, rad/s)."""
+        of one body, in the world frame (m/s, rad/s).
+
+        Args:
+            body_index: the plant's BodyIndex of the body (int).
+            num_bodies: the plant's number of bodies.
+            converter: Drake's scalar converter (None: the default).
+        """
 
         def _construct(self, body_index: int, num_bodies: int, converter=None):
             LeafSystem_[T].__init__(self, converter)
@@ -71,7 +82,13 @@ def BodyVelocity_(T):
 def BodyPose_(T):
     class Impl(LeafSystem_[T]):
         """Input ``body_poses`` (the plant's port); output ``pose`` = [roll, pitch, yaw, x, y, z] of one
-        body's frame in the world (rad, m; R = Rz Ry Rx): a free joint's coordinates for any body."""
+        body's frame in the world (rad, m; R = Rz Ry Rx): a free joint's coordinates for any body.
+
+        Args:
+            body_index: the plant's BodyIndex of the body (int).
+            num_bodies: the plant's number of bodies.
+            converter: Drake's scalar converter (None: the default).
+        """
 
         def _construct(self, body_index: int, num_bodies: int, converter=None):
             LeafSystem_[T].__init__(self, converter)

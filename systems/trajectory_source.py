@@ -105,6 +105,21 @@ def build_tables(motion: ReferenceMotion | JointMotion | None = None, dt: float 
     peak of the cycle sits near a fold of the length map (see :mod:`tensdrake.trajectory`).
     ``grid``: the ``grid`` of tables built before for the same motion and settings (e.g. read from a
     disk cache): the same tables without the solves.
+
+    Args:
+        motion: the motion (None: the thesis's :class:`~tensdrake.trajectory.ReferenceMotion`).
+        dt: s, the first grid step (at most a quarter of the motion).
+        tolerances: (q, v, a) midpoint tolerances, in coordinate units.
+        velocity_convention: ``qdot`` (coordinate rates) or ``drake`` (Drake's velocities: the free
+            platform's angular velocity).
+        max_rounds: the most halvings.
+        grid: the grid of tables built before, or None.
+
+    Returns:
+        The tables (``at(t)`` gives (q, v, a); ``grid`` the data to rebuild them).
+
+    Raises:
+        TrajectoryError: a bad convention, step or tolerances, or a periodic motion of several frequencies.
     """
     motion = ReferenceMotion() if motion is None else motion
     if velocity_convention not in VELOCITY_CONVENTIONS:
@@ -172,7 +187,17 @@ def _from_grid(motion, t0, t1, periodic, velocity_convention, grid, pps=None) ->
 def ReferenceTrajectorySource_(T):
 
     class Impl(LeafSystem_[T]):
-        """Desired q, v, a and cable lengths of the reference motion at the context's time."""
+        """Desired q, v, a and cable lengths of the reference motion at the context's time (outputs
+        ``q_desired``, ``v_desired``, ``a_desired``, ``cable_lengths_desired``).
+
+        Args:
+            motion: the motion (see :func:`build_tables`), when no ``tables`` are given.
+            dt: s, the first grid step.
+            tolerances: (q, v, a) midpoint tolerances.
+            velocity_convention: ``qdot`` or ``drake``.
+            tables: tables built before (:func:`build_tables`), or None.
+            converter: Drake's scalar converter (None: the default).
+        """
 
         def _construct(self, motion: ReferenceMotion | JointMotion | None = None, dt: float = 0.01,
                        tolerances=DEFAULT_TOLERANCES, velocity_convention: str = "qdot",
@@ -214,7 +239,15 @@ ReferenceTrajectorySource = ReferenceTrajectorySource_[None]
 
 
 def interpolation_error(source, times) -> dict[str, float]:
-    """Max |interpolated - exact| of q, v, a over ``times`` (exact: a fresh Newton solve per time)."""
+    """Max |interpolated - exact| of q, v, a over ``times`` (exact: a fresh Newton solve per time).
+
+    Args:
+        source: a ReferenceTrajectorySource.
+        times: s.
+
+    Returns:
+        ``q``, ``v``, ``a`` and ``cable_lengths``: the largest absolute errors.
+    """
     tb = source.tables
     exact = tb.motion.sample(times)
     v_ex, a_ex = _velocities(tb.motion, exact, tb.velocity_convention)

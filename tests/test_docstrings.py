@@ -5,7 +5,8 @@ API no more than ``MAX_UNDOCUMENTED`` lack one (the number only falls). In those
 function and method with parameters names every one of them under ``Args:`` (and no other), and one that
 returns a value has a ``Returns:`` section; a class's docstring names its constructor's parameters under
 ``Args:`` (a dataclass: its fields, under ``Args:`` or ``Attributes:``), unless its ``__init__`` has a docstring of its own that does; every
-public method and property has a docstring. A module joins the list once its docstrings are written that
+public method and property has a docstring (methods a library adds, such as Drake's scalar conversions, aside;
+a Drake TemplateSystem's constructor is its ``_construct``). A module joins the list once its docstrings are written that
 way; the list only grows.
 """
 
@@ -40,7 +41,8 @@ GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.sta
           "tensdrake.diagrams.equilibrium", "tensdrake.diagrams.simulation", "tensdrake.diagrams.trajectory_loads",
           "tensdrake.diagrams.inverse_dynamics", "tensdrake.diagrams.placement_data", "tensdrake.allocation",
           "tensdrake.milp", "tensdrake.generators", "tensdrake.checks", "tensdrake.documents", "tensdrake.formfinding",
-          "tensdrake.prestress", "tensdrake.transforms"]
+          "tensdrake.prestress", "tensdrake.transforms", "tensdrake.systems.platform_io", "tensdrake.systems.cables",
+          "tensdrake.systems.trajectory_source"]
 SECTION = re.compile(r"^(Args|Arguments|Parameters|Returns|Yields|Raises|Attributes|Examples?|Notes?|Warning|See Also):\s*$")
 
 
@@ -135,6 +137,9 @@ def test_google_style(name):
 def check_class(cls, where: str) -> list[str]:
     problems = []
     init = vars(cls).get("__init__")
+    if (inspect.isfunction(init) and init.__module__ != cls.__module__
+            and inspect.isfunction(vars(cls).get("_construct"))):
+        init = vars(cls)["_construct"]   # a Drake TemplateSystem: _construct takes the constructor's arguments
     if inspect.isfunction(init):     # its own constructor (a dataclass's generated one too)
         own = init.__doc__           # not inspect.getdoc: that would fall back on object.__init__'s
         doc = inspect.getdoc(cls) or ""
@@ -146,6 +151,8 @@ def check_class(cls, where: str) -> list[str]:
         if m.startswith("_"):
             continue
         fn = member.__func__ if isinstance(member, (classmethod, staticmethod)) else member
+        if getattr(fn, "__module__", cls.__module__) != cls.__module__:
+            continue                     # added by a library (Drake's scalar conversions), not written here
         if isinstance(fn, property):
             if not (fn.fget and fn.fget.__doc__):
                 problems.append(f"{where}.{m}: a public property without a docstring")
