@@ -62,7 +62,20 @@ def _names(cables, n: int) -> list[str]:
 def leaky_iff_controller(gains, normalisers, leak_hz: float = 0.0, cables: list[str] | None = None
                          ) -> control.StateSpace:
     """The law's linear part without saturation: u_i = (g_i / k_i) y_i / (s + w_l) (one state per loop,
-    its value the stroke); ``leak_hz`` 0 is plain IFF. Inputs ``y_<cable>``, outputs ``u_<cable>``."""
+    its value the stroke); ``leak_hz`` 0 is plain IFF. Inputs ``y_<cable>``, outputs ``u_<cable>``.
+
+    Args:
+        gains: g, m/s, each >= 0: one value or one per loop.
+        normalisers: k_i, N, each > 0, one per loop.
+        leak_hz: the leak corner w_l / (2 pi), Hz (0: a plain integrator).
+        cables: the loop cables' names (None: ``1``, ``2``, ...).
+
+    Returns:
+        The law, a ``control.StateSpace`` named ``leaky_IFF``.
+
+    Raises:
+        ControllerSettingError: a value out of range, or the wrong number of them.
+    """
     k = _normalisers(normalisers)
     g = _gains(gains, k.size)
     wl = _corner(leak_hz, "the leak corner")
@@ -78,7 +91,21 @@ def stroke_limited_controller(gains, normalisers, leak_hz: float = 0.0, tracking
     """The law with back-calculation (module docstring) as a linear system of two inputs per loop:
     ``y_<cable>`` (sensed tension, N) and ``s_<cable>`` (applied, saturated stroke, m); output
     ``u_<cable>`` (commanded stroke, m). x' = (g / k) y - (w_l + w_t) x + w_t s, u = x. Closed around a
-    saturation s = sat(u) it is the stroke-limited IFF; with s = u it is :func:`leaky_iff_controller`."""
+    saturation s = sat(u) it is the stroke-limited IFF; with s = u it is :func:`leaky_iff_controller`.
+
+    Args:
+        gains: g, m/s, each >= 0: one value or one per loop.
+        normalisers: k_i, N, each > 0, one per loop.
+        leak_hz: the leak corner w_l / (2 pi), Hz (0: none).
+        tracking_hz: the back-calculation corner w_t / (2 pi), Hz (0: none).
+        cables: the loop cables' names (None: ``1``, ``2``, ...).
+
+    Returns:
+        The law, a ``control.StateSpace`` named ``stroke_limited_IFF``.
+
+    Raises:
+        ControllerSettingError: a value out of range, or the wrong number of them.
+    """
     k = _normalisers(normalisers)
     g = _gains(gains, k.size)
     wl, wt = _corner(leak_hz, "the leak corner"), _corner(tracking_hz, "the tracking corner")
@@ -92,14 +119,31 @@ def stroke_limited_controller(gains, normalisers, leak_hz: float = 0.0, tracking
 
 def mean_power(H, omega: float, amplitude: float = 1.0) -> float:
     """The mean power (W) a stroke u = H(j w) y takes from the structure when the tension oscillates as
-    y = amplitude sin(w t): -amplitude^2 w Im H / 2 (module docstring; > 0 dissipates)."""
+    y = amplitude sin(w t): -amplitude^2 w Im H / 2 (module docstring; > 0 dissipates).
+
+    Args:
+        H: the law's frequency response at omega, m/N (complex).
+        omega: rad/s.
+        amplitude: the tension's amplitude, N.
+
+    Returns:
+        The mean power, W.
+    """
     return float(-0.5 * amplitude ** 2 * omega * np.imag(H))
 
 
 def from_config(config, cables) -> control.StateSpace:
     """The station's stroke-limited IFF from its scenario settings (``registry.SiffLoop``) on the loop
     ``cables`` (``registry.LoopCables``): with back-calculation (inputs ``y_*`` and the applied strokes
-    ``s_*``) when ``tracking_hz`` > 0, else the leaky law alone (inputs ``y_*``)."""
+    ``s_*``) when ``tracking_hz`` > 0, else the leaky law alone (inputs ``y_*``).
+
+    Args:
+        config: the scenario's settings (:class:`tensdrake.control.registry.SiffLoop`).
+        cables: the loop cables (:class:`tensdrake.control.registry.LoopCables`).
+
+    Returns:
+        The law.
+    """
     k = cables.specific_stiffness if config.normaliser == "k_s" else np.ones(len(cables.names))
     if config.tracking_hz > 0:
         return stroke_limited_controller(config.gains, k, config.leak_hz, config.tracking_hz, list(cables.names))
@@ -107,7 +151,14 @@ def from_config(config, cables) -> control.StateSpace:
 
 
 def reads_applied_strokes(law: control.StateSpace) -> bool:
-    """Whether a loop law takes the applied strokes ``s_<cable>`` besides the tensions (back-calculation)."""
+    """Whether a loop law takes the applied strokes ``s_<cable>`` besides the tensions (back-calculation).
+
+    Args:
+        law: the law's state space.
+
+    Returns:
+        True if it reads them.
+    """
     return any(str(n).startswith("s_") for n in law.input_labels)
 
 
