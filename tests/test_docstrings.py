@@ -166,3 +166,18 @@ def check_class(cls, where: str) -> list[str]:
 
 def test_google_modules_are_documented():
     assert set(GOOGLE) <= set(API_MODULES)
+
+
+def test_every_scenario_key_has_a_meaning():
+    """The scenario reference (docs/_ext/scenario_reference.py) takes each key's meaning from its field's
+    comment or its class's ``Attributes:``; a key with neither would show an empty cell."""
+    import sys
+    sys.path.insert(0, str(ROOT / "docs" / "_ext"))
+    try:
+        from scenario_reference import rows
+    finally:
+        sys.path.pop(0)
+    from tensdrake.diagrams.scenario import Scenario
+    empty = [key for key, _, _, _, meaning in rows(Scenario) if not meaning.strip()]
+    assert not empty, (f"scenario keys without a meaning: {empty} (describe each under its class's Attributes: "
+                       f"or in a comment on its field)")
