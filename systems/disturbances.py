@@ -167,6 +167,7 @@ class ForcePulse:
         duration: s, how long it lasts.
         start: s, when it begins.
         direction: The force's direction [x, y, z], world frame (normalised when the signal is built).
+        torque: N m, the torque [Tx, Ty, Tz] (world frame) while the pulse acts.
     """
     amplitude: float = 148.0
     duration: float = 0.2365

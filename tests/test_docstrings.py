@@ -34,7 +34,7 @@ GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.sta
           "tensdrake.diagrams.experiments.faults", "tensdrake.systems.sensors.force", "tensdrake.systems.actuators.piezo",
           "tensdrake.systems.faults", "tensdrake.systems.controllers.iff", "tensdrake.systems.controllers.loop",
           "tensdrake.systems.linear", "tensdrake.systems.reference_ghost", "tensdrake.systems.cable_visuals",
-          "tensdrake.systems.controllers.computed_torque",
+          "tensdrake.systems.controllers.computed_torque", "tensdrake.systems.disturbances",
           "tensdrake.control.registry", "tensdrake.diagrams.scenario", "tensdrake.diagrams.station",
           "tensdrake.diagrams.station_linearization", "tensdrake.diagrams.modes", "tensdrake.diagrams.disturbances",
           "tensdrake.diagrams.experiments.monitor", "tensdrake.inertia", "tensdrake.schema", "tensdrake.errors",
