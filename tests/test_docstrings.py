@@ -42,7 +42,8 @@ GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.sta
           "tensdrake.diagrams.inverse_dynamics", "tensdrake.diagrams.placement_data", "tensdrake.allocation",
           "tensdrake.milp", "tensdrake.generators", "tensdrake.checks", "tensdrake.documents", "tensdrake.formfinding",
           "tensdrake.prestress", "tensdrake.transforms", "tensdrake.systems.platform_io", "tensdrake.systems.cables",
-          "tensdrake.systems.trajectory_source", "tensdrake.control.antiwindup"]
+          "tensdrake.systems.trajectory_source", "tensdrake.control.antiwindup",
+          "tensdrake.control.tuning"]
 SECTION = re.compile(r"^(Args|Arguments|Parameters|Returns|Yields|Raises|Attributes|Examples?|Notes?|Warning|See Also):\s*$")
 
 
@@ -108,7 +109,7 @@ def check_function(fn, where: str, doc: str | None = None) -> list[str]:
     return problems
 
 
-MAX_UNDOCUMENTED = 3
+MAX_UNDOCUMENTED = 2
 
 
 def undocumented(name: str) -> list[str]:

@@ -90,7 +90,22 @@ STABLE_RTOL = 1e-10                   # as lti.STABLE_RTOL
 class Problem:
     """The plants of one multi-OP assembly, split for fast loops; ``unique`` indexes the distinct ones
     (T/4 and 3T/4, 0 and T of the thesis's trajectory are mirror or identical poses: identical matrices
-    are evaluated once)."""
+    are evaluated once).
+
+    Args:
+        plants: the operating points' split plants (same signals).
+        times_s: the operating points' times on the motion, s.
+        normaliser: the gains' normalisation k_s, N (Table 17).
+        axial_stiffness: N/m of each active cable (for DVF and PPF).
+        name: the assembly's name.
+        intensity: the noise on w (see :func:`noise_intensity`); None: Table 19's.
+        unique: the indices of the distinct plants (filled in).
+        copies: for each plant, the index of its distinct twin (filled in).
+        z_weight_rad_s: rad/s, the corner a of F1 = s / (s + a) the plants' z carry (None: unweighted).
+
+    Raises:
+        TuningError: no operating points, plants with other signals, or a bad normaliser.
+    """
 
     plants: list[LoopPlant]
     times_s: list[float]
@@ -123,19 +138,50 @@ class Problem:
     @classmethod
     def from_statespaces(cls, plants: list[control.StateSpace], times_s, normaliser: float, axial_stiffness,
                          name: str = "P_a") -> "Problem":
+        """A problem from named plants (see :meth:`tensdrake.control.lti.LoopPlant.from_ss`).
+
+        Args:
+            plants: the operating points' plants.
+            times_s: their times, s.
+            normaliser: k_s, N.
+            axial_stiffness: N/m of each active cable.
+            name: the assembly's name.
+
+        Returns:
+            The problem.
+        """
         return cls([LoopPlant.from_ss(p) for p in plants], list(times_s), float(normaliser), axial_stiffness, name)
 
     @property
     def cables(self) -> list[str]:
+        """The loop cables' names."""
         return self.plants[0].cables
 
     def subset(self, indices) -> "Problem":
+        """Some of the operating points.
+
+        Args:
+            indices: their indices.
+
+        Returns:
+            The problem on those.
+        """
         return Problem([self.plants[i] for i in indices], [self.times_s[i] for i in indices], self.normaliser,
                        self.axial_stiffness, self.name, self.intensity, z_weight_rad_s=self.z_weight_rad_s)
 
     def with_output_weight(self, corner_rad_s: float = THESIS_Z_WEIGHT_RAD_S) -> "Problem":
         """Every operating point's performance outputs through F1(s) = s / (s + a) (the author's weight on
-        z), appended to the plant: x_f' = -a x_f + z, z_F = z - a x_f, z = Cz x + Dzw w + Dzu u."""
+        z), appended to the plant: x_f' = -a x_f + z, z_F = z - a x_f, z = Cz x + Dzw w + Dzu u.
+
+        Args:
+            corner_rad_s: a, rad/s (> 0).
+
+        Returns:
+            The weighted problem.
+
+        Raises:
+            TuningError: outputs weighted already, or a bad corner.
+        """
         if self.z_weight_rad_s is not None:
             raise TuningError(f"{self.name}: its outputs are weighted already")
         a = float(corner_rad_s)
@@ -160,7 +206,16 @@ def _same_plant(a: LoopPlant, b: LoopPlant) -> bool:
 
 class Law:
     """A family of controllers u = C(p) y over a parameter vector p (positive feedback), with the
-    signal names of the plant's cables. ``log``: the searches run on log10 of p (gains over decades)."""
+    signal names of the plant's cables. ``log``: the searches run on log10 of p (gains over decades).
+
+    Args:
+        problem: the operating points' plants.
+        highpass: put the force sensor's high-pass in front of the law.
+        corner_hz: the high-pass's corner, Hz.
+        zeta: its damping ratio.
+        y_weight_rad_s: rad/s, the corner of F0 = s / (s + a) in front of the law (the thesis's weight),
+            or None.
+    """
 
     name = "law"
     units = ""
@@ -178,6 +233,14 @@ class Law:
     n_params = 1
 
     def controller(self, p) -> control.StateSpace:
+        """The controller at parameters p, with its filters.
+
+        Args:
+            p: the parameters (the law's units).
+
+        Returns:
+            The ``control.StateSpace`` (inputs ``y_<cable>``, outputs ``u_<cable>``).
+        """
         K = self._law(np.asarray(p, float))
         if self.y_weight_rad_s is not None:
             K = behind_y_weight(K, self.y_weight_rad_s)
@@ -185,7 +248,14 @@ class Law:
 
     def matrices(self, p) -> tuple:
         """Controller matrices (ordered by the plant's cables). Without an integrator to cancel, the
-        high-pass goes in front by the series formula (no minimal realisation needed)."""
+        high-pass goes in front by the series formula (no minimal realisation needed).
+
+        Args:
+            p: the parameters (the law's units).
+
+        Returns:
+            ``(Ak, Bk, Ck, Dk)``.
+        """
         if self.y_weight_rad_s is not None:
             return controller_matrices(self.controller(p), self.cables)
         K = controller_matrices(self._law(np.asarray(p, float)), self.cables)
@@ -204,6 +274,14 @@ class Law:
         raise NotImplementedError
 
     def describe(self, p) -> dict:
+        """The law and its parameters as plain JSON values.
+
+        Args:
+            p: the parameters (the law's units).
+
+        Returns:
+            ``law``, ``params``, ``units``, ``highpass_Hz``, ``y_weight_rad_s``.
+        """
         return {"law": self.name, "params": np.asarray(p, float).tolist(), "units": self.units,
                 "highpass_Hz": self.corner_hz if self.highpass else None, "y_weight_rad_s": self.y_weight_rad_s}
 
@@ -211,7 +289,15 @@ class Law:
 def behind_y_weight(K: control.StateSpace, corner_rad_s: float = THESIS_Y_WEIGHT_RAD_S) -> control.StateSpace:
     """The law K behind F0(s) = s / (s + a) in every loop (the author's weight on y), as one minimal
     state space with K's signal names: F0's zero at s = 0 cancels K's integrators (IFF: g / (k_s s)
-    becomes g / (k_s (s + a))); those poles, reached by no signal, are removed."""
+    becomes g / (k_s (s + a))); those poles, reached by no signal, are removed.
+
+    Args:
+        K: the law, inputs ``y_<cable>``.
+        corner_rad_s: a, rad/s.
+
+    Returns:
+        The weighted law (``<K's name>+F0``).
+    """
     from .filters import weight_highpass
     y = [str(n) for n in K.input_labels]
     F0 = weight_highpass(len(y), corner_rad_s, inputs=y, outputs=[f"{n}_F0" for n in y], name="F0")
@@ -252,6 +338,14 @@ class SingleIFF(_LinearGainLaw):
         return iff_controller(float(p[0]), [self.problem.normaliser] * len(self.cables), self.cables)
 
     def gain_matrix(self, p):
+        """The gain matrix g I.
+
+        Args:
+            p: [g], m/s.
+
+        Returns:
+            g I, (n, n).
+        """
         return p[0] * np.eye(len(self.cables))
 
 
@@ -261,12 +355,21 @@ class MultiIFF(_LinearGainLaw):
 
     @property
     def n_params(self):
+        """One gain per loop."""
         return len(self.cables)
 
     def _law(self, p):
         return iff_controller(p, [self.problem.normaliser] * len(self.cables), self.cables)
 
     def gain_matrix(self, p):
+        """The gain matrix diag(p).
+
+        Args:
+            p: the gains, m/s, one per loop.
+
+        Returns:
+            diag(p).
+        """
         return np.diag(p)
 
 
@@ -276,6 +379,7 @@ class CentralIFF(_LinearGainLaw):
 
     @property
     def n_params(self):
+        """n^2: the whole matrix."""
         return len(self.cables) ** 2
 
     def _law(self, p):
@@ -283,10 +387,23 @@ class CentralIFF(_LinearGainLaw):
         return lawlib.central_controller(np.reshape(p, (n, n)), self.problem.normaliser, self.cables)
 
     def gain_matrix(self, p):
+        """G from its row-major entries.
+
+        Args:
+            p: G's entries, row-major, m/s.
+
+        Returns:
+            G, (n, n).
+        """
         n = len(self.cables)
         return np.reshape(p, (n, n))
 
     def unit_params(self):
+        """The identity matrix's entries.
+
+        Returns:
+            I, row-major.
+        """
         return np.eye(len(self.cables)).ravel()
 
 
@@ -301,7 +418,15 @@ class SingleDVF(Law):
 
 class SinglePPF(Law):
     """Positive position feedback, one gain g (dimensionless, < 1) for every loop, the filter tuned to
-    ``frequency_hz`` (default: the lowest open-loop mode over the operating points)."""
+    ``frequency_hz`` (default: the lowest open-loop mode over the operating points).
+
+    Args:
+        problem: the operating points' plants.
+        highpass: put the force sensor's high-pass in front of the law.
+        frequency_hz: the filter's frequency, Hz (None: :func:`first_mode_hz`).
+        damping: the filter's damping ratio.
+        **kw: :class:`Law`'s ``corner_hz``, ``zeta``, ``y_weight_rad_s``.
+    """
     name, units = "ppf", "1"
     log_bounds = (-6.0, np.log10(0.999))     # g < 1: above, the filter itself is unstable
 
@@ -316,6 +441,14 @@ class SinglePPF(Law):
                                      self.damping)
 
     def describe(self, p):
+        """As :meth:`Law.describe`, with the filter's frequency and damping.
+
+        Args:
+            p: [g].
+
+        Returns:
+            The description.
+        """
         d = super().describe(p)
         d.update({"filter_Hz": float(self.frequency_hz), "filter_damping": float(self.damping)})
         return d
@@ -330,7 +463,23 @@ def thesis_structure(problem: Problem, law: str, highpass: bool = False,
                      z_weight_rad_s: float = THESIS_Z_WEIGHT_RAD_S) -> tuple[Problem, Law]:
     """The author's synthesis structure (``iff_multiop.m``): the problem with F1 = s / (s + 1e-3) on
     every z, and the law ``single`` or ``multi`` behind F0 = s / (s + 1) on every y. ``tune(...,
-    as_thesis=True)`` runs on it; its stability is that loop's."""
+    as_thesis=True)`` runs on it; its stability is that loop's.
+
+    Args:
+        problem: the operating points' plants.
+        law: ``single`` or ``multi``.
+        highpass: put the force sensor's high-pass in front of the law too.
+        corner_hz: the high-pass's corner, Hz.
+        zeta: its damping ratio.
+        y_weight_rad_s: F0's corner, rad/s.
+        z_weight_rad_s: F1's corner, rad/s.
+
+    Returns:
+        ``(problem, law)``: the weighted problem and the law behind F0.
+
+    Raises:
+        TuningError: another law.
+    """
     if law not in ("single", "multi"):
         raise TuningError(f"the thesis tuned single- and multi-gain IFF only (got {law!r})")
     weighted = problem if problem.z_weight_rad_s is not None else problem.with_output_weight(z_weight_rad_s)
@@ -340,12 +489,27 @@ def thesis_structure(problem: Problem, law: str, highpass: bool = False,
 
 def is_thesis_structure(problem: Problem, law: Law) -> bool:
     """Whether ``problem`` and ``law`` carry the thesis's weights (F1 on the outputs, F0 on the tensions),
-    as :func:`thesis_structure` makes them."""
+    as :func:`thesis_structure` makes them.
+
+    Args:
+        problem: the operating points' plants.
+        law: the law.
+
+    Returns:
+        True if both weights are there.
+    """
     return problem.z_weight_rad_s is not None and law.y_weight_rad_s is not None
 
 
 def first_mode_hz(problem: Problem) -> float:
-    """The lowest lightly damped structural pole (Hz) over the operating points' open loops."""
+    """The lowest lightly damped structural pole (Hz) over the operating points' open loops.
+
+    Args:
+        problem: the operating points' plants.
+
+    Returns:
+        The frequency, Hz.
+    """
     f = []
     for i in problem.unique:
         p = np.linalg.eigvals(problem.plants[i].A)
@@ -360,6 +524,14 @@ def first_mode_hz(problem: Problem) -> float:
 
 @dataclass
 class Evaluation:
+    """Every operating point's loop judged (:func:`evaluate`).
+
+    Args:
+        peaks: the L-infinity norm w -> z per operating point (absolute).
+        peak_rad_s: its frequency, rad/s.
+        max_real: the largest real part of the closed-loop poles per operating point, rad/s.
+        stable: per operating point.
+    """
     peaks: np.ndarray            # L-infinity norm w -> z per operating point (absolute)
     peak_rad_s: np.ndarray       # its frequency
     max_real: np.ndarray         # largest real part of the closed-loop poles per operating point (rad/s)
@@ -367,14 +539,17 @@ class Evaluation:
 
     @property
     def peak(self) -> float:
+        """The largest peak over the operating points."""
         return float(np.max(self.peaks))
 
     @property
     def peak_dB(self) -> float:
+        """That peak, dB."""
         return db(self.peak)
 
     @property
     def stable_all(self) -> bool:
+        """Every operating point's loop is stable."""
         return bool(np.all(self.stable))
 
 
@@ -389,7 +564,14 @@ def _is_stable(poles) -> tuple[bool, float]:
 
 def prune(K: tuple) -> tuple:
     """Controller matrices without the states no input reaches (structurally: a zero-gain integrator,
-    e.g. IFF at g = 0, is no loop; its stroke just keeps its initial value)."""
+    e.g. IFF at g = 0, is no loop; its stroke just keeps its initial value).
+
+    Args:
+        K: controller matrices ``(Ak, Bk, Ck, Dk)``, ordered by the plant's cables.
+
+    Returns:
+        The pruned matrices.
+    """
     A, B, C, D = K
     reached = np.any(B != 0, axis=1)
     while True:
@@ -405,7 +587,17 @@ def prune(K: tuple) -> tuple:
 
 def evaluate(problem: Problem, K: tuple, need_peak: bool = True, band_hz: tuple | None = None) -> Evaluation:
     """Peak gain (over ``band_hz`` only if given) and stability of every operating point's loop with
-    controller matrices K."""
+    controller matrices K.
+
+    Args:
+        problem: the operating points' plants.
+        K: controller matrices ``(Ak, Bk, Ck, Dk)``, ordered by the plant's cables.
+        need_peak: compute the peaks (False: stability only, peaks NaN).
+        band_hz: (lo, hi), Hz, or None (all frequencies).
+
+    Returns:
+        The :class:`Evaluation`.
+    """
     K = prune(K)
     band = None if band_hz is None else (2 * np.pi * band_hz[0], 2 * np.pi * band_hz[1])
     n = len(problem.plants)
@@ -425,7 +617,15 @@ def evaluate(problem: Problem, K: tuple, need_peak: bool = True, band_hz: tuple 
 
 
 def stable_at(problem: Problem, K: tuple) -> tuple[bool, float]:
-    """(stable at every operating point, largest real part over them) for controller matrices K."""
+    """(stable at every operating point, largest real part over them) for controller matrices K.
+
+    Args:
+        problem: the operating points' plants.
+        K: controller matrices ``(Ak, Bk, Ck, Dk)``, ordered by the plant's cables.
+
+    Returns:
+        ``(stable, max_real)``, rad/s.
+    """
     worst, ok = -np.inf, True
     K = prune(K)
     for j in problem.unique:
@@ -437,7 +637,14 @@ def stable_at(problem: Problem, K: tuple) -> tuple[bool, float]:
 
 
 def open_loop(problem: Problem) -> Evaluation:
-    """The open loop's evaluation (peak of w -> z and stability) at every operating point."""
+    """The open loop's evaluation (peak of w -> z and stability) at every operating point.
+
+    Args:
+        problem: the operating points' plants.
+
+    Returns:
+        The :class:`Evaluation`.
+    """
     n = len(problem.plants)
     out = [None] * n
     for i, lp in enumerate(problem.plants):
@@ -457,6 +664,27 @@ def open_loop(problem: Problem) -> Evaluation:
 
 @dataclass
 class TuneResult:
+    """The result of :func:`tune` (or :func:`central_lq`).
+
+    Args:
+        law: the law's tuner name.
+        params: the parameters found (None: no stable parameters found).
+        units: their unit.
+        hinf_open_dB: the open loop's peak, dB.
+        hinf_closed_dB: the closed loop's, dB (None without parameters).
+        evaluation: the closed loop's :class:`Evaluation` (None without parameters).
+        feasible: stable (with the margin) at the parameters.
+        method: the search.
+        as_thesis: the thesis's search.
+        highpass: the law had the high-pass.
+        evaluations: cost evaluations.
+        wall_s: wall time, s.
+        gain_margin: the margin asked for (None for the thesis's search).
+        upward_gain_margin: the factor on every gain that first destabilises an operating point.
+        starts: per start: where it began and ended.
+        message: what the search said.
+        describe: the law's description (:meth:`Law.describe`).
+    """
     law: str
     params: np.ndarray | None            # None: no stable parameters found
     units: str
@@ -507,7 +735,17 @@ def _fminsearch(fun, x0, maxfev=None):
 
 def upward_gain_margin(problem: Problem, law: Law, params, limit: float = 1e4) -> float | None:
     """The factor a >= 1 on every parameter at which an operating point first goes unstable (bisection on
-    a log scale after a scan; None if stable up to ``limit``, nan if unstable at a = 1)."""
+    a log scale after a scan; None if stable up to ``limit``, nan if unstable at a = 1).
+
+    Args:
+        problem: the operating points' plants.
+        law: the law.
+        params: its parameters.
+        limit: the largest factor tried.
+
+    Returns:
+        The factor, None or nan.
+    """
     params = np.asarray(params, float)
     if not stable_at(problem, law.matrices(params))[0]:
         return float("nan")
@@ -573,7 +811,29 @@ def tune(problem: Problem, law: Law, as_thesis: bool = False, method: str = "nel
     to the loop cables' own tension history along the motion (:func:`trajectory_strokes`) within
     +-``stroke_peak`` (m), the part that makes the feedback set-up (thesis-ctc-unlimited) collapse
     (docs/guide/station.md). ``progress``: a
-    callable taking the number of evaluations so far (a tqdm update)."""
+    callable taking the number of evaluations so far (a tqdm update).
+
+    Args:
+        problem: the operating points' plants.
+        law: the law family.
+        as_thesis: the thesis's unconstrained search (on :func:`thesis_structure`).
+        method: ``nelder-mead`` or ``nlopt``.
+        x0: the start, or None.
+        gain_margin: the factor >= 1 the gains must stay stable at.
+        starts: NLopt starts.
+        seed: NLopt starts' random seed.
+        progress: a callable, or None.
+        max_evaluations: a cap per start, or None.
+        stroke_rms: m, or None.
+        trajectory: the loop cables' tensions along the motion (:class:`LoopTensions`), or None.
+        stroke_peak: m, with ``trajectory``.
+
+    Returns:
+        The :class:`TuneResult`.
+
+    Raises:
+        TuningError: settings out of range or that do not fit together.
+    """
     if stroke_rms is not None and not (np.isfinite(stroke_rms) and stroke_rms > 0):
         raise TuningError(f"stroke limit must be a positive RMS stroke in m (got {stroke_rms!r})")
     if (trajectory is None) != (stroke_peak is None):
@@ -695,7 +955,17 @@ def _infeasible_message(problem, law, margin) -> str:
 class LoopTensions:
     """The loop cables' tensions along the motion (N, one column per cable, in ``cables`` order) at
     ``times_s``: what the trajectory control makes them carry, e.g. inverse dynamics along the reference
-    or the log of a run of the CTC alone."""
+    or the log of a run of the CTC alone.
+
+    Args:
+        times_s: evenly spaced, increasing, >= 3 samples, s.
+        tensions: (samples, cables), N.
+        cables: the loop cables' names.
+        source: where the tensions come from.
+
+    Raises:
+        TuningError: a bad table.
+    """
     times_s: np.ndarray
     tensions: np.ndarray
     cables: list[str]
@@ -720,7 +990,16 @@ def trajectory_strokes(law: Law, params, history: LoopTensions) -> np.ndarray:
     the motion: the controller (high-pass included) simulated on F(t), from rest (zero states) at the
     first sample, as the station starts. With the high-pass and the integrator, IFF turns the slow
     tension changes of the motion into strokes, (g / k_s) dF/dt / omega_c^2 for a ramp; near the fold at
-    the cycle's peak the tensions change fast and the strokes reach hundreds of um at g = 70 (docs/guide/station.md)."""
+    the cycle's peak the tensions change fast and the strokes reach hundreds of um at g = 70 (docs/guide/station.md).
+
+    Args:
+        law: the law.
+        params: its parameters.
+        history: the loop cables' tensions along the motion.
+
+    Returns:
+        The strokes, (samples, loops), m.
+    """
     Ak, Bk, Ck, Dk = law.matrices(params)
     sys = control.ss(Ak, Bk, Ck, Dk) if Ak.shape[0] else control.ss([], [], [], Dk)
     r = control.forced_response(sys, history.times_s, history.tensions.T)
@@ -728,13 +1007,31 @@ def trajectory_strokes(law: Law, params, history: LoopTensions) -> np.ndarray:
 
 
 def trajectory_stroke_peak(law: Law, params, history: LoopTensions) -> float:
-    """max over time and loops of |trajectory stroke| (m)."""
+    """max over time and loops of abs(trajectory stroke) (m).
+
+    Args:
+        law: the law.
+        params: its parameters.
+        history: the loop cables' tensions along the motion.
+
+    Returns:
+        The peak stroke, m.
+    """
     return float(np.max(np.abs(trajectory_strokes(law, params, history))))
 
 
 def rms_stroke(problem: Problem, K: tuple, intensity: dict | None = None) -> float:
     """The largest RMS stroke (m) over the operating points and loops under white noise on w (Table 19's
-    intensity by default): sqrt(diag(C_u X C_u^T)), A X + X A^T + B W B^T = 0; inf if a loop is unstable."""
+    intensity by default): sqrt(diag(C_u X C_u^T)), A X + X A^T + B W B^T = 0; inf if a loop is unstable.
+
+    Args:
+        problem: the operating points' plants.
+        K: controller matrices ``(Ak, Bk, Ck, Dk)``, ordered by the plant's cables.
+        intensity: the noise intensity per disturbance-name prefix (None: the problem's, else Table 19's).
+
+    Returns:
+        The RMS stroke, m.
+    """
     K = prune(K)
     Ak, Bk, Ck, Dk = K
     W = np.diag(noise_intensity(problem, intensity))
@@ -895,7 +1192,14 @@ def _tune_nlopt(problem, law, x0, margin, n_starts, seed, progress, max_evaluati
 
 def open_loop_instability(problem: Problem) -> list[tuple[float, float]]:
     """(time s, largest real part 1/s) of each operating point whose plant is unstable without the loop
-    (a pole right of 1e-9 x its largest pole magnitude): no loop is sought to stabilise it."""
+    (a pole right of 1e-9 x its largest pole magnitude): no loop is sought to stabilise it.
+
+    Args:
+        problem: the operating points' plants.
+
+    Returns:
+        ``(time, max_real)`` pairs.
+    """
     out = []
     for i, lp in enumerate(problem.plants):
         ev = np.linalg.eigvals(lp.A)
@@ -906,7 +1210,14 @@ def open_loop_instability(problem: Problem) -> list[tuple[float, float]]:
 
 def dc_diagnosis(problem: Problem) -> list[dict]:
     """Per operating point: the eigenvalues of the static stroke-to-tension gain G_yu(0) (N/m) and the
-    real right-half-plane transmission zeros of G_yu (rad/s): where the integrators' poles go."""
+    real right-half-plane transmission zeros of G_yu (rad/s): where the integrators' poles go.
+
+    Args:
+        problem: the operating points' plants.
+
+    Returns:
+        One dict per operating point.
+    """
     out = []
     for i, lp in enumerate(problem.plants):
         G0 = lp.static_gain()
@@ -921,7 +1232,16 @@ def dc_diagnosis(problem: Problem) -> list[dict]:
 
 def sigma_bound(problem: Problem, K: tuple | None, omega) -> np.ndarray:
     """sigma_b(w) = max over operating points of the largest singular value of w -> z (Figs. 59-62);
-    K None: open loop."""
+    K None: open loop.
+
+    Args:
+        problem: the operating points' plants.
+        K: controller matrices ``(Ak, Bk, Ck, Dk)``, ordered by the plant's cables.
+        omega: rad/s.
+
+    Returns:
+        sigma_b, one value per frequency.
+    """
     s = np.zeros(len(omega))
     done = {}
     for i, lp in enumerate(problem.plants):
@@ -941,7 +1261,21 @@ def near_optimal_range(problem: Problem, law: Law, within_dB: float = NEAR_OPTIM
     to 1e6, 24 per decade), its minimum, and the interval of gains around the grid's minimum whose cost
     is within ``within_dB`` of it (edges by bisection to 1e-3 in log10; open at a grid end). A flat
     optimum says that the argmin moves with any small change of the plant: compare costs at equal gains
-    (``reference_gain``, e.g. the thesis's) as well as gains."""
+    (``reference_gain``, e.g. the thesis's) as well as gains.
+
+    Args:
+        problem: the operating points' plants.
+        law: a one-parameter law.
+        within_dB: the range's tolerance, dB (> 0).
+        gains: the grid, or None.
+        reference_gain: a gain whose cost is reported too, or None.
+
+    Returns:
+        The curve, its minimum and the range.
+
+    Raises:
+        TuningError: a law of several parameters, or a bad tolerance.
+    """
     if law.n_params != 1:
         raise TuningError(f"near_optimal_range: a one-parameter law, not {law.name!r} ({law.n_params} parameters)")
     if not (np.isfinite(within_dB) and within_dB > 0):
@@ -985,7 +1319,19 @@ def near_optimal_range(problem: Problem, law: Law, within_dB: float = NEAR_OPTIM
 def thesis_comparison(problem: Problem, variant: str, law: str) -> dict:
     """Tables 17-18 as printed beside what the thesis's gains give on its author's structure here
     (:func:`thesis_structure` of the unweighted ``problem``): the peak over all frequencies, the loops'
-    stability and Table 18's attenuations at those gains."""
+    stability and Table 18's attenuations at those gains.
+
+    Args:
+        problem: the unweighted operating points' plants.
+        variant: ``pa1`` or ``pa2``.
+        law: ``single`` or ``multi``.
+
+    Returns:
+        The thesis's gains and figures beside ours.
+
+    Raises:
+        TuningError: another variant or law.
+    """
     if variant not in THESIS_GAINS or law not in ("single", "multi"):
         raise TuningError(f"the thesis tabulates single and multi IFF on pa1 and pa2 (got {law!r} on {variant!r})")
     weighted, th = thesis_structure(problem, law)
@@ -1011,7 +1357,17 @@ def mode_families(problem: Problem, count: int = 3, prominence_dB: float = 3.0,
     ``family_ratio`` of a mode's first peak taken as part of that mode. The bound is the largest over the operating
     points, and their resonances do not coincide: on the manipulator the peaks at 34.9, 36.4, 39.6 and
     42.5 Hz are the lowest resonances of the points at 0, T/4, 3T/4 and T/2's second, one band the
-    thesis's figures show as its "2nd mode" (15.4 and 67.3 Hz, modes 1 and 3, are T/2's)."""
+    thesis's figures show as its "2nd mode" (15.4 and 67.3 Hz, modes 1 and 3, are T/2's).
+
+    Args:
+        problem: the operating points' plants.
+        count: the modes.
+        prominence_dB: a peak's prominence, dB.
+        family_ratio: how far above a mode's first peak (a factor) a peak joins it.
+
+    Returns:
+        One array of peak frequencies (rad/s) per mode.
+    """
     poles = np.concatenate([np.linalg.eigvals(problem.plants[j].A) for j in problem.unique])
     w = np.unique(np.concatenate([np.logspace(0, 5, 4001), np.abs(poles.imag[poles.imag > 0])]))
     s = 20 * np.log10(sigma_bound(problem, None, w))
@@ -1029,14 +1385,34 @@ def mode_families(problem: Problem, count: int = 3, prominence_dB: float = 3.0,
 
 def mode_frequencies(problem: Problem, count: int = 3, prominence_dB: float = 3.0) -> np.ndarray:
     """The frequencies (rad/s) of the first ``count`` resonance peaks of the open-loop sigma bound, one
-    peak each (no families)."""
+    peak each (no families).
+
+    Args:
+        problem: the operating points' plants.
+        count: the peaks.
+        prominence_dB: a peak's prominence, dB.
+
+    Returns:
+        The frequencies, rad/s.
+    """
     return np.concatenate(mode_families(problem, count, prominence_dB, family_ratio=1.0))
 
 
 def attenuation(problem: Problem, K: tuple, families=None, hinf_open=None, hinf_closed=None) -> dict:
     """Table 18 (eq. 8.2): sigma_bOL - sigma_bCL (dB) at the first three modes (:func:`mode_families`;
     a mode of several peaks: the mean over its peaks, each listed under ``per_peak``) and between the
-    peaks (``hinf``: open minus closed H-infinity norm)."""
+    peaks (``hinf``: open minus closed H-infinity norm).
+
+    Args:
+        problem: the operating points' plants.
+        K: controller matrices ``(Ak, Bk, Ck, Dk)``, ordered by the plant's cables.
+        families: the modes' peak frequencies, rad/s (None: :func:`mode_families`).
+        hinf_open: the open loop's peak (absolute), or None.
+        hinf_closed: the closed loop's, or None.
+
+    Returns:
+        ``mode1``.. (dB), ``mode_frequencies_Hz``, ``per_peak`` and ``hinf`` when both peaks are given.
+    """
     families = mode_families(problem) if families is None else [np.atleast_1d(np.asarray(f, float)) for f in families]
     out, per_peak = {}, []
     for i, f in enumerate(families):
@@ -1057,7 +1433,18 @@ def damping_vs_gain(problem: Problem, law_factory, gains, max_hz: float = 500.0,
     that starts oscillatory below ``max_hz``: its damping ratio against gain, where it starts (Omega,
     the mode with the active cables) and ends (at ``end_gain``, default 1e4 x the last gain: the
     transmission zero omega it tends to), and Preumont's single-mode maximum (Omega - omega)/(2 omega)
-    when it ends oscillatory below Omega."""
+    when it ends oscillatory below Omega.
+
+    Args:
+        problem: the operating points' plants.
+        law_factory: problem -> a one-parameter law.
+        gains: the gains, increasing.
+        max_hz: the highest starting frequency of a branch kept, Hz.
+        end_gain: the last gain, or None (1e4 x the last of ``gains``).
+
+    Returns:
+        ``gains`` and per distinct operating point its branches.
+    """
     law = law_factory(problem)
     gains = np.asarray(gains, float)
     # from a millionth of the first gain (the open-loop modes) through the gains to end_gain (the zeros)
@@ -1108,7 +1495,15 @@ THESIS_NOISE_INTENSITY = {"w1": 0.02, "w2": 1e-12}
 
 def noise_intensity(problem: Problem, intensity: dict | None = None) -> np.ndarray:
     """Diagonal intensity (per disturbance channel) from the channel-name prefixes: ``intensity``, else the
-    problem's own (a scenario's noise), else Table 19's."""
+    problem's own (a scenario's noise), else Table 19's.
+
+    Args:
+        problem: the operating points' plants.
+        intensity: the noise intensity per disturbance-name prefix (None: the problem's, else Table 19's).
+
+    Returns:
+        The intensity per disturbance channel.
+    """
     intensity = intensity if intensity is not None else (problem.intensity or THESIS_NOISE_INTENSITY)
     names = problem.plants[0].w
     w = []
@@ -1125,7 +1520,19 @@ def energy(problem: Problem, K: tuple, intensity: dict | None = None) -> list[di
     operating point, from the closed loop's covariance X (A X + X A^T + B W B^T = 0): RMS stroke (m),
     RMS tension fluctuation (N) and mean power F_i d(delta_i)/dt each actuator takes from the structure
     (W, eq. 8.6 with this package's sign: positive dissipates). Strictly proper laws only (a
-    feedthrough would differentiate white noise); None for an unstable loop."""
+    feedthrough would differentiate white noise); None for an unstable loop.
+
+    Args:
+        problem: the operating points' plants.
+        K: controller matrices ``(Ak, Bk, Ck, Dk)``, ordered by the plant's cables.
+        intensity: the noise intensity per disturbance-name prefix (None: the problem's, else Table 19's).
+
+    Returns:
+        One dict per distinct operating point (None where unstable).
+
+    Raises:
+        TuningError: a law with feedthrough, or tensions that respond to the noise without delay.
+    """
     K = prune(K)
     Ak, Bk, Ck, Dk = K
     if np.any(Dk != 0):
@@ -1177,7 +1584,18 @@ def _augmented(lp: LoopPlant, unit: tuple):
 def lq_cost(problem: Problem, law: Law, G, rho: float = 0.0, intensity: dict | None = None):
     """J(G) = sum over operating points of trace(P X0) (eq. 3.5 with X0 = Bw W Bw^T, Q = Cz^T Cz, R = rho I)
     and its gradient (eq. 3.6, signs for u = +G y): dJ/dG = 2 (R G C L C^T + B^T P L C^T), with P from
-    eq. 3.7 and L from A_c L + L A_c^T + X0 = 0. (inf, None) when a loop is unstable."""
+    eq. 3.7 and L from A_c L + L A_c^T + X0 = 0. (inf, None) when a loop is unstable.
+
+    Args:
+        problem: the operating points' plants.
+        law: the central law.
+        G: the gain matrix, m/s.
+        rho: the controller input's weight.
+        intensity: the noise intensity per disturbance-name prefix (None: the problem's, else Table 19's).
+
+    Returns:
+        ``(J, dJ/dG)``.
+    """
     G = np.asarray(G, float)
     W = np.diag(noise_intensity(problem, intensity))
     J, grad = 0.0, np.zeros_like(G)
@@ -1201,7 +1619,22 @@ def central_lq(problem: Problem, law: Law, rho: float = 0.0, gain_margin: float 
     """The centralised gain matrix minimising the quadratic cost of eqs. 3.5-3.7 over the operating points
     (response to Table 19's noise; ``rho`` weights the controller input), by gradient descent with the
     analytic gradient of eq. 3.6 and backtracking that keeps every step stable with ``gain_margin``.
-    Starts (as [28]'s algorithm needs a stabilising guess) from the decentralised single-gain optimum."""
+    Starts (as [28]'s algorithm needs a stabilising guess) from the decentralised single-gain optimum.
+
+    Args:
+        problem: the operating points' plants.
+        law: the central law (:class:`CentralIFF`).
+        rho: the controller input's weight.
+        gain_margin: the factor >= 1 every step must stay stable at.
+        G0: the start, or None.
+        max_iter: the most descent steps.
+
+    Returns:
+        The :class:`TuneResult` (no parameters when no stabilising start is found).
+
+    Raises:
+        TuningError: another law.
+    """
     if law.name != "central":
         raise TuningError(f"central_lq tunes the central law, not {law.name!r}")
     t0 = time.perf_counter()
