@@ -47,6 +47,18 @@ HOLDS = ("statics", "dynamics")
 
 @dataclass
 class OperatingPoint:
+    """A state on the reference trajectory at which the chapter-8 plants are linearised
+    (:func:`operating_point`).
+
+    Args:
+        time_s: the time along the reference trajectory, s (None: the model configuration).
+        q: the pose's model coordinates (without the base).
+        rest_lengths: the rest lengths that hold it, m.
+        tensions: the cables' tensions there, N.
+        hold: ``statics`` (at rest, held by inverse statics) or ``dynamics`` (moving, inverse dynamics).
+        v: the model-order (Drake) velocities when moving, else None.
+        vdot: and their accelerations.
+    """
     time_s: float | None     # time along the reference trajectory (None: the model configuration)
     q: np.ndarray            # model coordinates of the pose (without the base)
     rest_lengths: np.ndarray
@@ -57,6 +69,7 @@ class OperatingPoint:
 
     @property
     def description(self) -> str:
+        """How the operating point is held, in words."""
         if self.hold == "statics":
             return "pose of the reference trajectory at rest, held by inverse-statics rest lengths (bilateral cables)"
         return ("state of the reference trajectory (pose, velocity, acceleration), driven by the rest lengths of "
@@ -66,7 +79,17 @@ class OperatingPoint:
 def model_operating_point(model: Tensegrity) -> OperatingPoint:
     """The model configuration at rest, held by the model's own rest lengths: a prestressed structure's
     home (e.g. manipulator-prestressed, whose cables outnumber its coordinates: inverse statics would pick
-    the least-norm tensions, not its prestress). ``vibration_plant`` checks that they hold it."""
+    the least-norm tensions, not its prestress). ``vibration_plant`` checks that they hold it.
+
+    Args:
+        model: the structure (every cable with a rest length).
+
+    Returns:
+        The :class:`OperatingPoint` (tensions NaN where a cable gives no prestress).
+
+    Raises:
+        ModelError: a cable without rest length.
+    """
     from tensdrake.kinematics import Kinematics
     missing = [c.name for c in model.cables if c.rest_length is None]
     if missing:
@@ -85,6 +108,18 @@ def operating_point(model: Tensegrity, time_s: float | None = None, motion=None,
     the tensions are those of inverse dynamics (M a + c - tau_g = -J_v^T t, unique for the ch. 8
     manipulator), and the rest lengths produce them including the cables' damping force.
     ``motion``: a :class:`tensdrake.trajectory.ReferenceMotion` to reuse (its poses are cached).
+
+    Args:
+        model: the structure.
+        time_s: s, or None (home).
+        motion: the motion to reuse, or None.
+        hold: ``statics`` or ``dynamics``.
+
+    Returns:
+        The :class:`OperatingPoint`.
+
+    Raises:
+        ModelError: an unknown hold, ``dynamics`` without a time, or a pose the cables cannot hold.
     """
     from tensdrake.kinematics import Kinematics
     from tensdrake.statics import rest_lengths_for_pose
@@ -117,7 +152,19 @@ def plant_bodies(model: Tensegrity, body: str | None = None, base: str | None = 
     """(body, base) of a vibration plant: the body the disturbance w1 acts on and whose velocity is the
     performance output z (default: the platform on a free joint, the top: ``upper`` of the thesis's
     manipulator, ``top`` of the generated ones), and the base whose motion is w2 (default: the platform
-    welded to the world, None without one: then no base excitation, plant pa2 only)."""
+    welded to the world, None without one: then no base excitation, plant pa2 only).
+
+    Args:
+        model: the structure.
+        body: the disturbed body, or None.
+        base: the moving base, or None.
+
+    Returns:
+        ``(body, base)``.
+
+    Raises:
+        ModelError: no such body, or no single free platform when ``body`` is None.
+    """
     if body is None or body == "":
         free = [j.child for j in model.joints if j.kind == "free" and j.parent == "world"
                 and j.child in {p.name for p in model.platforms}]
@@ -143,7 +190,26 @@ def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1",
     ``body`` and ``base`` as :func:`plant_bodies` (default the top and the welded platform).
     ``all_tensions``: also the tension of every other cable, as outputs ``t_<cable>`` (neither
     performance nor measurement: the loop and its norms do not see them).
-    ``length_rate_filter_c`` (rad/s): every cable's length rate through c s / (s + c) (module text)."""
+    ``length_rate_filter_c`` (rad/s): every cable's length rate through c s / (s + c) (module text).
+
+    Args:
+        model: the structure.
+        op: the operating point.
+        variant: ``pa1`` or ``pa2``.
+        body: the disturbed body, or None (see :func:`plant_bodies`).
+        base: the moving base, or None.
+        tau: s, the base filter's time constant.
+        stroke_rate_c: rad/s, the stroke-rate derivative's constant.
+        all_tensions: also output every other cable's tension.
+        length_rate_filter_c: rad/s, or None (the length rates unfiltered).
+
+    Returns:
+        The plant, a named ``control.StateSpace``.
+
+    Raises:
+        ModelError: an unknown variant, a bad filter constant, bad bodies, or rest lengths that do not
+            hold the operating point.
+    """
     if variant not in VARIANTS:
         raise ModelError(f"plant variant must be one of {VARIANTS} (got {variant!r})")
     filtered = length_rate_filter_c is not None
@@ -365,7 +431,14 @@ def _without_still_directions(model, kin, sq, q_full, N, M, A, B, C, states, u_c
 
 
 def assemble(plants: list[control.StateSpace]) -> control.StateSpace:
-    """Multi-OP plant (Figure 58): the operating points side by side (block diagonal), signals suffixed."""
+    """Multi-OP plant (Figure 58): the operating points side by side (block diagonal), signals suffixed.
+
+    Args:
+        plants: the operating points' plants.
+
+    Returns:
+        The assembly, signals named ``<signal>#<k>``.
+    """
     A = scipy.linalg.block_diag(*[np.asarray(p.A) for p in plants])
     B = scipy.linalg.block_diag(*[np.asarray(p.B) for p in plants])
     C = scipy.linalg.block_diag(*[np.asarray(p.C) for p in plants])
@@ -377,7 +450,14 @@ def assemble(plants: list[control.StateSpace]) -> control.StateSpace:
 
 
 def disturbance_channels(sys: control.StateSpace) -> control.StateSpace:
-    """The w -> z part (disturbances to performance outputs) of a P or P_a."""
+    """The w -> z part (disturbances to performance outputs) of a P or P_a.
+
+    Args:
+        sys: the plant.
+
+    Returns:
+        The ``control.StateSpace`` w -> z.
+    """
     ins = [i for i, n in enumerate(sys.input_labels) if n.startswith("w")]
     outs = [i for i, n in enumerate(sys.output_labels) if n.startswith("z")]
     return control.ss(np.asarray(sys.A), np.asarray(sys.B)[:, ins], np.asarray(sys.C)[outs],
@@ -386,7 +466,17 @@ def disturbance_channels(sys: control.StateSpace) -> control.StateSpace:
 
 
 def hinf(sys: control.StateSpace) -> tuple[float, float]:
-    """H-infinity norm (dB) and the frequency of its peak (Hz) of a stable system."""
+    """H-infinity norm (dB) and the frequency of its peak (Hz) of a stable system.
+
+    Args:
+        sys: a stable ``control.StateSpace``.
+
+    Returns:
+        ``(norm_dB, peak_Hz)``.
+
+    Raises:
+        ModelError: an unstable or marginal system.
+    """
     poles = np.linalg.eigvals(np.asarray(sys.A))
     if np.any(poles.real >= 0):
         raise ModelError(f"H-infinity norm of an unstable or marginal system (max Re(pole) = {poles.real.max():.3g})")

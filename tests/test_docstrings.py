@@ -43,7 +43,7 @@ GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.sta
           "tensdrake.milp", "tensdrake.generators", "tensdrake.checks", "tensdrake.documents", "tensdrake.formfinding",
           "tensdrake.prestress", "tensdrake.transforms", "tensdrake.systems.platform_io", "tensdrake.systems.cables",
           "tensdrake.systems.trajectory_source", "tensdrake.control.antiwindup",
-          "tensdrake.control.tuning"]
+          "tensdrake.control.tuning", "tensdrake.diagrams.vibration_plants"]
 SECTION = re.compile(r"^(Args|Arguments|Parameters|Returns|Yields|Raises|Attributes|Examples?|Notes?|Warning|See Also):\s*$")
 
 
