@@ -26,6 +26,18 @@ THESIS = {"pa1_hinf_dB": 91.0, "pa2_hinf_dB": 14.6}
 
 @dataclass
 class DemoSettings:
+    """What the demo runs (:meth:`make` gives the full and the quick settings).
+
+    Args:
+        quick: the shortened run.
+        structure: the catalog structure.
+        preset: the station scenario of the nonlinear runs.
+        operating_times_s: the operating points' times along the motion, s (Table 16).
+        tracking_duration_s: s of the CTC run along the trajectory (Figs. 54-55).
+        disturbances: Table 20's columns (``noise``, ``pulse``).
+        seeds: noise realisations per Table 20 entry.
+        attenuation_duration_s: s per disturbance (None: the preset's whole trajectory).
+    """
     quick: bool = False
     structure: str = "manipulator"
     preset: str = "thesis"                     # the station scenario of the nonlinear runs
@@ -38,6 +50,14 @@ class DemoSettings:
 
     @classmethod
     def make(cls, quick: bool) -> DemoSettings:
+        """The full or the quick settings.
+
+        Args:
+            quick: the shortened run (two operating points, short runs, one noise realisation).
+
+        Returns:
+            The settings.
+        """
         if quick:
             return cls(quick=True, operating_times_s=[0.5, 1.0], tracking_duration_s=0.75,
                        disturbances=["noise"], seeds=1, attenuation_duration_s={"noise": 0.6})
@@ -46,6 +66,13 @@ class DemoSettings:
 
 @dataclass
 class DemoResult:
+    """What :func:`run_demo` wrote.
+
+    Args:
+        index: the report's index.html.
+        figures: every number of the report (also in figures.json).
+        wall_s: the demo's wall time, s.
+    """
     index: Path
     figures: dict
     wall_s: float
@@ -56,6 +83,14 @@ class DemoResult:
 # --------------------------------------------------------------------------------------------------
 
 def step_structure(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
+    """The structure and its statics: degrees of freedom, cables, the inverse-statics tensions at home.
+
+    Args:
+        rep: the report the section is added to.
+        s: the demo's settings.
+        figures: the numbers reported, added to.
+        ctx: what the steps hand on to the later ones (the plants of each variant, ...).
+    """
     model = catalog.load(s.structure)
     st = statics.analyse(model)
     inv = statics.inverse_statics(model, bilateral=True)
@@ -78,7 +113,14 @@ def step_structure(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> No
 
 
 def step_plants(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
-    """P_a1 / P_a2 at the operating points (Table 16), their open-loop norms, modes and singular values."""
+    """P_a1 / P_a2 at the operating points (Table 16), their open-loop norms, modes and singular values.
+
+    Args:
+        rep: the report the section is added to.
+        s: the demo's settings.
+        figures: the numbers reported, added to.
+        ctx: what the steps hand on to the later ones (the plants of each variant, ...).
+    """
     import matplotlib.pyplot as plt
 
     from tensdrake.diagrams.vibration_plants import (
@@ -152,7 +194,14 @@ def _sigma_max(sys, w) -> np.ndarray:
 
 def step_tracking(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
     """The CTC alone in feedback along the trajectory (Table 14, Figs. 54-55), recorded for the Meshcat replay:
-    the run whose rest lengths the thesis preset replays open loop."""
+    the run whose rest lengths the thesis preset replays open loop.
+
+    Args:
+        rep: the report the section is added to.
+        s: the demo's settings.
+        figures: the numbers reported, added to.
+        ctx: what the steps hand on to the later ones (the plants of each variant, ...).
+    """
     from dataclasses import replace
 
     import matplotlib.pyplot as plt
@@ -210,7 +259,14 @@ def step_tracking(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> Non
 
 
 def step_tuning(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
-    """Single-gain IFF tuned on P_a1 and P_a2 as the thesis did and constrained to stable loops (ch. 8.2)."""
+    """Single-gain IFF tuned on P_a1 and P_a2 as the thesis did and constrained to stable loops (ch. 8.2).
+
+    Args:
+        rep: the report the section is added to.
+        s: the demo's settings.
+        figures: the numbers reported, added to.
+        ctx: what the steps hand on to the later ones (the plants of each variant, ...).
+    """
     import matplotlib.pyplot as plt
 
     from tensdrake.control import tuning
@@ -313,7 +369,14 @@ def _caption(stem: str) -> str:
 
 
 def step_attenuation(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
-    """Open (CTC) against closed loop (CTC + IFF) under the thesis's disturbances (ch. 8.3, Table 20)."""
+    """Open (CTC) against closed loop (CTC + IFF) under the thesis's disturbances (ch. 8.3, Table 20).
+
+    Args:
+        rep: the report the section is added to.
+        s: the demo's settings.
+        figures: the numbers reported, added to.
+        ctx: what the steps hand on to the later ones (the plants of each variant, ...).
+    """
     import tempfile
 
     from tensdrake.diagrams.experiments import attenuation
@@ -375,6 +438,19 @@ STEPS = [("structure and statics", step_structure), ("open-loop plants along the
 
 
 def run_demo(out_dir: str | Path, quick: bool = False, progress: bool = True) -> DemoResult:
+    """The demo: every step in turn, written as one report folder (module docstring).
+
+    Args:
+        out_dir: the report's folder.
+        quick: the shortened run.
+        progress: a progress bar on stderr.
+
+    Returns:
+        The :class:`DemoResult`.
+
+    Raises:
+        TensdrakeError: ``out_dir`` cannot be written (before anything runs).
+    """
     from tqdm import tqdm
 
     check_writable(str(out_dir), "out", directory=True)

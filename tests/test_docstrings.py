@@ -43,7 +43,8 @@ GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.sta
           "tensdrake.milp", "tensdrake.generators", "tensdrake.checks", "tensdrake.documents", "tensdrake.formfinding",
           "tensdrake.prestress", "tensdrake.transforms", "tensdrake.systems.platform_io", "tensdrake.systems.cables",
           "tensdrake.systems.trajectory_source", "tensdrake.control.antiwindup",
-          "tensdrake.control.tuning", "tensdrake.diagrams.vibration_plants"]
+          "tensdrake.control.tuning", "tensdrake.diagrams.vibration_plants",
+          "tensdrake.diagrams.demo"]
 SECTION = re.compile(r"^(Args|Arguments|Parameters|Returns|Yields|Raises|Attributes|Examples?|Notes?|Warning|See Also):\s*$")
 
 
@@ -109,7 +110,7 @@ def check_function(fn, where: str, doc: str | None = None) -> list[str]:
     return problems
 
 
-MAX_UNDOCUMENTED = 2
+MAX_UNDOCUMENTED = 0
 
 
 def undocumented(name: str) -> list[str]:
