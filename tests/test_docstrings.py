@@ -44,7 +44,7 @@ GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.sta
           "tensdrake.prestress", "tensdrake.transforms", "tensdrake.systems.platform_io", "tensdrake.systems.cables",
           "tensdrake.systems.trajectory_source", "tensdrake.control.antiwindup",
           "tensdrake.control.tuning", "tensdrake.diagrams.vibration_plants",
-          "tensdrake.diagrams.demo"]
+          "tensdrake.diagrams.demo", "tensdrake.diagrams.experiments.attenuation"]
 SECTION = re.compile(r"^(Args|Arguments|Parameters|Returns|Yields|Raises|Attributes|Examples?|Notes?|Warning|See Also):\s*$")
 
 

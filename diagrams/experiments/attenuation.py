@@ -85,7 +85,14 @@ PULSE_DIRECTIONS = ("x", "y", "z", "xyz", "all-six")
 
 def default_pulse_direction(preset: str) -> str:
     """The author's set-up (preset ``thesis``) feeds his one pulse signal to all six wrench channels; the
-    other presets push along +x."""
+    other presets push along +x.
+
+    Args:
+        preset: a preset name or a scenario file.
+
+    Returns:
+        ``all-six`` or ``x``.
+    """
     return "all-six" if preset == "thesis" else "x"
 
 
@@ -94,7 +101,19 @@ def default_pulse_direction(preset: str) -> str:
 # --------------------------------------------------------------------------------------------------
 
 def average_power(x, t, t_from: float | None = None) -> np.ndarray:
-    """Mean square of each column of x over [t_from, t_end] (trapezoid rule over time / duration)."""
+    """Mean square of each column of x over [t_from, t_end] (trapezoid rule over time / duration).
+
+    Args:
+        x: the signal, (samples,) or (samples, columns).
+        t: the times, s.
+        t_from: the window's start, s, or None (all samples).
+
+    Returns:
+        The mean square per column.
+
+    Raises:
+        ExperimentError: fewer than two samples in the window.
+    """
     x, t = np.asarray(x, float), np.asarray(t, float)
     if x.ndim == 1:
         x = x[:, None]
@@ -107,7 +126,17 @@ def average_power(x, t, t_from: float | None = None) -> np.ndarray:
 
 def relative_power_attenuation(open_dev, closed_dev, t, t_from: float | None = None) -> np.ndarray:
     """Eq. 8.5 per column, in percent: 100 (S_open - S_closed) / S_open; NaN for a column the disturbance
-    did not excite (S_open below NOT_EXCITED_RTOL x the largest column's, or 0)."""
+    did not excite (S_open below NOT_EXCITED_RTOL x the largest column's, or 0).
+
+    Args:
+        open_dev: the open loop's deviation (8.4), (samples, columns).
+        closed_dev: the closed loop's.
+        t: the times, s.
+        t_from: the window's start, s, or None.
+
+    Returns:
+        Delta S per column, %.
+    """
     s_open = average_power(open_dev, t, t_from)
     s_closed = average_power(closed_dev, t, t_from)
     quiet = s_open <= NOT_EXCITED_RTOL * float(np.max(s_open, initial=0.0))
@@ -119,7 +148,14 @@ def task_signals(series: dict) -> dict:
     """u, u_dot, phi, phi_dot (samples x 3) of the performance body from a station run's logged series:
     the disturbed body's when the scenario names one (``body.pose`` = [roll pitch yaw x y z],
     ``body.velocity`` = [v (3), w (3)]), else the top platform's (``platform.pose``, ``platform.velocity``
-    = [w (3), v (3)]); world frame."""
+    = [w (3), v (3)]); world frame.
+
+    Args:
+        series: a run's logged series.
+
+    Returns:
+        ``u`` (m), ``u_dot`` (m/s), ``phi`` (rad), ``phi_dot`` (rad/s), each (samples, 3).
+    """
     if "body_pose" in series:
         pose, vel = np.asarray(series["body_pose"]), np.asarray(series["body_velocity"])
         return {"u": pose[:, 3:6], "u_dot": vel[:, 0:3], "phi": pose[:, 0:3], "phi_dot": vel[:, 3:6]}
@@ -129,7 +165,19 @@ def task_signals(series: dict) -> dict:
 
 def table20(open_run: dict, closed_run: dict, open_ref: dict, closed_ref: dict, t, t_from) -> dict:
     """{axis: {signal: %}} from four runs' task signals: deviations (8.4) of the disturbed runs from the
-    undisturbed ones given for each loop (the same run twice: one shared reference), then eq. 8.5."""
+    undisturbed ones given for each loop (the same run twice: one shared reference), then eq. 8.5.
+
+    Args:
+        open_run: the disturbed open loop's task signals.
+        closed_run: the disturbed closed loop's.
+        open_ref: the undisturbed run subtracted from the open loop's.
+        closed_ref: the undisturbed run subtracted from the closed loop's.
+        t: the times, s.
+        t_from: the window's start, s.
+
+    Returns:
+        ``{axis: {signal: %}}``.
+    """
     out = {a: {} for a in AXES}
     for w in SIGNALS:
         att = relative_power_attenuation(open_run[w] - open_ref[w], closed_run[w] - closed_ref[w], t, t_from)
@@ -139,7 +187,19 @@ def table20(open_run: dict, closed_run: dict, open_ref: dict, closed_ref: dict, 
 
 
 def reference_runs(convention: str, open_ref, closed_ref) -> tuple:
-    """(undisturbed run for the open loop, for the closed loop) under a reference convention."""
+    """(undisturbed run for the open loop, for the closed loop) under a reference convention.
+
+    Args:
+        convention: ``shared``, ``shared-closed`` or ``per-loop``.
+        open_ref: the open loop's undisturbed run.
+        closed_ref: the closed loop's.
+
+    Returns:
+        ``(for the open loop, for the closed loop)``.
+
+    Raises:
+        ExperimentError: an unknown convention.
+    """
     if convention not in REFERENCES:
         raise ExperimentError(f"reference must be one of {', '.join(REFERENCES)} (got {convention!r})")
     return {"shared": (open_ref, open_ref), "shared-closed": (closed_ref, closed_ref),
@@ -148,7 +208,14 @@ def reference_runs(convention: str, open_ref, closed_ref) -> tuple:
 
 def phi_as_yaw_pitch_roll(table: dict) -> dict:
     """The phi column with its rows reversed: the author's angles came from quat2eul(q, 'ZYX'), whose
-    columns are [yaw, pitch, roll]; if Table 20 lists them as x, y, z, its "x" is the rotation about z."""
+    columns are [yaw, pitch, roll]; if Table 20 lists them as x, y, z, its "x" is the rotation about z.
+
+    Args:
+        table: ``{axis: {signal: %}}``.
+
+    Returns:
+        ``{axis: %}`` of phi, rows reversed.
+    """
     return {a: table[b]["phi"] for a, b in zip(AXES, reversed(AXES))}
 
 
@@ -160,7 +227,21 @@ def phi_as_yaw_pitch_roll(table: dict) -> dict:
 class Case:
     """One run: a preset, the loop (``ctc`` or ``ctc+iff``), a disturbance (``none``, ``noise``,
     ``pulse``), the seed of the noise, the IFF gain (None: the preset's), the duration (None: the
-    preset's) and the loop cables (None: the preset's; else the piezo stacks are moved there)."""
+    preset's) and the loop cables (None: the preset's; else the piezo stacks are moved there).
+
+    Args:
+        preset: a preset name or a scenario file.
+        controller: the run's controller: the open loop (``ctc``; ``none`` for a loop at rest) or the closed
+            loop (the scenario's, e.g. ``ctc+iff``).
+        disturbance: ``none``, ``noise``, ``pulse`` or ``scenario``.
+        seed: the noise's seed offset.
+        gain: m/s, or None.
+        duration: s, or None.
+        log_period: s, or None (the preset's).
+        loop_cables: 1-based, or None.
+        pulse_direction: one of ``PULSE_DIRECTIONS``.
+        top_filter_tau: s, the top wrench through 1 / (tau s + 1)^2 (0: unfiltered).
+    """
     preset: str
     controller: str
     disturbance: str
@@ -174,7 +255,17 @@ class Case:
 
 
 def pulse_of(direction: str):
-    """The ch. 8.3 pulse (148 N, 0.5 to 0.7365 s) in one of ``PULSE_DIRECTIONS``."""
+    """The ch. 8.3 pulse (148 N, 0.5 to 0.7365 s) in one of ``PULSE_DIRECTIONS``.
+
+    Args:
+        direction: ``x``, ``y``, ``z``, ``xyz`` or ``all-six``.
+
+    Returns:
+        The :class:`tensdrake.systems.disturbances.ForcePulse`.
+
+    Raises:
+        ExperimentError: an unknown direction.
+    """
     from tensdrake.systems import disturbances as dist
     if direction not in PULSE_DIRECTIONS:
         raise ExperimentError(f"pulse direction must be one of {', '.join(PULSE_DIRECTIONS)} (got {direction!r})")
@@ -188,7 +279,14 @@ def scenario_of(case: Case):
     """The station scenario of a case: the preset, its loop and disturbance, the noise seeded by ``seed``
     (top stream Simulink's 23341 + seed, base 23342 + seed: PCG64 streams 0 and 1, independent). The
     scenario's own seed (the sensor noise of the physical preset) stays the preset's in every run, so the
-    deviation from the undisturbed run (8.4) is the disturbance's alone."""
+    deviation from the undisturbed run (8.4) is the disturbance's alone.
+
+    Args:
+        case: the case.
+
+    Returns:
+        The scenario.
+    """
     from tensdrake.diagrams.scenario import load_scenario, with_disturbance
     s = load_scenario(case.preset)
     own = s.top_wrench if case.disturbance == "scenario" else None
@@ -224,7 +322,18 @@ def scenario_of(case: Case):
 
 def left_reference_at(t, q, q_ref, start: int, limit: float = COLLAPSE_M) -> float | None:
     """The first time (s) the top platform's position (model coordinates ``start + 3 .. start + 6`` of its
-    free joint) is farther than ``limit`` (m) from the reference, None if never."""
+    free joint) is farther than ``limit`` (m) from the reference, None if never.
+
+    Args:
+        t: the times, s.
+        q: the coordinates, (samples, nq).
+        q_ref: the reference coordinates, same shape.
+        start: the index of the free joint's first coordinate.
+        limit: m.
+
+    Returns:
+        The time, s, or None.
+    """
     far = np.linalg.norm(q[:, start + 3:start + 6] - q_ref[:, start + 3:start + 6], axis=1) > limit
     return float(t[np.argmax(far)]) if far.any() else None
 
@@ -232,7 +341,14 @@ def left_reference_at(t, q, q_ref, start: int, limit: float = COLLAPSE_M) -> flo
 def run_case(case: Case) -> dict:
     """Build and run one case (a sweep task: module level, plain values in and out). Returns the logged
     time, the task signals, the loop cables' tensions and power, the summary (with the time the run left
-    the reference, if it did) and the scenario as YAML."""
+    the reference, if it did) and the scenario as YAML.
+
+    Args:
+        case: the case.
+
+    Returns:
+        The run's record.
+    """
     from pydrake.common.yaml import yaml_dump_typed
     from tensdrake.diagrams.experiments.run import run
     from tensdrake.diagrams.station import build_station
@@ -255,7 +371,18 @@ def run_case(case: Case) -> dict:
 
 def window_start(case: Case, window: str = "thesis") -> float:
     """Where the metric's window opens: the pulse's falling edge; the noise's onset (``onset``) or, later
-    of it and the motion's start (``thesis``: the author kept t > 0.5 s)."""
+    of it and the motion's start (``thesis``: the author kept t > 0.5 s).
+
+    Args:
+        case: a disturbed case.
+        window: ``thesis`` or ``onset``.
+
+    Returns:
+        The start, s.
+
+    Raises:
+        ExperimentError: an unknown window, or a scenario with neither a pulse nor a noise.
+    """
     if window not in WINDOWS:
         raise ExperimentError(f"window must be one of {', '.join(WINDOWS)} (got {window!r})")
     s = scenario_of(case)
@@ -273,7 +400,26 @@ def cases(disturbance: str, preset: str, gain: float | None, seeds: int, duratio
           log_period: float | None = None, loop_cables=None, window: str = "thesis",
           pulse_direction: str | None = None, top_filter_tau: float = 0.0) -> list[Case]:
     """The runs of one experiment: the two undisturbed references, then per seed the open and the closed
-    loop (one seed for the deterministic pulse)."""
+    loop (one seed for the deterministic pulse).
+
+    Args:
+        disturbance: ``noise``, ``pulse`` or ``scenario`` (a scenario file's own top wrench).
+        preset: a preset name or a scenario file.
+        gain: m/s, one IFF gain for every loop, or None (the preset's).
+        seeds: noise realisations (>= 1; one for the pulse).
+        duration: s of every run, or None (the preset's).
+        log_period: s, or None.
+        loop_cables: 1-based, or None (the preset's).
+        window: ``thesis`` or ``onset``.
+        pulse_direction: one of ``PULSE_DIRECTIONS``, or None (:func:`default_pulse_direction`).
+        top_filter_tau: s (>= 0).
+
+    Returns:
+        The cases.
+
+    Raises:
+        ExperimentError: a setting out of range, or a duration that leaves no window.
+    """
     if disturbance not in DISTURBANCES:
         raise ExperimentError(f"disturbance must be one of {DISTURBANCES} (got {disturbance!r})")
     from tensdrake.diagrams.scenario import load_scenario, loop_law_name, preset_names, uses_ctc
@@ -349,7 +495,31 @@ def experiment(disturbance: str, preset: str = "thesis", gain: float | None = No
     """Run every case through ``tensdrake.sweep.run_sweep`` and assemble Table 20 (mean and spread over the
     seeds) under the ``reference`` convention and ``window`` (module text; the other conventions under
     ``by_reference``), the IFF power flow and the mid-cable force fluctuations. Returns a dict with the
-    runs kept under ``"runs"`` (arrays) for plotting and writing."""
+    runs kept under ``"runs"`` (arrays) for plotting and writing.
+
+    Args:
+        disturbance: ``noise``, ``pulse`` or ``scenario`` (a scenario file's own top wrench).
+        preset: a preset name or a scenario file.
+        gain: m/s, one IFF gain for every loop, or None (the preset's).
+        seeds: noise realisations (>= 1; one for the pulse).
+        duration: s of every run, or None (the preset's).
+        log_period: s, or None.
+        scheduler: a dask scheduler address, or None.
+        executor: an executor or a dask Client, or None (see :func:`tensdrake.sweep.run_sweep`).
+        max_workers: the processes of a spawned pool, or None.
+        progress: a progress bar on stderr.
+        loop_cables: 1-based, or None.
+        reference: ``shared``, ``shared-closed`` or ``per-loop``.
+        window: ``thesis`` or ``onset``.
+        pulse_direction: one of ``PULSE_DIRECTIONS``, or None.
+        top_filter_tau: s.
+
+    Returns:
+        The result (``valid``, ``attenuation_percent``, ``by_reference``, ``warnings``, ...).
+
+    Raises:
+        ExperimentError: a bad setting, or runs stopped before the window.
+    """
     from tensdrake.sweep import run_sweep
     reference_runs(reference, None, None)        # a bad convention is one message before any run
     todo = cases(disturbance, preset, gain, seeds, duration, log_period, loop_cables, window, pulse_direction,
@@ -440,7 +610,16 @@ def _is_thesis_setup(preset: str, loop_cables) -> bool:
 
 def no_thesis_column(preset: str, loop_cables, disturbance: str) -> str:
     """Why a result has no thesis column beside it, in words: another disturbance, another structure or a
-    moved loop than Table 20's."""
+    moved loop than Table 20's.
+
+    Args:
+        preset: a preset name or a scenario file.
+        loop_cables: the moved loop cables, or None.
+        disturbance: the disturbance.
+
+    Returns:
+        The reason, one clause (called for a set-up that is not Table 20's).
+    """
     from tensdrake.diagrams.scenario import load_scenario
     if disturbance not in THESIS_TABLE20:
         what = "the scenario's own disturbance" if disturbance == "scenario" else f"the disturbance '{disturbance}'"
@@ -457,7 +636,18 @@ def result_warnings(table: dict, energy: list[float], closed: list[dict], preset
     """What in a result contradicts what the experiment is for, one line each: a negative attenuation (the
     loop made the deviation worse), a loop that put energy in, closed-loop runs whose tension-only cables
     went slack or whose strokes saturated, and no thesis column for a set-up that is not the thesis's
-    (``no_thesis``: why, :func:`no_thesis_column`)."""
+    (``no_thesis``: why, :func:`no_thesis_column`).
+
+    Args:
+        table: ``{axis: {signal: %}}``.
+        energy: the IFF energy per seed, J.
+        closed: the closed-loop runs.
+        preset: the preset.
+        no_thesis: why the result has no thesis column, or None (it has one).
+
+    Returns:
+        The warnings.
+    """
     out = []
     worse = [f"{a} {w} ({table[a][w]:.1f} %)" for a in AXES for w in SIGNALS
              if table[a][w] is not None and table[a][w] < 0]
@@ -489,7 +679,15 @@ def result_warnings(table: dict, energy: list[float], closed: list[dict], preset
 
 def plots(result: dict, out_dir) -> list[str]:
     """Figs. 63/64 (task-space deviations, open vs closed loop, first seed), Fig. 65 (mid-cable force
-    deviations) and Fig. 66 (IFF power), as PNG."""
+    deviations) and Fig. 66 (IFF power), as PNG.
+
+    Args:
+        result: :func:`experiment`'s result.
+        out_dir: the folder.
+
+    Returns:
+        The files written.
+    """
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -596,13 +794,30 @@ def _write_into(result: dict, folder: Path, plots_too: bool) -> dict:
 def write(result: dict, out_dir, plots_too: bool = True) -> dict:
     """Write an experiment's results to ``out_dir``, complete or not at all: everything goes to a staging
     folder beside it first and is moved in only when all of it is written (``attenuation.json`` last, so a
-    folder holding it is complete). Returns the JSON-able summary (file names relative to ``out_dir``)."""
+    folder holding it is complete).
+
+    Args:
+        result: :func:`experiment`'s result.
+        out_dir: the folder.
+        plots_too: write the figures.
+
+    Returns:
+        The JSON-able summary (file names relative to ``out_dir``).
+    """
     return write_many({Path(out_dir): result}, plots_too)[Path(out_dir)]
 
 
 def write_many(results: dict, plots_too: bool = True) -> dict:
     """``{out_dir: result}`` written as by :func:`write`, all staged before any is moved into place (the
-    CLI's ``--preset both``: both presets' folders or neither)."""
+    CLI's ``--preset both``: both presets' folders or neither).
+
+    Args:
+        results: folder -> result.
+        plots_too: write the figures.
+
+    Returns:
+        Folder -> summary.
+    """
     import shutil
     import tempfile
     staged, summaries = [], {}
@@ -642,7 +857,27 @@ def run_attenuation(preset: str = "thesis", disturbance: str = "noise", gain: fl
     written to ``out_dir`` (complete or not at all) if given. ``duration`` (s) shortens every run (a quick
     look: 0.3 s of noise runs in ~20 s on two cores; the pulse needs more than its falling edge, 0.74 s);
     ``executor``/``scheduler``/``max_workers`` as in ``tensdrake.sweep.run_sweep``; ``progress``: a tqdm
-    bar over the runs."""
+    bar over the runs.
+
+    Args:
+        preset: a preset name or a scenario file.
+        disturbance: ``noise``, ``pulse`` or ``scenario``.
+        gain: m/s, or None (the preset's).
+        seeds: noise realisations.
+        duration: s, or None.
+        out_dir: the folder, or None (nothing written).
+        executor: an executor or a dask Client, or None.
+        scheduler: a dask scheduler address, or None.
+        max_workers: the processes of a spawned pool, or None.
+        progress: a progress bar on stderr.
+        plots_too: write the figures.
+        reference: ``shared``, ``shared-closed`` or ``per-loop``.
+        window: ``thesis`` or ``onset``.
+        pulse_direction: one of ``PULSE_DIRECTIONS``, or None.
+
+    Returns:
+        The JSON-able result.
+    """
     result = experiment(disturbance, preset, gain, seeds, duration, scheduler=scheduler, executor=executor,
                         max_workers=max_workers, progress=progress, reference=reference, window=window,
                         pulse_direction=pulse_direction)
