@@ -1,18 +1,19 @@
 """The public API's docstrings: one style (Google, as napoleon renders it on the documentation site).
 
-Every public function and class of the modules listed in ``GOOGLE`` has a docstring, and across the
-API no more than ``MAX_UNDOCUMENTED`` lack one (the number only falls). In those modules, each public
+Every public function and class of the modules of the API reference (docs/api/*.md) has a docstring
+(``MAX_UNDOCUMENTED``, now 0, only falls), and in them each public
 function and method with parameters names every one of them under ``Args:`` (and no other), and one that
 returns a value has a ``Returns:`` section; a class's docstring names its constructor's parameters under
 ``Args:`` (a dataclass: its fields, under ``Args:`` or ``Attributes:``), unless its ``__init__`` has a docstring of its own that does; every
 public method and property has a docstring (methods a library adds, such as Drake's scalar conversions, aside;
-a Drake TemplateSystem's constructor is its ``_construct``). A module joins the list once its docstrings are written that
-way; the list only grows.
+a Drake TemplateSystem's constructor is its ``_construct``). A module added to the reference is held to the
+same from then on.
 """
 
 import ast
 import dataclasses
 import importlib
+import importlib.util
 import inspect
 import re
 import textwrap
@@ -20,31 +21,12 @@ from pathlib import Path
 
 import pytest
 
+from tensdrake.diagrams.scenario import Scenario
+
 ROOT = Path(__file__).resolve().parents[1]
 API_MODULES = sorted(m for page in (ROOT / "docs" / "api").glob("*.md")
                      for m in re.findall(r"automodule:: (\S+)", page.read_text()))
-GOOGLE = ["tensdrake.io", "tensdrake.sweep", "tensdrake.catalog", "tensdrake.statics", "tensdrake.model", "tensdrake.kinematics",
-          "tensdrake.cable_law", "tensdrake.trajectory", "tensdrake.control.lti", "tensdrake.control.iff",
-          "tensdrake.control.laws", "tensdrake.control.filters", "tensdrake.placement.objectives",
-          "tensdrake.placement.sensitivity", "tensdrake.placement.responses", "tensdrake.placement.gramian",
-          "tensdrake.placement.hankel", "tensdrake.placement.milp", "tensdrake.placement.ga",
-          "tensdrake.placement.heuristic", "tensdrake.placement.operating_points", "tensdrake.placement.study",
-          "tensdrake.placement.plots", "tensdrake.fem", "tensdrake.modal",
-          "tensdrake.diagrams.plant", "tensdrake.diagrams.linearization", "tensdrake.diagrams.experiments.run",
-          "tensdrake.diagrams.experiments.faults", "tensdrake.systems.sensors.force", "tensdrake.systems.actuators.piezo",
-          "tensdrake.systems.faults", "tensdrake.systems.controllers.iff", "tensdrake.systems.controllers.loop",
-          "tensdrake.systems.linear", "tensdrake.systems.reference_ghost", "tensdrake.systems.cable_visuals",
-          "tensdrake.systems.controllers.computed_torque", "tensdrake.systems.disturbances",
-          "tensdrake.control.registry", "tensdrake.diagrams.scenario", "tensdrake.diagrams.station",
-          "tensdrake.diagrams.station_linearization", "tensdrake.diagrams.modes", "tensdrake.diagrams.disturbances",
-          "tensdrake.diagrams.experiments.monitor", "tensdrake.inertia", "tensdrake.schema", "tensdrake.errors",
-          "tensdrake.diagrams.equilibrium", "tensdrake.diagrams.simulation", "tensdrake.diagrams.trajectory_loads",
-          "tensdrake.diagrams.inverse_dynamics", "tensdrake.diagrams.placement_data", "tensdrake.allocation",
-          "tensdrake.milp", "tensdrake.generators", "tensdrake.checks", "tensdrake.documents", "tensdrake.formfinding",
-          "tensdrake.prestress", "tensdrake.transforms", "tensdrake.systems.platform_io", "tensdrake.systems.cables",
-          "tensdrake.systems.trajectory_source", "tensdrake.control.antiwindup",
-          "tensdrake.control.tuning", "tensdrake.diagrams.vibration_plants",
-          "tensdrake.diagrams.demo", "tensdrake.diagrams.experiments.attenuation"]
+GOOGLE = API_MODULES     # every module of the API reference is written that way
 SECTION = re.compile(r"^(Args|Arguments|Parameters|Returns|Yields|Raises|Attributes|Examples?|Notes?|Warning|See Also):\s*$")
 
 
@@ -173,13 +155,9 @@ def test_google_modules_are_documented():
 def test_every_scenario_key_has_a_meaning():
     """The scenario reference (docs/_ext/scenario_reference.py) takes each key's meaning from its field's
     comment or its class's ``Attributes:``; a key with neither would show an empty cell."""
-    import sys
-    sys.path.insert(0, str(ROOT / "docs" / "_ext"))
-    try:
-        from scenario_reference import rows
-    finally:
-        sys.path.pop(0)
-    from tensdrake.diagrams.scenario import Scenario
-    empty = [key for key, _, _, _, meaning in rows(Scenario) if not meaning.strip()]
+    spec = importlib.util.spec_from_file_location("scenario_reference", ROOT / "docs" / "_ext" / "scenario_reference.py")
+    reference = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(reference)
+    empty = [key for key, _, _, _, meaning in reference.rows(Scenario) if not meaning.strip()]
     assert not empty, (f"scenario keys without a meaning: {empty} (describe each under its class's Attributes: "
                        f"or in a comment on its field)")
