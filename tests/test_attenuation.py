@@ -226,3 +226,14 @@ def test_the_command_line_says_the_warnings_and_prints_no_thesis_column(monkeypa
     z = np.load(out / "timeseries.npz")
     assert list(z["02_ctc_pulse_seed0.u.names"]) == ["x", "y", "z"] and str(z["02_ctc_pulse_seed0.u.unit"]) == "m"
     assert str(z["03_ctc_iff_pulse_seed0.power.unit"]) == "W"
+
+
+def test_the_command_line_reads_phi_as_the_authors_yaw_pitch_roll_beside_the_thesis(monkeypatch, tmp_path, capsys):
+    _synthetic_runs(monkeypatch, energy_sign=1.0)
+    assert main(["experiment", "attenuation", "--preset", "thesis", "--disturbance", "pulse", "--no-progress",
+                 "--out", str(tmp_path / "o")]) == 0
+    text = capsys.readouterr().out
+    d = json.loads((tmp_path / "o" / "attenuation.json").read_text())
+    yaw_first = d["phi_as_yaw_pitch_roll"]["shared"]
+    assert (f"dphi with the rows as the author's [yaw, pitch, roll]: x {yaw_first['x']:.1f} "
+            f"({at.THESIS_TABLE20['pulse']['x']['phi']:.1f}), y") in text

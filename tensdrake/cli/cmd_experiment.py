@@ -147,6 +147,11 @@ def _text(results, disturbance):
                              if row[w] is not None else f"{'-':>{9 + (7 if spread else 0)}s}")
                             + (f" ({thesis[a][w]:5.1f})" if thesis else "") for w in SIGNALS)
             lines.append(f"  {a} {cells}")
+        yaw_first = (r.get("phi_as_yaw_pitch_roll") or {}).get(r["reference"])
+        if thesis and yaw_first and all(yaw_first[a] is not None for a in AXES):
+            # the author's angles are [yaw, pitch, roll] (quat2eul 'ZYX'): Table 20's phi rows read that way
+            lines.append("    dphi with the rows as the author's [yaw, pitch, roll]: " + ", ".join(
+                f"{a} {yaw_first[a]:.1f} ({thesis[a]['phi']:.1f})" for a in AXES))
         if any(r["attenuation_percent"][a][w] is None for a in AXES for w in SIGNALS):
             lines.append("    (-: not excited, the open-loop deviation below 1 % of its largest axis's rms)")
         cl = r["closed_loop"]
