@@ -19,16 +19,38 @@ per prestress level; only the plants are linearised again for each placement.
 from __future__ import annotations
 
 import math
+import os
+import shutil
+import tempfile
+import time
 from dataclasses import replace
+from pathlib import Path
+
+import control
 import numpy as np
 
-from tensdrake import catalog
-from tensdrake.codesign import DesignData, OperatingPlant, Pulse
+from tensdrake import catalog, codesign as cd
+from tensdrake.cable_law import cable_parameters
+from tensdrake.codesign import DesignData, LoopResult, OperatingPlant, Pulse
 from tensdrake.control.lti import LoopPlant
-from tensdrake.io import dump_yaml
+from tensdrake.control.registry import SiffLoop
+from tensdrake.io import dump_yaml, write_json
+from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError, Tensegrity
+from tensdrake.placement import study
+from tensdrake.statics import inverse_statics, rest_lengths_for_tensions
+from tensdrake.sweep import SerialExecutor, run_sweep
+from tensdrake.systems.trajectory_source import ReferenceTrajectorySource
 from tensdrake.transforms import with_piezo_cables
 
+from .experiments import attenuation
+from .experiments.attenuation import AXES, SIGNALS
+from .inverse_dynamics import InverseDynamics
+from .placement_data import multibody_modal_data
+from .scenario import load_scenario, save_scenario
+from .station import _reference_at, reference_tables
+from .trajectory_loads import reference_motion
+from .vibration_plants import OperatingPoint, vibration_plant
 
 DESIGN_TIMES = (0.5, 0.75, 1.0)        # s: t0, T/4, T/2 of the ch. 8 motion
 MOTION_STEP = 0.002                    # s: the nominal tensions' sample period
@@ -38,7 +60,6 @@ POSE_STATES = ("x", "y", "z", "roll", "pitch", "yaw")
 def at_prestress(model: Tensegrity, floor_N: float) -> Tensegrity:
     """``model`` with every cable's home tension the least that holds home with every cable >= floor_N
     (inverse statics; the rest lengths follow, eq. 9.30)."""
-    from tensdrake.statics import inverse_statics
     if not (np.isfinite(floor_N) and floor_N >= 0):
         raise ModelError(f"prestress floor must be finite and >= 0 N (got {floor_N!r})")
     r = inverse_statics(model, t_min=float(floor_N))
@@ -57,11 +78,6 @@ _NOMINAL: dict = {}
 
 
 def _nominal(model: Tensegrity, floor_N: float, step: float, times: tuple):
-    from tensdrake.statics import inverse_statics
-    from tensdrake.systems.trajectory_source import ReferenceTrajectorySource
-    from .inverse_dynamics import InverseDynamics
-    from .station import _reference_at, reference_tables
-    from .trajectory_loads import reference_motion
     motion = reference_motion(model)
     tr = motion.trajectory
     end = tr.t_end if tr.t_end is not None else tr.t0 + tr.period
@@ -93,10 +109,6 @@ def nominal(model: Tensegrity, floor_N: float, step: float = MOTION_STEP, times=
 def operating_plant(model: Tensegrity, q, tensions, time_s: float) -> OperatingPlant:
     """P_a1 of ``model`` at rest at pose ``q`` held by ``tensions`` (its rest lengths from them, with its
     own stacks), every cable's tension an output."""
-    import control
-    from tensdrake.kinematics import Kinematics
-    from tensdrake.statics import rest_lengths_for_tensions
-    from .vibration_plants import OperatingPoint, vibration_plant
     L = Kinematics(model).cable_lengths(q)
     op = OperatingPoint(float(time_s), np.asarray(q, float), rest_lengths_for_tensions(model, tensions, L),
                         np.asarray(tensions, float))
@@ -120,7 +132,6 @@ def operating_plant(model: Tensegrity, q, tensions, time_s: float) -> OperatingP
 def design_data(model: Tensegrity, cables, floor_N: float, times=DESIGN_TIMES, step: float = MOTION_STEP,
                 pulse: Pulse | None = None) -> DesignData:
     """The linear data of ``model`` at the prestress floor with its loops on ``cables`` (module docstring)."""
-    from tensdrake.cable_law import cable_parameters
     base = at_prestress(model, floor_N)
     moved = with_piezo_cables(base, cables)
     t, T, poses, held = nominal(base, floor_N, step, times)
@@ -147,8 +158,6 @@ def design_scenario(structure_name: str, cables, setting, floor_N: float, base: 
     allocation floor the same), the stacks and the loops on ``cables``, the stroke-limited IFF
     (``ctc+siff``: the gains and leak of ``setting``, back-calculation at :data:`TRACKING_HZ`) behind the
     sensor's high-pass at the corner of ``setting`` (a :class:`tensdrake.codesign.LoopSetting`)."""
-    from tensdrake.control.registry import SiffLoop
-    from .scenario import load_scenario
     s = load_scenario(base)
     name = structure_name if floor_N == catalog.PRESTRESSED_T_MIN else f"{structure_name}:t_min={floor_N:g}"
     cables = sorted(int(k) for k in cables)
@@ -166,10 +175,6 @@ def validate(scenario, seeds: int = 3, max_workers: int | None = None, scheduler
     """The design's scenario in the station under the pulse and Table 19's noise (``seeds`` realisations):
     Table 20 (eq. 8.5), the IFF's energy, the smallest tension and the saturated stroke samples of every
     closed-loop run (``diagrams.experiments.attenuation``, through ``tensdrake.sweep``)."""
-    import tempfile
-    from pathlib import Path
-    from .experiments import attenuation
-    from .scenario import save_scenario
     out = {}
     with tempfile.TemporaryDirectory(prefix="codesign-") as tmp:
         path = Path(tmp) / "design.yaml"
@@ -183,7 +188,6 @@ def validate(scenario, seeds: int = 3, max_workers: int | None = None, scheduler
 
 def _validated(r: dict) -> dict:
     """What the co-design keeps of one Table 20 experiment (its runs' arrays dropped)."""
-    from .experiments import attenuation
     runs = r.pop("runs")
     return {
         "valid": r["valid"], "collapsed_runs": r["collapsed_runs"],
@@ -210,10 +214,9 @@ def _validated(r: dict) -> dict:
 TARGETS = {"pulse_mean_percent": 76.0, "noise_mean_percent": 59.0}   # the thesis's Table 20 means
 
 
-def tuned(task) -> "LoopResult":
+def tuned(task) -> LoopResult:
     """One placement tuned (a sweep task: plain values in, a LoopResult out): (structure name, cables,
     floor, objective, Limits, tune_loop keywords, operating times, motion_in_loop)."""
-    from tensdrake import codesign as cd
     name, cables, floor, objective, limits, kw, times, motion_in_loop = task
     data = design_data(catalog.load(name), cables, floor, times)
     if not motion_in_loop:
@@ -222,7 +225,6 @@ def tuned(task) -> "LoopResult":
 
 
 def _many(tasks, sweep: dict | None, desc: str):
-    from tensdrake.sweep import SerialExecutor, run_sweep
     opts = dict(sweep or {})
     if not opts:
         opts["executor"] = SerialExecutor()
@@ -231,8 +233,6 @@ def _many(tasks, sweep: dict | None, desc: str):
 
 def criterion_placement(model: Tensegrity, n: int, criterion: str = "degc") -> list[int]:
     """The exact placement (proven MILP) of ``n`` cables by a Gramian criterion at ``model``'s home."""
-    from tensdrake.placement import study
-    from .placement_data import multibody_modal_data
     data, _ = multibody_modal_data(model)
     return list(study.vibration_study([data], criterion, n)["records"][0]["cable_numbers"])
 
@@ -254,7 +254,6 @@ def codesign(structure_name: str = "manipulator-prestressed", n: int = 6, object
 
     Sweeps run through ``tensdrake.sweep`` (``sweep``: its ``max_workers`` / ``scheduler``; default in
     this process). Returns a JSON-able dict (the design, every search's rounds, the curves, CPU times)."""
-    from tensdrake import codesign as cd
     t0 = __import__("time").process_time()
     limits = limits or cd.Limits()
     say = progress or (lambda text: None)
@@ -323,7 +322,6 @@ def codesign(structure_name: str = "manipulator-prestressed", n: int = 6, object
 
 def _summary(r) -> dict:
     """The figures of one tuned design a trade-off curve shows."""
-    from tensdrake import codesign as cd
     p = r.prediction
     t20 = p.table20 if p is not None else None
     return {"feasible": bool(r.feasible), "rank": list(cd.rank(r)),
@@ -345,16 +343,7 @@ def run_codesign(structure_name: str = "manipulator-prestressed", n: int = 6, ob
     Table 19's noise over ``seeds`` realisations), the targets read off the nonlinear runs, and (if
     ``out_dir``) ``codesign.json`` and ``scenario.yaml`` (the closed loop, to run again) written there
     complete or not at all. Returns the JSON-able result."""
-    import os
-    import shutil
-    import tempfile
-    import time
-    from pathlib import Path
 
-    from tensdrake import codesign as cd
-    from tensdrake.io import write_json
-    from .scenario import save_scenario
-    from .experiments.attenuation import AXES, SIGNALS
     t0 = time.process_time()
     lin = codesign(structure_name, n, objective, sweep=sweep, progress=progress, **search)
     best = lin["best"]

@@ -9,17 +9,31 @@ minute; the full run takes a few minutes on two cores.
 from __future__ import annotations
 
 import json
+import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+import control
+import matplotlib.pyplot as plt
 import numpy as np
+from pydrake.geometry import Meshcat, MeshcatParams
+from tqdm import tqdm
 
 from tensdrake import catalog, statics
+from tensdrake.control import tuning
 from tensdrake.control.tuning_plots import sigma_bound_plot
 from tensdrake.control.tuning_report import make_law, problem_of, report as tuning_report
+from tensdrake.diagrams.experiments import attenuation
+from tensdrake.diagrams.experiments.run import error_series, run
+from tensdrake.diagrams.scenario import load_scenario, save_scenario, with_disturbance
+from tensdrake.diagrams.station import build_station
+from tensdrake.diagrams.vibration_plants import assemble, disturbance_channels, hinf, operating_point, vibration_plant
 from tensdrake.io import check_writable
+from tensdrake.modal import modal_analysis
 from tensdrake.report import Report, number, provenance
+from tensdrake.sweep import SerialExecutor
+from tensdrake.trajectory import ReferenceMotion
 
 THESIS = {"pa1_hinf_dB": 91.0, "pa2_hinf_dB": 14.6}
 
@@ -121,17 +135,7 @@ def step_plants(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
         figures: the numbers reported, added to.
         ctx: what the steps hand on to the later ones (the plants of each variant, ...).
     """
-    import matplotlib.pyplot as plt
 
-    from tensdrake.diagrams.vibration_plants import (
-        assemble,
-        disturbance_channels,
-        hinf,
-        operating_point,
-        vibration_plant,
-    )
-    from tensdrake.modal import modal_analysis
-    from tensdrake.trajectory import ReferenceMotion
 
     model = catalog.load(s.structure)
     motion = ReferenceMotion(model)
@@ -188,7 +192,6 @@ def step_plants(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
 
 
 def _sigma_max(sys, w) -> np.ndarray:
-    import control
     return np.asarray(control.singular_values_response(sys, w).magnitude)[0, 0, :]
 
 
@@ -202,14 +205,8 @@ def step_tracking(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> Non
         figures: the numbers reported, added to.
         ctx: what the steps hand on to the later ones (the plants of each variant, ...).
     """
-    from dataclasses import replace
 
-    import matplotlib.pyplot as plt
-    from pydrake.geometry import Meshcat, MeshcatParams
 
-    from tensdrake.diagrams.experiments.run import error_series, run
-    from tensdrake.diagrams.scenario import load_scenario, save_scenario, with_disturbance
-    from tensdrake.diagrams.station import build_station
 
     base = load_scenario(s.preset)
     scenario = with_disturbance(replace(base, controller="ctc", duration=s.tracking_duration_s,
@@ -267,9 +264,7 @@ def step_tuning(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> None:
         figures: the numbers reported, added to.
         ctx: what the steps hand on to the later ones (the plants of each variant, ...).
     """
-    import matplotlib.pyplot as plt
 
-    from tensdrake.control import tuning
 
     model = catalog.load(s.structure)
     rows, curves = [], {}
@@ -377,10 +372,7 @@ def step_attenuation(rep: Report, s: DemoSettings, figures: dict, ctx: dict) -> 
         figures: the numbers reported, added to.
         ctx: what the steps hand on to the later ones (the plants of each variant, ...).
     """
-    import tempfile
 
-    from tensdrake.diagrams.experiments import attenuation
-    from tensdrake.sweep import SerialExecutor
 
     executor = SerialExecutor() if s.quick else None       # the quick run is shorter than a pool's start-up
     for dist in s.disturbances:
@@ -451,7 +443,6 @@ def run_demo(out_dir: str | Path, quick: bool = False, progress: bool = True) ->
     Raises:
         TensdrakeError: ``out_dir`` cannot be written (before anything runs).
     """
-    from tqdm import tqdm
 
     check_writable(str(out_dir), "out", directory=True)
     s = DemoSettings.make(quick)

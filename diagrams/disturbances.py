@@ -37,11 +37,9 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import AffineSystem, Multiplexer
 
+from tensdrake.model import JOINT_DOF, ModelError, Tensegrity
 from tensdrake.systems.disturbances import BaseMotion, validate
 from tensdrake.systems.platform_io import BodyWrench
-from tensdrake.model import JOINT_DOF
-from tensdrake.model import ModelError, Tensegrity
-
 from tensdrake.transforms import movable_base
 
 from .plant import ModelPlant, build_plant

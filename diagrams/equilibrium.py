@@ -15,7 +15,7 @@ never returned.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace, replace as _replace
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDiff
@@ -23,6 +23,7 @@ from scipy.optimize import least_squares
 
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError, Tensegrity
+from tensdrake.prestress import model_at_pose
 from tensdrake.statics import rest_lengths_for_pose
 
 from .plant import ModelDiagram, build_diagram
@@ -333,8 +334,8 @@ def settle(model: Tensegrity, bilateral: bool = False, rtol: float = RTOL) -> Se
     equilibrium of :func:`solve_equilibrium` (every generalised force below ``rtol`` x the force scale,
     the largest tension or weight times the structure's size), found from the given positions, and the
     model moved there rigidly body by body (``tensdrake.prestress.model_at_pose``), each cable keeping
-    its rest length (written as the tension it pulls there, its prestress, when it is taut). A hand-written structure is an equilibrium only to the digits its coordinates
-    were written with; the settled one is one to the solve's tolerance.
+    its rest length (written as the tension it pulls there, its prestress, when it is taut). A
+    hand-written structure is an equilibrium only to the digits its coordinates were written with; the settled one is one to the solve's tolerance.
 
     Args:
         model: the structure (every cable with a rest length or a prestress).
@@ -348,7 +349,6 @@ def settle(model: Tensegrity, bilateral: bool = False, rtol: float = RTOL) -> Se
         ModelError: a cable without rest length.
         EquilibriumError: no equilibrium found.
     """
-    from tensdrake.prestress import model_at_pose
     missing = [c.name for c in model.cables if c.rest_length is None]
     if missing:
         raise ModelError(f"{model.name}: cables {', '.join(missing)} have neither a rest length nor a prestress: "
@@ -358,14 +358,12 @@ def settle(model: Tensegrity, bilateral: bool = False, rtol: float = RTOL) -> Se
     moved = model_at_pose(model, eq.q)
     # a taut cable keeps its rest length as the tension it pulls at the settled pose (the same number, to
     # round-off: the rest length follows from it by the force law); a slack one its rest length
-    from dataclasses import replace as _replace
     moved = _replace(moved, cables=tuple(
         _replace(c, prestress=float(t), rest_length=None) if t > 0 else _replace(c, rest_length=old.rest_length)
         for c, old, t in zip(moved.cables, model.cables, eq.tensions)))
     moved = Tensegrity.from_dict(moved.to_dict())
     shift = float(np.max(np.linalg.norm(Kinematics(model).node_positions(eq.q) - model.positions(), axis=1)))
     note = f"settled under gravity ({shift * 1e3:.3g} mm from the given positions)"
-    from dataclasses import replace
     moved = replace(moved, description=f"{model.description}; {note}" if model.description else note)
     slack = [] if bilateral else [i + 1 for i, t in enumerate(eq.tensions) if t <= 0.0]
     return Settled(moved, eq, shift, rtol, slack)

@@ -17,6 +17,7 @@ from pydrake.systems.framework import DiagramBuilder
 from tensdrake import cable_law
 from tensdrake.allocation import Allocation, allocate
 from tensdrake.model import ModelError, Tensegrity
+from tensdrake.statics import null_space
 
 from .plant import build_plant
 
@@ -87,7 +88,6 @@ class InverseDynamics:
         ~1e-7 of the load for a 1 cm strut, is left to the spin, which the strut then does)."""
         if getattr(self, "_no_still", False):
             return tau
-        from tensdrake.statics import null_space
         Z = null_space(self.model_plant.kinematics.node_jacobian(np.asarray(q, float)) @ self._coordinate_map(q))
         if Z.shape[1] == 0:
             self._no_still = True            # a joint tree without such directions has them nowhere

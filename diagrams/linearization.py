@@ -20,16 +20,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import control
 import numpy as np
-from pydrake.systems.framework import DiagramBuilder, InputPortIndex, OutputPortIndex
-from pydrake.systems.primitives import (ConstantVectorSource, FirstOrderTaylorApproximation, Linearize, MatrixGain,
-                                        Multiplexer, Demultiplexer)
 from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer
+from pydrake.systems.framework import DiagramBuilder, InputPortIndex, OutputPortIndex
+from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, FirstOrderTaylorApproximation, Linearize, MatrixGain, Multiplexer
 
 # the base filter's tau (1 ms) and the stroke-rate derivative's c (1e4 rad/s) are defined once, there
 from tensdrake.control.filters import BASE_FILTER_TAU, STROKE_RATE_C as STROKE_RATE_FILTER_C  # noqa: F401
+from tensdrake.diagrams.plant import add_cables, build_plant
 from tensdrake.model import ModelError, Tensegrity
 from tensdrake.systems.disturbances import BASE_NAMES, WRENCH_NAMES  # noqa: F401  (the thesis's w1, w2)
+from tensdrake.systems.platform_io import BodyVelocity, BodyWrench
 
 
 @dataclass
@@ -71,7 +73,6 @@ class Linearization:
         Returns:
             The ``control.StateSpace`` (state names with ``_`` for ``.``).
         """
-        import control
         states = [f"q_{n}" for n in self.q_names] + self.v_names
         states = [n.replace(".", "_") for n in states]   # python-control signal names take no dots
         return control.ss(self.A, self.B, self.C, self.D, states=states,
@@ -118,8 +119,6 @@ class LinearizationDiagram:
 
     def __init__(self, model: Tensegrity, rest_lengths, body: str, bilateral: bool = True,
                  stroke_cables=None, sensed_cables=None):
-        from tensdrake.diagrams.plant import add_cables, build_plant
-        from tensdrake.systems.platform_io import BodyVelocity, BodyWrench
 
         n = len(model.cables)
         piezo = [i + 1 for i, c in enumerate(model.cables) if c.actuation == "piezo"]

@@ -20,7 +20,7 @@ from tensdrake.trajectory import held_pose_note
 from .equilibrium import home_rest_lengths
 from .linearization import LinearizationDiagram
 from .modes import multibody_modes
-from .trajectory_loads import reference_motion
+from .trajectory_loads import scenario_motion
 from .vibration_plants import operating_point
 
 POSES = ("home",)
@@ -129,7 +129,6 @@ def _multibody(model, bilateral: bool) -> dict:
 
 
 def _along_trajectory(model, t: float, hold: str, scenario: str | None = None) -> dict:
-    from .trajectory_loads import scenario_motion
     motion = scenario_motion(model, scenario)
     op = operating_point(model, t, motion, hold=hold)
     # (the diagram also has a wrench input and a body-velocity output; for the modes any body will do)

@@ -15,7 +15,6 @@ from tensdrake.modal import ZERO_RTOL, ModalResult, modal_analysis  # noqa: F401
 from .equilibrium import solve_equilibrium
 from .plant import build_diagram
 
-
 # --------------------------------------------------------------------------------------------------
 # Multibody modes
 # --------------------------------------------------------------------------------------------------

@@ -25,8 +25,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from tensdrake.cable_law import cable_parameters, series_stiffness
+from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError, Tensegrity
+from tensdrake.placement.gramian import modal_data_from_matrices
+from tensdrake.statics import null_space, rest_lengths_for_pose
 from tensdrake.transforms import with_piezo_cables
+
+from .linearization import LinearizationDiagram, second_order_model
+from .trajectory_loads import reference_motion
+from .vibration_plants import OperatingPoint, model_operating_point
 
 # The largest generalised acceleration at rest (m/s^2 or rad/s^2) of an operating point: a settled structure
 # (`tensdrake settle`, relative force residual 1e-9) is at ~2e-9; a hand-written one at 1e-4 .. 10.
@@ -63,9 +71,6 @@ def multibody_matrices(model: Tensegrity, op=None, bilateral: bool = False):
         coordinates (directions that move no node left out), the sensing gains (N/m), the pose, dq/dv
         and notes (including ``home_acceleration_residual``).
     """
-    from tensdrake.cable_law import cable_parameters, series_stiffness
-    from .linearization import LinearizationDiagram, second_order_model
-    from .vibration_plants import model_operating_point
 
     op = model_operating_point(model) if op is None else op
     n = len(model.cables)
@@ -99,8 +104,6 @@ def multibody_matrices(model: Tensegrity, op=None, bilateral: bool = False):
 def _moving_directions(model: Tensegrity, q, N, M):
     """A basis P (velocity coordinates) of the directions that move nodes, M-orthogonal to those that move
     none; None when every direction moves a node."""
-    from tensdrake.kinematics import Kinematics
-    from tensdrake.statics import null_space
     Z = null_space(Kinematics(model).node_jacobian(np.asarray(q, float)) @ N)
     if Z.shape[1] == 0:
         return None
@@ -124,8 +127,6 @@ def multibody_modal_data(model: Tensegrity, zeta=0.01, op=None, bilateral: bool 
         ModelError: its rest lengths do not hold the pose (an acceleration at rest above
             ``EQUILIBRIUM_TOLERANCE``).
     """
-    from tensdrake.kinematics import Kinematics
-    from tensdrake.placement.gramian import modal_data_from_matrices
 
     M, K, J, gain, q0, _, notes = multibody_matrices(model, op, bilateral)
     where = "its home" if op is None or op.time_s is None else f"the pose at t = {op.time_s:g} s"
@@ -157,9 +158,6 @@ def motion_operating_points(model: Tensegrity, count: int, bilateral: bool):
     Raises:
         ModelError: a bad count, or a pose the cables cannot hold.
     """
-    from tensdrake.statics import rest_lengths_for_pose
-    from .trajectory_loads import reference_motion
-    from .vibration_plants import OperatingPoint
 
     if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
         raise ModelError(f"operating points: need a positive number of them (got {count!r})")

@@ -106,7 +106,7 @@ def _iterate(model: Tensegrity, st: PlacementStudy, first, kw) -> dict:
 
 
 def _plot(st: PlacementStudy, model: Tensegrity, records, positions, res) -> None:
-    import matplotlib
+    import matplotlib  # noqa: PLC0415 - matplotlib is heavy: loaded when a figure is drawn
     matplotlib.use("Agg")
     if st.n == "all":
         fig = (plots.sensitivity_figure(records) if res is None else

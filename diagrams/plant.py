@@ -31,20 +31,37 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.geometry import Convex, Cylinder, InMemoryMesh, MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.common import MemoryFile
+from pydrake.geometry import Convex, Cylinder, InMemoryMesh, MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.plant import (AddMultibodyPlantSceneGraph, ApplyMultibodyPlantConfig, MultibodyPlant,
-                                    MultibodyPlantConfig)
-from pydrake.multibody.tree import (BallRpyJoint, BodyIndex, FixedOffsetFrame, PrismaticJoint, RevoluteJoint,
-                                    RotationalInertia, RpyFloatingJoint, SpatialInertia, UniversalJoint,
-                                    WeldJoint)
+from pydrake.multibody.plant import (
+    AddMultibodyPlantSceneGraph,
+    ApplyMultibodyPlantConfig,
+    DiscreteContactApproximation,
+    MultibodyPlant,
+    MultibodyPlantConfig,
+)
+from pydrake.multibody.tree import (
+    BallRpyJoint,
+    BodyIndex,
+    FixedOffsetFrame,
+    LinearBushingRollPitchYaw,
+    PrismaticJoint,
+    RevoluteJoint,
+    RotationalInertia,
+    RpyFloatingJoint,
+    SpatialInertia,
+    UniversalJoint,
+    WeldJoint,
+)
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder
 
 from tensdrake.inertia import cylinder_inertia, platform_inertia, platform_mass
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import WORLD, ModelError, Platform, Strut, Tensegrity
+from tensdrake.systems.cable_visuals import CableVisuals, frame_view
+from tensdrake.systems.cables import CableAttachments, CableForces, joint_tree
 
 STRUT_RGBA = np.array([0.55, 0.35, 0.2, 1.0])
 PLATFORM_RGBA = np.array([0.6, 0.65, 0.7, 0.9])
@@ -393,7 +410,6 @@ def _driven_free_joint(plant, name: str, F, M, damping) -> list:
 
 
 def _approximation(name: str):
-    from pydrake.multibody.plant import DiscreteContactApproximation
     table = {"sap": DiscreteContactApproximation.kSap, "similar": DiscreteContactApproximation.kSimilar,
              "lagged": DiscreteContactApproximation.kLagged}
     if name not in table:
@@ -428,8 +444,6 @@ def _close_loops(plant, model: Tensegrity, kin, bodies, time_step: float, stiffn
     """
     if not model.loops:
         return
-    from pydrake.multibody.plant import DiscreteContactApproximation
-    from pydrake.multibody.tree import LinearBushingRollPitchYaw
     index = {b: i for i, b in enumerate(kin.body_names)}
     x0 = model.positions()
     k = loop_bushing_stiffness(model) if stiffness is None else float(stiffness)
@@ -463,7 +477,6 @@ def cable_attachments(mp: ModelPlant):
     Returns:
         The :class:`tensdrake.systems.cables.CableAttachments`.
     """
-    from tensdrake.systems.cables import CableAttachments
     ij = mp.model.cable_node_indices()
     return CableAttachments(body_a=mp.node_bodies[ij[:, 0]].copy(), p_a=mp.node_local[ij[:, 0]].copy(),
                             body_b=mp.node_bodies[ij[:, 1]].copy(), p_b=mp.node_local[ij[:, 1]].copy(),
@@ -555,7 +568,8 @@ def add_cables(builder: DiagramBuilder, mp: ModelPlant, bilateral: bool = False,
         mp: the plant.
         bilateral: cables may push.
         rest_lengths: constant rest lengths, m, cable order (None: the model's).
-        fast: the cables' float kernel: True (the fastest available), False, ``numba`` or ``numpy`` (see :class:`tensdrake.systems.cables.CableForces`).
+        fast: the cables' float kernel: True (the fastest available), False, ``numba`` or ``numpy``
+            (see :class:`tensdrake.systems.cables.CableForces`).
         forces_to_plant: connect the forces to the plant.
         forces: ``generalized`` or ``spatial``.
 
@@ -565,7 +579,6 @@ def add_cables(builder: DiagramBuilder, mp: ModelPlant, bilateral: bool = False,
     Raises:
         ModelError: an unknown ``forces``, bad rest lengths, or a cable without rest length.
     """
-    from tensdrake.systems.cables import CableForces, joint_tree
     if forces not in ("generalized", "spatial"):
         raise ModelError(f"cable forces go to the plant as 'generalized' or 'spatial' forces (got {forces!r})")
     model = mp.model
@@ -623,7 +636,8 @@ def add_model(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0.0
         rest_lengths: constant rest lengths, m, cable order (None: the model's).
         meshcat: a Meshcat instance to draw in, or None.
         visuals: register illustration geometry (None: when drawing).
-        fast: the cables' float kernel: True (the fastest available), False, ``numba`` or ``numpy`` (see :class:`tensdrake.systems.cables.CableForces`).
+        fast: the cables' float kernel: True (the fastest available), False, ``numba`` or ``numpy``
+            (see :class:`tensdrake.systems.cables.CableForces`).
         publish_period: s between Meshcat frames.
         tension_scale: N, the tension drawn red (None: 1.5 x the largest at the start).
         discrete_contact_approximation: ``sap``, ``similar`` or ``lagged`` (None: Drake's default).
@@ -641,7 +655,6 @@ def add_model(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0.0
     cables = add_cables(builder, mp, bilateral=bilateral, rest_lengths=rl, fast=fast)
     viz = cviz = None
     if meshcat is not None:
-        from tensdrake.systems.cable_visuals import CableVisuals, frame_view
         params = MeshcatVisualizerParams(role=Role.kIllustration, publish_period=publish_period)
         viz = MeshcatVisualizer.AddToBuilder(builder, mp.scene_graph, meshcat, params)
         cviz = builder.AddSystem(CableVisuals(meshcat, mp.attachments, [c.name for c in model.cables],
@@ -670,7 +683,8 @@ def build_diagram(model: Tensegrity, time_step: float = 0.0, bilateral: bool = F
         rest_lengths: constant rest lengths, m, cable order (None: the model's).
         meshcat: a Meshcat instance to draw in, or None.
         visuals: register illustration geometry (None: when drawing).
-        fast: the cables' float kernel: True (the fastest available), False, ``numba`` or ``numpy`` (see :class:`tensdrake.systems.cables.CableForces`).
+        fast: the cables' float kernel: True (the fastest available), False, ``numba`` or ``numpy``
+            (see :class:`tensdrake.systems.cables.CableForces`).
         publish_period: s between Meshcat frames.
         tension_scale: N, the tension drawn red.
         discrete_contact_approximation: ``sap``, ``similar`` or ``lagged`` (None: Drake's default).

@@ -25,8 +25,8 @@ from tensdrake.model import ModelError, Tensegrity
 from tensdrake.trajectory import held_pose_note
 
 from .linearization import BASE_FILTER_TAU, STROKE_RATE_FILTER_C
-from .trajectory_loads import reference_motion
-from .vibration_plants import assemble, disturbance_channels, hinf, operating_point, vibration_plant
+from .trajectory_loads import scenario_motion
+from .vibration_plants import assemble, disturbance_channels, hinf, operating_point, plant_bodies, vibration_plant
 
 THESIS_TIMES = (0.5, 0.75, 1.0, 1.25, 1.5)   # Table 16: 0, T/4, T/2, 3T/4, T of the ch. 8 trajectory
 THESIS_HINF_DB = {"pa1": 91.0, "pa2": 14.6}  # the thesis's open-loop H-inf norm of w -> z over Table 16's points
@@ -51,7 +51,6 @@ def check_times(times, what: str = "operating times") -> list[float]:
 def check_vibration_structure(model: Tensegrity, body: str | None = None) -> None:
     """One line if the plant has no body for the disturbance and the performance output (a structure
     without a platform on a free joint names one)."""
-    from .vibration_plants import plant_bodies
     plant_bodies(model, body)
 
 
@@ -81,7 +80,6 @@ def plant_study(model: Tensegrity, variant: str = "pa1", times=THESIS_TIMES, hol
     plant's disturbed and performance body (default the top platform); ``length_rate_filter_c``: every
     cable's length rate through c s / (s + c) (the author's linearisation models,
     ``tensdrake.diagrams.vibration_plants``)."""
-    from .trajectory_loads import scenario_motion
     check_vibration_structure(model, body or None)
     motion = scenario_motion(model, scenario)   # the ch. 8 motion from this structure's home without one
     if scenario and tuple(times) == THESIS_TIMES:

@@ -10,8 +10,7 @@ import time
 
 import numpy as np
 
-from tensdrake import checks
-from tensdrake import prestress as ps
+from tensdrake import checks, prestress as ps
 from tensdrake.catalog import PRESTRESSED_POSE, THESIS_STRUCTURE
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError, Tensegrity

@@ -27,9 +27,8 @@ from tensdrake.systems.actuators.piezo import PiezoConfig
 from tensdrake.systems.controllers.computed_torque import ControllerSettingError, CtcGains
 from tensdrake.systems.faults import Faults
 from tensdrake.systems.monitor import MonitorConfig
-from tensdrake.transforms import with_piezo_cables
 from tensdrake.systems.sensors.force import ForceSensorConfig
-
+from tensdrake.transforms import with_piezo_cables
 
 DISTURBANCES = ("none", "noise", "noise-top", "pulse", "base", "custom")
 

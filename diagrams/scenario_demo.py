@@ -11,26 +11,34 @@ is left out and said in the introduction.
 from __future__ import annotations
 
 import json
+import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
+from tqdm import tqdm
 
 from tensdrake import statics
 from tensdrake.io import check_writable
 from tensdrake.report import Report, provenance
+from tensdrake.sweep import SerialExecutor
 
-from .scenario import has_top_wrench, load_scenario, loop_law_name, scenario_model, uses_ctc
+from .demo import DemoResult
+from .experiments import attenuation
+from .experiments.run import run
+from .mode_study import mode_study
+from .scenario import has_top_wrench, load_scenario, loop_law_name, save_scenario, scenario_model, uses_ctc
+from .station import build_station
+from .tuning_study import TuningStudy, run_study
 
 
 def run_scenario_demo(scenario_file: str | Path, out_dir: str | Path, quick: bool = False,
                       progress: bool = True):
     """Write the report of ``scenario_file`` into ``out_dir`` (complete or not at all); returns the
     :class:`tensdrake.diagrams.demo.DemoResult`. ``quick`` shortens the runs (the tests use it)."""
-    from tqdm import tqdm
 
-    from .demo import DemoResult
     check_writable(str(out_dir), "out", directory=True)
     s = load_scenario(str(scenario_file))
     model = scenario_model(s)
@@ -62,7 +70,6 @@ def run_scenario_demo(scenario_file: str | Path, out_dir: str | Path, quick: boo
     wall = time.perf_counter() - start
     figures["wall_s"] = wall
     meta = rep.section("Settings and versions", "The scenario that produced this report, and what it was made with.")
-    from .scenario import save_scenario
     meta.file(Path(scenario_file).name, save_scenario(s, None), "the scenario")
     meta.facts({"date": made["date"], "commit": made["commit"] or "not a git checkout",
                 **{f"{k} version": v for k, v in made["versions"].items()}}, caption="Made with")
@@ -102,7 +109,6 @@ def _structure(rep, ctx, figures):
 
 
 def _modes(rep, ctx, figures):
-    from .mode_study import mode_study
     d = mode_study(ctx["model"])
     f, z = d["frequencies_Hz"][:8], d["damping_ratios"][:8]
     figures["modes"] = {"frequencies_Hz": d["frequencies_Hz"], "damping_ratios": d["damping_ratios"]}
@@ -112,10 +118,7 @@ def _modes(rep, ctx, figures):
 
 
 def _tracking(rep, ctx, figures):
-    import matplotlib.pyplot as plt
 
-    from .experiments.run import run
-    from .station import build_station
     s = ctx["scenario"]
     run_s = replace(s, controller="ctc", disturbance="none", top_wrench=type(s.top_wrench)(),
                     duration=min(s.duration, 0.3) if ctx["quick"] else s.duration)
@@ -144,7 +147,6 @@ def _tracking(rep, ctx, figures):
 
 
 def _tuning(rep, ctx, figures):
-    from .tuning_study import TuningStudy, run_study
     s, m = ctx["scenario"], ctx["model"]
     body = s.disturbed_body
     hold = "model" if not uses_ctc(s.controller) or ctx["quick"] else "dynamics"
@@ -174,10 +176,7 @@ def _tuning(rep, ctx, figures):
 
 
 def _attenuation(rep, ctx, figures):
-    import tempfile
 
-    from .experiments import attenuation
-    from tensdrake.sweep import SerialExecutor
     res = attenuation.experiment("scenario", ctx["file"], executor=SerialExecutor() if ctx["quick"] else None,
                                  progress=False)
     figures["attenuation"] = {k: v for k, v in res.items() if k != "runs"}

@@ -20,12 +20,14 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+from pydrake.geometry import Meshcat, MeshcatParams
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from tensdrake import checks
-from tensdrake.io import atomic_write, package_versions, write_json
+from tensdrake.cable_law import cable_parameters, tension
 from tensdrake.errors import RunFailure
+from tensdrake.io import atomic_write, package_versions, write_json
 from tensdrake.kinematics import Kinematics
 from tensdrake.modal import modal_analysis
 from tensdrake.model import ModelError, Tensegrity
@@ -33,10 +35,10 @@ from tensdrake.systems.monitor import MonitorConfig
 
 from .equilibrium import EquilibriumError, home_rest_lengths
 from .experiments.run import RunError, _initial, labelled, run as run_station
-from .scenario import Scenario, scenario_model
-from .station import build_station, operating_rest_lengths
 from .modes import linearized_state_matrix, multibody_modes
 from .plant import build_diagram
+from .scenario import Scenario, scenario_model
+from .station import build_station, operating_rest_lengths
 
 # The discrete plant applies cable forces (stiffness and damping) explicitly, with the velocity updated
 # before the position (symplectic Euler). For a mode x'' + 2 zeta omega x' + omega^2 x = 0 that map is
@@ -330,8 +332,6 @@ def check_station_time_step(scenario: Scenario, model: Tensegrity | None = None,
 
 def _rest_tension_scale(model: Tensegrity, rest_lengths, bilateral: bool) -> float | None:
     """1.5 x the largest |tension| of the cables at the model configuration at rest (None if all slack)."""
-    from tensdrake.cable_law import cable_parameters, tension
-    from tensdrake.kinematics import Kinematics
     kin = Kinematics(model)
     L0 = np.array([c.rest_length for c in model.cables] if rest_lengths is None else rest_lengths, dtype=float)
     k_s, b_s, l_a00, c_a = cable_parameters(model)
@@ -425,7 +425,6 @@ def simulate(model: Tensegrity, duration: float, time_step: float | None = None,
 
     t_build = time.perf_counter()
     if record and meshcat is None:
-        from pydrake.geometry import Meshcat, MeshcatParams
         meshcat = Meshcat(MeshcatParams(port=0))
     kin_q0 = Kinematics(model).q0
     q_start = kin_q0 if initial_q is None else _initial(model, initial_q, "q", model.dof)

@@ -37,10 +37,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.math import BsplineBasis
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import AffineSystem, MatrixGain, Multiplexer, TrajectorySource
-from pydrake.math import BsplineBasis
+from pydrake.systems.primitives import AffineSystem, MatrixGain, Multiplexer, PassThrough, TrajectorySource
 from pydrake.trajectories import BsplineTrajectory
 
 from tensdrake import cable_law, cache, kinematics, trajectory
@@ -51,21 +51,31 @@ from tensdrake.model import ModelError, Tensegrity
 from tensdrake.systems import disturbances as dist, trajectory_source
 from tensdrake.systems.actuators.piezo import add_piezos
 from tensdrake.systems.cable_visuals import CableVisuals, frame_view
-from tensdrake.systems.controllers.computed_torque import (ComputedTorqueController, ControllerSettingError, CtcGains,
-                                                           replay_rest_lengths)
+from tensdrake.systems.controllers.computed_torque import ComputedTorqueController, ControllerSettingError, CtcGains, replay_rest_lengths
 from tensdrake.systems.controllers.iff import controller_block, piezo_cables
 from tensdrake.systems.controllers.loop import add_fused_loop, fusable
 from tensdrake.systems.faults import add_cable_snaps, add_piezo_faults, add_sensor_faults, check_faults
+from tensdrake.systems.platform_io import BodyPose, BodyVelocity
 from tensdrake.systems.reference_ghost import ReferenceGhost
 from tensdrake.systems.sensors.force import add_force_sensor
 from tensdrake.systems.trajectory_source import ReferenceTrajectorySource, build_tables
 
-from .disturbances import driven_base_plant
+from . import trajectory_loads
+from .disturbances import apply_top_wrench, driven_base_plant
 from .equilibrium import home_rest_lengths
 from .plant import add_cables, add_generalized_forces, build_plant, platform_shape
-from .scenario import (MotionConfig, Scenario, ScenarioError, check_scenario, has_base_motion, has_top_wrench, loop_law_name, scenario_model, typed_loop,
-                       uses_ctc)
-from . import trajectory_loads
+from .scenario import (
+    MotionConfig,
+    Scenario,
+    ScenarioError,
+    check_scenario,
+    has_base_motion,
+    has_top_wrench,
+    loop_law_name,
+    scenario_model,
+    typed_loop,
+    uses_ctc,
+)
 from .trajectory_loads import motion_from_config
 
 # --------------------------------------------------------------------------------------------------
@@ -307,9 +317,6 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
     elif body is not None:
         # another body (a strut of a structure without platforms): the wrench at its frame origin as a
         # spatial force (exact at any pose), its pose and velocity as the performance outputs
-        from tensdrake.systems.platform_io import BodyPose, BodyVelocity
-        from .disturbances import apply_top_wrench
-        from pydrake.systems.primitives import PassThrough
         through = builder.AddSystem(PassThrough(6))
         apply_top_wrench(builder, mp, through.get_output_port(), body=body)
         wrench_in = through.get_input_port()
@@ -361,7 +368,6 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
             builder.ExportOutput(sensed, "sensor.tensions")
             builder.ExportOutput(volts, "sensor.voltage")
             if open_loop:
-                from pydrake.systems.primitives import PassThrough
                 command = builder.AddSystem(PassThrough(na)).get_output_port()
                 builder.ExportInput(command.get_system().get_input_port(), "iff.strokes")
             else:
@@ -495,7 +501,8 @@ def _add_ctc(builder, station: Station, strokes_full, rates_full) -> None:
     driven = list(s.ctc.cables) or [k for k in range(1, n + 1) if both or k not in station.loop_cables]
     overlap = sorted(set(driven) & set(station.loop_cables))
     if overlap and not both:
-        raise ScenarioError(f"cables {overlap} are driven by both the CTC and the loop law: give disjoint sets, or ctc.drive_loop_cables: true to command their rest lengths too")
+        raise ScenarioError(f"cables {overlap} are driven by both the CTC and the loop law: give disjoint sets, "
+                            f"or ctc.drive_loop_cables: true to command their rest lengths too")
     station.ctc_cables = driven
     try:
         ref = builder.AddSystem(ReferenceTrajectorySource(tables=reference_tables(model, s.ctc.amplitude, s.motion)))

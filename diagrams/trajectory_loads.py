@@ -28,14 +28,18 @@ It does not depend on the cables (they are massless).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
+from tensdrake.catalog import load
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError, Tensegrity
 from tensdrake.prestress import MotionLoads, original_cables
-from tensdrake.trajectory import JointMotion, ReferenceMotion, ReferenceTrajectory, TrajectoryError
+from tensdrake.trajectory import CoordinateMotion, JointMotion, RaisedCosine, ReferenceMotion, ReferenceTrajectory, TrajectoryError
 
 from .inverse_dynamics import InverseDynamics
+from .scenario import load_scenario
 
 MOTIONS = ("lengths", "joints")
 HOME_TOLERANCE = 1e-6      # m: a structure whose original cables start this near the thesis's l_b is at its home
@@ -45,7 +49,6 @@ _THESIS_MOTIONS: dict = {}
 
 def _thesis_motion(amplitude_scale: float, trajectory: dict) -> ReferenceMotion:
     """The thesis manipulator's ch. 8 motion at this amplitude, one per process (its poses are cached)."""
-    from tensdrake.catalog import load
     key = (float(amplitude_scale), tuple(sorted((k, repr(v)) for k, v in trajectory.items())))
     if key not in _THESIS_MOTIONS:
         ref = ReferenceTrajectory.from_reference(**trajectory)
@@ -195,7 +198,6 @@ def motion_from_config(model: Tensegrity, config, amplitude_scale: float = 1.0):
     Raises:
         ModelError: settings that do not fit the structure (cables, coordinates, body).
     """
-    from tensdrake.trajectory import CoordinateMotion, RaisedCosine
     c = config
     t_end = None if c.cycles == 0 else float(c.start + c.cycles * c.period)
     if c.kind == "thesis":
@@ -206,7 +208,6 @@ def motion_from_config(model: Tensegrity, config, amplitude_scale: float = 1.0):
     om = 2 * np.pi / float(c.period)
     kin = Kinematics(model)
     if c.kind == "lengths":
-        from dataclasses import replace
         numbers = list(c.cables) or list(range(1, len(model.cables) + 1))
         bad = [k for k in numbers if not 1 <= int(k) <= len(model.cables)]
         if bad:
@@ -256,6 +257,5 @@ def scenario_motion(model: Tensegrity, scenario: str | None, amplitude_scale: fl
     """
     if not scenario:
         return reference_motion(model, amplitude_scale)
-    from .scenario import load_scenario
     s = load_scenario(scenario)
     return motion_from_config(model, s.motion, s.ctc.amplitude * amplitude_scale)

@@ -20,24 +20,35 @@ from tqdm.auto import tqdm
 from tensdrake import checks, documents
 from tensdrake.catalog import THESIS_STRUCTURE
 from tensdrake.control import registry, tuning_plots
-from tensdrake.control.tuning import THESIS_GAINS, LoopTensions, near_optimal_range, thesis_structure
-from tensdrake.control.tuning_report import (PERTURBATIONS, Search, compare, make_law, perturbed_model, problem_of,
-                                             report, robustness, trajectory_stroke_report, tune_law,
-                                             with_nominal_normalisation)
+from tensdrake.control.tuning import THESIS_GAINS, THESIS_NOISE_INTENSITY, LoopTensions, near_optimal_range, thesis_structure
+from tensdrake.control.tuning_report import (
+    PERTURBATIONS,
+    Search,
+    compare,
+    make_law,
+    perturbed_model,
+    problem_of,
+    report,
+    robustness,
+    trajectory_stroke_report,
+    tune_law,
+    with_nominal_normalisation,
+)
 from tensdrake.errors import TuningError
 from tensdrake.model import Tensegrity
 from tensdrake.systems.trajectory_source import ReferenceTrajectorySource
 from tensdrake.trajectory import held_pose_note
 from tensdrake.transforms import with_piezo_cables
 
+from .equilibrium import settle
 from .inverse_dynamics import InverseDynamics
+from .linearization import STROKE_RATE_FILTER_C
 from .plant_study import THESIS_TIMES, check_times, check_vibration_structure, read_plants
-from .scenario import load_scenario, preset_names
+from .scenario import load_scenario, noise_rms, preset_names
 from .simulation import structure_scenario
 from .station import _reference_at, reference_tables
 from .station_linearization import ctc_loop_plants
-from .trajectory_loads import reference_motion
-from .linearization import STROKE_RATE_FILTER_C
+from .trajectory_loads import reference_motion, scenario_motion
 from .vibration_plants import model_operating_point, operating_point, vibration_plant
 
 HOLDS = ("dynamics", "statics", "model")
@@ -204,7 +215,6 @@ def perturbed_problems(model: Tensegrity, nominal, study: TuningStudy) -> list:
         if study.hold == "model" and not study.plants:
             # held by its own rest lengths: the perturbed structure at its own equilibrium (heavier or lighter
             # bodies sag or rise a little under the same prestress)
-            from .equilibrium import settle
             changed = settle(changed).model
         p, _ = tuning_problem(changed, study.plant, nominal.times_s, study.hold if not study.plants else "dynamics",
                               study.with_ctc, body=study.body,
@@ -219,8 +229,6 @@ def scenario_intensity(scenario: str | None) -> dict | None:
     the base's, or Table 19's), None otherwise (then Table 19's is used)."""
     if not scenario:
         return None
-    from tensdrake.control.tuning import THESIS_NOISE_INTENSITY
-    from .scenario import load_scenario
     s = load_scenario(scenario)
     if s.top_wrench.noise is None:
         return None
@@ -230,13 +238,11 @@ def scenario_intensity(scenario: str | None) -> dict | None:
 
 
 def scenario_noise_rms(scenario: str) -> float:
-    from .scenario import load_scenario, noise_rms
     return noise_rms(load_scenario(scenario))
 
 
 def study_motion(model: Tensegrity, scenario: str | None):
     """The motion of a scenario file (its ``motion`` section and amplitude), None without one."""
-    from .trajectory_loads import scenario_motion
     return scenario_motion(model, scenario) if scenario else None
 
 
@@ -251,7 +257,6 @@ def run_study(model: Tensegrity, study: TuningStudy) -> dict:
     run_tensions = read_run_tensions(study.loop_tensions, model) if study.loop_tensions else None  # before any work
     motion = study_motion(model, study.scenario) if study.hold != "model" and not study.plants else None
     times = motion_times(motion) if motion is not None and tuple(study.times) == THESIS_TIMES else study.times
-    from .scenario import load_scenario
     own = load_scenario(study.scenario) if study.scenario else None
     problem, plant_info = tuning_problem(model, study.plant, times, study.hold, study.with_ctc, study.plants,
                                          study.body, motion, own, filtered_rates=study.filtered_rates)

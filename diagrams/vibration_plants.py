@@ -34,10 +34,14 @@ import control
 import numpy as np
 import scipy.linalg
 
+from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError, Tensegrity
+from tensdrake.statics import null_space, rest_lengths_for_pose
 from tensdrake.transforms import movable_base
 
+from .inverse_dynamics import InverseDynamics
 from .linearization import BASE_FILTER_TAU, BASE_NAMES, STROKE_RATE_FILTER_C, WRENCH_NAMES, LinearizationDiagram
+from .trajectory_loads import reference_motion
 
 VARIANTS = ("pa1", "pa2")
 
@@ -90,7 +94,6 @@ def model_operating_point(model: Tensegrity) -> OperatingPoint:
     Raises:
         ModelError: a cable without rest length.
     """
-    from tensdrake.kinematics import Kinematics
     missing = [c.name for c in model.cables if c.rest_length is None]
     if missing:
         raise ModelError(f"{model.name}: cables {missing} have no rest length in the model; its home is held by "
@@ -121,8 +124,6 @@ def operating_point(model: Tensegrity, time_s: float | None = None, motion=None,
     Raises:
         ModelError: an unknown hold, ``dynamics`` without a time, or a pose the cables cannot hold.
     """
-    from tensdrake.kinematics import Kinematics
-    from tensdrake.statics import rest_lengths_for_pose
     if hold not in HOLDS:
         raise ModelError(f"operating point hold must be one of {HOLDS} (got {hold!r})")
     if time_s is None:
@@ -130,7 +131,6 @@ def operating_point(model: Tensegrity, time_s: float | None = None, motion=None,
         if hold == "dynamics":
             raise ModelError("a moving operating point needs a time on the reference trajectory")
     else:
-        from .trajectory_loads import reference_motion
         motion = motion or reference_motion(model)
         q = motion.state(time_s).q
     if hold == "statics":
@@ -140,7 +140,6 @@ def operating_point(model: Tensegrity, time_s: float | None = None, motion=None,
 
 
 def _dynamic_operating_point(model: Tensegrity, t: float, motion) -> OperatingPoint:
-    from .inverse_dynamics import InverseDynamics
     inv = InverseDynamics(model)
     st = motion.state(t)            # q, q_dot (st.v), q_ddot (st.a) in model order; one-sided at t0
     v, vdot = inv.velocities(st.q, st.v, st.a)
@@ -257,7 +256,6 @@ def vibration_plant(model: Tensegrity, op: OperatingPoint, variant: str = "pa1",
     off = lin.f0[nq:] - expected_vdot
     # a ball-jointed strut spins under the motion's gyroscopic torque, which no cable takes (inverse
     # dynamics leaves it out): only the directions that move nodes are checked
-    from tensdrake.statics import null_space
     Zv = null_space(kin.node_jacobian(q_full) @ A[:nq, nq:])
     if Zv.shape[1]:
         off = off - Zv @ np.linalg.lstsq(Zv, off, rcond=None)[0]
@@ -396,7 +394,6 @@ def _without_still_directions(model, kin, sq, q_full, N, M, A, B, C, states, u_c
     (q: the spins and their complement; v: the spins and their M-orthogonal complement) and the spin
     part dropped when it neither acts on the rest nor reaches an output, or nothing drives it (to 1e-6
     relative), else the plant is returned as it is."""
-    from tensdrake.statics import null_space
     ns = len(sq)
     Jn = kin.node_jacobian(q_full)[:, sq]
     Zv = null_space(Jn @ N)

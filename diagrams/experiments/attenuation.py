@@ -41,14 +41,28 @@ reports the IFF power flow F_i d(delta_i)/dt (eq. 8.6, Fig. 66) and the mid-cabl
 from __future__ import annotations
 
 import json
+import os
+import shutil
+import tempfile
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.yaml import yaml_dump_typed
 
 from tensdrake import checks
 from tensdrake.catalog import THESIS_STRUCTURE
+from tensdrake.diagrams.experiments.run import run
+from tensdrake.diagrams.scenario import ScenarioError, load_scenario, loop_law_name, preset_names, scenario_model, uses_ctc, with_disturbance
+from tensdrake.diagrams.station import build_station
 from tensdrake.errors import ExperimentError
+from tensdrake.io import write_json
+from tensdrake.sweep import run_sweep
+from tensdrake.systems import disturbances as dist
+from tensdrake.systems.controllers.computed_torque import ControllerSettingError
+from tensdrake.systems.controllers.iff import piezo_cables
+
+from .run import injection_cause
 
 AXES = ("x", "y", "z")
 SIGNALS = ("u", "u_dot", "phi", "phi_dot")
@@ -266,7 +280,6 @@ def pulse_of(direction: str):
     Raises:
         ExperimentError: an unknown direction.
     """
-    from tensdrake.systems import disturbances as dist
     if direction not in PULSE_DIRECTIONS:
         raise ExperimentError(f"pulse direction must be one of {', '.join(PULSE_DIRECTIONS)} (got {direction!r})")
     if direction == "all-six":
@@ -287,7 +300,6 @@ def scenario_of(case: Case):
     Returns:
         The scenario.
     """
-    from tensdrake.diagrams.scenario import load_scenario, with_disturbance
     s = load_scenario(case.preset)
     own = s.top_wrench if case.disturbance == "scenario" else None
     s = replace(s, controller=case.controller)
@@ -349,9 +361,6 @@ def run_case(case: Case) -> dict:
     Returns:
         The run's record.
     """
-    from pydrake.common.yaml import yaml_dump_typed
-    from tensdrake.diagrams.experiments.run import run
-    from tensdrake.diagrams.station import build_station
     s = scenario_of(case)
     station = build_station(s)
     r = run(station, progress=False)
@@ -422,7 +431,6 @@ def cases(disturbance: str, preset: str, gain: float | None, seeds: int, duratio
     """
     if disturbance not in DISTURBANCES:
         raise ExperimentError(f"disturbance must be one of {DISTURBANCES} (got {disturbance!r})")
-    from tensdrake.diagrams.scenario import load_scenario, loop_law_name, preset_names, uses_ctc
     is_file = str(preset).lower().endswith((".yaml", ".yml"))
     if preset not in preset_names() and not is_file:
         raise ExperimentError(f"preset must be one of {', '.join(preset_names())} or a scenario file (got {preset!r})")
@@ -451,9 +459,6 @@ def cases(disturbance: str, preset: str, gain: float | None, seeds: int, duratio
         raise ExperimentError(f"top filter tau must be a time >= 0 s (got {top_filter_tau!r})")
     kw["top_filter_tau"] = float(top_filter_tau)
     if loop_cables is not None:     # a bad cable list is one message here, not a failed run in a worker
-        from tensdrake.diagrams.scenario import ScenarioError, scenario_model
-        from tensdrake.systems.controllers.computed_torque import ControllerSettingError
-        from tensdrake.systems.controllers.iff import piezo_cables
         s = scenario_of(out[1])
         try:
             piezo_cables(scenario_model(s), s.loop.cables)
@@ -463,8 +468,10 @@ def cases(disturbance: str, preset: str, gain: float | None, seeds: int, duratio
         out += [Case(preset, opened, disturbance, k, **kw), Case(preset, closed, disturbance, k, **kw)]
     t_from, length = window_start(out[2], window), scenario_of(out[2]).duration
     if length <= t_from + 0.01:
+        start = ("the falling edge" if disturbance == "pulse" else "the onset" if window == "onset" else
+                 "the motion, as the author kept it; window onset: from the noise onset")
         raise ExperimentError(f"duration {length:g} s leaves no window: the {disturbance} metric starts at "
-                              f"{t_from:g} s ({'the falling edge' if disturbance == 'pulse' else 'the onset' if window == 'onset' else 'the motion, as the author kept it; window onset: from the noise onset'}); "
+                              f"{t_from:g} s ({start}); "
                               f"give more than {t_from + 0.01:g} s")
     return out
 
@@ -520,7 +527,6 @@ def experiment(disturbance: str, preset: str = "thesis", gain: float | None = No
     Raises:
         ExperimentError: a bad setting, or runs stopped before the window.
     """
-    from tensdrake.sweep import run_sweep
     reference_runs(reference, None, None)        # a bad convention is one message before any run
     todo = cases(disturbance, preset, gain, seeds, duration, log_period, loop_cables, window, pulse_direction,
                  top_filter_tau)
@@ -604,7 +610,6 @@ def experiment(disturbance: str, preset: str = "thesis", gain: float | None = No
 def _is_thesis_setup(preset: str, loop_cables) -> bool:
     """Table 20's numbers are of the thesis's structure with IFF on its own cables: a preset of another
     structure (physical: manipulator-prestressed) or a moved loop has no thesis column."""
-    from tensdrake.diagrams.scenario import load_scenario
     return load_scenario(preset).structure == THESIS_STRUCTURE and loop_cables is None
 
 
@@ -620,7 +625,6 @@ def no_thesis_column(preset: str, loop_cables, disturbance: str) -> str:
     Returns:
         The reason, one clause (called for a set-up that is not Table 20's).
     """
-    from tensdrake.diagrams.scenario import load_scenario
     if disturbance not in THESIS_TABLE20:
         what = "the scenario's own disturbance" if disturbance == "scenario" else f"the disturbance '{disturbance}'"
         return f"{what} is none of Table 20's ({', '.join(THESIS_TABLE20)})"
@@ -655,9 +659,7 @@ def result_warnings(table: dict, energy: list[float], closed: list[dict], preset
         out.append(f"negative attenuation: the closed loop deviates more than the open loop in {', '.join(worse)}")
     injected = [f"seed {k}: {-e:.3g} J" for k, e in enumerate(energy) if e < 0]
     if injected:
-        from tensdrake.diagrams.scenario import load_scenario
 
-        from .run import injection_cause
         out.append(f"the IFF loops put energy into the structure ({', '.join(injected)}): not a damper in these runs "
                    f"({injection_cause(load_scenario(preset))})")
     slack = sorted({k for c in closed for k in c["summary"].get("slack_cables") or []})
@@ -688,9 +690,9 @@ def plots(result: dict, out_dir) -> list[str]:
     Returns:
         The files written.
     """
-    import matplotlib
+    import matplotlib  # noqa: PLC0415 - matplotlib is heavy: loaded when the figures are drawn
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - after the backend is chosen
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     runs = result["runs"]
@@ -762,7 +764,6 @@ def plots(result: dict, out_dir) -> list[str]:
 
 def _write_into(result: dict, folder: Path, plots_too: bool) -> dict:
     """The scenario file of every run, the time series, the plots and ``attenuation.json`` into ``folder``."""
-    from tensdrake.io import write_json
     (folder / "scenarios").mkdir(parents=True, exist_ok=True)
     names, arrays = [], {}
     for k, r in enumerate(result["runs"]):
@@ -818,8 +819,6 @@ def write_many(results: dict, plots_too: bool = True) -> dict:
     Returns:
         Folder -> summary.
     """
-    import shutil
-    import tempfile
     staged, summaries = [], {}
     try:
         for out, result in results.items():
@@ -839,8 +838,6 @@ def write_many(results: dict, plots_too: bool = True) -> dict:
 def _move_in(tmp: Path, out: Path) -> None:
     """Move a staged folder's content into ``out`` (made if missing; other files there are kept, this
     experiment's ``scenarios/`` replaced whole), ``attenuation.json`` last."""
-    import os
-    import shutil
     out.mkdir(parents=True, exist_ok=True)
     if (out / "scenarios").exists():
         shutil.rmtree(out / "scenarios")

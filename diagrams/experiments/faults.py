@@ -40,11 +40,17 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from tensdrake import checks
+from tensdrake import cable_law, checks
+from tensdrake.diagrams.scenario import Scenario, load_scenario, loop_law_name, scenario_model, uses_ctc
+from tensdrake.diagrams.station import build_station
+from tensdrake.diagrams.trajectory_loads import motion_from_config
 from tensdrake.errors import ExperimentError
+from tensdrake.io import atomic_write, write_json
+from tensdrake.sweep import run_sweep
 from tensdrake.systems.faults import CableSnap, Faults, PiezoFault, SensorFault
-
 from tensdrake.systems.monitor import MonitorConfig
+
+from .run import injection_cause, run
 
 PRESETS = ("thesis-ctc", "physical")
 DURATION, FAULT_TIME = None, 0.1      # duration None: the scenario's (the presets': the whole motion)
@@ -128,7 +134,6 @@ def tasks(preset: str, duration: float | None = DURATION, fault_time: float = FA
         ExperimentError: a setting out of range, a cable that is no loop cable, device faults without a
             loop, or an unknown case id.
     """
-    from tensdrake.diagrams.scenario import load_scenario, loop_law_name, scenario_model
     label = scenario_label(preset)
     base = load_scenario(preset)
     n_cables = len(scenario_model(base).cables)
@@ -185,7 +190,6 @@ def _kinetic_energy(station, q_plant_order: np.ndarray) -> np.ndarray:
 def _stored_energy(station) -> float:
     """Elastic energy (J) the cables store at their tensions at the start: sum T^2 / (2 k), k the series
     stiffness of the cable (and its piezo stack)."""
-    from tensdrake import cable_law
     model = station.model
     k_s, _, l_a00, c_a = cable_law.cable_parameters(model)
     ctx = station.diagram.CreateDefaultContext()
@@ -204,9 +208,6 @@ def run_case(task: dict) -> dict:
     Returns:
         The case's record (module docstring), with ``_series``.
     """
-    from tensdrake.diagrams.scenario import Scenario
-    from tensdrake.diagrams.station import build_station
-    from .run import run
     s = yaml_load_typed(schema=Scenario, data=task["scenario"], defaults=Scenario())
     st = build_station(s)
     r = run(st, progress=False)
@@ -319,8 +320,6 @@ def motion_start(preset: str) -> float | None:
     Returns:
         The start, s, or None.
     """
-    from tensdrake.diagrams.scenario import load_scenario, scenario_model, uses_ctc
-    from tensdrake.diagrams.trajectory_loads import motion_from_config
     s = load_scenario(preset)
     if not uses_ctc(s.controller):
         return None
@@ -356,7 +355,6 @@ def experiment(presets=PRESETS, duration: float | None = DURATION, fault_time: f
     Raises:
         ExperimentError: a bad setting, or two scenarios with the same name.
     """
-    from tensdrake.sweep import run_sweep
     all_tasks = [t for p in presets for t in tasks(p, duration, fault_time, cable, only, gain, pose_limit_m,
                                                    pose_limit_deg)]
     labels = list(dict.fromkeys(t["preset"] for t in all_tasks))
@@ -394,9 +392,7 @@ def experiment(presets=PRESETS, duration: float | None = DURATION, fault_time: f
                 "iff_stable": "the monitor's verdict: no energy growth (10 x the reference peak, 1 J floor), no "
                               "non-finite state (not a linearisation)",
                 "kept": "kept pose, no cable left slack, calm, and stable"}
-    from tensdrake.diagrams.scenario import load_scenario
 
-    from .run import injection_cause
     files = dict(zip(labels, presets))
     warnings = []
     for p in labels:
@@ -411,7 +407,7 @@ def experiment(presets=PRESETS, duration: float | None = DURATION, fault_time: f
             end, start = durations[p], starts[p]
             why = (f": the runs end at {end:g} s, before the motion starts at {start:g} s, so the loop had little "
                    f"to act on; give a longer duration" if start is not None and end <= start else
-                   f": the structure stayed as close to its undisturbed run as without the fault")
+                   ": the structure stayed as close to its undisturbed run as without the fault")
             warnings.append(f"{p}: {', '.join(idle)} had no effect on the verdicts, the nodes' displacement or the "
                             f"largest tracking error (their rows read as the baseline's){why}")
     scenarios = {}
@@ -478,7 +474,6 @@ def write(result: dict, out_dir) -> dict:
     Returns:
         The data written to faults.json, with ``files``.
     """
-    from tensdrake.io import atomic_write, write_json
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     files = {"table": str(out / "faults.md")}

@@ -3,7 +3,8 @@
 ``run`` wraps the station's diagram with ``VectorLogSink`` loggers on the ports it has (publish period
 ``scenario.log_period``, never every step), fixes the inputs nobody drives (the top wrench: zero),
 applies ``scenario.simulator`` (Drake's ``SimulatorConfig``), seeds Drake's random sources (sensor
-noise, a noisy-sensor fault) from ``scenario.seed`` (the disturbance noises keep their own seeds), advances with a tqdm progress bar and returns the time series and a summary:
+noise, a noisy-sensor fault) from ``scenario.seed`` (the disturbance noises keep their own seeds),
+advances with a tqdm progress bar and returns the time series and a summary:
 
 ``sim_time_s``, ``wall_s``, ``cpu_s``, ``steps``, ``realtime_factor``; ``max_tracking_error_m`` (largest
 distance of the top platform frame from the reference) and ``max_tracking_error_deg`` (largest angle of
@@ -35,17 +36,19 @@ from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorStatus
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
+from tqdm import tqdm
 
-from tensdrake.control.iff import power as iff_power
 from tensdrake import checks
-from tensdrake.io import atomic_write, check_writable, package_versions, write_json
-from tensdrake.systems.controllers.loop import settle_fused_highpass
-from tensdrake.systems.sensors.force import settle_force_sensor
+from tensdrake.control.iff import power as iff_power
 from tensdrake.errors import RunFailure
+from tensdrake.io import atomic_write, check_writable, package_versions, write_json
 from tensdrake.kinematics import rpy_matrix
 from tensdrake.model import ModelError
+from tensdrake.systems.actuators.piezo import saturated_samples
+from tensdrake.systems.controllers.loop import settle_fused_highpass
 from tensdrake.systems.disturbances import BASE_NAMES
 from tensdrake.systems.monitor import Trip
+from tensdrake.systems.sensors.force import settle_force_sensor
 
 from ..scenario import Scenario, disturbance_name, disturbance_timing, loop_law_name, save_scenario
 from ..station import Station
@@ -204,7 +207,6 @@ def _advance(simulator, duration: float, progress: bool) -> None:
     if not progress:
         simulator.AdvanceTo(t0 + duration)
         return
-    from tqdm import tqdm
     chunks = 200
     with tqdm(total=duration, unit="s", desc="simulated", file=sys.stderr, delay=2.0,
               bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s sim [{elapsed}<{remaining}]") as bar:
@@ -401,7 +403,6 @@ def summarise(station: Station, t: np.ndarray, series: dict) -> dict:
     Returns:
         The summary (without the timing and completion entries :func:`run` adds).
     """
-    from tensdrake.systems.actuators.piezo import saturated_samples
     s = station.scenario
     out = {"structure": station.model.name, "controller": s.controller, "disturbance": disturbance_name(s),
            "bilateral": station.bilateral, "rest_lengths_source": station.rest_lengths_source,
