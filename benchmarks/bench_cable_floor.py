@@ -37,9 +37,9 @@ from pydrake.systems.primitives import AffineSystem, Demultiplexer
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_peer import Passive  # noqa: E402
 
+from tensdrake import cable_law  # noqa: E402
 from tensdrake.diagrams.plant import add_cables, build_plant  # noqa: E402
 from tensdrake.systems.cables import CableEvaluator, joint_tree  # noqa: E402
-from tensdrake import cable_law  # noqa: E402
 from tensdrake.tree_kernels import CableWorkspace, cable_kernel  # noqa: E402
 
 ROWS = {"plant": "plant alone (live output ports)",

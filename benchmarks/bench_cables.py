@@ -29,8 +29,11 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import SpatialInertia
 
-from tensdrake.systems.cables import FAST_KERNELS, CableAttachments, CableForces, joint_tree
+from tensdrake import catalog
+from tensdrake.diagrams.plant import build_diagram
+from tensdrake.kinematics import Kinematics
 from tensdrake.model import Cable, Node, Piezo, Tensegrity
+from tensdrake.systems.cables import FAST_KERNELS, CableAttachments, CableForces, joint_tree
 
 SIZES = (9, 18, 100, 300)
 CATALOG = ("manipulator", "s3-simplex", "tower-6", "manipulator-10")
@@ -80,9 +83,6 @@ def random_setup(n_cables: int, seed: int = 0):
 def catalog_setup(name: str):
     """(plant, context, model, attachments) of a catalog structure at its model configuration, built by
     tensdrake.diagrams.plant; rest lengths 0.1 % below the cable lengths (all taut)."""
-    from tensdrake.diagrams.plant import build_diagram
-    from tensdrake import catalog
-    from tensdrake.kinematics import Kinematics
     model = catalog.load(name)
     kin = Kinematics(model)
     model = model.with_rest_lengths(0.999 * kin.cable_lengths(kin.q0))

@@ -21,6 +21,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from tensdrake.control.tuning import Problem, SingleIFF
 from tensdrake.diagrams.experiments.run import RunError, run
 from tensdrake.diagrams.scenario import load_scenario, with_disturbance
 from tensdrake.diagrams.station import build_station
@@ -64,7 +65,6 @@ def nonlinear(tuned: float, quick: bool) -> list[dict]:
 
 
 def linear(gains) -> list[dict]:
-    from tensdrake.control.tuning import Problem, SingleIFF
     plants, _ = ctc_loop_plants([1.0])
     law = SingleIFF(Problem.from_statespaces(plants, [1.0], 179e3, 1e6), highpass=True)
     lp = law.problem.plants[0]

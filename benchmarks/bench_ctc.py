@@ -7,7 +7,8 @@ tension-only, t >= 10 N: the QP over 5 self-stress states), without disturbances
 advanced to ``--at`` seconds, then one CTC sample (the discrete update the simulator calls at 1 kHz,
 with the held spool rate: a prediction one period ahead and the law there) is timed on that context,
 with the upstream caches invalidated before each call as a new sample does; then the law's pieces
-alone (a sample calls the commanded acceleration twice, the reference twice, the rest once). Every figure is the fastest of ``--repeat`` rounds of ``--number`` calls, in CPU us.
+alone (a sample calls the commanded acceleration twice, the reference twice, the rest once). Every
+figure is the fastest of ``--repeat`` rounds of ``--number`` calls, in CPU us.
 """
 
 from __future__ import annotations
@@ -21,9 +22,9 @@ from dataclasses import replace
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from tensdrake.diagrams import scenario, station
 from tensdrake import cable_law
 from tensdrake.allocation import allocate
+from tensdrake.diagrams import scenario, station
 
 
 def _best(f, number: int, repeat: int) -> float:

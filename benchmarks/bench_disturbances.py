@@ -29,13 +29,22 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 from scipy.signal import welch
 
+from tensdrake import catalog
 from tensdrake.diagrams.disturbances import apply_top_wrench, driven_base_plant
 from tensdrake.diagrams.equilibrium import home_rest_lengths
 from tensdrake.diagrams.plant import add_cables, build_plant
-from tensdrake.systems.disturbances import (BASE_COMMAND_PORT, TOP_WRENCH_PORT, BaseMotion, TopWrench,
-                                  add_base_motion, add_top_wrench, base_motion_samples, thesis_base_noise,
-                                  thesis_top_noise, top_wrench_samples)
-from tensdrake import catalog
+from tensdrake.systems.disturbances import (
+    BASE_COMMAND_PORT,
+    TOP_WRENCH_PORT,
+    BaseMotion,
+    TopWrench,
+    add_base_motion,
+    add_top_wrench,
+    base_motion_samples,
+    thesis_base_noise,
+    thesis_top_noise,
+    top_wrench_samples,
+)
 
 H = 1e-4
 

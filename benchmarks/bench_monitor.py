@@ -15,10 +15,10 @@ import argparse
 import json
 from dataclasses import replace
 
-from tensdrake.systems.monitor import MonitorConfig
 from tensdrake.diagrams.experiments.run import run
 from tensdrake.diagrams.scenario import load_scenario
 from tensdrake.diagrams.station import build_station
+from tensdrake.systems.monitor import MonitorConfig
 
 
 def main(argv=None):

@@ -43,20 +43,29 @@ from __future__ import annotations
 
 import argparse
 import copy
-from types import SimpleNamespace
 import importlib.util
 import json
 import os
+import resource
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
+from pydrake.systems.analysis import Simulator, SimulatorConfig
+from pydrake.systems.framework import DiagramBuilder, SystemBase
+from pydrake.systems.primitives import LogVectorOutput
 
-from tensdrake.diagrams.equilibrium import home_rest_lengths
-from tensdrake.diagrams.simulation import simulate, stable_time_step
 from tensdrake import catalog
+from tensdrake.diagrams import scenario as scenario_module, station
+from tensdrake.diagrams.equilibrium import home_rest_lengths
+from tensdrake.diagrams.experiments import run as runner
+from tensdrake.diagrams.plant import add_cables, build_plant
+from tensdrake.diagrams.scenario import preset_names
+from tensdrake.diagrams.simulation import simulate, stable_time_step
 from tensdrake.kinematics import Kinematics
 
 REPO = Path(__file__).resolve().parents[1]
@@ -87,7 +96,7 @@ def load_peer(folder: Path | None):
     if not (folder / "peer.py").exists():
         return None, f"no peer.py in {folder}"
     try:
-        import mujoco  # noqa: F401
+        import mujoco  # noqa: F401, PLC0415 - optional (the bench extra): only to run the peer
     except ImportError:
         return None, "mujoco is not installed (pip install -e .[bench])"
     spec = importlib.util.spec_from_file_location("mujoco_peer", folder / "peer.py")
@@ -134,7 +143,6 @@ class CallbackCounter:
     Python down: count in a run that is not timed."""
 
     def __init__(self):
-        from pydrake.systems.framework import SystemBase
         self.counts, self._system = {}, SystemBase
 
     def _profile(self, frame, event, arg):
@@ -153,15 +161,9 @@ class CallbackCounter:
 
 
 def _station():
-    """(station module, runner module) or None while tensdrake.diagrams.station does not exist (another module's:
-    the benchmark runs the closed loop as soon as it is there)."""
-    try:
-        from tensdrake.diagrams import scenario, station
-        from tensdrake.diagrams.experiments import run as runner
-    except ImportError:
-        return None
-    api = SimpleNamespace(build_station=station.build_station, load_scenario=scenario.load_scenario,
-                          with_disturbance=scenario.with_disturbance)
+    """(the station's functions, the runner module)."""
+    api = SimpleNamespace(build_station=station.build_station, load_scenario=scenario_module.load_scenario,
+                          with_disturbance=scenario_module.with_disturbance)
     return api, runner
 
 
@@ -174,12 +176,10 @@ STOPPED: dict = {}  # (scenario, plant settings) of a run the monitor stopped ->
 
 def _preset(name: str):
     station, _ = _station()
-    from tensdrake.diagrams.scenario import preset_names
     return station.load_scenario(name) if name in preset_names() else None
 
 
 def _with_plant(s, plant: dict):
-    from dataclasses import replace
     if IFF_GAIN is not None:
         s = replace(s, loop=replace(s.loop, gains=[IFF_GAIN]))
     if plant:
@@ -195,7 +195,6 @@ def feedback_scenario(duration: float, disturbance: str = "noise", **plant):
     set-up: CTC on 12 cables at 1 kHz, IFF on cables 7-12 behind the 5 Hz force high-pass, the piezo
     stroke saturation at +-60 um) with the thesis's noise (Table 19) on the top wrench and the base; IFF
     gain ``IFF_GAIN`` or the preset's. ``plant``: MultibodyPlantConfig fields to change (time_step)."""
-    from dataclasses import replace
     station, _ = _station()
     s = _preset("thesis-ctc") or station.load_scenario("thesis")
     s = replace(s, duration=duration, piezo=replace(s.piezo, half_range=60e-6))
@@ -206,7 +205,6 @@ def replay_scenario(duration: float, disturbance: str = "noise", **plant):
     """The author's replay scenario: preset ``thesis`` when it replays (the CTC's rest-length history
     along the reference applied open loop on all 18 cables, IFF on cables 7-12, no stroke limit), else the
     same built from the feedback preset; with the thesis's noise."""
-    from dataclasses import replace
     station, _ = _station()
     s = station.load_scenario("thesis")
     if not s.ctc.replay:
@@ -240,7 +238,6 @@ def scenario_blocks(duration: float, repeat: int, **plant) -> dict:
     """us per step of the thesis scenario block by block (each increment the difference of two station
     variants run in turn, the fastest of ``repeat``), and the Python callbacks per step of each.
     ``plant``: MultibodyPlantConfig fields to change."""
-    from dataclasses import replace
     station, runner = _station()
     full = feedback_scenario(duration, **plant)
     quiet = station.with_disturbance(full, "none")
@@ -276,8 +273,6 @@ def scenario_accuracy(duration: float) -> dict:
     default step (1e-4 s) and the error-controlled RK3 of a continuous plant (rtol 1e-3, max step 1 ms).
     Without the noise (the station plays disturbances on a discrete plant's step grid): the platform
     follows the thesis trajectory under CTC + IFF."""
-    from dataclasses import replace
-    from pydrake.systems.analysis import SimulatorConfig
     station, runner = _station()
 
     def pose(scenario):
@@ -308,10 +303,6 @@ def block_costs(duration: float, repeat: int) -> dict:
     live output ports (what simulate builds), what Drake's default sampled ports would add, the cable
     system, and simulate()'s three loggers at 1 ms. Each increment is the difference of two variants run
     in turn, the fastest of ``repeat`` kept."""
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import LogVectorOutput
-    from tensdrake.diagrams.plant import add_cables, build_plant
     p = Passive("manipulator")
     variants = {"sampled": (True, False, False), "plant": (False, False, False), "cables": (False, True, False),
                 "loggers": (False, True, True)}
@@ -362,7 +353,6 @@ def _peak_rss_kb() -> int:
                 return int(line.split()[1])
     except OSError:
         pass
-    import resource
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 
 

@@ -1,4 +1,4 @@
-"""Placement solvers: time and optimality gap, exact vs GA vs brute force (issue 10's targets).
+"""Placement solvers: time and optimality gap, exact vs GA vs brute force.
 
     .venv/bin/python benchmarks/bench_placement.py            # everything (~10-20 min on 2 busy cores)
     .venv/bin/python benchmarks/bench_placement.py --quick    # the tower and the S3 only

@@ -25,10 +25,13 @@ import sys
 import time
 
 import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
 
-from tensdrake.diagrams.equilibrium import home_rest_lengths
-from tensdrake.diagrams.simulation import simulate, stable_time_step
 from tensdrake import catalog
+from tensdrake.diagrams.equilibrium import home_rest_lengths
+from tensdrake.diagrams.plant import add_cables, build_plant
+from tensdrake.diagrams.simulation import simulate, stable_time_step
 from tensdrake.kinematics import Kinematics
 
 
@@ -63,9 +66,6 @@ def run(name: str, duration: float, repeat: int) -> list[dict]:
 
 def discrete_variants(name: str, duration: float, repeat: int) -> list[dict]:
     """The discrete plant at its stable step, no loggers: alone, + cables (generalised), + cables (spatial)."""
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.framework import DiagramBuilder
-    from tensdrake.diagrams.plant import add_cables, build_plant
     m = catalog.load(name)
     op = home_rest_lengths(m)
     dt = stable_time_step(m, op.rest_lengths, op.bilateral)

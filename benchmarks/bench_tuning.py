@@ -1,6 +1,6 @@
 """Wall time of the gain synthesis on P_a1 (five operating points of Table 16), and of its inner loop.
 
-Targets (issue 11): single-gain tuning under 5 s, multi-gain under 60 s. Rows:
+Targets: single-gain tuning under 5 s, multi-gain under 60 s. Rows:
 
 * the peak gain of one closed loop: ``tensdrake.control.lti.peak_gain`` against ``control.linfnorm``
   (the same loop, the same process: their ratio is what the machine's load does not change);
@@ -24,7 +24,6 @@ import sys
 import time
 
 import control
-import numpy as np
 from threadpoolctl import threadpool_limits
 
 from tensdrake import catalog

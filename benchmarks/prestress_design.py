@@ -39,9 +39,10 @@ import time
 
 import numpy as np
 
-from tensdrake.diagrams.trajectory_loads import design_times, motion_loads, reference_motion
 from tensdrake import catalog, prestress as ps
+from tensdrake.diagrams.trajectory_loads import design_times, motion_loads, reference_motion
 from tensdrake.io import write_json
+from tensdrake.trajectory import TrajectoryError
 
 # the best pose of the seeded exploration (step 0, seed 7, 4000 samples): relaxation margin 10.9 N
 EXPLORED_START = (math.radians(41.2), math.radians(8.7), math.radians(-64.7), math.radians(2.4),
@@ -56,7 +57,6 @@ def loads_for(samples: int, motion_kind: str = "lengths"):
 
 
 def explore(base, n: int = 4000, seed: int = 7, keep: int = 8, motion: str = "lengths") -> list[tuple[float, ps.StagePose]]:
-    from tensdrake.trajectory import TrajectoryError
     rng = np.random.default_rng(seed)
     found = []
     for _ in range(n):

@@ -31,8 +31,8 @@ import time
 import numpy as np
 from scipy.optimize import minimize
 
-from tensdrake.diagrams.trajectory_loads import design_times, motion_loads, reference_motion
 from tensdrake import catalog, prestress as ps
+from tensdrake.diagrams.trajectory_loads import design_times, motion_loads, reference_motion
 from tensdrake.kinematics import Kinematics
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])

@@ -28,9 +28,11 @@ import sys
 import time
 
 import numpy as np
+from scipy.optimize import minimize
 
-from tensdrake.diagrams.trajectory_loads import check_times, design_times, motion_loads, reference_motion
 from tensdrake import catalog, prestress as ps
+from tensdrake.diagrams.trajectory_loads import check_times, design_times, motion_loads, reference_motion
+from tensdrake.io import write_json
 from tensdrake.model import ModelError
 from tensdrake.trajectory import TrajectoryError
 
@@ -55,7 +57,6 @@ def evaluate_pose(base, pose, added, samples=11, dense=101):
 
 
 def main(argv=None) -> int:
-    from scipy.optimize import minimize
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--conditioning", type=float, default=4e-3)
@@ -105,7 +106,6 @@ def main(argv=None) -> int:
            "evaluations": len(history), "wall_s": time.perf_counter() - t0}
     print(json.dumps(out, indent=1))
     if args.out:
-        from tensdrake.io import write_json
         write_json(args.out, out)
     return 0
 

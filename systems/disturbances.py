@@ -683,8 +683,6 @@ def base_motion_samples(config: BaseMotion, duration: float, period: float) -> B
 
 def _filter_states(u: np.ndarray, tau: float, h: float) -> tuple[np.ndarray, np.ndarray]:
     """The states (displacement, rate) at t_k, k = 0..n, of 1 / (tau s + 1)^2 driven by u held on each step."""
-    from scipy.linalg import expm
-    from scipy.signal import lfilter, ss2tf
     # base_filter(n) is n copies of one SISO filter: discretise that one (zero-order hold, exact for
     # the piecewise-constant input) and run its two states over all channels with lfilter
     filt = base_filter(1, tau)

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from tensdrake import allocation, catalog, statics
+from tensdrake.diagrams.inverse_dynamics import InverseDynamics
 from tensdrake.kinematics import Kinematics
 
 
@@ -63,7 +64,6 @@ def test_square_jacobian_is_least_squares_and_reports_pushing_cables():
 
 
 def test_inverse_dynamics_and_statics_share_it():
-    from tensdrake.diagrams.inverse_dynamics import InverseDynamics
 
     m = catalog.load("manipulator")
     inv = InverseDynamics(m)

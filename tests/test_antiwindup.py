@@ -2,16 +2,21 @@
 plain IFF when unsaturated, and the energy a 1-DOF cable with a saturating stack takes out, by hand
 (linear) and by a separate ODE integration (saturated)."""
 
+from dataclasses import replace as rep
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import (Adder, ConstantVectorSource, Integrator, LogVectorOutput, MatrixGain,
-                                        Multiplexer, Saturation, Sine)
+from pydrake.systems.primitives import Adder, ConstantVectorSource, LogVectorOutput, MatrixGain, Multiplexer, Saturation, Sine
 from scipy.integrate import solve_ivp
 
 from tensdrake.control import antiwindup, filters
 from tensdrake.control.iff import iff_controller
+from tensdrake.control.registry import SiffLoop
+from tensdrake.diagrams.experiments.run import run
+from tensdrake.diagrams.scenario import load_scenario, with_disturbance
+from tensdrake.diagrams.station import build_station
 from tensdrake.systems.controllers.iff import controller_block
 from tensdrake.systems.linear import linear_block
 
@@ -178,14 +183,9 @@ def test_station_stroke_limited_law_without_leak_or_tracking_is_iff():
     """ctc+siff with no leak and no back-calculation is the preset's ctc+iff in the station: the same
     commanded strokes under a short pulse (physical preset, the pulse moved to 10 ms, 60 ms run); with
     them the law reads the applied strokes and commands others."""
-    from dataclasses import replace as rep
-    from tensdrake.diagrams.experiments.run import run
-    from tensdrake.diagrams.scenario import load_scenario, with_disturbance
-    from tensdrake.diagrams.station import build_station
     s = with_disturbance(load_scenario("physical"), "pulse")
     s = rep(s, duration=0.06, top_wrench=rep(s.top_wrench, pulse=rep(s.top_wrench.pulse, start=0.01, duration=0.02)))
     a = run(build_station(s), progress=False)
-    from tensdrake.control.registry import SiffLoop
     siff = rep(s, controller="ctc+siff", loop=SiffLoop(gains=list(s.loop.gains), cables=list(s.loop.cables),
                                                        tracking_hz=0.0))
     b = run(build_station(siff), progress=False)

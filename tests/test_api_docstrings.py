@@ -4,9 +4,13 @@ every dataclass field under ``Attributes:``, every parameter under ``Args:``."""
 import dataclasses
 import inspect
 import re
+import textwrap
+import types
+import typing
 
 import pytest
 
+from tensdrake import documents
 from tensdrake.control import registry
 from tensdrake.diagrams.experiments.run import RunResult, run
 from tensdrake.diagrams.scenario import CentralLoop, CtcConfig, DvfLoop, FlatLoopConfig, IffLoop, PpfLoop, Scenario
@@ -16,7 +20,6 @@ from tensdrake.diagrams.station import build_station
 def _section(doc: str, name: str) -> set[str]:
     """The entry names of a Google-style section: the lines indented under ``name:`` up to the next
     line indented as the header."""
-    import textwrap
     lines = textwrap.dedent("\n".join(doc.splitlines()[1:])).splitlines()
     start = next(k for k, line in enumerate(lines) if line.strip() == f"{name}:")
     indent = len(lines[start]) - len(lines[start].lstrip())
@@ -44,10 +47,7 @@ def test_every_argument_is_described(fn):
 
 def _blocks(schema, seen):
     """Every dataclass a scenario file can hold, nested and optional blocks and every loop law included."""
-    import types
-    import typing
 
-    from tensdrake import documents
     if schema in seen or not dataclasses.is_dataclass(schema):
         return
     seen.add(schema)

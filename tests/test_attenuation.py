@@ -5,8 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from tensdrake.diagrams.experiments import attenuation as at
 from tensdrake.cli import main
+from tensdrake.diagrams.experiments import attenuation as at
+from tensdrake.diagrams.scenario import scenario_model
 
 
 def test_average_power_of_a_sine_and_of_white_noise():
@@ -149,7 +150,6 @@ def test_loop_cables_move_the_piezo_stacks_in_every_run():
     degc = [3, 4, 6, 9, 16, 18]
     runs = [at.scenario_of(c) for c in at.cases("pulse", "physical", None, 1, None, loop_cables=degc)]
     assert all(s.piezo_cables == degc and s.loop.cables == degc for s in runs)
-    from tensdrake.diagrams.scenario import scenario_model
     model = scenario_model(runs[0])
     assert [k + 1 for k, c in enumerate(model.cables) if c.actuation == "piezo"] == degc
     with pytest.raises(at.ExperimentError, match=r"loop cables \[3, 99\].*1\.\.23"):
@@ -173,7 +173,6 @@ def test_loop_cables_bad_input(capsys, tmp_path, args, text):
 
 def _synthetic_runs(monkeypatch, energy_sign=-1.0):
     """run_sweep replaced by runs of known deviations: the closed loop doubles x, halves y and z."""
-    import tensdrake.sweep
 
     def fake(fn, todo, **kw):
         t = np.linspace(0.0, 1.5, 301)
@@ -191,7 +190,7 @@ def _synthetic_runs(monkeypatch, energy_sign=-1.0):
                                     "min_tension_N": 0.0},
                         "scenario_yaml": "x: 1\n", "gains": [70.0]})
         return out
-    monkeypatch.setattr(tensdrake.sweep, "run_sweep", fake)
+    monkeypatch.setattr(at, "run_sweep", fake)             # the name the experiment calls
 
 
 def test_results_that_contradict_the_experiment_are_flagged(monkeypatch):

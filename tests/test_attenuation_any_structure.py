@@ -10,7 +10,10 @@ import pytest
 
 from tensdrake import catalog
 from tensdrake.cli import main
+from tensdrake.diagrams.equilibrium import settle
 from tensdrake.diagrams.experiments import attenuation as at
+from tensdrake.io import save_yaml
+from tensdrake.sweep import SerialExecutor
 
 DATA = Path(__file__).parent / "data"
 
@@ -28,8 +31,6 @@ def test_an_axis_the_disturbance_does_not_excite_has_no_number():
 
 @pytest.fixture(scope="module")
 def plated_scenario(tmp_path_factory):
-    from tensdrake.diagrams.equilibrium import settle
-    from tensdrake.io import save_yaml
     folder = tmp_path_factory.mktemp("att")
     save_yaml(settle(catalog.load(str(DATA / "prism4_plated.yaml"))).model, folder / "plated.yaml")
     f = folder / "plated_iff.yaml"
@@ -41,7 +42,6 @@ def plated_scenario(tmp_path_factory):
 
 
 def test_attenuation_of_the_plated_prisms_own_pulse(plated_scenario):
-    from tensdrake.sweep import SerialExecutor
     r = at.experiment("scenario", str(plated_scenario), executor=SerialExecutor(), progress=False)
     assert [c.controller for c in (x["case"] for x in r["runs"])] == ["none", "iff", "none", "iff"]
     assert r["valid"] and r["thesis_percent"] is None and r["window_from_s"] == pytest.approx(0.05)
@@ -70,9 +70,6 @@ def test_attenuation_of_the_template_prism_pulsed_on_a_strut(tmp_path, capsys):
     only ~0.003 (tune says so), and the station's attenuation is the small positive figure that damping
     predicts for a free decay over the window, 1 - (1 - exp(-2 zeta w L)) / (2 zeta w L) (the force
     high-pass and the loop's delay only lower it), with energy taken out and no warning of energy put in."""
-    from tensdrake.diagrams.equilibrium import settle
-    from tensdrake.io import save_yaml
-    from tensdrake.sweep import SerialExecutor
     save_yaml(settle(catalog.load(str(DATA / "prism3.yaml"))).model, tmp_path / "prism3.yaml")
     assert main(["tune", str(tmp_path / "prism3.yaml"), "--hold", "model", "--plant", "pa2", "--body", "S1",
                  "--json"]) == 0

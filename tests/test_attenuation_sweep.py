@@ -7,10 +7,12 @@ import json
 import numpy as np
 import pytest
 
+from tensdrake.diagrams.scenario import load_scenario
+
 distributed = pytest.importorskip("distributed")
 
-from tensdrake.diagrams.experiments import attenuation as at  # noqa: E402
 from tensdrake.cli import main  # noqa: E402
+from tensdrake.diagrams.experiments import attenuation as at  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +40,6 @@ def test_the_folder_holds_table20_its_runs_and_plots(cli_run, capsys):
     assert d["gains_m_per_s"] == [35.0] and d["window_from_s"] == pytest.approx(0.1)
     assert d["thesis_percent"]["x"]["u"] == 88.6
     # the scenario of each of the six runs, loadable, and the plots
-    from tensdrake.diagrams.scenario import load_scenario
     assert len(d["scenarios"]) == 6
     s = load_scenario(str(cli_run / d["scenarios"][-1]))
     assert s.controller == "ctc+iff" and s.top_wrench.noise.seed == 23341 + 1 and s.loop.gains == [35.0]

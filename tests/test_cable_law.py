@@ -5,8 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
+from hypothesis import given, settings, strategies as st
 from pydrake.autodiffutils import AutoDiffXd
 
 from tensdrake import cable_law
@@ -150,8 +149,6 @@ def test_autodiff_flows_branch_free():
 
 def test_rest_length_for_moving_tension_inverts_the_full_law():
     """Elastic + damping tension of a moving piezo cable: the rest length found gives the tension back."""
-    import numpy as np
-    from tensdrake import cable_law
     k_s, b_s, l_a00, c_a = 179e3, 17.0, 0.061, 1 / 11.86e6
     L = np.array([0.22, 0.25, 0.3])
     L_dot = np.array([0.5, -0.3, 0.0])

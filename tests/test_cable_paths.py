@@ -7,13 +7,21 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
+from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.multibody.tree import MultibodyForces
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from tensdrake.diagrams.plant import build_plant
-from tensdrake.systems.cables import FAST_KERNELS, OUTPUTS, CableForces, joint_tree
 from tensdrake import catalog
+from tensdrake.diagrams.experiments.run import run
+from tensdrake.diagrams.plant import add_cables, add_generalized_forces, add_model, build_plant
+from tensdrake.diagrams.scenario import Scenario
+from tensdrake.diagrams.simulation import simulate
+from tensdrake.diagrams.station import build_station
 from tensdrake.kinematics import Kinematics
+from tensdrake.model import ModelError
+from tensdrake.systems.cables import FAST_KERNELS, OUTPUTS, CableForces, joint_tree
 from tensdrake.tree_kernels import tree_motion
 
 # every kind of catalog entry: revolute (planar), ball/ball_on_line/ball_on_plane (S3), ball trees
@@ -130,9 +138,6 @@ def test_autodiff_derivatives_match_central_differences_of_the_compiled_path():
 def test_generalised_forces_from_several_sources_add_up_in_any_order():
     """add_generalized_forces sums a source connected before the cables and one after with the cables'
     own generalised forces (C++ Adders), exactly; an exported port is refused by name."""
-    from pydrake.systems.primitives import ConstantVectorSource
-    from tensdrake.diagrams.plant import add_cables, add_generalized_forces
-    from tensdrake.model import ModelError
     model = catalog.load("manipulator")
     kin = Kinematics(model)
     rest = 0.99 * kin.cable_lengths(kin.q0)
@@ -159,9 +164,6 @@ def test_generalised_forces_from_several_sources_add_up_in_any_order():
 def test_live_output_ports_change_no_number_of_a_run():
     """add_model gives a discrete plant live output ports (cheaper steps); the state and tension logs
     of a run are bit-identical to those with Drake's sampled ports."""
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.primitives import LogVectorOutput
-    from tensdrake.diagrams.plant import add_cables, add_model
     model = catalog.load("manipulator")
     kin = Kinematics(model)
     rest = 0.999 * kin.cable_lengths(kin.q0)
@@ -190,11 +192,6 @@ def test_live_output_ports_change_no_number_of_a_run():
 def test_passive_simulate_matches_the_station_with_sampled_ports():
     """simulate() runs the passive station with live output ports (the cheaper step, benchmarks/); its logs
     equal, bit for bit, those of the same station with Drake's sampled ports."""
-    from pydrake.multibody.plant import MultibodyPlantConfig
-    from tensdrake.diagrams.experiments.run import run
-    from tensdrake.diagrams.simulation import simulate
-    from tensdrake.diagrams.scenario import Scenario
-    from tensdrake.diagrams.station import build_station
     model = catalog.load("manipulator")
     kin = Kinematics(model)
     rest = [float(x) for x in 0.999 * kin.cable_lengths(kin.q0)]

@@ -9,13 +9,12 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, MultibodyForces, PlanarJoint, PrismaticJoint, SpatialInertia
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
-from pydrake.systems.framework import (DiagramBuilder, InputPortIndex, InputPortSelection,
-                                       OutputPortSelection)
+from pydrake.systems.framework import DiagramBuilder, InputPortIndex, InputPortSelection, OutputPortSelection
 from pydrake.systems.primitives import ConstantVectorSource, FirstOrderTaylorApproximation, Linearize
 
-from tensdrake.systems.cables import FAST_KERNELS, CableAttachments, CableEvaluator_, CableForces, joint_tree
 from tensdrake import cable_law
 from tensdrake.model import Cable, Node, Piezo, Tensegrity
+from tensdrake.systems.cables import FAST_KERNELS, CableAttachments, CableEvaluator_, CableForces, joint_tree
 from tensdrake.tree_kernels import JOINT_KINDS, JointTree
 
 K, C, M, L0 = 1e3, 1.0, 1.0, 1.0  # N/m, N s/m, kg, m: the single-cable oscillator

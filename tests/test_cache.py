@@ -8,7 +8,8 @@ import time
 import numpy as np
 import pytest
 
-from tensdrake import cache
+from tensdrake import cache, catalog
+from tensdrake.diagrams import station
 
 
 def _slow(marker_dir: str, key: str):
@@ -68,8 +69,6 @@ def test_off_or_unwritable_computes_every_time(tmp_path, monkeypatch, setting):
 
 def test_the_reference_tables_from_the_cache_are_the_computed_ones(tmp_path, monkeypatch):
     """The CTC's reference tables read back from disk give the same q, v, a as the ones just solved."""
-    from tensdrake import catalog
-    from tensdrake.diagrams import station
     monkeypatch.setenv("TENSDRAKE_CACHE", str(tmp_path / "c"))
     model = catalog.load("manipulator")
     monkeypatch.setattr(station, "_TABLES", {})

@@ -6,8 +6,10 @@ import sys
 
 import pytest
 
-from tensdrake import errors
-from tensdrake.cli import build_parser, main
+from tensdrake import catalog, errors
+from tensdrake.cli import build_parser, cmd_experiment, cmd_info, main
+from tensdrake.cli.common import CLIError, cable_numbers
+from tensdrake.transforms import with_piezo_cables
 
 
 def test_version(capsys):
@@ -44,7 +46,6 @@ def test_a_negative_value_is_refused_for_its_real_reason(capsys):
                                   errors.ExperimentError, errors.RunFailure, errors.TensdrakeError])
 def test_every_library_error_is_one_line_and_exit_2(kind, monkeypatch, capsys):
     """main catches the one root: whatever a command's library call raises under it is one line."""
-    from tensdrake.cli import cmd_info
 
     def fail(args):
         raise kind("the setting x = 3 is wrong: give 2")
@@ -57,7 +58,6 @@ def test_every_library_error_is_one_line_and_exit_2(kind, monkeypatch, capsys):
 
 def test_a_bug_is_not_swallowed(monkeypatch):
     """Only the root is caught: an error of the code itself keeps its traceback."""
-    from tensdrake.cli import cmd_info
 
     def bug(args):
         raise ZeroDivisionError("a bug")
@@ -67,8 +67,6 @@ def test_a_bug_is_not_swallowed(monkeypatch):
 
 
 def test_cable_lists_take_numbers_ranges_and_names():
-    from tensdrake import catalog
-    from tensdrake.cli.common import CLIError, cable_numbers
     m = catalog.load("manipulator")
     assert cable_numbers(m, "7-12", "--x") == [7, 8, 9, 10, 11, 12]
     assert cable_numbers(m, "1, 3 - 4,18", "--x") == [1, 3, 4, 18]
@@ -80,10 +78,6 @@ def test_cable_lists_take_numbers_ranges_and_names():
 
 
 def test_every_cable_list_flag_takes_a_range():
-    from tensdrake import catalog
-    from tensdrake.cli import cmd_experiment
-    from tensdrake.cli.common import cable_numbers
-    from tensdrake.transforms import with_piezo_cables
     assert cmd_experiment._loop_cables("7-12", "thesis") == [7, 8, 9, 10, 11, 12]
     model = catalog.load("manipulator-prestressed")
     moved = with_piezo_cables(model, cable_numbers(model, "13-18", "--piezo-cables"))

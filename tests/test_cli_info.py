@@ -1,12 +1,15 @@
 """`tensdrake info` / `tensdrake list`: JSON keys and errors."""
 
+import inspect
 import json
 import subprocess
 import sys
 
 import pytest
 
+from tensdrake import catalog, generators
 from tensdrake.cli import main
+from tensdrake.model import ModelError
 
 
 def run(capsys, *argv):
@@ -28,8 +31,6 @@ def test_info_json(capsys, name, dof):
 def test_list(capsys):
     """Every name `list` gives works (the families' whole ranges are built in test_generators.py), and each
     entry says what it is, its parameters (with their meaning) and an example that loads."""
-    import inspect
-    from tensdrake import catalog, generators
     code, out, _ = run(capsys, "list", "--json")
     d = json.loads(out)
     assert code == 0 and {"planar", "s3-simplex", "tower", "manipulator"} <= set(d["structures"])
@@ -51,8 +52,6 @@ def test_list(capsys):
 
 
 def test_bool_builder_parameter():
-    from tensdrake import catalog
-    from tensdrake.model import ModelError
     assert catalog.load("tower:top_plate=true") == catalog.load("tower-plate")
     assert catalog.load("tower:top_plate=0") == catalog.load("tower")
     with pytest.raises(ModelError, match="top_plate is true or false"):

@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from tensdrake.cli import reference
+from tensdrake.cli import build_parser, reference
 
 PAGE = Path(__file__).resolve().parents[1] / "docs" / "cli.md"
 
@@ -14,7 +14,6 @@ def test_cli_reference_page_is_current():
 
 
 def test_reference_names_every_command_and_flag():
-    from tensdrake.cli import build_parser
     text = reference.markdown()
     parser = build_parser()
     sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")

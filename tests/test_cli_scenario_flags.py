@@ -3,11 +3,15 @@ it, summary.json says which the flags set; the closed loop's time step is checke
 sampling and gains outside what a run covers are refused or said."""
 
 import json
+from pathlib import Path
 
 import pytest
 
+from tensdrake import catalog
 from tensdrake.cli import build_parser, cmd_simulate, main
-from tensdrake.diagrams.scenario import load_scenario
+from tensdrake.diagrams.experiments.run import injection_cause
+from tensdrake.diagrams.scenario import Scenario, ScenarioError, load_scenario
+from tensdrake.diagrams.simulation import step_limit
 
 
 def _resolved(*argv):
@@ -95,10 +99,7 @@ def test_a_gain_that_injects_energy_is_said(tmp_path, capsys):
 def test_a_structure_without_a_scenario_keeps_its_own_cables_and_stable_step(tmp_path, capsys):
     """No preset named: the structure's tension-only cables and its passive run's automatic step, not the
     thesis preset's bilateral cables at 1e-4 s (a tension-only structure's cables would push)."""
-    from pathlib import Path
 
-    from tensdrake import catalog
-    from tensdrake.diagrams.simulation import step_limit
     plated = str(Path(__file__).parent / "data" / "prism4_plated.yaml")
     s, source, flags = _resolved(plated, "--disturbance", "noise-top", "--duration", "0.05")
     assert s.bilateral is False and source.startswith("structure's own scenario")
@@ -113,7 +114,6 @@ def test_a_structure_without_a_scenario_keeps_its_own_cables_and_stable_step(tmp
 
 
 def test_with_changes_nested_settings_by_name_and_names_a_wrong_one():
-    from tensdrake.diagrams.scenario import ScenarioError
     p = load_scenario("thesis")
     s = p.with_(duration=0.6, loop={"gains": [120]}, ctc={"kp": 500}, plant={"time_step": 5e-5})
     assert (s.duration, s.loop.gains, s.ctc.kp, s.plant.time_step) == (0.6, [120.0], 500.0, 5e-5)
@@ -170,7 +170,5 @@ def test_a_run_that_ends_before_the_motion_says_so_and_claims_no_motion(tmp_path
     assert any(w.startswith("the run ends at 0.3 s, before the motion starts (0.5 s)") for w in d["warnings"])
     assert "while the CTC moved" not in err
     # a loop's energy balance at rest is not blamed on a motion the run never had
-    from tensdrake.diagrams.experiments.run import injection_cause
-    from tensdrake.diagrams.scenario import Scenario
     assert "settling from the start state" in injection_cause(Scenario(controller="ctc+iff", duration=0.3))
     assert "while the CTC moved" in injection_cause(Scenario(controller="ctc+iff", duration=0.6))

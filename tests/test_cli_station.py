@@ -6,15 +6,15 @@ import json
 import numpy as np
 import pytest
 
+from tensdrake.cli import build_parser, cmd_simulate, main
 from tensdrake.diagrams import scenario
-from tensdrake.cli import cmd_simulate, main
+from test_meshcat import animation_tracks  # the recording's decoder (base64 msgpack)
 
 REQUIRED = ("sim_time_s", "wall_s", "max_tracking_error_m", "max_tracking_error_deg", "stroke_saturations",
             "min_tension_N", "iff_energy_J")
 
 
 def test_cli_choices_are_the_stations():
-    from tensdrake.cli import build_parser
     sim = next(a for a in build_parser()._actions if a.dest == "command").choices["simulate"]
     assert next(a for a in sim._actions if a.dest == "controller").choices == scenario.controllers()
     assert set(cmd_simulate.DISTURBANCES) == set(scenario.DISTURBANCES) - {"custom"}
@@ -27,7 +27,6 @@ def test_thesis_preset_run_writes_everything_and_reproduces_from_its_scenario(tm
     html = tmp_path / "replay.html"
     assert main(argv + ["--preset", "thesis", "--disturbance", "pulse", "--out", str(a), "--record", str(html)]) == 0
     summary = json.loads(capsys.readouterr().out)
-    from test_meshcat import animation_tracks          # the recording's decoder (base64 msgpack)
     ghost = animation_tracks(html.read_text())["/reference/platform"]   # the reference pose, as a ghost
     home = np.load(a / "timeseries.npz")["platform_pose"][0][3:]
     assert np.allclose(ghost[".position"][-1][1], home, atol=1e-9)

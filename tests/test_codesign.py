@@ -2,13 +2,16 @@
 and closed loop against second formulations, the constraints that reject a design, and the searches
 against brute force on small instances."""
 
-from dataclasses import replace
 
 import control
 import numpy as np
 import pytest
 
 from tensdrake import catalog, codesign as cd
+from tensdrake.cli import main
+from tensdrake.control import tuning
+from tensdrake.diagrams import codesign as dc
+from tensdrake.diagrams.scenario import load_scenario, preset_path, save_scenario, scenario_model
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 
@@ -23,7 +26,6 @@ def model():
 
 @pytest.fixture(scope="module")
 def mid(model):
-    from tensdrake.diagrams import codesign as dc
     return dc.design_data(model, MID, 100.0, HOME)
 
 
@@ -109,7 +111,6 @@ def test_loop_tuning_against_a_brute_force_grid(mid):
 def test_placement_searches_against_brute_force(model):
     """Four candidate cables, three loops: the four placements are all one swap apart, so the swap search
     must end at the exhaustive optimum; the alternating search never ends worse than it started."""
-    from tensdrake.diagrams import codesign as dc
 
     def evaluate(cables):
         return cd.tune_loop(dc.design_data(model, cables, 100.0, HOME), cd.Limits(), "table20", grid_points=3,
@@ -129,8 +130,6 @@ def test_placement_searches_against_brute_force(model):
 def test_design_scenario_runs_the_design(model):
     """The scenario of a design: the stacks and loops on its cables, its gain and high-pass corner, the
     prestress floor in the structure's name and in the CTC's allocation."""
-    from tensdrake.diagrams import codesign as dc
-    from tensdrake.diagrams.scenario import scenario_model
     s = dc.design_scenario("manipulator-prestressed", [3, 4, 6, 9, 16, 18], cd.LoopSetting([12.0], 15.0, 0.0), 125.0)
     assert s.structure == "manipulator-prestressed:t_min=125" and s.ctc.t_min == 125.0
     assert s.controller == "ctc+siff" and s.loop.leak_hz == 0.0 and s.loop.tracking_hz == dc.TRACKING_HZ
@@ -143,8 +142,6 @@ def test_design_scenario_runs_the_design(model):
 def test_noise_power_matches_the_tuning_module(mid):
     """The stationary mean power the loop takes out under Table 19's noise, against
     tensdrake.control.tuning.energy (a second formulation, on the same loop plant and controller)."""
-    from tensdrake.control import tuning
-    from tensdrake.control.lti import LoopPlant
     st = cd.LoopSetting([30.0], 6.0, 0.0)
     K = st.controller(6, mid.normaliser)
     p = mid.plants[0]
@@ -162,7 +159,6 @@ def test_noise_power_matches_the_tuning_module(mid):
                                        (["--workers", "2", "--scheduler", "tcp://x:1"], "not both"),
                                        (["--floors", ""], "--floors")])
 def test_codesign_cli_bad_input_is_one_line(tmp_path, capsys, args, why):
-    from tensdrake.cli import main
     assert main(["codesign", "manipulator-prestressed", "--out", str(tmp_path / "o"), *args]) == 2
     err = capsys.readouterr().err
     assert why in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
@@ -174,8 +170,6 @@ def test_physical_codesign_preset_is_the_commands_scenario():
     (design_scenario) from the preset's cables, gains, high-pass, leak and prestress floor, it is the same
     scenario (compared as typed YAML: Drake's configs have no value equality). Not a re-run: the search is pinned by the
     figures the page gives with the command that measures them."""
-    from tensdrake.diagrams import codesign as dc
-    from tensdrake.diagrams.scenario import load_scenario, preset_path, save_scenario
     s = load_scenario("physical-codesign")
     floor = s.ctc.t_min
     name = "manipulator-prestressed" if floor == catalog.PRESTRESSED_T_MIN else f"manipulator-prestressed:t_min={floor:g}"
@@ -193,7 +187,6 @@ def test_physical_codesign_preset_is_the_commands_scenario():
 def test_binding_names_a_slack_the_loop_does_not_cause():
     """The co-design's reasons: a cable slack the CTC alone reaches too is reported as the disturbance's
     (the station's open-loop runs), and not when the CTC alone stays taut."""
-    from tensdrake.diagrams import codesign as dc
     lin = {"best": {"prediction": {"margins": {"stroke_noise": 0.5}}},
            "tradeoff": {"stroke_limit": [], "loop_without_motion_tensions": {}, "prestress_floor": []}}
 

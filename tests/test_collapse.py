@@ -4,15 +4,15 @@ thesis's model leaves the trajectory (the long check: benchmarks/bench_collapse.
 
 from dataclasses import replace
 
+import control
 import numpy as np
-import pytest
 
+from tensdrake import catalog
+from tensdrake.control import tuning
 from tensdrake.diagrams.experiments.run import run
 from tensdrake.diagrams.scenario import load_scenario
 from tensdrake.diagrams.station import build_station
-from tensdrake import catalog
 from tensdrake.diagrams.tuning_study import reference_loop_tensions
-from tensdrake.control import tuning
 
 
 def _max_error_mm(gain: float) -> float:
@@ -42,7 +42,6 @@ def test_the_gain_whose_strokes_fit_the_piezo_holds_where_the_thesis_gain_collap
 
 def _dummy_plant(cables):
     """A plant with the loop's signal names (the trajectory stroke depends on the law alone)."""
-    import control
     n = len(cables)
     return control.ss(-np.eye(1), np.ones((1, 1 + n)), np.ones((1 + n, 1)), np.zeros((1 + n, 1 + n)),
                       inputs=["w_1"] + [f"u_{c}" for c in cables], outputs=["z_1"] + [f"y_{c}" for c in cables])

@@ -4,15 +4,27 @@ Clarabel program."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
-from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable
+from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable, MultibodyForces
+from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
+from pydrake.systems.analysis import Simulator
+from scipy.optimize import nnls as scipy_nnls
 
+from tensdrake import allocation, cable_law, catalog, ctc_kernels
+from tensdrake.allocation_kernels import nnls
+from tensdrake.diagrams import scenario, station
 from tensdrake.systems.cables import joint_tree
 from tensdrake.systems.controllers.computed_torque import CableJacobian
-from tensdrake import allocation, cable_law
-from tensdrake.tree_kernels import CableWorkspace, _cable_jacobian_py, cable_kernel
-
+from tensdrake.tree_kernels import (
+    CableWorkspace,
+    _cable_jacobian_py,
+    _rest_lengths_for_moving_tension_py,
+    cable_kernel,
+    rest_lengths_for_moving_tension,
+)
 from test_cable_paths import STRUCTURES, setup
 
 
@@ -65,7 +77,6 @@ def test_compiled_cable_jacobian_matches_drake(name):
 
 def clarabel_qp(t_p, N, t_min, t_max):
     """The oracle: min ||t_p + N a||^2 within the bounds as a Drake program, Clarabel at 1e-10."""
-    from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
     nc, s = N.shape
     prog = MathematicalProgram()
     a = prog.NewContinuousVariables(s, "a")
@@ -119,8 +130,6 @@ def test_compiled_rest_length_inversion_is_the_cable_law_bit_for_bit():
     """The compiled transcription of cable_law.rest_length_for_moving_tension (what a CTC sample calls)
     returns the law's numbers exactly, for spool and piezo cables, tensions of both signs, moving cables
     and strokes; and reports non-convergence instead of returning."""
-    from tensdrake import catalog
-    from tensdrake.tree_kernels import _rest_lengths_for_moving_tension_py, rest_lengths_for_moving_tension
     k_s, b_s, l_a00, c_a = cable_law.cable_parameters(catalog.load("manipulator"))
     rng = np.random.default_rng(4)
     n = len(k_s)
@@ -143,7 +152,6 @@ def test_compiled_coordinate_maps_are_drakes(name):
     """N(q) and N(q)^-1 of the compiled CTC (rpy ball and floating joints, universal, revolute, prismatic)
     against MultibodyPlant.MapVelocityToQDot / MapQDotToVelocity at a random state with random rates:
     1e-14 of the largest entry (the same trigonometry, another order of operations)."""
-    from tensdrake import ctc_kernels
     diagram, plant, pc, mp, model, strokes, rates = setup(name, bilateral=True, seed=3)
     tree = joint_tree(plant)
     q, nv = plant.GetPositions(pc), plant.num_velocities()
@@ -183,8 +191,6 @@ def test_compiled_nnls_is_scipys_and_meets_its_optimality_conditions(seed):
     agree to 1e-12 (w need not be unique, E w is), and w meets the KKT conditions of min ||E w - f||,
     w >= 0 (brute-force check of the active set: w >= 0, gradient g = E^T (f - E w) <= 0 where w = 0 and
     = 0 where w > 0, to 1e-12)."""
-    from scipy.optimize import nnls as scipy_nnls
-    from tensdrake.allocation_kernels import nnls
     rng = np.random.default_rng(seed)
     p, q = int(rng.integers(2, 8)), int(rng.integers(2, 48))
     E, f = rng.normal(size=(p, q)), rng.normal(size=p)
@@ -201,8 +207,6 @@ def _old_law(ctc, x, q_d, v_d, a_d):
     inverse dynamics, the cable law in numpy, numpy's SVD and scipy's NNLS for the tension-bounded QP
     (Lawson-Hanson's least-distance reduction), cable_law's rest-length inversion; strokes zero,
     inverted at the reference, gains Kp only (the presets')."""
-    from scipy.optimize import nnls as scipy_nnls
-    from pydrake.multibody.tree import MultibodyForces
     plant, nq = ctc.plant, ctc.nq
     ctx = plant.CreateDefaultContext()
     plant.SetPositionsAndVelocities(ctx, x)
@@ -249,9 +253,6 @@ def test_compiled_ctc_law_gives_the_old_solvers_rest_lengths(preset):
     tracking error): the thesis preset (bilateral, 18 x 12 least squares) and the physical one
     (tension-only, 23 cables, the QP over 5 self-stress states, active at these samples). Rest lengths
     agree to 1e-12 m (round-off of two exact solves)."""
-    from dataclasses import replace
-    from pydrake.systems.analysis import Simulator
-    from tensdrake.diagrams import scenario, station
     s = replace(scenario.with_disturbance(scenario.load_scenario(preset), "none"), duration=0.3)
     st = station.build_station(s)
     ctc = st.ctc

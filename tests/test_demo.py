@@ -2,13 +2,15 @@
 
 import json
 import os
+import re
 
 import numpy as np
 import pytest
+from matplotlib.figure import Figure
+from PIL import Image
 
 from tensdrake import browser
 from tensdrake.cli import main
-
 
 LEGENDS_OVER_AXES = []      # (figure title or axes label, legend texts) of a legend drawn over an axes
 
@@ -25,7 +27,6 @@ def _legends_over_axes(fig):
 
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory):
-    from matplotlib.figure import Figure
     out = tmp_path_factory.mktemp("demo") / "report"
     save = Figure.savefig
 
@@ -69,7 +70,6 @@ def test_report_folder_holds_the_figures_and_their_settings(demo):
 def test_the_page_reads_as_a_finished_report(demo):
     """No raw JSON, no 'None', no spread of a single seed, captions that are sentences, paragraphs that
     start with a capital, one number format, and when and from what it was made (page and figures.json)."""
-    import re
     page = (demo / "index.html").read_text()
     assert "<pre>" not in page and "None" not in page and "+- 0.0" not in page and "\u00b1 0.0" not in page
     captions = re.findall(r"<figcaption>(.*?)</figcaption>", page)
@@ -94,7 +94,6 @@ def _need_browser():
 
 
 def _pixels(png):
-    from PIL import Image
     return np.asarray(Image.open(png).convert("RGB"), dtype=int)
 
 

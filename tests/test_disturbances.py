@@ -7,18 +7,54 @@ import math
 import numpy as np
 import pytest
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.math import RollPitchYaw
+from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, ZeroOrderHold
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, TrajectorySource, ZeroOrderHold
+from pydrake.trajectories import PiecewisePolynomial
 from scipy.signal import welch
 
+from tensdrake import catalog
+from tensdrake.diagrams.disturbances import apply_top_wrench, driven_base_plant
+from tensdrake.diagrams.equilibrium import home_rest_lengths
+from tensdrake.diagrams.plant import add_cables, build_plant
+from tensdrake.model import ModelError
 from tensdrake.systems import disturbances as dist
-from tensdrake.systems.disturbances import (BASE_COMMAND_PORT, BASE_POSE_PORT, BASE_STATE_PORT, BASE_VELOCITY_PORT,
-                                  TOP_WRENCH_PORT, BaseMotion, Chirp, DisturbanceError, ForcePulse, Sine,
-                                  TopWrench, WhiteNoise, add_base_motion, add_top_wrench,
-                                  average_piecewise_constant, base_motion_samples, chirp_phase, power_db,
-                                  power_from_db, simulink_noise, step_grid, thesis_base_noise, thesis_pulse,
-                                  thesis_top_noise, top_wrench_samples, validate)
+from tensdrake.systems.disturbances import (
+    BASE_COMMAND_PORT,
+    BASE_POSE_PORT,
+    BASE_STATE_PORT,
+    BASE_VELOCITY_PORT,
+    PRESETS,
+    TOP_WRENCH_PORT,
+    BaseMotion,
+    Chirp,
+    DisturbanceError,
+    ForcePulse,
+    Sine,
+    TopWrench,
+    WhiteNoise,
+    _base_state_source,
+    _held,
+    add_base_motion,
+    add_top_wrench,
+    average_piecewise_constant,
+    base_command,
+    base_motion_samples,
+    base_trajectory,
+    chirp_phase,
+    power_db,
+    power_from_db,
+    preset,
+    simulink_noise,
+    step_grid,
+    thesis_base_noise,
+    thesis_pulse,
+    thesis_top_noise,
+    top_wrench_samples,
+    validate,
+)
 
 H = 1e-4   # a plant step; Ts / H = 0.16
 
@@ -263,7 +299,6 @@ def test_base_noise_through_the_filter_moves_16_um_rms():
 
 
 def test_base_ports_are_the_samples_and_the_secant_command():
-    from tensdrake.systems.disturbances import base_command
     cfg = BaseMotion(noise=thesis_base_noise(seed=4))
     duration = 0.2
     S = base_motion_samples(cfg, duration, H)
@@ -340,7 +375,6 @@ def test_bad_settings_are_refused_with_one_line_naming_them(config, message):
 
 
 def test_presets_of_the_command_line():
-    from tensdrake.systems.disturbances import PRESETS, preset
     top, base = preset("noise")
     assert top == TopWrench(noise=thesis_top_noise()) and base == BaseMotion(noise=thesis_base_noise())
     assert top.noise.seed != base.noise.seed
@@ -366,16 +400,11 @@ def test_bad_grid_is_refused():
 
 @pytest.fixture(scope="module")
 def manipulator():
-    from tensdrake.diagrams.equilibrium import home_rest_lengths
-    from tensdrake import catalog
     m = catalog.load("manipulator")
     return m, home_rest_lengths(m)
 
 
 def test_top_wrench_in_thesis_order_reaches_the_upper_platform(manipulator):
-    from pydrake.multibody.tree import JacobianWrtVariable
-    from tensdrake.diagrams.disturbances import apply_top_wrench
-    from tensdrake.diagrams.plant import add_cables, build_plant
     m, op = manipulator
     w = np.array([3.0, -2.0, 5.0, 0.4, -0.7, 0.2])          # [Fx, Fy, Fz, Tx, Ty, Tz]
 
@@ -401,8 +430,6 @@ def test_top_wrench_in_thesis_order_reaches_the_upper_platform(manipulator):
 
 def _driven_run(m, op, base: BaseMotion | None, duration: float, h: float, top: TopWrench | None = None):
     """Plant + cables (+ driven base following ``base``; welded if None) (+ top wrench); logs at h."""
-    from tensdrake.diagrams.disturbances import apply_top_wrench, driven_base_plant
-    from tensdrake.diagrams.plant import add_cables, build_plant
     b = DiagramBuilder()
     if base is None:
         mp, driven = build_plant(b, m, h, visuals=False), None
@@ -422,7 +449,6 @@ def _driven_run(m, op, base: BaseMotion | None, duration: float, h: float, top: 
 
 
 def test_driven_base_follows_the_filtered_noise_on_the_manipulator(manipulator):
-    from pydrake.math import RollPitchYaw
     m, op = manipulator
     h, duration = 1e-4, 0.12
     base = BaseMotion(noise=WhiteNoise(power=[1e-12] * 6, start=0.02, seed=9))
@@ -463,9 +489,6 @@ def test_driven_base_at_rest_is_the_welded_base(manipulator):
 
 
 def test_driven_base_settings_are_checked(manipulator):
-    from tensdrake.diagrams.disturbances import driven_base_plant
-    from tensdrake import catalog
-    from tensdrake.model import ModelError
     m, _ = manipulator
     with pytest.raises(ModelError, match="discrete plant"):
         driven_base_plant(DiagramBuilder(), m, 0.0)
@@ -478,9 +501,6 @@ def test_driven_base_settings_are_checked(manipulator):
 def test_the_lean_sources_play_the_piecewise_polynomials_bit_for_bit():
     # the held signals (an order-1 B-spline) and the base state (its Hermite built a segment at a time)
     # against the PiecewisePolynomial and TrajectorySource they replace, on and beside every break
-    from pydrake.trajectories import PiecewisePolynomial
-    from pydrake.systems.primitives import TrajectorySource
-    from tensdrake.systems.disturbances import _base_state_source, _held, base_command, base_trajectory
     duration = 0.05
     S = base_motion_samples(BaseMotion(noise=thesis_base_noise(seed=2), sine=Sine([1e-4] * 6, 30.0, start=0.0)),
                             duration, H)

@@ -7,6 +7,7 @@ page that does not render, a cross-reference or local link that points nowhere, 
 page. External links are not fetched.
 """
 
+import dataclasses
 import os
 import re
 import subprocess
@@ -14,6 +15,8 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from tensdrake.diagrams.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
@@ -72,8 +75,6 @@ def test_notebook_rendered_with_figures(site, name):
 
 
 def test_scenario_reference_lists_every_key(site):
-    from tensdrake.diagrams.scenario import Scenario
-    import dataclasses
     _, html = site
     text = (html / "guide" / "scenarios.html").read_text()
     for f in dataclasses.fields(Scenario):

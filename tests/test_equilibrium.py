@@ -1,10 +1,12 @@
 """Static equilibrium of the Drake model (plant + cables)."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
-from tensdrake.diagrams.equilibrium import EquilibriumError, home_rest_lengths, operating_point, solve_equilibrium
 from tensdrake import catalog, statics
+from tensdrake.diagrams.equilibrium import EquilibriumError, home_rest_lengths, operating_point, solve_equilibrium
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError
 
@@ -90,7 +92,6 @@ def test_old_operating_point_name_is_the_home_rest_lengths():
 
 def test_a_model_missing_some_rest_lengths_is_named_in_the_note():
     # Only cable 1 lacks its rest length: inverse statics holds the pose, and the note names the cable.
-    from dataclasses import replace
     m = catalog.load("s3-simplex")
     m = replace(m, cables=(replace(m.cables[0], rest_length=None),) + m.cables[1:])
     op = home_rest_lengths(m, bilateral=True)

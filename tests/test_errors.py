@@ -6,17 +6,20 @@ import numpy as np
 import pytest
 
 from tensdrake import checks, errors
+from tensdrake.control import lti, tuning
+from tensdrake.control.registry import IffLoop
+from tensdrake.diagrams import scenario, simulation
+from tensdrake.diagrams.equilibrium import EquilibriumError
+from tensdrake.diagrams.experiments import attenuation, faults, run
+from tensdrake.diagrams.scenario import Scenario
+from tensdrake.diagrams.station import build_station
+from tensdrake.model import ModelError
+from tensdrake.systems import disturbances
+from tensdrake.systems.controllers import computed_torque
+from tensdrake.trajectory import TrajectoryError
 
 
 def test_every_input_error_is_under_the_root():
-    from tensdrake.control import lti, tuning
-    from tensdrake.diagrams import scenario, simulation
-    from tensdrake.diagrams.equilibrium import EquilibriumError
-    from tensdrake.diagrams.experiments import attenuation, faults, run
-    from tensdrake.model import ModelError
-    from tensdrake.systems import disturbances
-    from tensdrake.systems.controllers import computed_torque
-    from tensdrake.trajectory import TrajectoryError
     # each is defined once (the modules that raise it import it)
     assert attenuation.ExperimentError is faults.ExperimentError is errors.ExperimentError
     assert computed_torque.ControllerSettingError is errors.ControllerSettingError
@@ -80,8 +83,5 @@ def test_cable_numbers():
 def test_a_text_in_a_list_of_cables_place_is_named_not_read_letter_by_letter():
     with pytest.raises(errors.TensdrakeError, match=r"c must be a list of cables such as \[7, 8, 9\], got the text '1-2'"):
         checks.cable_numbers("1-2", ["C1", "C2", "A1"], "c")
-    from tensdrake.control.registry import IffLoop
-    from tensdrake.diagrams.scenario import Scenario
-    from tensdrake.diagrams.station import build_station
     with pytest.raises(errors.TensdrakeError, match="got the text '7-12'"):
         build_station(Scenario(controller="ctc+iff", duration=0.01, loop=IffLoop(cables="7-12")))

@@ -5,8 +5,10 @@ import json
 
 import pytest
 
-from tensdrake.cli import main
+from tensdrake.cli import build_parser, main
+from tensdrake.cli.experiment_faults import _text
 from tensdrake.diagrams.experiments import faults as fx
+from tensdrake.diagrams.scenario import load_scenario
 from tensdrake.sweep import SerialExecutor
 
 CASES = ["baseline", "snap-2", "sensor-noisy", "piezo-dead"]
@@ -63,8 +65,6 @@ def test_bad_campaign_settings_are_one_line(extra, what, tmp_path, capsys):
 
 
 def test_the_default_duration_is_the_presets_whole_motion():
-    from tensdrake.cli import build_parser
-    from tensdrake.diagrams.scenario import load_scenario
     args = build_parser().parse_args(["experiment", "faults", "--out", "o"])
     assert args.duration is None
     t = fx.tasks("thesis-ctc", args.duration, only=["baseline"])[0]
@@ -96,7 +96,6 @@ def test_a_baseline_whose_loop_injects_energy_is_said():
 
 
 def test_the_heading_names_the_loop_cable_per_preset_only_when_there_are_several():
-    from tensdrake.cli.experiment_faults import _text
     s = {"presets": ["thesis"], "loop_cable": {"thesis": 7}, "duration_s": {"thesis": 1.5}, "fault_time_s": 0.1,
          "pose_limit_m": 0.02, "pose_limit_deg": 10}
     assert "device faults on loop cable 7;" in _text({"settings": s, "faults": [], "files": {}})

@@ -13,6 +13,7 @@ from tensdrake.diagrams.scenario import Scenario, ScenarioError, load_scenario, 
 from tensdrake.diagrams.station import build_station
 from tensdrake.systems.actuators.piezo import HALF_RANGE
 from tensdrake.systems.faults import CableSnap, Faults, PiezoFault, SensorFault
+from test_cables import slider
 
 T_FAULT, DURATION = 0.04, 0.08
 
@@ -41,7 +42,6 @@ def test_a_snapped_cable_carries_zero_from_its_time_on():
 
 
 def test_intact_input_scales_the_cable_in_both_kernels_and_autodiff():
-    from test_cables import slider
     out = {}
     for fast in (True, False):
         diagram, plant, cables, _ = slider("force", fast=fast)

@@ -1,12 +1,13 @@
 """The nodal FEM (thesis ch. 7.1-7.3) on the tower, the S3 simplex and analytic cases."""
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 from tensdrake import catalog, fem
-from tensdrake.model import Cable, ModelError, Node, Strut, Tensegrity, Joint
+from tensdrake.model import Cable, Joint, ModelError, Node, Strut, Tensegrity
 
 
 @pytest.fixture(scope="module")
@@ -87,8 +88,10 @@ def test_collocated_jacobians_are_transposes_and_state_space_shapes(tower):
     col[3 * b:3 * b + 3] += F.direction[e]
     np.testing.assert_allclose(Ja[:, 1], F.basis.T @ col, atol=1e-15)
     # Non-collocated placement vectors (0/1 over all 21 elements).
-    a_vec = np.zeros(F.n_elements); a_vec[[6, 7]] = 1
-    s_vec = np.zeros(F.n_elements); s_vec[[8, 9, 10, 11, 12]] = 1
+    a_vec = np.zeros(F.n_elements)
+    a_vec[[6, 7]] = 1
+    s_vec = np.zeros(F.n_elements)
+    s_vec[[8, 9, 10, 11, 12]] = 1
     sys = fem.modal_state_space(F, a_vec, s_vec, zeta=0.02)
     assert sys.A.shape == (36, 36) and sys.B.shape == (36, 2) and sys.C.shape == (5, 36)
     assert np.all(sys.B[:18] == 0) and np.all(sys.C[:, 18:] == 0) and np.all(sys.D == 0)
@@ -122,7 +125,8 @@ def _fd_stiffness(F, step, elements=None):
     cols = []
     for k in range(F.n_dof):
         dx = (F.basis[:, k] * step).reshape(n, d)
-        pad = np.zeros((n, 3)); pad[:, :d] = dx
+        pad = np.zeros((n, 3))
+        pad[:, :d] = dx
         f = {c: fem.nodal_internal_forces(F, x0 + c * pad, elements) for c in (-2, -1, 1, 2)}
         df = (8 * (f[1] - f[-1]) - (f[2] - f[-2])) / (12 * step)
         cols.append(-(F.basis.T @ df))
@@ -310,7 +314,6 @@ def test_manipulator_is_refused_with_reasons():
 def test_massless_dof_is_reported(tower):
     """Struts must have positive mass, so a real model always has M > 0; a singular M (here zeroed
     by hand) is refused with the DOF named."""
-    import dataclasses
     F = fem.assemble(tower)
     M = F.M.copy()
     M[0, :] = M[:, 0] = 0.0
@@ -320,7 +323,6 @@ def test_massless_dof_is_reported(tower):
 
 def test_tilted_line_and_plane_joints_give_their_own_directions(s3):
     """ball_on_line leaves exactly its (world-frame) axis free; ball_on_plane the plane's two tangents."""
-    import dataclasses
     line, plane = np.array([1.0, 1.0, 0.0]), np.array([0.0, 1.0, 2.0])
     joints = tuple(dataclasses.replace(j, axes=(tuple(line),)) if j.kind == "ball_on_line" else
                    dataclasses.replace(j, axes=(tuple(plane),)) if j.kind == "ball_on_plane" else j

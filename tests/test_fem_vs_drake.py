@@ -4,8 +4,8 @@ and Drake's linearisation of rigid struts on joints plus the cable system."""
 import numpy as np
 
 from tensdrake import catalog
-from tensdrake.fem import fem_modes
 from tensdrake.diagrams.modes import multibody_modes
+from tensdrake.fem import fem_modes
 
 
 def test_s3_simplex_fem_and_drake_agree():

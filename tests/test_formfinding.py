@@ -74,7 +74,8 @@ def test_schek_fixed_nodes_star_net():
     P = np.array([0.1, -0.2, -1.0])
     x = np.vstack([supports, np.zeros(3)])
     elems = [(4, i) for i in range(4)]
-    loads = np.zeros((5, 3)); loads[4] = P
+    loads = np.zeros((5, 3))
+    loads[4] = P
     sol = ff.solve_fixed_nodes(elems, q, x, fixed=[0, 1, 2, 3], loads=loads)
     np.testing.assert_allclose(sol[4], (q @ supports + P) / q.sum(), atol=1e-14)
     np.testing.assert_array_equal(sol[:4], supports)

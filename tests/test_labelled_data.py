@@ -2,6 +2,7 @@
 timeseries.npz, and the labels are right (checked against a second path to the same quantity)."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -15,7 +16,6 @@ from tensdrake.diagrams.station import build_station
 
 @pytest.fixture(scope="module")
 def result():
-    from dataclasses import replace
     s = with_disturbance(load_scenario("thesis"), "pulse")
     s = replace(s, duration=0.02, top_wrench=replace(s.top_wrench, pulse=replace(s.top_wrench.pulse, start=0.005)))
     return run(build_station(s), progress=False)

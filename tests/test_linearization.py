@@ -1,14 +1,20 @@
 """Drake linearisation and the chapter-8 plants, against independent formulations."""
 
+from dataclasses import replace
+
 import control
 import numpy as np
 import pytest
+import scipy.linalg
 
-from tensdrake import catalog
+from tensdrake import cable_law, catalog, modal
+from tensdrake.control.lti import FrequencyResponse
+from tensdrake.diagrams.inverse_dynamics import InverseDynamics
+from tensdrake.diagrams.linearization import LinearizationDiagram, second_order_model
+from tensdrake.diagrams.vibration_plants import assemble, disturbance_channels, hinf, operating_point, vibration_plant
 from tensdrake.kinematics import Kinematics
-from tensdrake.diagrams.linearization import LinearizationDiagram
+from tensdrake.trajectory import ReferenceMotion
 from tensdrake.transforms import movable_base
-from tensdrake.diagrams.vibration_plants import (assemble, disturbance_channels, hinf, operating_point, vibration_plant)
 
 
 @pytest.fixture(scope="module")
@@ -129,7 +135,6 @@ def test_stroke_feedthrough_is_the_series_law(manip, plants):
 def test_iff_open_loop_interlaces_poles_and_zeros(manip):
     """Figure 26: collocated stroke -> force of one active cable of the undamped structure: the zeros
     and poles alternate on the imaginary axis, starting with a zero."""
-    from dataclasses import replace
     m, op = manip
     undamped = replace(m, cables=tuple(replace(c, specific_damping=0.0) for c in m.cables))
     P2 = vibration_plant(undamped, op, "pa2")
@@ -174,7 +179,6 @@ def test_bad_variant(manip):
 
 def test_inverse_dynamics_at_rest_is_inverse_statics(manip):
     """Drake's inverse dynamics (v = 0, v_dot = 0) vs the numpy generalised-coordinate statics."""
-    from tensdrake.diagrams.inverse_dynamics import InverseDynamics
     m, op = manip
     inv = InverseDynamics(m)
     q0 = Kinematics(m).q0
@@ -187,7 +191,6 @@ def test_inverse_dynamics_at_rest_is_inverse_statics(manip):
 def test_moving_operating_point_reproduces_the_trajectory_acceleration(manip):
     """At T/4 the rest lengths of inverse dynamics make Drake's forward dynamics accelerate exactly as
     the reference trajectory does (vibration_plant checks this, and would raise otherwise)."""
-    from tensdrake.diagrams.vibration_plants import operating_point
     m, _ = manip
     op = operating_point(m, 0.75, hold="dynamics")
     assert np.linalg.norm(op.v) > 0.1 and np.linalg.norm(op.vdot) > 1.0
@@ -204,11 +207,6 @@ def test_modal_tools_serve_the_drake_model_too(manip):
     """tensdrake.modal on Drake's (M, K): the poles are the Drake modes, and the transmission zeros of
     eq. 3.17 (the structure with cable C7's stiffness removed) are the zeros of Drake's undamped IFF
     loop stroke_7 -> F_7 (two formulations of the same zeros)."""
-    import scipy.linalg
-    from dataclasses import replace
-    from tensdrake import cable_law, modal
-    from tensdrake.diagrams.inverse_dynamics import InverseDynamics
-    from tensdrake.diagrams.linearization import second_order_model
     m, op = manip
     undamped = replace(m, cables=tuple(replace(c, specific_damping=0.0) for c in m.cables))
     q0 = Kinematics(m).q0
@@ -243,8 +241,6 @@ def test_filtered_length_rates_are_the_authors_linearisation_plants(manip):
     formulations of the same geometry); with c = 1e9 the plant is the exact-rate one (the filter's lag,
     1e-9 s, moves sigma by < 1e-4 up to 3e4 rad/s); with c = 1e4 it carries 18 real poles between -5.6e3 and
     -1e4 rad/s, as the author's stored plants do."""
-    from tensdrake.control.lti import FrequencyResponse
-    from tensdrake.trajectory import ReferenceMotion
     m, home = manip
     moving = operating_point(m, 1.0, ReferenceMotion(m), "dynamics")
     omega = np.logspace(0, 4.5, 25)

@@ -1,15 +1,14 @@
 """Closed loops: the ch. 7 tower with its top plate (Simscape run), closed by SAP ball constraints in a
 discrete plant and by stiff bushings in a continuous one."""
 
-import json
 
 import numpy as np
 import pytest
 
 from tensdrake import catalog, statics
+from tensdrake.diagrams.simulation import simulate
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError, Tensegrity
-from tensdrake.diagrams.simulation import simulate
 
 
 def loop_gaps(m, kin, q_rows):

@@ -1,6 +1,7 @@
 """The two entry points of a fresh clone: `make demo` needs no browser and installs none; `make test` says
 that it installs one before it does, and NO_BROWSER=1 skips it (dry runs: nothing is installed here)."""
 
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -13,7 +14,6 @@ pytestmark = pytest.mark.skipif(shutil.which("make") is None, reason="needs make
 
 def _dry(*targets, env=None) -> str:
     # -W: as if pyproject.toml had changed, so the install steps are printed too; PATH without chromium
-    import os
     e = {**os.environ, "PATH": "/usr/bin:/bin", **(env or {})}
     return subprocess.run(["make", "-n", "-W", "pyproject.toml", *targets], cwd=ROOT, capture_output=True,
                           text=True, env=e, check=True).stdout

@@ -3,18 +3,22 @@ self-contained HTML replay. The HTML is decoded here (its commands are base64 ms
 tracks are compared with the simulation's own log."""
 
 import base64
+import json
 import re
 import struct
 
 import numpy as np
 import pytest
 from pydrake.geometry import Meshcat, MeshcatParams
+from pydrake.systems.framework import DiagramBuilder
 
-from tensdrake.diagrams.simulation import simulate
-from tensdrake.systems.cable_visuals import CableVisuals, tension_rgba
 from tensdrake import catalog
-from tensdrake.cli import main
+from tensdrake.cli import cmd_simulate, main
+from tensdrake.diagrams.equilibrium import home_rest_lengths
+from tensdrake.diagrams.plant import build_diagram, build_plant
+from tensdrake.diagrams.simulation import simulate
 from tensdrake.kinematics import Kinematics
+from tensdrake.systems.cable_visuals import CableVisuals, tension_rgba
 
 FPS = 64.0
 
@@ -158,8 +162,6 @@ def test_cli_record_writes_the_replay(tmp_path, capsys):
 def test_colours_and_bad_arguments():
     assert (tension_rgba(0.0).r(), tension_rgba(0.0).b()) == (0.0, 1.0)  # blue
     assert (tension_rgba(1.0).r(), tension_rgba(1.0).b()) == (1.0, 0.0)  # red
-    from tensdrake.diagrams.plant import build_plant
-    from pydrake.systems.framework import DiagramBuilder
     mp = build_plant(DiagramBuilder(), catalog.load("planar"))
     meshcat = Meshcat(MeshcatParams(port=0))
     with pytest.raises(ValueError, match="cable names"):
@@ -170,8 +172,6 @@ def test_colours_and_bad_arguments():
 
 def test_forced_publish_shows_a_pose_without_simulating():
     # The manipulator at home, drawn once: each cable's live scale is its length at home (1e-12 m).
-    from tensdrake.diagrams.equilibrium import home_rest_lengths
-    from tensdrake.diagrams.plant import build_diagram
     m = catalog.load("manipulator")
     op = home_rest_lengths(m)
     meshcat = Meshcat(MeshcatParams(port=0))
@@ -185,8 +185,6 @@ def test_forced_publish_shows_a_pose_without_simulating():
 
 
 def test_more_bad_visual_arguments():
-    from tensdrake.diagrams.plant import build_plant
-    from pydrake.systems.framework import DiagramBuilder
     mp = build_plant(DiagramBuilder(), catalog.load("planar"))
     meshcat = Meshcat(MeshcatParams(port=0))
     with pytest.raises(ValueError, match="n_bins must be a positive int"):
@@ -217,8 +215,6 @@ def test_view_frames_the_structure_and_hides_the_axes(s3_run):
 
 
 def test_cli_perturb_starts_displaced(tmp_path, capsys):
-    import json
-    from tensdrake.cli import main
     out = tmp_path / "run"
     assert main(["simulate", "s3-simplex", "--duration", "0.02", "--perturb", "1e-3", "--out", str(out),
                  "--no-progress", "--json"]) == 0
@@ -233,7 +229,6 @@ def test_cli_perturb_starts_displaced(tmp_path, capsys):
 def test_meshcat_wait_replays_the_recording_until_ctrl_c(tmp_path, capsys, monkeypatch):
     """--meshcat --wait: after the run the server stays up, looping the recording, until Ctrl-C, which
     ends the command normally (exit 0: the results are written by then)."""
-    from tensdrake.cli import cmd_simulate
     seen, waits = {}, []
     replay = cmd_simulate._replay_until_interrupted
 

@@ -1,5 +1,10 @@
 """What a user reads: notes and lines that read as results, not as defects."""
 
+import argparse
+import re
+
+from tensdrake.cli import build_parser, cmd_settle, main
+from tensdrake.cli.cmd_simulate import _station_text
 from tensdrake.diagrams.scenario import Scenario, with_disturbance
 from tensdrake.diagrams.station import build_station
 
@@ -11,7 +16,6 @@ def test_the_base_servo_note_reads_as_a_setting():
 
 
 def test_a_station_run_prints_no_dash_for_a_figure_it_has_not_got():
-    from tensdrake.cli.cmd_simulate import _station_text
     d = {"structure": "manipulator", "controller": "none", "disturbance": "pulse", "sim_time_s": 0.1, "wall_s": 1.0,
          "realtime_factor": 0.1, "steps": 1000, "time_step_s": 1e-4, "scenario_source": "default scenario",
          "set_by_flags": {"controller": "none"}, "max_tracking_error_m": None, "max_tracking_error_deg": None,
@@ -27,7 +31,6 @@ def test_a_station_run_prints_no_dash_for_a_figure_it_has_not_got():
 
 def _parsers(parser, name="tensdrake"):
     """Every (sub)command's parser of the command line, by its name."""
-    import argparse
     yield name, parser
     for action in parser._actions:
         if isinstance(action, argparse._SubParsersAction):
@@ -38,9 +41,7 @@ def _parsers(parser, name="tensdrake"):
 def test_the_help_speaks_to_a_user_of_the_command_line():
     """No markup of the API documentation (``x``, :func:) and no source file of the package to go and read
     (a user of an installed tensdrake has the documentation pages, not benchmarks/ or diagrams/)."""
-    import re
 
-    from tensdrake.cli import build_parser
     for name, p in _parsers(build_parser()):
         text = p.format_help()
         assert not re.search(r"``|:(func|class|mod|meth):", text), (name, text)
@@ -48,7 +49,6 @@ def test_the_help_speaks_to_a_user_of_the_command_line():
 
 
 def test_an_argument_a_command_does_not_take_is_said_by_that_command(capsys):
-    from tensdrake.cli import main
     for argv, prog in ((["experiment", "attenuation", "--bogus", "3", "--out", "o"], "tensdrake experiment attenuation"),
                        (["simulate", "planar", "--duration", "0.1", "--out", "o", "--nope"], "tensdrake simulate")):
         try:
@@ -61,14 +61,12 @@ def test_an_argument_a_command_does_not_take_is_said_by_that_command(capsys):
 
 
 def test_every_command_that_draws_a_progress_bar_can_hide_it():
-    from tensdrake.cli import build_parser
     parsers = dict(_parsers(build_parser()))
     for name in ("simulate", "demo", "experiment attenuation", "experiment faults"):
         assert "--no-progress" in {f for a in parsers[f"tensdrake {name}"]._actions for f in a.option_strings}, name
 
 
 def test_lists_of_cables_read_as_numbers_not_python_lists(capsys):
-    from tensdrake.cli import cmd_settle, main
     d = {"structure": "s", "displacement_m": 1e-3, "bilateral": False, "residual": 1e-9, "relative_residual": 1e-10,
          "force_scale": 10.0, "tolerance": 1e-9, "tensions_N": [0.0, 5.0], "slack_cables": [1, 3], "out": "o.yaml"}
     assert "slack cables 1, 3\n" in cmd_settle._text(d)

@@ -2,6 +2,7 @@
 
 import math
 
+import control
 import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
@@ -198,6 +199,5 @@ def test_bad_input():
         modal.single_mode_iff_optimum(1.0, 2.0)
     with pytest.raises(ModelError, match="rigid mode"):
         modal.strain_energy_fractions(np.eye(2), np.zeros((2, 2)), np.eye(2))
-    import control
     with pytest.raises(ModelError, match="as many inputs as outputs"):
         modal.system_zeros(control.ss(-np.eye(2), np.ones((2, 1)), np.ones((2, 2)), np.zeros((2, 1))))

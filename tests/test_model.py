@@ -5,6 +5,7 @@ import pytest
 import yaml
 
 from tensdrake import catalog
+from tensdrake.cable_law import rest_length_for_tension
 from tensdrake.io import dump_yaml, load_yaml, save_yaml
 from tensdrake.model import ModelError, Tensegrity
 
@@ -145,7 +146,6 @@ def test_with_rest_lengths_checks_count():
 def test_prestress_gives_the_rest_length_and_round_trips(tmp_path):
     """A cable given by its prestress: the rest length is eq. 9.30 at the model configuration, and the
     YAML round trip keeps both (they agree); a disagreeing pair is refused."""
-    from tensdrake.cable_law import rest_length_for_tension
     d = base_dict()
     del d["cables"][0]["rest_length"]
     d["cables"][0]["prestress"] = 50.0

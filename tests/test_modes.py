@@ -5,12 +5,14 @@ import math
 
 import numpy as np
 import pytest
+import yaml
 
+from tensdrake import catalog, statics
+from tensdrake.cli import main
 from tensdrake.diagrams.equilibrium import home_rest_lengths
 from tensdrake.diagrams.modes import modal_analysis, multibody_modes
-from tensdrake import catalog, statics
+from tensdrake.fem import fem_modes
 from tensdrake.model import ModelError
-from tensdrake.cli import main
 
 
 def test_modal_analysis_of_a_known_system():
@@ -106,7 +108,6 @@ def test_modes_cli(capsys):
 
 
 def test_modes_cli_fem(capsys):
-    from tensdrake.fem import fem_modes
     assert main(["modes", "planar", "--model", "fem", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["model"] == "fem"
@@ -191,9 +192,6 @@ def test_modes_say_which_cables_are_slack_and_which_model(capsys):
 def test_fem_fills_missing_rest_lengths_as_the_multibody_path(capsys, tmp_path):
     """A structure without rest lengths (here the S3 simplex under gravity, its rest lengths removed) gets
     them from inverse statics for the FEM too, as for the multibody modes, and says so."""
-    import yaml
-    from tensdrake.diagrams.equilibrium import home_rest_lengths
-    from tensdrake.fem import fem_modes
     d = catalog.load("s3-simplex").to_dict()
     d["gravity"] = [0.0, 0.0, -9.81]
     for c in d["cables"]:

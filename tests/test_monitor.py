@@ -7,11 +7,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from tensdrake.systems.monitor import MonitorConfig
-from tensdrake.diagrams.experiments.run import run, write_results
-from tensdrake.diagrams.scenario import Scenario, ScenarioError, load_scenario
-from tensdrake.diagrams.station import build_station
 from tensdrake.cli import main
+from tensdrake.diagrams.experiments.run import run
+from tensdrake.diagrams.scenario import Scenario, ScenarioError
+from tensdrake.diagrams.station import build_station
+from tensdrake.systems.monitor import SCREEN, SCREEN_DEG, MonitorConfig, _rotation_deg, _rotation_deg_fast
 
 
 def test_the_thesis_hinf_gain_is_stopped_and_named(tmp_path, capsys):
@@ -93,7 +93,6 @@ def test_bad_monitor_settings_are_named(change, what):
 
 def test_the_fast_rotation_angle_is_the_exact_one_within_round_off():
     # every check computes the scalar form; the exact numpy form decides within the screen's margin
-    from tensdrake.systems.monitor import SCREEN, SCREEN_DEG, _rotation_deg, _rotation_deg_fast
     rng = np.random.default_rng(3)
     a = rng.uniform(-np.pi, np.pi, (500, 3))
     b = np.vstack([rng.uniform(-np.pi, np.pi, (250, 3)), a[250:] + rng.normal(0, 1e-7, (250, 3))])  # near-equal too

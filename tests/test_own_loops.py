@@ -5,6 +5,7 @@ structure, tune takes its operating points from a scenario's motion and its nois
 scenario."""
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,10 @@ import pytest
 
 from tensdrake import catalog
 from tensdrake.cli import main
+from tensdrake.diagrams.equilibrium import settle
+from tensdrake.diagrams.scenario import load_scenario
+from tensdrake.diagrams.vibration_plants import plant_bodies
+from tensdrake.io import save_yaml
 
 DATA = Path(__file__).parent / "data"
 PRISM3, PLATED = DATA / "prism3.yaml", DATA / "prism4_plated.yaml"
@@ -19,8 +24,6 @@ PRISM3, PLATED = DATA / "prism3.yaml", DATA / "prism4_plated.yaml"
 
 @pytest.fixture(scope="module")
 def settled(tmp_path_factory):
-    from tensdrake.diagrams.equilibrium import settle
-    from tensdrake.io import save_yaml
     folder = tmp_path_factory.mktemp("settled")
     out = {}
     for p in (PRISM3, PLATED):
@@ -79,7 +82,6 @@ def test_a_scenario_file_without_loop_cables_loops_on_the_structures_piezo_cable
     capsys.readouterr()
     ts = np.load(tmp_path / "o" / "timeseries.npz")
     assert list(ts["sensed_tensions.names"]) == ["C1", "C2", "C3", "C4"]
-    from tensdrake.diagrams.scenario import load_scenario
     f.write_text(f.read_text().replace("gains: [46.2]", "gains: [46.2], cables: [1, 2]"))
     assert load_scenario(str(f)).loop.cables == [1, 2]
     assert load_scenario("thesis").loop.cables == [7, 8, 9, 10, 11, 12]
@@ -101,7 +103,6 @@ def test_a_structure_without_platforms_is_disturbed_at_a_named_body(settled, tmp
 
 
 def test_plants_take_their_bodies_from_the_structure():
-    from tensdrake.diagrams.vibration_plants import plant_bodies
     assert plant_bodies(catalog.load("manipulator")) == ("upper", "lower")
     assert plant_bodies(catalog.load("manipulator-3")) == ("top", "base")
     with pytest.raises(Exception, match="no platform on a free joint"):
@@ -161,9 +162,7 @@ def test_tune_on_an_unsettled_structure_says_settle_it_first(capsys):
 def test_the_rms_stroke_is_read_against_the_structures_own_piezo_range(settled, tmp_path, capsys):
     """Stacks of +-30 um on the plated prism: the RMS stroke is set beside their range (the thesis's +-60 um
     was printed for every structure)."""
-    from dataclasses import replace
 
-    from tensdrake.io import save_yaml
     model = catalog.load(str(settled["prism4_plated"]))
     short = tuple(replace(c, piezo=replace(c.piezo, stroke_min=-30e-6, stroke_max=30e-6)) if c.piezo else c
                   for c in model.cables)

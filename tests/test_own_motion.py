@@ -2,15 +2,25 @@
 joint, in cable-length space, or the chapter-8 motion as one instance; the station's CTC tracks it on
 structures that are not in the catalog (tests/data)."""
 
+import json
 from pathlib import Path
 
+import control
 import numpy as np
 import pytest
+from pydrake.multibody.plant import MultibodyPlantConfig
 
-from tensdrake import catalog
-from tensdrake.diagrams.scenario import MotionConfig, Scenario, ScenarioError, check_scenario
+from tensdrake import catalog, prestress as ps
+from tensdrake.cli import main
+from tensdrake.diagrams import vibration_plants as vp
+from tensdrake.diagrams.equilibrium import settle
+from tensdrake.diagrams.experiments.run import run
+from tensdrake.diagrams.scenario import MotionConfig, Scenario, ScenarioError, check_scenario, load_scenario
+from tensdrake.diagrams.station import build_station
+from tensdrake.diagrams.station_linearization import ctc_loop_plants
 from tensdrake.diagrams.trajectory_loads import motion_from_config, reference_motion
 from tensdrake.errors import TensdrakeError
+from tensdrake.io import save_yaml
 from tensdrake.trajectory import CoordinateMotion
 
 DATA = Path(__file__).parent / "data"
@@ -75,7 +85,6 @@ def test_bad_motions_are_one_line(motion, what):
 def test_without_a_motion_of_its_own_the_refusal_says_where_the_trees_differ_and_what_to_give(capsys):
     """The chapter-8 motion on another joint tree: one line naming the first coordinate that differs (not
     two identical prefixes) and the scenario's motion as the way out."""
-    from tensdrake.cli import main
     assert main(["trajectory", str(PLATED), "--time", "0.7"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "does not have the joint tree" in err[0]
@@ -85,13 +94,8 @@ def test_without_a_motion_of_its_own_the_refusal_says_where_the_trees_differ_and
 def test_ctc_tracks_the_plated_prisms_own_pose_motion(tmp_path):
     """The CTC along the upper plate's own pose path (4 mm up, 1.1 deg yaw) on the settled plated prism,
     tension-only, every cable driven: the plate follows within 0.1 mm and every cable stays taut."""
-    from tensdrake.diagrams.equilibrium import settle
-    from tensdrake.diagrams.experiments.run import run
-    from tensdrake.diagrams.station import build_station
-    from tensdrake.io import save_yaml
     path = tmp_path / "plated.yaml"
     save_yaml(settle(catalog.load(str(PLATED))).model, path)
-    from pydrake.multibody.plant import MultibodyPlantConfig
     s = Scenario(structure=str(path), bilateral=False, duration=0.4, controller="ctc",
                  plant=MultibodyPlantConfig(time_step=2e-4),
                  motion=MotionConfig(kind="pose", start=0.05, period=0.3, amplitudes=[0, 0, 0.02, 0, 0, 0.004]))
@@ -109,10 +113,7 @@ def test_the_plant_without_strut_spins_has_the_same_frequency_response(monkeypat
     double pole at 0 no cable reaches); the input-output map is the full plant's to 1e-6 relative (the full
     plant's spins sit at +-3e-3 rad/s instead of 0 from round-off in the mass matrix, which moves its
     response by ~1e-7)."""
-    import control
 
-    from tensdrake.diagrams import vibration_plants as vp
-    from tensdrake.diagrams.equilibrium import settle
     m = settle(catalog.load(str(PLATED))).model
     op = vp.model_operating_point(m)
     reduced = vp.vibration_plant(m, op, "pa2")
@@ -128,11 +129,7 @@ def test_the_plant_without_strut_spins_has_the_same_frequency_response(monkeypat
 def test_commands_along_the_motion_take_the_scenarios(tmp_path, capsys):
     """trajectory, modes --time and plant along a motion of one's own (--scenario): the plate at the
     peak of its pose path, operating times at the motion's start and quarter periods."""
-    import json
 
-    from tensdrake.cli import main
-    from tensdrake.diagrams.equilibrium import settle
-    from tensdrake.io import save_yaml
     plated, prism = tmp_path / "plated.yaml", tmp_path / "prism.yaml"
     save_yaml(settle(catalog.load(str(PLATED))).model, plated)
     save_yaml(settle(catalog.load(str(PRISM3))).model, prism)
@@ -159,12 +156,7 @@ def test_prestress_along_the_plated_prisms_own_motion(tmp_path, capsys):
     cables added (at a 90 N floor), the added cables copy the passive cables (the prism has no spool cable),
     and the conditioning is that of the directions that move a node (a ball-jointed strut's spin, which no
     cable sees and no motion asks for, made it 1e-18)."""
-    import json
 
-    from tensdrake import prestress as ps
-    from tensdrake.cli import main
-    from tensdrake.diagrams.equilibrium import settle
-    from tensdrake.io import save_yaml
     plated = tmp_path / "plated.yaml"
     model = settle(catalog.load(str(PLATED))).model
     save_yaml(model, plated)
@@ -188,13 +180,7 @@ def test_tune_with_ctc_says_when_the_ctc_closed_plant_is_itself_unstable(tmp_pat
     right-half-plane poles (~0.1 1/s: the eigenvalues of the plant, checked here on their own): no loop
     gain is found, and the answer says that the plant is unstable without the loop (before: only that no
     gain was stable)."""
-    import json
 
-    from tensdrake.cli import main
-    from tensdrake.diagrams.equilibrium import settle
-    from tensdrake.diagrams.scenario import load_scenario
-    from tensdrake.diagrams.station_linearization import ctc_loop_plants
-    from tensdrake.io import save_yaml
     plated = tmp_path / "plated.yaml"
     save_yaml(settle(catalog.load(str(PLATED))).model, plated)
     f = tmp_path / "pose.yaml"

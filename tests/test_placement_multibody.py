@@ -1,13 +1,19 @@
 """Placement of IFF cables on a free-platform structure through the multibody model (tensdrake.diagrams.placement_data)."""
 
 import itertools
+import json
 
 import numpy as np
 import pytest
 
+import tensdrake.diagrams.placement_data as pd
 from tensdrake import catalog
+from tensdrake.cli import main
+from tensdrake.diagrams.linearization import LinearizationDiagram
+from tensdrake.diagrams.placement_data import motion_operating_points, multibody_matrices, multibody_modal_data
 from tensdrake.kinematics import Kinematics
 from tensdrake.placement import gramian, study
+from tensdrake.transforms import with_piezo_cables
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 
@@ -19,13 +25,11 @@ def model():
 
 @pytest.fixture(scope="module")
 def matrices(model):
-    from tensdrake.diagrams.placement_data import multibody_matrices
     return multibody_matrices(model)
 
 
 @pytest.fixture(scope="module")
 def data(model):
-    from tensdrake.diagrams.placement_data import multibody_modal_data
     return multibody_modal_data(model)[0]
 
 
@@ -75,8 +79,6 @@ def test_exact_placement_equals_brute_force_over_all_six_cable_subsets(data, cri
 
 
 def test_piezo_moved_variant_keeps_every_home_tension(model):
-    from tensdrake.diagrams.linearization import LinearizationDiagram
-    from tensdrake.transforms import with_piezo_cables
 
     moved = with_piezo_cables(model, [3, 4, 6, 9, 16, 18])
     assert [i + 1 for i, c in enumerate(moved.cables) if c.actuation == "piezo"] == [3, 4, 6, 9, 16, 18]
@@ -92,8 +94,6 @@ def test_piezo_moved_variant_keeps_every_home_tension(model):
 
 
 def test_place_cli_takes_the_multibody_route_for_a_free_platform(capsys):
-    import json
-    from tensdrake.cli import main
     assert main(["place", "manipulator-prestressed", "--criterion", "degc", "--n", "6", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["cables"] == ["C3", "C4", "C6", "C9", "C16", "C18"] and d["proven_optimal"]
@@ -104,7 +104,6 @@ def test_place_cli_takes_the_multibody_route_for_a_free_platform(capsys):
 
 @pytest.mark.parametrize("bad, why", [("7,99", "no cable"), ("C3,3", "twice")])
 def test_tune_piezo_cables_bad_input_is_one_line(capsys, bad, why):
-    from tensdrake.cli import main
     assert main(["tune", "manipulator-prestressed", "--hold", "model", "--piezo-cables", bad]) == 2
     err = capsys.readouterr().err
     assert why in err and "Traceback" not in err
@@ -114,10 +113,6 @@ def test_iterated_placement_re_places_on_the_moved_structure(model, capsys):
     """--iterate: round 1 is the plain placement; round k + 1 places on the structure with the stacks on
     round k's choice, checked here by an independent placement on that structure. On this design the
     rounds do not settle: DEGC falls into a two-round cycle (README)."""
-    import json
-    from tensdrake.diagrams.placement_data import multibody_modal_data
-    from tensdrake.transforms import with_piezo_cables
-    from tensdrake.cli import main
     assert main(["place", "manipulator-prestressed", "--criterion", "degc", "--n", "6", "--iterate", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     rounds = d["iterations"]
@@ -151,7 +146,6 @@ class _Structure:
 ])
 def test_rounds_stop_at_a_fixed_point_or_a_cycle(monkeypatch, choices, status, rounds):
     """The bookkeeping alone, on a stand-in structure whose choice is a lookup of where its stacks are."""
-    import tensdrake.diagrams.placement_data as pd
     monkeypatch.setattr(pd, "multibody_placement_data", lambda s, *a: (s, {}))
     monkeypatch.setattr(pd, "with_piezo_cables", lambda model, chosen: _Structure(chosen))
     out, got = pd.self_consistent_placement(_Structure([1, 2]), lambda s: (choices[tuple(s.stacks)], {}))
@@ -162,7 +156,6 @@ def test_rounds_stop_at_a_fixed_point_or_a_cycle(monkeypatch, choices, status, r
 
 
 def test_iterate_bad_input_is_one_line(capsys):
-    from tensdrake.cli import main
     for args, why in ((["manipulator-prestressed", "--criterion", "degc", "--n", "all"], "one size"),
                       (["manipulator-prestressed", "--criterion", "sensitivity", "--n", "6"], "one size"),
                       (["tower", "--criterion", "degc", "--n", "6"], "nodal FEM")):
@@ -177,7 +170,6 @@ def test_iterate_bad_input_is_one_line(capsys):
 
 @pytest.fixture(scope="module")
 def thesis_points():
-    from tensdrake.diagrams.placement_data import motion_operating_points
     return motion_operating_points(catalog.load("manipulator"), 3, bilateral=True)
 
 
@@ -190,7 +182,6 @@ def test_thesis_operating_points_are_the_motion_held_by_inverse_statics(thesis_p
 
 def test_thesis_length_jacobian_off_home_matches_finite_differences(thesis_points):
     # as at the prestressed home (same tolerance and why), at the pose of T/2 with bilateral cables
-    from tensdrake.diagrams.placement_data import multibody_matrices
     model = catalog.load("manipulator")
     M, K, J, gain, q0, N, notes = multibody_matrices(model, thesis_points[1], bilateral=True)
     assert notes["home_acceleration_residual"] <= 1e-6 and notes["cable_law"] == "bilateral"
@@ -205,7 +196,6 @@ def test_thesis_length_jacobian_off_home_matches_finite_differences(thesis_point
 def test_thesis_judged_mid_cables_and_optimum_against_brute_force(thesis_points, criterion):
     """At T/2 (distinct modes: the per-mode formulas are the criterion) the exact optimum and the value
     and rank of the thesis's mid cables 7-12 against all C(18, 6) = 18564 placements computed directly."""
-    from tensdrake.diagrams.placement_data import multibody_modal_data
     data, _ = multibody_modal_data(catalog.load("manipulator"), op=thesis_points[1], bilateral=True)
     assert all(c.size == 1 for c in gramian.clusters(data.omega))
     best, subset = _brute(data, 6, criterion)
@@ -226,8 +216,6 @@ def test_thesis_judged_mid_cables_and_optimum_against_brute_force(thesis_points,
 
 
 def test_place_thesis_manipulator_cli(capsys):
-    import json
-    from tensdrake.cli import main
     assert main(["place", "manipulator", "--criterion", "degc", "--n", "6"]) == 2
     err = capsys.readouterr().err
     assert "--bilateral" in err and "push" in err and "Traceback" not in err

@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 
 from tensdrake import catalog, fem
+from tensdrake.diagrams.equilibrium import solve_equilibrium
+from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError
-from tensdrake.placement import operating_points as opm
-from tensdrake.placement import responses as rs
+from tensdrake.placement import operating_points as opm, responses as rs
 from tensdrake.placement.gramian import clusters
 from tensdrake.sweep import SerialExecutor
 
@@ -16,8 +17,6 @@ def test_nodal_statics_matches_drakes_static_solve():
     """The same S3 equilibrium from two formulations: the nodal model (elastic struts, Newton on the
     energy) and Drake's plant + cable system (rigid struts, Levenberg-Marquardt). 1e-5 m: the struts'
     axial give (1e3 N / 2e9 N/m) and Drake's tolerance, against motions of 30 mm."""
-    from tensdrake.diagrams.equilibrium import solve_equilibrium
-    from tensdrake.kinematics import Kinematics
 
     model = catalog.load("s3-simplex")
     kin = Kinematics(model)

@@ -5,13 +5,12 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from pydrake.multibody.tree import (BallRpyJoint, BodyIndex, PrismaticJoint, RevoluteJoint, RpyFloatingJoint,
-                                    UniversalJoint, WeldJoint)
+from pydrake.multibody.tree import BallRpyJoint, BodyIndex, PrismaticJoint, RevoluteJoint, RpyFloatingJoint, UniversalJoint, WeldJoint
 from pydrake.systems.framework import DiagramBuilder
 
-from tensdrake.diagrams.plant import build_diagram, build_plant
 from tensdrake import catalog, inertia
 from tensdrake.cable_law import cable_parameters, tension
+from tensdrake.diagrams.plant import build_diagram, build_plant
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError
 

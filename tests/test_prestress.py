@@ -7,10 +7,16 @@ import math
 
 import numpy as np
 import pytest
+from pydrake.solvers import MathematicalProgram
 
-from tensdrake import catalog, prestress as ps, statics
+from tensdrake import catalog, milp, prestress as ps, statics
+from tensdrake.cli import main
+from tensdrake.diagrams.inverse_dynamics import InverseDynamics
+from tensdrake.diagrams.simulation import simulate
+from tensdrake.diagrams.trajectory_loads import check_times, motion_loads, reference_motion
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError
+from tensdrake.trajectory import JointMotion
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +31,6 @@ def design():
 
 @pytest.fixture(scope="module")
 def design_motion(design):
-    from tensdrake.diagrams.trajectory_loads import reference_motion
     return reference_motion(design)
 
 
@@ -59,7 +64,6 @@ def test_added_cables_copy_the_spool_cables(thesis):
 def test_model_at_pose_moves_bodies_rigidly(thesis):
     """The moved model's own configuration is the pose asked for, its strut lengths and platform
     attachments are unchanged, and Drake builds the same coordinates."""
-    from tensdrake.diagrams.inverse_dynamics import InverseDynamics
     pose = ps.StagePose.from_vector(catalog.PRESTRESSED_POSE)
     q = pose.q(thesis)
     moved = ps.model_at_pose(thesis, q)
@@ -76,7 +80,6 @@ def test_model_at_pose_moves_bodies_rigidly(thesis):
 def test_loads_at_rest_are_gravity(design, design_motion):
     """Before the motion starts, inverse dynamics on the Drake plant gives exactly the numpy generalised
     gravity force of statics (an independent formulation): 1e-9 relative, round-off of both."""
-    from tensdrake.diagrams.trajectory_loads import motion_loads
     loads = motion_loads(design, [0.0, 0.2], motion=design_motion)
     Q = statics.generalised_load(design)
     for f in loads.load:
@@ -125,7 +128,6 @@ def small_instance(thesis):
     """The earlier design's home pose (for the cable-length command), two instants (rest and the
     acceleration step at t0, where three cables do: its peak needed five), eight candidates: one symmetric
     orbit that works and five others."""
-    from tensdrake.diagrams.trajectory_loads import motion_loads, reference_motion
     moved = ps.model_at_pose(thesis, ps.StagePose.from_vector(catalog.LENGTH_COMMAND_POSE).q(thesis))
     motion = reference_motion(moved, motion="lengths")
     loads = motion_loads(moved, [0.0, motion.trajectory.t0 + 1e-9], motion=motion)
@@ -162,8 +164,6 @@ def test_milp_says_when_nothing_works(thesis):
 def test_milp_bridge_on_a_known_program():
     """A knapsack with a known optimum (max 5a + 4b + 3c, 2a + 3b + c <= 5 -> a = c = 1... and b? 2+3+1 = 6
     > 5, so {a, b} = 9 or {a, c} = 8 or {b, c} = 7: {a, b}) by both solvers."""
-    from pydrake.solvers import MathematicalProgram
-    from tensdrake import milp
     prog = MathematicalProgram()
     x = prog.NewBinaryVariables(3, "x")
     prog.AddLinearConstraint(np.array([[2.0, 3.0, 1.0]]), [-np.inf], [5.0], x)
@@ -196,14 +196,12 @@ def test_bad_tension_bounds(t_min, t_max, match):
     (["--samples", "1"], "samples 1: need an integer of at least 2"),
 ])
 def test_cli_bad_input_is_one_line(capsys, argv, match):
-    from tensdrake.cli import main
     assert main(["prestress", "manipulator", *argv]) == 2
     err = capsys.readouterr().err
     assert match in err and len(err.strip().splitlines()) == 1
 
 
 def test_cli_refuses_a_design_pose_it_does_not_have(capsys):
-    from tensdrake.cli import main
     assert main(["prestress", "tower", "--json"]) == 2
     assert "pose design is the stage pose found for the chapter-8 manipulator" in capsys.readouterr().err
 
@@ -217,8 +215,6 @@ def test_design_holds_every_tension_along_the_trajectory(design, design_motion):
     joint-space motion [t0, t_end], the tension-bounded allocation at each: every tension >= the design
     floor, 100 N (to the QP's 1e-7 relative tolerance), and the max-min LP shows a floor above it
     everywhere."""
-    from tensdrake.diagrams.trajectory_loads import check_times, motion_loads
-    from tensdrake.trajectory import JointMotion
     assert isinstance(design_motion, JointMotion)
     loads = motion_loads(design, check_times(design_motion, 100), motion=design_motion)
     floor = catalog.PRESTRESSED_T_MIN
@@ -232,7 +228,6 @@ def test_design_holds_every_tension_along_the_trajectory(design, design_motion):
 
 
 def test_statics_cli_reports_prestress(capsys):
-    from tensdrake.cli import main
     assert main(["statics", "manipulator-prestressed", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["self_stress_states"] >= 1 and d["compressive_cables"] == [] and d["feasible"]
@@ -245,7 +240,6 @@ def test_passive_run_at_home_keeps_every_cable_taut(design):
     """A short tension-only passive run from home (the model's rest lengths): no cable goes slack, and the
     pose stays (the prestress holds it against gravity). At the physical preset's 5e-5 s step: at 1e-4 s
     this stiffer design (prestress up to 920 N) drifts and a cable goes slack within 20 ms."""
-    from tensdrake.diagrams.simulation import simulate
     res = simulate(design, 0.05, time_step=5e-5, progress=False)
     assert not res.settings.bilateral and res.settings.rest_lengths_source == "model"
     assert np.min(res.tensions) > 0.99 * catalog.PRESTRESSED_T_MIN
@@ -255,7 +249,6 @@ def test_passive_run_at_home_keeps_every_cable_taut(design):
 def test_cli_study_json(capsys):
     """The study end to end on a coarse sampling (4 instants in the MILP, 5 in the check): the figures the
     issue asks for are there and consistent."""
-    from tensdrake.cli import main
     assert main(["prestress", "manipulator", "--min-tension", "10", "--samples", "3", "--check-samples", "5",
                  "--dense-samples", "101", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
@@ -279,7 +272,6 @@ def test_cli_study_json(capsys):
 def test_modes_of_the_design_are_tension_only_at_its_home(capsys):
     """`tensdrake modes` on the design: its own rest lengths, tension-only cables, none slack, the static
     equilibrium at the pose itself, 18 oscillating modes."""
-    from tensdrake.cli import main
     assert main(["modes", "manipulator-prestressed", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["cables"] == "tension-only" and d["rest_lengths"] == "model" and d["slack_cables"] == []

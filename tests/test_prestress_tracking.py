@@ -5,11 +5,18 @@ tension-only closed loop on the joint-space motion (the `physical` preset at the
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from tensdrake import catalog, prestress as ps
+from tensdrake.cli import main
+from tensdrake.diagrams.experiments.run import run
+from tensdrake.diagrams.scenario import load_scenario
+from tensdrake.diagrams.station import build_station
+from tensdrake.diagrams.trajectory_loads import check_times, motion_loads, reference_motion
+from tensdrake.kinematics import Kinematics
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +38,6 @@ def test_length_command_from_another_home_passes_a_fold(length_design):
     cables <= 1 kN balances the loads (margin LP infeasible), and 100 evenly spaced check instants are >= 2 ms
     away from it. The thesis home stays 20x better conditioned along its own motion (8.3e-3 at its worst,
     the peak)."""
-    from tensdrake.diagrams.trajectory_loads import check_times, motion_loads, reference_motion
     motion = reference_motion(length_design, motion="lengths")
     cond, at = ps.length_map_conditioning(motion, np.linspace(0.555, 0.575, 21))
     assert cond < 1e-3 and 0.56 <= at <= 0.57
@@ -46,7 +52,6 @@ def test_length_command_from_another_home_passes_a_fold(length_design):
 def test_joint_motion_from_there_has_the_thesis_speeds(length_design):
     """The joint-space motion from the same home: the top platform's speed is the thesis's (1.04 m/s at
     most, not the command's 5.8 m/s at the fold), and its coordinate accelerations too (45.7 at most)."""
-    from tensdrake.diagrams.trajectory_loads import reference_motion
     s = reference_motion(length_design, motion="joints").sample(np.linspace(0.555, 0.575, 21))
     r = reference_motion(catalog.load("manipulator")).sample(np.linspace(0.555, 0.575, 21))
     np.testing.assert_allclose(s.velocity, r.velocity, atol=1e-12)
@@ -58,9 +63,6 @@ def test_preset_motion_is_well_conditioned_and_held_in_tension_densely(design):
     23 cables' Jacobian conditioned every 5 ms of the half cycle (8.6e-3 at its worst, measured every 1 ms),
     and every cable can be kept >= the design floor (100 N) every 5 ms and every 2 ms around the margin's
     worst instant (the 100-instant check: tests/test_prestress.py)."""
-    from tensdrake.diagrams.scenario import load_scenario
-    from tensdrake.diagrams.trajectory_loads import motion_loads, reference_motion
-    from tensdrake.kinematics import Kinematics
     amp = load_scenario("physical").ctc.amplitude
     assert amp == 1.0
     motion = reference_motion(design, amp)
@@ -79,11 +81,7 @@ def test_physical_preset_tracks_with_no_cable_slack(design):
     cables 7-12 with the sensor and stroke limits) at the full amplitude over the whole 1.5 s: it tracks
     the reference (0.28 mm, 0.07 deg measured) and no cable goes slack (every logged tension >= 76 N
     measured; asserted >= 10 N, the issue's floor); the allocation never misses its bounds."""
-    from dataclasses import replace
 
-    from tensdrake.diagrams.experiments.run import run
-    from tensdrake.diagrams.scenario import load_scenario
-    from tensdrake.diagrams.station import build_station
     s = load_scenario("physical")
     assert s.structure == "manipulator-prestressed" and not s.bilateral and s.ctc.t_min >= 5.0
     r = run(build_station(replace(s, duration=1.5)), progress=False)
@@ -99,7 +97,6 @@ def test_cli_lengths_motion_from_the_design_home(capsys):
     """`tensdrake prestress --motion lengths`: the thesis's cable-length command from the design's home is
     another motion, and no set of candidate cables holds it (exit 1, said in the JSON); a bad amplitude is
     one line, exit 2."""
-    from tensdrake.cli import main
     assert main(["prestress", "manipulator", "--samples", "3", "--check-samples", "5", "--motion", "lengths",
                  "--dense-samples", "21", "--json"]) == 1
     d = json.loads(capsys.readouterr().out)
@@ -112,7 +109,6 @@ def test_tune_at_the_model_prestress(capsys):
     """`tensdrake tune --hold model`: the IFF gain of manipulator-prestressed at its home held by its own
     rest lengths (tension-only prestress; the linearisation checks they hold it); stable with margin. The
     thesis model has no rest lengths of its own: one line, exit 2."""
-    from tensdrake.cli import main
     assert main(["tune", "manipulator-prestressed", "--plant", "pa2", "--hold", "model", "--with-highpass",
                  "--json"]) == 0
     d = json.loads(capsys.readouterr().out)

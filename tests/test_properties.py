@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 import yaml
-from hypothesis import given, settings
-from hypothesis import strategies as st
+from hypothesis import given, settings, strategies as st
 
 from tensdrake import catalog
 from tensdrake.io import dump_yaml

@@ -14,7 +14,6 @@ from tensdrake.cli import main
 from tensdrake.control import registry, tuning
 from tensdrake.diagrams import scenario as scen
 
-
 # ---- the new law: its maths ---------------------------------------------------------------------
 
 def leaky_iff(gains, normalisers, cables, leak_hz):

@@ -8,7 +8,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from tensdrake.report import Report
+from tensdrake.report import NOTHING, Report, number, provenance
 
 matplotlib.use("Agg")
 
@@ -65,7 +65,6 @@ def test_bad_names_are_refused(tmp_path):
 
 
 def test_numbers_read_alike_and_an_empty_cell_is_a_dash(tmp_path):
-    from tensdrake.report import NOTHING, number
     assert [number(x) for x in (31280.5, 4179, 0.001234, 91.08, 70.0, 1.5e-6, 2.5e7, -4.595)] == \
            ["31280", "4179", "0.001234", "91.08", "70", "1.5e-6", "2.5e7", "-4.595"]
     rep = Report("r")
@@ -85,7 +84,6 @@ def test_paragraphs_start_with_a_capital_and_facts_are_a_table(tmp_path):
 
 
 def test_a_report_says_when_and_from_what_it_was_made():
-    from tensdrake.report import provenance
     made = provenance()
     assert set(made) == {"date", "commit", "local_changes", "versions"} and made["versions"]["drake"]
     assert re.fullmatch(r"\d{4}-\d\d-\d\d \d\d:\d\d UTC", made["date"])

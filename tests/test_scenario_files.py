@@ -8,10 +8,19 @@ import typing
 import pytest
 import yaml
 
-from tensdrake.diagrams.scenario import (Scenario, ScenarioError, load_scenario, preset_names, preset_path,
-                                         save_scenario, with_disturbance)
-from tensdrake.systems.faults import CableSnap, Faults, SensorFault
+from tensdrake.diagrams.scenario import (
+    Scenario,
+    ScenarioError,
+    assignments,
+    changed,
+    load_scenario,
+    preset_names,
+    preset_path,
+    save_scenario,
+    with_disturbance,
+)
 from tensdrake.documents import check, fields, parse
+from tensdrake.systems.faults import CableSnap, Faults, SensorFault
 
 
 @pytest.mark.parametrize("text, says", [
@@ -112,7 +121,6 @@ def test_cable_lists_take_ranges_as_on_the_command_line(tmp_path):
     f.write_text("a: &a {duration: 0.5}\nb: {<<: *a, ctc: {cables: 1-3}}\n")
     assert load_scenario(f"{f}:b").ctc.cables == [1, 2, 3] and load_scenario(f"{f}:b").duration == 0.5
     assert Scenario().with_(loop={"cables": "8-10"}).loop.cables == [8, 9, 10]
-    from tensdrake.diagrams.scenario import assignments, changed
     assert changed(Scenario(), assignments(["ctc.cables=[1-2, 5]"]), "--set").ctc.cables == [1, 2, 5]
     f.write_text("loop: !IffLoop\n  cables: seven\n")
     with pytest.raises(ScenarioError, match=r"loop.cables must be a list such as \[7, 8, 9\] \(or a range: 7-12\)"):

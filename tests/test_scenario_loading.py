@@ -3,7 +3,6 @@ scenarios in one file sharing keys through YAML anchors; every key of Drake's Mu
 applied to the station's plant."""
 
 import pytest
-
 from pydrake.geometry import HydroelasticContactRepresentation
 from pydrake.multibody.plant import ContactModel, DiscreteContactApproximation, MultibodyPlantConfig
 

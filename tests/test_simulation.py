@@ -7,11 +7,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import tensdrake.diagrams.simulation
+import tensdrake.diagrams.vibration_plants
+from tensdrake import catalog
+from tensdrake.cli import build_parser, main
+from tensdrake.diagrams.equilibrium import home_rest_lengths
 from tensdrake.diagrams.modes import multibody_modes
 from tensdrake.diagrams.simulation import SimulationError, TimeStepError, simulate, stable_time_step, step_limit
-from tensdrake import catalog
-from tensdrake.cli import main
 from tensdrake.kinematics import Kinematics
+from tensdrake.model import ModelError
 
 SUMMARY_KEYS = ("sim_time_s", "wall_s", "steps", "realtime_factor", "settings", "versions")
 
@@ -132,7 +136,6 @@ def test_auto_step_survives_slack_cables_tightening():
 
 def test_a_too_large_step_diverges_with_a_clear_error():
     m = catalog.load("manipulator")
-    from tensdrake.diagrams.equilibrium import home_rest_lengths
     op = home_rest_lengths(m)
     v0 = np.zeros(m.dof)
     v0[-1] = 0.01
@@ -173,7 +176,6 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capsys, argv, what):
 
 
 def test_bad_library_input_is_named():
-    from tensdrake.model import ModelError
     m = catalog.load("planar")
     with pytest.raises(ModelError, match="duration must be a number"):
         simulate(m, "soon", progress=False)
@@ -208,8 +210,6 @@ def test_s3_settles_back_to_its_prestressed_equilibrium():
     the bilateral equilibrium: the author's cross-diagonals are 15 nm too long). Tension-only: the
     cross-diagonals are slack at rest, their mode is a prestress-only mechanism with no linear damping,
     and it decays only while they snap taut: slower, but it does settle."""
-    from tensdrake.kinematics import Kinematics
-    from tensdrake.diagrams.simulation import simulate
     m = catalog.load("s3-simplex")
     kin = Kinematics(m)
     q_init = kin.q0 + 1e-3 * np.random.default_rng(0).standard_normal(m.dof)
@@ -255,7 +255,6 @@ def test_a_step_above_the_limit_is_refused_unless_forced(tmp_path, capsys):
 
 
 def test_library_refuses_integrator_settings_on_a_discrete_plant():
-    from tensdrake.model import ModelError
     with pytest.raises(ModelError, match="integrator set the continuous plant"):
         simulate(catalog.load("planar"), 0.01, integrator="runge_kutta2", progress=False)
 
@@ -270,7 +269,6 @@ def test_summary_records_every_setting(tmp_path, capsys):
     q0 = Kinematics(catalog.load("s3-simplex")).q0
     assert np.allclose(s["initial_q"], q0 - 1e-3, atol=1e-15)
     # every flag as given (not given: None or its off value), whatever flags the command has
-    from tensdrake.cli import build_parser
     given = build_parser().parse_args(["simulate", "s3-simplex", "--json", "--no-progress", "--duration", "0.01",
                                        "--perturb", "-1e-3", "--out", str(out)])
     assert d["command_line"] == {k: v for k, v in vars(given).items() if not k.startswith("_") and k != "func"}
@@ -288,8 +286,6 @@ def test_divergence_names_the_perturbation_when_the_step_was_automatic(tmp_path,
 def test_outputs_are_checked_before_any_work(tmp_path, capsys, monkeypatch):
     """An output folder that cannot be written (here /proc, where nothing can be made) fails at once, for
     every command with an output option, and nothing is computed first."""
-    import tensdrake.diagrams.simulation
-    import tensdrake.diagrams.vibration_plants
     if not Path("/proc").is_dir():
         pytest.skip("needs /proc")
 

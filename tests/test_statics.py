@@ -61,9 +61,11 @@ def _brute_force_tensions(model):
     Fg += platform_mass(up) * g
     Mg += np.cross(np.asarray(up.position), platform_mass(up) * g)
     for i in range(3):
-        rows.append([f[i] for f, _ in cols]); rhs.append(-Fg[i])
+        rows.append([f[i] for f, _ in cols])
+        rhs.append(-Fg[i])
     for i in range(3):
-        rows.append([m[i] for _, m in cols]); rhs.append(-Mg[i])
+        rows.append([m[i] for _, m in cols])
+        rhs.append(-Mg[i])
     # 2) each strut about its universal joint (frames Rz(fi); both platforms level at home)
     for j in model.joints:
         if j.kind != "universal":
@@ -78,7 +80,8 @@ def _brute_force_tensions(model):
         cols = _cable_force_columns(model, {other}, p)  # forces at the joint node have no moment about it
         mg = np.cross(0.5 * d, model.strut_mass(s) * g)
         for ax in (axis1, axis2):
-            rows.append([m @ ax for _, m in cols]); rhs.append(-(mg @ ax))
+            rows.append([m @ ax for _, m in cols])
+            rhs.append(-(mg @ ax))
     return np.linalg.solve(np.array(rows), np.array(rhs))
 
 
@@ -115,7 +118,8 @@ def test_manipulator_gravity_tensions_match_virtual_work_finite_differences(mani
     J = np.zeros((18, kin.nq))
     Q = np.zeros(kin.nq)
     for k in range(kin.nq):
-        e = np.zeros(kin.nq); e[k] = h
+        e = np.zeros(kin.nq)
+        e[k] = h
         J[:, k] = (kin.cable_lengths(q0 + e) - kin.cable_lengths(q0 - e)) / (2 * h)
         Q[k] = -(V(q0 + e) - V(q0 - e)) / (2 * h)
     t_fd = np.linalg.solve(J.T, Q)
@@ -292,7 +296,8 @@ def test_hanging_strut_tension_is_its_weight_plus_node_load():
     assert r.held and r.feasible and r.tensions[0] == pytest.approx(mass * G, rel=1e-12)
     r2 = statics.inverse_statics(m, node_forces={"bottom": (0.0, 0.0, -10.0)})
     assert r2.tensions[0] == pytest.approx(mass * G + 10.0, rel=1e-12)
-    f = np.zeros((3, 3)); f[2, 2] = +1.0  # lifting the strut relieves the cable
+    f = np.zeros((3, 3))
+    f[2, 2] = +1.0  # lifting the strut relieves the cable
     assert statics.inverse_statics(m, node_forces=f).tensions[0] == pytest.approx(mass * G - 1.0, rel=1e-12)
 
 

@@ -1,16 +1,19 @@
 """The chapter-8 station: scenario files, the CTC law against inverse dynamics, tracking, bad settings."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from tensdrake.diagrams.experiments.run import run
-from tensdrake.diagrams.scenario import CtcConfig, IffLoop, Scenario, ScenarioError, load_scenario, preset_names, save_scenario
+from tensdrake import cable_law, catalog
+from tensdrake.diagrams.experiments.run import run, run_to
+from tensdrake.diagrams.inverse_dynamics import InverseDynamics
+from tensdrake.diagrams.scenario import CtcConfig, IffLoop, Scenario, ScenarioError, load_scenario, preset_names, save_scenario, with_disturbance
 from tensdrake.diagrams.station import build_station
 from tensdrake.systems.actuators.piezo import PiezoConfig
 from tensdrake.systems.sensors.force import ForceSensorConfig
-from tensdrake import catalog
+from tensdrake.trajectory import ReferenceMotion
 
 THESIS_CTC_CABLES = [1, 2, 3, 4, 5, 6, 13, 14, 15, 16, 17, 18]
 
@@ -29,7 +32,6 @@ def test_scenario_round_trips_through_typed_yaml(tmp_path):
 
 def test_presets_load():
     assert {"thesis", "thesis-ctc", "thesis-ctc-unlimited", "physical"} <= set(preset_names())
-    from dataclasses import replace
     # the author's set-up: the CTC's history of all 18 rest lengths replayed, IFF in series, no stroke limit
     thesis = load_scenario("thesis")
     assert thesis.bilateral and thesis.loop.gains == [70.0] and thesis.sensor.highpass_hz == 5.0
@@ -57,8 +59,6 @@ def test_ctc_law_equals_inverse_dynamics_on_the_reference():
     cable driven, measured inversion and the state on the reference, the law's rest lengths are the
     inverse-dynamics rest lengths (unique: the Jacobian is square). Tolerance 1e-9 m: two Jacobians that
     agree to round-off, and a fixed point converged to 1e-15."""
-    from tensdrake.diagrams.inverse_dynamics import InverseDynamics
-    from tensdrake.trajectory import ReferenceMotion
     m = catalog.load("manipulator")
     st = build_station(Scenario(controller="ctc", duration=0.1, ctc=CtcConfig(invert_at="measured", sample_period=0.0)),
                        model=m)
@@ -127,7 +127,6 @@ def test_bad_settings_are_named_in_one_line(change, what):
 
 
 def test_run_to_checks_the_folder_before_running(tmp_path):
-    from tensdrake.diagrams.experiments.run import run_to
     blocker = tmp_path / "file"
     blocker.write_text("")
     st = build_station(Scenario(duration=0.01))
@@ -141,7 +140,6 @@ def test_base_motion_moves_the_base_under_the_ctc():
     """The thesis's base noise (Table 19) through tensdrake.systems.disturbances' driven base, with the CTC (its
     base rows left to the servo): the base moves (tens of um), the run stays on the reference to well
     within a millimetre over 0.15 s, and the logged base pose is the commanded one."""
-    from tensdrake.diagrams.scenario import with_disturbance
     s = with_disturbance(Scenario(controller="ctc", duration=0.15, ctc=CtcConfig(cables=THESIS_CTC_CABLES)), "base")
     r = run(build_station(s), progress=False)
     base = r.series["base_pose"]
@@ -160,9 +158,6 @@ def test_ctc_compensating_the_loop_strokes_takes_over_what_twelve_cables_can():
     part is most of it here (measured: 69 -> 47 N): the mid cables act on the motions the spool cables
     cannot reach, which is why compensating the strokes does not prevent the collapse of preset
     thesis-ctc-unlimited."""
-    from tensdrake import cable_law
-    from tensdrake.trajectory import ReferenceMotion
-    from tensdrake.diagrams.inverse_dynamics import InverseDynamics
     m = catalog.load("manipulator")
     laws = {k: build_station(Scenario(controller="ctc+iff", duration=0.1,
                                       ctc=CtcConfig(sample_period=0.0, loop_strokes=k)), model=m).ctc
@@ -206,7 +201,6 @@ def test_piezo_stacks_moved_to_a_placement_hold_the_home_and_close_the_loops_the
     """scenario.piezo_cables (IFF on a placement, README): the physical preset with its stacks on DEGC's
     cables sits at home under CTC + IFF (the motion starts at 0.5 s): every cable keeps its home tension
     (eq. 9.30 with the moved stack; 0.01 N, what the loops settle in 50 ms) and the loops are there."""
-    from dataclasses import replace
     degc = [3, 4, 6, 9, 16, 18]
     s = load_scenario("physical")
     s = replace(s, duration=0.05, piezo_cables=degc, loop=replace(s.loop, cables=degc))

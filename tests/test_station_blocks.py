@@ -4,11 +4,16 @@ exact clipping and saturation limits, the dissipative sign of the power, and bad
 import control
 import numpy as np
 import pytest
+from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Linearize
 
-from tensdrake.diagrams.experiments.run import run
 from tensdrake.control import registry
+from tensdrake.control.filters import highpass
+from tensdrake.control.iff import iff_controller, preumont_max_damping, preumont_optimal_gain
+from tensdrake.diagrams.disturbances import apply_top_wrench
+from tensdrake.diagrams.experiments.run import run
+from tensdrake.diagrams.plant import add_cables, build_plant
 from tensdrake.diagrams.scenario import IffLoop, Scenario
 from tensdrake.diagrams.station import build_station
 from tensdrake.systems.actuators.piezo import PiezoConfig, add_piezos, saturated_samples
@@ -16,9 +21,6 @@ from tensdrake.systems.controllers.computed_torque import ControllerSettingError
 from tensdrake.systems.controllers.iff import controller_block
 from tensdrake.systems.linear import linear_block
 from tensdrake.systems.sensors.force import ForceSensorConfig, add_force_sensor
-from tensdrake.control.filters import highpass
-from tensdrake.control.iff import iff_controller, preumont_max_damping, preumont_optimal_gain
-
 
 K_A = 0.44
 
@@ -139,10 +141,6 @@ def test_top_wrench_as_generalised_forces_equals_the_spatial_force_path():
     """The station applies the top wrench as J^T w (a constant MatrixGain, C++); the spatial-force path of
     tensdrake.diagrams.disturbances (BodyWrench, Python) is the independent truth: equal accelerations (1e-9
     relative) for a wrench with every component, at a displaced pose."""
-    from pydrake.multibody.plant import MultibodyPlantConfig
-    from pydrake.systems.framework import DiagramBuilder
-    from tensdrake.diagrams.disturbances import apply_top_wrench
-    from tensdrake.diagrams.plant import add_cables, build_plant
     w = np.array([3.0, -2.0, 5.0, 0.4, -0.3, 0.2])            # [Fx Fy Fz Tx Ty Tz]
     s = Scenario(plant=MultibodyPlantConfig(time_step=0.0))
     st = build_station(s)

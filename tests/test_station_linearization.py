@@ -7,21 +7,25 @@ the top wrench to the platform velocity equals the positive feedback u = C_IFF H
 python-control. Compared on the frequency response over 1 Hz - 5 kHz, relative to its peak, to 1e-6
 (both are exact linearisations of one model; the residue is round-off in two state orderings)."""
 
+from dataclasses import replace
+
 import control
 import numpy as np
 import pytest
+from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.framework import InputPortIndex, OutputPortIndex
 from pydrake.systems.primitives import Linearize
 
-from tensdrake.diagrams.scenario import IffLoop, Scenario
-from tensdrake.diagrams.station import build_station
-from tensdrake.diagrams.vibration_plants import operating_point, vibration_plant
-from pydrake.multibody.plant import MultibodyPlantConfig
-from tensdrake.systems.actuators.piezo import PiezoConfig
-from tensdrake.systems.sensors.force import ForceSensorConfig
 from tensdrake import catalog
 from tensdrake.control.filters import highpass
 from tensdrake.control.iff import iff_controller
+from tensdrake.control.tuning import Problem, SingleIFF
+from tensdrake.diagrams.scenario import IffLoop, Scenario, load_scenario
+from tensdrake.diagrams.station import build_station
+from tensdrake.diagrams.station_linearization import ctc_loop_plants, ctc_loop_scenario, numeric_linearization
+from tensdrake.diagrams.vibration_plants import operating_point, vibration_plant
+from tensdrake.systems.actuators.piezo import PiezoConfig
+from tensdrake.systems.sensors.force import ForceSensorConfig
 
 CABLES = ["C7", "C8", "C9", "C10", "C11", "C12"]
 FREQS = 2 * np.pi * np.geomspace(1.0, 5e3, 60)
@@ -98,7 +102,6 @@ def test_numeric_linearization_equals_drakes_where_both_apply(setting):
     home (strokes -> sensed tensions, high-pass included): the frequency responses agree to 1e-6 relative
     (measured ~1e-9: steps of 1e-7 relative, truncation O(h^2), round-off ~1e-16 / h of the stiff cables'
     forces)."""
-    from tensdrake.diagrams.station_linearization import numeric_linearization
     m, op, _ = setting
     st = _station(m, op, 70.0, open_loop=True)
     truth = _linearize(st, "iff.strokes", "sensor.tensions", fixed=["disturbance.top_wrench"])
@@ -112,10 +115,6 @@ def test_the_ctc_closed_plant_closed_by_the_tuner_is_the_closed_station():
     poles of the whole station closed (CTC + sensor high-pass + IFF, linearised numerically on its own),
     at the cycle's peak t = 1 s; and both are stable there (the first mode, 16 Hz at the peak, damped
     from 0.5 to 12 1/s). Poles compared up to 1e-6 of the largest (finite differences on both sides)."""
-    from dataclasses import replace
-    from tensdrake.diagrams.scenario import load_scenario
-    from tensdrake.diagrams.station_linearization import ctc_loop_plants, ctc_loop_scenario, numeric_linearization
-    from tensdrake.control.tuning import Problem, SingleIFF
     plants, st_open = ctc_loop_plants([1.0])
     law = SingleIFF(Problem.from_statespaces(plants, [1.0], 179e3, 1e6), highpass=True)
     lp = law.problem.plants[0]

@@ -12,6 +12,8 @@ import pytest
 
 from tensdrake import catalog, schema, statics
 from tensdrake.cli import main
+from tensdrake.diagrams.equilibrium import settle, solve_equilibrium
+from tensdrake.formfinding import form_find, prism_equilibrium, prism_positions
 from tensdrake.io import parse_yaml
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import Tensegrity
@@ -49,7 +51,6 @@ def test_the_schema_reference_is_current_and_complete():
 
 @pytest.fixture(scope="module")
 def settled():
-    from tensdrake.diagrams.equilibrium import settle
     return {p.stem: settle(catalog.load(str(p))) for p in (PRISM3, PLATED)}
 
 
@@ -57,7 +58,6 @@ def test_settle_finds_the_equilibrium_the_first_order_sag_predicts(settled):
     """The settled pose is where the nonlinear static solve stops; the sag agrees with the first-order
     estimate m K^-1 m^T Q of the prestress-stiffened mechanism (statics.unheld_explanation) within 15 %
     (the estimate is linear in a sag that changes the geometry)."""
-    from tensdrake.diagrams.equilibrium import solve_equilibrium
     for stem, s in settled.items():
         model = catalog.load(str(DATA / f"{stem}.yaml"))
         estimate = statics.unheld_explanation(model)["sag_estimate_m"]
@@ -139,7 +139,6 @@ def test_formfind_recovers_the_regular_prism_from_a_distorted_one(tmp_path, caps
     """The force densities of the prism's self-stress (strut -1, rings 1/sqrt(3), verticals 1) on a top
     ring distorted by up to 20 mm (no net shift: a shift is a free direction of those densities, kept)
     give back the regular prism of tensdrake.formfinding.prism_positions to the file's 6 digits."""
-    from tensdrake.formfinding import form_find, prism_equilibrium, prism_positions
     m = catalog.load(str(PRISM3))
     eq = prism_equilibrium(3)
     x = m.positions()

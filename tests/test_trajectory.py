@@ -17,8 +17,10 @@ from scipy.spatial.transform import Rotation
 
 from tensdrake import catalog
 from tensdrake.cli import main
-from tensdrake.trajectory import ReferenceMotion, ReferenceTrajectory, TrajectoryError
+from tensdrake.diagrams.trajectory_loads import default_motion, reference_motion
+from tensdrake.kinematics import Kinematics
 from tensdrake.systems.trajectory_source import ReferenceTrajectorySource, build_tables, interpolation_error
+from tensdrake.trajectory import JointMotion, ReferenceMotion, ReferenceTrajectory, TrajectoryError
 
 # times inside the motion, away from t0 and t_end (where the acceleration jumps), including the peak
 INSIDE = (0.63, 0.81, 1.0, 1.17, 1.41)
@@ -352,8 +354,6 @@ def test_joint_motion_equals_the_length_motion_on_the_thesis_manipulator(model, 
     the pose solved at l_b differ by ~1e-15; lengths by the 1e-12 m Newton bound; accelerations to the
     complex-step second derivative's round-off). The default joint-space motion solves its own reference:
     there the poses of two continuations agree to the Newton bound over sigma_min (1e-12 m / 0.02 ~ 5e-11)."""
-    from tensdrake.diagrams.trajectory_loads import default_motion, reference_motion
-    from tensdrake.trajectory import JointMotion
     assert default_motion(model) == "lengths"
     times = [0.2, *INSIDE, 1.6]
     a = motion.sample(times)
@@ -375,8 +375,6 @@ def test_joint_motion_at_another_home_moves_by_the_thesis_excursions(motion):
     """manipulator-prestressed (23 cables, another home): its default motion is the joint-space one; the
     coordinates move by exactly the thesis's excursions, every one of its 23 cables has the length its
     nodes give, and the lengths' rates match finite differences in time."""
-    from tensdrake.diagrams.trajectory_loads import default_motion, reference_motion
-    from tensdrake.kinematics import Kinematics
     design = catalog.load("manipulator-prestressed")
     assert default_motion(design) == "joints"
     jm = reference_motion(design)
@@ -392,6 +390,5 @@ def test_joint_motion_at_another_home_moves_by_the_thesis_excursions(motion):
 
 
 def test_joint_motion_needs_the_same_joint_tree():
-    from tensdrake.trajectory import JointMotion
     with pytest.raises(TrajectoryError, match="joint tree"):
         JointMotion(catalog.load("tower"))

@@ -5,14 +5,17 @@ pose, 0 and T) and t = 1.0 s (T/2, the softest pose, where stability is decided)
 figures are the CLI's and the benchmark's.
 """
 
+from dataclasses import replace
+
 import control
 import numpy as np
 import pytest
 
-from tensdrake.diagrams.vibration_plants import operating_point, vibration_plant
 from tensdrake import catalog
 from tensdrake.cable_law import cable_parameters, series_stiffness
 from tensdrake.control import iff, lti, tuning
+from tensdrake.diagrams.equilibrium import solve_equilibrium
+from tensdrake.diagrams.vibration_plants import operating_point, vibration_plant
 from tensdrake.trajectory import ReferenceMotion
 
 TIMES = [0.5, 1.0]
@@ -74,8 +77,6 @@ def test_dc_gain_is_the_static_solve(pa2):
     with cable 7's stroke changed (rest length and transducer rest length both + h: exactly the stroke
     of the force law, the series stiffness unchanged): 1e-3 relative of the column, the central
     difference's truncation and the solves' tolerance at h = 1e-6 m."""
-    from dataclasses import replace
-    from tensdrake.diagrams.equilibrium import solve_equilibrium
     m = pa2[0]
     op = operating_point(m, None)
     lp = lti.LoopPlant.from_ss(vibration_plant(m, op, "pa2"))

@@ -2,9 +2,11 @@
 
 import json
 
+import numpy as np
 import pytest
 
 from tensdrake.cli import main
+from tensdrake.diagrams.scenario import load_scenario
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +80,6 @@ def test_tune_keeps_the_stroke_along_the_motion_within_its_limit(capsys, plant_f
     """--trajectory-stroke with the tensions of a run (--loop-tensions: a timeseries.npz with t and all
     18 tensions). A 40 N pulse on cable 9 like the one at the cycle's peak: the gain returned puts the
     stroke's peak at the limit (it grows with the gain; the unconstrained optimum is far above)."""
-    import numpy as np
     t = np.arange(0.0, 1.5, 0.002)
     T = np.full((len(t), 18), 2.0)
     T[:, 8] += 40.0 * np.exp(-((t - 1.0) / 0.05) ** 2)
@@ -106,7 +107,6 @@ def test_an_operating_time_outside_the_motion_is_said(capsys):
 
 
 def test_scenario_out_writes_a_scenario_that_runs_the_tuned_law(capsys, plant_file, tmp_path):
-    from tensdrake.diagrams.scenario import load_scenario
     f = tmp_path / "tuned.yaml"
     code, d, _ = _tune(capsys, "--plants", plant_file, "--plant", "pa2", "--with-highpass", "--scenario-out", str(f))
     assert code == 0

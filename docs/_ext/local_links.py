@@ -9,8 +9,8 @@ the network).
 from __future__ import annotations
 
 import html
-import re
 import posixpath
+import re
 from pathlib import Path
 from urllib.parse import unquote, urlsplit
 

@@ -25,6 +25,8 @@ import typing
 from docutils import nodes
 from docutils.parsers.rst import Directive
 
+from tensdrake.diagrams.scenario import Scenario
+
 UNITS = ("N s/m", "m/s", "rad/s", "V/N", "N m", "Hz", "deg", "rad", "J", "N", "m", "s", "kg")
 SUFFIX_UNITS = {"_V_per_N": "V/N", "_hz": "Hz", "_N": "N", "_m": "m", "_deg": "deg", "_J": "J", "_s": "s",
                 "frequency": "Hz"}
@@ -191,7 +193,6 @@ class ScenarioReference(Directive):
     has_content = False
 
     def run(self):
-        from tensdrake.diagrams.scenario import Scenario
 
         table = nodes.table(classes=["scenario-reference", "colwidths-given"])
         group = nodes.tgroup(cols=5)

@@ -55,7 +55,7 @@ from tensdrake.modal import system_zeros
 
 from ..errors import TuningError
 from . import laws as lawlib, registry
-from .filters import highpass
+from .filters import highpass, weight_highpass
 from .iff import iff_controller, preumont_max_damping
 from .lti import FrequencyResponse, LoopPlant, _peak, controller_matrices, db
 
@@ -298,7 +298,6 @@ def behind_y_weight(K: control.StateSpace, corner_rad_s: float = THESIS_Y_WEIGHT
     Returns:
         The weighted law (``<K's name>+F0``).
     """
-    from .filters import weight_highpass
     y = [str(n) for n in K.input_labels]
     F0 = weight_highpass(len(y), corner_rad_s, inputs=y, outputs=[f"{n}_F0" for n in y], name="F0")
     Kin = control.ss(K.A, K.B, K.C, K.D, inputs=[f"{n}_F0" for n in y], outputs=list(K.output_labels))
