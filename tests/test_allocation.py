@@ -7,6 +7,8 @@ from tensdrake import allocation, catalog, statics
 from tensdrake.diagrams.inverse_dynamics import InverseDynamics
 from tensdrake.kinematics import Kinematics
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 
 def _redundant(rng, n=10, nc=9, s=1):
     """A random equilibrium matrix (n x nc) of rank nc - s and a load in its range."""

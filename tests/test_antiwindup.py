@@ -20,6 +20,8 @@ from tensdrake.diagrams.station import build_station
 from tensdrake.systems.controllers.iff import controller_block
 from tensdrake.systems.linear import linear_block
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 
 def stroke_limited_block(gains, normalisers, cables, limits, leak_hz=0.0, tracking_hz=0.0):
     """The law's block as the station makes it (controller_block): with back-calculation its input is

@@ -9,6 +9,8 @@ from tensdrake.cli import main
 from tensdrake.diagrams.experiments import attenuation as at
 from tensdrake.diagrams.scenario import scenario_model
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 
 def test_average_power_of_a_sine_and_of_white_noise():
     """A sin(w t) over whole periods has power A^2/2 (trapezoid on 20001 samples: 1e-8); white noise of

@@ -15,6 +15,8 @@ from tensdrake.diagrams.experiments import attenuation as at
 from tensdrake.io import save_yaml
 from tensdrake.sweep import SerialExecutor
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 DATA = Path(__file__).parent / "data"
 
 

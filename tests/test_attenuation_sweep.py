@@ -9,6 +9,8 @@ import pytest
 
 from tensdrake.diagrams.scenario import load_scenario
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 distributed = pytest.importorskip("distributed")
 
 from tensdrake.cli import main  # noqa: E402

@@ -11,6 +11,8 @@ import pytest
 from tensdrake import cache, catalog
 from tensdrake.diagrams import station
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 
 def _slow(marker_dir: str, key: str):
     def compute():

@@ -13,7 +13,7 @@ from tensdrake.control import tuning
 from tensdrake.diagrams import codesign as dc
 from tensdrake.diagrams.scenario import load_scenario, preset_path, save_scenario, scenario_model
 
-pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+pytestmark = [pytest.mark.filterwarnings("ignore::DeprecationWarning"), pytest.mark.slow]   # slow: make test-fast leaves it out
 
 MID = [7, 8, 9, 10, 11, 12]
 HOME = (0.5,)          # one operating point (the motion's start): enough for the checks, quick

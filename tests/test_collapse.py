@@ -6,6 +6,7 @@ from dataclasses import replace
 
 import control
 import numpy as np
+import pytest
 
 from tensdrake import catalog
 from tensdrake.control import tuning
@@ -13,6 +14,8 @@ from tensdrake.diagrams.experiments.run import run
 from tensdrake.diagrams.scenario import load_scenario
 from tensdrake.diagrams.station import build_station
 from tensdrake.diagrams.tuning_study import reference_loop_tensions
+
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
 
 
 def _max_error_mm(gain: float) -> float:

@@ -27,6 +27,8 @@ from tensdrake.tree_kernels import (
 )
 from test_cable_paths import STRUCTURES, setup
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 
 def drake_cable_jacobian(plant, context, att):
     """(L, L_dot, J) from Drake's point positions and translational-velocity Jacobians of the ends."""

@@ -12,6 +12,8 @@ from PIL import Image
 from tensdrake import browser
 from tensdrake.cli import main
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 LEGENDS_OVER_AXES = []      # (figure title or axes label, legend texts) of a legend drawn over an axes
 
 

@@ -56,6 +56,8 @@ from tensdrake.systems.disturbances import (
     validate,
 )
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 H = 1e-4   # a plant step; Ts / H = 0.16
 
 

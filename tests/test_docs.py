@@ -18,6 +18,8 @@ import pytest
 
 from tensdrake.diagrams.scenario import Scenario
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 NOTEBOOKS = sorted(p.stem for p in (ROOT / "notebooks").glob("*.ipynb"))

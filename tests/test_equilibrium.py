@@ -10,6 +10,8 @@ from tensdrake.diagrams.equilibrium import EquilibriumError, home_rest_lengths, 
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 
 def _numpy_residual(model, q, tensions):
     """Independent truth: generalised force in q-space from numpy kinematics, Q_g - J^T t."""

@@ -11,6 +11,8 @@ from tensdrake.diagrams.experiments import faults as fx
 from tensdrake.diagrams.scenario import load_scenario
 from tensdrake.sweep import SerialExecutor
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 CASES = ["baseline", "snap-2", "sensor-noisy", "piezo-dead"]
 SHORT = dict(duration=0.03, fault_time=0.01)
 

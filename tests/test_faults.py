@@ -15,6 +15,8 @@ from tensdrake.systems.actuators.piezo import HALF_RANGE
 from tensdrake.systems.faults import CableSnap, Faults, PiezoFault, SensorFault
 from test_cables import slider
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 T_FAULT, DURATION = 0.04, 0.08
 
 

@@ -12,6 +12,8 @@ from tensdrake.cli import main
 from tensdrake.diagrams.experiments import faults as fx
 from tensdrake.sweep import SerialExecutor
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 DATA = Path(__file__).parent / "data"
 PRISM3, PLATED = DATA / "prism3.yaml", DATA / "prism4_plated.yaml"
 

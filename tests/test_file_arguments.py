@@ -9,6 +9,8 @@ import pytest
 from tensdrake import catalog, io
 from tensdrake.cli import main
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 BAD_INPUTS = ("missing", "folder", "empty", "truncated", "binary", "text")
 
 

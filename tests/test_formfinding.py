@@ -18,6 +18,8 @@ import pytest
 from tensdrake import catalog, formfinding as ff
 from tensdrake.model import ModelError
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 
 @pytest.mark.parametrize("p", [3, 4, 5, 6, 8])
 def test_prism_force_densities_and_twist_from_the_null_space(p):

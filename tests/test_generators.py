@@ -10,6 +10,8 @@ from tensdrake.cable_law import cable_parameters, tension
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError, Tensegrity
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 
 def _cable_tensions(m: Tensegrity) -> np.ndarray:
     """Elastic tensions at the model configuration from the rest lengths (eq. 9.27-9.29, stroke 0)."""

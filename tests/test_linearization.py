@@ -16,6 +16,8 @@ from tensdrake.kinematics import Kinematics
 from tensdrake.trajectory import ReferenceMotion
 from tensdrake.transforms import movable_base
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 
 @pytest.fixture(scope="module")
 def manip():

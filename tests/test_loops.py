@@ -10,6 +10,8 @@ from tensdrake.diagrams.simulation import simulate
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError, Tensegrity
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 
 def loop_gaps(m, kin, q_rows):
     """Distance between each loop's node as carried by the plate and by the strut, per logged sample."""

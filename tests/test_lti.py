@@ -7,6 +7,8 @@ import pytest
 
 from tensdrake.control import iff, laws, lti
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 
 def _plant(seed=0, n=8, nw=3, nz=2, na=2, stable=True):
     """A random plant with named channels w*, u_*, z*, y_* (collocation by name only)."""

@@ -20,6 +20,8 @@ from tensdrake.diagrams.simulation import simulate
 from tensdrake.kinematics import Kinematics
 from tensdrake.systems.cable_visuals import CableVisuals, tension_rgba
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 FPS = 64.0
 
 

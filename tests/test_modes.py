@@ -14,6 +14,8 @@ from tensdrake.diagrams.modes import modal_analysis, multibody_modes
 from tensdrake.fem import fem_modes
 from tensdrake.model import ModelError
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 
 def test_modal_analysis_of_a_known_system():
     # Independent truth: a hand-built 3-dof system. dof 1-2: M = diag(2, 1), K = [[300, -100],

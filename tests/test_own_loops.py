@@ -18,6 +18,8 @@ from tensdrake.diagrams.scenario import load_scenario
 from tensdrake.diagrams.vibration_plants import plant_bodies
 from tensdrake.io import save_yaml
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 DATA = Path(__file__).parent / "data"
 PRISM3, PLATED = DATA / "prism3.yaml", DATA / "prism4_plated.yaml"
 

@@ -23,6 +23,8 @@ from tensdrake.errors import TensdrakeError
 from tensdrake.io import save_yaml
 from tensdrake.trajectory import CoordinateMotion
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 DATA = Path(__file__).parent / "data"
 PRISM3, PLATED = DATA / "prism3.yaml", DATA / "prism4_plated.yaml"
 

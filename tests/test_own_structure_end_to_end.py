@@ -14,6 +14,8 @@ import pytest
 from tensdrake import schema
 from tensdrake.cli import main
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 DATA = Path(__file__).parent / "data"
 
 

@@ -15,7 +15,7 @@ from tensdrake.kinematics import Kinematics
 from tensdrake.placement import gramian, study
 from tensdrake.transforms import with_piezo_cables
 
-pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+pytestmark = [pytest.mark.filterwarnings("ignore::DeprecationWarning"), pytest.mark.slow]   # slow: make test-fast leaves it out
 
 
 @pytest.fixture(scope="module")

@@ -7,6 +7,8 @@ import pytest
 
 from tensdrake.cli import main
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 
 @pytest.mark.parametrize("variant,thesis_db", [("pa1", 91.0), ("pa2", 14.6)])
 def test_plant_norms_match_the_thesis(capsys, tmp_path, variant, thesis_db):

@@ -18,6 +18,8 @@ from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError
 from tensdrake.trajectory import JointMotion
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 
 @pytest.fixture(scope="module")
 def thesis():

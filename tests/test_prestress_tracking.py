@@ -18,6 +18,8 @@ from tensdrake.diagrams.station import build_station
 from tensdrake.diagrams.trajectory_loads import check_times, motion_loads, reference_motion
 from tensdrake.kinematics import Kinematics
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 
 @pytest.fixture(scope="module")
 def design():

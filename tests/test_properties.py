@@ -10,6 +10,8 @@ from tensdrake.io import dump_yaml
 from tensdrake.kinematics import Kinematics, matrix_rpy, rpy_matrix
 from tensdrake.model import ModelError, Tensegrity
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 MANIPULATOR = catalog.load("manipulator")
 KIN = Kinematics(MANIPULATOR)
 STRUTS = MANIPULATOR.strut_node_indices()

@@ -3,6 +3,10 @@
 import re
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 

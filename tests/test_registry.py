@@ -14,6 +14,8 @@ from tensdrake.cli import main
 from tensdrake.control import registry, tuning
 from tensdrake.diagrams import scenario as scen
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 # ---- the new law: its maths ---------------------------------------------------------------------
 
 def leaky_iff(gains, normalisers, cables, leak_hz):

@@ -17,6 +17,8 @@ from tensdrake.diagrams.simulation import SimulationError, TimeStepError, simula
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import ModelError
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 SUMMARY_KEYS = ("sim_time_s", "wall_s", "steps", "realtime_factor", "settings", "versions")
 
 

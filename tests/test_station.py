@@ -15,6 +15,8 @@ from tensdrake.systems.actuators.piezo import PiezoConfig
 from tensdrake.systems.sensors.force import ForceSensorConfig
 from tensdrake.trajectory import ReferenceMotion
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 THESIS_CTC_CABLES = [1, 2, 3, 4, 5, 6, 13, 14, 15, 16, 17, 18]
 
 

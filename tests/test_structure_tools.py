@@ -18,6 +18,8 @@ from tensdrake.io import parse_yaml
 from tensdrake.kinematics import Kinematics
 from tensdrake.model import Tensegrity
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 DATA = Path(__file__).parent / "data"
 PRISM3, PLATED = DATA / "prism3.yaml", DATA / "prism4_plated.yaml"
 

@@ -22,6 +22,8 @@ from tensdrake.kinematics import Kinematics
 from tensdrake.systems.trajectory_source import ReferenceTrajectorySource, build_tables, interpolation_error
 from tensdrake.trajectory import JointMotion, ReferenceMotion, ReferenceTrajectory, TrajectoryError
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 # times inside the motion, away from t0 and t_end (where the acceleration jumps), including the peak
 INSIDE = (0.63, 0.81, 1.0, 1.17, 1.41)
 

@@ -18,6 +18,8 @@ from tensdrake.diagrams.equilibrium import solve_equilibrium
 from tensdrake.diagrams.vibration_plants import operating_point, vibration_plant
 from tensdrake.trajectory import ReferenceMotion
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 TIMES = [0.5, 1.0]
 
 

@@ -8,6 +8,8 @@ import pytest
 from tensdrake.cli import main
 from tensdrake.diagrams.scenario import load_scenario
 
+pytestmark = pytest.mark.slow   # a long module: make test-fast leaves it out
+
 
 @pytest.fixture(scope="module")
 def plant_file(tmp_path_factory):
