@@ -19,9 +19,20 @@ from typing import Callable
 
 import numpy as np
 
-from . import generators, prestress as ps
 from .io import load_yaml
 from .model import Cable, Joint, ModelError, Node, Piezo, Platform, Strut, Tensegrity
+
+
+def _generators():
+    # generators pulls form-finding and statics (scipy.optimize, numba: about a second), which listing or
+    # loading a thesis structure, and `tensdrake --help`, do not need
+    from . import generators  # noqa: PLC0415 - heavy: loaded when a generated family is asked for
+    return generators
+
+
+def _prestress():
+    from . import prestress  # noqa: PLC0415 - heavy (statics, scipy.optimize): loaded for the prestressed manipulator
+    return prestress
 
 
 @lru_cache(maxsize=None)
@@ -293,6 +304,7 @@ def manipulator_prestressed(t_min: float = PRESTRESSED_T_MIN) -> Tensegrity:
     Returns:
         The structure, its rest lengths set to its home prestress.
     """
+    ps = _prestress()
     base = manipulator()
     pose = ps.StagePose.from_vector(PRESTRESSED_POSE)
     moved = ps.model_at_pose(base, pose.q(base), name="manipulator-prestressed")
@@ -414,9 +426,9 @@ def entries() -> list[dict]:
                   for k, p in _builder_parameters(name).items()]
         out.append({"name": name, "names": [name], "description": SUMMARIES[name], "parameters": params,
                     "example": EXAMPLES.get(name, name)})
-    for fam, (lo, hi) in generators.FAMILY_STAGES.items():
+    for fam, (lo, hi) in _generators().FAMILY_STAGES.items():
         out.append({"name": f"{fam}-N", "names": [f"{fam}-{n}" for n in range(lo, hi + 1)], "stages": [lo, hi],
-                    "description": generators.FAMILY_SUMMARIES[fam],
+                    "description": _generators().FAMILY_SUMMARIES[fam],
                     "parameters": [{"name": k, "default": None, "meaning": meaning}
                                    for k, (_, _, meaning) in FAMILY_PARAMETERS.items()],
                     "example": f"{fam}-{lo + 1}:struts=4,piezo=vertical"})
@@ -433,7 +445,7 @@ def names() -> list[str]:
 
 
 def _names_in_short() -> str:
-    return ", ".join([*BUILDERS, *(f"{f}-{lo}..{hi}" for f, (lo, hi) in generators.FAMILY_STAGES.items())])
+    return ", ".join([*BUILDERS, *(f"{f}-{lo}..{hi}" for f, (lo, hi) in _generators().FAMILY_STAGES.items())])
 
 
 def load(name_or_path: str | os.PathLike) -> Tensegrity:
@@ -460,7 +472,7 @@ def load(name_or_path: str | os.PathLike) -> Tensegrity:
         return BUILDERS[name](**_parameters(name, params))
     m = FAMILY_PATTERN.match(key)
     if m:
-        return generators.family(m["family"], int(m["n"]), **_family_parameters(m["family"], m["params"]))
+        return _generators().family(m["family"], int(m["n"]), **_family_parameters(m["family"], m["params"]))
     p = Path(key)
     if p.suffix.lower() in (".yaml", ".yml") or p.exists():
         if not p.exists():

@@ -72,3 +72,12 @@ def test_no_import_runs_up_the_layers():
                     names = [".".join(p for p in (base, node.module or "") if p)]
                 offenders += [f"{rel}:{node.lineno} imports {n}" for n in names if n.startswith(banned)]
     assert not offenders, offenders
+
+
+def test_the_command_lines_help_loads_no_heavy_module():
+    """`tensdrake --help` stays quick: building the parser imports none of Drake, scipy, numba, matplotlib,
+    python-control (a module-level import in the library path of the parser would)."""
+    code = ("import sys\nfrom tensdrake.cli import build_parser\nbuild_parser().format_help()\n"
+            "print(' '.join(m for m in ('pydrake', 'scipy', 'numba', 'matplotlib', 'control') if m in sys.modules))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert proc.stdout.strip() == "", f"the parser imported {proc.stdout.strip()}"
