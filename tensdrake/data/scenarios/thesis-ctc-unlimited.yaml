@@ -2,7 +2,8 @@
 # describes it; the author's own runs replayed the CTC's rest lengths open loop: preset 'thesis'), the
 # thesis's IFF and no stroke limit. Copy this file, edit, run with
 #   tensdrake simulate manipulator --scenario FILE.yaml --out DIR
-# This set-up collapses at the cycle's peak (62 mm, t ~ 1.0 s): the IFF behind the high-pass answers the
+# This set-up leaves the trajectory after the cycle's peak (t ~ 1.0 s; the monitor stops it at 1.26 s,
+# 37 mm and the platform turned 30 deg): the IFF behind the high-pass answers the
 # mid cables' tension swing there with strokes of 130-320 um and pushes the structure over the fold
 # (docs/guide/station.md, "Why the feedback set-up collapsed"). Preset 'thesis-ctc' limits the strokes to the piezo's
 # +-60 um and holds.
