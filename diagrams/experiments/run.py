@@ -1,7 +1,8 @@
 """The runner: advance a station, log its named ports, summarise, write the results complete or not at all.
 
-``run`` wraps the station's diagram with ``VectorLogSink`` loggers on the ports it has (publish period
-``scenario.log_period``, never every step), fixes the inputs nobody drives (the top wrench: zero),
+``run`` wraps the station's diagram with one ``VectorLogSink`` on the ports it has, stacked by one
+``Multiplexer`` (publish period ``scenario.log_period``, never every step: every leaf system costs the
+step loop ~0.7 us per plant step even when idle, so one logger instead of one per port), fixes the inputs nobody drives (the top wrench: zero),
 applies ``scenario.simulator`` (Drake's ``SimulatorConfig``), seeds Drake's random sources (sensor
 noise, a noisy-sensor fault) from ``scenario.seed`` (the disturbance noises keep their own seeds),
 advances with a tqdm progress bar and returns the time series and a summary:
@@ -25,9 +26,11 @@ normally: ``complete: true``, ``stopped: null``). Drake's own NaN error becomes 
 
 from __future__ import annotations
 
+import gc
 import math
 import sys
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,7 +38,7 @@ import numpy as np
 from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorStatus
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput
+from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 from tqdm import tqdm
 
 from tensdrake import checks
@@ -220,6 +223,20 @@ def _advance(simulator, duration: float, progress: bool) -> None:
                 return
 
 
+@contextmanager
+def _no_cyclic_gc():
+    """Python's cycle collector off while Drake steps: the step loop's callbacks make only short-lived,
+    acyclic objects (freed by reference counting), yet their allocations trigger collections that walk
+    every object the imports made (measured: 2-8 % of a closed-loop run). Restored afterwards."""
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_enabled:
+            gc.enable()
+
+
 def _initial(model, values, what: str, size: int) -> np.ndarray:
     return checks.vector(values, size, f"{model.name}: initial {what}", ModelError, "the model")
 
@@ -246,8 +263,12 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
     t_build = time.perf_counter()
     builder = DiagramBuilder()
     inner = builder.AddSystem(station.diagram)
-    loggers = {key: LogVectorOutput(inner.GetOutputPort(port), builder, s.log_period)
-               for port, key in LOGGED.items() if inner.HasOutputPort(port)}
+    logged = {key: inner.GetOutputPort(port) for port, key in LOGGED.items() if inner.HasOutputPort(port)}
+    stack = builder.AddSystem(Multiplexer([p.size() for p in logged.values()]))
+    stack.set_name("logged_ports")
+    for i, p in enumerate(logged.values()):
+        builder.Connect(p, stack.get_input_port(i))
+    logger = LogVectorOutput(stack.get_output_port(), builder, s.log_period)
     monitor = add_monitor(builder, inner, station, s.monitor, s.log_period, s.duration)
     diagram = builder.Build()
     simulator = Simulator(diagram)
@@ -282,8 +303,9 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
     hint = f" with time step {dt:g} s: use a smaller one" if dt > 0 else ""
     wall0, cpu0 = time.perf_counter(), time.process_time()
     try:
-        simulator.Initialize()
-        _advance(simulator, s.duration, progress)
+        with _no_cyclic_gc():
+            simulator.Initialize()
+            _advance(simulator, s.duration, progress)
     except (RuntimeError, ValueError) as e:
         # a NaN in Drake, or a controller commanding an impossible rest length: both mean divergence
         if "nan" not in str(e).lower() and "commanded rest length" not in str(e):
@@ -305,11 +327,9 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     trip = monitor.trip if monitor is not None else None
     if trip is not None and trip.cause != "non_finite":
-        for lg in loggers.values():     # the stopping state itself, if the last periodic sample is older
-            lctx = lg.GetMyContextFromRoot(context)
-            times = lg.FindLog(context).sample_times()
-            if not len(times) or times[-1] < context.get_time():
-                lg.ForcedPublish(lctx)
+        times = logger.FindLog(context).sample_times()   # the stopping state itself, if the last sample is older
+        if not len(times) or times[-1] < context.get_time():
+            logger.ForcedPublish(logger.GetMyContextFromRoot(context))
     html = None
     if record:
         meshcat.StopRecording()
@@ -318,12 +338,13 @@ def run(station: Station, progress: bool = True, meshcat=None, record: bool = Fa
     steps = (simulator.get_num_discrete_updates() + simulator.get_num_unrestricted_updates() if dt > 0
              else simulator.get_integrator().get_num_steps_taken())
 
-    series = {}
-    t = np.zeros(0)
-    for key, lg in loggers.items():
-        log = lg.FindLog(context)
-        series[key] = np.array(log.data()).T.copy()
-        t = np.array(log.sample_times())
+    log = logger.FindLog(context)
+    t = np.array(log.sample_times())
+    data, series, row = log.data(), {}, 0
+    for key, p in logged.items():
+        series[key] = np.ascontiguousarray(data[row:row + p.size()].T)
+        row += p.size()
+    del data
     nq = station.plant.num_positions()
     X = series.pop("state")
     series["q"], series["v"] = mp.q_from_plant(X[:, :nq].T).T, mp.v_from_plant(X[:, nq:].T).T
