@@ -256,14 +256,17 @@ def CableEvaluator_(T):
             self._intact = self.DeclareVectorInputPort("intact", n)
             self._sizes = (nv, n, n, n)
             if self._use_numba:
-                # Per-context kernel buffers holding the commands: refreshed only when a command input
-                # changes (never, when none is connected), so a step costs one cache look-up for them.
+                # Per-context kernel buffers (a context's own numbers), refreshed when ``intact`` changes.
+                # The commands are written into them by the step's own callback: in a closed loop they
+                # change every step, and a cache entry of their own cost a second, nested Python call.
                 template = CableWorkspace(tree, attachments.body_a, attachments.p_a, attachments.body_b,
                                           attachments.p_b, self._params, self._rest, self.bilateral)
                 self._buffers = self.DeclareCacheEntry(
                     "kernel buffers", ValueProducer(allocate=lambda: AbstractValue.Make(template.copy()),
                                                     calc=self._calc_buffers),
-                    prerequisites_of_calc={self.input_port_ticket(p.get_index()) for p in self._inputs + [self._intact]})
+                    prerequisites_of_calc={self.input_port_ticket(self._intact.get_index())})
+                # read-only like the input ports' views: one argument type for every call of set_commands
+                self._defaults = tuple(_read_only(a) for a in (self._rest, self._zeros, self._zeros))
             # inputs only (no time, no parameters): what the numbers depend on, so a time advance alone
             # (a publish after the step) reuses the step's evaluation
             self._kernel = None    # cable_kernel's compiled overload for the step loop's argument types
@@ -309,22 +312,25 @@ def CableEvaluator_(T):
             return (self._params[0] * e, self._params[1] * e) + tuple(self._params[2:])
 
         def _calc_buffers(self, context, abstract_value):
-            # what _commands does, written column by column into the kernel's buffer (a command input
-            # that changes every step, e.g. the CTC's ramp, runs this every step)
+            # the passive segment's k_s and b_s times ``intact`` (a cable snap), when it is connected
             w = abstract_value.get_mutable_value()
-            # views of the input vectors (no copies), one compiled pass to write and check them
+            k_s, b_s = self._params_now(context)[:2]
+            w.cable_consts[:, 6], w.cable_consts[:, 7] = k_s, b_s
+
+        def _workspace(self, context):
+            """The context's kernel buffers with the command inputs written in (views of the input
+            vectors, one compiled pass that writes and checks them), the defaults where unconnected."""
+            w = self._buffers.Eval(context)
             L0, delta, delta_dot = (port.EvalBasicVector(context).get_value() if port.HasValue(context) else default
-                                    for port, default in zip(self._inputs, (self._rest, self._zeros, self._zeros)))
-            i = set_commands(w.commands, L0, delta, delta_dot, self._params[2])
+                                    for port, default in zip(self._inputs, self._defaults))
+            i = _set_commands(w.commands, L0, delta, delta_dot, self._params[2])
             if i >= 0:
                 self._refuse_rest_length(context, i, w.commands[i, 0])
-            if self._intact.HasValue(context):
-                k_s, b_s = self._params_now(context)[:2]
-                w.cable_consts[:, 6], w.cable_consts[:, 7] = k_s, b_s
+            return w
 
         def _run_kernel(self, context):
-            """The compiled path: one cache look-up, one state read, one compiled call; the buffers."""
-            buffers = self._buffers.Eval(context)
+            """The compiled path: the buffers, one state read, one compiled call; the buffers."""
+            buffers = self._workspace(context)
             cable_kernel(self._x.EvalBasicVector(context).get_value(), buffers.ints, buffers.reals)
             return buffers
 
@@ -345,12 +351,13 @@ def CableEvaluator_(T):
         def _calc_packed_compiled(self, context, output):
             # the step loop's one Python call, kept to three Drake calls and the compiled kernel: after the
             # plant's step every Python operation runs on cold caches (benchmarks/bench_cable_floor.py)
-            buffers = self._buffers.Eval(context)
+            buffers = self._workspace(context)
             x = self._x.EvalBasicVector(context).get_value()
             if self._kernel is not None:
                 self._kernel(x, buffers.ints, buffers.reals)
             else:
-                self._kernel = _compiled_overload(x, buffers.ints, buffers.reals)
+                cable_kernel(x, buffers.ints, buffers.reals)
+                self._kernel = _compiled_overload(cable_kernel, x, buffers.ints, buffers.reals)
             output.SetFromVector(buffers.out)
 
         def _calc_packed(self, context, output):
@@ -371,16 +378,33 @@ def CableEvaluator_(T):
 CableEvaluator = CableEvaluator_[None]  # the float instantiation
 
 
-def _compiled_overload(*args):
-    """Run cable_kernel on ``args`` and return its compiled overload for their types: the same machine
-    code without numba's per-call type dispatch (~1 us per call, a twentieth of the cable system's
-    step). The step loop's arguments keep their types (the state port's float vector, the workspace's
-    two arrays); anything unexpected keeps the dispatcher."""
-    cable_kernel(*args)
+def _compiled_overload(kernel, *args):
+    """The compiled overload of numba function ``kernel`` for the types of ``args`` (after a call with
+    them): the same machine code without numba's per-call type dispatch (~1 us per call, a twentieth of
+    the cable system's step). The step loop's arguments keep their types (the state port's float
+    vector, the workspace's arrays); anything unexpected keeps the dispatcher."""
     try:
-        return cable_kernel.overloads[tuple(numba.typeof(a) for a in args)].entry_point
+        return kernel.overloads[tuple(numba.typeof(a) for a in args)].entry_point
     except Exception:  # noqa: BLE001 - an optimisation only: numba's internals may move
-        return cable_kernel
+        return kernel
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.flags.writeable = False
+    return a
+
+
+def _set_commands(*args):
+    """``set_commands`` through its compiled overload for the step loop's argument types (the workspace's
+    commands, three read-only vectors, the floors; every call has them): numba's type dispatch costs
+    about as much as the copy."""
+    global _set_commands
+    bad = set_commands(*args)
+    overload = _compiled_overload(set_commands, *args)
+    if overload is not set_commands:
+        _set_commands = overload
+    return bad
 
 
 class CableForces(Diagram):
