@@ -74,7 +74,7 @@ class ModelPlant:
     Args:
         model: the structure.
         plant: the finalised MultibodyPlant.
-        scene_graph: its SceneGraph.
+        scene_graph: its SceneGraph (None without visuals: nothing to draw, no contact).
         kinematics: the structure's :class:`~tensdrake.kinematics.Kinematics`.
         bodies: model body name -> Drake RigidBody.
         body_indices: model body name -> BodyIndex (int).
@@ -290,7 +290,12 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
     if not (time_step >= 0.0 and math.isfinite(time_step)):
         raise ModelError(f"time step must be >= 0 and finite (got {time_step})")
     approximation = _approximation(discrete_contact_approximation) if discrete_contact_approximation else None
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step)
+    if visuals:
+        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step)
+    else:
+        # nothing to draw and no contact: no SceneGraph (every leaf system costs the step loop ~0.5 us)
+        plant, scene_graph = builder.AddSystem(MultibodyPlant(time_step)), None
+        plant.set_name("plant")
     if plant_config is not None:
         if float(plant_config.time_step) != float(time_step):
             raise ModelError(f"plant config time_step {plant_config.time_step} s is not the plant's {time_step} s")

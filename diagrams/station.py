@@ -40,7 +40,7 @@ from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.math import BsplineBasis
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import AffineSystem, MatrixGain, Multiplexer, PassThrough, TrajectorySource
+from pydrake.systems.primitives import AffineSystem, Demultiplexer, MatrixGain, Multiplexer, PassThrough, TrajectorySource
 from pydrake.trajectories import BsplineTrajectory
 
 from tensdrake import cable_law, cache, kinematics, trajectory
@@ -300,13 +300,17 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
     if top is not None:
         joint = mp.joints[top_joint][0]
         nq, nv = plant.num_positions(), plant.num_velocities()
-        qs = range(joint.position_start(), joint.position_start() + 6)
-        vs = range(joint.velocity_start(), joint.velocity_start() + 6)
-        pose = builder.AddSystem(MatrixGain(_selector(6, nq + nv, list(qs))))
-        vel = builder.AddSystem(MatrixGain(_selector(6, nq + nv, [nq + i for i in vs])))
-        for sys_, name in ((pose, "platform.pose"), (vel, "platform.velocity")):
-            builder.Connect(plant.get_state_output_port(), sys_.get_input_port())
-            builder.ExportOutput(sys_.get_output_port(), name)
+        # the platform's 6 positions and 6 velocities cut out of the state by one Demultiplexer
+        cuts = [0, joint.position_start(), joint.position_start() + 6, nq + joint.velocity_start(),
+                nq + joint.velocity_start() + 6, nq + nv]
+        sizes = np.diff(cuts)
+        keep = sizes > 0
+        split = builder.AddSystem(Demultiplexer([int(k) for k in sizes[keep]]))
+        split.set_name("platform_coordinates")
+        builder.Connect(plant.get_state_output_port(), split.get_input_port())
+        index = np.cumsum(keep) - 1       # output port of each cut
+        builder.ExportOutput(split.get_output_port(int(index[1])), "platform.pose")
+        builder.ExportOutput(split.get_output_port(int(index[3])), "platform.velocity")
     if body is not None and body == top:
         # the top wrench as generalised forces (a constant J^T, C++): no Python in the step loop
         wrench = builder.AddSystem(MatrixGain(_wrench_map(mp, top)))
