@@ -321,8 +321,11 @@ def CableEvaluator_(T):
             """The context's kernel buffers with the command inputs written in (views of the input
             vectors, one compiled pass that writes and checks them), the defaults where unconnected."""
             w = self._buffers.Eval(context)
-            L0, delta, delta_dot = (port.EvalBasicVector(context).get_value() if port.HasValue(context) else default
-                                    for port, default in zip(self._inputs, self._defaults))
+            given = [port.HasValue(context) for port in self._inputs]
+            if not (any(given) or self._missing):
+                return w        # the defaults, written when the buffers were made (an input never loses its value)
+            L0, delta, delta_dot = (port.EvalBasicVector(context).get_value() if has else default
+                                    for port, has, default in zip(self._inputs, given, self._defaults))
             i = _set_commands(w.commands, L0, delta, delta_dot, self._params[2])
             if i >= 0:
                 self._refuse_rest_length(context, i, w.commands[i, 0])
