@@ -5,25 +5,28 @@
   Drake's SpatialForce(tau, f)), merged with other spatial forces (the cables') by an
   ``ExternallyAppliedSpatialForceMultiplexer`` in front of the plant's one applied-spatial-force port,
   as in ``tensdrake.diagrams.linearization``.
-* :func:`driven_base_plant`: the plant with the base platform on a *driven* free joint (three slides and
-  three hinges, ``build_plant(driven_joints=...)``) moved along ``base.command`` (``systems.
+* :func:`driven_base_plant`: the plant with the base platform on a *driven* free joint (its
+  RpyFloatingJoint, ``build_plant(driven_joints=...)``) moved along ``base.command`` (``systems.
   disturbances``: [pose offset (x, y, z, rx, ry, rz) at t_k; secant rate (pose(t_k+1) - pose(t_k)) / h]
   on each step) about its home pose, by a velocity servo that the discrete plant solves implicitly:
-  a very stiff joint damping D on each base coordinate, and the generalised force D v_cmd + K (q_cmd -
+  a very stiff joint damping D on the base's velocities, and the generalised force D v_cmd + K (q_cmd -
   q) + the weight feed-forward. As D grows the step's end velocity tends to v_cmd (the implicit damper
-  dominates every other force), so q(t_k+1) = q(t_k) + h v_cmd = pose(t_k+1): the prescribed motion,
-  exact in the limit; K only removes the round-off drift (K = D / (10 h): ~10 steps; stable since the
-  damping is implicit: h^2 K / (m + h D) < 2). The feed-forward carries the whole structure's weight
-  and its moment about the base origin, which the cables pass down at equilibrium. The force is one
-  AffineSystem of [plant state; command] into the applied-generalised-force port: no Python in the step
-  loop and no SAP constraint. (SAP's implicit PD actuators on the same joints track too, 0.2 % at
-  50 kHz with the command led by one step, but their constraints made the step 2.1 x the welded one;
-  this servo costs 1.3 x: benchmarks/bench_disturbances.py, the PD variant at commit e1805bc.)
+  dominates every other force), so q(t_k+1) = q(t_k) + h N(q) v_cmd = pose(t_k+1): the prescribed motion,
+  exact in the limit on the translations. The joint's angular velocity is commanded as the secant rpy
+  rates, which N(q) (rpy rates from the angular velocity) maps back exactly at the home orientation
+  (rpy = 0) and to first order in the base's small rotations about it; K removes that drift and the
+  round-off's (K = D / (10 h): ~10 steps; stable since the damping is implicit: h^2 K / (m + h D) < 2).
+  The feed-forward carries the whole structure's weight and its moment about the base origin, which
+  the cables pass down at equilibrium. The force is one AffineSystem of [plant state; command] into the
+  applied-generalised-force port: no Python in the step loop and no SAP constraint. (SAP's implicit PD
+  actuators track too, 0.2 % at 50 kHz with the command led by one step, but their constraints made
+  the step 2.1 x the welded one: benchmarks/bench_disturbances.py, the PD variant at commit e1805bc.)
 
-Gains: D_i = 2 m_i (2 pi f), m_i the diagonal of the mass matrix at home on base coordinate i, f the
-config's ``drive_frequency`` (default 5 MHz: h D / m = 6300 at h = 1e-4 s). Measured on the manipulator
-(thesis base noise, h = 1e-4 s; benchmarks/bench_disturbances.py): RMS tracking error 0.02 % of the RMS
-base motion on the rotations (< 0.01 % on the translations) at 5 MHz, 0.1 % at 1 MHz, 0.6 % at 200 kHz.
+Gains: D = 2 m (2 pi f) on the rotations and on the translations, m the largest diagonal entry of the
+mass matrix at home among the base's three rotations and among its three translations (the joint damps
+its angular velocity and its translation each by one number), f the config's ``drive_frequency``
+(default 5 MHz: h D / m >= 6300 at h = 1e-4 s). Measured on the manipulator (thesis base noise, h = 1e-4 s;
+benchmarks/bench_disturbances.py): see that script's tracking table.
 
 Without base motion keep the welded base of ``build_plant``: passive and undisturbed runs are unchanged.
 """
@@ -85,7 +88,8 @@ class DrivenBase:
         joint: the driven joint's name.
         coordinates: that joint's model coordinate indices ([roll, pitch, yaw, x, y, z]).
         home: its coordinates at home (rad, m).
-        damping: the servo's damping per coordinate, the joint's order (N m s/rad, N s/m).
+        damping: the servo's damping per velocity, the joint's order (N m s/rad on the angular
+            velocity, N s/m on the translation rates).
         stiffness: its stiffness per coordinate (N m/rad, N/m).
         welded_coordinates: the welded model's coordinates (q and v) within this model's, in order.
     """
@@ -116,7 +120,7 @@ def driven_base_plant(builder, model: Tensegrity, time_step: float, config: Base
     The model of the returned plant has the base's 6 coordinates too (the base joint keeps its place in
     the joint list; for the manipulator they come first: 24 instead of 18): a controller written for
     the welded model reads ``q[welded_coordinates]`` and ``v[welded_coordinates]``. The base's
-    velocities are its coordinates' rates (roll, pitch, yaw rates; x, y, z rates).
+    velocities are Drake's for its RpyFloatingJoint: the angular velocity, then the x, y, z rates.
 
     Args:
         builder: the diagram builder.
@@ -143,11 +147,12 @@ def driven_base_plant(builder, model: Tensegrity, time_step: float, config: Base
     coords = _joint_coordinates(free_model, joint)
     options = {**build_plant_options, "visuals": False}
     # joint damping is set before Finalize: the masses come from a first, undamped build
-    probe = build_plant(DiagramBuilder(), free_model, time_step, driven_joints={joint: np.zeros(6)}, **options)
+    probe = build_plant(DiagramBuilder(), free_model, time_step, driven_joints={joint: (0.0, 0.0)}, **options)
     m = np.diag(probe.plant.CalcMassMatrix(probe.plant.CreateDefaultContext()))[probe.v_index[coords]]
-    D = 2.0 * m * (2.0 * np.pi * float(config.drive_frequency))
+    w = 2.0 * (2.0 * np.pi * float(config.drive_frequency))
+    D = np.repeat([w * m[:3].max(), w * m[3:].max()], 3)   # the joint's angular and translational damping
     K = D / (DRIFT_STEPS * time_step)
-    mp = build_plant(builder, free_model, time_step, driven_joints={joint: D}, **build_plant_options)
+    mp = build_plant(builder, free_model, time_step, driven_joints={joint: (D[0], D[3])}, **build_plant_options)
     plant = mp.plant
     nq, nv = plant.num_positions(), plant.num_velocities()
     home = np.asarray(mp.kinematics.q0, float)[coords]
@@ -172,10 +177,10 @@ def driven_base_plant(builder, model: Tensegrity, time_step: float, config: Base
 
 
 def _weight_feedforward(mp: ModelPlant, base: str, context) -> np.ndarray:
-    """The generalised forces [roll, pitch, yaw, x, y, z] that carry the whole structure's weight at home:
-    minus the total gravity force and its moment about the base origin (at home the hinge axes are the
-    world axes through it). Exact when the rest of the structure is at equilibrium there, since cable
-    and joint forces are internal."""
+    """The generalised forces of the base's free joint [torque (3), force (3)] that carry the whole
+    structure's weight at home: minus the total gravity force and its moment about the base origin.
+    Exact when the rest of the structure is at equilibrium there, since cable and joint forces are
+    internal."""
     plant = mp.plant
     g = plant.gravity_field().gravity_vector()
     origin = plant.EvalBodyPoseInWorld(context, mp.bodies[base]).translation()

@@ -16,7 +16,7 @@ Joint kinds become Drake joints as follows (F = joint frame on the parent, M = f
 ``ball_on_line``    PrismaticJoint to a massless slider body, then BallRpyJoint
 ``ball_on_plane``   two PrismaticJoints (plane tangents of :func:`kinematics.plane_axes`), then ball
 ``free``            RpyFloatingJoint (6 q = 6 v: linearisation sees no quaternion); a *driven* free
-                    joint (``driven_joints``): slides x, y, z then hinges z, y, x, each with its damping
+                    joint (``driven_joints``) is the same joint with the caller's two dampings
 ``weld``            WeldJoint
 ==================  ==========================================================================
 
@@ -259,11 +259,11 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
     which ``Linearize`` of a discrete plant needs (docs/design.md).
     ``loop_stiffness`` (N/m): the bushings that close the model's loops in a continuous plant
     (default :func:`loop_bushing_stiffness`); a discrete plant closes them with SAP ball constraints.
-    ``driven_joints``: {free joint name: 6 dampings} for free joints built as a chain of three slides
-    along the parent frame's axes and three hinges about z, y, x (R = Rz(yaw) Ry(pitch) Rx(roll): the
-    free joint's coordinates [roll, pitch, yaw, x, y, z], whose rates are then the velocities), with
-    these joint dampings in that order (N s/m, N m s/rad; the discrete plant treats joint damping
-    implicitly), so that a caller can prescribe their motion (``tensdrake.diagrams.disturbances.driven_base_plant``).
+    ``driven_joints``: {free joint name: (angular, translational) damping} for free joints whose motion a
+    caller prescribes (``tensdrake.diagrams.disturbances.driven_base_plant``): the joint's
+    RpyFloatingJoint damps its angular velocity and its translational velocity by these (N m s/rad,
+    N s/m; the discrete plant treats joint damping implicitly). One joint, not a chain of three slides
+    and three hinges through massless links: those five extra bodies cost the manipulator's step 22 us.
     ``plant_config``: Drake's ``MultibodyPlantConfig``, every key of it applied (``ApplyMultibodyPlantConfig``;
     its ``time_step`` must be ``time_step``); it replaces the two settings above. ``kinematics``: the
     model's :class:`~tensdrake.kinematics.Kinematics`, when the caller has built it already.
@@ -276,7 +276,7 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
         discrete_contact_approximation: ``sap``, ``similar`` or ``lagged`` (None: Drake's default).
         sampled_output_ports: a discrete plant's sampled output ports (None: Drake's default).
         loop_stiffness: N/m, the loop bushings of a continuous plant (None: :func:`loop_bushing_stiffness`).
-        driven_joints: free joint name -> 6 dampings, or None.
+        driven_joints: free joint name -> (angular, translational) damping, or None.
         plant_config: Drake's ``MultibodyPlantConfig``, or None.
         kinematics: the model's :class:`~tensdrake.kinematics.Kinematics`, or None (built here).
 
@@ -353,7 +353,7 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
         elif j.kind == "revolute":
             made.append(plant.AddJoint(RevoluteJoint(j.name, F, M, axes_F[0], d)))
         elif j.kind == "free" and j.name in driven_joints:
-            made += _driven_free_joint(plant, j.name, F, M, driven_joints[j.name])
+            made.append(plant.AddJoint(RpyFloatingJoint(j.name, F, M, *_dampings(j.name, driven_joints[j.name]))))
         elif j.kind == "free":
             made.append(plant.AddJoint(RpyFloatingJoint(j.name, F, M, d, d)))
         else:  # ball_on_line / ball_on_plane: slide(s) through massless slider bodies, then a ball
@@ -397,21 +397,13 @@ def build_plant(builder: DiagramBuilder, model: Tensegrity, time_step: float = 0
     return mp
 
 
-def _driven_free_joint(plant, name: str, F, M, damping) -> list:
-    """A free joint F -> M as slides x, y, z and hinges z, y, x through massless links; returned in the
-    free joint's coordinate order [roll, pitch, yaw, x, y, z], with ``damping`` in that order."""
+def _dampings(name: str, damping) -> tuple[float, float]:
+    """(angular, translational) damping of a driven free joint, checked."""
     damping = np.asarray(damping, float).ravel()
-    if damping.shape != (6,) or not np.all(np.isfinite(damping)) or np.any(damping < 0):
-        raise ModelError(f"driven joint {name!r}: 6 finite non-negative dampings needed (got {damping})")
-    chain = [("x", PrismaticJoint, (1.0, 0.0, 0.0), 3), ("y", PrismaticJoint, (0.0, 1.0, 0.0), 4),
-             ("z", PrismaticJoint, (0.0, 0.0, 1.0), 5), ("yaw", RevoluteJoint, (0.0, 0.0, 1.0), 2),
-             ("pitch", RevoluteJoint, (0.0, 1.0, 0.0), 1), ("roll", RevoluteJoint, (1.0, 0.0, 0.0), 0)]
-    joints, prev = {}, F
-    for k, (coord, kind, axis, i) in enumerate(chain):
-        child = M if k == len(chain) - 1 else plant.AddRigidBody(f"{name}_{coord}_link", SpatialInertia.Zero()).body_frame()
-        joints[coord] = plant.AddJoint(kind(f"{name}_{coord}", prev, child, np.array(axis), damping=float(damping[i])))
-        prev = child
-    return [joints[c] for c in ("roll", "pitch", "yaw", "x", "y", "z")]
+    if damping.shape != (2,) or not np.all(np.isfinite(damping)) or np.any(damping < 0):
+        raise ModelError(f"driven joint {name!r}: an angular and a translational damping, finite and >= 0, "
+                         f"needed (got {damping})")
+    return float(damping[0]), float(damping[1])
 
 
 def _approximation(name: str):
