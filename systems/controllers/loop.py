@@ -1,4 +1,4 @@
-"""The sampled vibration loop as two Drake LinearSystems around the piezo's Saturation.
+"""The sampled vibration loop as two Drake LinearSystems around the piezo's Saturation (one without it).
 
 With a discrete plant every linear block of the loop is sampled at the plant's step (zero-order hold,
 :func:`tensdrake.systems.linear.linear_block`), and a cascade of sampled blocks is itself one sampled
@@ -9,7 +9,9 @@ stroke-rate filter, with the scatter onto the plant's cables, a second one from 
 to the cable system's stroke and stroke-rate inputs. The same numbers as the block chain to round-off
 (the matrices are multiplied out once; a test holds the two equal), in two discrete updates per step
 instead of three and five systems on the step's path instead of about fifteen: each update is a change
-event whose notifications run through the cables into the plant.
+event whose notifications run through the cables into the plant. Without a stroke limit nothing
+nonlinear is left between the two, and they are one LinearSystem (one update per step; the same numbers,
+bit for bit, on the thesis's replay set-up).
 
 What the chain has between the blocks (sensor noise, the sensor's range clip, sensor or piezo faults)
 keeps the chain: :func:`fusable` says when the loop can be one block.
@@ -38,7 +40,8 @@ class LoopPorts:
         rates: their rates, m/s.
         strokes_full: the applied strokes on every cable (the cable system's input), m.
         rates_full: their rates on every cable, m/s.
-        sensor_law: the LinearSystem of high-pass and law (state [high-pass; law]).
+        sensor_law: the LinearSystem of high-pass and law (state [high-pass; law]; without a stroke
+            limit the one LinearSystem of the loop, state [high-pass; law; piezo]).
         highpass_states: the number of high-pass states (the first of ``sensor_law``'s).
         highpass_AB: (A, B S) of the sampled high-pass on the cable tensions (None without one).
     """
@@ -49,7 +52,7 @@ class LoopPorts:
     rates: object            # their rates (m/s)
     strokes_full: object     # applied strokes scattered onto every cable (the cable system's input)
     rates_full: object
-    sensor_law: LinearSystem            # state [high-pass; law]
+    sensor_law: LinearSystem            # state [high-pass; law] (+ [piezo] without a stroke limit)
     highpass_states: int                # the first states of sensor_law
     highpass_AB: tuple | None           # (A, B S) of the sampled high-pass on the cable tensions
 
@@ -115,6 +118,9 @@ def add_fused_loop(builder, tensions_port, pick, sensor, law, piezo, dt: float, 
     A = np.block([[Ah, np.zeros((nh, nl))], [Bl @ Ch, Al]])
     B = np.vstack([Bh @ S, Bl @ Dh @ S])
     C = np.block([[np.zeros((na, nh)), Cl], [Ch, np.zeros((na, nl))]])
+    A2, B2, C2, D2 = _piezo_matrices(piezo, na, S, dt)
+    if piezo.half_range <= 0:
+        return _one_block(builder, tensions_port, (A, B, C), (A2, B2, C2, D2), (Ah, Bh, Dh, nh), S, sensor, dt, name)
     sensor_law = builder.AddSystem(LinearSystem(A, B, C, np.zeros((2 * na, n)), dt))
     sensor_law.set_name(f"{name}_sensor_law")
     builder.Connect(tensions_port, sensor_law.get_input_port())
@@ -122,23 +128,24 @@ def add_fused_loop(builder, tensions_port, pick, sensor, law, piezo, dt: float, 
     split.set_name(f"{name}_split")
     builder.Connect(sensor_law.get_output_port(), split.get_input_port())
     command = split.get_output_port(0)
-    # the sensed tensions (read by loggers only): C_h x_h + D_h S u
-    direct = builder.AddSystem(MatrixGain(Dh @ S))
-    builder.Connect(tensions_port, direct.get_input_port())
-    sensed = builder.AddSystem(Adder(2, na))
-    sensed.set_name(f"{name}_sensed")
-    builder.Connect(split.get_output_port(1), sensed.get_input_port(0))
-    builder.Connect(direct.get_output_port(), sensed.get_input_port(1))
-    volts = builder.AddSystem(Gain(sensor.sensitivity_V_per_N, na))
-    builder.Connect(sensed.get_output_port(), volts.get_input_port())
+    lo, hi = piezo.limits()
+    sat = builder.AddSystem(Saturation(np.full(na, lo), np.full(na, hi)))
+    sat.set_name(f"{name}_piezo_saturation")
+    builder.Connect(command, sat.get_input_port())
+    piezo_block = builder.AddSystem(LinearSystem(A2, B2, C2, D2, dt))
+    piezo_block.set_name(f"{name}_piezo")
+    builder.Connect(sat.get_output_port(), piezo_block.get_input_port())
+    out = builder.AddSystem(Demultiplexer([n, n, na, na]))
+    out.set_name(f"{name}_piezo_split")
+    builder.Connect(piezo_block.get_output_port(), out.get_input_port())
+    sensed, volts = _sensed(builder, tensions_port, split.get_output_port(1), Dh @ S, sensor, name)
+    return LoopPorts(sensed, volts, command, out.get_output_port(2), out.get_output_port(3), out.get_output_port(0),
+                     out.get_output_port(1), sensor_law, nh, (Ah, Bh @ S) if nh else None)
 
-    port = command
-    if piezo.half_range > 0:
-        lo, hi = piezo.limits()
-        sat = builder.AddSystem(Saturation(np.full(na, lo), np.full(na, hi)))
-        sat.set_name(f"{name}_piezo_saturation")
-        builder.Connect(port, sat.get_input_port())
-        port = sat.get_output_port()
+
+def _piezo_matrices(piezo, na: int, S: np.ndarray, dt: float) -> tuple[np.ndarray, ...]:
+    """(A2, B2, C2, D2): the piezo's optional lag and its stroke-rate filter, sampled, from the applied
+    (saturated) commands to [strokes on every cable; their rates; applied strokes; their rates]."""
     Ar, Br, Cr, Dr = _sampled(stroke_rate(na, piezo.stroke_rate_c), dt)
     nr = Ar.shape[0]
     if piezo.bandwidth_hz > 0:
@@ -153,15 +160,45 @@ def add_fused_loop(builder, tensions_port, pick, sensor, law, piezo, dt: float, 
         A2, B2, Capp, Dapp, Crate, Drate = Ar, Br, np.zeros((na, nr)), np.eye(na), Cr, Dr
     C2 = np.vstack([S.T @ Capp, S.T @ Crate, Capp, Crate])
     D2 = np.vstack([S.T @ Dapp, S.T @ Drate, Dapp, Drate])
-    piezo_block = builder.AddSystem(LinearSystem(A2, B2, C2, D2, dt))
-    piezo_block.set_name(f"{name}_piezo")
-    builder.Connect(port, piezo_block.get_input_port())
-    out = builder.AddSystem(Demultiplexer([n, n, na, na]))
-    out.set_name(f"{name}_piezo_split")
-    builder.Connect(piezo_block.get_output_port(), out.get_input_port())
-    return LoopPorts(sensed.get_output_port(), volts.get_output_port(), command, out.get_output_port(2),
-                     out.get_output_port(3), out.get_output_port(0), out.get_output_port(1), sensor_law, nh,
-                     (Ah, Bh @ S) if nh else None)
+    return A2, B2, C2, D2
+
+
+def _sensed(builder, tensions_port, highpassed, direct_gain, sensor, name: str):
+    """The sensed tensions C_h x_h + D_h S u (read by loggers only) and their voltage."""
+    direct = builder.AddSystem(MatrixGain(direct_gain))
+    builder.Connect(tensions_port, direct.get_input_port())
+    sensed = builder.AddSystem(Adder(2, direct_gain.shape[0]))
+    sensed.set_name(f"{name}_sensed")
+    builder.Connect(highpassed, sensed.get_input_port(0))
+    builder.Connect(direct.get_output_port(), sensed.get_input_port(1))
+    volts = builder.AddSystem(Gain(sensor.sensitivity_V_per_N, direct_gain.shape[0]))
+    builder.Connect(sensed.get_output_port(), volts.get_input_port())
+    return sensed.get_output_port(), volts.get_output_port()
+
+
+def _one_block(builder, tensions_port, first, second, highpass, S, sensor, dt: float, name: str) -> LoopPorts:
+    """Without a stroke limit nothing nonlinear sits between the two blocks: one LinearSystem, the piezo's
+    states after the sensor's and the law's, fed by the law's commands (C1 x1; no feedthrough). One
+    discrete update per step instead of two, each a change event whose notifications run through the
+    cables into the plant."""
+    (A1, B1, C1), (A2, B2, C2, D2) = first, second
+    Ah, Bh, Dh, nh = highpass
+    n, na = S.shape[1], S.shape[0]
+    n1, n2 = A1.shape[0], A2.shape[0]
+    Cu = C1[:na]                        # the law's commands
+    A = np.block([[A1, np.zeros((n1, n2))], [B2 @ Cu, A2]])
+    B = np.vstack([B1, np.zeros((n2, n))])
+    # outputs: [strokes on every cable; rates; applied; their rates; commands; C_h x_h]
+    C = np.block([[D2 @ Cu, C2], [C1, np.zeros((2 * na, n2))]])
+    block = builder.AddSystem(LinearSystem(A, B, C, np.zeros((C.shape[0], n)), dt))
+    block.set_name(f"{name}_loop")
+    builder.Connect(tensions_port, block.get_input_port())
+    out = builder.AddSystem(Demultiplexer([n, n, na, na, na, na]))
+    out.set_name(f"{name}_split")
+    builder.Connect(block.get_output_port(), out.get_input_port())
+    sensed, volts = _sensed(builder, tensions_port, out.get_output_port(5), Dh @ S, sensor, name)
+    return LoopPorts(sensed, volts, out.get_output_port(4), out.get_output_port(2), out.get_output_port(3),
+                     out.get_output_port(0), out.get_output_port(1), block, nh, (Ah, Bh @ S) if nh else None)
 
 
 def settle_fused_highpass(loop: LoopPorts, root_context, tensions) -> None:
