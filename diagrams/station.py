@@ -357,8 +357,11 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
         law = None if open_loop else _loop_law(model, loop, s, rl)
         if law is not None and fast and fusable(law, s.sensor, s.faults, dt, open_loop):
             # a sampled loop without anything between its linear blocks: two LinearSystems (loop.py)
+            # a CTC holding its spool speed integrates it at the plant's step: in the piezo's block
+            spools = rl if (uses_ctc(s.controller) and s.ctc.hold == "rate" and s.ctc.sample_period > 0
+                            and not s.ctc.replay and s.piezo.half_range > 0) else None
             fused = add_fused_loop(builder, cables.GetOutputPort("tensions"), np.array(loop) - 1, s.sensor, law,
-                                   s.piezo, dt, name=law_name)
+                                   s.piezo, dt, name=law_name, spools=spools)
             station.fused_loop = fused
             for port, name in ((fused.sensed, "sensor.tensions"), (fused.volts, "sensor.voltage"),
                                (fused.command, "iff.strokes"), (fused.applied, "piezo.strokes"),
@@ -560,7 +563,13 @@ def _add_ctc(builder, station: Station, strokes_full, rates_full) -> None:
     if strokes_full is not None:
         builder.Connect(strokes_full, ctc.GetInputPort("strokes"))
         builder.Connect(rates_full, ctc.GetInputPort("stroke_rates"))
-    if ctc.hold == "rate" and ctc.period > 0:
+    fused = station.fused_loop
+    if ctc.hold == "rate" and ctc.period > 0 and fused is not None and fused.spool_rates is not None:
+        # the held spool speed integrated at the plant's step, in the loop's piezo block
+        builder.Connect(ctc.GetOutputPort("rest_length_rates"), fused.spool_rates)
+        builder.Connect(fused.rest_lengths, ctc.GetInputPort("rest_lengths"))
+        commanded = fused.rest_lengths
+    elif ctc.hold == "rate" and ctc.period > 0:
         # the held spool speed integrated at the plant's step: rest lengths = rest0 + sum(rate dt)
         dt, n_c = float(s.plant.time_step), len(model.cables)
         eye = np.eye(n_c)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, MatrixGain, TrajectorySource
+from pydrake.systems.primitives import AffineSystem, LogVectorOutput, MatrixGain, Sine, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from tensdrake import catalog
@@ -71,3 +71,35 @@ def test_fused_loop_is_the_block_chain(piezo, sensor):
         assert np.abs(g - r).max() <= 1e-12 * np.abs(r).max()
     if piezo.half_range:
         assert np.abs(ref[1]).max() > piezo.half_range       # the saturation was active
+
+
+def test_spools_in_the_piezo_block_are_the_ramp():
+    """With ``spools`` the piezo's block also integrates the CTC's held spool rates: its rest lengths are
+    the standalone ramp's (rest0 + the sum of rate x dt, an AffineSystem of its own before), bit for
+    bit, and its strokes and rates are the block's without spools, bit for bit."""
+    model = catalog.load("manipulator")
+    law = iff_law(model, LOOP, [70.0])
+    piezo, sensor = PiezoConfig(half_range=6e-6), ForceSensorConfig(range_N=0.0)
+    rest0 = np.linspace(0.3, 0.5, 18)
+    outs = {}
+    for spools in (False, True):
+        b = DiagramBuilder()
+        tensions = b.AddSystem(_tensions()).get_output_port()
+        rates = b.AddSystem(Sine(np.linspace(1e-3, 2e-3, 18), np.linspace(5.0, 40.0, 18),
+                                 np.linspace(0.0, 1.0, 18))).get_output_port(0)
+        p = add_fused_loop(b, tensions, np.array(LOOP) - 1, sensor, law, piezo, DT, spools=rest0 if spools else None)
+        if spools:
+            b.Connect(rates, p.spool_rates)
+            rest = p.rest_lengths
+        else:
+            eye = np.eye(18)
+            ramp = b.AddSystem(AffineSystem(eye, DT * eye, np.zeros(18), eye, np.zeros((18, 18)), rest0, DT))
+            b.Connect(rates, ramp.get_input_port())
+            rest = ramp.get_output_port()
+        logs = [LogVectorOutput(port, b, DT) for port in (rest, p.strokes_full, p.rates_full)]
+        sim = Simulator(b.Build())
+        sim.AdvanceTo(0.05)
+        outs[spools] = [np.array(lg.FindLog(sim.get_context()).data()) for lg in logs]
+    for r, g in zip(outs[False], outs[True]):
+        assert np.abs(r).max() > 0 and np.array_equal(r, g)
+    assert np.abs(outs[True][0] - rest0[:, None]).max() > 1e-6       # the ramp moved

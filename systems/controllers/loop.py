@@ -23,7 +23,16 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
-from pydrake.systems.primitives import Adder, Demultiplexer, Gain, LinearSystem, MatrixGain, Saturation
+from pydrake.systems.primitives import (
+    Adder,
+    AffineSystem,
+    Demultiplexer,
+    Gain,
+    LinearSystem,
+    MatrixGain,
+    Multiplexer,
+    Saturation,
+)
 
 from tensdrake.control.filters import highpass, stroke_rate
 
@@ -44,6 +53,8 @@ class LoopPorts:
             limit the one LinearSystem of the loop, state [high-pass; law; piezo]).
         highpass_states: the number of high-pass states (the first of ``sensor_law``'s).
         highpass_AB: (A, B S) of the sampled high-pass on the cable tensions (None without one).
+        spool_rates: with ``spools``: the input port of the CTC's held spool rates (every cable), m/s.
+        rest_lengths: with ``spools``: the spools' rest lengths (every cable), m.
     """
     sensed: object           # the high-passed tensions the law reads (N)
     volts: object            # the same times the sensitivity (V)
@@ -55,6 +66,8 @@ class LoopPorts:
     sensor_law: LinearSystem            # state [high-pass; law] (+ [piezo] without a stroke limit)
     highpass_states: int                # the first states of sensor_law
     highpass_AB: tuple | None           # (A, B S) of the sampled high-pass on the cable tensions
+    spool_rates: object = None          # with spools: input port of the held spool rates (every cable)
+    rest_lengths: object = None         # with spools: the spools' rest lengths (every cable)
 
 
 def _sampled(ss, dt: float) -> tuple[np.ndarray, ...]:
@@ -85,10 +98,16 @@ def fusable(law, sensor, faults, dt: float, open_loop: bool) -> bool:
             and not faults.piezos and not np.any(np.asarray(law.D, float)) and law.ninputs == law.noutputs)
 
 
-def add_fused_loop(builder, tensions_port, pick, sensor, law, piezo, dt: float, name: str = "loop") -> LoopPorts:
+def add_fused_loop(builder, tensions_port, pick, sensor, law, piezo, dt: float, name: str = "loop",
+                   spools=None) -> LoopPorts:
     """The loop on the cables ``pick`` (0-based) of ``tensions_port``, sampled at ``dt``: see the module
     docstring. ``sensor``: ForceSensorConfig (high-pass, sensitivity), ``law``: the loop law's continuous
     StateSpace, ``piezo``: PiezoConfig (saturation, lag, stroke-rate filter).
+
+    ``spools`` = the rest lengths (m, every cable) at the start of a CTC that holds its spool speed between
+    samples: the spools' ramp (rest lengths = start + the sum of rate x dt) joins the piezo's block, which
+    then also reads the rates (``spool_rates``) and gives the rest lengths (``rest_lengths``): one discrete
+    update per step fewer, the same numbers (the ramp's rows are its own; with a stroke limit only).
 
     Args:
         builder: the diagram builder.
@@ -99,6 +118,7 @@ def add_fused_loop(builder, tensions_port, pick, sensor, law, piezo, dt: float, 
         piezo: the piezo settings.
         dt: the plant's step, s (> 0).
         name: the prefix of the systems added.
+        spools: the spools' rest lengths at the start, m, every cable; or None.
 
     Returns:
         The :class:`LoopPorts`.
@@ -132,15 +152,33 @@ def add_fused_loop(builder, tensions_port, pick, sensor, law, piezo, dt: float, 
     sat = builder.AddSystem(Saturation(np.full(na, lo), np.full(na, hi)))
     sat.set_name(f"{name}_piezo_saturation")
     builder.Connect(command, sat.get_input_port())
-    piezo_block = builder.AddSystem(LinearSystem(A2, B2, C2, D2, dt))
+    sizes, spool_rates = [n, n, na, na], None
+    if spools is None:
+        piezo_block = builder.AddSystem(LinearSystem(A2, B2, C2, D2, dt))
+        builder.Connect(sat.get_output_port(), piezo_block.get_input_port())
+    else:
+        # x = [x_piezo; x_spool]: x_spool' = x_spool + dt rate; rest lengths = x_spool + start
+        rest0 = np.asarray(spools, float)
+        m2 = A2.shape[0]
+        A = np.block([[A2, np.zeros((m2, n))], [np.zeros((n, m2)), np.eye(n)]])
+        B = np.block([[B2, np.zeros((m2, n))], [np.zeros((n, na)), dt * np.eye(n)]])
+        C = np.block([[C2, np.zeros((C2.shape[0], n))], [np.zeros((n, m2)), np.eye(n)]])
+        D = np.block([[D2, np.zeros((D2.shape[0], n))], [np.zeros((n, na + n))]])
+        piezo_block = builder.AddSystem(AffineSystem(A, B, np.zeros(m2 + n), C, D,
+                                                     np.concatenate([np.zeros(C2.shape[0]), rest0]), dt))
+        inputs = builder.AddSystem(Multiplexer([na, n]))
+        inputs.set_name(f"{name}_actuator_inputs")
+        builder.Connect(sat.get_output_port(), inputs.get_input_port(0))
+        builder.Connect(inputs.get_output_port(), piezo_block.get_input_port())
+        spool_rates, sizes = inputs.get_input_port(1), sizes + [n]
     piezo_block.set_name(f"{name}_piezo")
-    builder.Connect(sat.get_output_port(), piezo_block.get_input_port())
-    out = builder.AddSystem(Demultiplexer([n, n, na, na]))
+    out = builder.AddSystem(Demultiplexer(sizes))
     out.set_name(f"{name}_piezo_split")
     builder.Connect(piezo_block.get_output_port(), out.get_input_port())
     sensed, volts = _sensed(builder, tensions_port, split.get_output_port(1), Dh @ S, sensor, name)
     return LoopPorts(sensed, volts, command, out.get_output_port(2), out.get_output_port(3), out.get_output_port(0),
-                     out.get_output_port(1), sensor_law, nh, (Ah, Bh @ S) if nh else None)
+                     out.get_output_port(1), sensor_law, nh, (Ah, Bh @ S) if nh else None, spool_rates,
+                     out.get_output_port(4) if spools is not None else None)
 
 
 def _piezo_matrices(piezo, na: int, S: np.ndarray, dt: float) -> tuple[np.ndarray, ...]:
