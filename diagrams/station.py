@@ -246,8 +246,8 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
             loop uses).
         tension_scale: N of the cable colour scale's top (None: from the home tensions).
         visual_publish_period: s between Meshcat frames.
-        fast: The cable system's compiled path and, with a discrete plant, the loop fused into two
-            LinearSystems (:mod:`tensdrake.systems.controllers.loop`); False: the generic path and the
+        fast: The cable system's compiled path and, with a discrete plant, the loop fused into one or
+            two LinearSystems (:mod:`tensdrake.systems.controllers.loop`); False: the generic path and the
             block chain (to compare them).
 
     Returns:
@@ -356,7 +356,7 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
         na = len(loop)
         law = None if open_loop else _loop_law(model, loop, s, rl)
         if law is not None and fast and fusable(law, s.sensor, s.faults, dt, open_loop):
-            # a sampled loop without anything between its linear blocks: two LinearSystems (loop.py)
+            # a sampled loop without anything between its linear blocks: one or two LinearSystems (loop.py)
             # a CTC holding its spool speed integrates it at the plant's step: in the piezo's block
             spools = rl if (uses_ctc(s.controller) and s.ctc.hold == "rate" and s.ctc.sample_period > 0
                             and not s.ctc.replay and s.piezo.half_range > 0) else None
