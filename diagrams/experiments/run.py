@@ -1,11 +1,11 @@
 """The runner: advance a station, log its named ports, summarise, write the results complete or not at all.
 
 ``run`` wraps the station's diagram with one ``VectorLogSink`` on the ports it has, stacked by one
-``Multiplexer`` (publish period ``scenario.log_period``, never every step: every leaf system costs the
-step loop ~0.7 us per plant step even when idle, so one logger instead of one per port), fixes the inputs nobody drives (the top wrench: zero),
-applies ``scenario.simulator`` (Drake's ``SimulatorConfig``), seeds Drake's random sources (sensor
-noise, a noisy-sensor fault) from ``scenario.seed`` (the disturbance noises keep their own seeds),
-advances with a tqdm progress bar and returns the time series and a summary:
+``Multiplexer`` (publish period ``scenario.log_period``, never every step; one logger, not one per port:
+every leaf system costs the step loop ~0.5 us per plant step even when idle), fixes the inputs nobody
+drives (the top wrench: zero), applies ``scenario.simulator`` (Drake's ``SimulatorConfig``), seeds
+Drake's random sources (sensor noise, a noisy-sensor fault) from ``scenario.seed`` (the disturbance
+noises keep their own seeds), advances with a tqdm progress bar and returns the time series and a summary:
 
 ``sim_time_s``, ``wall_s``, ``cpu_s``, ``steps``, ``realtime_factor``; ``max_tracking_error_m`` (largest
 distance of the top platform frame from the reference) and ``max_tracking_error_deg`` (largest angle of
