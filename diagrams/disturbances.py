@@ -13,9 +13,9 @@
   q) + the weight feed-forward. As D grows the step's end velocity tends to v_cmd (the implicit damper
   dominates every other force), so q(t_k+1) = q(t_k) + h N(q) v_cmd = pose(t_k+1): the prescribed motion,
   exact in the limit on the translations. The joint's angular velocity is commanded as the secant rpy
-  rates, which N(q) (rpy rates from the angular velocity) maps back exactly at the home orientation
-  (rpy = 0) and to first order in the base's small rotations about it; K removes that drift and the
-  round-off's (K = D / (10 h): ~10 steps; stable since the damping is implicit: h^2 K / (m + h D) < 2).
+  rates mapped to an angular velocity at the home orientation (:func:`rates_to_velocities`), which N(q)
+  maps back exactly at home and to first order in the base's small rotations about it; K removes that
+  drift and the round-off's (K = D / (10 h): ~10 steps; stable since the damping is implicit: h^2 K / (m + h D) < 2).
   The feed-forward carries the whole structure's weight and its moment about the base origin, which
   the cables pass down at equilibrium. The force is one AffineSystem of [plant state; command] into the
   applied-generalised-force port: no Python in the step loop and no SAP constraint. (SAP's implicit PD
@@ -36,6 +36,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.math import RollPitchYaw
 from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import AffineSystem, Multiplexer
@@ -158,13 +159,15 @@ def driven_base_plant(builder, model: Tensegrity, time_step: float, config: Base
     home = np.asarray(mp.kinematics.q0, float)[coords]
     qi, vi = mp.q_index[coords], mp.v_index[coords]
     base_body = next(j.child for j in free_model.joints if j.name == joint)
-    # tau = K (home + pose_cmd - q) + D v_cmd + weight, on the base's velocities; input [x; command]
+    # tau = M (K (home + pose_cmd - q) + D v_cmd) + weight on the base's velocities, M = coordinate rates
+    # -> the joint's velocities at home (identity at rpy = 0); input [x; command]
+    M = rates_to_velocities(home[:3])
     gain = np.zeros((nv, nq + nv + 12))
-    gain[vi, qi] = -K
-    gain[vi, nq + nv + _POSE_TO_JOINT] = K
-    gain[vi, nq + nv + 6 + _POSE_TO_JOINT] = D
+    gain[np.ix_(vi, qi)] = -K[:, None] * M
+    gain[np.ix_(vi, nq + nv + _POSE_TO_JOINT)] = K[:, None] * M
+    gain[np.ix_(vi, nq + nv + 6 + _POSE_TO_JOINT)] = D[:, None] * M
     offset = np.zeros(nv)
-    offset[vi] = K * home + _weight_feedforward(mp, base_body, plant.CreateDefaultContext())
+    offset[vi] = (K[:, None] * M) @ home + _weight_feedforward(mp, base_body, plant.CreateDefaultContext())
     inputs = builder.AddSystem(Multiplexer([nq + nv, 12]))
     inputs.set_name("base.servo_inputs")
     servo = builder.AddSystem(AffineSystem(D=gain, y0=offset))
@@ -174,6 +177,24 @@ def driven_base_plant(builder, model: Tensegrity, time_step: float, config: Base
     builder.Connect(servo.get_output_port(), plant.get_applied_generalized_force_input_port())
     others = np.setdiff1d(np.arange(free_model.dof), coords)
     return DrivenBase(mp, inputs.get_input_port(1), joint, coords, home, D, K, others)
+
+
+def rates_to_velocities(rpy) -> np.ndarray:
+    """The 6 x 6 map from a free joint's coordinate rates [roll, pitch, yaw, x, y, z rates] to its
+    RpyFloatingJoint velocities [angular velocity in the parent frame; translation rates] at orientation
+    ``rpy`` (identity at rpy = 0). The servo commands the base's velocities through it at home: exact
+    there, to first order in the base's small rotations about it.
+
+    Args:
+        rpy: roll, pitch, yaw, rad.
+
+    Returns:
+        The 6 x 6 matrix.
+    """
+    M = np.eye(6)
+    rpy = RollPitchYaw(np.asarray(rpy, float))
+    M[:3, :3] = np.column_stack([rpy.CalcAngularVelocityInParentFromRpyDt(e) for e in np.eye(3)])
+    return M
 
 
 def _weight_feedforward(mp: ModelPlant, base: str, context) -> np.ndarray:

@@ -16,7 +16,7 @@ from pydrake.trajectories import PiecewisePolynomial
 from scipy.signal import welch
 
 from tensdrake import catalog
-from tensdrake.diagrams.disturbances import apply_top_wrench, driven_base_plant
+from tensdrake.diagrams.disturbances import apply_top_wrench, driven_base_plant, rates_to_velocities
 from tensdrake.diagrams.equilibrium import home_rest_lengths
 from tensdrake.diagrams.plant import add_cables, build_plant
 from tensdrake.model import ModelError
@@ -557,3 +557,17 @@ def test_a_filtered_top_wrench_is_the_base_filters_response():
     assert np.abs(w[rise, 0] - 100.0 * y).max() < 2e-3 * 100.0
     with pytest.raises(DisturbanceError, match="filter_tau"):
         top_wrench_samples(TopWrench(pulse=p, filter_tau=-1.0), 0.5, h)
+
+
+def test_the_servo_maps_coordinate_rates_to_the_joints_velocities():
+    """The driven base's servo commands its RpyFloatingJoint's angular velocity from the secant rpy rates
+    through rates_to_velocities at home: Drake's own inverse map (rpy rates from the angular velocity,
+    what the plant integrates) gives the rates back, at a tilted home too; identity at rpy = 0 (the
+    catalog's bases); the translations pass through."""
+    assert np.array_equal(rates_to_velocities([0.0, -0.0, 0.0]), np.eye(6))
+    rpy = np.array([0.4, -0.3, 1.1])
+    M = rates_to_velocities(rpy)
+    rates = np.array([0.7, -1.3, 0.2])
+    back = RollPitchYaw(rpy).CalcRpyDtFromAngularVelocityInParent(M[:3, :3] @ rates)
+    assert np.allclose(back, rates, rtol=0, atol=1e-14)
+    assert np.array_equal(M[3:, 3:], np.eye(3)) and not M[:3, 3:].any() and not M[3:, :3].any()
