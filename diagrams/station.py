@@ -356,8 +356,8 @@ def build_station(scenario: Scenario, model: Tensegrity | None = None, meshcat=N
         na = len(loop)
         law = None if open_loop else _loop_law(model, loop, s, rl)
         if law is not None and fast and fusable(law, s.sensor, s.faults, dt, open_loop):
-            # a sampled loop without anything between its linear blocks: one or two LinearSystems (loop.py)
-            # a CTC holding its spool speed integrates it at the plant's step: in the piezo's block
+            # a sampled loop without anything between its linear blocks: one or two LinearSystems (loop.py),
+            # the piezo's also integrating the spool speed of a CTC that holds it between samples
             spools = rl if (uses_ctc(s.controller) and s.ctc.hold == "rate" and s.ctc.sample_period > 0
                             and not s.ctc.replay and s.piezo.half_range > 0) else None
             fused = add_fused_loop(builder, cables.GetOutputPort("tensions"), np.array(loop) - 1, s.sensor, law,

@@ -321,12 +321,13 @@ def CableEvaluator_(T):
             """The context's kernel buffers with the command inputs written in (views of the input
             vectors, one compiled pass that writes and checks them), the defaults where unconnected."""
             w = self._buffers.Eval(context)
-            given = [port.HasValue(context) for port in self._inputs]
-            if not (any(given) or self._missing):
+            (p0, p1, p2), (d0, d1, d2) = self._inputs, self._defaults      # no per-step containers
+            h0, h1, h2 = p0.HasValue(context), p1.HasValue(context), p2.HasValue(context)
+            if not (h0 or h1 or h2 or self._missing):
                 return w        # the defaults, written when the buffers were made (an input never loses its value)
-            L0, delta, delta_dot = (port.EvalBasicVector(context).get_value() if has else default
-                                    for port, has, default in zip(self._inputs, given, self._defaults))
-            i = _set_commands(w.commands, L0, delta, delta_dot, self._params[2])
+            i = _set_commands(w.commands, p0.EvalBasicVector(context).get_value() if h0 else d0,
+                              p1.EvalBasicVector(context).get_value() if h1 else d1,
+                              p2.EvalBasicVector(context).get_value() if h2 else d2, self._params[2])
             if i >= 0:
                 self._refuse_rest_length(context, i, w.commands[i, 0])
             return w
